@@ -1,0 +1,117 @@
+"""Spring-damper stopper at the knee, switched by smooth Heavisides (eqs 7-16).
+
+With the penetration delta = theta2 - theta1 - phi_s (the paper: phi_s = 0, contact when
+theta2 > theta1) the contact torque on the upper link is (eq 12)
+
+    T_ct = k delta + c d(delta)/dt,
+
+the torque on the lower link is -T_ct (eq 13), and the generalised contact force is
+
+    Q_ct = U(delta) U(T_ct) T_ct (1, -1)^T      (eqs 15-16)
+
+where U(delta) switches the stopper on (eq 9) and U(T_ct) forbids adhesion (eq 14). Each factor is an
+optional building block so that a scene carries only what it needs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import sympy as sp
+
+from . import symbols as s
+
+
+def smooth_heaviside(x: sp.Expr, steepness: sp.Expr = s.r) -> sp.Expr:
+    """U(x) ~ (1 + tanh(r x)) / 2 (eq 9, left form). Bounded for every x: no overflow."""
+    return (1 + sp.tanh(steepness * x)) / 2
+
+
+def logistic(x: sp.Expr, steepness: sp.Expr = s.r) -> sp.Expr:
+    """The paper's logistic 1 / (1 + exp(-2 r x)) (eq 9, right form). Equal to ``smooth_heaviside``
+    but exp overflows for r x << 0 and its derivative becomes inf/inf; never emitted."""
+    return 1 / (1 + sp.exp(-2 * steepness * x))
+
+
+@dataclass(frozen=True)
+class ContactBlocks:
+    """Which pieces of the contact model a scene carries.
+
+    stopper: any contact at all (False: the free double pendulum).
+    switch: multiply by U(delta) (False: a permanently engaged spring, as in the appendix).
+    damping: the c d(delta)/dt term (False: elastic, c = 0).
+    adhesion_cut: multiply by U(T_ct) (eq 14); meaningless without damping.
+    """
+
+    stopper: bool = True
+    switch: bool = True
+    damping: bool = True
+    adhesion_cut: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.stopper and (self.switch or self.damping or self.adhesion_cut):
+            object.__setattr__(self, "switch", False)
+            object.__setattr__(self, "damping", False)
+            object.__setattr__(self, "adhesion_cut", False)
+        if self.adhesion_cut and not self.damping:
+            # Without damping T_ct = k delta > 0 whenever the switch is on: the cut is the identity
+            # up to the switch's own tail, so it is dropped rather than emitted.
+            object.__setattr__(self, "adhesion_cut", False)
+
+    @classmethod
+    def none(cls) -> ContactBlocks:
+        return cls(stopper=False, switch=False, damping=False, adhesion_cut=False)
+
+
+Step = Callable[[sp.Expr], sp.Expr]
+
+
+def penetration(q: tuple = s.Q) -> sp.Expr:
+    """delta = theta2 - theta1 - phi_s [rad]; > 0 means the stopper is compressed."""
+    return q[1] - q[0] - s.phi_s
+
+
+def penetration_rate(v: tuple = s.V) -> sp.Expr:
+    """d(delta)/dt = omega2 - omega1 [rad/s]."""
+    return v[1] - v[0]
+
+
+def contact_torque(blocks: ContactBlocks, q: tuple = s.Q, v: tuple = s.V) -> sp.Expr:
+    """T_ct = k delta + c d(delta)/dt on the upper link (eq 12), without any switch [N m]."""
+    if not blocks.stopper:
+        return sp.Integer(0)
+    torque = s.k * penetration(q)
+    if blocks.damping:
+        torque += s.c * penetration_rate(v)
+    return torque
+
+
+def contact_switch(blocks: ContactBlocks, step: Step = smooth_heaviside, q: tuple = s.Q,
+                   v: tuple = s.V) -> sp.Expr:
+    """The product of the switches the blocks ask for: U(delta) (eq 9) and U(T_ct) (eq 14)."""
+    if not blocks.stopper:
+        return sp.Integer(0)
+    factor = sp.Integer(1)
+    if blocks.switch:
+        factor *= step(penetration(q))
+    if blocks.adhesion_cut:
+        factor *= step(contact_torque(blocks, q, v))
+    return factor
+
+
+def contact_forces(blocks: ContactBlocks, step: Step = smooth_heaviside, q: tuple = s.Q,
+                   v: tuple = s.V) -> sp.Matrix:
+    """Generalised contact force (T_ct^1, T_ct^2) times the switches, on (theta1, theta2) (eqs 12-16)."""
+    torque = contact_switch(blocks, step, q, v) * contact_torque(blocks, q, v)
+    return sp.Matrix([torque, -torque])
+
+
+def input_forces(hip: bool, knee: bool) -> sp.Matrix:
+    """Generalised force of a hip torque u1 (ground on link 1) and a knee torque u2 (link 1 on link 2).
+
+    The knee torque acts on link 2 and reacts on link 1: Q_u = (u1 - u2, u2).
+    """
+    u1 = s.u1 if hip else sp.Integer(0)
+    u2 = s.u2 if knee else sp.Integer(0)
+    return sp.Matrix([u1 - u2, u2])

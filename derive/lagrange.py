@@ -1,0 +1,69 @@
+"""Euler-Lagrange equations (eq 4) in mass-matrix form.
+
+    d/dt (dL/d omega_i) - dL/d theta_i = Q_i,   L = T - V
+
+is rearranged as
+
+    M(q) a + h(q, v) = Q(q, v, u),
+
+with M = d^2 T / d v^2 (symmetric, positive definite), h the Coriolis, centripetal and gravity terms,
+and Q the generalised forces (contact torque, joint inputs). With Q = 0 this is eqs 5-6.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from . import energies
+from . import symbols as s
+
+
+@dataclass(frozen=True)
+class EquationsOfMotion:
+    """M(q) a + h(q, v) = Q, with the state symbols of ``symbols`` (theta, omega, alpha)."""
+
+    mass_matrix: sp.Matrix  # 2x2, depends on q only
+    bias: sp.Matrix  # 2x1 h(q, v)
+    lagrangian: sp.Expr
+
+    def residual(self, forces: sp.Matrix | None = None) -> sp.Matrix:
+        """M a + h - Q: the left-hand side of eqs 5-6 (Q = 0) or 7-8, 15-16 (Q = contact)."""
+        res = self.mass_matrix * sp.Matrix(s.A) + self.bias
+        return res if forces is None else res - forces
+
+    def accelerations(self, forces: sp.Matrix) -> sp.Matrix:
+        """a = M^-1 (Q - h) by Cramer's rule on the 2x2 system (compact for CSE)."""
+        M = self.mass_matrix
+        rhs = forces - self.bias
+        det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+        return sp.Matrix([
+            (M[1, 1] * rhs[0] - M[0, 1] * rhs[1]) / det,
+            (M[0, 0] * rhs[1] - M[1, 0] * rhs[0]) / det,
+        ])
+
+
+def euler_lagrange(T: sp.Expr, V: sp.Expr) -> EquationsOfMotion:
+    """Apply eq 4 to L = T - V given in the plain state symbols; return the mass-matrix form."""
+    q_t, back = s.time_functions()
+    to_t = {**dict(zip(s.Q, q_t)), **{v: qt.diff(s.t) for v, qt in zip(s.V, q_t)}}
+    L = (T - V).subs(to_t, simultaneous=True)
+    eqs = []
+    for qt in q_t:
+        qd = qt.diff(s.t)
+        eqs.append(sp.diff(sp.diff(L, qd), s.t) - sp.diff(L, qt))
+    eqs = sp.Matrix(eqs).subs(back)
+    M = sp.simplify(eqs.jacobian(sp.Matrix(s.A)))
+    h = sp.simplify(eqs.subs({a: 0 for a in s.A}))
+    return EquationsOfMotion(mass_matrix=M, bias=h, lagrangian=(T - V))
+
+
+def double_pendulum() -> EquationsOfMotion:
+    """The unrestrained double pendulum of section 2.1 for general links (eqs 1-6)."""
+    return euler_lagrange(energies.kinetic_energy(), energies.potential_energy())
+
+
+def conjugate_momenta(T: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
+    """p_i = dL/d omega_i = dT/d omega_i (V does not depend on the velocities)."""
+    return tuple(sp.diff(T, v) for v in s.V)

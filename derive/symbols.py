@@ -1,0 +1,94 @@
+"""The one place where the model's symbols are created, as ordered tuples.
+
+Argument order everywhere (generated code, parameter vectors, tests) is the order of these tuples;
+nothing relies on ``free_symbols`` or set order.
+
+Paper notation -> ours:
+
+=============================  ==========================  =====================================
+paper                          here                        meaning
+=============================  ==========================  =====================================
+theta_1, theta_2               ``theta1``, ``theta2``      absolute link angles from the downward
+                                                           vertical [rad]
+d theta_i / dt                 ``omega1``, ``omega2``      link angular velocities [rad/s]
+d^2 theta_i / dt^2             ``alpha1``, ``alpha2``      link angular accelerations [rad/s^2]
+m_1, m_2                       ``m1``, ``m2``              link masses [kg]
+l_1, l_2                       ``l1``, ``l2``              link lengths [m]
+(l_i / 2, uniform rod)         ``d1``, ``d2``              centre of mass from proximal joint [m]
+(m_i l_i^2 / 12, uniform rod)  ``J1``, ``J2``              inertia about the centre of mass
+                                                           [kg m^2]
+g                              ``g``                       gravity [m/s^2]
+(0: contact when theta2>theta1) ``phi_s``                  stopper limit on the knee angle
+                                                           theta2 - theta1 [rad]
+k, c, r                        ``k``, ``c``, ``r``         stopper stiffness [N m/rad], damping
+                                                           [N m s/rad], switch steepness [1/rad]
+                                                           (the adhesion cut uses r [1/(N m)])
+(none)                         ``u1``, ``u2``              hip torque on link 1 from the ground,
+                                                           knee torque of link 1 on link 2 [N m]
+phi = theta_1 - theta_2        ``phi``                     appendix relative angle [rad]
+xi                             ``xi``                      damping ratio c / (2 sqrt(k I))
+chi                            ``chi``                     coefficient of restitution
+I                              ``I_eff``                   effective knee inertia [kg m^2]
+=============================  ==========================  =====================================
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+t = sp.Symbol("t", real=True)
+
+theta1, theta2 = sp.symbols("theta1 theta2", real=True)
+omega1, omega2 = sp.symbols("omega1 omega2", real=True)
+alpha1, alpha2 = sp.symbols("alpha1 alpha2", real=True)
+
+#: generalised coordinates q, velocities v = dq/dt, accelerations a = dv/dt
+Q = (theta1, theta2)
+V = (omega1, omega2)
+A = (alpha1, alpha2)
+#: state order of every generated ODE: x = (theta1, theta2, omega1, omega2)
+STATE = Q + V
+
+m1, m2 = sp.symbols("m1 m2", positive=True)
+l1, l2 = sp.symbols("l1 l2", positive=True)
+d1, d2 = sp.symbols("d1 d2", positive=True)
+J1, J2 = sp.symbols("J1 J2", nonnegative=True)
+g = sp.Symbol("g", nonnegative=True)
+phi_s = sp.Symbol("phi_s", real=True)
+
+k = sp.Symbol("k", positive=True)
+c = sp.Symbol("c", nonnegative=True)
+r = sp.Symbol("r", positive=True)
+
+u1, u2 = sp.symbols("u1 u2", real=True)
+
+#: geometry parameters, in order
+GEOMETRY = (m1, m2, l1, l2, d1, d2, J1, J2, g, phi_s)
+#: contact parameters, in order
+CONTACT = (k, c, r)
+#: every model parameter, in order
+PARAMETERS = GEOMETRY + CONTACT
+#: joint input torques, in order
+INPUTS = (u1, u2)
+
+# appendix (restitution) symbols
+phi = sp.Symbol("phi", real=True)
+xi = sp.Symbol("xi", nonnegative=True)
+chi = sp.Symbol("chi", nonnegative=True)
+I_eff = sp.Symbol("I_eff", positive=True)
+omega_in = sp.Symbol("omega", positive=True)  # approach speed -dphi/dt at contact start
+tau = sp.Symbol("tau", nonnegative=True)  # dimensionless time omega0 * t
+
+BY_NAME: dict[str, sp.Symbol] = {s.name: s for s in PARAMETERS + INPUTS + STATE}
+
+
+def time_functions() -> tuple[tuple[sp.Function, ...], dict]:
+    """theta_i(t) for the Euler-Lagrange step, and the map back to the plain state symbols."""
+    q_t = tuple(sp.Function(s.name, real=True)(t) for s in Q)
+    back = {}
+    for qt, qs, vs, acc in zip(q_t, Q, V, A):
+        back[qt.diff(t, 2)] = acc
+        back[qt.diff(t)] = vs
+    for qt, qs in zip(q_t, Q):
+        back[qt] = qs
+    return q_t, back

@@ -1,0 +1,115 @@
+"""The ``selfimpact`` command line. Each verb imports only the stage it needs."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+
+class UsageError(Exception):
+    """Bad input: the message names the input, its value and what is allowed."""
+
+
+def _cmd_derive(args: argparse.Namespace) -> int:
+    from selfimpact.derive import check
+
+    if not args.check:
+        from selfimpact.derive import lagrange
+
+        t0 = time.perf_counter()
+        eom = lagrange.double_pendulum()
+        print("Mass-matrix form M(q) a + h(q, v) = Q, general links (d: COM distance, J: COM inertia):")
+        print(f"M = {eom.mass_matrix}")
+        print(f"h = {eom.bias}")
+        print(f"derived in {time.perf_counter() - t0:.2f} s")
+        return 0
+    t0 = time.perf_counter()
+    rows = check.check_all()
+    print(check.format_table(rows))
+    bad = [r for r in rows if not r.ok]
+    fixed = [r for r in rows if r.verdict.startswith(check.FIXED)]
+    print(f"\n{len(rows)} equations checked in {time.perf_counter() - t0:.1f} s: "
+          f"{len(rows) - len(bad) - len(fixed)} identical, {len(fixed)} identical after fixing a misprint, "
+          f"{len(bad)} differ")
+    return 1 if bad else 0
+
+
+def _cmd_restitution(args: argparse.Namespace) -> int:
+    from selfimpact.derive import restitution
+
+    geometry, where = _scene_geometry(args.scene)
+    try:
+        rep = restitution.report(geometry, args.k, c=args.c, chi=args.chi)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    if args.json:
+        print(json.dumps({"geometry": where, **rep.as_dict()}, indent=2))
+        return 0
+    print(f"geometry            {where}")
+    print(f"effective inertia   I   = {rep.inertia:.6g} kg m^2")
+    print(f"stiffness           k   = {rep.k:.6g} N m/rad")
+    print(f"damping             c   = {rep.c:.6g} N m s/rad")
+    print(f"damping ratio       xi  = {rep.xi:.6g}  ({rep.branch})")
+    print(f"restitution         chi = {rep.chi:.6g}")
+    print(f"impact duration     dt  = {rep.duration:.6g} s")
+    return 0
+
+
+def _scene_geometry(name: str | None):
+    from selfimpact.derive import geometry
+
+    if name is None:
+        return geometry.paper_geometry(), "paper (uniform rods, m = 0.1 kg, l = 0.1 m)"
+    from selfimpact.derive import scene
+
+    try:
+        spec = scene.load(name)
+    except scene.SceneError as exc:
+        raise UsageError(str(exc)) from exc
+    return spec.geometry, f"scene {spec.name}"
+
+
+def _finite(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="selfimpact", description=__doc__)
+    sub = p.add_subparsers(dest="verb", required=True)
+
+    d = sub.add_parser("derive", help="derive the equations; --check compares them with the paper")
+    d.add_argument("--check", action="store_true", help="print the check table, exit 1 on a mismatch")
+    d.set_defaults(func=_cmd_derive)
+
+    r = sub.add_parser("restitution", help="I_eff, xi, c, chi and impact duration for a geometry")
+    r.add_argument("--scene", help="scene name or TOML path (default: the paper's geometry)")
+    r.add_argument("--k", type=_finite, required=True, help="stopper stiffness [N m/rad]")
+    g = r.add_mutually_exclusive_group(required=True)
+    g.add_argument("--chi", type=_finite, help="target coefficient of restitution, 0 < chi <= 1")
+    g.add_argument("--c", type=_finite, help="damping coefficient [N m s/rad], >= 0")
+    r.add_argument("--json", action="store_true", help="print JSON")
+    r.set_defaults(func=_cmd_restitution)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except UsageError as exc:
+        print(f"selfimpact {args.verb}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
+
+def entry() -> None:
+    sys.exit(main())
