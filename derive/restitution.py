@@ -171,10 +171,10 @@ def branches() -> tuple[Branch, Branch, Branch]:
 # -- the form that is emitted: one smooth function of u = xi^2 - 1 -----------------------------
 
 def _series_tau_c() -> sp.Expr:
-    """tau_c(u) = 2 asinh(sqrt u)/sqrt u as a polynomial in u (it is even in sqrt u)."""
+    """tau_c(u) = 2 asinh(sqrt u)/sqrt u as a polynomial in u (it is even in sqrt u), Horner form."""
     x = sp.Symbol("x")
     ser = sp.series(2 * sp.asinh(x) / x, x, 0, 2 * SERIES_ORDER).removeO()
-    return sp.expand(ser.subs(x, sp.sqrt(_u)))
+    return sp.horner(sp.expand(ser.subs(x, sp.sqrt(_u))), _u)
 
 
 def contact_end(xi: sp.Expr = s.xi) -> sp.Expr:
@@ -183,7 +183,7 @@ def contact_end(xi: sp.Expr = s.xi) -> sp.Expr:
     u = (xi - 1) * (xi + 1)
     under = 2 * sp.asin(sp.sqrt(-u)) / sp.sqrt(-u)
     over = 2 * sp.asinh(sp.sqrt(u)) / sp.sqrt(u)
-    near = _series_tau_c().subs(_u, u)
+    near = _series_tau_c().subs(_u, xi**2 - 1)  # |xi^2 - 1| <= 1e-3: no cancellation to fear
     return sp.Piecewise((under, u < -SERIES_HALF_WIDTH), (near, u <= SERIES_HALF_WIDTH), (over, True))
 
 

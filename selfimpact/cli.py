@@ -58,6 +58,40 @@ def _cmd_restitution(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_generate(args: argparse.Namespace) -> int:
+    from selfimpact.derive import emit, scene
+
+    names = args.scenes or scene.shipped()
+    try:
+        scenes = [scene.load(n) for n in names]  # validate every scene before writing anything
+    except scene.SceneError as exc:
+        raise UsageError(str(exc)) from exc
+    if args.check:
+        diffs = [d for sc in scenes for d in emit.stale(sc)]
+        if diffs:
+            sys.stdout.write("".join(diffs))
+            print(f"generated/ is stale for {len(diffs)} file(s); run `selfimpact generate` and commit",
+                  file=sys.stderr)
+            return 1
+        print(f"generated/ is up to date for {len(scenes)} scene(s): {', '.join(s.name for s in scenes)}")
+        return 0
+    if args.report:
+        counts = {sc.name: emit.operation_counts(sc) for sc in scenes}
+        funcs = sorted({f for c in counts.values() for t in c.values() for f in t})
+        print(f"{'scene':<14} {'target':<7} " + " ".join(f"{f:>17}" for f in funcs))
+        for name, by_target in counts.items():
+            for target, ops in by_target.items():
+                cells = " ".join(f"{ops.get(f, '-'):>17}" for f in funcs)
+                print(f"{name:<14} {target:<7} {cells}")
+        print("\n(operation counts after CSE, SymPy count_ops; '-': not emitted for that scene)")
+        return 0
+    for sc in scenes:
+        t0 = time.perf_counter()
+        out = emit.write(sc)
+        print(f"{sc.name}: wrote {out.relative_to(emit.ROOT)}/ in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def _scene_geometry(name: str | None):
     from selfimpact.derive import geometry
 
@@ -86,6 +120,13 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("derive", help="derive the equations; --check compares them with the paper")
     d.add_argument("--check", action="store_true", help="print the check table, exit 1 on a mismatch")
     d.set_defaults(func=_cmd_derive)
+
+    gen = sub.add_parser("generate", help="emit CasADi and C code for scenes into generated/")
+    gen.add_argument("scenes", nargs="*", help="scene names or TOML paths (default: every shipped scene)")
+    mode = gen.add_mutually_exclusive_group()
+    mode.add_argument("--check", action="store_true", help="fail with a diff when generated/ is stale")
+    mode.add_argument("--report", action="store_true", help="print per-scene operation counts")
+    gen.set_defaults(func=_cmd_generate)
 
     r = sub.add_parser("restitution", help="I_eff, xi, c, chi and impact duration for a geometry")
     r.add_argument("--scene", help="scene name or TOML path (default: the paper's geometry)")

@@ -1,0 +1,150 @@
+"""SymPy -> CasADi (Python source) and SymPy -> C99, through an explicit whitelist of functions.
+
+Both printers print pre-CSE'd statements; templates only place them. Any SymPy function outside the
+whitelist is an error, never a silent fallback or a string ``eval``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+from sympy.printing.c import C99CodePrinter
+from sympy.printing.str import StrPrinter
+
+from .model import FunctionSpec
+
+#: SymPy function -> (CasADi name, C99 name)
+WHITELIST: dict[type, tuple[str, str]] = {
+    sp.sin: ("ca.sin", "sin"),
+    sp.cos: ("ca.cos", "cos"),
+    sp.tan: ("ca.tan", "tan"),
+    sp.tanh: ("ca.tanh", "tanh"),
+    sp.exp: ("ca.exp", "exp"),
+    sp.log: ("ca.log", "log"),
+    sp.asin: ("ca.asin", "asin"),
+    sp.acos: ("ca.acos", "acos"),
+    sp.asinh: ("ca.asinh", "asinh"),
+    sp.Abs: ("ca.fabs", "fabs"),
+}
+
+
+class UnsupportedFunction(ValueError):
+    pass
+
+
+def _float_literal(value: sp.Expr) -> str:
+    """The exact double as its shortest round-trip repr."""
+    text = repr(float(value))
+    return text if any(ch in text for ch in ".eninf") else text + ".0"
+
+
+class _Shared:
+    """Rules common to both printers: symbol names from a map, exact float literals, small powers
+    as products, sqrt for 1/2, reciprocal for -1."""
+
+    names: dict[sp.Symbol, str]
+    lang: int  # 0: CasADi, 1: C
+
+    def _print_Symbol(self, expr):
+        try:
+            return self.names[expr]
+        except KeyError:
+            raise ValueError(f"symbol {expr} has no argument slot") from None
+
+    def _print_Float(self, expr):
+        return _float_literal(expr)
+
+    def _print_Rational(self, expr):
+        return _float_literal(expr)
+
+    def _print_Integer(self, expr):
+        return _float_literal(expr)
+
+    def _print_Pi(self, expr):
+        return _float_literal(sp.pi)
+
+    def _print_Exp1(self, expr):
+        return _float_literal(sp.E)
+
+    def _print_Pow(self, expr, rational=False):
+        base, e = expr.base, expr.exp
+        b = self.parenthesize(base, sp.printing.precedence.PRECEDENCE["Pow"])
+        sqrt = ("ca.sqrt", "sqrt")[self.lang]
+        if e == sp.Rational(1, 2):
+            return f"{sqrt}({self._print(base)})"
+        if e == -sp.Rational(1, 2):
+            return f"1.0/{sqrt}({self._print(base)})"
+        if e.is_Integer and 2 <= abs(int(e)) <= 4:
+            prod = "*".join([b] * abs(int(e)))
+            return f"({prod})" if e > 0 else f"1.0/({prod})"
+        if e == -1:
+            return f"1.0/{b}"
+        power = ("ca.power", "pow")[self.lang]
+        return f"{power}({self._print(base)}, {self._print(e)})"
+
+    def _print_Function(self, expr):
+        names = WHITELIST.get(type(expr))
+        if names is None:
+            raise UnsupportedFunction(f"{type(expr).__name__} is not in the printers' whitelist")
+        return f"{names[self.lang]}({', '.join(self._print(a) for a in expr.args)})"
+
+
+class CasadiPrinter(_Shared, StrPrinter):
+    lang = 0
+
+    def __init__(self, names: dict[sp.Symbol, str]):
+        super().__init__({"order": "none"})
+        self.names = names
+
+    def _print_Piecewise(self, expr):
+        *pieces, (last, cond) = expr.args
+        if cond != sp.true:
+            raise UnsupportedFunction("Piecewise without a final True branch")
+        out = self._print(last)
+        for value, condition in reversed(pieces):
+            out = f"ca.if_else({self._print(condition)}, {self._print(value)}, {out})"
+        return out
+
+    def _print_Relational(self, expr):
+        return f"({self._print(expr.lhs)} {expr.rel_op} {self._print(expr.rhs)})"
+
+
+class CPrinter(_Shared, C99CodePrinter):
+    lang = 1
+
+    def __init__(self, names: dict[sp.Symbol, str]):
+        super().__init__({"order": "none"})
+        self.names = names
+
+    def _print_Piecewise(self, expr):
+        raise UnsupportedFunction("Piecewise is not emitted to C")
+
+
+@dataclass(frozen=True)
+class PrintedFunction:
+    """A function ready for a template: CSE temporaries and outputs as printed strings."""
+
+    spec: FunctionSpec
+    temporaries: tuple[tuple[str, str], ...]  # (name, expression)
+    outputs: tuple[str, ...]  # one per output entry
+    operations: int  # count_ops of the CSE'd form
+
+
+def print_function(spec: FunctionSpec, lang: str) -> PrintedFunction:
+    """CSE the outputs and print them for 'casadi' or 'c'."""
+    names: dict[sp.Symbol, str] = {}
+    for arg in spec.args:
+        for i, sym in enumerate(arg.symbols):
+            names[sym] = f"{arg.name}[{i}]"
+    temps = sp.numbered_symbols("w")
+    replacements, reduced = sp.cse(list(spec.out), symbols=temps, order="none")
+    printer_cls = CasadiPrinter if lang == "casadi" else CPrinter
+    printer = printer_cls(names)
+    printed_temps = []
+    for sym, expr in replacements:
+        printed_temps.append((str(sym), printer.doprint(expr)))
+        names[sym] = str(sym)
+    outputs = tuple(printer.doprint(e) for e in reduced)
+    ops = sum(sp.count_ops(e) for _, e in replacements) + sum(sp.count_ops(e) for e in reduced)
+    return PrintedFunction(spec, tuple(printed_temps), outputs, int(ops))
