@@ -77,34 +77,51 @@ def penetration_rate(v: tuple = s.V) -> sp.Expr:
     return v[1] - v[0]
 
 
-def contact_torque(blocks: ContactBlocks, q: tuple = s.Q, v: tuple = s.V) -> sp.Expr:
+#: the gap as atoms: code generation keeps delta and d(delta)/dt as computed quantities so that a
+#: baked coefficient is never distributed over theta2 - theta1 (k theta2 - k theta1 loses the gap)
+DELTA = sp.Symbol("delta", real=True)
+DELTA_RATE = sp.Symbol("delta_rate", real=True)
+
+
+def _gap(q: tuple, v: tuple, atoms: bool) -> tuple[sp.Expr, sp.Expr]:
+    return (DELTA, DELTA_RATE) if atoms else (penetration(q), penetration_rate(v))
+
+
+def contact_torque(blocks: ContactBlocks, q: tuple = s.Q, v: tuple = s.V, atoms: bool = False) -> sp.Expr:
     """T_ct = k delta + c d(delta)/dt on the upper link (eq 12), without any switch [N m]."""
     if not blocks.stopper:
         return sp.Integer(0)
-    torque = s.k * penetration(q)
+    delta, rate = _gap(q, v, atoms)
+    torque = s.k * delta
     if blocks.damping:
-        torque += s.c * penetration_rate(v)
+        torque += s.c * rate
     return torque
 
 
 def contact_switch(blocks: ContactBlocks, step: Step = smooth_heaviside, q: tuple = s.Q,
-                   v: tuple = s.V) -> sp.Expr:
+                   v: tuple = s.V, atoms: bool = False) -> sp.Expr:
     """The product of the switches the blocks ask for: U(delta) (eq 9) and U(T_ct) (eq 14)."""
     if not blocks.stopper:
         return sp.Integer(0)
     factor = sp.Integer(1)
     if blocks.switch:
-        factor *= step(penetration(q))
+        factor *= step(_gap(q, v, atoms)[0])
     if blocks.adhesion_cut:
-        factor *= step(contact_torque(blocks, q, v))
+        factor *= step(contact_torque(blocks, q, v, atoms))
     return factor
 
 
 def contact_forces(blocks: ContactBlocks, step: Step = smooth_heaviside, q: tuple = s.Q,
-                   v: tuple = s.V) -> sp.Matrix:
-    """Generalised contact force (T_ct^1, T_ct^2) times the switches, on (theta1, theta2) (eqs 12-16)."""
-    torque = contact_switch(blocks, step, q, v) * contact_torque(blocks, q, v)
+                   v: tuple = s.V, atoms: bool = False) -> sp.Matrix:
+    """Generalised contact force (T_ct^1, T_ct^2) times the switches, on (theta1, theta2) (eqs 12-16).
+    With ``atoms`` the gap appears as the symbols DELTA, DELTA_RATE (see ``gap_definitions``)."""
+    torque = contact_switch(blocks, step, q, v, atoms) * contact_torque(blocks, q, v, atoms)
     return sp.Matrix([torque, -torque])
+
+
+def gap_definitions(q: tuple = s.Q, v: tuple = s.V) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
+    """What DELTA and DELTA_RATE stand for, in evaluation order."""
+    return ((DELTA, penetration(q)), (DELTA_RATE, penetration_rate(v)))
 
 
 def input_forces(hip: bool, knee: bool) -> sp.Matrix:

@@ -50,7 +50,7 @@ class CFunction:
 
 def _c_function(scene: Scene, pf: printers.PrintedFunction) -> CFunction:
     spec = pf.spec
-    used = spec.out.free_symbols
+    used = spec.substituted().free_symbols
     args = [f"const double {a.name}[{len(a.symbols)}]" for a in spec.args]
     sig = f"void {scene.ident}_{spec.name}({', '.join(args + [f'double {spec.out_name}[{len(pf.outputs)}]'])})"
     unused = tuple(a.name for a in spec.args if not (set(a.symbols) & used))

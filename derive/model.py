@@ -36,6 +36,15 @@ class FunctionSpec:
     out: sp.Matrix  # column vector (or flattened row-major matrix)
     out_doc: str
     targets: frozenset[str]
+    #: (symbol, expression) evaluated first, in order; the gap delta and its rate
+    prelude: tuple[tuple[sp.Symbol, sp.Expr], ...] = ()
+
+    def substituted(self) -> sp.Matrix:
+        """The outputs with the prelude substituted back (for references and symbolic checks)."""
+        out = self.out
+        for sym, expr in reversed(self.prelude):
+            out = out.subs(sym, expr)
+        return out
 
 
 @cache
@@ -77,15 +86,15 @@ def baked_substitution(scene: Scene) -> dict[sp.Symbol, sp.Float]:
 def _outputs(scene: Scene, blocks: contact.ContactBlocks) -> dict[Output, tuple[sp.Expr, str]]:
     T, V = energies.kinetic_energy(), energies.potential_energy()
     switch = contact.contact_switch(contact.ContactBlocks(stopper=blocks.stopper, switch=blocks.switch,
-                                                          damping=False, adhesion_cut=False))
-    elastic = switch * energies.stopper_potential() if blocks.stopper else sp.Integer(0)
-    torque = contact.contact_switch(blocks) * contact.contact_torque(blocks)
+                                                          damping=False, adhesion_cut=False), atoms=True)
+    elastic = switch * s.k * contact.DELTA**2 / 2 if blocks.stopper else sp.Integer(0)
+    torque = contact.contact_switch(blocks, atoms=True) * contact.contact_torque(blocks, atoms=True)
     return {
         Output.ENERGY: (T + V + elastic, "total energy T + V + U(delta) k delta^2 / 2 [J]"),
         Output.ANGULAR_MOMENTUM: (energies.angular_momentum(), "angular momentum about the upper hinge [kg m^2/s]"),
         Output.CONTACT_TORQUE: (torque, "switched contact torque U U T_ct on the upper link [N m]"),
         Output.KNEE_ANGLE: (s.theta2 - s.theta1, "knee angle theta2 - theta1 [rad]"),
-        Output.PENETRATION: (contact.penetration(), "stopper penetration theta2 - theta1 - phi_s [rad]"),
+        Output.PENETRATION: (contact.DELTA, "stopper penetration theta2 - theta1 - phi_s [rad]"),
     }
 
 
@@ -95,7 +104,7 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
     baked = baked_substitution(scene)
     eom = _eom()
     inputs = tuple(INPUT_NAMES[n] for n in scene.inputs)
-    forces = contact.contact_forces(blocks) + contact.input_forces("hip" in scene.inputs, "knee" in scene.inputs)
+    forces = contact.contact_forces(blocks, atoms=True) + contact.input_forces("hip" in scene.inputs, "knee" in scene.inputs)
     acc = eom.accelerations(forces)
     xdot = sp.Matrix([s.omega1, s.omega2, acc[0], acc[1]])
     res_mech = eom.mass_matrix * sp.Matrix(XDOT[2:]) + eom.bias - forces
@@ -116,7 +125,10 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
                      (x, xd, *u, *p), "res", residual, "residual, zero on solutions", frozenset({"casadi"})),
     ]
     if scene.jacobian:
-        jac = xdot.jacobian(sp.Matrix(s.STATE))
+        gap_syms = sp.Matrix([sym for sym, _ in contact.gap_definitions()])
+        gap_exprs = sp.Matrix([e for _, e in contact.gap_definitions()])
+        # chain rule through the gap atoms: d/dx = partial/partial x + partial/partial gap * dgap/dx
+        jac = xdot.jacobian(sp.Matrix(s.STATE)) + xdot.jacobian(gap_syms) * gap_exprs.jacobian(sp.Matrix(s.STATE))
         specs.append(FunctionSpec("ode_jac", "Jacobian d(xdot)/dx of the explicit ODE", (x, *u, *p), "jac",
                                   sp.Matrix(list(jac)), "4x4 Jacobian, row-major: jac[4*i + j] = d xdot_i / d x_j",
                                   both))
@@ -138,14 +150,18 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
             FunctionSpec("contact_end", "omega0 * impact duration as a function of xi (eq 18)", (xi_arg,),
                          "tau_c", sp.Matrix([restitution.contact_end()]), "omega0 t_c", frozenset({"casadi"})),
         ]
-    return tuple(
-        FunctionSpec(f.name, f.doc, f.args, f.out_name, f.out.subs(baked), f.out_doc, f.targets) for f in specs
-    )
+    gaps = contact.gap_definitions()
+    result = []
+    for f in specs:
+        prelude = tuple((sym, expr.subs(baked)) for sym, expr in gaps if f.out.has(sym))
+        result.append(FunctionSpec(f.name, f.doc, f.args, f.out_name, f.out.subs(baked), f.out_doc,
+                                   f.targets, prelude))
+    return tuple(result)
 
 
 def check_arguments(spec: FunctionSpec) -> None:
     """Every symbol of the output must be one of the declared arguments (PyDy's rule)."""
-    declared = {sym for a in spec.args for sym in a.symbols}
-    missing = sorted((str(x) for x in spec.out.free_symbols - declared))
+    declared = {sym for a in spec.args for sym in a.symbols} | {sym for sym, _ in spec.prelude}
+    missing = sorted(str(x) for x in spec.out.free_symbols - declared)
     if missing:
         raise ValueError(f"function {spec.name}: symbols {missing} are neither arguments nor baked")

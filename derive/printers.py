@@ -142,6 +142,9 @@ def print_function(spec: FunctionSpec, lang: str) -> PrintedFunction:
     printer_cls = CasadiPrinter if lang == "casadi" else CPrinter
     printer = printer_cls(names)
     printed_temps = []
+    for sym, expr in spec.prelude:
+        printed_temps.append((sym.name, printer.doprint(expr)))
+        names[sym] = sym.name
     for sym, expr in replacements:
         printed_temps.append((str(sym), printer.doprint(expr)))
         names[sym] = str(sym)

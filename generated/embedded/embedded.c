@@ -4,6 +4,8 @@
 #include "embedded.h"
 void embedded_ode(const double x[4], const double u[2], double xdot[4])
 {
+    const double delta = x[1] - x[0];
+    const double delta_rate = x[3] - x[2];
     const double w0 = x[0] - x[1];
     const double w1 = cos(w0);
     const double w2 = 1.0/(4.444444444444446e-07 - 2.500000000000001e-07*(w1*w1));
@@ -11,10 +13,10 @@ void embedded_ode(const double x[4], const double u[2], double xdot[4])
     const double w4 = sin(x[1]);
     const double w5 = (x[2]*x[2]);
     const double w6 = sin(w0);
-    const double w7 = 1000000.0*x[0] - 1000000.0*x[1];
-    const double w8 = 0.5 - 0.5*tanh(w7);
-    const double w9 = 0.5 - 0.5*tanh(1000000000000.0*x[0] + 1269855.0319294487*x[2] - 1000000000000.0*x[1] - 1269855.0319294487*x[3]);
-    const double w10 = -w7 + 1.2698550319294486*x[3] - 1.2698550319294486*x[2];
+    const double w7 = 1000000.0*delta;
+    const double w8 = 0.5 + (0.5)*tanh(w7);
+    const double w9 = 0.5 + (0.5)*tanh(1000000000000.0*delta + 1269855.0319294487*delta_rate);
+    const double w10 = w7 + 1.2698550319294486*delta_rate;
     const double w11 = w10*w8*w9;
     const double w12 = u[1] - w11;
     const double w13 = 0.0005000000000000001*w1;
@@ -26,48 +28,50 @@ void embedded_ode(const double x[4], const double u[2], double xdot[4])
 }
 void embedded_ode_jac(const double x[4], const double u[2], double jac[16])
 {
+    const double delta = x[1] - x[0];
+    const double delta_rate = x[3] - x[2];
     const double w0 = x[0] - x[1];
     const double w1 = cos(w0);
-    const double w2 = 4.444444444444446e-07 - 2.500000000000001e-07*(w1*w1);
-    const double w3 = 1.0/w2;
-    const double w4 = cos(x[0]);
-    const double w5 = (x[2]*x[2]);
-    const double w6 = 0.0005000000000000001*w1;
-    const double w7 = 1000000.0*x[0] - 1000000.0*x[1];
-    const double w8 = tanh(w7);
-    const double w9 = 0.5 - 0.5*w8;
-    const double w10 = tanh(1000000000000.0*x[0] + 1269855.0319294487*x[2] - 1000000000000.0*x[1] - 1269855.0319294487*x[3]);
-    const double w11 = 0.5 - 0.5*w10;
-    const double w12 = w11*w9;
-    const double w13 = -w7 + 1.2698550319294486*x[3] - 1.2698550319294486*x[2];
-    const double w14 = w11*w13*(1.0 - (w8*w8));
-    const double w15 = w13*w9*(1.0 - (w10*w10));
-    const double w16 = 500000.0*w14 + 1000000.0*w12 + 500000000000.0*w15;
-    const double w17 = w16 + w5*w6;
-    const double w18 = (x[3]*x[3]);
-    const double w19 = 1.6666666666666673e-07*w18;
-    const double w20 = sin(x[1]);
-    const double w21 = sin(w0);
-    const double w22 = 0.0005000000000000001*w21;
-    const double w23 = w12*w13;
-    const double w24 = u[1] - w23;
-    const double w25 = w24 - 0.04905000000000001*w20 + w22*w5;
-    const double w26 = 166666666.6666667*w15 + 166.66666666666669*w14 + 333.33333333333337*w12 + w1*w19 - w22*w25;
+    const double w2 = 2.500000000000001e-07*(w1*w1);
+    const double w3 = 4.444444444444446e-07 - w2;
+    const double w4 = 1.0/w3;
+    const double w5 = cos(x[0]);
+    const double w6 = (x[2]*x[2]);
+    const double w7 = (x[3]*x[3]);
+    const double w8 = 1.6666666666666673e-07*w7;
+    const double w9 = sin(x[1]);
+    const double w10 = sin(w0);
+    const double w11 = 0.0005000000000000001*w10;
+    const double w12 = 1000000.0*delta;
+    const double w13 = w12 + 1.2698550319294486*delta_rate;
+    const double w14 = tanh(w12);
+    const double w15 = 0.5 + (0.5)*w14;
+    const double w16 = tanh(1000000000000.0*delta + 1269855.0319294487*delta_rate);
+    const double w17 = 0.5 + (0.5)*w16;
+    const double w18 = w15*w17;
+    const double w19 = w13*w18;
+    const double w20 = u[1] - w19;
+    const double w21 = w20 - 0.04905000000000001*w9 + w11*w6;
+    const double w22 = w1*w8 - w11*w21;
+    const double w23 = w13*w17*(1.0 - (w14*w14));
+    const double w24 = w13*w15*(1.0 - (w16*w16));
+    const double w25 = 500000.0*w23 + 1000000.0*w18 + 500000000000.0*w24;
+    const double w26 = 0.0005000000000000001*w1;
     const double w27 = sin(x[0]);
-    const double w28 = 5.000000000000002e-07*w1*w21/(w2*w2);
-    const double w29 = w28*(0.0003333333333333334*u[0] - 4.905000000000002e-05*w27 - 0.0003333333333333334*u[1] - w19*w21 - w25*w6 + 0.0003333333333333334*w11*w13*w9);
-    const double w30 = cos(x[1]);
-    const double w31 = 0.00042328501064314963*w12;
-    const double w32 = w21*x[2];
-    const double w33 = 1.2698550319294486*w12 + 634927.5159647244*w15;
-    const double w34 = 211.64250532157482*w15;
-    const double w35 = -w33*w6;
-    const double w36 = w21*x[3];
-    const double w37 = w16 + w18*w6;
-    const double w38 = u[0] - w24 - 0.14715000000000003*w27 - w18*w22;
-    const double w39 = 666666666.6666667*w15 + 666.6666666666667*w14 + 1333.3333333333335*w12 + w22*w38 + 6.666666666666669e-07*w1*w5;
-    const double w40 = w28*(0.0013333333333333335*u[1] - 0.0013333333333333335*w23 - 6.540000000000002e-05*w20 - w38*w6 + 6.666666666666669e-07*w21*w5);
-    const double w41 = 0.0016931400425725983*w12 + 846.5700212862993*w15;
+    const double w28 = 5.000000000000002e-07*w1;
+    const double w29 = w10*w28/(w3*w3);
+    const double w30 = w29*(0.0003333333333333334*u[0] - 4.905000000000002e-05*w27 - 0.0003333333333333334*u[1] - w10*w8 - w21*w26 + 0.0003333333333333334*w13*w15*w17) + w4*(166666666.6666667*w24 + 166.66666666666669*w23 + 333.33333333333337*w18 + w25*w26);
+    const double w31 = cos(x[1]);
+    const double w32 = w1*w6;
+    const double w33 = 1.2698550319294486*w18 + 634927.5159647244*w24;
+    const double w34 = w4*(0.00042328501064314963*w18 + 211.64250532157482*w24 + w26*w33);
+    const double w35 = w10*w4;
+    const double w36 = w35*x[2];
+    const double w37 = w35*x[3];
+    const double w38 = u[0] - w20 - 0.14715000000000003*w27 - w11*w7;
+    const double w39 = w11*w38;
+    const double w40 = w29*(0.0013333333333333335*u[1] - 0.0013333333333333335*w19 - 6.540000000000002e-05*w9 - w26*w38 + 6.666666666666669e-07*w10*w6) + w4*(-666666666.6666667*w24 - 666.6666666666667*w23 - 1333.3333333333335*w18 - w25*w26);
+    const double w41 = w4*(-0.0016931400425725983*w18 - 846.5700212862993*w24 - w26*w33);
     jac[0] = 0.0;
     jac[1] = 0.0;
     jac[2] = 1.0;
@@ -76,17 +80,18 @@ void embedded_ode_jac(const double x[4], const double u[2], double jac[16])
     jac[5] = 0.0;
     jac[6] = 0.0;
     jac[7] = 1.0;
-    jac[8] = -w29 + w3*(-w26 - 4.905000000000002e-05*w4 - w17*w6);
-    jac[9] = w29 + w3*(w26 - w6*(-w17 - 0.04905000000000001*w30));
-    jac[10] = w3*(-w31 - w34 - w6*(w33 + 0.0010000000000000002*w32));
-    jac[11] = w3*(w31 + w34 - w35 - 3.3333333333333346e-07*w36);
-    jac[12] = -w40 + w3*(w39 - w6*(-w37 - 0.14715000000000003*w4));
-    jac[13] = w40 + w3*(-w39 - 6.540000000000002e-05*w30 - w37*w6);
-    jac[14] = w3*(w41 - w35 + 1.3333333333333338e-06*w32);
-    jac[15] = w3*(-w41 - w6*(w33 - 0.0010000000000000002*w36));
+    jac[8] = -w30 + w4*(-w22 - 4.905000000000002e-05*w5 - w2*w6);
+    jac[9] = w30 + w4*(w22 + 2.5000000000000006e-06*w1*(0.1*w32 + 9.81*w31));
+    jac[10] = -w34 - w28*w36;
+    jac[11] = w34 - 3.3333333333333346e-07*w37;
+    jac[12] = -w40 + w4*(w39 + 6.666666666666669e-07*w32 - w26*(-0.14715000000000003*w5 - w26*w7));
+    jac[13] = w40 + w4*(-w39 - 6.540000000000002e-05*w31 - 6.666666666666669e-07*w32 - w2*w7);
+    jac[14] = -w41 + 1.3333333333333338e-06*w36;
+    jac[15] = w41 + w28*w37;
 }
 void embedded_energy(const double x[4], double energy[1])
 {
+    const double delta = x[1] - x[0];
     const double w0 = cos(x[1]);
     const double w1 = 0.05*x[3];
     const double w2 = cos(x[0]);
@@ -94,10 +99,12 @@ void embedded_energy(const double x[4], double energy[1])
     const double w4 = sin(x[0]);
     const double w5 = (x[2]*x[2]);
     const double w6 = 0.00012500000000000003*w5;
-    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4) + 500000.0*((x[1] - x[0])*(x[1] - x[0]))*(0.5 - 0.5*tanh(1000000.0*x[0] - 1000000.0*x[1]));
+    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4) + 500000.0*(delta*delta)*(0.5 + (0.5)*tanh(1000000.0*delta));
 }
 void embedded_contact_torque(const double x[4], double contact_torque[1])
 {
-    const double w0 = 1000000.0*x[0] - 1000000.0*x[1];
-    contact_torque[0] = (0.5 - 0.5*tanh(w0))*(0.5 - 0.5*tanh(1000000000000.0*x[0] + 1269855.0319294487*x[2] - 1000000000000.0*x[1] - 1269855.0319294487*x[3]))*(-w0 + 1.2698550319294486*x[3] - 1.2698550319294486*x[2]);
+    const double delta = x[1] - x[0];
+    const double delta_rate = x[3] - x[2];
+    const double w0 = 1000000.0*delta;
+    contact_torque[0] = (0.5 + (0.5)*tanh(w0))*(0.5 + (0.5)*tanh(1000000000000.0*delta + 1269855.0319294487*delta_rate))*(w0 + 1.2698550319294486*delta_rate);
 }

@@ -4,26 +4,27 @@
 #include "paper_elastic.h"
 void paper_elastic_ode(const double x[4], double xdot[4])
 {
+    const double delta = x[1] - x[0];
     const double w0 = x[0] - x[1];
     const double w1 = cos(w0);
     const double w2 = 1.0/(4.444444444444446e-07 - 2.500000000000001e-07*(w1*w1));
     const double w3 = sin(x[0]);
     const double w4 = sin(x[1]);
-    const double w5 = 0.5 - 0.5*tanh(10000000000.0*x[0] - 10000000000.0*x[1]);
-    const double w6 = -w0;
-    const double w7 = w5*w6;
-    const double w8 = 1000000000000.0*w7;
-    const double w9 = (x[2]*x[2]);
-    const double w10 = sin(w0);
-    const double w11 = 0.0005000000000000001*w1;
-    const double w12 = w10*(x[3]*x[3]);
+    const double w5 = 0.5 + (0.5)*tanh(10000000000.0*delta);
+    const double w6 = w5*delta;
+    const double w7 = 1000000000000.0*w6;
+    const double w8 = (x[2]*x[2]);
+    const double w9 = sin(w0);
+    const double w10 = 0.0005000000000000001*w1;
+    const double w11 = w9*(x[3]*x[3]);
     xdot[0] = x[2];
     xdot[1] = x[3];
-    xdot[2] = w2*(-4.905000000000002e-05*w3 - 1.6666666666666673e-07*w12 - w11*(-w8 - 0.04905000000000001*w4 + 0.0005000000000000001*w10*w9) + 333333333.3333334*w5*w6);
-    xdot[3] = w2*(-1333333333.3333335*w7 - 6.540000000000002e-05*w4 - w11*(w8 - 0.14715000000000003*w3 - 0.0005000000000000001*w12) + 6.666666666666669e-07*w10*w9);
+    xdot[2] = w2*(-4.905000000000002e-05*w3 - 1.6666666666666673e-07*w11 - w10*(-w7 - 0.04905000000000001*w4 + 0.0005000000000000001*w8*w9) + 333333333.3333334*w5*delta);
+    xdot[3] = w2*(-1333333333.3333335*w6 - 6.540000000000002e-05*w4 - w10*(w7 - 0.14715000000000003*w3 - 0.0005000000000000001*w11) + 6.666666666666669e-07*w8*w9);
 }
 void paper_elastic_energy(const double x[4], double energy[1])
 {
+    const double delta = x[1] - x[0];
     const double w0 = cos(x[1]);
     const double w1 = 0.05*x[3];
     const double w2 = cos(x[0]);
@@ -31,7 +32,7 @@ void paper_elastic_energy(const double x[4], double energy[1])
     const double w4 = sin(x[0]);
     const double w5 = (x[2]*x[2]);
     const double w6 = 0.00012500000000000003*w5;
-    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4) + 500000000000.0*((x[1] - x[0])*(x[1] - x[0]))*(0.5 - 0.5*tanh(10000000000.0*x[0] - 10000000000.0*x[1]));
+    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4) + 500000000000.0*(delta*delta)*(0.5 + (0.5)*tanh(10000000000.0*delta));
 }
 void paper_elastic_angular_momentum(const double x[4], double angular_momentum[1])
 {

@@ -4,6 +4,8 @@
 #include "paper.h"
 void paper_ode(const double x[4], const double p[3], double xdot[4])
 {
+    const double delta = x[1] - x[0];
+    const double delta_rate = x[3] - x[2];
     const double w0 = x[0] - x[1];
     const double w1 = cos(w0);
     const double w2 = 1.0/(4.444444444444446e-07 - 2.500000000000001e-07*(w1*w1));
@@ -11,69 +13,70 @@ void paper_ode(const double x[4], const double p[3], double xdot[4])
     const double w4 = sin(x[1]);
     const double w5 = (x[2]*x[2]);
     const double w6 = sin(w0);
-    const double w7 = -w0;
-    const double w8 = 0.5 + (0.5)*tanh(w7*p[2]);
-    const double w9 = w7*p[1] + p[0]*(x[3] - x[2]);
-    const double w10 = 0.5 + (0.5)*tanh(w9*p[2]);
-    const double w11 = w10*w8*w9;
-    const double w12 = 0.0005000000000000001*w1;
-    const double w13 = w6*(x[3]*x[3]);
+    const double w7 = 0.5 + (0.5)*tanh(delta*p[2]);
+    const double w8 = delta*p[1] + delta_rate*p[0];
+    const double w9 = 0.5 + (0.5)*tanh(w8*p[2]);
+    const double w10 = w7*w8*w9;
+    const double w11 = 0.0005000000000000001*w1;
+    const double w12 = w6*(x[3]*x[3]);
     xdot[0] = x[2];
     xdot[1] = x[3];
-    xdot[2] = w2*(-4.905000000000002e-05*w3 - 1.6666666666666673e-07*w13 - w12*(-w11 - 0.04905000000000001*w4 + 0.0005000000000000001*w5*w6) + 0.0003333333333333334*w10*w8*w9);
-    xdot[3] = w2*(-0.0013333333333333335*w11 - 6.540000000000002e-05*w4 - w12*(w11 - 0.14715000000000003*w3 - 0.0005000000000000001*w13) + 6.666666666666669e-07*w5*w6);
+    xdot[2] = w2*(-4.905000000000002e-05*w3 - 1.6666666666666673e-07*w12 - w11*(-w10 - 0.04905000000000001*w4 + 0.0005000000000000001*w5*w6) + 0.0003333333333333334*w7*w8*w9);
+    xdot[3] = w2*(-0.0013333333333333335*w10 - 6.540000000000002e-05*w4 - w11*(w10 - 0.14715000000000003*w3 - 0.0005000000000000001*w12) + 6.666666666666669e-07*w5*w6);
 }
 void paper_ode_jac(const double x[4], const double p[3], double jac[16])
 {
+    const double delta = x[1] - x[0];
+    const double delta_rate = x[3] - x[2];
     const double w0 = x[0] - x[1];
     const double w1 = cos(w0);
-    const double w2 = 4.444444444444446e-07 - 2.500000000000001e-07*(w1*w1);
-    const double w3 = 1.0/w2;
-    const double w4 = cos(x[0]);
-    const double w5 = (x[2]*x[2]);
-    const double w6 = 0.0005000000000000001*w1;
-    const double w7 = -w0;
-    const double w8 = tanh(w7*p[2]);
-    const double w9 = 0.5 + (0.5)*w8;
-    const double w10 = w7*p[1] + p[0]*(x[3] - x[2]);
-    const double w11 = w10*p[2];
-    const double w12 = tanh(w11);
+    const double w2 = 2.500000000000001e-07*(w1*w1);
+    const double w3 = 4.444444444444446e-07 - w2;
+    const double w4 = 1.0/w3;
+    const double w5 = cos(x[0]);
+    const double w6 = (x[2]*x[2]);
+    const double w7 = (x[3]*x[3]);
+    const double w8 = 1.6666666666666673e-07*w7;
+    const double w9 = sin(x[1]);
+    const double w10 = sin(w0);
+    const double w11 = delta*p[1] + delta_rate*p[0];
+    const double w12 = tanh(delta*p[2]);
     const double w13 = 0.5 + (0.5)*w12;
-    const double w14 = w13*w9;
-    const double w15 = w14*p[1];
-    const double w16 = (0.5)*w11;
-    const double w17 = w13*(1.0 - (w8*w8));
-    const double w18 = w9*(1.0 - (w12*w12));
-    const double w19 = w18*p[1];
-    const double w20 = w15 + w16*w17 + w16*w19;
-    const double w21 = w20 + w5*w6;
-    const double w22 = (x[3]*x[3]);
-    const double w23 = 1.6666666666666673e-07*w22;
-    const double w24 = sin(x[1]);
-    const double w25 = sin(w0);
-    const double w26 = w10*w14;
-    const double w27 = -w26 - 0.04905000000000001*w24 + 0.0005000000000000001*w25*w5;
-    const double w28 = 0.0005000000000000001*w25;
-    const double w29 = w11*w17;
-    const double w30 = 0.0001666666666666667*w11;
-    const double w31 = 0.0001666666666666667*w29 + 0.0003333333333333334*w15 + w1*w23 + w19*w30 - w27*w28;
-    const double w32 = sin(x[0]);
-    const double w33 = 5.000000000000002e-07*w1*w25/(w2*w2);
-    const double w34 = w33*(-4.905000000000002e-05*w32 - w23*w25 - w27*w6 + 0.0003333333333333334*w10*w13*w9);
+    const double w14 = w11*p[2];
+    const double w15 = tanh(w14);
+    const double w16 = 0.5 + (0.5)*w15;
+    const double w17 = w13*w16;
+    const double w18 = w11*w17;
+    const double w19 = -w18 - 0.04905000000000001*w9 + 0.0005000000000000001*w10*w6;
+    const double w20 = 0.0005000000000000001*w10;
+    const double w21 = w1*w8 - w19*w20;
+    const double w22 = w17*p[1];
+    const double w23 = (0.5)*w14;
+    const double w24 = w16*(1.0 - (w12*w12));
+    const double w25 = w13*(1.0 - (w15*w15));
+    const double w26 = w25*p[1];
+    const double w27 = w22 + w23*w24 + w23*w26;
+    const double w28 = 0.0005000000000000001*w1;
+    const double w29 = w14*w24;
+    const double w30 = 0.0001666666666666667*w14;
+    const double w31 = sin(x[0]);
+    const double w32 = 5.000000000000002e-07*w1;
+    const double w33 = w10*w32/(w3*w3);
+    const double w34 = w33*(-4.905000000000002e-05*w31 - w10*w8 - w19*w28 + 0.0003333333333333334*w11*w13*w16) + w4*(0.0001666666666666667*w29 + 0.0003333333333333334*w22 + w26*w30 + w27*w28);
     const double w35 = cos(x[1]);
-    const double w36 = w25*x[2];
-    const double w37 = w14*p[0];
-    const double w38 = w18*p[0];
-    const double w39 = w37 + w16*w38;
-    const double w40 = 0.0003333333333333334*w37 + w30*w38;
-    const double w41 = w39*w6;
-    const double w42 = w25*x[3];
-    const double w43 = w20 + w22*w6;
-    const double w44 = w26 - 0.14715000000000003*w32 - w22*w28;
-    const double w45 = 0.0006666666666666668*w11;
-    const double w46 = 0.0006666666666666668*w29 + 0.0013333333333333335*w15 + w19*w45 + w28*w44 + 6.666666666666669e-07*w1*w5;
-    const double w47 = w33*(-0.0013333333333333335*w26 - 6.540000000000002e-05*w24 - w44*w6 + 6.666666666666669e-07*w25*w5);
-    const double w48 = 0.0013333333333333335*w37 + w38*w45;
+    const double w36 = w1*w6;
+    const double w37 = w17*p[0];
+    const double w38 = w25*p[0];
+    const double w39 = w37 + w23*w38;
+    const double w40 = w4*(0.0003333333333333334*w37 + w28*w39 + w30*w38);
+    const double w41 = w10*w4;
+    const double w42 = w41*x[2];
+    const double w43 = w41*x[3];
+    const double w44 = w18 - 0.14715000000000003*w31 - w20*w7;
+    const double w45 = w20*w44;
+    const double w46 = 0.0006666666666666668*w14;
+    const double w47 = w33*(-0.0013333333333333335*w18 - 6.540000000000002e-05*w9 - w28*w44 + 6.666666666666669e-07*w10*w6) + w4*(-0.0006666666666666668*w29 - 0.0013333333333333335*w22 - w26*w46 - w27*w28);
+    const double w48 = w4*(-0.0013333333333333335*w37 - w28*w39 - w38*w46);
     jac[0] = 0.0;
     jac[1] = 0.0;
     jac[2] = 1.0;
@@ -82,17 +85,18 @@ void paper_ode_jac(const double x[4], const double p[3], double jac[16])
     jac[5] = 0.0;
     jac[6] = 0.0;
     jac[7] = 1.0;
-    jac[8] = -w34 + w3*(-w31 - 4.905000000000002e-05*w4 - w21*w6);
-    jac[9] = w34 + w3*(w31 - w6*(-w21 - 0.04905000000000001*w35));
-    jac[10] = w3*(-w40 - w6*(w39 + 0.0010000000000000002*w36));
-    jac[11] = w3*(w40 + w41 - 3.3333333333333346e-07*w42);
-    jac[12] = -w47 + w3*(w46 - w6*(-w43 - 0.14715000000000003*w4));
-    jac[13] = w47 + w3*(-w46 - 6.540000000000002e-05*w35 - w43*w6);
-    jac[14] = w3*(w41 + w48 + 1.3333333333333338e-06*w36);
-    jac[15] = w3*(-w48 - w6*(w39 - 0.0010000000000000002*w42));
+    jac[8] = -w34 + w4*(-w21 - 4.905000000000002e-05*w5 - w2*w6);
+    jac[9] = w34 + w4*(w21 + 2.5000000000000006e-06*w1*(0.1*w36 + 9.81*w35));
+    jac[10] = -w40 - w32*w42;
+    jac[11] = w40 - 3.3333333333333346e-07*w43;
+    jac[12] = -w47 + w4*(w45 + 6.666666666666669e-07*w36 - w28*(-0.14715000000000003*w5 - w28*w7));
+    jac[13] = w47 + w4*(-w45 - 6.540000000000002e-05*w35 - 6.666666666666669e-07*w36 - w2*w7);
+    jac[14] = -w48 + 1.3333333333333338e-06*w42;
+    jac[15] = w48 + w32*w43;
 }
 void paper_energy(const double x[4], const double p[3], double energy[1])
 {
+    const double delta = x[1] - x[0];
     const double w0 = cos(x[1]);
     const double w1 = 0.05*x[3];
     const double w2 = cos(x[0]);
@@ -100,8 +104,7 @@ void paper_energy(const double x[4], const double p[3], double energy[1])
     const double w4 = sin(x[0]);
     const double w5 = (x[2]*x[2]);
     const double w6 = 0.00012500000000000003*w5;
-    const double w7 = x[1] - x[0];
-    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4) + (0.5)*p[1]*(w7*w7)*(0.5 + (0.5)*tanh(w7*p[2]));
+    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4) + (0.5)*p[1]*(delta*delta)*(0.5 + (0.5)*tanh(delta*p[2]));
 }
 void paper_angular_momentum(const double x[4], const double p[3], double angular_momentum[1])
 {
@@ -117,9 +120,10 @@ void paper_angular_momentum(const double x[4], const double p[3], double angular
 }
 void paper_contact_torque(const double x[4], const double p[3], double contact_torque[1])
 {
-    const double w0 = x[1] - x[0];
-    const double w1 = w0*p[1] + p[0]*(x[3] - x[2]);
-    contact_torque[0] = w1*(0.5 + (0.5)*tanh(w0*p[2]))*(0.5 + (0.5)*tanh(w1*p[2]));
+    const double delta = x[1] - x[0];
+    const double delta_rate = x[3] - x[2];
+    const double w0 = delta*p[1] + delta_rate*p[0];
+    contact_torque[0] = w0*(0.5 + (0.5)*tanh(w0*p[2]))*(0.5 + (0.5)*tanh(delta*p[2]));
 }
 void paper_knee_angle(const double x[4], const double p[3], double knee_angle[1])
 {
@@ -128,6 +132,7 @@ void paper_knee_angle(const double x[4], const double p[3], double knee_angle[1]
 }
 void paper_penetration(const double x[4], const double p[3], double penetration[1])
 {
-    penetration[0] = x[1] - x[0];
+    const double delta = x[1] - x[0];
+    penetration[0] = delta;
     (void)p;
 }

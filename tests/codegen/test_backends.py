@@ -1,0 +1,182 @@
+"""Every back end against the others: SymPy lambdify, the generated CasADi module, compiled C.
+
+Norm: for each function and state, max_i |a_i - b_i| / S <= 1e-12 with S = max(1, max_i |b_i|,
+max_i |b_on_i|), where b_on is the same function with every contact switch forced on (tanh -> 1).
+The switch U = (1 + tanh(r delta))/2 is accurate to ~1e-16 absolutely, not relatively, in its tail;
+multiplied by k delta (up to 1e3 N m at k = 1e12) that absolute error is the honest scale of the
+contact terms, and S measures it. CasADi and C evaluate the same CSE'd statements and are also
+compared with each other in the plain norm S = max(1, max |b|). Measured worst cases go in the note.
+"""
+
+import math
+import subprocess
+
+import numpy as np
+import pytest
+import sympy as sp
+from selfimpact.derive import emit, model, scene
+
+from .conftest import GENERATED, CFunctions, compile_scene, load_casadi_module
+
+N_STATES = 1000
+TOL = 1e-12
+
+
+def _states(rng, n, theta=3.0, omega=20.0):
+    """Random states; a third of them within 1e-9 rad of contact (either side)."""
+    x = np.column_stack([rng.uniform(-theta, theta, n), np.zeros(n),
+                         rng.uniform(-omega, omega, n), rng.uniform(-omega, omega, n)])
+    x[:, 1] = x[:, 0] + rng.uniform(-0.5, 0.5, n)
+    near = rng.random(n) < 1 / 3
+    x[near, 1] = x[near, 0] + rng.uniform(-1e-9, 1e-9, near.sum())
+    return x
+
+
+def _params(sc, rng):
+    values = model.parameter_values(sc)
+    sample = {"c": rng.uniform(0, 2e3), "k": 10 ** rng.uniform(6, 12), "r": 10 ** rng.uniform(6, 10)}
+    return np.array([sample.get(n, values[s]) for n, s in zip(sc.free, model.free_symbols_of(sc), strict=True)])
+
+
+def _relerr(a, b):
+    return np.max(np.abs(a - b)) / max(1.0, np.max(np.abs(b)))
+
+
+@pytest.fixture(scope="module", params=scene.shipped())
+def backends(request, tmp_path_factory):
+    sc = scene.load(request.param)
+    specs = {f.name: f for f in model.functions(sc)}
+    c = None
+    if scene.Target.C in sc.targets:
+        lib = compile_scene(GENERATED / sc.name / f"{sc.ident}.c", tmp_path_factory.mktemp(sc.ident))
+        c = CFunctions(lib, sc.ident)
+    cas = None
+    if scene.Target.CASADI in sc.targets:
+        cas = load_casadi_module(GENERATED / sc.name / f"{sc.ident}_casadi.py").build()
+    return sc, specs, c, cas
+
+
+def test_backends_agree(backends):
+    sc, specs, c, cas = backends
+    rng = np.random.default_rng(7)
+    states = _states(rng, N_STATES)
+    nu = len(sc.inputs)
+    worst = 0.0
+    for name, spec in specs.items():
+        if not (set(spec.targets) & {t.value for t in sc.targets}) or spec.name in ("restitution", "contact_end",
+                                                                                     "effective_inertia"):
+            continue
+        # the reference evaluates the gap first too (numpy, un-CSE'd SymPy expressions otherwise)
+        arg_syms = [sym for a in spec.args for sym in a.symbols]
+        pre = [sp.lambdify(arg_syms, e, "numpy") for _, e in spec.prelude]
+        body = sp.lambdify(arg_syms + [sym for sym, _ in spec.prelude], list(spec.out), "numpy")
+
+        body_on = sp.lambdify(arg_syms + [sym for sym, _ in spec.prelude],
+                              list(spec.out.replace(sp.tanh, lambda a: sp.Integer(1))), "numpy")
+
+        def ref(*flat, pre=pre, body=body):
+            return body(*flat, *[f(*flat) for f in pre])
+
+        def ref_on(*flat, pre=pre, body=body_on):
+            return body(*flat, *[f(*flat) for f in pre])
+        for i, x in enumerate(states):
+            u = rng.uniform(-0.5, 0.5, nu)
+            p = _params(sc, rng)
+            xd = rng.uniform(-10, 10, 4)
+            argv = {"x": x, "xdot": xd, "u": u, "p": p}
+            args = [argv[a.name] for a in spec.args]
+            flat = np.concatenate(args)
+            want = np.array(ref(*flat), dtype=float).ravel()
+            scale = max(1.0, np.max(np.abs(want)), np.max(np.abs(np.array(ref_on(*flat), dtype=float))))
+            got_cas = got_c = None
+            if cas is not None and name in cas:
+                got_cas = np.array(cas[name](*args)).ravel()
+                err = np.max(np.abs(got_cas - want)) / scale
+                worst = max(worst, err)
+                assert err <= TOL, (name, "casadi", i, repr(x), p)
+            if c is not None and "c" in spec.targets:
+                got_c = c(name, len(spec.out), *args)
+                err = np.max(np.abs(got_c - want)) / scale
+                worst = max(worst, err)
+                assert err <= TOL, (name, "c", i, repr(x), p)
+            if got_cas is not None and got_c is not None:
+                assert _relerr(got_c, got_cas) <= TOL, (name, "c vs casadi", i, repr(x), p)
+    print(f"{sc.name}: worst relative difference {worst:.2e}")
+
+
+@pytest.mark.parametrize("name", ["paper"])
+def test_restitution_functions_match_derive(name):
+    from selfimpact.derive import restitution
+
+    cas = load_casadi_module(GENERATED / name / f"{name}_casadi.py").build()
+    for xi in (0.0, 0.01, 0.5, 0.9995, 1.0, 1.0004, 2.0, 30.0):
+        assert float(cas["restitution"](xi)) == pytest.approx(restitution.chi_of_xi(xi), rel=1e-14)
+    inertia = restitution.inertia_of(scene.load(name).geometry)
+    assert float(cas["effective_inertia"].call([])[0]) == pytest.approx(inertia, rel=1e-14)
+
+
+def test_no_nan_or_inf_in_extreme_ranges(tmp_path):
+    """|theta| <= 10 rad, |omega| <= 1e3 rad/s, k up to 1e14, r up to 1e12: every back end finite.
+    tanh saturates instead of overflowing (the logistic form would overflow here)."""
+    sc = scene.load("paper")
+    lib = CFunctions(compile_scene(GENERATED / "paper" / "paper.c", tmp_path), "paper")
+    cas = load_casadi_module(GENERATED / "paper" / "paper_casadi.py").build()
+    rng = np.random.default_rng(11)
+    x = np.column_stack([rng.uniform(-10, 10, 2000), rng.uniform(-10, 10, 2000),
+                         rng.uniform(-1e3, 1e3, 2000), rng.uniform(-1e3, 1e3, 2000)])
+    for xi in x:
+        p = np.array([rng.uniform(0, 1e6), 10 ** rng.uniform(2, 14), 10 ** rng.uniform(0, 12)])
+        for name, n in (("ode", 4), ("energy", 1), ("contact_torque", 1), ("ode_jac", 16)):
+            assert np.all(np.isfinite(lib(name, n, xi, p))), (name, xi, p)
+        assert np.all(np.isfinite(np.array(cas["ode"](xi, p))))
+    assert sc.name == "paper"
+
+
+def test_c_compiles_with_sanitizers(tmp_path):
+    """Once with -fsanitize=address,undefined: a small driver calls every function of every scene."""
+    import shutil
+
+    cc = shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    for name in scene.shipped():
+        sc = scene.load(name)
+        if scene.Target.C not in sc.targets:
+            continue
+        specs = [f for f in model.functions(sc) if "c" in f.targets]
+        calls = []
+        for f in specs:
+            decl = []
+            for a in f.args:
+                decl.append(f"double {a.name}_{f.name}[{len(a.symbols)}] = {{" +
+                            ", ".join("0.3" for _ in a.symbols) + "};")
+            decl.append(f"double out_{f.name}[{len(f.out)}];")
+            call = f"{sc.ident}_{f.name}(" + ", ".join([f"{a.name}_{f.name}" for a in f.args] +
+                                                     [f"out_{f.name}"]) + ");"
+            check = f"for (int i = 0; i < {len(f.out)}; ++i) if (!isfinite(out_{f.name}[i])) return 1;"
+            calls.append("\n".join(decl + [call, check]))
+        driver = tmp_path / f"main_{sc.ident}.c"
+        driver.write_text(f'#include <math.h>\n#include "{sc.ident}.h"\nint main(void) {{\n' +
+                          "\n".join(calls) + "\nreturn 0;\n}\n")
+        exe = tmp_path / sc.ident
+        subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-g",
+                        "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+                        f"-I{GENERATED / name}", str(GENERATED / name / f"{sc.ident}.c"), str(driver),
+                        "-o", str(exe), "-lm"], check=True, capture_output=True, text=True)
+        subprocess.run([str(exe)], check=True, capture_output=True, text=True)
+    assert math.isfinite(1.0)
+
+
+def test_emitted_files_follow_the_rules():
+    """C99 with only <math.h>, fixed preamble, no dates or absolute paths."""
+    for name in scene.shipped():
+        for f in (GENERATED / name).iterdir():
+            text = f.read_text()
+            assert "/work/" not in text and "2026" not in text, f
+            if f.suffix in (".c", ".h", ".py"):
+                assert "Do not modify" in text.split("\n", 3)[0] + text.split("\n", 3)[2], f
+            if f.suffix == ".c":
+                includes = [ln for ln in text.splitlines() if ln.startswith("#include")]
+                assert includes == ["#include <math.h>", f'#include "{f.stem}.h"'], includes
+                assert "malloc" not in text and "static" not in text
+    assert emit.GENERATED.name == "generated"

@@ -1,0 +1,53 @@
+"""What a scene does not need is left out, measurably."""
+
+from selfimpact.derive import emit, model, scene
+
+from .conftest import GENERATED
+
+
+def _ops(name):
+    return emit.operation_counts(scene.load(name))
+
+
+def test_pruned_scenes_are_strictly_smaller_than_the_full_one(tmp_path):
+    full = _ops("paper")["c"]["ode"]
+    elastic = _ops("paper-elastic")["c"]["ode"]
+    assert elastic < full  # c = 0: no damping, no adhesion cut; parameters baked
+    # the same baked geometry without a stopper: every contact term gone
+    text = (scene.SCENES_DIR / "paper-elastic.toml").read_text()
+    path = tmp_path / "nostop.toml"
+    path.write_text(text.replace('name = "paper-elastic"', 'name = "nostop"')
+                    .replace("k = 1e12\nchi = 1.0\nr = 1e10", "stopper = false"))
+    nostop = emit.operation_counts(scene.load(path))["c"]["ode"]
+    assert nostop < elastic
+
+
+def test_elastic_scene_has_no_adhesion_cut():
+    sc = scene.load("paper-elastic")
+    blocks = model.contact_blocks(sc)
+    assert blocks.stopper and blocks.switch and not blocks.damping and not blocks.adhesion_cut
+    c_text = (GENERATED / "paper-elastic" / "paper_elastic.c").read_text()
+    elastic_ode = c_text.split("void paper_elastic_ode(")[1].split("}")[0]
+    assert elastic_ode.count("tanh(") == 1  # the contact switch U(delta) only, no U(T_ct)
+    paper_text = (GENERATED / "paper" / "paper.c").read_text()
+    ode_body = paper_text.split("void paper_ode(")[1].split("}")[0]
+    assert ode_body.count("tanh(") == 2  # switch and adhesion cut
+
+
+def test_free_scene_has_no_contact_terms():
+    text = (GENERATED / "free" / "free.c").read_text()
+    assert "tanh" not in text and "restitution" not in text
+
+
+def test_outputs_and_jacobians_only_when_asked():
+    elastic = (GENERATED / "paper-elastic" / "paper_elastic.h").read_text()
+    assert "contact_torque" not in elastic and "ode_jac" not in elastic
+    embedded = (GENERATED / "embedded" / "embedded.h").read_text()
+    assert "embedded_ode_jac" in embedded and "angular_momentum" not in embedded
+    assert not (GENERATED / "embedded" / "embedded_casadi.py").exists()  # C only
+
+
+def test_baked_parameters_are_constant_folded():
+    text = (GENERATED / "paper-elastic" / "paper_elastic.c").read_text()
+    assert "p[" not in text  # nothing free
+    assert "PAPER_ELASTIC_NP 0" in (GENERATED / "paper-elastic" / "paper_elastic.h").read_text()
