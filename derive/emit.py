@@ -16,7 +16,6 @@ from importlib import metadata
 from pathlib import Path
 
 import jinja2
-import sympy as sp
 
 from . import model, printers
 from .scene import Scene, Target
@@ -149,4 +148,4 @@ def operation_counts(scene: Scene) -> dict[str, dict[str, int]]:
     return json.loads(render(scene)["manifest.json"])["operations"]
 
 
-__all__ = ["render", "write", "stale", "operation_counts", "sp"]
+__all__ = ["render", "write", "stale", "operation_counts"]

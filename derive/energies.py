@@ -49,16 +49,6 @@ def potential_energy(q: tuple = s.Q) -> sp.Expr:
     return s.g * (s.m1 * p1[1] + s.m2 * p2[1])
 
 
-def stopper_potential(q: tuple = s.Q) -> sp.Expr:
-    """Elastic energy k (theta2 - theta1 - phi_s)^2 / 2 stored in a loaded stopper [J].
-
-    Only meaningful while the switch is closed; the energy output of a scene multiplies it by the
-    switch so that an open gap stores nothing.
-    """
-    th1, th2 = q
-    return s.k * (th2 - th1 - s.phi_s) ** 2 / 2
-
-
 def angular_momentum(q: tuple = s.Q, v: tuple = s.V) -> sp.Expr:
     """H about the upper hinge [kg m^2/s]: sum (r_com x m v_com + J omega), z component."""
     (p1, p2), (v1, v2) = com_positions(q), com_velocities(q, v)

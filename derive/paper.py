@@ -31,7 +31,6 @@ from .symbols import (
 )
 from .symbols import alpha1 as a1
 from .symbols import alpha2 as a2
-from .symbols import chi as chi_sym
 from .symbols import omega1 as w1
 from .symbols import omega2 as w2
 from .symbols import theta1 as th1
@@ -147,4 +146,4 @@ TEXT_MISPRINTS = (
     "conditions (omega(t) is Fig. 13, for chi = 0).",
 )
 
-__all__ = ["TEXT_MISPRINTS", "PaperEquation", "U", "chi_sym", "equations"]
+__all__ = ["TEXT_MISPRINTS", "PaperEquation", "U", "equations"]

@@ -8,13 +8,12 @@ contact terms, and S measures it. CasADi and C evaluate the same CSE'd statement
 compared with each other in the plain norm S = max(1, max |b|). Measured worst cases go in the note.
 """
 
-import math
 import subprocess
 
 import numpy as np
 import pytest
 import sympy as sp
-from selfimpact.derive import emit, model, scene
+from selfimpact.derive import model, scene
 
 from .conftest import GENERATED, CFunctions, compile_scene, load_casadi_module
 
@@ -118,7 +117,6 @@ def test_restitution_functions_match_derive(name):
 def test_no_nan_or_inf_in_extreme_ranges(tmp_path):
     """|theta| <= 10 rad, |omega| <= 1e3 rad/s, k up to 1e14, r up to 1e12: every back end finite.
     tanh saturates instead of overflowing (the logistic form would overflow here)."""
-    sc = scene.load("paper")
     lib = CFunctions(compile_scene(GENERATED / "paper" / "paper.c", tmp_path), "paper")
     cas = load_casadi_module(GENERATED / "paper" / "paper_casadi.py").build()
     rng = np.random.default_rng(11)
@@ -129,7 +127,6 @@ def test_no_nan_or_inf_in_extreme_ranges(tmp_path):
         for name, n in (("ode", 4), ("energy", 1), ("contact_torque", 1), ("ode_jac", 16)):
             assert np.all(np.isfinite(lib(name, n, xi, p))), (name, xi, p)
         assert np.all(np.isfinite(np.array(cas["ode"](xi, p))))
-    assert sc.name == "paper"
 
 
 def test_c_compiles_with_sanitizers(tmp_path):
@@ -164,7 +161,6 @@ def test_c_compiles_with_sanitizers(tmp_path):
                         f"-I{GENERATED / name}", str(GENERATED / name / f"{sc.ident}.c"), str(driver),
                         "-o", str(exe), "-lm"], check=True, capture_output=True, text=True)
         subprocess.run([str(exe)], check=True, capture_output=True, text=True)
-    assert math.isfinite(1.0)
 
 
 def test_emitted_files_follow_the_rules():
@@ -179,4 +175,3 @@ def test_emitted_files_follow_the_rules():
                 includes = [ln for ln in text.splitlines() if ln.startswith("#include")]
                 assert includes == ["#include <math.h>", f'#include "{f.stem}.h"'], includes
                 assert "malloc" not in text and "static" not in text
-    assert emit.GENERATED.name == "generated"

@@ -1,6 +1,5 @@
 """generate --check, the round trip on a changed geometry, and bad scene files."""
 
-import math
 import shutil
 
 import pytest
@@ -108,4 +107,3 @@ def test_cli_rejects_bad_scene_with_exit_code_2(tmp_path, capsys):
     path.write_text(_bad("chi = 0.8", "chi = 1.5"))
     assert cli.main(["generate", str(path)]) == 2
     assert "contact.chi = 1.5" in capsys.readouterr().err
-    assert math.isfinite(0.0)
