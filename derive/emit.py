@@ -17,7 +17,7 @@ from pathlib import Path
 
 import jinja2
 
-from . import model, printers
+from . import model, printers, symbols
 from .scene import Scene, Target
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -66,6 +66,17 @@ def input_hash(scene: Scene) -> str:
     return h.hexdigest()
 
 
+def nominal_values(scene: Scene, values: dict) -> list[tuple[str, float]]:
+    """The scene's value of each free parameter, named as the user gave it (chi rather than c)."""
+    out = []
+    for name in scene.free:
+        if name == "c" and scene.contact.chi is not None:
+            out.append(("chi", scene.contact.chi))
+        else:
+            out.append((name, float(values[symbols.BY_NAME[name]])))
+    return out
+
+
 def render(scene: Scene) -> dict[str, str]:
     """File name -> text of everything generated for the scene."""
     env = _env()
@@ -79,6 +90,8 @@ def render(scene: Scene) -> dict[str, str]:
         "initial_state": [printers._float_literal(v) for v in scene.initial_state],
         "t_end": printers._float_literal(scene.t_end),
         "baked": [(sym.name, printers._float_literal(v)) for sym, v in values.items() if sym not in free],
+        "nominal": [(name, printers._float_literal(v)) for name, v in nominal_values(scene, values)],
+        "blocks": model.contact_blocks(scene).__dict__,
     }
     files: dict[str, str] = {}
     ops: dict[str, dict[str, int]] = {}

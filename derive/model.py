@@ -104,7 +104,8 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
     baked = baked_substitution(scene)
     eom = _eom()
     inputs = tuple(INPUT_NAMES[n] for n in scene.inputs)
-    forces = contact.contact_forces(blocks, atoms=True) + contact.input_forces("hip" in scene.inputs, "knee" in scene.inputs)
+    hip, knee = "hip" in scene.inputs, "knee" in scene.inputs
+    forces = contact.contact_forces(blocks, atoms=True) + contact.input_forces(hip, knee)
     acc = eom.accelerations(forces)
     xdot = sp.Matrix([s.omega1, s.omega2, acc[0], acc[1]])
     res_mech = eom.mass_matrix * sp.Matrix(XDOT[2:]) + eom.bias - forces

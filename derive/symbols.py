@@ -86,7 +86,7 @@ def time_functions() -> tuple[tuple[sp.Function, ...], dict]:
     """theta_i(t) for the Euler-Lagrange step, and the map back to the plain state symbols."""
     q_t = tuple(sp.Function(s.name, real=True)(t) for s in Q)
     back = {}
-    for qt, qs, vs, acc in zip(q_t, Q, V, A):
+    for qt, vs, acc in zip(q_t, V, A):
         back[qt.diff(t, 2)] = acc
         back[qt.diff(t)] = vs
     for qt, qs in zip(q_t, Q):

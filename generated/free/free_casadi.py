@@ -20,6 +20,23 @@ BAKED = {
     "c": 0.0,
     "r": 10000000000.0,
 }
+NOMINAL = {
+    "m1": 0.1,
+    "m2": 0.1,
+    "l1": 0.1,
+    "l2": 0.1,
+    "d1": 0.05,
+    "d2": 0.05,
+    "J1": 8.333333333333336e-05,
+    "J2": 8.333333333333336e-05,
+    "g": 9.81,
+}
+CONTACT_BLOCKS = {
+    "adhesion_cut": False,
+    "damping": False,
+    "stopper": False,
+    "switch": False,
+}
 INITIAL_STATE = (-1.0, -1.0, 0.0, 0.0, )
 T_END = 20.0
 

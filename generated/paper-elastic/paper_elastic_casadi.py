@@ -28,6 +28,14 @@ BAKED = {
     "c": 0.0,
     "r": 10000000000.0,
 }
+NOMINAL = {
+}
+CONTACT_BLOCKS = {
+    "adhesion_cut": False,
+    "damping": False,
+    "stopper": True,
+    "switch": True,
+}
 INITIAL_STATE = (-1.0, -1.0, 0.0, 0.0, )
 T_END = 20.0
 

@@ -26,6 +26,17 @@ BAKED = {
     "g": 9.81,
     "phi_s": 0.0,
 }
+NOMINAL = {
+    "chi": 0.8,
+    "k": 1000000000000.0,
+    "r": 10000000000.0,
+}
+CONTACT_BLOCKS = {
+    "adhesion_cut": True,
+    "damping": True,
+    "stopper": True,
+    "switch": True,
+}
 INITIAL_STATE = (-1.0, -1.0, 0.0, 0.0, )
 T_END = 20.0
 

@@ -1,0 +1,332 @@
+"""Integrate a generated scene with CasADi's CVODES (explicit ODE) or IDAS (implicit mass-matrix form).
+
+State x = (theta1, theta2 [rad], omega1, omega2 [rad/s]); time in s. Along with the state, one
+quadrature is integrated when the scene has a stopper: the contact impulse P(t) = int T dt [N m s]
+(T: the switched contact torque). It is what finds impacts on a coarse output grid (``impacts``).
+
+The run is cut into chunks of ``SolverOptions.chunk`` seconds, each a fresh integrator call from the
+last chunk's end (the model is autonomous, so one CasADi integrator serves every chunk). A failure
+therefore loses at most one chunk, which is then replayed interval by interval to say where it broke.
+
+Defaults, measured on the paper scene (k = 1e12, chi = 0.8 and 1, 20 s, this machine; see the
+issue note for the tables):
+- BDF ``max_order`` 5 (CVODES' own). Order 2 took 5-7x more steps and drifted more in energy at
+  chi = 1 (3e-7 vs 1e-8 relative over 20 s at rtol 1e-12), so the order cap is an option, not a default.
+- rtol 1e-10, atol 1e-12: 68k steps, 0.6 s for 20 s; energy at 20 s agrees with rtol 1e-12 to 1e-9
+  relative. atol must stay far below the peak penetration (~1e-7 rad).
+- IDAS solves M(q) a + h = Q with the accelerations a as algebraic states. It fails at t = 0 unless
+  the initial derivative is consistent (``init_xdot``, computed here) and the algebraic accelerations
+  are left out of the error test (``suppress_algebraic``): during an impact a reaches 1e9 rad/s^2 and
+  the error test on it collapsed the step (IDA_TOO_MUCH_WORK at the first impact).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from .model import Model, Parameters, SettingError
+
+Solver = Literal["cvodes", "idas"]
+SOLVERS = ("cvodes", "idas")
+LINEAR_SOLVERS = ("qr", "csparse", "ldl", "lsqr")
+STAT_KEYS = ("nsteps", "nfevals", "netfails", "nncfails", "nniters", "nlinsetups")
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Integrator settings by name; ``check()`` says which is out of range."""
+
+    solver: Solver = "cvodes"
+    rtol: float = 1e-10
+    atol: float = 1e-12            # on every state component (rad, rad/s)
+    max_step: float = math.inf     # s
+    max_num_steps: int = 200_000   # per output interval (SUNDIALS counts per call of CVode/IDASolve)
+    max_order: int = 5             # BDF order limit, 1..5
+    method: Literal["bdf", "adams"] = "bdf"   # CVODES only
+    linear_solver: str = "qr"
+    dt_out: float = 1e-3           # output grid spacing [s]
+    chunk: float = 0.5             # seconds per integrator call
+
+    def check(self) -> SolverOptions:
+        def bad(key, value, allowed):
+            raise SettingError(f"solver option {key} = {value!r}: allowed {allowed}")
+        if self.solver not in SOLVERS:
+            bad("solver", self.solver, " | ".join(SOLVERS))
+        for key in ("rtol", "atol"):
+            v = getattr(self, key)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v < 1):
+                bad(key, v, "0 < value < 1")
+        if not (self.max_step > 0):
+            bad("max_step", self.max_step, "max_step > 0 s (inf for none)")
+        if not (isinstance(self.max_num_steps, int) and self.max_num_steps > 0):
+            bad("max_num_steps", self.max_num_steps, "a positive integer")
+        if self.max_order not in (1, 2, 3, 4, 5):
+            bad("max_order", self.max_order, "1, 2, 3, 4 or 5")
+        if self.method not in ("bdf", "adams") or (self.method == "adams" and self.solver != "cvodes"):
+            bad("method", self.method, "bdf, or adams with cvodes")
+        if self.linear_solver not in LINEAR_SOLVERS:
+            bad("linear_solver", self.linear_solver, " | ".join(LINEAR_SOLVERS))
+        if not (math.isfinite(self.dt_out) and self.dt_out > 0):
+            bad("dt_out", self.dt_out, "dt_out > 0 s")
+        if not (math.isfinite(self.chunk) and self.chunk >= self.dt_out):
+            bad("chunk", self.chunk, f"chunk >= dt_out = {self.dt_out} s")
+        return self
+
+    def casadi_options(self) -> dict:
+        opts = {"reltol": self.rtol, "abstol": self.atol, "max_num_steps": self.max_num_steps,
+                "max_order": float(self.max_order), "linear_solver": self.linear_solver}
+        if self.solver == "cvodes" and self.method == "adams":
+            opts["linear_multistep_method"] = "adams"
+            opts["nonlinear_solver_iteration"] = "functional"
+        return opts
+
+
+@dataclass
+class Failure:
+    """Where and why an integration stopped: the last good time and state, and the solver's words."""
+
+    t: float
+    x: np.ndarray
+    t_next: float
+    reason: str
+
+    def __str__(self) -> str:
+        state = ", ".join(f"{v:.10g}" for v in self.x)
+        return (f"integration failed between t = {self.t:.9g} s and {self.t_next:.9g} s, "
+                f"last good state x = ({state}): {self.reason}")
+
+
+@dataclass
+class Trajectory:
+    """Samples on the output grid. ``x`` has shape (n, 4); ``impulse`` is P(t) [N m s] or None."""
+
+    t: np.ndarray
+    x: np.ndarray
+    impulse: np.ndarray | None
+    stats: dict[str, int] = field(default_factory=dict)
+    wall: float = 0.0
+    failure: Failure | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.failure is None
+
+
+class IntegrationError(RuntimeError):
+    """A failed integration. ``partial`` keeps everything computed up to the failure."""
+
+    def __init__(self, failure: Failure, partial: Trajectory):
+        super().__init__(str(failure))
+        self.failure = failure
+        self.partial = partial
+
+
+class _Stderr:
+    """Capture what SUNDIALS prints on file descriptor 2 (it says at which t it gave up)."""
+
+    def __enter__(self):
+        sys.stderr.flush()
+        self._file = tempfile.TemporaryFile(mode="w+b")
+        self._saved = os.dup(2)
+        os.dup2(self._file.fileno(), 2)
+        return self
+
+    def __exit__(self, *exc):
+        os.dup2(self._saved, 2)
+        os.close(self._saved)
+        self._file.seek(0)
+        self.text = self._file.read().decode(errors="replace")
+        self._file.close()
+        return False
+
+
+def _reason(exc: Exception, printed: str) -> str:
+    flags = re.findall(r'returned "([A-Z_]+)"', str(exc))
+    said = " ".join(line.strip() for line in printed.splitlines() if line.strip().startswith("At t"))
+    text = f"{flags[-1] if flags else type(exc).__name__}"
+    return f"{text}: {said}" if said else text
+
+
+class Integrator:
+    """One scene, one parameter set, one solver: ``run(x0, t_end)`` -> Trajectory."""
+
+    def __init__(self, model: Model, params: Parameters, options: SolverOptions | None = None,
+                 u: np.ndarray | None = None):
+        self.model, self.params = model, params
+        self.options = (options or SolverOptions()).check()
+        self.u = np.zeros(len(model.inputs)) if u is None else np.asarray(u, dtype=float)
+        if self.u.shape != (len(model.inputs),):
+            raise SettingError(f"inputs u = {self.u!r}: allowed {len(model.inputs)} values "
+                               f"({', '.join(model.inputs) or 'the scene has no inputs'}) [N m]")
+        self._dae, self._explicit = self._build_dae()
+        self._cache: dict[tuple, ca.Function] = {}
+
+    def _build_dae(self):
+        """The DAE in scaled time s in [0, 1]: dx/ds = L f(x), L (the span in seconds) a parameter.
+
+        The model is autonomous, so one CasADi integrator per number of output points serves every
+        chunk, window and replay.
+        """
+        m = self.model
+        x = ca.SX.sym("x", 4)
+        span = ca.SX.sym("L")
+        p = ca.DM(list(self.params.vector))
+        uargs = [ca.DM(list(self.u))] if m.inputs else []
+        explicit = m.function("ode")(x, *uargs, p)
+        quad = m.function("contact_torque")(x, p) if m.stopper and m.has("contact_torque") else None
+        if self.options.solver == "cvodes":
+            dae = {"x": x, "p": span, "ode": span * explicit}
+        else:
+            a = ca.SX.sym("a", 2)
+            xdot = ca.vertcat(x[2], x[3], a)
+            res = m.function("dae_res")(x, xdot, *uargs, p)
+            dae = {"x": x, "z": a, "p": span, "ode": span * xdot, "alg": res[2:]}
+        if quad is not None:
+            dae["quad"] = span * quad
+        return dae, ca.Function("explicit", [x], [explicit])
+
+    @property
+    def has_impulse(self) -> bool:
+        return "quad" in self._dae
+
+    def xdot(self, x: np.ndarray) -> np.ndarray:
+        """f(x) at the samples x, shape (n, 4) -> (n, 4)."""
+        x = np.atleast_2d(x)
+        return np.array(self._explicit.map(len(x))(x.T)).T
+
+    def _function(self, n: int, x0: np.ndarray, span: float) -> ca.Function:
+        opts = self.options.casadi_options()
+        if self.options.max_step < math.inf:
+            opts["max_step_size"] = self.options.max_step / span   # in scaled time
+        grid = [i / n for i in range(1, n + 1)]
+        if self.options.solver == "idas":
+            opts.update(calc_ic=False, suppress_algebraic=True, init_xdot=list(span * self.xdot(x0)[0]))
+            return ca.integrator("F", "idas", self._dae, 0.0, grid, opts)
+        key = (n, span if self.options.max_step < math.inf else None)
+        if key not in self._cache:
+            self._cache[key] = ca.integrator("F", "cvodes", self._dae, 0.0, grid, opts)
+        return self._cache[key]
+
+    def sample(self, x0: np.ndarray, span: float, n: int):
+        """States at span * i / n, i = 1..n, from x0: (x (n, 4), impulse (n,) or None, stats).
+
+        Raises _ChunkFailed with the solver's reason.
+        """
+        F = self._function(n, x0, span)
+        args = {"x0": x0, "p": span}
+        if "z" in self._dae:
+            args["z0"] = self.xdot(x0)[0, 2:]
+        with _Stderr() as err:
+            try:
+                out = F(**args)
+                exc = None
+            except RuntimeError as e:
+                out, exc = None, e
+        if exc is not None:
+            raise _ChunkFailed(_reason(exc, err.text))
+        stats = F.stats()
+        xf = np.array(out["xf"]).T
+        qf = np.array(out["qf"]).ravel() if self.has_impulse else None
+        return xf, qf, {k: int(stats.get(k, 0)) for k in STAT_KEYS}
+
+    def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> Trajectory:
+        """Integrate from x0 at t0 to t_end; raise IntegrationError (with the partial result) on failure.
+
+        ``progress(t)`` is called after every chunk.
+        """
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape != (4,) or not np.all(np.isfinite(x0)):
+            raise SettingError(f"initial state x0 = {x0!r}: allowed 4 finite numbers (theta1, theta2, omega1, omega2)")
+        if not (math.isfinite(t_end) and t_end > t0):
+            raise SettingError(f"t_end = {t_end!r}: allowed t_end > t0 = {t0} s")
+        o = self.options
+        per_chunk = max(1, round(o.chunk / o.dt_out))
+        n_total = max(1, math.ceil((t_end - t0) / o.dt_out - 1e-9))
+        ts, xs, ps = [np.array([t0])], [x0[None, :]], [np.zeros(1)]
+        stats = dict.fromkeys(STAT_KEYS, 0)
+        start = time.perf_counter()
+        done, x, impulse = 0, x0, 0.0
+        failure = None
+        while done < n_total:
+            n = min(per_chunk, n_total - done)
+            tc = t0 + done * o.dt_out
+            span = min(n * o.dt_out, t_end - tc)
+            grid = tuple(span * (i + 1) / n for i in range(n))
+            try:
+                xf, qf, st = self.sample(x, span, n)
+            except _ChunkFailed:
+                failure, (pt, px, pq, st) = self._replay(x, tc, grid)
+                if len(pt):
+                    ts.append(pt)
+                    xs.append(px)
+                    ps.append(impulse + pq if pq is not None else np.zeros(len(pt)))
+                    _add(stats, st)
+                    x, impulse = px[-1], ps[-1][-1]
+                if failure is not None:
+                    break
+                done += n
+                continue
+            ts.append(tc + np.array(grid))
+            xs.append(xf)
+            ps.append(impulse + (qf if qf is not None else np.zeros(n)))
+            _add(stats, st)
+            x, impulse = xf[-1], ps[-1][-1]
+            done += n
+            if progress is not None:
+                progress(tc + grid[-1])
+        traj = Trajectory(np.concatenate(ts), np.concatenate(xs),
+                          np.concatenate(ps) if "quad" in self._dae else None,
+                          stats, time.perf_counter() - start, failure)
+        if failure is not None:
+            raise IntegrationError(failure, traj)
+        return traj
+
+    def _replay(self, x: np.ndarray, tc: float, grid: tuple[float, ...]):
+        """Replay a failed chunk one output interval at a time: the good part, and where it broke.
+
+        Returns (failure or None, (t, x, impulse, stats)); None when the replay got through (a restart
+        of the multistep method at each output time was enough), so nothing is lost either way.
+        """
+        good_t, good_x, good_q = [], [], []
+        stats = dict.fromkeys(STAT_KEYS, 0)
+        prev, q = 0.0, 0.0
+        failure = None
+        for g in grid:
+            try:
+                xf, qf, st = self.sample(x, g - prev, 1)
+            except _ChunkFailed as e:
+                failure = Failure(tc + prev, x.copy(), tc + g, str(e))
+                break
+            _add(stats, st)
+            x = xf[-1]
+            q += qf[-1] if qf is not None else 0.0
+            good_t.append(tc + g)
+            good_x.append(x)
+            good_q.append(q)
+            prev = g
+        part = (np.array(good_t), np.array(good_x).reshape(-1, 4),
+                np.array(good_q) if "quad" in self._dae else None, stats)
+        return failure, part
+
+
+class _ChunkFailed(Exception):
+    pass
+
+
+def _add(total: dict[str, int], part: dict[str, int]) -> None:
+    for k, v in part.items():
+        total[k] = total.get(k, 0) + v
+
+
+def with_options(options: SolverOptions, **changes) -> SolverOptions:
+    return replace(options, **changes).check()

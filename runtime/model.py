@@ -1,0 +1,155 @@
+"""Load a generated scene and turn user settings into the parameter vector of its CasADi Functions.
+
+The runtime reads ``generated/<scene>/<ident>_casadi.py`` by path (it never imports SymPy or
+``derive``). State order everywhere: x = (theta1, theta2 [rad], omega1, omega2 [rad/s]).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+
+import casadi as ca
+import numpy as np
+
+from selfimpact.numeric import bisect_decreasing
+
+GENERATED = Path(__file__).resolve().parent.parent / "generated"
+
+#: Range of every settable parameter, as (test, text) -- the text is quoted in errors.
+_ALLOWED = {
+    "chi": (lambda v: 0 < v <= 1, "0 < chi <= 1 (chi = 0 needs infinite damping; use e.g. 1e-3)"),
+    "c": (lambda v: v >= 0, "c >= 0 N m s/rad"),
+    "k": (lambda v: v > 0, "k > 0 N m/rad"),
+    "r": (lambda v: v > 0, "r > 0 (switch steepness)"),
+    "m1": (lambda v: v > 0, "m1 > 0 kg"), "m2": (lambda v: v > 0, "m2 > 0 kg"),
+    "l1": (lambda v: v > 0, "l1 > 0 m"), "l2": (lambda v: v > 0, "l2 > 0 m"),
+    "d1": (lambda v: v >= 0, "d1 >= 0 m"), "d2": (lambda v: v >= 0, "d2 >= 0 m"),
+    "J1": (lambda v: v >= 0, "J1 >= 0 kg m^2"), "J2": (lambda v: v >= 0, "J2 >= 0 kg m^2"),
+    "g": (lambda v: True, "any finite g [m/s^2]"), "phi_s": (lambda v: True, "any finite phi_s [rad]"),
+}
+
+
+class SettingError(ValueError):
+    """A setting the scene cannot take; the message names it, its value and what is allowed."""
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """Resolved parameters: ``vector`` feeds the Functions' ``p``; ``values`` has every model parameter."""
+
+    vector: tuple[float, ...]
+    values: dict[str, float]          # every parameter by name, baked ones included (c, never chi)
+    given: dict[str, float]           # what the user set, as named (chi or c)
+
+    @property
+    def chi(self) -> float | None:
+        return self.values.get("chi")
+
+
+class Model:
+    """A generated scene: its Functions, free parameter names, baked values and nominal settings."""
+
+    def __init__(self, module: ModuleType, where: Path):
+        self.module = module
+        self.where = where
+        self.scene: str = module.SCENE
+        self.free: tuple[str, ...] = tuple(module.PARAMETERS)
+        self.inputs: tuple[str, ...] = tuple(module.INPUTS)
+        self.baked: dict[str, float] = dict(module.BAKED)
+        self.nominal: dict[str, float] = dict(module.NOMINAL)
+        self.blocks: dict[str, bool] = dict(module.CONTACT_BLOCKS)
+        self.initial_state = np.array(module.INITIAL_STATE, dtype=float)
+        self.t_end = float(module.T_END)
+        self.functions: dict[str, ca.Function] = module.build()
+
+    @classmethod
+    def load(cls, scene: str | Path, root: Path = GENERATED) -> Model:
+        """By scene name (``generated/<name>/``) or by the path of a generated directory."""
+        folder = Path(scene) if Path(scene).is_dir() else root / str(scene)
+        found = sorted(folder.glob("*_casadi.py")) if folder.is_dir() else []
+        if not found:
+            have = sorted(p.name for p in root.iterdir() if (p / "manifest.json").exists()) if root.is_dir() else []
+            raise SettingError(f"scene {str(scene)!r}: no generated CasADi module in {folder} "
+                               f"(generated scenes with a casadi target: {', '.join(have) or 'none'}; "
+                               "run `selfimpact generate SCENE` first)")
+        spec = importlib.util.spec_from_file_location(f"selfimpact_generated_{found[0].stem}", found[0])
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return cls(module, found[0])
+
+    def has(self, name: str) -> bool:
+        return name in self.functions
+
+    def function(self, name: str) -> ca.Function:
+        if name not in self.functions:
+            raise SettingError(f"scene {self.scene!r} has no function {name!r} "
+                               f"(it has: {', '.join(self.functions)}); add it to the scene's outputs")
+        return self.functions[name]
+
+    @property
+    def stopper(self) -> bool:
+        return bool(self.blocks["stopper"])
+
+    @property
+    def settable(self) -> tuple[str, ...]:
+        """Names --set accepts: the free parameters, with chi offered wherever c is free."""
+        return tuple(n for f in self.free for n in (("chi", "c") if f == "c" else (f,)))
+
+    # -- parameters -------------------------------------------------------------------------------
+
+    def parameters(self, settings: dict[str, float] | None = None) -> Parameters:
+        """Scene nominal values overridden by ``settings`` (names from ``settable``), chi converted to c."""
+        settings = dict(settings or {})
+        for name, value in settings.items():
+            if name not in self.settable:
+                fixed = f"; {name} is baked into this scene at {self.baked[name]!r}" if name in self.baked else ""
+                raise SettingError(f"setting {name!r} = {value!r}: scene {self.scene!r} has free parameters "
+                                   f"{', '.join(self.settable) or 'none'}{fixed}")
+            ok, allowed = _ALLOWED[name]
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and ok(value)):
+                raise SettingError(f"setting {name!r} = {value!r}: allowed {allowed}")
+        if "chi" in settings and "c" in settings:
+            raise SettingError(f"settings chi = {settings['chi']!r} and c = {settings['c']!r}: give one of them")
+        damping = {"chi", "c"}
+        given = {n: v for n, v in self.nominal.items()
+                 if n not in settings and not (n in damping and damping & set(settings))}
+        given.update({n: float(v) for n, v in settings.items()})
+        values = dict(self.baked)
+        values.update({n: v for n, v in given.items() if n != "chi"})
+        if "chi" in given:
+            values["c"] = self.damping_for(given["chi"], values)
+        if self.stopper and "c" in values and "k" in values:
+            values["chi"] = self.restitution_of(values)
+        vector = tuple(float(values[n]) for n in self.free)
+        return Parameters(vector, values, given)
+
+    def inertia(self, values: dict[str, float]) -> float:
+        """Effective knee inertia I = 1/(e^T M^-1 e) [kg m^2] (eq 20) for these parameter values."""
+        f = self.function("effective_inertia")
+        args = [[values[n] for n in self.free if n not in ("c", "k", "r")]] if f.n_in() else []
+        return float(f.call(args)[0])
+
+    def damping_for(self, chi: float, values: dict[str, float]) -> float:
+        """c [N m s/rad] giving restitution chi at stiffness values['k'] (eq 17 inverted by bisection)."""
+        rest = self.function("restitution")
+        xi = bisect_decreasing(lambda z: float(rest(z)), chi, 0.0, 1.0)
+        return 2.0 * xi * math.sqrt(values["k"] * self.inertia(values))
+
+    def restitution_of(self, values: dict[str, float]) -> float:
+        """chi of the derived reduced oscillator for c, k (eq 17)."""
+        xi = values["c"] / (2.0 * math.sqrt(values["k"] * self.inertia(values)))
+        return float(self.function("restitution")(xi))
+
+    def impact_duration(self, values: dict[str, float]) -> float:
+        """Duration [s] of one impact of the reduced oscillator, from contact to zero force (eq 18)."""
+        inertia = self.inertia(values)
+        omega0 = math.sqrt(values["k"] / inertia)
+        xi = values["c"] / (2.0 * math.sqrt(values["k"] * inertia))
+        return float(self.function("contact_end")(xi)) / omega0
+
+    def stopper_angle(self, values: dict[str, float]) -> float:
+        return float(values["phi_s"])
