@@ -41,6 +41,7 @@ class Impact:
     energy_lost: float    # E(start) - E(end), E including the stopper's elastic energy
     impulse: float        # int T dt over the contact
     max_penetration: float
+    momentum_change: float = float("nan")   # H(end) - H(start) [kg m^2/s]; the impulse is internal
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -77,6 +78,7 @@ class ImpactFinder:
         self.duration = m.impact_duration(v)
         self.threshold = threshold
         self._energy = m.function("energy") if m.has("energy") else None
+        self._momentum = m.function("angular_momentum") if m.has("angular_momentum") else None
         self._p = list(integrator.params.vector)
 
     def find(self, traj: Trajectory) -> list[Impact]:
@@ -135,7 +137,7 @@ class ImpactFinder:
                 v_before=float(va), v_after=float(vb), chi=float(-vb / va) if va else float("nan"),
                 energy_lost=self._energy_lost(xa, xb),
                 impulse=float(self._impulse(ts, force, delta, i, j)),
-                max_penetration=float(delta[i:j + 2].max())))
+                max_penetration=float(delta[i:j + 2].max()), momentum_change=self._momentum_change(xa, xb)))
             i = j + 1
         return impacts
 
@@ -147,6 +149,11 @@ class ImpactFinder:
         d = xb[1] - xb[0] - self.phi_s
         elastic = 0.5 * self.k * d * d * 0.5 * (1.0 + np.tanh(self.r * d))
         return float(self._energy(xa, self._p)) - (float(self._energy(xb, self._p)) - elastic)
+
+    def _momentum_change(self, xa, xb) -> float:
+        if self._momentum is None:
+            return float("nan")
+        return float(self._momentum(xb, self._p)) - float(self._momentum(xa, self._p))
 
     @staticmethod
     def _impulse(ts, force, delta, i, j) -> float:

@@ -161,8 +161,11 @@ class Integrator:
     """One scene, one parameter set, one solver: ``run(x0, t_end)`` -> Trajectory."""
 
     def __init__(self, model: Model, params: Parameters, options: SolverOptions | None = None,
-                 u: np.ndarray | None = None):
+                 u: np.ndarray | None = None, rhs: ca.Function | None = None):
+        """``rhs(x) -> xdot`` replaces the scene's ODE (the rigid mode's free flight and sticking);
+        it needs the CVODES solver and carries no impulse quadrature."""
         self.model, self.params = model, params
+        self._rhs = rhs
         self.options = (options or SolverOptions()).check()
         self.u = np.zeros(len(model.inputs)) if u is None else np.asarray(u, dtype=float)
         if self.u.shape != (len(model.inputs),):
@@ -182,6 +185,11 @@ class Integrator:
         span = ca.SX.sym("L")
         p = ca.DM(list(self.params.vector))
         uargs = [ca.DM(list(self.u))] if m.inputs else []
+        if self._rhs is not None:
+            if self.options.solver != "cvodes":
+                raise SettingError(f"solver {self.options.solver!r}: the rigid-impact mode integrates with cvodes")
+            explicit = self._rhs(x)
+            return {"x": x, "p": span, "ode": span * explicit}, ca.Function("explicit", [x], [explicit])
         explicit = m.function("ode")(x, *uargs, p)
         quad = m.function("contact_torque")(x, p) if m.stopper and m.has("contact_torque") else None
         if self.options.solver == "cvodes":

@@ -136,6 +136,10 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--c", type=_finite, help="damping coefficient [N m s/rad], >= 0")
     r.add_argument("--json", action="store_true", help="print JSON")
     r.set_defaults(func=_cmd_restitution)
+
+    from selfimpact import cli_runtime
+
+    cli_runtime.add_simulate(sub)
     return p
 
 

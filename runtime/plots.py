@@ -1,0 +1,82 @@
+"""PNG figures of a run: time waveform, phase planes of theta1 and theta2, energy and H against time.
+
+matplotlib is imported here only (the Agg backend: files, no display).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .simulate import Run
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def title(run: Run) -> str:
+    chi = run.params.values.get("chi")
+    bits = [f"scene {run.scene}", run.mode]
+    if chi is not None:
+        bits.append(f"chi = {chi:.4g}")
+    if "k" in run.params.values:
+        bits.append(f"k = {run.params.values['k']:.3g} N m/rad")
+    return ", ".join(bits)
+
+
+def figures(run: Run, folder: str | Path, stem: str = "run") -> list[Path]:
+    """Write the run's figures into ``folder``; return their paths."""
+    plt = _pyplot()
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    t, x = run.trajectory.t, run.trajectory.x
+    out = []
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.plot(t, x[:, 0], label="theta1 (upper link)")
+    ax.plot(t, x[:, 1], label="theta2 (lower link)", alpha=0.8)
+    for im in run.impacts:
+        ax.axvline(im.t, color="0.8", lw=0.5, zorder=0)
+    ax.set(xlabel="t [s]", ylabel="angle [rad]", title=f"Time waveform\n{title(run)}")
+    ax.legend(loc="upper right")
+    out.append(_save(fig, folder / f"{stem}_waveform.png"))
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
+    for i, ax in enumerate(axes):
+        ax.plot(x[:, i], x[:, i + 2], lw=0.6)
+        ax.set(xlabel=f"theta{i + 1} [rad]", ylabel=f"omega{i + 1} [rad/s]", title=f"Phase plane of theta{i + 1}")
+    fig.suptitle(title(run))
+    out.append(_save(fig, folder / f"{stem}_phase.png"))
+
+    if "energy" in run.series and "angular_momentum" in run.series:
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        a1.plot(t, run.series["energy"], label="E = T + V (+ stopper)")
+        a1.set(ylabel="energy [J]", title=f"Energy and angular momentum\n{title(run)}")
+        a1.legend(loc="upper right")
+        a2.plot(t, run.series["angular_momentum"], lw=0.7, label="H about the upper hinge")
+        if run.summary is not None and run.summary.cycles:
+            env = run.summary.envelope
+            if env.get("converged") and np.isfinite(env.get("A", np.nan)):
+                tt = np.linspace(max(t[1], 1e-3), t[-1], 400)
+                a2.plot(tt, env["A"] * np.exp(-(tt / env["alpha"]) ** env["beta"]), "k--", lw=0.8,
+                        label=f"eq 22 envelope, R^2 = {env['R2']:.4f}")
+        a2.set(xlabel="t [s]", ylabel="H [kg m^2/s]")
+        a2.legend(loc="upper right")
+        out.append(_save(fig, folder / f"{stem}_energy_momentum.png"))
+    return out
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return path

@@ -1,0 +1,134 @@
+"""One call from a scene name and settings to an analysed run: ``simulate(...) -> Run``.
+
+Modes: ``compliant`` (the scene's smooth contact, CVODES or IDAS) and ``rigid`` (event-driven
+Newton impacts with sticking, the k -> infinity reference). Both give a Trajectory, a list of
+impacts, the requested outputs on the samples, and a Summary (cycles, periods, fits, energy, H).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import metadata
+
+import numpy as np
+
+from . import analysis
+from .impacts import Impact, ImpactFinder
+from .integrate import IntegrationError, Integrator, SolverOptions, Trajectory
+from .model import Model, Parameters, SettingError
+from .rigid import Phase, RigidSimulator
+
+MODES = ("compliant", "rigid")
+SERIES = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetration")
+
+
+@dataclass
+class Run:
+    """Everything a run produced. Arrays are on the samples ``trajectory.t``."""
+
+    scene: str
+    mode: str
+    params: Parameters
+    options: SolverOptions
+    x0: np.ndarray
+    t_end: float
+    trajectory: Trajectory
+    impacts: list[Impact]
+    phases: list[Phase] = field(default_factory=list)
+    series: dict[str, np.ndarray] = field(default_factory=dict)
+    summary: analysis.Summary | None = None
+    nominal_duration: float | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.trajectory.ok
+
+    def metadata(self) -> dict:
+        """JSON-ready description of the run (no arrays)."""
+        tr = self.trajectory
+        return {
+            "scene": self.scene, "mode": self.mode,
+            "parameters": {"given": self.params.given, "values": self.params.values},
+            "solver": {k: (v if not isinstance(v, float) or np.isfinite(v) else str(v))
+                       for k, v in self.options.__dict__.items()},
+            "x0": [float(v) for v in self.x0], "t_end": self.t_end,
+            "stats": tr.stats, "wall_time_s": tr.wall,
+            "failure": None if tr.ok else {"t": tr.failure.t, "x": [float(v) for v in tr.failure.x],
+                                           "t_next": tr.failure.t_next, "reason": tr.failure.reason},
+            "t_reached": float(tr.t[-1]),
+            "nominal_impact_duration_s": self.nominal_duration,
+            "summary": self.summary.as_dict() if self.summary else None,
+            "impacts": [im.as_dict() for im in self.impacts],
+            "phases": [p.__dict__ for p in self.phases],
+            "versions": {name: _version(name) for name in ("selfimpact", "casadi", "numpy")},
+        }
+
+
+def _version(name: str) -> str:
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+class SimulationError(RuntimeError):
+    """A run that stopped early; ``run`` holds everything computed (and analysed) up to the stop."""
+
+    def __init__(self, message: str, run: Run):
+        super().__init__(message)
+        self.run = run
+
+
+def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_end: float | None = None,
+             x0=None, options: SolverOptions | None = None, mode: str = "compliant",
+             impacts: bool = True, progress=None) -> Run:
+    """Run a generated scene. ``settings``: free parameters by name (chi or c, k, r, ...).
+
+    Raises SimulationError (carrying the partial, analysed Run) when the integration fails.
+    """
+    model = scene if isinstance(scene, Model) else Model.load(scene)
+    if mode not in MODES:
+        raise SettingError(f"mode {mode!r}: allowed {' | '.join(MODES)}")
+    params = model.parameters(settings)
+    options = (options or SolverOptions()).check()
+    x0 = model.initial_state if x0 is None else np.asarray(x0, dtype=float)
+    t_end = model.t_end if t_end is None else float(t_end)
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise SettingError(f"t_end = {t_end!r}: allowed t_end > 0 s")
+    error = None
+    phases: list[Phase] = []
+    found: list[Impact] = []
+    if mode == "rigid":
+        sim = RigidSimulator(model, params, options)
+        try:
+            rr = sim.run(x0, t_end, progress=progress)
+        except IntegrationError as exc:
+            rr, error = exc.rigid, exc
+        traj, found, phases = rr.trajectory, rr.impacts, rr.phases
+    else:
+        integ = Integrator(model, params, options)
+        try:
+            traj = integ.run(x0, t_end, progress=progress)
+        except IntegrationError as exc:
+            traj, error = exc.partial, exc
+        if impacts and model.stopper and integ.has_impulse:
+            found = ImpactFinder(integ).find(traj)
+    duration = model.impact_duration(params.values) if model.stopper and model.has("contact_end") else None
+    run = Run(model.scene, mode, params, options, x0, t_end, traj, found, phases,
+              _series(model, params, traj), None, duration)
+    if "energy" in run.series and "angular_momentum" in run.series and len(traj.t) > 1:
+        run.summary = analysis.summarise(traj.t, run.series["energy"], run.series["angular_momentum"], found)
+    if error is not None:
+        raise SimulationError(str(error), run)
+    return run
+
+
+def _series(model: Model, params: Parameters, traj: Trajectory) -> dict[str, np.ndarray]:
+    out = {}
+    n = len(traj.t)
+    for name in SERIES:
+        if model.has(name) and n:
+            out[name] = np.array(model.function(name).map(n)(traj.x.T, list(params.vector))).ravel()
+    if traj.impulse is not None:
+        out["impulse"] = traj.impulse
+    return out

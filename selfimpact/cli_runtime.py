@@ -1,0 +1,152 @@
+"""Command-line verbs that run generated scenes (``simulate``). Imports only the runtime (no SymPy)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+
+def _setting(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"--set {text!r}: allowed NAME=VALUE, e.g. chi=0.8")
+    try:
+        number = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--set {text!r}: value {value!r} is not a number") from None
+    return name.strip(), number
+
+
+def _state(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--x0 {text!r}: allowed 4 comma-separated numbers") from None
+    if len(values) != 4 or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"--x0 {text!r}: allowed 4 finite numbers theta1,theta2,omega1,omega2")
+    return values
+
+
+def add_simulate(sub) -> None:
+    s = sub.add_parser("simulate", help="integrate a generated scene, find impacts, analyse, save")
+    s.add_argument("scene", help="generated scene name (generated/<name>/) or a generated folder")
+    s.add_argument("--set", dest="settings", action="append", type=_setting, default=[], metavar="NAME=VALUE",
+                   help="a free parameter of the scene (paper: chi or c, k, r); repeat for several")
+    s.add_argument("--t-end", type=float, help="end time [s] (default: the scene's)")
+    s.add_argument("--x0", type=_state, help="initial state theta1,theta2,omega1,omega2 (default: the scene's)")
+    s.add_argument("--solver", default="cvodes", help="cvodes | idas (compliant mode)")
+    s.add_argument("--mode", default="compliant", help="compliant | rigid (event-driven Newton impacts)")
+    s.add_argument("--rtol", type=float, default=1e-10)
+    s.add_argument("--atol", type=float, default=1e-12)
+    s.add_argument("--max-step", type=float, default=math.inf, help="largest step [s]")
+    s.add_argument("--max-steps", type=int, default=200_000, help="steps allowed per output interval")
+    s.add_argument("--max-order", type=int, default=5, help="BDF order limit 1..5")
+    s.add_argument("--method", default="bdf", help="bdf | adams (cvodes)")
+    s.add_argument("--linear-solver", default="qr", help="qr | csparse | ldl | lsqr")
+    s.add_argument("--dt-out", type=float, default=1e-3, help="output grid spacing [s]")
+    s.add_argument("--no-impacts", action="store_true", help="skip measuring each impact")
+    s.add_argument("--out", type=Path, help="save the run: RUN.npz plus RUN.json")
+    s.add_argument("--plot", nargs="?", const=True, default=None, metavar="DIR",
+                   help="write PNG figures (into DIR, default: beside --out or the current folder)")
+    s.add_argument("--progress", dest="progress", action="store_true", default=None, help="force the progress bar")
+    s.add_argument("--no-progress", dest="progress", action="store_false")
+    s.set_defaults(func=cmd_simulate)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from selfimpact.cli import UsageError
+    from selfimpact.runtime import results
+    from selfimpact.runtime.integrate import SolverOptions
+    from selfimpact.runtime.model import Model, SettingError
+    from selfimpact.runtime.progress import Progress
+    from selfimpact.runtime.simulate import SimulationError, simulate
+
+    try:
+        model = Model.load(args.scene)
+        settings = {}
+        for name, value in args.settings:
+            if name in settings:
+                raise SettingError(f"--set {name} given twice ({settings[name]!r} and {value!r})")
+            settings[name] = value
+        options = SolverOptions(solver=args.solver, rtol=args.rtol, atol=args.atol, max_step=args.max_step,
+                                max_num_steps=args.max_steps, max_order=args.max_order, method=args.method,
+                                linear_solver=args.linear_solver, dt_out=args.dt_out).check()
+        t_end = model.t_end if args.t_end is None else args.t_end
+        if not (math.isfinite(t_end) and t_end > 0):
+            raise SettingError(f"--t-end = {t_end!r}: allowed t_end > 0 s")
+        if args.out is not None:
+            _check_out(args.out)
+        model.parameters(settings)   # validate before the long part
+    except (SettingError, OSError) as exc:
+        raise UsageError(str(exc)) from exc
+    bar = Progress(t_end, f"{model.scene} {args.mode}", args.progress)
+    failed = None
+    try:
+        run = simulate(model, settings, t_end=t_end, x0=args.x0, options=options, mode=args.mode,
+                       impacts=not args.no_impacts, progress=bar)
+    except SettingError as exc:
+        bar.close()
+        raise UsageError(str(exc)) from exc
+    except SimulationError as exc:
+        run, failed = exc.run, exc
+    bar.close()
+    _print_summary(run)
+    if args.out is not None:
+        npz, side = results.save(run, args.out)
+        print(f"saved {npz} and {side}")
+    if args.plot is not None:
+        from selfimpact.runtime import plots
+
+        folder = Path(args.plot) if args.plot is not True else (args.out.parent if args.out else Path("."))
+        stem = args.out.stem if args.out else f"{model.scene}_{args.mode}"
+        for path in plots.figures(run, folder, stem):
+            print(f"figure {path}")
+    if failed is not None:
+        print(f"selfimpact simulate: error: {failed}; kept the run up to t = {run.trajectory.t[-1]:.9g} s",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def _check_out(path: Path) -> None:
+    from selfimpact.runtime.results import OutputError
+
+    if path.suffix != ".npz":
+        raise OutputError(f"--out {str(path)!r}: allowed a file name ending in .npz")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise OutputError(f"--out {str(path)!r}: folder {str(folder)!r} does not exist")
+    import os
+
+    if not os.access(folder, os.W_OK):
+        raise OutputError(f"--out {str(path)!r}: folder {str(folder)!r} is not writable")
+
+
+def _print_summary(run) -> None:
+    tr = run.trajectory
+    v = run.params.values
+    given = ", ".join(f"{k} = {val:.6g}" for k, val in run.params.given.items())
+    print(f"scene {run.scene}, {run.mode} ({run.options.solver if run.mode == 'compliant' else 'events'}), "
+          f"{given or 'no free parameters'}")
+    if "chi" in v and "c" in v:
+        print(f"  c = {v['c']:.6g} N m s/rad, chi = {v['chi']:.6g}"
+              + (f", nominal impact duration {run.nominal_duration:.4g} s" if run.nominal_duration else ""))
+    print(f"  t = 0 .. {tr.t[-1]:.6g} s in {tr.wall:.2f} s wall: {tr.stats.get('nsteps', 0)} steps, "
+          f"{tr.stats.get('nfevals', 0)} RHS evaluations, {tr.stats.get('netfails', 0)} error-test failures, "
+          f"{tr.stats.get('nncfails', 0)} Newton failures")
+    s = run.summary
+    if s is not None:
+        print(f"  impacts {s.impacts}, cycles {s.cycles}, mean period (asymptotic zone) {s.mean_period:.4f} s")
+        print(f"  energy {s.energy_initial:.8g} -> {s.energy_final:.8g} J, H(end) = {s.momentum_final:.6g} kg m^2/s")
+        env, fr = s.envelope, s.frequency
+        if env.get("converged"):
+            print(f"  eq 22 envelope: A = {env['A']:.5g}, alpha = {env['alpha']:.4g}, beta = {env['beta']:.4g}, "
+                  f"R^2 = {env['R2']:.5f}")
+        if fr.get("converged"):
+            print(f"  eq 23 frequency: B = {fr['B']:.4g}, C = {fr['C']:.4g}, tau = {fr['tau']:.4g}, "
+                  f"R^2 = {fr['R2']:.4f}")
+    if run.impacts:
+        chis = [im.chi for im in run.impacts]
+        print(f"  measured chi_eff over {len(chis)} impacts: {min(chis):.6f} .. {max(chis):.6f}")
