@@ -41,7 +41,8 @@ class ContactBlocks:
     stopper: any contact at all (False: the free double pendulum).
     switch: multiply by U(delta) (False: a permanently engaged spring, as in the appendix).
     damping: the c d(delta)/dt term (False: elastic, c = 0).
-    adhesion_cut: multiply by U(T_ct) (eq 14); meaningless without damping.
+    adhesion_cut: multiply by U(T_ct) (eq 14). Needed even without damping: the switch's tail leaks
+        U(delta) k delta < 0 across an open gap, an adhesive spring that the cut removes.
     """
 
     stopper: bool = True
@@ -53,10 +54,6 @@ class ContactBlocks:
         if not self.stopper and (self.switch or self.damping or self.adhesion_cut):
             object.__setattr__(self, "switch", False)
             object.__setattr__(self, "damping", False)
-            object.__setattr__(self, "adhesion_cut", False)
-        if self.adhesion_cut and not self.damping:
-            # Without damping T_ct = k delta > 0 whenever the switch is on: the cut is the identity
-            # up to the switch's own tail, so it is dropped rather than emitted.
             object.__setattr__(self, "adhesion_cut", False)
 
     @classmethod

@@ -53,13 +53,20 @@ def _eom() -> EquationsOfMotion:
 
 
 def contact_blocks(scene: Scene) -> contact.ContactBlocks:
-    """Only the blocks the scene needs: no stopper -> none; c baked at 0 -> no damping, no cut."""
+    """Only the blocks the scene needs: no stopper -> none; c baked at 0 -> no damping.
+
+    The adhesion cut stays even without damping: the smooth switch leaks U(delta) k delta < 0 across
+    an open gap (delta < 0), an adhesive spring of stiffness ~k/2 within ~1/r of the stopper. Without
+    the cut the paper's initial condition (on the stopper, at rest) is glued there: with k = 1e12 and
+    r = 1e10 the leak holds up to ~0.1 k/r = 10 N m against a gravity torque of ~0.01 N m, and the
+    integrators stall resolving a 1e8 rad/s oscillation (measured: CV_TOO_MUCH_WORK at t = 4.8e-3 s).
+    """
     ct = scene.contact
     if not ct.stopper:
         return contact.ContactBlocks.none()
     damping = "c" in scene.free or (ct.c is not None and ct.c > 0) or (ct.chi is not None and ct.chi < 1)
     return contact.ContactBlocks(stopper=True, switch=True, damping=damping,
-                                 adhesion_cut=ct.adhesion_cut and damping)
+                                 adhesion_cut=ct.adhesion_cut)
 
 
 def parameter_values(scene: Scene) -> dict[sp.Symbol, float]:

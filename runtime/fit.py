@@ -84,9 +84,13 @@ def stretched_exponential(t: np.ndarray, y: np.ndarray) -> Fit:
         f = model(q)
         return np.column_stack([f, f * s * beta, -f * s * np.log(np.maximum(t / np.exp(q[1]), 1e-300)) * beta])
 
-    q, ok = levenberg_marquardt(res, jac, q0)
-    return Fit(("A", "alpha", "beta"), (float(np.exp(q[0])), float(np.exp(q[1])), float(np.exp(q[2]))),
-               _r2(y, model(q)), len(t), ok)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        q, ok = levenberg_marquardt(res, jac, q0)
+        values = (float(np.exp(q[0])), float(np.exp(q[1])), float(np.exp(q[2])))
+        r2 = _r2(y, model(q))
+    # no decay (chi = 1) drives alpha to infinity: report that as not converged rather than overflow
+    ok = ok and all(np.isfinite(values)) and np.isfinite(r2) and values[1] < 1e6 * max(t[-1], 1.0)
+    return Fit(("A", "alpha", "beta"), values, r2, len(t), bool(ok))
 
 
 def exponential_chirp(t: np.ndarray, w: np.ndarray) -> Fit:
@@ -107,5 +111,9 @@ def exponential_chirp(t: np.ndarray, w: np.ndarray) -> Fit:
         e = np.exp(-t / np.exp(q[2]))
         return np.column_stack([np.ones_like(t), -e, -q[1] * e * t / np.exp(q[2])])
 
-    q, ok = levenberg_marquardt(res, jac, q0)
-    return Fit(("B", "C", "tau"), (float(q[0]), float(q[1]), float(np.exp(q[2]))), _r2(w, model(q)), len(t), ok)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        q, ok = levenberg_marquardt(res, jac, q0)
+        values = (float(q[0]), float(q[1]), float(np.exp(q[2])))
+        r2 = _r2(w, model(q))
+    ok = ok and all(np.isfinite(values)) and np.isfinite(r2)
+    return Fit(("B", "C", "tau"), values, r2, len(t), bool(ok))

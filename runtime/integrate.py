@@ -281,6 +281,7 @@ class Integrator:
                     _add(stats, st)
                     x, impulse = px[-1], ps[-1][-1]
                 if failure is not None:
+                    failure.reason += self._hint(failure)
                     break
                 done += n
                 continue
@@ -298,6 +299,17 @@ class Integrator:
         if failure is not None:
             raise IntegrationError(failure, traj)
         return traj
+
+    def _hint(self, failure: Failure) -> str:
+        """What to try, for failures whose cause is known (measured, see the module docstring)."""
+        v = self.params.values
+        delta = failure.x[1] - failure.x[0] - v.get("phi_s", 0.0)
+        if (self.options.solver == "idas" and self.model.stopper and abs(delta) < 1e-12
+                and v.get("c", 1.0) == 0.0 and abs(failure.x[3] - failure.x[2]) < 1e-9):
+            return (" -- IDAS cannot leave a state resting exactly on the stopper (delta = 0) when c = 0: its "
+                    "Newton iteration ping-pongs across the one-sided spring; use --solver cvodes, a chi "
+                    "slightly below 1, or a start off the stopper")
+        return ""
 
     def _replay(self, x: np.ndarray, tc: float, grid: tuple[float, ...]):
         """Replay a failed chunk one output interval at a time: the good part, and where it broke.

@@ -33,6 +33,19 @@ _ALLOWED = {
 }
 
 
+_OWN_ARGUMENTS = ("restitution", "contact_end", "effective_inertia")
+
+
+def _with_p(f: ca.Function) -> ca.Function:
+    """Give a model Function of a scene without free parameters an empty trailing ``p``, so that every
+    caller can pass (x, [xdot,] [u,] p) whatever the scene."""
+    if f.name() in _OWN_ARGUMENTS or "p" in f.name_in():
+        return f
+    args = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+    p = ca.SX.sym("p", 0)
+    return ca.Function(f.name(), [*args, p], f.call(args), [*f.name_in(), "p"], f.name_out())
+
+
 class SettingError(ValueError):
     """A setting the scene cannot take; the message names it, its value and what is allowed."""
 
@@ -64,7 +77,7 @@ class Model:
         self.blocks: dict[str, bool] = dict(module.CONTACT_BLOCKS)
         self.initial_state = np.array(module.INITIAL_STATE, dtype=float)
         self.t_end = float(module.T_END)
-        self.functions: dict[str, ca.Function] = module.build()
+        self.functions: dict[str, ca.Function] = {n: _with_p(f) for n, f in module.build().items()}
 
     @classmethod
     def load(cls, scene: str | Path, root: Path = GENERATED) -> Model:
@@ -135,6 +148,8 @@ class Model:
 
     def damping_for(self, chi: float, values: dict[str, float]) -> float:
         """c [N m s/rad] giving restitution chi at stiffness values['k'] (eq 17 inverted by bisection)."""
+        if chi == 1.0:
+            return 0.0          # exactly elastic (the bisection would stop at xi ~ 1e-16)
         rest = self.function("restitution")
         xi = bisect_decreasing(lambda z: float(rest(z)), chi, 0.0, 1.0)
         return 2.0 * xi * math.sqrt(values["k"] * self.inertia(values))

@@ -10,17 +10,18 @@ void paper_elastic_ode(const double x[4], double xdot[4])
     const double w2 = 1.0/(4.444444444444446e-07 - 2.500000000000001e-07*(w1*w1));
     const double w3 = sin(x[0]);
     const double w4 = sin(x[1]);
-    const double w5 = 0.5 + (0.5)*tanh(10000000000.0*delta);
-    const double w6 = w5*delta;
-    const double w7 = 1000000000000.0*w6;
-    const double w8 = (x[2]*x[2]);
-    const double w9 = sin(w0);
-    const double w10 = 0.0005000000000000001*w1;
-    const double w11 = w9*(x[3]*x[3]);
+    const double w5 = (x[2]*x[2]);
+    const double w6 = sin(w0);
+    const double w7 = 0.5 + (0.5)*tanh(10000000000.0*delta);
+    const double w8 = 0.5 + (0.5)*tanh(1e+22*delta);
+    const double w9 = w7*w8*delta;
+    const double w10 = 1000000000000.0*w9;
+    const double w11 = 0.0005000000000000001*w1;
+    const double w12 = w6*(x[3]*x[3]);
     xdot[0] = x[2];
     xdot[1] = x[3];
-    xdot[2] = w2*(-4.905000000000002e-05*w3 - 1.6666666666666673e-07*w11 - w10*(-w7 - 0.04905000000000001*w4 + 0.0005000000000000001*w8*w9) + 333333333.3333334*w5*delta);
-    xdot[3] = w2*(-1333333333.3333335*w6 - 6.540000000000002e-05*w4 - w10*(w7 - 0.14715000000000003*w3 - 0.0005000000000000001*w11) + 6.666666666666669e-07*w8*w9);
+    xdot[2] = w2*(-4.905000000000002e-05*w3 - 1.6666666666666673e-07*w12 - w11*(-w10 - 0.04905000000000001*w4 + 0.0005000000000000001*w5*w6) + 333333333.3333334*w7*w8*delta);
+    xdot[3] = w2*(-1333333333.3333335*w9 - 6.540000000000002e-05*w4 - w11*(w10 - 0.14715000000000003*w3 - 0.0005000000000000001*w12) + 6.666666666666669e-07*w5*w6);
 }
 void paper_elastic_energy(const double x[4], double energy[1])
 {
@@ -45,7 +46,17 @@ void paper_elastic_angular_momentum(const double x[4], double angular_momentum[1
     const double w6 = 0.1*w3;
     angular_momentum[0] = 8.333333333333336e-05*x[2] + 8.333333333333336e-05*x[3] + w4*(w1*w1) + w4*(w3*w3) + 0.1*(w0 + w2)*(w0*x[3] + w2*x[2]) - 0.1*(-w5 - w6)*(w5*x[3] + w6*x[2]);
 }
+void paper_elastic_contact_torque(const double x[4], double contact_torque[1])
+{
+    const double delta = x[1] - x[0];
+    contact_torque[0] = 1000000000000.0*delta*(0.5 + (0.5)*tanh(10000000000.0*delta))*(0.5 + (0.5)*tanh(1e+22*delta));
+}
 void paper_elastic_knee_angle(const double x[4], double knee_angle[1])
 {
     knee_angle[0] = x[1] - x[0];
+}
+void paper_elastic_penetration(const double x[4], double penetration[1])
+{
+    const double delta = x[1] - x[0];
+    penetration[0] = delta;
 }

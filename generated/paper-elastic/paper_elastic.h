@@ -26,9 +26,19 @@ void paper_elastic_energy(const double x[4], double energy[1]);
  * angular_momentum[1]: angular momentum about the upper hinge [kg m^2/s]
  */
 void paper_elastic_angular_momentum(const double x[4], double angular_momentum[1]);
+/* switched contact torque U U T_ct on the upper link [N m]
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * contact_torque[1]: switched contact torque U U T_ct on the upper link [N m]
+ */
+void paper_elastic_contact_torque(const double x[4], double contact_torque[1]);
 /* knee angle theta2 - theta1 [rad]
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * knee_angle[1]: knee angle theta2 - theta1 [rad]
  */
 void paper_elastic_knee_angle(const double x[4], double knee_angle[1]);
+/* stopper penetration theta2 - theta1 - phi_s [rad]
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * penetration[1]: stopper penetration theta2 - theta1 - phi_s [rad]
+ */
+void paper_elastic_penetration(const double x[4], double penetration[1]);
 #endif /* SELFIMPACT_PAPER_ELASTIC_H */

@@ -31,7 +31,7 @@ BAKED = {
 NOMINAL = {
 }
 CONTACT_BLOCKS = {
-    "adhesion_cut": False,
+    "adhesion_cut": True,
     "damping": False,
     "stopper": True,
     "switch": True,
@@ -49,18 +49,19 @@ def _ode() -> ca.Function:
     w2 = 1.0/(4.444444444444446e-07 - 2.500000000000001e-07*(w1*w1))
     w3 = ca.sin(x[0])
     w4 = ca.sin(x[1])
-    w5 = 0.5 + ca.tanh(10000000000.0*delta)/2.0
-    w6 = w5*delta
-    w7 = 1000000000000.0*w6
-    w8 = (x[2]*x[2])
-    w9 = ca.sin(w0)
-    w10 = 0.0005000000000000001*w1
-    w11 = w9*(x[3]*x[3])
+    w5 = (x[2]*x[2])
+    w6 = ca.sin(w0)
+    w7 = 0.5 + ca.tanh(10000000000.0*delta)/2.0
+    w8 = 0.5 + ca.tanh(1e+22*delta)/2.0
+    w9 = w7*w8*delta
+    w10 = 1000000000000.0*w9
+    w11 = 0.0005000000000000001*w1
+    w12 = w6*(x[3]*x[3])
     xdot = ca.vertcat(
         x[2],
         x[3],
-        w2*(-4.905000000000002e-05*w3 - 1.6666666666666673e-07*w11 - w10*(-w7 - 0.04905000000000001*w4 + 0.0005000000000000001*w8*w9) + 333333333.3333334*w5*delta),
-        w2*(-1333333333.3333335*w6 - 6.540000000000002e-05*w4 - w10*(w7 - 0.14715000000000003*w3 - 0.0005000000000000001*w11) + 6.666666666666669e-07*w8*w9),
+        w2*(-4.905000000000002e-05*w3 - 1.6666666666666673e-07*w12 - w11*(-w10 - 0.04905000000000001*w4 + 0.0005000000000000001*w5*w6) + 333333333.3333334*w7*w8*delta),
+        w2*(-1333333333.3333335*w9 - 6.540000000000002e-05*w4 - w11*(w10 - 0.14715000000000003*w3 - 0.0005000000000000001*w12) + 6.666666666666669e-07*w5*w6),
     )
     return ca.Function("ode", [x], [xdot],
                        ["x"], ["xdot"])
@@ -74,7 +75,7 @@ def _dae_res() -> ca.Function:
     w0 = x[0] - x[1]
     w1 = 0.0005000000000000001*ca.cos(w0)
     w2 = 0.0005000000000000001*ca.sin(w0)
-    w3 = 1000000000000.0*delta*(0.5 + ca.tanh(10000000000.0*delta)/2.0)
+    w3 = 1000000000000.0*delta*(0.5 + ca.tanh(10000000000.0*delta)/2.0)*(0.5 + ca.tanh(1e+22*delta)/2.0)
     res = ca.vertcat(
         xdot[0] - x[2],
         xdot[1] - x[3],
@@ -120,6 +121,17 @@ def _angular_momentum() -> ca.Function:
                        ["x"], ["angular_momentum"])
 
 
+def _contact_torque() -> ca.Function:
+    """switched contact torque U U T_ct on the upper link [N m]"""
+    x = ca.SX.sym("x", 4)
+    delta = x[1] - x[0]
+    contact_torque = ca.vertcat(
+        1000000000000.0*delta*(0.5 + ca.tanh(10000000000.0*delta)/2.0)*(0.5 + ca.tanh(1e+22*delta)/2.0),
+    )
+    return ca.Function("contact_torque", [x], [contact_torque],
+                       ["x"], ["contact_torque"])
+
+
 def _knee_angle() -> ca.Function:
     """knee angle theta2 - theta1 [rad]"""
     x = ca.SX.sym("x", 4)
@@ -128,6 +140,17 @@ def _knee_angle() -> ca.Function:
     )
     return ca.Function("knee_angle", [x], [knee_angle],
                        ["x"], ["knee_angle"])
+
+
+def _penetration() -> ca.Function:
+    """stopper penetration theta2 - theta1 - phi_s [rad]"""
+    x = ca.SX.sym("x", 4)
+    delta = x[1] - x[0]
+    penetration = ca.vertcat(
+        delta,
+    )
+    return ca.Function("penetration", [x], [penetration],
+                       ["x"], ["penetration"])
 
 
 def _effective_inertia() -> ca.Function:
@@ -184,7 +207,9 @@ def build() -> dict[str, ca.Function]:
         "dae_res": _dae_res(),
         "energy": _energy(),
         "angular_momentum": _angular_momentum(),
+        "contact_torque": _contact_torque(),
         "knee_angle": _knee_angle(),
+        "penetration": _penetration(),
         "effective_inertia": _effective_inertia(),
         "restitution": _restitution(),
         "contact_end": _contact_end(),

@@ -12,7 +12,7 @@ def _ops(name):
 def test_pruned_scenes_are_strictly_smaller_than_the_full_one(tmp_path):
     full = _ops("paper")["c"]["ode"]
     elastic = _ops("paper-elastic")["c"]["ode"]
-    assert elastic < full  # c = 0: no damping, no adhesion cut; parameters baked
+    assert elastic < full  # c = 0: no damping; parameters baked
     # the same baked geometry without a stopper: every contact term gone
     text = (scene.SCENES_DIR / "paper-elastic.toml").read_text()
     path = tmp_path / "nostop.toml"
@@ -22,13 +22,18 @@ def test_pruned_scenes_are_strictly_smaller_than_the_full_one(tmp_path):
     assert nostop < elastic
 
 
-def test_elastic_scene_has_no_adhesion_cut():
+def test_elastic_scene_drops_damping_but_keeps_the_adhesion_cut():
+    # the cut also removes the switch's adhesive leak across an open gap (see model.contact_blocks)
     sc = scene.load("paper-elastic")
     blocks = model.contact_blocks(sc)
-    assert blocks.stopper and blocks.switch and not blocks.damping and not blocks.adhesion_cut
+    assert blocks.stopper and blocks.switch and not blocks.damping and blocks.adhesion_cut
     c_text = (GENERATED / "paper-elastic" / "paper_elastic.c").read_text()
     elastic_ode = c_text.split("void paper_elastic_ode(")[1].split("}")[0]
-    assert elastic_ode.count("tanh(") == 1  # the contact switch U(delta) only, no U(T_ct)
+    assert elastic_ode.count("tanh(") == 2  # U(delta) and U(k delta)
+    assert "delta_rate" not in elastic_ode  # no damping term
+    sc_nocut = scene.parse(scene.SCENES_DIR.joinpath("paper-elastic.toml").read_text()
+                           .replace("r = 1e10", "r = 1e10\nadhesion_cut = false"))
+    assert not model.contact_blocks(sc_nocut).adhesion_cut
     paper_text = (GENERATED / "paper" / "paper.c").read_text()
     ode_body = paper_text.split("void paper_ode(")[1].split("}")[0]
     assert ode_body.count("tanh(") == 2  # switch and adhesion cut
@@ -41,7 +46,7 @@ def test_free_scene_has_no_contact_terms():
 
 def test_outputs_and_jacobians_only_when_asked():
     elastic = (GENERATED / "paper-elastic" / "paper_elastic.h").read_text()
-    assert "contact_torque" not in elastic and "ode_jac" not in elastic
+    assert "angular_momentum" in elastic and "ode_jac" not in elastic
     embedded = (GENERATED / "embedded" / "embedded.h").read_text()
     assert "embedded_ode_jac" in embedded and "angular_momentum" not in embedded
     assert not (GENERATED / "embedded" / "embedded_casadi.py").exists()  # C only
