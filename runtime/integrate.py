@@ -22,6 +22,7 @@ issue note for the tables):
 
 from __future__ import annotations
 
+import io
 import math
 import os
 import re
@@ -132,29 +133,46 @@ class IntegrationError(RuntimeError):
 
 
 class _Stderr:
-    """Capture what SUNDIALS prints on file descriptor 2 (it says at which t it gave up)."""
+    """Capture what SUNDIALS prints (it says at which t it gave up). CasADi's Python build routes it
+    through ``sys.stderr``; a plain C build writes file descriptor 2. Both are captured."""
 
     def __enter__(self):
         sys.stderr.flush()
         self._file = tempfile.TemporaryFile(mode="w+b")
         self._saved = os.dup(2)
         os.dup2(self._file.fileno(), 2)
+        self._py, self._buffer = sys.stderr, io.StringIO()
+        sys.stderr = self._buffer
         return self
 
     def __exit__(self, *exc):
+        sys.stderr = self._py
         os.dup2(self._saved, 2)
         os.close(self._saved)
         self._file.seek(0)
-        self.text = self._file.read().decode(errors="replace")
+        self.text = self._buffer.getvalue() + self._file.read().decode(errors="replace")
         self._file.close()
         return False
 
 
-def _reason(exc: Exception, printed: str) -> str:
+def _reason(exc: Exception, printed: str, span: float) -> tuple[str, float | None]:
+    """The solver's flag and its own words, with its (scaled) times turned into seconds from the call's
+    start; and that offset, when the solver said one."""
     flags = re.findall(r'returned "([A-Z_]+)"', str(exc))
-    said = " ".join(line.strip() for line in printed.splitlines() if line.strip().startswith("At t"))
-    text = f"{flags[-1] if flags else type(exc).__name__}"
-    return f"{text}: {said}" if said else text
+    text = flags[-1] if flags else type(exc).__name__
+    offset = None
+    words = []
+    for line in printed.splitlines():
+        line = line.strip()
+        m = re.match(r"At t = ([-+0-9.eE]+)(.*)", line)
+        if not m:
+            continue
+        offset = float(m.group(1)) * span
+        rest = re.sub(r"h = ([-+0-9.eE]+)", lambda h: f"step {float(h.group(1)) * span:.3g} s", m.group(2))
+        words.append(rest.strip(" ,"))
+    if words:
+        text += ": " + "; ".join(dict.fromkeys(words))
+    return text, offset
 
 
 class Integrator:
@@ -241,7 +259,8 @@ class Integrator:
             except RuntimeError as e:
                 out, exc = None, e
         if exc is not None:
-            raise _ChunkFailed(_reason(exc, err.text))
+            text, offset = _reason(exc, err.text, span)
+            raise _ChunkFailed(text, offset)
         stats = F.stats()
         xf = np.array(out["xf"]).T
         qf = np.array(out["qf"]).ravel() if self.has_impulse else None
@@ -325,7 +344,7 @@ class Integrator:
             try:
                 xf, qf, st = self.sample(x, g - prev, 1)
             except _ChunkFailed as e:
-                failure = Failure(tc + prev, x.copy(), tc + g, str(e))
+                failure = Failure(tc + prev, x.copy(), tc + g, e.at(tc + prev))
                 break
             _add(stats, st)
             x = xf[-1]
@@ -340,7 +359,13 @@ class Integrator:
 
 
 class _ChunkFailed(Exception):
-    pass
+    def __init__(self, text: str, offset: float | None):
+        super().__init__(text)
+        self.text, self.offset = text, offset
+
+    def at(self, t0: float) -> str:
+        """The reason, with where the solver stopped as an absolute time when it said."""
+        return self.text if self.offset is None else f"{self.text} (solver stopped at t = {t0 + self.offset:.9g} s)"
 
 
 def _add(total: dict[str, int], part: dict[str, int]) -> None:

@@ -151,7 +151,7 @@ class RigidSimulator:
             try:
                 xf, _, st = integ.sample(x, span, n)
             except _ChunkFailed as exc:
-                self._fail(t, x, t + span, str(exc), ts, xs, stats, start, impacts, phases)
+                self._fail(t, x, t + span, exc.at(t), ts, xs, stats, start, impacts, phases)
             for k in ("nsteps", "nfevals", "netfails", "nncfails"):
                 stats[k] += st.get(k, 0)
             grid = t + span * np.arange(1, n + 1) / n

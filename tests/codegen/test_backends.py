@@ -13,6 +13,7 @@ import subprocess
 import numpy as np
 import pytest
 import sympy as sp
+
 from selfimpact.derive import model, scene
 
 from .conftest import GENERATED, CFunctions, compile_scene, load_casadi_module

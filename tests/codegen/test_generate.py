@@ -3,9 +3,9 @@
 import shutil
 
 import pytest
-from selfimpact.derive import emit, scene
 
 from selfimpact import cli
+from selfimpact.derive import emit, scene
 
 PAPER = (scene.SCENES_DIR / "paper-elastic.toml").read_text()
 
@@ -78,7 +78,8 @@ BAD_SCENES = [
     ("unknown free parameter", _bad("free = []", "free = ['q9']"), "free = 'q9'"),
     ("mass as string", _bad("upper = { mass = 0.1", "upper = { mass = 'heavy'"), "geometry.upper.mass = 'heavy'"),
     ("both c and chi", _bad("chi = 0.8", "chi = 0.8\nc = 3.0"), "either contact.c or contact.chi"),
-    ("contact free without stopper", _bad("k = 1e12\nchi = 0.8", "stopper = false").replace("free = []", "free = ['k']"),
+    ("contact free without stopper",
+     _bad("k = 1e12\nchi = 0.8", "stopper = false").replace("free = []", "free = ['k']"),
      "no contact parameter when contact.stopper = false"),
     ("bad target", BASE.replace("free = []", "free = []\ntargets = ['fortran']"), "targets = 'fortran'"),
     ("bad output", BASE.replace("free = []", "free = []\noutputs = ['heat']"), "outputs = 'heat'"),

@@ -2,6 +2,7 @@
 
 import pytest
 import sympy as sp
+
 from selfimpact.derive import check, paper
 
 # The verdicts we expect: all identical except the two equations with a misprint in the formula.

@@ -1,6 +1,7 @@
 import math
 
 import pytest
+
 from selfimpact.derive.geometry import Geometry, GeometryError, Link, paper_geometry
 
 

@@ -5,10 +5,11 @@ import random
 import numpy as np
 import pytest
 import sympy as sp
+from sympy.physics import mechanics as me
+
 from selfimpact.derive import energies, lagrange
 from selfimpact.derive import symbols as s
 from selfimpact.derive.geometry import Geometry, Link
-from sympy.physics import mechanics as me
 
 
 @pytest.fixture(scope="module")

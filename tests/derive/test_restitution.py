@@ -5,6 +5,7 @@ import math
 import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
+
 from selfimpact.derive import restitution as R
 from selfimpact.derive import symbols as s
 from selfimpact.derive.geometry import Geometry, Link, paper_geometry

@@ -1,0 +1,28 @@
+"""Shared runs for the runtime tests (each computed once per session; all cheap, < 1 s each)."""
+
+import pytest
+
+from selfimpact.runtime.integrate import SolverOptions
+from selfimpact.runtime.model import Model
+from selfimpact.runtime.simulate import simulate
+
+
+@pytest.fixture(scope="session")
+def paper():
+    return Model.load("paper")
+
+
+@pytest.fixture(scope="session")
+def run_08(paper):
+    """The paper's scene, chi = 0.8, 2 s, CVODES at the runtime defaults."""
+    return simulate(paper, {"chi": 0.8}, t_end=2.0)
+
+
+@pytest.fixture(scope="session")
+def run_08_idas(paper):
+    return simulate(paper, {"chi": 0.8}, t_end=2.0, options=SolverOptions(solver="idas"))
+
+
+@pytest.fixture(scope="session")
+def rigid_08(paper):
+    return simulate(paper, {"chi": 0.8}, t_end=2.0, mode="rigid")
