@@ -19,11 +19,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .integrate import Integrator, Trajectory
+from .integrate import Integrator, Trajectory, _ChunkFailed
 
 LEAF = 40          # a window shorter than LEAF nominal durations is sampled densely
 DENSE = 50         # samples per nominal impact duration in a leaf window
 SPLIT = 64         # sub-intervals when a window is refined
+SUSTAINED = 10     # a contact longer than this many nominal durations is not a single impact
 THRESHOLD = 1e-12  # N m s; an impact at relative speed v carries ~(1 + chi) I v ~ 1e-4 v N m s here
 
 
@@ -42,6 +43,7 @@ class Impact:
     impulse: float        # int T dt over the contact
     max_penetration: float
     momentum_change: float = float("nan")   # H(end) - H(start) [kg m^2/s]; the impulse is internal
+    sustained: bool = False   # contact lasting > SUSTAINED nominal durations (pressed, sticking, chatter)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -77,6 +79,7 @@ class ImpactFinder:
         self.k, self.c, self.r, self.phi_s = v["k"], v["c"], v["r"], v["phi_s"]
         self.duration = m.impact_duration(v)
         self.threshold = threshold
+        self.unresolved: list[tuple[float, float, str]] = []   # windows whose re-integration failed
         self._energy = m.function("energy") if m.has("energy") else None
         self._momentum = m.function("angular_momentum") if m.has("angular_momentum") else None
         self._p = list(integrator.params.vector)
@@ -85,60 +88,93 @@ class ImpactFinder:
         if traj.impulse is None:
             return []
         grown = np.diff(traj.impulse) > self.threshold
-        impacts: list[Impact] = []
+        leaves: list[tuple] = []
         for i0, i1 in _runs(grown):
-            impacts += self._window(traj.t[i0], traj.x[i0], traj.t[i1] - traj.t[i0])
-        return impacts
+            try:
+                self._split(traj.t[i0], traj.x[i0], traj.t[i1] - traj.t[i0], traj.impulse[i0], leaves)
+            except _ChunkFailed as exc:
+                self.unresolved.append((float(traj.t[i0]), float(traj.t[i1]), exc.at(traj.t[i0])))
+        events = []
+        for leaf in leaves:
+            try:
+                events += self._events(*leaf)
+            except _ChunkFailed as exc:
+                self.unresolved.append((float(leaf[0]), float(leaf[0] + leaf[2]), exc.at(leaf[0])))
+        return self._pair(events)
 
-    def _window(self, t0: float, x0: np.ndarray, span: float) -> list[Impact]:
+    def _split(self, t0: float, x0: np.ndarray, span: float, p0: float, leaves: list) -> None:
+        """Collect leaf windows (t0, x0, span, P0) covering every contact start and end in the window.
+
+        A run of more than three contact sub-intervals is sustained contact (the links pressed
+        together): only its first and last sub-intervals are refined, so that a 0.2 s sticking phase
+        costs a few leaves, not 1e5. Impacts inside such a stretch (chatter under load) are not
+        resolved; the start and the final separation are.
+        """
         if span <= LEAF * self.duration:
-            n = max(8, int(np.ceil(span / self.duration * DENSE)))
-            xs, _, _ = self.integ.sample(x0, span, n)
-            ts = t0 + span * np.arange(n + 1) / n
-            return self._measure(ts, np.vstack([x0, xs]))
+            leaves.append((t0, x0, span, p0))
+            return
         xs, ps, _ = self.integ.sample(x0, span, SPLIT)
         ts = t0 + span * np.arange(SPLIT + 1) / SPLIT
         xs = np.vstack([x0, xs])
-        grown = np.diff(np.concatenate([[0.0], ps])) > self.threshold
-        out: list[Impact] = []
+        ps = p0 + np.concatenate([[0.0], ps])
+        grown = np.diff(ps) > self.threshold
         for i0, i1 in _runs(grown):
-            out += self._window(ts[i0], xs[i0], ts[i1] - ts[i0])
-        return out
+            if i1 - i0 <= 3:
+                self._split(ts[i0], xs[i0], ts[i1] - ts[i0], ps[i0], leaves)
+            else:
+                self._split(ts[i0], xs[i0], ts[i0 + 1] - ts[i0], ps[i0], leaves)
+                self._split(ts[i1 - 1], xs[i1 - 1], ts[i1] - ts[i1 - 1], ps[i1 - 1], leaves)
 
-    def _measure(self, ts: np.ndarray, xs: np.ndarray) -> list[Impact]:
+    def _events(self, t0: float, x0: np.ndarray, span: float, p0: float) -> list[tuple]:
+        """Contact starts ('start', t, x, P, delta_max) and ends ('end', t, x, P, delta_max) in a leaf."""
+        n = max(8, int(np.ceil(span / self.duration * DENSE)))
+        xs, ps, _ = self.integ.sample(x0, span, n)
+        ts = t0 + span * np.arange(n + 1) / n
+        xs = np.vstack([x0, xs])
+        ps = p0 + np.concatenate([[0.0], ps])
         fs = self.integ.xdot(xs)
         delta = xs[:, 1] - xs[:, 0] - self.phi_s
         rate = xs[:, 3] - xs[:, 2]
         accel = fs[:, 3] - fs[:, 2]
         force = self.k * delta + self.c * rate
         dforce = self.k * rate + self.c * accel
+        events = []
+        last = 0
+        for i in range(n):
+            if delta[i] <= 0 < delta[i + 1]:
+                # the force switches on at delta = 0 within ~1/r rad, far inside one sample step, so the
+                # start and the state there come from the force-free side (sample i) by Taylor expansion
+                ta = ts[i] + _first_root(delta[i], rate[i], accel[i], ts[i + 1] - ts[i])
+                events.append(("start", ta, _taylor(xs[i], fs[i], ta - ts[i]), ps[i], 0.0))
+                last = i
+            elif delta[i] > 0 and force[i] > 0 >= force[i + 1]:
+                # the force is C1 at its zero (Hermite, O(h^4)); the state there from the free side
+                tb = _root(ts[i], ts[i + 1], force[i], force[i + 1], dforce[i], dforce[i + 1])
+                events.append(("end", tb, _taylor(xs[i + 1], fs[i + 1], tb - ts[i + 1]), ps[i + 1],
+                               float(delta[last:i + 2].max())))
+                last = i + 1
+        if events and events[-1][0] == "start":
+            events.append(("peak", ts[-1], None, None, float(delta[last:].max())))
+        return events
+
+    def _pair(self, events: list[tuple]) -> list[Impact]:
         impacts = []
-        i = 0
-        n = len(ts)
-        while i < n - 1:
-            if not (delta[i] <= 0 < delta[i + 1]):
-                i += 1
-                continue
-            # the force switches on at delta = 0 within ~1/r rad, far inside one sample step, so the
-            # start and the state there come from the force-free side (sample i) by Taylor expansion
-            ta = ts[i] + _first_root(delta[i], rate[i], accel[i], ts[i + 1] - ts[i])
-            j = i + 1
-            while j < n - 1 and not (force[j] > 0 >= force[j + 1]):
-                j += 1
-            if j >= n - 1:
-                break  # contact runs past the window; the window builder makes this rare
-            # the force is C1 at its zero (Hermite is exact to O(h^4)); the state there from the free side
-            tb = _root(ts[j], ts[j + 1], force[j], force[j + 1], dforce[j], dforce[j + 1])
-            xa = _taylor(xs[i], fs[i], ta - ts[i])
-            xb = _taylor(xs[j + 1], fs[j + 1], tb - ts[j + 1])
-            va, vb = xa[3] - xa[2], xb[3] - xb[2]
-            impacts.append(Impact(
-                t=float(ta), duration=float(tb - ta), theta1=float(xa[0]), theta2=float(xa[1]),
-                v_before=float(va), v_after=float(vb), chi=float(-vb / va) if va else float("nan"),
-                energy_lost=self._energy_lost(xa, xb),
-                impulse=float(self._impulse(ts, force, delta, i, j)),
-                max_penetration=float(delta[i:j + 2].max()), momentum_change=self._momentum_change(xa, xb)))
-            i = j + 1
+        start, peak = None, 0.0
+        for kind, t, x, p, dmax in events:
+            if kind == "start":
+                start, peak = (t, x, p), 0.0
+            elif kind == "peak":
+                peak = max(peak, dmax)
+            elif start is not None:
+                ta, xa, pa = start
+                va, vb = xa[3] - xa[2], x[3] - x[2]
+                impacts.append(Impact(
+                    t=float(ta), duration=float(t - ta), theta1=float(xa[0]), theta2=float(xa[1]),
+                    v_before=float(va), v_after=float(vb), chi=float(-vb / va) if va else float("nan"),
+                    energy_lost=self._energy_lost(xa, x), impulse=float(p - pa),
+                    max_penetration=max(peak, dmax), momentum_change=self._momentum_change(xa, x),
+                    sustained=bool(t - ta > SUSTAINED * self.duration)))
+                start = None
         return impacts
 
     def _energy_lost(self, xa, xb) -> float:
@@ -154,11 +190,6 @@ class ImpactFinder:
         if self._momentum is None:
             return float("nan")
         return float(self._momentum(xb, self._p)) - float(self._momentum(xa, self._p))
-
-    @staticmethod
-    def _impulse(ts, force, delta, i, j) -> float:
-        seg = np.clip(force[i:j + 2], 0, None) * (delta[i:j + 2] > 0)
-        return float(np.trapezoid(seg, ts[i:j + 2]))
 
 
 def _taylor(x: np.ndarray, f: np.ndarray, s: float) -> np.ndarray:

@@ -38,6 +38,7 @@ class Run:
     series: dict[str, np.ndarray] = field(default_factory=dict)
     summary: analysis.Summary | None = None
     nominal_duration: float | None = None
+    unresolved: list = field(default_factory=list)   # (t0, t1, reason) of contact windows not measured
 
     @property
     def ok(self) -> bool:
@@ -59,6 +60,7 @@ class Run:
             "nominal_impact_duration_s": self.nominal_duration,
             "summary": self.summary.as_dict() if self.summary else None,
             "impacts": [im.as_dict() for im in self.impacts],
+            "unresolved_contact_windows": [{"t0": a, "t1": b, "reason": r} for a, b, r in self.unresolved],
             "phases": [p.__dict__ for p in self.phases],
             "versions": {name: _version(name) for name in ("selfimpact", "casadi", "numpy")},
         }
@@ -111,11 +113,14 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
             traj = integ.run(x0, t_end, progress=progress)
         except IntegrationError as exc:
             traj, error = exc.partial, exc
+        unresolved = []
         if impacts and model.stopper and integ.has_impulse:
-            found = ImpactFinder(integ).find(traj)
+            finder = ImpactFinder(integ)
+            found = finder.find(traj)
+            unresolved = finder.unresolved
     duration = model.impact_duration(params.values) if model.stopper and model.has("contact_end") else None
     run = Run(model.scene, mode, params, options, x0, t_end, traj, found, phases,
-              _series(model, params, traj), None, duration)
+              _series(model, params, traj), None, duration, unresolved if mode == "compliant" else [])
     if "energy" in run.series and "angular_momentum" in run.series and len(traj.t) > 1:
         run.summary = analysis.summarise(traj.t, run.series["energy"], run.series["angular_momentum"], found)
     if error is not None:

@@ -147,6 +147,13 @@ def _print_summary(run) -> None:
         if fr.get("converged"):
             print(f"  eq 23 frequency: B = {fr['B']:.4g}, C = {fr['C']:.4g}, tau = {fr['tau']:.4g}, "
                   f"R^2 = {fr['R2']:.4f}")
-    if run.impacts:
-        chis = [im.chi for im in run.impacts]
+    single = [im for im in run.impacts if not im.sustained]
+    if single:
+        chis = [im.chi for im in single]
         print(f"  measured chi_eff over {len(chis)} impacts: {min(chis):.6f} .. {max(chis):.6f}")
+    sustained = len(run.impacts) - len(single)
+    if sustained:
+        print(f"  {sustained} sustained contacts (links pressed together for > 10 impact durations)")
+    if run.unresolved:
+        print(f"  {len(run.unresolved)} contact windows could not be re-integrated to measure them, "
+              f"first at t = {run.unresolved[0][0]:.6g} s: {run.unresolved[0][2]}")
