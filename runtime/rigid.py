@@ -132,7 +132,8 @@ class RigidSimulator:
         self.stick_speed = stick_speed
         self.max_events = max_events
 
-    def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> RigidRun:
+    def run(self, x0, t_end: float, t0: float = 0.0, progress=None, until_separation: bool = False) -> RigidRun:
+        """Integrate to t_end (or, with ``until_separation``, to the end of the first sticking phase)."""
         x = np.asarray(x0, dtype=float)
         rm = self.rm
         ts, xs = [t0], [x.copy()]
@@ -184,6 +185,8 @@ class RigidSimulator:
             ts.append(te)
             xs.append(x.copy())
             t = te
+            if until_separation and phases[-1].mode == "stick":
+                break
         phases.append(Phase(mode, phase_t0, t, phase_e0, rm.energy_of(x)))
         traj = Trajectory(np.array(ts), np.array(xs), None, stats, time.perf_counter() - start)
         return RigidRun(traj, impacts, phases)

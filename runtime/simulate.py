@@ -17,6 +17,7 @@ from .impacts import Impact, ImpactFinder
 from .integrate import IntegrationError, Integrator, SolverOptions, Trajectory
 from .model import Model, Parameters, SettingError
 from .rigid import Phase, RigidSimulator
+from .sticking import StickingSimulator
 
 MODES = ("compliant", "rigid")
 SERIES = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetration")
@@ -39,6 +40,8 @@ class Run:
     summary: analysis.Summary | None = None
     nominal_duration: float | None = None
     unresolved: list = field(default_factory=list)   # (t0, t1, reason) of contact windows not measured
+    stick_switches: list = field(default_factory=list)   # sticking.StickSwitch per entry into sticking
+    handovers: list = field(default_factory=list)        # sticking.Handover per cascade done rigidly
 
     @property
     def ok(self) -> bool:
@@ -62,6 +65,8 @@ class Run:
             "impacts": [im.as_dict() for im in self.impacts],
             "unresolved_contact_windows": [{"t0": a, "t1": b, "reason": r} for a, b, r in self.unresolved],
             "phases": [p.__dict__ for p in self.phases],
+            "stick_switches": [sw.__dict__ for sw in self.stick_switches],
+            "rigid_handovers": [h.__dict__ for h in self.handovers],
             "versions": {name: _version(name) for name in ("selfimpact", "casadi", "numpy")},
         }
 
@@ -83,7 +88,7 @@ class SimulationError(RuntimeError):
 
 def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_end: float | None = None,
              x0=None, options: SolverOptions | None = None, mode: str = "compliant",
-             impacts: bool = True, progress=None) -> Run:
+             impacts: bool = True, sticking: bool = True, progress=None) -> Run:
     """Run a generated scene. ``settings``: free parameters by name (chi or c, k, r, ...).
 
     Raises SimulationError (carrying the partial, analysed Run) when the integration fails.
@@ -99,6 +104,10 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
         raise SettingError(f"t_end = {t_end!r}: allowed t_end > 0 s")
     error = None
     phases: list[Phase] = []
+    switches: list = []
+    handovers: list = []
+    rigid_impacts: list = []
+    integ = None
     found: list[Impact] = []
     if mode == "rigid":
         sim = RigidSimulator(model, params, options)
@@ -107,25 +116,42 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
         except IntegrationError as exc:
             rr, error = exc.rigid, exc
         traj, found, phases = rr.trajectory, rr.impacts, rr.phases
+    elif sticking and model.stopper and _can_stick(model):
+        sim = StickingSimulator(model, params, options)
+        integ = sim.compliant
+        try:
+            traj, phases = sim.run(x0, t_end, progress=progress)
+        except IntegrationError as exc:
+            traj, phases, error = exc.partial, exc.phases, exc
+        switches = sim.switches
+        handovers, rigid_impacts = sim.handovers, sim.rigid_impacts
     else:
         integ = Integrator(model, params, options)
         try:
             traj = integ.run(x0, t_end, progress=progress)
         except IntegrationError as exc:
             traj, error = exc.partial, exc
-        unresolved = []
+    unresolved = []
+    if mode != "rigid":
         if impacts and model.stopper and integ.has_impulse:
             finder = ImpactFinder(integ)
             found = finder.find(traj)
             unresolved = finder.unresolved
+        found = sorted(found + rigid_impacts, key=lambda im: im.t)
     duration = model.impact_duration(params.values) if model.stopper and model.has("contact_end") else None
     run = Run(model.scene, mode, params, options, x0, t_end, traj, found, phases,
-              _series(model, params, traj), None, duration, unresolved if mode == "compliant" else [])
+              _series(model, params, traj), None, duration, unresolved if mode == "compliant" else [],
+              switches, handovers)
     if "energy" in run.series and "angular_momentum" in run.series and len(traj.t) > 1:
         run.summary = analysis.summarise(traj.t, run.series["energy"], run.series["angular_momentum"], found)
     if error is not None:
         raise SimulationError(str(error), run)
     return run
+
+
+def _can_stick(model: Model) -> bool:
+    """The sticking mode needs the contact torque (to take it out) unless k and c are free."""
+    return model.has("contact_torque") and not model.inputs
 
 
 def _series(model: Model, params: Parameters, traj: Trajectory) -> dict[str, np.ndarray]:
