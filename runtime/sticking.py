@@ -30,7 +30,11 @@ from .model import Model, Parameters
 from .rigid import Phase, RigidModel, RigidSimulator
 
 STICK_SPEED = 1e-3   # rad/s; measured: the loss I v^2/2 at the switch is then < 4e-11 J
-CASCADE_BUDGET = 20_000   # compliant steps per output interval before a chatter cascade is handed over
+CASCADE_BUDGET = 5_000    # compliant steps per output interval before a chatter cascade is handed over
+# a failure counts as a chatter cascade only near the stopper and slow; measured at the 62 handovers of
+# chi = 0.2..0.6 over 20 s: |delta| <= 1.1e-5 rad, |delta'| <= 0.058 rad/s at the last good sample
+CASCADE_GAP = 1e-3        # rad
+CASCADE_SPEED = 0.5       # rad/s
 
 
 @dataclass(frozen=True)
@@ -112,6 +116,11 @@ class StickingSimulator:
                     stats[key] += st.get(key, 0)
                 if failure is None:
                     continue
+                if not self._cascade_like(x):
+                    failure.reason += (" -- not a chatter cascade (the knee is not slow at the stopper), so "
+                                       "not handed to the rigid mode")
+                    self._fail(failure.t, failure.x, failure.t_next, failure.reason, ts, xs, ps, stats, start,
+                               phases)
                 phases.append(Phase("compliant", phase_t0, t, phase_e0, self.rm.energy_of(x)))
                 t, x = self._cascade(t, x, t_end, failure.reason, ts, xs, ps, impulse, stats, phases, start)
                 phase_t0, phase_e0 = t, self.rm.energy_of(x)
@@ -166,6 +175,9 @@ class StickingSimulator:
         phases.append(Phase(mode, phase_t0, t, phase_e0, self.rm.energy_of(x)))
         traj = Trajectory(np.array(ts), np.array(xs), np.array(ps), stats, time.perf_counter() - start)
         return traj, phases
+
+    def _cascade_like(self, x: np.ndarray) -> bool:
+        return abs(x[1] - x[0] - self.phi_s) < CASCADE_GAP and abs(x[3] - x[2]) < CASCADE_SPEED
 
     def _cascade(self, t, x, t_end, reason, ts, xs, ps, impulse, stats, phases, start):
         """Hand a chatter cascade to the rigid mode until the links separate after sticking."""

@@ -1,0 +1,93 @@
+"""Every chi at k = 1e12: chatter, sticking and separation without failure (issue 8).
+
+The compliant model locks the links in the rigid sticking mode when they press together slowly, and
+hands chatter cascades it cannot afford to the rigid mode until they separate. The rigid mode with
+sticking is the independent reference.
+"""
+
+import numpy as np
+import pytest
+
+from selfimpact.runtime.rigid import RigidModel
+from selfimpact.runtime.simulate import simulate
+
+CHIS = [0.6, 0.4, 0.2, 1e-3]   # 1e-3: chi_min, overdamped (xi ~ 15.7)
+
+
+@pytest.fixture(scope="module", params=CHIS)
+def pair(request, paper):
+    chi = request.param
+    compliant = simulate(paper, {"chi": chi}, t_end=3.0)
+    rigid = simulate(paper, {"chi": chi}, t_end=3.0, mode="rigid")
+    return chi, compliant, rigid
+
+
+def test_runs_through_sticking_without_failure(pair):
+    chi, compliant, rigid = pair
+    for run in (compliant, rigid):
+        assert run.ok and run.trajectory.t[-1] == pytest.approx(3.0)
+        sticks = [p for p in run.phases if p.mode.endswith("stick")]
+        # sticking starts near 0.3-0.6 s in every swing; 3 s covers >= 2 s past the first onset
+        assert len(sticks) >= 3 and sticks[0].t0 < 1.0
+        assert np.all(np.isfinite(run.trajectory.x))
+
+
+def test_energy_never_increases(pair):
+    # sampling and integration noise only: measured max rise 5e-10 J (E ~ 0.1 J)
+    _, compliant, rigid = pair
+    for run in (compliant, rigid):
+        energy = run.series["energy"]
+        assert np.max(energy - np.minimum.accumulate(energy)) < 2e-9
+        for p in run.phases:
+            assert p.energy1 <= p.energy0 + 2e-9
+        for im in run.impacts:
+            assert im.energy_lost >= -1e-12
+    for sw in compliant.stick_switches:
+        assert 0 <= sw.energy_lost < 1e-9 and abs(sw.speed) < 1e-3
+
+
+def test_impacts_before_sticking_are_finite_and_reported(pair):
+    _, compliant, rigid = pair
+    for run in (compliant, rigid):
+        first_stick = min(p.t0 for p in run.phases if p.mode.endswith("stick"))
+        before = [im for im in run.impacts if im.t < first_stick]
+        assert 1 <= len(before) < 100
+
+
+def test_separation_where_the_stopper_torque_changes_sign(pair, paper):
+    chi, compliant, rigid = pair
+    rm = RigidModel(paper, paper.parameters({"chi": chi}))
+    for run in (compliant, rigid):
+        t, x = run.trajectory.t, run.trajectory.x
+        ends = [p.t1 for p in run.phases if p.mode.endswith("stick") and p.t1 < 3.0 - 1e-9]
+        assert ends
+        for te in ends:
+            k = np.nonzero(t == te)[0][-1]
+            torque = float(rm.torque(x[k])[0])
+            # the stopper carries ~1e-2 N m while the links stick; at the located separation ~0
+            assert abs(torque) < 1e-9
+            assert abs(x[k][1] - x[k][0]) < 1e-12      # locked: on the stopper
+
+
+def test_compliant_and_rigid_agree_on_energy(pair):
+    # measured |E_compliant - E_rigid| at 3 s: 3e-7 .. 8e-7 J (at 20 s: 5e-7 .. 1.1e-6 J)
+    _, compliant, rigid = pair
+    assert abs(compliant.series["energy"][-1] - rigid.series["energy"][-1]) < 2e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("chi", CHIS)
+def test_compliant_and_rigid_agree_on_energy_at_20_s(paper, chi):
+    compliant = simulate(paper, {"chi": chi}, t_end=20.0)
+    rigid = simulate(paper, {"chi": chi}, t_end=20.0, mode="rigid")
+    assert abs(compliant.series["energy"][-1] - rigid.series["energy"][-1]) < 3e-6
+
+
+def test_random_initial_conditions_at_low_chi(paper):
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        th1 = rng.uniform(-1.2, 1.2)
+        x0 = [th1, th1 - rng.uniform(0.0, 1.0), rng.uniform(-2, 2), rng.uniform(-2, 2)]
+        run = simulate(paper, {"chi": 0.3}, x0=x0, t_end=2.0)
+        energy = run.series["energy"]
+        assert run.ok and np.max(energy - np.minimum.accumulate(energy)) < 2e-9
