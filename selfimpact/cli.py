@@ -140,6 +140,7 @@ def build_parser() -> argparse.ArgumentParser:
     from selfimpact import cli_runtime
 
     cli_runtime.add_simulate(sub)
+    cli_runtime.add_reproduce(sub)
     return p
 
 

@@ -55,6 +55,41 @@ def add_simulate(sub) -> None:
     s.set_defaults(func=cmd_simulate)
 
 
+def add_reproduce(sub) -> None:
+    r = sub.add_parser("reproduce", help="rerun the paper: figures, tables, and a verdict on each claim")
+    r.add_argument("--out", type=Path, default=Path("report"), help="report folder (default: report/)")
+    r.add_argument("--quick", action="store_true", help="short horizons, fewer runs (about a minute)")
+    r.add_argument("--workers", type=int, help="parallel runs (default: one per core)")
+    r.add_argument("--progress", dest="progress", action="store_true", default=None, help="force the progress bar")
+    r.add_argument("--no-progress", dest="progress", action="store_false")
+    r.set_defaults(func=cmd_reproduce)
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    import os
+
+    from selfimpact.cli import UsageError
+    from selfimpact.runtime import reproduce
+    from selfimpact.runtime.progress import Progress
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers = {args.workers}: allowed a positive integer")
+    out = args.out
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {str(out)!r}: exists and is not a folder")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise UsageError(f"--out {str(out)!r}: folder {str(parent)!r} does not exist or is not writable")
+    jobs = reproduce.plan(args.quick)
+    bar = Progress(sum(j.t_end for j in jobs), "reproduce", args.progress)
+    path = reproduce.reproduce(out, quick=args.quick, workers=args.workers, progress=bar)
+    bar.close()
+    text = path.read_text()
+    verdicts = next(line for line in text.splitlines() if line.startswith("**Verdicts:**"))
+    print(f"wrote {path} ({verdicts.replace('**', '')})")
+    return 0
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     from selfimpact.cli import UsageError
     from selfimpact.runtime import results
