@@ -23,6 +23,7 @@ from .integrate import Integrator, Trajectory, _ChunkFailed
 
 LEAF = 40          # a window shorter than LEAF nominal durations is sampled densely
 DENSE = 50         # samples per nominal impact duration in a leaf window
+EXTEND = 8         # leaves followed past the end of a leaf in which a contact is still open
 SPLIT = 64         # sub-intervals when a window is refined
 SUSTAINED = 10     # a contact longer than this many nominal durations is not a single impact
 THRESHOLD = 1e-12  # N m s; an impact at relative speed v carries ~(1 + chi) I v ~ 1e-4 v N m s here
@@ -95,12 +96,26 @@ class ImpactFinder:
             except _ChunkFailed as exc:
                 self.unresolved.append((float(traj.t[i0]), float(traj.t[i1]), exc.at(traj.t[i0])))
         events = []
-        for leaf in leaves:
+        for idx, leaf in enumerate(leaves):
+            nxt = leaves[idx + 1][0] if idx + 1 < len(leaves) else None
             try:
-                events += self._events(*leaf)
+                events += self._leaf_events(leaf, nxt)
             except _ChunkFailed as exc:
                 self.unresolved.append((float(leaf[0]), float(leaf[0] + leaf[2]), exc.at(leaf[0])))
         return self._pair(events)
+
+    def _leaf_events(self, leaf: tuple, next_start: float | None) -> list[tuple]:
+        """Events of a leaf; a contact still open at its end is followed into up to EXTEND further leaves
+        (its last part can carry less impulse than ``threshold`` and so not be flagged by itself)."""
+        out, x_end, p_end = self._events(*leaf)
+        for _ in range(EXTEND):
+            t_end = leaf[0] + leaf[2]
+            if not (out and out[-1][0] == "peak") or (next_start is not None and abs(next_start - t_end) < 1e-15):
+                break
+            leaf = (t_end, x_end, leaf[2], p_end)
+            more, x_end, p_end = self._events(*leaf)
+            out += more
+        return out
 
     def _split(self, t0: float, x0: np.ndarray, span: float, p0: float, leaves: list) -> None:
         """Collect leaf windows (t0, x0, span, P0) covering every contact start and end in the window.
@@ -125,8 +140,9 @@ class ImpactFinder:
                 self._split(ts[i0], xs[i0], ts[i0 + 1] - ts[i0], ps[i0], leaves)
                 self._split(ts[i1 - 1], xs[i1 - 1], ts[i1] - ts[i1 - 1], ps[i1 - 1], leaves)
 
-    def _events(self, t0: float, x0: np.ndarray, span: float, p0: float) -> list[tuple]:
-        """Contact starts ('start', t, x, P, delta_max) and ends ('end', t, x, P, delta_max) in a leaf."""
+    def _events(self, t0: float, x0: np.ndarray, span: float, p0: float) -> tuple[list[tuple], np.ndarray, float]:
+        """Contact starts ('start', t, x, P, delta_max) and ends ('end', t, x, P, delta_max) in a leaf,
+        with the state and impulse at its end."""
         n = max(8, int(np.ceil(span / self.duration * DENSE)))
         xs, ps, _ = self.integ.sample(x0, span, n)
         ts = t0 + span * np.arange(n + 1) / n
@@ -153,9 +169,11 @@ class ImpactFinder:
                 events.append(("end", tb, _taylor(xs[i + 1], fs[i + 1], tb - ts[i + 1]), ps[i + 1],
                                float(delta[last:i + 2].max())))
                 last = i + 1
-        if events and events[-1][0] == "start":
+        if events and events[-1][0] in ("start", "peak"):
             events.append(("peak", ts[-1], None, None, float(delta[last:].max())))
-        return events
+        elif not events and delta[0] > 0 and delta[-1] > 0:
+            events.append(("peak", ts[-1], None, None, float(delta.max())))   # inside a continuing contact
+        return events, xs[-1], float(ps[-1])
 
     def _pair(self, events: list[tuple]) -> list[Impact]:
         impacts = []
