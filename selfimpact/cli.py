@@ -141,6 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     cli_runtime.add_simulate(sub)
     cli_runtime.add_reproduce(sub)
+    cli_runtime.add_bench(sub)
     return p
 
 

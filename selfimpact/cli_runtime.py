@@ -65,8 +65,47 @@ def add_reproduce(sub) -> None:
     r.set_defaults(func=cmd_reproduce)
 
 
-def cmd_reproduce(args: argparse.Namespace) -> int:
+def add_bench(sub) -> None:
+    b = sub.add_parser("bench", help="work-precision benchmark across integrators, tolerances, k and r")
+    b.add_argument("--out", type=Path, default=Path("bench-report"), help="report folder (default: bench-report/)")
+    b.add_argument("--quick", action="store_true", help="a reduced grid (about a minute)")
+    b.add_argument("--progress", dest="progress", action="store_true", default=None)
+    b.add_argument("--no-progress", dest="progress", action="store_false")
+    b.set_defaults(func=cmd_bench)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from selfimpact.cli import UsageError
+
+    try:
+        import scipy  # noqa: F401
+    except ImportError:
+        raise UsageError("bench compares against scipy: pip install -e '.[bench]'") from None
+    _check_folder(args.out)
+    from selfimpact import bench
+    from selfimpact.bench.workprecision import Bench
+    from selfimpact.runtime.progress import Progress
+
+    bar = Progress(Bench(args.quick).count(), "bench", args.progress)
+    path = bench.run(args.out, quick=args.quick, progress=bar)
+    bar.close()
+    print(f"wrote {path}")
+    return 0
+
+
+def _check_folder(out: Path) -> None:
     import os
+
+    from selfimpact.cli import UsageError
+
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {str(out)!r}: exists and is not a folder")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise UsageError(f"--out {str(out)!r}: folder {str(parent)!r} does not exist or is not writable")
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
 
     from selfimpact.cli import UsageError
     from selfimpact.runtime import reproduce
@@ -75,11 +114,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers = {args.workers}: allowed a positive integer")
     out = args.out
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {str(out)!r}: exists and is not a folder")
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir() or not os.access(parent, os.W_OK):
-        raise UsageError(f"--out {str(out)!r}: folder {str(parent)!r} does not exist or is not writable")
+    _check_folder(out)
     jobs = reproduce.plan(args.quick)
     bar = Progress(sum(j.t_end for j in jobs), "reproduce", args.progress)
     path = reproduce.reproduce(out, quick=args.quick, workers=args.workers, progress=bar)
