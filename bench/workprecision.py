@@ -73,7 +73,14 @@ class Bench:
     # -- one measurement ------------------------------------------------------------------------------
     def measure(self, sweep: str, case: Case, method: str, rtol: float, lsoda_wall: float | None) -> Row:
         res = self.methods.run(method, case, rtol)
-        ref, ref_times, rigid = self.reference(case)
+        try:
+            ref, ref_times, rigid = self.reference(case)
+        except Exception as exc:
+            row = Row(sweep, case.label, method, rtol, False, res.wall, math.nan, int(res.stats.get("nsteps", 0)),
+                      int(res.stats.get("nfevals", 0)), *([math.nan] * 2), -1, -1, *([math.nan] * 3),
+                      f"no reference: {str(exc)[:100]}")
+            self.rows.append(row)
+            return row
         row = Row(sweep, case.label, method, rtol, res.ok, res.wall, math.nan, int(res.stats.get("nsteps", 0)),
                   int(res.stats.get("nfevals", 0)), math.nan, math.nan, -1, len(ref_times), math.nan, math.nan,
                   math.nan, math.nan, res.note)
@@ -114,7 +121,10 @@ class Bench:
         plan = [("tolerance", Case(0.8, horizon=h), (["cvodes-bdf5", "idas", "scipy-LSODA", "rigid-events",
                                                         "rk4-fixed", "cvodes-adams"] if q else every), tols)]
         if not q:
-            plan += [("tolerance", Case(chi, horizon=h), casadi, tols) for chi in (1.0, 0.3)]
+            # chi = 0.3 sticks from t ~ 0.32 s on, where plain integrators crawl (see the sticking cost table):
+            # its horizon stops before, at 0.3 s, after the first three impacts
+            plan += [("tolerance", Case(1.0, horizon=h), casadi, tols),
+                     ("tolerance", Case(0.3, horizon=0.3), casadi, tols)]
         for k in ((1e6, 1e12) if q else (1e6, 1e9, 1e12)):
             plan.append(("stiffness", Case(0.8, k=k, horizon=h), ["cvodes-bdf5", "scipy-LSODA", "rk4-fixed"],
                          [1e-8] if q else [1e-6, 1e-8, 1e-10]))

@@ -9,6 +9,7 @@ error names the file, the key, the value and what is allowed.
 from __future__ import annotations
 
 import math
+import warnings
 import tomllib
 from dataclasses import dataclass, field
 from enum import Enum
@@ -209,8 +210,28 @@ def parse(text: str, where: str = "<scene>") -> Scene:
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in state)):
         ini.fail("state", state, "allowed: 4 finite numbers (theta1, theta2 [rad], omega1, omega2 [rad/s])")
     t_end = ini.number("t_end", 20.0, ok=lambda v: v > 0, allowed="t_end > 0 s")
+    if stopper and "k" not in free and "r" not in free:
+        _check_contact(where, geometry, contact)
     return Scene(name, top.string("description", ""), geometry, contact, free, inputs, outputs, targets,
                  top.boolean("jacobian", False), tuple(float(v) for v in state), t_end)
+
+
+class SceneWarning(UserWarning):
+    """A scene that will run but whose contact settings are in a known trap (the message says which)."""
+
+
+def _check_contact(where: str, geometry, contact: ContactSpec) -> None:
+    from selfimpact.numeric import contact_checks
+
+    from .restitution import inertia_of
+
+    lower = geometry.lower
+    torque = lower.mass * geometry.gravity * lower.com
+    for severity, message, _ in contact_checks(contact.k, contact.r, inertia_of(geometry), torque,
+                                               contact.adhesion_cut):
+        if severity == "refuse":
+            raise SceneError(f"{where}: contact.r = {contact.r!r}: {message}")
+        warnings.warn(f"{where}: {message}", SceneWarning, stacklevel=3)
 
 
 def load(name_or_path: str | Path) -> Scene:

@@ -99,6 +99,9 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     params = model.parameters(settings)
     options = (options or SolverOptions()).check()
     x0 = model.initial_state if x0 is None else np.asarray(x0, dtype=float)
+    if x0.shape != (4,) or not np.all(np.isfinite(x0)):
+        raise SettingError(f"initial state x0 = {x0.tolist()!r}: allowed 4 finite numbers "
+                           "(theta1, theta2 [rad], omega1, omega2 [rad/s])")
     t_end = model.t_end if t_end is None else float(t_end)
     if not (np.isfinite(t_end) and t_end > 0):
         raise SettingError(f"t_end = {t_end!r}: allowed t_end > 0 s")

@@ -59,13 +59,19 @@ def _cmd_restitution(args: argparse.Namespace) -> int:
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
+    import warnings
+
     from selfimpact.derive import emit, scene
 
     names = args.scenes or scene.shipped()
-    try:
-        scenes = [scene.load(n) for n in names]  # validate every scene before writing anything
-    except scene.SceneError as exc:
-        raise UsageError(str(exc)) from exc
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", scene.SceneWarning)
+        try:
+            scenes = [scene.load(n) for n in names]  # validate every scene before writing anything
+        except scene.SceneError as exc:
+            raise UsageError(str(exc)) from exc
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
     if args.check:
         diffs = [d for sc in scenes for d in emit.stale(sc)]
         if diffs:
@@ -142,6 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_runtime.add_simulate(sub)
     cli_runtime.add_reproduce(sub)
     cli_runtime.add_bench(sub)
+    cli_runtime.add_stress(sub)
     return p
 
 

@@ -93,6 +93,42 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_stress(sub) -> None:
+    s = sub.add_parser("stress", help="stiff and extreme cases, each passing or failing with a diagnostic")
+    s.add_argument("--out", type=Path, default=Path("stress-report"), help="report folder (default: stress-report/)")
+    s.add_argument("--quick", action="store_true", help="12 representative cases")
+    s.add_argument("--workers", type=int, help="parallel cases (default: one per core)")
+    s.add_argument("--progress", dest="progress", action="store_true", default=None)
+    s.add_argument("--no-progress", dest="progress", action="store_false")
+    s.set_defaults(func=cmd_stress)
+
+
+def cmd_stress(args: argparse.Namespace) -> int:
+    import time
+
+    from selfimpact.cli import UsageError
+    from selfimpact.runtime import stress
+    from selfimpact.runtime.progress import Progress
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers = {args.workers}: allowed a positive integer")
+    _check_folder(args.out)
+    todo = stress.cases(args.quick)
+    bar = Progress(len(todo), "stress", args.progress)
+    t0 = time.perf_counter()
+    outcomes = stress.run_all(args.quick, args.workers, bar)
+    bar.close()
+    args.out.mkdir(parents=True, exist_ok=True)
+    text = stress.report(outcomes, args.quick, time.perf_counter() - t0)
+    tmp = args.out / ".REPORT.md.tmp"
+    tmp.write_text(text)
+    tmp.replace(args.out / "REPORT.md")
+    n = {k: sum(o.outcome == k for o in outcomes) for k in ("pass", "warn", "fail")}
+    print(f"wrote {args.out / 'REPORT.md'}: {len(outcomes)} cases, {n['pass']} pass, {n['warn']} warn, "
+          f"{n['fail']} fail")
+    return 0
+
+
 def _check_folder(out: Path) -> None:
     import os
 

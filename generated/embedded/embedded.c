@@ -13,18 +13,17 @@ void embedded_ode(const double x[4], const double u[2], double xdot[4])
     const double w4 = sin(x[1]);
     const double w5 = (x[2]*x[2]);
     const double w6 = sin(w0);
-    const double w7 = 1000000.0*delta;
-    const double w8 = 0.5 + (0.5)*tanh(w7);
-    const double w9 = 0.5 + (0.5)*tanh(1000000000000.0*delta + 1269855.0319294487*delta_rate);
-    const double w10 = w7 + 1.2698550319294486*delta_rate;
-    const double w11 = w10*w8*w9;
-    const double w12 = u[1] - w11;
-    const double w13 = 0.0005000000000000001*w1;
-    const double w14 = w6*(x[3]*x[3]);
+    const double w7 = 0.5 + (0.5)*tanh(100000000.0*delta);
+    const double w8 = 0.5 + (0.5)*tanh(100000000000000.0*delta + 126985503.19294485*delta_rate);
+    const double w9 = 1000000.0*delta + 1.2698550319294486*delta_rate;
+    const double w10 = w7*w8*w9;
+    const double w11 = u[1] - w10;
+    const double w12 = 0.0005000000000000001*w1;
+    const double w13 = w6*(x[3]*x[3]);
     xdot[0] = x[2];
     xdot[1] = x[3];
-    xdot[2] = w2*(0.0003333333333333334*u[0] - 4.905000000000002e-05*w3 - 0.0003333333333333334*u[1] - 1.6666666666666673e-07*w14 - w13*(w12 - 0.04905000000000001*w4 + 0.0005000000000000001*w5*w6) + 0.0003333333333333334*w10*w8*w9);
-    xdot[3] = w2*(0.0013333333333333335*u[1] - 0.0013333333333333335*w11 - 6.540000000000002e-05*w4 - w13*(u[0] - w12 - 0.14715000000000003*w3 - 0.0005000000000000001*w14) + 6.666666666666669e-07*w5*w6);
+    xdot[2] = w2*(0.0003333333333333334*u[0] - 4.905000000000002e-05*w3 - 0.0003333333333333334*u[1] - 1.6666666666666673e-07*w13 - w12*(w11 - 0.04905000000000001*w4 + 0.0005000000000000001*w5*w6) + 0.0003333333333333334*w7*w8*w9);
+    xdot[3] = w2*(0.0013333333333333335*u[1] - 0.0013333333333333335*w10 - 6.540000000000002e-05*w4 - w12*(u[0] - w11 - 0.14715000000000003*w3 - 0.0005000000000000001*w13) + 6.666666666666669e-07*w5*w6);
 }
 void embedded_ode_jac(const double x[4], const double u[2], double jac[16])
 {
@@ -42,36 +41,35 @@ void embedded_ode_jac(const double x[4], const double u[2], double jac[16])
     const double w9 = sin(x[1]);
     const double w10 = sin(w0);
     const double w11 = 0.0005000000000000001*w10;
-    const double w12 = 1000000.0*delta;
-    const double w13 = w12 + 1.2698550319294486*delta_rate;
-    const double w14 = tanh(w12);
-    const double w15 = 0.5 + (0.5)*w14;
-    const double w16 = tanh(1000000000000.0*delta + 1269855.0319294487*delta_rate);
-    const double w17 = 0.5 + (0.5)*w16;
-    const double w18 = w15*w17;
-    const double w19 = w13*w18;
-    const double w20 = u[1] - w19;
-    const double w21 = w20 - 0.04905000000000001*w9 + w11*w6;
-    const double w22 = w1*w8 - w11*w21;
-    const double w23 = w13*w17*(1.0 - (w14*w14));
-    const double w24 = w13*w15*(1.0 - (w16*w16));
-    const double w25 = 500000.0*w23 + 1000000.0*w18 + 500000000000.0*w24;
-    const double w26 = 0.0005000000000000001*w1;
-    const double w27 = sin(x[0]);
-    const double w28 = 5.000000000000002e-07*w1;
-    const double w29 = w10*w28/(w3*w3);
-    const double w30 = w29*(0.0003333333333333334*u[0] - 4.905000000000002e-05*w27 - 0.0003333333333333334*u[1] - w10*w8 - w21*w26 + 0.0003333333333333334*w13*w15*w17) + w4*(166666666.6666667*w24 + 166.66666666666669*w23 + 333.33333333333337*w18 + w25*w26);
-    const double w31 = cos(x[1]);
-    const double w32 = w1*w6;
-    const double w33 = 1.2698550319294486*w18 + 634927.5159647244*w24;
-    const double w34 = w4*(0.00042328501064314963*w18 + 211.64250532157482*w24 + w26*w33);
-    const double w35 = w10*w4;
-    const double w36 = w35*x[2];
-    const double w37 = w35*x[3];
-    const double w38 = u[0] - w20 - 0.14715000000000003*w27 - w11*w7;
-    const double w39 = w11*w38;
-    const double w40 = w29*(0.0013333333333333335*u[1] - 0.0013333333333333335*w19 - 6.540000000000002e-05*w9 - w26*w38 + 6.666666666666669e-07*w10*w6) + w4*(-666666666.6666667*w24 - 666.6666666666667*w23 - 1333.3333333333335*w18 - w25*w26);
-    const double w41 = w4*(-0.0016931400425725983*w18 - 846.5700212862993*w24 - w26*w33);
+    const double w12 = 1000000.0*delta + 1.2698550319294486*delta_rate;
+    const double w13 = tanh(100000000.0*delta);
+    const double w14 = 0.5 + (0.5)*w13;
+    const double w15 = tanh(100000000000000.0*delta + 126985503.19294485*delta_rate);
+    const double w16 = 0.5 + (0.5)*w15;
+    const double w17 = w14*w16;
+    const double w18 = w12*w17;
+    const double w19 = u[1] - w18;
+    const double w20 = w19 - 0.04905000000000001*w9 + w11*w6;
+    const double w21 = w1*w8 - w11*w20;
+    const double w22 = w12*w16*(1.0 - (w13*w13));
+    const double w23 = w12*w14*(1.0 - (w15*w15));
+    const double w24 = 1000000.0*w17 + 50000000.0*w22 + 50000000000000.0*w23;
+    const double w25 = 0.0005000000000000001*w1;
+    const double w26 = sin(x[0]);
+    const double w27 = 5.000000000000002e-07*w1;
+    const double w28 = w10*w27/(w3*w3);
+    const double w29 = w28*(0.0003333333333333334*u[0] - 4.905000000000002e-05*w26 - 0.0003333333333333334*u[1] - w10*w8 - w20*w25 + 0.0003333333333333334*w12*w14*w16) + w4*(16666666666.66667*w23 + 16666.66666666667*w22 + 333.33333333333337*w17 + w24*w25);
+    const double w30 = cos(x[1]);
+    const double w31 = w1*w6;
+    const double w32 = 1.2698550319294486*w17 + 63492751.59647243*w23;
+    const double w33 = w4*(0.00042328501064314963*w17 + 21164.25053215748*w23 + w25*w32);
+    const double w34 = w10*w4;
+    const double w35 = w34*x[2];
+    const double w36 = w34*x[3];
+    const double w37 = u[0] - w19 - 0.14715000000000003*w26 - w11*w7;
+    const double w38 = w11*w37;
+    const double w39 = w28*(0.0013333333333333335*u[1] - 0.0013333333333333335*w18 - 6.540000000000002e-05*w9 - w25*w37 + 6.666666666666669e-07*w10*w6) + w4*(-66666.66666666667*w22 - 1333.3333333333335*w17 - 66666666666.66668*w23 - w24*w25);
+    const double w40 = w4*(-84657.00212862992*w23 - 0.0016931400425725983*w17 - w25*w32);
     jac[0] = 0.0;
     jac[1] = 0.0;
     jac[2] = 1.0;
@@ -80,14 +78,14 @@ void embedded_ode_jac(const double x[4], const double u[2], double jac[16])
     jac[5] = 0.0;
     jac[6] = 0.0;
     jac[7] = 1.0;
-    jac[8] = -w30 + w4*(-w22 - 4.905000000000002e-05*w5 - w2*w6);
-    jac[9] = w30 + w4*(w22 + 2.5000000000000006e-06*w1*(0.1*w32 + 9.81*w31));
-    jac[10] = -w34 - w28*w36;
-    jac[11] = w34 - 3.3333333333333346e-07*w37;
-    jac[12] = -w40 + w4*(w39 + 6.666666666666669e-07*w32 - w26*(-0.14715000000000003*w5 - w26*w7));
-    jac[13] = w40 + w4*(-w39 - 6.540000000000002e-05*w31 - 6.666666666666669e-07*w32 - w2*w7);
-    jac[14] = -w41 + 1.3333333333333338e-06*w36;
-    jac[15] = w41 + w28*w37;
+    jac[8] = -w29 + w4*(-w21 - 4.905000000000002e-05*w5 - w2*w6);
+    jac[9] = w29 + w4*(w21 + 2.5000000000000006e-06*w1*(0.1*w31 + 9.81*w30));
+    jac[10] = -w33 - w27*w35;
+    jac[11] = w33 - 3.3333333333333346e-07*w36;
+    jac[12] = -w39 + w4*(w38 + 6.666666666666669e-07*w31 - w25*(-0.14715000000000003*w5 - w25*w7));
+    jac[13] = w39 + w4*(-w38 - 6.540000000000002e-05*w30 - 6.666666666666669e-07*w31 - w2*w7);
+    jac[14] = -w40 + 1.3333333333333338e-06*w35;
+    jac[15] = w40 + w27*w36;
 }
 void embedded_energy(const double x[4], double energy[1])
 {
@@ -99,12 +97,11 @@ void embedded_energy(const double x[4], double energy[1])
     const double w4 = sin(x[0]);
     const double w5 = (x[2]*x[2]);
     const double w6 = 0.00012500000000000003*w5;
-    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4) + 500000.0*(delta*delta)*(0.5 + (0.5)*tanh(1000000.0*delta));
+    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4) + 500000.0*(delta*delta)*(0.5 + (0.5)*tanh(100000000.0*delta));
 }
 void embedded_contact_torque(const double x[4], double contact_torque[1])
 {
     const double delta = x[1] - x[0];
     const double delta_rate = x[3] - x[2];
-    const double w0 = 1000000.0*delta;
-    contact_torque[0] = (0.5 + (0.5)*tanh(w0))*(0.5 + (0.5)*tanh(1000000000000.0*delta + 1269855.0319294487*delta_rate))*(w0 + 1.2698550319294486*delta_rate);
+    contact_torque[0] = (0.5 + (0.5)*tanh(100000000.0*delta))*(0.5 + (0.5)*tanh(100000000000000.0*delta + 126985503.19294485*delta_rate))*(1000000.0*delta + 1.2698550319294486*delta_rate);
 }

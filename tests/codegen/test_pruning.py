@@ -1,5 +1,7 @@
 """What a scene does not need is left out, measurably."""
 
+import pytest
+
 from selfimpact.derive import emit, model, scene
 
 from .conftest import GENERATED
@@ -31,8 +33,9 @@ def test_elastic_scene_drops_damping_but_keeps_the_adhesion_cut():
     elastic_ode = c_text.split("void paper_elastic_ode(")[1].split("}")[0]
     assert elastic_ode.count("tanh(") == 2  # U(delta) and U(k delta)
     assert "delta_rate" not in elastic_ode  # no damping term
-    sc_nocut = scene.parse(scene.SCENES_DIR.joinpath("paper-elastic.toml").read_text()
-                           .replace("r = 1e10", "r = 1e10\nadhesion_cut = false"))
+    with pytest.warns(scene.SceneWarning, match="adhesive torque"):
+        sc_nocut = scene.parse(scene.SCENES_DIR.joinpath("paper-elastic.toml").read_text()
+                               .replace("r = 1e10", "r = 1e10\nadhesion_cut = false"))
     assert not model.contact_blocks(sc_nocut).adhesion_cut
     paper_text = (GENERATED / "paper" / "paper.c").read_text()
     ode_body = paper_text.split("void paper_ode(")[1].split("}")[0]
