@@ -77,7 +77,7 @@ class Bench:
             ref, ref_times, rigid = self.reference(case)
         except Exception as exc:
             row = Row(sweep, case.label, method, rtol, False, res.wall, math.nan, int(res.stats.get("nsteps", 0)),
-                      int(res.stats.get("nfevals", 0)), *([math.nan] * 2), -1, -1, *([math.nan] * 3),
+                      int(res.stats.get("nfevals", 0)), *([math.nan] * 2), -1, -1, *([math.nan] * 4),
                       f"no reference: {str(exc)[:100]}")
             self.rows.append(row)
             return row

@@ -121,8 +121,9 @@ class RigidSimulator:
     """Integrates the rigid mode with CVODES between events; see the module docstring."""
 
     def __init__(self, model: Model, params: Parameters, options: SolverOptions | None = None,
-                 chi: float | None = None, stick_speed: float = STICK_SPEED, max_events: int = 1_000_000):
-        self.rm = RigidModel(model, params, chi)
+                 chi: float | None = None, stick_speed: float = STICK_SPEED, max_events: int = 1_000_000,
+                 u=None):
+        self.rm = RigidModel(model, params, chi, u)
         options = options or SolverOptions()
         if options.solver != "cvodes":
             options = SolverOptions(**{**options.__dict__, "solver": "cvodes"})

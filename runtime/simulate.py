@@ -154,7 +154,7 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
 
 def _can_stick(model: Model) -> bool:
     """The sticking mode needs the contact torque (to take it out) unless k and c are free."""
-    return model.has("contact_torque") and not model.inputs
+    return model.has("contact_torque") or ("k" in model.free and "c" in model.free)
 
 
 def _series(model: Model, params: Parameters, traj: Trajectory) -> dict[str, np.ndarray]:

@@ -64,11 +64,13 @@ class StickingSimulator:
     """Compliant integration (CVODES or IDAS) with the rigid sticking mode; see the module docstring."""
 
     def __init__(self, model: Model, params: Parameters, options: SolverOptions | None = None,
-                 stick_speed: float = STICK_SPEED):
+                 stick_speed: float = STICK_SPEED, u=None):
+        """``u``: the scene's joint torques [N m], held constant over the run."""
         self.options = (options or SolverOptions()).check()
         budget = min(self.options.max_num_steps, CASCADE_BUDGET)
-        self.compliant = Integrator(model, params, SolverOptions(**{**self.options.__dict__, "max_num_steps": budget}))
-        self.rigid = RigidSimulator(model, params, self.options)
+        self.compliant = Integrator(model, params, SolverOptions(**{**self.options.__dict__, "max_num_steps": budget}),
+                                    u=u)
+        self.rigid = RigidSimulator(model, params, self.options, u=u)
         self.rm: RigidModel = self.rigid.rm
         self.stick_speed = stick_speed
         v = params.values
