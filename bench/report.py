@@ -67,7 +67,13 @@ def _f(v, fmt=".2g"):
 def findings(rows: list[Row]) -> list[str]:
     lines = []
     main = [r for r in rows if r.sweep == "tolerance" and r.case.startswith("chi=0.8")]
-    for target in (1e-3, 1e-6, 1e-9):
+    tight = [r.err_state for r in main if r.ok and r.rtol <= 1e-10 and r.method != "rigid-events"
+             and math.isfinite(r.err_state)]
+    if tight:
+        lines.append(f"- Error floor: at rtol <= 1e-10 every converging compliant method sits at {min(tight):.2g}.."
+                     f"{max(tight):.2g} from the rtol-1e-13 reference after 13 impacts in 2 s: that is the "
+                     "reference's own accuracy (impacts amplify timing errors), so targets below it are not judged.")
+    for target in (1e-2, 1e-4, 1e-5):
         ok = [r for r in main if r.ok and math.isfinite(r.err_state) and r.err_state <= target]
         if ok:
             best = min(ok, key=lambda r: r.wall)

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from selfimpact.runtime.impacts import ImpactFinder
-from selfimpact.runtime.integrate import Integrator, SolverOptions, Trajectory
+from selfimpact.runtime.integrate import IntegrationError, Integrator, SolverOptions, Trajectory
 from selfimpact.runtime.model import Model
 
 from .methods import Case, Methods, Result
@@ -60,8 +60,17 @@ class Bench:
     def reference(self, case: Case):
         if case not in self._refs:
             params = self.model.parameters(case.settings)
-            integ = Integrator(self.model, params, SolverOptions(rtol=1e-13, atol=1e-15, max_num_steps=500_000))
-            tr = integ.run(self.model.initial_state, case.horizon)
+            error = None
+            for rtol in (1e-13, 1e-12, 1e-11):   # the tightest reference that gets through
+                integ = Integrator(self.model, params,
+                                   SolverOptions(rtol=rtol, atol=rtol * 1e-2, max_num_steps=500_000))
+                try:
+                    tr = integ.run(self.model.initial_state, case.horizon)
+                    break
+                except IntegrationError as exc:
+                    error = exc
+            else:
+                raise error
             times = [im.t for im in ImpactFinder(integ).find(tr)]
             rm = Methods(self.model, repeats=1).run("rigid-events", case, 1e-12)
             self._refs[case] = (tr, times, rm)
@@ -128,6 +137,10 @@ class Bench:
         for k in ((1e6, 1e12) if q else (1e6, 1e9, 1e12)):
             plan.append(("stiffness", Case(0.8, k=k, horizon=h), ["cvodes-bdf5", "scipy-LSODA", "rk4-fixed"],
                          [1e-8] if q else [1e-6, 1e-8, 1e-10]))
+        if not q:
+            # fixed-step RK4 needs a switch wider than its step: at k = 1e6 with r = 1e7 (r v / omega0 ~ 1e3)
+            plan.append(("stiffness", Case(0.8, k=1e6, r=1e7, horizon=h), ["cvodes-bdf5", "scipy-LSODA", "rk4-fixed"],
+                         [1e-6, 1e-8, 1e-10]))
         for r in ((1e6, 1e10) if q else (1e6, 1e8, 1e10, 1e12, 1e14)):
             plan.append(("steepness", Case(0.8, r=r, horizon=h), ["cvodes-bdf5"], [1e-10]))
         return plan

@@ -121,7 +121,7 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
         traj, found, phases = rr.trajectory, rr.impacts, rr.phases
     elif sticking and model.stopper and _can_stick(model):
         sim = StickingSimulator(model, params, options)
-        integ = sim.compliant
+        integ = sim.full or sim.compliant   # impact windows re-integrated with the caller's step budget
         try:
             traj, phases = sim.run(x0, t_end, progress=progress)
         except IntegrationError as exc:

@@ -71,6 +71,9 @@ class StickingSimulator:
         self.compliant = Integrator(model, params, SolverOptions(**{**self.options.__dict__, "max_num_steps": budget}),
                                     u=u)
         self.rigid = RigidSimulator(model, params, self.options, u=u)
+        # the caller's own step budget, for failures that are not chatter cascades (a BDF order cap or a
+        # very tight tolerance can need more than CASCADE_BUDGET steps for one ordinary impact)
+        self.full = Integrator(model, params, self.options, u=u) if budget < self.options.max_num_steps else None
         self.rm: RigidModel = self.rigid.rm
         self.stick_speed = stick_speed
         v = params.values
@@ -119,6 +122,19 @@ class StickingSimulator:
                 if failure is None:
                     continue
                 if not self._cascade_like(x):
+                    if self.full is not None:
+                        rest = tuple(g for g in grid - t if g > 1e-15)
+                        again, (pt, px, pq, st) = self.full._replay(x, t, rest)
+                        if len(pt):
+                            ts += list(pt)
+                            xs += list(px)
+                            ps += list(impulse + pq)
+                            t, x, impulse = pt[-1], px[-1], impulse + pq[-1]
+                        for key in ("nsteps", "nfevals", "netfails", "nncfails"):
+                            stats[key] += st.get(key, 0)
+                        if again is None:
+                            continue
+                        failure = again
                     failure.reason += (" -- not a chatter cascade (the knee is not slow at the stopper), so "
                                        "not handed to the rigid mode")
                     self._fail(failure.t, failure.x, failure.t_next, failure.reason, ts, xs, ps, stats, start,
