@@ -20,6 +20,10 @@ from .conftest import GENERATED, CFunctions, compile_scene, load_casadi_module
 
 N_STATES = 1000
 TOL = 1e-12
+# ode_jac holds r sech^2(r T_ct) terms, printed as r (1 - tanh^2): near |tanh| = 1 their absolute rounding,
+# ~eps r c |T_ct|, differs between the CSE'd and the plain evaluation. Measured worst: 5.6e-11 (scene swing,
+# r = 9.5e9, k = 8.5e8, at delta = 0); every other function stays below 1e-14.
+TOL_JAC = 1e-9
 
 
 def _states(rng, n, theta=3.0, omega=20.0):
@@ -93,14 +97,15 @@ def test_backends_agree(backends):
                 got_cas = np.array(cas[name](*args)).ravel()
                 err = np.max(np.abs(got_cas - want)) / scale
                 worst = max(worst, err)
-                assert err <= TOL, (name, "casadi", i, repr(x), p)
+                assert err <= (TOL_JAC if name == "ode_jac" else TOL), (name, "casadi", i, repr(x), p)
             if c is not None and "c" in spec.targets:
                 got_c = c(name, len(spec.out), *args)
                 err = np.max(np.abs(got_c - want)) / scale
                 worst = max(worst, err)
-                assert err <= TOL, (name, "c", i, repr(x), p)
+                assert err <= (TOL_JAC if name == "ode_jac" else TOL), (name, "c", i, repr(x), p)
             if got_cas is not None and got_c is not None:
-                assert _relerr(got_c, got_cas) <= TOL, (name, "c vs casadi", i, repr(x), p)
+                assert _relerr(got_c, got_cas) <= (TOL_JAC if name == "ode_jac" else TOL), (name, "c vs casadi", i,
+                                                                                             repr(x), p)
     print(f"{sc.name}: worst relative difference {worst:.2e}")
 
 
