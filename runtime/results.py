@@ -41,16 +41,23 @@ def _clean(value):
     return value
 
 
+def check_output(path: str | Path, name: str = "output") -> Path:
+    """The folder of an output ``.npz`` path, or OutputError naming the path and what is wrong."""
+    path = Path(path)
+    if path.suffix != ".npz":
+        raise OutputError(f"{name} {str(path)!r}: allowed a file name ending in .npz")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise OutputError(f"{name} {str(path)!r}: folder {str(folder)!r} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise OutputError(f"{name} {str(path)!r}: folder {str(folder)!r} is not writable")
+    return folder
+
+
 def save(run: Run, path: str | Path) -> tuple[Path, Path]:
     """Write ``path`` (.npz) and its ``.json`` sidecar atomically; return both paths."""
     path = Path(path)
-    if path.suffix != ".npz":
-        raise OutputError(f"output {str(path)!r}: allowed a file name ending in .npz")
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise OutputError(f"output {str(path)!r}: folder {str(folder)!r} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise OutputError(f"output {str(path)!r}: folder {str(folder)!r} is not writable")
+    folder = check_output(path)
     tr = run.trajectory
     arrays = {"t": tr.t, "x": tr.x, **{f"series_{k}": v for k, v in run.series.items()}}
     if run.impacts:

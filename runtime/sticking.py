@@ -111,27 +111,15 @@ class StickingSimulator:
             except _ChunkFailed as exc:
                 if mode != "compliant":
                     self._fail(t, x, t + span, exc.at(t), ts, xs, ps, stats, start, phases)
-                failure, (pt, px, pq, st) = self.compliant._replay(x, t, tuple(grid - t))
-                if len(pt):
-                    ts += list(pt)
-                    xs += list(px)
-                    ps += list(impulse + pq)
-                    t, x, impulse = pt[-1], px[-1], impulse + pq[-1]
-                for key in ("nsteps", "nfevals", "netfails", "nncfails"):
-                    stats[key] += st.get(key, 0)
+                failure, part = self.compliant._replay(x, t, tuple(grid - t))
+                t, x, impulse = _take(part, t, x, impulse, ts, xs, ps, stats)
                 if failure is None:
                     continue
                 if not self._cascade_like(x):
                     if self.full is not None:
                         rest = tuple(g for g in grid - t if g > 1e-15)
-                        again, (pt, px, pq, st) = self.full._replay(x, t, rest)
-                        if len(pt):
-                            ts += list(pt)
-                            xs += list(px)
-                            ps += list(impulse + pq)
-                            t, x, impulse = pt[-1], px[-1], impulse + pq[-1]
-                        for key in ("nsteps", "nfevals", "netfails", "nncfails"):
-                            stats[key] += st.get(key, 0)
+                        again, part = self.full._replay(x, t, rest)
+                        t, x, impulse = _take(part, t, x, impulse, ts, xs, ps, stats)
                         if again is None:
                             continue
                         failure = again
@@ -241,3 +229,16 @@ class StickingSimulator:
         locked[1] = locked[0] + self.phi_s
         self.switches.append(StickSwitch(t, speed, delta, e_before - self.rm.energy_of(locked)))
         return locked
+
+
+def _take(part, t, x, impulse, ts, xs, ps, stats):
+    """Append a replayed stretch (t, x, impulse, stats) to the run; return the new (t, x, impulse)."""
+    pt, px, pq, st = part
+    for key in ("nsteps", "nfevals", "netfails", "nncfails"):
+        stats[key] += st.get(key, 0)
+    if not len(pt):
+        return t, x, impulse
+    ts += list(pt)
+    xs += list(px)
+    ps += list(impulse + pq)
+    return pt[-1], px[-1], impulse + pq[-1]

@@ -29,6 +29,12 @@ def _state(text: str) -> list[float]:
     return values
 
 
+def _progress_options(parser) -> None:
+    parser.add_argument("--progress", dest="progress", action="store_true", default=None,
+                        help="force the progress bar (default: when stderr is a terminal)")
+    parser.add_argument("--no-progress", dest="progress", action="store_false")
+
+
 def add_simulate(sub) -> None:
     s = sub.add_parser("simulate", help="integrate a generated scene, find impacts, analyse, save")
     s.add_argument("scene", help="generated scene name (generated/<name>/) or a generated folder")
@@ -50,8 +56,7 @@ def add_simulate(sub) -> None:
     s.add_argument("--out", type=Path, help="save the run: RUN.npz plus RUN.json")
     s.add_argument("--plot", nargs="?", const=True, default=None, metavar="DIR",
                    help="write PNG figures (into DIR, default: beside --out or the current folder)")
-    s.add_argument("--progress", dest="progress", action="store_true", default=None, help="force the progress bar")
-    s.add_argument("--no-progress", dest="progress", action="store_false")
+    _progress_options(s)
     s.set_defaults(func=cmd_simulate)
 
 
@@ -60,8 +65,7 @@ def add_reproduce(sub) -> None:
     r.add_argument("--out", type=Path, default=Path("report"), help="report folder (default: report/)")
     r.add_argument("--quick", action="store_true", help="short horizons, fewer runs (about a minute)")
     r.add_argument("--workers", type=int, help="parallel runs (default: one per core)")
-    r.add_argument("--progress", dest="progress", action="store_true", default=None, help="force the progress bar")
-    r.add_argument("--no-progress", dest="progress", action="store_false")
+    _progress_options(r)
     r.set_defaults(func=cmd_reproduce)
 
 
@@ -69,8 +73,7 @@ def add_bench(sub) -> None:
     b = sub.add_parser("bench", help="work-precision benchmark across integrators, tolerances, k and r")
     b.add_argument("--out", type=Path, default=Path("bench-report"), help="report folder (default: bench-report/)")
     b.add_argument("--quick", action="store_true", help="a reduced grid (about a minute)")
-    b.add_argument("--progress", dest="progress", action="store_true", default=None)
-    b.add_argument("--no-progress", dest="progress", action="store_false")
+    _progress_options(b)
     b.set_defaults(func=cmd_bench)
 
 
@@ -98,8 +101,7 @@ def add_stress(sub) -> None:
     s.add_argument("--out", type=Path, default=Path("stress-report"), help="report folder (default: stress-report/)")
     s.add_argument("--quick", action="store_true", help="12 representative cases")
     s.add_argument("--workers", type=int, help="parallel cases (default: one per core)")
-    s.add_argument("--progress", dest="progress", action="store_true", default=None)
-    s.add_argument("--no-progress", dest="progress", action="store_false")
+    _progress_options(s)
     s.set_defaults(func=cmd_stress)
 
 
@@ -217,17 +219,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _check_out(path: Path) -> None:
-    from selfimpact.runtime.results import OutputError
+    from selfimpact.runtime.results import check_output
 
-    if path.suffix != ".npz":
-        raise OutputError(f"--out {str(path)!r}: allowed a file name ending in .npz")
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise OutputError(f"--out {str(path)!r}: folder {str(folder)!r} does not exist")
-    import os
-
-    if not os.access(folder, os.W_OK):
-        raise OutputError(f"--out {str(path)!r}: folder {str(folder)!r} is not writable")
+    check_output(path, "--out")
 
 
 def _print_summary(run) -> None:
