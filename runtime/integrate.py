@@ -29,7 +29,7 @@ import re
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Literal
 
 import casadi as ca
@@ -371,7 +371,3 @@ class _ChunkFailed(Exception):
 def _add(total: dict[str, int], part: dict[str, int]) -> None:
     for k, v in part.items():
         total[k] = total.get(k, 0) + v
-
-
-def with_options(options: SolverOptions, **changes) -> SolverOptions:
-    return replace(options, **changes).check()

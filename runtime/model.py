@@ -58,10 +58,6 @@ class Parameters:
     values: dict[str, float]          # every parameter by name, baked ones included (c, never chi)
     given: dict[str, float]           # what the user set, as named (chi or c)
 
-    @property
-    def chi(self) -> float | None:
-        return self.values.get("chi")
-
 
 class Model:
     """A generated scene: its Functions, free parameter names, baked values and nominal settings."""
@@ -165,6 +161,3 @@ class Model:
         omega0 = math.sqrt(values["k"] / inertia)
         xi = values["c"] / (2.0 * math.sqrt(values["k"] * inertia))
         return float(self.function("contact_end")(xi)) / omega0
-
-    def stopper_angle(self, values: dict[str, float]) -> float:
-        return float(values["phi_s"])
