@@ -120,8 +120,10 @@ class Methods:
         dae = {"x": x, "ode": self.model.function("ode")(x, p),
                "quad": self.model.function("contact_torque")(x, p)}
         n = int(round(case.horizon / DT_OUT))
+        # casadi 3.8's rk plugin spreads number_of_finite_elements over the whole horizon (at least one per
+        # output interval), so the total is passed (measured on x' = -x: 10 outputs x 10 elements took 10 steps)
         F = ca.integrator("F", "rk", dae, 0.0, list(DT_OUT * np.arange(1, n + 1)),
-                          {"number_of_finite_elements": per})
+                          {"number_of_finite_elements": per * n})
         out, wall = _timed(lambda: F(x0=self.model.initial_state), self.repeats)
         xs = np.vstack([self.model.initial_state, np.array(out["xf"]).T])
         q = np.concatenate([[0.0], np.array(out["qf"]).ravel()])

@@ -135,7 +135,9 @@ class Bench:
             plan += [("tolerance", Case(1.0, horizon=h), casadi, tols),
                      ("tolerance", Case(0.3, horizon=0.3), casadi, tols)]
         for k in ((1e6, 1e12) if q else (1e6, 1e9, 1e12)):
-            plan.append(("stiffness", Case(0.8, k=k, horizon=h), ["cvodes-bdf5", "scipy-LSODA", "rk4-fixed"],
+            # quick leaves out fixed-step RK4 here: at k = 1e6 it needs ~2e6 steps (13 s) per second
+            plan.append(("stiffness", Case(0.8, k=k, horizon=h),
+                         ["cvodes-bdf5", "scipy-LSODA"] + ([] if q else ["rk4-fixed"]),
                          [1e-8] if q else [1e-6, 1e-8, 1e-10]))
         if not q:
             # fixed-step RK4 needs a switch wider than its step: at k = 1e6 with r = 1e7 (r v / omega0 ~ 1e3)
