@@ -210,7 +210,10 @@ def identify(model: Model, *, chi_true: float = 0.7, k_true: float = 1e6, r: flo
     for it in range(1, max_iter + 1):  # noqa: B007 (it is reported after the loop)
         J = np.array(jac_fun(qk))
         A = J.T @ J
-        step = np.linalg.solve(A + lam * np.diag(np.diag(A)), -J.T @ r_k)
+        grad = J.T @ r_k
+        if np.linalg.norm(grad) <= 1e-10 * np.linalg.norm(J) * np.linalg.norm(r_k) or lam > 1e6:
+            break   # stationary to rounding: no step can lower the cost further
+        step = np.linalg.solve(A + lam * np.diag(np.diag(A)), -grad)
         trial = qk + step
         trial[0] = max(trial[0], 1e-6)
         r_t = np.array(res_fun(trial)).ravel() - data
