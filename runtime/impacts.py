@@ -4,9 +4,13 @@ An impact lasts ~1e-8 s; the run is sampled every ~1e-3 s. The contact impulse P
 integrated as a quadrature alongside the state, grows only during contact, so an output interval
 in which P grows by more than ``threshold`` contains contact. Each such window is re-integrated from
 its first sample (same solver and tolerances) on a finer grid, recursively, until a window is at most
-``LEAF`` impact durations long; that leaf is sampled with ``DENSE`` points per nominal impact duration,
-and contact start and end are located by cubic Hermite interpolation (values and derivatives f(x))
-between samples, so their error is O(h^4) rather than O(h).
+``LEAF`` impact durations long; that leaf is sampled with ``DENSE`` points per nominal impact duration.
+The contact force switches on at delta = 0 within ~1/r rad, inside one sample step, so the start and
+the state there come from the force-free sample before it by Taylor expansion; the end (zero force,
+C1 in time) by cubic Hermite interpolation of the force, the state there from the force-free sample
+after it. A contact still open at the end of a leaf is followed into the next ``EXTEND`` leaves; a run
+of contact longer than three sub-intervals (links pressed together) is refined at its two ends only
+and reported as ``sustained``.
 
 Definitions (the paper's, section 2 and appendix): penetration delta = theta2 - theta1 - phi_s;
 contact starts when delta crosses 0 upwards and ends when the contact force k delta + c delta'
