@@ -9,8 +9,8 @@ error names the file, the key, the value and what is allowed.
 from __future__ import annotations
 
 import math
-import warnings
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
