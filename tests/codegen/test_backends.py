@@ -20,9 +20,10 @@ from .conftest import GENERATED, CFunctions, compile_scene, load_casadi_module
 
 N_STATES = 1000
 TOL = 1e-12
-# ode_jac holds r sech^2(r T_ct) terms, printed as r (1 - tanh^2): near |tanh| = 1 their absolute rounding,
-# ~eps r c |T_ct|, differs between the CSE'd and the plain evaluation. Measured worst: 5.6e-11 (scene swing,
-# r = 9.5e9, k = 8.5e8, at delta = 0); every other function stays below 1e-14.
+# ode_jac holds r sech^2(r T_ct) terms. They are ill-conditioned in T_ct: one ulp of T_ct (eps |T_ct|) moves
+# sech^2(r T_ct) by ~2 r |T_ct| eps relatively, so two correct evaluation orders of T_ct (CSE'd or not) give
+# Jacobians that differ by more than 1e-12 of the scale. Measured worst: 5.6e-11 (scene swing, r = 9.5e9,
+# k = 8.5e8, at delta = 0; the other scenes stay below 1e-12). A separate, looser bound for this one function.
 TOL_JAC = 1e-9
 
 
