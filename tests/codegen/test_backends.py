@@ -1,10 +1,14 @@
 """Every back end against the others: SymPy lambdify, the generated CasADi module, compiled C.
 
 Norm: for each function and state, max_i |a_i - b_i| / S <= 1e-12 with S = max(1, max_i |b_i|,
-max_i |b_on_i|), where b_on is the same function with every contact switch forced on (tanh -> 1).
+max_i |b_on_i|, max_i |b_abs_i|): b_on is the same function with every contact switch forced on
+(tanh -> 1) and b_abs the same function with every sum replaced by the sum of its terms' magnitudes.
 The switch U = (1 + tanh(r delta))/2 is accurate to ~1e-16 absolutely, not relatively, in its tail;
 multiplied by k delta (up to 1e3 N m at k = 1e12) that absolute error is the honest scale of the
-contact terms, and S measures it. CasADi and C evaluate the same CSE'd statements and are also
+contact terms, and b_on measures it. b_abs is the textbook bound for rounding in a sum (eps times the
+sum of the magnitudes): near contact the Jacobian adds terms like U'(delta) T_ct ~ r |T_ct| / 2
+(4e14 at r = 1e10) that cancel to a result 1e4 times smaller, and two correct evaluation orders then
+differ by eps times the terms, not by eps times the result. CasADi and C evaluate the same CSE'd statements and are also
 compared with each other in the plain norm S = max(1, max |b|). Measured worst cases go in the note.
 """
 
@@ -20,11 +24,6 @@ from .conftest import GENERATED, CFunctions, compile_scene, load_casadi_module
 
 N_STATES = 1000
 TOL = 1e-12
-# ode_jac holds r sech^2(r T_ct) terms. They are ill-conditioned in T_ct: one ulp of T_ct (eps |T_ct|) moves
-# sech^2(r T_ct) by ~2 r |T_ct| eps relatively, so two correct evaluation orders of T_ct (CSE'd or not) give
-# Jacobians that differ by more than 1e-12 of the scale. Measured worst: 5.6e-11 (scene swing, r = 9.5e9,
-# k = 8.5e8, at delta = 0; the other scenes stay below 1e-12). A separate, looser bound for this one function.
-TOL_JAC = 1e-9
 
 
 def _states(rng, n, theta=3.0, omega=20.0):
@@ -78,11 +77,16 @@ def test_backends_agree(backends):
 
         body_on = sp.lambdify(arg_syms + [sym for sym, _ in spec.prelude],
                               list(spec.out.replace(sp.tanh, lambda a: sp.Integer(1))), "numpy")
+        magnitudes = spec.out.replace(lambda e: e.is_Add, lambda e: sp.Add(*[sp.Abs(t) for t in e.args]))
+        body_abs = sp.lambdify(arg_syms + [sym for sym, _ in spec.prelude], list(magnitudes), "numpy")
 
         def ref(*flat, pre=pre, body=body):
             return body(*flat, *[f(*flat) for f in pre])
 
         def ref_on(*flat, pre=pre, body=body_on):
+            return body(*flat, *[f(*flat) for f in pre])
+
+        def ref_abs(*flat, pre=pre, body=body_abs):
             return body(*flat, *[f(*flat) for f in pre])
         for i, x in enumerate(states):
             u = rng.uniform(-0.5, 0.5, nu)
@@ -92,21 +96,21 @@ def test_backends_agree(backends):
             args = [argv[a.name] for a in spec.args]
             flat = np.concatenate(args)
             want = np.array(ref(*flat), dtype=float).ravel()
-            scale = max(1.0, np.max(np.abs(want)), np.max(np.abs(np.array(ref_on(*flat), dtype=float))))
+            scale = max(1.0, np.max(np.abs(want)), np.max(np.abs(np.array(ref_on(*flat), dtype=float))),
+                        np.max(np.abs(np.array(ref_abs(*flat), dtype=float))))
             got_cas = got_c = None
             if cas is not None and name in cas:
                 got_cas = np.array(cas[name](*args)).ravel()
                 err = np.max(np.abs(got_cas - want)) / scale
                 worst = max(worst, err)
-                assert err <= (TOL_JAC if name == "ode_jac" else TOL), (name, "casadi", i, repr(x), p)
+                assert err <= TOL, (name, "casadi", i, repr(x), p)
             if c is not None and "c" in spec.targets:
                 got_c = c(name, len(spec.out), *args)
                 err = np.max(np.abs(got_c - want)) / scale
                 worst = max(worst, err)
-                assert err <= (TOL_JAC if name == "ode_jac" else TOL), (name, "c", i, repr(x), p)
+                assert err <= TOL, (name, "c", i, repr(x), p)
             if got_cas is not None and got_c is not None:
-                assert _relerr(got_c, got_cas) <= (TOL_JAC if name == "ode_jac" else TOL), (name, "c vs casadi", i,
-                                                                                             repr(x), p)
+                assert _relerr(got_c, got_cas) <= TOL, (name, "c vs casadi", i, repr(x), p)
     print(f"{sc.name}: worst relative difference {worst:.2e}")
 
 
