@@ -16,7 +16,8 @@ import casadi as ca
 import numpy as np
 
 from selfimpact.runtime.cbuild import CModel
-from selfimpact.runtime.integrate import IntegrationError, Integrator, SolverOptions
+from selfimpact.runtime.integrate import Integrator, SolverOptions
+from selfimpact.runtime.result import IntegrationError
 from selfimpact.runtime.model import Model
 from selfimpact.runtime.rigid import RigidSimulator
 
@@ -97,11 +98,12 @@ class Methods:
         params = self.model.parameters(case.settings)
         integ = Integrator(self.model, params, options)
         try:
-            tr, wall = _timed(lambda: integ.run(self.model.initial_state, case.horizon), self.repeats)
+            res, wall = _timed(lambda: integ.run(self.model.initial_state, case.horizon), self.repeats)
         except IntegrationError as exc:
             p = exc.partial
             return Result(name, rtol, False, t=p.t, x=p.x, impulse=p.impulse, stats=p.stats,
                           note=f"failed at t = {exc.failure.t:.4g} s: {exc.failure.reason[:120]}")
+        tr = res.trajectory
         return Result(name, rtol, True, wall, tr.t, tr.x, tr.impulse, tr.stats)
 
     def _rk4(self, case: Case, rtol: float) -> Result:

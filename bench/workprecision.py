@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from selfimpact.runtime.impacts import ImpactFinder
-from selfimpact.runtime.integrate import IntegrationError, Integrator, SolverOptions, Trajectory
+from selfimpact.runtime.integrate import Integrator, SolverOptions
+from selfimpact.runtime.result import IntegrationError, Trajectory
 from selfimpact.runtime.model import Model
 
 from .methods import Case, Methods, Result
@@ -65,7 +66,7 @@ class Bench:
                 integ = Integrator(self.model, params,
                                    SolverOptions(rtol=rtol, atol=rtol * 1e-2, max_num_steps=500_000))
                 try:
-                    tr = integ.run(self.model.initial_state, case.horizon)
+                    tr = integ.run(self.model.initial_state, case.horizon).trajectory
                     break
                 except IntegrationError as exc:
                     error = exc
@@ -117,7 +118,7 @@ class Bench:
             return res.rigid_impact_times
         params = self.model.parameters(case.settings)
         integ = Integrator(self.model, params, SolverOptions())
-        tr = Trajectory(res.t, res.x, res.impulse)
+        tr = Trajectory(res.t, res.x, np.reshape(res.impulse, (len(res.t), -1)))
         return [im.t for im in ImpactFinder(integ).find(tr)]
 
     # -- sweeps ---------------------------------------------------------------------------------------

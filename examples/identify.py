@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from selfimpact.runtime import ocp
+from selfimpact.control import ocp
 from selfimpact.runtime.model import Model
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from selfimpact.runtime import ocp
+from selfimpact.control import ocp
 from selfimpact.runtime.model import Model
 
 

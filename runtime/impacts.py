@@ -12,18 +12,19 @@ after it. A contact still open at the end of a leaf is followed into the next ``
 of contact longer than three sub-intervals (links pressed together) is refined at its two ends only
 and reported as ``sustained``.
 
-Definitions (the paper's, section 2 and appendix): penetration delta = theta2 - theta1 - phi_s;
-contact starts when delta crosses 0 upwards and ends when the contact force k delta + c delta'
-returns to zero (eq 18: no adhesion). chi_eff = -delta'(end) / delta'(start).
+Definitions (the paper's, section 2 and appendix), all from the generated contact functions: contact
+starts when the gap (for the knee: delta = theta2 - theta1 - phi_s) crosses 0 upwards and ends when the
+contact law (k delta + c delta') returns to zero (eq 18: no adhesion). chi_eff = -delta'(end) / delta'(start).
+Each contact of the scene is measured on its own impulse.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-
 import numpy as np
 
-from .integrate import Integrator, Trajectory, _ChunkFailed
+from .contact import Contact
+from .integrate import Integrator, SolverFailure
+from .result import Impact, Trajectory
 
 LEAF = 40          # a window shorter than LEAF nominal durations is sampled densely
 DENSE = 50         # samples per nominal impact duration in a leaf window
@@ -31,27 +32,6 @@ EXTEND = 8         # leaves followed past the end of a leaf in which a contact i
 SPLIT = 64         # sub-intervals when a window is refined
 SUSTAINED = 10     # a contact longer than this many nominal durations is not a single impact
 THRESHOLD = 1e-12  # N m s; an impact at relative speed v carries ~(1 + chi) I v ~ 1e-4 v N m s here
-
-
-@dataclass(frozen=True)
-class Impact:
-    """One contact phase. Times in s, angles in rad, rates in rad/s, energies in J, impulse in N m s."""
-
-    t: float              # contact start (delta = 0, closing)
-    duration: float       # start to zero contact force
-    theta1: float         # at the start
-    theta2: float
-    v_before: float       # delta' at the start (> 0: closing)
-    v_after: float        # delta' at the end (< 0: opening)
-    chi: float            # -v_after / v_before
-    energy_lost: float    # E(start) - E(end), E including the stopper's elastic energy
-    impulse: float        # int T dt over the contact
-    max_penetration: float
-    momentum_change: float = float("nan")   # H(end) - H(start) [kg m^2/s]; the impulse is internal
-    sustained: bool = False   # contact lasting > SUSTAINED nominal durations (pressed, sticking, chatter)
-
-    def as_dict(self) -> dict:
-        return asdict(self)
 
 
 def _hermite(t0, t1, y0, y1, d0, d1, t):
@@ -81,7 +61,6 @@ class ImpactFinder:
     def __init__(self, integrator: Integrator, threshold: float = THRESHOLD):
         self.integ = integrator
         m, v = integrator.model, integrator.params.values
-        self.k, self.c, self.r, self.phi_s = v["k"], v["c"], v["r"], v["phi_s"]
         self.duration = m.impact_duration(v)
         self.threshold = threshold
         self.unresolved: list[tuple[float, float, str]] = []   # windows whose re-integration failed
@@ -90,38 +69,46 @@ class ImpactFinder:
         self._p = list(integrator.params.vector)
 
     def find(self, traj: Trajectory) -> list[Impact]:
+        """Every impact of every contact, by start time."""
         if traj.impulse is None:
             return []
-        grown = np.diff(traj.impulse) > self.threshold
+        found = []
+        for j, contact in enumerate(self.integ.contacts):
+            found += self._find(traj, j, contact)
+        return sorted(found, key=lambda im: im.t)
+
+    def _find(self, traj: Trajectory, j: int, contact: Contact) -> list[Impact]:
+        impulse = traj.impulse[:, j]
+        grown = np.diff(impulse) > self.threshold
         leaves: list[tuple] = []
         for i0, i1 in _runs(grown):
             try:
-                self._split(traj.t[i0], traj.x[i0], traj.t[i1] - traj.t[i0], traj.impulse[i0], leaves)
-            except _ChunkFailed as exc:
+                self._split(j, traj.t[i0], traj.x[i0], traj.t[i1] - traj.t[i0], impulse[i0], leaves)
+            except SolverFailure as exc:
                 self.unresolved.append((float(traj.t[i0]), float(traj.t[i1]), exc.at(traj.t[i0])))
         events = []
         for idx, leaf in enumerate(leaves):
             nxt = leaves[idx + 1][0] if idx + 1 < len(leaves) else None
             try:
-                events += self._leaf_events(leaf, nxt)
-            except _ChunkFailed as exc:
+                events += self._leaf_events(j, contact, leaf, nxt)
+            except SolverFailure as exc:
                 self.unresolved.append((float(leaf[0]), float(leaf[0] + leaf[2]), exc.at(leaf[0])))
-        return self._pair(events)
+        return self._pair(contact, events)
 
-    def _leaf_events(self, leaf: tuple, next_start: float | None) -> list[tuple]:
+    def _leaf_events(self, j: int, contact: Contact, leaf: tuple, next_start: float | None) -> list[tuple]:
         """Events of a leaf; a contact still open at its end is followed into up to EXTEND further leaves
         (its last part can carry less impulse than ``threshold`` and so not be flagged by itself)."""
-        out, x_end, p_end = self._events(*leaf)
+        out, x_end, p_end = self._events(j, contact, *leaf)
         for _ in range(EXTEND):
             t_end = leaf[0] + leaf[2]
             if not (out and out[-1][0] == "peak") or (next_start is not None and abs(next_start - t_end) < 1e-15):
                 break
             leaf = (t_end, x_end, leaf[2], p_end)
-            more, x_end, p_end = self._events(*leaf)
+            more, x_end, p_end = self._events(j, contact, *leaf)
             out += more
         return out
 
-    def _split(self, t0: float, x0: np.ndarray, span: float, p0: float, leaves: list) -> None:
+    def _split(self, j: int, t0: float, x0: np.ndarray, span: float, p0: float, leaves: list) -> None:
         """Collect leaf windows (t0, x0, span, P0) covering every contact start and end in the window.
 
         A run of more than three contact sub-intervals is sustained contact (the links pressed
@@ -135,34 +122,32 @@ class ImpactFinder:
         xs, ps, _ = self.integ.sample(x0, span, SPLIT)
         ts = t0 + span * np.arange(SPLIT + 1) / SPLIT
         xs = np.vstack([x0, xs])
-        ps = p0 + np.concatenate([[0.0], ps])
+        ps = p0 + np.concatenate([[0.0], ps[:, j]])
         grown = np.diff(ps) > self.threshold
         for i0, i1 in _runs(grown):
             if i1 - i0 <= 3:
-                self._split(ts[i0], xs[i0], ts[i1] - ts[i0], ps[i0], leaves)
+                self._split(j, ts[i0], xs[i0], ts[i1] - ts[i0], ps[i0], leaves)
             else:
-                self._split(ts[i0], xs[i0], ts[i0 + 1] - ts[i0], ps[i0], leaves)
-                self._split(ts[i1 - 1], xs[i1 - 1], ts[i1] - ts[i1 - 1], ps[i1 - 1], leaves)
+                self._split(j, ts[i0], xs[i0], ts[i0 + 1] - ts[i0], ps[i0], leaves)
+                self._split(j, ts[i1 - 1], xs[i1 - 1], ts[i1] - ts[i1 - 1], ps[i1 - 1], leaves)
 
-    def _events(self, t0: float, x0: np.ndarray, span: float, p0: float) -> tuple[list[tuple], np.ndarray, float]:
-        """Contact starts ('start', t, x, P, delta_max) and ends ('end', t, x, P, delta_max) in a leaf,
+    def _events(self, j: int, contact: Contact, t0: float, x0: np.ndarray, span: float,
+                p0: float) -> tuple[list[tuple], np.ndarray, float]:
+        """Contact starts ('start', t, x, P, gap_max) and ends ('end', t, x, P, gap_max) in a leaf,
         with the state and impulse at its end."""
         n = max(8, int(np.ceil(span / self.duration * DENSE)))
         xs, ps, _ = self.integ.sample(x0, span, n)
         ts = t0 + span * np.arange(n + 1) / n
         xs = np.vstack([x0, xs])
-        ps = p0 + np.concatenate([[0.0], ps])
+        ps = p0 + np.concatenate([[0.0], ps[:, j]])
         fs = self.integ.xdot(xs)
-        delta = xs[:, 1] - xs[:, 0] - self.phi_s
-        rate = xs[:, 3] - xs[:, 2]
-        accel = fs[:, 3] - fs[:, 2]
-        force = self.k * delta + self.c * rate
-        dforce = self.k * rate + self.c * accel
+        delta, rate, accel = contact.gap_rates(xs, fs).T
+        force, dforce = contact.forces(xs, fs).T
         events = []
         last = 0
         for i in range(n):
             if delta[i] <= 0 < delta[i + 1]:
-                # the force switches on at delta = 0 within ~1/r rad, far inside one sample step, so the
+                # the force switches on at gap = 0 within ~1/r rad, far inside one sample step, so the
                 # start and the state there come from the force-free side (sample i) by Taylor expansion
                 ta = ts[i] + _first_root(delta[i], rate[i], accel[i], ts[i + 1] - ts[i])
                 events.append(("start", ta, _taylor(xs[i], fs[i], ta - ts[i]), ps[i], 0.0))
@@ -179,7 +164,7 @@ class ImpactFinder:
             events.append(("peak", ts[-1], None, None, float(delta.max())))   # inside a continuing contact
         return events, xs[-1], float(ps[-1])
 
-    def _pair(self, events: list[tuple]) -> list[Impact]:
+    def _pair(self, contact: Contact, events: list[tuple]) -> list[Impact]:
         impacts = []
         start, peak = None, 0.0
         for kind, t, x, p, dmax in events:
@@ -189,24 +174,22 @@ class ImpactFinder:
                 peak = max(peak, dmax)
             elif start is not None:
                 ta, xa, pa = start
-                va, vb = xa[3] - xa[2], x[3] - x[2]
+                va, vb = contact.gap(xa)[1], contact.gap(x)[1]
                 impacts.append(Impact(
                     t=float(ta), duration=float(t - ta), theta1=float(xa[0]), theta2=float(xa[1]),
                     v_before=float(va), v_after=float(vb), chi=float(-vb / va) if va else float("nan"),
-                    energy_lost=self._energy_lost(xa, x), impulse=float(p - pa),
+                    energy_lost=self._energy_lost(contact, xa, x), impulse=float(p - pa),
                     max_penetration=max(peak, dmax), momentum_change=self._momentum_change(xa, x),
-                    sustained=bool(t - ta > SUSTAINED * self.duration)))
+                    sustained=bool(t - ta > SUSTAINED * self.duration), contact=contact.name))
                 start = None
         return impacts
 
-    def _energy_lost(self, xa, xb) -> float:
-        """E(start) - E(end) with the stopper's elastic energy k delta^2 U(delta) / 2 at the end counted
-        as lost: the adhesion cut switches the force off at that penetration and never returns it."""
+    def _energy_lost(self, contact: Contact, xa, xb) -> float:
+        """E(start) - E(end) with the contact's elastic energy at the end counted as lost: the adhesion cut
+        switches the force off at that penetration and never returns it."""
         if self._energy is None:
             return float("nan")
-        d = xb[1] - xb[0] - self.phi_s
-        elastic = 0.5 * self.k * d * d * 0.5 * (1.0 + np.tanh(self.r * d))
-        return float(self._energy(xa, self._p)) - (float(self._energy(xb, self._p)) - elastic)
+        return float(self._energy(xa, self._p)) - (float(self._energy(xb, self._p)) - contact.elastic_energy(xb))
 
     def _momentum_change(self, xa, xb) -> float:
         if self._momentum is None:

@@ -1,8 +1,9 @@
 """Integrate a generated scene with CasADi's CVODES (explicit ODE) or IDAS (implicit mass-matrix form).
 
 State x = (theta1, theta2 [rad], omega1, omega2 [rad/s]); time in s. Along with the state, one
-quadrature is integrated when the scene has a stopper: the contact impulse P(t) = int T dt [N m s]
-(T: the switched contact torque). It is what finds impacts on a coarse output grid (``impacts``).
+quadrature per contact is integrated: the contact impulse P_j(t) = int T_j dt [N m s] (T_j: the
+switched torque the generator emits for contact j). It is what finds impacts on a coarse output grid
+(``impacts``).
 
 The run is cut into chunks of ``SolverOptions.chunk`` seconds, each a fresh integrator call from the
 last chunk's end (the model is autonomous, so one CasADi integrator serves every chunk). A failure
@@ -29,18 +30,18 @@ import re
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import casadi as ca
 import numpy as np
 
 from .model import Model, Parameters, SettingError
+from .result import STAT_KEYS, Failure, Recorder, SimResult, Stretch, add_stats
 
 Solver = Literal["cvodes", "idas"]
 SOLVERS = ("cvodes", "idas")
 LINEAR_SOLVERS = ("qr", "csparse", "ldl", "lsqr")
-STAT_KEYS = ("nsteps", "nfevals", "netfails", "nncfails", "nniters", "nlinsetups")
 
 
 @dataclass(frozen=True)
@@ -92,46 +93,6 @@ class SolverOptions:
         return opts
 
 
-@dataclass
-class Failure:
-    """Where and why an integration stopped: the last good time and state, and the solver's words."""
-
-    t: float
-    x: np.ndarray
-    t_next: float
-    reason: str
-
-    def __str__(self) -> str:
-        state = ", ".join(f"{v:.10g}" for v in self.x)
-        return (f"integration failed between t = {self.t:.9g} s and {self.t_next:.9g} s, "
-                f"last good state x = ({state}): {self.reason}")
-
-
-@dataclass
-class Trajectory:
-    """Samples on the output grid. ``x`` has shape (n, 4); ``impulse`` is P(t) [N m s] or None."""
-
-    t: np.ndarray
-    x: np.ndarray
-    impulse: np.ndarray | None
-    stats: dict[str, int] = field(default_factory=dict)
-    wall: float = 0.0
-    failure: Failure | None = None
-
-    @property
-    def ok(self) -> bool:
-        return self.failure is None
-
-
-class IntegrationError(RuntimeError):
-    """A failed integration. ``partial`` keeps everything computed up to the failure."""
-
-    def __init__(self, failure: Failure, partial: Trajectory):
-        super().__init__(str(failure))
-        self.failure = failure
-        self.partial = partial
-
-
 class _Stderr:
     """Capture what SUNDIALS prints (it says at which t it gave up). CasADi's Python build routes it
     through ``sys.stderr``; a plain C build writes file descriptor 2. Both are captured."""
@@ -175,8 +136,22 @@ def _reason(exc: Exception, printed: str, span: float) -> tuple[str, float | Non
     return text, offset
 
 
+class SolverFailure(Exception):
+    """One integrator call failed: ``text`` is the solver's flag and words, ``offset`` where it stopped
+    [s from the call's start] when it said."""
+
+    def __init__(self, text: str, offset: float | None):
+        super().__init__(text)
+        self.text, self.offset = text, offset
+
+    def at(self, t0: float) -> str:
+        """The reason, with where the solver stopped as an absolute time when it said."""
+        return self.text if self.offset is None else f"{self.text} (solver stopped at t = {t0 + self.offset:.9g} s)"
+
+
 class Integrator:
-    """One scene, one parameter set, one solver: ``run(x0, t_end)`` -> Trajectory."""
+    """One scene, one parameter set, one solver: ``run(x0, t_end)`` -> SimResult (one 'compliant' phase);
+    ``sample`` and ``replay`` are the building blocks the other simulators and the impact finder use."""
 
     def __init__(self, model: Model, params: Parameters, options: SolverOptions | None = None,
                  u: np.ndarray | None = None, rhs: ca.Function | None = None):
@@ -189,6 +164,7 @@ class Integrator:
         if self.u.shape != (len(model.inputs),):
             raise SettingError(f"inputs u = {self.u!r}: allowed {len(model.inputs)} values "
                                f"({', '.join(model.inputs) or 'the scene has no inputs'}) [N m]")
+        self.contacts = model.contacts(params) if rhs is None else []
         self._dae, self._explicit = self._build_dae()
         self._cache: dict[tuple, ca.Function] = {}
 
@@ -209,7 +185,6 @@ class Integrator:
             explicit = self._rhs(x)
             return {"x": x, "p": span, "ode": span * explicit}, ca.Function("explicit", [x], [explicit])
         explicit = m.function("ode")(x, *uargs, p)
-        quad = m.function("contact_torque")(x, p) if m.stopper and m.has("contact_torque") else None
         if self.options.solver == "cvodes":
             dae = {"x": x, "p": span, "ode": span * explicit}
         else:
@@ -217,8 +192,8 @@ class Integrator:
             xdot = ca.vertcat(x[2], x[3], a)
             res = m.function("dae_res")(x, xdot, *uargs, p)
             dae = {"x": x, "z": a, "p": span, "ode": span * xdot, "alg": res[2:]}
-        if quad is not None:
-            dae["quad"] = span * quad
+        if self.contacts:
+            dae["quad"] = span * ca.vertcat(*[c.torque_sx(x) for c in self.contacts])
         return dae, ca.Function("explicit", [x], [explicit])
 
     @property
@@ -244,9 +219,9 @@ class Integrator:
         return self._cache[key]
 
     def sample(self, x0: np.ndarray, span: float, n: int):
-        """States at span * i / n, i = 1..n, from x0: (x (n, 4), impulse (n,) or None, stats).
+        """States at span * i / n, i = 1..n, from x0: (x (n, 4), impulse (n, contacts) or None, stats).
 
-        Raises _ChunkFailed with the solver's reason.
+        Raises SolverFailure with the solver's reason.
         """
         F = self._function(n, x0, span)
         args = {"x0": x0, "p": span}
@@ -260,13 +235,13 @@ class Integrator:
                 out, exc = None, e
         if exc is not None:
             text, offset = _reason(exc, err.text, span)
-            raise _ChunkFailed(text, offset)
+            raise SolverFailure(text, offset)
         stats = F.stats()
         xf = np.array(out["xf"]).T
-        qf = np.array(out["qf"]).ravel() if self.has_impulse else None
+        qf = np.array(out["qf"]).T if self.has_impulse else None
         return xf, qf, {k: int(stats.get(k, 0)) for k in STAT_KEYS}
 
-    def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> Trajectory:
+    def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> SimResult:
         """Integrate from x0 at t0 to t_end; raise IntegrationError (with the partial result) on failure.
 
         ``progress(t)`` is called after every chunk.
@@ -279,95 +254,66 @@ class Integrator:
         o = self.options
         per_chunk = max(1, round(o.chunk / o.dt_out))
         n_total = max(1, math.ceil((t_end - t0) / o.dt_out - 1e-9))
-        ts, xs, ps = [np.array([t0])], [x0[None, :]], [np.zeros(1)]
-        stats = dict.fromkeys(STAT_KEYS, 0)
-        start = time.perf_counter()
-        done, x, impulse = 0, x0, 0.0
-        failure = None
+        rec = Recorder(t0, x0, len(self.contacts), self.has_impulse, "compliant",
+                       lambda x: self.model.energy_of(x, self.params))
+        done = 0
         while done < n_total:
             n = min(per_chunk, n_total - done)
             tc = t0 + done * o.dt_out
             span = min(n * o.dt_out, t_end - tc)
             grid = tuple(span * (i + 1) / n for i in range(n))
             try:
-                xf, qf, st = self.sample(x, span, n)
-            except _ChunkFailed:
-                failure, (pt, px, pq, st) = self._replay(x, tc, grid)
-                if len(pt):
-                    ts.append(pt)
-                    xs.append(px)
-                    ps.append(impulse + pq if pq is not None else np.zeros(len(pt)))
-                    _add(stats, st)
-                    x, impulse = px[-1], ps[-1][-1]
+                xf, qf, st = self.sample(rec.x, span, n)
+            except SolverFailure:
+                failure, part = self.replay(rec.x, tc, grid)
+                rec.take(part)
                 if failure is not None:
-                    failure.reason += self._hint(failure)
-                    break
+                    rec.fail(failure.t, failure.x, failure.t_next, failure.reason + self._hint(failure))
                 done += n
                 continue
-            ts.append(tc + np.array(grid))
-            xs.append(xf)
-            ps.append(impulse + (qf if qf is not None else np.zeros(n)))
-            _add(stats, st)
-            x, impulse = xf[-1], ps[-1][-1]
+            rec.take(Stretch(tc + np.array(grid), xf, qf, st))
             done += n
             if progress is not None:
                 progress(tc + grid[-1])
-        traj = Trajectory(np.concatenate(ts), np.concatenate(xs),
-                          np.concatenate(ps) if "quad" in self._dae else None,
-                          stats, time.perf_counter() - start, failure)
-        if failure is not None:
-            raise IntegrationError(failure, traj)
-        return traj
+        return rec.result()
 
     def _hint(self, failure: Failure) -> str:
         """What to try, for failures whose cause is known (measured, see the module docstring)."""
-        v = self.params.values
-        delta = failure.x[1] - failure.x[0] - v.get("phi_s", 0.0)
-        if (self.options.solver == "idas" and self.model.stopper and abs(delta) < 1e-12
-                and v.get("c", 1.0) == 0.0 and abs(failure.x[3] - failure.x[2]) < 1e-9):
-            return (" -- IDAS cannot leave a state resting exactly on the stopper (delta = 0) when c = 0: its "
-                    "Newton iteration ping-pongs across the one-sided spring; use --solver cvodes, a chi "
-                    "slightly below 1, or a start off the stopper")
+        if self.options.solver != "idas" or self.params.values.get("c", 1.0) != 0.0:
+            return ""
+        for contact in self.contacts:
+            gap, rate = contact.gap(failure.x)
+            if abs(gap) < 1e-12 and abs(rate) < 1e-9:
+                return (f" -- IDAS cannot leave a state resting exactly on the {contact.name} stopper (gap = 0) "
+                        "when c = 0: its Newton iteration ping-pongs across the one-sided spring; use --solver "
+                        "cvodes, a chi slightly below 1, or a start off the stopper")
         return ""
 
-    def _replay(self, x: np.ndarray, tc: float, grid: tuple[float, ...]):
-        """Replay a failed chunk one output interval at a time: the good part, and where it broke.
+    def replay(self, x: np.ndarray, tc: float, grid: tuple[float, ...]) -> tuple[Failure | None, Stretch]:
+        """Replay a failed call from (tc, x) one output interval at a time (``grid``: times after tc).
 
-        Returns (failure or None, (t, x, impulse, stats)); None when the replay got through (a restart
-        of the multistep method at each output time was enough), so nothing is lost either way.
+        Returns the failure (None when the replay got through: a restart of the multistep method at each
+        output time was enough) and the good stretch, impulses relative to x, so nothing is lost either way.
         """
         good_t, good_x, good_q = [], [], []
         stats = dict.fromkeys(STAT_KEYS, 0)
-        prev, q = 0.0, 0.0
+        prev = 0.0
+        q = np.zeros(len(self.contacts))
         failure = None
         for g in grid:
             try:
                 xf, qf, st = self.sample(x, g - prev, 1)
-            except _ChunkFailed as e:
+            except SolverFailure as e:
                 failure = Failure(tc + prev, x.copy(), tc + g, e.at(tc + prev))
                 break
-            _add(stats, st)
+            add_stats(stats, st)
             x = xf[-1]
-            q += qf[-1] if qf is not None else 0.0
+            if qf is not None:
+                q = q + qf[-1]
             good_t.append(tc + g)
             good_x.append(x)
             good_q.append(q)
             prev = g
-        part = (np.array(good_t), np.array(good_x).reshape(-1, 4),
-                np.array(good_q) if "quad" in self._dae else None, stats)
+        part = Stretch(np.array(good_t), np.array(good_x).reshape(-1, 4),
+                       np.array(good_q).reshape(len(good_t), len(self.contacts)) if self.has_impulse else None, stats)
         return failure, part
-
-
-class _ChunkFailed(Exception):
-    def __init__(self, text: str, offset: float | None):
-        super().__init__(text)
-        self.text, self.offset = text, offset
-
-    def at(self, t0: float) -> str:
-        """The reason, with where the solver stopped as an absolute time when it said."""
-        return self.text if self.offset is None else f"{self.text} (solver stopped at t = {t0 + self.offset:.9g} s)"
-
-
-def _add(total: dict[str, int], part: dict[str, int]) -> None:
-    for k, v in part.items():
-        total[k] = total.get(k, 0) + v

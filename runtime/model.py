@@ -17,6 +17,8 @@ import numpy as np
 
 from selfimpact.numeric import bisect_decreasing
 
+from .contact import Contact
+
 GENERATED = Path(__file__).resolve().parent.parent / "generated"
 
 #: Range of every settable parameter, as (test, text) -- the text is quoted in errors.
@@ -74,11 +76,23 @@ class Model:
         self.initial_state = np.array(module.INITIAL_STATE, dtype=float)
         self.t_end = float(module.T_END)
         self.functions: dict[str, ca.Function] = {n: _with_p(f) for n, f in module.build().items()}
+        #: the emitted description of every function: arguments (name, size, entries, units) and outputs
+        self.signatures: dict[str, dict] = dict(module.SIGNATURES)
+        #: the emitted contacts: name, law, blocks and the names of their functions
+        self.contact_specs: tuple[dict, ...] = tuple(module.CONTACTS)
+        self.outputs: tuple[str, ...] = tuple(module.OUTPUTS)
 
     @classmethod
     def load(cls, scene: str | Path, root: Path = GENERATED) -> Model:
-        """By scene name (``generated/<name>/``) or by the path of a generated directory."""
-        folder = Path(scene) if Path(scene).is_dir() else root / str(scene)
+        """By scene name (``generated/<name>/``) or by the path of a generated directory.
+
+        A bare name (no path separator, given as a ``str``) always means the generated scene of that name:
+        a folder of the same name in the current directory is never loaded in its place. A generated folder
+        is code that runs when loaded: load only folders you trust.
+        """
+        text = str(scene)
+        is_path = isinstance(scene, Path) or "/" in text or text.startswith(".")
+        folder = Path(scene) if is_path else root / text
         found = sorted(folder.glob("*_casadi.py")) if folder.is_dir() else []
         if not found:
             have = sorted(p.name for p in root.iterdir() if (p / "manifest.json").exists()) if root.is_dir() else []
@@ -101,7 +115,16 @@ class Model:
 
     @property
     def stopper(self) -> bool:
-        return bool(self.blocks["stopper"])
+        """Whether the scene has any contact."""
+        return bool(self.contact_specs)
+
+    def contacts(self, params: Parameters) -> list[Contact]:
+        """The scene's contacts evaluated at ``params`` (see ``runtime.contact``)."""
+        return [Contact(self, spec, list(params.vector)) for spec in self.contact_specs]
+
+    def energy_of(self, x, params: Parameters) -> float:
+        """Total energy [J] at state x, or nan when the scene does not emit it."""
+        return float(self.function("energy")(x, list(params.vector))) if self.has("energy") else math.nan
 
     @property
     def settable(self) -> tuple[str, ...]:
@@ -138,9 +161,8 @@ class Model:
 
     def inertia(self, values: dict[str, float]) -> float:
         """Effective knee inertia I = 1/(e^T M^-1 e) [kg m^2] (eq 20) for these parameter values."""
-        f = self.function("effective_inertia")
-        args = [[values[n] for n in self.free if n not in ("c", "k", "r")]] if f.n_in() else []
-        return float(f.call(args)[0])
+        args = self.signatures["effective_inertia"]["args"]
+        return float(self.function("effective_inertia").call([[values[n] for n in a["entries"]] for a in args])[0])
 
     def damping_for(self, chi: float, values: dict[str, float]) -> float:
         """c [N m s/rad] giving restitution chi at stiffness values['k'] (eq 17 inverted by bisection)."""

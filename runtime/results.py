@@ -2,7 +2,8 @@
 
 Both files are written to temporary names in the target folder and moved into place only when both
 are complete, so a crash never leaves a half-written pair. The sidecar alone describes the run (scene,
-parameters, versions, solver statistics, every impact, cycles, final energy and H).
+parameters, versions, solver statistics, every impact, phase and mode switch, and what the stages
+above the engine add, such as the cycle summary).
 """
 
 from __future__ import annotations
@@ -54,8 +55,9 @@ def check_output(path: str | Path, name: str = "output") -> Path:
     return folder
 
 
-def save(run: Run, path: str | Path) -> tuple[Path, Path]:
-    """Write ``path`` (.npz) and its ``.json`` sidecar atomically; return both paths."""
+def save(run: Run, path: str | Path, extra: dict | None = None) -> tuple[Path, Path]:
+    """Write ``path`` (.npz) and its ``.json`` sidecar atomically; return both paths. ``extra``: further
+    JSON-ready entries of the sidecar from the stages above the engine (e.g. ``summary``)."""
     path = Path(path)
     folder = check_output(path)
     tr = run.trajectory
@@ -63,7 +65,7 @@ def save(run: Run, path: str | Path) -> tuple[Path, Path]:
     if run.impacts:
         for key in run.impacts[0].as_dict():
             arrays[f"impact_{key}"] = np.array([im.as_dict()[key] for im in run.impacts])
-    meta = _clean(run.metadata())
+    meta = _clean({**run.metadata(), **(extra or {})})
     meta["arrays"] = {k: list(np.shape(v)) for k, v in arrays.items()}
     meta["state"] = ["theta1 [rad]", "theta2 [rad]", "omega1 [rad/s]", "omega2 [rad/s]"]
     side = sidecar_path(path)

@@ -1,17 +1,16 @@
 """Event-driven rigid-impact mode: the k -> infinity reference for the compliant model.
 
-Built only from the scene's generated Functions (no SymPy): the mass matrix M(q) is the Jacobian of
-the implicit residual with respect to the accelerations (exact, the residual is linear in them); the
-contact-free accelerations come from the residual with the contact torque removed.
+Built only from the scene's generated Functions (no SymPy): the mass matrix M(q), the forcing f (every
+generalised force but the contacts, so that free flight is M a = f) and the contact's gap delta and
+impact direction e = d(delta)/dq (for the knee delta = theta2 - theta1 - phi_s, e = (-1, 1)). One
+contact is supported in this mode. Three pieces:
 
-Three pieces, with e = d(delta)/dq = (-1, 1) the impact direction (delta = theta2 - theta1 - phi_s):
-
-- free flight: M a = Q - h without contact, until delta crosses 0 closing (event located to
+- free flight: M a = f, until delta crosses 0 closing (event located to
   |delta| < 1e-14 rad by Newton steps on re-integrations);
 - impact (Newton's law): v+ = v- - (1 + chi) I (e^T v-) M^-1 e, I = 1/(e^T M^-1 e), so
   e^T v+ = -chi e^T v-; the impulse is internal, so the angular momentum about the hip is unchanged,
   and the energy lost is I (1 - chi^2) (e^T v-)^2 / 2 >= 0;
-- sticking: when an impact leaves less than ``stick_speed`` of opening speed while the free motion
+- sticking: when an impact leaves less than ``resting_speed`` of opening speed while the free motion
   presses the knee into the stopper, the last impact is made plastic and the links move as one body:
   a = a_free + M^-1 e lambda with lambda chosen so that e^T a = 0; the stopper then carries the torque
   T_s = I e^T a_free >= 0. The links separate when T_s falls through zero (never adhesive).
@@ -20,81 +19,55 @@ Three pieces, with e = d(delta)/dq = (-1, 1) the impact direction (delta = theta
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from .impacts import Impact
-from .integrate import IntegrationError, Integrator, SolverOptions, Trajectory, _ChunkFailed
+from . import events
+from .integrate import Integrator, SolverFailure, SolverOptions
 from .model import Model, Parameters, SettingError
+from .result import Impact, Recorder, SimResult
 
-STICK_SPEED = 1e-5   # rad/s: below this opening speed after an impact, with the knee pressed in, stick
-EVENT_TOL = 1e-14    # rad (gap) or N m (sticking torque) at a located event
-
-
-@dataclass(frozen=True)
-class Phase:
-    """A stretch of one mode: 'free' flight or 'stick' (links locked at the stopper). Times in s."""
-
-    mode: str
-    t0: float
-    t1: float
-    energy0: float   # J at the start and the end of the phase
-    energy1: float
-
-
-@dataclass
-class RigidRun:
-    """The rigid-mode result: samples (grid plus both sides of each event), impacts, phases."""
-
-    trajectory: Trajectory
-    impacts: list[Impact] = field(default_factory=list)
-    phases: list[Phase] = field(default_factory=list)
+#: rad/s: an impact leaving less opening speed than this, with the knee pressed in, is made plastic and the
+#: links stick (ends an accumulation of ever smaller impacts)
+RESTING_SPEED = 1e-5
+#: rad: a start with more penetration than this is refused (the rigid mode lives at gap <= 0)
+START_PENETRATION = 1e-12
+MAX_EVENTS = 1_000_000
 
 
 class RigidModel:
-    """Free flight, impact map and sticking of a scene, as CasADi Functions of x (fixed parameters)."""
+    """Free flight, impact map and sticking of a scene with one contact, as CasADi Functions of x."""
 
     def __init__(self, model: Model, params: Parameters, chi: float | None = None, u=None):
         if not model.stopper:
             raise SettingError(f"scene {model.scene!r} has no stopper: the rigid-impact mode needs one")
+        contacts = model.contacts(params)
+        if len(contacts) != 1:
+            raise SettingError(f"scene {model.scene!r} has {len(contacts)} contacts: the rigid and sticking "
+                               "modes handle one")
         self.model, self.params = model, params
+        self.contact = contacts[0]
         self.chi = float(params.values.get("chi") if chi is None else chi)
         if not (0 <= self.chi <= 1):
             raise SettingError(f"chi = {self.chi!r}: allowed 0 <= chi <= 1")
-        self.phi_s = params.values["phi_s"]
         x = ca.SX.sym("x", 4)
-        a = ca.SX.sym("a", 2)
-        free_values = {**params.values, "k": 0.0, "c": 0.0}
-        exact = "k" in model.free and ("c" in model.free or params.values.get("c", 0.0) == 0.0)
-        p = ca.DM([free_values[n] for n in model.free] if exact else list(params.vector))
+        p = ca.DM(list(params.vector))
         uargs = [ca.DM(list(np.zeros(len(model.inputs)) if u is None else u))] if model.inputs else []
-        res = model.function("dae_res")(x, ca.vertcat(x[2], x[3], a), *uargs, p)[2:]
-        mass = ca.jacobian(res, a)
-        bias = ca.substitute(res, a, ca.DM.zeros(2))           # h - Q
-        if not exact:
-            # k is baked: take the compliant contact out again. Exact while delta < 0 (where the rigid
-            # mode lives); past contact the difference of two large torques is noise, so events must
-            # be caught at the samples, which they are.
-            if not model.has("contact_torque"):
-                raise SettingError(f"scene {model.scene!r}: with k baked the rigid mode needs the "
-                                   "contact_torque output (add it to the scene's outputs)")
-            torque = model.function("contact_torque")(x, p)
-            bias = bias + ca.vertcat(torque, -torque)          # Q_contact = (T, -T) = -T e
-        e = ca.DM([-1.0, 1.0])
-        a_free = -ca.solve(mass, bias)
+        nq = 2
+        mass = ca.reshape(model.function("mass_matrix")(x, p), nq, nq).T    # emitted row-major
+        forcing = model.function("forcing")(x, *uargs, p)
+        e = self.contact.direction_sx(x)
+        a_free = ca.solve(mass, forcing)
         minv_e = ca.solve(mass, e)
         inertia = 1.0 / ca.dot(e, minv_e)
         stick_torque = inertia * ca.dot(e, a_free)
         a_stick = a_free - minv_e * stick_torque
-        delta = x[1] - x[0] - self.phi_s
-        f_free = ca.vertcat(x[2], x[3], a_free)
+        gap = self.contact.gap_sx(x)
         f_stick = ca.vertcat(x[2], x[3], a_stick)
-        self.free_rhs = ca.Function("free", [x], [f_free])
+        self.free_rhs = ca.Function("free", [x], [ca.vertcat(x[2], x[3], a_free)])
         self.stick_rhs = ca.Function("stick", [x], [f_stick])
-        self.gap = ca.Function("gap", [x], [delta, ca.jacobian(delta, x) @ f_free])
+        self.gap = ca.Function("gap", [x], [gap[0], gap[1]])
         self.torque = ca.Function("stick_torque", [x], [stick_torque, ca.jacobian(stick_torque, x) @ f_stick])
         self.inertia = ca.Function("inertia", [x], [inertia])
         self.minv_e = ca.Function("minv_e", [x], [minv_e])
@@ -104,11 +77,14 @@ class RigidModel:
 
     def impact(self, x: np.ndarray, chi: float) -> tuple[np.ndarray, float]:
         """Post-impact state and impulse [N m s] for restitution chi (Newton's law along M^-1 e)."""
-        v_rel = x[3] - x[2]
-        inertia = float(self.inertia(x))
-        impulse = (1.0 + chi) * inertia * v_rel
+        v_rel = float(self.gap(x)[1])
+        impulse = (1.0 + chi) * float(self.inertia(x)) * v_rel
         dv = -impulse * np.array(self.minv_e(x)).ravel()
         return np.concatenate([x[:2], x[2:] + dv]), impulse
+
+    def pressing(self, x: np.ndarray) -> bool:
+        """Whether the free motion presses the links into the stopper (sticking torque > 0)."""
+        return float(self.torque(x)[0]) > 0
 
     def momentum_of(self, x: np.ndarray) -> float:
         return float(self.momentum(x, self._p)) if self.momentum is not None else float("nan")
@@ -121,7 +97,7 @@ class RigidSimulator:
     """Integrates the rigid mode with CVODES between events; see the module docstring."""
 
     def __init__(self, model: Model, params: Parameters, options: SolverOptions | None = None,
-                 chi: float | None = None, stick_speed: float = STICK_SPEED, max_events: int = 1_000_000,
+                 chi: float | None = None, resting_speed: float = RESTING_SPEED, max_events: int = MAX_EVENTS,
                  u=None):
         self.rm = RigidModel(model, params, chi, u)
         options = options or SolverOptions()
@@ -130,76 +106,58 @@ class RigidSimulator:
         self.options = options.check()
         self.free = Integrator(model, params, self.options, rhs=self.rm.free_rhs)
         self.stick = Integrator(model, params, self.options, rhs=self.rm.stick_rhs)
-        self.stick_speed = stick_speed
+        self.resting_speed = resting_speed
         self.max_events = max_events
 
-    def run(self, x0, t_end: float, t0: float = 0.0, progress=None, until_separation: bool = False) -> RigidRun:
-        """Integrate to t_end (or, with ``until_separation``, to the end of the first sticking phase)."""
+    def run(self, x0, t_end: float, t0: float = 0.0, progress=None, until_separation: bool = False) -> SimResult:
+        """Integrate to t_end (or, with ``until_separation``, to the end of the first sticking phase).
+        Phases are 'free' and 'stick'; raises IntegrationError carrying the partial result."""
         x = np.asarray(x0, dtype=float)
-        rm = self.rm
-        ts, xs = [t0], [x.copy()]
-        impacts: list[Impact] = []
-        phases: list[Phase] = []
-        mode = self._initial_mode(x)
-        phase_t0, phase_e0 = t0, rm.energy_of(x)
-        stats = {"nsteps": 0, "nfevals": 0, "netfails": 0, "nncfails": 0, "events": 0}
-        start = time.perf_counter()
-        t = t0
+        rec = Recorder(t0, x, 0, False, self._initial_mode(x), self.rm.energy_of)
+        rec.stats["events"] = 0
         o = self.options
-        while t < t_end - 1e-15:
+        while rec.t < t_end - 1e-15:
+            t, x, mode = rec.t, rec.x, rec.mode
             span = min(o.chunk, t_end - t)
             n = max(1, math.ceil(span / o.dt_out - 1e-9))
             integ = self.free if mode == "free" else self.stick
             try:
                 xf, _, st = integ.sample(x, span, n)
-            except _ChunkFailed as exc:
-                self._fail(t, x, t + span, exc.at(t), ts, xs, stats, start, impacts, phases)
-            for k in ("nsteps", "nfevals", "netfails", "nncfails"):
-                stats[k] += st.get(k, 0)
+            except SolverFailure as exc:
+                rec.fail(t, x, t + span, exc.at(t))
             grid = t + span * np.arange(1, n + 1) / n
             hit = self._first_event(mode, x, xf, span / n)
             if hit is None:
-                ts += list(grid)
-                xs += list(xf)
-                t, x = grid[-1], xf[-1]
+                rec.take_samples(grid, xf, st)
                 if progress is not None:
-                    progress(t)
+                    progress(rec.t)
                 continue
             k = hit
-            ta, xa = (t, x) if k == 0 else (grid[k - 1], xf[k - 1])
-            # samples up to ta are kept; the event lies in (ta, grid[k]]
-            ts += list(grid[:k])
-            xs += list(xf[:k])
-            te, xe = self._locate(mode, integ, ta, xa, grid[k])
-            ts.append(te)
-            xs.append(xe.copy())
-            stats["events"] += 1
-            if stats["events"] > self.max_events:
-                self._fail(te, xe, te, f"more than {self.max_events} events (an accumulation the sticking "
-                           "switch did not catch)", ts, xs, stats, start, impacts, phases)
-            phases.append(Phase(mode, phase_t0, te, phase_e0, rm.energy_of(xe)))
+            # samples before the event are kept; the event lies in (ta, grid[k]]
+            rec.take_samples(grid[:k], xf[:k], st)
+            te, xe = events.locate(self.rm.gap if mode == "free" else self.rm.torque, integ, rec.t, rec.x,
+                                   grid[k], rising=mode == "free")
+            rec.extend([te], [xe])
+            rec.stats["events"] += 1
+            if rec.stats["events"] > self.max_events:
+                rec.fail(te, xe, te, f"more than {self.max_events} events (an accumulation the sticking "
+                         "switch did not catch)")
             if mode == "free":
-                x, mode = self._impact(te, xe, impacts)
+                x_plus, new_mode = self._impact(te, xe, rec)
             else:
-                x, mode = xe, "free"
-            phase_t0, phase_e0 = te, rm.energy_of(x)
-            ts.append(te)
-            xs.append(x.copy())
-            t = te
-            if until_separation and phases[-1].mode == "stick":
+                x_plus, new_mode = xe, "free"
+            rec.switch_mode(new_mode, x_plus)
+            if until_separation and rec.phases[-1].mode == "stick":
                 break
-        phases.append(Phase(mode, phase_t0, t, phase_e0, rm.energy_of(x)))
-        traj = Trajectory(np.array(ts), np.array(xs), None, stats, time.perf_counter() - start)
-        return RigidRun(traj, impacts, phases)
+        return rec.result()
 
     def _initial_mode(self, x: np.ndarray) -> str:
-        delta, _ = (float(v) for v in self.rm.gap(x))
-        if delta > 1e-12:
-            raise SettingError(f"initial state {tuple(x)}: penetration theta2 - theta1 - phi_s = {delta:.3g} rad; "
-                               "the rigid mode needs delta <= 0")
-        v_rel = x[3] - x[2]
-        pressing = float(self.rm.torque(x)[0]) > 0
-        return "stick" if (delta > -1e-12 and abs(v_rel) < self.stick_speed and pressing) else "free"
+        delta, v_rel = (float(v) for v in self.rm.gap(x))
+        if delta > START_PENETRATION:
+            raise SettingError(f"initial state {tuple(x)}: penetration of the {self.rm.contact.name} stopper "
+                               f"{delta:.3g} rad; the rigid mode needs a gap <= 0")
+        on_stopper = delta > -START_PENETRATION and abs(v_rel) < self.resting_speed
+        return "stick" if on_stopper and self.rm.pressing(x) else "free"
 
     def _first_event(self, mode: str, x: np.ndarray, xf: np.ndarray, h: float) -> int | None:
         """Index of the first sample past an event: the gap turns positive (free flight) or the sticking
@@ -218,58 +176,21 @@ class RigidSimulator:
                 return k - 1
         return None
 
-    def _locate(self, mode, integ, ta, xa, tb):
-        """Event time and state in (ta, tb]: secant/Newton steps on re-integrations from (ta, xa)."""
-        f = self.rm.gap if mode == "free" else self.rm.torque
-        g0, d0 = (float(v) for v in f(xa))
-        lo, hi = ta, tb
-        te = ta - g0 / d0 if d0 != 0 and lo < ta - g0 / d0 < hi else 0.5 * (lo + hi)
-        xe = xa
-        for _ in range(40):
-            xe = integ.sample(xa, te - ta, 1)[0][-1] if te > ta else xa
-            g, d = (float(v) for v in f(xe))
-            before = (g <= 0) if mode == "free" else (g >= 0)
-            if before:
-                lo = te
-            else:
-                hi = te
-            if abs(g) < EVENT_TOL or hi - lo < 1e-15 * max(1.0, abs(hi)):
-                break
-            step = te - g / d if d != 0 else None
-            te = step if step is not None and lo < step < hi else 0.5 * (lo + hi)
-        if mode == "free":
-            # the state just before contact: if the last iterate overshot, step back to the bracket's low end
-            if float(self.rm.gap(xe)[0]) > EVENT_TOL:
-                xe = integ.sample(xa, lo - ta, 1)[0][-1] if lo > ta else xa
-                te = lo
-        return te, xe
-
-    def _impact(self, te: float, xe: np.ndarray, impacts: list[Impact]):
+    def _impact(self, te: float, xe: np.ndarray, rec: Recorder) -> tuple[np.ndarray, str]:
         rm = self.rm
-        v_before = xe[3] - xe[2]
-        chi = rm.chi
-        x_plus, impulse = rm.impact(xe, chi)
+        v_before = float(rm.gap(xe)[1])
+        x_plus, impulse = rm.impact(xe, rm.chi)
         mode = "free"
-        if abs(x_plus[3] - x_plus[2]) < self.stick_speed and float(rm.torque(x_plus)[0]) > 0:
+        if abs(float(rm.gap(x_plus)[1])) < self.resting_speed and rm.pressing(x_plus):
             x_plus, impulse = rm.impact(xe, 0.0)     # end the accumulation: plastic, then stick
             mode = "stick"
-        v_after = x_plus[3] - x_plus[2]
-        impacts.append(Impact(
+        v_after = float(rm.gap(x_plus)[1])
+        rec.impacts.append(Impact(
             t=float(te), duration=0.0, theta1=float(xe[0]), theta2=float(xe[1]),
-            v_before=float(v_before), v_after=float(v_after),
-            chi=float(-v_after / v_before) if v_before else float("nan"),
+            v_before=v_before, v_after=v_after, chi=-v_after / v_before if v_before else float("nan"),
             energy_lost=rm.energy_of(xe) - rm.energy_of(x_plus), impulse=float(impulse), max_penetration=0.0,
-            momentum_change=rm.momentum_of(x_plus) - rm.momentum_of(xe)))
+            momentum_change=rm.momentum_of(x_plus) - rm.momentum_of(xe), contact=rm.contact.name))
         return x_plus, mode
-
-    def _fail(self, t, x, t_next, reason, ts, xs, stats, start, impacts, phases):
-        from .integrate import Failure
-
-        failure = Failure(t, np.asarray(x).copy(), t_next, reason)
-        traj = Trajectory(np.array(ts), np.array(xs), None, stats, time.perf_counter() - start, failure)
-        err = IntegrationError(failure, traj)
-        err.rigid = RigidRun(traj, impacts, phases)
-        raise err
 
 
 def _cubic_max(g0: float, g1: float, d0: float, d1: float, n: int = 64) -> float:

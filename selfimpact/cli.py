@@ -9,8 +9,8 @@ import sys
 import time
 
 
-class UsageError(Exception):
-    """Bad input: the message names the input, its value and what is allowed."""
+from selfimpact import cli_runtime
+from selfimpact.usage import UsageError
 
 
 def _cmd_derive(args: argparse.Namespace) -> int:
@@ -142,8 +142,6 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--c", type=_finite, help="damping coefficient [N m s/rad], >= 0")
     r.add_argument("--json", action="store_true", help="print JSON")
     r.set_defaults(func=_cmd_restitution)
-
-    from selfimpact import cli_runtime
 
     cli_runtime.add_simulate(sub)
     cli_runtime.add_reproduce(sub)

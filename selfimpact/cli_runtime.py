@@ -7,6 +7,8 @@ import math
 import sys
 from pathlib import Path
 
+from selfimpact.usage import UsageError
+
 
 def _setting(text: str) -> tuple[str, float]:
     name, sep, value = text.partition("=")
@@ -78,7 +80,6 @@ def add_bench(sub) -> None:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from selfimpact.cli import UsageError
 
     try:
         import scipy  # noqa: F401
@@ -108,8 +109,7 @@ def add_stress(sub) -> None:
 def cmd_stress(args: argparse.Namespace) -> int:
     import time
 
-    from selfimpact.cli import UsageError
-    from selfimpact.runtime import stress
+    from selfimpact.stress import suite as stress
     from selfimpact.runtime.progress import Progress
 
     if args.workers is not None and args.workers < 1:
@@ -134,7 +134,6 @@ def cmd_stress(args: argparse.Namespace) -> int:
 def _check_folder(out: Path) -> None:
     import os
 
-    from selfimpact.cli import UsageError
 
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {str(out)!r}: exists and is not a folder")
@@ -145,8 +144,7 @@ def _check_folder(out: Path) -> None:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
 
-    from selfimpact.cli import UsageError
-    from selfimpact.runtime import reproduce
+    from selfimpact.paper import reproduce
     from selfimpact.runtime.progress import Progress
 
     if args.workers is not None and args.workers < 1:
@@ -164,7 +162,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from selfimpact.cli import UsageError
+    from selfimpact import analysis
     from selfimpact.runtime import results
     from selfimpact.runtime.integrate import SolverOptions
     from selfimpact.runtime.model import Model, SettingError
@@ -200,16 +198,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     except SimulationError as exc:
         run, failed = exc.run, exc
     bar.close()
-    _print_summary(run)
+    summary = analysis.summarise_run(run)
+    _print_summary(run, summary)
     if args.out is not None:
-        npz, side = results.save(run, args.out)
+        npz, side = results.save(run, args.out, {"summary": summary.as_dict() if summary else None})
         print(f"saved {npz} and {side}")
     if args.plot is not None:
-        from selfimpact.runtime import plots
+        from selfimpact.analysis import plots
 
         folder = Path(args.plot) if args.plot is not True else (args.out.parent if args.out else Path("."))
         stem = args.out.stem if args.out else f"{model.scene}_{args.mode}"
-        for path in plots.figures(run, folder, stem):
+        for path in plots.figures(run, folder, stem, summary):
             print(f"figure {path}")
     if failed is not None:
         print(f"selfimpact simulate: error: {failed}; kept the run up to t = {run.trajectory.t[-1]:.9g} s",
@@ -224,7 +223,7 @@ def _check_out(path: Path) -> None:
     check_output(path, "--out")
 
 
-def _print_summary(run) -> None:
+def _print_summary(run, s) -> None:
     tr = run.trajectory
     v = run.params.values
     given = ", ".join(f"{k} = {val:.6g}" for k, val in run.params.given.items())
@@ -236,7 +235,6 @@ def _print_summary(run) -> None:
     print(f"  t = 0 .. {tr.t[-1]:.6g} s in {tr.wall:.2f} s wall: {tr.stats.get('nsteps', 0)} steps, "
           f"{tr.stats.get('nfevals', 0)} RHS evaluations, {tr.stats.get('netfails', 0)} error-test failures, "
           f"{tr.stats.get('nncfails', 0)} Newton failures")
-    s = run.summary
     if s is not None:
         print(f"  impacts {s.impacts}, cycles {s.cycles}, mean period (asymptotic zone) {s.mean_period:.4f} s")
         print(f"  energy {s.energy_initial:.8g} -> {s.energy_final:.8g} J, H(end) = {s.momentum_final:.6g} kg m^2/s")

@@ -7,7 +7,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from selfimpact.runtime import ocp
+from selfimpact.control import ocp
 from selfimpact.runtime.model import Model
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"

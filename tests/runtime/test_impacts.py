@@ -7,6 +7,7 @@ import pytest
 
 from selfimpact.derive import geometry, restitution
 from selfimpact.runtime.simulate import simulate
+from selfimpact.analysis import summarise_run
 
 GEO = geometry.paper_geometry()
 INERTIA = restitution.inertia_of(GEO)
@@ -37,7 +38,7 @@ def test_five_impacts_in_the_first_cycle_at_chi_08(run_08):
     # paper (section 3.1): five impacts per cycle for 0.7 < chi < 1
     times = np.array([im.t for im in run_08.impacts])
     assert np.sum(times < 0.7) == 5
-    assert run_08.summary.impacts_per_cycle[0] == 5
+    assert summarise_run(run_08).impacts_per_cycle[0] == 5
 
 
 def test_angular_momentum_is_continuous_through_impacts(run_08):

@@ -3,8 +3,10 @@
 import numpy as np
 import pytest
 
-from selfimpact.runtime.integrate import IntegrationError, Integrator, SolverOptions
+from selfimpact.runtime.integrate import Integrator, SolverOptions
+from selfimpact.runtime.result import IntegrationError
 from selfimpact.runtime.simulate import SimulationError, simulate
+from selfimpact.analysis import summarise_run
 
 OFF_STOPPER = (-1.0, -1.2, 0.0, 0.0)  # IDAS cannot start resting on the stopper with c = 0 (test below)
 
@@ -19,7 +21,7 @@ def test_elastic_energy_drift_over_20_s(paper, solver, rtol, bound):
     run = simulate(paper, {"chi": 1.0}, t_end=20.0, x0=OFF_STOPPER, impacts=False,
                    options=SolverOptions(solver=solver, rtol=rtol, atol=rtol * 1e-2))
     energy = run.series["energy"]
-    assert run.summary.cycles >= 20 and run.trajectory.stats["nsteps"] > 0
+    assert summarise_run(run).cycles >= 20 and run.trajectory.stats["nsteps"] > 0
     drift = np.max(np.abs(energy - energy[0])) / abs(energy[0])
     assert drift < bound
 
@@ -54,7 +56,7 @@ def test_a_failed_integration_says_where_and_keeps_the_partial_run(paper):
     assert "between t = " in str(info.value) and "last good state" in str(info.value)
     with pytest.raises(SimulationError) as info:
         simulate(paper, {"chi": 0.8}, t_end=1.0, options=SolverOptions(max_num_steps=50))
-    assert info.value.run.summary is not None and info.value.run.trajectory.t[-1] == pytest.approx(f.t)
+    assert summarise_run(info.value.run) is not None and info.value.run.trajectory.t[-1] == pytest.approx(f.t)
 
 
 def test_idas_resting_on_the_stopper_with_c_0_fails_with_the_reason(paper):

@@ -7,6 +7,7 @@ import pytest
 
 from selfimpact.derive import geometry, restitution
 from selfimpact.runtime.rigid import RigidModel
+from selfimpact.analysis import summarise_run
 
 INERTIA = restitution.inertia_of(geometry.paper_geometry())
 
@@ -62,4 +63,4 @@ def test_rigid_sticking_at_low_chi_never_gains_energy(paper):
             k = np.nonzero(np.isclose(t, p.t1, rtol=0, atol=1e-15))[0][0]
             torque = float(rm.torque(run.trajectory.x[k])[0])
             assert abs(torque) < 1e-9          # N m (the stopper carries ~1e-2 N m while sticking)
-    assert math.isfinite(run.summary.energy_final)
+    assert math.isfinite(summarise_run(run).energy_final)

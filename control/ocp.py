@@ -23,9 +23,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .integrate import SolverOptions
-from .model import Model
-from .sticking import StickingSimulator
+from selfimpact.runtime.integrate import SolverOptions
+from selfimpact.runtime.model import Model
+from selfimpact.runtime.sticking import StickingSimulator
 
 
 @dataclass
@@ -77,7 +77,8 @@ def swing(model: Model, *, T: float = 0.5, N: int = 50, substeps: int = 4, targe
     opti.subject_to(X[:, 0] == x0)
     opti.subject_to(opti.bounded(-u_max, U, u_max))
     opti.subject_to(X[0, N] == target)
-    opti.subject_to(X[1, N] - X[0, N] - params.values["phi_s"] == 0)   # knee against its stopper
+    knee = model.contacts(params)[0]
+    opti.subject_to(knee.gap_sx(X[:, N])[0] == 0)                     # knee against its stopper
     opti.subject_to(X[2:, N] == 0)                                     # held there, at rest
     opti.minimize(ca.sumsqr(U) * (T / N))
     # initial guess: the passive swing (u = 0) through the same RK4, which already strikes the stopper
@@ -104,7 +105,7 @@ def swing(model: Model, *, T: float = 0.5, N: int = 50, substeps: int = 4, targe
     xs = np.array(get(X)).T
     us = np.array(get(U)).ravel()
     gap = max(float(np.max(np.abs(get(d)))) for d in defects)
-    delta = xs[:, 1] - xs[:, 0] - params.values["phi_s"]
+    delta = knee.gaps(xs)[:, 0]
     return SwingResult(np.linspace(0, T, N + 1), xs, us, stats.get("return_status", "?"), success,
                        int(stats.get("iter_count", -1)), float(np.sum(us**2) * T / N), gap,
                        time.perf_counter() - start, {"chi": chi, "k": k, "r": r, "u_max": u_max, "T": T, "N": N,
@@ -136,16 +137,17 @@ def resimulate(model: Model, result: SwingResult, *, chi: float | None = None, k
     for i, u in enumerate(result.u):
         t0, t1 = float(result.t[i]), float(result.t[i + 1])
         sim = StickingSimulator(model, params, options, u=[float(u)])
-        traj, phases = sim.run(x, t1, t0=t0)
+        res = sim.run(x, t1, t0=t0)
+        traj, phases = res.trajectory, res.phases
         ts += list(traj.t[1:])
         xs += list(traj.x[1:])
         x = traj.x[-1].copy()
-        grown = np.diff(traj.impulse) > 1e-12
+        grown = np.diff(traj.impulse[:, 0]) > 1e-12
         impacts += int(np.sum(grown[1:] & ~grown[:-1]) + (1 if len(grown) and grown[0] else 0))
         sticks += sum(p.mode.endswith("stick") for p in phases)
     target = result.settings["target"]
-    phi = params.values["phi_s"]
-    return Resimulation(np.array(ts), np.array(xs), impacts, sticks, float(x[0] - target), float(x[1] - x[0] - phi),
+    knee_gap = model.contacts(params)[0].gap(x)[0]
+    return Resimulation(np.array(ts), np.array(xs), impacts, sticks, float(x[0] - target), float(knee_gap),
                         float(np.max(np.abs(x[2:]))), {"chi": chi, "k": k, "r": r})
 
 

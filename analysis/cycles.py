@@ -17,8 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from selfimpact.runtime.result import Impact
+
 from . import fit
-from .impacts import Impact
 
 
 @dataclass(frozen=True)
@@ -120,3 +121,12 @@ def summarise(t: np.ndarray, energy: np.ndarray, momentum: np.ndarray, impacts: 
         energy_initial=float(energy[0]), energy_final=float(energy[-1]), momentum_final=float(momentum[-1]),
         max_energy_gain=float(np.max(energy - running_min)),
         envelope=envelope_fit(c).as_dict(), frequency=frequency_fit(c).as_dict())
+
+
+def summarise_run(run) -> Summary | None:
+    """The summary of an engine run (``selfimpact.runtime.Run``); None when it lacks the energy or H series
+    or has fewer than two samples."""
+    s = run.series
+    if "energy" not in s or "angular_momentum" not in s or len(run.trajectory.t) < 2:
+        return None
+    return summarise(run.trajectory.t, s["energy"], s["angular_momentum"], run.impacts)

@@ -14,10 +14,11 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import paper_values as pv
+from selfimpact.runtime.model import Model
+from selfimpact.runtime.simulate import Run, SimulationError, simulate
+
+from . import values as pv
 from .energy_levels import same_energy_state
-from .model import Model
-from .simulate import Run, SimulationError, simulate
 
 CHI_ZERO = 1e-3
 FIG5_CHIS = (0.9, 0.8, 0.7, 0.6)
@@ -73,7 +74,7 @@ def fine_grid(quick: bool) -> list[float]:
 
 
 def _execute(job: Job) -> Outcome:
-    from .integrate import SolverOptions
+    from selfimpact.runtime.integrate import SolverOptions
 
     model = _model()
     x0 = None
@@ -128,7 +129,8 @@ def run_all(jobs: list[Job], workers: int | None = None, progress=None) -> dict[
 
 def reproduce(out_dir: str | Path, quick: bool = False, workers: int | None = None, progress=None) -> Path:
     """Run everything, write ``out_dir/REPORT.md``, figures (PNG) and their data (CSV/npz)."""
-    from . import claims, paper_figures
+    from . import claims
+    from . import figures as paper_figures
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from selfimpact.derive import geometry, restitution
-from selfimpact.runtime import paper_values as pv
-from selfimpact.runtime.reproduce import reproduce
+from selfimpact.paper import values as pv
+from selfimpact.paper.reproduce import reproduce
 from selfimpact.runtime.simulate import simulate
 
 FIGURES = ["fig02_heaviside", "fig03_impact_region", "fig04_elastic", "fig04e_energy_conservation",

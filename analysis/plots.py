@@ -9,7 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .simulate import Run
+from selfimpact.runtime.simulate import Run
+
+from .cycles import Summary
 
 
 def _pyplot():
@@ -31,8 +33,9 @@ def title(run: Run) -> str:
     return ", ".join(bits)
 
 
-def figures(run: Run, folder: str | Path, stem: str = "run") -> list[Path]:
-    """Write the run's figures into ``folder``; return their paths."""
+def figures(run: Run, folder: str | Path, stem: str = "run", summary: Summary | None = None) -> list[Path]:
+    """Write the run's figures into ``folder``; return their paths. ``summary`` (``summarise_run``) adds the
+    eq 22 envelope to the angular momentum."""
     plt = _pyplot()
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -61,8 +64,8 @@ def figures(run: Run, folder: str | Path, stem: str = "run") -> list[Path]:
         a1.set(ylabel="energy [J]", title=f"Energy and angular momentum\n{title(run)}")
         a1.legend(loc="upper right")
         a2.plot(t, run.series["angular_momentum"], lw=0.7, label="H about the upper hinge")
-        if run.summary is not None and run.summary.cycles:
-            env = run.summary.envelope
+        if summary is not None and summary.cycles:
+            env = summary.envelope
             if env.get("converged") and np.isfinite(env.get("A", np.nan)):
                 tt = np.linspace(max(t[1], 1e-3), t[-1], 400)
                 a2.plot(tt, env["A"] * np.exp(-(tt / env["alpha"]) ** env["beta"]), "k--", lw=0.8,

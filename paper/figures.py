@@ -10,10 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import analysis
-from . import paper_values as pv
-from .integrate import Integrator
-from .model import Model
+from selfimpact import analysis
+from selfimpact.runtime.integrate import Integrator
+from selfimpact.runtime.model import Model
+
+from . import values as pv
+from .study import energy_scan, plastic_cycles
 
 
 @dataclass(frozen=True)
@@ -273,7 +275,6 @@ def fig08(runs: dict, out: Path) -> Figure:
 
 
 def fig09(outcomes: dict, out: Path, quick: bool) -> list[Figure]:
-    from .claims import energy_scan
 
     plt = _plt()
     scan, horizon = energy_scan(outcomes)
@@ -316,19 +317,6 @@ def fig10(runs: dict, out: Path) -> Figure:
     ax.legend()
     return _save(fig, out, "fig10_same_energy", "Energy decay from two initial conditions of equal energy.", "10",
                  t1=ta, e1=sa["energy"], t2=b.trajectory.t, e2=b.series["energy"])
-
-
-def plastic_cycles(run):
-    """chi -> 0: per cycle, the energy lost in its first and second impacts (cycles from H)."""
-    t = run.trajectory.t
-    c = analysis.cycles(t, run.series["angular_momentum"], run.impacts)
-    first, second = [], []
-    times = np.array([im.t for im in run.impacts])
-    for a, b in zip(c.starts[:-1], c.starts[1:]):
-        inside = [im for im, ti in zip(run.impacts, times) if a <= ti < b]
-        first.append(inside[0].energy_lost if inside else np.nan)
-        second.append(inside[1].energy_lost if len(inside) > 1 else np.nan)
-    return c, np.array(first), np.array(second)
 
 
 def fig11_14(run, out: Path) -> list[Figure]:

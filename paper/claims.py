@@ -14,9 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import analysis
-from . import paper_values as pv
-from .model import Model
+from selfimpact import analysis
+from selfimpact.runtime.model import Model
+
+from . import values as pv
+from .study import energy_scan, plastic_cycles
 
 REPRODUCED, PARTLY, NOT = "reproduced", "partly", "not reproduced"
 
@@ -29,20 +31,6 @@ class Claim:
     measured: str
     verdict: str
     reason: str
-
-
-def energy_scan(outcomes: dict) -> tuple[dict[float, tuple[float, object]], float]:
-    """E at the scan horizon for every plain chi run (grid and figure runs), by chi."""
-    horizon = min(o.job.t_end for n, o in outcomes.items() if n.startswith("grid"))
-    scan = {}
-    for name, o in outcomes.items():
-        plain = o.job.mode == "compliant" and set(o.job.settings) == {"chi"} and o.job.x0 is None and not o.job.options
-        if plain and (name.startswith("grid") or name.startswith("chi=")) and o.job.t_end >= horizon:
-            t = o.run.trajectory.t
-            k = min(int(np.searchsorted(t, horizon - 1e-9)), len(t) - 1)
-            if t[k] >= horizon - 1e-6:
-                scan[o.job.settings["chi"]] = (float(o.run.series["energy"][k]), o.run)
-    return dict(sorted(scan.items())), horizon
 
 
 def _cycles(run):
@@ -271,7 +259,6 @@ def table_rows(runs: dict, fits: dict) -> list[Claim]:
 
 
 def plastic_rows(run, model: Model) -> list[Claim]:
-    from .paper_figures import plastic_cycles
 
     rows = []
     counts = _counts(run)

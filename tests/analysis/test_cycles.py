@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from selfimpact.runtime import analysis, fit
+from selfimpact import analysis
+from selfimpact.analysis import fit
 
 
 def test_stretched_exponential_recovers_table_1_like_parameters():

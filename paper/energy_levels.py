@@ -6,7 +6,7 @@ import numpy as np
 
 from selfimpact.numeric import bisect_decreasing
 
-from .model import Model, Parameters
+from selfimpact.runtime.model import Model, Parameters
 
 
 def same_energy_state(model: Model, params: Parameters, reference, angle: float = -0.8) -> np.ndarray:

@@ -7,7 +7,7 @@ import pytest
 
 from selfimpact.cli import main
 from selfimpact.derive import scene
-from selfimpact.runtime import stress
+from selfimpact.stress import suite as stress
 from selfimpact.runtime.model import SettingError
 from selfimpact.runtime.simulate import simulate
 

@@ -26,9 +26,9 @@ import numpy as np
 
 from selfimpact.numeric import contact_checks
 
-from .integrate import SolverOptions
-from .model import Model
-from .simulate import SimulationError, simulate
+from selfimpact.runtime.integrate import SolverOptions
+from selfimpact.runtime.model import Model
+from selfimpact.runtime.simulate import SimulationError, simulate
 
 PAPER_X0 = (-1.0, -1.0, 0.0, 0.0)
 
@@ -178,7 +178,7 @@ def evaluate(case: Case) -> Outcome:
                               f"{v.get('chi', math.nan):.4f}"))
     if case.t_end > 0 and steps / case.t_end > 1e6:
         diags.append(("warn", f"step-size collapse: {steps} steps for {case.t_end:g} s"))
-    knee = tr.x[:, 1] - tr.x[:, 0] - v["phi_s"]
+    knee = model.contacts(run.params)[0].gaps(tr.x)[:, 0]
     if np.any(knee < -2 * math.pi):
         diags.append(("warn", f"knee angle left (-2 pi, 0]: reached {knee.min():.3g} rad; the model does not wrap "
                       "it, so the stopper's other face is not met (a real knee cannot turn a full turn)"))
@@ -189,31 +189,18 @@ def evaluate(case: Case) -> Outcome:
 
 
 def _float32(case: Case, model: Model) -> Outcome:
-    """The generated C rewritten to float32 (types, functions, literals) against the double build: the
-    relative error of the right-hand side along a double-precision trajectory, near contact included."""
-    import re
-
-    from .cbuild import CModel, build
-    from .model import GENERATED
+    """The scene's generated float build of the C against its double build: the relative error of the
+    right-hand side along a double-precision trajectory, near contact included."""
+    from selfimpact.runtime.cbuild import CModel
 
     start = time.perf_counter()
-    c_file = GENERATED / "paper" / "paper.c"
-    text = c_file.read_text()
-    f32 = re.sub(r"\bdouble\b", "float", text)
-    f32 = re.sub(r"\b(sin|cos|tanh|sqrt|exp|fabs|pow)\(", r"\1f(", f32)
-    f32 = re.sub(r"(?<![\w.])(\d+\.\d*(?:e[+-]?\d+)?|\d+e[+-]?\d+)(?![\w.])", r"\1f", f32)
-    f32 = f32.replace('#include "paper.h"', "")
-    lib = build(c_file.with_name("paper_f32.c"), source=f32)
-    import ctypes
-
-    dll = ctypes.CDLL(str(lib))
-    fn = dll.paper_ode
-    fn.restype = None
     params = Model.load("paper").parameters({k: case.settings[k] for k in ("chi", "k", "r")})
     double = CModel("paper", params.vector)
+    single = CModel("paper", params.vector, c_type="float")
+    knee = Model.load("paper").contacts(params)[0]
     run = simulate("paper", {k: case.settings[k] for k in ("chi", "k", "r")}, t_end=0.3)
-    from .impacts import ImpactFinder
-    from .integrate import Integrator
+    from selfimpact.runtime.impacts import ImpactFinder
+    from selfimpact.runtime.integrate import Integrator
 
     integ = Integrator(Model.load("paper"), params)
     im = ImpactFinder(integ).find(run.trajectory)[0] if run.impacts else None
@@ -224,15 +211,11 @@ def _float32(case: Case, model: Model) -> Outcome:
         x_before = integ.sample(run.trajectory.x[k], lead, 1)[0][-1]
         xs, _, _ = integ.sample(x_before, 3 * im.duration, 600)
         states += list(xs)                  # through the contact, 200 samples per impact duration
-    p32 = (ctypes.c_float * 3)(*params.vector)
     worst, worst_near, worst_contact = 0.0, 0.0, 0.0
     for x in states:
-        x32 = (ctypes.c_float * 4)(*x)
-        out = (ctypes.c_float * 4)()
-        fn(x32, p32, out)
         ref = double.ode(x)
-        rel = float(np.max(np.abs(np.array(out[:]) - ref)) / max(1.0, np.max(np.abs(ref))))
-        gap = x[1] - x[0]
+        rel = float(np.max(np.abs(single.ode(x) - ref)) / max(1.0, np.max(np.abs(ref))))
+        gap = knee.gap(x)[0]
         if gap > 0:
             worst_contact = max(worst_contact, rel)
         elif gap > -1e-3:

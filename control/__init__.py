@@ -1,0 +1,1 @@
+"""Optimal control and identification on the generated model (CasADi Opti + IPOPT, CVODES sensitivities)."""

@@ -1,0 +1,98 @@
+"""A scene's contacts at fixed parameters, evaluated through the generated functions only.
+
+The generator emits, per contact, its gap and gap rate, the contact law and its rate, the switched
+torque, the stored elastic energy and the impact direction e = d(gap)/dq (module constant ``CONTACTS``).
+The engine calls those and re-derives nothing: a new contact law or a second stopper is a change in
+``derive/``. Shapes: a state x is (4,), samples xs are (n, 4); results are numpy arrays.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+
+class Contact:
+    """One contact of a loaded ``Model`` for one parameter vector ``p``."""
+
+    def __init__(self, model, spec: dict, p: list[float]):
+        self.name: str = spec["name"]
+        self.law: str = spec.get("law", "")
+        names = spec["functions"]
+        self._p = ca.DM(list(p))
+        self._f = {role: model.function(names[role]) for role in
+                   ("gap", "force", "torque", "elastic_energy", "direction")}
+        self._maps: dict[tuple[str, int], ca.Function] = {}
+        x, xdot = ca.SX.sym("x", 4), ca.SX.sym("xdot", 4)
+        g = self._f["gap"](x, self._p)
+        # the gap's second derivative along xdot, by differentiating the emitted gap rate (no law re-derived)
+        self._f["gap_rates"] = ca.Function("gap_rates", [x, xdot],
+                                           [ca.vertcat(g[0], g[1], ca.jacobian(g[1], x) @ xdot)])
+        e = np.array(self._f["direction"](ca.DM.zeros(4), self._p)).ravel()
+        #: the coordinate moved to put a state back on the contact surface: the distal one (the last with a
+        #: non-zero entry in e), so the proximal link is left where it is
+        self.distal = int(np.nonzero(e)[0][-1])
+
+    # -- symbolic, for building integrands and rigid-mode functions --------------------------------------
+
+    def torque_sx(self, x: ca.SX) -> ca.SX:
+        """The switched contact torque [N m] as an expression of the CasADi symbol x."""
+        return self._f["torque"](x, self._p)
+
+    def gap_sx(self, x: ca.SX) -> ca.SX:
+        """(gap [rad], gap rate [rad/s]) as an expression of x."""
+        return self._f["gap"](x, self._p)
+
+    def direction_sx(self, x: ca.SX) -> ca.SX:
+        """e = d(gap)/dq (2,) as an expression of x."""
+        return self._f["direction"](x, self._p)
+
+    # -- numeric -----------------------------------------------------------------------------------------
+
+    def _mapped(self, role: str, *args: np.ndarray) -> np.ndarray:
+        n = args[0].shape[0]
+        key = (role, n)
+        if key not in self._maps:
+            self._maps[key] = self._f[role].map(n)
+        return np.array(self._maps[key](*[a.T for a in args], self._p)).T
+
+    def gap(self, x: np.ndarray) -> tuple[float, float]:
+        """(gap [rad], gap rate [rad/s]) at one state; gap > 0: compressed."""
+        g = np.array(self._f["gap"](x, self._p)).ravel()
+        return float(g[0]), float(g[1])
+
+    def gaps(self, xs: np.ndarray) -> np.ndarray:
+        """(n, 2): gap and gap rate at each sample."""
+        return self._mapped("gap", np.atleast_2d(xs))
+
+    def gap_rates(self, xs: np.ndarray, xdots: np.ndarray) -> np.ndarray:
+        """(n, 3): gap [rad], its rate [rad/s] and its second derivative [rad/s^2] along xdot."""
+        n = np.atleast_2d(xs).shape[0]
+        key = ("gap_rates", n)
+        if key not in self._maps:
+            self._maps[key] = self._f["gap_rates"].map(n)
+        return np.array(self._maps[key](np.atleast_2d(xs).T, np.atleast_2d(xdots).T)).T
+
+    def forces(self, xs: np.ndarray, xdots: np.ndarray) -> np.ndarray:
+        """(n, 2): the contact law T (unswitched) [N m] and its rate dT/dt [N m/s] along xdot."""
+        return self._mapped("force", np.atleast_2d(xs), np.atleast_2d(xdots))
+
+    def torque(self, x: np.ndarray) -> float:
+        """The switched torque [N m] at one state."""
+        return float(self._f["torque"](x, self._p))
+
+    def elastic_energy(self, x: np.ndarray) -> float:
+        """The elastic energy stored in the contact [J] at one state."""
+        return float(self._f["elastic_energy"](x, self._p))
+
+    def direction(self, x: np.ndarray) -> np.ndarray:
+        """e = d(gap)/dq (2,) at one state."""
+        return np.array(self._f["direction"](x, self._p)).ravel()
+
+    def project(self, x: np.ndarray) -> np.ndarray:
+        """The state with the gap set to zero by moving the distal coordinate (one Newton step, exact for a
+        gap linear in q)."""
+        y = np.array(x, dtype=float)
+        gap, _ = self.gap(y)
+        y[self.distal] -= gap / self.direction(y)[self.distal]
+        return y

@@ -1,0 +1,226 @@
+"""The engine's one result type, shared by the compliant, sticking and rigid simulators.
+
+Every simulator's ``run(x0, t_end, t0=0.0, progress=None)`` returns a ``SimResult`` (samples, impacts,
+phases, mode switches, status) or raises ``IntegrationError``, which carries the ``SimResult`` computed up
+to the failure. A ``Recorder`` collects a run as it goes, so that no helper threads accumulator lists.
+
+Units: time s, angles rad, rates rad/s, energy J, torque N m, impulse N m s. State order everywhere:
+x = (theta1, theta2, omega1, omega2).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+#: solver statistics summed over a run (CasADi's names for the SUNDIALS counters)
+STAT_KEYS = ("nsteps", "nfevals", "netfails", "nncfails", "nniters", "nlinsetups")
+
+
+@dataclass(frozen=True)
+class Impact:
+    """One contact phase. Times in s, angles in rad, rates in rad/s, energies in J, impulse in N m s."""
+
+    t: float              # contact start (gap = 0, closing)
+    duration: float       # start to zero contact force (0 for a rigid impact)
+    theta1: float         # at the start
+    theta2: float
+    v_before: float       # gap rate at the start (> 0: closing)
+    v_after: float        # gap rate at the end (< 0: opening)
+    chi: float            # -v_after / v_before
+    energy_lost: float    # E(start) - E(end); the elastic energy left when the adhesion cut opens counts as lost
+    impulse: float        # int T dt over the contact
+    max_penetration: float
+    momentum_change: float = float("nan")   # H(end) - H(start) [kg m^2/s]; the impulse is internal
+    sustained: bool = False   # contact lasting > impacts.SUSTAINED nominal durations (pressed, sticking)
+    contact: str = "knee"     # which contact of the scene
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A stretch of one mode: 'compliant', 'free' or 'stick' (rigid modes), 'rigid-free' / 'rigid-stick'
+    (a chatter cascade finished rigidly inside a compliant run). Times in s, energies in J."""
+
+    mode: str
+    t0: float
+    t1: float
+    energy0: float
+    energy1: float
+
+
+@dataclass(frozen=True)
+class ModeSwitch:
+    """A change of model inside a run, and what it removed.
+
+    kind 'stick': a compliant run locks the links at the stopper (relative ``speed`` and ``penetration``
+    set to zero, ``energy_lost`` by doing so); kind 'handover': a chatter cascade the compliant integrator
+    could not afford is integrated rigidly from ``t`` to ``t_end`` (separation after sticking), with
+    ``impacts`` rigid impacts and ``reason`` the solver's words.
+    """
+
+    kind: str
+    t: float
+    speed: float = 0.0
+    penetration: float = 0.0
+    energy_lost: float = 0.0
+    t_end: float | None = None
+    impacts: int = 0
+    reason: str = ""
+    contact: str = "knee"
+
+
+@dataclass
+class Failure:
+    """Where and why an integration stopped: the last good time and state, and the solver's words."""
+
+    t: float
+    x: np.ndarray
+    t_next: float
+    reason: str
+
+    def __str__(self) -> str:
+        state = ", ".join(f"{v:.10g}" for v in self.x)
+        return (f"integration failed between t = {self.t:.9g} s and {self.t_next:.9g} s, "
+                f"last good state x = ({state}): {self.reason}")
+
+
+@dataclass
+class Trajectory:
+    """Samples. ``t`` (n,), ``x`` (n, 4); ``impulse`` (n, contacts): the contact impulses P_j(t) = int T_j dt
+    [N m s] of a compliant run, or None."""
+
+    t: np.ndarray
+    x: np.ndarray
+    impulse: np.ndarray | None
+    stats: dict[str, int] = field(default_factory=dict)
+    wall: float = 0.0
+    failure: Failure | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.failure is None
+
+
+@dataclass
+class SimResult:
+    """What a simulator produced: samples, impacts it knows of, phases, mode switches, and the windows of
+    contact that could not be measured ((t0, t1, reason))."""
+
+    trajectory: Trajectory
+    impacts: list[Impact] = field(default_factory=list)
+    phases: list[Phase] = field(default_factory=list)
+    switches: list[ModeSwitch] = field(default_factory=list)
+    unresolved: list[tuple[float, float, str]] = field(default_factory=list)
+
+    @property
+    def status(self) -> str:
+        return "ok" if self.trajectory.ok else "failed"
+
+
+class IntegrationError(RuntimeError):
+    """A failed integration. ``failure`` says where and why; ``result`` keeps everything computed before."""
+
+    def __init__(self, failure: Failure, result: SimResult):
+        super().__init__(str(failure))
+        self.failure = failure
+        self.result = result
+
+    @property
+    def partial(self) -> Trajectory:
+        return self.result.trajectory
+
+
+@dataclass
+class Stretch:
+    """Consecutive samples of one integrator call: times (n,), states (n, 4), impulses (n, contacts) relative
+    to the stretch's start or None, and the solver statistics."""
+
+    t: np.ndarray
+    x: np.ndarray
+    impulse: np.ndarray | None
+    stats: dict[str, int]
+
+
+def add_stats(total: dict[str, int], part: dict[str, int]) -> None:
+    for k, v in part.items():
+        total[k] = total.get(k, 0) + v
+
+
+class Recorder:
+    """Collects one run: samples with their cumulative impulses, statistics, impacts, phases, switches."""
+
+    def __init__(self, t0: float, x0: np.ndarray, contacts: int, impulse: bool, mode: str, energy):
+        """``energy(x) -> float`` gives the phases' energies; ``impulse``: keep an impulse column per contact."""
+        self.ts: list[float] = [t0]
+        self.xs: list[np.ndarray] = [np.array(x0, dtype=float)]
+        self.ps: list[np.ndarray] | None = [np.zeros(contacts)] if impulse else None
+        self.stats: dict[str, int] = dict.fromkeys(STAT_KEYS, 0)
+        self.impacts: list[Impact] = []
+        self.phases: list[Phase] = []
+        self.switches: list[ModeSwitch] = []
+        self.unresolved: list[tuple[float, float, str]] = []
+        self.energy = energy
+        self.start = time.perf_counter()
+        self.mode, self.phase_t0, self.phase_e0 = mode, t0, energy(self.xs[0])
+
+    @property
+    def t(self) -> float:
+        return self.ts[-1]
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.xs[-1]
+
+    @property
+    def impulse(self) -> np.ndarray:
+        return self.ps[-1] if self.ps is not None else np.zeros(0)
+
+    def extend(self, t, x, impulse=None) -> None:
+        """Append samples; ``impulse`` (n, contacts) is relative to the last recorded sample (None: unchanged)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if not len(t):
+            return
+        x = np.asarray(x, dtype=float).reshape(len(t), -1)
+        if self.ps is not None:
+            base = self.ps[-1]
+            rel = np.zeros((len(t), len(base))) if impulse is None else np.asarray(impulse).reshape(len(t), -1)
+            self.ps += list(base + rel)
+        self.ts += list(t)
+        self.xs += list(x)
+
+    def take(self, stretch: Stretch) -> None:
+        """Append a stretch and its statistics."""
+        self.take_samples(stretch.t, stretch.x, stretch.stats, stretch.impulse)
+
+    def take_samples(self, t, x, stats: dict[str, int], impulse=None) -> None:
+        """Append samples (impulses relative to the last sample, None: unchanged) and add ``stats``."""
+        add_stats(self.stats, stats)
+        self.extend(t, x, impulse)
+
+    def set_state(self, x: np.ndarray) -> None:
+        """Record a jump of the state at the current time (an impact or a projection onto the stopper)."""
+        self.extend([self.t], [x])
+
+    def switch_mode(self, mode: str, x: np.ndarray | None = None) -> None:
+        """Close the current phase at the current sample (before any jump) and open ``mode``."""
+        self.phases.append(Phase(self.mode, self.phase_t0, self.t, self.phase_e0, self.energy(self.x)))
+        if x is not None:
+            self.set_state(x)
+        self.mode, self.phase_t0, self.phase_e0 = mode, self.t, self.energy(self.x)
+
+    def result(self, failure: Failure | None = None) -> SimResult:
+        phases = self.phases + [Phase(self.mode, self.phase_t0, self.t, self.phase_e0, self.energy(self.x))]
+        traj = Trajectory(np.array(self.ts), np.array(self.xs).reshape(-1, 4),
+                          None if self.ps is None else np.array(self.ps), dict(self.stats),
+                          time.perf_counter() - self.start, failure)
+        return SimResult(traj, list(self.impacts), phases, list(self.switches), list(self.unresolved))
+
+    def fail(self, t: float, x: np.ndarray, t_next: float, reason: str):
+        """Raise IntegrationError with everything recorded so far."""
+        failure = Failure(float(t), np.asarray(x, dtype=float).copy(), float(t_next), reason)
+        raise IntegrationError(failure, self.result(failure)) from None
