@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import interrupt
 from .contact import Contact
 from .integrate import Integrator, SolverFailure
 from .result import Impact, Trajectory
@@ -82,12 +83,14 @@ class ImpactFinder:
         grown = np.diff(impulse) > self.threshold
         leaves: list[tuple] = []
         for i0, i1 in _runs(grown):
+            interrupt.check()
             try:
                 self._split(j, traj.t[i0], traj.x[i0], traj.t[i1] - traj.t[i0], impulse[i0], leaves)
             except SolverFailure as exc:
                 self.unresolved.append((float(traj.t[i0]), float(traj.t[i1]), exc.at(traj.t[i0])))
         events = []
         for idx, leaf in enumerate(leaves):
+            interrupt.check()
             nxt = leaves[idx + 1][0] if idx + 1 < len(leaves) else None
             try:
                 events += self._leaf_events(j, contact, leaf, nxt)

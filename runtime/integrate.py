@@ -41,7 +41,8 @@ from .result import STAT_KEYS, Failure, Recorder, SimResult, Stretch, add_stats
 
 Solver = Literal["cvodes", "idas"]
 SOLVERS = ("cvodes", "idas")
-LINEAR_SOLVERS = ("qr", "csparse", "ldl", "lsqr")
+# CasADi's "ldl" needs a symmetric Newton matrix, which an integrator's never is (it fails at init)
+LINEAR_SOLVERS = ("qr", "csparse", "lsqr")
 
 
 @dataclass(frozen=True)
@@ -62,15 +63,28 @@ class SolverOptions:
     def check(self) -> SolverOptions:
         def bad(key, value, allowed):
             raise SettingError(f"solver option {key} = {value!r}: allowed {allowed}")
+
+        def real(v) -> bool:
+            return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+        for key in ("rtol", "atol", "max_step", "dt_out", "chunk"):
+            if not real(getattr(self, key)):
+                bad(key, getattr(self, key), "a real number")
+        for key in ("max_num_steps", "max_order"):
+            v = getattr(self, key)
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
+                bad(key, v, "an integer")
+        for key in ("solver", "method", "linear_solver"):
+            if not isinstance(getattr(self, key), str):
+                bad(key, getattr(self, key), "a string")
         if self.solver not in SOLVERS:
             bad("solver", self.solver, " | ".join(SOLVERS))
         for key in ("rtol", "atol"):
             v = getattr(self, key)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v < 1):
+            if not (math.isfinite(v) and 0 < v < 1):
                 bad(key, v, "0 < value < 1")
         if not (self.max_step > 0):
             bad("max_step", self.max_step, "max_step > 0 s (inf for none)")
-        if not (isinstance(self.max_num_steps, int) and self.max_num_steps > 0):
+        if not self.max_num_steps > 0:
             bad("max_num_steps", self.max_num_steps, "a positive integer")
         if self.max_order not in (1, 2, 3, 4, 5):
             bad("max_order", self.max_order, "1, 2, 3, 4 or 5")
@@ -134,6 +148,25 @@ def _reason(exc: Exception, printed: str, span: float) -> tuple[str, float | Non
     if words:
         text += ": " + "; ".join(dict.fromkeys(words))
     return text, offset
+
+
+def next_chunk(t: float, t0: float, t_end: float, dt: float, chunk: float) -> np.ndarray:
+    """Output times of the next integrator call from t: the grid t0 + i dt, exactly, up to ``chunk`` seconds
+    ahead; off the grid (after an event) one shorter interval to re-join it; the last interval ends at t_end."""
+    k = (t - t0) / dt
+    i = round(k)
+    if abs(k - i) > 1e-9:                         # off the grid: re-join it
+        return np.array([min(t0 + (math.floor(k) + 1) * dt, t_end)])
+    full = math.floor((t_end - t) / dt + 1e-9)    # whole intervals left
+    if full == 0:
+        return np.array([t_end])
+    n = min(max(1, math.floor(chunk / dt + 1e-9)), full)
+    return t0 + (i + np.arange(1, n + 1)) * dt
+
+
+def uniform(t: float, grid: np.ndarray) -> tuple[float, int]:
+    """(span, n) of an integrator call from t sampling ``grid`` (uniform by construction of next_chunk)."""
+    return float(grid[-1] - t), len(grid)
 
 
 class SolverFailure(Exception):
@@ -252,29 +285,22 @@ class Integrator:
         if not (math.isfinite(t_end) and t_end > t0):
             raise SettingError(f"t_end = {t_end!r}: allowed t_end > t0 = {t0} s")
         o = self.options
-        per_chunk = max(1, round(o.chunk / o.dt_out))
-        n_total = max(1, math.ceil((t_end - t0) / o.dt_out - 1e-9))
         rec = Recorder(t0, x0, len(self.contacts), self.has_impulse, "compliant",
                        lambda x: self.model.energy_of(x, self.params))
-        done = 0
-        while done < n_total:
-            n = min(per_chunk, n_total - done)
-            tc = t0 + done * o.dt_out
-            span = min(n * o.dt_out, t_end - tc)
-            grid = tuple(span * (i + 1) / n for i in range(n))
+        while rec.t < t_end - 1e-12 * max(1.0, abs(t_end)):
+            tc = rec.t
+            grid = next_chunk(tc, t0, t_end, o.dt_out, o.chunk)
+            span, n = uniform(tc, grid)
             try:
                 xf, qf, st = self.sample(rec.x, span, n)
             except SolverFailure:
-                failure, part = self.replay(rec.x, tc, grid)
+                failure, part = self.replay(rec.x, tc, tuple(grid - tc))
                 rec.take(part)
                 if failure is not None:
                     rec.fail(failure.t, failure.x, failure.t_next, failure.reason + self._hint(failure))
-                done += n
                 continue
-            rec.take(Stretch(tc + np.array(grid), xf, qf, st))
-            done += n
-            if progress is not None:
-                progress(tc + grid[-1])
+            rec.take(Stretch(grid, xf, qf, st))
+            rec.tick(progress)
         return rec.result()
 
     def _hint(self, failure: Failure) -> str:

@@ -135,14 +135,19 @@ class Model:
 
     def parameters(self, settings: dict[str, float] | None = None) -> Parameters:
         """Scene nominal values overridden by ``settings`` (names from ``settable``), chi converted to c."""
+        if settings is not None and not isinstance(settings, dict):
+            raise SettingError(f"settings = {settings!r}: allowed a dict of name -> number, e.g. {{'chi': 0.8}}")
         settings = dict(settings or {})
         for name, value in settings.items():
+            if not isinstance(name, str):
+                raise SettingError(f"setting name {name!r}: allowed one of {', '.join(self.settable) or 'none'}")
             if name not in self.settable:
                 fixed = f"; {name} is baked into this scene at {self.baked[name]!r}" if name in self.baked else ""
                 raise SettingError(f"setting {name!r} = {value!r}: scene {self.scene!r} has free parameters "
                                    f"{', '.join(self.settable) or 'none'}{fixed}")
             ok, allowed = _ALLOWED[name]
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and ok(value)):
+            real = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+            if not (real and math.isfinite(value) and ok(value)):
                 raise SettingError(f"setting {name!r} = {value!r}: allowed {allowed}")
         if "chi" in settings and "c" in settings:
             raise SettingError(f"settings chi = {settings['chi']!r} and c = {settings['c']!r}: give one of them")

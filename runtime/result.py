@@ -15,6 +15,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from . import interrupt
+
 #: solver statistics summed over a run (CasADi's names for the SUNDIALS counters)
 STAT_KEYS = ("nsteps", "nfevals", "netfails", "nncfails", "nniters", "nlinsetups")
 
@@ -212,6 +214,16 @@ class Recorder:
         if x is not None:
             self.set_state(x)
         self.mode, self.phase_t0, self.phase_e0 = mode, self.t, self.energy(self.x)
+
+    def tick(self, progress) -> None:
+        """Report progress and stop cleanly (IntegrationError, reason 'interrupted by SIG...') when a signal
+        asked for it (``runtime.interrupt``)."""
+        if progress is not None:
+            progress(self.t)
+        try:
+            interrupt.check()
+        except interrupt.Interrupted as exc:
+            self.fail(self.t, self.x, self.t, f"interrupted by {exc.args[0]}")
 
     def result(self, failure: Failure | None = None) -> SimResult:
         phases = self.phases + [Phase(self.mode, self.phase_t0, self.t, self.phase_e0, self.energy(self.x))]

@@ -1,17 +1,20 @@
 """Save and load runs: arrays in ``.npz``, everything else in a JSON sidecar beside it.
 
 Both files are written to temporary names in the target folder and moved into place only when both
-are complete, so a crash never leaves a half-written pair. The sidecar alone describes the run (scene,
+are complete, so a crash never leaves a half-written file; the npz also carries the sidecar's text, so
+the arrays and their description always come from one run. The sidecar alone describes the run (scene,
 parameters, versions, solver statistics, every impact, phase and mode switch, and what the stages
 above the engine add, such as the cycle summary).
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
 import os
 import tempfile
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +24,12 @@ from .simulate import Run
 
 class OutputError(OSError):
     """The output path cannot be written; the message names it."""
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def sidecar_path(path: Path) -> Path:
@@ -55,41 +64,67 @@ def check_output(path: str | Path, name: str = "output") -> Path:
     return folder
 
 
-def save(run: Run, path: str | Path, extra: dict | None = None) -> tuple[Path, Path]:
-    """Write ``path`` (.npz) and its ``.json`` sidecar atomically; return both paths. ``extra``: further
-    JSON-ready entries of the sidecar from the stages above the engine (e.g. ``summary``)."""
+def save(run: Run, path: str | Path, extra: dict | None = None, force: bool = False) -> tuple[Path, Path]:
+    """Write ``path`` (.npz) and its ``.json`` sidecar; return both paths. ``extra``: further JSON-ready
+    entries of the sidecar from the stages above the engine (e.g. ``summary``).
+
+    The npz is the result: it carries the arrays and, under ``metadata.json``, the sidecar's text, and it
+    becomes visible by one atomic rename; the sidecar is its readable copy, with the same ``run_id``.
+    An existing result is never replaced unless ``force``; two runs saving to one path take turns (a lock
+    on the folder), so a pair always comes from one run. Raises OutputError naming the path.
+    """
     path = Path(path)
     folder = check_output(path)
+    side = sidecar_path(path)
     tr = run.trajectory
     arrays = {"t": tr.t, "x": tr.x, **{f"series_{k}": v for k, v in run.series.items()}}
     if run.impacts:
         for key in run.impacts[0].as_dict():
             arrays[f"impact_{key}"] = np.array([im.as_dict()[key] for im in run.impacts])
-    meta = _clean({**run.metadata(), **(extra or {})})
+    meta = _clean({"run_id": uuid.uuid4().hex, **run.metadata(), **(extra or {})})
     meta["arrays"] = {k: list(np.shape(v)) for k, v in arrays.items()}
     meta["state"] = ["theta1 [rad]", "theta2 [rad]", "omega1 [rad/s]", "omega2 [rad/s]"]
-    side = sidecar_path(path)
-    tmp_npz = tempfile.NamedTemporaryFile(dir=folder, prefix=f".{path.stem}-", suffix=".npz", delete=False)
-    tmp_json = tempfile.NamedTemporaryFile(dir=folder, prefix=f".{path.stem}-", suffix=".json", delete=False,
-                                           mode="w")
+    text = json.dumps(meta, indent=2, allow_nan=False) + "\n"
+    arrays["metadata.json"] = np.frombuffer(text.encode(), dtype=np.uint8)
+    temps = []
+    lock = os.open(folder, os.O_RDONLY)
     try:
-        with tmp_npz:
-            np.savez_compressed(tmp_npz, **arrays)
-        with tmp_json:
-            json.dump(meta, tmp_json, indent=2, allow_nan=False)
-            tmp_json.write("\n")
-        os.replace(tmp_npz.name, path)
-        os.replace(tmp_json.name, side)
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not force:
+            for existing in (path, side):
+                if existing.exists():
+                    raise OutputError(f"output {str(path)!r}: {str(existing)!r} exists; pass force (--force) to "
+                                      "replace it, or choose another name")
+        for suffix, write in ((".npz", lambda f: np.savez_compressed(f, **arrays)),
+                              (".json", lambda f: f.write(text.encode()))):
+            tmp = tempfile.NamedTemporaryFile(dir=folder, prefix=f".{path.stem}-", suffix=suffix, delete=False)
+            temps.append(tmp.name)
+            with tmp:
+                write(tmp)
+                tmp.flush()
+                os.fsync(tmp.fileno())
+            os.chmod(tmp.name, 0o666 & ~_umask())     # as a plain open() would have made it
+        if side.exists():
+            side.unlink()            # never leave the old sidecar beside the new arrays
+        os.replace(temps[0], path)
+        os.replace(temps[1], side)
+    except OSError as exc:
+        if isinstance(exc, OutputError):
+            raise
+        raise OutputError(f"output {str(path)!r}: saving failed: {exc}") from exc
     finally:
-        for name in (tmp_npz.name, tmp_json.name):
+        for name in temps:
             if os.path.exists(name):
                 os.unlink(name)
+        os.close(lock)
     return path, side
 
 
 def load(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
-    """Arrays and metadata of a saved run."""
+    """Arrays and metadata of a saved run (the metadata from the npz itself, so the two always match)."""
     path = Path(path)
     with np.load(path) as data:
-        arrays = {k: data[k] for k in data.files}
-    return arrays, json.loads(sidecar_path(path).read_text())
+        arrays = {k: data[k] for k in data.files if k != "metadata.json"}
+        meta = json.loads(bytes(data["metadata.json"]).decode()) if "metadata.json" in data.files else \
+            json.loads(sidecar_path(path).read_text())
+    return arrays, meta

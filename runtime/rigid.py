@@ -18,13 +18,11 @@ contact is supported in this mode. Three pieces:
 
 from __future__ import annotations
 
-import math
-
 import casadi as ca
 import numpy as np
 
 from . import events
-from .integrate import Integrator, SolverFailure, SolverOptions
+from .integrate import Integrator, SolverFailure, SolverOptions, next_chunk, uniform
 from .model import Model, Parameters, SettingError
 from .result import Impact, Recorder, SimResult
 
@@ -90,7 +88,11 @@ class RigidModel:
         return float(self.momentum(x, self._p)) if self.momentum is not None else float("nan")
 
     def energy_of(self, x: np.ndarray) -> float:
-        return float(self.energy(x, self._p)) if self.energy is not None else float("nan")
+        """The rigid model's energy T + V [J]: the scene's energy without the contact's elastic term (which
+        belongs to the compliant model; with a soft switch it is not negligible at gap <= 0)."""
+        if self.energy is None:
+            return float("nan")
+        return float(self.energy(x, self._p)) - self.contact.elastic_energy(x)
 
 
 class RigidSimulator:
@@ -116,21 +118,19 @@ class RigidSimulator:
         rec = Recorder(t0, x, 0, False, self._initial_mode(x), self.rm.energy_of)
         rec.stats["events"] = 0
         o = self.options
-        while rec.t < t_end - 1e-15:
+        while rec.t < t_end - 1e-12 * max(1.0, abs(t_end)):
             t, x, mode = rec.t, rec.x, rec.mode
-            span = min(o.chunk, t_end - t)
-            n = max(1, math.ceil(span / o.dt_out - 1e-9))
+            grid = next_chunk(t, t0, t_end, o.dt_out, o.chunk)
+            span, n = uniform(t, grid)
             integ = self.free if mode == "free" else self.stick
             try:
                 xf, _, st = integ.sample(x, span, n)
             except SolverFailure as exc:
                 rec.fail(t, x, t + span, exc.at(t))
-            grid = t + span * np.arange(1, n + 1) / n
             hit = self._first_event(mode, x, xf, span / n)
             if hit is None:
                 rec.take_samples(grid, xf, st)
-                if progress is not None:
-                    progress(rec.t)
+                rec.tick(progress)
                 continue
             k = hit
             # samples before the event are kept; the event lies in (ta, grid[k]]
@@ -149,6 +149,7 @@ class RigidSimulator:
             rec.switch_mode(new_mode, x_plus)
             if until_separation and rec.phases[-1].mode == "stick":
                 break
+            rec.tick(progress)
         return rec.result()
 
     def _initial_mode(self, x: np.ndarray) -> str:

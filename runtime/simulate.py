@@ -11,13 +11,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from importlib import metadata
+from pathlib import Path
 
 import numpy as np
 
+from . import checks, interrupt
 from .impacts import ImpactFinder
 from .integrate import Integrator, SolverOptions
 from .model import Model, Parameters, SettingError
-from .result import Impact, IntegrationError, ModeSwitch, Phase, SimResult, Trajectory
+from .result import Failure, Impact, IntegrationError, ModeSwitch, Phase, SimResult, Trajectory
 from .rigid import RigidSimulator
 from .sticking import StickingSimulator
 
@@ -42,6 +44,8 @@ class Run:
     series: dict[str, np.ndarray] = field(default_factory=dict)
     nominal_duration: float | None = None
     unresolved: list = field(default_factory=list)   # (t0, t1, reason) of contact windows not measured
+    below_resolution: list[Impact] = field(default_factory=list)   # contacts too slow to be impacts
+    verdict: checks.Verdict = field(default_factory=lambda: checks.Verdict(()))
 
     @property
     def ok(self) -> bool:
@@ -49,7 +53,10 @@ class Run:
 
     @property
     def status(self) -> str:
-        return "ok" if self.ok else "failed"
+        """'ok', 'failed' (the integration stopped early) or 'interrupted' (by a signal)."""
+        if self.ok:
+            return "ok"
+        return "interrupted" if self.trajectory.failure.reason.startswith("interrupted") else "failed"
 
     @property
     def stick_switches(self) -> list[ModeSwitch]:
@@ -75,7 +82,9 @@ class Run:
                                            "t_next": tr.failure.t_next, "reason": tr.failure.reason},
             "t_reached": float(tr.t[-1]),
             "nominal_impact_duration_s": self.nominal_duration,
+            "checks": self.verdict.as_dict(),
             "impacts": [im.as_dict() for im in self.impacts],
+            "contacts_below_resolution": len(self.below_resolution),
             "unresolved_contact_windows": [{"t0": a, "t1": b, "reason": r} for a, b, r in self.unresolved],
             "phases": [p.__dict__ for p in self.phases],
             "stick_switches": [_fields(s, ("t", "speed", "penetration", "energy_lost")) for s in self.stick_switches],
@@ -111,18 +120,23 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
 
     Raises SimulationError (carrying the partial, measured Run) when the integration fails.
     """
+    if not isinstance(scene, (str, Path, Model)):
+        raise SettingError(f"scene = {scene!r}: allowed a scene name, a generated folder (str or Path) or a Model")
     model = scene if isinstance(scene, Model) else Model.load(scene)
-    if mode not in MODES:
-        raise SettingError(f"mode {mode!r}: allowed {' | '.join(MODES)}")
+    if not isinstance(mode, str) or mode not in MODES:
+        raise SettingError(f"mode = {mode!r}: allowed {' | '.join(MODES)}")
+    for name, flag in (("impacts", impacts), ("sticking", sticking)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise SettingError(f"{name} = {flag!r}: allowed True or False")
+    if settings is not None and not isinstance(settings, dict):
+        raise SettingError(f"settings = {settings!r}: allowed a dict of name -> number, e.g. {{'chi': 0.8}}")
     params = model.parameters(settings)
+    if options is not None and not isinstance(options, SolverOptions):
+        raise SettingError(f"options = {options!r}: allowed a SolverOptions (for a dict d: SolverOptions(**d))")
     options = (options or SolverOptions()).check()
-    x0 = model.initial_state if x0 is None else np.asarray(x0, dtype=float)
-    if x0.shape != (4,) or not np.all(np.isfinite(x0)):
-        raise SettingError(f"initial state x0 = {x0.tolist()!r}: allowed 4 finite numbers "
-                           "(theta1, theta2 [rad], omega1, omega2 [rad/s])")
-    t_end = model.t_end if t_end is None else float(t_end)
-    if not (np.isfinite(t_end) and t_end > 0):
-        raise SettingError(f"t_end = {t_end!r}: allowed t_end > 0 s")
+    x0 = model.initial_state if x0 is None else _state(x0)
+    t_end = model.t_end if t_end is None else _number("t_end", t_end)
+    check_horizon(t_end, options.dt_out)
     integ = None
     if mode == "rigid":
         sim = RigidSimulator(model, params, options)
@@ -139,22 +153,74 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     found, unresolved = list(res.impacts), list(res.unresolved)
     if integ is not None and impacts and integ.has_impulse:
         finder = ImpactFinder(integ)
-        found = sorted(found + finder.find(res.trajectory), key=lambda im: im.t)
+        try:
+            found = sorted(found + finder.find(res.trajectory), key=lambda im: im.t)
+        except interrupt.Interrupted as exc:   # keep the run, unmeasured, and say so
+            tr = res.trajectory
+            if tr.failure is None:
+                tr.failure = Failure(float(tr.t[-1]), tr.x[-1].copy(), float(tr.t[-1]),
+                                     f"interrupted by {exc.args[0]} while measuring impacts (the trajectory is "
+                                     "complete; its compliant impacts were not measured)")
+                error = IntegrationError(tr.failure, res)
         unresolved += finder.unresolved
     duration = model.impact_duration(params.values) if model.stopper and model.has("contact_end") else None
     run = Run(model.scene, mode, params, options, x0, t_end, res.trajectory, found, res.phases, res.switches,
-              _series(model, params, res.trajectory), duration, unresolved)
+              _series(model, params, res.trajectory, mode), duration, unresolved)
+    run.impacts, run.below_resolution = checks.screen_impacts(model, run)
+    run.verdict = checks.judge(model, run, run.below_resolution)
     if error is not None:
         raise SimulationError(str(error), run)
     return run
 
 
-def _series(model: Model, params: Parameters, traj: Trajectory) -> dict[str, np.ndarray]:
+#: the most output samples a run may hold (each ~100 bytes with its outputs: ~5 GB)
+MAX_SAMPLES = 50_000_000
+
+
+def _number(name: str, value) -> float:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise SettingError(f"{name} = {value!r}: allowed a real number")
+    return float(value)
+
+
+def _state(x0) -> np.ndarray:
+    allowed = "allowed 4 finite numbers (theta1, theta2 [rad], omega1, omega2 [rad/s])"
+    if isinstance(x0, (str, bytes, dict)):
+        raise SettingError(f"initial state x0 = {x0!r}: {allowed}")
+    try:
+        x = np.asarray(x0)
+    except (TypeError, ValueError):
+        raise SettingError(f"initial state x0 = {x0!r}: {allowed}") from None
+    if x.shape != (4,) or x.dtype.kind not in "iuf" or not np.all(np.isfinite(x.astype(float))):
+        raise SettingError(f"initial state x0 = {x0!r}: {allowed}")
+    return x.astype(float)
+
+
+def check_horizon(t_end: float, dt_out: float) -> None:
+    """Refuse a horizon with no output interval, or one whose samples would not fit in memory."""
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise SettingError(f"t_end = {t_end!r}: allowed t_end > 0 s")
+    if t_end < dt_out:
+        raise SettingError(f"t_end = {t_end:g} s is shorter than one output interval dt_out = {dt_out:g} s: "
+                           f"allowed t_end >= dt_out (lower dt_out for a short run)")
+    samples = t_end / dt_out
+    if samples > MAX_SAMPLES:
+        raise SettingError(f"t_end = {t_end:g} s at dt_out = {dt_out:g} s needs {samples:.3g} samples (about "
+                           f"{samples * 100 / 1e9:.3g} GB): allowed at most {MAX_SAMPLES:.0e} samples; raise dt_out "
+                           "or shorten t_end")
+
+
+def _series(model: Model, params: Parameters, traj: Trajectory, mode: str) -> dict[str, np.ndarray]:
+    """The scene's outputs on the samples; in the rigid mode the energy is the rigid model's (without the
+    contacts' elastic terms, which belong to the compliant model)."""
     out = {}
     n = len(traj.t)
     for name in SERIES:
         if model.has(name) and n:
             out[name] = np.array(model.function(name).map(n)(traj.x.T, list(params.vector))).ravel()
+    if mode == "rigid" and "energy" in out:
+        for contact in model.contacts(params):
+            out["energy"] = out["energy"] - contact.elastic_energies(traj.x)
     if traj.impulse is not None:
         out["impulse"] = traj.impulse[:, 0] if traj.impulse.shape[1] == 1 else traj.impulse
     return out

@@ -19,12 +19,10 @@ reported per sticking phase; nothing is gained anywhere.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from . import events
-from .integrate import Integrator, SolverFailure, SolverOptions
+from .integrate import Integrator, SolverFailure, SolverOptions, next_chunk, uniform
 from .model import Model, Parameters
 from .result import STAT_KEYS, IntegrationError, ModeSwitch, Phase, Recorder, SimResult
 from .rigid import RigidModel, RigidSimulator
@@ -75,11 +73,10 @@ class StickingSimulator:
         rec = Recorder(t0, np.asarray(x0, dtype=float), 1, True, "compliant", self.rm.energy_of)
         rec.stats["stick_phases"] = 0
         o = self.options
-        while rec.t < t_end - 1e-15:
+        while rec.t < t_end - 1e-12 * max(1.0, abs(t_end)):
             t, x = rec.t, rec.x
-            span = min(o.chunk, t_end - t)
-            n = max(1, math.ceil(span / o.dt_out - 1e-9))
-            grid = t + span * np.arange(1, n + 1) / n
+            grid = next_chunk(t, t0, t_end, o.dt_out, o.chunk)
+            span, n = uniform(t, grid)
             integ = self.compliant if rec.mode == "compliant" else self.rigid.stick
             try:
                 xf, qf, st = integ.sample(x, span, n)
@@ -87,8 +84,7 @@ class StickingSimulator:
                 if rec.mode != "compliant":
                     rec.fail(t, x, t + span, exc.at(t))
                 self._recover(rec, grid, t_end)
-                if progress is not None:
-                    progress(rec.t)
+                rec.tick(progress)
                 continue
             if rec.mode == "compliant":
                 k = self._stick_index(xf)
@@ -108,8 +104,7 @@ class StickingSimulator:
                     te, xe = events.locate(self.rm.torque, integ, rec.t, rec.x, grid[k], rising=False)
                     rec.extend([te], [xe])
                     rec.switch_mode("compliant")
-            if progress is not None:
-                progress(rec.t)
+            rec.tick(progress)
         return rec.result()
 
     def _recover(self, rec: Recorder, grid: np.ndarray, t_end: float) -> None:
@@ -147,7 +142,9 @@ class StickingSimulator:
         try:
             sub = self.rigid.run(start, t_end, t0=t, until_separation=True)
         except IntegrationError as exc:
-            rec.fail(t, x, t_end, f"rigid mode after a failed compliant cascade: {exc}")
+            reason = exc.failure.reason
+            rec.fail(t, x, t_end, reason if reason.startswith("interrupted") else
+                     f"rigid mode after a failed compliant cascade: {exc}")
         tr = sub.trajectory
         rec.phases.append(Phase("compliant", rec.phase_t0, t, rec.phase_e0, e0))
         rec.take_samples(tr.t[1:], tr.x[1:], {k: tr.stats.get(k, 0) for k in STAT_KEYS})

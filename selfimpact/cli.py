@@ -150,7 +150,26 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: options whose value may start with a minus sign (argparse would take "-1,-1,0,0" for an option)
+_NEGATIVE_OK = ("--x0",)
+
+
+def _join_negative_values(argv: list[str]) -> list[str]:
+    """``--x0 -1,-1,0,0`` -> ``--x0=-1,-1,0,0``, so a state with a negative first angle needs no '='."""
+    out, i = [], 0
+    while i < len(argv):
+        a = argv[i]
+        if a in _NEGATIVE_OK and i + 1 < len(argv) and argv[i + 1][:1] == "-" and argv[i + 1][1:2] in "0123456789.":
+            out.append(f"{a}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

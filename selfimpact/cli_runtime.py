@@ -7,6 +7,8 @@ import math
 import sys
 from pathlib import Path
 
+from selfimpact.runtime.integrate import LINEAR_SOLVERS, SOLVERS
+from selfimpact.runtime.simulate import MODES
 from selfimpact.usage import UsageError
 
 
@@ -37,25 +39,41 @@ def _progress_options(parser) -> None:
     parser.add_argument("--no-progress", dest="progress", action="store_false")
 
 
+#: exit codes of ``selfimpact simulate``
+EXIT_OK, EXIT_SOLVER, EXIT_USAGE, EXIT_CHECK = 0, 1, 2, 3
+SIMULATE_EPILOG = """example:
+  selfimpact simulate paper --set chi=0.8 --t-end 5 --x0 -1,-1,0,0 --out runs/chi08.npz --plot
+
+exit codes: 0 the run passed its checks (warnings are printed); 1 the integration failed (the partial run
+is saved); 2 bad input (nothing is run or written); 3 the run broke a check (a physical law or a numerical
+precondition: the numbers are wrong; saved with the verdict); 130 / 143 stopped by SIGINT / SIGTERM (the
+run so far is saved, marked interrupted)."""
+
+
 def add_simulate(sub) -> None:
-    s = sub.add_parser("simulate", help="integrate a generated scene, find impacts, analyse, save")
+    s = sub.add_parser("simulate", help="integrate a generated scene, find impacts, analyse, save",
+                       epilog=SIMULATE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     s.add_argument("scene", help="generated scene name (generated/<name>/) or a generated folder")
     s.add_argument("--set", dest="settings", action="append", type=_setting, default=[], metavar="NAME=VALUE",
                    help="a free parameter of the scene (paper: chi or c, k, r); repeat for several")
     s.add_argument("--t-end", type=float, help="end time [s] (default: the scene's)")
-    s.add_argument("--x0", type=_state, help="initial state theta1,theta2,omega1,omega2 (default: the scene's)")
-    s.add_argument("--solver", default="cvodes", help="cvodes | idas (compliant mode)")
-    s.add_argument("--mode", default="compliant", help="compliant | rigid (event-driven Newton impacts)")
+    s.add_argument("--x0", type=_state, help="initial state theta1,theta2,omega1,omega2 [rad, rad/s] (default: "
+                   "the scene's); negative values work as they are: --x0 -1,-1,0,0")
+    s.add_argument("--solver", default="cvodes", choices=SOLVERS, help="compliant mode's integrator")
+    s.add_argument("--mode", default="compliant", choices=MODES,
+                   help="compliant (the scene's contact) or rigid (event-driven Newton impacts)")
     s.add_argument("--rtol", type=float, default=1e-10)
     s.add_argument("--atol", type=float, default=1e-12)
     s.add_argument("--max-step", type=float, default=math.inf, help="largest step [s]")
     s.add_argument("--max-steps", type=int, default=200_000, help="steps allowed per output interval")
     s.add_argument("--max-order", type=int, default=5, help="BDF order limit 1..5")
-    s.add_argument("--method", default="bdf", help="bdf | adams (cvodes)")
-    s.add_argument("--linear-solver", default="qr", help="qr | csparse | ldl | lsqr")
+    s.add_argument("--method", default="bdf", choices=("bdf", "adams"), help="multistep method (adams: cvodes only)")
+    s.add_argument("--linear-solver", default="qr", choices=LINEAR_SOLVERS)
     s.add_argument("--dt-out", type=float, default=1e-3, help="output grid spacing [s]")
     s.add_argument("--no-impacts", action="store_true", help="skip measuring each impact")
-    s.add_argument("--out", type=Path, help="save the run: RUN.npz plus RUN.json")
+    s.add_argument("--out", type=Path, help="save the run: RUN.npz (arrays and metadata) plus RUN.json (the "
+                   "metadata, readable); an existing result is kept unless --force")
+    s.add_argument("--force", action="store_true", help="replace an existing --out result")
     s.add_argument("--plot", nargs="?", const=True, default=None, metavar="DIR",
                    help="write PNG figures (into DIR, default: beside --out or the current folder)")
     _progress_options(s)
@@ -163,11 +181,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from selfimpact import analysis
-    from selfimpact.runtime import results
+    from selfimpact.runtime import interrupt, results
     from selfimpact.runtime.integrate import SolverOptions
     from selfimpact.runtime.model import Model, SettingError
     from selfimpact.runtime.progress import Progress
-    from selfimpact.runtime.simulate import SimulationError, simulate
+    from selfimpact.runtime.simulate import SimulationError, check_horizon, simulate
 
     try:
         model = Model.load(args.scene)
@@ -180,47 +198,100 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                                 max_num_steps=args.max_steps, max_order=args.max_order, method=args.method,
                                 linear_solver=args.linear_solver, dt_out=args.dt_out).check()
         t_end = model.t_end if args.t_end is None else args.t_end
-        if not (math.isfinite(t_end) and t_end > 0):
-            raise SettingError(f"--t-end = {t_end!r}: allowed t_end > 0 s")
+        check_horizon(t_end, options.dt_out)
         if args.out is not None:
-            _check_out(args.out)
+            _check_out(args.out, args.force)
         model.parameters(settings)   # validate before the long part
     except (SettingError, OSError) as exc:
         raise UsageError(str(exc)) from exc
     bar = Progress(t_end, f"{model.scene} {args.mode}", args.progress)
     failed = None
-    try:
-        run = simulate(model, settings, t_end=t_end, x0=args.x0, options=options, mode=args.mode,
-                       impacts=not args.no_impacts, progress=bar)
-    except SettingError as exc:
+    with interrupt.handle_signals():
+        try:
+            run = simulate(model, settings, t_end=t_end, x0=args.x0, options=options, mode=args.mode,
+                           impacts=not args.no_impacts, progress=bar)
+        except SettingError as exc:
+            bar.close()
+            raise UsageError(str(exc)) from exc
+        except SimulationError as exc:
+            run, failed = exc.run, exc
         bar.close()
-        raise UsageError(str(exc)) from exc
-    except SimulationError as exc:
-        run, failed = exc.run, exc
-    bar.close()
-    summary = analysis.summarise_run(run)
-    _print_summary(run, summary)
-    if args.out is not None:
-        npz, side = results.save(run, args.out, {"summary": summary.as_dict() if summary else None})
-        print(f"saved {npz} and {side}")
-    if args.plot is not None:
-        from selfimpact.analysis import plots
+        summary = analysis.summarise_run(run)
+        _print_summary(run, summary)
+        _print_verdict(run)
+        saved = True
+        if args.out is not None:
+            saved = _save(results, run, args.out, {"summary": summary.as_dict() if summary else None}, args.force)
+        if args.plot is not None:
+            from selfimpact.analysis import plots
 
-        folder = Path(args.plot) if args.plot is not True else (args.out.parent if args.out else Path("."))
-        stem = args.out.stem if args.out else f"{model.scene}_{args.mode}"
-        for path in plots.figures(run, folder, stem, summary):
-            print(f"figure {path}")
+            folder = Path(args.plot) if args.plot is not True else (args.out.parent if args.out else Path("."))
+            stem = args.out.stem if args.out else f"{model.scene}_{args.mode}"
+            for path in plots.figures(run, folder, stem, summary):
+                print(f"figure {path}")
+        signal_name = interrupt.requested()
+    if run.status == "interrupted" or signal_name:
+        name = signal_name or run.trajectory.failure.reason.split()[2]
+        print(f"selfimpact simulate: interrupted by {name} at t = {run.trajectory.t[-1]:.9g} s; "
+              + ("the run so far is saved, marked interrupted" if args.out and saved else "nothing saved"),
+              file=sys.stderr)
+        return interrupt.EXIT_CODES.get(name, 130)
     if failed is not None:
         print(f"selfimpact simulate: error: {failed}; kept the run up to t = {run.trajectory.t[-1]:.9g} s",
               file=sys.stderr)
-        return 1
-    return 0
+        return EXIT_SOLVER
+    if not saved:
+        return EXIT_SOLVER
+    if run.verdict.status == "fail":
+        names = ", ".join(sorted({f.check for f in run.verdict.findings if f.severity == "fail"}))
+        print(f"selfimpact simulate: the run broke its checks ({names}): its numbers cannot be trusted", file=sys.stderr)
+        return EXIT_CHECK
+    return EXIT_OK
 
 
-def _check_out(path: Path) -> None:
-    from selfimpact.runtime.results import check_output
+def _save(results, run, out: Path, extra: dict, force: bool) -> bool:
+    """Save, or say where the result went instead when the requested place fails."""
+    import tempfile
+
+    try:
+        npz, side = results.save(run, out, extra, force=force)
+        print(f"saved {npz} and {side}")
+        return True
+    except OSError as exc:
+        print(f"selfimpact simulate: error: {exc}", file=sys.stderr)
+    fallback = Path(tempfile.mkdtemp(prefix="selfimpact-unsaved-")) / out.name
+    try:
+        npz, side = results.save(run, fallback, extra)
+        print(f"selfimpact simulate: the run is saved instead as {npz} and {side}", file=sys.stderr)
+    except OSError as exc:
+        print(f"selfimpact simulate: error: it could not be saved anywhere ({exc}); it is lost", file=sys.stderr)
+    return False
+
+
+def _print_verdict(run) -> None:
+    """Every finding of the run's checks, by name and number; mode switches; the verdict."""
+    for f in run.verdict.findings:
+        label = "check failed" if f.severity == "fail" else "warning"
+        print(f"  {label}: {f.check}: {f.message}")
+    if run.switches:
+        sticks = run.stick_switches
+        hand = run.handovers
+        t_stick = sum(p.t1 - p.t0 for p in run.phases if p.mode.endswith("stick"))
+        t_rigid = sum(p.t1 - p.t0 for p in run.phases if p.mode.startswith("rigid-"))
+        print(f"  mode switches: {len(sticks)} into sticking ({t_stick:.4g} s locked), {len(hand)} chatter cascades "
+              f"handed to the rigid mode ({t_rigid:.4g} s rigid), each back to the compliant model at separation")
+    print(f"  checks: {run.verdict.status}")
+
+
+def _check_out(path: Path, force: bool = False) -> None:
+    from selfimpact.runtime.results import OutputError, check_output, sidecar_path
 
     check_output(path, "--out")
+    if not force:
+        for existing in (path, sidecar_path(path)):
+            if existing.exists():
+                raise OutputError(f"--out {str(path)!r}: {str(existing)!r} exists; add --force to replace it, "
+                                  "or choose another name")
 
 
 def _print_summary(run, s) -> None:

@@ -1,0 +1,224 @@
+"""Every run judges its own result: the checks a run must pass before its numbers can be trusted.
+
+One function, ``judge(run)``, used by ``simulate`` (so the API, the CLI, the stress suite and the
+sweeps all see the same findings). Each finding names the check, says what was measured against which
+bound, and the likely cause. Severities: ``fail`` (a physical law or a numerical precondition is broken:
+the numbers are wrong), ``warn`` (a trap is near: the numbers need care). The verdict is the worst.
+
+The checks and their bounds:
+
+- ``solver``: the integration stopped before t_end (fail), or was interrupted (fail, status 'interrupted').
+- ``non_finite``: a non-finite value in the samples or the energy (fail).
+- ``energy_rise``: a passive run (``simulate`` holds joint torques at zero) cannot gain energy. E may not rise above its running
+  minimum by more than ``max(ENERGY_FLOOR, rtol) * |E0| + ENERGY_ABS`` (fail). The floor is what the default
+  tolerance (rtol 1e-10) keeps over a 20 s paper run with 133 impacts, measured at <= 2e-9 relative; a
+  looser rtol loosens the bound in proportion (the integrator controls the relative error per step).
+- ``switch_too_soft``: the smooth switch must be sharp on the impact's scale, r v / omega0 >> 1 at the
+  measured closing speeds v (NUMERICS trap 3): below 0.1 at the fastest impact (or at 1 rad/s when there
+  is none) fail; below 10 at the fastest impact warn. (Slow chatter impacts are always smeared by a finite
+  r; they are not judged.)
+- ``adhesive_leak`` and ``switch_step``: ``selfimpact.numeric.contact_checks`` on the parameters actually
+  used (after ``--set``): without the adhesion cut the switch leaks an adhesive torque; r above ~1e13
+  makes the switch a step in double precision (warn).
+- ``chi_band``: an impact closing faster than ``judged_speed`` (BAND_SPEED, and r v / omega0 >= 100) must
+  restitute within ``CHI_BAND`` of the nominal chi (warn). Slower impacts feel the external load (measured: chi_eff 0.40 -> 0.44 below 0.1 rad/s in a
+  chatter cascade at chi = 0.4), which is the compliant model's physics, not an error.
+- ``unphysical_impact``: a reported impact must close faster than the resolution of the gap (its peak
+  penetration v / omega0 above 100 ulps of the angle), have 0 <= chi_eff <= 1 and lose energy >= 0, each
+  within ``IMPACT_TOL``; contacts below the resolution are removed from the impacts and counted (warn),
+  anything else that breaks these is a fail.
+- ``mostly_rigid``: a compliant run that spent more than half its time handed over to the rigid mode (warn:
+  its numbers are the rigid model's).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from selfimpact.numeric import contact_checks
+
+ENERGY_FLOOR = 1e-8      # relative, at rtol <= 1e-8
+ENERGY_ABS = 1e-9        # J
+CHI_BAND = 0.01          # absolute, on chi_eff
+BAND_SPEED = 0.1         # rad/s
+IMPACT_TOL = 1e-3        # on chi_eff in [0, 1] and on energy lost relative to the impact's kinetic energy
+ULPS = 100               # resolution of the gap in ulps of the angle
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One check that did not pass: its name, ``fail`` or ``warn``, a message with the numbers, and the
+    measured value against its bound where there is one."""
+
+    check: str
+    severity: str
+    message: str
+    value: float | None = None
+    bound: float | None = None
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The findings of one run; ``status`` is 'pass', 'warn' or 'fail'."""
+
+    findings: tuple[Finding, ...]
+
+    @property
+    def status(self) -> str:
+        if any(f.severity == "fail" for f in self.findings):
+            return "fail"
+        return "warn" if self.findings else "pass"
+
+    def as_dict(self) -> dict:
+        return {"status": self.status, "findings": [f.as_dict() for f in self.findings]}
+
+
+def gravity_torque(values: dict) -> float:
+    """The lower link's gravity torque about the knee m2 g d2 [N m]: the load the switch's leak competes with."""
+    return values["m2"] * values["g"] * values["d2"]
+
+
+def resolution_speed(values: dict, inertia: float, theta: float) -> float:
+    """Closing speed [rad/s] whose peak penetration v / omega0 is ULPS ulps of the angle theta."""
+    return math.sqrt(values["k"] / inertia) * ULPS * np.spacing(max(1.0, abs(theta)))
+
+
+def judged_speed(model, values: dict) -> float:
+    """Closing speed [rad/s] above which an impact must realise the nominal restitution: faster than
+    BAND_SPEED (external load negligible) and with r v / omega0 >= 100 (the switch sharp to ~1 %)."""
+    return max(BAND_SPEED, 100 * math.sqrt(values["k"] / model.inertia(values)) / values["r"])
+
+
+def screen_impacts(model, run) -> tuple[list, list]:
+    """Split a run's impacts into physical ones and contacts below the gap's resolution (see the module)."""
+    values = run.params.values
+    if not model.stopper or "k" not in values or run.mode == "rigid":
+        return list(run.impacts), []
+    inertia = model.inertia(values)
+    keep, below = [], []
+    for im in run.impacts:
+        v_res = resolution_speed(values, inertia, max(abs(im.theta1), abs(im.theta2)))
+        (keep if abs(im.v_before) > v_res or im.sustained else below).append(im)
+    return keep, below
+
+
+def judge(model, run, below_resolution: list = ()) -> Verdict:
+    """The findings of ``run`` (a ``simulate.Run``) of ``model``; ``below_resolution``: the contacts
+    ``screen_impacts`` removed."""
+    found: list[Finding] = []
+    values = run.params.values
+    tr = run.trajectory
+    if tr.failure is not None:
+        interrupted = tr.failure.reason.startswith("interrupted")
+        found.append(Finding("solver", "fail", ("run interrupted" if interrupted else "integration failed")
+                             + f" at t = {tr.failure.t:.9g} s: {tr.failure.reason}"))
+    energy = run.series.get("energy")
+    if not np.all(np.isfinite(tr.x)) or (energy is not None and not np.all(np.isfinite(energy))):
+        found.append(Finding("non_finite", "fail", "non-finite values in the samples: the solution blew up"))
+    if energy is not None and len(energy) > 1 and np.all(np.isfinite(energy)):
+        found += _energy(energy, run)
+    if model.stopper and "k" in values and "r" in values:
+        found += _contact(model, run, values)
+    if below_resolution:
+        v = max(abs(im.v_before) for im in below_resolution)
+        found.append(Finding("unphysical_impact", "warn", f"{len(below_resolution)} contacts closed slower than "
+                             "the gap's resolution (peak penetration under 100 ulps of the angle; fastest "
+                             f"{v:.3g} rad/s) and are not reported as impacts: the links were resting or "
+                             "grazing at the stopper", float(v), None))
+    found += _impacts(model, run)
+    rigid_time = sum(p.t1 - p.t0 for p in run.phases if p.mode.startswith("rigid-"))
+    if run.mode == "compliant" and tr.t[-1] > 0 and rigid_time > 0.5 * (tr.t[-1] - tr.t[0]):
+        found.append(Finding("mostly_rigid", "warn", f"the compliant run spent {rigid_time:.4g} s of "
+                             f"{tr.t[-1] - tr.t[0]:.4g} s in the rigid mode (chatter cascades the compliant "
+                             "integrator could not afford): its numbers there are the rigid model's",
+                             rigid_time, 0.5 * (tr.t[-1] - tr.t[0])))
+    return Verdict(tuple(found))
+
+
+def _energy(energy: np.ndarray, run) -> list[Finding]:
+    # ``simulate`` holds the scene's joint torques at zero: every run it makes is passive
+    e0 = float(energy[0])
+    rise = float(np.max(energy - np.minimum.accumulate(energy)))
+    bound = max(ENERGY_FLOOR, run.options.rtol) * abs(e0) + ENERGY_ABS
+    if rise <= bound:
+        return []
+    k = int(np.argmax(energy - np.minimum.accumulate(energy)))
+    return [Finding("energy_rise", "fail", f"energy rose by {rise:.3g} J (to {energy[k]:.6g} J at t = "
+                    f"{run.trajectory.t[k]:.6g} s) in a passive scene, bound {bound:.3g} J "
+                    f"(max({ENERGY_FLOOR:g}, rtol) |E0| + {ENERGY_ABS:g} J): the numbers are wrong; likely a switch "
+                    "too soft for k (raise r) or a tolerance too loose (lower rtol)", rise, bound)]
+
+
+def _contact(model, run, values: dict) -> list[Finding]:
+    out = []
+    inertia = model.inertia(values)
+    omega0 = math.sqrt(values["k"] / inertia)
+    compliant = [im for im in run.impacts if im.duration > 0 and not im.sustained]
+    v_fast = max((abs(im.v_before) for im in compliant), default=1.0)
+    cut = bool(model.blocks.get("adhesion_cut", True))
+    for sev, msg, _ in contact_checks(values["k"], values["r"], inertia, gravity_torque(values), cut, v_fast):
+        name = ("switch_too_soft" if "soft" in msg else "adhesive_leak" if "adhesive" in msg else "switch_step")
+        if run.mode == "rigid" and name != "switch_step":
+            continue    # the rigid mode does not use the switch
+        if name == "switch_too_soft" and sev == "refuse":
+            out.append(Finding(name, "fail", msg, values["r"] * v_fast / omega0, 0.1))
+        elif name != "switch_too_soft":
+            out.append(Finding(name, "warn", msg))
+    if run.mode == "compliant" and compliant and not any(f.check == "switch_too_soft" for f in out):
+        sharpness = values["r"] * v_fast / omega0
+        if sharpness < 10:
+            out.append(Finding("switch_too_soft", "warn", f"even the fastest impact ({v_fast:.3g} rad/s) has "
+                               f"r v / omega0 = {sharpness:.3g} < 10 (omega0 = {omega0:.3g} rad/s): the switch is "
+                               "smeared over the impacts and their restitution changes; r >= "
+                               f"{1000 * omega0 / v_fast:.2g} avoids it", sharpness, 10.0))
+    return out
+
+
+def _sharp(model, run) -> callable:
+    """Whether an impact is on the switch's sharp side (r v / omega0 >= 10); True for the rigid mode."""
+    values = run.params.values
+    if run.mode == "rigid" or "k" not in values or "r" not in values:
+        return lambda im: True
+    omega0 = math.sqrt(values["k"] / model.inertia(values))
+    return lambda im: values["r"] * abs(im.v_before) / omega0 >= 10
+
+
+def _impacts(model, run) -> list[Finding]:
+    """Impacts on the switch's sharp side must have 0 <= chi_eff <= 1 and lose energy >= 0 (the soft ones are
+    named by ``switch_too_soft``; their restitution is the smeared switch's)."""
+    out = []
+    chi = run.params.values.get("chi")
+    sharp = _sharp(model, run)
+    energy = run.series.get("energy")
+    e_scale = float(np.max(np.abs(energy))) if energy is not None and len(energy) else 0.0
+    bad = []
+    for im in run.impacts:
+        if im.sustained or not math.isfinite(im.chi) or not sharp(im):
+            continue
+        # tolerance on the energy lost: IMPACT_TOL of the impact's own kinetic energy ~ |impulse v| / 2, plus
+        # the rounding of E itself (1e3 ulps of the largest |E| of the run)
+        tol = IMPACT_TOL * 0.5 * abs(im.impulse * im.v_before) + 1e3 * np.spacing(e_scale) + ENERGY_ABS
+        if not (-IMPACT_TOL <= im.chi <= 1 + IMPACT_TOL) or im.energy_lost < -tol:
+            bad.append(im)
+    if bad:
+        im = bad[0]
+        out.append(Finding("unphysical_impact", "fail", f"{len(bad)} impacts break 0 <= chi_eff <= 1 or lose "
+                           f"negative energy (first at t = {im.t:.9g} s: chi_eff {im.chi:.4g}, energy lost "
+                           f"{im.energy_lost:.3g} J, closing at {im.v_before:.3g} rad/s)", float(im.chi), 1.0))
+    if chi is not None and run.mode == "compliant":
+        v_judge = judged_speed(model, run.params.values)
+        off = [im for im in run.impacts if not im.sustained and im.duration > 0 and abs(im.v_before) >= v_judge
+               and abs(im.chi - chi) > CHI_BAND]
+        if off:
+            worst = max(off, key=lambda im: abs(im.chi - chi))
+            out.append(Finding("chi_band", "warn", f"{len(off)} impacts faster than {v_judge:.3g} rad/s restitute "
+                               f"outside chi = {chi:.4g} +- {CHI_BAND:g} (worst {worst.chi:.4g} at t = {worst.t:.6g} "
+                               "s): the contact does not realise the nominal restitution (a soft switch, or k "
+                               "and r too far apart)", float(worst.chi), CHI_BAND))
+    return out
