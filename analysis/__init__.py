@@ -5,8 +5,7 @@ and figures of a run. Imports ``selfimpact.runtime`` only.
     summary = analysis.summarise_run(run)
 """
 
-from .cycles import (Cycles, Summary, cycles, envelope_fit, frequency_fit, summarise, summarise_run,
-                     upward_crossings)
+from .cycles import Cycles, Summary, cycles, envelope_fit, frequency_fit, summarise, summarise_run, upward_crossings
 
 __all__ = ["Cycles", "Summary", "cycles", "envelope_fit", "frequency_fit", "summarise", "summarise_run",
            "upward_crossings"]

@@ -17,8 +17,8 @@ import numpy as np
 
 from selfimpact.runtime.cbuild import CModel
 from selfimpact.runtime.integrate import Integrator, SolverOptions
-from selfimpact.runtime.result import IntegrationError
 from selfimpact.runtime.model import Model
+from selfimpact.runtime.result import IntegrationError
 from selfimpact.runtime.rigid import RigidSimulator
 
 DT_OUT = 1e-3

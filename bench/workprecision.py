@@ -20,8 +20,8 @@ import numpy as np
 
 from selfimpact.runtime.impacts import ImpactFinder
 from selfimpact.runtime.integrate import Integrator, SolverOptions
-from selfimpact.runtime.result import IntegrationError, Trajectory
 from selfimpact.runtime.model import Model
+from selfimpact.runtime.result import IntegrationError, Trajectory
 
 from .methods import Case, Methods, Result
 

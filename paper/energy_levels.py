@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from selfimpact.numeric import bisect_decreasing
-
 from selfimpact.runtime.model import Model, Parameters
 
 

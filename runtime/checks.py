@@ -9,10 +9,10 @@ The checks and their bounds:
 
 - ``solver``: the integration stopped before t_end (fail), or was interrupted (fail, status 'interrupted').
 - ``non_finite``: a non-finite value in the samples or the energy (fail).
-- ``energy_rise``: a passive run (``simulate`` holds joint torques at zero) cannot gain energy. E may not rise above its running
-  minimum by more than ``max(ENERGY_FLOOR, rtol) * |E0| + ENERGY_ABS`` (fail). The floor is what the default
-  tolerance (rtol 1e-10) keeps over a 20 s paper run with 133 impacts, measured at <= 2e-9 relative; a
-  looser rtol loosens the bound in proportion (the integrator controls the relative error per step).
+- ``energy_rise``: a passive run (``simulate`` holds joint torques at zero) cannot gain energy. E may not
+  rise above its running minimum by more than ``max(ENERGY_FLOOR, rtol) * |E0| + ENERGY_ABS`` (fail). The
+  floor is what the default tolerance (rtol 1e-10) keeps over the paper's runs (measured in the issue note);
+  a looser rtol loosens the bound in proportion (the integrator controls the relative error per step).
 - ``switch_too_soft``: the smooth switch must be sharp on the impact's scale, r v / omega0 >> 1 at the
   measured closing speeds v (NUMERICS trap 3): below 0.1 at the fastest impact (or at 1 rad/s when there
   is none) fail; below 10 at the fastest impact warn. (Slow chatter impacts are always smeared by a finite
@@ -21,8 +21,9 @@ The checks and their bounds:
   used (after ``--set``): without the adhesion cut the switch leaks an adhesive torque; r above ~1e13
   makes the switch a step in double precision (warn).
 - ``chi_band``: an impact closing faster than ``judged_speed`` (BAND_SPEED, and r v / omega0 >= 100) must
-  restitute within ``CHI_BAND`` of the nominal chi (warn). Slower impacts feel the external load (measured: chi_eff 0.40 -> 0.44 below 0.1 rad/s in a
-  chatter cascade at chi = 0.4), which is the compliant model's physics, not an error.
+  restitute within ``CHI_BAND`` of the nominal chi (warn). Slower impacts feel the external load (measured:
+  chi_eff 0.40 -> 0.44 below 0.1 rad/s in a chatter cascade at chi = 0.4), which is the compliant model's
+  physics, not an error.
 - ``unphysical_impact``: a reported impact must close faster than the resolution of the gap (its peak
   penetration v / omega0 above 100 ulps of the angle), have 0 <= chi_eff <= 1 and lose energy >= 0, each
   within ``IMPACT_TOL``; contacts below the resolution are removed from the impacts and counted (warn),
@@ -166,17 +167,12 @@ def _contact(model, run, values: dict) -> list[Finding]:
         name = ("switch_too_soft" if "soft" in msg else "adhesive_leak" if "adhesive" in msg else "switch_step")
         if run.mode == "rigid" and name != "switch_step":
             continue    # the rigid mode does not use the switch
-        if name == "switch_too_soft" and sev == "refuse":
-            out.append(Finding(name, "fail", msg, values["r"] * v_fast / omega0, 0.1))
-        elif name != "switch_too_soft":
-            out.append(Finding(name, "warn", msg))
-    if run.mode == "compliant" and compliant and not any(f.check == "switch_too_soft" for f in out):
         sharpness = values["r"] * v_fast / omega0
-        if sharpness < 10:
-            out.append(Finding("switch_too_soft", "warn", f"even the fastest impact ({v_fast:.3g} rad/s) has "
-                               f"r v / omega0 = {sharpness:.3g} < 10 (omega0 = {omega0:.3g} rad/s): the switch is "
-                               "smeared over the impacts and their restitution changes; r >= "
-                               f"{1000 * omega0 / v_fast:.2g} avoids it", sharpness, 10.0))
+        if name == "switch_too_soft":
+            out.append(Finding(name, "fail" if sev == "refuse" else "warn", msg, sharpness,
+                               0.1 if sev == "refuse" else 10.0))
+        else:
+            out.append(Finding(name, "warn", msg))
     return out
 
 

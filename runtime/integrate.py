@@ -29,7 +29,6 @@ import os
 import re
 import sys
 import tempfile
-import time
 from dataclasses import dataclass
 from typing import Literal
 

@@ -8,7 +8,6 @@ import math
 import sys
 import time
 
-
 from selfimpact import cli_runtime
 from selfimpact.usage import UsageError
 

@@ -127,8 +127,8 @@ def add_stress(sub) -> None:
 def cmd_stress(args: argparse.Namespace) -> int:
     import time
 
-    from selfimpact.stress import suite as stress
     from selfimpact.runtime.progress import Progress
+    from selfimpact.stress import suite as stress
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers = {args.workers}: allowed a positive integer")
@@ -244,7 +244,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         return EXIT_SOLVER
     if run.verdict.status == "fail":
         names = ", ".join(sorted({f.check for f in run.verdict.findings if f.severity == "fail"}))
-        print(f"selfimpact simulate: the run broke its checks ({names}): its numbers cannot be trusted", file=sys.stderr)
+        print(f"selfimpact simulate: the run broke its checks ({names}): its numbers cannot be trusted",
+              file=sys.stderr)
         return EXIT_CHECK
     return EXIT_OK
 

@@ -2,12 +2,12 @@
 
 Every case runs the compliant model (sticking mode on) unless it says otherwise, and is judged by:
 - the solver: a failure is reported with its reason and where it happened;
-- non-finite values anywhere in the samples;
-- energy gain: E may not rise above its running minimum by more than 1e-8 |E0| + 1e-9 J;
+- the run's own checks (``selfimpact.runtime.checks``, the same code as every ``simulate``): non-finite
+  values, energy rise (E may not rise above its running minimum by more than max(1e-8, rtol) |E0| + 1e-9 J),
+  the smooth-contact traps at the measured impact speeds, unphysical impacts, the chi_eff band;
 - bookkeeping: the energy lost by the measured impacts (plus what the sticking switches removed) must
   account for the drop of E within 5 % (else impacts were missed or mis-measured);
-- the smooth-contact traps of ``selfimpact.numeric.contact_checks`` (switch too soft for k, adhesive
-  leak without the cut, a switch narrower than the angle's resolution), with the measured first impact;
+- the first measured impact's switch sharpness r v / omega0 (a grazing approach);
 - step-size collapse (more than 1e6 steps per simulated second);
 - the knee angle leaving (-2 pi, 0]: the model does not wrap it, so a knee that turns a full turn open
   does not meet the stopper's other face (a real knee cannot do this; the model says so).
@@ -23,8 +23,6 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from selfimpact.numeric import contact_checks
 
 from selfimpact.runtime.integrate import SolverOptions
 from selfimpact.runtime.model import Model
@@ -124,10 +122,6 @@ class Outcome:
     diagnostics: list[str]
 
 
-def _gravity_torque(v: dict) -> float:
-    return v["m2"] * v["g"] * v["d2"]
-
-
 def evaluate(case: Case) -> Outcome:
     model = Model.load(case.scene)
     if case.float32:
@@ -140,26 +134,26 @@ def evaluate(case: Case) -> Outcome:
         return Outcome(case, "fail", 0, 0.0, math.nan, 0, [f"rejected input: {exc}"])
     v = params.values
     inertia = model.inertia(v)
-    for sev, msg, _ in contact_checks(v["k"], v["r"], inertia, _gravity_torque(v), model.blocks["adhesion_cut"]):
-        diags.append(("warn" if sev == "warn" else "fail", f"trap: {msg}"))
     try:
         run = simulate(model, case.settings, x0=case.x0, t_end=case.t_end, mode=case.mode,
                        options=SolverOptions(**case.options))
     except SimulationError as exc:
         run = exc.run
         diags.append(("fail", f"solver: {exc}"))
+    # the run's own checks (runtime.checks, the same as every simulate): energy rise, non-finite values,
+    # the contact traps at the measured speeds, unphysical impacts, chi_eff band
+    for f in run.verdict.findings:
+        if f.check != "solver":
+            prefix = "trap: " if f.check in ("switch_too_soft", "adhesive_leak", "switch_step") else ""
+            diags.append((f.severity, f"{prefix}{f.check}: {f.message}"))
     wall = time.perf_counter() - start
     tr = run.trajectory
     steps = int(tr.stats.get("nsteps", 0))
     e = run.series.get("energy", np.array([math.nan]))
-    if not (np.all(np.isfinite(tr.x)) and np.all(np.isfinite(e))):
-        diags.append(("fail", "non-finite values in the samples"))
     e0 = float(e[0])
     gain = float(np.max(e - np.minimum.accumulate(e))) if len(e) else math.nan
     elastic = v.get("c", 1.0) == 0.0
     energy_error = float(np.max(np.abs(e - e0)) / abs(e0)) if elastic else gain
-    if gain > 1e-8 * abs(e0) + 1e-9:
-        diags.append(("fail", f"energy gain of {gain:.3g} J where none is possible"))
     if not elastic and run.impacts and case.mode == "compliant" and tr.ok:
         booked = sum(im.energy_lost for im in run.impacts) + sum(s.energy_lost for s in run.stick_switches)
         booked += sum(h.energy_lost for h in run.handovers)
