@@ -169,6 +169,9 @@ def _contact(model, run, values: dict) -> list[Finding]:
             continue    # the rigid mode does not use the switch
         sharpness = values["r"] * v_fast / omega0
         if name == "switch_too_soft":
+            if compliant and "chi" in values:
+                chis = [im.chi for im in compliant]
+                msg += f" (measured chi_eff {min(chis):.4g} .. {max(chis):.4g} against the nominal {values['chi']:.4g})"
             out.append(Finding(name, "fail" if sev == "refuse" else "warn", msg, sharpness,
                                0.1 if sev == "refuse" else 10.0))
         else:

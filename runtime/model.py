@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -20,6 +21,7 @@ from selfimpact.numeric import bisect_decreasing
 from .contact import Contact
 
 GENERATED = Path(__file__).resolve().parent.parent / "generated"
+_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 
 #: Range of every settable parameter, as (test, text) -- the text is quoted in errors.
 _ALLOWED = {
@@ -92,6 +94,9 @@ class Model:
         """
         text = str(scene)
         is_path = isinstance(scene, Path) or "/" in text or text.startswith(".")
+        if not is_path and not _NAME.fullmatch(text):
+            raise SettingError(f"scene {text[:80]!r}: a scene name has letters, digits, '-' and '_' (at most 64); "
+                               "a generated folder is given by its path (e.g. ./generated/mine)")
         folder = Path(scene) if is_path else root / text
         found = sorted(folder.glob("*_casadi.py")) if folder.is_dir() else []
         if not found:

@@ -149,16 +149,27 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-#: options whose value may start with a minus sign (argparse would take "-1,-1,0,0" for an option)
-_NEGATIVE_OK = ("--x0",)
+def _value_options(parser: argparse.ArgumentParser) -> set[str]:
+    """Every option string, in every verb, that takes a value."""
+    out = set()
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                out |= _value_options(sub)
+        elif action.option_strings and action.nargs != 0:
+            out |= set(action.option_strings)
+    return out
 
 
-def _join_negative_values(argv: list[str]) -> list[str]:
-    """``--x0 -1,-1,0,0`` -> ``--x0=-1,-1,0,0``, so a state with a negative first angle needs no '='."""
+def _join_negative_values(argv: list[str], parser: argparse.ArgumentParser) -> list[str]:
+    """``--x0 -1,-1,0,0`` -> ``--x0=-1,-1,0,0`` (and ``--dt-out -1e-3`` likewise), so that a value starting
+    with a minus sign reaches the option (argparse would take it for an option, and say "expected one
+    argument") and is then judged by the option itself."""
+    takes = _value_options(parser)
     out, i = [], 0
     while i < len(argv):
         a = argv[i]
-        if a in _NEGATIVE_OK and i + 1 < len(argv) and argv[i + 1][:1] == "-" and argv[i + 1][1:2] in "0123456789.":
+        if a in takes and i + 1 < len(argv) and argv[i + 1][:1] == "-" and argv[i + 1][1:2] in "0123456789.":
             out.append(f"{a}={argv[i + 1]}")
             i += 2
             continue
@@ -168,8 +179,8 @@ def _join_negative_values(argv: list[str]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(_join_negative_values(list(sys.argv[1:] if argv is None else argv), parser))
     try:
         return args.func(args)
     except UsageError as exc:
