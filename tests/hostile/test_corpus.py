@@ -13,12 +13,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -36,14 +34,17 @@ REFUSED_CLI = [
     (["--dt-out", "0"], "dt_out"), (["--dt-out", "-1e-3"], "dt_out"), (["--dt-out", "nan"], "dt_out"),
     (["--dt-out", "x"], "--dt-out"), (["--dt-out", "2", "--t-end", "1"], "dt_out"),
     (["--rtol", "0"], "rtol"), (["--rtol", "1"], "rtol"), (["--rtol", "-1e-8"], "rtol"), (["--rtol", "nan"], "rtol"),
-    (["--rtol", "x"], "--rtol"), (["--atol", "0"], "atol"), (["--atol", "2"], "atol"), (["--atol", "inf"], "atol"),
-    (["--max-step", "0"], "max_step"), (["--max-step", "-1"], "max_step"), (["--max-step", "x"], "--max-step"),
+    (["--rtol", "x"], "--rtol"), (["--atol", "0"], "atol"), (["--atol", "2"], "atol"),
+    (["--atol", "inf"], "atol"),
+    (["--max-step", "0"], "max_step"), (["--max-step", "-1"], "max_step"),
+    (["--max-step", "x"], "--max-step"),
     (["--max-steps", "0"], "max_num_steps"), (["--max-steps", "-5"], "max_num_steps"),
     (["--max-steps", "1.5"], "--max-steps"), (["--max-order", "0"], "max_order"), (["--max-order", "6"], "max_order"),
     (["--max-order", "two"], "--max-order"), (["--method", "rk"], "--method"),
     (["--method", "adams", "--solver", "idas"], "method"), (["--linear-solver", "ldl"], "--linear-solver"),
-    (["--linear-solver", "magic"], "--linear-solver"), (["--solver", "rk4"], "--solver"), (["--mode", "soft"], "--mode"),
-    (["--set", "chi=2"], "chi"), (["--set", "chi=0"], "chi"), (["--set", "chi=-0.5"], "chi"), (["--set", "chi=nan"], "chi"),
+    (["--linear-solver", "magic"], "--linear-solver"), (["--solver", "rk4"], "--solver"),
+    (["--mode", "soft"], "--mode"), (["--set", "chi=2"], "chi"), (["--set", "chi=0"], "chi"),
+    (["--set", "chi=-0.5"], "chi"), (["--set", "chi=nan"], "chi"),
     (["--set", "chi=inf"], "chi"), (["--set", "chi=abc"], "chi"), (["--set", "chi"], "NAME=VALUE"),
     (["--set", "=0.8"], "NAME=VALUE"), (["--set", "k=0"], "k"), (["--set", "k=-1e12"], "k"), (["--set", "r=0"], "r"),
     (["--set", "r=-1"], "r"), (["--set", "c=-1"], "c"), (["--set", "m1=1"], "baked"), (["--set", "foo=1"], "foo"),
