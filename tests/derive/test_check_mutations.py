@@ -5,9 +5,9 @@ runs the check on the equations the bug affects and asserts each is reported as 
 other equations must still agree numerically (the check does not cry wolf). Before the numeric
 pre-check, a bug in the contact switch kept simplify busy on eqs 15-16 for ~15 minutes.
 
-WALL_S is a correctness bound on a hang, not a speed benchmark: the whole case (re-deriving the
-equations of motion with the bug, then checking the affected rows) takes 0.1-4 s on an idle core;
-20 s leaves room for a loaded shared machine and still fails long before a simplify that cannot end.
+WALL_S is a correctness bound on a hang, not a speed benchmark: the timed part (re-deriving the
+affected equations with the bug, then checking them) measured 0.02-6 s on a shared 2-core machine at
+load ~3; 20 s leaves room for more load and still fails long before a simplify that cannot end.
 """
 
 from __future__ import annotations
