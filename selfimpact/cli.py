@@ -28,12 +28,8 @@ def _cmd_derive(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     rows = check.check_all()
     print(check.format_table(rows))
-    bad = [r for r in rows if not r.ok]
-    fixed = [r for r in rows if r.verdict.startswith(check.FIXED)]
-    print(f"\n{len(rows)} equations checked in {time.perf_counter() - t0:.1f} s: "
-          f"{len(rows) - len(bad) - len(fixed)} identical, {len(fixed)} identical after fixing a misprint, "
-          f"{len(bad)} differ")
-    return 1 if bad else 0
+    print("\n" + check.summary(rows, time.perf_counter() - t0))
+    return 0 if all(r.ok for r in rows) else 1
 
 
 def _cmd_restitution(args: argparse.Namespace) -> int:
