@@ -7,7 +7,9 @@ theta2 > theta1) the contact torque on the upper link is (eq 12)
 
 the torque on the lower link is -T_ct (eq 13), and the generalised contact force is
 
-    Q_ct = U(delta) U(T_ct) T_ct (1, -1)^T      (eqs 15-16)
+    Q_ct = -U(delta) U(T_ct) T_ct e = U(delta) U(T_ct) T_ct (1, -1)^T      (eqs 15-16)
+
+with e = d(delta)/dq = (-1, 1) the contact's direction (``direction``; the one place it is written).
 
 where U(delta) switches the stopper on (eq 9) and U(T_ct) forbids adhesion (eq 14). Each factor is an
 optional building block so that a scene carries only what it needs.
@@ -74,6 +76,14 @@ def penetration_rate(v: tuple = s.V) -> sp.Expr:
     return v[1] - v[0]
 
 
+def direction(q: tuple = s.Q) -> sp.Matrix:
+    """e = d(delta)/dq, the contact's direction in joint space (n_q x 1; (-1, 1) for the knee).
+
+    The impact acts along e: the generalised contact force is -T e (eqs 15-16) and the effective
+    inertia is 1 / (e^T M^-1 e) (eq 20). Derived from ``penetration``, never written by hand."""
+    return sp.Matrix([penetration(q)]).jacobian(sp.Matrix(q)).T
+
+
 #: the gap as atoms: code generation keeps delta and d(delta)/dt as computed quantities so that a
 #: baked coefficient is never distributed over theta2 - theta1 (k theta2 - k theta1 loses the gap)
 DELTA = sp.Symbol("delta", real=True)
@@ -113,12 +123,79 @@ def contact_forces(blocks: ContactBlocks, step: Step = smooth_heaviside, q: tupl
     """Generalised contact force (T_ct^1, T_ct^2) times the switches, on (theta1, theta2) (eqs 12-16).
     With ``atoms`` the gap appears as the symbols DELTA, DELTA_RATE (see ``gap_definitions``)."""
     torque = contact_switch(blocks, step, q, v, atoms) * contact_torque(blocks, q, v, atoms)
-    return sp.Matrix([torque, -torque])
+    return -torque * direction(q)
 
 
 def gap_definitions(q: tuple = s.Q, v: tuple = s.V) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
     """What DELTA and DELTA_RATE stand for, in evaluation order."""
     return ((DELTA, penetration(q)), (DELTA_RATE, penetration_rate(v)))
+
+
+#: the time derivatives of the gap atoms along a given xdot (for the rate of the contact force)
+DELTA_DOT = sp.Symbol("delta_dot", real=True)
+DELTA_RATE_DOT = sp.Symbol("delta_rate_dot", real=True)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One contact of a scene: its name, law and blocks, and its gap delta(q) printed as atoms.
+
+    Everything the runtime needs about a contact is derived from ``gap`` here and emitted: the
+    direction e = d(delta)/dq, the gap rate e . v, the law T(delta, d(delta)/dt) and its rate, the
+    switched torque and the stored energy. A second stopper is a second Contact (its own name, gap
+    and atom symbols); today every scene with a stopper has exactly one, the knee.
+    """
+
+    name: str
+    blocks: ContactBlocks
+    gap: sp.Expr
+    law: str = "spring-damper"
+    atoms: tuple[sp.Symbol, sp.Symbol] = (DELTA, DELTA_RATE)
+    rate_atoms: tuple[sp.Symbol, sp.Symbol] = (DELTA_DOT, DELTA_RATE_DOT)
+
+    def direction(self) -> sp.Matrix:
+        """e = d(delta)/dq (n_q x 1)."""
+        return sp.Matrix([self.gap]).jacobian(sp.Matrix(s.Q)).T
+
+    def rate(self) -> sp.Expr:
+        """d(delta)/dt = d(delta)/dq . v [rad/s]."""
+        return sp.expand((self.direction().T * sp.Matrix(s.V))[0, 0])
+
+    def definitions(self) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
+        """What the atoms delta, d(delta)/dt stand for, in evaluation order."""
+        return tuple(zip(self.atoms, (self.gap, self.rate()), strict=True))
+
+    def rate_definitions(self, xdot: tuple[sp.Symbol, ...]) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
+        """The atoms' derivatives along xdot: d(atom)/dx . xdot."""
+        x, xd = sp.Matrix(s.STATE), sp.Matrix(xdot)
+        return tuple((sym, sp.expand((sp.Matrix([expr]).jacobian(x) * xd)[0, 0]))
+                     for sym, expr in zip(self.rate_atoms, (self.gap, self.rate()), strict=True))
+
+    def _on_atoms(self, expr: sp.Expr) -> sp.Expr:
+        return expr.subs({DELTA: self.atoms[0], DELTA_RATE: self.atoms[1]}, simultaneous=True)
+
+    def law_torque(self) -> sp.Expr:
+        """T = k delta + c d(delta)/dt without any switch (eq 12) [N m], on the atoms."""
+        return self._on_atoms(contact_torque(self.blocks, atoms=True))
+
+    def law_torque_rate(self) -> sp.Expr:
+        """dT/dt = dT/dx . xdot through the atoms (the rate atoms stand for d(atom)/dx . xdot)."""
+        T = self.law_torque()
+        return sum((T.diff(a) * ra for a, ra in zip(self.atoms, self.rate_atoms, strict=True)), sp.Integer(0))
+
+    def torque(self) -> sp.Expr:
+        """U(delta) U(T) T, the torque that enters the dynamics (eqs 9, 12, 14) [N m]."""
+        return self._on_atoms(contact_switch(self.blocks, atoms=True)) * self.law_torque()
+
+    def force(self) -> sp.Matrix:
+        """Generalised contact force Q_c = -torque * e (eqs 15-16) [N m]."""
+        return -self.torque() * self.direction()
+
+    def elastic_energy(self) -> sp.Expr:
+        """U(delta) k delta^2 / 2 [J] (the switch without the adhesion cut: the stored spring energy)."""
+        switch = contact_switch(ContactBlocks(stopper=True, switch=self.blocks.switch, damping=False,
+                                              adhesion_cut=False), atoms=True)
+        return self._on_atoms(switch * s.k * DELTA**2 / 2)
 
 
 def input_forces(hip: bool, knee: bool) -> sp.Matrix:

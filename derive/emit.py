@@ -17,7 +17,7 @@ from pathlib import Path
 
 import jinja2
 
-from . import model, printers, symbols
+from . import describe, model, printers, symbols
 from .scene import Scene, Target
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -92,6 +92,7 @@ def render(scene: Scene) -> dict[str, str]:
         "baked": [(sym.name, printers._float_literal(v)) for sym, v in values.items() if sym not in free],
         "nominal": [(name, printers._float_literal(v)) for name, v in nominal_values(scene, values)],
         "blocks": model.contact_blocks(scene).__dict__,
+        "nq": model.NQ, "nx": model.NX,
     }
     files: dict[str, str] = {}
     ops: dict[str, dict[str, int]] = {}
@@ -99,7 +100,10 @@ def render(scene: Scene) -> dict[str, str]:
         printed = [printers.print_function(f, "casadi") for f in specs if "casadi" in f.targets]
         name = "casadi_model.py.jinja"
         files[f"{scene.ident}_casadi.py"] = env.get_template(name).render(
-            preamble=preamble(name, scene), functions=printed, **common)
+            preamble=preamble(name, scene), functions=printed,
+            contacts=describe.python_literal(describe.contacts(scene)),
+            outputs=describe.python_literal(describe.outputs(scene)),
+            signatures=describe.python_literal(describe.signatures(specs, "casadi")), **common)
         ops["casadi"] = {p.spec.name: p.operations for p in printed}
     if Target.C in scene.targets:
         printed = [printers.print_function(f, "c") for f in specs if "c" in f.targets]
@@ -120,6 +124,9 @@ def render(scene: Scene) -> dict[str, str]:
         "baked": {k: float(v) for k, v in common["baked"]},
         "files": sorted(files),
         "operations": ops,
+        "contacts": describe.contacts(scene),
+        "outputs": describe.outputs(scene),
+        "signatures": {t.value: describe.signatures(specs, t.value) for t in scene.targets},
     }
     files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
     return files

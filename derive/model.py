@@ -7,7 +7,7 @@ spec the printers and templates render, so argument order is explicit and never 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 
 import sympy as sp
@@ -17,7 +17,12 @@ from . import symbols as s
 from .lagrange import EquationsOfMotion, double_pendulum
 from .scene import INPUT_NAMES, Output, Scene
 
-XDOT = tuple(sp.Symbol(f"xdot{i}", real=True) for i in range(4))
+NQ = len(s.Q)
+NX = len(s.STATE)
+XDOT = tuple(sp.Symbol(f"xdot{i}", real=True) for i in range(NX))
+#: entry names and units of xdot and of the ODE's output (d/dt of the state)
+XDOT_ENTRIES = tuple(f"d{x.name}/dt" for x in s.STATE)
+XDOT_UNITS = tuple(s.UNITS[v.name] for v in s.V + s.A)
 
 
 @dataclass(frozen=True)
@@ -25,6 +30,17 @@ class Argument:
     name: str  # C / CasADi argument name
     symbols: tuple[sp.Symbol, ...]
     doc: str
+    entries: tuple[str, ...] = ()  # one name per entry (default: the symbols' names)
+    units: tuple[str, ...] = ()  # one unit per entry (default: symbols.UNITS)
+
+    def __post_init__(self) -> None:
+        if not self.entries:
+            object.__setattr__(self, "entries", tuple(x.name for x in self.symbols))
+        if not self.units:
+            object.__setattr__(self, "units", tuple(s.UNITS[x.name] for x in self.symbols))
+        if not len(self.entries) == len(self.units) == len(self.symbols):
+            raise ValueError(f"argument {self.name}: {len(self.symbols)} symbols, {len(self.entries)} "
+                             f"entry names, {len(self.units)} units")
 
 
 @dataclass(frozen=True)
@@ -38,6 +54,8 @@ class FunctionSpec:
     targets: frozenset[str]
     #: (symbol, expression) evaluated first, in order; the gap delta and its rate
     prelude: tuple[tuple[sp.Symbol, sp.Expr], ...] = ()
+    out_entries: tuple[str, ...] = ()  # one name per output entry
+    out_units: tuple[str, ...] = ()  # one unit per output entry
 
     def substituted(self) -> sp.Matrix:
         """The outputs with the prelude substituted back (for references and symbolic checks)."""
@@ -69,6 +87,16 @@ def contact_blocks(scene: Scene) -> contact.ContactBlocks:
                                  adhesion_cut=ct.adhesion_cut)
 
 
+def contacts(scene: Scene) -> tuple[contact.Contact, ...]:
+    """The scene's contacts, in order: the knee stopper when the scene has one, else none."""
+    blocks = contact_blocks(scene)
+    return (contact.Contact("knee", blocks, contact.penetration()),) if blocks.stopper else ()
+
+
+#: the quantities emitted per contact: (function suffix, CONTACTS key)
+CONTACT_FUNCTIONS = ("gap", "force", "torque", "elastic_energy", "direction")
+
+
 def parameter_values(scene: Scene) -> dict[sp.Symbol, float]:
     """Numeric value of every model parameter for this scene (c from chi where chi is given)."""
     values = dict(zip(s.GEOMETRY, scene.geometry.values(), strict=True))
@@ -90,6 +118,16 @@ def baked_substitution(scene: Scene) -> dict[sp.Symbol, sp.Float]:
     return {sym: sp.Float(v, 17) for sym, v in parameter_values(scene).items() if sym not in free}
 
 
+#: per output: (entry name, unit)
+_OUTPUT_UNITS = {
+    Output.ENERGY: ("energy", "J"),
+    Output.ANGULAR_MOMENTUM: ("H", "kg m^2/s"),
+    Output.CONTACT_TORQUE: ("torque", "N m"),
+    Output.KNEE_ANGLE: ("knee_angle", "rad"),
+    Output.PENETRATION: ("delta", "rad"),
+}
+
+
 def _outputs(scene: Scene, blocks: contact.ContactBlocks) -> dict[Output, tuple[sp.Expr, str]]:
     T, V = energies.kinetic_energy(), energies.potential_energy()
     switch = contact.contact_switch(contact.ContactBlocks(stopper=blocks.stopper, switch=blocks.switch,
@@ -105,32 +143,68 @@ def _outputs(scene: Scene, blocks: contact.ContactBlocks) -> dict[Output, tuple[
     }
 
 
+_JAC_UNITS = {("rad/s", "rad"): "1/s", ("rad/s", "rad/s"): "1", ("rad/s^2", "rad"): "1/s^2",
+              ("rad/s^2", "rad/s"): "1/s"}
+
+
+def _contact_specs(ct: contact.Contact, x: Argument, xd: Argument, p: tuple[Argument, ...],
+                   both: frozenset[str]) -> list[FunctionSpec]:
+    """The five functions of one contact (see CONTACT_FUNCTIONS), named <contact>_<quantity>."""
+    n = ct.name
+    e = ct.direction()
+    return [
+        FunctionSpec(f"{n}_gap", f"{n}: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt",
+                     (x, *p), "gap", sp.Matrix(ct.atoms), "(delta [rad], d(delta)/dt [rad/s])", both,
+                     out_entries=("delta", "delta_rate"), out_units=("rad", "rad/s")),
+        FunctionSpec(f"{n}_force", f"{n}: contact law T = k delta + c d(delta)/dt without switches (eq 12) "
+                     "and its rate dT/dt = dT/dx . xdot", (x, xd, *p), "force",
+                     sp.Matrix([ct.law_torque(), ct.law_torque_rate()]), "(T [N m], dT/dt [N m/s])", both,
+                     out_entries=("T", "T_rate"), out_units=("N m", "N m/s")),
+        FunctionSpec(f"{n}_torque", f"{n}: switched torque U(delta) U(T) T that enters the dynamics "
+                     "(eqs 9, 12, 14); Q_c = -torque * e", (x, *p), "torque", sp.Matrix([ct.torque()]),
+                     "torque [N m]", both, out_entries=("torque",), out_units=("N m",)),
+        FunctionSpec(f"{n}_elastic_energy", f"{n}: stored elastic energy U(delta) k delta^2 / 2",
+                     (x, *p), "energy", sp.Matrix([ct.elastic_energy()]), "elastic energy [J]", both,
+                     out_entries=("energy",), out_units=("J",)),
+        FunctionSpec(f"{n}_direction", f"{n}: impact direction e = d(delta)/dq", (x, *p), "e", e,
+                     "e = d(delta)/dq [1], one entry per coordinate", both,
+                     out_entries=tuple(f"d(delta)/d{q.name}" for q in s.Q), out_units=("1",) * NQ),
+    ]
+
+
 def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
     """The functions generated for a scene, with baked parameters substituted."""
     blocks = contact_blocks(scene)
+    cts = contacts(scene)
     baked = baked_substitution(scene)
     eom = _eom()
     inputs = tuple(INPUT_NAMES[n] for n in scene.inputs)
     hip, knee = "hip" in scene.inputs, "knee" in scene.inputs
-    forces = contact.contact_forces(blocks, atoms=True) + contact.input_forces(hip, knee)
+    applied = contact.input_forces(hip, knee)
+    forces = sum((ct.force() for ct in cts), sp.zeros(NQ, 1)) + applied
     acc = eom.accelerations(forces)
-    xdot = sp.Matrix([s.omega1, s.omega2, acc[0], acc[1]])
-    res_mech = eom.mass_matrix * sp.Matrix(XDOT[2:]) + eom.bias - forces
-    residual = sp.Matrix([XDOT[0] - s.omega1, XDOT[1] - s.omega2, res_mech[0], res_mech[1]])
+    xdot = sp.Matrix([*s.V, *acc])
+    res_mech = eom.mass_matrix * sp.Matrix(XDOT[NQ:]) + eom.bias - forces
+    residual = sp.Matrix([*(XDOT[i] - s.V[i] for i in range(NQ)), *res_mech])
 
     x = Argument("x", s.STATE, "state (theta1, theta2 [rad], omega1, omega2 [rad/s])")
-    xd = Argument("xdot", XDOT, "state derivative, same order as x")
+    xd = Argument("xdot", XDOT, "state derivative, same order as x", XDOT_ENTRIES, XDOT_UNITS)
     u = (Argument("u", inputs, "joint torques (" + ", ".join(
-        {"hip": "u1 hip [N m]", "knee": "u2 knee [N m]"}[n] for n in scene.inputs) + ")"),) if inputs else ()
+        {"hip": "u1 hip [N m]", "knee": "u2 knee [N m]"}[n] for n in scene.inputs) + ")",
+        tuple(scene.inputs)),) if inputs else ()
     free = free_symbols_of(scene)
     p = (Argument("p", free, "free parameters (" + ", ".join(f.name for f in free) + ")"),) if free else ()
 
     both = frozenset({"casadi", "c"})
+    torques = tuple(f"Q{i + 1}" for i in range(NQ))
     specs = [
         FunctionSpec("ode", "explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule",
-                     (x, *u, *p), "xdot", xdot, "state derivative", both),
+                     (x, *u, *p), "xdot", xdot, "state derivative", both,
+                     out_entries=XDOT_ENTRIES, out_units=XDOT_UNITS),
         FunctionSpec("dae_res", "implicit residual in mass-matrix form: (xdot[0:2] - v, M(q) xdot[2:4] + h - Q)",
-                     (x, xd, *u, *p), "res", residual, "residual, zero on solutions", frozenset({"casadi"})),
+                     (x, xd, *u, *p), "res", residual, "residual, zero on solutions", frozenset({"casadi"}),
+                     out_entries=tuple(f"kinematics{i + 1}" for i in range(NQ)) + torques,
+                     out_units=XDOT_UNITS[:NQ] + ("N m",) * NQ),
     ]
     if scene.jacobian:
         gap_syms = sp.Matrix([sym for sym, _ in contact.gap_definitions()])
@@ -139,11 +213,16 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
         jac = xdot.jacobian(sp.Matrix(s.STATE)) + xdot.jacobian(gap_syms) * gap_exprs.jacobian(sp.Matrix(s.STATE))
         specs.append(FunctionSpec("ode_jac", "Jacobian d(xdot)/dx of the explicit ODE", (x, *u, *p), "jac",
                                   sp.Matrix(list(jac)), "4x4 Jacobian, row-major: jac[4*i + j] = d xdot_i / d x_j",
-                                  both))
+                                  both,
+                                  out_entries=tuple(f"d({o})/d{i.name}" for o in XDOT_ENTRIES for i in s.STATE),
+                                  out_units=tuple(_JAC_UNITS[(o, s.UNITS[i.name])] for o in XDOT_UNITS
+                                                  for i in s.STATE)))
     table = _outputs(scene, blocks)
     for output in scene.outputs:
         expr, doc = table[output]
-        specs.append(FunctionSpec(output.value, doc, (x, *p), output.value, sp.Matrix([expr]), doc, both))
+        entry, unit = _OUTPUT_UNITS[output]
+        specs.append(FunctionSpec(output.value, doc, (x, *p), output.value, sp.Matrix([expr]), doc, both,
+                                  out_entries=(entry,), out_units=(unit,)))
     if blocks.stopper:
         # the restitution relation, for converting a target chi to c at run time (CasADi only)
         xi_arg = Argument("xi", (s.xi,), "damping ratio c / (2 sqrt(k I))")
@@ -152,18 +231,37 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
         specs += [
             FunctionSpec("effective_inertia", "effective knee inertia I = 1/(e^T M^-1 e) at the stopper (eq 20)",
                          (Argument("p", geo_free, "free geometry parameters"),) if geo_free else (),
-                         "inertia", sp.Matrix([inertia]), "I [kg m^2]", frozenset({"casadi"})),
+                         "inertia", sp.Matrix([inertia]), "I [kg m^2]", frozenset({"casadi"}),
+                         out_entries=("I",), out_units=("kg m^2",)),
             FunctionSpec("restitution", "coefficient of restitution chi(xi), every damping branch (eq 17)",
-                         (xi_arg,), "chi", sp.Matrix([restitution.restitution()]), "chi", frozenset({"casadi"})),
+                         (xi_arg,), "chi", sp.Matrix([restitution.restitution()]), "chi", frozenset({"casadi"}),
+                         out_entries=("chi",), out_units=("1",)),
             FunctionSpec("contact_end", "omega0 * impact duration as a function of xi (eq 18)", (xi_arg,),
-                         "tau_c", sp.Matrix([restitution.contact_end()]), "omega0 t_c", frozenset({"casadi"})),
+                         "tau_c", sp.Matrix([restitution.contact_end()]), "omega0 t_c", frozenset({"casadi"}),
+                         out_entries=("tau_c",), out_units=("1",)),
         ]
-    gaps = contact.gap_definitions()
+    # added after everything that existed before, so that existing files change only by additions
+    specs += [
+        FunctionSpec("mass_matrix", "mass matrix M(q) of M(q) a = forcing + sum of contact forces (eqs 5-6)",
+                     (x, *p), "M", sp.Matrix(list(eom.mass_matrix)),
+                     f"{NQ}x{NQ} mass matrix, row-major: M[{NQ}*i + j]", both,
+                     out_entries=tuple(f"M{i + 1}{j + 1}" for i in range(NQ) for j in range(NQ)),
+                     out_units=("kg m^2",) * (NQ * NQ)),
+        FunctionSpec("forcing", "forcing f = Q_u - h(q, v): everything but the contacts, so that "
+                     "M(q) a = f + sum over contacts of Q_c", (x, *u, *p), "f", applied - eom.bias,
+                     "generalised force on each coordinate [N m]", both,
+                     out_entries=torques, out_units=("N m",) * NQ),
+    ]
+    for ct in cts:
+        specs += _contact_specs(ct, x, xd, p, both)
+    gaps = dict(contact.gap_definitions())
+    for ct in cts:
+        gaps.update(ct.definitions())
+        gaps.update(ct.rate_definitions(XDOT))
     result = []
     for f in specs:
-        prelude = tuple((sym, expr.subs(baked)) for sym, expr in gaps if f.out.has(sym))
-        result.append(FunctionSpec(f.name, f.doc, f.args, f.out_name, f.out.subs(baked), f.out_doc,
-                                   f.targets, prelude))
+        prelude = tuple((sym, expr.subs(baked)) for sym, expr in gaps.items() if f.out.has(sym))
+        result.append(replace(f, out=f.out.subs(baked), prelude=prelude))
     return tuple(result)
 
 

@@ -29,12 +29,14 @@ import sympy as sp
 
 from selfimpact.numeric import bisect_decreasing
 
+from . import contact
 from . import symbols as s
 from .geometry import Geometry
 from .lagrange import EquationsOfMotion, double_pendulum
 
-#: the relative-angle direction of the appendix: phi = theta1 - theta2 = e^T q
-E = sp.Matrix([1, -1])
+#: the relative-angle direction of the appendix: phi = theta1 - theta2 = -delta, so d(phi)/dq is minus
+#: the contact's direction d(delta)/dq (derived once, in ``contact.direction``): (1, -1)
+E = -contact.direction()
 
 _sig = sp.Symbol("sigma", positive=True)  # sqrt(xi^2 - 1), overdamped
 _s = sp.Symbol("s", positive=True)  # sqrt(1 - xi^2), underdamped

@@ -79,6 +79,15 @@ I_eff = sp.Symbol("I_eff", positive=True)
 omega_in = sp.Symbol("omega", positive=True)  # approach speed -dphi/dt at contact start
 tau = sp.Symbol("tau", nonnegative=True)  # dimensionless time omega0 * t
 
+#: units of every argument entry, by symbol name (the tables above); "1" is dimensionless
+UNITS: dict[str, str] = {
+    "theta1": "rad", "theta2": "rad", "omega1": "rad/s", "omega2": "rad/s",
+    "alpha1": "rad/s^2", "alpha2": "rad/s^2",
+    "m1": "kg", "m2": "kg", "l1": "m", "l2": "m", "d1": "m", "d2": "m", "J1": "kg m^2", "J2": "kg m^2",
+    "g": "m/s^2", "phi_s": "rad", "k": "N m/rad", "c": "N m s/rad", "r": "1/rad",
+    "u1": "N m", "u2": "N m", "xi": "1",
+}
+
 BY_NAME: dict[str, sp.Symbol] = {s.name: s for s in PARAMETERS + INPUTS + STATE}
 
 

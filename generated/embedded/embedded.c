@@ -105,3 +105,50 @@ void embedded_contact_torque(const double x[4], double contact_torque[1])
     const double delta_rate = x[3] - x[2];
     contact_torque[0] = (0.5 + (0.5)*tanh(100000000.0*delta))*(0.5 + (0.5)*tanh(100000000000000.0*delta + 126985503.19294485*delta_rate))*(1000000.0*delta + 1.2698550319294486*delta_rate);
 }
+void embedded_mass_matrix(const double x[4], double M[4])
+{
+    const double w0 = 0.0005000000000000001*cos(x[0] - x[1]);
+    M[0] = 0.0013333333333333335;
+    M[1] = w0;
+    M[2] = w0;
+    M[3] = 0.0003333333333333334;
+}
+void embedded_forcing(const double x[4], const double u[2], double f[2])
+{
+    const double w0 = 0.0005000000000000001*sin(x[0] - x[1]);
+    f[0] = u[0] - u[1] - 0.14715000000000003*sin(x[0]) - w0*(x[3]*x[3]);
+    f[1] = u[1] - 0.04905000000000001*sin(x[1]) + w0*(x[2]*x[2]);
+}
+void embedded_knee_gap(const double x[4], double gap[2])
+{
+    const double delta = x[1] - x[0];
+    const double delta_rate = x[3] - x[2];
+    gap[0] = delta;
+    gap[1] = delta_rate;
+}
+void embedded_knee_force(const double x[4], const double xdot[4], double force[2])
+{
+    const double delta = x[1] - x[0];
+    const double delta_rate = x[3] - x[2];
+    const double delta_dot = xdot[1] - xdot[0];
+    const double delta_rate_dot = xdot[3] - xdot[2];
+    force[0] = 1000000.0*delta + 1.2698550319294486*delta_rate;
+    force[1] = 1000000.0*delta_dot + 1.2698550319294486*delta_rate_dot;
+}
+void embedded_knee_torque(const double x[4], double torque[1])
+{
+    const double delta = x[1] - x[0];
+    const double delta_rate = x[3] - x[2];
+    torque[0] = (0.5 + (0.5)*tanh(100000000.0*delta))*(0.5 + (0.5)*tanh(100000000000000.0*delta + 126985503.19294485*delta_rate))*(1000000.0*delta + 1.2698550319294486*delta_rate);
+}
+void embedded_knee_elastic_energy(const double x[4], double energy[1])
+{
+    const double delta = x[1] - x[0];
+    energy[0] = 500000.0*(delta*delta)*(0.5 + (0.5)*tanh(100000000.0*delta));
+}
+void embedded_knee_direction(const double x[4], double e[2])
+{
+    e[0] = -1.0;
+    e[1] = 1.0;
+    (void)x;
+}

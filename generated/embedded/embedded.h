@@ -12,6 +12,7 @@
 #define EMBEDDED_NX 4
 #define EMBEDDED_NU 2
 #define EMBEDDED_NP 0
+#define EMBEDDED_NQ 2
 /* explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * u[2]: joint torques (u1 hip [N m], u2 knee [N m])
@@ -34,4 +35,41 @@ void embedded_energy(const double x[4], double energy[1]);
  * contact_torque[1]: switched contact torque U U T_ct on the upper link [N m]
  */
 void embedded_contact_torque(const double x[4], double contact_torque[1]);
+/* mass matrix M(q) of M(q) a = forcing + sum of contact forces (eqs 5-6)
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * M[4]: 2x2 mass matrix, row-major: M[2*i + j]
+ */
+void embedded_mass_matrix(const double x[4], double M[4]);
+/* forcing f = Q_u - h(q, v): everything but the contacts, so that M(q) a = f + sum over contacts of Q_c
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * u[2]: joint torques (u1 hip [N m], u2 knee [N m])
+ * f[2]: generalised force on each coordinate [N m]
+ */
+void embedded_forcing(const double x[4], const double u[2], double f[2]);
+/* knee: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * gap[2]: (delta [rad], d(delta)/dt [rad/s])
+ */
+void embedded_knee_gap(const double x[4], double gap[2]);
+/* knee: contact law T = k delta + c d(delta)/dt without switches (eq 12) and its rate dT/dt = dT/dx . xdot
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * xdot[4]: state derivative, same order as x
+ * force[2]: (T [N m], dT/dt [N m/s])
+ */
+void embedded_knee_force(const double x[4], const double xdot[4], double force[2]);
+/* knee: switched torque U(delta) U(T) T that enters the dynamics (eqs 9, 12, 14); Q_c = -torque * e
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * torque[1]: torque [N m]
+ */
+void embedded_knee_torque(const double x[4], double torque[1]);
+/* knee: stored elastic energy U(delta) k delta^2 / 2
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * energy[1]: elastic energy [J]
+ */
+void embedded_knee_elastic_energy(const double x[4], double energy[1]);
+/* knee: impact direction e = d(delta)/dq
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * e[2]: e = d(delta)/dq [1], one entry per coordinate
+ */
+void embedded_knee_direction(const double x[4], double e[2]);
 #endif /* SELFIMPACT_EMBEDDED_H */

@@ -44,3 +44,19 @@ void free_angular_momentum(const double x[4], const double p[9], double angular_
     const double w6 = w0*p[2];
     angular_momentum[0] = x[2]*p[6] + x[3]*p[7] + p[0]*(w1*(w0*w0) + w1*(w2*w2)) + p[1]*((w3 + w4)*(w3*x[3] + w4*x[2]) - (-w5 - w6)*(w5*x[3] + w6*x[2]));
 }
+void free_mass_matrix(const double x[4], const double p[9], double M[4])
+{
+    const double w0 = p[5]*p[2]*p[1]*cos(x[0] - x[1]);
+    M[0] = p[6] + p[0]*(p[4]*p[4]) + p[1]*(p[2]*p[2]);
+    M[1] = w0;
+    M[2] = w0;
+    M[3] = p[7] + p[1]*(p[5]*p[5]);
+}
+void free_forcing(const double x[4], const double p[9], double f[2])
+{
+    const double w0 = p[8]*sin(x[0]);
+    const double w1 = p[2]*sin(x[0] - x[1]);
+    const double w2 = p[5]*p[1];
+    f[0] = -w0*p[4]*p[0] - w0*p[2]*p[1] - w1*w2*(x[3]*x[3]);
+    f[1] = -w2*(p[8]*sin(x[1]) - w1*(x[2]*x[2]));
+}

@@ -12,6 +12,7 @@
 #define FREE_NX 4
 #define FREE_NU 0
 #define FREE_NP 9
+#define FREE_NQ 2
 /* explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * p[9]: free parameters (m1, m2, l1, l2, d1, d2, J1, J2, g)
@@ -30,4 +31,16 @@ void free_energy(const double x[4], const double p[9], double energy[1]);
  * angular_momentum[1]: angular momentum about the upper hinge [kg m^2/s]
  */
 void free_angular_momentum(const double x[4], const double p[9], double angular_momentum[1]);
+/* mass matrix M(q) of M(q) a = forcing + sum of contact forces (eqs 5-6)
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[9]: free parameters (m1, m2, l1, l2, d1, d2, J1, J2, g)
+ * M[4]: 2x2 mass matrix, row-major: M[2*i + j]
+ */
+void free_mass_matrix(const double x[4], const double p[9], double M[4]);
+/* forcing f = Q_u - h(q, v): everything but the contacts, so that M(q) a = f + sum over contacts of Q_c
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[9]: free parameters (m1, m2, l1, l2, d1, d2, J1, J2, g)
+ * f[2]: generalised force on each coordinate [N m]
+ */
+void free_forcing(const double x[4], const double p[9], double f[2]);
 #endif /* SELFIMPACT_FREE_H */

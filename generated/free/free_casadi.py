@@ -39,6 +39,76 @@ CONTACT_BLOCKS = {
 }
 INITIAL_STATE = (-1.0, -1.0, 0.0, 0.0, )
 T_END = 20.0
+NQ = 2
+NX = 4
+#: every contact: name, law, blocks and the names of its functions (empty without a stopper)
+CONTACTS = ()
+#: the scene's requested outputs, in scene order
+OUTPUTS = ("energy", "angular_momentum")
+#: every Function: doc, arguments in call order and outputs, each with size, entry names and units
+SIGNATURES = {
+    "ode": {
+        "doc": "explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "p", "size": 9, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "g"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "m/s^2")},
+        ),
+        "outputs": (
+            {"name": "xdot", "size": 4, "entries": ("dtheta1/dt", "dtheta2/dt", "domega1/dt", "domega2/dt"), "units": ("rad/s", "rad/s", "rad/s^2", "rad/s^2")},
+        ),
+    },
+    "dae_res": {
+        "doc": "implicit residual in mass-matrix form: (xdot[0:2] - v, M(q) xdot[2:4] + h - Q)",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "xdot", "size": 4, "entries": ("dtheta1/dt", "dtheta2/dt", "domega1/dt", "domega2/dt"), "units": ("rad/s", "rad/s", "rad/s^2", "rad/s^2")},
+            {"name": "p", "size": 9, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "g"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "m/s^2")},
+        ),
+        "outputs": (
+            {"name": "res", "size": 4, "entries": ("kinematics1", "kinematics2", "Q1", "Q2"), "units": ("rad/s", "rad/s", "N m", "N m")},
+        ),
+    },
+    "energy": {
+        "doc": "total energy T + V + U(delta) k delta^2 / 2 [J]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "p", "size": 9, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "g"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "m/s^2")},
+        ),
+        "outputs": (
+            {"name": "energy", "size": 1, "entries": ("energy",), "units": ("J",)},
+        ),
+    },
+    "angular_momentum": {
+        "doc": "angular momentum about the upper hinge [kg m^2/s]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "p", "size": 9, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "g"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "m/s^2")},
+        ),
+        "outputs": (
+            {"name": "angular_momentum", "size": 1, "entries": ("H",), "units": ("kg m^2/s",)},
+        ),
+    },
+    "mass_matrix": {
+        "doc": "mass matrix M(q) of M(q) a = forcing + sum of contact forces (eqs 5-6)",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "p", "size": 9, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "g"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "m/s^2")},
+        ),
+        "outputs": (
+            {"name": "M", "size": 4, "entries": ("M11", "M12", "M21", "M22"), "units": ("kg m^2", "kg m^2", "kg m^2", "kg m^2")},
+        ),
+    },
+    "forcing": {
+        "doc": "forcing f = Q_u - h(q, v): everything but the contacts, so that M(q) a = f + sum over contacts of Q_c",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "p", "size": 9, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "g"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "m/s^2")},
+        ),
+        "outputs": (
+            {"name": "f", "size": 2, "entries": ("Q1", "Q2"), "units": ("N m", "N m")},
+        ),
+    },
+}
 
 
 def _ode() -> ca.Function:
@@ -124,6 +194,36 @@ def _angular_momentum() -> ca.Function:
                        ["x", "p"], ["angular_momentum"])
 
 
+def _mass_matrix() -> ca.Function:
+    """mass matrix M(q) of M(q) a = forcing + sum of contact forces (eqs 5-6)"""
+    x = ca.SX.sym("x", 4)
+    p = ca.SX.sym("p", 9)
+    w0 = p[5]*p[2]*p[1]*ca.cos(x[0] - x[1])
+    M = ca.vertcat(
+        p[6] + p[0]*(p[4]*p[4]) + p[1]*(p[2]*p[2]),
+        w0,
+        w0,
+        p[7] + p[1]*(p[5]*p[5]),
+    )
+    return ca.Function("mass_matrix", [x, p], [M],
+                       ["x", "p"], ["M"])
+
+
+def _forcing() -> ca.Function:
+    """forcing f = Q_u - h(q, v): everything but the contacts, so that M(q) a = f + sum over contacts of Q_c"""
+    x = ca.SX.sym("x", 4)
+    p = ca.SX.sym("p", 9)
+    w0 = p[8]*ca.sin(x[0])
+    w1 = p[2]*ca.sin(x[0] - x[1])
+    w2 = p[5]*p[1]
+    f = ca.vertcat(
+        -w0*p[4]*p[0] - w0*p[2]*p[1] - w1*w2*(x[3]*x[3]),
+        -w2*(p[8]*ca.sin(x[1]) - w1*(x[2]*x[2])),
+    )
+    return ca.Function("forcing", [x, p], [f],
+                       ["x", "p"], ["f"])
+
+
 def build() -> dict[str, ca.Function]:
     """Every Function of this scene by name."""
     return {
@@ -131,4 +231,6 @@ def build() -> dict[str, ca.Function]:
         "dae_res": _dae_res(),
         "energy": _energy(),
         "angular_momentum": _angular_momentum(),
+        "mass_matrix": _mass_matrix(),
+        "forcing": _forcing(),
     }

@@ -60,3 +60,47 @@ void paper_elastic_penetration(const double x[4], double penetration[1])
     const double delta = x[1] - x[0];
     penetration[0] = delta;
 }
+void paper_elastic_mass_matrix(const double x[4], double M[4])
+{
+    const double w0 = 0.0005000000000000001*cos(x[0] - x[1]);
+    M[0] = 0.0013333333333333335;
+    M[1] = w0;
+    M[2] = w0;
+    M[3] = 0.0003333333333333334;
+}
+void paper_elastic_forcing(const double x[4], double f[2])
+{
+    const double w0 = 0.0005000000000000001*sin(x[0] - x[1]);
+    f[0] = -0.14715000000000003*sin(x[0]) - w0*(x[3]*x[3]);
+    f[1] = -0.04905000000000001*sin(x[1]) + w0*(x[2]*x[2]);
+}
+void paper_elastic_knee_gap(const double x[4], double gap[2])
+{
+    const double delta = x[1] - x[0];
+    const double delta_rate = x[3] - x[2];
+    gap[0] = delta;
+    gap[1] = delta_rate;
+}
+void paper_elastic_knee_force(const double x[4], const double xdot[4], double force[2])
+{
+    const double delta = x[1] - x[0];
+    const double delta_dot = xdot[1] - xdot[0];
+    force[0] = 1000000000000.0*delta;
+    force[1] = 1000000000000.0*delta_dot;
+}
+void paper_elastic_knee_torque(const double x[4], double torque[1])
+{
+    const double delta = x[1] - x[0];
+    torque[0] = 1000000000000.0*delta*(0.5 + (0.5)*tanh(10000000000.0*delta))*(0.5 + (0.5)*tanh(1e+22*delta));
+}
+void paper_elastic_knee_elastic_energy(const double x[4], double energy[1])
+{
+    const double delta = x[1] - x[0];
+    energy[0] = 500000000000.0*(delta*delta)*(0.5 + (0.5)*tanh(10000000000.0*delta));
+}
+void paper_elastic_knee_direction(const double x[4], double e[2])
+{
+    e[0] = -1.0;
+    e[1] = 1.0;
+    (void)x;
+}

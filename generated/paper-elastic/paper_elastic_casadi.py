@@ -38,6 +38,175 @@ CONTACT_BLOCKS = {
 }
 INITIAL_STATE = (-1.0, -1.0, 0.0, 0.0, )
 T_END = 20.0
+NQ = 2
+NX = 4
+#: every contact: name, law, blocks and the names of its functions (empty without a stopper)
+CONTACTS = (
+    {
+        "name": "knee",
+        "law": "spring-damper",
+        "blocks": {"adhesion_cut": True, "damping": False, "stopper": True, "switch": True},
+        "functions": {"gap": "knee_gap", "force": "knee_force", "torque": "knee_torque", "elastic_energy": "knee_elastic_energy", "direction": "knee_direction"},
+    },
+)
+#: the scene's requested outputs, in scene order
+OUTPUTS = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetration")
+#: every Function: doc, arguments in call order and outputs, each with size, entry names and units
+SIGNATURES = {
+    "ode": {
+        "doc": "explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "xdot", "size": 4, "entries": ("dtheta1/dt", "dtheta2/dt", "domega1/dt", "domega2/dt"), "units": ("rad/s", "rad/s", "rad/s^2", "rad/s^2")},
+        ),
+    },
+    "dae_res": {
+        "doc": "implicit residual in mass-matrix form: (xdot[0:2] - v, M(q) xdot[2:4] + h - Q)",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "xdot", "size": 4, "entries": ("dtheta1/dt", "dtheta2/dt", "domega1/dt", "domega2/dt"), "units": ("rad/s", "rad/s", "rad/s^2", "rad/s^2")},
+        ),
+        "outputs": (
+            {"name": "res", "size": 4, "entries": ("kinematics1", "kinematics2", "Q1", "Q2"), "units": ("rad/s", "rad/s", "N m", "N m")},
+        ),
+    },
+    "energy": {
+        "doc": "total energy T + V + U(delta) k delta^2 / 2 [J]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "energy", "size": 1, "entries": ("energy",), "units": ("J",)},
+        ),
+    },
+    "angular_momentum": {
+        "doc": "angular momentum about the upper hinge [kg m^2/s]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "angular_momentum", "size": 1, "entries": ("H",), "units": ("kg m^2/s",)},
+        ),
+    },
+    "contact_torque": {
+        "doc": "switched contact torque U U T_ct on the upper link [N m]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "contact_torque", "size": 1, "entries": ("torque",), "units": ("N m",)},
+        ),
+    },
+    "knee_angle": {
+        "doc": "knee angle theta2 - theta1 [rad]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "knee_angle", "size": 1, "entries": ("knee_angle",), "units": ("rad",)},
+        ),
+    },
+    "penetration": {
+        "doc": "stopper penetration theta2 - theta1 - phi_s [rad]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "penetration", "size": 1, "entries": ("delta",), "units": ("rad",)},
+        ),
+    },
+    "effective_inertia": {
+        "doc": "effective knee inertia I = 1/(e^T M^-1 e) at the stopper (eq 20)",
+        "args": (),
+        "outputs": (
+            {"name": "inertia", "size": 1, "entries": ("I",), "units": ("kg m^2",)},
+        ),
+    },
+    "restitution": {
+        "doc": "coefficient of restitution chi(xi), every damping branch (eq 17)",
+        "args": (
+            {"name": "xi", "size": 1, "entries": ("xi",), "units": ("1",)},
+        ),
+        "outputs": (
+            {"name": "chi", "size": 1, "entries": ("chi",), "units": ("1",)},
+        ),
+    },
+    "contact_end": {
+        "doc": "omega0 * impact duration as a function of xi (eq 18)",
+        "args": (
+            {"name": "xi", "size": 1, "entries": ("xi",), "units": ("1",)},
+        ),
+        "outputs": (
+            {"name": "tau_c", "size": 1, "entries": ("tau_c",), "units": ("1",)},
+        ),
+    },
+    "mass_matrix": {
+        "doc": "mass matrix M(q) of M(q) a = forcing + sum of contact forces (eqs 5-6)",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "M", "size": 4, "entries": ("M11", "M12", "M21", "M22"), "units": ("kg m^2", "kg m^2", "kg m^2", "kg m^2")},
+        ),
+    },
+    "forcing": {
+        "doc": "forcing f = Q_u - h(q, v): everything but the contacts, so that M(q) a = f + sum over contacts of Q_c",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "f", "size": 2, "entries": ("Q1", "Q2"), "units": ("N m", "N m")},
+        ),
+    },
+    "knee_gap": {
+        "doc": "knee: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "gap", "size": 2, "entries": ("delta", "delta_rate"), "units": ("rad", "rad/s")},
+        ),
+    },
+    "knee_force": {
+        "doc": "knee: contact law T = k delta + c d(delta)/dt without switches (eq 12) and its rate dT/dt = dT/dx . xdot",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "xdot", "size": 4, "entries": ("dtheta1/dt", "dtheta2/dt", "domega1/dt", "domega2/dt"), "units": ("rad/s", "rad/s", "rad/s^2", "rad/s^2")},
+        ),
+        "outputs": (
+            {"name": "force", "size": 2, "entries": ("T", "T_rate"), "units": ("N m", "N m/s")},
+        ),
+    },
+    "knee_torque": {
+        "doc": "knee: switched torque U(delta) U(T) T that enters the dynamics (eqs 9, 12, 14); Q_c = -torque * e",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "torque", "size": 1, "entries": ("torque",), "units": ("N m",)},
+        ),
+    },
+    "knee_elastic_energy": {
+        "doc": "knee: stored elastic energy U(delta) k delta^2 / 2",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "energy", "size": 1, "entries": ("energy",), "units": ("J",)},
+        ),
+    },
+    "knee_direction": {
+        "doc": "knee: impact direction e = d(delta)/dq",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "e", "size": 2, "entries": ("d(delta)/dtheta1", "d(delta)/dtheta2"), "units": ("1", "1")},
+        ),
+    },
+}
 
 
 def _ode() -> ca.Function:
@@ -200,6 +369,92 @@ def _contact_end() -> ca.Function:
                        ["xi"], ["tau_c"])
 
 
+def _mass_matrix() -> ca.Function:
+    """mass matrix M(q) of M(q) a = forcing + sum of contact forces (eqs 5-6)"""
+    x = ca.SX.sym("x", 4)
+    w0 = 0.0005000000000000001*ca.cos(x[0] - x[1])
+    M = ca.vertcat(
+        0.0013333333333333335,
+        w0,
+        w0,
+        0.0003333333333333334,
+    )
+    return ca.Function("mass_matrix", [x], [M],
+                       ["x"], ["M"])
+
+
+def _forcing() -> ca.Function:
+    """forcing f = Q_u - h(q, v): everything but the contacts, so that M(q) a = f + sum over contacts of Q_c"""
+    x = ca.SX.sym("x", 4)
+    w0 = 0.0005000000000000001*ca.sin(x[0] - x[1])
+    f = ca.vertcat(
+        -0.14715000000000003*ca.sin(x[0]) - w0*(x[3]*x[3]),
+        -0.04905000000000001*ca.sin(x[1]) + w0*(x[2]*x[2]),
+    )
+    return ca.Function("forcing", [x], [f],
+                       ["x"], ["f"])
+
+
+def _knee_gap() -> ca.Function:
+    """knee: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt"""
+    x = ca.SX.sym("x", 4)
+    delta = x[1] - x[0]
+    delta_rate = x[3] - x[2]
+    gap = ca.vertcat(
+        delta,
+        delta_rate,
+    )
+    return ca.Function("knee_gap", [x], [gap],
+                       ["x"], ["gap"])
+
+
+def _knee_force() -> ca.Function:
+    """knee: contact law T = k delta + c d(delta)/dt without switches (eq 12) and its rate dT/dt = dT/dx . xdot"""
+    x = ca.SX.sym("x", 4)
+    xdot = ca.SX.sym("xdot", 4)
+    delta = x[1] - x[0]
+    delta_dot = xdot[1] - xdot[0]
+    force = ca.vertcat(
+        1000000000000.0*delta,
+        1000000000000.0*delta_dot,
+    )
+    return ca.Function("knee_force", [x, xdot], [force],
+                       ["x", "xdot"], ["force"])
+
+
+def _knee_torque() -> ca.Function:
+    """knee: switched torque U(delta) U(T) T that enters the dynamics (eqs 9, 12, 14); Q_c = -torque * e"""
+    x = ca.SX.sym("x", 4)
+    delta = x[1] - x[0]
+    torque = ca.vertcat(
+        1000000000000.0*delta*(0.5 + ca.tanh(10000000000.0*delta)/2.0)*(0.5 + ca.tanh(1e+22*delta)/2.0),
+    )
+    return ca.Function("knee_torque", [x], [torque],
+                       ["x"], ["torque"])
+
+
+def _knee_elastic_energy() -> ca.Function:
+    """knee: stored elastic energy U(delta) k delta^2 / 2"""
+    x = ca.SX.sym("x", 4)
+    delta = x[1] - x[0]
+    energy = ca.vertcat(
+        500000000000.0*(delta*delta)*(0.5 + ca.tanh(10000000000.0*delta)/2.0),
+    )
+    return ca.Function("knee_elastic_energy", [x], [energy],
+                       ["x"], ["energy"])
+
+
+def _knee_direction() -> ca.Function:
+    """knee: impact direction e = d(delta)/dq"""
+    x = ca.SX.sym("x", 4)
+    e = ca.vertcat(
+        -1.0,
+        1.0,
+    )
+    return ca.Function("knee_direction", [x], [e],
+                       ["x"], ["e"])
+
+
 def build() -> dict[str, ca.Function]:
     """Every Function of this scene by name."""
     return {
@@ -213,4 +468,11 @@ def build() -> dict[str, ca.Function]:
         "effective_inertia": _effective_inertia(),
         "restitution": _restitution(),
         "contact_end": _contact_end(),
+        "mass_matrix": _mass_matrix(),
+        "forcing": _forcing(),
+        "knee_gap": _knee_gap(),
+        "knee_force": _knee_force(),
+        "knee_torque": _knee_torque(),
+        "knee_elastic_energy": _knee_elastic_energy(),
+        "knee_direction": _knee_direction(),
     }

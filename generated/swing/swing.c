@@ -136,3 +136,55 @@ void swing_penetration(const double x[4], const double p[3], double penetration[
     penetration[0] = delta;
     (void)p;
 }
+void swing_mass_matrix(const double x[4], const double p[3], double M[4])
+{
+    const double w0 = 0.0005000000000000001*cos(x[0] - x[1]);
+    M[0] = 0.0013333333333333335;
+    M[1] = w0;
+    M[2] = w0;
+    M[3] = 0.0003333333333333334;
+    (void)p;
+}
+void swing_forcing(const double x[4], const double u[1], const double p[3], double f[2])
+{
+    const double w0 = 0.0005000000000000001*sin(x[0] - x[1]);
+    f[0] = u[0] - 0.14715000000000003*sin(x[0]) - w0*(x[3]*x[3]);
+    f[1] = -0.04905000000000001*sin(x[1]) + w0*(x[2]*x[2]);
+    (void)p;
+}
+void swing_knee_gap(const double x[4], const double p[3], double gap[2])
+{
+    const double delta = x[1] - x[0];
+    const double delta_rate = x[3] - x[2];
+    gap[0] = delta;
+    gap[1] = delta_rate;
+    (void)p;
+}
+void swing_knee_force(const double x[4], const double xdot[4], const double p[3], double force[2])
+{
+    const double delta = x[1] - x[0];
+    const double delta_rate = x[3] - x[2];
+    const double delta_dot = xdot[1] - xdot[0];
+    const double delta_rate_dot = xdot[3] - xdot[2];
+    force[0] = delta*p[1] + delta_rate*p[0];
+    force[1] = delta_dot*p[1] + delta_rate_dot*p[0];
+}
+void swing_knee_torque(const double x[4], const double p[3], double torque[1])
+{
+    const double delta = x[1] - x[0];
+    const double delta_rate = x[3] - x[2];
+    const double w0 = delta*p[1] + delta_rate*p[0];
+    torque[0] = w0*(0.5 + (0.5)*tanh(w0*p[2]))*(0.5 + (0.5)*tanh(delta*p[2]));
+}
+void swing_knee_elastic_energy(const double x[4], const double p[3], double energy[1])
+{
+    const double delta = x[1] - x[0];
+    energy[0] = (0.5)*p[1]*(delta*delta)*(0.5 + (0.5)*tanh(delta*p[2]));
+}
+void swing_knee_direction(const double x[4], const double p[3], double e[2])
+{
+    e[0] = -1.0;
+    e[1] = 1.0;
+    (void)x;
+    (void)p;
+}

@@ -13,6 +13,7 @@
 #define SWING_NX 4
 #define SWING_NU 1
 #define SWING_NP 3
+#define SWING_NQ 2
 /* explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * u[1]: joint torques (u1 hip [N m])
@@ -57,4 +58,48 @@ void swing_knee_angle(const double x[4], const double p[3], double knee_angle[1]
  * penetration[1]: stopper penetration theta2 - theta1 - phi_s [rad]
  */
 void swing_penetration(const double x[4], const double p[3], double penetration[1]);
+/* mass matrix M(q) of M(q) a = forcing + sum of contact forces (eqs 5-6)
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[3]: free parameters (c, k, r)
+ * M[4]: 2x2 mass matrix, row-major: M[2*i + j]
+ */
+void swing_mass_matrix(const double x[4], const double p[3], double M[4]);
+/* forcing f = Q_u - h(q, v): everything but the contacts, so that M(q) a = f + sum over contacts of Q_c
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * u[1]: joint torques (u1 hip [N m])
+ * p[3]: free parameters (c, k, r)
+ * f[2]: generalised force on each coordinate [N m]
+ */
+void swing_forcing(const double x[4], const double u[1], const double p[3], double f[2]);
+/* knee: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[3]: free parameters (c, k, r)
+ * gap[2]: (delta [rad], d(delta)/dt [rad/s])
+ */
+void swing_knee_gap(const double x[4], const double p[3], double gap[2]);
+/* knee: contact law T = k delta + c d(delta)/dt without switches (eq 12) and its rate dT/dt = dT/dx . xdot
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * xdot[4]: state derivative, same order as x
+ * p[3]: free parameters (c, k, r)
+ * force[2]: (T [N m], dT/dt [N m/s])
+ */
+void swing_knee_force(const double x[4], const double xdot[4], const double p[3], double force[2]);
+/* knee: switched torque U(delta) U(T) T that enters the dynamics (eqs 9, 12, 14); Q_c = -torque * e
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[3]: free parameters (c, k, r)
+ * torque[1]: torque [N m]
+ */
+void swing_knee_torque(const double x[4], const double p[3], double torque[1]);
+/* knee: stored elastic energy U(delta) k delta^2 / 2
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[3]: free parameters (c, k, r)
+ * energy[1]: elastic energy [J]
+ */
+void swing_knee_elastic_energy(const double x[4], const double p[3], double energy[1]);
+/* knee: impact direction e = d(delta)/dq
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[3]: free parameters (c, k, r)
+ * e[2]: e = d(delta)/dq [1], one entry per coordinate
+ */
+void swing_knee_direction(const double x[4], const double p[3], double e[2]);
 #endif /* SELFIMPACT_SWING_H */

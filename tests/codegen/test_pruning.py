@@ -1,5 +1,7 @@
 """What a scene does not need is left out, measurably."""
 
+import re
+
 import pytest
 
 from selfimpact.derive import emit, model, scene
@@ -57,5 +59,5 @@ def test_outputs_and_jacobians_only_when_asked():
 
 def test_baked_parameters_are_constant_folded():
     text = (GENERATED / "paper-elastic" / "paper_elastic.c").read_text()
-    assert "p[" not in text  # nothing free
+    assert not re.search(r"\bp\[", text)  # nothing free (the argument p, not e.g. gap[)
     assert "PAPER_ELASTIC_NP 0" in (GENERATED / "paper-elastic" / "paper_elastic.h").read_text()
