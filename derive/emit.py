@@ -97,7 +97,7 @@ def render(scene: Scene) -> dict[str, str]:
     files: dict[str, str] = {}
     ops: dict[str, dict[str, int]] = {}
     if Target.CASADI in scene.targets:
-        printed = [printers.print_function(f, "casadi") for f in specs if "casadi" in f.targets]
+        printed = [printers.print_function(f, "casadi", scene.name) for f in specs if "casadi" in f.targets]
         name = "casadi_model.py.jinja"
         files[f"{scene.ident}_casadi.py"] = env.get_template(name).render(
             preamble=preamble(name, scene), functions=printed,
@@ -106,7 +106,7 @@ def render(scene: Scene) -> dict[str, str]:
             signatures=describe.python_literal(describe.signatures(specs, "casadi")), **common)
         ops["casadi"] = {p.spec.name: p.operations for p in printed}
     if Target.C in scene.targets:
-        printed = [printers.print_function(f, "c") for f in specs if "c" in f.targets]
+        printed = [printers.print_function(f, "c", scene.name) for f in specs if "c" in f.targets]
         cfuncs = [_c_function(scene, p) for p in printed]
         header = f"{scene.ident}.h"
         macro = scene.ident.upper()

@@ -1,7 +1,11 @@
 """SymPy -> CasADi (Python source) and SymPy -> C99, through an explicit whitelist of functions.
 
-Both printers print pre-CSE'd statements; templates only place them. Any SymPy function outside the
-whitelist is an error, never a silent fallback or a string ``eval``.
+Both printers print pre-CSE'd statements; templates only place them. Every expression is walked
+before printing (``check_whitelist``): a node outside Add, Mul, Pow, symbols, finite real constants
+and the whitelisted functions (and, for CasADi only, Piecewise and relationals) is an error naming
+the scene, the function and the node, never a silent fallback or a string ``eval``. SymPy's own
+C99 printer would otherwise print erf, atan, sinh, floor, sign, atan2, gamma, Max, Min itself and
+M_LN10 for log(10); a constant subexpression is printed as one exact double literal instead.
 """
 
 from __future__ import annotations
@@ -30,7 +34,44 @@ WHITELIST: dict[type, tuple[str, str]] = {
 
 
 class UnsupportedFunction(ValueError):
-    pass
+    """An expression node the back end does not print; the message names scene, function and node."""
+
+
+#: nodes every back end prints (besides the whitelisted functions and constants)
+_STRUCTURE: tuple[type, ...] = (sp.Add, sp.Mul, sp.Pow, sp.Symbol)
+#: nodes only the CasADi back end prints (ca.if_else and SX comparisons)
+_CASADI_ONLY: tuple[type, ...] = (sp.Piecewise, sp.functions.elementary.piecewise.ExprCondPair,
+                                  sp.core.relational.Relational, sp.logic.boolalg.BooleanTrue)
+
+
+def _constant_value(expr: sp.Expr) -> float | None:
+    """The value of a finite real constant expression, else None."""
+    value = complex(expr.evalf(40))
+    return value.real if value.imag == 0 and abs(value.real) != float("inf") else None
+
+
+def check_whitelist(spec: FunctionSpec, lang: str, scene: str | None = None) -> None:
+    """Raise UnsupportedFunction for the first node of ``spec`` that ``lang`` ('casadi' | 'c') does
+    not print. Constant subexpressions are printed as one literal, so only their value must be a
+    finite real number."""
+    allowed = _STRUCTURE + (_CASADI_ONLY if lang == "casadi" else ())
+    where = f"scene {scene!r}, function {spec.name!r}" if scene else f"function {spec.name!r}"
+    names = ", ".join(sorted(f.__name__ for f in WHITELIST))
+    extra = ", Piecewise, relationals" if lang == "casadi" else ""
+    stack = [*spec.out, *(e for _, e in spec.prelude)]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, sp.Expr) and node.is_number:
+            if _constant_value(node) is None:
+                raise UnsupportedFunction(f"{where}: the constant {node} is not a finite real number")
+            continue
+        if not (isinstance(node, allowed) or type(node) in WHITELIST):
+            raise UnsupportedFunction(
+                f"{where}: {type(node).__name__} ({node}) is not in the {lang} back end's whitelist "
+                f"(allowed: Add, Mul, Pow, symbols, finite constants{extra}, {names}); rewrite the "
+                "expression with these, or add the function to printers.WHITELIST with its CasADi and "
+                "C99 names")
+        stack.extend(node.args)
 
 
 def _float_literal(value: sp.Expr) -> str:
@@ -45,6 +86,19 @@ class _Shared:
 
     names: dict[sp.Symbol, str]
     lang: int  # 0: CasADi, 1: C
+
+    def _print(self, expr, **kwargs):
+        # a constant subexpression (log(10), sqrt(2), ...) is one exact literal, never a macro
+        if isinstance(expr, sp.Expr) and expr.is_number and not expr.is_Atom:
+            value = _constant_value(expr)
+            if value is None:
+                raise UnsupportedFunction(f"the constant {expr} is not a finite real number")
+            text = _float_literal(value)
+            return f"({text})" if value < 0 else text
+        # the whitelist's names, not the base printer's own per-function methods
+        if type(expr) in WHITELIST:
+            return self._print_Function(expr)
+        return super()._print(expr, **kwargs)
 
     def _print_Symbol(self, expr):
         try:
@@ -131,8 +185,9 @@ class PrintedFunction:
     operations: int  # count_ops of the CSE'd form
 
 
-def print_function(spec: FunctionSpec, lang: str) -> PrintedFunction:
-    """CSE the outputs and print them for 'casadi' or 'c'."""
+def print_function(spec: FunctionSpec, lang: str, scene: str | None = None) -> PrintedFunction:
+    """Check the whitelist, CSE the outputs and print them for 'casadi' or 'c'."""
+    check_whitelist(spec, lang, scene)
     names: dict[sp.Symbol, str] = {}
     for arg in spec.args:
         for i, sym in enumerate(arg.symbols):
