@@ -17,7 +17,7 @@ from pathlib import Path
 
 import jinja2
 
-from . import describe, model, printers, symbols
+from . import backends, describe, model, printers, symbols
 from .scene import Scene, Target
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -47,11 +47,13 @@ class CFunction:
     unused: tuple[str, ...]
 
 
-def _c_function(scene: Scene, pf: printers.PrintedFunction) -> CFunction:
+def _c_function(scene: Scene, pf: printers.PrintedFunction, backend: backends.CBackend) -> CFunction:
     spec = pf.spec
     used = spec.substituted().free_symbols
-    args = [f"const double {a.name}[{len(a.symbols)}]" for a in spec.args]
-    sig = f"void {scene.ident}_{spec.name}({', '.join(args + [f'double {spec.out_name}[{len(pf.outputs)}]'])})"
+    scalar = backend.scalar
+    args = [f"const {scalar} {a.name}[{len(a.symbols)}]" for a in spec.args]
+    out = f"{scalar} {spec.out_name}[{len(pf.outputs)}]"
+    sig = f"void {backend.prefix(scene.ident)}_{spec.name}({', '.join(args + [out])})"
     unused = tuple(a.name for a in spec.args if not (set(a.symbols) & used))
     return CFunction(spec, pf.temporaries, pf.outputs, sig, unused)
 
@@ -77,6 +79,18 @@ def nominal_values(scene: Scene, values: dict) -> list[tuple[str, float]]:
     return out
 
 
+def tool_version() -> str:
+    """The selfimpact version that generated the files (stated in the C header)."""
+    return metadata.version("selfimpact")
+
+
+def c_build(scene: Scene, backend: backends.CBackend) -> dict[str, str]:
+    """Files and names of one C build: source, header, C name prefix, macro prefix, scalar type."""
+    prefix = backend.prefix(scene.ident)
+    return {"source": f"{prefix}.c", "header": f"{prefix}.h", "prefix": prefix, "macro": prefix.upper(),
+            "scalar": backend.scalar}
+
+
 def render(scene: Scene) -> dict[str, str]:
     """File name -> text of everything generated for the scene."""
     env = _env()
@@ -100,21 +114,26 @@ def render(scene: Scene) -> dict[str, str]:
         printed = [printers.print_function(f, "casadi", scene.name) for f in specs if "casadi" in f.targets]
         name = "casadi_model.py.jinja"
         files[f"{scene.ident}_casadi.py"] = env.get_template(name).render(
-            preamble=preamble(name, scene), functions=printed,
+            preamble=preamble(name, scene), functions=printed, casadi=backends.CASADI.variables(),
             contacts=describe.python_literal(describe.contacts(scene)),
             outputs=describe.python_literal(describe.outputs(scene)),
             signatures=describe.python_literal(describe.signatures(specs, "casadi")), **common)
         ops["casadi"] = {p.spec.name: p.operations for p in printed}
+    builds: dict[str, dict[str, str]] = {}
     if Target.C in scene.targets:
-        printed = [printers.print_function(f, "c", scene.name) for f in specs if "c" in f.targets]
-        cfuncs = [_c_function(scene, p) for p in printed]
-        header = f"{scene.ident}.h"
-        macro = scene.ident.upper()
-        for tname, fname in (("model.h.jinja", header), ("model.c.jinja", f"{scene.ident}.c")):
-            files[fname] = env.get_template(tname).render(
-                preamble=preamble(tname, scene), functions=cfuncs, header=header,
-                guard=f"SELFIMPACT_{macro}_H", macro=macro, **common)
-        ops["c"] = {p.spec.name: p.operations for p in printed}
+        c_specs = [f for f in specs if "c" in f.targets]
+        digest = input_hash(scene)
+        for ctype in scene.c_types:
+            backend = backends.CBackend.of(ctype)
+            printed = [printers.print_function(f, "c", scene.name, backend) for f in c_specs]
+            cfuncs = [_c_function(scene, p, backend) for p in printed]
+            build = builds[ctype.value] = c_build(scene, backend)
+            for tname, fname in (("model.h.jinja", build["header"]), ("model.c.jinja", build["source"])):
+                files[fname] = env.get_template(tname).render(
+                    preamble=preamble(tname, scene), functions=cfuncs, header=build["header"],
+                    guard=f"SELFIMPACT_{build['macro']}_H", macro=build["macro"], c=backend.variables(),
+                    input_sha256=digest, version=tool_version(), **common)
+            ops.setdefault("c", {p.spec.name: p.operations for p in printed})
     manifest = {
         "scene": scene.name,
         "input_sha256": input_hash(scene),
@@ -128,6 +147,9 @@ def render(scene: Scene) -> dict[str, str]:
         "outputs": describe.outputs(scene),
         "signatures": {t.value: describe.signatures(specs, t.value) for t in scene.targets},
     }
+    if builds:
+        manifest["c_types"] = [ctype.value for ctype in scene.c_types]
+        manifest["c_builds"] = builds
     files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
     return files
 

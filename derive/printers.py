@@ -10,12 +10,15 @@ M_LN10 for log(10); a constant subexpression is printed as one exact double lite
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass
 
+import numpy as np
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.str import StrPrinter
 
+from .backends import DOUBLE, CBackend
 from .model import FunctionSpec
 
 #: SymPy function -> (CasADi name, C99 name)
@@ -80,6 +83,17 @@ def _float_literal(value: sp.Expr) -> str:
     return text if any(ch in text for ch in ".eninf") else text + ".0"
 
 
+def _single_literal(value: float) -> str:
+    """The nearest float as its shortest round-trip repr, with the suffix f (the compiler's parse of
+    a float literal returns exactly that float)."""
+    try:
+        struct.pack("f", float(value))
+    except OverflowError:
+        raise UnsupportedFunction(f"the constant {float(value)!r} overflows float") from None
+    text = str(np.float32(float(value)))
+    return (text if any(ch in text for ch in ".e") else text + ".0") + "f"
+
+
 class _Shared:
     """Rules common to both printers: symbol names from a map, exact float literals, small powers
     as products, sqrt for 1/2, reciprocal for -1."""
@@ -87,13 +101,19 @@ class _Shared:
     names: dict[sp.Symbol, str]
     lang: int  # 0: CasADi, 1: C
 
+    def _literal(self, value) -> str:
+        return _float_literal(value)
+
+    def _math(self, name: str) -> str:
+        return name
+
     def _print(self, expr, **kwargs):
         # a constant subexpression (log(10), sqrt(2), ...) is one exact literal, never a macro
         if isinstance(expr, sp.Expr) and expr.is_number and not expr.is_Atom:
             value = _constant_value(expr)
             if value is None:
                 raise UnsupportedFunction(f"the constant {expr} is not a finite real number")
-            text = _float_literal(value)
+            text = self._literal(value)
             return f"({text})" if value < 0 else text
         # the whitelist's names, not the base printer's own per-function methods
         if type(expr) in WHITELIST:
@@ -107,41 +127,42 @@ class _Shared:
             raise ValueError(f"symbol {expr} has no argument slot") from None
 
     def _print_Float(self, expr):
-        return _float_literal(expr)
+        return self._literal(expr)
 
     def _print_Rational(self, expr):
-        return _float_literal(expr)
+        return self._literal(expr)
 
     def _print_Integer(self, expr):
-        return _float_literal(expr)
+        return self._literal(expr)
 
     def _print_Pi(self, expr):
-        return _float_literal(sp.pi)
+        return self._literal(sp.pi)
 
     def _print_Exp1(self, expr):
-        return _float_literal(sp.E)
+        return self._literal(sp.E)
 
     def _print_Pow(self, expr, rational=False):
         base, e = expr.base, expr.exp
         b = self.parenthesize(base, sp.printing.precedence.PRECEDENCE["Pow"])
-        sqrt = ("ca.sqrt", "sqrt")[self.lang]
+        sqrt = self._math(("ca.sqrt", "sqrt")[self.lang])
+        one = self._literal(1)
         if e == sp.Rational(1, 2):
             return f"{sqrt}({self._print(base)})"
         if e == -sp.Rational(1, 2):
-            return f"1.0/{sqrt}({self._print(base)})"
+            return f"{one}/{sqrt}({self._print(base)})"
         if e.is_Integer and 2 <= abs(int(e)) <= 4:
             prod = "*".join([b] * abs(int(e)))
-            return f"({prod})" if e > 0 else f"1.0/({prod})"
+            return f"({prod})" if e > 0 else f"{one}/({prod})"
         if e == -1:
-            return f"1.0/{b}"
-        power = ("ca.power", "pow")[self.lang]
+            return f"{one}/{b}"
+        power = self._math(("ca.power", "pow")[self.lang])
         return f"{power}({self._print(base)}, {self._print(e)})"
 
     def _print_Function(self, expr):
         names = WHITELIST.get(type(expr))
         if names is None:
             raise UnsupportedFunction(f"{type(expr).__name__} is not in the printers' whitelist")
-        return f"{names[self.lang]}({', '.join(self._print(a) for a in expr.args)})"
+        return f"{self._math(names[self.lang])}({', '.join(self._print(a) for a in expr.args)})"
 
 
 class CasadiPrinter(_Shared, StrPrinter):
@@ -167,9 +188,16 @@ class CasadiPrinter(_Shared, StrPrinter):
 class CPrinter(_Shared, C99CodePrinter):
     lang = 1
 
-    def __init__(self, names: dict[sp.Symbol, str]):
+    def __init__(self, names: dict[sp.Symbol, str], backend: CBackend = DOUBLE):
         super().__init__({"order": "none"})
         self.names = names
+        self.backend = backend
+
+    def _literal(self, value) -> str:
+        return _single_literal(value) if self.backend.single else _float_literal(value)
+
+    def _math(self, name: str) -> str:
+        return name + self.backend.math_suffix
 
     def _print_Piecewise(self, expr):
         raise UnsupportedFunction("Piecewise is not emitted to C")
@@ -185,8 +213,10 @@ class PrintedFunction:
     operations: int  # count_ops of the CSE'd form
 
 
-def print_function(spec: FunctionSpec, lang: str, scene: str | None = None) -> PrintedFunction:
-    """Check the whitelist, CSE the outputs and print them for 'casadi' or 'c'."""
+def print_function(spec: FunctionSpec, lang: str, scene: str | None = None,
+                   c_backend: CBackend | None = None) -> PrintedFunction:
+    """Check the whitelist, CSE the outputs and print them for 'casadi' or 'c' (with ``c_backend``'s
+    scalar type; default double)."""
     check_whitelist(spec, lang, scene)
     names: dict[sp.Symbol, str] = {}
     for arg in spec.args:
@@ -194,8 +224,7 @@ def print_function(spec: FunctionSpec, lang: str, scene: str | None = None) -> P
             names[sym] = f"{arg.name}[{i}]"
     temps = sp.numbered_symbols("w")
     replacements, reduced = sp.cse(list(spec.out), symbols=temps, order="none")
-    printer_cls = CasadiPrinter if lang == "casadi" else CPrinter
-    printer = printer_cls(names)
+    printer = CasadiPrinter(names) if lang == "casadi" else CPrinter(names, c_backend or DOUBLE)
     printed_temps = []
     for sym, expr in spec.prelude:
         printed_temps.append((sym.name, printer.doprint(expr)))

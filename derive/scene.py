@@ -16,6 +16,7 @@ from enum import Enum
 from pathlib import Path
 
 from . import symbols as s
+from .backends import CType
 from .geometry import Geometry, GeometryError, Link
 
 SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes"
@@ -42,7 +43,7 @@ FREE_NAMES = tuple(p.name for p in s.PARAMETERS)
 INPUT_NAMES = {"hip": s.u1, "knee": s.u2}
 
 _TOP = {"name", "description", "targets", "free", "inputs", "outputs", "jacobian", "geometry",
-        "contact", "initial"}
+        "contact", "initial", "c_types"}
 _GEOMETRY = {"upper", "lower", "gravity", "stopper_angle"}
 _LINK = {"mass", "length", "com", "inertia"}
 _CONTACT = {"stopper", "k", "c", "chi", "r", "adhesion_cut"}
@@ -72,6 +73,7 @@ class Scene:
     jacobian: bool
     initial_state: tuple[float, float, float, float]
     t_end: float
+    c_types: tuple[CType, ...] = (CType.DOUBLE,)  # one C build per type (target c only)
     path: Path | None = field(default=None, compare=False)
 
     @property
@@ -203,6 +205,11 @@ def parse(text: str, where: str = "<scene>") -> Scene:
     targets = tuple(Target(t) for t in top.strings("targets", ("casadi", "c"), tuple(t.value for t in Target)))
     if not targets:
         top.fail("targets", [], "allowed: at least one of casadi, c")
+    c_types = tuple(CType(c) for c in top.strings("c_types", ("double",), tuple(c.value for c in CType)))
+    if not c_types:
+        top.fail("c_types", [], "allowed: at least one of double, float")
+    if "c_types" in data and Target.C not in targets:
+        top.fail("c_types", data["c_types"], "allowed only when 'c' is among the targets")
 
     ini = top.table_of("initial", _INITIAL)
     state = ini.table.get("state", [-1.0, -1.0, 0.0, 0.0])
@@ -213,7 +220,7 @@ def parse(text: str, where: str = "<scene>") -> Scene:
     if stopper and "k" not in free and "r" not in free:
         _check_contact(where, geometry, contact)
     return Scene(name, top.string("description", ""), geometry, contact, free, inputs, outputs, targets,
-                 top.boolean("jacobian", False), tuple(float(v) for v in state), t_end)
+                 top.boolean("jacobian", False), tuple(float(v) for v in state), t_end, c_types)
 
 
 class SceneWarning(UserWarning):

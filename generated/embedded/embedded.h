@@ -5,9 +5,14 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
+ * Scalar type: double. Scene input sha256 6585a34effea8a3d859ef68e89e234f37c6e5ec6603f215bf7029cf15e4f05fa; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 #define EMBEDDED_NX 4
 #define EMBEDDED_NU 2
@@ -72,4 +77,8 @@ void embedded_knee_elastic_energy(const double x[4], double energy[1]);
  * e[2]: e = d(delta)/dq [1], one entry per coordinate
  */
 void embedded_knee_direction(const double x[4], double e[2]);
+
+#ifdef __cplusplus
+}
+#endif
 #endif /* SELFIMPACT_EMBEDDED_H */

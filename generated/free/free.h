@@ -5,9 +5,14 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
+ * Scalar type: double. Scene input sha256 5ac95f0da7ff2441cffdd1463c3a4778d14385173456e8ea21bc2fb54c223120; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 #define FREE_NX 4
 #define FREE_NU 0
@@ -43,4 +48,8 @@ void free_mass_matrix(const double x[4], const double p[9], double M[4]);
  * f[2]: generalised force on each coordinate [N m]
  */
 void free_forcing(const double x[4], const double p[9], double f[2]);
+
+#ifdef __cplusplus
+}
+#endif
 #endif /* SELFIMPACT_FREE_H */

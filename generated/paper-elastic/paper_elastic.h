@@ -4,9 +4,14 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
+ * Scalar type: double. Scene input sha256 5902c1fb6612f23e5acf8664cd4435d3c862240cfa1feba2ba90e9c5c3fa545e; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 #define PAPER_ELASTIC_NX 4
 #define PAPER_ELASTIC_NU 0
@@ -78,4 +83,8 @@ void paper_elastic_knee_elastic_energy(const double x[4], double energy[1]);
  * e[2]: e = d(delta)/dq [1], one entry per coordinate
  */
 void paper_elastic_knee_direction(const double x[4], double e[2]);
+
+#ifdef __cplusplus
+}
+#endif
 #endif /* SELFIMPACT_PAPER_ELASTIC_H */

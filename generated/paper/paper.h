@@ -5,9 +5,14 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
+ * Scalar type: double. Scene input sha256 c188bdedd8bbffe91537cbff24a5caf99fd8d52427018b585a364940dde31d0d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_H
 #define SELFIMPACT_PAPER_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 #define PAPER_NX 4
 #define PAPER_NU 0
@@ -98,4 +103,8 @@ void paper_knee_elastic_energy(const double x[4], const double p[3], double ener
  * e[2]: e = d(delta)/dq [1], one entry per coordinate
  */
 void paper_knee_direction(const double x[4], const double p[3], double e[2]);
+
+#ifdef __cplusplus
+}
+#endif
 #endif /* SELFIMPACT_PAPER_H */

@@ -6,9 +6,14 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
+ * Scalar type: double. Scene input sha256 ad6b094be409e45e98dc8d2d430d88cb10635042295e0d526fc31c93e3685fb9; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 #define SWING_NX 4
 #define SWING_NU 1
@@ -102,4 +107,8 @@ void swing_knee_elastic_energy(const double x[4], const double p[3], double ener
  * e[2]: e = d(delta)/dq [1], one entry per coordinate
  */
 void swing_knee_direction(const double x[4], const double p[3], double e[2]);
+
+#ifdef __cplusplus
+}
+#endif
 #endif /* SELFIMPACT_SWING_H */

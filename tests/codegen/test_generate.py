@@ -89,6 +89,13 @@ BAD_SCENES = [
     ("bad name", BASE.replace('name = "t"', 'name = "9 lives"'), "name = '9 lives'"),
     ("stopper angle out of range", _bad("[contact]", "stopper_angle = 4.0\n[contact]"), "geometry.stopper_angle = 4.0"),
     ("damping unset", _bad("chi = 0.8\n", ""), "contact needs 'c' or 'chi'"),
+    ("unknown c type", BASE.replace("free = []", "free = []\nc_types = ['half']"),
+     "c_types = 'half': allowed: double, float"),
+    ("c types empty", BASE.replace("free = []", "free = []\nc_types = []"), "c_types = []: allowed: at least one"),
+    ("c types twice", BASE.replace("free = []", "free = []\nc_types = ['float', 'float']"), "each entry once"),
+    ("c types not a list", BASE.replace("free = []", "free = []\nc_types = 'float'"), "c_types = 'float'"),
+    ("c types without c", BASE.replace("free = []", "free = []\ntargets = ['casadi']\nc_types = ['float']"),
+     "allowed only when 'c' is among the targets"),
 ]
 
 
@@ -108,3 +115,36 @@ def test_cli_rejects_bad_scene_with_exit_code_2(tmp_path, capsys):
     path.write_text(_bad("chi = 0.8", "chi = 1.5"))
     assert cli.main(["generate", str(path)]) == 2
     assert "contact.chi = 1.5" in capsys.readouterr().err
+
+
+def test_float_build_files_and_names():
+    """c_types = ["double", "float"]: <ident>_f32.c/.h with <ident>_f32_<quantity> and <IDENT>_F32_ macros,
+    float everywhere, f-suffixed literals and math functions; the manifest lists both builds."""
+    import json
+    import re
+
+    files = emit.render(scene.load("paper"))
+    manifest = json.loads(files["manifest.json"])
+    assert manifest["c_types"] == ["double", "float"]
+    assert manifest["c_builds"]["float"] == {"source": "paper_f32.c", "header": "paper_f32.h", "prefix": "paper_f32",
+                                             "macro": "PAPER_F32", "scalar": "float"}
+    src, hdr = files["paper_f32.c"], files["paper_f32.h"]
+    assert "double" not in src and "double" not in hdr.split("*/", 1)[1]
+    assert "void paper_f32_ode(const float x[4], const float p[3], float xdot[4])" in src
+    assert "#define PAPER_F32_NP 3" in hdr and "SELFIMPACT_PAPER_F32_H" in hdr
+    body = src.split("*/", 1)[1]
+    assert not re.search(r"\b(sin|cos|tanh|sqrt|exp|fabs|pow)\(", body)  # only the f variants
+    assert "tanhf(" in body and "cosf(" in body
+    literals = re.findall(r"(?<![\w.\[])(\d+\.\d*(?:e[+-]?\d+)?|\d+e[+-]?\d+)(f?)(?![\w.\]])", body)
+    assert literals and all(suffix == "f" for _, suffix in literals), [lit for lit in literals if not lit[1]][:5]
+    assert "paper_f32.c" not in emit.render(scene.load("paper-elastic")).get("manifest.json", "")
+
+
+def test_header_states_hash_and_version_and_is_cplusplus_safe():
+    for name in scene.shipped():
+        sc = scene.load(name)
+        files = emit.render(sc)
+        for fname, text in files.items():
+            if fname.endswith(".h"):
+                assert f"input sha256 {emit.input_hash(sc)}; selfimpact {emit.tool_version()}" in text, fname
+                assert '#ifdef __cplusplus\nextern "C" {\n#endif' in text, fname
