@@ -1,27 +1,30 @@
-"""Helpers: compile generated C into a shared library and load the generated CasADi module."""
+"""Helpers: compiled C through runtime.cbuild (strict warnings) and the generated CasADi module."""
 
-import ctypes
 import importlib.util
 import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from selfimpact.runtime import cbuild
+
 ROOT = Path(__file__).resolve().parents[2]
 GENERATED = ROOT / "generated"
-STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-fPIC", "-shared"]
+#: warnings are errors for the generated C (on top of cbuild.FLAGS: -std=c99 -O2 -fPIC -shared)
+STRICT = ("-Wall", "-Wextra", "-Werror", "-pedantic")
 
 
-def compile_scene(c_file: Path, out_dir: Path, extra: tuple[str, ...] = ()) -> Path:
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
+def c_model(scene: str, c_type: str = "double", params=None) -> cbuild.CModel:
+    """The scene's C build through cbuild with strict warnings; params default to zeros (tests pass
+    p explicitly through ``CFunction.raw``)."""
+    if shutil.which("cc") is None and shutil.which("gcc") is None and shutil.which("clang") is None:
         pytest.skip("no C compiler")
-    lib = out_dir / (c_file.stem + ".so")
-    subprocess.run([cc, *STRICT, *extra, str(c_file), "-o", str(lib), "-lm"], check=True,
-                   capture_output=True, text=True)
-    return lib
+    import json
+
+    free = json.loads((GENERATED / scene / "manifest.json").read_text())["free"]
+    return cbuild.CModel(scene, np.zeros(len(free)) if params is None else params, c_type=c_type,
+                         extra=STRICT)
 
 
 def load_casadi_module(path: Path):
@@ -29,20 +32,3 @@ def load_casadi_module(path: Path):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
-
-
-class CFunctions:
-    """Call <ident>_<name>(const double*, ..., double*) from a compiled library."""
-
-    def __init__(self, lib_path: Path, ident: str):
-        self.lib = ctypes.CDLL(str(lib_path))
-        self.ident = ident
-
-    def __call__(self, name: str, n_out: int, *args: np.ndarray) -> np.ndarray:
-        fn = getattr(self.lib, f"{self.ident}_{name}")
-        arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in args]
-        out = np.zeros(n_out)
-        ptr = ctypes.POINTER(ctypes.c_double)
-        fn.restype = None
-        fn(*[a.ctypes.data_as(ptr) for a in arrays], out.ctypes.data_as(ptr))
-        return out

@@ -20,7 +20,7 @@ import sympy as sp
 
 from selfimpact.derive import model, scene
 
-from .conftest import GENERATED, CFunctions, compile_scene, load_casadi_module
+from .conftest import GENERATED, c_model, load_casadi_module
 
 N_STATES = 1000
 TOL = 1e-12
@@ -52,8 +52,7 @@ def backends(request, tmp_path_factory):
     specs = {f.name: f for f in model.functions(sc)}
     c = None
     if scene.Target.C in sc.targets:
-        lib = compile_scene(GENERATED / sc.name / f"{sc.ident}.c", tmp_path_factory.mktemp(sc.ident))
-        c = CFunctions(lib, sc.ident)
+        c = c_model(sc.name)
     cas = None
     if scene.Target.CASADI in sc.targets:
         cas = load_casadi_module(GENERATED / sc.name / f"{sc.ident}_casadi.py").build()
@@ -105,7 +104,7 @@ def test_backends_agree(backends):
                 worst = max(worst, err)
                 assert err <= TOL, (name, "casadi", i, repr(x), p)
             if c is not None and "c" in spec.targets:
-                got_c = c(name, len(spec.out), *args)
+                got_c = c.function(name).raw(*args)
                 err = np.max(np.abs(got_c - want)) / scale
                 worst = max(worst, err)
                 assert err <= TOL, (name, "c", i, repr(x), p)
@@ -128,50 +127,48 @@ def test_restitution_functions_match_derive(name):
 def test_no_nan_or_inf_in_extreme_ranges(tmp_path):
     """|theta| <= 10 rad, |omega| <= 1e3 rad/s, k up to 1e14, r up to 1e12: every back end finite.
     tanh saturates instead of overflowing (the logistic form would overflow here)."""
-    lib = CFunctions(compile_scene(GENERATED / "paper" / "paper.c", tmp_path), "paper")
+    c = c_model("paper")
     cas = load_casadi_module(GENERATED / "paper" / "paper_casadi.py").build()
     rng = np.random.default_rng(11)
     x = np.column_stack([rng.uniform(-10, 10, 2000), rng.uniform(-10, 10, 2000),
                          rng.uniform(-1e3, 1e3, 2000), rng.uniform(-1e3, 1e3, 2000)])
     for xi in x:
         p = np.array([rng.uniform(0, 1e6), 10 ** rng.uniform(2, 14), 10 ** rng.uniform(0, 12)])
-        for name, n in (("ode", 4), ("energy", 1), ("contact_torque", 1), ("ode_jac", 16)):
-            assert np.all(np.isfinite(lib(name, n, xi, p))), (name, xi, p)
+        for name in ("ode", "energy", "contact_torque", "ode_jac"):
+            assert np.all(np.isfinite(c.function(name).raw(xi, p))), (name, xi, p)
         assert np.all(np.isfinite(np.array(cas["ode"](xi, p))))
 
 
 def test_c_compiles_with_sanitizers(tmp_path):
-    """Once with -fsanitize=address,undefined: a small driver calls every function of every scene."""
-    import shutil
+    """Once with -fsanitize=address,undefined: a driver made from manifest.json's signatures calls
+    every function of every C build (float ones included) of every scene."""
+    import json
 
-    cc = shutil.which("cc")
-    if cc is None:
-        pytest.skip("no C compiler")
+    from selfimpact.runtime import cbuild
+
+    cc = cbuild.compiler()
     for name in scene.shipped():
-        sc = scene.load(name)
-        if scene.Target.C not in sc.targets:
-            continue
-        specs = [f for f in model.functions(sc) if "c" in f.targets]
-        calls = []
-        for f in specs:
-            decl = []
-            for a in f.args:
-                decl.append(f"double {a.name}_{f.name}[{len(a.symbols)}] = {{" +
-                            ", ".join("0.3" for _ in a.symbols) + "};")
-            decl.append(f"double out_{f.name}[{len(f.out)}];")
-            call = f"{sc.ident}_{f.name}(" + ", ".join([f"{a.name}_{f.name}" for a in f.args] +
-                                                     [f"out_{f.name}"]) + ");"
-            check = f"for (int i = 0; i < {len(f.out)}; ++i) if (!isfinite(out_{f.name}[i])) return 1;"
-            calls.append("\n".join(decl + [call, check]))
-        driver = tmp_path / f"main_{sc.ident}.c"
-        driver.write_text(f'#include <math.h>\n#include "{sc.ident}.h"\nint main(void) {{\n' +
-                          "\n".join(calls) + "\nreturn 0;\n}\n")
-        exe = tmp_path / sc.ident
-        subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-g",
-                        "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
-                        f"-I{GENERATED / name}", str(GENERATED / name / f"{sc.ident}.c"), str(driver),
-                        "-o", str(exe), "-lm"], check=True, capture_output=True, text=True)
-        subprocess.run([str(exe)], check=True, capture_output=True, text=True)
+        manifest = json.loads((GENERATED / name / "manifest.json").read_text())
+        for build in manifest.get("c_builds", {}).values():
+            scalar, prefix = build["scalar"], build["prefix"]
+            calls = []
+            for f, sig in manifest["signatures"]["c"].items():
+                decl = [f"{scalar} {a['name']}_{f}[{a['size']}] = {{" + ", ".join(["0.3"] * a["size"]) + "};"
+                        for a in sig["args"]]
+                (out,) = sig["outputs"]
+                decl.append(f"{scalar} out_{f}[{out['size']}];")
+                call = f"{prefix}_{f}(" + ", ".join([f"{a['name']}_{f}" for a in sig["args"]] + [f"out_{f}"]) + ");"
+                check = f"for (int i = 0; i < {out['size']}; ++i) if (!isfinite(out_{f}[i])) return 1;"
+                calls.append("\n".join(decl + [call, check]))
+            driver = tmp_path / f"main_{prefix}.c"
+            driver.write_text(f'#include <math.h>\n#include "{build["header"]}"\nint main(void) {{\n' +
+                              "\n".join(calls) + "\nreturn 0;\n}\n")
+            exe = tmp_path / prefix
+            subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-g",
+                            "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+                            f"-I{GENERATED / name}", str(GENERATED / name / build["source"]), str(driver),
+                            "-o", str(exe), "-lm"], check=True, capture_output=True, text=True)
+            subprocess.run([str(exe)], check=True, capture_output=True, text=True)
 
 
 def test_emitted_files_follow_the_rules():
