@@ -1,17 +1,24 @@
 """SymPy -> CasADi (Python source) and SymPy -> C99, through an explicit whitelist of functions.
 
-Both printers print pre-CSE'd statements; templates only place them. Any SymPy function outside the
-whitelist is an error, never a silent fallback or a string ``eval``.
+Both printers print pre-CSE'd statements; templates only place them. Every expression is walked
+before printing (``check_whitelist``): a node outside Add, Mul, Pow, symbols, finite real constants
+and the whitelisted functions (and, for CasADi only, Piecewise and relationals) is an error naming
+the scene, the function and the node, never a silent fallback or a string ``eval``. SymPy's own
+C99 printer would otherwise print erf, atan, sinh, floor, sign, atan2, gamma, Max, Min itself and
+M_LN10 for log(10); a constant subexpression is printed as one exact double literal instead.
 """
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass
 
+import numpy as np
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.str import StrPrinter
 
+from .backends import DOUBLE, CBackend
 from .model import FunctionSpec
 
 #: SymPy function -> (CasADi name, C99 name)
@@ -30,13 +37,61 @@ WHITELIST: dict[type, tuple[str, str]] = {
 
 
 class UnsupportedFunction(ValueError):
-    pass
+    """An expression node the back end does not print; the message names scene, function and node."""
+
+
+#: nodes every back end prints (besides the whitelisted functions and constants)
+_STRUCTURE: tuple[type, ...] = (sp.Add, sp.Mul, sp.Pow, sp.Symbol)
+#: nodes only the CasADi back end prints (ca.if_else and SX comparisons)
+_CASADI_ONLY: tuple[type, ...] = (sp.Piecewise, sp.functions.elementary.piecewise.ExprCondPair,
+                                  sp.core.relational.Relational, sp.logic.boolalg.BooleanTrue)
+
+
+def _constant_value(expr: sp.Expr) -> float | None:
+    """The value of a finite real constant expression, else None."""
+    value = complex(expr.evalf(40))
+    return value.real if value.imag == 0 and abs(value.real) != float("inf") else None
+
+
+def check_whitelist(spec: FunctionSpec, lang: str, scene: str | None = None) -> None:
+    """Raise UnsupportedFunction for the first node of ``spec`` that ``lang`` ('casadi' | 'c') does
+    not print. Constant subexpressions are printed as one literal, so only their value must be a
+    finite real number."""
+    allowed = _STRUCTURE + (_CASADI_ONLY if lang == "casadi" else ())
+    where = f"scene {scene!r}, function {spec.name!r}" if scene else f"function {spec.name!r}"
+    names = ", ".join(sorted(f.__name__ for f in WHITELIST))
+    extra = ", Piecewise, relationals" if lang == "casadi" else ""
+    stack = [*spec.out, *(e for _, e in spec.prelude)]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, sp.Expr) and node.is_number:
+            if _constant_value(node) is None:
+                raise UnsupportedFunction(f"{where}: the constant {node} is not a finite real number")
+            continue
+        if not (isinstance(node, allowed) or type(node) in WHITELIST):
+            raise UnsupportedFunction(
+                f"{where}: {type(node).__name__} ({node}) is not in the {lang} back end's whitelist "
+                f"(allowed: Add, Mul, Pow, symbols, finite constants{extra}, {names}); rewrite the "
+                "expression with these, or add the function to printers.WHITELIST with its CasADi and "
+                "C99 names")
+        stack.extend(node.args)
 
 
 def _float_literal(value: sp.Expr) -> str:
     """The exact double as its shortest round-trip repr."""
     text = repr(float(value))
     return text if any(ch in text for ch in ".eninf") else text + ".0"
+
+
+def _single_literal(value: float) -> str:
+    """The nearest float as its shortest round-trip repr, with the suffix f (the compiler's parse of
+    a float literal returns exactly that float)."""
+    try:
+        struct.pack("f", float(value))
+    except OverflowError:
+        raise UnsupportedFunction(f"the constant {float(value)!r} overflows float") from None
+    text = str(np.float32(float(value)))
+    return (text if any(ch in text for ch in ".e") else text + ".0") + "f"
 
 
 class _Shared:
@@ -46,6 +101,25 @@ class _Shared:
     names: dict[sp.Symbol, str]
     lang: int  # 0: CasADi, 1: C
 
+    def _literal(self, value) -> str:
+        return _float_literal(value)
+
+    def _math(self, name: str) -> str:
+        return name
+
+    def _print(self, expr, **kwargs):
+        # a constant subexpression (log(10), sqrt(2), ...) is one exact literal, never a macro
+        if isinstance(expr, sp.Expr) and expr.is_number and not expr.is_Atom:
+            value = _constant_value(expr)
+            if value is None:
+                raise UnsupportedFunction(f"the constant {expr} is not a finite real number")
+            text = self._literal(value)
+            return f"({text})" if value < 0 else text
+        # the whitelist's names, not the base printer's own per-function methods
+        if type(expr) in WHITELIST:
+            return self._print_Function(expr)
+        return super()._print(expr, **kwargs)
+
     def _print_Symbol(self, expr):
         try:
             return self.names[expr]
@@ -53,41 +127,42 @@ class _Shared:
             raise ValueError(f"symbol {expr} has no argument slot") from None
 
     def _print_Float(self, expr):
-        return _float_literal(expr)
+        return self._literal(expr)
 
     def _print_Rational(self, expr):
-        return _float_literal(expr)
+        return self._literal(expr)
 
     def _print_Integer(self, expr):
-        return _float_literal(expr)
+        return self._literal(expr)
 
     def _print_Pi(self, expr):
-        return _float_literal(sp.pi)
+        return self._literal(sp.pi)
 
     def _print_Exp1(self, expr):
-        return _float_literal(sp.E)
+        return self._literal(sp.E)
 
     def _print_Pow(self, expr, rational=False):
         base, e = expr.base, expr.exp
         b = self.parenthesize(base, sp.printing.precedence.PRECEDENCE["Pow"])
-        sqrt = ("ca.sqrt", "sqrt")[self.lang]
+        sqrt = self._math(("ca.sqrt", "sqrt")[self.lang])
+        one = self._literal(1)
         if e == sp.Rational(1, 2):
             return f"{sqrt}({self._print(base)})"
         if e == -sp.Rational(1, 2):
-            return f"1.0/{sqrt}({self._print(base)})"
+            return f"{one}/{sqrt}({self._print(base)})"
         if e.is_Integer and 2 <= abs(int(e)) <= 4:
             prod = "*".join([b] * abs(int(e)))
-            return f"({prod})" if e > 0 else f"1.0/({prod})"
+            return f"({prod})" if e > 0 else f"{one}/({prod})"
         if e == -1:
-            return f"1.0/{b}"
-        power = ("ca.power", "pow")[self.lang]
+            return f"{one}/{b}"
+        power = self._math(("ca.power", "pow")[self.lang])
         return f"{power}({self._print(base)}, {self._print(e)})"
 
     def _print_Function(self, expr):
         names = WHITELIST.get(type(expr))
         if names is None:
             raise UnsupportedFunction(f"{type(expr).__name__} is not in the printers' whitelist")
-        return f"{names[self.lang]}({', '.join(self._print(a) for a in expr.args)})"
+        return f"{self._math(names[self.lang])}({', '.join(self._print(a) for a in expr.args)})"
 
 
 class CasadiPrinter(_Shared, StrPrinter):
@@ -113,9 +188,16 @@ class CasadiPrinter(_Shared, StrPrinter):
 class CPrinter(_Shared, C99CodePrinter):
     lang = 1
 
-    def __init__(self, names: dict[sp.Symbol, str]):
+    def __init__(self, names: dict[sp.Symbol, str], backend: CBackend = DOUBLE):
         super().__init__({"order": "none"})
         self.names = names
+        self.backend = backend
+
+    def _literal(self, value) -> str:
+        return _single_literal(value) if self.backend.single else _float_literal(value)
+
+    def _math(self, name: str) -> str:
+        return name + self.backend.math_suffix
 
     def _print_Piecewise(self, expr):
         raise UnsupportedFunction("Piecewise is not emitted to C")
@@ -131,16 +213,18 @@ class PrintedFunction:
     operations: int  # count_ops of the CSE'd form
 
 
-def print_function(spec: FunctionSpec, lang: str) -> PrintedFunction:
-    """CSE the outputs and print them for 'casadi' or 'c'."""
+def print_function(spec: FunctionSpec, lang: str, scene: str | None = None,
+                   c_backend: CBackend | None = None) -> PrintedFunction:
+    """Check the whitelist, CSE the outputs and print them for 'casadi' or 'c' (with ``c_backend``'s
+    scalar type; default double)."""
+    check_whitelist(spec, lang, scene)
     names: dict[sp.Symbol, str] = {}
     for arg in spec.args:
         for i, sym in enumerate(arg.symbols):
             names[sym] = f"{arg.name}[{i}]"
     temps = sp.numbered_symbols("w")
     replacements, reduced = sp.cse(list(spec.out), symbols=temps, order="none")
-    printer_cls = CasadiPrinter if lang == "casadi" else CPrinter
-    printer = printer_cls(names)
+    printer = CasadiPrinter(names) if lang == "casadi" else CPrinter(names, c_backend or DOUBLE)
     printed_temps = []
     for sym, expr in spec.prelude:
         printed_temps.append((sym.name, printer.doprint(expr)))
