@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 6585a34effea8a3d859ef68e89e234f37c6e5ec6603f215bf7029cf15e4f05fa; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 8dffd1edf7777c7bdc6d522ad3612e58581dad04a24468b8438cae24fb04953b; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 5ac95f0da7ff2441cffdd1463c3a4778d14385173456e8ea21bc2fb54c223120; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 4611ac50f94e8f870842630d45149d365b306e27ef4668d0162eb97be86887d9; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 5902c1fb6612f23e5acf8664cd4435d3c862240cfa1feba2ba90e9c5c3fa545e; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 3ea15f9037ed1fd6ce5ab10659efc4e8e7d58d95d56bd9eda0c1a5d2d4ee230b; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

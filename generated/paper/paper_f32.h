@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 c188bdedd8bbffe91537cbff24a5caf99fd8d52427018b585a364940dde31d0d; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 7b57a60b128e14c5b0b527b97ae983ec96c597db2dc676c019a3b637d348c268; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H

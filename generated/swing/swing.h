@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 ad6b094be409e45e98dc8d2d430d88cb10635042295e0d526fc31c93e3685fb9; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 b8b31f6d1a08a4b3af3b0796497e6f40a50221ef0c72eb2220bcc47100fe73e0; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
