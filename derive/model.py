@@ -252,6 +252,13 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
                      "generalised force on each coordinate [N m]", both,
                      out_entries=torques, out_units=("N m",) * NQ),
     ]
+    if Output.ENERGY in scene.outputs:
+        # T + V alone: the rigid mode's energy. Subtracting the elastic term from ``energy`` instead would
+        # cancel catastrophically when the switch is soft (k delta^2 / 2 ~ 1e10 J at r = 10, k = 1e12)
+        specs.append(FunctionSpec("mechanical_energy", "mechanical energy T + V, without any contact's elastic "
+                                  "energy (eqs 1-2) [J]", (x, *p), "energy",
+                                  sp.Matrix([energies.kinetic_energy() + energies.potential_energy()]),
+                                  "T + V [J]", both, out_entries=("energy",), out_units=("J",)))
     for ct in cts:
         specs += _contact_specs(ct, x, xd, p, both)
     gaps = dict(contact.gap_definitions())

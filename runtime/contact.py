@@ -77,10 +77,6 @@ class Contact:
         """(n, 2): the contact law T (unswitched) [N m] and its rate dT/dt [N m/s] along xdot."""
         return self._mapped("force", np.atleast_2d(xs), np.atleast_2d(xdots))
 
-    def elastic_energies(self, xs: np.ndarray) -> np.ndarray:
-        """(n,): the elastic energy stored in the contact [J] at each sample."""
-        return self._mapped("elastic_energy", np.atleast_2d(xs)).ravel()
-
     def torque(self, x: np.ndarray) -> float:
         """The switched torque [N m] at one state."""
         return float(self._f["torque"](x, self._p))

@@ -69,7 +69,8 @@ class RigidModel:
         self.torque = ca.Function("stick_torque", [x], [stick_torque, ca.jacobian(stick_torque, x) @ f_stick])
         self.inertia = ca.Function("inertia", [x], [inertia])
         self.minv_e = ca.Function("minv_e", [x], [minv_e])
-        self.energy = model.function("energy") if model.has("energy") else None
+        # the rigid model's energy is T + V: the compliant contact's elastic term does not belong to it
+        self.energy = model.function("mechanical_energy") if model.has("mechanical_energy") else None
         self.momentum = model.function("angular_momentum") if model.has("angular_momentum") else None
         self._p = list(params.vector)
 
@@ -88,11 +89,9 @@ class RigidModel:
         return float(self.momentum(x, self._p)) if self.momentum is not None else float("nan")
 
     def energy_of(self, x: np.ndarray) -> float:
-        """The rigid model's energy T + V [J]: the scene's energy without the contact's elastic term (which
-        belongs to the compliant model; with a soft switch it is not negligible at gap <= 0)."""
-        if self.energy is None:
-            return float("nan")
-        return float(self.energy(x, self._p)) - self.contact.elastic_energy(x)
+        """The rigid model's energy T + V [J] (the emitted ``mechanical_energy``: without the contact's elastic
+        term, which belongs to the compliant model and with a soft switch is not negligible at gap <= 0)."""
+        return float(self.energy(x, self._p)) if self.energy is not None else float("nan")
 
 
 class RigidSimulator:

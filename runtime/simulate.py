@@ -218,9 +218,8 @@ def _series(model: Model, params: Parameters, traj: Trajectory, mode: str) -> di
     for name in SERIES:
         if model.has(name) and n:
             out[name] = np.array(model.function(name).map(n)(traj.x.T, list(params.vector))).ravel()
-    if mode == "rigid" and "energy" in out:
-        for contact in model.contacts(params):
-            out["energy"] = out["energy"] - contact.elastic_energies(traj.x)
+    if mode == "rigid" and "energy" in out and model.has("mechanical_energy"):
+        out["energy"] = np.array(model.function("mechanical_energy").map(n)(traj.x.T, list(params.vector))).ravel()
     if traj.impulse is not None:
         out["impulse"] = traj.impulse[:, 0] if traj.impulse.shape[1] == 1 else traj.impulse
     return out

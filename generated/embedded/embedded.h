@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 8dffd1edf7777c7bdc6d522ad3612e58581dad04a24468b8438cae24fb04953b; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 59c61bcea41b8a0ac8d9d7c9afa3fa1f590e7b63e0d23b40498308109939166e; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H
@@ -51,6 +51,11 @@ void embedded_mass_matrix(const double x[4], double M[4]);
  * f[2]: generalised force on each coordinate [N m]
  */
 void embedded_forcing(const double x[4], const double u[2], double f[2]);
+/* mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * energy[1]: T + V [J]
+ */
+void embedded_mechanical_energy(const double x[4], double energy[1]);
 /* knee: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * gap[2]: (delta [rad], d(delta)/dt [rad/s])

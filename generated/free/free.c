@@ -60,3 +60,13 @@ void free_forcing(const double x[4], const double p[9], double f[2])
     f[0] = -w0*p[4]*p[0] - w0*p[2]*p[1] - w1*w2*(x[3]*x[3]);
     f[1] = -w2*(p[8]*sin(x[1]) - w1*(x[2]*x[2]));
 }
+void free_mechanical_energy(const double x[4], const double p[9], double energy[1])
+{
+    const double w0 = p[5]*cos(x[1]);
+    const double w1 = cos(x[0]);
+    const double w2 = w1*p[2];
+    const double w3 = (x[2]*x[2]);
+    const double w4 = w3*(p[4]*p[4]);
+    const double w5 = sin(x[0]);
+    energy[0] = p[8]*(p[1]*(-w0 - w2) - w1*p[4]*p[0]) + (0.5)*w3*p[6] + (0.5)*p[7]*(x[3]*x[3]) + (0.5)*p[0]*(w4*(w1*w1) + w4*(w5*w5)) + (0.5)*p[1]*(((w0*x[3] + w2*x[2])*(w0*x[3] + w2*x[2])) + ((w5*x[2]*p[2] + x[3]*p[5]*sin(x[1]))*(w5*x[2]*p[2] + x[3]*p[5]*sin(x[1]))));
+}

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 4611ac50f94e8f870842630d45149d365b306e27ef4668d0162eb97be86887d9; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 825638eaee6213386744e4e3dc4586ba46f187cb2acb4ce9ef4c6da90a29c2cb; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H
@@ -48,6 +48,12 @@ void free_mass_matrix(const double x[4], const double p[9], double M[4]);
  * f[2]: generalised force on each coordinate [N m]
  */
 void free_forcing(const double x[4], const double p[9], double f[2]);
+/* mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[9]: free parameters (m1, m2, l1, l2, d1, d2, J1, J2, g)
+ * energy[1]: T + V [J]
+ */
+void free_mechanical_energy(const double x[4], const double p[9], double energy[1]);
 
 #ifdef __cplusplus
 }

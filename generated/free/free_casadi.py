@@ -108,6 +108,16 @@ SIGNATURES = {
             {"name": "f", "size": 2, "entries": ("Q1", "Q2"), "units": ("N m", "N m")},
         ),
     },
+    "mechanical_energy": {
+        "doc": "mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "p", "size": 9, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "g"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "m/s^2")},
+        ),
+        "outputs": (
+            {"name": "energy", "size": 1, "entries": ("energy",), "units": ("J",)},
+        ),
+    },
 }
 
 
@@ -224,6 +234,23 @@ def _forcing() -> ca.Function:
                        ["x", "p"], ["f"])
 
 
+def _mechanical_energy() -> ca.Function:
+    """mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]"""
+    x = ca.SX.sym("x", 4)
+    p = ca.SX.sym("p", 9)
+    w0 = p[5]*ca.cos(x[1])
+    w1 = ca.cos(x[0])
+    w2 = w1*p[2]
+    w3 = (x[2]*x[2])
+    w4 = w3*(p[4]*p[4])
+    w5 = ca.sin(x[0])
+    energy = ca.vertcat(
+        p[8]*(p[1]*(-w0 - w2) - w1*p[4]*p[0]) + w3*p[6]/2.0 + p[7]*(x[3]*x[3])/2.0 + p[0]*(w4*(w1*w1) + w4*(w5*w5))/2.0 + p[1]*(((w0*x[3] + w2*x[2])*(w0*x[3] + w2*x[2])) + ((w5*x[2]*p[2] + x[3]*p[5]*ca.sin(x[1]))*(w5*x[2]*p[2] + x[3]*p[5]*ca.sin(x[1]))))/2.0,
+    )
+    return ca.Function("mechanical_energy", [x, p], [energy],
+                       ["x", "p"], ["energy"])
+
+
 def build() -> dict[str, ca.Function]:
     """Every Function of this scene by name."""
     return {
@@ -233,4 +260,5 @@ def build() -> dict[str, ca.Function]:
         "angular_momentum": _angular_momentum(),
         "mass_matrix": _mass_matrix(),
         "forcing": _forcing(),
+        "mechanical_energy": _mechanical_energy(),
     }

@@ -74,6 +74,17 @@ void paper_elastic_forcing(const double x[4], double f[2])
     f[0] = -0.14715000000000003*sin(x[0]) - w0*(x[3]*x[3]);
     f[1] = -0.04905000000000001*sin(x[1]) + w0*(x[2]*x[2]);
 }
+void paper_elastic_mechanical_energy(const double x[4], double energy[1])
+{
+    const double w0 = cos(x[1]);
+    const double w1 = 0.05*x[3];
+    const double w2 = cos(x[0]);
+    const double w3 = 0.1*x[2];
+    const double w4 = sin(x[0]);
+    const double w5 = (x[2]*x[2]);
+    const double w6 = 0.00012500000000000003*w5;
+    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4);
+}
 void paper_elastic_knee_gap(const double x[4], double gap[2])
 {
     const double delta = x[1] - x[0];

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 3ea15f9037ed1fd6ce5ab10659efc4e8e7d58d95d56bd9eda0c1a5d2d4ee230b; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 f89fbd0eeb4439c82e7f5f1fac9e52eba324faa598dfb6a0abb25e69a93a4bdf; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H
@@ -57,6 +57,11 @@ void paper_elastic_mass_matrix(const double x[4], double M[4]);
  * f[2]: generalised force on each coordinate [N m]
  */
 void paper_elastic_forcing(const double x[4], double f[2]);
+/* mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * energy[1]: T + V [J]
+ */
+void paper_elastic_mechanical_energy(const double x[4], double energy[1]);
 /* knee: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * gap[2]: (delta [rad], d(delta)/dt [rad/s])

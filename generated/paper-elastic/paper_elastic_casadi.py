@@ -160,6 +160,15 @@ SIGNATURES = {
             {"name": "f", "size": 2, "entries": ("Q1", "Q2"), "units": ("N m", "N m")},
         ),
     },
+    "mechanical_energy": {
+        "doc": "mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "energy", "size": 1, "entries": ("energy",), "units": ("J",)},
+        ),
+    },
     "knee_gap": {
         "doc": "knee: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt",
         "args": (
@@ -395,6 +404,23 @@ def _forcing() -> ca.Function:
                        ["x"], ["f"])
 
 
+def _mechanical_energy() -> ca.Function:
+    """mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]"""
+    x = ca.SX.sym("x", 4)
+    w0 = ca.cos(x[1])
+    w1 = 0.05*x[3]
+    w2 = ca.cos(x[0])
+    w3 = 0.1*x[2]
+    w4 = ca.sin(x[0])
+    w5 = (x[2]*x[2])
+    w6 = 0.00012500000000000003*w5
+    energy = ca.vertcat(
+        0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*ca.sin(x[1]) + w3*w4)*(w1*ca.sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4),
+    )
+    return ca.Function("mechanical_energy", [x], [energy],
+                       ["x"], ["energy"])
+
+
 def _knee_gap() -> ca.Function:
     """knee: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt"""
     x = ca.SX.sym("x", 4)
@@ -470,6 +496,7 @@ def build() -> dict[str, ca.Function]:
         "contact_end": _contact_end(),
         "mass_matrix": _mass_matrix(),
         "forcing": _forcing(),
+        "mechanical_energy": _mechanical_energy(),
         "knee_gap": _knee_gap(),
         "knee_force": _knee_force(),
         "knee_torque": _knee_torque(),

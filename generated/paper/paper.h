@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 7b57a60b128e14c5b0b527b97ae983ec96c597db2dc676c019a3b637d348c268; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 959aa2936b65cf9299ddd1f30b654cbf83d5c2a7806b6d4c66db8964a96a4616; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_H
 #define SELFIMPACT_PAPER_H
@@ -72,6 +72,12 @@ void paper_mass_matrix(const double x[4], const double p[3], double M[4]);
  * f[2]: generalised force on each coordinate [N m]
  */
 void paper_forcing(const double x[4], const double p[3], double f[2]);
+/* mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[3]: free parameters (c, k, r)
+ * energy[1]: T + V [J]
+ */
+void paper_mechanical_energy(const double x[4], const double p[3], double energy[1]);
 /* knee: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * p[3]: free parameters (c, k, r)

@@ -152,6 +152,18 @@ void paper_f32_forcing(const float x[4], const float p[3], float f[2])
     f[1] = -0.04905f*sinf(x[1]) + w0*(x[2]*x[2]);
     (void)p;
 }
+void paper_f32_mechanical_energy(const float x[4], const float p[3], float energy[1])
+{
+    const float w0 = cosf(x[1]);
+    const float w1 = 0.05f*x[3];
+    const float w2 = cosf(x[0]);
+    const float w3 = 0.1f*x[2];
+    const float w4 = sinf(x[0]);
+    const float w5 = (x[2]*x[2]);
+    const float w6 = 0.000125f*w5;
+    energy[0] = 0.05f*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05f*((w1*sinf(x[1]) + w3*w4)*(w1*sinf(x[1]) + w3*w4)) + 4.1666666e-05f*w5 + 4.1666666e-05f*(x[3]*x[3]) - 0.14715f*w2 - 0.04905f*w0 + w6*(w2*w2) + w6*(w4*w4);
+    (void)p;
+}
 void paper_f32_knee_gap(const float x[4], const float p[3], float gap[2])
 {
     const float delta = x[1] - x[0];

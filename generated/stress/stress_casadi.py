@@ -172,6 +172,16 @@ SIGNATURES = {
             {"name": "f", "size": 2, "entries": ("Q1", "Q2"), "units": ("N m", "N m")},
         ),
     },
+    "mechanical_energy": {
+        "doc": "mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "p", "size": 11, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "c", "k", "r"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "N m s/rad", "N m/rad", "1/rad")},
+        ),
+        "outputs": (
+            {"name": "energy", "size": 1, "entries": ("energy",), "units": ("J",)},
+        ),
+    },
     "knee_gap": {
         "doc": "knee: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt",
         "args": (
@@ -435,6 +445,23 @@ def _forcing() -> ca.Function:
                        ["x", "p"], ["f"])
 
 
+def _mechanical_energy() -> ca.Function:
+    """mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]"""
+    x = ca.SX.sym("x", 4)
+    p = ca.SX.sym("p", 11)
+    w0 = (x[2]*x[2])
+    w1 = ca.cos(x[0])
+    w2 = w0*(p[4]*p[4])
+    w3 = ca.sin(x[0])
+    w4 = w1*p[2]
+    w5 = p[5]*ca.cos(x[1])
+    energy = ca.vertcat(
+        w0*p[6]/2.0 + p[7]*(x[3]*x[3])/2.0 + p[0]*(w2*(w1*w1) + w2*(w3*w3))/2.0 + p[1]*(((w4*x[2] + w5*x[3])*(w4*x[2] + w5*x[3])) + ((w3*x[2]*p[2] + x[3]*p[5]*ca.sin(x[1]))*(w3*x[2]*p[2] + x[3]*p[5]*ca.sin(x[1]))))/2.0 + 9.81*p[1]*(-w4 - w5) - 9.81*w1*p[4]*p[0],
+    )
+    return ca.Function("mechanical_energy", [x, p], [energy],
+                       ["x", "p"], ["energy"])
+
+
 def _knee_gap() -> ca.Function:
     """knee: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt"""
     x = ca.SX.sym("x", 4)
@@ -519,6 +546,7 @@ def build() -> dict[str, ca.Function]:
         "contact_end": _contact_end(),
         "mass_matrix": _mass_matrix(),
         "forcing": _forcing(),
+        "mechanical_energy": _mechanical_energy(),
         "knee_gap": _knee_gap(),
         "knee_force": _knee_force(),
         "knee_torque": _knee_torque(),

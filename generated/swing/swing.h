@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 b8b31f6d1a08a4b3af3b0796497e6f40a50221ef0c72eb2220bcc47100fe73e0; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 df7e59ebe8d6169d17ea03308773faa04572e9feff3781e7e151c69c41930a39; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
@@ -76,6 +76,12 @@ void swing_mass_matrix(const double x[4], const double p[3], double M[4]);
  * f[2]: generalised force on each coordinate [N m]
  */
 void swing_forcing(const double x[4], const double u[1], const double p[3], double f[2]);
+/* mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[3]: free parameters (c, k, r)
+ * energy[1]: T + V [J]
+ */
+void swing_mechanical_energy(const double x[4], const double p[3], double energy[1]);
 /* knee: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * p[3]: free parameters (c, k, r)
