@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .model import GENERATED, SettingError
+from .model import GENERATED, SettingError, scene_folder
 
 FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
 
@@ -205,7 +205,7 @@ class CModel:
 
     def __init__(self, scene: str | Path, params=(), c_type: str = "double", root: Path = GENERATED,
                  lib: Path | None = None, extra: tuple[str, ...] = ()):
-        folder = Path(scene) if Path(scene).is_dir() else root / str(scene)
+        folder = scene_folder(scene, root)
         try:
             manifest = json.loads((folder / "manifest.json").read_text())
         except OSError:

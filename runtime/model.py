@@ -54,6 +54,19 @@ class SettingError(ValueError):
     """A setting the scene cannot take; the message names it, its value and what is allowed."""
 
 
+def scene_folder(scene: str | Path, root: Path = GENERATED) -> Path:
+    """The generated folder of ``scene``: a bare name (a ``str`` without a path separator) always means
+    ``root/<name>``, whatever the current directory holds; a ``Path``, or a text with '/' or starting with
+    '.', is a folder. A generated folder is code that runs when loaded: load only folders you trust."""
+    text = str(scene)
+    if isinstance(scene, Path) or "/" in text or text.startswith("."):
+        return Path(scene)
+    if not _NAME.fullmatch(text):
+        raise SettingError(f"scene {text[:80]!r}: a scene name has letters, digits, '-' and '_' (at most 64); "
+                           "a generated folder is given by its path (e.g. ./generated/mine)")
+    return root / text
+
+
 @dataclass(frozen=True)
 class Parameters:
     """Resolved parameters: ``vector`` feeds the Functions' ``p``; ``values`` has every model parameter."""
@@ -92,12 +105,7 @@ class Model:
         a folder of the same name in the current directory is never loaded in its place. A generated folder
         is code that runs when loaded: load only folders you trust.
         """
-        text = str(scene)
-        is_path = isinstance(scene, Path) or "/" in text or text.startswith(".")
-        if not is_path and not _NAME.fullmatch(text):
-            raise SettingError(f"scene {text[:80]!r}: a scene name has letters, digits, '-' and '_' (at most 64); "
-                               "a generated folder is given by its path (e.g. ./generated/mine)")
-        folder = Path(scene) if is_path else root / text
+        folder = scene_folder(scene, root)
         found = sorted(folder.glob("*_casadi.py")) if folder.is_dir() else []
         if not found:
             have = sorted(p.name for p in root.iterdir() if (p / "manifest.json").exists()) if root.is_dir() else []

@@ -3,13 +3,7 @@
 import pytest
 
 from selfimpact.runtime.integrate import SolverOptions
-from selfimpact.runtime.model import Model
 from selfimpact.runtime.simulate import simulate
-
-
-@pytest.fixture(scope="session")
-def paper():
-    return Model.load("paper")
 
 
 @pytest.fixture(scope="session")

@@ -43,10 +43,10 @@ def test_a_failed_run_is_saved_and_exits_non_zero(tmp_path, capsys):
     (["--set", "chi=2"], ["chi", "0 < chi <= 1"]),
     (["--set", "chi=0.5", "--set", "c=3"], ["one of them"]),
     (["--set", "chi=0.5", "--set", "chi=0.6"], ["chi given twice"]),
-    (["--solver", "euler"], ["solver", "cvodes | idas"]),
-    (["--mode", "fast"], ["mode", "compliant | rigid"]),
-    (["--t-end", "-1"], ["t-end", "t_end > 0"]),
-    (["--t-end", "nan"], ["t-end", "t_end > 0"]),
+    (["--solver", "euler"], ["--solver", "'cvodes', 'idas'"]),
+    (["--mode", "fast"], ["--mode", "'compliant', 'rigid'"]),
+    (["--t-end", "-1"], ["t_end", "t_end > 0"]),
+    (["--t-end", "nan"], ["t_end", "t_end > 0"]),
     (["--rtol", "2"], ["rtol", "0 < value < 1"]),
     (["--max-order", "9"], ["max_order", "1, 2, 3, 4 or 5"]),
     (["--dt-out", "0"], ["dt_out", "dt_out > 0"]),
@@ -55,8 +55,11 @@ def test_a_failed_run_is_saved_and_exits_non_zero(tmp_path, capsys):
 ])
 def test_bad_inputs_are_rejected_with_their_name(argv, words, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    code = main(["simulate", "paper", "--t-end", "0.1", *argv] if "--t-end" not in argv
-                else ["simulate", "paper", *argv])
+    try:
+        code = main(["simulate", "paper", "--t-end", "0.1", *argv] if "--t-end" not in argv
+                    else ["simulate", "paper", *argv])
+    except SystemExit as exc:     # argparse's own refusal of a choice
+        code = exc.code
     assert code == 2
     err = capsys.readouterr().err
     for w in words:

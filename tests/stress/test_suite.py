@@ -7,9 +7,9 @@ import pytest
 
 from selfimpact.cli import main
 from selfimpact.derive import scene
-from selfimpact.stress import suite as stress
 from selfimpact.runtime.model import SettingError
 from selfimpact.runtime.simulate import simulate
+from selfimpact.stress import suite as stress
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +32,13 @@ def test_known_traps_are_named(quick):
     assert any("adhesive torque" in d for d in leak.diagnostics)
     f32 = quick["float32 C, k=1e12"]
     assert f32.outcome == "warn" and any("precision runs out" in d for d in f32.diagnostics)
-    assert quick["k=1e+15"].outcome == "warn" and any("soft for k = 1e+15" in d for d in quick["k=1e+15"].diagnostics)
+    # at k = 1e15 the switch r = 1e10 is still sharp at the measured impact speeds (r v / omega0 ~ 35 at
+    # 13 rad/s; chi_eff 0.800..0.803): the checks judge the speeds that occur, not a nominal 1 rad/s
+    assert quick["k=1e+15"].outcome == "pass", quick["k=1e+15"].diagnostics
+    soft = stress.evaluate(stress.Case("k=1e15, r=1e8", "stiffness", {**stress._links(), "chi": 0.8, "k": 1e15,
+                                                                      "r": 1e8}, t_end=0.6))
+    assert soft.outcome == "warn" and any("soft for k = 1e+15" in d and "measured chi_eff 0.84" in d
+                                          for d in soft.diagnostics)
     for name in ("k=100", "chi=0.001", "idas", "rigid chi=0.3", "m1/m2=0.001"):
         assert quick[name].outcome == "pass", quick[name].diagnostics
 
