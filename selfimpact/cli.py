@@ -144,11 +144,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=_cmd_restitution)
 
     from selfimpact import cli_runtime
+    from selfimpact.sweep import cli as sweep_cli
 
     cli_runtime.add_simulate(sub)
     cli_runtime.add_reproduce(sub)
     cli_runtime.add_bench(sub)
     cli_runtime.add_stress(sub)
+    sweep_cli.add_parser(sub)
     return p
 
 

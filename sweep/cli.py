@@ -1,0 +1,111 @@
+"""``selfimpact sweep SPEC.toml [--scheduler ADDRESS] [--workers N] [--out DIR] [--resume] [--quick]``.
+
+Exit codes: 0 when every run was recorded (failed runs included: they are rows with their error);
+2 on bad input (the spec, an option, the output folder, the scheduler address), with a message naming the
+key, the value and what is allowed; 130 when interrupted (what finished is kept: rerun with --resume).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: allowed a positive integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: allowed a positive integer")
+    return value
+
+
+def add_parser(subparsers) -> None:
+    s = subparsers.add_parser("sweep", help="run a parameter / start sweep on dask into a Parquet dataset")
+    s.add_argument("spec", type=Path, help="sweep spec (TOML); shipped: chi-scan, start-map (sweep/specs/)")
+    s.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a running dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
+    s.add_argument("--workers", type=_positive, metavar="N",
+                   help="local cluster: N worker processes (default: one per core); with --scheduler: wait "
+                        "for N workers")
+    s.add_argument("--out", type=Path, metavar="DIR", help="dataset folder (default: sweep-<spec name>[-quick])")
+    s.add_argument("--resume", action="store_true", help="run only the points not yet in DIR")
+    s.add_argument("--force", action="store_true", help="replace an existing dataset in DIR")
+    s.add_argument("--quick", action="store_true", help="the spec's small version: short horizon, few points")
+    s.add_argument("--stride", type=_positive, default=1, metavar="K", help="run every K-th point only")
+    s.add_argument("--figures-only", action="store_true", help="redraw the figures of DIR, run nothing")
+    s.add_argument("--no-figures", action="store_true", help="do not draw figures at the end")
+    s.add_argument("--timeout", type=float, default=20.0, metavar="S",
+                   help="seconds to wait for the scheduler and its workers (default 20)")
+    s.set_defaults(func=cmd_sweep)
+
+
+def shipped_spec(path: Path) -> Path:
+    """A spec path, or the name of a shipped spec (``chi-scan``, ``start-map``)."""
+    if path.exists() or path.suffix:
+        return path
+    from importlib import resources
+
+    shipped = Path(str(resources.files("selfimpact.sweep") / "specs" / f"{path.name}.toml"))
+    return shipped if shipped.is_file() else path
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    def bad(message: str) -> int:
+        print(f"selfimpact sweep: error: {message}", file=sys.stderr)
+        return 2
+
+    try:
+        from . import dataset, figures, runner
+        from . import spec as spec_mod
+    except ImportError as exc:
+        return bad(f"{exc.name or exc}: not installed; `selfimpact sweep` needs the sweep extra "
+                   "(pip install -e \".[sweep]\")")
+
+    if args.resume and args.force:
+        return bad("--resume and --force: allowed one of them (--resume keeps the dataset, --force replaces it)")
+    if args.timeout <= 0 or args.timeout != args.timeout:
+        return bad(f"--timeout {args.timeout!r}: allowed a number of seconds > 0")
+    try:
+        sp = spec_mod.load(shipped_spec(args.spec))
+    except spec_mod.SpecError as exc:
+        return bad(str(exc))
+    out = args.out or Path(f"sweep-{sp.name}{'-quick' if args.quick else ''}")
+    if args.figures_only:
+        try:
+            for p in figures.draw(out):
+                print(f"wrote {p}")
+        except (dataset.DatasetError, OSError) as exc:
+            return bad(f"--figures-only --out {str(out)!r}: {exc}")
+        return 0
+    if args.scheduler:
+        try:
+            runner.check_address(args.scheduler)
+        except runner.ClusterError as exc:
+            return bad(str(exc))
+    try:
+        from selfimpact.runtime import Model, SettingError
+
+        try:
+            scene_x0 = Model.load(sp.scene).initial_state
+        except SettingError as exc:
+            return bad(f"scene = {sp.scene!r}: {exc}")
+        points = sp.plan(scene_x0, quick=args.quick, stride=args.stride)
+        runner.prepare(sp, points)   # every point checked before a cluster starts
+        with runner.connect(args.scheduler, args.workers, timeout=args.timeout) as client:
+            outcome = runner.run(sp, points, client, out, resume=args.resume, force=args.force)
+    except (spec_mod.SpecError, dataset.DatasetError, runner.ClusterError) as exc:
+        return bad(str(exc))
+    except KeyboardInterrupt:
+        print(f"\nselfimpact sweep: interrupted; the finished runs are in {out}: rerun with --resume",
+              file=sys.stderr)
+        return 130
+    verdicts = ", ".join(f"{k} {v}" for k, v in sorted(outcome.verdicts.items())) or "none"
+    print(f"sweep {sp.name}: {outcome.done} runs in {outcome.wall:.1f} s ({outcome.skipped} were already there), "
+          f"{outcome.failed} failed; verdicts: {verdicts}; dataset {out}")
+    if not args.no_figures and outcome.done + outcome.skipped:
+        for p in figures.draw(out):
+            print(f"wrote {p}")
+    return 0

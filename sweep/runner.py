@@ -1,0 +1,248 @@
+"""Run a sweep on a dask cluster and stream its rows into the dataset: ``run(spec, client, out, ...)``.
+
+The client submits every point not already in the dataset, takes results as they finish, and writes
+them in atomic parts (at least every ``flush_seconds``). A point whose worker dies is rescheduled by the
+scheduler; if the scheduler gives up on it (``KilledWorker``) the client submits it again, up to
+``MAX_ATTEMPTS`` times, then records the error. A point is written once: the writer keys rows by the
+run's key. The same code runs on a LocalCluster (``connect(None, n)``) or on a scheduler by address.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import os
+import re
+import sys
+import time
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from . import dataset, task
+from .spec import SOLVER_KEYS, Point, Spec, SpecError, point_key
+
+MAX_ATTEMPTS = 3
+ADDRESS = re.compile(r"^(?:(tcp|tls)://)?(\[[0-9A-Fa-f:]+\]|[A-Za-z0-9.-]+):(\d{1,5})$")
+FAILED = ("error", "fail")
+
+
+class ClusterError(Exception):
+    """The scheduler address is malformed or no scheduler answered there."""
+
+
+def check_address(address: str) -> str:
+    m = ADDRESS.match(address.strip())
+    if not m or not 1 <= int(m.group(3)) <= 65535:
+        raise ClusterError(f"--scheduler {address!r}: allowed [tcp://|tls://]HOST:PORT with PORT 1..65535, "
+                           "e.g. tcp://127.0.0.1:8786")
+    return f"{m.group(1) or 'tcp'}://{m.group(2)}:{m.group(3)}"
+
+
+@contextlib.contextmanager
+def connect(scheduler: str | None, workers: int | None, *, timeout: float = 20.0):
+    """A dask Client: to the scheduler at ``scheduler`` (waiting for ``workers`` workers when given), or to
+    a new LocalCluster of ``workers`` processes (default: one per core), one thread each, on 127.0.0.1."""
+    from distributed import Client, LocalCluster
+
+    cluster = None
+    if scheduler:
+        address = check_address(scheduler)
+        try:
+            client = Client(address, timeout=f"{timeout}s")
+        except (OSError, TimeoutError) as exc:
+            raise ClusterError(f"--scheduler {scheduler!r}: no dask scheduler answered within {timeout:g} s "
+                               f"({exc.__class__.__name__}); allowed the address of a running scheduler, "
+                               "e.g. tcp://127.0.0.1:8786") from None
+        if workers:
+            try:
+                client.wait_for_workers(workers, timeout=timeout)
+            except TimeoutError:
+                have = len(client.scheduler_info(n_workers=-1)["workers"])
+                client.close()
+                raise ClusterError(f"--workers {workers}: the scheduler at {address} has {have} workers after "
+                                   f"{timeout:g} s; allowed at most the workers it has") from None
+    else:
+        n = workers or os.cpu_count() or 1
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+        client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+@dataclass
+class Outcome:
+    planned: int
+    skipped: int = 0
+    done: int = 0
+    failed: int = 0
+    wall: float = 0.0
+    verdicts: Counter = field(default_factory=Counter)
+    duplicates: int = 0
+    resubmitted: int = 0
+
+
+class Progress:
+    """Done / total, failures and the time left, on stderr: one line rewritten on a terminal, else a line
+    at most every ``every`` seconds (and the last)."""
+
+    def __init__(self, total: int, stream=None, every: float = 10.0):
+        self.total, self.stream, self.every = total, stream or sys.stderr, every
+        self.t0 = time.perf_counter()
+        self.last = -math.inf
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+
+    def update(self, done: int, failed: int, final: bool = False) -> None:
+        now = time.perf_counter()
+        if not (final or self.tty or now - self.last >= self.every):
+            return
+        self.last = now
+        elapsed = now - self.t0
+        left = elapsed / done * (self.total - done) if done else math.nan
+        eta = "?" if not math.isfinite(left) else _duration(left)
+        width = len(str(self.total))
+        text = f"[{done:>{width}}/{self.total}] {failed} failed, {_duration(elapsed)} elapsed, ~{eta} left"
+        if self.tty:
+            self.stream.write("\r" + text + ("\n" if final else ""))
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+def _duration(s: float) -> str:
+    if s < 90:
+        return f"{s:.0f} s"
+    if s < 5400:
+        return f"{s // 60:.0f} min {s % 60:.0f} s"
+    return f"{s // 3600:.0f} h {s % 3600 // 60:.0f} min"
+
+
+def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
+    """Check every point against the scene before anything runs (exit 2 material: SpecError) and build the
+    identity part of each row. Returns the scene's parameter names and one identity dict per point."""
+    from selfimpact.runtime import SettingError, SolverOptions
+
+    try:
+        model = task.model(spec.scene)
+    except SettingError as exc:
+        raise SpecError(f"scene = {spec.scene!r}: {exc}") from None
+    names = sorted(model.parameters({}).values)
+    rows, seen = [], {}
+    for p in points:
+        where = f"point {p.index} ({', '.join(f'{k} = {v:g}' for k, v in p.axes)})"
+        try:
+            values = model.parameters(dict(p.settings)).values
+            SolverOptions(**dict(p.solver)).check()
+        except SettingError as exc:
+            raise SpecError(f"{where}: {exc}") from None
+        gap = p.x0[1] - p.x0[0] - float(values.get("phi_s", 0.0))
+        if model.stopper and gap > 0:
+            raise SpecError(f"{where}: start theta2 - theta1 - phi_s = {gap:.6g} rad is inside the stopper; "
+                            "allowed <= 0")
+        key = point_key(spec, p)
+        if key in seen:
+            raise SpecError(f"{where}: the same run as point {seen[key]}; allowed each run once (repeated values "
+                            "in an axis?)")
+        seen[key] = p.index
+        opts = dict(p.solver)
+        row = {"index": p.index, "key": key, "scene": spec.scene, "mode": spec.mode, "t_end": p.t_end,
+               **dict(zip(dataset.STARTS0, p.x0)), **{f"p_{n}": float(values[n]) for n in names if n in values},
+               **{f"opt_{n}": opts.get(n) for n in SOLVER_KEYS}}
+        rows.append(row)
+    return names, rows
+
+
+def _task(spec: Spec, p: Point) -> dict:
+    return {"scene": spec.scene, "mode": spec.mode, "settings": dict(p.settings), "x0": list(p.x0),
+            "t_end": p.t_end, "solver": dict(p.solver), "record": asdict(spec.record)}
+
+
+def meta(spec: Spec, planned: int) -> dict:
+    return {"format": dataset.FORMAT, "name": spec.name, "scene": spec.scene, "mode": spec.mode,
+            "record": asdict(spec.record), "axes": list(spec.axes), "figures": list(spec.figures),
+            "planned": planned, "spec": spec.source and Path(spec.source).name}
+
+
+def run(spec: Spec, points: list[Point], client, out: str | Path, *, resume: bool = False, force: bool = False,
+        flush_seconds: float = 5.0, stream=None, on_row=None) -> Outcome:
+    """Run ``points`` on ``client`` into the dataset at ``out``. ``on_row(row)`` is called after each result
+    (tests use it to kill a worker mid-sweep)."""
+    from distributed import as_completed
+
+    stream = stream or sys.stderr
+    names, identities = prepare(spec, points)
+    writer = dataset.Writer(out, meta(spec, len(points)), dataset.run_schema(names), resume=resume, force=force)
+    try:
+        planned_keys = {r["key"] for r in identities}
+        foreign = writer.keys - planned_keys
+        if foreign:
+            raise dataset.DatasetError(
+                f"--resume into {str(out)!r}: the dataset holds {len(foreign)} runs that this plan does not name "
+                "(another spec, --quick or --stride?); allowed --resume with the same plan or one that contains "
+                "it, else --force or another --out")
+        if spec.source and Path(spec.source).is_file():
+            dataset.copy_atomic(Path(spec.source), writer.folder / "spec.toml")
+        todo = [(p, r) for p, r in zip(points, identities) if r["key"] not in writer.keys]
+        outcome = Outcome(planned=len(points), skipped=len(points) - len(todo))
+        n_workers = len(client.scheduler_info(n_workers=-1)["workers"])
+        stream.write(f"sweep {spec.name}: {len(points)} runs of scene {spec.scene} ({outcome.skipped} already in "
+                     f"{out}), {len(todo)} to run on {n_workers} workers at {client.scheduler.address}\n"
+                     f"dashboard: {client.dashboard_link}\n")
+        stream.flush()
+        t0 = time.perf_counter()
+        progress = Progress(len(todo), stream)
+        by_future, attempts = {}, {}
+        for p, ident in todo:
+            f = client.submit(task.run_point, _task(spec, p), key=f"sweep-{ident['key']}-a1", pure=False)
+            by_future[f] = (p, ident)
+            attempts[ident["key"]] = 1
+        pending_rows, pending_arrays, last_flush = [], [], time.perf_counter()
+        queue = as_completed(list(by_future))
+        try:
+            for fut in queue:
+                p, ident = by_future.pop(fut)
+                try:
+                    result = fut.result()
+                except Exception as exc:   # KilledWorker, a lost scheduler connection, ...
+                    n = attempts[ident["key"]]
+                    if n < MAX_ATTEMPTS and not isinstance(exc, (OSError, TimeoutError)):
+                        attempts[ident["key"]] = n + 1
+                        new = client.submit(task.run_point, _task(spec, p), key=f"sweep-{ident['key']}-a{n + 1}",
+                                            pure=False)
+                        by_future[new] = (p, ident)
+                        queue.add(new)
+                        outcome.resubmitted += 1
+                        continue
+                    result = {"verdict": "error", "error": f"{exc.__class__.__name__}: {exc}",
+                              "error_type": exc.__class__.__name__, "arrays": None,
+                              "diagnostics": f"the cluster could not run it ({n} attempts)"}
+                fut.release()
+                arrays = result.pop("arrays", None)
+                row = {**ident, **result, "attempts": attempts[ident["key"]]}
+                pending_rows.append(row)
+                if arrays is not None:
+                    pending_arrays.append({"index": ident["index"], "key": ident["key"], **arrays})
+                outcome.done += 1
+                outcome.verdicts[row["verdict"]] += 1
+                outcome.failed += row["verdict"] in FAILED
+                if time.perf_counter() - last_flush >= flush_seconds or not by_future:
+                    writer.append(pending_rows, pending_arrays)
+                    pending_rows, pending_arrays, last_flush = [], [], time.perf_counter()
+                progress.update(outcome.done, outcome.failed, final=not by_future)
+                if on_row is not None:
+                    on_row(row)
+        finally:
+            writer.append(pending_rows, pending_arrays)   # whatever arrived is kept, even on Ctrl-C
+            for f in by_future:
+                f.cancel()
+        outcome.wall = time.perf_counter() - t0
+        outcome.duplicates = writer.duplicates
+        return outcome
+    finally:
+        writer.release()

@@ -1,0 +1,403 @@
+"""A sweep spec (TOML) -> a frozen ``Spec`` -> the list of ``Point``s it names.
+
+The spec is data only: it is parsed with ``tomllib`` and every key is checked against the lists below;
+no value is ever evaluated. Every error is a ``SpecError`` naming the key, the value and what is allowed.
+
+Axes (in ``[grid]`` and ``[sample.ranges]``) may name
+- a free parameter of the scene (for ``paper``: chi or c, k, r), through ``simulate``'s settings;
+- a start coordinate: theta1, theta2 [rad], omega1, omega2 [rad/s], or knee = theta2 - theta1 [rad]
+  (then theta2 = theta1 + knee, so a map can stay clear of the stopper);
+- a solver option (rtol, atol, max_step, max_num_steps, max_order, dt_out).
+Grid axes form a Cartesian product (first axis slowest); samples (random or Latin hypercube, seeded)
+are crossed with the grid. Point ids are the position in that order, so a plan is reproducible.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+STARTS = ("theta1", "theta2", "omega1", "omega2")
+DERIVED_STARTS = ("knee",)
+SOLVER_KEYS = ("rtol", "atol", "max_step", "max_num_steps", "max_order", "dt_out", "solver", "method",
+               "linear_solver")
+SOLVER_AXES = ("rtol", "atol", "max_step", "max_num_steps", "max_order", "dt_out")
+INT_SOLVER = ("max_num_steps", "max_order")
+MODES = ("compliant", "rigid")
+METHODS = ("random", "lhs")
+TOP_KEYS = ("name", "description", "scene", "mode", "t_end", "x0", "settings", "solver", "grid", "sample",
+            "record", "quick", "figures")
+RECORD_KEYS = ("trajectory", "dt", "min_impact_speed")
+QUICK_KEYS = ("t_end", "points")
+FIGURE_KEYS = ("bifurcation", "start_map")
+MAX_POINTS = 1_000_000
+MAX_T_END = 1e4            # s
+ANGLE_LIMIT = 2 * math.pi  # rad, on every start angle
+RATE_LIMIT = 1e3           # rad/s, on every start rate
+SCENE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
+
+
+class SpecError(ValueError):
+    """Bad spec: the message names the key, its value and what is allowed."""
+
+
+@dataclass(frozen=True)
+class Axis:
+    name: str
+    values: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Sampling:
+    method: str                               # random | lhs
+    n: int
+    seed: int
+    ranges: tuple[tuple[str, float, float], ...]
+
+
+@dataclass(frozen=True)
+class Record:
+    trajectory: bool = False     # store t, x, energy, H per run in the arrays dataset
+    dt: float = 0.01             # s, spacing of the stored trajectory samples
+    min_impact_speed: float = 0.0   # rad/s: impacts slower than this are not counted per cycle
+
+
+@dataclass(frozen=True)
+class Quick:
+    t_end: float = 1.0
+    points: int = 6
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    scene: str
+    mode: str
+    t_end: float
+    x0: tuple[float, float, float, float] | None
+    settings: tuple[tuple[str, float], ...]
+    solver: tuple[tuple[str, object], ...]
+    grid: tuple[Axis, ...]
+    sample: Sampling | None
+    record: Record
+    quick: Quick
+    figures: tuple[str, ...] = ()
+    description: str = ""
+    source: str = field(default="", compare=False)
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        names = tuple(a.name for a in self.grid)
+        return names + (tuple(r[0] for r in self.sample.ranges) if self.sample else ())
+
+    def plan(self, scene_x0, *, quick: bool = False, stride: int = 1) -> list[Point]:
+        """Every run, in order. ``scene_x0``: the scene's start, used where the spec gives no x0.
+        ``quick``: the quick horizon and about ``quick.points`` points (each grid axis thinned evenly, ends
+        kept; samples cut); ``stride``: every stride-th point."""
+        spec = self._quick() if quick else self
+        points = spec._points(tuple(float(v) for v in (self.x0 if self.x0 is not None else scene_x0)))
+        return points[::stride] if stride > 1 else points
+
+    def _quick(self) -> Spec:
+        n = self.quick.points
+        dims = len(self.grid) + (1 if self.sample else 0)
+        per_axis = max(1, math.floor(n ** (1 / dims) + 1e-9))
+        grid = tuple(Axis(a.name, tuple(_evenly(list(a.values), per_axis))) for a in self.grid)
+        sample = replace(self.sample, n=min(self.sample.n, per_axis if self.grid else n)) if self.sample else None
+        return replace(self, grid=grid, sample=sample, t_end=min(self.t_end, self.quick.t_end))
+
+    def _points(self, x0: tuple) -> list[Point]:
+        grid = list(itertools.product(*[a.values for a in self.grid])) or [()]
+        names = [a.name for a in self.grid]
+        samples: list[dict[str, float]] = [{}]
+        if self.sample:
+            samples = _draw(self.sample)
+        out = []
+        base_settings = dict(self.settings)
+        base_solver = dict(self.solver)
+        for combo in grid:
+            for extra in samples:
+                values = dict(zip(names, combo)) | extra
+                settings, solver, start = dict(base_settings), dict(base_solver), {}
+                for key, value in values.items():
+                    if key in STARTS or key in DERIVED_STARTS:
+                        start[key] = float(value)
+                    elif key in SOLVER_AXES:
+                        solver[key] = int(round(value)) if key in INT_SOLVER else float(value)
+                    else:
+                        settings[key] = float(value)
+                out.append(Point(len(out), tuple(sorted(settings.items())), _start(x0, start),
+                                 tuple(sorted(solver.items())), self.t_end, tuple(sorted(values.items()))))
+        return out
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run: its index in the plan, the settings, the start (None: the scene's), solver options."""
+
+    index: int
+    settings: tuple[tuple[str, float], ...]
+    x0: tuple[float, float, float, float]
+    solver: tuple[tuple[str, object], ...]
+    t_end: float
+    axes: tuple[tuple[str, float], ...]   # the swept values, by axis name
+
+
+def _start(x0: tuple, start: dict) -> tuple[float, float, float, float]:
+    """The start state: x0 with the swept coordinates put in (knee sets theta2 = theta1 + knee)."""
+    x = list(x0)
+    for i, name in enumerate(STARTS):
+        if name in start:
+            x[i] = start[name]
+    if "knee" in start:
+        x[1] = x[0] + start["knee"]
+    return tuple(x)
+
+
+def _evenly(points: list, n: int) -> list:
+    if len(points) <= n:
+        return points
+    idx = sorted({round(i * (len(points) - 1) / (n - 1)) for i in range(n)}) if n > 1 else [0]
+    return [points[i] for i in idx]
+
+
+def _draw(s: Sampling) -> list[dict[str, float]]:
+    rng = np.random.default_rng(s.seed)
+    d = len(s.ranges)
+    if s.method == "random":
+        u = rng.random((s.n, d))
+    else:   # Latin hypercube: one sample in each of n strata per axis, strata permuted independently
+        u = (np.argsort(rng.random((d, s.n)), axis=1).T + rng.random((s.n, d))) / s.n
+    return [{name: float(lo + (hi - lo) * u[i, j]) for j, (name, lo, hi) in enumerate(s.ranges)}
+            for i in range(s.n)]
+
+
+def point_key(spec: Spec, p: Point) -> str:
+    """Identity of a run, from everything that decides its result (not its position in the plan), so that
+    ``--resume`` recognises a run whatever spec, stride or order produced it."""
+    body = [spec.scene, spec.mode, spec.record.__dict__, p.settings, p.x0, p.solver, p.t_end]
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
+
+
+# ---------------------------------------------------------------------------------------------- parsing
+
+
+def load(path: str | Path) -> Spec:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"spec {str(path)!r}: cannot be read ({exc.__class__.__name__}: {exc}); "
+                        "allowed: a readable UTF-8 TOML file") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"spec {str(path)!r}: not valid TOML ({exc})") from None
+    return parse(data, source=str(path))
+
+
+def parse(data: dict, source: str = "<spec>") -> Spec:
+    _known(data, TOP_KEYS, "")
+    name = _text(data.get("name", Path(source).stem), "name")
+    scene = _text(data.get("scene"), "scene")
+    if not SCENE_NAME.match(scene):
+        raise SpecError(f"scene = {scene!r}: allowed the name of a generated scene (letters, digits, - and _), "
+                        "not a path")
+    mode = data.get("mode", "compliant")
+    if mode not in MODES:
+        raise SpecError(f"mode = {mode!r}: allowed {' | '.join(MODES)}")
+    t_end = _number(data.get("t_end"), "t_end", lambda v: 0 < v <= MAX_T_END, f"0 < t_end <= {MAX_T_END:g} s")
+    x0 = data.get("x0")
+    if x0 is not None:
+        x0 = _state(x0, "x0")
+    settings = _table(data.get("settings", {}), "settings")
+    for key, value in settings.items():
+        _check_axis_name(key, "settings")
+        if key in STARTS or key in DERIVED_STARTS or key in SOLVER_AXES:
+            raise SpecError(f"settings.{key} = {value!r}: {key} is not a scene parameter; put start coordinates "
+                            "in x0 and solver options in [solver]")
+        _number(value, f"settings.{key}", math.isfinite, "a finite number")
+    solver = _solver(_table(data.get("solver", {}), "solver"))
+    grid = tuple(_axis(k, v) for k, v in _table(data.get("grid", {}), "grid").items())
+    sample = _sampling(data["sample"]) if "sample" in data else None
+    names = [a.name for a in grid] + ([r[0] for r in sample.ranges] if sample else [])
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise SpecError(f"axis {dup[0]!r} appears in both [grid] and [sample.ranges]: allowed once")
+    if "knee" in names and "theta2" in names:
+        raise SpecError("axes knee and theta2 both set theta2: allowed one of them")
+    if not names:
+        raise SpecError("[grid] and [sample]: none given; allowed at least one axis, e.g. [grid] chi = [0.5, 0.8]")
+    both = [n for n in names if n in settings]
+    if both:
+        raise SpecError(f"{both[0]} is both fixed in [settings] and swept: allowed one of them")
+    n_points = math.prod(len(a.values) for a in grid) * (sample.n if sample else 1)
+    if n_points > MAX_POINTS:
+        raise SpecError(f"the spec names {n_points} runs: allowed at most {MAX_POINTS}")
+    record = _record(_table(data.get("record", {}), "record"))
+    quick = _quick(_table(data.get("quick", {}), "quick"), t_end)
+    figures = data.get("figures", [])
+    if not (isinstance(figures, list) and all(f in FIGURE_KEYS for f in figures)):
+        raise SpecError(f"figures = {figures!r}: allowed a list of {', '.join(FIGURE_KEYS)}")
+    return Spec(name, scene, mode, t_end, x0, tuple(sorted(settings.items())), tuple(sorted(solver.items())),
+                grid, sample, record, quick, tuple(figures), str(data.get("description", "")), source)
+
+
+def _known(table: dict, allowed: tuple[str, ...], where: str) -> None:
+    for key in table:
+        if key not in allowed:
+            raise SpecError(f"{where}{key} = {table[key]!r}: unknown key; allowed {', '.join(allowed)}")
+
+
+def _text(value, key: str) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise SpecError(f"{key} = {value!r}: allowed a non-empty string")
+    return value.strip()
+
+
+def _table(value, key: str) -> dict:
+    if not isinstance(value, dict):
+        raise SpecError(f"{key} = {value!r}: allowed a table ([{key}])")
+    return value
+
+
+def _number(value, key: str, ok, allowed: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not ok(value):
+        raise SpecError(f"{key} = {value!r}: allowed {allowed}")
+    return float(value)
+
+
+def _integer(value, key: str, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise SpecError(f"{key} = {value!r}: allowed an integer {lo}..{hi}")
+    return value
+
+
+def _state(value, key: str) -> tuple[float, float, float, float]:
+    if not (isinstance(value, list) and len(value) == 4):
+        raise SpecError(f"{key} = {value!r}: allowed 4 numbers [theta1, theta2, omega1, omega2]")
+    for i, name in enumerate(STARTS):
+        _start_value(value[i], f"{key}[{i}] ({name})", name)
+    return tuple(float(v) for v in value)
+
+
+def _start_value(value, key: str, name: str) -> float:
+    if name.startswith("omega"):
+        return _number(value, key, lambda v: abs(v) <= RATE_LIMIT, f"|{name}| <= {RATE_LIMIT:g} rad/s")
+    return _number(value, key, lambda v: abs(v) <= ANGLE_LIMIT, f"|{name}| <= 2 pi rad")
+
+
+def _check_axis_name(name: str, where: str) -> None:
+    if not re.match(r"^[A-Za-z_][A-Za-z0-9_]{0,31}$", name):
+        raise SpecError(f"{where}.{name}: not a parameter name; allowed letters, digits and _")
+
+
+def _axis_value(name: str, value, key: str):
+    if name in STARTS or name in DERIVED_STARTS:
+        return _start_value(value, key, "theta" if name == "knee" else name)
+    if name in INT_SOLVER:
+        lo, hi = (1, 5) if name == "max_order" else (1, 10**9)
+        return float(_integer(value, key, lo, hi))
+    if name in ("rtol", "atol"):
+        return _number(value, key, lambda v: 0 < v < 1, "0 < value < 1")
+    if name in ("max_step", "dt_out"):
+        return _number(value, key, lambda v: v > 0, f"{name} > 0 s")
+    return _number(value, key, math.isfinite, "a finite number")   # a scene parameter: the model checks its range
+
+
+def _axis(name: str, value) -> Axis:
+    _check_axis_name(name, "grid")
+    key = f"grid.{name}"
+    if isinstance(value, list):
+        if not value:
+            raise SpecError(f"{key} = []: allowed a non-empty list or {{start, stop, num[, scale]}}")
+        return Axis(name, tuple(_axis_value(name, v, f"{key}[{i}]") for i, v in enumerate(value)))
+    if isinstance(value, dict):
+        _known(value, ("start", "stop", "num", "scale"), f"{key}.")
+        for k in ("start", "stop", "num"):
+            if k not in value:
+                raise SpecError(f"{key}: missing {k}; allowed {{start = A, stop = B, num = N[, scale = "
+                                "\"linear\" | \"log\"]}}")
+        a = _axis_value(name, value["start"], f"{key}.start")
+        b = _axis_value(name, value["stop"], f"{key}.stop")
+        n = _integer(value["num"], f"{key}.num", 1, MAX_POINTS)
+        scale = value.get("scale", "linear")
+        if scale not in ("linear", "log"):
+            raise SpecError(f"{key}.scale = {scale!r}: allowed linear | log")
+        if scale == "log":
+            if not (a > 0 and b > 0):
+                raise SpecError(f"{key}: scale = \"log\" with start = {a!r}, stop = {b!r}: allowed start, stop > 0")
+            vals = np.geomspace(a, b, n)
+        else:
+            vals = np.linspace(a, b, n)
+        vals = [float(f"{v:.14g}") for v in vals]   # 0.205, not 0.20499999999999982: ids read as written
+        if name in INT_SOLVER:
+            vals = [float(round(v)) for v in vals]
+        return Axis(name, tuple(vals))
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return Axis(name, (_axis_value(name, value, key),))
+    raise SpecError(f"{key} = {value!r}: allowed a number, a list of numbers or {{start, stop, num[, scale]}}")
+
+
+def _sampling(value) -> Sampling:
+    s = _table(value, "sample")
+    _known(s, ("method", "n", "seed", "ranges"), "sample.")
+    method = s.get("method", "lhs")
+    if method not in METHODS:
+        raise SpecError(f"sample.method = {method!r}: allowed {' | '.join(METHODS)}")
+    n = _integer(s.get("n"), "sample.n", 1, MAX_POINTS)
+    seed = _integer(s.get("seed", 0), "sample.seed", 0, 2**63 - 1)
+    ranges = []
+    for name, bounds in _table(s.get("ranges", {}), "sample.ranges").items():
+        _check_axis_name(name, "sample.ranges")
+        key = f"sample.ranges.{name}"
+        if not (isinstance(bounds, list) and len(bounds) == 2):
+            raise SpecError(f"{key} = {bounds!r}: allowed [low, high]")
+        lo, hi = (_axis_value(name, b, f"{key}[{i}]") for i, b in enumerate(bounds))
+        if not lo < hi:
+            raise SpecError(f"{key} = {bounds!r}: allowed low < high")
+        if name in INT_SOLVER:
+            raise SpecError(f"{key}: {name} is an integer option; allowed in [grid] only")
+        ranges.append((name, lo, hi))
+    if not ranges:
+        raise SpecError("sample.ranges: empty; allowed at least one NAME = [low, high]")
+    return Sampling(method, n, seed, tuple(ranges))
+
+
+def _solver(table: dict) -> dict:
+    _known(table, SOLVER_KEYS, "solver.")
+    out = {}
+    for key, value in table.items():
+        if key in ("solver", "method", "linear_solver"):
+            out[key] = _text(value, f"solver.{key}")   # range checked by SolverOptions.check()
+        else:
+            out[key] = int(_axis_value(key, value, f"solver.{key}")) if key in INT_SOLVER else \
+                _axis_value(key, value, f"solver.{key}")
+    return out
+
+
+def _record(table: dict) -> Record:
+    _known(table, RECORD_KEYS, "record.")
+    trajectory = table.get("trajectory", False)
+    if not isinstance(trajectory, bool):
+        raise SpecError(f"record.trajectory = {trajectory!r}: allowed true | false")
+    dt = _number(table.get("dt", 0.01), "record.dt", lambda v: 1e-6 <= v <= 10, "1e-6 <= dt <= 10 s")
+    speed = _number(table.get("min_impact_speed", 0.0), "record.min_impact_speed", lambda v: v >= 0,
+                    "min_impact_speed >= 0 rad/s")
+    return Record(trajectory, dt, speed)
+
+
+def _quick(table: dict, t_end: float) -> Quick:
+    _known(table, QUICK_KEYS, "quick.")
+    q_t = _number(table.get("t_end", min(1.0, t_end)), "quick.t_end", lambda v: 0 < v <= MAX_T_END,
+                  f"0 < t_end <= {MAX_T_END:g} s")
+    points = _integer(table.get("points", 6), "quick.points", 1, 10_000)
+    return Quick(q_t, points)

@@ -1,0 +1,106 @@
+"""What a sweep row records about one run, from the runtime's public Run fields only.
+
+Units: energies in J, angular momentum H in kg m^2/s, times in s, rates in rad/s.
+- cycles: from one upward zero crossing of H to the next (crossings interpolated linearly);
+- impacts per cycle: impacts (start time inside the cycle, closing speed >= ``min_impact_speed``) in each
+  complete cycle;
+- time sticking: the total length of the phases in which the links are locked ('stick', 'rigid-stick');
+- chi_eff statistics: over the measured impacts that are not sustained contacts;
+- verdict: ``pass``; ``warn`` (a measured chi_eff above 1, or the knee angle leaving (-2 pi, 0]: the model
+  does not wrap it); ``fail`` (non-finite samples, or an energy gain of more than 1e-8 |E0| + 1e-9 J over
+  the running minimum: the scene has no energy source); ``error`` (the run stopped: its message is kept
+  and the partial run is summarised).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+STICK_MODES = ("stick", "rigid-stick")
+CHI_ABOVE_ONE = 1e-3     # chi_eff > 1 + this is reported (an impact that gained energy)
+
+
+def upward_crossings(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Times [s] where y crosses zero going up, interpolated linearly between samples."""
+    k = np.nonzero((y[:-1] < 0) & (y[1:] >= 0))[0]
+    return t[k] - y[k] * (t[k + 1] - t[k]) / (y[k + 1] - y[k])
+
+
+def impacts_per_cycle(t: np.ndarray, momentum: np.ndarray, impact_times: np.ndarray) -> list[int]:
+    starts = upward_crossings(t, momentum)
+    return [int(np.sum((impact_times >= a) & (impact_times < b))) for a, b in zip(starts[:-1], starts[1:])]
+
+
+def _stats(values: np.ndarray) -> dict[str, float]:
+    if not len(values):
+        return {"chi_eff_mean": math.nan, "chi_eff_std": math.nan, "chi_eff_min": math.nan,
+                "chi_eff_max": math.nan}
+    return {"chi_eff_mean": float(np.mean(values)), "chi_eff_std": float(np.std(values)),
+            "chi_eff_min": float(np.min(values)), "chi_eff_max": float(np.max(values))}
+
+
+def summarise(run, *, min_impact_speed: float = 0.0, phi_s: float = 0.0) -> dict:
+    """The summary columns of one (possibly partial) run, and its verdict (pass, warn or fail)."""
+    t = np.asarray(run.trajectory.t, dtype=float)
+    x = np.asarray(run.trajectory.x, dtype=float)
+    energy = np.asarray(run.series.get("energy", np.full(len(t), np.nan)), dtype=float)
+    momentum = np.asarray(run.series.get("angular_momentum", np.full(len(t), np.nan)), dtype=float)
+    counted = [im for im in run.impacts if im.v_before >= min_impact_speed]
+    times = np.array([im.t for im in counted], dtype=float)
+    per_cycle = impacts_per_cycle(t, momentum, times) if len(t) > 1 else []
+    chis = np.array([im.chi for im in counted if not im.sustained and math.isfinite(im.chi)], dtype=float)
+    stick = sum(p.t1 - p.t0 for p in run.phases if p.mode in STICK_MODES)
+    row = {
+        "t_reached": float(t[-1]) if len(t) else 0.0,
+        "energy_initial": float(energy[0]) if len(t) else math.nan,
+        "energy_final": float(energy[-1]) if len(t) else math.nan,
+        "momentum_final": float(momentum[-1]) if len(t) else math.nan,
+        "cycles": len(per_cycle),
+        "impacts": len(run.impacts),
+        "impacts_sustained": sum(bool(im.sustained) for im in run.impacts),
+        "impacts_per_cycle": per_cycle,
+        "impacts_per_cycle_median": float(np.median(per_cycle)) if per_cycle else math.nan,
+        "impacts_per_cycle_last": float(per_cycle[-1]) if per_cycle else math.nan,
+        "energy_lost_impacts": float(sum(im.energy_lost for im in run.impacts)),
+        "stick_time": float(stick),
+        "chi_eff_count": len(chis),
+        **_stats(chis),
+    }
+    diags: list[tuple[str, str]] = []
+    finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(energy)))
+    gain = float(np.max(energy - np.minimum.accumulate(energy))) if finite and len(t) else math.nan
+    row["max_energy_gain"] = gain
+    if not finite:
+        diags.append(("fail", "non-finite values in the samples"))
+    elif len(t) and gain > 1e-8 * abs(energy[0]) + 1e-9:
+        diags.append(("fail", f"energy gain of {gain:.3g} J where none is possible"))
+    if len(chis) and chis.max() > 1 + CHI_ABOVE_ONE:
+        diags.append(("warn", f"chi_eff up to {chis.max():.4g} > 1: an impact gained energy"))
+    if finite and len(t):
+        knee = x[:, 1] - x[:, 0] - phi_s
+        if np.any(knee < -2 * math.pi):
+            diags.append(("warn", f"knee angle left (-2 pi, 0]: reached {knee.min():.3g} rad; the model does not "
+                                  "wrap it"))
+    row["verdict"] = "fail" if any(s == "fail" for s, _ in diags) else "warn" if diags else "pass"
+    row["diagnostics"] = "; ".join(m for _, m in diags)
+    return row
+
+
+def resample(run, dt: float) -> dict[str, list[float]]:
+    """The run on a uniform grid of spacing dt [s] (linear interpolation): t, the state, energy, H."""
+    t = np.asarray(run.trajectory.t, dtype=float)
+    if len(t) < 2:
+        grid = t
+    else:
+        grid = np.arange(t[0], t[-1] + 0.5 * dt, dt)
+        grid = grid[grid <= t[-1]]
+    x = np.asarray(run.trajectory.x, dtype=float)
+    out = {"t": grid.tolist()}
+    for i, name in enumerate(("theta1", "theta2", "omega1", "omega2")):
+        out[name] = np.interp(grid, t, x[:, i]).tolist() if len(t) else []
+    for name, series in (("energy", "energy"), ("momentum", "angular_momentum")):
+        y = run.series.get(series)
+        out[name] = np.interp(grid, t, y).tolist() if y is not None and len(t) else []
+    return out
