@@ -1,0 +1,108 @@
+"""What a row records, checked against the runs it summarises and against hand-made runs."""
+
+import math
+from types import SimpleNamespace as NS
+
+import numpy as np
+import pytest
+
+from selfimpact.runtime import Model, SolverOptions, simulate
+from selfimpact.sweep import summary, task
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return Model.load("paper")
+
+
+def _fake(t, x, energy, momentum, impacts=(), phases=()):
+    return NS(trajectory=NS(t=np.asarray(t), x=np.asarray(x)), series={"energy": np.asarray(energy),
+              "angular_momentum": np.asarray(momentum)}, impacts=list(impacts), phases=list(phases))
+
+
+def _impact(t, chi=0.8, v=1.0, sustained=False):
+    return NS(t=t, chi=chi, v_before=v, energy_lost=0.01, sustained=sustained, duration=2.7e-8)
+
+
+def test_upward_crossings_of_a_sine_are_found_to_the_interpolation_error():
+    t = np.linspace(0, 3, 3001)
+    got = summary.upward_crossings(t, np.sin(2 * np.pi * t - 0.3))
+    np.testing.assert_allclose(got, (0.3 / (2 * np.pi) + np.arange(3)), atol=1e-6)
+
+
+def test_impacts_are_counted_per_complete_cycle_and_slow_ones_can_be_left_out():
+    t = np.linspace(0, 3, 3001)
+    h = np.sin(2 * np.pi * t - 0.3)     # up-crossings at 0.0477, 1.0477, 2.0477: two complete cycles
+    imps = [_impact(0.01), _impact(0.2), _impact(0.5, v=0.05), _impact(0.9), _impact(1.5), _impact(2.5)]
+    x = np.zeros((len(t), 4)) - 0.5
+    row = summary.summarise(_fake(t, x, np.full(len(t), -0.1), h, imps))
+    assert row["impacts_per_cycle"] == [3, 1] and row["cycles"] == 2 and row["impacts"] == 6
+    assert row["impacts_per_cycle_median"] == 2.0 and row["impacts_per_cycle_last"] == 1.0
+    slow_out = summary.summarise(_fake(t, x, np.full(len(t), -0.1), h, imps), min_impact_speed=0.1)
+    assert slow_out["impacts_per_cycle"] == [2, 1]
+
+
+def test_the_verdict_fails_an_energy_gain_and_non_finite_samples_and_warns_a_wrapped_knee():
+    t = np.linspace(0, 1, 11)
+    x = np.zeros((11, 4))
+    e = np.full(11, -0.1)
+    assert summary.summarise(_fake(t, x, e, np.sin(t)))["verdict"] == "pass"
+    gained = e.copy()
+    gained[6:] += 2e-9      # above 1e-8 |E0| + 1e-9 = 2e-9 J ... just: 2e-9 is not > 2e-9
+    assert summary.summarise(_fake(t, x, gained, np.sin(t)))["verdict"] == "pass"
+    gained[6:] += 1e-9
+    row = summary.summarise(_fake(t, x, gained, np.sin(t)))
+    assert row["verdict"] == "fail" and "energy gain of 3e-09 J" in row["diagnostics"]
+    assert row["max_energy_gain"] == pytest.approx(3e-9, rel=1e-6)
+    bad = x.copy()
+    bad[4, 2] = np.nan
+    assert summary.summarise(_fake(t, bad, e, np.sin(t)))["verdict"] == "fail"
+    wrapped = x.copy()
+    wrapped[5, 1] = -7.0
+    row = summary.summarise(_fake(t, wrapped, e, np.sin(t)))
+    assert row["verdict"] == "warn" and "knee angle left" in row["diagnostics"]
+
+
+def test_a_real_chi_0_8_run_is_summarised_from_its_own_fields(paper):
+    run = simulate(paper, {"chi": 0.8}, t_end=2.0)
+    row = summary.summarise(run)
+    e = run.series["energy"]
+    assert row["energy_final"] == e[-1] and row["energy_initial"] == e[0]
+    drop = row["energy_initial"] - row["energy_final"]     # J; 0.0199 J in 2 s
+    assert row["energy_lost_impacts"] == pytest.approx(drop, rel=1e-5)   # every loss is in a measured impact
+    assert row["chi_eff_mean"] == pytest.approx(0.8, abs=1e-3)         # eq 17 target; measured to ~1e-4
+    assert row["chi_eff_count"] >= 5 and row["stick_time"] == 0.0
+    assert row["cycles"] == 1 and row["impacts_per_cycle"] == [5]   # the paper: 5 per cycle for 0.7 < chi < 1
+    assert row["verdict"] == "pass" and row["t_reached"] == pytest.approx(2.0)
+    grid = summary.resample(run, 0.01)
+    assert len(grid["t"]) == 201 and grid["t"][-1] == pytest.approx(2.0)
+    assert grid["energy"][-1] == pytest.approx(e[-1], abs=1e-12)
+
+
+def test_an_elastic_run_keeps_its_energy_and_a_plastic_one_sticks(paper):
+    elastic = summary.summarise(simulate(paper, {"chi": 1.0}, t_end=1.0))
+    assert abs(elastic["energy_final"] - elastic["energy_initial"]) < 1e-7   # J
+    assert elastic["chi_eff_mean"] == pytest.approx(1.0, abs=1e-4)
+    run = simulate(paper, {"chi": 0.05}, t_end=1.0)
+    row = summary.summarise(run)
+    stick = [p for p in run.phases if p.mode in ("stick", "rigid-stick")]
+    assert stick and row["stick_time"] == pytest.approx(sum(p.t1 - p.t0 for p in stick), rel=1e-12)
+    assert 0.25 < row["stick_time"] < 0.45    # s: the links stick from ~0.25 s until they separate near 0.58 s
+
+
+def test_a_failing_point_becomes_an_error_row_with_the_partial_run_summarised():
+    rec = {"trajectory": False, "dt": 0.01, "min_impact_speed": 0.0}
+    out = task.run_point({"scene": "paper", "mode": "compliant", "settings": {"chi": 0.8}, "x0": [-1, -1, 0, 0],
+                          "t_end": 1.0, "solver": {"max_num_steps": 50}, "record": rec})
+    assert out["verdict"] == "error" and out["error_type"] == "SimulationError"
+    assert "CV_TOO_MUCH_WORK" in out["error"]
+    assert out["t_reached"] == pytest.approx(0.187, abs=2e-3) and math.isfinite(out["energy_final"])
+    broken = task.run_point({"scene": "paper", "mode": "compliant", "settings": {"chi": 7.0}, "x0": [-1, -1, 0, 0],
+                             "t_end": 1.0, "solver": {}, "record": rec})
+    assert broken["verdict"] == "error" and broken["error_type"] == "SettingError" and "chi" in broken["error"]
+
+
+def test_the_worker_cache_loads_a_scene_once():
+    first = task.model("paper")
+    assert task.model("paper") is first and task._LOADS["paper"] == 1
+    assert SolverOptions(**{}).check()
