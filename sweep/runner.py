@@ -190,10 +190,12 @@ def run(spec: Spec, points: list[Point], client, out: str | Path, *, resume: boo
             dataset.copy_atomic(Path(spec.source), writer.folder / "spec.toml")
         todo = [(p, r) for p, r in zip(points, identities) if r["key"] not in writer.keys]
         outcome = Outcome(planned=len(points), skipped=len(points) - len(todo))
-        n_workers = len(client.scheduler_info(n_workers=-1)["workers"])
+        info = client.scheduler_info(n_workers=-1)
+        dashboard = client.dashboard_link if "dashboard" in info.get("services", {}) else \
+            "not served (the scheduler has no bokeh; install the sweep extra there)"
         stream.write(f"sweep {spec.name}: {len(points)} runs of scene {spec.scene} ({outcome.skipped} already in "
-                     f"{out}), {len(todo)} to run on {n_workers} workers at {client.scheduler.address}\n"
-                     f"dashboard: {client.dashboard_link}\n")
+                     f"{out}), {len(todo)} to run on {len(info['workers'])} workers at {client.scheduler.address}\n"
+                     f"dashboard: {dashboard}\n")
         stream.flush()
         t0 = time.perf_counter()
         progress = Progress(len(todo), stream)
