@@ -39,7 +39,7 @@ SUMMARY_FIELDS = [
 ]
 OUTCOME_FIELDS = [
     ("verdict", pa.string()), ("diagnostics", pa.string()), ("error", pa.string()), ("error_type", pa.string()),
-    ("wall_time_s", pa.float64()), ("worker", pa.string()), ("worker_pid", pa.int64()),
+    ("wall_time_s", pa.float64()), ("cpu_time_s", pa.float64()), ("worker", pa.string()), ("worker_pid", pa.int64()),
     ("model_loads", pa.int64()), ("attempts", pa.int64()),
 ]
 ARRAY_SCHEMA = pa.schema([("index", pa.int64()), ("key", pa.string())] +

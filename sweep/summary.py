@@ -5,7 +5,9 @@ Units: energies in J, angular momentum H in kg m^2/s, times in s, rates in rad/s
 - impacts per cycle: impacts (start time inside the cycle, closing speed >= ``min_impact_speed``) in each
   complete cycle;
 - time sticking: the total length of the phases in which the links are locked ('stick', 'rigid-stick');
-- chi_eff statistics: over the measured impacts that are not sustained contacts;
+- chi_eff statistics: over the measured impacts that are not sustained contacts and close at >= 1e-3 rad/s
+  (the sticking mode's own threshold): in a chatter cascade the closing speeds fall to 1e-9 rad/s, where
+  the ratio of two rounding-level rates is no restitution (chi = 0.665 gave "chi_eff" = 701 there);
 - verdict: ``pass``; ``warn`` (a measured chi_eff above 1, or the knee angle leaving (-2 pi, 0]: the model
   does not wrap it); ``fail`` (non-finite samples, or an energy gain of more than 1e-8 |E0| + 1e-9 J over
   the running minimum: the scene has no energy source); ``error`` (the run stopped: its message is kept
@@ -20,6 +22,7 @@ import numpy as np
 
 STICK_MODES = ("stick", "rigid-stick")
 CHI_ABOVE_ONE = 1e-3     # chi_eff > 1 + this is reported (an impact that gained energy)
+CHI_MIN_SPEED = 1e-3     # rad/s: slower impacts are left out of the chi_eff statistics
 
 
 def upward_crossings(t: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -50,7 +53,8 @@ def summarise(run, *, min_impact_speed: float = 0.0, phi_s: float = 0.0) -> dict
     counted = [im for im in run.impacts if im.v_before >= min_impact_speed]
     times = np.array([im.t for im in counted], dtype=float)
     per_cycle = impacts_per_cycle(t, momentum, times) if len(t) > 1 else []
-    chis = np.array([im.chi for im in counted if not im.sustained and math.isfinite(im.chi)], dtype=float)
+    chis = np.array([im.chi for im in counted if not im.sustained and math.isfinite(im.chi)
+                     and im.v_before >= CHI_MIN_SPEED], dtype=float)
     stick = sum(p.t1 - p.t0 for p in run.phases if p.mode in STICK_MODES)
     row = {
         "t_reached": float(t[-1]) if len(t) else 0.0,

@@ -46,7 +46,7 @@ def run_point(task: dict) -> dict:
     """
     from selfimpact.runtime import SimulationError, SolverOptions, simulate
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     out: dict = {"error": None, "error_type": None, "arrays": None}
     rec = task["record"]
     try:
@@ -69,6 +69,7 @@ def run_point(task: dict) -> dict:
         out["verdict"] = "error"
         out["diagnostics"] = "the run raised before it could be summarised"
     out["wall_time_s"] = time.perf_counter() - t0
+    out["cpu_time_s"] = time.process_time() - c0   # the worker's CPU: the cost of the point on a shared machine
     out["worker"] = _worker_name()
     out["worker_pid"] = os.getpid()
     out["model_loads"] = _LOADS.get(task["scene"], 0)

@@ -63,6 +63,18 @@ def test_the_verdict_fails_an_energy_gain_and_non_finite_samples_and_warns_a_wra
     assert row["verdict"] == "warn" and "knee angle left" in row["diagnostics"]
 
 
+def test_chatter_at_rounding_level_speeds_is_left_out_of_the_chi_eff_statistics():
+    t = np.linspace(0, 1, 11)
+    run = _fake(t, np.zeros((11, 4)), np.full(11, -0.1), np.sin(t),
+                [_impact(0.1, chi=0.6, v=2.0), _impact(0.2, chi=701.4, v=2.9e-9), _impact(0.3, chi=0.62, v=1e-3)])
+    row = summary.summarise(run)
+    assert row["chi_eff_count"] == 2 and row["chi_eff_mean"] == pytest.approx(0.61, abs=1e-12)
+    assert row["verdict"] == "pass" and row["impacts"] == 3
+    run.impacts.append(_impact(0.4, chi=1.2, v=0.5))
+    row = summary.summarise(run)
+    assert row["verdict"] == "warn" and "chi_eff up to 1.2 > 1" in row["diagnostics"]
+
+
 def test_a_real_chi_0_8_run_is_summarised_from_its_own_fields(paper):
     run = simulate(paper, {"chi": 0.8}, t_end=2.0)
     row = summary.summarise(run)
