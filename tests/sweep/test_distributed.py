@@ -65,12 +65,12 @@ def cluster(tmp_path):
             workers[p.pid] = p
         yield address, workers
     finally:
-        for p, _ in procs:
+        for p, _ in reversed(procs):   # workers first, so none waits for a scheduler that is gone
             if p.poll() is None:
                 os.killpg(p.pid, signal.SIGTERM)
-        for p, log in procs:
+        for p, log in reversed(procs):
             try:
-                p.wait(timeout=10)
+                p.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
                 p.wait(timeout=10)
