@@ -28,6 +28,8 @@ The checks and their bounds:
   penetration v / omega0 above 100 ulps of the angle), have 0 <= chi_eff <= 1 and lose energy >= 0, each
   within ``IMPACT_TOL``; contacts below the resolution are removed from the impacts and counted (warn),
   anything else that breaks these is a fail.
+- ``knee_wrap``: the knee angle left (-2 pi, 0] (warn): the model does not wrap it, so a knee that turns a
+  full turn open does not meet the stopper's other face.
 - ``mostly_rigid``: a compliant run that spent more than half its time handed over to the rigid mode (warn:
   its numbers are the rigid model's).
 """
@@ -133,6 +135,12 @@ def judge(model, run, below_resolution: list = ()) -> Verdict:
                              f"{v:.3g} rad/s) and are not reported as impacts: the links were resting or "
                              "grazing at the stopper", float(v), None))
     found += _impacts(model, run)
+    if model.stopper and len(tr.x):
+        gaps = np.concatenate([c.gaps(tr.x)[:, 0] for c in model.contacts(run.params)])
+        if np.any(gaps < -2 * math.pi):
+            found.append(Finding("knee_wrap", "warn", f"the knee angle left (-2 pi, 0]: the gap reached "
+                                 f"{gaps.min():.3g} rad; the model does not wrap it, so the stopper's other face is "
+                                 "not met (a real knee cannot turn a full turn)", float(gaps.min()), -2 * math.pi))
     rigid_time = sum(p.t1 - p.t0 for p in run.phases if p.mode.startswith("rigid-"))
     if run.mode == "compliant" and tr.t[-1] > 0 and rigid_time > 0.5 * (tr.t[-1] - tr.t[0]):
         found.append(Finding("mostly_rigid", "warn", f"the compliant run spent {rigid_time:.4g} s of "

@@ -9,6 +9,7 @@ import sys
 import time
 
 from selfimpact import cli_runtime
+from selfimpact.sweep import cli as sweep_cli
 from selfimpact.usage import UsageError
 
 
@@ -142,6 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_runtime.add_reproduce(sub)
     cli_runtime.add_bench(sub)
     cli_runtime.add_stress(sub)
+    sweep_cli.add_parser(sub)
     return p
 
 

@@ -172,10 +172,6 @@ def evaluate(case: Case) -> Outcome:
                               f"{v.get('chi', math.nan):.4f}"))
     if case.t_end > 0 and steps / case.t_end > 1e6:
         diags.append(("warn", f"step-size collapse: {steps} steps for {case.t_end:g} s"))
-    knee = model.contacts(run.params)[0].gaps(tr.x)[:, 0]
-    if np.any(knee < -2 * math.pi):
-        diags.append(("warn", f"knee angle left (-2 pi, 0]: reached {knee.min():.3g} rad; the model does not wrap "
-                      "it, so the stopper's other face is not met (a real knee cannot turn a full turn)"))
     if run.unresolved:
         diags.append(("warn", f"{len(run.unresolved)} contact windows not measured: {run.unresolved[0][2][:80]}"))
     worst = "fail" if any(s == "fail" for s, _ in diags) else "warn" if diags else "pass"
