@@ -138,6 +138,7 @@ def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
         where = f"point {p.index} ({', '.join(f'{k} = {v:g}' for k, v in p.axes)})"
         try:
             params = model.parameters(dict(p.settings))
+            values = params.values
             SolverOptions(**dict(p.solver)).check()
         except SettingError as exc:
             raise SpecError(f"{where}: {exc}") from None

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from selfimpact.analysis import summarise_run
 from selfimpact.derive import geometry, restitution
 from selfimpact.runtime.simulate import simulate
-from selfimpact.analysis import summarise_run
 
 GEO = geometry.paper_geometry()
 INERTIA = restitution.inertia_of(GEO)

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
+from selfimpact.analysis import summarise_run
 from selfimpact.runtime.integrate import Integrator, SolverOptions
 from selfimpact.runtime.result import IntegrationError
 from selfimpact.runtime.simulate import SimulationError, simulate
-from selfimpact.analysis import summarise_run
 
 OFF_STOPPER = (-1.0, -1.2, 0.0, 0.0)  # IDAS cannot start resting on the stopper with c = 0 (test below)
 

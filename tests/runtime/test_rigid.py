@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from selfimpact.analysis import summarise_run
 from selfimpact.derive import geometry, restitution
 from selfimpact.runtime.rigid import RigidModel
-from selfimpact.analysis import summarise_run
 
 INERTIA = restitution.inertia_of(geometry.paper_geometry())
 

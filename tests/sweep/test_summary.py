@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from selfimpact.runtime import Model, SolverOptions, simulate
+from selfimpact.runtime.checks import Finding, Verdict
 from selfimpact.sweep import summary, task
 
 
@@ -15,9 +16,10 @@ def paper():
     return Model.load("paper")
 
 
-def _fake(t, x, energy, momentum, impacts=(), phases=()):
+def _fake(t, x, energy, momentum, impacts=(), phases=(), findings=()):
     return NS(trajectory=NS(t=np.asarray(t), x=np.asarray(x)), series={"energy": np.asarray(energy),
-              "angular_momentum": np.asarray(momentum)}, impacts=list(impacts), phases=list(phases))
+              "angular_momentum": np.asarray(momentum)}, impacts=list(impacts), phases=list(phases),
+              verdict=Verdict(tuple(findings)))
 
 
 def _impact(t, chi=0.8, v=1.0, sustained=False):
@@ -42,25 +44,19 @@ def test_impacts_are_counted_per_complete_cycle_and_slow_ones_can_be_left_out():
     assert slow_out["impacts_per_cycle"] == [2, 1]
 
 
-def test_the_verdict_fails_an_energy_gain_and_non_finite_samples_and_warns_a_wrapped_knee():
+def test_the_row_carries_the_runs_own_verdict_and_findings():
     t = np.linspace(0, 1, 11)
     x = np.zeros((11, 4))
     e = np.full(11, -0.1)
     assert summary.summarise(_fake(t, x, e, np.sin(t)))["verdict"] == "pass"
     gained = e.copy()
-    gained[6:] += 2e-9      # above 1e-8 |E0| + 1e-9 = 2e-9 J ... just: 2e-9 is not > 2e-9
-    assert summary.summarise(_fake(t, x, gained, np.sin(t)))["verdict"] == "pass"
-    gained[6:] += 1e-9
-    row = summary.summarise(_fake(t, x, gained, np.sin(t)))
-    assert row["verdict"] == "fail" and "energy gain of 3e-09 J" in row["diagnostics"]
+    gained[6:] += 3e-9
+    row = summary.summarise(_fake(t, x, gained, np.sin(t), findings=[Finding("energy_rise", "fail", "rose")]))
+    assert row["verdict"] == "fail" and row["diagnostics"] == "energy_rise: rose"
     assert row["max_energy_gain"] == pytest.approx(3e-9, rel=1e-6)
-    bad = x.copy()
-    bad[4, 2] = np.nan
-    assert summary.summarise(_fake(t, bad, e, np.sin(t)))["verdict"] == "fail"
-    wrapped = x.copy()
-    wrapped[5, 1] = -7.0
-    row = summary.summarise(_fake(t, wrapped, e, np.sin(t)))
-    assert row["verdict"] == "warn" and "knee angle left" in row["diagnostics"]
+    row = summary.summarise(_fake(t, x, e, np.sin(t), findings=[Finding("knee_wrap", "warn", "left"),
+                                                                 Finding("solver", "fail", "stopped")]))
+    assert row["verdict"] == "warn" and row["diagnostics"] == "knee_wrap: left"   # the stop is the error column
 
 
 def test_chatter_at_rounding_level_speeds_is_left_out_of_the_chi_eff_statistics():
@@ -70,9 +66,6 @@ def test_chatter_at_rounding_level_speeds_is_left_out_of_the_chi_eff_statistics(
     row = summary.summarise(run)
     assert row["chi_eff_count"] == 2 and row["chi_eff_mean"] == pytest.approx(0.61, abs=1e-12)
     assert row["verdict"] == "pass" and row["impacts"] == 3
-    run.impacts.append(_impact(0.4, chi=1.2, v=0.5))
-    row = summary.summarise(run)
-    assert row["verdict"] == "warn" and "chi_eff up to 1.2 > 1" in row["diagnostics"]
 
 
 def test_a_real_chi_0_8_run_is_summarised_from_its_own_fields(paper):
