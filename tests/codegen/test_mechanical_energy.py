@@ -15,7 +15,8 @@ def test_mechanical_energy_is_eq_1_and_the_energy_without_the_stopper():
     knee = m.contacts(params)[0]
     for x in rng.uniform(-3, 3, size=(50, 4)):
         th1, th2, w1, w2 = x
-        T = m1 * l1**2 * w1**2 / 6 + m2 / 2 * (l2**2 * w2**2 / 3 + l1**2 * w1**2 + l1 * l2 * w1 * w2 * np.cos(th1 - th2))
+        T = (m1 * l1**2 * w1**2 / 6
+             + m2 / 2 * (l2**2 * w2**2 / 3 + l1**2 * w1**2 + l1 * l2 * w1 * w2 * np.cos(th1 - th2)))
         V = -m1 * g * l1 * np.cos(th1) / 2 - m2 * g * (l1 * np.cos(th1) + l2 * np.cos(th2) / 2)
         mech = float(m.function("mechanical_energy")(x, p))
         # 1e-14 relative to the terms' size: a handful of roundings in about ten operations
