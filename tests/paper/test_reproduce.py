@@ -1,15 +1,25 @@
-"""`selfimpact reproduce --quick`: every figure and table present, every claim judged, numbers checked."""
+"""`selfimpact reproduce`: every figure and table present, every claim's verdict pinned, numbers checked.
+
+The verdicts are golden tables (tests/data/paper/verdicts_quick.csv for --quick, run here;
+verdicts_full.csv for the full run, marked slow). A changed verdict fails and names the claim; re-pin
+on purpose by editing the CSV, with the reason in the commit message.
+"""
 
 import csv
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
+from selfimpact.cli import main
 from selfimpact.derive import geometry, restitution
+from selfimpact.paper import claims
+from selfimpact.paper import reproduce as rp
 from selfimpact.paper import values as pv
 from selfimpact.paper.reproduce import reproduce
 from selfimpact.runtime.simulate import simulate
+from tests import golden
 
 FIGURES = ["fig02_heaviside", "fig03_impact_region", "fig04_elastic", "fig04e_energy_conservation",
            "fig05_phase_planes", "fig05_limiting_curve", "fig06_momentum", "fig07_envelope_period",
@@ -18,11 +28,26 @@ FIGURES = ["fig02_heaviside", "fig03_impact_region", "fig04_elastic", "fig04e_en
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory):
+def runs_and_report(tmp_path_factory):
+    """One `reproduce --quick`; its outcomes (the runs) are kept for judging them again below."""
     out = tmp_path_factory.mktemp("report")
-    path = reproduce(out, quick=True, workers=2)
+    kept = {}
+
+    def run_all(*args, **kwargs):
+        kept.update(real(*args, **kwargs))
+        return kept
+
+    real = rp.run_all
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(rp, "run_all", run_all)
+        path = reproduce(out, quick=True, workers=2)
     rows = list(csv.DictReader(open(out / "claims.csv")))
-    return out, path.read_text(), rows
+    return kept, (out, path.read_text(), rows)
+
+
+@pytest.fixture(scope="module")
+def report(runs_and_report):
+    return runs_and_report[1]
 
 
 def test_every_figure_with_its_data(report):
@@ -34,12 +59,20 @@ def test_every_figure_with_its_data(report):
     assert "## Claims" in text and "## Sensitivity" in text
 
 
-def test_every_claim_has_a_value_and_a_verdict(report):
+def test_quick_verdicts_are_the_pinned_ones(report):
+    _, text, rows = report
+    golden.assert_pinned("paper/verdicts_quick.csv", {r["claim"]: r["verdict"] for r in rows})
+    # the report's summary line counts the same verdicts
+    n = {v: sum(r["verdict"] == v for r in rows) for v in ("reproduced", "partly", "not reproduced")}
+    assert (f"**Verdicts:** {n['reproduced']} reproduced, {n['partly']} partly, {n['not reproduced']} not "
+            "reproduced.") in text
+
+
+def test_every_claim_has_a_value_and_a_reason(report):
     _, _, rows = report
     assert len(rows) >= 25
     for r in rows:
         assert r["measured"].strip() and r["reason"].strip()
-        assert r["verdict"] in ("reproduced", "partly", "not reproduced")
     claims = " ".join(r["claim"] for r in rows)
     for words in ("impact duration", "five impacts", "four distinct impacts", "many small impacts",
                   "mean period", "R^2 > 0.999", "largest near chi = 0.8", "limiting curve",
@@ -71,3 +104,36 @@ def test_numbers_against_independent_values(report):
     # chi = 1 energy conservation figure: relative drift small
     e = np.load(out / "fig04e_energy_conservation.npz")["energy"]
     assert np.max(np.abs(e - e[0])) / abs(e[0]) < 1e-6
+
+
+def _period_row(outcomes, model, period: float) -> dict:
+    """The mean-period claim judged on the quick runs with chi = 0.8's H replaced by a sine of ``period``."""
+    o = outcomes["chi=0.8"]
+    t = o.run.trajectory.t
+    h = 0.02 * np.sin(2 * np.pi * t / period)
+    run = dataclasses.replace(o.run, series={**o.run.series, "angular_momentum": h})
+    judged = claims.judge({**outcomes, "chi=0.8": dataclasses.replace(o, run=run)}, model, quick=True)
+    return next(r for r in judged if r.claim == "mean period on the asymptotic zone").__dict__
+
+
+@pytest.mark.parametrize("offset, verdict", [(+0.004, "reproduced"), (-0.004, "reproduced"),
+                                             (+0.006, "not reproduced"), (-0.006, "not reproduced"),
+                                             (+0.037, "not reproduced")])
+def test_mean_period_is_judged_at_the_stated_half_percent(runs_and_report, offset, verdict):
+    # the claim's tolerance is 0.5 % of the paper's 0.738 s (section 3.1.1), and its reason says so;
+    # 0.4 % and 0.6 % sit either side of it, +3.7 % is what the quick run measures
+    outcomes, _ = runs_and_report
+    period = pv.MEAN_PERIOD * (1 + offset)
+    row = _period_row(outcomes, rp._model(), period)
+    assert row["verdict"] == verdict, row
+    assert "within 0.5 % is reproduced" in row["reason"]
+    # the sine's period is recovered to ~1e-7 s (linear interpolation at its zero crossings, 1 ms samples)
+    assert row["measured"].startswith(f"{period:.4f} s at chi 0.8 ({100 * offset:+.1f} %)")
+
+
+@pytest.mark.slow
+def test_full_verdicts_are_the_pinned_ones(tmp_path):
+    # the full run (41 runs, ~90 s on 2 workers); tests/data/paper/verdicts_full.csv is the baseline run's
+    assert main(["reproduce", "--out", str(tmp_path), "--workers", "2", "--no-progress"]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "claims.csv")))
+    golden.assert_pinned("paper/verdicts_full.csv", {r["claim"]: r["verdict"] for r in rows})
