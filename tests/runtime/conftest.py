@@ -1,15 +1,10 @@
-"""Shared runs for the runtime tests (each computed once per session; all cheap, < 1 s each)."""
+"""Shared runs for the runtime tests (each computed once per session; all cheap, < 1 s each). The
+``paper`` model fixture is tests/conftest.py's."""
 
 import pytest
 
 from selfimpact.runtime.integrate import SolverOptions
-from selfimpact.runtime.model import Model
 from selfimpact.runtime.simulate import simulate
-
-
-@pytest.fixture(scope="session")
-def paper():
-    return Model.load("paper")
 
 
 @pytest.fixture(scope="session")

@@ -1,5 +1,8 @@
-"""`selfimpact stress`: every case ends with an outcome and a reason; known traps are named."""
+"""`selfimpact stress`: every case's outcome pinned (tests/data/stress/outcomes_*.csv), with a reason for
+every warn and fail; known traps are named. A changed outcome fails and names the case; re-pin on purpose
+by editing the CSV, with the reason in the commit message."""
 
+import re
 import warnings
 
 import numpy as np
@@ -7,9 +10,10 @@ import pytest
 
 from selfimpact.cli import main
 from selfimpact.derive import scene
-from selfimpact.stress import suite as stress
 from selfimpact.runtime.model import SettingError
 from selfimpact.runtime.simulate import simulate
+from selfimpact.stress import suite as stress
+from tests import golden
 
 
 @pytest.fixture(scope="module")
@@ -17,12 +21,28 @@ def quick():
     return {o.case.name: o for o in stress.run_all(quick=True, workers=2)}
 
 
-def test_quick_suite_has_an_outcome_and_a_reason_for_every_case(quick):
-    assert len(quick) == 12
+def test_quick_outcomes_are_the_pinned_ones(quick):
+    golden.assert_pinned("stress/outcomes_quick.csv", {name: o.outcome for name, o in quick.items()}, noun="case")
     for o in quick.values():
-        assert o.outcome in ("pass", "warn", "fail")
         if o.outcome != "pass":
             assert o.diagnostics and all(d.strip() for d in o.diagnostics)
+
+
+def test_the_quick_cases_are_full_cases_with_the_same_pinned_outcomes():
+    # --quick selects cases, it does not change them: its table is the full table restricted to them
+    full, quick = golden.load("stress/outcomes_full.csv"), golden.load("stress/outcomes_quick.csv")
+    assert [c.name for c in stress.cases(False)] == list(full)
+    assert [c.name for c in stress.cases(True)] == list(quick)
+    assert quick == {name: full[name] for name in quick}
+
+
+@pytest.mark.slow
+def test_full_outcomes_are_the_pinned_ones(tmp_path):
+    # `selfimpact stress` (64 cases, ~150 s on 2 workers); the table is bench/STRESS_RESULTS.md's
+    assert main(["stress", "--out", str(tmp_path), "--workers", "2", "--no-progress"]) == 0
+    rows = [[c.strip() for c in line.strip().strip("|").split("|")]
+            for line in (tmp_path / "REPORT.md").read_text().splitlines() if re.match(r"\| .* \| \*\*\w+\*\* \|", line)]
+    golden.assert_pinned("stress/outcomes_full.csv", {r[0]: r[3].strip("*") for r in rows}, noun="case")
 
 
 def test_known_traps_are_named(quick):
