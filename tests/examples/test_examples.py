@@ -1,6 +1,7 @@
 """The optimal-control examples at reduced size: convergence, constraints, landing, identification."""
 
 import importlib.util
+import re
 from pathlib import Path
 
 import casadi as ca
@@ -76,9 +77,33 @@ def _load(name):
     return mod
 
 
+def _number(pattern: str, text: str) -> float:
+    m = re.search(pattern, text, re.S)
+    assert m, f"{pattern!r} not in the report:\n{text}"
+    return float(m.group(1))
+
+
 def test_example_scripts_write_reports(tmp_path):
     assert _load("swing").main(["--N", "25", "--out", str(tmp_path / "swing")]) == 0
     assert _load("identify").main(["--T", "0.3", "--out", str(tmp_path / "identify")]) == 0
     for sub, fig in (("swing", "swing.png"), ("identify", "identify.png")):
         assert (tmp_path / sub / fig).stat().st_size > 10_000
-        assert "#" in (tmp_path / sub / "REPORT.md").read_text()
+        assert f"![{sub}]({fig})" in (tmp_path / sub / "REPORT.md").read_text()
+    # the reports state what the tests above check on the same problems, with the same bounds
+    swing = (tmp_path / "swing" / "REPORT.md").read_text()
+    assert swing.startswith("# Swing problem") and "IPOPT: Solve_Succeeded" in swing
+    assert _number(r"largest shooting gap ([-+0-9.e]+)", swing) < 1e-8
+    u_max, bound = _number(r"max \|u\| = ([-+0-9.e]+) N m", swing), _number(r"N m \(bound ([-+0-9.e]+)\)", swing)
+    assert u_max <= bound + 1e-8
+    assert _number(r"(\d+) nodes in contact", swing) >= 1
+    # open loop on the NLP's contact (k = 10), then on the stiff model: the bounds of the resimulation test
+    assert abs(_number(r"k = 10\), CVODES: theta1\(T\) - target = ([-+0-9.e]+) rad", swing)) < 0.05
+    assert abs(_number(r"r = 1e10\): theta1\(T\) - target = ([-+0-9.e]+) rad", swing)) < 0.1
+    ident = (tmp_path / "identify" / "REPORT.md").read_text()
+    assert ident.startswith("# Identification")
+    # chi error bound 1e-3 (measured 9e-5 with 1e-4 rad noise over 0.3 s), residual rms within 10 % of the noise
+    chi = _number(r"; chi = ([-+0-9.e]+) \(true", ident)
+    true = _number(r"; chi = [-+0-9.e]+ \(true ([-+0-9.e]+)", ident)
+    err = _number(r"error ([-+0-9.e]+)\)", ident)
+    assert abs(err) < 1e-3 and chi == pytest.approx(true + err, abs=1e-6)
+    assert _number(r"residual rms ([-+0-9.e]+) rad against noise", ident) == pytest.approx(1e-4, rel=0.1)
