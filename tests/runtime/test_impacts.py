@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from selfimpact.analysis import summarise_run
 from selfimpact.derive import geometry, restitution
 from selfimpact.runtime.simulate import simulate
-from selfimpact.analysis import summarise_run
 
 GEO = geometry.paper_geometry()
 INERTIA = restitution.inertia_of(GEO)
@@ -62,3 +62,38 @@ def test_finder_converges_with_the_sampling_density(paper, monkeypatch):
         assert a.t == pytest.approx(b.t, abs=1e-12)
         assert a.chi == pytest.approx(b.chi, abs=1e-4)
         assert a.duration == pytest.approx(b.duration, rel=1e-5)
+
+
+def test_energy_lost_by_the_impacts_accounts_for_the_drop_of_energy(run_08):
+    # chi = 0.8, 2 s, 13 impacts and no sticking: between impacts E is conserved (rtol 1e-10), so the sum of
+    # the measured losses is E(0) - E(2 s): measured agreement 1.2e-6 relative; bound 1e-5. Per impact, the
+    # loss against E at the samples either side of it (1 ms apart): measured 2e-5 relative; bound 1e-4. The
+    # elastic energy left when the adhesion cut opens (~3 % of a loss here) must be counted as lost.
+    e, t = run_08.series["energy"], run_08.trajectory.t
+    assert not run_08.switches and len(run_08.impacts) == 13
+    drop = e[0] - e[-1]
+    assert sum(im.energy_lost for im in run_08.impacts) == pytest.approx(drop, rel=1e-5)
+    for im in run_08.impacts:
+        k = int(np.searchsorted(t, im.t))
+        assert t[k - 1] < im.t and t[k] > im.t + im.duration
+        assert im.energy_lost == pytest.approx(e[k - 1] - e[k], rel=1e-4)
+
+
+def test_impact_rates_and_restitution_have_their_signs(run_08):
+    # v_before > 0 closes the gap, v_after < 0 opens it, chi_eff = -v_after / v_before in (0, 1]
+    for im in run_08.impacts:
+        assert im.v_before > 0 > im.v_after
+        assert im.chi == pytest.approx(-im.v_after / im.v_before, rel=1e-15)
+        assert im.duration > 0 and im.max_penetration > 0 and not im.sustained
+
+
+def test_momentum_change_over_an_impact_is_the_gravity_impulse(run_08):
+    # H about the hinge changes only by gravity's torque during the contact (the contact torque is internal):
+    # H(end) - H(start) = -g (m1 d1 sin th1 + m2 (l1 sin th1 + d2 sin th2)) * duration, angles frozen over the
+    # 2.6e-8 s. Measured agreement 1.5e-6 relative over the first impacts; bound 1e-4 (a sign, a torque split
+    # or a missing term are all O(1))
+    v = run_08.params.values
+    for im in run_08.impacts:
+        torque = -v["g"] * (v["m1"] * v["d1"] * math.sin(im.theta1)
+                            + v["m2"] * (v["l1"] * math.sin(im.theta1) + v["d2"] * math.sin(im.theta2)))
+        assert im.momentum_change == pytest.approx(torque * im.duration, rel=1e-4)

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
+from selfimpact.analysis import summarise_run
 from selfimpact.runtime.integrate import Integrator, SolverOptions
 from selfimpact.runtime.result import IntegrationError
 from selfimpact.runtime.simulate import SimulationError, simulate
-from selfimpact.analysis import summarise_run
 
 OFF_STOPPER = (-1.0, -1.2, 0.0, 0.0)  # IDAS cannot start resting on the stopper with c = 0 (test below)
 
@@ -76,3 +76,30 @@ def test_bad_solver_options_are_named(change, key):
 
     with pytest.raises(SettingError, match=f"solver option {key} = "):
         SolverOptions(**change).check()
+
+
+def test_the_bdf_order_cap_reaches_the_solver(paper):
+    # 0.2 s through the first impact (t = 0.1876 s) at k = 1e12, chi = 0.8: measured 656 steps at order 5,
+    # 19,569 at order 2 (30x; the 2 s stress case: 7,400 vs 237,407). An order cap that is not passed to
+    # CVODES gives equal counts; bound: 5x.
+    params = paper.parameters({"chi": 0.8})
+    steps = {order: Integrator(paper, params, SolverOptions(max_order=order)).run(paper.initial_state, 0.2)
+             .trajectory.stats["nsteps"] for order in (5, 2)}
+    assert steps[2] > 5 * steps[5] > 0, steps
+
+
+def test_the_step_bound_reaches_the_solver(paper):
+    # 0.1 s of free fall (no impact before 0.1876 s): measured 193 steps unbounded at rtol 1e-10; a bound of
+    # 1e-4 s needs at least 1000
+    params = paper.parameters({"chi": 0.8})
+    free = Integrator(paper, params).run(paper.initial_state, 0.1).trajectory.stats["nsteps"]
+    bounded = Integrator(paper, params, SolverOptions(max_step=1e-4)).run(paper.initial_state, 0.1)
+    assert free < 500 and bounded.trajectory.stats["nsteps"] >= 1000
+
+
+def test_the_tolerances_reach_the_solver(paper):
+    # rtol 1e-6 against the default 1e-10 over the same 0.1 s of free fall: measured 84 and 194 steps; bound 1.5x
+    params = paper.parameters({"chi": 0.8})
+    tight = Integrator(paper, params).run(paper.initial_state, 0.1).trajectory.stats["nsteps"]
+    loose = Integrator(paper, params, SolverOptions(rtol=1e-6, atol=1e-8)).run(paper.initial_state, 0.1)
+    assert loose.trajectory.stats["nsteps"] * 1.5 < tight
