@@ -91,3 +91,28 @@ def test_random_initial_conditions_at_low_chi(paper):
         run = simulate(paper, {"chi": 0.3}, x0=x0, t_end=2.0)
         energy = run.series["energy"]
         assert run.ok and np.max(energy - np.minimum.accumulate(energy)) < 2e-9
+
+
+def test_the_measured_losses_account_for_the_drop_of_energy(pair):
+    # E(0) - E(3 s) against the losses of every impact (compliant, and rigid ones inside a chatter cascade
+    # handed to the rigid mode) plus what the mode switches removed. Measured: rigid runs 1e-8 .. 6e-8
+    # relative; compliant runs 1.8e-5 .. 4.9e-5 for chi 0.6 .. 0.2, 4.2e-3 at chi = 1e-3 (overdamped: the
+    # last contact of a swing ends in sticking, not as a measured impact). Bounds: 1e-6, 2e-4, 1e-2.
+    chi, compliant, rigid = pair
+    for run, bound in ((rigid, 1e-6), (compliant, 2e-4 if chi >= 0.2 else 1e-2)):
+        e = run.series["energy"]
+        booked = sum(im.energy_lost for im in run.impacts) + sum(s.energy_lost for s in run.switches)
+        assert booked == pytest.approx(e[0] - e[-1], rel=bound), run.mode
+
+
+def test_impacts_of_a_cascade_handed_to_the_rigid_mode_are_reported(pair):
+    # a handover integrates the chatter rigidly from t to t_end; its rigid impacts (duration 0) belong to the
+    # run's impacts. Measured: chi 0.6: 4 handovers with 8, 12, 15, 13 impacts; 0.4: 5, 0, 0, 8; 0.2: 0, 6;
+    # 1e-3: no handover
+    chi, compliant, _ = pair
+    for s in compliant.handovers:
+        inside = [im for im in compliant.impacts if s.t <= im.t <= s.t_end]
+        assert len(inside) == s.impacts
+        assert all(im.duration == 0.0 and im.energy_lost >= -1e-15 for im in inside)
+    if chi >= 0.2:
+        assert sum(s.impacts for s in compliant.handovers) >= 1
