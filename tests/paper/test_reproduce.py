@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 
+from selfimpact.analysis import cycles
 from selfimpact.cli import main
 from selfimpact.derive import geometry, restitution
 from selfimpact.paper import claims
@@ -137,3 +138,20 @@ def test_full_verdicts_are_the_pinned_ones(tmp_path):
     assert main(["reproduce", "--out", str(tmp_path), "--workers", "2", "--no-progress"]) == 0
     rows = list(csv.DictReader(open(tmp_path / "claims.csv")))
     golden.assert_pinned("paper/verdicts_full.csv", {r["claim"]: r["verdict"] for r in rows})
+
+
+def test_impacts_per_cycle_and_the_loss_extremum_against_the_analysis_stage(runs_and_report):
+    outcomes, (out, _, rows) = runs_and_report
+    by_claim = {r["claim"]: r for r in rows}
+    # the five-impacts row: median and share of 5 per chi, from analysis.cycles' own count of impacts per cycle
+    parts = []
+    for chi in (1.0, 0.9, 0.8, 0.7):
+        run = outcomes[f"chi={chi:g}"].run
+        counts = cycles(run.trajectory.t, run.series["angular_momentum"], run.impacts).impacts
+        parts.append(f"chi {chi:g}: median {np.median(counts):g}, {100 * np.mean(counts == 5):.0f} % of cycles")
+    assert by_claim["five impacts per cycle for 0.7 < chi <= 1"]["measured"] == "; ".join(parts)
+    # the loss extremum: the chi of the lowest energy in the report's own scan data (fig09b)
+    scan = np.load(out / "fig09b_energy_vs_chi.npz")
+    chi_min = float(scan["chi"][np.argmin(scan["energy"])])
+    assert by_claim["the energy lost in a fixed time is largest near chi = 0.8"]["measured"].startswith(
+        f"largest loss at chi = {chi_min:g} ")
