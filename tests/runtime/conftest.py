@@ -1,4 +1,5 @@
-"""Shared runs for the runtime tests (each computed once per session; all cheap, < 1 s each)."""
+"""Shared runs for the runtime tests (each computed once per session; all cheap, < 1 s each). The
+``paper`` model fixture is tests/conftest.py's."""
 
 import pytest
 
