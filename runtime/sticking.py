@@ -58,13 +58,19 @@ class StickingSimulator:
         self.contact = self.rm.contact
         self.lock_speed = lock_speed
 
-    def _stick_index(self, xs: np.ndarray) -> int | None:
+    def _stick_index(self, xs: np.ndarray, impulse: np.ndarray) -> int | None:
         """The first sample in contact, pressed by the contact law, slower than the lock speed and pressed
-        in by the free motion."""
-        delta, rate = self.contact.gaps(xs).T
-        law = self.contact.forces(xs, np.zeros_like(xs))[:, 0]
+        in by the free motion. Only samples next to a growth of the impulse (the switched torque is positive
+        there) can be in contact, so the contact functions are evaluated on those alone."""
+        grew = np.diff(impulse[:, 0], prepend=0.0) > 0      # interval i ends at sample i (chunk-relative P)
+        near = np.nonzero(grew | np.append(grew[1:], False))[0]
+        if not len(near):
+            return None
+        sub = xs[near]
+        delta, rate = self.contact.gaps(sub).T
+        law = self.contact.forces(sub, np.zeros_like(sub))[:, 0]
         cand = np.nonzero((delta > 0) & (law > 0) & (np.abs(rate) < self.lock_speed))[0]
-        for i in cand:
+        for i in near[cand]:
             if self.rm.pressing(xs[i]):
                 return int(i)
         return None
@@ -87,7 +93,7 @@ class StickingSimulator:
                 rec.tick(progress)
                 continue
             if rec.mode == "compliant":
-                k = self._stick_index(xf)
+                k = self._stick_index(xf, qf)
                 if k is None:
                     rec.take_samples(grid, xf, st, qf)
                 else:
