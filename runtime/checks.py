@@ -3,7 +3,9 @@
 One function, ``judge(run)``, used by ``simulate`` (so the API, the CLI, the stress suite and the
 sweeps all see the same findings). Each finding names the check, says what was measured against which
 bound, and the likely cause. Severities: ``fail`` (a physical law or a numerical precondition is broken:
-the numbers are wrong), ``warn`` (a trap is near: the numbers need care). The verdict is the worst.
+the numbers are wrong), ``warn`` (a trap is near: the numbers need care), ``note`` (what the run did that a
+reader should know, e.g. contacts too slow to be impacts; does not change the verdict). The verdict is the
+worst of fail and warn.
 
 The checks and their bounds:
 
@@ -14,9 +16,10 @@ The checks and their bounds:
   floor is what the default tolerance (rtol 1e-10) keeps over the paper's runs (measured in the issue note);
   a looser rtol loosens the bound in proportion (the integrator controls the relative error per step).
 - ``switch_too_soft``: the smooth switch must be sharp on the impact's scale, r v / omega0 >> 1 at the
-  measured closing speeds v (NUMERICS trap 3): below 0.1 at the fastest impact (or at 1 rad/s when there
-  is none) fail; below 10 at the fastest impact warn. (Slow chatter impacts are always smeared by a finite
-  r; they are not judged.)
+  measured closing speeds v (NUMERICS trap 3), judged at the slowest impact closing faster than BAND_SPEED
+  (or at the fastest, or at 1 rad/s when there is none): below SHARP_FAIL fail (the switch sits near 1/2
+  through the impact), below SHARP_WARN warn (measured: chi_eff 0.803..0.813 for a nominal 0.8 at 4.4).
+  Slower chatter impacts are always smeared by a finite r; they are not judged.
 - ``adhesive_leak`` and ``switch_step``: ``selfimpact.numeric.contact_checks`` on the parameters actually
   used (after ``--set``): without the adhesion cut the switch leaks an adhesive torque; r above ~1e13
   makes the switch a step in double precision (warn).
@@ -26,8 +29,8 @@ The checks and their bounds:
   physics, not an error.
 - ``unphysical_impact``: a reported impact must close faster than the resolution of the gap (its peak
   penetration v / omega0 above 100 ulps of the angle), have 0 <= chi_eff <= 1 and lose energy >= 0, each
-  within ``IMPACT_TOL``; contacts below the resolution are removed from the impacts and counted (warn),
-  anything else that breaks these is a fail.
+  within ``IMPACT_TOL``; contacts below the resolution are removed from the impacts and counted
+  (``below_resolution``, a note: resting or grazing, not an impact), anything else that breaks these is a fail.
 - ``knee_wrap``: the knee angle left (-2 pi, 0] (warn): the model does not wrap it, so a knee that turns a
   full turn open does not meet the stopper's other face.
 - ``mostly_rigid``: a compliant run that spent more than half its time handed over to the rigid mode (warn:
@@ -46,7 +49,9 @@ from selfimpact.numeric import contact_checks
 ENERGY_FLOOR = 1e-8      # relative, at rtol <= 1e-8
 ENERGY_ABS = 1e-9        # J
 CHI_BAND = 0.01          # absolute, on chi_eff
-BAND_SPEED = 0.1         # rad/s
+BAND_SPEED = 1.0         # rad/s: impacts that carry the motion (below, chatter under external load)
+SHARP_FAIL = 1.0         # r v / omega0 below this: the switch sits near 1/2 through the impact (NUMERICS trap 3)
+SHARP_WARN = 10.0        # below this the restitution measurably changes (chi_eff 0.813 for 0.8 at 4.4)
 IMPACT_TOL = 1e-3        # on chi_eff in [0, 1] and on energy lost relative to the impact's kinetic energy
 ULPS = 100               # resolution of the gap in ulps of the angle
 
@@ -76,7 +81,7 @@ class Verdict:
     def status(self) -> str:
         if any(f.severity == "fail" for f in self.findings):
             return "fail"
-        return "warn" if self.findings else "pass"
+        return "warn" if any(f.severity == "warn" for f in self.findings) else "pass"
 
     def as_dict(self) -> dict:
         return {"status": self.status, "findings": [f.as_dict() for f in self.findings]}
@@ -130,7 +135,7 @@ def judge(model, run, below_resolution: list = ()) -> Verdict:
         found += _contact(model, run, values)
     if below_resolution:
         v = max(abs(im.v_before) for im in below_resolution)
-        found.append(Finding("unphysical_impact", "warn", f"{len(below_resolution)} contacts closed slower than "
+        found.append(Finding("below_resolution", "note", f"{len(below_resolution)} contacts closed slower than "
                              "the gap's resolution (peak penetration under 100 ulps of the angle; fastest "
                              f"{v:.3g} rad/s) and are not reported as impacts: the links were resting or "
                              "grazing at the stopper", float(v), None))
@@ -168,22 +173,31 @@ def _contact(model, run, values: dict) -> list[Finding]:
     out = []
     inertia = model.inertia(values)
     omega0 = math.sqrt(values["k"] / inertia)
+    r = values["r"]
     compliant = [im for im in run.impacts if im.duration > 0 and not im.sustained]
-    v_fast = max((abs(im.v_before) for im in compliant), default=1.0)
+    carrying = [im for im in compliant if abs(im.v_before) >= BAND_SPEED]
+    # the slowest impact that carries the motion (or the fastest, or 1 rad/s when there is none)
+    v_ref = (min(abs(im.v_before) for im in carrying) if carrying
+             else max((abs(im.v_before) for im in compliant), default=1.0))
     cut = bool(model.blocks.get("adhesion_cut", True))
-    for sev, msg, _ in contact_checks(values["k"], values["r"], inertia, gravity_torque(values), cut, v_fast):
-        name = ("switch_too_soft" if "soft" in msg else "adhesive_leak" if "adhesive" in msg else "switch_step")
-        if run.mode == "rigid" and name != "switch_step":
-            continue    # the rigid mode does not use the switch
-        sharpness = values["r"] * v_fast / omega0
-        if name == "switch_too_soft":
-            if compliant and "chi" in values:
-                chis = [im.chi for im in compliant]
-                msg += f" (measured chi_eff {min(chis):.4g} .. {max(chis):.4g} against the nominal {values['chi']:.4g})"
-            out.append(Finding(name, "fail" if sev == "refuse" else "warn", msg, sharpness,
-                               0.1 if sev == "refuse" else 10.0))
-        else:
+    for _, msg, _ in contact_checks(values["k"], r, inertia, gravity_torque(values), cut, v_ref):
+        name = "adhesive_leak" if "adhesive" in msg else "switch_step" if "ulps" in msg else None
+        if name is not None and (run.mode != "rigid" or name == "switch_step"):
             out.append(Finding(name, "warn", msg))
+    if run.mode == "rigid":
+        return out      # the rigid mode does not use the switch
+    sharpness = r * v_ref / omega0
+    if sharpness < SHARP_WARN:
+        how = "far too soft" if sharpness < 0.1 else "too soft" if sharpness < SHARP_FAIL else "soft"
+        msg = (f"r = {r:g} is {how} for k = {values['k']:g} N m/rad: r v / omega0 = {sharpness:.3g} at v = "
+               f"{v_ref:.3g} rad/s (omega0 = {omega0:.3g} rad/s), so the switch is smeared over the impact "
+               f"({'near 1/2 through it: k, c and chi change' if sharpness < SHARP_FAIL else 'chi changes'}); "
+               f"use r >= {1000 * omega0 / v_ref:.2g}")
+        if compliant and "chi" in values:
+            chis = [im.chi for im in carrying or compliant]
+            msg += f" (measured chi_eff {min(chis):.4g} .. {max(chis):.4g} against the nominal {values['chi']:.4g})"
+        out.append(Finding("switch_too_soft", "fail" if sharpness < SHARP_FAIL else "warn", msg, sharpness,
+                           SHARP_FAIL if sharpness < SHARP_FAIL else SHARP_WARN))
     return out
 
 

@@ -272,7 +272,7 @@ def _save(results, run, out: Path, extra: dict, force: bool) -> bool:
 def _print_verdict(run) -> None:
     """Every finding of the run's checks, by name and number; mode switches; the verdict."""
     for f in run.verdict.findings:
-        label = "check failed" if f.severity == "fail" else "warning"
+        label = {"fail": "check failed", "warn": "warning"}.get(f.severity, f.severity)
         print(f"  {label}: {f.check}: {f.message}")
     if run.switches:
         sticks = run.stick_switches

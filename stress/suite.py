@@ -143,7 +143,7 @@ def evaluate(case: Case) -> Outcome:
     # the run's own checks (runtime.checks, the same as every simulate): energy rise, non-finite values,
     # the contact traps at the measured speeds, unphysical impacts, chi_eff band
     for f in run.verdict.findings:
-        if f.check != "solver":
+        if f.check != "solver" and f.severity in ("fail", "warn"):
             prefix = "trap: " if f.check in ("switch_too_soft", "adhesive_leak", "switch_step") else ""
             diags.append((f.severity, f"{prefix}{f.check}: {f.message}"))
     wall = time.perf_counter() - start

@@ -73,7 +73,7 @@ def summarise(run, *, min_impact_speed: float = 0.0) -> dict:
     finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(energy)))
     row["max_energy_gain"] = float(np.max(energy - np.minimum.accumulate(energy))) if finite and len(t) else math.nan
     # the run's own verdict (selfimpact.runtime.checks): the same checks as every simulate, CLI and stress case
-    findings = [f for f in run.verdict.findings if f.check != "solver"]
+    findings = [f for f in run.verdict.findings if f.check != "solver" and f.severity in ("fail", "warn")]
     row["verdict"] = ("fail" if any(f.severity == "fail" for f in findings)
                       else "warn" if findings else "pass")
     row["diagnostics"] = "; ".join(f"{f.check}: {f.message}" for f in findings)

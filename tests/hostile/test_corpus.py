@@ -109,9 +109,12 @@ FLAGGED_CLI = [
     (["--set", "chi=0.8", "--set", "r=10", "--t-end", "0.3"], 3, "energy_rise"),
     (["--set", "chi=0.8", "--set", "r=10", "--t-end", "0.3"], 3, "switch_too_soft"),
     (["--set", "chi=0.8", "--rtol", "0.9", "--atol", "0.9", "--t-end", "0.3"], 3, "check failed"),
-    (["--set", "chi=0.8", "--set", "k=1e15", "--set", "r=1e8", "--t-end", "0.6"], 0, "warning: switch_too_soft"),
-    (["--set", "chi=0.8", "--set", "k=1e15", "--set", "r=1e8", "--t-end", "0.6"], 0, "measured chi_eff 0.84"),
-    (["--set", "chi=1", "--x0", "0,0,1e4,1e4", "--t-end", "0.005", "--dt-out", "1e-4"], 0, "warning: switch_too_soft"),
+    # the examples: chi_eff 0.845 for a nominal 0.8 (r v / omega0 = 0.36 < 1: the switch sits near 1/2)
+    (["--set", "chi=0.8", "--set", "k=1e15", "--set", "r=1e8", "--t-end", "0.6"], 3, "check failed: switch_too_soft"),
+    (["--set", "chi=0.8", "--set", "k=1e15", "--set", "r=1e8", "--t-end", "0.6"], 3, "measured chi_eff 0.84"),
+    (["--set", "chi=0.8", "--set", "r=1e8", "--t-end", "0.6"], 0, "warning: switch_too_soft"),
+    # links spinning at 1e4 rad/s graze the stopper at < 0.01 rad/s: no impact is resolved by the switch
+    (["--set", "chi=1", "--x0", "0,0,1e4,1e4", "--t-end", "0.005", "--dt-out", "1e-4"], 3, "switch_too_soft"),
     (["--set", "chi=0.8", "--set", "r=1e14", "--t-end", "0.3"], 0, "warning: switch_step"),
     (["--set", "chi=0.8", "--set", "r=10", "--mode", "rigid", "--t-end", "0.3"], 0, "checks: pass"),
 ]
