@@ -33,12 +33,17 @@ def title(run: Run) -> str:
     return ", ".join(bits)
 
 
+def figure_names(stem: str) -> tuple[str, ...]:
+    """The files ``figures`` writes (the last only for scenes with energy and angular momentum)."""
+    return tuple(f"{stem}_{kind}.png" for kind in ("waveform", "phase", "energy_momentum"))
+
+
 def figures(run: Run, folder: str | Path, stem: str = "run", summary: Summary | None = None) -> list[Path]:
     """Write the run's figures into ``folder``; return their paths. ``summary`` (``summarise_run``) adds the
     eq 22 envelope to the angular momentum."""
     plt = _pyplot()
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    folder.mkdir(exist_ok=True)
     t, x = run.trajectory.t, run.trajectory.x
     out = []
 

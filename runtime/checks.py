@@ -12,9 +12,12 @@ The checks and their bounds:
 - ``solver``: the integration stopped before t_end (fail), or was interrupted (fail, status 'interrupted').
 - ``non_finite``: a non-finite value in the samples or the energy (fail).
 - ``energy_rise``: a passive run (``simulate`` holds joint torques at zero) cannot gain energy. E may not
-  rise above its running minimum by more than ``max(ENERGY_FLOOR, rtol) * |E0| + ENERGY_ABS`` (fail). The
-  floor is what the default tolerance (rtol 1e-10) keeps over the paper's runs (measured in the issue note);
-  a looser rtol loosens the bound in proportion (the integrator controls the relative error per step).
+  rise above its running minimum by more than ``max(ENERGY_FLOOR, ENERGY_PER_RTOL rtol) * scale + ENERGY_ABS``,
+  scale = max(|E0|, E0 - V_min), plus the switch's own artefact 0.41 k / r^2 (fail). The floor covers what the default
+  tolerance (rtol 1e-10) keeps over the paper's runs (chi = 1: 1.9e-7 relative over 20 s); a looser rtol
+  loosens the bound in proportion (the integrator controls the relative error per step; measured 1.7 rtol
+  at rtol 1e-4). With a switch too soft for k the rise is a warning: U(delta) k delta^2 / 2 is then not
+  the potential of the switched force, so E is not conserved by the model itself.
 - ``switch_too_soft``: the smooth switch must be sharp on the impact's scale, r v / omega0 >> 1 at the
   measured closing speeds v (NUMERICS trap 3), judged at the slowest impact closing faster than BAND_SPEED
   (or at the fastest, or at 1 rad/s when there is none): below SHARP_FAIL fail (the switch sits near 1/2
@@ -46,7 +49,8 @@ import numpy as np
 
 from selfimpact.numeric import contact_checks
 
-ENERGY_FLOOR = 1e-8      # relative, at rtol <= 1e-8
+ENERGY_FLOOR = 1e-6      # relative to the energy scale: what rtol 1e-10 keeps (chi = 1: <= 1.9e-7 over 20 s)
+ENERGY_PER_RTOL = 10     # relative rise per unit rtol above the floor (measured 1.7 rtol at rtol 1e-4)
 ENERGY_ABS = 1e-9        # J
 CHI_BAND = 0.01          # absolute, on chi_eff
 BAND_SPEED = 1.0         # rad/s: impacts that carry the motion (below, chatter under external load)
@@ -129,10 +133,11 @@ def judge(model, run, below_resolution: list = ()) -> Verdict:
     energy = run.series.get("energy")
     if not np.all(np.isfinite(tr.x)) or (energy is not None and not np.all(np.isfinite(energy))):
         found.append(Finding("non_finite", "fail", "non-finite values in the samples: the solution blew up"))
-    if energy is not None and len(energy) > 1 and np.all(np.isfinite(energy)):
-        found += _energy(energy, run)
-    if model.stopper and "k" in values and "r" in values:
-        found += _contact(model, run, values)
+    contact = _contact(model, run, values) if model.stopper else []
+    found += contact
+    if energy is not None and len(energy) > 1 and np.all(np.isfinite(energy)) and np.all(np.isfinite(tr.x)):
+        soft = any(f.check == "switch_too_soft" for f in contact)
+        found += _energy(model, energy, run, soft)
     if below_resolution:
         v = max(abs(im.v_before) for im in below_resolution)
         found.append(Finding("below_resolution", "note", f"{len(below_resolution)} contacts closed slower than "
@@ -155,18 +160,48 @@ def judge(model, run, below_resolution: list = ()) -> Verdict:
     return Verdict(tuple(found))
 
 
-def _energy(energy: np.ndarray, run) -> list[Finding]:
+def energy_scale(model, run) -> float:
+    """The run's energy scale [J], independent of where V = 0 is put: the larger of |E0| and E0 - V_min, the
+    initial energy above the lowest potential (the emitted ``mechanical_energy`` at rest, least over the
+    links hanging down or standing up: the extremes of a potential in cos(theta_i))."""
+    e0 = float(run.series["energy"][0])
+    if not model.has("mechanical_energy"):
+        return abs(e0)
+    f = model.function("mechanical_energy")
+    p = list(run.params.vector)
+    v_min = min(float(f([a, b, 0.0, 0.0], p)) for a in (0.0, math.pi) for b in (0.0, math.pi))
+    return max(abs(e0), e0 - v_min)
+
+
+def switch_artefact(model, values: dict) -> float:
+    """Largest energy rise [J] the smooth switch itself can make: the stored term U(delta) k delta^2 / 2 is not
+    the potential of the switched force, and one passage through the switch's width changes E by at most
+    (k / 2) int U'(delta) delta^2 d(delta) = (k / 2) (pi^2 / 12) / r^2 ~ 0.41 k / r^2."""
+    if not model.stopper or "k" not in values or "r" not in values:
+        return 0.0
+    return 0.5 * math.pi**2 / 12 * values["k"] / values["r"] ** 2
+
+
+def _energy(model, energy: np.ndarray, run, soft: bool) -> list[Finding]:
     # ``simulate`` holds the scene's joint torques at zero: every run it makes is passive
-    e0 = float(energy[0])
-    rise = float(np.max(energy - np.minimum.accumulate(energy)))
-    bound = max(ENERGY_FLOOR, run.options.rtol) * abs(e0) + ENERGY_ABS
+    rise_all = energy - np.minimum.accumulate(energy)
+    rise = float(np.max(rise_all))
+    scale = energy_scale(model, run)
+    artefact = switch_artefact(model, run.params.values)
+    bound = max(ENERGY_FLOOR, ENERGY_PER_RTOL * run.options.rtol) * scale + artefact + ENERGY_ABS
     if rise <= bound:
         return []
-    k = int(np.argmax(energy - np.minimum.accumulate(energy)))
-    return [Finding("energy_rise", "fail", f"energy rose by {rise:.3g} J (to {energy[k]:.6g} J at t = "
-                    f"{run.trajectory.t[k]:.6g} s) in a passive scene, bound {bound:.3g} J "
-                    f"(max({ENERGY_FLOOR:g}, rtol) |E0| + {ENERGY_ABS:g} J): the numbers are wrong; likely a switch "
-                    "too soft for k (raise r) or a tolerance too loose (lower rtol)", rise, bound)]
+    k = int(np.argmax(rise_all))
+    where = (f"energy rose by {rise:.3g} J (to {energy[k]:.6g} J at t = {run.trajectory.t[k]:.6g} s) in a passive "
+             f"run, bound {bound:.3g} J (max({ENERGY_FLOOR:g}, {ENERGY_PER_RTOL:g} rtol) x {scale:.3g} J + the "
+             f"switch's {artefact:.2g} J + {ENERGY_ABS:g} J)")
+    if soft:
+        # with a smeared switch the stored term U(delta) k delta^2 / 2 is not the potential of the switched
+        # force U(delta) U(T) T, so E is no longer a Lyapunov function: the rise is the switch's artefact
+        return [Finding("energy_rise", "warn", where + ": with the switch too soft for k (see switch_too_soft) the "
+                        "energy output is not conserved by the switched force; raise r", rise, bound)]
+    return [Finding("energy_rise", "fail", where + ": the numbers are wrong; likely a tolerance too loose "
+                    "(lower rtol) or a switch too soft for k (raise r)", rise, bound)]
 
 
 def _contact(model, run, values: dict) -> list[Finding]:
@@ -204,7 +239,7 @@ def _contact(model, run, values: dict) -> list[Finding]:
 def _sharp(model, run) -> callable:
     """Whether an impact is on the switch's sharp side (r v / omega0 >= 10); True for the rigid mode."""
     values = run.params.values
-    if run.mode == "rigid" or "k" not in values or "r" not in values:
+    if run.mode == "rigid" or not model.stopper:
         return lambda im: True
     omega0 = math.sqrt(values["k"] / model.inertia(values))
     return lambda im: values["r"] * abs(im.v_before) / omega0 >= 10
@@ -232,7 +267,7 @@ def _impacts(model, run) -> list[Finding]:
         out.append(Finding("unphysical_impact", "fail", f"{len(bad)} impacts break 0 <= chi_eff <= 1 or lose "
                            f"negative energy (first at t = {im.t:.9g} s: chi_eff {im.chi:.4g}, energy lost "
                            f"{im.energy_lost:.3g} J, closing at {im.v_before:.3g} rad/s)", float(im.chi), 1.0))
-    if chi is not None and run.mode == "compliant":
+    if chi is not None and run.mode == "compliant" and model.stopper:
         v_judge = judged_speed(model, run.params.values)
         off = [im for im in run.impacts if not im.sustained and im.duration > 0 and abs(im.v_before) >= v_judge
                and abs(im.chi - chi) > CHI_BAND]

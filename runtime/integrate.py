@@ -296,13 +296,13 @@ class Integrator:
                 failure, part = self.replay(rec.x, tc, tuple(grid - tc))
                 rec.take(part)
                 if failure is not None:
-                    rec.fail(failure.t, failure.x, failure.t_next, failure.reason + self._hint(failure))
+                    rec.fail(failure.t, failure.x, failure.t_next, failure.reason + self.hint(failure))
                 continue
             rec.take(Stretch(grid, xf, qf, st))
             rec.tick(progress)
         return rec.result()
 
-    def _hint(self, failure: Failure) -> str:
+    def hint(self, failure: Failure) -> str:
         """What to try, for failures whose cause is known (measured, see the module docstring)."""
         if self.options.solver != "idas" or self.params.values.get("c", 1.0) != 0.0:
             return ""

@@ -73,6 +73,10 @@ def save(run: Run, path: str | Path, extra: dict | None = None, force: bool = Fa
     An existing result is never replaced unless ``force``; two runs saving to one path take turns (a lock
     on the folder), so a pair always comes from one run. Raises OutputError naming the path.
     """
+    if not isinstance(path, (str, Path)):
+        raise OutputError(f"output {path!r}: allowed a file name (str or Path) ending in .npz")
+    if extra is not None and not isinstance(extra, dict):
+        raise OutputError(f"extra = {extra!r}: allowed a dict of JSON-ready entries")
     path = Path(path)
     folder = check_output(path)
     side = sidecar_path(path)
@@ -84,7 +88,11 @@ def save(run: Run, path: str | Path, extra: dict | None = None, force: bool = Fa
     meta = _clean({"run_id": uuid.uuid4().hex, **run.metadata(), **(extra or {})})
     meta["arrays"] = {k: list(np.shape(v)) for k, v in arrays.items()}
     meta["state"] = ["theta1 [rad]", "theta2 [rad]", "omega1 [rad/s]", "omega2 [rad/s]"]
-    text = json.dumps(meta, indent=2, allow_nan=False) + "\n"
+    try:
+        text = json.dumps(meta, indent=2, allow_nan=False) + "\n"
+    except (TypeError, ValueError) as exc:
+        raise OutputError(f"output {str(path)!r}: the metadata is not JSON ({exc}); extra must hold numbers, "
+                          "strings, lists and dicts") from None
     arrays["metadata.json"] = np.frombuffer(text.encode(), dtype=np.uint8)
     temps = []
     lock = os.open(folder, os.O_RDONLY)

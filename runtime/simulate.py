@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 from . import checks, interrupt
@@ -165,7 +166,7 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
         unresolved += finder.unresolved
     duration = model.impact_duration(params.values) if model.stopper and model.has("contact_end") else None
     run = Run(model.scene, mode, params, options, x0, t_end, res.trajectory, found, res.phases, res.switches,
-              _series(model, params, res.trajectory, mode), duration, unresolved)
+              _series(model, params, res.trajectory, mode, res.phases), duration, unresolved)
     run.impacts, run.below_resolution = checks.screen_impacts(model, run)
     run.verdict = checks.judge(model, run, run.below_resolution)
     if error is not None:
@@ -210,16 +211,31 @@ def check_horizon(t_end: float, dt_out: float) -> None:
                            "or shorten t_end")
 
 
-def _series(model: Model, params: Parameters, traj: Trajectory, mode: str) -> dict[str, np.ndarray]:
-    """The scene's outputs on the samples; in the rigid mode the energy is the rigid model's (without the
-    contacts' elastic terms, which belong to the compliant model)."""
+def _series(model: Model, params: Parameters, traj: Trajectory, mode: str,
+            phases: list[Phase]) -> dict[str, np.ndarray]:
+    """The scene's outputs on the samples, evaluated by one mapped Function. Wherever the rigid model ran (the
+    rigid mode, or a chatter cascade handed to it) the energy is the rigid model's T + V: the contacts'
+    elastic terms belong to the compliant model."""
     out = {}
     n = len(traj.t)
-    for name in SERIES:
-        if model.has(name) and n:
-            out[name] = np.array(model.function(name).map(n)(traj.x.T, list(params.vector))).ravel()
-    if mode == "rigid" and "energy" in out and model.has("mechanical_energy"):
-        out["energy"] = np.array(model.function("mechanical_energy").map(n)(traj.x.T, list(params.vector))).ravel()
+    names = [name for name in SERIES if model.has(name)]
+    rigid = np.zeros(n, dtype=bool)
+    if mode == "rigid":
+        rigid[:] = True
+    for p in phases:
+        if p.mode.startswith("rigid-"):
+            rigid |= (traj.t > p.t0) & (traj.t <= p.t1)
+    swap = "energy" in names and model.has("mechanical_energy") and rigid.any()
+    if swap:
+        names.append("mechanical_energy")
+    if names and n:
+        x = ca.SX.sym("x", traj.x.shape[1])
+        p = ca.DM(list(params.vector))
+        every = ca.Function("series", [x], [ca.vertcat(*[model.function(k)(x, p) for k in names])])
+        values = np.array(every.map(n)(traj.x.T))
+        out = {k: values[i] for i, k in enumerate(names)}
+    if swap:
+        out["energy"] = np.where(rigid, out.pop("mechanical_energy"), out["energy"])
     if traj.impulse is not None:
         out["impulse"] = traj.impulse[:, 0] if traj.impulse.shape[1] == 1 else traj.impulse
     return out

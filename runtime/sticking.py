@@ -121,7 +121,7 @@ class StickingSimulator:
         if failure is None:
             return
         if self._cascade_like(rec.x):
-            self._cascade(rec, t_end, failure.reason)
+            self._cascade(rec, t_end, failure.reason + self.compliant.hint(failure))
             return
         if self.full is not None:
             rest = tuple(g for g in grid - rec.t if g > 1e-15)
@@ -131,7 +131,7 @@ class StickingSimulator:
                 return
             failure = again
         rec.fail(failure.t, failure.x, failure.t_next, failure.reason + " -- not a chatter cascade (the knee is "
-                 "not slow at the stopper), so not handed to the rigid mode")
+                 "not slow at the stopper), so not handed to the rigid mode" + self.compliant.hint(failure))
 
     def _cascade_like(self, x: np.ndarray) -> bool:
         gap, rate = self.contact.gap(x)
@@ -150,7 +150,8 @@ class StickingSimulator:
         except IntegrationError as exc:
             reason = exc.failure.reason
             rec.fail(t, x, t_end, reason if reason.startswith("interrupted") else
-                     f"rigid mode after a failed compliant cascade: {exc}")
+                     f"the rigid mode, finishing a chatter cascade from t = {t:.9g} s, failed at "
+                     f"t = {exc.failure.t:.9g} s: {reason}")
         tr = sub.trajectory
         rec.phases.append(Phase("compliant", rec.phase_t0, t, rec.phase_e0, e0))
         rec.take_samples(tr.t[1:], tr.x[1:], {k: tr.stats.get(k, 0) for k in STAT_KEYS})

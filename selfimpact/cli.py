@@ -159,6 +159,15 @@ def _value_options(parser: argparse.ArgumentParser) -> set[str]:
     return out
 
 
+def _numeric(text: str) -> bool:
+    """Whether a token is a number (or a list of numbers, as --x0 takes): not an option."""
+    try:
+        [float(v) for v in text.split(",")]
+    except ValueError:
+        return False
+    return True
+
+
 def _join_negative_values(argv: list[str], parser: argparse.ArgumentParser) -> list[str]:
     """``--x0 -1,-1,0,0`` -> ``--x0=-1,-1,0,0`` (and ``--dt-out -1e-3`` likewise), so that a value starting
     with a minus sign reaches the option (argparse would take it for an option, and say "expected one
@@ -167,7 +176,7 @@ def _join_negative_values(argv: list[str], parser: argparse.ArgumentParser) -> l
     out, i = [], 0
     while i < len(argv):
         a = argv[i]
-        if a in takes and i + 1 < len(argv) and argv[i + 1][:1] == "-" and argv[i + 1][1:2] in "0123456789.":
+        if a in takes and i + 1 < len(argv) and argv[i + 1][:1] == "-" and _numeric(argv[i + 1]):
             out.append(f"{a}={argv[i + 1]}")
             i += 2
             continue
@@ -186,9 +195,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
-if __name__ == "__main__":
-    sys.exit(main())
-
-
 def entry() -> None:
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:     # Ctrl-C before a verb installs its own handling (imports, loading)
+        print("selfimpact: interrupted", file=sys.stderr)
+        sys.exit(130)
+
+
+if __name__ == "__main__":
+    entry()

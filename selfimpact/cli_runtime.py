@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -40,14 +41,15 @@ def _progress_options(parser) -> None:
 
 
 #: exit codes of ``selfimpact simulate``
-EXIT_OK, EXIT_SOLVER, EXIT_USAGE, EXIT_CHECK = 0, 1, 2, 3
+EXIT_OK, EXIT_SOLVER, EXIT_USAGE, EXIT_CHECK, EXIT_SAVE = 0, 1, 2, 3, 4
 SIMULATE_EPILOG = """example:
   selfimpact simulate paper --set chi=0.8 --t-end 5 --x0 -1,-1,0,0 --out runs/chi08.npz --plot
 
 exit codes: 0 the run passed its checks (warnings are printed); 1 the integration failed (the partial run
 is saved); 2 bad input (nothing is run or written); 3 the run broke a check (a physical law or a numerical
-precondition: the numbers are wrong; saved with the verdict); 130 / 143 stopped by SIGINT / SIGTERM (the
-run so far is saved, marked interrupted)."""
+precondition: the numbers are wrong; saved with the verdict); 4 the run could not be written where asked
+(the message says where it went instead); 130 / 143 stopped by SIGINT / SIGTERM (the run so far is saved,
+marked interrupted)."""
 
 
 def add_simulate(sub) -> None:
@@ -201,6 +203,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         check_horizon(t_end, options.dt_out)
         if args.out is not None:
             _check_out(args.out, args.force)
+        plot_folder = _plot_folder(args, model.scene)
         model.parameters(settings)   # validate before the long part
     except (SettingError, OSError) as exc:
         raise UsageError(str(exc)) from exc
@@ -222,13 +225,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         saved = True
         if args.out is not None:
             saved = _save(results, run, args.out, {"summary": summary.as_dict() if summary else None}, args.force)
-        if args.plot is not None:
+        if plot_folder is not None:
             from selfimpact.analysis import plots
 
-            folder = Path(args.plot) if args.plot is not True else (args.out.parent if args.out else Path("."))
-            stem = args.out.stem if args.out else f"{model.scene}_{args.mode}"
-            for path in plots.figures(run, folder, stem, summary):
-                print(f"figure {path}")
+            try:
+                for path in plots.figures(run, plot_folder[0], plot_folder[1], summary):
+                    print(f"figure {path}")
+            except OSError as exc:
+                print(f"selfimpact simulate: error: the figures could not be written: {exc}", file=sys.stderr)
+                saved = False
         signal_name = interrupt.requested()
     if run.status == "interrupted" or signal_name:
         name = signal_name or run.trajectory.failure.reason.split()[2]
@@ -241,7 +246,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return EXIT_SOLVER
     if not saved:
-        return EXIT_SOLVER
+        return EXIT_SAVE
     if run.verdict.status == "fail":
         names = ", ".join(sorted({f.check for f in run.verdict.findings if f.severity == "fail"}))
         print(f"selfimpact simulate: the run broke its checks ({names}): its numbers cannot be trusted",
@@ -260,13 +265,37 @@ def _save(results, run, out: Path, extra: dict, force: bool) -> bool:
         return True
     except OSError as exc:
         print(f"selfimpact simulate: error: {exc}", file=sys.stderr)
-    fallback = Path(tempfile.mkdtemp(prefix="selfimpact-unsaved-")) / out.name
+    folder = Path(tempfile.mkdtemp(prefix="selfimpact-unsaved-"))
     try:
-        npz, side = results.save(run, fallback, extra)
+        npz, side = results.save(run, folder / out.name, extra)
         print(f"selfimpact simulate: the run is saved instead as {npz} and {side}", file=sys.stderr)
     except OSError as exc:
+        folder.rmdir() if not any(folder.iterdir()) else None
         print(f"selfimpact simulate: error: it could not be saved anywhere ({exc}); it is lost", file=sys.stderr)
     return False
+
+
+def _plot_folder(args, scene: str) -> tuple[Path, str] | None:
+    """Where --plot writes (folder, file stem), checked before the run: the folder exists or its parent does
+    (only the folder itself is created), it is writable, and no figure is replaced unless --force."""
+    if args.plot is None:
+        return None
+    from selfimpact.analysis.plots import figure_names
+    from selfimpact.runtime.results import OutputError
+
+    folder = Path(args.plot) if args.plot is not True else (args.out.parent if args.out else Path("."))
+    stem = args.out.stem if args.out else f"{scene}_{args.mode}"
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"--plot {str(folder)!r}: exists and is not a folder")
+    base = folder if folder.is_dir() else folder.parent
+    if not base.is_dir() or not os.access(base, os.W_OK):
+        raise OutputError(f"--plot {str(folder)!r}: {str(base)!r} is not a writable folder (only the last folder "
+                          "of the path is created)")
+    if not args.force:
+        for name in figure_names(stem):
+            if (folder / name).exists():
+                raise OutputError(f"--plot {str(folder)!r}: {name} exists; add --force to replace it")
+    return folder, stem
 
 
 def _print_verdict(run) -> None:
@@ -279,8 +308,11 @@ def _print_verdict(run) -> None:
         hand = run.handovers
         t_stick = sum(p.t1 - p.t0 for p in run.phases if p.mode.endswith("stick"))
         t_rigid = sum(p.t1 - p.t0 for p in run.phases if p.mode.startswith("rigid-"))
+        back = not run.phases or not run.phases[-1].mode.startswith("rigid-")
         print(f"  mode switches: {len(sticks)} into sticking ({t_stick:.4g} s locked), {len(hand)} chatter cascades "
-              f"handed to the rigid mode ({t_rigid:.4g} s rigid), each back to the compliant model at separation")
+              f"handed to the rigid mode ({t_rigid:.4g} s rigid)"
+              + (", each back to the compliant model at separation" if back else
+                 ", the last still rigid at the end of the run (the links had not separated)"))
     print(f"  checks: {run.verdict.status}")
 
 

@@ -7,7 +7,6 @@ Every case runs the compliant model (sticking mode on) unless it says otherwise,
   the smooth-contact traps at the measured impact speeds, unphysical impacts, the chi_eff band;
 - bookkeeping: the energy lost by the measured impacts (plus what the sticking switches removed) must
   account for the drop of E within 5 % (else impacts were missed or mis-measured);
-- the first measured impact's switch sharpness r v / omega0 (a grazing approach);
 - step-size collapse (more than 1e6 steps per simulated second);
 - the knee angle leaving (-2 pi, 0]: the model does not wrap it, so a knee that turns a full turn open
   does not meet the stopper's other face (a real knee cannot do this; the model says so).
@@ -133,7 +132,6 @@ def evaluate(case: Case) -> Outcome:
     except ValueError as exc:
         return Outcome(case, "fail", 0, 0.0, math.nan, 0, [f"rejected input: {exc}"])
     v = params.values
-    inertia = model.inertia(v)
     try:
         run = simulate(model, case.settings, x0=case.x0, t_end=case.t_end, mode=case.mode,
                        options=SolverOptions(**case.options))
@@ -161,15 +159,6 @@ def evaluate(case: Case) -> Outcome:
         if drop > 1e-6 and abs(booked - drop) > 0.05 * drop:
             diags.append(("warn", f"bookkeeping: impacts account for {booked:.4g} J of a {drop:.4g} J drop "
                           f"({100 * booked / drop:.0f} %): impacts missed or merged (chatter under load)"))
-    if run.impacts and case.mode == "compliant":
-        first = next((im for im in run.impacts if not im.sustained and im.duration > 0), None)
-        if first is not None:
-            omega0 = math.sqrt(v["k"] / inertia)
-            sharp = v["r"] * abs(first.v_before) / omega0
-            if sharp < 10:
-                diags.append(("warn", f"trap: r v / omega0 = {sharp:.3g} at the first impact (v = "
-                              f"{first.v_before:.3g} rad/s): measured chi_eff {first.chi:.4f} against the nominal "
-                              f"{v.get('chi', math.nan):.4f}"))
     if case.t_end > 0 and steps / case.t_end > 1e6:
         diags.append(("warn", f"step-size collapse: {steps} steps for {case.t_end:g} s"))
     if run.unresolved:

@@ -106,7 +106,7 @@ def test_a_folder_named_like_a_shipped_scene_is_not_loaded(tmp_path, capsys, mon
 # -- flagged and correct runs ------------------------------------------------------------------------------
 
 FLAGGED_CLI = [
-    (["--set", "chi=0.8", "--set", "r=10", "--t-end", "0.3"], 3, "energy_rise"),
+    (["--set", "chi=0.8", "--set", "r=10", "--t-end", "0.3"], 3, "far too soft"),
     (["--set", "chi=0.8", "--set", "r=10", "--t-end", "0.3"], 3, "switch_too_soft"),
     (["--set", "chi=0.8", "--rtol", "0.9", "--atol", "0.9", "--t-end", "0.3"], 3, "check failed"),
     # the examples: chi_eff 0.845 for a nominal 0.8 (r v / omega0 = 0.36 < 1: the switch sits near 1/2)

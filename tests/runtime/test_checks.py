@@ -24,9 +24,22 @@ def test_normal_runs_pass_with_no_finding(run_08, rigid_08, run_08_idas):
         assert run.verdict.status == "pass" and run.verdict.findings == (), run.verdict.findings
 
 
+@pytest.mark.parametrize("scene, kwargs", [
+    ("free", {"t_end": 2.0}), ("swing", {}), ("paper-elastic", {"t_end": 3.0}),
+    ("paper", {"t_end": 5.0, "settings": {"chi": 1.0}, "x0": [1.4, 1.4, 0.0, 0.0]}),   # E0 ~ 0: scale from V_min
+    ("paper", {"t_end": 3.0, "settings": {"chi": 0.3}}),
+])
+def test_shipped_scenes_at_their_defaults_raise_no_false_alarm(scene, kwargs):
+    from selfimpact.runtime import simulate
+    run = simulate(scene, kwargs.pop("settings", None), **kwargs)
+    assert not [f for f in run.verdict.findings if f.severity == "fail"], run.verdict.findings
+    assert {f.check for f in run.verdict.findings} <= {"knee_wrap", "below_resolution"}, run.verdict.findings
+
+
 def test_energy_rise_fails_above_its_bound_and_not_below(paper, run_08):
     e = run_08.series["energy"].copy()
-    bound = max(checks.ENERGY_FLOOR, run_08.options.rtol) * abs(e[0]) + checks.ENERGY_ABS
+    bound = (max(checks.ENERGY_FLOOR, checks.ENERGY_PER_RTOL * run_08.options.rtol) * checks.energy_scale(paper, run_08)
+             + checks.switch_artefact(paper, run_08.params.values) + checks.ENERGY_ABS)
     for factor, fires in ((0.9, False), (1.1, True)):
         rose = e.copy()
         rose[1000:] += factor * bound + (e[999] - np.minimum.accumulate(e)[999])   # rise over the running min
