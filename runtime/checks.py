@@ -91,6 +91,11 @@ class Verdict:
         return {"status": self.status, "findings": [f.as_dict() for f in self.findings]}
 
 
+def omega0(k: float, inertia: float) -> float:
+    """Contact frequency sqrt(k / I) [rad/s] of the reduced oscillator (eq 28)."""
+    return math.sqrt(k / inertia)
+
+
 def gravity_torque(values: dict) -> float:
     """The lower link's gravity torque about the knee m2 g d2 [N m]: the load the switch's leak competes with."""
     return values["m2"] * values["g"] * values["d2"]
@@ -98,13 +103,13 @@ def gravity_torque(values: dict) -> float:
 
 def resolution_speed(values: dict, inertia: float, theta: float) -> float:
     """Closing speed [rad/s] whose peak penetration v / omega0 is ULPS ulps of the angle theta."""
-    return math.sqrt(values["k"] / inertia) * ULPS * np.spacing(max(1.0, abs(theta)))
+    return omega0(values["k"], inertia) * ULPS * np.spacing(max(1.0, abs(theta)))
 
 
 def judged_speed(model, values: dict) -> float:
     """Closing speed [rad/s] above which an impact must realise the nominal restitution: faster than
     BAND_SPEED (external load negligible) and with r v / omega0 >= 100 (the switch sharp to ~1 %)."""
-    return max(BAND_SPEED, 100 * math.sqrt(values["k"] / model.inertia(values)) / values["r"])
+    return max(BAND_SPEED, 100 * omega0(values["k"], model.inertia(values)) / values["r"])
 
 
 def screen_impacts(model, run) -> tuple[list, list]:
@@ -207,7 +212,7 @@ def _energy(model, energy: np.ndarray, run, soft: bool) -> list[Finding]:
 def _contact(model, run, values: dict) -> list[Finding]:
     out = []
     inertia = model.inertia(values)
-    omega0 = math.sqrt(values["k"] / inertia)
+    w0 = omega0(values["k"], inertia)
     r = values["r"]
     compliant = [im for im in run.impacts if im.duration > 0 and not im.sustained]
     carrying = [im for im in compliant if abs(im.v_before) >= BAND_SPEED]
@@ -221,13 +226,13 @@ def _contact(model, run, values: dict) -> list[Finding]:
             out.append(Finding(name, "warn", msg))
     if run.mode == "rigid":
         return out      # the rigid mode does not use the switch
-    sharpness = r * v_ref / omega0
+    sharpness = r * v_ref / w0
     if sharpness < SHARP_WARN:
         how = "far too soft" if sharpness < 0.1 else "too soft" if sharpness < SHARP_FAIL else "soft"
         msg = (f"r = {r:g} is {how} for k = {values['k']:g} N m/rad: r v / omega0 = {sharpness:.3g} at v = "
-               f"{v_ref:.3g} rad/s (omega0 = {omega0:.3g} rad/s), so the switch is smeared over the impact "
+               f"{v_ref:.3g} rad/s (omega0 = {w0:.3g} rad/s), so the switch is smeared over the impact "
                f"({'near 1/2 through it: k, c and chi change' if sharpness < SHARP_FAIL else 'chi changes'}); "
-               f"use r >= {1000 * omega0 / v_ref:.2g}")
+               f"use r >= {1000 * w0 / v_ref:.2g}")
         if compliant and "chi" in values:
             chis = [im.chi for im in carrying or compliant]
             msg += f" (measured chi_eff {min(chis):.4g} .. {max(chis):.4g} against the nominal {values['chi']:.4g})"
@@ -241,8 +246,8 @@ def _sharp(model, run) -> callable:
     values = run.params.values
     if run.mode == "rigid" or not model.stopper:
         return lambda im: True
-    omega0 = math.sqrt(values["k"] / model.inertia(values))
-    return lambda im: values["r"] * abs(im.v_before) / omega0 >= 10
+    w0 = omega0(values["k"], model.inertia(values))
+    return lambda im: values["r"] * abs(im.v_before) / w0 >= SHARP_WARN
 
 
 def _impacts(model, run) -> list[Finding]:

@@ -35,6 +35,8 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
+from selfimpact.numeric import is_real
+
 from .model import Model, Parameters, SettingError
 from .result import STAT_KEYS, Failure, Recorder, SimResult, Stretch, add_stats
 
@@ -63,10 +65,8 @@ class SolverOptions:
         def bad(key, value, allowed):
             raise SettingError(f"solver option {key} = {value!r}: allowed {allowed}")
 
-        def real(v) -> bool:
-            return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
         for key in ("rtol", "atol", "max_step", "dt_out", "chunk"):
-            if not real(getattr(self, key)):
+            if not is_real(getattr(self, key)):
                 bad(key, getattr(self, key), "a real number")
         for key in ("max_num_steps", "max_order"):
             v = getattr(self, key)

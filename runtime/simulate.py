@@ -16,6 +16,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from selfimpact.numeric import is_real
+
 from . import checks, interrupt
 from .impacts import ImpactFinder
 from .integrate import Integrator, SolverOptions
@@ -179,7 +181,7 @@ MAX_SAMPLES = 50_000_000
 
 
 def _number(name: str, value) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+    if not is_real(value):
         raise SettingError(f"{name} = {value!r}: allowed a real number")
     return float(value)
 

@@ -6,6 +6,13 @@ import math
 from collections.abc import Callable
 
 
+def is_real(value) -> bool:
+    """A real number of Python or numpy (int, float, numpy integer or floating), never a bool."""
+    import numbers
+
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and type(value).__name__ != "bool_"
+
+
 def bisect_decreasing(f: Callable[[float], float], target: float, lo: float = 0.0,
                       hi: float = 1.0, rel_tol: float = 1e-15, max_iter: int = 400) -> float:
     """x >= lo with f(x) = target for a strictly decreasing f (f(lo) >= target).
