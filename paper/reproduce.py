@@ -4,6 +4,14 @@ Every run is the compliant model of the ``paper`` scene (k = 1e12 N m/rad, r = 1
 runtime defaults, the sticking mode on) unless a row says otherwise; the rigid event-driven mode is
 the k -> infinity cross-check. chi = 0 has no finite damping: it is realised as chi = 1e-3
 (c = 2.68e5 N m s/rad, overdamped, xi = 15.7). Runs go to a process pool, one per core.
+
+Horizons. The figures of section 3.1 show 20 s (Figs. 6 and 9: "25 cycles", "after 20 s"); the longest
+run the paper shows is Figs. 12-13's "133 cycles", which at the period of 0.74-0.75 s is 98-100 s, and
+Table 2's time constants (tau up to 24 s) need several tau of data. The asymptotic-zone claims (mean
+period, Tables 1-2, R^2) are therefore judged on ``LONG`` = 100 s runs (133 complete cycles for every
+chi in 0.6..0.9). Those runs use the rigid event-driven mode: over 100 s at chi = 0.8 it gives the
+compliant k = 1e12 run's period and fits to 0.2 % (0.7375 against 0.7374 s; beta 0.549 against 0.548)
+at half its CPU time, and at chi = 0.6-0.7 the compliant run's chatter would cost several times more.
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ from .energy_levels import same_energy_state
 
 CHI_ZERO = 1e-3
 FIG5_CHIS = (0.9, 0.8, 0.7, 0.6)
+LONG = pv.PAPER_HORIZON  # s: the horizon of Figs. 12-13 (133 cycles), for the asymptotic-zone claims
 
 
 @dataclass(frozen=True)
@@ -54,7 +63,11 @@ def plan(quick: bool) -> list[Job]:
     jobs += [Job(f"grid chi={c:g}", {"chi": c}, T, impacts=False) for c in grid if c not in done]
     jobs.append(Job("grid chi=0", {"chi": CHI_ZERO}, T, impacts=False))
     jobs.append(Job("fig10 second start", {"chi": 0.8}, T, x0="same-energy"))
-    jobs.append(Job("rigid chi=0.8", {"chi": 0.8}, T, mode="rigid"))
+    if quick:
+        jobs.append(Job("rigid chi=0.8", {"chi": 0.8}, T, mode="rigid"))
+    else:
+        # the paper's horizon; the sensitivity table's "rigid chi=0.8" row is this run cut at T
+        jobs += [Job(f"long chi={c:g}", {"chi": c}, LONG, mode="rigid") for c in FIG5_CHIS]
     jobs.append(Job("rigid chi=0.4", {"chi": 0.4}, T, mode="rigid"))
     jobs.append(Job("chi=0.4", {"chi": 0.4}, T))
     for r in ((1e8, 1e12) if quick else (1e8, 1e9, 1e11, 1e12)):
@@ -108,7 +121,7 @@ def run_all(jobs: list[Job], workers: int | None = None, progress=None) -> dict[
     out: dict[str, Outcome] = {}
     done = 0.0
     # longest first, so that the pool is not left waiting on one long run at the end
-    order = sorted(jobs, key=lambda j: -j.t_end * (3 if j.settings.get("chi", 1) <= 0.6 else 1))
+    order = sorted(jobs, key=_cost, reverse=True)
     if workers == 1:
         for job in order:
             out[job.name] = _execute(job)
@@ -127,6 +140,12 @@ def run_all(jobs: list[Job], workers: int | None = None, progress=None) -> dict[
     return out
 
 
+def _cost(job: Job) -> float:
+    """Relative CPU cost, for scheduling (measured: chatter below chi 0.75 costs ~3x, rigid ~0.5x)."""
+    chatter = 3.0 if job.settings.get("chi", 1) <= 0.75 else 1.0
+    return job.t_end * chatter * (0.5 if job.mode == "rigid" else 1.0)
+
+
 def reproduce(out_dir: str | Path, quick: bool = False, workers: int | None = None, progress=None) -> Path:
     """Run everything, write ``out_dir/REPORT.md``, figures (PNG) and their data (CSV/npz)."""
     from . import claims
@@ -139,9 +158,11 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int | None = No
     outcomes = run_all(jobs, workers, progress)
     wall = time.perf_counter() - start
     model = _model()
+    start = time.perf_counter()
     figures = paper_figures.draw_all(outcomes, model, out, quick)
     rows = claims.judge(outcomes, model, quick)
-    text = claims.report(outcomes, rows, figures, quick, wall, workers or os.cpu_count() or 1)
+    post = time.perf_counter() - start
+    text = claims.report(outcomes, rows, figures, quick, wall, workers or os.cpu_count() or 1, post)
     tmp = out / ".REPORT.md.tmp"
     tmp.write_text(text)
     tmp.replace(out / "REPORT.md")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from selfimpact import analysis
+from selfimpact.analysis.cycles import Cycles
 
 
 def energy_scan(outcomes: dict) -> tuple[dict[float, tuple[float, object]], float]:
@@ -32,3 +33,56 @@ def plastic_cycles(run):
         first.append(inside[0].energy_lost if inside else np.nan)
         second.append(inside[1].energy_lost if len(inside) > 1 else np.nan)
     return c, np.array(first), np.array(second)
+
+
+def long_run(runs: dict, chi: float):
+    """The run at the paper's horizon for ``chi`` (full: ``long chi=...``, rigid, 100 s; chi = 0: ``chi=0``),
+    or the figure run when there is none (quick)."""
+    if chi == 0:
+        return runs["chi=0"]
+    return runs.get(f"long chi={chi:g}", runs[f"chi={chi:g}"])
+
+
+def horizon_of(run) -> float:
+    """The last sample time of a run [s]."""
+    return float(run.trajectory.t[-1])
+
+
+def cycles_upto(run, horizon: float | None = None) -> Cycles:
+    """``analysis.cycles`` of a run, using only the samples and impacts up to ``horizon`` [s] (None: all)."""
+    t, h = run.trajectory.t, run.series["angular_momentum"]
+    if horizon is None or horizon >= t[-1]:
+        return analysis.cycles(t, h, run.impacts)
+    k = t <= horizon + 1e-12
+    return analysis.cycles(t[k], h[k], [im for im in run.impacts if im.t <= horizon])
+
+
+def energy_at(run, horizon: float) -> float:
+    """E at ``horizon`` (or at the run's end if it is shorter) [J]."""
+    t = run.trajectory.t
+    return float(np.interp(min(horizon, t[-1]), t, run.series["energy"]))
+
+
+#: fitting windows of the sensitivity table: which complete cycles of the horizon enter the fits
+WINDOWS = {
+    "all cycles": "every complete cycle from the first upward zero crossing of H (the default)",
+    "skip cycle 1": "without the first cycle (it holds the first, largest impacts)",
+    "2nd half": "only the second half of the cycles (the asymptotic zone of analysis.cycles)",
+}
+
+
+def window(c: Cycles, name: str) -> Cycles:
+    """The cycles of ``c`` inside one of ``WINDOWS`` (the period is then averaged over its second half)."""
+    if name == "all cycles":
+        first = 0
+    elif name == "skip cycle 1":
+        first = 1
+    elif name == "2nd half":
+        first = c.count // 2
+    else:
+        raise ValueError(f"window {name!r}: allowed {', '.join(WINDOWS)}")
+    starts = c.starts[first:]
+    if len(starts) < 2:
+        return Cycles(starts, np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0, dtype=int))
+    keep = (c.peak_t >= starts[0]) & (c.peak_t < starts[-1])
+    return Cycles(starts, np.diff(starts), c.peak_t[keep], c.peak_h[keep], c.impacts[first:])

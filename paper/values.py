@@ -29,3 +29,13 @@ IMPACTS_PER_CYCLE_06 = 4         # section 3.1, chi = 0.6
 LOSS_EXTREMUM_CHI = 0.8          # section 3.1.2 and conclusion: energy minimum at chi = 0.8
 IMPACTS_PER_CYCLE_PLASTIC = 2    # section 3.2, chi = 0
 INITIAL_STATE = (-1.0, -1.0, 0.0, 0.0)   # every figure's initial condition
+
+# -- the horizons the paper's figures state (used to decide what a run can judge) ---------------
+FIG5_CYCLES = 13                 # Figs. 5 and 11(c-d): phase planes over 13 cycles
+FIG6_CYCLES = 25                 # Figs. 6 and 9(a): 25 cycles
+ENERGY_TIME = 20.0               # s, section 3.1.2: "the energy remaining in the system after 20 s"
+FIG12_CYCLES = 133               # Figs. 12-13 (chi = 0): 133 cycles, the longest run the paper shows
+FIG14_SMOOTH_CYCLES = 30         # section 3.2.2, Fig. 14(d): smooth "for 30 odd cycles", then noisy, -> 1
+#: s, the horizon the asymptotic-zone claims and Tables 1-2 need: FIG12_CYCLES at 0.74-0.75 s per cycle
+#: (100 s holds 133 complete cycles for chi = 0.6..0.9 and 132 for chi -> 0)
+PAPER_HORIZON = 100.0

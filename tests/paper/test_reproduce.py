@@ -65,8 +65,9 @@ def test_quick_verdicts_are_the_pinned_ones(report):
     golden.assert_pinned("paper/verdicts_quick.csv", {r["claim"]: r["verdict"] for r in rows})
     # the report's summary line counts the same verdicts
     n = {v: sum(r["verdict"] == v for r in rows) for v in ("reproduced", "partly", "not reproduced")}
+    h = sum(r["verdict"] == "not judged (horizon)" for r in rows)
     assert (f"**Verdicts:** {n['reproduced']} reproduced, {n['partly']} partly, {n['not reproduced']} not "
-            "reproduced.") in text
+            f"reproduced, {h} not judged (horizon).") in text
 
 
 def test_every_claim_has_a_value_and_a_reason(report):
@@ -107,14 +108,19 @@ def test_numbers_against_independent_values(report):
     assert np.max(np.abs(e - e[0])) / abs(e[0]) < 1e-6
 
 
-def _period_row(outcomes, model, period: float) -> dict:
-    """The mean-period claim judged on the quick runs with chi = 0.8's H replaced by a sine of ``period``."""
+def _sine_run(run, period: float, horizon: float):
+    """``run`` with its samples replaced by ``horizon`` seconds of H = 0.02 sin(2 pi t / period), no impacts."""
+    t = np.arange(0.0, horizon + 5e-4, 1e-3)
+    x = np.zeros((len(t), 4))
+    series = {"angular_momentum": 0.02 * np.sin(2 * np.pi * t / period), "energy": np.zeros_like(t)}
+    return dataclasses.replace(run, trajectory=dataclasses.replace(run.trajectory, t=t, x=x), series=series, impacts=[])
+
+
+def _period_row(outcomes, model, period: float, horizon: float = pv.PAPER_HORIZON) -> dict:
+    """The mean-period claim judged on a sine of ``period`` over ``horizon`` seconds."""
     o = outcomes["chi=0.8"]
-    t = o.run.trajectory.t
-    h = 0.02 * np.sin(2 * np.pi * t / period)
-    run = dataclasses.replace(o.run, series={**o.run.series, "angular_momentum": h})
-    judged = claims.judge({**outcomes, "chi=0.8": dataclasses.replace(o, run=run)}, model, quick=True)
-    return next(r for r in judged if r.claim == "mean period on the asymptotic zone").__dict__
+    run = _sine_run(o.run, period, horizon)
+    return claims.period_claim(run, model, claims.sensitivity(outcomes), o.run).__dict__
 
 
 @pytest.mark.parametrize("offset, verdict", [(+0.004, "reproduced"), (-0.004, "reproduced"),
@@ -129,12 +135,47 @@ def test_mean_period_is_judged_at_the_stated_half_percent(runs_and_report, offse
     assert row["verdict"] == verdict, row
     assert "within 0.5 % is reproduced" in row["reason"]
     # the sine's period is recovered to ~1e-7 s (linear interpolation at its zero crossings, 1 ms samples)
-    assert row["measured"].startswith(f"{period:.4f} s at chi 0.8 ({100 * offset:+.1f} %)")
+    assert row["measured"].startswith(f"{period:.4f} s at chi 0.8 ({100 * offset:+.1f} %; 100 s, ")
+
+
+def test_claims_shorter_than_their_horizon_are_not_judged(runs_and_report):
+    # the same sine over 20 s: the asymptotic zone needs the paper's 100 s (Figs. 12-13, 133 cycles)
+    outcomes, (_, text, rows) = runs_and_report
+    row = _period_row(outcomes, rp._model(), pv.MEAN_PERIOD, horizon=20.0)
+    assert row["verdict"] == "not judged (horizon)"
+    assert row["reason"].startswith("needs 100 s") and "(would be: reproduced)" in row["reason"]
+    # quick (4-8 s): every claim on the asymptotic zone, the fits, the 20 s energy comparison and the
+    # 13-cycle impact counts is left unjudged; the ones on single impacts and cycles are judged
+    by_claim = {r["claim"]: r["verdict"] for r in rows}
+    for claim in ("mean period on the asymptotic zone", "envelope fit at chi = 0.9", "frequency fit at chi = 0.8",
+                  "R^2 > 0.999 for every envelope fit (eq 22)",
+                  "the energy lost in a fixed time is largest near chi = 0.8",
+                  "four distinct impacts per cycle at chi = 0.6", "chi = 0: the ratio of successive losses tends to 1"):
+        assert by_claim[claim] == "not judged (horizon)", claim
+    for claim in ("elastic impact duration", "chi = 0: two impacts per cycle",
+                  "angular momentum is conserved through impacts (no jumps)"):
+        assert by_claim[claim] != "not judged (horizon)", claim
+
+
+def test_chi06_readings_count_what_they_say(runs_and_report):
+    # each reading of "distinct", checked on a hand-made cycle: 2 large impacts and a cascade falling by 0.6
+    from selfimpact.runtime.result import Impact
+
+    v = [10.0, 8.0] + [8.0 * 0.6 ** k for k in range(1, 12)]
+    t = np.cumsum([0.0, 0.1] + [0.08 * 0.6 ** k for k in range(1, 12)])
+    ims = [Impact(t=ti, duration=0.0, theta1=0.0, theta2=0.0, v_before=vi, v_after=-0.6 * vi, chi=0.6,
+                  energy_lost=vi ** 2, impulse=0.0, max_penetration=0.0) for ti, vi in zip(t, v)]
+    assert claims._distinct(ims, 0.75, "all", 0.0) == 13
+    assert claims._distinct(ims, 0.75, "speed", 0.1) == sum(x > 0.1 for x in v)
+    assert claims._distinct(ims, 0.75, "relative speed", 0.25) == sum(x > 2.5 for x in v)
+    assert claims._distinct(ims, 0.75, "time gap", 0.01) == 1 + int(np.sum(np.diff(t) > 0.0075))
+    e = np.array(v) ** 2
+    assert claims._distinct(ims, 0.75, "energy share", 0.01) == int(np.sum(e > 0.01 * e.sum()))
 
 
 @pytest.mark.slow
 def test_full_verdicts_are_the_pinned_ones(tmp_path):
-    # the full run (41 runs, ~90 s on 2 workers); tests/data/paper/verdicts_full.csv is the baseline run's
+    # the full run (44 runs, ~2 min on 2 workers); tests/data/paper/verdicts_full.csv is the baseline run's
     assert main(["reproduce", "--out", str(tmp_path), "--workers", "2", "--no-progress"]) == 0
     rows = list(csv.DictReader(open(tmp_path / "claims.csv")))
     golden.assert_pinned("paper/verdicts_full.csv", {r["claim"]: r["verdict"] for r in rows})
@@ -155,3 +196,20 @@ def test_impacts_per_cycle_and_the_loss_extremum_against_the_analysis_stage(runs
     chi_min = float(scan["chi"][np.argmin(scan["energy"])])
     assert by_claim["the energy lost in a fixed time is largest near chi = 0.8"]["measured"].startswith(
         f"largest loss at chi = {chi_min:g} ")
+
+
+@pytest.mark.slow
+def test_the_long_runs_rigid_mode_matches_the_compliant_model_at_the_papers_horizon():
+    # the asymptotic-zone claims run 100 s in the rigid mode (reproduce.LONG); at chi = 0.8 the compliant
+    # k = 1e12 run over the same 100 s gives the same cycles, period and fits (measured: 0.7374 against
+    # 0.7375 s, beta 0.548 against 0.549, tau 11.1 both; ~13 s against ~7 s of CPU)
+    runs = {mode: simulate("paper", {"chi": 0.8}, t_end=rp.LONG, mode=mode) for mode in ("compliant", "rigid")}
+    c = {m: cycles(r.trajectory.t, r.series["angular_momentum"], r.impacts) for m, r in runs.items()}
+    assert c["compliant"].count == c["rigid"].count == pv.FIG12_CYCLES
+    assert c["compliant"].mean_period() == pytest.approx(c["rigid"].mean_period(), rel=1e-3)
+    from selfimpact import analysis
+
+    for law, names in ((analysis.envelope_fit, ("A", "alpha", "beta")), (analysis.frequency_fit, ("B", "C", "tau"))):
+        f = {m: law(v) for m, v in c.items()}
+        for k in names:
+            assert f["compliant"][k] == pytest.approx(f["rigid"][k], rel=1e-2), k
