@@ -15,7 +15,7 @@ from selfimpact.runtime.integrate import Integrator
 from selfimpact.runtime.model import Model
 
 from . import values as pv
-from .study import energy_scan, plastic_cycles
+from .study import energy_scan, horizon_of, long_run, plastic_cycles
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ def _cut(run, t_max):
 def draw_all(outcomes: dict, model: Model, out: Path, quick: bool) -> list[Figure]:
     runs = {name: o.run for name, o in outcomes.items()}
     figs = [fig02(out), fig03(runs["chi=0.8"], model, out), *fig04(runs["chi=1"], out),
-            *fig05(runs, out), fig06(runs, out), fig07(runs["chi=0.8"], out), fig08(runs, out),
+            *fig05(runs, out), fig06(runs, out), fig07(long_run(runs, 0.8), out), fig08(runs, out),
             *fig09(outcomes, out, quick), fig10(runs, out), *fig11_14(runs["chi=0"], out)]
     return figs
 
@@ -230,48 +230,96 @@ def fig06(runs: dict, out: Path) -> Figure:
     return _save(fig, out, "fig06_momentum", "Angular momentum against time for several chi.", "6", **data)
 
 
+def _paper_envelope(chi: float, t: np.ndarray) -> np.ndarray:
+    """eq 22's envelope with the paper's Table 1 values."""
+    p = pv.TABLE_1[chi]
+    return p["A"] * np.exp(-(t / p["alpha"]) ** p["beta"])
+
+
+def _paper_omega(chi: float, t: np.ndarray) -> np.ndarray:
+    """eq 23 with the paper's Table 2 values [rad/s]."""
+    p = pv.TABLE_2[chi]
+    return p["B"] - p["C"] * np.exp(-t / p["tau"])
+
+
+def _envelope(env, t):
+    return env["A"] * np.exp(-(t / env["alpha"]) ** env["beta"])
+
+
+def _omega(frq, t):
+    return frq["B"] - frq["C"] * np.exp(-t / frq["tau"])
+
+
+def _frq_label(frq) -> str:
+    return f"ours, eq 23: B={frq['B']:.4g}, C={frq['C']:.3g}, tau={frq['tau']:.3g}"
+
+
 def fig07(run, out: Path) -> Figure:
     plt = _plt()
     t, s = run.trajectory.t, run.series
     c = analysis.cycles(t, s["angular_momentum"], run.impacts)
-    env = analysis.envelope_fit(c)
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.5))
-    a1.plot(t, s["angular_momentum"], lw=0.5, label="H")
-    a1.plot(c.peak_t, c.peak_h, "o", ms=3, label="per-cycle maxima")
+    env, frq = analysis.envelope_fit(c), analysis.frequency_fit(c)
+    fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(17, 4.8))
+    tt = np.linspace(max(c.peak_t[0], 1e-3) if len(c.peak_t) else 1e-3, t[-1], 400)
+    a1.plot(t, s["angular_momentum"], lw=0.3, label="H")
+    a1.plot(c.peak_t, c.peak_h, "o", ms=2, label="per-cycle maxima")
     if env.converged:
-        tt = np.linspace(max(c.peak_t[0], 1e-3), t[-1], 300)
-        a1.plot(tt, env["A"] * np.exp(-(tt / env["alpha"]) ** env["beta"]), "k--",
-                label=f"eq 22: A={env['A']:.4g}, alpha={env['alpha']:.3g}, beta={env['beta']:.3g}")
-    a1.set(xlabel="t [s]", ylabel="H [kg m^2/s]", title="(a) angular momentum and envelope, chi = 0.8")
+        a1.plot(tt, _envelope(env, tt), "k--",
+                label=f"ours, eq 22: A={env['A']:.4g}, alpha={env['alpha']:.3g}, beta={env['beta']:.3g}")
+    p1 = pv.TABLE_1[0.8]
+    a1.plot(tt, _paper_envelope(0.8, tt), "r:", lw=1.5,
+            label=f"paper, Table 1: A={p1['A']}, alpha={p1['alpha']}, beta={p1['beta']}")
+    a1.set(xlabel="t [s]", ylabel="H [kg m^2/s]", title=f"(a) angular momentum and envelope, chi = 0.8, {t[-1]:g} s")
     a1.legend(fontsize=7)
-    a2.plot(np.arange(1, c.count + 1), c.periods, "o-", ms=3, label="period per cycle")
-    a2.axhline(c.mean_period(), color="k", ls="--", label=f"mean, asymptotic zone: {c.mean_period():.4f} s")
+    n = np.arange(1, c.count + 1)
+    a2.plot(n, c.periods, "o-", ms=2, lw=0.6, label="period per cycle")
+    a2.axhline(c.mean_period(), color="k", ls="--", label=f"ours, mean on the asymptotic zone: {c.mean_period():.4f} s")
     a2.axhline(pv.MEAN_PERIOD, color="r", ls=":", label=f"paper: {pv.MEAN_PERIOD} s")
+    if frq.converged:
+        a2.plot(n, 2 * np.pi / _omega(frq, c.mid_t), "k-", lw=0.8, label="ours, 2 pi / eq 23 fit")
+    a2.plot(n, 2 * np.pi / _paper_omega(0.8, c.mid_t), "r-", lw=0.8, label="paper, 2 pi / eq 23 with Table 2")
     a2.set(xlabel="cycle number", ylabel="period T [s]", title="(b) periodicity, chi = 0.8")
     a2.legend(fontsize=7)
-    fig.suptitle("Fig. 7: scene paper, chi = 0.8, k = 1e12 N m/rad")
-    return _save(fig, out, "fig07_envelope_period", "H with its envelope fit, and period per cycle.", "7",
-                 peak_t=c.peak_t, peak_h=c.peak_h, periods=c.periods)
+    p2 = pv.TABLE_2[0.8]
+    a3.plot(c.mid_t, c.omega, "o", ms=2, label="2 pi / period per cycle")
+    if frq.converged:
+        a3.plot(tt, _omega(frq, tt), "k--", label=_frq_label(frq))
+    a3.plot(tt, _paper_omega(0.8, tt), "r:", lw=1.5, label=f"paper, Table 2: B={p2['B']}, C={p2['C']}, tau={p2['tau']}")
+    a3.set(xlabel="t [s]", ylabel="omega [rad/s]", title="(c) angular frequency (Table 2), chi = 0.8")
+    a3.legend(fontsize=7)
+    fig.suptitle(f"Fig. 7: scene paper, chi = 0.8, {run.mode} mode, {t[-1]:g} s ({c.count} cycles); "
+                 "red: the paper's fits")
+    return _save(fig, out, "fig07_envelope_period", f"H with its envelope fit, period per cycle and angular frequency "
+                 f"over {t[-1]:g} s, ours (black) beside the paper's eq 22-23 curves with Tables 1-2 (red).", "7",
+                 peak_t=c.peak_t, peak_h=c.peak_h, periods=c.periods, mid_t=c.mid_t, omega=c.omega,
+                 paper_envelope=_paper_envelope(0.8, c.peak_t), paper_omega=_paper_omega(0.8, c.mid_t))
 
 
 def fig08(runs: dict, out: Path) -> Figure:
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(9, 5))
+    fig, ax = plt.subplots(figsize=(10, 5.5))
     data = {}
-    for name, chi in [(f"chi={c}", c) for c in (0.9, 0.8, 0.7, 0.6)] + [("chi=0", 1e-3)]:
-        run = runs[name]
-        t, _, s = _cut(run, 20.0)
-        c = analysis.cycles(t, s["angular_momentum"])
+    horizons = set()
+    for name, chi in [(f"chi={c}", c) for c in (0.9, 0.8, 0.7, 0.6)] + [("chi=0", 0.0)]:
+        run = long_run(runs, chi)
+        t = run.trajectory.t
+        horizons.add(horizon_of(run))
+        c = analysis.cycles(t, run.series["angular_momentum"])
         env = analysis.envelope_fit(c)
-        line, = ax.plot(c.peak_t, c.peak_h, "o", ms=3)
+        line, = ax.plot(c.peak_t, c.peak_h, "o", ms=2)
+        tt = np.linspace(max(c.peak_t[0], 1e-3) if len(c.peak_t) else 1e-3, t[-1], 300)
+        label = _chi_label(1e-3 if chi == 0 else chi)
         if env.converged:
-            tt = np.linspace(max(c.peak_t[0], 1e-3), t[-1], 300)
-            ax.plot(tt, env["A"] * np.exp(-(tt / env["alpha"]) ** env["beta"]), color=line.get_color(),
-                    label=f"{_chi_label(chi)}: R^2 = {env.r2:.4f}")
+            ax.plot(tt, _envelope(env, tt), color=line.get_color(), label=f"{label}: ours, R^2 = {env.r2:.4f}")
+        ax.plot(tt, _paper_envelope(chi, tt), ":", lw=1.5, color=line.get_color(), label=f"{label}: paper (Table 1)")
         data[f"peaks_{name}"] = np.column_stack([c.peak_t, c.peak_h]) if c.count else np.zeros((0, 2))
-    ax.set(xlabel="t [s]", ylabel="envelope of H [kg m^2/s]", title="Fig. 8: envelopes of H (eq 22 fits), scene paper")
-    ax.legend(fontsize=8)
-    return _save(fig, out, "fig08_envelopes", "Envelopes of the angular momentum and their eq 22 fits.", "8", **data)
+        data[f"paper_{name}"] = np.column_stack([tt, _paper_envelope(chi, tt)])
+    span = "/".join(f"{h:g}" for h in sorted(horizons))
+    ax.set(xlabel="t [s]", ylabel="envelope of H [kg m^2/s]",
+           title=f"Fig. 8: envelopes of H, eq 22 fits (solid: ours, dotted: paper's Table 1), scene paper, {span} s")
+    ax.legend(fontsize=7, ncol=2)
+    return _save(fig, out, "fig08_envelopes", f"Envelopes of the angular momentum over {span} s with our eq 22 fits "
+                 "(solid) and the paper's Table 1 curves (dotted).", "8", **data)
 
 
 def fig09(outcomes: dict, out: Path, quick: bool) -> list[Figure]:
@@ -350,10 +398,18 @@ def fig11_14(run, out: Path) -> list[Figure]:
     f12 = _save(fig, out, "fig12_plastic_momentum", "chi -> 0: angular momentum.", "12", t=t,
                 angular_momentum=s["angular_momentum"])
     fig, ax = plt.subplots(figsize=(9, 4.5))
-    ax.plot(c.mid_t, c.omega, "o-", ms=2)
-    ax.set(xlabel="t [s]", ylabel="omega = 2 pi / period [rad/s]", title=f"Fig. 13: angular frequency, {title}")
-    f13 = _save(fig, out, "fig13_plastic_frequency", "chi -> 0: angular frequency per cycle.", "13", t=c.mid_t,
-                omega=c.omega)
+    ax.plot(c.mid_t, c.omega, "o-", ms=2, lw=0.5, label="2 pi / period per cycle")
+    frq = analysis.frequency_fit(c)
+    tt = np.linspace(c.mid_t[0] if c.count else 0.0, t[-1], 400)
+    if frq.converged:
+        ax.plot(tt, _omega(frq, tt), "k--", label=_frq_label(frq))
+    p2 = pv.TABLE_2[0.0]
+    ax.plot(tt, _paper_omega(0.0, tt), "r:", lw=1.5, label=f"paper, Table 2: B={p2['B']}, C={p2['C']}, tau={p2['tau']}")
+    ax.set(xlabel="t [s]", ylabel="omega = 2 pi / period [rad/s]",
+           title=f"Fig. 13: angular frequency ({c.count} cycles), {title}")
+    ax.legend(fontsize=8)
+    f13 = _save(fig, out, "fig13_plastic_frequency", "chi -> 0: angular frequency per cycle with our eq 23 fit and the "
+                "paper's Table 2 curve.", "13", t=c.mid_t, omega=c.omega, paper_omega=_paper_omega(0.0, c.mid_t))
     fig, axes = plt.subplots(2, 2, figsize=(11, 8))
     axes[0, 0].plot(t, s["energy"])
     axes[0, 0].set(xlabel="t [s]", ylabel="E [J]", title="(a) energy")

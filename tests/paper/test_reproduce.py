@@ -173,6 +173,20 @@ def test_chi06_readings_count_what_they_say(runs_and_report):
     assert claims._distinct(ims, 0.75, "energy share", 0.01) == int(np.sum(e > 0.01 * e.sum()))
 
 
+def test_figures_show_the_papers_fits(report):
+    out, _, _ = report
+    # Figs. 7, 8 and 13 carry the paper's eq 22-23 curves (Tables 1-2) beside ours
+    d7 = np.load(out / "fig07_envelope_period.npz")
+    p1, p2 = pv.TABLE_1[0.8], pv.TABLE_2[0.8]
+    assert np.allclose(d7["paper_envelope"], p1["A"] * np.exp(-(d7["peak_t"] / p1["alpha"]) ** p1["beta"]))
+    assert np.allclose(d7["paper_omega"], p2["B"] - p2["C"] * np.exp(-d7["mid_t"] / p2["tau"]))
+    d8 = np.load(out / "fig08_envelopes.npz")
+    assert all(f"paper_{n}" in d8 for n in ("chi=0.9", "chi=0.8", "chi=0.7", "chi=0.6", "chi=0"))
+    d13 = np.load(out / "fig13_plastic_frequency.npz")
+    q = pv.TABLE_2[0.0]
+    assert np.allclose(d13["paper_omega"], q["B"] - q["C"] * np.exp(-d13["t"] / q["tau"]))
+
+
 @pytest.mark.slow
 def test_full_verdicts_are_the_pinned_ones(tmp_path):
     # the full run (44 runs, ~2 min on 2 workers); tests/data/paper/verdicts_full.csv is the baseline run's
