@@ -12,7 +12,7 @@ def test_a_changed_verdict_fails_naming_the_claim_and_both_verdicts():
         golden.assert_pinned("paper/verdicts_quick.csv", measured)
     text = str(info.value)
     assert "1 difference(s)" in text
-    assert "claim 'mean period on the asymptotic zone' changed from 'not reproduced' to 'reproduced'" in text
+    assert "claim 'mean period on the asymptotic zone' changed from 'not judged (horizon)' to 'reproduced'" in text
     assert "edit tests/data/paper/verdicts_quick.csv and give the reason in the commit message" in text
 
 
@@ -23,8 +23,8 @@ def test_missing_and_new_entries_are_differences():
 
 
 @pytest.mark.parametrize("name, allowed", [
-    ("paper/verdicts_quick.csv", {"reproduced", "partly", "not reproduced"}),
-    ("paper/verdicts_full.csv", {"reproduced", "partly", "not reproduced"}),
+    ("paper/verdicts_quick.csv", {"reproduced", "partly", "not reproduced", "not judged (horizon)"}),
+    ("paper/verdicts_full.csv", {"reproduced", "partly", "not reproduced", "not judged (horizon)"}),
     ("stress/outcomes_quick.csv", {"pass", "warn", "fail"}),
     ("stress/outcomes_full.csv", {"pass", "warn", "fail"}),
 ])
