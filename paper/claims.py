@@ -619,12 +619,17 @@ def report(outcomes: dict, rows: list[Claim], figures: list, quick: bool, wall: 
     for f in figures:
         lines += [f"### Fig. {f.number}", "", f"![Fig. {f.number}]({f.path.name})", "",
                   f"{f.caption} Data: `{f.data.name}`.", ""]
-    lines += ["## Runs", "", "| run | settings | horizon [s] | mode | steps | impacts | wall [s] | status |",
-              "|---|---|---|---|---|---|---|---|"]
+    verdicts = [o.run.verdict.status for o in outcomes.values()]
+    lines += ["## Runs", "", f"Each run's own checks (`selfimpact.runtime.checks`): {verdicts.count('pass')} pass, "
+              f"{verdicts.count('warn')} warn, {verdicts.count('fail')} fail.", "",
+              "| run | settings | horizon [s] | mode | steps | impacts | wall [s] | status | checks |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for name, o in sorted(outcomes.items()):
         st = o.run.trajectory.stats
+        named = ", ".join(f"{f.check} ({f.severity})" for f in o.run.verdict.findings if f.severity != "note")
         lines.append(f"| {name} | {o.job.settings} {o.job.options or ''} | {o.job.t_end:g} | {o.job.mode} | "
                      f"{st.get('nsteps', 0)} | {len(o.run.impacts)} | {o.wall:.1f} | "
-                     f"{'failed: ' + o.error[:80] if o.error else 'ok'} |")
+                     f"{'failed: ' + o.error[:80] if o.error else 'ok'} | {o.run.verdict.status}"
+                     f"{': ' + named if named else ''} |")
     return "\n".join(lines) + "\n"
 
