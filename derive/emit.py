@@ -17,7 +17,7 @@ from pathlib import Path
 
 import jinja2
 
-from . import backends, describe, model, printers, symbols
+from . import backends, describe, model, printers, step, symbols
 from .scene import Scene, Target
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -133,6 +133,8 @@ def render(scene: Scene) -> dict[str, str]:
                     preamble=preamble(tname, scene), functions=cfuncs, header=build["header"],
                     guard=f"SELFIMPACT_{build['macro']}_H", macro=build["macro"], c=backend.variables(),
                     input_sha256=digest, version=tool_version(), **common)
+            files.update(step.render(scene, backend, env, preamble, {
+                "scene": scene, "c": backend.variables(), "input_sha256": digest, "version": tool_version()}))
             ops.setdefault("c", {p.spec.name: p.operations for p in printed})
     manifest = {
         "scene": scene.name,
@@ -150,6 +152,8 @@ def render(scene: Scene) -> dict[str, str]:
     if builds:
         manifest["c_types"] = [ctype.value for ctype in scene.c_types]
         manifest["c_builds"] = builds
+        if step.wanted(scene):
+            manifest["step"] = step.describe(scene, [backends.CBackend.of(t) for t in scene.c_types])
     files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
     return files
 

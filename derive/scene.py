@@ -18,6 +18,9 @@ from pathlib import Path
 from . import symbols as s
 from .backends import CType
 from .geometry import Geometry, GeometryError, Link
+from .stepspec import KEYS as _STEP
+from .stepspec import StepOptions
+from .stepspec import parse as _step_options
 
 SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes"
 
@@ -43,7 +46,7 @@ FREE_NAMES = tuple(p.name for p in s.PARAMETERS)
 INPUT_NAMES = {"hip": s.u1, "knee": s.u2}
 
 _TOP = {"name", "description", "targets", "free", "inputs", "outputs", "jacobian", "geometry",
-        "contact", "initial", "c_types"}
+        "contact", "initial", "c_types", "step"}
 _GEOMETRY = {"upper", "lower", "gravity", "stopper_angle"}
 _LINK = {"mass", "length", "com", "inertia"}
 _CONTACT = {"stopper", "k", "c", "chi", "r", "adhesion_cut"}
@@ -74,6 +77,7 @@ class Scene:
     initial_state: tuple[float, float, float, float]
     t_end: float
     c_types: tuple[CType, ...] = (CType.DOUBLE,)  # one C build per type (target c only)
+    step: StepOptions = StepOptions()  # the generated rigid-impact step (derive/step.py)
     path: Path | None = field(default=None, compare=False)
 
     @property
@@ -219,8 +223,11 @@ def parse(text: str, where: str = "<scene>") -> Scene:
     t_end = ini.number("t_end", 20.0, ok=lambda v: v > 0, allowed="t_end > 0 s")
     if stopper and "k" not in free and "r" not in free:
         _check_contact(where, geometry, contact)
+    step = _step_options(top.table_of("step", _STEP))
+    if "step" in data and Target.C not in targets:
+        top.fail("step", data["step"], "allowed only when 'c' is among the targets")
     return Scene(name, top.string("description", ""), geometry, contact, free, inputs, outputs, targets,
-                 top.boolean("jacobian", False), tuple(float(v) for v in state), t_end, c_types)
+                 top.boolean("jacobian", False), tuple(float(v) for v in state), t_end, c_types, step)
 
 
 class SceneWarning(UserWarning):

@@ -12,6 +12,7 @@ differ by eps times the terms, not by eps times the result. CasADi and C evaluat
 compared with each other in the plain norm S = max(1, max |b|). Measured worst cases go in the note.
 """
 
+import re
 import subprocess
 
 import numpy as np
@@ -182,4 +183,6 @@ def test_emitted_files_follow_the_rules():
             if f.suffix == ".c":
                 includes = [ln for ln in text.splitlines() if ln.startswith("#include")]
                 assert includes == ["#include <math.h>", f'#include "{f.stem}.h"'], includes
-                assert "malloc" not in text and "static" not in text
+                assert "malloc" not in text, f
+                # file-scope helper functions may be static (the step's); static data (global state) may not
+                assert not re.search(r"\bstatic\b[^;{=(]*[;=]", text), f
