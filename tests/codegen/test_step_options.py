@@ -3,6 +3,7 @@
 import pytest
 
 from selfimpact.derive import scene, step
+from selfimpact.derive.stepspec import StepOptions
 
 BASE = """name = "s"
 targets = ["c"]
@@ -18,7 +19,7 @@ r = 1e8
 
 def test_defaults_and_values():
     sc = scene.parse(BASE, "s.toml")
-    assert sc.step == step.StepOptions() and step.wanted(sc)
+    assert sc.step == StepOptions() and step.wanted(sc)
     sc = scene.parse(BASE + "[step]\nsubsteps = 4\nmax_events = 16\nresting_speed = 1e-4\n", "s.toml")
     assert (sc.step.substeps, sc.step.max_events, sc.step.resting_speed) == (4, 16, 1e-4)
     assert not step.wanted(scene.parse(BASE + "[step]\nenabled = false\n", "s.toml"))
