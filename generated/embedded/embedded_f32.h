@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 b8246695e688df34252eb3fbf58dbf471b7eb26a530e07d41b7f51be61f16174; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 6801672ba47046dc0b69cab54b39fb7bbe3186e020eb2fedccc679450d8f1eb7; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_H
 #define SELFIMPACT_EMBEDDED_F32_H

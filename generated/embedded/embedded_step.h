@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 b8246695e688df34252eb3fbf58dbf471b7eb26a530e07d41b7f51be61f16174; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 6801672ba47046dc0b69cab54b39fb7bbe3186e020eb2fedccc679450d8f1eb7; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_STEP_H
 #define SELFIMPACT_EMBEDDED_STEP_H

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 fccdbb5baa36a3a0277c1d210fcd69612021985b5636fa6128de95272ee96bc2; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 3312f51ff26bd0462ff38cf5c723c05a5e4905c686defd3cfb1d20cf1711df16; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

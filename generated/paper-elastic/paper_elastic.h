@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 c844df1ea22381fdd6de69d214fa33f0a6b5a4bef29418ca0f465b7579ec9aee; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 eb88310ea47a03b3527718cd0ff8e97ed796d0e998c55d50105a6487dfe71f25; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

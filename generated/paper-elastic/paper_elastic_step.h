@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 c844df1ea22381fdd6de69d214fa33f0a6b5a4bef29418ca0f465b7579ec9aee; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 eb88310ea47a03b3527718cd0ff8e97ed796d0e998c55d50105a6487dfe71f25; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 51e3b346f4b4d40cd678327928ace82c46aa48da8dc8939b284bcf580d160a66; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 6dfcf4f6d11f8f995248c0c8b6a5422a5489ed347bba02394d091c2fe7b41e2f; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_H
 #define SELFIMPACT_PAPER_H

@@ -188,7 +188,13 @@ static real bracketed_root(const real k[4], real lo, real hi, real sign)
         if (p > 0.0) hi = s; else lo = s;
         if (p == 0.0 || hi - lo <= 4.0 * 2.220446049250313e-16 * hi) break;
         next = dp != 0.0 ? s - p / dp : lo;
-        s = (next > lo && next < hi) ? next : 0.5 * (lo + hi);
+        if (next > lo && next < hi) {
+            const real moved = next - s;
+            s = next;
+            if ((moved < 0.0 ? -moved : moved) <= 8.0 * 2.220446049250313e-16) break;   /* converged to ~eps of the step */
+        } else {
+            s = 0.5 * (lo + hi);
+        }
     }
     return s;
 }
@@ -236,7 +242,7 @@ static void lock(const ctx_t *c, const dyn_t *d, real x[4])
     x[3] -= rate * d->inertia * d->w[1];
 }
 
-enum { FREE = 0, STICK = 1 };
+enum { MODE_FREE = 0, MODE_STICK = 1 };
 
 /* Newton's law at xe (closing rate e^T v > 0): v+ = v - (1 + chi) I (e^T v) w. Sets the mode after it:
  * stuck when the impact leaves less than resting_speed and the links are pressed (made plastic then). */
@@ -256,10 +262,10 @@ static int impact(const ctx_t *c, real xe[4], dyn_t *d, real chi, real *v_before
         lock(c, d, xe);
         eval(c, xe, d);
         *v_after = d->e[0] * xe[2] + d->e[1] * xe[3];
-        return STICK;
+        return MODE_STICK;
     }
     for (i = 0; i < 4; ++i) xe[i] = x1[i];
-    return FREE;
+    return MODE_FREE;
 }
 
 static void record(const ctx_t *c, paper_step_info *info, real t, const real x[4], real vb, real va)
@@ -297,7 +303,7 @@ int paper_step(const paper_step_params *p, const real x[4], real h,
     ctx_t c;
     real xa[4], fa[4], xb[4], fb[4], xe[4], t = 0.0, delta, rate;
     dyn_t da, db;
-    int i, mode = FREE, events = 0, detect = 1, release = 1, pass;
+    int i, mode = MODE_FREE, events = 0, detect = 1, release = 1, pass;
     const real sub = h / (real)PAPER_STEP_SUBSTEPS;
     info->impacts = info->separations = info->sticking = info->capped = info->projected = 0;
     for (i = 0; i < NMAX; ++i) info->t_impact[i] = info->v_before[i] = info->v_after[i] = info->energy_after[i] = 0.0;
@@ -323,13 +329,13 @@ int paper_step(const paper_step_params *p, const real x[4], real h,
         } else if (fabs(rate) <= c.rest && stick_torque(&da) > 0.0) {
             lock(&c, &da, xa);
             eval(&c, xa, &da);
-            mode = STICK;
+            mode = MODE_STICK;
         }
     }
     /* a pass ends a substep or handles one event; after an event the remaining time takes at most
      * substeps passes, so substeps + 2 max_events + 1 passes always reach h */
     for (pass = 0; pass < PAPER_STEP_SUBSTEPS + 2 * NMAX + 1 && t < h; ++pass) {
-        const int locked = mode == STICK;
+        const int locked = mode == MODE_STICK;
         const int last = h - t <= sub * (1.0 + 0.000001);
         const real tau = last ? h - t : sub;
         rhs(&da, xa, locked, fa);
@@ -356,7 +362,7 @@ int paper_step(const paper_step_params *p, const real x[4], real h,
                 for (i = 0; i < 4; ++i) xa[i] = xe[i];
                 if (++events >= NMAX) {
                     info->capped = 1;
-                    if (mode == STICK) release = 0; else detect = 0;
+                    if (mode == MODE_STICK) release = 0; else detect = 0;
                 }
                 continue;
             }
@@ -380,7 +386,7 @@ int paper_step(const paper_step_params *p, const real x[4], real h,
                 eval(&c, xe, &da);
                 for (i = 0; i < 4; ++i) xa[i] = xe[i];
                 t += s * tau;
-                mode = FREE;
+                mode = MODE_FREE;
                 info->separations += 1;
                 if (++events >= NMAX) {
                     info->capped = 1;
@@ -393,7 +399,7 @@ int paper_step(const paper_step_params *p, const real x[4], real h,
         da = db;
         t = last ? h : t + tau;
     }
-    if (mode == FREE) {   /* only when events were off (cap) or a graze stayed below tol: back onto the stopper */
+    if (mode == MODE_FREE) {   /* only when events were off (cap) or a graze stayed below tol: back onto the stopper */
         gap_of(&c, xa, &delta, &rate);
         if (delta > c.tol) {
             for (i = 0; i < 2; ++i) xa[i] -= delta * da.inertia * da.w[i];
@@ -404,7 +410,7 @@ int paper_step(const paper_step_params *p, const real x[4], real h,
             info->projected = 1;
         }
     }
-    info->sticking = mode == STICK;
+    info->sticking = mode == MODE_STICK;
     for (i = 0; i < 4; ++i) x_next[i] = xa[i];
     return info->capped;
 }

@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 51e3b346f4b4d40cd678327928ace82c46aa48da8dc8939b284bcf580d160a66; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 6dfcf4f6d11f8f995248c0c8b6a5422a5489ed347bba02394d091c2fe7b41e2f; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_STEP_H
 #define SELFIMPACT_PAPER_STEP_H

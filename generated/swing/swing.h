@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 aaf9d4229ecc32bad9068cf5a0f8cc11d09a3b433b1684f3908814907c3dd935; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 18caa5948527c91a18d9907b85659401ae3c802c146c35cdf9168cf3d0c554b3; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

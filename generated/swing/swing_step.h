@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 aaf9d4229ecc32bad9068cf5a0f8cc11d09a3b433b1684f3908814907c3dd935; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 18caa5948527c91a18d9907b85659401ae3c802c146c35cdf9168cf3d0c554b3; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
