@@ -8,6 +8,10 @@
   for impacts faster than ~0.4 rad/s. Measured: with 1 s and a linear initial guess IPOPT did not
   converge in 1000 iterations (NaN in the RK4 rollouts of wild iterates); with T = 0.5 s (one forward
   half-swing) and the passive swing as the initial guess it converges.
+  Those values (T = 0.5 s, u_max = 0.5 N m, k = 10 N m/rad, r = 1e3) were tuned on the ``swing`` scene (0.1 kg,
+  0.1 m links); on any other leg the defaults are scaled from them (``defaults``: T with sqrt(l / g), u_max
+  with the leg's gravity torque, k keeping omega0 T), and bounds, target and end condition are arguments. A
+  failed solve names the constraint that makes the problem infeasible (``SwingResult.binding``).
 - ``resimulate``: the optimal piecewise-constant torque applied open loop to the stiff model (any k, r;
   compliant CVODES with the sticking mode), to say how far the result lands from the target.
 - ``identify``: least squares through CVODES (forward sensitivities from CasADi) on sampled angles, for
@@ -18,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -28,20 +32,154 @@ from selfimpact.runtime.model import Model
 from selfimpact.runtime.sticking import StickingSimulator
 
 
+@dataclass(frozen=True)
+class Scales:
+    """The size of a leg, from which the swing problem's defaults are scaled.
+
+    Attributes
+    ----------
+    torque : float
+        g (m1 d1 + m2 (l1 + d2)) [N m]: the hip torque that holds the straight leg horizontal.
+    time : float
+        sqrt((l1 + l2) / g) [s]: the time scale of a swing.
+    inertia : float
+        Effective knee inertia I = 1 / (e^T M^-1 e) at the stopper [kg m^2] (eq 20).
+    """
+
+    torque: float
+    time: float
+    inertia: float
+
+
+#: the ``swing`` scene's scales (uniform rods of 0.1 kg and 0.1 m, g = 9.81 m/s^2), on which the defaults
+#: T = 0.5 s, u_max = 0.5 N m and k = 10 N m/rad were tuned (see the module docstring)
+# (written as ``scales`` computes them, so that the ratios are exactly 1 on that scene: the NLP is sensitive
+# to the last bit of u_max there -- measured: 0.5 N m converges in 71 iterations, 0.5 + 1 ulp does not in 1000)
+REFERENCE = Scales(torque=9.81 * (0.1 * 0.05 + 0.1 * (0.1 + 0.05)), time=math.sqrt((0.1 + 0.1) / 9.81),
+                   inertia=7.291666666666669e-05)
+REFERENCE_T, REFERENCE_U_MAX, REFERENCE_K, DEFAULT_R = 0.5, 0.5, 10.0, 1e3
+
+#: end conditions of the swing problem at t = T, by name
+ENDS = {
+    "stopper": "theta1 = target, the knee against its stopper, at rest",
+    "rest": "theta1 = target, at rest (the knee anywhere)",
+    "angle": "theta1 = target (rates free)",
+}
+
+
+def scales(model: Model, settings: dict[str, float] | None = None) -> Scales:
+    """The torque, time and inertia scales of ``model`` at ``settings``.
+
+    Parameters
+    ----------
+    model : selfimpact.runtime.Model
+        A generated scene with a contact.
+    settings : dict, optional
+        Free parameters by name (e.g. ``{"m1": 7.0}`` on a scene with free geometry); the scene's nominal
+        values otherwise.
+
+    Returns
+    -------
+    Scales
+    """
+    v = model.parameters(settings).values
+    return Scales(torque=v["g"] * (v["m1"] * v["d1"] + v["m2"] * (v["l1"] + v["d2"])),
+                  time=math.sqrt((v["l1"] + v["l2"]) / v["g"]), inertia=model.inertia(v))
+
+
+def defaults(model: Model, settings: dict[str, float] | None = None) -> dict[str, float]:
+    """The swing problem's defaults for this leg, scaled from those tuned on the ``swing`` scene.
+
+    The horizon scales with the swing's time scale, the torque bound with the leg's gravity torque, and
+    the NLP's stiffness keeps omega0 T = sqrt(k / I) T at the reference's 185 (so the impact spans as many
+    RK4 substeps as on the reference); r stays 1e3, since r v / omega0 is then unchanged too.
+
+    Parameters
+    ----------
+    model : selfimpact.runtime.Model
+        A generated scene with a hip torque and a contact.
+    settings : dict, optional
+        Free parameters by name (geometry, on a scene where it is free).
+
+    Returns
+    -------
+    dict
+        ``T`` [s], ``u_max`` [N m], ``k`` [N m/rad], ``r`` [1]. On the ``swing`` scene: 0.5 s, 0.5 N m,
+        10 N m/rad, 1e3; on a 7 kg / 0.43 m thigh with a 3.5 kg / 0.45 m shank: 1.05 s, 94.9 N m,
+        2.2e3 N m/rad, 1e3.
+    """
+    s = scales(model, settings)
+    T = REFERENCE_T * s.time / REFERENCE.time
+    return {"T": T, "u_max": REFERENCE_U_MAX * s.torque / REFERENCE.torque,
+            "k": REFERENCE_K * (s.inertia / REFERENCE.inertia) * (REFERENCE_T / T) ** 2, "r": DEFAULT_R}
+
+
 @dataclass
 class SwingResult:
-    t: np.ndarray          # node times [s], N + 1
-    x: np.ndarray          # states at the nodes, (N + 1, 4)
-    u: np.ndarray          # hip torque per interval [N m], N
+    """The solution (or, when IPOPT failed, the last iterate) of a swing problem.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Node times [s], shape (N + 1,).
+    x : numpy.ndarray
+        States at the nodes, shape (N + 1, 4): theta1, theta2 [rad], omega1, omega2 [rad/s].
+    u : numpy.ndarray
+        Hip torque per control interval [N m], shape (N,).
+    status : str
+        IPOPT's return status (``Solve_Succeeded``, ``Infeasible_Problem_Detected``, ...).
+    success : bool
+        Whether IPOPT converged.
+    iterations : int
+        IPOPT iterations.
+    cost : float
+        int u^2 dt [N^2 m^2 s].
+    defect : float
+        Largest multiple-shooting gap [rad or rad/s].
+    solve_time : float
+        Wall time [s].
+    settings : dict
+        The problem as solved: chi, k, r, u_max, omega_max, T, N, substeps, target, end and ``parameters``
+        (the other free parameters set).
+    contact_nodes : int
+        Nodes with the knee in contact (penetration > 0).
+    max_penetration : float
+        Largest penetration at the nodes [rad].
+    violations : dict
+        Each constraint group's largest violation at the returned point, in its own units (rad, rad/s,
+        N m): ``dynamics``, ``initial state``, ``torque bound``, ``rate bound`` (with ``omega_max``),
+        ``end angle``, ``end knee on stopper`` and ``end at rest`` (as ``end`` asks).
+    worst : str
+        The group with the largest violation relative to its scale (1 rad for angles, 1 / ``Scales.time``
+        for rates, ``u_max`` for the torque bound).
+    active : dict
+        For each inequality group (the torque and rate bounds), how many entries sit at their limit (to
+        ``ACTIVE_TOL`` of the bound's width) at the returned point.
+    binding : str or None
+        When the solve failed, the constraint that makes the problem infeasible: a bound at its limit while
+        the demands (end conditions, dynamics) are violated -- IPOPT's restoration phase keeps the bounds and
+        leaves the demands unmet -- or else ``worst``. None on success.
+    message : str
+        One line saying what happened, naming ``binding`` and what to try.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
     status: str
     success: bool
     iterations: int
-    cost: float            # int u^2 dt [N^2 m^2 s]
-    defect: float          # largest multiple-shooting gap
+    cost: float
+    defect: float
     solve_time: float
     settings: dict
-    contact_nodes: int     # nodes with the knee in contact (penetration > 0)
+    contact_nodes: int
     max_penetration: float
+    violations: dict = field(default_factory=dict)
+    worst: str = ""
+    active: dict = field(default_factory=dict)
+    binding: str | None = None
+    message: str = ""
 
 
 def _rk4(f, x, u, p, h):
@@ -52,17 +190,109 @@ def _rk4(f, x, u, p, h):
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def swing(model: Model, *, T: float = 0.5, N: int = 50, substeps: int = 4, target: float = 0.8,
-          u_max: float = 0.5, chi: float = 0.8, k: float = 10.0, r: float = 1e3, x0=None,
-          print_level: int = 0) -> SwingResult:
-    """Hip torque taking the leg from ``x0`` (default: the scene's, at rest) to theta1 = ``target``
-    with the knee against its stopper and at rest at time T, minimising int u^2 dt, |u| <= u_max."""
+#: an inequality's entry counts as at its limit within this fraction of the bound's width
+ACTIVE_TOL = 1e-6
+
+#: what to try when a group binds
+_ADVICE = {
+    "torque bound": "raise u_max or lengthen T",
+    "rate bound": "raise omega_max or lengthen T",
+    "dynamics": "refine the grid (N, substeps) or soften the NLP's contact (lower k)",
+    "initial state": "check x0",
+    "end angle": "move the target within reach, raise u_max or lengthen T",
+    "end knee on stopper": "choose end='rest' or 'angle', raise u_max or lengthen T",
+    "end at rest": "choose end='angle', raise u_max or lengthen T",
+}
+
+
+def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 4, target: float = 0.8,
+          end: str = "stopper", u_max: float | None = None, omega_max: float | None = None, chi: float = 0.8,
+          k: float | None = None, r: float | None = None, settings: dict[str, float] | None = None, x0=None,
+          max_iter: int = 1000, print_level: int = 0) -> SwingResult:
+    """Minimum-effort hip torque for a swing through a knee impact (direct multiple shooting, IPOPT).
+
+    Minimises int u^2 dt over piecewise-constant hip torques on N intervals, subject to the scene's
+    ``ode`` (RK4 with ``substeps`` steps per interval), x(0) = x0, |u| <= u_max, |omega_i| <= omega_max
+    at the nodes, and the end condition ``end`` at t = T.
+
+    Parameters
+    ----------
+    model : selfimpact.runtime.Model
+        A generated scene with the input ``hip`` and a contact, with chi (or c), k and r free.
+    T : float, optional
+        Horizon [s]; default ``defaults(model)["T"]`` (0.5 s on the ``swing`` scene).
+    N : int
+        Control intervals.
+    substeps : int
+        RK4 steps per interval.
+    target : float
+        theta1(T) [rad].
+    end : {"stopper", "rest", "angle"}
+        End condition (``ENDS``): theta1 = target with the knee against its stopper and at rest; at rest;
+        or theta1 only.
+    u_max : float, optional
+        Torque bound [N m]; default scaled with the leg's gravity torque (0.5 N m on ``swing``).
+    omega_max : float, optional
+        Bound on both angular rates at the nodes [rad/s]; default none.
+    chi : float
+        Restitution of the NLP's contact.
+    k : float, optional
+        Stiffness of the NLP's contact [N m/rad]; default scaled so that the impact spans as many RK4
+        substeps as on the reference (10 N m/rad on ``swing``).
+    r : float, optional
+        Switch steepness of the NLP's contact; default 1e3.
+    settings : dict, optional
+        Other free parameters of the scene by name (e.g. geometry); the defaults are scaled at them.
+    x0 : array_like, optional
+        Initial state (theta1, theta2 [rad], omega1, omega2 [rad/s]); default the scene's.
+    max_iter : int
+        IPOPT iteration limit.
+    print_level : int
+        IPOPT's print level (0: silent).
+
+    Returns
+    -------
+    SwingResult
+        On failure, the last iterate, with ``binding`` naming the constraint group that makes the
+        problem infeasible.
+
+    Raises
+    ------
+    ValueError
+        The scene has no hip torque, or an argument is out of range (the message names it).
+
+    Examples
+    --------
+    >>> from selfimpact.runtime import Model
+    >>> from selfimpact.control import ocp
+    >>> res = ocp.swing(Model.load("swing"), N=25)
+    >>> res.status, round(res.cost, 5)
+    ('Solve_Succeeded', 0.00165)
+    """
     if "hip" not in model.inputs:
         raise ValueError(f"scene {model.scene!r} has inputs {model.inputs}: the swing problem needs the hip torque")
-    params = model.parameters({"chi": chi, "k": k, "r": r})
+    if end not in ENDS:
+        raise ValueError(f"end = {end!r}: allowed " + "; ".join(f"{n!r} ({d})" for n, d in ENDS.items()))
+    settings = dict(settings or {})
+    clash = {"chi", "c", "k", "r"} & set(settings)
+    if clash:
+        raise ValueError(f"settings {sorted(clash)}: give chi, k and r as arguments of swing")
+    scale = scales(model, settings)
+    auto = defaults(model, settings)
+    T = auto["T"] if T is None else float(T)
+    u_max = auto["u_max"] if u_max is None else float(u_max)
+    k = auto["k"] if k is None else float(k)
+    r = auto["r"] if r is None else float(r)
+    for name, value in (("T", T), ("u_max", u_max), ("k", k), ("r", r), ("omega_max", omega_max)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} = {value!r}: allowed a finite number > 0")
+    if not (isinstance(N, int) and N >= 1 and isinstance(substeps, int) and substeps >= 1):
+        raise ValueError(f"N = {N!r}, substeps = {substeps!r}: allowed positive integers")
+    params = model.parameters({**settings, "chi": chi, "k": k, "r": r})
     p = ca.DM(list(params.vector))
     f = model.function("ode")
     x0 = np.asarray(model.initial_state if x0 is None else x0, dtype=float)
+    knee = model.contacts(params)[0]
     opti = ca.Opti()
     X = opti.variable(4, N + 1)
     U = opti.variable(1, N)
@@ -74,12 +304,26 @@ def swing(model: Model, *, T: float = 0.5, N: int = 50, substeps: int = 4, targe
             xi = _rk4(f, xi, U[:, i], p, h)
         defects.append(X[:, i + 1] - xi)
         opti.subject_to(X[:, i + 1] == xi)
+    # each group: (expression, lower, upper, scale); violations are read back at the returned point
+    rate_scale = 1.0 / scale.time
+    groups = {"dynamics": (ca.vertcat(*defects), 0.0, 0.0, 1.0), "initial state": (X[:, 0] - x0, 0.0, 0.0, 1.0),
+              "torque bound": (U, -u_max, u_max, u_max)}
+    if omega_max is not None:
+        groups["rate bound"] = (ca.vec(X[2:, :]), -omega_max, omega_max, rate_scale)
+    groups["end angle"] = (X[0, N] - target, 0.0, 0.0, 1.0)
+    if end == "stopper":
+        groups["end knee on stopper"] = (knee.gap_sx(X[:, N])[0], 0.0, 0.0, 1.0)
+    if end in ("stopper", "rest"):
+        groups["end at rest"] = (X[2:, N], 0.0, 0.0, rate_scale)
     opti.subject_to(X[:, 0] == x0)
     opti.subject_to(opti.bounded(-u_max, U, u_max))
+    if omega_max is not None:
+        opti.subject_to(opti.bounded(-omega_max, X[2:, :], omega_max))
     opti.subject_to(X[0, N] == target)
-    knee = model.contacts(params)[0]
-    opti.subject_to(knee.gap_sx(X[:, N])[0] == 0)                     # knee against its stopper
-    opti.subject_to(X[2:, N] == 0)                                     # held there, at rest
+    if end == "stopper":
+        opti.subject_to(knee.gap_sx(X[:, N])[0] == 0)
+    if end in ("stopper", "rest"):
+        opti.subject_to(X[2:, N] == 0)
     opti.minimize(ca.sumsqr(U) * (T / N))
     # initial guess: the passive swing (u = 0) through the same RK4, which already strikes the stopper
     guess = [x0]
@@ -88,9 +332,12 @@ def swing(model: Model, *, T: float = 0.5, N: int = 50, substeps: int = 4, targe
         for _ in range(substeps):
             xi = _rk4(f, xi, ca.DM.zeros(1), p, h)
         guess.append(np.array(xi).ravel())
-    opti.set_initial(X, np.array(guess).T)
+    guess = np.array(guess)
+    if not np.all(np.isfinite(guess)):
+        guess = np.tile(x0, (N + 1, 1))
+    opti.set_initial(X, guess.T)
     opti.set_initial(U, 0.0)
-    opti.solver("ipopt", {"print_time": False}, {"print_level": print_level, "max_iter": 1000, "tol": 1e-10,
+    opti.solver("ipopt", {"print_time": False}, {"print_level": print_level, "max_iter": max_iter, "tol": 1e-10,
                                                   "sb": "yes"})
     start = time.perf_counter()
     try:
@@ -106,30 +353,99 @@ def swing(model: Model, *, T: float = 0.5, N: int = 50, substeps: int = 4, targe
     us = np.array(get(U)).ravel()
     gap = max(float(np.max(np.abs(get(d)))) for d in defects)
     delta = knee.gaps(xs)[:, 0]
-    return SwingResult(np.linspace(0, T, N + 1), xs, us, stats.get("return_status", "?"), success,
+    violations, scaled, active = {}, {}, {}
+    for name, (expr, lo, hi, unit) in groups.items():
+        value = np.atleast_1d(np.array(get(expr), dtype=float).ravel())
+        worst = float(np.max(np.maximum(lo - value, value - hi))) if value.size else 0.0
+        worst = max(worst, 0.0) if np.all(np.isfinite(value)) else math.inf
+        violations[name], scaled[name] = worst, worst / unit
+        if lo < hi:     # an inequality: entries at (or beyond) a bound, to ACTIVE_TOL of its width
+            active[name] = int(np.sum(np.maximum(lo - value, value - hi) >= -ACTIVE_TOL * (hi - lo)))
+    status = stats.get("return_status", "?")
+    worst = max(scaled, key=scaled.get)
+    binding = None
+    if not success:
+        # IPOPT's restoration keeps the bounds it can and leaves the demands (end conditions, dynamics)
+        # violated: the bound that sits at its limit is then what makes the problem infeasible
+        at_bound = {n: c for n, c in active.items() if c and scaled[n] <= scaled[worst]}
+        binding = max(at_bound, key=at_bound.get) if at_bound and worst not in active else worst
+    if success:
+        message = f"{status}: cost {float(np.sum(us**2) * T / N):.6g} N^2 m^2 s"
+    else:
+        bits = ", ".join(f"{n} {violations[n]:.3g}" for n in groups if scaled[n] > 1e-6)
+        message = (f"{status}: the binding constraint is the {binding}"
+                   + (f" (at its limit on {active[binding]} of {N if binding == 'torque bound' else 2 * (N + 1)} "
+                      f"entries)" if binding in active else "")
+                   + f"; violated at the returned point: {bits or 'none'} (u_max = {u_max:.4g} N m, "
+                   f"T = {T:.4g} s): {_ADVICE[binding]}")
+    return SwingResult(np.linspace(0, T, N + 1), xs, us, status, success,
                        int(stats.get("iter_count", -1)), float(np.sum(us**2) * T / N), gap,
-                       time.perf_counter() - start, {"chi": chi, "k": k, "r": r, "u_max": u_max, "T": T, "N": N,
-                                                     "substeps": substeps, "target": target},
-                       int(np.sum(delta > 0)), float(delta.max()))
+                       time.perf_counter() - start,
+                       {"chi": chi, "k": k, "r": r, "u_max": u_max, "omega_max": omega_max, "T": T, "N": N,
+                        "substeps": substeps, "target": target, "end": end, "parameters": settings},
+                       int(np.sum(delta > 0)), float(delta.max()), violations, worst, active, binding, message)
 
 
 @dataclass
 class Resimulation:
+    """An optimal torque applied open loop to the (stiff) model.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times [s], shape (n,).
+    x : numpy.ndarray
+        States, shape (n, 4): theta1, theta2 [rad], omega1, omega2 [rad/s].
+    impacts : int
+        Contact windows (growths of the contact impulse) met.
+    sticking_phases : int
+        Phases in the sticking mode.
+    miss_theta1 : float
+        theta1(T) - target [rad].
+    miss_knee : float
+        Knee gap theta2(T) - theta1(T) - phi_s [rad].
+    miss_rates : float
+        max |omega_i(T)| [rad/s].
+    settings : dict
+        chi, k [N m/rad] and r of the model simulated.
+    """
+
     t: np.ndarray
     x: np.ndarray
     impacts: int
     sticking_phases: int
-    miss_theta1: float       # theta1(T) - target [rad]
-    miss_knee: float         # theta2(T) - theta1(T) - phi_s [rad]
-    miss_rates: float        # max |omega(T)| [rad/s]
+    miss_theta1: float
+    miss_knee: float
+    miss_rates: float
     settings: dict
 
 
 def resimulate(model: Model, result: SwingResult, *, chi: float | None = None, k: float = 1e12,
                r: float = 1e10, dt_out: float = 1e-3) -> Resimulation:
-    """Apply the optimal torques open loop to the model at stiffness k (compliant, sticking mode on)."""
+    """Apply the optimal torques open loop to the model at stiffness k (compliant, sticking mode on).
+
+    Parameters
+    ----------
+    model : selfimpact.runtime.Model
+        The scene ``result`` was solved on.
+    result : SwingResult
+        A solved swing problem; its other free parameters (``settings["parameters"]``) are kept.
+    chi : float, optional
+        Restitution; default the NLP's.
+    k : float
+        Stiffness [N m/rad].
+    r : float
+        Switch steepness.
+    dt_out : float
+        Output spacing [s].
+
+    Returns
+    -------
+    Resimulation
+        How far the open-loop motion lands from the target.
+    """
     chi = result.settings["chi"] if chi is None else chi
-    params = model.parameters({"chi": chi, "k": k, "r": r})
+    params = model.parameters({**result.settings.get("parameters", {}), "chi": chi, "k": k, "r": r})
     options = SolverOptions(dt_out=dt_out, chunk=max(dt_out, float(result.t[1] - result.t[0])))
     x = result.x[0].copy()
     ts, xs = [0.0], [x.copy()]
@@ -153,6 +469,28 @@ def resimulate(model: Model, result: SwingResult, *, chi: float | None = None, k
 
 @dataclass
 class Identification:
+    """An identification of (xi, log10 k) from sampled angles.
+
+    Attributes
+    ----------
+    xi, chi, log10_k : float
+        Estimated damping ratio, its restitution (eq 17) and log10 of k [N m/rad].
+    xi_true, chi_true, log10_k_true : float
+        The values the data were simulated with.
+    sigma_xi, sigma_log10_k : float
+        Standard errors from the Gauss-Newton covariance.
+    iterations : int
+        Levenberg-Marquardt iterations.
+    residual_rms : float
+        Root mean square residual [rad].
+    noise : float
+        Standard deviation of the added noise [rad].
+    t : numpy.ndarray
+        Sample times [s], shape (n,).
+    data, fit : numpy.ndarray
+        Noisy and fitted angles theta1, theta2 [rad], shape (n, 2).
+    """
+
     xi: float
     chi: float
     log10_k: float
@@ -177,6 +515,31 @@ def identify(model: Model, *, chi_true: float = 0.7, k_true: float = 1e6, r: flo
     The restitution depends on xi = c / (2 sqrt(k I)) alone, so (xi, log10 k) rather than (c, k): c and k
     trade off along constant xi. The residuals are the two angles at every sample; their Jacobian comes
     from CVODES forward sensitivities (CasADi), the step from Levenberg-Marquardt.
+
+    Parameters
+    ----------
+    model : selfimpact.runtime.Model
+        A scene with c, k and r free (e.g. ``paper``).
+    chi_true, k_true : float
+        Restitution and stiffness [N m/rad] of the simulated data.
+    r : float
+        Switch steepness.
+    T : float
+        Observed time [s].
+    rate : float
+        Sampling rate [Hz].
+    noise : float
+        Standard deviation of the Gaussian noise on the angles [rad].
+    seed : int
+        Seed of the noise.
+    guess : tuple of float
+        Starting (xi, log10 k).
+    max_iter : int
+        Iteration limit.
+
+    Returns
+    -------
+    Identification
     """
     inertia = model.inertia(model.parameters().values)
     n = int(round(T * rate))
