@@ -43,6 +43,7 @@ def _progress_options(parser) -> None:
 EXIT_OK, EXIT_SOLVER, EXIT_USAGE, EXIT_CHECK = 0, 1, 2, 3
 SIMULATE_EPILOG = """example:
   selfimpact simulate paper --set chi=0.8 --t-end 5 --x0 -1,-1,0,0 --out runs/chi08.npz --plot
+  selfimpact simulate paper --t-end 2 --csv runs/chi08.csv --mat runs/chi08.mat --animate runs/chi08.gif
 
 exit codes: 0 the run passed its checks (warnings are printed); 1 the integration failed (the partial run
 is saved); 2 bad input (nothing is run or written); 3 the run broke a check (a physical law or a numerical
@@ -73,7 +74,13 @@ def add_simulate(sub) -> None:
     s.add_argument("--no-impacts", action="store_true", help="skip measuring each impact")
     s.add_argument("--out", type=Path, help="save the run: RUN.npz (arrays and metadata) plus RUN.json (the "
                    "metadata, readable); an existing result is kept unless --force")
-    s.add_argument("--force", action="store_true", help="replace an existing --out result")
+    s.add_argument("--force", action="store_true", help="replace an existing --out result or export")
+    s.add_argument("--csv", type=Path, metavar="FILE.csv", help="export the samples (t, state, series, with units "
+                   "in the header) to FILE.csv and the impacts to FILE_impacts.csv")
+    s.add_argument("--mat", type=Path, metavar="FILE.mat",
+                   help="export samples and impacts as MATLAB .mat (needs scipy)")
+    s.add_argument("--animate", type=Path, metavar="FILE.gif|FILE.mp4",
+                   help="animate the links, the stopper and the energy with a time cursor (MP4 needs ffmpeg)")
     s.add_argument("--plot", nargs="?", const=True, default=None, metavar="DIR",
                    help="write PNG figures (into DIR, default: beside --out or the current folder)")
     _progress_options(s)
@@ -201,6 +208,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         check_horizon(t_end, options.dt_out)
         if args.out is not None:
             _check_out(args.out, args.force)
+        _check_exports(args)
         model.parameters(settings)   # validate before the long part
     except (SettingError, OSError) as exc:
         raise UsageError(str(exc)) from exc
@@ -222,6 +230,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         saved = True
         if args.out is not None:
             saved = _save(results, run, args.out, {"summary": summary.as_dict() if summary else None}, args.force)
+        saved = _export(run, args) and saved
         if args.plot is not None:
             from selfimpact.analysis import plots
 
@@ -267,6 +276,38 @@ def _save(results, run, out: Path, extra: dict, force: bool) -> bool:
     except OSError as exc:
         print(f"selfimpact simulate: error: it could not be saved anywhere ({exc}); it is lost", file=sys.stderr)
     return False
+
+
+def _check_exports(args) -> None:
+    from selfimpact.analysis import animate, export
+
+    if args.csv is not None:
+        export.check_path(args.csv, (".csv",), args.force, "--csv")
+    if args.mat is not None:
+        export.check_mat(args.mat, args.force, "--mat")
+    if args.animate is not None:
+        animate.check_animation(args.animate, args.force, "--animate")
+    named = [p.resolve() for p in (args.csv, args.mat, args.animate, args.out) if p is not None]
+    if len(set(named)) < len(named):
+        raise UsageError("--out, --csv, --mat and --animate name the same file: give each its own")
+
+
+def _export(run, args) -> bool:
+    """Write the requested exports; say which could not be written."""
+    from selfimpact.analysis import animate, export
+
+    ok = True
+    for path, write in ((args.csv, lambda p: export.write_csv(run, p, args.force)),
+                        (args.mat, lambda p: (export.write_mat(run, p, args.force),)),
+                        (args.animate, lambda p: (animate.animate(run, p, force=args.force),))):
+        if path is None:
+            continue
+        try:
+            print("exported " + " and ".join(str(w) for w in write(path)))
+        except OSError as exc:
+            print(f"selfimpact simulate: error: {exc}", file=sys.stderr)
+            ok = False
+    return ok
 
 
 def _print_verdict(run) -> None:
