@@ -95,7 +95,31 @@ def frequency_fit(c: Cycles) -> fit.Fit:
 
 @dataclass(frozen=True)
 class Summary:
-    """What a run's sidecar reports about it (units: s, J, kg m^2/s)."""
+    """What a run's sidecar reports about it under ``summary``.
+
+    Attributes
+    ----------
+    cycles : int
+        Complete cycles: intervals between upward zero crossings of the angular momentum H.
+    mean_period : float
+        Mean period over the asymptotic zone (the second half of the cycles) [s]; nan without a cycle.
+    impacts : int
+        Impacts of the run.
+    impacts_per_cycle : list of int
+        Impacts inside each complete cycle.
+    energy_initial, energy_final : float
+        Energy at the first and last sample [J].
+    momentum_final : float
+        H at the last sample [kg m^2/s].
+    max_energy_gain : float
+        Largest rise of E over any earlier value [J] (~0 in a passive run).
+    envelope : dict
+        The eq 22 fit A exp(-(t/alpha)^beta) to the per-cycle maxima of H: ``A`` [kg m^2/s], ``alpha`` [s],
+        ``beta`` [1], ``R2``, ``points`` (how many were fitted), ``converged`` (``fit.Fit.as_dict``).
+    frequency : dict
+        The eq 23 fit B - C exp(-t/tau) to the cycles' angular frequency: ``B``, ``C`` [rad/s], ``tau``
+        [s], ``R2``, ``points``, ``converged``.
+    """
 
     cycles: int
     mean_period: float
@@ -104,7 +128,7 @@ class Summary:
     energy_initial: float
     energy_final: float
     momentum_final: float
-    max_energy_gain: float        # largest rise of E over any earlier value (should be ~0)
+    max_energy_gain: float
     envelope: dict
     frequency: dict
 
@@ -124,8 +148,26 @@ def summarise(t: np.ndarray, energy: np.ndarray, momentum: np.ndarray, impacts: 
 
 
 def summarise_run(run) -> Summary | None:
-    """The summary of an engine run (``selfimpact.runtime.Run``); None when it lacks the energy or H series
-    or has fewer than two samples."""
+    """The cycle summary of an engine run.
+
+    Parameters
+    ----------
+    run : selfimpact.runtime.Run
+        A run with the ``energy`` and ``angular_momentum`` series.
+
+    Returns
+    -------
+    Summary or None
+        None when the run lacks the energy or H series or has fewer than two samples.
+
+    Examples
+    --------
+    >>> from selfimpact import analysis
+    >>> from selfimpact.runtime import simulate
+    >>> s = analysis.summarise_run(simulate("paper", {"chi": 0.8}, t_end=2.0))
+    >>> s.cycles >= 1, s.energy_final < s.energy_initial
+    (True, True)
+    """
     s = run.series
     if "energy" not in s or "angular_momentum" not in s or len(run.trajectory.t) < 2:
         return None

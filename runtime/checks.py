@@ -53,8 +53,25 @@ ULPS = 100               # resolution of the gap in ulps of the angle
 
 @dataclass(frozen=True)
 class Finding:
-    """One check that did not pass: its name, ``fail`` or ``warn``, a message with the numbers, and the
-    measured value against its bound where there is one."""
+    """One check that did not pass.
+
+    Attributes
+    ----------
+    check : str
+        The check's name (``solver``, ``non_finite``, ``energy_rise``, ``switch_too_soft``,
+        ``adhesive_leak``, ``switch_step``, ``chi_band``, ``unphysical_impact``, ``knee_wrap``,
+        ``mostly_rigid``; see the module).
+    severity : {"fail", "warn"}
+        ``fail``: the numbers are wrong; ``warn``: they need care.
+    message : str
+        What was measured against which bound, and the likely cause.
+    value : float or None
+        The measured value, in the check's unit (energy_rise: J; switch_too_soft: r v / omega0 [1];
+        chi_band and unphysical_impact: chi_eff [1]; knee_wrap: rad; mostly_rigid: s; unphysical_impact
+        below resolution: rad/s).
+    bound : float or None
+        The bound it was held against, in the same unit.
+    """
 
     check: str
     severity: str
@@ -63,22 +80,31 @@ class Finding:
     bound: float | None = None
 
     def as_dict(self) -> dict:
+        """The fields by name (an entry of the sidecar's ``checks.findings``)."""
         return dict(self.__dict__)
 
 
 @dataclass(frozen=True)
 class Verdict:
-    """The findings of one run; ``status`` is 'pass', 'warn' or 'fail'."""
+    """The findings of one run.
+
+    Attributes
+    ----------
+    findings : tuple of Finding
+        Every check that did not pass, in the order checked.
+    """
 
     findings: tuple[Finding, ...]
 
     @property
     def status(self) -> str:
+        """``pass`` (no finding), ``warn`` (warnings only) or ``fail`` (any failed check)."""
         if any(f.severity == "fail" for f in self.findings):
             return "fail"
         return "warn" if self.findings else "pass"
 
     def as_dict(self) -> dict:
+        """``{"status": ..., "findings": [Finding.as_dict(), ...]}``: the sidecar's ``checks``."""
         return {"status": self.status, "findings": [f.as_dict() for f in self.findings]}
 
 

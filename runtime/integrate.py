@@ -46,20 +46,59 @@ LINEAR_SOLVERS = ("qr", "csparse", "lsqr")
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """Integrator settings by name; ``check()`` says which is out of range."""
+    """Integrator settings by name (frozen); ``check()`` says which is out of range.
+
+    The defaults were measured on the paper's scene (module docstring): 20 s at k = 1e12, chi = 0.8 take
+    ~70k steps and 0.6 s.
+
+    Attributes
+    ----------
+    solver : {"cvodes", "idas"}
+        CVODES on the explicit ODE, or IDAS on the implicit form M(q) a + h = Q.
+    rtol : float
+        Relative tolerance [1], 0 < rtol < 1.
+    atol : float
+        Absolute tolerance on every state component [rad, rad/s]; keep it far below the peak penetration
+        (~1e-7 rad on the paper's scene).
+    max_step : float
+        Largest step [s]; ``math.inf`` for none.
+    max_num_steps : int
+        Steps allowed per output interval (SUNDIALS counts per call of CVode/IDASolve).
+    max_order : int
+        BDF order limit, 1..5.
+    method : {"bdf", "adams"}
+        Linear multistep method; ``adams`` with CVODES only.
+    linear_solver : {"qr", "csparse", "lsqr"}
+        CasADi's linear solver for the Newton systems.
+    dt_out : float
+        Output grid spacing [s]: samples at exactly t0 + i dt_out (plus both sides of each rigid event).
+    chunk : float
+        Seconds per integrator call [s], >= dt_out; a failure loses at most one chunk.
+    """
 
     solver: Solver = "cvodes"
     rtol: float = 1e-10
-    atol: float = 1e-12            # on every state component (rad, rad/s)
-    max_step: float = math.inf     # s
-    max_num_steps: int = 200_000   # per output interval (SUNDIALS counts per call of CVode/IDASolve)
-    max_order: int = 5             # BDF order limit, 1..5
-    method: Literal["bdf", "adams"] = "bdf"   # CVODES only
+    atol: float = 1e-12
+    max_step: float = math.inf
+    max_num_steps: int = 200_000
+    max_order: int = 5
+    method: Literal["bdf", "adams"] = "bdf"
     linear_solver: str = "qr"
-    dt_out: float = 1e-3           # output grid spacing [s]
-    chunk: float = 0.5             # seconds per integrator call
+    dt_out: float = 1e-3
+    chunk: float = 0.5
 
     def check(self) -> SolverOptions:
+        """Return self if every option is in range.
+
+        Returns
+        -------
+        SolverOptions
+
+        Raises
+        ------
+        SettingError
+            The first option out of range, with its value and what is allowed.
+        """
         def bad(key, value, allowed):
             raise SettingError(f"solver option {key} = {value!r}: allowed {allowed}")
 
@@ -98,6 +137,7 @@ class SolverOptions:
         return self
 
     def casadi_options(self) -> dict:
+        """The options as CasADi's integrator plugin takes them."""
         opts = {"reltol": self.rtol, "abstol": self.atol, "max_num_steps": self.max_num_steps,
                 "max_order": float(self.max_order), "linear_solver": self.linear_solver}
         if self.solver == "cvodes" and self.method == "adams":

@@ -51,7 +51,11 @@ def _with_p(f: ca.Function) -> ca.Function:
 
 
 class SettingError(ValueError):
-    """A setting the scene cannot take; the message names it, its value and what is allowed."""
+    """A setting, option or input the scene cannot take.
+
+    Raised before anything runs (nothing is written). The message names the setting, its value and what
+    is allowed, e.g. ``setting 'chi' = 2: allowed 0 < chi <= 1 ...``. A ``ValueError``.
+    """
 
 
 def scene_folder(scene: str | Path, root: Path = GENERATED) -> Path:
@@ -69,15 +73,67 @@ def scene_folder(scene: str | Path, root: Path = GENERATED) -> Path:
 
 @dataclass(frozen=True)
 class Parameters:
-    """Resolved parameters: ``vector`` feeds the Functions' ``p``; ``values`` has every model parameter."""
+    """Resolved parameters of a scene (``Model.parameters``).
+
+    Attributes
+    ----------
+    vector : tuple of float
+        The free parameters in the order of ``Model.free``: the ``p`` argument of the generated Functions.
+    values : dict
+        Every model parameter by name, baked ones included, in SI units (m1, m2 [kg], l1, l2, d1, d2 [m],
+        J1, J2 [kg m^2], g [m/s^2], phi_s [rad], k [N m/rad], c [N m s/rad], r [1]); with a contact also
+        ``chi``, the restitution of c at k (eq 17).
+    given : dict
+        What was set, as named (chi or c), over the scene's nominal values.
+    """
 
     vector: tuple[float, ...]
-    values: dict[str, float]          # every parameter by name, baked ones included (c, never chi)
-    given: dict[str, float]           # what the user set, as named (chi or c)
+    values: dict[str, float]
+    given: dict[str, float]
 
 
 class Model:
-    """A generated scene: its Functions, free parameter names, baked values and nominal settings."""
+    """A generated scene: its CasADi Functions, free parameter names, baked values and nominal settings.
+
+    Load one with ``Model.load``. State order everywhere: x = (theta1, theta2 [rad], omega1, omega2 [rad/s]),
+    angles absolute from the downward vertical. Every Function takes ``(x, [u,] p)`` (``ode``), or
+    ``(x, xdot, [u,] p)`` (``dae_res``), with ``p`` the free parameters in the order of ``free`` (use
+    ``parameters(...).vector``); a scene without free parameters takes an empty ``p``.
+
+    Parameters
+    ----------
+    module : module
+        The generated ``<scene>_casadi.py`` module.
+    where : Path
+        Its file.
+
+    Attributes
+    ----------
+    scene : str
+        The scene's name.
+    free : tuple of str
+        Free parameters, in the order of ``p`` (c, never chi: ``parameters`` converts chi to c).
+    inputs : tuple of str
+        Joint torques ``u`` the Functions take (``hip``, ``knee``) [N m].
+    baked : dict
+        Parameters folded into the generated code, by name.
+    nominal : dict
+        The scene's values of its free parameters (chi where the scene gives chi).
+    blocks : dict
+        Which contact terms were emitted (e.g. ``adhesion_cut``).
+    initial_state : numpy.ndarray
+        The scene's initial state, shape (4,).
+    t_end : float
+        The scene's horizon [s].
+    functions : dict
+        The CasADi Functions by name (``ode``, ``dae_res``, ``energy``, ``mass_matrix``, ...).
+    signatures : dict
+        The emitted description of every Function: arguments (name, size, entries, units) and outputs.
+    contact_specs : tuple of dict
+        The emitted contacts: name, law, blocks and the names of their Functions.
+    outputs : tuple of str
+        The scene's requested outputs.
+    """
 
     def __init__(self, module: ModuleType, where: Path):
         self.module = module
@@ -99,11 +155,35 @@ class Model:
 
     @classmethod
     def load(cls, scene: str | Path, root: Path = GENERATED) -> Model:
-        """By scene name (``generated/<name>/``) or by the path of a generated directory.
+        """Load a generated scene by name or by the path of its generated folder.
 
         A bare name (no path separator, given as a ``str``) always means the generated scene of that name:
         a folder of the same name in the current directory is never loaded in its place. A generated folder
         is code that runs when loaded: load only folders you trust.
+
+        Parameters
+        ----------
+        scene : str or Path
+            A scene name (``"paper"``: ``root/paper/``), or a folder (a ``Path``, or a text with ``/`` or
+            starting with ``.``) holding ``<name>_casadi.py``.
+        root : Path
+            Where scene names are looked up (default: the package's ``generated/``).
+
+        Returns
+        -------
+        Model
+
+        Raises
+        ------
+        SettingError
+            No generated CasADi module there (the message lists the scenes that have one), or a malformed
+            name.
+
+        Examples
+        --------
+        >>> from selfimpact.runtime import Model
+        >>> Model.load("paper").free
+        ('c', 'k', 'r')
         """
         folder = scene_folder(scene, root)
         found = sorted(folder.glob("*_casadi.py")) if folder.is_dir() else []
@@ -118,9 +198,26 @@ class Model:
         return cls(module, found[0])
 
     def has(self, name: str) -> bool:
+        """Whether the scene emits the Function ``name``."""
         return name in self.functions
 
     def function(self, name: str) -> ca.Function:
+        """The generated CasADi Function ``name``.
+
+        Parameters
+        ----------
+        name : str
+            E.g. ``ode``, ``dae_res``, ``energy``, ``mass_matrix``, ``forcing``, ``knee_gap``.
+
+        Returns
+        -------
+        casadi.Function
+
+        Raises
+        ------
+        SettingError
+            The scene does not emit it (the message lists those it does).
+        """
         if name not in self.functions:
             raise SettingError(f"scene {self.scene!r} has no function {name!r} "
                                f"(it has: {', '.join(self.functions)}); add it to the scene's outputs")
@@ -132,22 +229,48 @@ class Model:
         return bool(self.contact_specs)
 
     def contacts(self, params: Parameters) -> list[Contact]:
-        """The scene's contacts evaluated at ``params`` (see ``runtime.contact``)."""
+        """The scene's contacts at ``params`` (a ``Parameters``; see ``runtime.contact``)."""
         return [Contact(self, spec, list(params.vector)) for spec in self.contact_specs]
 
     def energy_of(self, x, params: Parameters) -> float:
-        """Total energy [J] at state x, or nan when the scene does not emit it."""
+        """Total energy [J] (kinetic + potential + the stopper's elastic energy) at state ``x`` (4,), or nan
+        when the scene does not emit it."""
         return float(self.function("energy")(x, list(params.vector))) if self.has("energy") else math.nan
 
     @property
     def settable(self) -> tuple[str, ...]:
-        """Names --set accepts: the free parameters, with chi offered wherever c is free."""
+        """Names ``parameters`` (and ``--set``) accept: the free parameters, with chi wherever c is free."""
         return tuple(n for f in self.free for n in (("chi", "c") if f == "c" else (f,)))
 
     # -- parameters -------------------------------------------------------------------------------
 
     def parameters(self, settings: dict[str, float] | None = None) -> Parameters:
-        """Scene nominal values overridden by ``settings`` (names from ``settable``), chi converted to c."""
+        """Resolve settings into the parameter vector of the generated Functions.
+
+        The scene's nominal values, overridden by ``settings``; a chi is converted to the damping c that
+        gives it at the stiffness k (eq 17 inverted on the scene's effective knee inertia, eq 20), since the
+        generated Functions take c.
+
+        Parameters
+        ----------
+        settings : dict, optional
+            Free parameters by name (from ``settable``): e.g. ``{"chi": 0.8, "k": 1e12}``; chi or c, not both.
+
+        Returns
+        -------
+        Parameters
+
+        Raises
+        ------
+        SettingError
+            An unknown or baked name, a value out of range (the message gives the range), or both chi and c.
+
+        Examples
+        --------
+        >>> p = Model.load("paper").parameters({"chi": 0.8})
+        >>> round(p.values["c"], 3), p.vector == (p.values["c"], 1e12, 1e10)
+        (1269.855, True)
+        """
         if settings is not None and not isinstance(settings, dict):
             raise SettingError(f"settings = {settings!r}: allowed a dict of name -> number, e.g. {{'chi': 0.8}}")
         settings = dict(settings or {})
@@ -178,12 +301,13 @@ class Model:
         return Parameters(vector, values, given)
 
     def inertia(self, values: dict[str, float]) -> float:
-        """Effective knee inertia I = 1/(e^T M^-1 e) [kg m^2] (eq 20) for these parameter values."""
+        """Effective knee inertia I = 1/(e^T M^-1 e) [kg m^2] (eq 20) at ``values`` (``Parameters.values``)."""
         args = self.signatures["effective_inertia"]["args"]
         return float(self.function("effective_inertia").call([[values[n] for n in a["entries"]] for a in args])[0])
 
     def damping_for(self, chi: float, values: dict[str, float]) -> float:
-        """c [N m s/rad] giving restitution chi at stiffness values['k'] (eq 17 inverted by bisection)."""
+        """Damping c [N m s/rad] giving restitution ``chi`` at stiffness ``values["k"]`` (eq 17 inverted by
+        bisection; 0 for chi = 1)."""
         if chi == 1.0:
             return 0.0          # exactly elastic (the bisection would stop at xi ~ 1e-16)
         rest = self.function("restitution")
@@ -191,7 +315,7 @@ class Model:
         return 2.0 * xi * math.sqrt(values["k"] * self.inertia(values))
 
     def restitution_of(self, values: dict[str, float]) -> float:
-        """chi of the derived reduced oscillator for c, k (eq 17)."""
+        """Restitution chi of the reduced oscillator for ``values["c"]`` and ``values["k"]`` (eq 17)."""
         xi = values["c"] / (2.0 * math.sqrt(values["k"] * self.inertia(values)))
         return float(self.function("restitution")(xi))
 

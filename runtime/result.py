@@ -23,30 +23,70 @@ STAT_KEYS = ("nsteps", "nfevals", "netfails", "nncfails", "nniters", "nlinsetups
 
 @dataclass(frozen=True)
 class Impact:
-    """One contact phase. Times in s, angles in rad, rates in rad/s, energies in J, impulse in N m s."""
+    """One contact phase (an impact), measured from the force-free side (``runtime.impacts``).
 
-    t: float              # contact start (gap = 0, closing)
-    duration: float       # start to zero contact force (0 for a rigid impact)
-    theta1: float         # at the start
+    Attributes
+    ----------
+    t : float
+        Contact start [s]: the gap delta = theta2 - theta1 - phi_s reaches 0, closing.
+    duration : float
+        From the start to zero contact force [s] (eq 18); 0 for a rigid impact.
+    theta1, theta2 : float
+        Angles at the start [rad].
+    v_before : float
+        Gap rate at the start [rad/s] (> 0: closing).
+    v_after : float
+        Gap rate at the end [rad/s] (< 0: opening).
+    chi : float
+        Effective restitution -v_after / v_before [1].
+    energy_lost : float
+        E(start) - E(end) [J]. The elastic energy still in the spring when the adhesion cut U(T_ct) opens
+        the contact (the force falls to zero while delta > 0) is dropped with it and counts as lost.
+    impulse : float
+        Contact impulse int T dt over the contact [N m s].
+    max_penetration : float
+        Peak gap delta during the contact [rad].
+    momentum_change : float
+        H(end) - H(start) [kg m^2/s], angular momentum about the upper hinge; ~0, the impulse is internal.
+    sustained : bool
+        The contact lasted more than ``impacts.SUSTAINED`` nominal durations (links pressed, sticking).
+    contact : str
+        Which contact of the scene (``knee``).
+    """
+
+    t: float
+    duration: float
+    theta1: float
     theta2: float
-    v_before: float       # gap rate at the start (> 0: closing)
-    v_after: float        # gap rate at the end (< 0: opening)
-    chi: float            # -v_after / v_before
-    energy_lost: float    # E(start) - E(end); the elastic energy left when the adhesion cut opens counts as lost
-    impulse: float        # int T dt over the contact
+    v_before: float
+    v_after: float
+    chi: float
+    energy_lost: float
+    impulse: float
     max_penetration: float
-    momentum_change: float = float("nan")   # H(end) - H(start) [kg m^2/s]; the impulse is internal
-    sustained: bool = False   # contact lasting > impacts.SUSTAINED nominal durations (pressed, sticking)
-    contact: str = "knee"     # which contact of the scene
+    momentum_change: float = float("nan")
+    sustained: bool = False
+    contact: str = "knee"
 
     def as_dict(self) -> dict:
+        """The fields by name (the sidecar's ``impacts`` entries)."""
         return asdict(self)
 
 
 @dataclass(frozen=True)
 class Phase:
-    """A stretch of one mode: 'compliant', 'free' or 'stick' (rigid modes), 'rigid-free' / 'rigid-stick'
-    (a chatter cascade finished rigidly inside a compliant run). Times in s, energies in J."""
+    """A stretch of one mode.
+
+    Attributes
+    ----------
+    mode : str
+        ``compliant``; ``free`` or ``stick`` (rigid mode, and the sticking mode of a compliant run);
+        ``rigid-free`` / ``rigid-stick`` (a chatter cascade finished rigidly inside a compliant run).
+    t0, t1 : float
+        Start and end [s].
+    energy0, energy1 : float
+        Energy at the start and the end [J].
+    """
 
     mode: str
     t0: float
@@ -63,6 +103,28 @@ class ModeSwitch:
     set to zero, ``energy_lost`` by doing so); kind 'handover': a chatter cascade the compliant integrator
     could not afford is integrated rigidly from ``t`` to ``t_end`` (separation after sticking), with
     ``impacts`` rigid impacts and ``reason`` the solver's words.
+
+    Attributes
+    ----------
+    kind : {"stick", "handover"}
+        The switch.
+    t : float
+        When [s].
+    speed : float
+        Relative rate of the gap removed [rad/s] (stick).
+    penetration : float
+        Gap removed [rad].
+    energy_lost : float
+        Mechanical energy removed by the switch itself [J]: the relative motion locked (stick), or the
+        contact in progress finished as a rigid impact at zero penetration (handover).
+    t_end : float or None
+        End of the rigid stretch [s] (handover).
+    impacts : int
+        Rigid impacts inside the handover.
+    reason : str
+        Why the compliant integrator handed over (the solver's words).
+    contact : str
+        Which contact.
     """
 
     kind: str
@@ -78,7 +140,19 @@ class ModeSwitch:
 
 @dataclass
 class Failure:
-    """Where and why an integration stopped: the last good time and state, and the solver's words."""
+    """Where and why an integration stopped.
+
+    Attributes
+    ----------
+    t : float
+        Last good time [s].
+    x : numpy.ndarray
+        Last good state (4,): theta1, theta2 [rad], omega1, omega2 [rad/s].
+    t_next : float
+        The output time the solver failed to reach [s].
+    reason : str
+        The solver's flag and words (``CV_TOO_MUCH_WORK: ...``), or ``interrupted by SIGINT``.
+    """
 
     t: float
     x: np.ndarray
@@ -93,8 +167,24 @@ class Failure:
 
 @dataclass
 class Trajectory:
-    """Samples. ``t`` (n,), ``x`` (n, 4); ``impulse`` (n, contacts): the contact impulses P_j(t) = int T_j dt
-    [N m s] of a compliant run, or None."""
+    """The samples of a run.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times [s], shape (n,): t0 + i dt_out, plus both sides of each rigid event.
+    x : numpy.ndarray
+        States, shape (n, 4): theta1, theta2 [rad], omega1, omega2 [rad/s].
+    impulse : numpy.ndarray or None
+        Contact impulses P_j(t) = int T_j dt [N m s], shape (n, contacts), of a compliant run; None otherwise.
+    stats : dict
+        Solver statistics summed over the run (``nsteps``, ``nfevals``, ``netfails``, ``nncfails``,
+        ``nniters``, ``nlinsetups``).
+    wall : float
+        Wall time [s].
+    failure : Failure or None
+        Where and why the integration stopped early; None when it reached t_end.
+    """
 
     t: np.ndarray
     x: np.ndarray
@@ -105,13 +195,28 @@ class Trajectory:
 
     @property
     def ok(self) -> bool:
+        """Whether the integration reached t_end."""
         return self.failure is None
 
 
 @dataclass
 class SimResult:
-    """What a simulator produced: samples, impacts it knows of, phases, mode switches, and the windows of
-    contact that could not be measured ((t0, t1, reason))."""
+    """What a simulator (compliant, sticking or rigid) produced.
+
+    Attributes
+    ----------
+    trajectory : Trajectory
+        The samples.
+    impacts : list of Impact
+        The impacts the simulator itself measured (rigid events; the compliant ones are found afterwards
+        by ``simulate``).
+    phases : list of Phase
+        Stretches of one mode.
+    switches : list of ModeSwitch
+        Changes of model inside the run.
+    unresolved : list of tuple
+        Contact windows that could not be measured: (t0 [s], t1 [s], reason).
+    """
 
     trajectory: Trajectory
     impacts: list[Impact] = field(default_factory=list)
@@ -121,11 +226,27 @@ class SimResult:
 
     @property
     def status(self) -> str:
+        """``ok`` or ``failed``."""
         return "ok" if self.trajectory.ok else "failed"
 
 
 class IntegrationError(RuntimeError):
-    """A failed integration. ``failure`` says where and why; ``result`` keeps everything computed before."""
+    """A failed integration (a ``RuntimeError``), raised by the simulators.
+
+    ``simulate`` turns it into a ``SimulationError`` carrying the measured partial ``Run``.
+
+    Parameters
+    ----------
+    failure : Failure
+        Where and why.
+    result : SimResult
+        Everything computed before the failure.
+
+    Attributes
+    ----------
+    failure : Failure
+    result : SimResult
+    """
 
     def __init__(self, failure: Failure, result: SimResult):
         super().__init__(str(failure))
@@ -134,6 +255,7 @@ class IntegrationError(RuntimeError):
 
     @property
     def partial(self) -> Trajectory:
+        """The samples up to the failure."""
         return self.result.trajectory
 
 

@@ -29,7 +29,46 @@ SERIES = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetra
 
 @dataclass
 class Run:
-    """Everything a run produced. Arrays are on the samples ``trajectory.t``."""
+    """Everything a run produced (``simulate``'s result). Arrays are on the samples ``trajectory.t``.
+
+    Attributes
+    ----------
+    scene : str
+        The scene's name.
+    mode : {"compliant", "rigid"}
+        The scene's smooth contact, or event-driven Newton impacts.
+    params : Parameters
+        The parameters used: ``params.given`` as set, ``params.values`` every parameter in SI units (c in
+        N m s/rad, k in N m/rad, with the resolved chi).
+    options : SolverOptions
+        The integrator settings.
+    x0 : numpy.ndarray
+        Initial state (4,): theta1, theta2 [rad], omega1, omega2 [rad/s].
+    t_end : float
+        Requested end time [s] (``trajectory.t[-1]`` is where the run got to).
+    trajectory : Trajectory
+        The samples, solver statistics, wall time and failure.
+    impacts : list of Impact
+        Every measured impact, in time order (contacts below the gap's resolution removed, see
+        ``below_resolution``).
+    phases : list of Phase
+        Stretches of one mode.
+    switches : list of ModeSwitch
+        Entries into the sticking mode and handovers to the rigid mode.
+    series : dict
+        The scene's outputs on the samples, each (n,): ``energy`` [J] (kinetic + potential + the stopper's
+        elastic energy; the mechanical energy in the rigid mode), ``angular_momentum`` H about the upper
+        hinge [kg m^2/s], ``contact_torque`` [N m], ``knee_angle`` theta2 - theta1 [rad], ``penetration``
+        the gap delta [rad]; ``impulse`` the contact impulse int T dt [N m s] (compliant mode).
+    nominal_duration : float or None
+        Impact duration of the reduced oscillator at these parameters [s] (eq 18); None without a contact.
+    unresolved : list of tuple
+        Contact windows that could not be measured: (t0 [s], t1 [s], reason).
+    below_resolution : list of Impact
+        Contacts closing slower than the gap's resolution, not counted as impacts.
+    verdict : runtime.checks.Verdict
+        The run's own checks.
+    """
 
     scene: str
     mode: str
@@ -43,12 +82,13 @@ class Run:
     switches: list[ModeSwitch] = field(default_factory=list)
     series: dict[str, np.ndarray] = field(default_factory=dict)
     nominal_duration: float | None = None
-    unresolved: list = field(default_factory=list)   # (t0, t1, reason) of contact windows not measured
-    below_resolution: list[Impact] = field(default_factory=list)   # contacts too slow to be impacts
+    unresolved: list = field(default_factory=list)
+    below_resolution: list[Impact] = field(default_factory=list)
     verdict: checks.Verdict = field(default_factory=lambda: checks.Verdict(()))
 
     @property
     def ok(self) -> bool:
+        """Whether the integration reached t_end."""
         return self.trajectory.ok
 
     @property
@@ -69,7 +109,8 @@ class Run:
         return [s for s in self.switches if s.kind == "handover"]
 
     def metadata(self) -> dict:
-        """JSON-ready description of the run (no arrays)."""
+        """JSON-ready description of the run (no arrays): the sidecar's fields (documented field by field in
+        the docs' "Sidecar" page), less those ``runtime.results.save`` and the CLI add."""
         tr = self.trajectory
         return {
             "scene": self.scene, "mode": self.mode, "status": self.status,
@@ -106,7 +147,19 @@ def _version(name: str) -> str:
 
 
 class SimulationError(RuntimeError):
-    """A run that stopped early; ``run`` holds everything computed (and measured) up to the stop."""
+    """A run that stopped early (a ``RuntimeError``), raised by ``simulate``.
+
+    Parameters
+    ----------
+    message : str
+        Where and why (the ``Failure``'s text).
+    run : Run
+        Everything computed and measured up to the stop; ``run.status`` is ``failed`` or ``interrupted``.
+
+    Attributes
+    ----------
+    run : Run
+    """
 
     def __init__(self, message: str, run: Run):
         super().__init__(message)
@@ -116,9 +169,51 @@ class SimulationError(RuntimeError):
 def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_end: float | None = None,
              x0=None, options: SolverOptions | None = None, mode: str = "compliant",
              impacts: bool = True, sticking: bool = True, progress=None) -> Run:
-    """Run a generated scene. ``settings``: free parameters by name (chi or c, k, r, ...).
+    """Run a generated scene: integrate, measure every impact, and judge the run.
 
-    Raises SimulationError (carrying the partial, measured Run) when the integration fails.
+    Joint torques are held at zero (every run is passive).
+
+    Parameters
+    ----------
+    scene : str, Path or Model
+        A scene name (``"paper"``), a generated folder, or a loaded ``Model``.
+    settings : dict, optional
+        Free parameters by name (``Model.settable``: chi or c, k, r, geometry where free), e.g.
+        ``{"chi": 0.8}``; the scene's nominal values for the rest.
+    t_end : float, optional
+        End time [s]; default the scene's.
+    x0 : array_like, optional
+        Initial state (theta1, theta2 [rad], omega1, omega2 [rad/s]); default the scene's.
+    options : SolverOptions, optional
+        Integrator settings; default ``SolverOptions()``.
+    mode : {"compliant", "rigid"}
+        The scene's smooth contact (CVODES or IDAS), or event-driven Newton impacts with sticking (the
+        k -> infinity reference).
+    impacts : bool
+        Measure each compliant impact (re-integrating the contact windows).
+    sticking : bool
+        Let a compliant run switch to the rigid sticking mode when the links press together slowly (and
+        hand unaffordable chatter cascades to the rigid mode); False for the plain formulation.
+    progress : callable, optional
+        Called with the current time [s] as the run advances.
+
+    Returns
+    -------
+    Run
+
+    Raises
+    ------
+    SettingError
+        A bad setting, option, state or horizon (nothing is run).
+    SimulationError
+        The integration failed or was interrupted; ``.run`` is the partial run, measured and judged.
+
+    Examples
+    --------
+    >>> from selfimpact.runtime import simulate
+    >>> run = simulate("paper", {"chi": 0.8}, t_end=1.0)
+    >>> len(run.impacts), round(run.impacts[0].chi, 4), run.verdict.status
+    (6, 0.8, 'pass')
     """
     if not isinstance(scene, (str, Path, Model)):
         raise SettingError(f"scene = {scene!r}: allowed a scene name, a generated folder (str or Path) or a Model")
