@@ -152,13 +152,12 @@ class SwingResult:
     worst : str
         The group with the largest violation relative to its scale (1 rad for angles, 1 / ``Scales.time``
         for rates, ``u_max`` for the torque bound).
-    active : dict
-        For each inequality group (the torque and rate bounds), how many entries sit at their limit (to
-        ``ACTIVE_TOL`` of the bound's width) at the returned point.
     binding : str or None
-        When the solve failed, the constraint that makes the problem infeasible: a bound at its limit while
-        the demands (end conditions, dynamics) are violated -- IPOPT's restoration phase keeps the bounds and
-        leaves the demands unmet -- or else ``worst``. None on success.
+        When the solve failed, the constraint that makes the problem infeasible, found by solving again without
+        each bound in turn: the first bound (``torque bound``, then ``rate bound``) whose removal lets IPOPT
+        converge to a point that breaks it (``message`` says how much torque or rate that solution needs);
+        with no such bound, ``worst``. None on success, and when a relaxed solve converges inside the bound
+        (the problem was feasible: the failure is IPOPT's, and ``message`` says so).
     message : str
         One line saying what happened, naming ``binding`` and what to try.
     """
@@ -177,7 +176,6 @@ class SwingResult:
     max_penetration: float
     violations: dict = field(default_factory=dict)
     worst: str = ""
-    active: dict = field(default_factory=dict)
     binding: str | None = None
     message: str = ""
 
@@ -190,7 +188,8 @@ def _rk4(f, x, u, p, h):
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-#: an inequality's entry counts as at its limit within this fraction of the bound's width
+#: an inequality's entry counts as at its limit within this fraction of the bound's width (at a converged
+#: IPOPT point, tol 1e-10)
 ACTIVE_TOL = 1e-6
 
 #: what to try when a group binds
@@ -293,38 +292,7 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     f = model.function("ode")
     x0 = np.asarray(model.initial_state if x0 is None else x0, dtype=float)
     knee = model.contacts(params)[0]
-    opti = ca.Opti()
-    X = opti.variable(4, N + 1)
-    U = opti.variable(1, N)
     h = T / N / substeps
-    defects = []
-    for i in range(N):
-        xi = X[:, i]
-        for _ in range(substeps):
-            xi = _rk4(f, xi, U[:, i], p, h)
-        defects.append(X[:, i + 1] - xi)
-        opti.subject_to(X[:, i + 1] == xi)
-    # each group: (expression, lower, upper, scale); violations are read back at the returned point
-    rate_scale = 1.0 / scale.time
-    groups = {"dynamics": (ca.vertcat(*defects), 0.0, 0.0, 1.0), "initial state": (X[:, 0] - x0, 0.0, 0.0, 1.0),
-              "torque bound": (U, -u_max, u_max, u_max)}
-    if omega_max is not None:
-        groups["rate bound"] = (ca.vec(X[2:, :]), -omega_max, omega_max, rate_scale)
-    groups["end angle"] = (X[0, N] - target, 0.0, 0.0, 1.0)
-    if end == "stopper":
-        groups["end knee on stopper"] = (knee.gap_sx(X[:, N])[0], 0.0, 0.0, 1.0)
-    if end in ("stopper", "rest"):
-        groups["end at rest"] = (X[2:, N], 0.0, 0.0, rate_scale)
-    opti.subject_to(X[:, 0] == x0)
-    opti.subject_to(opti.bounded(-u_max, U, u_max))
-    if omega_max is not None:
-        opti.subject_to(opti.bounded(-omega_max, X[2:, :], omega_max))
-    opti.subject_to(X[0, N] == target)
-    if end == "stopper":
-        opti.subject_to(knee.gap_sx(X[:, N])[0] == 0)
-    if end in ("stopper", "rest"):
-        opti.subject_to(X[2:, N] == 0)
-    opti.minimize(ca.sumsqr(U) * (T / N))
     # initial guess: the passive swing (u = 0) through the same RK4, which already strikes the stopper
     guess = [x0]
     for _ in range(N):
@@ -335,55 +303,142 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     guess = np.array(guess)
     if not np.all(np.isfinite(guess)):
         guess = np.tile(x0, (N + 1, 1))
-    opti.set_initial(X, guess.T)
-    opti.set_initial(U, 0.0)
-    opti.solver("ipopt", {"print_time": False}, {"print_level": print_level, "max_iter": max_iter, "tol": 1e-10,
-                                                  "sb": "yes"})
+    problem = _Problem(f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, 1.0 / scale.time)
     start = time.perf_counter()
-    try:
-        sol = opti.solve()
-        success = True
-        get = sol.value
-        stats = sol.stats()
-    except RuntimeError:
-        success = False
-        get = opti.debug.value
-        stats = opti.stats()
-    xs = np.array(get(X)).T
-    us = np.array(get(U)).ravel()
-    gap = max(float(np.max(np.abs(get(d)))) for d in defects)
+    success, get, stats = problem.solve(guess, max_iter, print_level, soft=False)
+    xs = np.array(get(problem.X)).T
+    us = np.array(get(problem.U)).ravel()
+    gap = max(float(np.max(np.abs(get(d)))) for d in problem.defects)
     delta = knee.gaps(xs)[:, 0]
-    violations, scaled, active = {}, {}, {}
-    for name, (expr, lo, hi, unit) in groups.items():
-        value = np.atleast_1d(np.array(get(expr), dtype=float).ravel())
-        worst = float(np.max(np.maximum(lo - value, value - hi))) if value.size else 0.0
-        worst = max(worst, 0.0) if np.all(np.isfinite(value)) else math.inf
-        violations[name], scaled[name] = worst, worst / unit
-        if lo < hi:     # an inequality: entries at (or beyond) a bound, to ACTIVE_TOL of its width
-            active[name] = int(np.sum(np.maximum(lo - value, value - hi) >= -ACTIVE_TOL * (hi - lo)))
+    violations, scaled, _ = problem.violations(get)
     status = stats.get("return_status", "?")
     worst = max(scaled, key=scaled.get)
     binding = None
-    if not success:
-        # IPOPT's restoration keeps the bounds it can and leaves the demands (end conditions, dynamics)
-        # violated: the bound that sits at its limit is then what makes the problem infeasible
-        at_bound = {n: c for n, c in active.items() if c and scaled[n] <= scaled[worst]}
-        binding = max(at_bound, key=at_bound.get) if at_bound and worst not in active else worst
+    problem.last_get = get
     if success:
         message = f"{status}: cost {float(np.sum(us**2) * T / N):.6g} N^2 m^2 s"
     else:
-        bits = ", ".join(f"{n} {violations[n]:.3g}" for n in groups if scaled[n] > 1e-6)
-        message = (f"{status}: the binding constraint is the {binding}"
-                   + (f" (at its limit on {active[binding]} of {N if binding == 'torque bound' else 2 * (N + 1)} "
-                      f"entries)" if binding in active else "")
-                   + f"; violated at the returned point: {bits or 'none'} (u_max = {u_max:.4g} N m, "
-                   f"T = {T:.4g} s): {_ADVICE[binding]}")
+        binding, message = problem.diagnose(guess, max_iter, status)
+        bits = ", ".join(f"{n} {violations[n]:.3g}" for n in violations if scaled[n] > 1e-6)
+        message += f"; violated at the returned point: {bits or 'none'} (u_max = {u_max:.4g} N m, T = {T:.4g} s)"
     return SwingResult(np.linspace(0, T, N + 1), xs, us, status, success,
                        int(stats.get("iter_count", -1)), float(np.sum(us**2) * T / N), gap,
                        time.perf_counter() - start,
                        {"chi": chi, "k": k, "r": r, "u_max": u_max, "omega_max": omega_max, "T": T, "N": N,
                         "substeps": substeps, "target": target, "end": end, "parameters": settings},
-                       int(np.sum(delta > 0)), float(delta.max()), violations, worst, active, binding, message)
+                       int(np.sum(delta > 0)), float(delta.max()), violations, worst, binding, message)
+
+
+class _Problem:
+    """The swing NLP: the effort problem, or its feasibility version (``soft``: the end conditions become the
+    least-squares objective, the dynamics, initial state and bounds stay constraints). A bound given as None
+    is left out."""
+
+    def __init__(self, f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, rate_scale):
+        self.args = (f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, rate_scale)
+        self.N, self.u_max, self.omega_max = N, u_max, omega_max
+
+    def build(self, soft: bool):
+        f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, rate_scale = self.args
+        opti = ca.Opti()
+        X = opti.variable(4, N + 1)
+        U = opti.variable(1, N)
+        h = T / N / substeps
+        defects = []
+        for i in range(N):
+            xi = X[:, i]
+            for _ in range(substeps):
+                xi = _rk4(f, xi, U[:, i], p, h)
+            defects.append(X[:, i + 1] - xi)
+            opti.subject_to(X[:, i + 1] == xi)
+        opti.subject_to(X[:, 0] == x0)
+        if u_max is not None:
+            opti.subject_to(opti.bounded(-u_max, U, u_max))
+        if omega_max is not None:
+            opti.subject_to(opti.bounded(-omega_max, X[2:, :], omega_max))
+        # each group: (expression, lower, upper, scale); violations are read back at the returned point
+        self.groups = {"dynamics": (ca.vertcat(*defects), 0.0, 0.0, 1.0),
+                       "initial state": (X[:, 0] - x0, 0.0, 0.0, 1.0)}
+        if u_max is not None:
+            self.groups["torque bound"] = (U, -u_max, u_max, u_max)
+        if omega_max is not None:
+            self.groups["rate bound"] = (ca.vec(X[2:, :]), -omega_max, omega_max, rate_scale)
+        ends = {"end angle": (X[0, N] - target, 1.0)}
+        if end == "stopper":
+            ends["end knee on stopper"] = (knee.gap_sx(X[:, N])[0], 1.0)
+        if end in ("stopper", "rest"):
+            ends["end at rest"] = (X[2:, N], rate_scale)
+        self.groups.update({n: (e, 0.0, 0.0, s) for n, (e, s) in ends.items()})
+        if soft:
+            opti.minimize(sum(ca.sumsqr(e / s) for e, s in ends.values()))
+        else:
+            for e, _ in ends.values():
+                opti.subject_to(e == 0)
+            opti.minimize(ca.sumsqr(U) * (T / N))
+        self.opti, self.X, self.U, self.defects = opti, X, U, defects
+        return opti
+
+    def solve(self, guess, max_iter: int, print_level: int, soft: bool):
+        opti = self.build(soft)
+        opti.set_initial(self.X, guess.T)
+        opti.set_initial(self.U, 0.0)
+        opti.solver("ipopt", {"print_time": False}, {"print_level": print_level, "max_iter": max_iter,
+                                                      "tol": 1e-10, "sb": "yes"})
+        try:
+            sol = opti.solve()
+            self.last_get = sol.value
+            return True, sol.value, sol.stats()
+        except RuntimeError:
+            self.last_get = opti.debug.value
+            return False, opti.debug.value, opti.stats()
+
+    def violations(self, get):
+        """Each group's largest violation (own units), scaled, and how many entries of each bound are at it."""
+        violations, scaled, active = {}, {}, {}
+        for name, (expr, lo, hi, unit) in self.groups.items():
+            value = np.atleast_1d(np.array(get(expr), dtype=float).ravel())
+            excess = np.maximum(lo - value, value - hi)
+            worst = max(float(np.max(excess)), 0.0) if np.all(np.isfinite(value)) else math.inf
+            violations[name], scaled[name] = worst, worst / unit
+            if lo < hi:
+                active[name] = int(np.sum(excess >= -ACTIVE_TOL * (hi - lo)))
+        return violations, scaled, active
+
+    def diagnose(self, guess, max_iter: int, status: str) -> tuple[str | None, str]:
+        """Why the effort problem failed: solve it again without each bound in turn. The first bound whose
+        removal lets IPOPT converge to a point that breaks it binds (and the message says how far the solution
+        needs it moved); a converged point inside the bound means the problem was feasible and the failure
+        IPOPT's (None); if no removal helps, the end conditions cannot be met within the dynamics (``worst``
+        at the returned point names the group)."""
+        f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, rate_scale = self.args
+        tried = []
+        for name, bound in (("torque bound", u_max), ("rate bound", omega_max)):
+            if bound is None:
+                continue
+            relaxed = _Problem(f, p, knee, x0, T, N, substeps, target, end,
+                               None if name == "torque bound" else u_max,
+                               None if name == "rate bound" else omega_max, rate_scale)
+            ok, get, stats = relaxed.solve(guess, max_iter, 0, soft=False)
+            if not ok:
+                tried.append(f"{name} ({stats.get('return_status', '?')})")
+                continue
+            if name == "torque bound":
+                need, unit = float(np.max(np.abs(np.array(get(relaxed.U))))), "N m"
+            else:
+                need, unit = float(np.max(np.abs(np.array(get(relaxed.X))[2:]))), "rad/s"
+            if need > bound * (1 + ACTIVE_TOL):
+                return name, (f"{status}: infeasible; the binding constraint is the {name}: without it the problem "
+                              f"solves and needs {need:.4g} {unit} against the bound {bound:.4g} {unit}: "
+                              f"{_ADVICE[name]}")
+            return None, (f"{status}, although the problem is feasible (without the {name} it solves within it, "
+                          f"{need:.4g} {unit} <= {bound:.4g} {unit}): the failure is IPOPT's; try a larger "
+                          "max_iter, a finer grid (N, substeps) or a softer NLP contact (lower k)")
+        _, scaled, _ = self.violations(self.last_get)
+        worst = max(scaled, key=scaled.get)
+        without = f" even without the {' or the '.join(tried)}" if tried else ""
+        # (a relaxed solve that stopped at max_iter has not shown it: the status in brackets says so)
+        return worst, (f"{status}: the end conditions cannot be met{without}; the worst violated constraint is "
+                       f"the {worst}: {_ADVICE[worst]}")
 
 
 @dataclass

@@ -3,6 +3,7 @@ shipped ``swing`` scene and on a human leg (thigh 7 kg, 0.43 m; shank 3.5 kg, 0.
 generated into a temporary folder."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -74,11 +75,14 @@ def test_the_human_leg_swings_with_the_scaled_defaults(leg):
 
 def test_a_too_small_torque_bound_is_named_as_binding(leg):
     res = ocp.swing(leg, N=25, u_max=5.0)
-    # measured: Infeasible_Problem_Detected; |u| = 5 N m on all 25 intervals, theta1(T) 0.33 rad short
+    # measured: Infeasible_Problem_Detected; |u| = 5 N m on the returned point, theta1(T) 0.33 rad short; solved
+    # again without the bound, the swing needs 13.85 N m
     assert not res.success and res.status == "Infeasible_Problem_Detected"
-    assert res.binding == "torque bound" and res.active["torque bound"] >= 20
+    assert res.binding == "torque bound"
     assert res.violations["torque bound"] < 1e-6 and res.violations["end angle"] > 0.1
     assert "binding constraint is the torque bound" in res.message and "raise u_max" in res.message
+    need = float(re.search(r"needs ([0-9.]+) N m against the bound 5 N m", res.message).group(1))
+    assert 5.0 < need < ocp.defaults(leg)["u_max"] and need == pytest.approx(13.85, rel=0.05)
 
 
 def test_end_conditions_are_arguments():
