@@ -211,7 +211,7 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     """Minimum-effort hip torque for a swing through a knee impact (direct multiple shooting, IPOPT).
 
     Minimises int u^2 dt over piecewise-constant hip torques on N intervals, subject to the scene's
-    ``ode`` (RK4 with ``substeps`` steps per interval), x(0) = x0, |u| <= u_max, |omega_i| <= omega_max
+    ``ode`` (RK4 with ``substeps`` steps per interval), x(0) = x0, ``|u| <= u_max``, ``|omega_i| <= omega_max``
     at the nodes, and the end condition ``end`` at t = T.
 
     Parameters
@@ -460,7 +460,7 @@ class Resimulation:
     miss_knee : float
         Knee gap theta2(T) - theta1(T) - phi_s [rad].
     miss_rates : float
-        max |omega_i(T)| [rad/s].
+        ``max |omega_i(T)|`` [rad/s].
     settings : dict
         chi, k [N m/rad] and r of the model simulated.
     """
