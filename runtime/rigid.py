@@ -141,6 +141,11 @@ class RigidSimulator:
             if rec.stats["events"] > self.max_events:
                 rec.fail(te, xe, te, f"more than {self.max_events} events (an accumulation the sticking "
                          "switch did not catch)")
+            if mode == "free" and float(self.rm.gap(xe)[1]) <= 0:
+                # not closing: the gap read above zero by rounding right after an event (an opening state a few
+                # ulps inside). No impact; free flight goes on from the located state
+                rec.tick(progress)
+                continue
             if mode == "free":
                 x_plus, new_mode = self._impact(te, xe, rec)
             else:
