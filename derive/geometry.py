@@ -9,6 +9,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
+#: det M / (M11 M22) with the links aligned below this is a singular mass matrix (``check_regular``)
+SINGULAR = 1e-12
+
 
 class GeometryError(ValueError):
     """An invalid geometry: the message names the field, the value and the allowed range."""
@@ -65,6 +68,34 @@ class Geometry:
         _require("gravity", self.gravity, lambda v: v >= 0, "gravity >= 0 m/s^2")
         _require("stopper_angle", self.stopper_angle, lambda v: -math.pi < v <= math.pi,
                  "-pi < stopper_angle <= pi rad")
+
+    def check_regular(self) -> None:
+        """Refuse a geometry whose mass matrix is singular for some knee angle (then the effective knee
+        inertia I of eq 20 can be 0, c = 2 xi sqrt(k I) is 0 and the generated functions divide by 0).
+
+        M = [[M11, M12 cos(theta1 - theta2)], [M12 cos(theta1 - theta2), M22]] (eqs 5-6) with
+        M11 = J1 + m1 d1^2 + m2 l1^2, M22 = J2 + m2 d2^2, M12 = m2 l1 d2; det M is smallest with the
+        links aligned: M11 M22 - M12^2. Refused: M22 = 0 (no inertia about the knee: J2 = 0 and d2 = 0),
+        and det M / (M11 M22) < ``SINGULAR`` there (J1 = d1 = 0 with J2 = 0: one point mass on two
+        links), or any of them not a finite positive number (under- or overflow)."""
+        u, lo = self.upper, self.lower
+        m22 = lo.inertia + lo.mass * lo.com**2
+        if not (math.isfinite(m22) and m22 > 0):
+            raise GeometryError(
+                f"geometry.lower.inertia = {lo.inertia!r} with geometry.lower.com = {lo.com!r} (mass "
+                f"{lo.mass!r} kg): the lower link has no inertia about the knee (J2 + m2 d2^2 = {m22!r} kg m^2), "
+                "so the mass matrix is singular and the effective knee inertia (eq 20) is 0; allowed: "
+                "lower.inertia > 0 kg m^2 or lower.com > 0 m, with J2 + m2 d2^2 a finite positive number")
+        m11 = u.inertia + u.mass * u.com**2 + lo.mass * u.length**2
+        m12 = lo.mass * u.length * lo.com
+        ratio = 1.0 - m12**2 / (m11 * m22) if math.isfinite(m11 * m22) and m11 * m22 > 0 else math.nan
+        if not ratio >= SINGULAR:
+            raise GeometryError(
+                f"geometry.upper.inertia = {u.inertia!r}, geometry.upper.com = {u.com!r}, geometry.lower.inertia"
+                f" = {lo.inertia!r}: the mass matrix is singular with the links aligned (det M / (M11 M22) = "
+                f"{ratio:.3g}, allowed >= {SINGULAR:g}): with J2 = 0 the upper link needs inertia about the "
+                "hip of its own (upper.inertia > 0 or upper.com > 0), and every product of masses and lengths "
+                "must stay a finite positive number")
 
     def values(self) -> tuple[float, ...]:
         """Numeric values in the order of ``symbols.GEOMETRY``."""

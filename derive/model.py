@@ -82,7 +82,8 @@ def contact_blocks(scene: Scene) -> contact.ContactBlocks:
     ct = scene.contact
     if not ct.stopper:
         return contact.ContactBlocks.none()
-    damping = "c" in scene.free or (ct.c is not None and ct.c > 0) or (ct.chi is not None and ct.chi < 1)
+    damping = (bool({"c", "chi"} & set(scene.free)) or (ct.c is not None and ct.c > 0)
+               or (ct.chi is not None and ct.chi < 1))
     return contact.ContactBlocks(stopper=True, switch=True, damping=damping,
                                  adhesion_cut=ct.adhesion_cut)
 
@@ -95,6 +96,17 @@ def contacts(scene: Scene) -> tuple[contact.Contact, ...]:
 
 #: the quantities emitted per contact: (function suffix, CONTACTS key)
 CONTACT_FUNCTIONS = ("gap", "force", "torque", "elastic_energy", "direction")
+
+
+#: the damping c = 2 xi(chi) sqrt(k I) computed inside the functions of a scene with chi free
+C_OF_CHI = sp.Symbol("damping_c", nonnegative=True)
+#: the stiffness argument of the emitted ``damping`` function (an argument even where k is baked)
+K_ARG = sp.Symbol("k_arg", positive=True)
+
+
+def parameter_symbol(name: str) -> sp.Symbol:
+    """The symbol of a free parameter's name: a model parameter, or chi (a scene with chi free)."""
+    return s.chi if name == "chi" else s.BY_NAME[name]
 
 
 def parameter_values(scene: Scene) -> dict[sp.Symbol, float]:
@@ -110,12 +122,25 @@ def parameter_values(scene: Scene) -> dict[sp.Symbol, float]:
 
 def free_symbols_of(scene: Scene) -> tuple[sp.Symbol, ...]:
     """Free parameters in the scene's order."""
-    return tuple(s.BY_NAME[name] for name in scene.free)
+    return tuple(parameter_symbol(name) for name in scene.free)
+
+
+def baked_values(scene: Scene) -> dict[sp.Symbol, float]:
+    """The model parameters folded in as constants: every one not free, and never c when chi is free
+    (c is then computed from chi inside the functions)."""
+    free = set(free_symbols_of(scene))
+    return {sym: v for sym, v in parameter_values(scene).items()
+            if sym not in free and not (sym is s.c and s.chi in free)}
 
 
 def baked_substitution(scene: Scene) -> dict[sp.Symbol, sp.Float]:
-    free = set(free_symbols_of(scene))
-    return {sym: sp.Float(v, 17) for sym, v in parameter_values(scene).items() if sym not in free}
+    return {sym: sp.Float(v, 17) for sym, v in baked_values(scene).items()}
+
+
+def damping_from_chi(inertia: sp.Expr) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
+    """Definitions ending in ``C_OF_CHI`` = 2 xi(chi) sqrt(k I) (eq 19 with xi from the inverse of eq 17)."""
+    steps = restitution.damping_ratio_steps(s.chi)
+    return (*steps, (C_OF_CHI, 2 * steps[-1][0] * sp.sqrt(s.k * inertia)))
 
 
 #: per output: (entry name, unit)
@@ -193,7 +218,8 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
         {"hip": "u1 hip [N m]", "knee": "u2 knee [N m]"}[n] for n in scene.inputs) + ")",
         tuple(scene.inputs)),) if inputs else ()
     free = free_symbols_of(scene)
-    p = (Argument("p", free, "free parameters (" + ", ".join(f.name for f in free) + ")"),) if free else ()
+    p = (Argument("p", free, "free parameters (" + ", ".join(f.name for f in free) + ")",
+                  units=tuple("1" if f is s.chi else s.UNITS[f.name] for f in free)),) if free else ()
 
     both = frozenset({"casadi", "c"})
     torques = tuple(f"Q{i + 1}" for i in range(NQ))
@@ -218,6 +244,7 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
                                   out_units=tuple(_JAC_UNITS[(o, s.UNITS[i.name])] for o in XDOT_UNITS
                                                   for i in s.STATE)))
     table = _outputs(scene, blocks)
+    inertia = restitution.effective_inertia(eom) if blocks.stopper else None
     for output in scene.outputs:
         expr, doc = table[output]
         entry, unit = _OUTPUT_UNITS[output]
@@ -226,7 +253,6 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
     if blocks.stopper:
         # the restitution relation, for converting a target chi to c at run time (CasADi only)
         xi_arg = Argument("xi", (s.xi,), "damping ratio c / (2 sqrt(k I))")
-        inertia = restitution.effective_inertia(eom)
         geo_free = tuple(f for f in free if f in s.GEOMETRY)
         specs += [
             FunctionSpec("effective_inertia", "effective knee inertia I = 1/(e^T M^-1 e) at the stopper (eq 20)",
@@ -261,20 +287,55 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
                                   "T + V [J]", both, out_entries=("energy",), out_units=("J",)))
     for ct in cts:
         specs += _contact_specs(ct, x, xd, p, both)
+    if blocks.stopper:
+        specs += _restitution_specs(inertia, free)
     gaps = dict(contact.gap_definitions())
     for ct in cts:
         gaps.update(ct.definitions())
         gaps.update(ct.rate_definitions(XDOT))
+    substitution, chain = dict(baked), ()
+    if s.chi in free:
+        substitution[s.c] = C_OF_CHI
+        chain = tuple((sym, expr.subs(baked)) for sym, expr in damping_from_chi(inertia))
     result = []
     for f in specs:
-        prelude = tuple((sym, expr.subs(baked)) for sym, expr in gaps.items() if f.out.has(sym))
-        result.append(replace(f, out=f.out.subs(baked), prelude=prelude))
+        out = f.out.subs(substitution)
+        prelude = tuple((sym, expr.subs(baked)) for sym, expr in f.prelude)
+        prelude += chain if out.has(C_OF_CHI) else ()
+        prelude += tuple((sym, expr.subs(baked)) for sym, expr in gaps.items() if f.out.has(sym))
+        result.append(replace(f, out=out, prelude=prelude))
     return tuple(result)
+
+
+def _restitution_specs(inertia: sp.Expr, free: tuple[sp.Symbol, ...]) -> list[FunctionSpec]:
+    """The inverse restitution relation as functions (CasADi only: the branches are if_else), so that chi
+    can be a decision variable of an NLP: damping_ratio(chi) and damping(chi, k[, p])."""
+    chi = Argument("chi", (s.chi,), "coefficient of restitution, 0 < chi <= 1", units=("1",))
+    k = Argument("k", (K_ARG,), "stopper stiffness [N m/rad]", entries=("k",), units=("N m/rad",))
+    geo_free = tuple(f for f in free if f in s.GEOMETRY)
+    geo = (Argument("p", geo_free, "free geometry parameters"),) if geo_free else ()
+    steps = restitution.damping_ratio_steps(s.chi)
+    xi = steps[-1][0]
+    casadi = frozenset({"casadi"})
+    return [
+        FunctionSpec("damping_ratio", "damping ratio xi(chi), the inverse of eq 17 by Newton steps on the "
+                     "emitted chi(xi); differentiable in chi", (chi,), "xi", sp.Matrix([xi]), "xi", casadi,
+                     prelude=steps, out_entries=("xi",), out_units=("1",)),
+        FunctionSpec("damping", "damping c = 2 xi(chi) sqrt(k I) giving restitution chi at stiffness k "
+                     "(eqs 17, 19, 20); differentiable in chi, k and the free geometry", (chi, k, *geo), "c",
+                     sp.Matrix([2 * xi * sp.sqrt(K_ARG * inertia)]), "c [N m s/rad]", casadi,
+                     prelude=steps, out_entries=("c",), out_units=("N m s/rad",)),
+    ]
 
 
 def check_arguments(spec: FunctionSpec) -> None:
     """Every symbol of the output must be one of the declared arguments (PyDy's rule)."""
-    declared = {sym for a in spec.args for sym in a.symbols} | {sym for sym, _ in spec.prelude}
+    declared = {sym for a in spec.args for sym in a.symbols}
+    for sym, expr in spec.prelude:   # a definition may use the arguments and the definitions before it
+        missing = sorted(str(x) for x in expr.free_symbols - declared)
+        if missing:
+            raise ValueError(f"function {spec.name}: {sym} uses {missing}, neither arguments nor defined before")
+        declared.add(sym)
     missing = sorted(str(x) for x in spec.out.free_symbols - declared)
     if missing:
         raise ValueError(f"function {spec.name}: symbols {missing} are neither arguments nor baked")

@@ -194,6 +194,71 @@ def restitution(xi: sp.Expr = s.xi) -> sp.Expr:
     return sp.exp(-xi * contact_end(xi))
 
 
+def contact_end_rate(xi: sp.Expr = s.xi, tau_c: sp.Expr | None = None) -> sp.Expr:
+    """d tau_c / d xi for every xi >= 0. Off xi = 1 both closed forms obey (1 - xi^2) tau_c' = xi tau_c - 2
+    (``check_contact_end_rate`` verifies it on each branch), which stays finite at xi = 0 where the
+    chain rule through asin(sqrt(1 - xi^2)) is 0 * inf; near xi = 1 the series is differentiated.
+    ``tau_c`` may be given as an already computed value (a symbol) to avoid evaluating it twice."""
+    u = (xi - 1) * (xi + 1)
+    tau = contact_end(xi) if tau_c is None else tau_c
+    closed = (xi * tau - 2) / (1 - xi**2)
+    near = sp.diff(_series_tau_c().subs(_u, xi**2 - 1), xi) if xi.is_Symbol else \
+        sp.diff(_series_tau_c().subs(_u, s.xi**2 - 1), s.xi).subs(s.xi, xi)
+    return sp.Piecewise((closed, u < -SERIES_HALF_WIDTH), (near, u <= SERIES_HALF_WIDTH), (closed, True))
+
+
+def check_contact_end_rate() -> bool:
+    """(1 - xi^2) d tau_c/d xi = xi tau_c - 2 holds identically on the under- and overdamped closed forms."""
+    u = (s.xi - 1) * (s.xi + 1)
+    q = sp.Symbol("q", positive=True)
+    ok = []
+    # in q = sqrt(1 - xi^2) (under) and q = sqrt(xi^2 - 1) (over), where the square roots resolve
+    for f, xi_of_q in ((2 * sp.asin(sp.sqrt(-u)) / sp.sqrt(-u), sp.sqrt(1 - q**2)),
+                       (2 * sp.asinh(sp.sqrt(u)) / sp.sqrt(u), sp.sqrt(1 + q**2))):
+        residual = sp.simplify(((1 - s.xi**2) * sp.diff(f, s.xi) - (s.xi * f - 2)).subs(s.xi, xi_of_q))
+        residual = residual.replace(lambda a: isinstance(a, sp.Pow) and a.exp == sp.Rational(1, 2),
+                                    lambda a: sp.sqrt(sp.factor(a.base)))
+        ok.append(sp.simplify(residual) == 0)
+    return all(ok)
+
+
+#: Newton steps of the emitted inverse xi(chi); from the start below 4 reach double precision for
+#: 1e-15 <= chi <= 1 (measured against bisection: <= 2.3e-15 relative), 6 leave a margin
+NEWTON_STEPS = 6
+
+
+def damping_ratio_steps(chi: sp.Expr = s.chi, prefix: str = "newton",
+                        steps: int = NEWTON_STEPS) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
+    """xi(chi), the inverse of eq 17 for 0 < chi <= 1, as ordered definitions (symbol, expression) whose
+    last symbol is xi; differentiable in chi (each is a smooth expression or a CasADi if_else).
+
+    With y = -log chi = g(xi) = xi tau_c(xi), increasing from g ~ pi xi (xi -> 0) to g ~ 2 log(2 xi)
+    (xi -> inf), Newton runs in w with xi = (2/pi) sinh w, in which g is close to 2 w over the whole
+    range, from w0 = y/2. Unrolled Newton steps give the implicit-function derivative
+    d xi / d chi = -1 / (chi g'(xi)) once converged, so gradients through it are those of the exact
+    inverse."""
+    y = -sp.log(chi)
+    defs: list[tuple[sp.Symbol, sp.Expr]] = []
+    w = sp.Symbol(f"{prefix}_w0", real=True)
+    defs.append((w, y / 2))
+    scale = 2 / sp.pi
+    for n in range(steps + 1):
+        # sinh w = tanh(w) cosh(w): relative precision for every w with whitelisted functions only
+        # ((e^w - e^-w)/2 would lose xi to cancellation as chi -> 1)
+        ch = sp.Symbol(f"{prefix}_cosh{n}", real=True)
+        x = sp.Symbol(f"{prefix}_xi{n}" if n < steps else f"{prefix}_xi", real=True)
+        defs += [(ch, (sp.exp(w) + sp.exp(-w)) / 2), (x, scale * sp.tanh(w) * ch)]
+        if n == steps:
+            break
+        t = sp.Symbol(f"{prefix}_tau{n}", real=True)
+        defs.append((t, contact_end(x)))
+        slope = (t + x * contact_end_rate(x, t)) * scale * ch
+        w_next = sp.Symbol(f"{prefix}_w{n + 1}", real=True)
+        defs.append((w_next, w - (x * t - y) / slope))
+        w = w_next
+    return tuple(defs)
+
+
 def damping_ratio(c: sp.Expr = s.c, k: sp.Expr = s.k, inertia: sp.Expr = s.I_eff) -> sp.Expr:
     """xi = c / (2 sqrt(k I)) (eq 19/32)."""
     return c / (2 * sp.sqrt(k * inertia))

@@ -9,6 +9,7 @@ error names the file, the key, the value and what is allowed.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 import warnings
 from dataclasses import dataclass, field
@@ -40,6 +41,21 @@ class Output(Enum):
 
 
 FREE_NAMES = tuple(p.name for p in s.PARAMETERS)
+#: a scene name: file, folder, C and Python identifier prefix (with '-' as '_')
+NAME_MAX = 64
+NAME = re.compile(rf"[A-Za-z][A-Za-z0-9_-]{{0,{NAME_MAX - 1}}}")
+DESCRIPTION_MAX = 2000
+
+
+def _control(ch: str) -> bool:
+    """A character refused in a description: C0/C1 controls (NUL, escape, carriage return ...) and the
+    Unicode line and paragraph separators, but not newline or tab."""
+    return (ch not in "\n\t" and (ord(ch) < 32 or 127 <= ord(ch) < 160)) or ch in "\u2028\u2029"
+
+
+def _clip(text: str, n: int = 80) -> str:
+    return text if len(text) <= n else text[:n] + f"... ({len(text)} characters)"
+
 INPUT_NAMES = {"hip": s.u1, "knee": s.u2}
 
 _TOP = {"name", "description", "targets", "free", "inputs", "outputs", "jacobian", "geometry",
@@ -80,6 +96,12 @@ class Scene:
     def ident(self) -> str:
         """The scene name as a C / Python identifier prefix."""
         return self.name.replace("-", "_")
+
+    @property
+    def shipped(self) -> bool:
+        """A scene of the toolkit itself (``scenes/<name>.toml``), whose output is the repository's generated/."""
+        return self.path is not None and self.path.resolve().parent == SCENES_DIR.resolve() \
+            and self.path.stem == self.name
 
 
 class _Reader:
@@ -148,7 +170,14 @@ def _link(r: _Reader, name: str) -> Link:
     mass = t.number("mass", ok=lambda v: v > 0, allowed="mass > 0 kg")
     length = t.number("length", ok=lambda v: v > 0, allowed="length > 0 m")
     com = t.number("com", length / 2, ok=lambda v: 0 <= v <= length, allowed=f"0 <= com <= length = {length} m")
-    inertia = t.number("inertia", mass * length**2 / 12, ok=lambda v: v >= 0, allowed="inertia >= 0 kg m^2")
+    try:
+        rod = mass * length**2 / 12
+    except OverflowError:
+        rod = math.inf
+    if "inertia" not in t.table and not math.isfinite(rod):
+        t.fail("inertia", rod, f"the uniform rod's m l^2 / 12 with mass = {mass!r} kg, length = {length!r} m "
+               "overflows; allowed: a finite inertia >= 0 kg m^2")
+    inertia = t.number("inertia", rod, ok=lambda v: v >= 0, allowed="inertia >= 0 kg m^2")
     return Link(mass, length, com, inertia, name=name)
 
 
@@ -160,8 +189,17 @@ def parse(text: str, where: str = "<scene>") -> Scene:
         raise SceneError(f"{where}: not valid TOML: {exc}") from exc
     top = _Reader(where, data, "", _TOP)
     name = top.string("name")
-    if not name or not all(ch.isalnum() or ch in "-_" for ch in name) or not name[0].isalpha():
-        top.fail("name", name, "allowed: letters, digits, '-' and '_', starting with a letter")
+    if not NAME.fullmatch(name):
+        top.fail("name", _clip(name), f"allowed: ASCII letters, digits, '-' and '_', starting with a letter, "
+                 f"at most {NAME_MAX} characters")
+    description = top.string("description", "")
+    bad = next((ch for ch in description if _control(ch)), None)
+    if bad is not None:
+        top.fail("description", _clip(description), f"contains the control character {bad!r}; allowed: "
+                 "printable text, newlines and tabs")
+    if len(description) > DESCRIPTION_MAX:
+        top.fail("description", _clip(description), f"{len(description)} characters; allowed: at most "
+                 f"{DESCRIPTION_MAX}")
 
     g = top.table_of("geometry", _GEOMETRY)
     if "geometry" not in data:
@@ -175,6 +213,10 @@ def parse(text: str, where: str = "<scene>") -> Scene:
         )
     except GeometryError as exc:  # pragma: no cover - the reader checks the same ranges first
         raise SceneError(f"{where}: geometry: {exc}") from exc
+    try:
+        geometry.check_regular()
+    except GeometryError as exc:
+        raise SceneError(f"{where}: {exc}") from exc
 
     ct = top.table_of("contact", _CONTACT)
     stopper = ct.boolean("stopper", True)
@@ -187,17 +229,19 @@ def parse(text: str, where: str = "<scene>") -> Scene:
     r = ct.number("r", 1e10, ok=lambda v: v > 0, allowed="r > 0 1/rad")
     contact = ContactSpec(stopper, k, c, chi, r, ct.boolean("adhesion_cut", True))
 
+    # 'c' free: the functions take c (the runtime also accepts chi and converts it); 'chi' free: they take
+    # chi and compute c = 2 xi(chi) sqrt(k I) inside, differentiably (chi as an NLP decision variable)
     free = top.strings("free", (), FREE_NAMES + ("chi",))
-    free = tuple("c" if f == "chi" else f for f in free)  # chi is given to the runtime, c is the input
-    if len(set(free)) != len(free):
+    if "c" in free and "chi" in free:
         top.fail("free", list(free), "allowed: 'c' or 'chi', not both")
+    damping_free = bool({"c", "chi"} & set(free))
     if not stopper:
-        contact_free = [f for f in free if f in ("k", "c", "r")]
+        contact_free = [f for f in free if f in ("k", "c", "chi", "r")]
         if contact_free:
             top.fail("free", contact_free[0], "allowed: no contact parameter when contact.stopper = false")
-    elif c is None and chi is None and "c" not in free:
+    elif c is None and chi is None and not damping_free:
         raise SceneError(f"{where}: contact needs 'c' or 'chi' (or 'c' / 'chi' in free)")
-    if contact.chi == 1.0 and "c" not in free:
+    if contact.chi == 1.0 and not damping_free:
         contact = ContactSpec(stopper, k, 0.0, None, r, contact.adhesion_cut)
 
     inputs = top.strings("inputs", (), tuple(INPUT_NAMES))
@@ -210,6 +254,10 @@ def parse(text: str, where: str = "<scene>") -> Scene:
         top.fail("c_types", [], "allowed: at least one of double, float")
     if "c_types" in data and Target.C not in targets:
         top.fail("c_types", data["c_types"], "allowed only when 'c' is among the targets")
+    if "chi" in free and Target.C in targets:
+        top.fail("free", list(free), "'chi' free computes c = 2 xi(chi) sqrt(k I) through the branches of eq 17, "
+                 "which only the CasADi target emits; allowed: targets = [\"casadi\"] with 'chi' free, or 'c' "
+                 "free (the runtime then converts a chi setting to c) for a C target")
 
     ini = top.table_of("initial", _INITIAL)
     state = ini.table.get("state", [-1.0, -1.0, 0.0, 0.0])
@@ -219,7 +267,7 @@ def parse(text: str, where: str = "<scene>") -> Scene:
     t_end = ini.number("t_end", 20.0, ok=lambda v: v > 0, allowed="t_end > 0 s")
     if stopper and "k" not in free and "r" not in free:
         _check_contact(where, geometry, contact)
-    return Scene(name, top.string("description", ""), geometry, contact, free, inputs, outputs, targets,
+    return Scene(name, description, geometry, contact, free, inputs, outputs, targets,
                  top.boolean("jacobian", False), tuple(float(v) for v in state), t_end, c_types)
 
 

@@ -1,15 +1,25 @@
 """Load a generated scene and turn user settings into the parameter vector of its CasADi Functions.
 
 The runtime reads ``generated/<scene>/<ident>_casadi.py`` by path (it never imports SymPy or
-``derive``). State order everywhere: x = (theta1, theta2 [rad], omega1, omega2 [rad/s]).
+``derive``). A scene file (``*.toml``) is generated on demand, by the ``selfimpact generate`` command in a
+subprocess, into a private per-user cache keyed by the file's content (``scene_cache_dir``). State order
+everywhere: x = (theta1, theta2 [rad], omega1, omega2 [rad/s]).
 """
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import math
+import os
 import re
+import shutil
+import stat
+import subprocess
+import sys
+import tempfile
 from dataclasses import dataclass
+from importlib import metadata
 from pathlib import Path
 from types import ModuleType
 
@@ -37,7 +47,7 @@ _ALLOWED = {
 }
 
 
-_OWN_ARGUMENTS = ("restitution", "contact_end", "effective_inertia")
+_OWN_ARGUMENTS = ("restitution", "contact_end", "effective_inertia", "damping_ratio", "damping")
 
 
 def _with_p(f: ca.Function) -> ca.Function:
@@ -54,11 +64,97 @@ class SettingError(ValueError):
     """A setting the scene cannot take; the message names it, its value and what is allowed."""
 
 
+#: the folder of scenes generated on demand; None: $XDG_CACHE_HOME/selfimpact/scenes, else
+#: ~/.cache/selfimpact/scenes
+SCENE_CACHE: Path | None = None
+
+
+def _default_scene_cache() -> Path:
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    base = Path(xdg) if xdg and Path(xdg).is_absolute() else Path.home() / ".cache"
+    return base / "selfimpact" / "scenes"
+
+
+def scene_cache_dir() -> Path:
+    """The private folder of scenes generated on demand: created with mode 0700; refused unless it is a
+    real directory owned by the current user (generated code from it runs when loaded)."""
+    folder = SCENE_CACHE or _default_scene_cache()
+    try:
+        folder.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+        folder.mkdir(mode=0o700, exist_ok=True)
+    except OSError as exc:
+        raise SettingError(f"scene cache {folder}: cannot create it ({exc}); set XDG_CACHE_HOME or "
+                           "selfimpact.runtime.model.SCENE_CACHE to a folder of your own") from exc
+    info = os.lstat(folder)
+    if stat.S_ISLNK(info.st_mode) or not stat.S_ISDIR(info.st_mode):
+        raise SettingError(f"scene cache {folder}: not a directory (or a symbolic link); remove it")
+    if info.st_uid != os.getuid():
+        raise SettingError(f"scene cache {folder}: owned by uid {info.st_uid}, not by you (uid {os.getuid()}); "
+                           "code generated there could be someone else's. Remove it or set XDG_CACHE_HOME to a "
+                           "folder of your own")
+    if stat.S_IMODE(info.st_mode) != 0o700:
+        os.chmod(folder, 0o700)
+    return folder
+
+
+def scene_key(data: bytes) -> str:
+    """The cache key of a scene file: sha256 over the selfimpact version and the file's bytes (32 hex digits)."""
+    version = metadata.version("selfimpact")
+    return hashlib.sha256(f"selfimpact {version}\0".encode() + data).hexdigest()[:32]
+
+
+def _generated_in(folder: Path) -> Path | None:
+    found = sorted(p.parent for p in folder.glob("*/manifest.json")) if folder.is_dir() else []
+    return found[0] if len(found) == 1 else None
+
+
+def generate_scene_file(path: Path) -> Path:
+    """The generated folder of a scene file, from the cache when its content was generated before, else
+    generated now (``selfimpact generate FILE --out ...`` in a subprocess, into a staging folder renamed
+    into place, so that concurrent loads never see half a folder). Bad scene files raise SettingError with
+    the generator's message (file, key, value and allowed range)."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise SettingError(f"scene file {str(path)!r}: cannot read it ({exc.strerror or exc})") from None
+    cache = scene_cache_dir()
+    final = cache / scene_key(data)
+    have = _generated_in(final)
+    if have is not None:
+        return have
+    staging = Path(tempfile.mkdtemp(dir=cache, prefix=".generating-"))
+    try:
+        copy = staging / path.name   # generate what was hashed, even if the file changes meanwhile
+        copy.write_bytes(data)
+        done = subprocess.run([sys.executable, "-m", "selfimpact.cli", "generate", copy.name, "--out", "."],
+                              cwd=staging, capture_output=True, text=True)
+        if done.returncode != 0:
+            message = done.stderr.strip().removeprefix("selfimpact generate: error: ")
+            raise SettingError(message or f"scene file {str(path)!r}: generation failed (exit {done.returncode})")
+        try:
+            staging.rename(final)
+        except OSError:   # another process generated it first: use theirs
+            if _generated_in(final) is None:
+                raise
+        return _generated_in(final)
+    finally:
+        if staging.exists():
+            shutil.rmtree(staging, ignore_errors=True)
+
+
+def _is_scene_file(scene: str | Path) -> bool:
+    return str(scene).endswith(".toml")
+
+
 def scene_folder(scene: str | Path, root: Path = GENERATED) -> Path:
     """The generated folder of ``scene``: a bare name (a ``str`` without a path separator) always means
     ``root/<name>``, whatever the current directory holds; a ``Path``, or a text with '/' or starting with
-    '.', is a folder. A generated folder is code that runs when loaded: load only folders you trust."""
+    '.', is a folder; a path ending in ``.toml`` is a scene file, generated on demand into the private
+    cache (``generate_scene_file``). A generated folder is code that runs when loaded: load only folders
+    you trust."""
     text = str(scene)
+    if _is_scene_file(scene):
+        return generate_scene_file(Path(scene))
     if isinstance(scene, Path) or "/" in text or text.startswith("."):
         return Path(scene)
     if not _NAME.fullmatch(text):
@@ -99,7 +195,8 @@ class Model:
 
     @classmethod
     def load(cls, scene: str | Path, root: Path = GENERATED) -> Model:
-        """By scene name (``generated/<name>/``) or by the path of a generated directory.
+        """By scene name (``generated/<name>/``), by the path of a generated directory, or by the path of a
+        scene file (``*.toml``, generated on demand into the per-user cache, see ``generate_scene_file``).
 
         A bare name (no path separator, given as a ``str``) always means the generated scene of that name:
         a folder of the same name in the current directory is never loaded in its place. A generated folder
@@ -108,10 +205,12 @@ class Model:
         folder = scene_folder(scene, root)
         found = sorted(folder.glob("*_casadi.py")) if folder.is_dir() else []
         if not found:
-            have = sorted(p.name for p in root.iterdir() if (p / "manifest.json").exists()) if root.is_dir() else []
-            raise SettingError(f"scene {str(scene)!r}: no generated CasADi module in {folder} "
-                               f"(generated scenes with a casadi target: {', '.join(have) or 'none'}; "
-                               "run `selfimpact generate SCENE` first)")
+            have = sorted(p.name for p in root.iterdir() if any(p.glob("*_casadi.py"))) if root.is_dir() else []
+            why = ("its targets do not include casadi (a C-only scene); add \"casadi\" to the scene's targets"
+                   if (folder / "manifest.json").is_file() else
+                   "run `selfimpact generate SCENE` first, or give the scene file (SCENE.toml)")
+            raise SettingError(f"scene {str(scene)!r}: no generated CasADi module in {folder}: {why} "
+                               f"(generated scenes with a casadi target: {', '.join(have) or 'none'})")
         spec = importlib.util.spec_from_file_location(f"selfimpact_generated_{found[0].stem}", found[0])
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
@@ -141,8 +240,8 @@ class Model:
 
     @property
     def settable(self) -> tuple[str, ...]:
-        """Names --set accepts: the free parameters, with chi offered wherever c is free."""
-        return tuple(n for f in self.free for n in (("chi", "c") if f == "c" else (f,)))
+        """Names --set accepts: the free parameters, with chi and c both offered wherever either is free."""
+        return tuple(n for f in self.free for n in (("chi", "c") if f in ("c", "chi") else (f,)))
 
     # -- parameters -------------------------------------------------------------------------------
 
@@ -168,11 +267,16 @@ class Model:
         given = {n: v for n, v in self.nominal.items()
                  if n not in settings and not (n in damping and damping & set(settings))}
         given.update({n: float(v) for n, v in settings.items()})
-        values = dict(self.baked)
+        # a scene without a stopper has no contact: its baked k, c, r are placeholders of the derivation, and
+        # checks that see a k would ask for the effective inertia it does not emit
+        values = {n: v for n, v in self.baked.items() if self.stopper or n not in ("k", "c", "r")}
         values.update({n: v for n, v in given.items() if n != "chi"})
         if "chi" in given:
             values["c"] = self.damping_for(given["chi"], values)
-        if self.stopper and "c" in values and "k" in values:
+        if "chi" in self.free:
+            # the functions take chi itself and compute c inside: pass it unconverted
+            values["chi"] = given["chi"] if "chi" in given else self.restitution_of(values)
+        elif self.stopper and "c" in values and "k" in values:
             values["chi"] = self.restitution_of(values)
         vector = tuple(float(values[n]) for n in self.free)
         return Parameters(vector, values, given)
@@ -183,9 +287,13 @@ class Model:
         return float(self.function("effective_inertia").call([[values[n] for n in a["entries"]] for a in args])[0])
 
     def damping_for(self, chi: float, values: dict[str, float]) -> float:
-        """c [N m s/rad] giving restitution chi at stiffness values['k'] (eq 17 inverted by bisection)."""
+        """c [N m s/rad] giving restitution chi at stiffness values['k'] (eq 17 inverted by bisection; for a
+        scene with chi free, by the emitted ``damping_ratio``, the same inverse its functions compute)."""
         if chi == 1.0:
             return 0.0          # exactly elastic (the bisection would stop at xi ~ 1e-16)
+        if "chi" in self.free:
+            xi = float(self.function("damping_ratio")(chi))
+            return 2.0 * xi * math.sqrt(values["k"] * self.inertia(values))
         rest = self.function("restitution")
         xi = bisect_decreasing(lambda z: float(rest(z)), chi, 0.0, 1.0)
         return 2.0 * xi * math.sqrt(values["k"] * self.inertia(values))

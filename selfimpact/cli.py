@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
+from pathlib import Path
 
 from selfimpact import cli_runtime
 from selfimpact.sweep import cli as sweep_cli
@@ -36,15 +38,18 @@ def _cmd_derive(args: argparse.Namespace) -> int:
 def _cmd_restitution(args: argparse.Namespace) -> int:
     from selfimpact.derive import restitution
 
-    geometry, where = _scene_geometry(args.scene)
+    geometry, where, contact = _scene_geometry(args.scene)
+    k, c, chi, used = _restitution_inputs(args, contact)
     try:
-        rep = restitution.report(geometry, args.k, c=args.c, chi=args.chi)
+        rep = restitution.report(geometry, k, c=c, chi=chi)
     except ValueError as exc:
         raise UsageError(str(exc)) from exc
     if args.json:
-        print(json.dumps({"geometry": where, **rep.as_dict()}, indent=2))
+        print(json.dumps({"geometry": where, "from_scene": used, **rep.as_dict()}, indent=2))
         return 0
     print(f"geometry            {where}")
+    if used:
+        print(f"from the scene      {', '.join(used)} (override with --k, --chi or --c)")
     print(f"effective inertia   I   = {rep.inertia:.6g} kg m^2")
     print(f"stiffness           k   = {rep.k:.6g} N m/rad")
     print(f"damping             c   = {rep.c:.6g} N m s/rad")
@@ -54,22 +59,83 @@ def _cmd_restitution(args: argparse.Namespace) -> int:
     return 0
 
 
+def _restitution_inputs(args: argparse.Namespace, contact: dict | None):
+    """k and one of c, chi: the options where given, else the scene's (``contact``: its k, c, chi)."""
+    if contact is None:
+        missing = [o for o, v in (("--k", args.k), ("--chi or --c", args.chi if args.c is None else args.c))
+                   if v is None]
+        if missing:
+            raise UsageError(f"{' and '.join(missing)}: required without --scene (allowed: k > 0 N m/rad, "
+                             "0 < chi <= 1 or c >= 0 N m s/rad)")
+        return args.k, args.c, args.chi, []
+    used = []
+    k = args.k
+    if k is None:
+        if contact.get("k") is None:
+            raise UsageError(f"--k: required, the scene has no stopper stiffness ({contact['where']}); "
+                             "allowed: k > 0 N m/rad")
+        k, used = contact["k"], ["k"]
+    c, chi = args.c, args.chi
+    if c is None and chi is None:
+        if contact.get("chi") is not None:
+            chi, used = contact["chi"], [*used, "chi"]
+        elif contact.get("c") is not None:
+            c, used = contact["c"], [*used, "c"]
+        else:
+            raise UsageError(f"--chi or --c: required, the scene gives neither ({contact['where']}); "
+                             "allowed: 0 < chi <= 1 or c >= 0 N m s/rad")
+    return k, c, chi, used
+
+
 def _cmd_generate(args: argparse.Namespace) -> int:
     import warnings
 
-    from selfimpact.derive import emit, scene
+    from selfimpact.derive import emit, printers, scene
 
     names = args.scenes or scene.shipped()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", scene.SceneWarning)
         try:
             scenes = [scene.load(n) for n in names]  # validate every scene before writing anything
+            roots = [_out_root(args.out, sc, emit) for sc in scenes]
+            for sc, root in zip(scenes, roots):
+                emit.check_destination(sc, root)
         except scene.SceneError as exc:
             raise UsageError(str(exc)) from exc
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
+    try:
+        return _generate(args, scenes, roots, emit)
+    except printers.UnsupportedFunction as exc:
+        raise UsageError(str(exc)) from exc
+    except OSError as exc:
+        raise UsageError(f"--out {str(args.out or './generated')!r}: cannot write there "
+                         f"({exc.strerror or exc}); allowed: a folder you can write to") from None
+
+
+def _out_root(out: Path | None, sc, emit) -> Path:
+    """Where a scene's folder goes: --out, else the toolkit's generated/ for a shipped scene, else
+    ./generated beside the user (never into the installed package)."""
+    if out is not None:
+        if out.exists() and not out.is_dir():
+            from selfimpact.derive.scene import SceneError
+
+            raise SceneError(f"--out {str(out)!r}: exists and is not a folder")
+        return out
+    return emit.GENERATED if sc.shipped else Path("generated")
+
+
+def _shown(path: Path) -> str:
+    """A path as the user can find it: relative to the current folder when inside it."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path.resolve())
+
+
+def _generate(args: argparse.Namespace, scenes, roots, emit) -> int:
     if args.check:
-        diffs = [d for sc in scenes for d in emit.stale(sc)]
+        diffs = [d for sc, root in zip(scenes, roots) for d in emit.stale(sc, root)]
         if diffs:
             sys.stdout.write("".join(diffs))
             print(f"generated/ is stale for {len(diffs)} file(s); run `selfimpact generate` and commit",
@@ -87,25 +153,56 @@ def _cmd_generate(args: argparse.Namespace) -> int:
                 print(f"{name:<14} {target:<7} {cells}")
         print("\n(operation counts after CSE, SymPy count_ops; '-': not emitted for that scene)")
         return 0
-    for sc in scenes:
+    for sc, root in zip(scenes, roots):
         t0 = time.perf_counter()
-        out = emit.write(sc)
-        print(f"{sc.name}: wrote {out.relative_to(emit.ROOT)}/ in {time.perf_counter() - t0:.1f} s")
+        out = emit.write(sc, root)
+        print(f"{sc.name}: wrote {_shown(out)}{os.sep} in {time.perf_counter() - t0:.1f} s")
     return 0
 
 
 def _scene_geometry(name: str | None):
+    """(geometry, description, contact values or None) of --scene: a shipped name, a scene file or a
+    generated folder (read from its manifest; nothing of it runs)."""
     from selfimpact.derive import geometry
 
     if name is None:
-        return geometry.paper_geometry(), "paper (uniform rods, m = 0.1 kg, l = 0.1 m)"
+        return geometry.paper_geometry(), "paper (uniform rods, m = 0.1 kg, l = 0.1 m)", None
     from selfimpact.derive import scene
 
+    if not name.endswith(".toml") and ("/" in name or name.startswith(".")):
+        return _folder_geometry(Path(name))
     try:
         spec = scene.load(name)
     except scene.SceneError as exc:
         raise UsageError(str(exc)) from exc
-    return spec.geometry, f"scene {spec.name}"
+    ct = spec.contact
+    contact = {"where": f"scene {spec.name}", "k": ct.k if ct.stopper else None,
+               "c": ct.c if ct.stopper else None, "chi": ct.chi if ct.stopper else None}
+    return spec.geometry, f"scene {spec.name}", contact
+
+
+def _folder_geometry(folder: Path):
+    from selfimpact.derive import geometry
+
+    manifest = folder / "manifest.json"
+    try:
+        data = json.loads(manifest.read_text())
+        values = {**data["baked"], **data.get("nominal", {})}
+        link = [geometry.Link(values[f"m{i}"], values[f"l{i}"], values[f"d{i}"], values[f"J{i}"], name=n)
+                for i, n in ((1, "upper"), (2, "lower"))]
+        geo = geometry.Geometry(*link, gravity=values["g"], stopper_angle=values["phi_s"])
+        geo.check_regular()
+    except OSError as exc:
+        raise UsageError(f"--scene {str(folder)!r}: no generated folder ({manifest}: {exc.strerror or exc}); "
+                         "allowed: a shipped scene name, a scene file SCENE.toml or a generated folder") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise UsageError(f"--scene {str(folder)!r}: {manifest.name} does not describe a geometry ({exc})") from None
+    stopper = bool(data.get("contacts"))
+    contact = {"where": f"generated folder {folder}", "k": values.get("k") if stopper else None,
+               "chi": values.get("chi") if stopper else None, "c": values.get("c") if stopper else None}
+    if contact["chi"] is not None:
+        contact["c"] = None
+    return geo, f"scene {data.get('scene', folder.name)} (generated folder {folder})", contact
 
 
 def _finite(text: str) -> float:
@@ -115,27 +212,55 @@ def _finite(text: str) -> float:
     return value
 
 
+DERIVE_EPILOG = """examples:
+  selfimpact derive            # print M(q) and h(q, v) for general links
+  selfimpact derive --check    # compare with the paper's eqs 1-3, 5-21, 26-33; exit 1 on a mismatch"""
+
+GENERATE_EPILOG = """examples:
+  selfimpact generate                          # every shipped scene, into the toolkit's generated/
+  selfimpact generate --check                  # exit 1 with a diff when generated/ is stale (CI)
+  selfimpact generate leg.toml                 # your scene: writes ./generated/leg/
+  selfimpact generate leg.toml --out models/   # writes models/leg/
+
+A scene file's folder never replaces a shipped scene's (a scene named 'paper' needs --out or another
+name). simulate and restitution also take the scene file itself (generated on demand into a private
+per-user cache, ~/.cache/selfimpact/scenes/<key>/)."""
+
+RESTITUTION_EPILOG = """examples:
+  selfimpact restitution --k 1e12 --chi 0.8              # the paper's geometry
+  selfimpact restitution --scene leg.toml                # the scene's geometry, k and chi (or c)
+  selfimpact restitution --scene paper --k 1e9 --json    # override the scene's k"""
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="selfimpact", description=__doc__)
     sub = p.add_subparsers(dest="verb", required=True)
 
-    d = sub.add_parser("derive", help="derive the equations; --check compares them with the paper")
+    d = sub.add_parser("derive", help="derive the equations; --check compares them with the paper",
+                       epilog=DERIVE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     d.add_argument("--check", action="store_true", help="print the check table, exit 1 on a mismatch")
     d.set_defaults(func=_cmd_derive)
 
-    gen = sub.add_parser("generate", help="emit CasADi and C code for scenes into generated/")
-    gen.add_argument("scenes", nargs="*", help="scene names or TOML paths (default: every shipped scene)")
+    gen = sub.add_parser("generate", help="emit CasADi and C code for scenes into generated/",
+                         epilog=GENERATE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    gen.add_argument("scenes", nargs="*", help="shipped scene names or scene files SCENE.toml (default: every "
+                     "shipped scene)")
+    gen.add_argument("--out", type=Path, metavar="DIR", help="write DIR/<scene>/ (default: the toolkit's "
+                     "generated/ for a shipped scene, ./generated/ for a scene file)")
     mode = gen.add_mutually_exclusive_group()
     mode.add_argument("--check", action="store_true", help="fail with a diff when generated/ is stale")
     mode.add_argument("--report", action="store_true", help="print per-scene operation counts")
     gen.set_defaults(func=_cmd_generate)
 
-    r = sub.add_parser("restitution", help="I_eff, xi, c, chi and impact duration for a geometry")
-    r.add_argument("--scene", help="scene name or TOML path (default: the paper's geometry)")
-    r.add_argument("--k", type=_finite, required=True, help="stopper stiffness [N m/rad]")
-    g = r.add_mutually_exclusive_group(required=True)
-    g.add_argument("--chi", type=_finite, help="target coefficient of restitution, 0 < chi <= 1")
-    g.add_argument("--c", type=_finite, help="damping coefficient [N m s/rad], >= 0")
+    r = sub.add_parser("restitution", help="I_eff, xi, c, chi and impact duration for a geometry",
+                       epilog=RESTITUTION_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    r.add_argument("--scene", help="shipped scene name, scene file SCENE.toml or generated folder (./DIR); its "
+                   "k and chi or c are used unless given (default: the paper's geometry)")
+    r.add_argument("--k", type=_finite, help="stopper stiffness [N m/rad] (default: the scene's)")
+    g = r.add_mutually_exclusive_group()
+    g.add_argument("--chi", type=_finite, help="target coefficient of restitution, 0 < chi <= 1 (default: the "
+                   "scene's)")
+    g.add_argument("--c", type=_finite, help="damping coefficient [N m s/rad], >= 0 (default: the scene's)")
     r.add_argument("--json", action="store_true", help="print JSON")
     r.set_defaults(func=_cmd_restitution)
 

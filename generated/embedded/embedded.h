@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 59c61bcea41b8a0ac8d9d7c9afa3fa1f590e7b63e0d23b40498308109939166e; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 e350da8626e74f9e8b4b2dbf68d54c213cd20f0903f25fa2edf80bbc29b33f92; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H

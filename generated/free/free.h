@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 825638eaee6213386744e4e3dc4586ba46f187cb2acb4ce9ef4c6da90a29c2cb; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 506c24a5a87a105612250623a832ddaec9355d3708a6f53c2e147ac33146d06a; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

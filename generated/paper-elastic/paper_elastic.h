@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 f89fbd0eeb4439c82e7f5f1fac9e52eba324faa598dfb6a0abb25e69a93a4bdf; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 940594a85f05ea5d7611e1b843ce855d041534dbdfe6a055996f444140552c0c; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 959aa2936b65cf9299ddd1f30b654cbf83d5c2a7806b6d4c66db8964a96a4616; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 530122099a31d2d5d169ee4a791612437b58863d981a7553711eddcbf1bb7442; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H

@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 df7e59ebe8d6169d17ea03308773faa04572e9feff3781e7e151c69c41930a39; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 f6fd2109093e49070e3fcb0002cc6700b3a95bae3c01b0b8ab0f3223b9133313; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

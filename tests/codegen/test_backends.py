@@ -66,8 +66,9 @@ def test_backends_agree(backends):
     nu = len(sc.inputs)
     worst = 0.0
     for name, spec in specs.items():
-        if not (set(spec.targets) & {t.value for t in sc.targets}) or spec.name in ("restitution", "contact_end",
-                                                                                     "effective_inertia"):
+        # the restitution relation is checked against its derivation in tests/derive and test_chi_free
+        if not (set(spec.targets) & {t.value for t in sc.targets}) or spec.name in (
+                "restitution", "contact_end", "effective_inertia", "damping_ratio", "damping"):
             continue
         # the reference evaluates the gap first too (numpy, un-CSE'd SymPy expressions otherwise)
         arg_syms = [sym for a in spec.args for sym in a.symbols]
