@@ -43,6 +43,7 @@ def _progress_options(parser) -> None:
 EXIT_OK, EXIT_SOLVER, EXIT_USAGE, EXIT_CHECK = 0, 1, 2, 3
 SIMULATE_EPILOG = """example:
   selfimpact simulate paper --set chi=0.8 --t-end 5 --x0 -1,-1,0,0 --out runs/chi08.npz --plot
+  selfimpact simulate leg.toml --set chi=0.6 --t-end 2     # your own scene file
 
 exit codes: 0 the run passed its checks (warnings are printed); 1 the integration failed (the partial run
 is saved); 2 bad input (nothing is run or written); 3 the run broke a check (a physical law or a numerical
@@ -50,10 +51,24 @@ precondition: the numbers are wrong; saved with the verdict); 130 / 143 stopped 
 run so far is saved, marked interrupted)."""
 
 
+REPRODUCE_EPILOG = """examples:
+  selfimpact reproduce                       # the full run into report/ (about 1-2 min on 2 cores)
+  selfimpact reproduce --quick --out quick/  # short horizons (about 15 s)"""
+
+BENCH_EPILOG = """examples:
+  selfimpact bench --quick                   # a reduced grid into bench-report/ (needs .[bench])
+  selfimpact bench --out bench-full/"""
+
+STRESS_EPILOG = """examples:
+  selfimpact stress --quick                  # 12 representative cases into stress-report/
+  selfimpact stress --workers 2 --out stress-full/"""
+
+
 def add_simulate(sub) -> None:
     s = sub.add_parser("simulate", help="integrate a generated scene, find impacts, analyse, save",
                        epilog=SIMULATE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    s.add_argument("scene", help="generated scene name (generated/<name>/) or a generated folder")
+    s.add_argument("scene", help="shipped scene name (generated/<name>/), a scene file SCENE.toml (generated on "
+                   "demand into ~/.cache/selfimpact/scenes/) or a generated folder (./DIR)")
     s.add_argument("--set", dest="settings", action="append", type=_setting, default=[], metavar="NAME=VALUE",
                    help="a free parameter of the scene (paper: chi or c, k, r); repeat for several")
     s.add_argument("--t-end", type=float, help="end time [s] (default: the scene's)")
@@ -81,7 +96,8 @@ def add_simulate(sub) -> None:
 
 
 def add_reproduce(sub) -> None:
-    r = sub.add_parser("reproduce", help="rerun the paper: figures, tables, and a verdict on each claim")
+    r = sub.add_parser("reproduce", help="rerun the paper: figures, tables, and a verdict on each claim",
+                       epilog=REPRODUCE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("--out", type=Path, default=Path("report"), help="report folder (default: report/)")
     r.add_argument("--quick", action="store_true", help="short horizons, fewer runs (about a minute)")
     r.add_argument("--workers", type=int, help="parallel runs (default: one per core)")
@@ -90,7 +106,8 @@ def add_reproduce(sub) -> None:
 
 
 def add_bench(sub) -> None:
-    b = sub.add_parser("bench", help="work-precision benchmark across integrators, tolerances, k and r")
+    b = sub.add_parser("bench", help="work-precision benchmark across integrators, tolerances, k and r",
+                       epilog=BENCH_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     b.add_argument("--out", type=Path, default=Path("bench-report"), help="report folder (default: bench-report/)")
     b.add_argument("--quick", action="store_true", help="a reduced grid (about a minute)")
     _progress_options(b)
@@ -116,7 +133,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def add_stress(sub) -> None:
-    s = sub.add_parser("stress", help="stiff and extreme cases, each passing or failing with a diagnostic")
+    s = sub.add_parser("stress", help="stiff and extreme cases, each passing or failing with a diagnostic",
+                       epilog=STRESS_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     s.add_argument("--out", type=Path, default=Path("stress-report"), help="report folder (default: stress-report/)")
     s.add_argument("--quick", action="store_true", help="12 representative cases")
     s.add_argument("--workers", type=int, help="parallel cases (default: one per core)")

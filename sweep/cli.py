@@ -22,8 +22,15 @@ def _positive(text: str) -> int:
     return value
 
 
+SWEEP_EPILOG = """examples:
+  selfimpact sweep chi-scan --quick                    # the paper's chi scan, small, on a local cluster
+  selfimpact sweep my-sweep.toml --workers 2 --out runs/sweep
+  selfimpact sweep chi-scan --scheduler tcp://10.0.0.5:8786 --resume"""
+
+
 def add_parser(subparsers) -> None:
-    s = subparsers.add_parser("sweep", help="run a parameter / start sweep on dask into a Parquet dataset")
+    s = subparsers.add_parser("sweep", help="run a parameter / start sweep on dask into a Parquet dataset",
+                              epilog=SWEEP_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     s.add_argument("spec", type=Path, help="sweep spec (TOML); shipped: chi-scan, start-map (sweep/specs/)")
     s.add_argument("--scheduler", metavar="ADDRESS",
                    help="a running dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
