@@ -18,6 +18,7 @@ import stat
 import subprocess
 import sys
 import tempfile
+import warnings
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -58,6 +59,10 @@ def _with_p(f: ca.Function) -> ca.Function:
     args = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
     p = ca.SX.sym("p", 0)
     return ca.Function(f.name(), [*args, p], f.call(args), [*f.name_in(), "p"], f.name_out())
+
+
+class SceneFileWarning(UserWarning):
+    """A scene file generated on demand whose settings are in a known trap (the generator's warning)."""
 
 
 class SettingError(ValueError):
@@ -122,6 +127,8 @@ def generate_scene_file(path: Path) -> Path:
     have = _generated_in(final)
     if have is not None:
         return have
+    if final.exists():     # a broken entry of our own private cache (interrupted by hand): redo it
+        shutil.rmtree(final)
     staging = Path(tempfile.mkdtemp(dir=cache, prefix=".generating-"))
     try:
         copy = staging / path.name   # generate what was hashed, even if the file changes meanwhile
@@ -131,6 +138,9 @@ def generate_scene_file(path: Path) -> Path:
         if done.returncode != 0:
             message = done.stderr.strip().removeprefix("selfimpact generate: error: ")
             raise SettingError(message or f"scene file {str(path)!r}: generation failed (exit {done.returncode})")
+        for line in done.stderr.splitlines():   # the scene's known traps (soft switch, ...), as the CLI says them
+            if line.startswith("warning: "):
+                warnings.warn(line.removeprefix("warning: "), SceneFileWarning, stacklevel=3)
         try:
             staging.rename(final)
         except OSError:   # another process generated it first: use theirs

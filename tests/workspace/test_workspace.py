@@ -202,3 +202,14 @@ def test_restitution_needs_k_and_damping_without_a_scene(tmp_path, capsys):
     assert "the scene has no stopper stiffness" in capsys.readouterr().err
     assert cli.main(["restitution", "--scene", str(tmp_path / "nothing")]) == 2
     assert "no generated folder" in capsys.readouterr().err
+
+
+def test_a_scene_files_warnings_reach_the_caller(tmp_path, cache):
+    """The generator's warning on a known trap (here: r = 1e9 is soft for k = 1e12) is not swallowed by
+    the on-demand generation."""
+    path = tmp_path / "elastic.toml"
+    text = (ROOT / "scenes" / "paper-elastic.toml").read_text().replace('name = "paper-elastic"', 'name = "elastic"')
+    path.write_text(text.replace('targets = ["casadi", "c"]', 'targets = ["casadi"]').replace("r = 1e10", "r = 1e9"))
+    with pytest.warns(runtime_model.SceneFileWarning, match=r"elastic.toml: r = 1e\+09 is soft for k = 1e\+12"):
+        m = Model.load(path)
+    assert m.scene == "elastic" and m.free == ()
