@@ -22,6 +22,10 @@ def locate(f: ca.Function, integ, ta: float, xa: np.ndarray, tb: float, rising: 
     a state that has not yet crossed.
     """
     g0, d0 = (float(v) for v in f(xa))
+    if rising:
+        # the caller's start is before the event by construction (a sample, or the state an impact left on the
+        # stopper); a gap a few ulps above zero there is rounding, not a crossing already passed
+        g0 = min(g0, 0.0)
     lo, hi = ta, tb
     newton = ta - g0 / d0 if d0 != 0 else None
     te = newton if newton is not None and lo < newton < hi else 0.5 * (lo + hi)

@@ -141,9 +141,13 @@ class RigidSimulator:
             if rec.stats["events"] > self.max_events:
                 rec.fail(te, xe, te, f"more than {self.max_events} events (an accumulation the sticking "
                          "switch did not catch)")
-            if mode == "free" and float(self.rm.gap(xe)[1]) <= 0:
-                # not closing: the gap read above zero by rounding right after an event (an opening state a few
-                # ulps inside). No impact; free flight goes on from the located state
+            rate = float(self.rm.gap(xe)[1])
+            if mode == "free" and rate <= 0:
+                # not closing: a graze (the gap's cubic peaked at ~0 between samples) or a state resting on the
+                # stopper read a few ulps inside by rounding. No impact: resting and pressed, the links stick
+                # (removing a relative speed below resting_speed); else free flight goes on from the located state
+                if abs(rate) < self.resting_speed and self.rm.pressing(xe):
+                    rec.switch_mode("stick", self.rm.impact(xe, 0.0)[0])
                 rec.tick(progress)
                 continue
             if mode == "free":
