@@ -241,10 +241,10 @@ def _contact(model, run, values: dict) -> list[Finding]:
     w0 = omega0(values["k"], inertia)
     r = values["r"]
     compliant = [im for im in run.impacts if im.duration > 0 and not im.sustained]
-    carrying = [im for im in compliant if abs(im.v_before) >= BAND_SPEED]
+    speeds = [abs(im.v_before) for im in compliant] or _closing_speeds(model, run)
+    carrying = [v for v in speeds if v >= BAND_SPEED]
     # the slowest impact that carries the motion (or the fastest, or 1 rad/s when there is none)
-    v_ref = (min(abs(im.v_before) for im in carrying) if carrying
-             else max((abs(im.v_before) for im in compliant), default=1.0))
+    v_ref = min(carrying) if carrying else max(speeds, default=1.0)
     cut = bool(model.blocks.get("adhesion_cut", True))
     for _, msg, _ in contact_checks(values["k"], r, inertia, gravity_torque(values), cut, v_ref):
         name = "adhesive_leak" if "adhesive" in msg else "switch_step" if "ulps" in msg else None
@@ -259,12 +259,31 @@ def _contact(model, run, values: dict) -> list[Finding]:
                f"{v_ref:.3g} rad/s (omega0 = {w0:.3g} rad/s), so the switch is smeared over the impact "
                f"({'near 1/2 through it: k, c and chi change' if sharpness < SHARP_FAIL else 'chi changes'}); "
                f"use r >= {1000 * w0 / v_ref:.2g}")
+        if not compliant and speeds:
+            msg += " (closing speeds estimated from the samples before each contact: impacts not measured)"
         if compliant and "chi" in values:
-            chis = [im.chi for im in carrying or compliant]
+            carried = [im for im in compliant if abs(im.v_before) >= BAND_SPEED]
+            chis = [im.chi for im in carried or compliant]
             msg += f" (measured chi_eff {min(chis):.4g} .. {max(chis):.4g} against the nominal {values['chi']:.4g})"
         out.append(Finding("switch_too_soft", "fail" if sharpness < SHARP_FAIL else "warn", msg, sharpness,
                            SHARP_FAIL if sharpness < SHARP_FAIL else SHARP_WARN))
     return out
+
+
+def _closing_speeds(model, run) -> list[float]:
+    """Closing speeds [rad/s] of a compliant run whose impacts were not measured: the gap rate at the last
+    sample before each growth of the contact impulse (within gravity x one output interval of the speed at
+    contact)."""
+    impulse = run.series.get("impulse")
+    if run.mode != "compliant" or impulse is None or len(run.trajectory.t) < 2:
+        return []
+    first = np.asarray(impulse).reshape(len(run.trajectory.t), -1)[:, 0]
+    before = np.nonzero(np.diff(first) > 1e-12)[0]
+    before = before[np.concatenate([[True], np.diff(before) > 1])] if len(before) else before   # first of each run
+    if not len(before):
+        return []
+    rates = model.contacts(run.params)[0].gaps(run.trajectory.x[before])[:, 1]
+    return [float(v) for v in rates if v > 0]
 
 
 def _sharp(model, run) -> callable:
