@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 0ecf2a34b0459893b388adb5c686547a6f77b02afae3557da95b8c5aeb249056; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 033572cf17e3e54f78b8ff0e435b671ebe6738c7fbb9182b680077a3ae981beb; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_H
 #define SELFIMPACT_EMBEDDED_F32_H
