@@ -166,7 +166,11 @@ def test_build_cache_is_private_and_verified(tmp_path, monkeypatch):
 
     # a changed library is not loaded, and build() replaces it
     data = lib.read_bytes()
-    lib.write_bytes(data[:-1] + bytes([data[-1] ^ 1]))
+    # replaced, not written in place: the library is mapped by the CModel above, and writing into a mapped
+    # shared object corrupts the running process (it crashed at interpreter exit, exit code 139)
+    tampered = lib.with_name(lib.name + ".tampered")
+    tampered.write_bytes(data[:-1] + bytes([data[-1] ^ 1]))
+    os.replace(tampered, lib)
     with pytest.raises(SettingError, match="not loading it"):
         cbuild.CModel("free", np.zeros(9), lib=lib)
     assert cbuild.build(GENERATED / "free" / "free.c") == lib and lib.read_bytes() == data
