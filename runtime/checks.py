@@ -13,7 +13,7 @@ The checks and their bounds:
 - ``non_finite``: a non-finite value in the samples or the energy (fail).
 - ``energy_rise``: a passive run (``simulate`` holds joint torques at zero) cannot gain energy. E may not
   rise above its running minimum by more than ``max(ENERGY_FLOOR, ENERGY_PER_RTOL rtol) * scale + ENERGY_ABS``,
-  scale = max(|E0|, E0 - V_min), plus the switch's own artefact 0.41 k / r^2 (fail). The floor covers what the default
+  scale = max(abs(E0), E0 - V_min), plus the switch's own artefact 0.41 k / r^2 (fail). The floor covers what the default
   tolerance (rtol 1e-10) keeps over the paper's runs (chi = 1: 1.9e-7 relative over 20 s); a looser rtol
   loosens the bound in proportion (the integrator controls the relative error per step; measured 1.7 rtol
   at rtol 1e-4). With a switch too soft for k the rise is a warning: U(delta) k delta^2 / 2 is then not
@@ -192,7 +192,7 @@ def judge(model, run, below_resolution: list = ()) -> Verdict:
 
 
 def energy_scale(model, run) -> float:
-    """The run's energy scale [J], independent of where V = 0 is put: the larger of |E0| and E0 - V_min, the
+    """The run's energy scale [J], independent of where V = 0 is put: the larger of abs(E0) and E0 - V_min, the
     initial energy above the lowest potential (the emitted ``mechanical_energy`` at rest, least over the
     links hanging down or standing up: the extremes of a potential in cos(theta_i))."""
     e0 = float(run.series["energy"][0])

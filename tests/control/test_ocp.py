@@ -12,6 +12,9 @@ from selfimpact.control import ocp
 from selfimpact.derive import emit, scene
 from selfimpact.runtime.model import Model
 
+# slow: about 55 s of IPOPT solves on a human-leg scene
+pytestmark = pytest.mark.slow
+
 LEG = """\
 name = "leg"
 description = "A human leg with a hip torque."

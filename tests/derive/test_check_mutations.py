@@ -22,6 +22,9 @@ import sympy as sp
 
 from selfimpact.derive import check, contact, energies, lagrange, paper, restitution
 
+# slow: about 70 s: each injected bug re-derives the model (run with -m slow)
+pytestmark = pytest.mark.slow
+
 WALL_S = 20.0
 
 

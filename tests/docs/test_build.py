@@ -6,6 +6,9 @@ from pathlib import Path
 
 import pytest
 
+# slow: about 45 s; CI builds the docs with -W itself (.ci/run)
+pytestmark = pytest.mark.slow
+
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 
 
