@@ -18,6 +18,8 @@ class Contact:
     def __init__(self, model, spec: dict, p: list[float]):
         self.name: str = spec["name"]
         self.law: str = spec.get("law", "")
+        #: which building blocks the contact carries (switch, damping, adhesion_cut, stopper)
+        self.blocks: dict[str, bool] = dict(spec.get("blocks", {}))
         names = spec["functions"]
         self._p = ca.DM(list(p))
         self._f = {role: model.function(names[role]) for role in
@@ -43,6 +45,14 @@ class Contact:
         """(gap [rad], gap rate [rad/s]) as an expression of x."""
         return self._f["gap"](x, self._p)
 
+    def force_sx(self, x: ca.SX, xdot: ca.SX) -> ca.SX:
+        """(the contact law T (unswitched) [N m], its rate dT/dt [N m/s] along xdot) as an expression."""
+        return self._f["force"](x, xdot, self._p)
+
+    def elastic_energy_sx(self, x: ca.SX) -> ca.SX:
+        """The elastic energy stored in the contact [J] as an expression of x."""
+        return self._f["elastic_energy"](x, self._p)
+
     def direction_sx(self, x: ca.SX) -> ca.SX:
         """e = d(gap)/dq (2,) as an expression of x."""
         return self._f["direction"](x, self._p)
@@ -50,11 +60,7 @@ class Contact:
     # -- numeric -----------------------------------------------------------------------------------------
 
     def _mapped(self, role: str, *args: np.ndarray) -> np.ndarray:
-        n = args[0].shape[0]
-        key = (role, n)
-        if key not in self._maps:
-            self._maps[key] = self._f[role].map(n)
-        return np.array(self._maps[key](*[a.T for a in args], self._p)).T
+        return padded_map(self._maps, role, self._f[role], args, (self._p,))
 
     def gap(self, x: np.ndarray) -> tuple[float, float]:
         """(gap [rad], gap rate [rad/s]) at one state; gap > 0: compressed."""
@@ -67,11 +73,7 @@ class Contact:
 
     def gap_rates(self, xs: np.ndarray, xdots: np.ndarray) -> np.ndarray:
         """(n, 3): gap [rad], its rate [rad/s] and its second derivative [rad/s^2] along xdot."""
-        n = np.atleast_2d(xs).shape[0]
-        key = ("gap_rates", n)
-        if key not in self._maps:
-            self._maps[key] = self._f["gap_rates"].map(n)
-        return np.array(self._maps[key](np.atleast_2d(xs).T, np.atleast_2d(xdots).T)).T
+        return padded_map(self._maps, "gap_rates", self._f["gap_rates"], (np.atleast_2d(xs), np.atleast_2d(xdots)))
 
     def forces(self, xs: np.ndarray, xdots: np.ndarray) -> np.ndarray:
         """(n, 2): the contact law T (unswitched) [N m] and its rate dT/dt [N m/s] along xdot."""
@@ -96,3 +98,18 @@ class Contact:
         gap, _ = self.gap(y)
         y[self.distal] -= gap / self.direction(y)[self.distal]
         return y
+
+
+def padded_map(cache: dict, name: str, f: ca.Function, rows: tuple[np.ndarray, ...], fixed: tuple = ()) -> np.ndarray:
+    """``f`` evaluated on each row of the (n, k) arrays ``rows`` (``fixed`` passed to every call) -> (n, m).
+
+    Mapped over the next power of two up to 1024, then the next multiple of 1024 (the last row repeated):
+    a run asks for many different n, and building a mapped Function costs ~0.5 ms, more than evaluating
+    it for a few rows; this keeps a handful of them."""
+    n = rows[0].shape[0]
+    size = 1 << max(0, (n - 1).bit_length()) if n <= 1024 else -(-n // 1024) * 1024
+    key = (name, size)
+    if key not in cache:
+        cache[key] = f.map(size)
+    args = [np.vstack([r, np.repeat(r[-1:], size - n, axis=0)]) if size > n else r for r in rows]
+    return np.array(cache[key](*[a.T for a in args], *fixed)).T[:n]
