@@ -576,7 +576,7 @@ def report(outcomes: dict, rows: list[Claim], figures: list, quick: bool, wall: 
         "",
         "Model: scene `paper` (uniform rods m = 0.1 kg, l = 0.1 m; k = 1e12 N m/rad, r = 1e10; c from chi by eq 17), "
         "compliant contact with the adhesion cut (eqs 15-16 in tanh form), CVODES BDF rtol 1e-10 / atol 1e-12, "
-        "output every 1 ms, impacts measured by re-integration, sticking mode on. chi = 0 is run as chi = 1e-3 "
+        "output every 1 ms, impacts measured from the samples either side (re-integrated where that is not clean), sticking mode on. chi = 0 is run as chi = 1e-3 "
         "(no finite damping gives chi = 0). Initial condition (-1, -1, 0, 0) unless stated."
         + (" Quick mode: horizons of 4-8 s instead of 20-100 s; the claims that need a longer horizon are "
            "marked `not judged (horizon)`." if quick else ""),

@@ -1,8 +1,11 @@
 """Find and measure impacts of a compliant run without a nanosecond output grid.
 
 An impact lasts ~1e-8 s; the run is sampled every ~1e-3 s. The contact impulse P(t) = int T dt,
-integrated as a quadrature alongside the state, grows only during contact, so an output interval
-in which P grows by more than ``threshold`` contains contact. Each such window is re-integrated from
+integrated alongside the state, grows only during contact, so an output interval in which P grows by
+more than ``threshold`` contains contact. Such a window is first measured from the run's own force-free
+samples either side of it (``runtime.bracket``: free flight to the contact, RK4 through it); a window
+that is not a clean sequence of impacts there (a sample carrying force, sustained contact) is
+re-integrated from
 its first sample (same solver and tolerances) on a finer grid, recursively, until a window is at most
 ``LEAF`` impact durations long; that leaf is sampled with ``DENSE`` points per nominal impact duration.
 The contact force switches on at delta = 0 within ~1/r rad, inside one sample step, so the start and
@@ -20,9 +23,12 @@ Each contact of the scene is measured on its own impulse.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import interrupt
+from .bracket import Bracket
 from .contact import Contact
 from .integrate import Integrator, SolverFailure
 from .result import Impact, Trajectory
@@ -68,6 +74,20 @@ class ImpactFinder:
         self._energy = m.function("energy") if m.has("energy") else None
         self._momentum = m.function("angular_momentum") if m.has("angular_momentum") else None
         self._p = list(integrator.params.vector)
+        #: per contact, the fast measurement from the run's own samples (``runtime.bracket``); None where the
+        #: scene lacks what it needs (the mass matrix) or ``refine_all`` asks for the old way everywhere
+        self._brackets: dict[int, Bracket | None] = {}
+        self.refine_all = False
+        #: how many impacts were measured from the samples ('bracketed') and by refinement ('refined')
+        self.counts = {"bracketed": 0, "refined": 0}
+
+    def _bracket(self, j: int, contact: Contact) -> Bracket | None:
+        m = self.integ.model
+        if self.refine_all or not (m.has("mass_matrix") and m.has("forcing")) or not math.isfinite(self.duration):
+            return None
+        if j not in self._brackets:
+            self._brackets[j] = Bracket(self.integ, contact, self.duration, self._energy, self._momentum)
+        return self._brackets[j]
 
     def find(self, traj: Trajectory) -> list[Impact]:
         """Every impact of every contact, by start time."""
@@ -82,8 +102,14 @@ class ImpactFinder:
         impulse = traj.impulse[:, j]
         grown = np.diff(impulse) > self.threshold
         leaves: list[tuple] = []
-        for i0, i1 in _runs(grown):
+        bracket = self._bracket(j, contact)
+        runs = _runs(grown)
+        fast = bracket.measure_all(traj.t, traj.x, impulse, runs) if bracket is not None else [None] * len(runs)
+        measured = [im for ims in fast if ims is not None for im in ims]
+        for (i0, i1), ims in zip(runs, fast):
             interrupt.check()
+            if ims is not None:
+                continue
             try:
                 self._split(j, traj.t[i0], traj.x[i0], traj.t[i1] - traj.t[i0], impulse[i0], leaves)
             except SolverFailure as exc:
@@ -96,7 +122,10 @@ class ImpactFinder:
                 events += self._leaf_events(j, contact, leaf, nxt)
             except SolverFailure as exc:
                 self.unresolved.append((float(leaf[0]), float(leaf[0] + leaf[2]), exc.at(leaf[0])))
-        return self._pair(contact, events)
+        refined = self._pair(contact, events)
+        self.counts["bracketed"] += len(measured)
+        self.counts["refined"] += len(refined)
+        return measured + refined
 
     def _leaf_events(self, j: int, contact: Contact, leaf: tuple, next_start: float | None) -> list[tuple]:
         """Events of a leaf; a contact still open at its end is followed into up to EXTEND further leaves

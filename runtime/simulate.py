@@ -193,7 +193,8 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
         The scene's smooth contact (CVODES or IDAS), or event-driven Newton impacts with sticking (the
         k -> infinity reference).
     impacts : bool
-        Measure each compliant impact (re-integrating the contact windows).
+        Measure each compliant impact (from the samples either side of it, ``runtime.bracket``; re-integrating
+        the contact windows where that is not clean).
     sticking : bool
         Let a compliant run switch to the rigid sticking mode when the links press together slowly (and
         hand unaffordable chatter cascades to the rigid mode); False for the plain formulation.

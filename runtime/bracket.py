@@ -1,0 +1,379 @@
+"""Measure impacts from the run's force-free samples either side of them, without re-integrating the window.
+
+``impacts.ImpactFinder`` used to re-integrate every flagged 1 ms output interval three times with CVODES
+(1 ms -> 16 us -> 250 ns -> a dense leaf), and each pass paid ~330 steps through the stiff contact: two
+thirds of a default run's time (issue 16). This module measures the same impacts with cheap pieces:
+
+1. **Free flight to the contact.** The sample before the flagged interval is force-free, so the motion up
+   to the contact is the scene's motion with this contact's torque removed: non-stiff, integrated by
+   fixed-step RK4 at h <= ``FREE_STEP`` (h omega ~ 1e-3 for the pendulum: local error ~1e-17). Its
+   samples bracket the gap's zero crossing; the start t_a is the root of the cubic Hermite interpolant of
+   the gap (its rate is the derivative), the state there one exact RK4 step from the sample before.
+2. **The contact itself.** From the free state a little before t_a (where the soft switch U(delta) has
+   not yet switched anything on: the torque there is checked to be negligible), the full model is
+   integrated through the contact by fixed-step classical RK4, ``STEPS_PER_DURATION`` steps per nominal
+   duration (eq 18), with ``SWITCH_STEPS`` finer steps across the switch's +-10/(r v) around t_a. The step
+   is far inside RK4's stability bound (h omega0 ~ 0.06) and its error is relative to the contact's own
+   scales (a variable-step solver's rtol applies to |theta| ~ 1 rad, 1e8 times the penetration). The end
+   (the contact law k delta + c delta' back to zero, eq 18) is located by Newton on exact RK4 steps from
+   the last sample before it, so the kink of the adhesion cut at the end never lies inside a step used.
+3. **On to the next sample.** Free flight from the end: another closing before the run's next sample is
+   the next impact of a chatter (measured the same way, up to ``MAX_CHAIN``); otherwise it must land on
+   the run's own next sample.
+
+A window is accepted only if it is such a sequence of clean impacts: each contact ends inside its window,
+the last free flight lands on the run's sample (angles to ``LAND_ANGLE``, rates to ``LAND_RATE`` of the
+opening speed) and the impulses agree with the run's over the interval. Anything else (sustained contact, a
+force-carrying sample, a slow closing whose soft onset is longer than the window) is returned as None and
+the caller refines the window the old way; ``Bracket.rejected`` counts why. Every window of a run is
+advanced together, a few CasADi calls per round (Python's per-call overhead, ~30 us, was most of the cost).
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+from .contact import Contact
+from .integrate import Integrator
+from .result import Impact
+
+#: RK4 steps per nominal impact duration through the contact: h omega0 ~ pi / 50, global error ~5e-7
+#: relative over a contact (measured against 200 steps: see tests/runtime/test_bracket.py)
+STEPS_PER_DURATION = 50
+#: the window covers the onset before t_a plus this many nominal durations, tried in turn
+WINDOWS = (1.3, 5.0, 20.0)
+#: the soft switch U(delta) ~ (1 + tanh(r delta)) / 2 is crossed in 1/(r v) s: this many steps across
+#: +-SWITCH_WIDTHS of it (RK4 across a switch much shorter than its step errs by ~1e-5 on chi_eff)
+SWITCH_STEPS, SWITCH_WIDTHS = 40, 10.0
+#: onset lengths tried before t_a, in nominal durations: the first whose start is force-free is used
+ONSETS = (0.1, 0.4, 1.6, 6.4)
+#: free-flight RK4 step at most [s]
+FREE_STEP = 1e-4
+#: the torque left at the window's start may carry at most this fraction of the impact's impulse
+ONSET_LEAK = 1e-9
+#: the run's own impulse over the interval and the windows' must agree to this (relative): a coarse guard
+#: against a missed contact (the landing check is the fine one). The run's impulse quadrature is not in
+#: CVODES' error test: measured 3e-4 off on fast impacts, 1.7e-2 on slow (0.17 rad/s) ones
+IMPULSE_MATCH = 5e-2
+#: the free flight from the end to the run's next sample must land on it: angles to this [rad], rates to
+#: this relative to the gap rate [1] (the run's own error through a contact at rtol 1e-10 is ~1e-4 on rates)
+LAND_ANGLE, LAND_RATE = 1e-5, 1e-2
+#: impacts measured in one output interval at most (a longer chatter is refined)
+MAX_CHAIN = 16
+#: Newton iterations on the end's RK4 step (from an O(h^4) Hermite guess)
+END_NEWTON = 3
+
+
+def _rk4(f: ca.Function, X: ca.SX, h: ca.SX) -> ca.SX:
+    k1 = f(X)
+    k2 = f(X + h / 2 * k1)
+    k3 = f(X + h / 2 * k2)
+    k4 = f(X + h * k3)
+    return X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+class Bracket:
+    """One contact of an ``Integrator``'s scene: ``measure(t, x, impulse, i0, i1)`` -> Impact or None."""
+
+    def __init__(self, integ: Integrator, contact: Contact, duration: float, energy, momentum):
+        self.contact, self.duration = contact, duration
+        #: the switch's steepness [1/rad] when the scene has one (only to place finer steps)
+        self._r = float(integ.params.values.get("r", 0.0)) if contact.blocks.get("switch", False) else 0.0
+        m, p = integ.model, ca.DM(list(integ.params.vector))
+        self._p = list(integ.params.vector)
+        uargs = [ca.DM(list(integ.u))] if m.inputs else []
+        x, h = ca.SX.sym("x", 4), ca.SX.sym("h")
+        ode = m.function("ode")(x, *uargs, p)
+        mass = ca.reshape(m.function("mass_matrix")(x, p), 2, 2).T   # emitted row-major
+        # M a = f + sum_c Q_c with Q_c = -T_c e_c (derive/contact.py, eqs 15-16): every other contact stays
+        # in. (Not ode + M^-1 e T: past the gap's zero that cancels two 1e8 terms in round-off.)
+        forcing = m.function("forcing")(x, *uargs, p)
+        for other in integ.contacts:
+            if other is not contact:
+                forcing = forcing - other.direction_sx(x) * other.torque_sx(x)
+        free = ca.Function("free", [x], [ca.vertcat(x[2], x[3], ca.solve(mass, forcing))])
+        torque = contact.torque_sx(x)
+        gap = contact.gap_sx(x)
+        law = contact.force_sx(x, ode)
+        self._torque = ca.Function("torque", [x], [torque])
+        # free flight: one step (with the gap and torque where it lands), and n steps with the gap
+        free_step = _rk4(free, x, h)
+        self._free_step = ca.Function("free_step", [x, h], [free_step, ca.vertcat(contact.gap_sx(free_step),
+                                                                              contact.torque_sx(free_step))])
+        self._free_steps = ca.Function("free_steps", [x, h], [free_step, contact.gap_sx(free_step)])
+        # the contact: RK4 on (x, P), P the impulse int T dt, with the gap, the law and its rate at each step
+        X = ca.SX.sym("X", 5)
+        full = ca.Function("full", [X], [ca.vertcat(m.function("ode")(X[:4], *uargs, p), contact.torque_sx(X[:4]))])
+        step = _rk4(full, X, h)
+        self._step = ca.Function("contact_step", [X, h], [step])
+        probe = ca.Function("probe", [x], [ca.vertcat(gap[0], law[0], law[1])])
+        self._contact_steps = ca.Function("contact_steps", [X, h], [step, probe(step[:4])])
+        # the end: Newton on the law's zero along one exact step of length s from a sample before it
+        s = ca.SX.sym("s")
+        Xk = ca.SX.sym("Xk", 5)
+        si = s
+        for _ in range(END_NEWTON):
+            y = _rk4(full, Xk, si)
+            pl = probe(y[:4])
+            si = si - pl[1] / pl[2]
+        self._end = ca.Function("end", [Xk, s], [si, _rk4(full, Xk, si)])
+        # at the start and end of an impact: gap rates, energies (E, the contact's elastic energy) and H
+        xa, xb = ca.SX.sym("xa", 4), ca.SX.sym("xb", 4)
+        extra = []
+        for f in (energy, momentum):
+            extra += [f(xa, p), f(xb, p)] if f is not None else [ca.SX.nan(), ca.SX.nan()]
+        self._summary = ca.Function("summary", [xa, xb], [ca.vertcat(
+            contact.gap_sx(xa)[1], contact.gap_sx(xb)[1], contact.gap_sx(xb)[0], contact.elastic_energy_sx(xb),
+            *extra)])
+        # at the run's samples either side of each flagged interval: the torque and the gap
+        self._sample = ca.Function("sample", [x], [ca.vertcat(torque, gap[0], gap[1])])
+        xa_ = ca.SX.sym("xa", 4)
+        s_end, X_end = self._end(Xk, s)
+        self._end_summary = ca.Function("end_summary", [Xk, s, xa_], [s_end, X_end, self._summary(xa_, X_end[:4])])
+        self._maps: dict[tuple[str, int], ca.Function] = {}
+        #: why windows were left to refinement: reason -> count
+        self.rejected: dict[str, int] = {}
+
+    def _no(self, reason: str) -> None:
+        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+        return None
+
+    def _fn(self, name: str, acc: int, width: int) -> ca.Function:
+        """``name`` accumulated over ``acc`` steps (0: a single call) and mapped over ``width`` tasks."""
+        key = (name, acc, width)
+        if key not in self._maps:
+            f = getattr(self, name)
+            if acc:
+                f = f.mapaccum(name.strip("_"), acc)
+            self._maps[key] = f.map(width) if width > 1 else f
+        return self._maps[key]
+
+    def measure_all(self, t: np.ndarray, x: np.ndarray, impulse: np.ndarray,
+                    runs: list[tuple[int, int]]) -> list[list[Impact] | None]:
+        """The impacts of each flagged window (i0, i1) of a run (the impulse grew from sample i0 to i1), in
+        order, or None for a window that is not a sequence of clean impacts between force-free samples (the
+        caller refines it). Every window is advanced together, a few CasADi calls per round; a round
+        measures the next impact of every window that has one."""
+        W = len(runs)
+        if not W:
+            return []
+        i0s, i1s = np.array(runs).T
+        at = _cols(self._fn("_sample", 0, 2 * W)(x[np.array(runs).ravel()].T)).reshape(W, 2, 3)
+        p_run = impulse[i1s] - impulse[i0s]
+        span = t[i1s] - t[i0s]
+        found: list[list[Impact]] = [[] for _ in range(W)]
+        verdict: list[str | None] = [None] * W          # None while measuring; "ok" or the reason
+        for w in range(W):
+            leak = np.abs(at[w, :, 0]).max() * span[w]
+            if not p_run[w] > 0 or leak > ONSET_LEAK * p_run[w] or not at[w, 0, 1] < 0:
+                verdict[w] = "force at a sample"
+        # tasks: windows still measuring, each from a force-free (t, x, (gap, rate))
+        tasks = [(w, float(t[i0s[w]]), x[i0s[w]], at[w, 0, 1:]) for w in range(W) if verdict[w] is None]
+        for _ in range(MAX_CHAIN + 1):
+            if not tasks:
+                break
+            tasks = self._round(tasks, t[i1s], x[i1s], p_run, found, verdict)
+        for w, *_ in tasks:
+            verdict[w] = f"more than {MAX_CHAIN} impacts in one output interval"
+        out: list[list[Impact] | None] = []
+        for w in range(W):
+            measured = sum(im.impulse for im in found[w])
+            if verdict[w] == "ok" and not abs(measured - p_run[w]) <= IMPULSE_MATCH * p_run[w]:
+                verdict[w] = "impulse differs from the run's"
+            if verdict[w] == "ok":
+                out.append(found[w])
+            else:
+                self._no(verdict[w])
+                out.append(None)
+        return out
+
+    def _round(self, tasks, t1s, x1s, p_run, found, verdict):
+        """Free flight of every task to its window's next sample; where it closes the gap, the contact by
+        RK4 and its end. Returns the tasks that continue (from the end of the impact just measured)."""
+        dur = self.duration
+        T = len(tasks)
+        ws = np.array([w for w, *_ in tasks])
+        t0 = np.array([tc for _, tc, _, _ in tasks])
+        x0 = np.array([xc for _, _, xc, _ in tasks])
+        g0 = np.array([gc for _, _, _, gc in tasks])
+        spans = t1s[ws] - t0
+        if np.any(spans <= 0):
+            for k in np.nonzero(spans <= 0)[0]:
+                verdict[ws[k]] = "end after the run's next sample"
+            keep = spans > 0
+            ws, t0, x0, g0, spans = ws[keep], t0[keep], x0[keep], g0[keep], spans[keep]
+            T = len(ws)
+            if not T:
+                return []
+        n = max(2, math.ceil(spans.max() / FREE_STEP))
+        hf = spans / n
+        xs, gs = self._fn("_free_steps", n, T)(x0.T, np.repeat(hf, n)[None, :])
+        fx = np.concatenate([x0[:, None, :], _cols(xs).reshape(T, n, 4)], axis=1)       # (T, n + 1, 4)
+        fg = np.concatenate([g0[:, None, :], _cols(gs).reshape(T, n, 2)], axis=1)       # (T, n + 1, 2)
+        closes = (fg[:, :-1, 0] <= 0) & (fg[:, 1:, 0] > 0)
+        has = closes.any(axis=1)
+        for k in np.nonzero(~has)[0]:       # no further contact before the next sample: the chain is complete
+            w = ws[k]
+            if not found[w]:
+                verdict[w] = "no closing in free flight"
+                continue
+            miss = np.abs(fx[k, -1] - x1s[w])
+            land = np.all(miss[:2] <= LAND_ANGLE) and np.all(miss[2:] <= LAND_RATE * abs(found[w][-1].v_after))
+            verdict[w] = "ok" if land else "does not land on the run's next sample"
+        ks = np.nonzero(has)[0]
+        if not len(ks):
+            return []
+        # the start: root of the gap's cubic Hermite on the bracketing free-flight samples
+        kk = closes[ks].argmax(axis=1)
+        g_lo, g_hi = fg[ks, kk], fg[ks, kk + 1]
+        sa = np.array([_cubic_root(kk[i] * hf[k], (kk[i] + 1) * hf[k], g_lo[i, 0], g_hi[i, 0], g_lo[i, 1],
+                                   g_hi[i, 1]) for i, k in enumerate(ks)])
+        offsets = np.array([0.0, *ONSETS]) * dur
+        targets = sa[:, None] - offsets[None, :]                                        # (K, 1 + onsets)
+        idx = np.clip(np.floor(targets / hf[ks, None]).astype(int), 0, n - 1)
+        starts = fx[ks[:, None], idx]                                                   # (K, 1 + onsets, 4)
+        pts, extra = self._fn("_free_step", 0, targets.size)(starts.reshape(-1, 4).T,
+                                                            (targets - idx * hf[ks, None]).ravel()[None, :])
+        pts = _cols(pts).reshape(len(ks), -1, 4)
+        extra = _cols(extra).reshape(len(ks), -1, 3)                                    # gap, rate, torque
+        windows = []
+        for i, k in enumerate(ks):
+            w = ws[k]
+            choice = None
+            for o in range(1, targets.shape[1]):
+                if targets[i, o] < 0:
+                    break
+                if abs(extra[i, o, 2]) * dur <= ONSET_LEAK * p_run[w] and extra[i, o, 0] < 0:
+                    choice = o
+                    break
+            if choice is None:
+                verdict[w] = "soft onset longer than the window"
+                continue
+            windows.append((i, k, choice))
+        # through each contact by RK4 on (x, P); a contact still open at a window's end gets a longer one
+        done = []
+        pending = windows
+        for length in WINDOWS:
+            if not pending:
+                break
+            steps = [self._steps(targets[i, o], sa[i], sa[i] - targets[i, o] + length * dur, extra[i, 0, 1])
+                     for i, k, o in pending]
+            N = max(len(h) for h in steps)
+            hs = np.zeros((len(pending), N))
+            for r, h in enumerate(steps):
+                hs[r, :len(h)] = h                      # zero steps pad the shorter windows
+            X0 = np.array([np.concatenate([pts[i, o], [0.0]]) for i, k, o in pending])
+            traj, probes = self._fn("_contact_steps", N, len(pending))(X0.T, hs.reshape(1, -1))
+            traj = np.concatenate([X0[:, None, :], _cols(traj).reshape(len(pending), N, 5)], axis=1)
+            probes = _cols(probes).reshape(len(pending), N, 3)
+            still = []
+            for r, (i, k, o) in enumerate(pending):
+                w = ws[k]
+                delta, law = probes[r, :, 0], probes[r, :, 1]
+                d_all = np.concatenate([[extra[i, o, 0]], delta])
+                if np.count_nonzero((d_all[:-1] <= 0) & (d_all[1:] > 0)) != 1:
+                    verdict[w] = "more than one closing in the window"
+                    continue
+                off = np.nonzero((delta[:-1] > 0) & (law[:-1] > 0) & (law[1:] <= 0))[0]
+                if not len(off):
+                    still.append((i, k, o))
+                    continue
+                done.append((i, k, o, int(off[0]) + 1, hs[r, :len(steps[r])], traj[r], probes[r]))
+            pending = still
+        for _, k, _ in pending:
+            verdict[ws[k]] = "contact open at the window's end"
+        if not done:
+            return []
+        # the end: Newton on the law's zero along one exact RK4 step from the last sample before it
+        Xk = np.array([tr[kb] for *_, kb, h, tr, pr in done])
+        guess = np.array([_cubic_root(0.0, h[kb], pr[kb - 1, 1], pr[kb, 1], pr[kb - 1, 2], pr[kb, 2])
+                          for *_, kb, h, tr, pr in done])
+        xa = np.array([pts[i, 0] for i, *_ in done])
+        sb, Xb, summ = self._fn("_end_summary", 0, len(done))(Xk.T, guess[None, :], xa.T)
+        sb, Xb, summ = _cols(sb).ravel(), _cols(Xb).reshape(len(done), 5), _cols(summ).reshape(len(done), 8)
+        nxt = []
+        for r, (i, k, o, kb, h, tr, pr) in enumerate(done):
+            w = ws[k]
+            if not (0 <= sb[r] <= 1.5 * h[kb]):
+                verdict[w] = "end not located"
+                continue
+            va, vb, gap_b, elastic, ea, eb, ha, hb = summ[r]
+            if not va > 0 > vb:
+                verdict[w] = "gap rates of the wrong sign"
+                continue
+            times = targets[i, o] + np.concatenate([[0.0], np.cumsum(h)])
+            ta, tb = t0[k] + sa[i], t0[k] + times[kb] + sb[r]
+            delta = pr[:len(h), 0]
+            kp = int(np.argmax(delta))
+            peak = float(delta[kp])
+            if 0 < kp < len(h) - 1 and h[kp] == h[kp + 1]:
+                a, b, c = delta[kp - 1], delta[kp], delta[kp + 1]
+                if a - 2 * b + c < 0:
+                    peak = float(b - 0.125 * (a - c) ** 2 / (a - 2 * b + c))
+            impulse = float(Xb[r, 4] - np.interp(sa[i], times, tr[:len(h) + 1, 4]))
+            found[w].append(Impact(
+                t=float(ta), duration=float(tb - ta), theta1=float(xa[r, 0]), theta2=float(xa[r, 1]),
+                v_before=float(va), v_after=float(vb), chi=float(-vb / va), energy_lost=float(ea - (eb - elastic)),
+                impulse=impulse, max_penetration=peak, momentum_change=float(hb - ha), sustained=False,
+                contact=self.contact.name))
+            nxt.append((w, float(tb), Xb[r, :4], np.array([gap_b, vb])))
+        return nxt
+
+    def _steps(self, s0: float, sa: float, length: float, rate: float) -> np.ndarray:
+        """RK4 steps from s0 over length: ``STEPS_PER_DURATION`` per nominal duration, and ``SWITCH_STEPS``
+        across +-``SWITCH_WIDTHS`` / (r v) around the start sa where U(delta) switches (when r is known and
+        that is finer)."""
+        dur = self.duration
+        h = length / math.ceil(length / dur * STEPS_PER_DURATION)
+        w = SWITCH_WIDTHS / (self._r * rate) if self._r and rate > 0 else math.inf
+        if not 2 * w < h * SWITCH_STEPS / 4:
+            return np.full(round(length / h), h)
+        a, b = max(sa - w, s0), min(sa + w, s0 + length)
+        nb = math.ceil((a - s0) / h)
+        na = math.ceil((s0 + length - b) / h)
+        return np.concatenate([np.full(nb, (a - s0) / nb) if nb else [], np.full(SWITCH_STEPS, (b - a) / SWITCH_STEPS),
+                               np.full(na, (s0 + length - b) / na) if na else []])
+
+
+def _cols(dm) -> np.ndarray:
+    """A CasADi matrix whose columns are records, as (records, rows)."""
+    return np.array(dm).T
+
+
+def _hermite(t0, t1, y0, y1, d0, d1, t):
+    h = t1 - t0
+    s = (t - t0) / h
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    return h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
+
+
+def _cubic_root(t0, t1, y0, y1, d0, d1) -> float:
+    """Root in [t0, t1] of the cubic Hermite interpolant with y0, y1 of opposite signs: Newton safeguarded by
+    bisection, to the interval's round-off."""
+    h = t1 - t0
+    lo, hi = 0.0, 1.0
+    flo = y0
+    s = y0 / (y0 - y1) if y0 != y1 else 0.5
+    for _ in range(60):
+        s2, s3 = s * s, s * s * s
+        f = ((2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * h * d0 + (-2 * s3 + 3 * s2) * y1
+             + (s3 - s2) * h * d1)
+        if f == 0:
+            return t0 + s * h
+        if (f > 0) == (flo > 0):
+            lo, flo = s, f
+        else:
+            hi = s
+        df = ((6 * s2 - 6 * s) * y0 + (3 * s2 - 4 * s + 1) * h * d0 + (-6 * s2 + 6 * s) * y1
+              + (3 * s2 - 2 * s) * h * d1)
+        step = s - f / df if df != 0 else 0.5 * (lo + hi)
+        if not (lo < step < hi):
+            step = 0.5 * (lo + hi)
+        if abs(step - s) <= 1e-16:
+            return t0 + step * h
+        s = step
+    return t0 + s * h
