@@ -177,11 +177,7 @@ def judge(model, run, below_resolution: list = ()) -> Verdict:
                              "grazing at the stopper", float(v), None))
     found += _impacts(model, run)
     if model.stopper and len(tr.x):
-        contacts = model.contacts(run.params)
-        if len(contacts) == 1 and "penetration" in run.series:   # the scene's own output: the same gap
-            gaps = run.series["penetration"]
-        else:
-            gaps = np.concatenate([c.gaps(tr.x)[:, 0] for c in contacts])
+        gaps = np.concatenate([c.gaps(tr.x)[:, 0] for c in model.contacts(run.params)])
         if np.any(gaps < -2 * math.pi):
             found.append(Finding("knee_wrap", "warn", f"the knee angle left (-2 pi, 0]: the gap reached "
                                  f"{gaps.min():.3g} rad; the model does not wrap it, so the stopper's other face is "

@@ -1,7 +1,7 @@
 """Integrate a generated scene with CasADi's CVODES (explicit ODE) or IDAS (implicit mass-matrix form).
 
 State x = (theta1, theta2 [rad], omega1, omega2 [rad/s]); time in s. Along with the state, one
-extra state per contact is integrated: the contact impulse P_j(t) = int T_j dt [N m s] (T_j: the
+quadrature per contact is integrated: the contact impulse P_j(t) = int T_j dt [N m s] (T_j: the
 switched torque the generator emits for contact j). It is what finds impacts on a coarse output grid
 (``impacts``).
 
@@ -259,25 +259,20 @@ class Integrator:
             explicit = self._rhs(x)
             return {"x": x, "p": span, "ode": span * explicit}, ca.Function("explicit", [x], [explicit])
         explicit = m.function("ode")(x, *uargs, p)
-        # the impulses P_j = int T_j dt ride along as extra states, not as CasADi quadratures: measured on the
-        # paper's scene (20 s, chi 0.8), a quadrature cost +40-70 % of the integration even when constant,
-        # an extra state +8 %; and the state is in the error test, so P is as accurate as the motion
-        impulse = ca.SX.sym("P", len(self.contacts))
-        torques = ca.vertcat(*[c.torque_sx(x) for c in self.contacts]) if self.contacts else ca.SX(0, 1)
-        state = ca.vertcat(x, impulse)
         if self.options.solver == "cvodes":
-            dae = {"x": state, "p": span, "ode": span * ca.vertcat(explicit, torques)}
+            dae = {"x": x, "p": span, "ode": span * explicit}
         else:
             a = ca.SX.sym("a", 2)
             xdot = ca.vertcat(x[2], x[3], a)
             res = m.function("dae_res")(x, xdot, *uargs, p)
-            dae = {"x": state, "z": a, "p": span, "ode": span * ca.vertcat(xdot, torques), "alg": res[2:]}
-        self._torques = ca.Function("torques", [x], [torques])
+            dae = {"x": x, "z": a, "p": span, "ode": span * xdot, "alg": res[2:]}
+        if self.contacts:
+            dae["quad"] = span * ca.vertcat(*[c.torque_sx(x) for c in self.contacts])
         return dae, ca.Function("explicit", [x], [explicit])
 
     @property
     def has_impulse(self) -> bool:
-        return bool(self.contacts) and self._rhs is None
+        return "quad" in self._dae
 
     def xdot(self, x: np.ndarray) -> np.ndarray:
         """f(x) at the samples x, shape (n, 4) -> (n, 4)."""
@@ -289,10 +284,7 @@ class Integrator:
             opts["max_step_size"] = self.options.max_step / span   # in scaled time
         grid = [i / n for i in range(1, n + 1)]
         if self.options.solver == "idas":
-            rates = list(span * self.xdot(x0)[0])
-            if self.has_impulse:
-                rates += list(span * np.array(self._torques(x0)).ravel())
-            opts.update(calc_ic=False, suppress_algebraic=True, init_xdot=rates)
+            opts.update(calc_ic=False, suppress_algebraic=True, init_xdot=list(span * self.xdot(x0)[0]))
             return ca.integrator("F", "idas", self._dae, 0.0, grid, opts)
         key = (n, span if self.options.max_step < math.inf else None)
         if key not in self._cache:
@@ -305,8 +297,7 @@ class Integrator:
         Raises SolverFailure with the solver's reason.
         """
         F = self._function(n, x0, span)
-        x0 = np.asarray(x0, dtype=float)
-        args = {"x0": np.concatenate([x0, np.zeros(len(self.contacts))]) if self.has_impulse else x0, "p": span}
+        args = {"x0": x0, "p": span}
         if "z" in self._dae:
             args["z0"] = self.xdot(x0)[0, 2:]
         with _Stderr() as err:
@@ -320,8 +311,7 @@ class Integrator:
             raise SolverFailure(text, offset)
         stats = F.stats()
         xf = np.array(out["xf"]).T
-        qf = xf[:, 4:] if self.has_impulse else None
-        xf = xf[:, :4]
+        qf = np.array(out["qf"]).T if self.has_impulse else None
         return xf, qf, {k: int(stats.get(k, 0)) for k in STAT_KEYS}
 
     def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> SimResult:

@@ -190,19 +190,26 @@ def _float32(case: Case, model: Model) -> Outcome:
         x_before = integ.sample(run.trajectory.x[k], lead, 1)[0][-1]
         xs, _, _ = integ.sample(x_before, 3 * im.duration, 600)
         states += list(xs)                  # through the contact, 200 samples per impact duration
-    worst, worst_near, worst_contact = 0.0, 0.0, 0.0
+    worst, worst_near, worst_contact, worst_cut = 0.0, 0.0, 0.0, 0.0
+    # the adhesion cut U(T) switches over |T| ~ 1/r N m: a sample that lands inside that instant (the force
+    # is ~0 there, so it moves nothing) sees float32 flip the switch; reported, not judged (which sample
+    # lands there depends on where the impact's end falls on the grid to 1e-10 s)
+    cut = 20.0 / case.settings["r"]
     for x in states:
         ref = double.ode(x)
         rel = float(np.max(np.abs(single.ode(x) - ref)) / max(1.0, np.max(np.abs(ref))))
         gap = knee.gap(x)[0]
-        if gap > 0:
+        if gap > 0 and abs(knee.forces(np.asarray(x)[None, :], np.zeros((1, 4)))[0, 0]) < cut:
+            worst_cut = max(worst_cut, rel)
+        elif gap > 0:
             worst_contact = max(worst_contact, rel)
         elif gap > -1e-3:
             worst_near = max(worst_near, rel)
         else:
             worst = max(worst, rel)
     diags = [f"float32 RHS error (relative to max(1, |f|)): {worst:.2g} with the knee open by > 1e-3 rad, "
-             f"{worst_near:.2g} within 1e-3 rad of the stopper, {worst_contact:.2g} in contact"]
+             f"{worst_near:.2g} within 1e-3 rad of the stopper, {worst_contact:.2g} in contact ({worst_cut:.2g} at "
+             f"the adhesion cut's switch, |T| < 20/r, not judged)"]
     resolution = np.spacing(np.float32(1.0))
     peak = im.max_penetration if im is not None else math.nan
     outcome = "pass"

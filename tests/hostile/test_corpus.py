@@ -109,9 +109,12 @@ FLAGGED_CLI = [
     (["--set", "chi=0.8", "--set", "r=10", "--t-end", "0.3"], 3, "far too soft"),
     (["--set", "chi=0.8", "--set", "r=10", "--t-end", "0.3"], 3, "switch_too_soft"),
     (["--set", "chi=0.8", "--rtol", "0.9", "--atol", "0.9", "--t-end", "0.3"], 3, "check failed"),
-    # the examples: chi_eff 0.845 for a nominal 0.8 (r v / omega0 = 0.36 < 1: the switch sits near 1/2)
+    # the examples: chi_eff 0.845 for a nominal 0.8 (r v / omega0 = 0.36 < 1: the switch sits near 1/2);
+    # 0.8397 .. 0.8438 measured from the samples (runtime/bracket.py; the same to 5e-5 at 4x the RK4 steps and
+    # at a 100x tighter run), 0.8435 .. 0.8482 by the old re-integration, whose rtol acts on |theta| ~ 1 rad
+    # against a 1.6e-9 rad penetration
     (["--set", "chi=0.8", "--set", "k=1e15", "--set", "r=1e8", "--t-end", "0.6"], 3, "check failed: switch_too_soft"),
-    (["--set", "chi=0.8", "--set", "k=1e15", "--set", "r=1e8", "--t-end", "0.6"], 3, "measured chi_eff 0.84"),
+    (["--set", "chi=0.8", "--set", "k=1e15", "--set", "r=1e8", "--t-end", "0.6"], 3, "measured chi_eff 0.839"),
     (["--set", "chi=0.8", "--set", "r=1e8", "--t-end", "0.6"], 0, "warning: switch_too_soft"),
     # links spinning at 1e4 rad/s graze the stopper at < 0.01 rad/s: no impact is resolved by the switch
     (["--set", "chi=1", "--x0", "0,0,1e4,1e4", "--t-end", "0.005", "--dt-out", "1e-4"], 3, "switch_too_soft"),
