@@ -57,8 +57,9 @@ def test_known_traps_are_named(quick):
     assert quick["k=1e+15"].outcome == "pass", quick["k=1e+15"].diagnostics
     soft = stress.evaluate(stress.Case("k=1e15, r=1e8", "stiffness", {**stress._links(), "chi": 0.8, "k": 1e15,
                                                                       "r": 1e8}, t_end=0.6))
-    # r v / omega0 = 0.36 at 13 rad/s: the switch sits near 1/2 through the impact (chi_eff 0.845 for 0.8)
-    assert soft.outcome == "fail" and any("too soft for k = 1e+15" in d and "measured chi_eff 0.84" in d
+    # r v / omega0 = 0.36 at 13 rad/s: the switch sits near 1/2 through the impact (chi_eff 0.8397..0.8438 for
+    # 0.8 measured from the samples; the old re-integration said 0.845, see tests/hostile/test_corpus.py)
+    assert soft.outcome == "fail" and any("too soft for k = 1e+15" in d and "measured chi_eff 0.839" in d
                                           for d in soft.diagnostics)
     for name in ("k=100", "chi=0.001", "idas", "rigid chi=0.3", "m1/m2=0.001"):
         assert quick[name].outcome == "pass", quick[name].diagnostics
