@@ -154,10 +154,7 @@ def test_a_chi_free_run_equals_the_c_free_run_at_the_converted_c(models):
     spread = np.max(np.abs(ulps.trajectory.x - b.trajectory.x))
     assert len(a.impacts) == len(b.impacts) >= 2
     assert np.max(np.abs(a.trajectory.x - b.trajectory.x)) <= max(1e-8, 10 * spread)
-    # impact times likewise: the ulp-perturbed run's own spread (measured 1.9e-8 s by the 5th impact, the
-    # chi-free run 3.6e-9 s), never tighter than 1e-9 s
-    t_spread = max(abs(iu.t - ib.t) for iu, ib in zip(ulps.impacts, b.impacts))
     for ia, ib in zip(a.impacts, b.impacts):
-        assert ia.t == pytest.approx(ib.t, abs=max(1e-9, 10 * t_spread))
+        assert ia.t == pytest.approx(ib.t, abs=1e-9)
         assert ia.chi == pytest.approx(ib.chi, abs=1e-6)
         assert ia.chi == pytest.approx(0.6, abs=2e-3)
