@@ -65,6 +65,18 @@ class FunctionSpec:
         return out
 
 
+def subs_present(expr: sp.Expr | sp.Matrix, mapping: dict) -> sp.Expr | sp.Matrix:
+    """``expr.subs(mapping)`` for a mapping of symbols to values that contain none of its symbols, given only
+    the pairs whose symbol occurs in ``expr``: the same result (a pair whose symbol is absent changes nothing,
+    and ``subs`` keeps the remaining pairs in its own order), without walking the whole expression once per
+    absent pair (a Piecewise is rebuilt and compared node by node on every walk: seconds per scene)."""
+    if isinstance(expr, sp.MatrixBase):
+        return expr.applyfunc(lambda e: subs_present(e, mapping))
+    present = expr.free_symbols
+    used = {sym: v for sym, v in mapping.items() if sym in present}
+    return expr.subs(used) if used else expr
+
+
 @cache
 def _eom() -> EquationsOfMotion:
     return double_pendulum()
@@ -296,13 +308,13 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
     substitution, chain = dict(baked), ()
     if s.chi in free:
         substitution[s.c] = C_OF_CHI
-        chain = tuple((sym, expr.subs(baked)) for sym, expr in damping_from_chi(inertia))
+        chain = tuple((sym, subs_present(expr, baked)) for sym, expr in damping_from_chi(inertia))
     result = []
     for f in specs:
-        out = f.out.subs(substitution)
-        prelude = tuple((sym, expr.subs(baked)) for sym, expr in f.prelude)
+        out = subs_present(f.out, substitution)
+        prelude = tuple((sym, subs_present(expr, baked)) for sym, expr in f.prelude)
         prelude += chain if out.has(C_OF_CHI) else ()
-        prelude += tuple((sym, expr.subs(baked)) for sym, expr in gaps.items() if f.out.has(sym))
+        prelude += tuple((sym, subs_present(expr, baked)) for sym, expr in gaps.items() if f.out.has(sym))
         result.append(replace(f, out=out, prelude=prelude))
     return tuple(result)
 

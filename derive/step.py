@@ -77,9 +77,9 @@ def functions(scene: Scene) -> StepFunctions:
     c_only = frozenset({"c"})
 
     def spec(name, args, out, doc, entries, prelude=()):
-        out = sp.Matrix(out).subs(baked)
+        out = model.subs_present(sp.Matrix(out), baked)
         return model.FunctionSpec(name, doc, args, "out", out, doc, c_only,
-                                  tuple((sym, ex.subs(baked)) for sym, ex in prelude), entries)
+                                  tuple((sym, model.subs_present(ex, baked)) for sym, ex in prelude), entries)
 
     dyn = spec("dynamics", (_X, *u, *g), [*a, *w, inertia, *e], "free accelerations, M^-1 e, I, e",
                ("a1", "a2", "w1", "w2", "I", "e1", "e2"))
