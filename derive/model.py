@@ -8,13 +8,12 @@ spec the printers and templates render, so argument order is explicit and never 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from functools import cache
 
 import sympy as sp
 
 from . import contact, energies, restitution
 from . import symbols as s
-from .lagrange import EquationsOfMotion, double_pendulum
+from .lagrange import EquationsOfMotion
 from .scene import INPUT_NAMES, Output, Scene
 
 NQ = len(s.Q)
@@ -77,9 +76,9 @@ def subs_present(expr: sp.Expr | sp.Matrix, mapping: dict) -> sp.Expr | sp.Matri
     return expr.subs(used) if used else expr
 
 
-@cache
 def _eom() -> EquationsOfMotion:
-    return double_pendulum()
+    """The double pendulum, derived once per process (shared with the restitution report)."""
+    return restitution._eom()
 
 
 def contact_blocks(scene: Scene) -> contact.ContactBlocks:
@@ -256,7 +255,7 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
                                   out_units=tuple(_JAC_UNITS[(o, s.UNITS[i.name])] for o in XDOT_UNITS
                                                   for i in s.STATE)))
     table = _outputs(scene, blocks)
-    inertia = restitution.effective_inertia(eom) if blocks.stopper else None
+    inertia = restitution.effective_inertia() if blocks.stopper else None
     for output in scene.outputs:
         expr, doc = table[output]
         entry, unit = _OUTPUT_UNITS[output]

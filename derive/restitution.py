@@ -69,9 +69,23 @@ def _inverse_inertia(eom: EquationsOfMotion) -> sp.Expr:
 
 
 def effective_inertia(eom: EquationsOfMotion | None = None) -> sp.Expr:
-    """I = 1 / (e^T M^-1 e) at the stopper (eq 20/29) [kg m^2], for general links."""
-    eom = eom or double_pendulum()
+    """I = 1 / (e^T M^-1 e) at the stopper (eq 20/29) [kg m^2], for general links (default: of ``_eom``,
+    derived once)."""
+    if eom is None:
+        return _effective_inertia()
     return sp.factor(sp.cancel(1 / _inverse_inertia(eom))).subs(_cs, sp.cos(s.phi_s))
+
+
+@cache
+def _eom() -> EquationsOfMotion:
+    """The double pendulum, derived once per process for every user of the default (code generation
+    and the numeric restitution report share it)."""
+    return double_pendulum()
+
+
+@cache
+def _effective_inertia() -> sp.Expr:
+    return effective_inertia(_eom())
 
 
 def reduced_oscillator(eom: EquationsOfMotion | None = None) -> sp.Expr:
@@ -172,6 +186,7 @@ def branches() -> tuple[Branch, Branch, Branch]:
 
 # -- the form that is emitted: one smooth function of u = xi^2 - 1 -----------------------------
 
+@cache
 def _series_tau_c() -> sp.Expr:
     """tau_c(u) = 2 asinh(sqrt u)/sqrt u as a polynomial in u (it is even in sqrt u), Horner form."""
     x = sp.Symbol("x")

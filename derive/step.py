@@ -86,7 +86,7 @@ def functions(scene: Scene) -> StepFunctions:
     gap = spec("gap", (_X, *g), [ct.gap, ct.rate()], "gap delta [rad] and its rate [rad/s]", ("delta", "rate"))
     energy = spec("energy", (_X, *g), [energies.kinetic_energy() + energies.potential_energy()],
                   "T + V [J]", ("energy",))
-    inertia_s = spec("inertia", g, [restitution.effective_inertia(eom)],
+    inertia_s = spec("inertia", g, [restitution.effective_inertia()],
                      "effective knee inertia at the stopper (eq 20) [kg m^2]", ("I",))
     pieces = restitution.contact_end(s.xi).args
     taus = tuple(spec(f"tau_{n}", (_XI,), [expr], f"omega0 t_c, {n} (eq 18)", ("tau",))

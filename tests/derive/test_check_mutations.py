@@ -93,6 +93,9 @@ def _clear_caches() -> None:
     check._eom.cache_clear()
     check.sample_points.cache_clear()
     restitution._numeric.cache_clear()
+    restitution._eom.cache_clear()
+    restitution._effective_inertia.cache_clear()
+    restitution._series_tau_c.cache_clear()
     for branch in (restitution.underdamped, restitution.critically_damped, restitution.overdamped):
         branch.cache_clear()
 
