@@ -150,6 +150,7 @@ def render(scene: Scene) -> dict[str, str]:
     if Target.C in scene.targets:
         c_specs = [f for f in specs if "c" in f.targets]
         digest = input_hash(scene)
+        step_fns = step.functions(scene) if step.wanted(scene) else None  # once for every C build
         for ctype in scene.c_types:
             backend = backends.CBackend.of(ctype)
             printed = [printers.print_function(f, "c", scene.name, backend) for f in c_specs]
@@ -161,7 +162,7 @@ def render(scene: Scene) -> dict[str, str]:
                     guard=f"SELFIMPACT_{build['macro']}_H", macro=build["macro"], c=backend.variables(),
                     input_sha256=digest, version=tool_version(), **common)
             files.update(step.render(scene, backend, env, preamble, {
-                "scene": scene, "c": backend.variables(), "input_sha256": digest, "version": tool_version()}))
+                "scene": scene, "c": backend.variables(), "input_sha256": digest, "version": tool_version()}, step_fns))
             ops.setdefault("c", {p.spec.name: p.operations for p in printed})
     manifest = {
         "scene": scene.name,
@@ -181,7 +182,7 @@ def render(scene: Scene) -> dict[str, str]:
         manifest["c_types"] = [ctype.value for ctype in scene.c_types]
         manifest["c_builds"] = builds
         if step.wanted(scene):
-            manifest["step"] = step.describe(scene, [backends.CBackend.of(t) for t in scene.c_types])
+            manifest["step"] = step.describe(scene, [backends.CBackend.of(t) for t in scene.c_types], step_fns)
     files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
     return files
 

@@ -132,14 +132,16 @@ def build_names(prefix: str) -> dict[str, str]:
     return {"source": f"{prefix}_step.c", "header": f"{prefix}_step.h"}
 
 
-def render(scene: Scene, backend: CBackend, env, preamble, variables: dict) -> dict[str, str]:
-    """File name -> text of the step of one C build (``variables``: the model build's template variables)."""
+def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
+           fns: StepFunctions | None = None) -> dict[str, str]:
+    """File name -> text of the step of one C build (``variables``: the model build's template variables;
+    ``fns``: the scene's ``functions``, when the caller has them already: they are the same for every build)."""
     if not wanted(scene):
         return {}
     prefix = backend.prefix(scene.ident)
     names = build_names(prefix)
     literal = (printers._single_literal if backend.single else printers._float_literal)
-    fns = functions(scene)
+    fns = fns or functions(scene)
     printed = {f.name: _print(f, scene, backend) for f in
                (fns.dynamics, fns.gap, fns.energy, fns.inertia, *fns.tau_branches)}
     extra = ("c->u, " if scene.inputs else "") + ("c->g, " if fns.geometry else "")
@@ -166,11 +168,11 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict) -> d
     return out
 
 
-def describe(scene: Scene, backends_: list[CBackend]) -> dict:
+def describe(scene: Scene, backends_: list[CBackend], fns: StepFunctions | None = None) -> dict:
     """The manifest's ``step`` entry: files per build, the struct fields in order, the caps."""
     if not wanted(scene):
         return {}
-    fns = functions(scene)
+    fns = fns or functions(scene)
     fields = ["chi", "resting_speed", "contact_tolerance", *scene.free]
     return {
         "builds": {b.scalar: {**build_names(b.prefix(scene.ident)), "prefix": f"{b.prefix(scene.ident)}_step"}
