@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import sympy as sp
+from sympy.simplify.fu import TR5, TR10i
 
 from . import energies
 from . import symbols as s
@@ -44,6 +45,15 @@ class EquationsOfMotion:
         ])
 
 
+def trig_simplify(expr: sp.Expr) -> sp.Expr:
+    """The simplification the Euler-Lagrange equations need, as the few identities it takes: expand,
+    sin^2 -> 1 - cos^2 (TR5), expand again (the squares cancel), sums of products of sines and cosines ->
+    sines and cosines of theta1 - theta2 (TR10i), common factors out. On M and h this is exactly what
+    ``sp.simplify`` returns (tests/derive/test_mechanics.py compares them), in ~1/20 of the time
+    (simplify tries every strategy and keeps the shortest: ~0.5-1 s of every cold ``generate``)."""
+    return sp.factor_terms(TR10i(sp.expand(TR5(sp.expand(expr)))))
+
+
 def euler_lagrange(T: sp.Expr, V: sp.Expr) -> EquationsOfMotion:
     """Apply eq 4 to L = T - V given in the plain state symbols; return the mass-matrix form."""
     q_t, back = s.time_functions()
@@ -54,8 +64,8 @@ def euler_lagrange(T: sp.Expr, V: sp.Expr) -> EquationsOfMotion:
         qd = qt.diff(s.t)
         eqs.append(sp.diff(sp.diff(L, qd), s.t) - sp.diff(L, qt))
     eqs = sp.Matrix(eqs).subs(back)
-    M = sp.simplify(eqs.jacobian(sp.Matrix(s.A)))
-    h = sp.simplify(eqs.subs({a: 0 for a in s.A}))
+    M = eqs.jacobian(sp.Matrix(s.A)).applyfunc(trig_simplify)
+    h = eqs.subs({a: 0 for a in s.A}).applyfunc(trig_simplify)
     return EquationsOfMotion(mass_matrix=M, bias=h, lagrangian=(T - V))
 
 

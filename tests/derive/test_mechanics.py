@@ -74,6 +74,15 @@ def test_mass_matrix_and_forcing_match_sympy_mechanics(eom):
                 assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(b)))
 
 
+def test_trig_simplify_gives_what_simplify_gives(eom, monkeypatch):
+    """The few identities of ``trig_simplify`` give M and h exactly as ``sp.simplify`` does, node for node:
+    the generated code (byte for byte) does not depend on which one derived them."""
+    monkeypatch.setattr(lagrange, "trig_simplify", sp.simplify)
+    reference = lagrange.double_pendulum()
+    for ours, theirs in ((eom.mass_matrix, reference.mass_matrix), (eom.bias, reference.bias)):
+        assert [sp.srepr(e) for e in ours] == [sp.srepr(e) for e in theirs]
+
+
 def test_mass_matrix_symmetric_positive_definite(eom):
     M = eom.mass_matrix
     assert sp.simplify(M - M.T) == sp.zeros(2, 2)
