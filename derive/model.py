@@ -57,11 +57,14 @@ class FunctionSpec:
     out_units: tuple[str, ...] = ()  # one unit per output entry
 
     def substituted(self) -> sp.Matrix:
-        """The outputs with the prelude substituted back (for references and symbolic checks)."""
-        out = self.out
-        for sym, expr in reversed(self.prelude):
-            out = out.subs(sym, expr)
-        return out
+        """The outputs with the prelude substituted back (for references and symbolic checks); computed once
+        per spec (every C build asks which arguments it uses), a copy returned."""
+        if "_substituted" not in self.__dict__:
+            out = self.out
+            for sym, expr in reversed(self.prelude):
+                out = out.subs(sym, expr)
+            object.__setattr__(self, "_substituted", out)
+        return self.__dict__["_substituted"].copy()
 
 
 def subs_present(expr: sp.Expr | sp.Matrix, mapping: dict) -> sp.Expr | sp.Matrix:

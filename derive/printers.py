@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 import sympy as sp
@@ -47,6 +48,7 @@ _CASADI_ONLY: tuple[type, ...] = (sp.Piecewise, sp.functions.elementary.piecewis
                                   sp.core.relational.Relational, sp.logic.boolalg.BooleanTrue)
 
 
+@cache
 def _constant_value(expr: sp.Expr) -> float | None:
     """The value of a finite real constant expression, else None."""
     value = complex(expr.evalf(40))
@@ -57,6 +59,9 @@ def check_whitelist(spec: FunctionSpec, lang: str, scene: str | None = None) -> 
     """Raise UnsupportedFunction for the first node of ``spec`` that ``lang`` ('casadi' | 'c') does
     not print. Constant subexpressions are printed as one literal, so only their value must be a
     finite real number."""
+    key = (lang, tuple(spec.out), tuple(e for _, e in spec.prelude))
+    if key in _WHITELISTED:   # the same expressions are printed for CasADi, C double and C float
+        return
     allowed = _STRUCTURE + (_CASADI_ONLY if lang == "casadi" else ())
     where = f"scene {scene!r}, function {spec.name!r}" if scene else f"function {spec.name!r}"
     names = ", ".join(sorted(f.__name__ for f in WHITELIST))
@@ -75,6 +80,20 @@ def check_whitelist(spec: FunctionSpec, lang: str, scene: str | None = None) -> 
                 "expression with these, or add the function to printers.WHITELIST with its CasADi and "
                 "C99 names")
         stack.extend(node.args)
+    _WHITELISTED.add(key)
+
+
+#: (lang, outputs, prelude expressions) that passed ``check_whitelist`` (a failure is never remembered)
+_WHITELISTED: set[tuple] = set()
+
+
+@cache
+def _cse(outputs: tuple[sp.Expr, ...]) -> tuple[tuple[tuple[sp.Symbol, sp.Expr], ...], tuple[sp.Expr, ...], int]:
+    """``sp.cse`` of a function's outputs (temporaries w0, w1, ...) and its operation count, once per process
+    for outputs printed by several back ends (CasADi, C double and C float print the same expressions)."""
+    replacements, reduced = sp.cse(list(outputs), symbols=sp.numbered_symbols("w"), order="none")
+    ops = sum(sp.count_ops(e) for _, e in replacements) + sum(sp.count_ops(e) for e in reduced)
+    return tuple(replacements), tuple(reduced), int(ops)
 
 
 def _float_literal(value: sp.Expr) -> str:
@@ -222,8 +241,7 @@ def print_function(spec: FunctionSpec, lang: str, scene: str | None = None,
     for arg in spec.args:
         for i, sym in enumerate(arg.symbols):
             names[sym] = f"{arg.name}[{i}]"
-    temps = sp.numbered_symbols("w")
-    replacements, reduced = sp.cse(list(spec.out), symbols=temps, order="none")
+    replacements, reduced, ops = _cse(tuple(spec.out))
     printer = CasadiPrinter(names) if lang == "casadi" else CPrinter(names, c_backend or DOUBLE)
     printed_temps = []
     for sym, expr in spec.prelude:
@@ -233,5 +251,4 @@ def print_function(spec: FunctionSpec, lang: str, scene: str | None = None,
         printed_temps.append((str(sym), printer.doprint(expr)))
         names[sym] = str(sym)
     outputs = tuple(printer.doprint(e) for e in reduced)
-    ops = sum(sp.count_ops(e) for _, e in replacements) + sum(sp.count_ops(e) for e in reduced)
-    return PrintedFunction(spec, tuple(printed_temps), outputs, int(ops))
+    return PrintedFunction(spec, tuple(printed_temps), outputs, ops)
