@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import sympy as sp
+from sympy.core.sorting import _nodes, default_sort_key, ordered
 
 from . import contact, energies, restitution
 from . import symbols as s
@@ -68,15 +69,47 @@ class FunctionSpec:
 
 
 def subs_present(expr: sp.Expr | sp.Matrix, mapping: dict) -> sp.Expr | sp.Matrix:
-    """``expr.subs(mapping)`` for a mapping of symbols to values that contain none of its symbols, given only
-    the pairs whose symbol occurs in ``expr``: the same result (a pair whose symbol is absent changes nothing,
-    and ``subs`` keeps the remaining pairs in its own order), without walking the whole expression once per
-    absent pair (a Piecewise is rebuilt and compared node by node on every walk: seconds per scene)."""
+    """``expr.subs(mapping)`` for a mapping of symbols to values that contain none of its symbols, exactly,
+    but faster: only the pairs whose symbol occurs in ``expr`` (a pair whose symbol is absent changes
+    nothing, and ``subs`` keeps the remaining pairs in its own order), and on an expression of the node
+    types in ``_PLAIN`` each pair replaced by ``_replace`` (memoised across calls) instead of ``_subs``."""
     if isinstance(expr, sp.MatrixBase):
         return expr.applyfunc(lambda e: subs_present(e, mapping))
     present = expr.free_symbols
     used = {sym: v for sym, v in mapping.items() if sym in present}
-    return expr.subs(used) if used else expr
+    if not used:
+        return expr
+    if not all(type(n) in _PLAIN or isinstance(n, (sp.Symbol, sp.Number)) for n in sp.preorder_traversal(expr)):
+        return expr.subs(used)
+    for old in ordered(used, default=False, keys=(lambda x: -_nodes(x), default_sort_key)):  # subs's order
+        expr = _replace(expr, old, sp.sympify(used[old]), _REPLACED.setdefault((old, used[old]), {}))
+    return expr
+
+
+#: node types whose ``_subs`` of a symbol by a value is the plain rebuild ``func(*args)`` from the arguments
+#: with the symbol replaced (their ``_eval_subs`` returns None for a symbol, or, Pow with the symbol as its
+#: base, new**exp; numbers and symbols are leaves)
+_PLAIN = frozenset({sp.Add, sp.Mul, sp.Pow, sp.sin, sp.cos, sp.tan, sp.tanh, sp.exp})
+#: (symbol, value) -> {node: node with the symbol replaced}, shared by every function of every scene
+_REPLACED: dict[tuple, dict] = {}
+
+
+def _replace(node: sp.Basic, old: sp.Symbol, new: sp.Basic, memo: dict) -> sp.Basic:
+    """``node._subs(old, new)`` on a ``_PLAIN`` tree: the node rebuilt from its replaced arguments where any
+    changed, each distinct subtree once (``_subs`` compares every argument's whole subtree with the old one
+    to find out whether it changed: quadratic in the depth, ~0.5 s per scene)."""
+    done = memo.get(node)
+    if done is not None:
+        return done
+    if node == old:
+        out = new
+    elif not node.args:
+        out = node
+    else:
+        args = [_replace(a, old, new, memo) for a in node.args]
+        out = node.func(*args) if any(a is not b for a, b in zip(args, node.args)) else node
+    memo[node] = out
+    return out
 
 
 def _eom() -> EquationsOfMotion:
