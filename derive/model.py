@@ -8,6 +8,7 @@ spec the printers and templates render, so argument order is explicit and never 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cache
 
 import sympy as sp
 from sympy.core.sorting import _nodes, default_sort_key, ordered
@@ -184,9 +185,15 @@ def baked_substitution(scene: Scene) -> dict[sp.Symbol, sp.Float]:
     return {sym: sp.Float(v, 17) for sym, v in baked_values(scene).items()}
 
 
+@cache
+def _damping_ratio_steps() -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
+    """xi(chi) as Newton steps, built once per process (~0.3 s; a scene with chi free needs them twice)."""
+    return restitution.damping_ratio_steps(s.chi)
+
+
 def damping_from_chi(inertia: sp.Expr) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
     """Definitions ending in ``C_OF_CHI`` = 2 xi(chi) sqrt(k I) (eq 19 with xi from the inverse of eq 17)."""
-    steps = restitution.damping_ratio_steps(s.chi)
+    steps = _damping_ratio_steps()
     return (*steps, (C_OF_CHI, 2 * steps[-1][0] * sp.sqrt(s.k * inertia)))
 
 
@@ -361,7 +368,7 @@ def _restitution_specs(inertia: sp.Expr, free: tuple[sp.Symbol, ...]) -> list[Fu
     k = Argument("k", (K_ARG,), "stopper stiffness [N m/rad]", entries=("k",), units=("N m/rad",))
     geo_free = tuple(f for f in free if f in s.GEOMETRY)
     geo = (Argument("p", geo_free, "free geometry parameters"),) if geo_free else ()
-    steps = restitution.damping_ratio_steps(s.chi)
+    steps = _damping_ratio_steps()
     xi = steps[-1][0]
     casadi = frozenset({"casadi"})
     return [
