@@ -35,15 +35,13 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
+from selfimpact.choices import LINEAR_SOLVERS, SOLVERS
 from selfimpact.numeric import is_real
 
 from .model import Model, Parameters, SettingError
 from .result import STAT_KEYS, Failure, Recorder, SimResult, Stretch, add_stats
 
 Solver = Literal["cvodes", "idas"]
-SOLVERS = ("cvodes", "idas")
-# CasADi's "ldl" needs a symmetric Newton matrix, which an integrator's never is (it fails at init)
-LINEAR_SOLVERS = ("qr", "csparse", "lsqr")
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from selfimpact.choices import MODES
 from selfimpact.numeric import is_real
 
 from . import checks, interrupt
@@ -26,7 +27,6 @@ from .result import Failure, Impact, IntegrationError, ModeSwitch, Phase, SimRes
 from .rigid import RigidSimulator
 from .sticking import StickingSimulator
 
-MODES = ("compliant", "rigid")
 SERIES = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetration")
 
 

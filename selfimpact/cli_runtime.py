@@ -8,8 +8,7 @@ import os
 import sys
 from pathlib import Path
 
-from selfimpact.runtime.integrate import LINEAR_SOLVERS, SOLVERS
-from selfimpact.runtime.simulate import MODES
+from selfimpact.choices import LINEAR_SOLVERS, MODES, SOLVERS
 from selfimpact.usage import UsageError
 
 

@@ -1,0 +1,10 @@
+"""Names the command line offers as choices, in a module that imports nothing: the runtime package imports
+CasADi (~0.1-0.2 s), which ``selfimpact generate`` never needs. The runtime validates with the same tuples."""
+
+#: the compliant mode's integrators
+SOLVERS = ("cvodes", "idas")
+#: CasADi's linear solvers for the integrators' Newton matrix ("ldl" needs a symmetric one, which an
+#: integrator's never is: it fails at init)
+LINEAR_SOLVERS = ("qr", "csparse", "lsqr")
+#: simulation modes
+MODES = ("compliant", "rigid")
