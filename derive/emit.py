@@ -12,6 +12,7 @@ import json
 import shutil
 import tempfile
 from dataclasses import dataclass
+from functools import cache
 from importlib import metadata
 from pathlib import Path
 
@@ -107,6 +108,7 @@ def nominal_values(scene: Scene, values: dict) -> list[tuple[str, float]]:
     return out
 
 
+@cache
 def tool_version() -> str:
     """The selfimpact version that generated the files (stated in the C header)."""
     return metadata.version("selfimpact")

@@ -14,7 +14,6 @@ import struct
 from dataclasses import dataclass
 from functools import cache
 
-import numpy as np
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.str import StrPrinter
@@ -109,6 +108,8 @@ def _single_literal(value: float) -> str:
         struct.pack("f", float(value))
     except OverflowError:
         raise UnsupportedFunction(f"the constant {float(value)!r} overflows float") from None
+    import numpy as np  # here: only a float build needs it (~0.1 s of a cold generate otherwise)
+
     text = str(np.float32(float(value)))
     return (text if any(ch in text for ch in ".e") else text + ".0") + "f"
 

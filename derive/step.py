@@ -18,7 +18,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 import sympy as sp
 
 from . import contact, energies, model, printers, restitution
@@ -140,6 +139,8 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
         return {}
     prefix = backend.prefix(scene.ident)
     names = build_names(prefix)
+    import numpy as np  # here: only the C builds' steps need it
+
     literal = (printers._single_literal if backend.single else printers._float_literal)
     fns = fns or functions(scene)
     printed = {f.name: _print(f, scene, backend) for f in
