@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 b718fcdd48cfbbabda068abc6c8ec782dcac6ebc870200c6fda8a1f684f03cb8; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 07d19b0ec331d6bde6b297443706d8a6687b8e4a142ba55effeb43960320177e; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

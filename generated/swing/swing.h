@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 2eab8a66c696e01fa60620d748097e6bd420d8260481f0af976709af394d7167; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 de4a51c73d7982f93bd19b987d2541b7b55b2749c2e16f815bad210af22cfbeb; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
