@@ -64,7 +64,7 @@ class FunctionSpec:
         if "_substituted" not in self.__dict__:
             out = self.out
             for sym, expr in reversed(self.prelude):
-                out = out.subs(sym, expr)
+                out = out.applyfunc(lambda e, sym=sym, expr=expr: _subs_one(e, sym, expr))
             object.__setattr__(self, "_substituted", out)
         return self.__dict__["_substituted"].copy()
 
@@ -85,6 +85,15 @@ def subs_present(expr: sp.Expr | sp.Matrix, mapping: dict) -> sp.Expr | sp.Matri
     for old in ordered(used, default=False, keys=(lambda x: -_nodes(x), default_sort_key)):  # subs's order
         expr = _replace(expr, old, sp.sympify(used[old]), _REPLACED.setdefault((old, used[old]), {}))
     return expr
+
+
+def _subs_one(expr: sp.Expr, old: sp.Symbol, new: sp.Expr) -> sp.Expr:
+    """``expr.subs(old, new)``, by ``_replace`` on a ``_PLAIN`` tree, unchanged where ``old`` does not occur."""
+    if old not in expr.free_symbols:
+        return expr
+    if not all(type(n) in _PLAIN or isinstance(n, (sp.Symbol, sp.Number)) for n in sp.preorder_traversal(expr)):
+        return expr.subs(old, new)
+    return _replace(expr, old, new, _REPLACED.setdefault((old, new), {}))
 
 
 #: node types whose ``_subs`` of a symbol by a value is the plain rebuild ``func(*args)`` from the arguments
