@@ -23,8 +23,6 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-import numpy as np
-
 STARTS = ("theta1", "theta2", "omega1", "omega2")
 DERIVED_STARTS = ("knee",)
 SOLVER_KEYS = ("rtol", "atol", "max_step", "max_num_steps", "max_order", "dt_out", "solver", "method",
@@ -170,6 +168,8 @@ def _evenly(points: list, n: int) -> list:
 
 
 def _draw(s: Sampling) -> list[dict[str, float]]:
+    import numpy as np  # here: every command line imports this module (for its parser), and numpy takes ~0.1 s
+
     rng = np.random.default_rng(s.seed)
     d = len(s.ranges)
     if s.method == "random":
@@ -332,6 +332,8 @@ def _axis(name: str, value) -> Axis:
         scale = value.get("scale", "linear")
         if scale not in ("linear", "log"):
             raise SpecError(f"{key}.scale = {scale!r}: allowed linear | log")
+        import numpy as np  # here, see _draw
+
         if scale == "log":
             if not (a > 0 and b > 0):
                 raise SpecError(f"{key}: scale = \"log\" with start = {a!r}, stop = {b!r}: allowed start, stop > 0")
