@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 07d19b0ec331d6bde6b297443706d8a6687b8e4a142ba55effeb43960320177e; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 9f08809ea981084db07fb5bf89cfc1f6c37229753ad83e7dc95c1c7d31a1b1d3; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

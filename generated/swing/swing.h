@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 de4a51c73d7982f93bd19b987d2541b7b55b2749c2e16f815bad210af22cfbeb; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 dd92afb6e23bb446f32420710ee59c7ca4635eb01524605a7a0377da507abd2d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
