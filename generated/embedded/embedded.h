@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 6b4e425e6dccc896cfc2427e601fe7378687ff9b9f7a50bfb9048b2cfe9bf4ac; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 ee10f925bcbf93fcea2ed4cee248e1aff2b9139d412ed5b9d4ffdc536225694d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H

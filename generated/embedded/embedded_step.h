@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 6b4e425e6dccc896cfc2427e601fe7378687ff9b9f7a50bfb9048b2cfe9bf4ac; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 ee10f925bcbf93fcea2ed4cee248e1aff2b9139d412ed5b9d4ffdc536225694d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_STEP_H
 #define SELFIMPACT_EMBEDDED_STEP_H

@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 9f08809ea981084db07fb5bf89cfc1f6c37229753ad83e7dc95c1c7d31a1b1d3; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 4f89baabdfc36f6450fdfd0b797fe3210c4d867c53c68a9290f474cfd9ea9a2c; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H

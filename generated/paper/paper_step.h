@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 8315dd869094fd0aa251115bed28dc0f91e3f5231e1b44ae2023cf6d95a3f2a6; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 db7c98b7677bb9ddda5b6499aae62ea7272906dd475530dfa6b672c44fb35b5c; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_STEP_H
 #define SELFIMPACT_PAPER_STEP_H

@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 dd92afb6e23bb446f32420710ee59c7ca4635eb01524605a7a0377da507abd2d; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 aa8fb6076ef6412fb9b3efec966f137b24c13b9bb0c5eb5f57f9273f6e970e04; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
