@@ -11,10 +11,11 @@ from dataclasses import dataclass, replace
 from functools import cache
 
 import sympy as sp
+from sympy.core.sorting import _nodes, default_sort_key, ordered
 
 from . import contact, energies, restitution
 from . import symbols as s
-from .lagrange import EquationsOfMotion, double_pendulum
+from .lagrange import EquationsOfMotion
 from .scene import INPUT_NAMES, Output, Scene
 
 NQ = len(s.Q)
@@ -58,16 +59,72 @@ class FunctionSpec:
     out_units: tuple[str, ...] = ()  # one unit per output entry
 
     def substituted(self) -> sp.Matrix:
-        """The outputs with the prelude substituted back (for references and symbolic checks)."""
-        out = self.out
-        for sym, expr in reversed(self.prelude):
-            out = out.subs(sym, expr)
-        return out
+        """The outputs with the prelude substituted back (for references and symbolic checks); computed once
+        per spec (every C build asks which arguments it uses), a copy returned."""
+        if "_substituted" not in self.__dict__:
+            out = self.out
+            for sym, expr in reversed(self.prelude):
+                out = out.applyfunc(lambda e, sym=sym, expr=expr: _subs_one(e, sym, expr))
+            object.__setattr__(self, "_substituted", out)
+        return self.__dict__["_substituted"].copy()
 
 
-@cache
+def subs_present(expr: sp.Expr | sp.Matrix, mapping: dict) -> sp.Expr | sp.Matrix:
+    """``expr.subs(mapping)`` for a mapping of symbols to values that contain none of its symbols, exactly,
+    but faster: only the pairs whose symbol occurs in ``expr`` (a pair whose symbol is absent changes
+    nothing, and ``subs`` keeps the remaining pairs in its own order), and on an expression of the node
+    types in ``_PLAIN`` each pair replaced by ``_replace`` (memoised across calls) instead of ``_subs``."""
+    if isinstance(expr, sp.MatrixBase):
+        return expr.applyfunc(lambda e: subs_present(e, mapping))
+    present = expr.free_symbols
+    used = {sym: v for sym, v in mapping.items() if sym in present}
+    if not used:
+        return expr
+    if not all(type(n) in _PLAIN or isinstance(n, (sp.Symbol, sp.Number)) for n in sp.preorder_traversal(expr)):
+        return expr.subs(used)
+    for old in ordered(used, default=False, keys=(lambda x: -_nodes(x), default_sort_key)):  # subs's order
+        expr = _replace(expr, old, sp.sympify(used[old]), _REPLACED.setdefault((old, used[old]), {}))
+    return expr
+
+
+def _subs_one(expr: sp.Expr, old: sp.Symbol, new: sp.Expr) -> sp.Expr:
+    """``expr.subs(old, new)``, by ``_replace`` on a ``_PLAIN`` tree, unchanged where ``old`` does not occur."""
+    if old not in expr.free_symbols:
+        return expr
+    if not all(type(n) in _PLAIN or isinstance(n, (sp.Symbol, sp.Number)) for n in sp.preorder_traversal(expr)):
+        return expr.subs(old, new)
+    return _replace(expr, old, new, _REPLACED.setdefault((old, new), {}))
+
+
+#: node types whose ``_subs`` of a symbol by a value is the plain rebuild ``func(*args)`` from the arguments
+#: with the symbol replaced (their ``_eval_subs`` returns None for a symbol, or, Pow with the symbol as its
+#: base, new**exp; numbers and symbols are leaves)
+_PLAIN = frozenset({sp.Add, sp.Mul, sp.Pow, sp.sin, sp.cos, sp.tan, sp.tanh, sp.exp})
+#: (symbol, value) -> {node: node with the symbol replaced}, shared by every function of every scene
+_REPLACED: dict[tuple, dict] = {}
+
+
+def _replace(node: sp.Basic, old: sp.Symbol, new: sp.Basic, memo: dict) -> sp.Basic:
+    """``node._subs(old, new)`` on a ``_PLAIN`` tree: the node rebuilt from its replaced arguments where any
+    changed, each distinct subtree once (``_subs`` compares every argument's whole subtree with the old one
+    to find out whether it changed: quadratic in the depth, ~0.5 s per scene)."""
+    done = memo.get(node)
+    if done is not None:
+        return done
+    if node == old:
+        out = new
+    elif not node.args:
+        out = node
+    else:
+        args = [_replace(a, old, new, memo) for a in node.args]
+        out = node.func(*args) if any(a is not b for a, b in zip(args, node.args)) else node
+    memo[node] = out
+    return out
+
+
 def _eom() -> EquationsOfMotion:
-    return double_pendulum()
+    """The double pendulum, derived once per process (shared with the restitution report)."""
+    return restitution._eom()
 
 
 def contact_blocks(scene: Scene) -> contact.ContactBlocks:
@@ -137,9 +194,15 @@ def baked_substitution(scene: Scene) -> dict[sp.Symbol, sp.Float]:
     return {sym: sp.Float(v, 17) for sym, v in baked_values(scene).items()}
 
 
+@cache
+def _damping_ratio_steps() -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
+    """xi(chi) as Newton steps, built once per process (~0.3 s; a scene with chi free needs them twice)."""
+    return restitution.damping_ratio_steps(s.chi)
+
+
 def damping_from_chi(inertia: sp.Expr) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
     """Definitions ending in ``C_OF_CHI`` = 2 xi(chi) sqrt(k I) (eq 19 with xi from the inverse of eq 17)."""
-    steps = restitution.damping_ratio_steps(s.chi)
+    steps = _damping_ratio_steps()
     return (*steps, (C_OF_CHI, 2 * steps[-1][0] * sp.sqrt(s.k * inertia)))
 
 
@@ -244,7 +307,7 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
                                   out_units=tuple(_JAC_UNITS[(o, s.UNITS[i.name])] for o in XDOT_UNITS
                                                   for i in s.STATE)))
     table = _outputs(scene, blocks)
-    inertia = restitution.effective_inertia(eom) if blocks.stopper else None
+    inertia = restitution.effective_inertia() if blocks.stopper else None
     for output in scene.outputs:
         expr, doc = table[output]
         entry, unit = _OUTPUT_UNITS[output]
@@ -296,13 +359,13 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
     substitution, chain = dict(baked), ()
     if s.chi in free:
         substitution[s.c] = C_OF_CHI
-        chain = tuple((sym, expr.subs(baked)) for sym, expr in damping_from_chi(inertia))
+        chain = tuple((sym, subs_present(expr, baked)) for sym, expr in damping_from_chi(inertia))
     result = []
     for f in specs:
-        out = f.out.subs(substitution)
-        prelude = tuple((sym, expr.subs(baked)) for sym, expr in f.prelude)
+        out = subs_present(f.out, substitution)
+        prelude = tuple((sym, subs_present(expr, baked)) for sym, expr in f.prelude)
         prelude += chain if out.has(C_OF_CHI) else ()
-        prelude += tuple((sym, expr.subs(baked)) for sym, expr in gaps.items() if f.out.has(sym))
+        prelude += tuple((sym, subs_present(expr, baked)) for sym, expr in gaps.items() if f.out.has(sym))
         result.append(replace(f, out=out, prelude=prelude))
     return tuple(result)
 
@@ -314,7 +377,7 @@ def _restitution_specs(inertia: sp.Expr, free: tuple[sp.Symbol, ...]) -> list[Fu
     k = Argument("k", (K_ARG,), "stopper stiffness [N m/rad]", entries=("k",), units=("N m/rad",))
     geo_free = tuple(f for f in free if f in s.GEOMETRY)
     geo = (Argument("p", geo_free, "free geometry parameters"),) if geo_free else ()
-    steps = restitution.damping_ratio_steps(s.chi)
+    steps = _damping_ratio_steps()
     xi = steps[-1][0]
     casadi = frozenset({"casadi"})
     return [

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 import sympy as sp
 
 from . import contact, energies, model, printers, restitution
@@ -77,16 +76,16 @@ def functions(scene: Scene) -> StepFunctions:
     c_only = frozenset({"c"})
 
     def spec(name, args, out, doc, entries, prelude=()):
-        out = sp.Matrix(out).subs(baked)
+        out = model.subs_present(sp.Matrix(out), baked)
         return model.FunctionSpec(name, doc, args, "out", out, doc, c_only,
-                                  tuple((sym, ex.subs(baked)) for sym, ex in prelude), entries)
+                                  tuple((sym, model.subs_present(ex, baked)) for sym, ex in prelude), entries)
 
     dyn = spec("dynamics", (_X, *u, *g), [*a, *w, inertia, *e], "free accelerations, M^-1 e, I, e",
                ("a1", "a2", "w1", "w2", "I", "e1", "e2"))
     gap = spec("gap", (_X, *g), [ct.gap, ct.rate()], "gap delta [rad] and its rate [rad/s]", ("delta", "rate"))
     energy = spec("energy", (_X, *g), [energies.kinetic_energy() + energies.potential_energy()],
                   "T + V [J]", ("energy",))
-    inertia_s = spec("inertia", g, [restitution.effective_inertia(eom)],
+    inertia_s = spec("inertia", g, [restitution.effective_inertia()],
                      "effective knee inertia at the stopper (eq 20) [kg m^2]", ("I",))
     pieces = restitution.contact_end(s.xi).args
     taus = tuple(spec(f"tau_{n}", (_XI,), [expr], f"omega0 t_c, {n} (eq 18)", ("tau",))
@@ -132,14 +131,18 @@ def build_names(prefix: str) -> dict[str, str]:
     return {"source": f"{prefix}_step.c", "header": f"{prefix}_step.h"}
 
 
-def render(scene: Scene, backend: CBackend, env, preamble, variables: dict) -> dict[str, str]:
-    """File name -> text of the step of one C build (``variables``: the model build's template variables)."""
+def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
+           fns: StepFunctions | None = None) -> dict[str, str]:
+    """File name -> text of the step of one C build (``variables``: the model build's template variables;
+    ``fns``: the scene's ``functions``, when the caller has them already: they are the same for every build)."""
     if not wanted(scene):
         return {}
     prefix = backend.prefix(scene.ident)
     names = build_names(prefix)
+    import numpy as np  # here: only the C builds' steps need it
+
     literal = (printers._single_literal if backend.single else printers._float_literal)
-    fns = functions(scene)
+    fns = fns or functions(scene)
     printed = {f.name: _print(f, scene, backend) for f in
                (fns.dynamics, fns.gap, fns.energy, fns.inertia, *fns.tau_branches)}
     extra = ("c->u, " if scene.inputs else "") + ("c->g, " if fns.geometry else "")
@@ -166,11 +169,11 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict) -> d
     return out
 
 
-def describe(scene: Scene, backends_: list[CBackend]) -> dict:
+def describe(scene: Scene, backends_: list[CBackend], fns: StepFunctions | None = None) -> dict:
     """The manifest's ``step`` entry: files per build, the struct fields in order, the caps."""
     if not wanted(scene):
         return {}
-    fns = functions(scene)
+    fns = fns or functions(scene)
     fields = ["chi", "resting_speed", "contact_tolerance", *scene.free]
     return {
         "builds": {b.scalar: {**build_names(b.prefix(scene.ident)), "prefix": f"{b.prefix(scene.ident)}_step"}
