@@ -150,9 +150,22 @@ class _Stderr:
     """Capture what SUNDIALS prints (it says at which t it gave up). CasADi's Python build routes it
     through ``sys.stderr``; a plain C build writes file descriptor 2. Both are captured."""
 
+    # one temporary file serves every capture (creating one per integrator call cost ~50 us, measured in the
+    # rigid mode's many short calls); a nested capture gets its own
+    _shared = None
+    _busy = False
+
     def __enter__(self):
         sys.stderr.flush()
-        self._file = tempfile.TemporaryFile(mode="w+b")
+        cls = type(self)
+        if cls._busy or cls._shared is None or cls._shared.closed:
+            self._file = tempfile.TemporaryFile(mode="w+b")
+            if not cls._busy:
+                cls._shared = self._file
+        else:
+            self._file = cls._shared
+        self._own = self._file is not cls._shared
+        cls._busy = cls._busy or not self._own
         self._saved = os.dup(2)
         os.dup2(self._file.fileno(), 2)
         self._py, self._buffer = sys.stderr, io.StringIO()
@@ -165,7 +178,12 @@ class _Stderr:
         os.close(self._saved)
         self._file.seek(0)
         self.text = self._buffer.getvalue() + self._file.read().decode(errors="replace")
-        self._file.close()
+        if self._own:
+            self._file.close()
+        else:
+            self._file.seek(0)
+            self._file.truncate()
+            type(self)._busy = False
         return False
 
 
