@@ -32,6 +32,8 @@ RESTING_SPEED = 1e-5
 #: rad: a start with more penetration than this is refused (the rigid mode lives at gap <= 0)
 START_PENETRATION = 1e-12
 MAX_EVENTS = 1_000_000
+#: output intervals: the shortest integrator call after an event (below it the calls' overhead dominates)
+MIN_CHUNK = 8
 
 
 class RigidModel:
@@ -99,8 +101,11 @@ class RigidSimulator:
 
     def __init__(self, model: Model, params: Parameters, options: SolverOptions | None = None,
                  chi: float | None = None, resting_speed: float = RESTING_SPEED, max_events: int = MAX_EVENTS,
-                 u=None):
+                 u=None, adaptive_chunk: bool = True):
+        """``adaptive_chunk``: shorten the integrator calls after events (see ``run``); False: every call spans
+        ``options.chunk`` (the schedule before issue 16, kept for comparison)."""
         self.rm = RigidModel(model, params, chi, u)
+        self.adaptive_chunk = adaptive_chunk
         options = options or SolverOptions()
         if options.solver != "cvodes":
             options = SolverOptions(**{**options.__dict__, "solver": "cvodes"})
@@ -109,6 +114,7 @@ class RigidSimulator:
         self.stick = Integrator(model, params, self.options, rhs=self.rm.stick_rhs)
         self.resting_speed = resting_speed
         self.max_events = max_events
+        self._maps: dict[tuple[str, int], ca.Function] = {}
 
     def run(self, x0, t_end: float, t0: float = 0.0, progress=None, until_separation: bool = False) -> SimResult:
         """Integrate to t_end (or, with ``until_separation``, to the end of the first sticking phase).
@@ -117,9 +123,14 @@ class RigidSimulator:
         rec = Recorder(t0, x, 0, False, self._initial_mode(x), self.rm.energy_of)
         rec.stats["events"] = 0
         o = self.options
+        # seconds per integrator call: o.chunk, shortened after an event to twice the time since the previous
+        # one and doubled after each call without an event. The part of a call past an event is thrown away,
+        # and with events every ~0.15 s a full 0.5 s chunk wasted most of the work (measured at chi = 0.8,
+        # 20 s: 95.7k CVODES steps with fixed 0.5 s chunks)
+        chunk, last_event = o.chunk, t0
         while rec.t < t_end - 1e-12 * max(1.0, abs(t_end)):
             t, x, mode = rec.t, rec.x, rec.mode
-            grid = next_chunk(t, t0, t_end, o.dt_out, o.chunk)
+            grid = next_chunk(t, t0, t_end, o.dt_out, chunk)
             span, n = uniform(t, grid)
             integ = self.free if mode == "free" else self.stick
             try:
@@ -130,6 +141,8 @@ class RigidSimulator:
             if hit is None:
                 rec.take_samples(grid, xf, st)
                 rec.tick(progress)
+                if n > 1 and self.adaptive_chunk:
+                    chunk = min(o.chunk, 2 * chunk)
                 continue
             k = hit
             # samples before the event are kept; the event lies in (ta, grid[k]]
@@ -138,6 +151,8 @@ class RigidSimulator:
                                    grid[k], rising=mode == "free")
             rec.extend([te], [xe])
             rec.stats["events"] += 1
+            if self.adaptive_chunk:
+                chunk, last_event = min(o.chunk, max(MIN_CHUNK * o.dt_out, 2 * (te - last_event))), te
             if rec.stats["events"] > self.max_events:
                 rec.fail(te, xe, te, f"more than {self.max_events} events (an accumulation the sticking "
                          "switch did not catch)")
@@ -172,18 +187,25 @@ class RigidSimulator:
         """Index of the first sample past an event: the gap turns positive (free flight) or the sticking
         torque negative. In free flight a gap that rises above zero and falls back between two samples
         is caught from the cubic through the samples' gaps and rates."""
-        f = self.rm.gap if mode == "free" else self.rm.torque
         both = np.vstack([x, xf])
-        g, d = (np.array(v).ravel() for v in f.map(len(both))(both.T))
+        g, d = (np.array(v).ravel() for v in self._mapped(mode, len(both))(both.T))
         if mode != "free":
             below = np.nonzero(g[1:] < 0)[0]
             return int(below[0]) if len(below) else None
-        for k in range(1, len(g)):
-            if g[k] > 0:
-                return k - 1
-            if d[k - 1] > 0 > d[k] and _cubic_max(g[k - 1], g[k], d[k - 1] * h, d[k] * h) > 0:
-                return k - 1
-        return None
+        # the first sample with g > 0, or the first interval whose cubic peaks above 0 before it
+        up = np.nonzero(g[1:] > 0)[0]
+        last = int(up[0]) + 1 if len(up) else len(g)
+        for k in np.nonzero((d[:last - 1] > 0) & (d[1:last] < 0))[0] + 1:
+            if _cubic_max(g[k - 1], g[k], d[k - 1] * h, d[k] * h) > 0:
+                return int(k) - 1
+        return last - 1 if len(up) else None
+
+    def _mapped(self, mode: str, n: int) -> ca.Function:
+        """The event function of ``mode`` mapped over n states (cached: building a map costs ~0.2 ms)."""
+        key = (mode, n)
+        if key not in self._maps:
+            self._maps[key] = (self.rm.gap if mode == "free" else self.rm.torque).map(n)
+        return self._maps[key]
 
     def _impact(self, te: float, xe: np.ndarray, rec: Recorder) -> tuple[np.ndarray, str]:
         rm = self.rm
