@@ -24,7 +24,7 @@ from selfimpact.runtime.cbuild import CModel
 from selfimpact.runtime.cstep import CStep
 from selfimpact.runtime.integrate import SolverOptions
 from selfimpact.runtime.model import Model
-from selfimpact.runtime.rigid import RESTING_SPEED
+from selfimpact.runtime.rigid import RESTING_SPEED, RigidSimulator
 from selfimpact.runtime.simulate import simulate
 
 SCENE = "paper"
@@ -195,7 +195,7 @@ def rigid_ratios(quick: bool, chis: tuple[float, ...] | None = None) -> list[dic
             for rtol in rtols_scipy if method == "DOP853" else [r for r in rtols_scipy if r >= 1e-10]:
                 try:
                     cpu, (x, imps, _) = _cpu(lambda: sp.run(x0, t_end, method, rtol, rtol * 1e-2), repeats)
-                except RuntimeError as exc:
+                except (RuntimeError, ValueError) as exc:   # ValueError: scipy's brentq on an event
                     found.append({"method": f"scipy-{method}", "chi": chi, "setting": f"rtol {rtol:g}",
                                   "cpu_s": math.nan, "error": math.nan, "impact_dt": math.nan, "impacts": 0,
                                   "note": str(exc)[:80]})
@@ -207,6 +207,19 @@ def rigid_ratios(quick: bool, chis: tuple[float, ...] | None = None) -> list[dic
                             repeats if rtol != REF_RTOL else 1)
             add("runtime-rigid", f"rtol {rtol:g}", cpu, run.trajectory.x[-1],
                 [(im.t, im.v_before) for im in run.impacts], "reference floor" if rtol == REF_RTOL else "")
+        for rtol in rtols_rigid if not quick else ():
+            # the schedule of integrator calls before issue 16 (every call a full options.chunk)
+            opts = SolverOptions(rtol=rtol, atol=rtol * 1e-2)
+            sim = RigidSimulator(model, model.parameters({"chi": chi}), opts, adaptive_chunk=False)
+            cpu, res = _cpu(lambda: sim.run(x0, t_end), repeats)
+            add("rigid-fixed-chunk", f"rtol {rtol:g}", cpu, res.trajectory.x[-1],
+                [(im.t, im.v_before) for im in res.impacts], "RigidSimulator.run only")
+        for rtol in rtols_rigid if not quick else ():
+            opts = SolverOptions(rtol=rtol, atol=rtol * 1e-2)
+            sim = RigidSimulator(model, model.parameters({"chi": chi}), opts)
+            cpu, res = _cpu(lambda: sim.run(x0, t_end), repeats)
+            add("rigid-adaptive", f"rtol {rtol:g}", cpu, res.trajectory.x[-1],
+                [(im.t, im.v_before) for im in res.impacts], "RigidSimulator.run only")
         cs = CStep(SCENE, "double")
         cs.set(chi=chi)
         for h in hs:
