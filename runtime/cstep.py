@@ -8,6 +8,7 @@ assumed. State order x = (theta1, theta2 [rad], omega1, omega2 [rad/s]); times i
 from __future__ import annotations
 
 import ctypes
+import functools
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -104,12 +105,24 @@ class CStep:
         xs = np.empty((steps + 1, 4))
         xs[0] = x0
         impacts: list[StepImpact] = []
-        x = np.asarray(x0, dtype=float)
+        # the same calls as ``step`` in a loop, without its per-call conversions: the state stays in one ctypes
+        # array (x_next aliases x, which the C allows) and is copied out through a numpy view (measured: ~8 us
+        # per call through ``step``, ~1.5 us here)
+        x = self._scalar * 4
+        x = x(*[float(v) for v in x0])
+        view = np.frombuffer(x, dtype=self._dtype)
+        p, info, hs = ctypes.byref(self.params), ctypes.byref(self.info), self._scalar(h)
+        if self.inputs:
+            self._u[:] = [0.0] * len(self.inputs) if u is None else [float(v) for v in u]
+            call = functools.partial(self._step, p, x, self._u, hs, x, info)
+        else:
+            call = functools.partial(self._step, p, x, hs, x, info)
+        rec = self.info
         for k in range(steps):
-            x, _ = self.step(x, h, u)
-            xs[k + 1] = x
-            info = self.info
-            for i in range(min(info.impacts, self.max_events)):
-                impacts.append(StepImpact(k * h + info.t_impact[i], info.v_before[i], info.v_after[i],
-                                          info.energy_after[i]))
+            call()
+            xs[k + 1] = view
+            if rec.impacts:
+                for i in range(min(rec.impacts, self.max_events)):
+                    impacts.append(StepImpact(k * h + rec.t_impact[i], rec.v_before[i], rec.v_after[i],
+                                              rec.energy_after[i]))
         return np.arange(steps + 1) * h, xs, impacts
