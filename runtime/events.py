@@ -13,9 +13,27 @@ EVENT_TOL = 1e-14     # |g| at a located event: rad for a gap, N m for a torque
 MAX_ITER = 40         # secant/Newton iterations; bisection keeps the bracket, so this bounds the cost
 
 
-def locate(f: ca.Function, integ, ta: float, xa: np.ndarray, tb: float, rising: bool) -> tuple[float, np.ndarray]:
+def _hermite_root(g0: float, d0: float, g1: float, d1: float, h: float, rising: bool) -> float | None:
+    """The first s in (0, 1) where the cubic Hermite with end values g0, g1 and end rates d0, d1 (per second,
+    over h seconds) crosses zero the event's way, or None."""
+    a, b = 2 * g0 - 2 * g1 + h * (d0 + d1), -3 * g0 + 3 * g1 - h * (2 * d0 + d1)
+    roots = np.roots([a, b, h * d0, g0])
+    for s in sorted(r.real for r in roots if abs(r.imag) < 1e-12 and 0 < r.real < 1):
+        slope = (3 * a * s + 2 * b) * s + h * d0
+        if (slope > 0) == rising:
+            return float(s)
+    return None
+
+
+def locate(f: ca.Function, integ, ta: float, xa: np.ndarray, tb: float, rising: bool,
+           end: tuple[float, float] | None = None) -> tuple[float, np.ndarray]:
     """Time and state in (ta, tb] where g = f(x)[0] crosses zero, by Newton steps on g' safeguarded by
-    bisection, each a re-integration from (ta, xa) with ``integ.sample``.
+    bisection, each a re-integration from (ta, xa) with ``integ.sample``. ``end``: (g, dg/dt) at tb when the
+    caller has them (a sample): the first guess is then the root of the cubic Hermite on [ta, tb] rather than
+    a Newton step from ta (which crawls by halving when the state leaves the stopper slowly: a bounce of a
+    chatter cascade). Where Newton overshoots (the new iterate is across the zero from the last one) the
+    secant through the two is taken instead: near the zero the re-integrated g carries the integrator's error
+    (~1e-13 rad at rtol 1e-10), and Newton's analytic slope then ping-pongs across it for many re-integrations.
 
     ``rising``: the event is g going from <= 0 to > 0 (a gap closing); else from >= 0 to < 0. For a rising
     event the returned state is on the near side (g <= EVENT_TOL), so that the caller applies its jump to
@@ -27,9 +45,17 @@ def locate(f: ca.Function, integ, ta: float, xa: np.ndarray, tb: float, rising: 
         # stopper); a gap a few ulps above zero there is rounding, not a crossing already passed
         g0 = min(g0, 0.0)
     lo, hi = ta, tb
-    newton = ta - g0 / d0 if d0 != 0 else None
-    te = newton if newton is not None and lo < newton < hi else 0.5 * (lo + hi)
+    guess = None
+    # only across a clear crossing: a state resting on the stopper reads gaps of a few ulps at both ends, and a
+    # guess next to ta would then creep along it instead of bisecting its way through the interval
+    if end is not None and abs(end[0]) > EVENT_TOL:
+        s = _hermite_root(g0, d0, end[0], end[1], tb - ta, rising)
+        guess = None if s is None else ta + s * (tb - ta)
+    if guess is None and d0 != 0:
+        guess = ta - g0 / d0
+    te = guess if guess is not None and lo < guess < hi else 0.5 * (lo + hi)
     xe = xa
+    last = None
     for _ in range(MAX_ITER):
         xe = integ.sample(xa, te - ta, 1)[0][-1] if te > ta else xa
         g, d = (float(v) for v in f(xe))
@@ -40,7 +66,11 @@ def locate(f: ca.Function, integ, ta: float, xa: np.ndarray, tb: float, rising: 
             hi = te
         if abs(g) < EVENT_TOL or hi - lo < 1e-15 * max(1.0, abs(hi)):
             break
-        step = te - g / d if d != 0 else None
+        if last is not None and (last[1] > 0) != (g > 0) and last[1] != g:
+            step = te - g * (te - last[0]) / (g - last[1])
+        else:
+            step = te - g / d if d != 0 else None
+        last = (te, g)
         te = step if step is not None and lo < step < hi else 0.5 * (lo + hi)
     if rising and float(f(xe)[0]) > EVENT_TOL:
         # the last iterate overshot: step back to the bracket's low end

@@ -18,6 +18,8 @@ contact is supported in this mode. Three pieces:
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 import numpy as np
 
@@ -34,6 +36,8 @@ START_PENETRATION = 1e-12
 MAX_EVENTS = 1_000_000
 #: output intervals: the shortest integrator call after an event (below it the calls' overhead dominates)
 MIN_CHUNK = 8
+#: the call after an event spans at least this many times the time since the previous event
+CHUNK_FACTOR = 2.0
 
 
 class RigidModel:
@@ -123,8 +127,8 @@ class RigidSimulator:
         rec = Recorder(t0, x, 0, False, self._initial_mode(x), self.rm.energy_of)
         rec.stats["events"] = 0
         o = self.options
-        # seconds per integrator call: o.chunk, shortened after an event to twice the time since the previous
-        # one and doubled after each call without an event. The part of a call past an event is thrown away,
+        # seconds per integrator call: o.chunk, shortened after a bounce to about twice the time since the
+        # previous event and doubled after each call without an event. The part of a call past an event is thrown away,
         # and with events every ~0.15 s a full 0.5 s chunk wasted most of the work (measured at chi = 0.8,
         # 20 s: 95.7k CVODES steps with fixed 0.5 s chunks)
         chunk, last_event = o.chunk, t0
@@ -137,7 +141,7 @@ class RigidSimulator:
                 xf, _, st = integ.sample(x, span, n)
             except SolverFailure as exc:
                 rec.fail(t, x, t + span, exc.at(t))
-            hit = self._first_event(mode, x, xf, span / n)
+            hit, ends = self._first_event(mode, x, xf, span / n)
             if hit is None:
                 rec.take_samples(grid, xf, st)
                 rec.tick(progress)
@@ -148,11 +152,15 @@ class RigidSimulator:
             # samples before the event are kept; the event lies in (ta, grid[k]]
             rec.take_samples(grid[:k], xf[:k], st)
             te, xe = events.locate(self.rm.gap if mode == "free" else self.rm.torque, integ, rec.t, rec.x,
-                                   grid[k], rising=mode == "free")
+                                   grid[k], rising=mode == "free", end=ends)
             rec.extend([te], [xe])
             rec.stats["events"] += 1
-            if self.adaptive_chunk:
-                chunk, last_event = min(o.chunk, max(MIN_CHUNK * o.dt_out, 2 * (te - last_event))), te
+            # after a bounce (an impact that leaves free flight) the next call spans a power of two times
+            # MIN_CHUNK output intervals, about CHUNK_FACTOR times the time since the previous event: few distinct
+            # call lengths, so that the cached integrators and maps are reused (building one costs ~3 ms)
+            n_want = max(MIN_CHUNK, CHUNK_FACTOR * (te - last_event) / o.dt_out)
+            short = min(o.chunk, MIN_CHUNK * 2 ** math.ceil(math.log2(n_want / MIN_CHUNK)) * o.dt_out)
+            last_event = te
             if rec.stats["events"] > self.max_events:
                 rec.fail(te, xe, te, f"more than {self.max_events} events (an accumulation the sticking "
                          "switch did not catch)")
@@ -170,6 +178,10 @@ class RigidSimulator:
             else:
                 x_plus, new_mode = xe, "free"
             rec.switch_mode(new_mode, x_plus)
+            # sticking, and the swing after a separation, last: short calls there cost restarts (measured at
+            # chi = 0.001)
+            bounce = mode == "free" and new_mode == "free"
+            chunk = short if bounce and self.adaptive_chunk else o.chunk
             if until_separation and rec.phases[-1].mode == "stick":
                 break
             rec.tick(progress)
@@ -183,22 +195,27 @@ class RigidSimulator:
         on_stopper = delta > -START_PENETRATION and abs(v_rel) < self.resting_speed
         return "stick" if on_stopper and self.rm.pressing(x) else "free"
 
-    def _first_event(self, mode: str, x: np.ndarray, xf: np.ndarray, h: float) -> int | None:
-        """Index of the first sample past an event: the gap turns positive (free flight) or the sticking
-        torque negative. In free flight a gap that rises above zero and falls back between two samples
-        is caught from the cubic through the samples' gaps and rates."""
+    def _first_event(self, mode: str, x: np.ndarray, xf: np.ndarray, h: float):
+        """(k, ends): k the index of the first sample past an event (None: none), ends (g, dg/dt) there (None
+        for a graze). The event: the gap turns positive (free flight) or the sticking torque negative. In free
+        flight a gap that rises above zero and falls back between two samples is caught from the cubic through
+        the samples' gaps and rates."""
         both = np.vstack([x, xf])
         g, d = (np.array(v).ravel() for v in self._mapped(mode, len(both))(both.T))
+
+        def found(k):   # the index, and (g, dg/dt) at the sample past the event, for ``events.locate``
+            return k, (float(g[k + 1]), float(d[k + 1]))
+
         if mode != "free":
             below = np.nonzero(g[1:] < 0)[0]
-            return int(below[0]) if len(below) else None
+            return found(int(below[0])) if len(below) else (None, None)
         # the first sample with g > 0, or the first interval whose cubic peaks above 0 before it
         up = np.nonzero(g[1:] > 0)[0]
         last = int(up[0]) + 1 if len(up) else len(g)
         for k in np.nonzero((d[:last - 1] > 0) & (d[1:last] < 0))[0] + 1:
             if _cubic_max(g[k - 1], g[k], d[k - 1] * h, d[k] * h) > 0:
-                return int(k) - 1
-        return last - 1 if len(up) else None
+                return int(k) - 1, None     # a graze: the sample past it is not across the zero
+        return found(last - 1) if len(up) else (None, None)
 
     def _mapped(self, mode: str, n: int) -> ca.Function:
         """The event function of ``mode`` mapped over n states (cached: building a map costs ~0.2 ms)."""
