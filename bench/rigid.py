@@ -31,6 +31,7 @@ SCENE = "paper"
 T_END = 20.0
 VMIN = 0.05        # rad/s: impacts faster than this are compared
 REF_RTOL = 1e-13
+HORIZON = {0.3: 2.0}   # s, per chi (default T_END); see rigid_ratios
 TIME_LIMIT = 30.0  # s CPU per scipy run (LSODA at rtol 1e-12 crawled without end here)
 
 
@@ -118,15 +119,25 @@ class ScipyRigid:
                 return sol.y[:, -1], impacts, calls
             t, y = float(sol.t_events[0][0]), sol.y_events[0][0]
             if mode == "stick":
-                mode = "free"
+                mode, y = "free", self._open(y)
                 continue
             rate = self._gap(y)[1]
             yp = self.impact(y, self.chi)
             if abs(self._gap(yp)[1]) < self.resting_speed and self._parts(yp)[4] > 0:
                 yp, mode = self.impact(y, 0.0), "stick"
             impacts.append((t, rate))
-            y = yp
+            y = yp if mode == "stick" else self._open(yp)
         return y, impacts, calls
+
+    def _open(self, y):
+        """y with the gap set to -1e-15 rad if it reads more (rounding, or brentq's root on the far side): a
+        free flight that starts at g >= 0 never sees the sign change of its next impact and passes through
+        the stopper (measured: at chi = 0.3 the bounces of a chatter cascade were lost so)."""
+        g = self._gap(y)[0]
+        if g > -1e-15:
+            y = np.array(y, dtype=float)
+            y[1] -= (g + 1e-15) / self._e(y)[1]
+        return y
 
 
 def _cpu(fn, repeats: int):
@@ -174,20 +185,22 @@ def rigid_ratios(quick: bool, chis: tuple[float, ...] | None = None) -> list[dic
     CPU time at equal state error over the row's), extrapolated. ``quick``: 2 s, fewer settings, one repeat."""
     model = Model.load(SCENE)
     x0 = model.initial_state
-    t_end = 2.0 if quick else T_END
     repeats = 1 if quick else 3
     chis = chis or ((0.8,) if quick else (0.8, 0.3))
     rtols_scipy = (1e-8, 1e-10, 1e-12) if quick else (1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
     rtols_rigid = (1e-8, 1e-10) if quick else (1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
-    hs = (1e-3, 1e-4) if quick else (1e-3, 3e-4, 1e-4, 3e-5)
+    hs = (1e-3, 1e-4) if quick else (1e-3, 5e-4, 2e-4, 1e-4, 5e-5)    # t_end / h whole: the last sample is t_end
     rows: list[dict] = []
     for chi in chis:
+        # chi = 0.3 over 20 s does not converge: which bounce of a chatter cascade ends it (resting_speed) changes
+        # with the tolerance and the runs part (O(1) state differences at 20 s between rtol 1e-8 and 1e-13)
+        t_end = 2.0 if quick else HORIZON.get(chi, T_END)
         sp = ScipyRigid(model, chi)
         x_ref, imp_ref, _ = sp.run(x0, t_end, "DOP853", REF_RTOL, REF_RTOL * 1e-2)
         found = []
 
         def add(method, setting, cpu, x, impacts, note=""):
-            found.append({"method": method, "chi": chi, "setting": setting, "cpu_s": cpu,
+            found.append({"method": method, "chi": chi, "t_end": t_end, "setting": setting, "cpu_s": cpu,
                           "error": float(np.max(np.abs(np.asarray(x) - x_ref))),
                           "impact_dt": impact_time_error(imp_ref, impacts), "impacts": len(impacts), "note": note})
 
@@ -196,7 +209,7 @@ def rigid_ratios(quick: bool, chis: tuple[float, ...] | None = None) -> list[dic
                 try:
                     cpu, (x, imps, _) = _cpu(lambda: sp.run(x0, t_end, method, rtol, rtol * 1e-2), repeats)
                 except (RuntimeError, ValueError) as exc:   # ValueError: scipy's brentq on an event
-                    found.append({"method": f"scipy-{method}", "chi": chi, "setting": f"rtol {rtol:g}",
+                    found.append({"method": f"scipy-{method}", "chi": chi, "t_end": t_end, "setting": f"rtol {rtol:g}",
                                   "cpu_s": math.nan, "error": math.nan, "impact_dt": math.nan, "impacts": 0,
                                   "note": str(exc)[:80]})
                     continue
@@ -234,12 +247,12 @@ def rigid_ratios(quick: bool, chis: tuple[float, ...] | None = None) -> list[dic
 
 
 def table(rows: list[dict]) -> str:
-    out = ["| chi | method | setting | CPU s | state error at horizon | impact dt [s] | impacts | "
-           "scipy DOP853 CPU at equal error / CPU | note |", "|---|---|---|---|---|---|---|---|---|"]
+    out = ["| chi | t_end s | method | setting | CPU s | state error at horizon | impact dt [s] | impacts | "
+           "scipy DOP853 CPU at equal error / CPU | note |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ratio = "" if not math.isfinite(r["ratio"]) else f"{'~' if r['extrapolated'] else ''}{r['ratio']:.2f}"
-        out.append(f"| {r['chi']:g} | {r['method']} | {r['setting']} | {r['cpu_s']:.4f} | {r['error']:.2e} | "
-                   f"{r['impact_dt']:.2e} | {r['impacts']} | {ratio} | {r['note']} |")
+        out.append(f"| {r['chi']:g} | {r['t_end']:g} | {r['method']} | {r['setting']} | {r['cpu_s']:.4f} | "
+                   f"{r['error']:.2e} | {r['impact_dt']:.2e} | {r['impacts']} | {ratio} | {r['note']} |")
     return "\n".join(out)
 
 
