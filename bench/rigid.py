@@ -246,6 +246,55 @@ def rigid_ratios(quick: bool, chis: tuple[float, ...] | None = None) -> list[dic
     return rows
 
 
+def bounds(chi: float = 0.8, rtol: float = 1e-10) -> dict:
+    """What the CVODES rigid mode's time is made of (paper scene, 20 s): CPU per CVODES step, per integrator call
+    and per CasADi Function call from Python, and the calls and steps per event of one run."""
+    from selfimpact.runtime.integrate import _Stderr
+
+    model = Model.load(SCENE)
+    sim = RigidSimulator(model, model.parameters({"chi": chi}), SolverOptions(rtol=rtol, atol=rtol * 1e-2))
+    x0 = model.initial_state
+
+    def per(fn, reps):
+        fn()
+        t0 = time.process_time()
+        for _ in range(reps):
+            out = fn()
+        return (time.process_time() - t0) / reps, out
+
+    c, (_, _, st) = per(lambda: sim.free.sample(x0, 0.2, 1), 20)
+    out = {"us_per_step": c / st["nsteps"] * 1e6, "steps_per_s_of_flight": st["nsteps"] / 0.2}
+    out["us_per_short_call"] = per(lambda: sim.free.sample(x0, 1e-9, 1), 1000)[0] * 1e6
+    F = sim.free._function(1, x0, 1e-9)
+    out["us_bare_casadi_integrator_call"] = per(lambda: F(x0=x0, p=1e-9), 1000)[0] * 1e6
+    out["us_stats"] = per(F.stats, 1000)[0] * 1e6
+
+    def capture():
+        with _Stderr():
+            pass
+
+    out["us_stderr_capture"] = per(capture, 1000)[0] * 1e6
+    out["us_casadi_function_from_python"] = per(lambda: sim.rm.gap(x0), 2000)[0] * 1e6
+    counts = {"calls": 0, "steps": 0}
+    sample = sim.free.sample
+
+    def counted(x, span, n):
+        res = sample(x, span, n)
+        counts["calls"] += 1
+        counts["steps"] += res[2]["nsteps"]
+        return res
+
+    sim.free.sample = counted
+    t0 = time.process_time()
+    run = sim.run(x0, T_END)
+    out["run_cpu_s"] = time.process_time() - t0
+    events = run.trajectory.stats["events"]
+    out.update(events=events, free_calls_per_event=counts["calls"] / events, free_steps=counts["steps"],
+               steps_per_event=counts["steps"] / events,
+               cvodes_step_share_s=counts["steps"] * out["us_per_step"] * 1e-6)
+    return out
+
+
 def table(rows: list[dict]) -> str:
     out = ["| chi | t_end s | method | setting | CPU s | state error at horizon | impact dt [s] | impacts | "
            "scipy DOP853 CPU at equal error / CPU | note |", "|---|---|---|---|---|---|---|---|---|---|"]
@@ -262,6 +311,10 @@ def main(argv=None) -> None:
     ap.add_argument("--chi", type=float, action="append", help="chi values (default 0.8 and 0.3)")
     a = ap.parse_args(argv)
     print(table(rigid_ratios(a.quick, tuple(a.chi) if a.chi else None)))
+    if not a.quick:
+        print("\nWhat the CVODES rigid mode's time is made of (chi = 0.8, rtol 1e-10, 20 s):")
+        for key, value in bounds().items():
+            print(f"- {key}: {value:.4g}")
 
 
 if __name__ == "__main__":
