@@ -11,7 +11,7 @@ from pathlib import Path
 
 
 def run(out: str | Path, quick: bool = False, progress=None) -> Path:
-    from . import percall, report, workprecision
+    from . import goals, percall, report, workprecision
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -20,6 +20,7 @@ def run(out: str | Path, quick: bool = False, progress=None) -> Path:
     rows = bench.run()
     extra = {"per_call": percall.per_call(quick), "derive": percall.derive_cost(),
              "sticking": workprecision.sticking_cost(quick)}
+    extra["goals"] = goals.measure(quick, extra["derive"])
     workprecision.write(rows, extra, out)
     figs = report.figures(rows, out)
     text = report.markdown(rows, extra, figs, quick, time.perf_counter() - start)

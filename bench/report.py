@@ -103,6 +103,14 @@ def findings(rows: list[Row]) -> list[str]:
     return lines
 
 
+def goals_table(goals: list[dict]) -> list[str]:
+    from .goals import table
+
+    if not goals:
+        return []
+    return table(goals) + [""] + [f"- {g['goal']}: {g['detail']}" for g in goals]
+
+
 def markdown(rows: list[Row], extra: dict, figs: list[Path], quick: bool, wall: float) -> str:
     pc, dc = extra["per_call"], extra["derive"]
     lines = [f"# Work-precision benchmark{' (quick)' if quick else ''}", "",
@@ -111,7 +119,10 @@ def markdown(rows: list[Row], extra: dict, figs: list[Path], quick: bool, wall: 
              "and against the rigid event-driven model (k -> infinity) at rtol 1e-12; atol = rtol / 100; "
              "wall times are medians; ratios are against scipy LSODA at the same tolerance in this run. "
              "scipy gets the compiled generated C right-hand side and its analytic Jacobian through ctypes.", "",
-             "## Findings", ""] + findings(rows) + [
+             "## Issue 16 goals", "",
+             "CPU time of this process, medians of repeats, the runs of each goal interleaved; ratios are what "
+             "is compared (the machine is shared). What each row ran, and what bounds a goal not met:", ""]
+    lines += goals_table(extra.get("goals", [])) + ["", "## Findings", ""] + findings(rows) + [
              "", "Recommended defaults (used by the runtime): CVODES BDF, max order 5, rtol 1e-10, atol 1e-12.", "",
              "## Per-call cost and generation", "",
              f"- generated C `paper_ode` in a C loop: {pc['c_loop_ns_per_call']:.1f} ns/call",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -136,6 +137,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     bar = Progress(Bench(args.quick).count(), "bench", args.progress)
     path = bench.run(args.out, quick=args.quick, progress=bar)
     bar.close()
+    from selfimpact.bench.goals import table
+
+    goals = json.loads((args.out / "results.json").read_text()).get("goals", [])
+    print("\n".join(table(goals)))
     print(f"wrote {path}")
     return 0
 
