@@ -14,7 +14,7 @@ thirds of a default run's time (issue 16). This module measures the same impacts
    integrated through the contact by fixed-step classical RK4, ``STEPS_PER_DURATION`` steps per nominal
    duration (eq 18), with ``SWITCH_STEPS`` finer steps across the switch's +-10/(r v) around t_a. The step
    is far inside RK4's stability bound (h omega0 ~ 0.06) and its error is relative to the contact's own
-   scales (a variable-step solver's rtol applies to |theta| ~ 1 rad, 1e8 times the penetration). The end
+   scales (a variable-step solver's rtol applies to abs(theta) ~ 1 rad, 1e8 times the penetration). The end
    (the contact law k delta + c delta' back to zero, eq 18) is located by Newton on exact RK4 steps from
    the last sample before it, so the kink of the adhesion cut at the end never lies inside a step used.
 3. **On to the next sample.** Free flight from the end: another closing before the run's next sample is
