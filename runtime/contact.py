@@ -30,6 +30,8 @@ class Contact:
         # the gap's second derivative along xdot, by differentiating the emitted gap rate (no law re-derived)
         self._f["gap_rates"] = ca.Function("gap_rates", [x, xdot],
                                            [ca.vertcat(g[0], g[1], ca.jacobian(g[1], x) @ xdot)])
+        # the gap and the contact law at x alone (the law k delta + c delta' needs no xdot): a cheap scan
+        self._f["probe"] = ca.Function("probe", [x], [ca.vertcat(g[0], self._f["force"](x, ca.DM.zeros(4), self._p)[0])])
         e = np.array(self._f["direction"](ca.DM.zeros(4), self._p)).ravel()
         #: the coordinate moved to put a state back on the contact surface: the distal one (the last with a
         #: non-zero entry in e), so the proximal link is left where it is
@@ -74,6 +76,10 @@ class Contact:
     def gap_rates(self, xs: np.ndarray, xdots: np.ndarray) -> np.ndarray:
         """(n, 3): gap [rad], its rate [rad/s] and its second derivative [rad/s^2] along xdot."""
         return padded_map(self._maps, "gap_rates", self._f["gap_rates"], (np.atleast_2d(xs), np.atleast_2d(xdots)))
+
+    def probe(self, xs: np.ndarray) -> np.ndarray:
+        """(n, 2): the gap [rad] and the contact law T (unswitched) [N m] at each sample (no xdot needed)."""
+        return padded_map(self._maps, "probe", self._f["probe"], (np.atleast_2d(xs),))
 
     def forces(self, xs: np.ndarray, xdots: np.ndarray) -> np.ndarray:
         """(n, 2): the contact law T (unswitched) [N m] and its rate dT/dt [N m/s] along xdot."""

@@ -172,19 +172,27 @@ class ImpactFinder:
         ts = t0 + span * np.arange(n + 1) / n
         xs = np.vstack([x0, xs])
         ps = p0 + np.concatenate([[0.0], ps[:, j]])
-        fs = self.integ.xdot(xs)
-        delta, rate, accel = contact.gap_rates(xs, fs).T
-        force, dforce = contact.forces(xs, fs).T
+        # scan the gap and the law on every sample; rates and xdot only where a start or an end lies
+        delta, force = contact.probe(xs).T
+        starts = (delta[:-1] <= 0) & (delta[1:] > 0)
+        ends = ~starts & (delta[:-1] > 0) & (force[:-1] > 0) & (force[1:] <= 0)
+        rows = np.unique(np.concatenate([np.nonzero(starts)[0], np.nonzero(ends)[0], np.nonzero(ends)[0] + 1]))
+        fs = np.zeros_like(xs)
+        rate, accel, dforce = (np.zeros(n + 1) for _ in range(3))
+        if len(rows):
+            fs[rows] = self.integ.xdot(xs[rows])
+            _, rate[rows], accel[rows] = contact.gap_rates(xs[rows], fs[rows]).T
+            dforce[rows] = contact.forces(xs[rows], fs[rows])[:, 1]
         events = []
         last = 0
-        for i in range(n):
-            if delta[i] <= 0 < delta[i + 1]:
+        for i in np.nonzero(starts | ends)[0]:
+            if starts[i]:
                 # the force switches on at gap = 0 within ~1/r rad, far inside one sample step, so the
                 # start and the state there come from the force-free side (sample i) by Taylor expansion
                 ta = ts[i] + _first_root(delta[i], rate[i], accel[i], ts[i + 1] - ts[i])
                 events.append(("start", ta, _taylor(xs[i], fs[i], ta - ts[i]), ps[i], 0.0))
                 last = i
-            elif delta[i] > 0 and force[i] > 0 >= force[i + 1]:
+            else:
                 # the force is C1 at its zero (Hermite, O(h^4)); the state there from the free side
                 tb = _root(ts[i], ts[i + 1], force[i], force[i + 1], dforce[i], dforce[i + 1])
                 events.append(("end", tb, _taylor(xs[i + 1], fs[i + 1], tb - ts[i + 1]), ps[i + 1],
