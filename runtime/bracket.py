@@ -229,7 +229,7 @@ class Bracket:
         # the start: root of the gap's cubic Hermite on the bracketing free-flight samples
         kk = closes[ks].argmax(axis=1)
         g_lo, g_hi = fg[ks, kk], fg[ks, kk + 1]
-        sa = np.array([_cubic_root(kk[i] * hf[k], (kk[i] + 1) * hf[k], g_lo[i, 0], g_hi[i, 0], g_lo[i, 1],
+        sa = np.array([cubic_root(kk[i] * hf[k], (kk[i] + 1) * hf[k], g_lo[i, 0], g_hi[i, 0], g_lo[i, 1],
                                    g_hi[i, 1]) for i, k in enumerate(ks)])
         offsets = np.array([0.0, *ONSETS]) * dur
         targets = sa[:, None] - offsets[None, :]                                        # (K, 1 + onsets)
@@ -289,7 +289,7 @@ class Bracket:
             return []
         # the end: Newton on the law's zero along one exact RK4 step from the last sample before it
         Xk = np.array([tr[kb] for *_, kb, h, tr, pr in done])
-        guess = np.array([_cubic_root(0.0, h[kb], pr[kb - 1, 1], pr[kb, 1], pr[kb - 1, 2], pr[kb, 2])
+        guess = np.array([cubic_root(0.0, h[kb], pr[kb - 1, 1], pr[kb, 1], pr[kb - 1, 2], pr[kb, 2])
                           for *_, kb, h, tr, pr in done])
         xa = np.array([pts[i, 0] for i, *_ in done])
         sb, Xb, summ = self._fn("_end_summary", 0, len(done))(Xk.T, guess[None, :], xa.T)
@@ -343,17 +343,9 @@ def _cols(dm) -> np.ndarray:
     return np.array(dm).T
 
 
-def _hermite(t0, t1, y0, y1, d0, d1, t):
-    h = t1 - t0
-    s = (t - t0) / h
-    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-    return h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
-
-
-def _cubic_root(t0, t1, y0, y1, d0, d1) -> float:
-    """Root in [t0, t1] of the cubic Hermite interpolant with y0, y1 of opposite signs: Newton safeguarded by
-    bisection, to the interval's round-off."""
+def cubic_root(t0, t1, y0, y1, d0, d1) -> float:
+    """Root in [t0, t1] of the cubic Hermite interpolant (values y0, y1 of opposite signs, derivatives d0, d1):
+    Newton safeguarded by bisection, to the interval's round-off."""
     h = t1 - t0
     lo, hi = 0.0, 1.0
     flo = y0

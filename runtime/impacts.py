@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from . import interrupt
-from .bracket import Bracket
+from .bracket import Bracket, cubic_root
 from .contact import Contact
 from .integrate import Integrator, SolverFailure
 from .result import Impact, Trajectory
@@ -39,27 +39,6 @@ EXTEND = 8         # leaves followed past the end of a leaf in which a contact i
 SPLIT = 64         # sub-intervals when a window is refined
 SUSTAINED = 10     # a contact longer than this many nominal durations is not a single impact
 THRESHOLD = 1e-12  # N m s; an impact at relative speed v carries ~(1 + chi) I v ~ 1e-4 v N m s here
-
-
-def _hermite(t0, t1, y0, y1, d0, d1, t):
-    h = t1 - t0
-    s = (t - t0) / h
-    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-    return h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1
-
-
-def _root(t0, t1, y0, y1, d0, d1) -> float:
-    """Root of the cubic Hermite interpolant on [t0, t1] with y0, y1 of opposite signs (bisection)."""
-    lo, hi, ylo = t0, t1, y0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        ym = _hermite(t0, t1, y0, y1, d0, d1, mid)
-        if (ym > 0) == (ylo > 0):
-            lo, ylo = mid, ym
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
 
 
 class ImpactFinder:
@@ -194,7 +173,7 @@ class ImpactFinder:
                 last = i
             else:
                 # the force is C1 at its zero (Hermite, O(h^4)); the state there from the free side
-                tb = _root(ts[i], ts[i + 1], force[i], force[i + 1], dforce[i], dforce[i + 1])
+                tb = cubic_root(ts[i], ts[i + 1], force[i], force[i + 1], dforce[i], dforce[i + 1])
                 events.append(("end", tb, _taylor(xs[i + 1], fs[i + 1], tb - ts[i + 1]), ps[i + 1],
                                float(delta[last:i + 2].max())))
                 last = i + 1
