@@ -76,14 +76,14 @@ def _rk4(f: ca.Function, X: ca.SX, h: ca.SX) -> ca.SX:
 
 
 class Bracket:
-    """One contact of an ``Integrator``'s scene: ``measure(t, x, impulse, i0, i1)`` -> Impact or None."""
+    """One contact of an ``Integrator``'s scene at its parameters: ``measure_all(t, x, impulse, windows)`` ->
+    per window the list of its impacts, or None (refine it); ``rejected`` counts why."""
 
     def __init__(self, integ: Integrator, contact: Contact, duration: float, energy, momentum):
         self.contact, self.duration = contact, duration
         #: the switch's steepness [1/rad] when the scene has one (only to place finer steps)
         self._r = float(integ.params.values.get("r", 0.0)) if contact.blocks.get("switch", False) else 0.0
         m, p = integ.model, ca.DM(list(integ.params.vector))
-        self._p = list(integ.params.vector)
         uargs = [ca.DM(list(integ.u))] if m.inputs else []
         x, h = ca.SX.sym("x", 4), ca.SX.sym("h")
         ode = m.function("ode")(x, *uargs, p)
@@ -98,7 +98,6 @@ class Bracket:
         torque = contact.torque_sx(x)
         gap = contact.gap_sx(x)
         law = contact.force_sx(x, ode)
-        self._torque = ca.Function("torque", [x], [torque])
         # free flight: one step (with the gap and torque where it lands), and n steps with the gap
         free_step = _rk4(free, x, h)
         self._free_step = ca.Function("free_step", [x, h], [free_step, ca.vertcat(contact.gap_sx(free_step),
@@ -108,7 +107,6 @@ class Bracket:
         X = ca.SX.sym("X", 5)
         full = ca.Function("full", [X], [ca.vertcat(m.function("ode")(X[:4], *uargs, p), contact.torque_sx(X[:4]))])
         step = _rk4(full, X, h)
-        self._step = ca.Function("contact_step", [X, h], [step])
         probe = ca.Function("probe", [x], [ca.vertcat(gap[0], law[0], law[1])])
         self._contact_steps = ca.Function("contact_steps", [X, h], [step, probe(step[:4])])
         # the end: Newton on the law's zero along one exact step of length s from a sample before it
