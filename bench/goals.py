@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import statistics
-import time
 
 import casadi as ca
 import numpy as np
@@ -20,6 +19,7 @@ from selfimpact.runtime.model import Model
 from selfimpact.runtime.simulate import simulate
 
 from .methods import Case, Methods
+from .rigid import _cpu as cpu_median
 
 #: the restitutions of the chi goal ("every chi from 1e-3 to 1"); quick runs the ends and the middle
 CHIS = (1e-3, 0.01, 0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0)
@@ -27,9 +27,8 @@ CHIS_QUICK = (1e-3, 0.8, 1.0)
 
 
 def _cpu(fn):
-    t0 = time.process_time()
-    out = fn()
-    return time.process_time() - t0, out
+    """CPU seconds of one call and its result."""
+    return cpu_median(fn, 1)
 
 
 def _interleaved(fns: dict, repeats: int) -> tuple[dict[str, float], dict]:

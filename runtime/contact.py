@@ -31,7 +31,8 @@ class Contact:
         self._f["gap_rates"] = ca.Function("gap_rates", [x, xdot],
                                            [ca.vertcat(g[0], g[1], ca.jacobian(g[1], x) @ xdot)])
         # the gap and the contact law at x alone (the law k delta + c delta' needs no xdot): a cheap scan
-        self._f["probe"] = ca.Function("probe", [x], [ca.vertcat(g[0], self._f["force"](x, ca.DM.zeros(4), self._p)[0])])
+        law = self._f["force"](x, ca.DM.zeros(4), self._p)[0]
+        self._f["probe"] = ca.Function("probe", [x], [ca.vertcat(g[0], law)])
         e = np.array(self._f["direction"](ca.DM.zeros(4), self._p)).ravel()
         #: the coordinate moved to put a state back on the contact surface: the distal one (the last with a
         #: non-zero entry in e), so the proximal link is left where it is
@@ -113,6 +114,8 @@ def padded_map(cache: dict, name: str, f: ca.Function, rows: tuple[np.ndarray, .
     a run asks for many different n, and building a mapped Function costs ~0.5 ms, more than evaluating
     it for a few rows; this keeps a handful of them."""
     n = rows[0].shape[0]
+    if n == 0:
+        return np.zeros((0, f.size1_out(0)))
     size = 1 << max(0, (n - 1).bit_length()) if n <= 1024 else -(-n // 1024) * 1024
     key = (name, size)
     if key not in cache:
