@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: float. Scene input sha256 ee10f925bcbf93fcea2ed4cee248e1aff2b9139d412ed5b9d4ffdc536225694d; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 7fea347939f83f0eb02769d87e8b91f08be8eb3b6e23ce181b39cbae70c6a522; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H
@@ -56,6 +56,40 @@ void embedded_f32_step_params_default(embedded_f32_step_params *p);
  * x_next = x). */
 int embedded_f32_step(const embedded_f32_step_params *p, const float x[4], const float u[2], float h,
     float x_next[4], embedded_f32_step_info *info);
+
+#ifdef EMBEDDED_F32_STEP_TRACE
+/* Host builds only (compile with -DEMBEDDED_F32_STEP_TRACE; embedded builds leave it out): a whole horizon in
+ * one call, with every event logged, for selfimpact's rigid mode (runtime/cstep.py). */
+#define EMBEDDED_F32_STEP_EVENT_IMPACT 1        /* an impact, free flight after it */
+#define EMBEDDED_F32_STEP_EVENT_IMPACT_STICK 2  /* an impact made plastic: the links stick after it */
+#define EMBEDDED_F32_STEP_EVENT_STICK 3         /* the links lock at rest on the stopper, pressed (no impact) */
+#define EMBEDDED_F32_STEP_EVENT_SEPARATION 4    /* the stopper torque falls through zero: free flight */
+
+typedef struct {
+    int kind;                   /* EMBEDDED_F32_STEP_EVENT_* */
+    float t;                  /* [s] from the start of the run (step k starts at k h) */
+    float x_before[4];        /* state just before the event */
+    float x_after[4];         /* state just after it */
+    float v_before, v_after;  /* gap rate before and after [rad/s] (closing > 0) */
+    float energy_before, energy_after;  /* T + V [J] */
+} embedded_f32_step_event;
+
+typedef struct {
+    long events;     /* in/out: events logged in ev so far (the run appends after them) */
+    long capped;     /* in/out: calls that reached EMBEDDED_F32_STEP_MAX_EVENTS */
+    long projected;  /* in/out: calls that removed a penetration above contact_tolerance */
+    int sticking;    /* in/out: the links were stuck at the end of the last step */
+    int status;      /* out: -1 when a step refused its input (a non-finite state) */
+} embedded_f32_step_run_stats;
+
+/* Steps k = k0 .. k1-1 of h from x (updated in place). After each step k with (k+1) % every == 0 the state is
+ * written to xs[4 ((k+1)/every - 1 - k0/every) ...]; events are appended to ev (capacity max_events) and
+ * counted in st. Returns the step index reached: k1, or earlier when ev has no room for one more step's
+ * events (grow it and call again from there) or a step refused its input (st->status = -1); -1 on bad
+ * arguments. */
+long embedded_f32_step_run(const embedded_f32_step_params *p, float x[4], const float u[2], float h, long k0, long k1,
+    long every, float *xs, embedded_f32_step_event *ev, long max_events, embedded_f32_step_run_stats *st);
+#endif
 
 /* Mechanical energy T + V of the rigid model [J]. */
 float embedded_f32_step_energy(const embedded_f32_step_params *p, const float x[4]);

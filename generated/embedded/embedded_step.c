@@ -78,6 +78,9 @@ typedef struct {
     real u[2];
     real g[1];
     real chi, rest, tol;
+#ifdef EMBEDDED_STEP_TRACE
+    struct trace *tr;   /* host builds: where embedded_step_run logs the events (NULL: not logged) */
+#endif
 } ctx_t;
 
 /* one model evaluation: free accelerations a, w = M^-1 e, I = 1/(e^T w), e */
@@ -280,6 +283,42 @@ static void record(const ctx_t *c, embedded_step_info *info, real t, const real 
     info->impacts = n + 1;
 }
 
+#ifdef EMBEDDED_STEP_TRACE
+/* embedded_step_run's log: events with times from the start of the run */
+struct trace {
+    embedded_step_event *ev;
+    long n, cap;
+    real t0;        /* start of the current call [s] */
+    int sticking;   /* the links were stuck at the end of the previous call */
+};
+
+/* log an event at t (from the start of the call) with the state before and after it; a lock at the start of
+ * a call whose previous call already ended stuck is no event */
+static void note(const ctx_t *c, int kind, real t, const real before[4], const real after[4], real vb, real va)
+{
+    struct trace *tr = c->tr;
+    embedded_step_event *e;
+    int i;
+    if (!tr || (kind == EMBEDDED_STEP_EVENT_STICK && tr->sticking) || tr->n >= tr->cap) return;
+    e = &tr->ev[tr->n++];
+    e->kind = kind;
+    e->t = tr->t0 + t;
+    for (i = 0; i < 4; ++i) {
+        e->x_before[i] = before[i];
+        e->x_after[i] = after[i];
+    }
+    e->v_before = vb;
+    e->v_after = va;
+    e->energy_before = energy_of(c, before);
+    e->energy_after = energy_of(c, after);
+}
+#define NOTE(c, kind, t, before, after, vb, va) note(c, kind, t, before, after, vb, va)
+#define KEEP(dst, src) do { int j_; for (j_ = 0; j_ < 4; ++j_) (dst)[j_] = (src)[j_]; } while (0)
+#else
+#define NOTE(c, kind, t, before, after, vb, va) ((void)0)
+#define KEEP(dst, src) ((void)0)
+#endif
+
 void embedded_step_params_default(embedded_step_params *p)
 {
     const embedded_step_params d = EMBEDDED_STEP_PARAMS_DEFAULT;
@@ -296,12 +335,14 @@ static void context(const embedded_step_params *p, const real u[2], ctx_t *c)
     c->tol = p->contact_tolerance;
 }
 
-int embedded_step(const embedded_step_params *p, const real x[4], const real u[2], real h,
-    real x_next[4], embedded_step_info *info_out)
+/* one step of h with the call's constants c (the body of embedded_step) */
+static int advance(const ctx_t *c, const real x[4], real h, real x_next[4], embedded_step_info *info_out)
 {
     embedded_step_info local;
     embedded_step_info *info = info_out ? info_out : &local;
-    ctx_t c;
+#ifdef EMBEDDED_STEP_TRACE
+    real x0[4];
+#endif
     real xa[4], fa[4], xb[4], fb[4], xe[4], t = 0.0, delta, rate;
     dyn_t da, db;
     int i, mode = MODE_FREE, events = 0, detect = 1, release = 1, pass;
@@ -312,25 +353,28 @@ int embedded_step(const embedded_step_params *p, const real x[4], const real u[2
         for (i = 0; i < 4; ++i) x_next[i] = x[i];
         return -1;
     }
-    context(p, u, &c);
     for (i = 0; i < 4; ++i) xa[i] = x[i];
-    eval(&c, xa, &da);
-    gap_of(&c, xa, &delta, &rate);
-    if (delta > c.tol) {   /* inside the stopper: back onto it along w */
+    eval(c, xa, &da);
+    gap_of(c, xa, &delta, &rate);
+    if (delta > c->tol) {   /* inside the stopper: back onto it along w */
         for (i = 0; i < 2; ++i) xa[i] -= delta * da.inertia * da.w[i];
         info->projected = 1;
-        eval(&c, xa, &da);
+        eval(c, xa, &da);
     }
-    if (delta >= -c.tol) {
-        if (rate > c.rest) {   /* on the stopper and closing: the impact is now */
+    if (delta >= -c->tol) {
+        if (rate > c->rest) {   /* on the stopper and closing: the impact is now */
             real vb, va;
-            mode = impact(&c, xa, &da, c.chi, &vb, &va);
-            record(&c, info, 0.0, xa, vb, va);
+            KEEP(x0, xa);
+            mode = impact(c, xa, &da, c->chi, &vb, &va);
+            record(c, info, 0.0, xa, vb, va);
+            NOTE(c, mode == MODE_STICK ? EMBEDDED_STEP_EVENT_IMPACT_STICK : EMBEDDED_STEP_EVENT_IMPACT, 0.0, x0, xa, vb, va);
             ++events;
-        } else if (fabs(rate) <= c.rest && stick_torque(&da) > 0.0) {
-            lock(&c, &da, xa);
-            eval(&c, xa, &da);
+        } else if (fabs(rate) <= c->rest && stick_torque(&da) > 0.0) {
+            KEEP(x0, xa);
+            lock(c, &da, xa);
+            eval(c, xa, &da);
             mode = MODE_STICK;
+            NOTE(c, EMBEDDED_STEP_EVENT_STICK, 0.0, x0, xa, rate, 0.0);
         }
     }
     /* a pass ends a substep or handles one event; after an event the remaining time takes at most
@@ -340,26 +384,28 @@ int embedded_step(const embedded_step_params *p, const real x[4], const real u[2
         const int last = h - t <= sub * (1.0 + 0.000001);
         const real tau = last ? h - t : sub;
         rhs(&da, xa, locked, fa);
-        rk4(&c, xa, fa, tau, locked, xb);
-        eval(&c, xb, &db);
+        rk4(c, xa, fa, tau, locked, xb);
+        eval(c, xb, &db);
         if (locked) {
-            lock(&c, &db, xb);
+            lock(c, &db, xb);
         }
         rhs(&db, xb, locked, fb);
         if (!locked && detect) {
             real d0, r0, d1, r1, k[4], s;
-            gap_of(&c, xa, &d0, &r0);
-            gap_of(&c, xb, &d1, &r1);
+            gap_of(c, xa, &d0, &r0);
+            gap_of(c, xb, &d1, &r1);
             hermite_cubic(d0 < 0.0 ? d0 : 0.0, r0 * tau, d1, r1 * tau, k);
-            s = first_crossing(k, c.tol);
+            s = first_crossing(k, c->tol);
             if (s >= 0.0) {
                 const int at_cap = events + 1 >= NMAX;
                 real vb, va;
                 hermite(xa, fa, xb, fb, tau, s, xe);
-                eval(&c, xe, &da);
-                mode = impact(&c, xe, &da, at_cap ? 0.0 : c.chi, &vb, &va);
+                eval(c, xe, &da);
+                KEEP(x0, xe);
+                mode = impact(c, xe, &da, at_cap ? 0.0 : c->chi, &vb, &va);
                 t += s * tau;
-                record(&c, info, t, xe, vb, va);
+                record(c, info, t, xe, vb, va);
+                NOTE(c, mode == MODE_STICK ? EMBEDDED_STEP_EVENT_IMPACT_STICK : EMBEDDED_STEP_EVENT_IMPACT, t, x0, xe, vb, va);
                 for (i = 0; i < 4; ++i) xa[i] = xe[i];
                 if (++events >= NMAX) {
                     info->capped = 1;
@@ -373,7 +419,7 @@ int embedded_step(const embedded_step_params *p, const real x[4], const real u[2
                 real xm[4], k[4], s, tm;
                 dyn_t dm;
                 hermite(xa, fa, xb, fb, tau, 0.5, xm);
-                eval(&c, xm, &dm);
+                eval(c, xm, &dm);
                 tm = stick_torque(&dm);
                 /* the quadratic through T_s at s = 0, 1/2, 1 */
                 k[3] = 0.0;
@@ -382,13 +428,14 @@ int embedded_step(const embedded_step_params *p, const real x[4], const real u[2
                 k[0] = t0;
                 s = t0 > 0.0 ? bracketed_root(k, 0.0, 1.0, -1.0) : 0.0;
                 hermite(xa, fa, xb, fb, tau, s, xe);
-                eval(&c, xe, &da);
-                lock(&c, &da, xe);
-                eval(&c, xe, &da);
+                eval(c, xe, &da);
+                lock(c, &da, xe);
+                eval(c, xe, &da);
                 for (i = 0; i < 4; ++i) xa[i] = xe[i];
                 t += s * tau;
                 mode = MODE_FREE;
                 info->separations += 1;
+                NOTE(c, EMBEDDED_STEP_EVENT_SEPARATION, t, xe, xe, 0.0, 0.0);
                 if (++events >= NMAX) {
                     info->capped = 1;
                     detect = 0;
@@ -401,8 +448,8 @@ int embedded_step(const embedded_step_params *p, const real x[4], const real u[2
         t = last ? h : t + tau;
     }
     if (mode == MODE_FREE) {   /* only when events were off (cap) or a graze stayed below tol: back onto the stopper */
-        gap_of(&c, xa, &delta, &rate);
-        if (delta > c.tol) {
+        gap_of(c, xa, &delta, &rate);
+        if (delta > c->tol) {
             for (i = 0; i < 2; ++i) xa[i] -= delta * da.inertia * da.w[i];
             if (rate > 0.0) {
                 xa[2] -= rate * da.inertia * da.w[0];
@@ -415,6 +462,56 @@ int embedded_step(const embedded_step_params *p, const real x[4], const real u[2
     for (i = 0; i < 4; ++i) x_next[i] = xa[i];
     return info->capped;
 }
+
+int embedded_step(const embedded_step_params *p, const real x[4], const real u[2], real h,
+    real x_next[4], embedded_step_info *info)
+{
+    ctx_t c;
+    context(p, u, &c);
+#ifdef EMBEDDED_STEP_TRACE
+    c.tr = 0;
+#endif
+    return advance(&c, x, h, x_next, info);
+}
+
+#ifdef EMBEDDED_STEP_TRACE
+long embedded_step_run(const embedded_step_params *p, real x[4], const real u[2], real h, long k0, long k1,
+    long every, real *xs, embedded_step_event *ev, long max_events, embedded_step_run_stats *st)
+{
+    ctx_t c;
+    struct trace tr;
+    embedded_step_info info;
+    long k;
+    context(p, u, &c);
+    c.tr = &tr;
+    tr.ev = ev;
+    tr.n = st->events;
+    tr.cap = max_events;
+    tr.sticking = st->sticking;
+    if (!(every > 0) || k0 < 0 || k1 < k0) return -1;
+    for (k = k0; k < k1; ++k) {
+        int rc;
+        if (tr.n + NMAX + 1 > tr.cap) break;   /* room for one more call's events: the caller grows ev and resumes */
+        tr.t0 = (real)k * h;
+        rc = advance(&c, x, h, x, &info);
+        if (rc < 0) {
+            st->status = -1;
+            break;
+        }
+        st->capped += info.capped;
+        st->projected += info.projected;
+        tr.sticking = info.sticking;
+        if ((k + 1) % every == 0) {
+            real *out = xs + 4 * ((k + 1) / every - 1 - k0 / every);
+            int i;
+            for (i = 0; i < 4; ++i) out[i] = x[i];
+        }
+    }
+    st->events = tr.n;
+    st->sticking = tr.sticking;
+    return k;
+}
+#endif
 
 real embedded_step_energy(const embedded_step_params *p, const real x[4])
 {

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 4f89baabdfc36f6450fdfd0b797fe3210c4d867c53c68a9290f474cfd9ea9a2c; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 156337a3bfedb8ac077f62cb80d2c9de3bcba4efa82a3b5eee8acebdd11d9557; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

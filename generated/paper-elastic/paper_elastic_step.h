@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 4f89baabdfc36f6450fdfd0b797fe3210c4d867c53c68a9290f474cfd9ea9a2c; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 156337a3bfedb8ac077f62cb80d2c9de3bcba4efa82a3b5eee8acebdd11d9557; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -55,6 +55,40 @@ void paper_elastic_step_params_default(paper_elastic_step_params *p);
  * x_next = x). */
 int paper_elastic_step(const paper_elastic_step_params *p, const double x[4], double h,
     double x_next[4], paper_elastic_step_info *info);
+
+#ifdef PAPER_ELASTIC_STEP_TRACE
+/* Host builds only (compile with -DPAPER_ELASTIC_STEP_TRACE; embedded builds leave it out): a whole horizon in
+ * one call, with every event logged, for selfimpact's rigid mode (runtime/cstep.py). */
+#define PAPER_ELASTIC_STEP_EVENT_IMPACT 1        /* an impact, free flight after it */
+#define PAPER_ELASTIC_STEP_EVENT_IMPACT_STICK 2  /* an impact made plastic: the links stick after it */
+#define PAPER_ELASTIC_STEP_EVENT_STICK 3         /* the links lock at rest on the stopper, pressed (no impact) */
+#define PAPER_ELASTIC_STEP_EVENT_SEPARATION 4    /* the stopper torque falls through zero: free flight */
+
+typedef struct {
+    int kind;                   /* PAPER_ELASTIC_STEP_EVENT_* */
+    double t;                  /* [s] from the start of the run (step k starts at k h) */
+    double x_before[4];        /* state just before the event */
+    double x_after[4];         /* state just after it */
+    double v_before, v_after;  /* gap rate before and after [rad/s] (closing > 0) */
+    double energy_before, energy_after;  /* T + V [J] */
+} paper_elastic_step_event;
+
+typedef struct {
+    long events;     /* in/out: events logged in ev so far (the run appends after them) */
+    long capped;     /* in/out: calls that reached PAPER_ELASTIC_STEP_MAX_EVENTS */
+    long projected;  /* in/out: calls that removed a penetration above contact_tolerance */
+    int sticking;    /* in/out: the links were stuck at the end of the last step */
+    int status;      /* out: -1 when a step refused its input (a non-finite state) */
+} paper_elastic_step_run_stats;
+
+/* Steps k = k0 .. k1-1 of h from x (updated in place). After each step k with (k+1) % every == 0 the state is
+ * written to xs[4 ((k+1)/every - 1 - k0/every) ...]; events are appended to ev (capacity max_events) and
+ * counted in st. Returns the step index reached: k1, or earlier when ev has no room for one more step's
+ * events (grow it and call again from there) or a step refused its input (st->status = -1); -1 on bad
+ * arguments. */
+long paper_elastic_step_run(const paper_elastic_step_params *p, double x[4], double h, long k0, long k1,
+    long every, double *xs, paper_elastic_step_event *ev, long max_events, paper_elastic_step_run_stats *st);
+#endif
 
 /* Mechanical energy T + V of the rigid model [J]. */
 double paper_elastic_step_energy(const paper_elastic_step_params *p, const double x[4]);

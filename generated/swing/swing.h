@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 aa8fb6076ef6412fb9b3efec966f137b24c13b9bb0c5eb5f57f9273f6e970e04; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 a27d127558ea0c51ff32088cb3bf858a5301b2fd671c9e657422b72ce2828eb8; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
