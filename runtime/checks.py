@@ -34,6 +34,9 @@ The checks and their bounds:
   penetration v / omega0 above 100 ulps of the angle), have 0 <= chi_eff <= 1 and lose energy >= 0, each
   within ``IMPACT_TOL``; contacts below the resolution are removed from the impacts and counted
   (``below_resolution``, a note: resting or grazing, not an impact), anything else that breaks these is a fail.
+- ``event_cap`` and ``projected``: the rigid mode run by the generated C step (solver ``cstep``) ended an
+  accumulation at its cap of events per step by a plastic impact, or moved a state found inside the stopper
+  back onto it (warn, with the number of steps; a smaller step removes both).
 - ``knee_wrap``: the knee angle left (-2 pi, 0] (warn): the model does not wrap it, so a knee that turns a
   full turn open does not meet the stopper's other face.
 - ``mostly_rigid``: a compliant run that spent more than half its time handed over to the rigid mode (warn:
@@ -68,15 +71,16 @@ class Finding:
     ----------
     check : str
         The check's name (``solver``, ``non_finite``, ``energy_rise``, ``switch_too_soft``,
-        ``adhesive_leak``, ``switch_step``, ``chi_band``, ``unphysical_impact``, ``knee_wrap``,
-        ``mostly_rigid``; see the module).
+        ``adhesive_leak``, ``switch_step``, ``chi_band``, ``unphysical_impact``, ``event_cap``, ``projected``,
+        ``knee_wrap``, ``mostly_rigid``; see the module).
     severity : {"fail", "warn"}
         ``fail``: the numbers are wrong; ``warn``: they need care.
     message : str
         What was measured against which bound, and the likely cause.
     value : float or None
         The measured value, in the check's unit (energy_rise: J; switch_too_soft: r v / omega0 [1];
-        chi_band and unphysical_impact: chi_eff [1]; knee_wrap: rad; mostly_rigid: s; unphysical_impact
+        chi_band and unphysical_impact: chi_eff [1]; event_cap and projected: steps; knee_wrap: rad;
+        mostly_rigid: s; unphysical_impact
         below resolution: rad/s).
     bound : float or None
         The bound it was held against, in the same unit.
@@ -161,6 +165,7 @@ def judge(model, run, below_resolution: list = ()) -> Verdict:
         interrupted = tr.failure.reason.startswith("interrupted")
         found.append(Finding("solver", "fail", ("run interrupted" if interrupted else "integration failed")
                              + f" at t = {tr.failure.t:.9g} s: {tr.failure.reason}"))
+    found += _step_events(tr.stats)
     energy = run.series.get("energy")
     if not np.all(np.isfinite(tr.x)) or (energy is not None and not np.all(np.isfinite(energy))):
         found.append(Finding("non_finite", "fail", "non-finite values in the samples: the solution blew up"))
@@ -211,6 +216,23 @@ def switch_artefact(model, values: dict) -> float:
     if not model.stopper or "k" not in values or "r" not in values:
         return 0.0
     return 0.5 * math.pi**2 / 12 * values["k"] / values["r"] ** 2
+
+
+def _step_events(stats: dict) -> list[Finding]:
+    """The fixed-step rigid mode (solver ``cstep``) departs from the model in two places, counted per step."""
+    out = []
+    cap = stats.get("event_cap", 0)
+    if stats.get("capped"):
+        n = int(stats["capped"])
+        out.append(Finding("event_cap", "warn", f"{n} step(s) of the C step reached its cap of {cap} events per "
+                           "step: each ended an accumulation of impacts there by a plastic one, not at "
+                           "resting_speed as the model does; lower the step", float(n), 0.0))
+    if stats.get("projected"):
+        n = int(stats["projected"])
+        out.append(Finding("projected", "warn", f"{n} step(s) of the C step found the links inside the stopper "
+                           "by more than contact_tolerance (a graze between its samples, or after the event cap) "
+                           "and moved them back onto it; lower the step", float(n), 0.0))
+    return out
 
 
 def _energy(model, energy: np.ndarray, run, soft: bool) -> list[Finding]:

@@ -10,13 +10,15 @@ from __future__ import annotations
 import ctypes
 import functools
 import json
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from . import cbuild
+from . import cbuild, interrupt
 from .model import GENERATED, SettingError, scene_folder
+from .result import Failure, Impact, IntegrationError, Phase, SimResult, Trajectory
 
 _SCALARS = {"double": ctypes.c_double, "float": ctypes.c_float}
 
@@ -29,12 +31,43 @@ class StepImpact:
     energy_after: float  # T + V [J]
 
 
+#: the event kinds of the host build's log (``<PREFIX>_STEP_EVENT_*``)
+IMPACT, IMPACT_STICK, STICK, SEPARATION = 1, 2, 3, 4
+
+
+class RunStats(ctypes.Structure):
+    """``<prefix>_step_run_stats``: counts carried across the calls of one run."""
+
+    _fields_ = [("events", ctypes.c_long), ("capped", ctypes.c_long), ("projected", ctypes.c_long),
+                ("sticking", ctypes.c_int), ("status", ctypes.c_int)]
+
+
+@dataclass
+class Trace:
+    """A horizon run by ``CStep.trace``: samples every ``every`` steps and the event log.
+
+    ``t`` (n,) [s] and ``x`` (n, 4) start with t0 and x0; ``events`` is a structured array with the fields of
+    ``<prefix>_step_event`` (kind, t [s], x_before, x_after, v_before, v_after [rad/s], energy_before,
+    energy_after [J]); ``steps`` were taken; ``capped`` and ``projected`` count the calls that hit the event cap
+    or removed a penetration; ``failed`` says a step refused a non-finite state (the samples end before it)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    events: np.ndarray
+    steps: int
+    capped: int
+    projected: int
+    failed: bool
+
+
 class CStep:
     """``CStep(scene, c_type="double")``: ``params`` holds the struct with the scene's defaults (set fields by
     name: ``cs.set(chi=0.3)``); ``step(x, h, u)`` advances one call; ``run(x0, t_end, h)`` a whole horizon."""
 
     def __init__(self, scene: str | Path, c_type: str = "double", root: Path = GENERATED,
-                 extra: tuple[str, ...] = ()):
+                 extra: tuple[str, ...] = (), trace: bool = False):
+        """``trace``: build with the host-only event log and ``<prefix>_run`` (``-D<PREFIX>_TRACE``), for
+        ``trace``; the plain build is the embedded one."""
         folder = scene_folder(scene, root)
         try:
             manifest = json.loads((folder / "manifest.json").read_text())
@@ -58,9 +91,12 @@ class CStep:
             ("v_before", scalar * n), ("v_after", scalar * n), ("energy_after", scalar * n)]})
         c_file = folder / build["source"]
         header = folder / build["header"]
+        prefix = build["prefix"]
+        if trace:
+            extra = tuple(extra) + (f"-D{prefix.upper()}_TRACE",)
         key = cbuild.source_hash(c_file.read_text(), header.read_text(), extra)
         self.lib = cbuild.load(cbuild.build(c_file, extra), key)
-        prefix = build["prefix"]
+        self.prefix = prefix
         arr = ctypes.POINTER(scalar)
         self._step = getattr(self.lib, prefix)
         self._step.restype = ctypes.c_int
@@ -69,13 +105,31 @@ class CStep:
         self._energy = getattr(self.lib, f"{prefix}_energy")
         self._energy.restype = scalar
         self._energy.argtypes = [ctypes.POINTER(self.Params), arr]
-        default = getattr(self.lib, f"{prefix}_params_default")
-        default.argtypes = [ctypes.POINTER(self.Params)]
-        self.params = self.Params()
-        default(ctypes.byref(self.params))
+        self._default = getattr(self.lib, f"{prefix}_params_default")
+        self._default.argtypes = [ctypes.POINTER(self.Params)]
+        self.reset()
         self.info = self.Info()
         self._x = (scalar * 4)()
         self._u = (scalar * max(1, len(self.inputs)))()
+        inertia = getattr(self.lib, f"{prefix}_effective_inertia")
+        inertia.restype = scalar
+        inertia.argtypes = [ctypes.POINTER(self.Params)]
+        self._inertia = inertia
+        self._run = None
+        if trace:
+            self.Event = type("Event", (ctypes.Structure,), {"_fields_": [
+                ("kind", ctypes.c_int), ("t", scalar), ("x_before", scalar * 4), ("x_after", scalar * 4),
+                ("v_before", scalar), ("v_after", scalar), ("energy_before", scalar), ("energy_after", scalar)]})
+            self._run = getattr(self.lib, f"{prefix}_run")
+            self._run.restype = ctypes.c_long
+            self._run.argtypes = ([ctypes.POINTER(self.Params), arr] + ([arr] if self.inputs else [])
+                                  + [scalar, ctypes.c_long, ctypes.c_long, ctypes.c_long, arr,
+                                     ctypes.POINTER(self.Event), ctypes.c_long, ctypes.POINTER(RunStats)])
+
+    def reset(self) -> None:
+        """Every parameter field back to the scene's default."""
+        self.params = self.Params()
+        self._default(ctypes.byref(self.params))
 
     def set(self, **values: float) -> None:
         """Set parameter fields by name (chi, resting_speed, contact_tolerance and the scene's free ones)."""
@@ -126,3 +180,183 @@ class CStep:
                     impacts.append(StepImpact(k * h + rec.t_impact[i], rec.v_before[i], rec.v_after[i],
                                               rec.energy_after[i]))
         return np.arange(steps + 1) * h, xs, impacts
+
+    def effective_inertia(self) -> float:
+        """I = 1/(e^T M^-1 e) at the stopper [kg m^2] with the current parameters."""
+        return float(self._inertia(ctypes.byref(self.params)))
+
+    def trace(self, x0, t_end: float, h: float, every: int, t0: float = 0.0, progress=None,
+              block: int = 1 << 16, capacity: int = 1024) -> Trace:
+        """Fixed steps of h from t0 to t0 + t_end in C (``<prefix>_run``, ``trace=True`` builds only), the state
+        kept every ``every`` steps and every event logged; ``progress(t)`` and ``interrupt.check()`` run
+        between blocks of ``block`` steps (``interrupt.Interrupted`` propagates with nothing kept). The log
+        starts with room for ``capacity`` events and doubles whenever a step might not fit."""
+        if self._run is None:
+            raise SettingError("CStep.trace needs the host build: CStep(scene, trace=True)")
+        steps = int(round(t_end / h))
+        n_out = steps // every
+        xs = np.empty((n_out, 4), dtype=self._dtype)
+        cap = max(int(capacity), self.max_events + 1)
+        ev = (self.Event * cap)()
+        x = (self._scalar * 4)(*[float(v) for v in x0])
+        st = RunStats()
+        p = ctypes.byref(self.params)
+        u = [self._u] if self.inputs else []
+        if self.inputs:
+            self._u[:] = [0.0] * len(self.inputs)
+        ptr = ctypes.POINTER(self._scalar)
+        base = xs.ctypes.data_as(ptr)
+        k = 0
+        last = x0
+        while k < steps:
+            k1 = min(steps, k + block)
+            out = ctypes.cast(ctypes.addressof(base.contents) + 4 * (k // every) * ctypes.sizeof(self._scalar), ptr)
+            done = int(self._run(p, x, *u, self._scalar(h), k, k1, every, out, ev, cap, ctypes.byref(st)))
+            if done < 0:
+                raise SettingError(f"CStep.trace: bad arguments (h = {h!r}, every = {every!r})")
+            k = done
+            if st.status < 0:
+                break
+            if k < k1:     # the log is full: grow it and go on from step k
+                bigger = (self.Event * (2 * cap))()
+                ctypes.memmove(bigger, ev, ctypes.sizeof(ev))
+                ev, cap = bigger, 2 * cap
+            if progress is not None:
+                progress(t0 + k * h)
+            interrupt.check()
+        kept = k // every
+        t = t0 + h * every * np.arange(kept + 1, dtype=float)
+        states = np.vstack([np.asarray(last, dtype=float).reshape(1, 4), xs[:kept].astype(float)])
+        events = np.frombuffer(ev, dtype=_dtype_of(self.Event), count=st.events).copy()
+        events["t"] += t0
+        return Trace(t, states, events, k, int(st.capped), int(st.projected), st.status < 0)
+
+
+def _dtype_of(struct: type[ctypes.Structure]) -> np.dtype:
+    """The numpy dtype laid out as a ctypes Structure of ints and (arrays of) one float type."""
+    names, formats, offsets = [], [], []
+    for name, ctype in struct._fields_:
+        names.append(name)
+        offsets.append(getattr(struct, name).offset)
+        if issubclass(ctype, ctypes.Array):
+            formats.append((np.dtype(ctype._type_), ctype._length_))
+        else:
+            formats.append(np.dtype(ctype))
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": ctypes.sizeof(struct)})
+
+
+class CStepSimulator:
+    """The rigid mode run by the generated C step (``SolverOptions(solver="cstep", step=h)``): fixed RK4 steps
+    of h with the gap crossing located on each step's cubic Hermite, Newton's impact law, sticking and
+    separation, as ``runtime.rigid.RigidSimulator`` does with CVODES (the same model, the same laws; the
+    C step's header says how it locates events). The whole horizon runs in C (``CStep.trace``); this class
+    turns the samples and the event log into the engine's ``SimResult``: samples every dt_out plus both sides
+    of each event, one ``Impact`` per impact (duration 0, impulse I (v_before - v_after)), and the phases
+    ``free`` and ``stick``. Its error falls as h^4 (measured in ``bench/RIGID_RESULTS.md``)."""
+
+    def __init__(self, model, params, options, chi: float | None = None):
+        from .rigid import RESTING_SPEED, START_PENETRATION
+
+        if not model.stopper:
+            raise SettingError(f"scene {model.scene!r} has no stopper: the rigid-impact mode needs one")
+        contacts = model.contacts(params)
+        if len(contacts) != 1:
+            raise SettingError(f"scene {model.scene!r} has {len(contacts)} contacts: the rigid mode handles one")
+        self.model, self.params, self.options = model, params, options
+        self.contact = contacts[0]
+        chi = params.values.get("chi") if chi is None else chi
+        if chi is None or not (0 <= float(chi) <= 1):
+            raise SettingError(f"chi = {chi!r}: allowed 0 <= chi <= 1")
+        every = options.dt_out / options.step
+        if abs(every - round(every)) > 1e-9 * every or round(every) < 1:
+            raise SettingError(f"solver option step = {options.step!r}: allowed a step that divides dt_out = "
+                               f"{options.dt_out!r} s a whole number of times (e.g. {options.dt_out / 10!r})")
+        self.every = int(round(every))
+        self.start_penetration = START_PENETRATION
+        self.cs = _loaded(model.where.parent)
+        values = {"chi": float(chi), "resting_speed": RESTING_SPEED}
+        fields = [f for f, _ in self.cs.Params._fields_]
+        values.update({k: v for k, v in params.values.items() if k in fields and k != "chi"})
+        self.values = values
+
+    def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> SimResult:
+        """Integrate from t0 to t_end, as ``RigidSimulator.run``; raises IntegrationError carrying the
+        partial result when a step meets a non-finite state or a signal interrupts the run."""
+        x0 = np.asarray(x0, dtype=float)
+        delta = self.contact.gap(x0)[0]
+        if delta > self.start_penetration:
+            raise SettingError(f"initial state {tuple(x0)}: penetration of the {self.contact.name} stopper "
+                               f"{delta:.3g} rad; the rigid mode needs a gap <= 0")
+        cs = self.cs
+        cs.reset()
+        cs.set(**self.values)
+        start = time.perf_counter()
+        failure = None
+        h = self.options.step
+        try:
+            tr = cs.trace(x0, t_end - t0, h, self.every, t0=t0, progress=progress)
+        except interrupt.Interrupted as exc:
+            raise IntegrationError(Failure(t0, x0.copy(), t0, f"interrupted by {exc.args[0]}"),
+                                   SimResult(Trajectory(np.array([t0]), x0.reshape(1, 4), None))) from None
+        t, x, ev = tr.t, tr.x, tr.events
+        if tr.failed:
+            failure = Failure(float(t[-1]), x[-1].copy(), float(t0 + (tr.steps + 1) * h),
+                              f"the C step refused a non-finite state after step {tr.steps} (t = "
+                              f"{t0 + tr.steps * h:.9g} s)")
+            ev = ev[ev["t"] <= t[-1]]
+        # samples every dt_out plus both sides of each event, in time order
+        at = np.searchsorted(t, ev["t"], side="right")
+        both_t = np.repeat(ev["t"], 2)
+        both_x = np.empty((2 * len(ev), 4))
+        both_x[0::2], both_x[1::2] = ev["x_before"], ev["x_after"]
+        times = np.insert(t, np.repeat(at, 2), both_t)
+        states = np.insert(x, np.repeat(at, 2), both_x, axis=0)
+        stats = {"nsteps": int(tr.steps), "events": int(len(ev)), "capped": tr.capped, "projected": tr.projected,
+                 "event_cap": cs.max_events}
+        traj = Trajectory(times, states, None, stats, time.perf_counter() - start, failure)
+        res = SimResult(traj, self._impacts(ev, cs.effective_inertia()), self._phases(t, x, ev, cs))
+        if failure is not None:
+            raise IntegrationError(failure, res)
+        return res
+
+    def _impacts(self, ev: np.ndarray, inertia: float) -> list[Impact]:
+        hit = ev[(ev["kind"] == IMPACT) | (ev["kind"] == IMPACT_STICK)]
+        if not len(hit):
+            return []
+        model = self.model
+        if model.has("angular_momentum"):
+            both = np.vstack([hit["x_before"], hit["x_after"]])
+            H = np.array(model.function("angular_momentum").map(len(both))(both.T, list(self.params.vector))).ravel()
+            dH = H[len(hit):] - H[:len(hit)]
+        else:
+            dH = np.full(len(hit), np.nan)
+        name = self.contact.name
+        return [Impact(t=float(e["t"]), duration=0.0, theta1=float(e["x_before"][0]), theta2=float(e["x_before"][1]),
+                       v_before=float(e["v_before"]), v_after=float(e["v_after"]),
+                       chi=-float(e["v_after"]) / float(e["v_before"]) if e["v_before"] else float("nan"),
+                       energy_lost=float(e["energy_before"] - e["energy_after"]),
+                       impulse=inertia * float(e["v_before"] - e["v_after"]), max_penetration=0.0,
+                       momentum_change=float(d), contact=name)
+                for e, d in zip(hit, dH)]
+
+    @staticmethod
+    def _phases(t: np.ndarray, x: np.ndarray, ev: np.ndarray, cs: CStep) -> list[Phase]:
+        """free / stick stretches from the event log, one per stretch between events as in ``RigidSimulator``
+        (a lock at the very start opens the run in stick)."""
+        mode, t_open, e_open = "free", float(t[0]), cs.energy(x[0])
+        phases = []
+        for e in ev:
+            new = "stick" if int(e["kind"]) in (IMPACT_STICK, STICK) else "free"
+            te = float(e["t"])
+            if te > t_open or phases:
+                phases.append(Phase(mode, t_open, te, e_open, float(e["energy_before"])))
+            mode, t_open, e_open = new, te, float(e["energy_after"])
+        phases.append(Phase(mode, t_open, float(t[-1]), e_open, cs.energy(x[-1])))
+        return phases
+
+
+@functools.lru_cache(maxsize=16)
+def _loaded(folder: Path) -> CStep:
+    """The host build of a generated folder's double step, loaded once per process (``CStepSimulator`` sets
+    every parameter before each run)."""
+    return CStep(folder, trace=True)

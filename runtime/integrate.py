@@ -42,7 +42,7 @@ from .contact import padded_map
 from .model import Model, Parameters, SettingError
 from .result import STAT_KEYS, Failure, Recorder, SimResult, Stretch, add_stats
 
-Solver = Literal["cvodes", "idas"]
+Solver = Literal["cvodes", "idas", "cstep"]
 
 
 @dataclass(frozen=True)
@@ -54,8 +54,9 @@ class SolverOptions:
 
     Attributes
     ----------
-    solver : {"cvodes", "idas"}
-        CVODES on the explicit ODE, or IDAS on the implicit form M(q) a + h = Q.
+    solver : {"cvodes", "idas", "cstep"}
+        CVODES on the explicit ODE, or IDAS on the implicit form M(q) a + h = Q; ``cstep``: the rigid mode
+        (``simulate(..., mode="rigid")`` only) run by the scene's generated C step at the fixed ``step``.
     rtol : float
         Relative tolerance [1], 0 < rtol < 1.
     atol : float
@@ -75,6 +76,11 @@ class SolverOptions:
         Output grid spacing [s]: samples at exactly t0 + i dt_out (plus both sides of each rigid event).
     chunk : float
         Seconds per integrator call [s], >= dt_out; a failure loses at most one chunk.
+    step : float
+        The fixed step h of ``cstep`` [s]; dt_out must be a whole multiple of it. Its error falls as h^4:
+        at the default 1e-4 s the paper's 20 s run at chi = 0.8 ends within 3e-11 of a scipy DOP853 reference
+        and its impact times within 1e-12 s (``bench/RIGID_RESULTS.md``). The other options do not apply to
+        ``cstep``.
     """
 
     solver: Solver = "cvodes"
@@ -87,6 +93,7 @@ class SolverOptions:
     linear_solver: str = "qr"
     dt_out: float = 1e-3
     chunk: float = 0.5
+    step: float = 1e-4
 
     def check(self) -> SolverOptions:
         """Return self if every option is in range.
@@ -103,7 +110,7 @@ class SolverOptions:
         def bad(key, value, allowed):
             raise SettingError(f"solver option {key} = {value!r}: allowed {allowed}")
 
-        for key in ("rtol", "atol", "max_step", "dt_out", "chunk"):
+        for key in ("rtol", "atol", "max_step", "dt_out", "chunk", "step"):
             if not is_real(getattr(self, key)):
                 bad(key, getattr(self, key), "a real number")
         for key in ("max_num_steps", "max_order"):
@@ -133,6 +140,10 @@ class SolverOptions:
             bad("dt_out", self.dt_out, "dt_out > 0 s")
         if not (math.isfinite(self.chunk) and self.chunk >= self.dt_out):
             bad("chunk", self.chunk, f"chunk >= dt_out = {self.dt_out} s")
+        every = self.dt_out / self.step if math.isfinite(self.step) and self.step > 0 else math.nan
+        if self.solver == "cstep" and not (every >= 1 - 1e-9 and abs(every - round(every)) <= 1e-9 * every):
+            bad("step", self.step, f"0 < step <= dt_out = {self.dt_out} s with dt_out a whole multiple of it "
+                f"(e.g. {self.dt_out / 10:g})")
         return self
 
     def casadi_options(self) -> dict:
@@ -249,6 +260,9 @@ class Integrator:
         self.model, self.params = model, params
         self._rhs = rhs
         self.options = (options or SolverOptions()).check()
+        if self.options.solver == "cstep":
+            raise SettingError("solver option solver = 'cstep': allowed only in the rigid mode (mode='rigid'); "
+                               "the compliant mode integrates with cvodes | idas")
         self.u = np.zeros(len(model.inputs)) if u is None else np.asarray(u, dtype=float)
         if self.u.shape != (len(model.inputs),):
             raise SettingError(f"inputs u = {self.u!r}: allowed {len(model.inputs)} values "

@@ -20,6 +20,8 @@ from selfimpact.choices import MODES
 from selfimpact.numeric import is_real
 
 from . import checks, interrupt
+from .contact import padded_map
+from .cstep import CStepSimulator
 from .impacts import ImpactFinder
 from .integrate import Integrator, SolverOptions
 from .model import Model, Parameters, SettingError
@@ -191,7 +193,8 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
         Integrator settings; default ``SolverOptions()``.
     mode : {"compliant", "rigid"}
         The scene's smooth contact (CVODES or IDAS), or event-driven Newton impacts with sticking (the
-        k -> infinity reference).
+        k -> infinity reference; by CVODES, or with ``options.solver = "cstep"`` by the scene's generated C
+        step at the fixed ``options.step``, the whole horizon in one C call).
     impacts : bool
         Measure each compliant impact (from the samples either side of it, ``runtime.bracket``; re-integrating
         the contact windows where that is not clean).
@@ -237,7 +240,9 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     t_end = model.t_end if t_end is None else _number("t_end", t_end)
     check_horizon(t_end, options.dt_out)
     integ = None
-    if mode == "rigid":
+    if mode == "rigid" and options.solver == "cstep":
+        sim = CStepSimulator(model, params, options)
+    elif mode == "rigid":
         sim = RigidSimulator(model, params, options)
     elif sticking and model.stopper:
         sim = StickingSimulator(model, params, options)
@@ -327,10 +332,13 @@ def _series(model: Model, params: Parameters, traj: Trajectory, mode: str,
     if swap:
         names.append("mechanical_energy")
     if names and n:
-        x = ca.SX.sym("x", traj.x.shape[1])
-        p = ca.DM(list(params.vector))
-        every = ca.Function("series", [x], [ca.vertcat(*[model.function(k)(x, p) for k in names])])
-        values = np.array(every.map(n)(traj.x.T))
+        def build():
+            x = ca.SX.sym("x", traj.x.shape[1])
+            p = ca.DM(list(params.vector))
+            return ca.Function("series", [x], [ca.vertcat(*[model.function(k)(x, p) for k in names])]), {}
+
+        every, maps = model.remember(("series", tuple(names), tuple(params.vector)), build)
+        values = padded_map(maps, "series", every, (traj.x,)).T
         out = {k: values[i] for i, k in enumerate(names)}
     if swap:
         out["energy"] = np.where(rigid, out.pop("mechanical_energy"), out["energy"])

@@ -77,7 +77,10 @@ def add_simulate(sub) -> None:
     s.add_argument("--t-end", type=float, help="end time [s] (default: the scene's)")
     s.add_argument("--x0", type=_state, help="initial state theta1,theta2,omega1,omega2 [rad, rad/s] (default: "
                    "the scene's); negative values work as they are: --x0 -1,-1,0,0")
-    s.add_argument("--solver", default="cvodes", choices=SOLVERS, help="compliant mode's integrator")
+    s.add_argument("--solver", default="cvodes", choices=SOLVERS,
+                   help="integrator: cvodes | idas (compliant), cvodes | cstep (rigid: the generated C step)")
+    s.add_argument("--step", type=float, default=1e-4,
+                   help="fixed step of --solver cstep [s]; --dt-out must be a whole multiple of it")
     s.add_argument("--mode", default="compliant", choices=MODES,
                    help="compliant (the scene's contact) or rigid (event-driven Newton impacts)")
     s.add_argument("--rtol", type=float, default=1e-10)
@@ -227,7 +230,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             settings[name] = value
         options = SolverOptions(solver=args.solver, rtol=args.rtol, atol=args.atol, max_step=args.max_step,
                                 max_num_steps=args.max_steps, max_order=args.max_order, method=args.method,
-                                linear_solver=args.linear_solver, dt_out=args.dt_out).check()
+                                linear_solver=args.linear_solver, dt_out=args.dt_out, step=args.step).check()
         t_end = model.t_end if args.t_end is None else args.t_end
         check_horizon(t_end, options.dt_out)
         if args.out is not None:

@@ -7,7 +7,8 @@ Axes (in ``[grid]`` and ``[sample.ranges]``) may name
 - a free parameter of the scene (for ``paper``: chi or c, k, r), through ``simulate``'s settings;
 - a start coordinate: theta1, theta2 [rad], omega1, omega2 [rad/s], or knee = theta2 - theta1 [rad]
   (then theta2 = theta1 + knee, so a map can stay clear of the stopper);
-- a solver option (rtol, atol, max_step, max_num_steps, max_order, dt_out).
+- a solver option (rtol, atol, max_step, max_num_steps, max_order, dt_out); ``[solver]`` also takes solver,
+  method, linear_solver and step (``solver = "cstep"`` with ``mode = "rigid"``: the generated C step).
 Grid axes form a Cartesian product (first axis slowest); samples (random or Latin hypercube, seeded)
 are crossed with the grid. Point ids are the position in that order, so a plan is reproducible.
 """
@@ -26,7 +27,7 @@ from pathlib import Path
 STARTS = ("theta1", "theta2", "omega1", "omega2")
 DERIVED_STARTS = ("knee",)
 SOLVER_KEYS = ("rtol", "atol", "max_step", "max_num_steps", "max_order", "dt_out", "solver", "method",
-               "linear_solver")
+               "linear_solver", "step")
 SOLVER_AXES = ("rtol", "atol", "max_step", "max_num_steps", "max_order", "dt_out")
 INT_SOLVER = ("max_num_steps", "max_order")
 MODES = ("compliant", "rigid")
@@ -308,7 +309,7 @@ def _axis_value(name: str, value, key: str):
         return float(_integer(value, key, lo, hi))
     if name in ("rtol", "atol"):
         return _number(value, key, lambda v: 0 < v < 1, "0 < value < 1")
-    if name in ("max_step", "dt_out"):
+    if name in ("max_step", "dt_out", "step"):
         return _number(value, key, lambda v: v > 0, f"{name} > 0 s")
     return _number(value, key, math.isfinite, "a finite number")   # a scene parameter: the model checks its range
 
