@@ -166,6 +166,8 @@ def rigid_rows(quick: bool) -> list[dict]:
     for chi in sorted({r["chi"] for r in rows}, reverse=True):
         mine = [r for r in rows if r["chi"] == chi and r["method"] == "runtime-rigid" and r["setting"] == "rtol 1e-10"]
         steps = [r for r in rows if r["chi"] == chi and r["method"] == "cstep" and math.isfinite(r["ratio"])]
+        engine = [r for r in rows if r["chi"] == chi and r["method"] == "runtime-rigid-cstep"
+                  and math.isfinite(r["ratio"])]
         for r in mine:
             b = bounds(chi) if not quick else {}
             where = ("; " + ", ".join(f"{k} {v:.3g}" for k, v in b.items() if isinstance(v, (int, float)))) if b else ""
@@ -173,6 +175,15 @@ def rigid_rows(quick: bool) -> list[dict]:
                         "value": r["ratio"], "target": ">= 5", "met": r["ratio"] >= 5,
                         "detail": f"rigid mode rtol 1e-10: {r['cpu_s']:.3f} s CPU, state error {r['error']:.2g}; "
                                   f"the CVODES rigid mode's cost{where or ' (bench.rigid.bounds in the full run)'}"})
+        for r in engine:
+            if r["setting"] != f"h {SolverOptions().step:g}":
+                continue
+            out.append({"goal": f"scipy event-driven rigid / rigid mode, solver cstep at equal error (chi {chi:g}, "
+                                f"{r['t_end']:g} s, default {r['setting']})",
+                        "value": r["ratio"], "target": ">= 5", "met": r["ratio"] >= 5,
+                        "detail": f"simulate(mode='rigid', solver 'cstep', {r['setting']}), outputs and checks "
+                                  f"included: {r['cpu_s']:.3f} s CPU, state error {r['error']:.2g}; every h: " + ", ".join(
+                                      f"{e['setting']} x{e['ratio']:.2f} (error {e['error']:.2g})" for e in engine)})
         if steps:
             best = max(steps, key=lambda r: r["ratio"])
             out.append({"goal": f"scipy event-driven rigid / generated C step at equal error (chi {chi:g}, "

@@ -233,6 +233,12 @@ def rigid_ratios(quick: bool, chis: tuple[float, ...] | None = None) -> list[dic
             cpu, res = _cpu(lambda: sim.run(x0, t_end), repeats)
             add("rigid-adaptive", f"rtol {rtol:g}", cpu, res.trajectory.x[-1],
                 [(im.t, im.v_before) for im in res.impacts], "RigidSimulator.run only")
+        for h in hs:
+            # the rigid mode run by the generated C step: the whole simulate (outputs and checks included)
+            opts = SolverOptions(solver="cstep", step=h)
+            cpu, run = _cpu(lambda: simulate(model, {"chi": chi}, t_end=t_end, mode="rigid", options=opts), repeats)
+            add("runtime-rigid-cstep", f"h {h:g}", cpu, run.trajectory.x[-1],
+                [(im.t, im.v_before) for im in run.impacts], "simulate(mode='rigid', solver 'cstep')")
         cs = CStep(SCENE, "double")
         cs.set(chi=chi)
         for h in hs:

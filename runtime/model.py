@@ -177,6 +177,10 @@ def scene_folder(scene: str | Path, root: Path = GENERATED) -> Path:
     return root / text
 
 
+#: entries a Model keeps in ``memo`` before it starts afresh
+MEMO_ENTRIES = 64
+
+
 @dataclass(frozen=True)
 class Parameters:
     """Resolved parameters of a scene (``Model.parameters``).
@@ -258,6 +262,9 @@ class Model:
         #: the emitted contacts: name, law, blocks and the names of their functions
         self.contact_specs: tuple[dict, ...] = tuple(module.CONTACTS)
         self.outputs: tuple[str, ...] = tuple(module.OUTPUTS)
+        #: what runs of this model reuse, by parameter vector: its Contacts and the mapped Functions they and
+        #: ``simulate``'s outputs keep (building a map costs ~0.5-7 ms, a fixed cost of every run)
+        self.memo: dict[tuple, object] = {}
 
     @classmethod
     def load(cls, scene: str | Path, root: Path = GENERATED) -> Model:
@@ -338,8 +345,19 @@ class Model:
         return bool(self.contact_specs)
 
     def contacts(self, params: Parameters) -> list[Contact]:
-        """The scene's contacts at ``params`` (a ``Parameters``; see ``runtime.contact``)."""
-        return [Contact(self, spec, list(params.vector)) for spec in self.contact_specs]
+        """The scene's contacts at ``params`` (a ``Parameters``; see ``runtime.contact``), the same objects for
+        the same parameter vector (their mapped Functions are reused by every run)."""
+        return list(self.remember(("contacts", tuple(params.vector)),
+                                  lambda: [Contact(self, spec, list(params.vector)) for spec in self.contact_specs]))
+
+    def remember(self, key: tuple, make):
+        """``memo[key]``, made by ``make()`` the first time (the memo starts afresh past MEMO_ENTRIES keys, so
+        that a sweep over many parameter sets keeps memory bounded)."""
+        if key not in self.memo:
+            if len(self.memo) >= MEMO_ENTRIES:
+                self.memo.clear()
+            self.memo[key] = make()
+        return self.memo[key]
 
     def energy_of(self, x, params: Parameters) -> float:
         """Total energy [J] (kinetic + potential + the stopper's elastic energy) at state ``x`` (4,), or nan
