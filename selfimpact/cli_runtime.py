@@ -397,14 +397,20 @@ def _print_summary(run, s) -> None:
     tr = run.trajectory
     v = run.params.values
     given = ", ".join(f"{k} = {val:.6g}" for k, val in run.params.given.items())
-    print(f"scene {run.scene}, {run.mode} ({run.options.solver if run.mode == 'compliant' else 'events'}), "
-          f"{given or 'no free parameters'}")
+    cstep = run.mode == "rigid" and run.options.solver == "cstep"
+    engine = run.options.solver if run.mode == "compliant" else f"events, {'C step' if cstep else 'cvodes'}"
+    print(f"scene {run.scene}, {run.mode} ({engine}), {given or 'no free parameters'}")
     if "chi" in v and "c" in v:
         print(f"  c = {v['c']:.6g} N m s/rad, chi = {v['chi']:.6g}"
               + (f", nominal impact duration {run.nominal_duration:.4g} s" if run.nominal_duration else ""))
-    print(f"  t = 0 .. {tr.t[-1]:.6g} s in {tr.wall:.2f} s wall: {tr.stats.get('nsteps', 0)} steps, "
-          f"{tr.stats.get('nfevals', 0)} RHS evaluations, {tr.stats.get('netfails', 0)} error-test failures, "
-          f"{tr.stats.get('nncfails', 0)} Newton failures")
+    if cstep:
+        print(f"  t = 0 .. {tr.t[-1]:.6g} s in {tr.wall:.2f} s wall: {tr.stats.get('nsteps', 0)} fixed steps of "
+              f"{run.options.step:g} s, {tr.stats.get('events', 0)} events, {tr.stats.get('capped', 0)} at the event "
+              f"cap, {tr.stats.get('projected', 0)} projected")
+    else:
+        print(f"  t = 0 .. {tr.t[-1]:.6g} s in {tr.wall:.2f} s wall: {tr.stats.get('nsteps', 0)} steps, "
+              f"{tr.stats.get('nfevals', 0)} RHS evaluations, {tr.stats.get('netfails', 0)} error-test failures, "
+              f"{tr.stats.get('nncfails', 0)} Newton failures")
     if s is not None:
         print(f"  impacts {s.impacts}, cycles {s.cycles}, mean period (asymptotic zone) {s.mean_period:.4f} s")
         print(f"  energy {s.energy_initial:.8g} -> {s.energy_final:.8g} J, H(end) = {s.momentum_final:.6g} kg m^2/s")

@@ -43,7 +43,9 @@ def test_a_failed_run_is_saved_and_exits_non_zero(tmp_path, capsys):
     (["--set", "chi=2"], ["chi", "0 < chi <= 1"]),
     (["--set", "chi=0.5", "--set", "c=3"], ["one of them"]),
     (["--set", "chi=0.5", "--set", "chi=0.6"], ["chi given twice"]),
-    (["--solver", "euler"], ["--solver", "'cvodes', 'idas'"]),
+    (["--solver", "euler"], ["--solver", "'cvodes', 'idas', 'cstep'"]),
+    (["--solver", "cstep"], ["solver = 'cstep'", "only in the rigid mode"]),
+    (["--solver", "cstep", "--mode", "rigid", "--step", "3e-4"], ["step = 0.0003", "dt_out a whole multiple"]),
     (["--mode", "fast"], ["--mode", "'compliant', 'rigid'"]),
     (["--t-end", "-1"], ["t_end", "t_end > 0"]),
     (["--t-end", "nan"], ["t_end", "t_end > 0"]),
@@ -74,3 +76,14 @@ def test_unknown_scene_and_malformed_set(capsys):
         main(["simulate", "paper", "--set", "chi"])
     assert info.value.code == 2
     assert "NAME=VALUE" in capsys.readouterr().err
+
+
+def test_rigid_mode_on_the_c_step_from_the_command_line(tmp_path, capsys):
+    out = tmp_path / "run.npz"
+    code = main(["simulate", "paper", "--mode", "rigid", "--solver", "cstep", "--t-end", "2", "--out", str(out)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "rigid (events, C step)" in text and "20000 fixed steps of 0.0001 s, 13 events" in text
+    meta = json.loads(out.with_suffix(".json").read_text())
+    assert meta["solver"]["solver"] == "cstep" and meta["solver"]["step"] == 1e-4
+    assert len(meta["impacts"]) == 13 and meta["checks"]["status"] == "pass"
