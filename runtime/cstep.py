@@ -272,8 +272,20 @@ class CStepSimulator:
             raise SettingError(f"solver option step = {options.step!r}: allowed a step that divides dt_out = "
                                f"{options.dt_out!r} s a whole number of times (e.g. {options.dt_out / 10!r})")
         self.every = int(round(every))
+        if self.every > options.max_num_steps:
+            raise SettingError(f"solver option step = {options.step!r}: {self.every} steps per output interval "
+                               f"dt_out = {options.dt_out!r} s; allowed at most max_num_steps = "
+                               f"{options.max_num_steps} (raise the step or max_num_steps)")
         self.start_penetration = START_PENETRATION
-        self.cs = _loaded(model.where.parent)
+        folder = model.where.parent
+        try:
+            has_step = bool(json.loads((folder / "manifest.json").read_text()).get("step"))
+        except (OSError, ValueError):
+            has_step = False
+        if not has_step:
+            raise SettingError(f"scene {model.scene!r}: solver option solver = 'cstep' needs the scene's generated C "
+                               "step (a stopper, and \"c\" among its targets); use solver cvodes for its rigid mode")
+        self.cs = _loaded(folder)
         values = {"chi": float(chi), "resting_speed": RESTING_SPEED}
         fields = [f for f, _ in self.cs.Params._fields_]
         values.update({k: v for k, v in params.values.items() if k in fields and k != "chi"})

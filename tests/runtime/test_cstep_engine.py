@@ -127,6 +127,15 @@ def test_bad_cstep_options_are_refused(paper, options, mode, match):
         simulate(paper, {"chi": 0.8}, t_end=0.1, mode=mode, options=SolverOptions(**options))
 
 
+def test_a_scene_without_a_c_step_and_too_many_steps_are_refused(paper):
+    with pytest.raises(SettingError, match="scene 'stress': solver option solver = 'cstep' needs the scene's "
+                                           "generated C step"):
+        simulate("stress", t_end=0.1, mode="rigid", options=_cstep())
+    with pytest.raises(SettingError, match=r"step = 1e-09: 1000000 steps per output interval .* at most "
+                                           r"max_num_steps = 200000"):
+        simulate(paper, {"chi": 0.8}, t_end=0.1, mode="rigid", options=_cstep(1e-9))
+
+
 def test_a_start_inside_the_stopper_is_refused(paper):
     x0 = np.array([0.0, 1e-6, 0.0, 0.0])
     with pytest.raises(SettingError, match="penetration of the knee stopper"):
