@@ -232,6 +232,7 @@ class CStep:
         return Trace(t, states, events, k, int(st.capped), int(st.projected), st.status < 0)
 
 
+@functools.lru_cache(maxsize=None)
 def _dtype_of(struct: type[ctypes.Structure]) -> np.dtype:
     """The numpy dtype laid out as a ctypes Structure of ints and (arrays of) one float type."""
     names, formats, offsets = [], [], []
@@ -278,11 +279,7 @@ class CStepSimulator:
                                f"{options.max_num_steps} (raise the step or max_num_steps)")
         self.start_penetration = START_PENETRATION
         folder = model.where.parent
-        try:
-            has_step = bool(json.loads((folder / "manifest.json").read_text()).get("step"))
-        except (OSError, ValueError):
-            has_step = False
-        if not has_step:
+        if not _has_step(folder):
             raise SettingError(f"scene {model.scene!r}: solver option solver = 'cstep' needs the scene's generated C "
                                "step (a stopper, and \"c\" among its targets); use solver cvodes for its rigid mode")
         self.cs = _loaded(folder)
@@ -365,6 +362,14 @@ class CStepSimulator:
             mode, t_open, e_open = new, te, float(e["energy_after"])
         phases.append(Phase(mode, t_open, float(t[-1]), e_open, cs.energy(x[-1])))
         return phases
+
+
+@functools.lru_cache(maxsize=64)
+def _has_step(folder: Path) -> bool:
+    try:
+        return bool(json.loads((folder / "manifest.json").read_text()).get("step"))
+    except (OSError, ValueError):
+        return False
 
 
 @functools.lru_cache(maxsize=16)

@@ -423,7 +423,9 @@ class Model:
         values = {n: v for n, v in self.baked.items() if self.stopper or n not in ("k", "c", "r")}
         values.update({n: v for n, v in given.items() if n != "chi"})
         if "chi" in given:
-            values["c"] = self.damping_for(given["chi"], values)
+            # the bisection is ~55 CasADi calls (~3 ms, a fixed cost of every run): once per chi and parameter set
+            key = ("damping_for", float(given["chi"]), tuple(sorted(values.items())))
+            values["c"] = self.remember(key, lambda: self.damping_for(given["chi"], values))
         if "chi" in self.free:
             # the functions take chi itself and compute c inside: pass it unconverted
             values["chi"] = given["chi"] if "chi" in given else self.restitution_of(values)
