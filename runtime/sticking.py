@@ -33,8 +33,6 @@ CASCADE_BUDGET = 5_000    # compliant steps per output interval before a chatter
 # chi = 0.2..0.6 over 20 s: |delta| <= 1.1e-5 rad, |delta'| <= 0.058 rad/s at the last good sample
 CASCADE_GAP = 1e-3        # rad
 CASCADE_SPEED = 0.5       # rad/s
-#: output intervals before the solver's failure point that are replayed one by one (see ``_recover``)
-REPLAY_MARGIN = 2
 
 
 class StickingSimulator:
@@ -91,7 +89,7 @@ class StickingSimulator:
             except SolverFailure as exc:
                 if rec.mode != "compliant":
                     rec.fail(t, x, t + span, exc.at(t))
-                self._recover(rec, grid, t_end, exc.offset)
+                self._recover(rec, grid, t_end)
                 rec.tick(progress)
                 continue
             if rec.mode == "compliant":
@@ -115,24 +113,9 @@ class StickingSimulator:
             rec.tick(progress)
         return rec.result()
 
-    def _recover(self, rec: Recorder, grid: np.ndarray, t_end: float, offset: float | None = None) -> None:
+    def _recover(self, rec: Recorder, grid: np.ndarray, t_end: float) -> None:
         """A compliant chunk failed: replay it; hand a chatter cascade to the rigid mode, retry anything else
-        with the caller's full step budget, and fail (IntegrationError) when that does not get through.
-
-        ``offset``: how far the failed call got [s from rec.t], when the solver said. The samples it passed
-        more than REPLAY_MARGIN intervals before that are taken again in one call (the same steps as the failed
-        call, which got past them), and only the rest is replayed interval by interval: the replay of a whole
-        0.5 s chunk, a call per interval, was 2.1 of 4.8 s at chi = 0.4 over 20 s (24 cascades)."""
-        if offset is not None:
-            ahead = grid[grid - rec.t <= offset - REPLAY_MARGIN * self.options.dt_out]
-            if len(ahead) >= 2:
-                try:
-                    xf, qf, st = self.compliant.sample(rec.x, *uniform(rec.t, ahead))
-                except SolverFailure:
-                    pass        # replay all of it below
-                else:
-                    rec.take_samples(ahead, xf, st, qf)
-                    grid = grid[len(ahead):]
+        with the caller's full step budget, and fail (IntegrationError) when that does not get through."""
         failure, part = self.compliant.replay(rec.x, rec.t, tuple(grid - rec.t))
         rec.take(part)
         if failure is None:
