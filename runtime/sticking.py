@@ -130,6 +130,9 @@ class StickingSimulator:
             if again is None:
                 return
             failure = again
+            if self._cascade_like(rec.x):   # the full budget got as far as a cascade (chi 0.5 at rtol 1e-12)
+                self._cascade(rec, t_end, failure.reason + self.compliant.hint(failure))
+                return
         rec.fail(failure.t, failure.x, failure.t_next, failure.reason + " -- not a chatter cascade (the knee is "
                  "not slow at the stopper), so not handed to the rigid mode" + self.compliant.hint(failure))
 

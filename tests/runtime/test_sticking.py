@@ -120,3 +120,17 @@ def test_impacts_of_a_cascade_handed_to_the_rigid_mode_are_reported(pair):
         assert all(im.duration == 0.0 and im.energy_lost >= -1e-15 for im in inside)
     if chi >= 0.2:
         assert sum(s.impacts for s in compliant.handovers) >= 1
+
+
+def test_a_cascade_reached_only_with_the_full_step_budget_is_handed_over(paper):
+    # chi = 0.5 at rtol 1e-12: the cascade budget fails at an impact closing at 1.08 rad/s (not a cascade), the
+    # caller's full budget (200k steps per interval) gets to a resting knee at t = 0.408 s and fails there; that
+    # state is a cascade and goes to the rigid mode (before, the run failed). Measured: E(0.5 s) within 1.9e-9 J
+    # of the default tolerance's run, which hands over at 0.405 s; bound 1e-7 J.
+    from selfimpact.runtime.integrate import SolverOptions
+
+    tight = simulate(paper, {"chi": 0.5}, t_end=0.5, impacts=False, options=SolverOptions(rtol=1e-12, atol=1e-14))
+    default = simulate(paper, {"chi": 0.5}, t_end=0.5, impacts=False)
+    assert tight.verdict.status == "pass"
+    assert [s.kind for s in tight.switches] == ["handover"] and 0.40 < tight.switches[0].t < 0.41
+    assert abs(tight.series["energy"][-1] - default.series["energy"][-1]) < 1e-7
