@@ -241,13 +241,20 @@ def _energy(model, energy: np.ndarray, run, soft: bool) -> list[Finding]:
     rise = float(np.max(rise_all))
     scale = energy_scale(model, run)
     artefact = switch_artefact(model, run.params.values)
-    bound = max(ENERGY_FLOOR, ENERGY_PER_RTOL * run.options.rtol) * scale + artefact + ENERGY_ABS
+    # the C step (solver cstep) takes fixed steps: rtol does not apply to it, so it does not loosen the bound
+    cstep = run.options.solver == "cstep"
+    rtol = 0.0 if cstep else run.options.rtol
+    bound = max(ENERGY_FLOOR, ENERGY_PER_RTOL * rtol) * scale + artefact + ENERGY_ABS
     if rise <= bound:
         return []
     k = int(np.argmax(rise_all))
     where = (f"energy rose by {rise:.3g} J (to {energy[k]:.6g} J at t = {run.trajectory.t[k]:.6g} s) in a passive "
-             f"run, bound {bound:.3g} J (max({ENERGY_FLOOR:g}, {ENERGY_PER_RTOL:g} rtol) x {scale:.3g} J + the "
-             f"switch's {artefact:.2g} J + {ENERGY_ABS:g} J)")
+             f"run, bound {bound:.3g} J ("
+             + (f"{ENERGY_FLOOR:g}" if cstep else f"max({ENERGY_FLOOR:g}, {ENERGY_PER_RTOL:g} rtol)")
+             + f" x {scale:.3g} J + the switch's {artefact:.2g} J + {ENERGY_ABS:g} J)")
+    if cstep:
+        return [Finding("energy_rise", "fail", where + f": the numbers are wrong; the C step's fixed step "
+                        f"{run.options.step:g} s is too long for this motion (lower the step)", rise, bound)]
     if soft:
         # with a smeared switch the stored term U(delta) k delta^2 / 2 is not the potential of the switched
         # force U(delta) U(T) T, so E is no longer a Lyapunov function: the rise is the switch's artefact

@@ -10,6 +10,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import json
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,12 +45,14 @@ class RunStats(ctypes.Structure):
 
 @dataclass
 class Trace:
-    """A horizon run by ``CStep.trace``: samples every ``every`` steps and the event log.
+    """A horizon run by ``CStep.trace``: samples every ``every`` steps, the last state, and the event log.
 
-    ``t`` (n,) [s] and ``x`` (n, 4) start with t0 and x0; ``events`` is a structured array with the fields of
-    ``<prefix>_step_event`` (kind, t [s], x_before, x_after, v_before, v_after [rad/s], energy_before,
-    energy_after [J]); ``steps`` were taken; ``capped`` and ``projected`` count the calls that hit the event cap
-    or removed a penetration; ``failed`` says a step refused a non-finite state (the samples end before it)."""
+    ``t`` (n,) [s] and ``x`` (n, 4) start with t0 and x0 and end with the last state reached (t0 + t_end unless
+    the run stopped early); ``events`` is a structured array with the fields of ``<prefix>_step_event`` (kind,
+    t [s], x_before, x_after, v_before, v_after [rad/s], energy_before, energy_after [J]); ``steps`` were taken;
+    ``capped`` and ``projected`` count the steps that hit the event cap or removed a penetration. ``failed``:
+    the step from ``t[-1]`` met or made a non-finite state (``x[-1]`` is the last good one); ``interrupted``:
+    the signal's name when ``interrupt`` stopped the run between blocks, else None."""
 
     t: np.ndarray
     x: np.ndarray
@@ -58,6 +61,7 @@ class Trace:
     capped: int
     projected: int
     failed: bool
+    interrupted: str | None = None
 
 
 class CStep:
@@ -181,21 +185,25 @@ class CStep:
                                               rec.energy_after[i]))
         return np.arange(steps + 1) * h, xs, impacts
 
-    def effective_inertia(self) -> float:
-        """I = 1/(e^T M^-1 e) at the stopper [kg m^2] with the current parameters."""
-        return float(self._inertia(ctypes.byref(self.params)))
-
     def trace(self, x0, t_end: float, h: float, every: int, t0: float = 0.0, progress=None,
               block: int = 1 << 16, capacity: int = 1024) -> Trace:
         """Fixed steps of h from t0 to t0 + t_end in C (``<prefix>_run``, ``trace=True`` builds only), the state
-        kept every ``every`` steps and every event logged; ``progress(t)`` and ``interrupt.check()`` run
-        between blocks of ``block`` steps (``interrupt.Interrupted`` propagates with nothing kept). The log
-        starts with room for ``capacity`` events and doubles whenever a step might not fit."""
+        kept every ``every`` steps and at the end, every event logged; a last shorter step ends the run at
+        t0 + t_end when t_end is not a whole number of steps. ``progress(t)`` and ``interrupt.check()`` run
+        between blocks of ``block`` steps: an interrupt ends the run there (``Trace.interrupted``), keeping
+        everything so far. The log starts with room for ``capacity`` events and doubles whenever a step might
+        not fit."""
         if self._run is None:
             raise SettingError("CStep.trace needs the host build: CStep(scene, trace=True)")
-        steps = int(round(t_end / h))
-        n_out = steps // every
-        xs = np.empty((n_out, 4), dtype=self._dtype)
+        for name, v, ok in (("h", h, "h > 0 s"), ("t_end", t_end, "t_end > 0 s")):
+            if not (isinstance(v, (int, float, np.integer, np.floating)) and math.isfinite(v) and v > 0):
+                raise SettingError(f"CStep.trace: {name} = {v!r}: allowed {ok}")
+        if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+            raise SettingError(f"CStep.trace: every = {every!r}: allowed an integer >= 1")
+        steps = int(math.floor(t_end / h + 1e-9))
+        tail = t_end - steps * h
+        tail = tail if tail > 1e-9 * h else 0.0
+        xs = np.empty((steps // every, 4), dtype=self._dtype)
         cap = max(int(capacity), self.max_events + 1)
         ev = (self.Event * cap)()
         x = (self._scalar * 4)(*[float(v) for v in x0])
@@ -205,31 +213,61 @@ class CStep:
         if self.inputs:
             self._u[:] = [0.0] * len(self.inputs)
         ptr = ctypes.POINTER(self._scalar)
-        base = xs.ctypes.data_as(ptr)
-        k = 0
-        last = x0
-        while k < steps:
-            k1 = min(steps, k + block)
-            out = ctypes.cast(ctypes.addressof(base.contents) + 4 * (k // every) * ctypes.sizeof(self._scalar), ptr)
-            done = int(self._run(p, x, *u, self._scalar(h), k, k1, every, out, ev, cap, ctypes.byref(st)))
-            if done < 0:
-                raise SettingError(f"CStep.trace: bad arguments (h = {h!r}, every = {every!r})")
-            k = done
-            if st.status < 0:
-                break
-            if k < k1:     # the log is full: grow it and go on from step k
-                bigger = (self.Event * (2 * cap))()
+        size = ctypes.sizeof(self._scalar)
+        base = ctypes.addressof(xs.ctypes.data_as(ptr).contents) if len(xs) else 0
+        scratch = (self._scalar * 4)()
+        k, interrupted = 0, None
+
+        def call(start, stop, length, every_, out):
+            nonlocal ev, cap
+            while True:
+                done = int(self._run(p, x, *u, self._scalar(length), start, stop, every_, out, ev, cap,
+                                     ctypes.byref(st)))
+                if done < 0:
+                    raise SettingError(f"CStep.trace: bad arguments (h = {length!r}, every = {every_!r})")
+                if done == stop or st.status < 0 or st.events + self.max_events + 1 <= cap:
+                    return done
+                bigger = (self.Event * (2 * cap))()     # the log is full: grow it and go on from step done
                 ctypes.memmove(bigger, ev, ctypes.sizeof(ev))
                 ev, cap = bigger, 2 * cap
+                start = done
+                if base and out is not scratch:
+                    out = ctypes.cast(base + 4 * (start // every_) * size, ptr)
+
+        while k < steps and st.status >= 0:
+            k1 = min(steps, k + block)
+            out = ctypes.cast(base + 4 * (k // every) * size, ptr) if len(xs) else scratch
+            k = call(k, k1, h, every, out)
             if progress is not None:
                 progress(t0 + k * h)
-            interrupt.check()
+            try:
+                interrupt.check()
+            except interrupt.Interrupted as exc:
+                interrupted = exc.args[0]
+                break
         kept = k // every
-        t = t0 + h * every * np.arange(kept + 1, dtype=float)
-        states = np.vstack([np.asarray(last, dtype=float).reshape(1, 4), xs[:kept].astype(float)])
+        t = list(t0 + h * every * np.arange(kept + 1, dtype=float))
+        states = [np.asarray(x0, dtype=float)] + list(xs[:kept].astype(float))
+        t_last = t0 + k * h
+        if k % every:
+            t.append(t_last)
+            states.append(np.array(x[:], dtype=float))
+        if tail and k == steps and st.status >= 0 and interrupted is None:
+            logged = st.events
+            call(0, 1, tail, 1, scratch)
+            events = np.frombuffer(ev, dtype=_dtype_of(self.Event), count=st.events)
+            events["t"][logged:] += steps * h
+            if st.status >= 0:
+                t.append(t0 + t_end)
+                states.append(np.array(x[:], dtype=float))
         events = np.frombuffer(ev, dtype=_dtype_of(self.Event), count=st.events).copy()
         events["t"] += t0
-        return Trace(t, states, events, k, int(st.capped), int(st.projected), st.status < 0)
+        return Trace(np.array(t), np.vstack(states), events, k, int(st.capped), int(st.projected), st.status < 0,
+                     interrupted)
+
+    def effective_inertia(self) -> float:
+        """I = 1/(e^T M^-1 e) at the stopper [kg m^2] with the current parameters."""
+        return float(self._inertia(ctypes.byref(self.params)))
 
 
 @functools.lru_cache(maxsize=None)
@@ -274,45 +312,40 @@ class CStepSimulator:
                                f"{options.dt_out!r} s a whole number of times (e.g. {options.dt_out / 10!r})")
         self.every = int(round(every))
         if self.every > options.max_num_steps:
-            raise SettingError(f"solver option step = {options.step!r}: {self.every} steps per output interval "
+            raise SettingError(f"solver option step = {options.step!r}: {self.every:.3g} steps per output interval "
                                f"dt_out = {options.dt_out!r} s; allowed at most max_num_steps = "
                                f"{options.max_num_steps} (raise the step or max_num_steps)")
         self.start_penetration = START_PENETRATION
-        folder = model.where.parent
-        if not _has_step(folder):
-            raise SettingError(f"scene {model.scene!r}: solver option solver = 'cstep' needs the scene's generated C "
-                               "step (a stopper, and \"c\" among its targets); use solver cvodes for its rigid mode")
-        self.cs = _loaded(folder)
+        require_step(model)
+        self.cs = _loaded(model.where.parent)
         values = {"chi": float(chi), "resting_speed": RESTING_SPEED}
         fields = [f for f, _ in self.cs.Params._fields_]
         values.update({k: v for k, v in params.values.items() if k in fields and k != "chi"})
         self.values = values
 
     def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> SimResult:
-        """Integrate from t0 to t_end, as ``RigidSimulator.run``; raises IntegrationError carrying the
-        partial result when a step meets a non-finite state or a signal interrupts the run."""
+        """Integrate from t0 to t_end, as ``RigidSimulator.run``; raises IntegrationError carrying the partial
+        result when a step meets or makes a non-finite state or a signal interrupts the run."""
         x0 = np.asarray(x0, dtype=float)
         delta = self.contact.gap(x0)[0]
         if delta > self.start_penetration:
-            raise SettingError(f"initial state {tuple(x0)}: penetration of the {self.contact.name} stopper "
+            state = ", ".join(f"{v:.10g}" for v in x0)
+            raise SettingError(f"initial state ({state}): penetration of the {self.contact.name} stopper "
                                f"{delta:.3g} rad; the rigid mode needs a gap <= 0")
         cs = self.cs
         cs.reset()
         cs.set(**self.values)
         start = time.perf_counter()
-        failure = None
         h = self.options.step
-        try:
-            tr = cs.trace(x0, t_end - t0, h, self.every, t0=t0, progress=progress)
-        except interrupt.Interrupted as exc:
-            raise IntegrationError(Failure(t0, x0.copy(), t0, f"interrupted by {exc.args[0]}"),
-                                   SimResult(Trajectory(np.array([t0]), x0.reshape(1, 4), None))) from None
+        tr = cs.trace(x0, t_end - t0, h, self.every, t0=t0, progress=progress)
         t, x, ev = tr.t, tr.x, tr.events
+        failure = None
         if tr.failed:
-            failure = Failure(float(t[-1]), x[-1].copy(), float(t0 + (tr.steps + 1) * h),
-                              f"the C step refused a non-finite state after step {tr.steps} (t = "
-                              f"{t0 + tr.steps * h:.9g} s)")
-            ev = ev[ev["t"] <= t[-1]]
+            failure = Failure(float(t[-1]), x[-1].copy(), float(t[-1] + h),
+                              f"the C step met or made a non-finite state in the step from t = {t[-1]:.9g} s to "
+                              f"{t[-1] + h:.9g} s (the state blew up: a start too fast for the step h = {h:g} s?)")
+        elif tr.interrupted is not None:
+            failure = Failure(float(t[-1]), x[-1].copy(), float(t[-1]), f"interrupted by {tr.interrupted}")
         # samples every dt_out plus both sides of each event, in time order
         at = np.searchsorted(t, ev["t"], side="right")
         both_t = np.repeat(ev["t"], 2)
@@ -364,8 +397,16 @@ class CStepSimulator:
         return phases
 
 
+def require_step(model) -> None:
+    """Refuse (SettingError) a scene whose generated folder has no C step."""
+    if not has_step(model.where.parent):
+        raise SettingError(f"scene {model.scene!r}: solver option solver = 'cstep' needs the scene's generated C "
+                           "step (a stopper, and \"c\" among its targets); use solver cvodes for its rigid mode")
+
+
 @functools.lru_cache(maxsize=64)
-def _has_step(folder: Path) -> bool:
+def has_step(folder: Path) -> bool:
+    """Whether a generated folder has the C step (its manifest's ``step`` entry)."""
     try:
         return bool(json.loads((folder / "manifest.json").read_text()).get("step"))
     except (OSError, ValueError):

@@ -141,7 +141,8 @@ class SolverOptions:
         if not (math.isfinite(self.chunk) and self.chunk >= self.dt_out):
             bad("chunk", self.chunk, f"chunk >= dt_out = {self.dt_out} s")
         every = self.dt_out / self.step if math.isfinite(self.step) and self.step > 0 else math.nan
-        if self.solver == "cstep" and not (every >= 1 - 1e-9 and abs(every - round(every)) <= 1e-9 * every):
+        if self.solver == "cstep" and not (math.isfinite(every) and every >= 1 - 1e-9
+                                           and abs(every - round(every)) <= 1e-9 * every):
             bad("step", self.step, f"0 < step <= dt_out = {self.dt_out} s with dt_out a whole multiple of it "
                 f"(e.g. {self.dt_out / 10:g})")
         return self

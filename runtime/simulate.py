@@ -21,7 +21,7 @@ from selfimpact.numeric import is_real
 
 from . import checks, interrupt
 from .contact import padded_map
-from .cstep import CStepSimulator
+from .cstep import CStepSimulator, require_step
 from .impacts import ImpactFinder
 from .integrate import Integrator, SolverOptions
 from .model import Model, Parameters, SettingError
@@ -239,6 +239,7 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     x0 = model.initial_state if x0 is None else _state(x0)
     t_end = model.t_end if t_end is None else _number("t_end", t_end)
     check_horizon(t_end, options.dt_out)
+    check_engine(model, mode, options)
     integ = None
     if mode == "rigid" and options.solver == "cstep":
         sim = CStepSimulator(model, params, options)
@@ -275,6 +276,33 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     if error is not None:
         raise SimulationError(str(error), run)
     return run
+
+
+def check_engine(model: Model, mode: str, options: SolverOptions) -> None:
+    """Refuse a mode and solver the scene cannot run (SettingError), before anything is built or run; the
+    sweeps check every point with it.
+
+    Parameters
+    ----------
+    model : Model
+    mode : {"compliant", "rigid"}
+    options : SolverOptions
+        Checked already (``SolverOptions.check``).
+
+    Raises
+    ------
+    SettingError
+        The rigid mode of a scene without a stopper; solver ``cstep`` outside the rigid mode, or for a scene
+        without a generated C step.
+    """
+    if mode == "rigid" and not model.stopper:
+        raise SettingError(f"scene {model.scene!r} has no stopper: the rigid-impact mode needs one")
+    if options.solver != "cstep":
+        return
+    if mode != "rigid":
+        raise SettingError("solver option solver = 'cstep': allowed only in the rigid mode (mode='rigid'); "
+                           "the compliant mode integrates with cvodes | idas")
+    require_step(model)
 
 
 #: the most output samples a run may hold (each ~100 bytes with its outputs: ~5 GB)

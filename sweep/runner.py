@@ -127,6 +127,7 @@ def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
     """Check every point against the scene before anything runs (exit 2 material: SpecError) and build the
     identity part of each row. Returns the scene's parameter names and one identity dict per point."""
     from selfimpact.runtime import SettingError, SolverOptions
+    from selfimpact.runtime.simulate import check_engine
 
     try:
         model = task.model(spec.scene)
@@ -139,7 +140,7 @@ def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
         try:
             params = model.parameters(dict(p.settings))
             values = params.values
-            SolverOptions(**dict(p.solver)).check()
+            check_engine(model, spec.mode, SolverOptions(**dict(p.solver)).check())
         except SettingError as exc:
             raise SpecError(f"{where}: {exc}") from None
         for contact in model.contacts(params):

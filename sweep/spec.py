@@ -7,7 +7,7 @@ Axes (in ``[grid]`` and ``[sample.ranges]``) may name
 - a free parameter of the scene (for ``paper``: chi or c, k, r), through ``simulate``'s settings;
 - a start coordinate: theta1, theta2 [rad], omega1, omega2 [rad/s], or knee = theta2 - theta1 [rad]
   (then theta2 = theta1 + knee, so a map can stay clear of the stopper);
-- a solver option (rtol, atol, max_step, max_num_steps, max_order, dt_out); ``[solver]`` also takes solver,
+- a solver option (rtol, atol, max_step, max_num_steps, max_order, dt_out, step); ``[solver]`` also takes solver,
   method, linear_solver and step (``solver = "cstep"`` with ``mode = "rigid"``: the generated C step).
 Grid axes form a Cartesian product (first axis slowest); samples (random or Latin hypercube, seeded)
 are crossed with the grid. Point ids are the position in that order, so a plan is reproducible.
@@ -28,7 +28,7 @@ STARTS = ("theta1", "theta2", "omega1", "omega2")
 DERIVED_STARTS = ("knee",)
 SOLVER_KEYS = ("rtol", "atol", "max_step", "max_num_steps", "max_order", "dt_out", "solver", "method",
                "linear_solver", "step")
-SOLVER_AXES = ("rtol", "atol", "max_step", "max_num_steps", "max_order", "dt_out")
+SOLVER_AXES = ("rtol", "atol", "max_step", "max_num_steps", "max_order", "dt_out", "step")
 INT_SOLVER = ("max_num_steps", "max_order")
 MODES = ("compliant", "rigid")
 METHODS = ("random", "lhs")

@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: float. Scene input sha256 7fea347939f83f0eb02769d87e8b91f08be8eb3b6e23ce181b39cbae70c6a522; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 a9c09c2ebe0d3a367df8337ab0efa9df41548eac2e34c2c68740ef4065c619cb; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H
@@ -79,14 +79,16 @@ typedef struct {
     long capped;     /* in/out: calls that reached EMBEDDED_F32_STEP_MAX_EVENTS */
     long projected;  /* in/out: calls that removed a penetration above contact_tolerance */
     int sticking;    /* in/out: the links were stuck at the end of the last step */
-    int status;      /* out: -1 when a step refused its input (a non-finite state) */
+    int status;      /* out: -1 when step k (the index returned) met or made a non-finite state */
 } embedded_f32_step_run_stats;
 
 /* Steps k = k0 .. k1-1 of h from x (updated in place). After each step k with (k+1) % every == 0 the state is
  * written to xs[4 ((k+1)/every - 1 - k0/every) ...]; events are appended to ev (capacity max_events) and
- * counted in st. Returns the step index reached: k1, or earlier when ev has no room for one more step's
- * events (grow it and call again from there) or a step refused its input (st->status = -1); -1 on bad
- * arguments. */
+ * counted in st. Returns the step index reached: k1; or earlier when ev has no room for one more step's
+ * events (max_events + 1 at most: grow it and call again from there; a capacity below that never
+ * advances); or the index of a step that met or made a non-finite state (st->status = -1, x and the log as
+ * before that step). -1 on bad arguments (a NULL pointer, h <= 0 or not finite, every <= 0, k1 < k0 < 0,
+ * st->events outside 0..max_events). */
 long embedded_f32_step_run(const embedded_f32_step_params *p, float x[4], const float u[2], float h, long k0, long k1,
     long every, float *xs, embedded_f32_step_event *ev, long max_events, embedded_f32_step_run_stats *st);
 #endif

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 5ad855340644aa40837cee4e7856b68e2f2b38bebb73d537fc4b5bc949a62e0f; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 34d38f0ac951a0a8f5f0dd1e5f084b46523bdbfb527bef17c3a672e2c11bd381; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

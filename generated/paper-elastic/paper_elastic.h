@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 156337a3bfedb8ac077f62cb80d2c9de3bcba4efa82a3b5eee8acebdd11d9557; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 86bc41a81276ee6a036a610553b8fa6e9c2a069c31622321acc937f8a5a7b869; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

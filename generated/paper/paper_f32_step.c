@@ -481,19 +481,26 @@ long paper_f32_step_run(const paper_f32_step_params *p, real x[4], real h, long 
     struct trace tr;
     paper_f32_step_info info;
     long k;
+    if (!p || !x || !xs || !ev || !st || !(h > 0.0f) || !isfinite(h) || !(every > 0) || k0 < 0 || k1 < k0
+        || st->events < 0 || st->events > max_events) return -1;
     context(p, &c);
     c.tr = &tr;
     tr.ev = ev;
     tr.n = st->events;
     tr.cap = max_events;
     tr.sticking = st->sticking;
-    if (!(every > 0) || k0 < 0 || k1 < k0) return -1;
     for (k = k0; k < k1; ++k) {
-        int rc;
+        real x0[4];
+        const long logged = tr.n;
+        int rc, i;
         if (tr.n + NMAX + 1 > tr.cap) break;   /* room for one more call's events: the caller grows ev and resumes */
         tr.t0 = (real)k * h;
+        for (i = 0; i < 4; ++i) x0[i] = x[i];
         rc = advance(&c, x, h, x, &info);
-        if (rc < 0) {
+        if (rc < 0 || !isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2]) || !isfinite(x[3])) {
+            /* refused, or blew up from a finite state: x back to the state before step k, its events dropped */
+            for (i = 0; i < 4; ++i) x[i] = x0[i];
+            tr.n = logged;
             st->status = -1;
             break;
         }

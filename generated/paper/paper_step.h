@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 dca05ea9c4be5bdb36bed574b538e8d34ed775647d24508918ca2acaaf152f7f; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 5bb258bf3f46292c9193ea8517b2f0772f91aab28f3976663307df4b8d105565; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_STEP_H
 #define SELFIMPACT_PAPER_STEP_H
@@ -81,14 +81,16 @@ typedef struct {
     long capped;     /* in/out: calls that reached PAPER_STEP_MAX_EVENTS */
     long projected;  /* in/out: calls that removed a penetration above contact_tolerance */
     int sticking;    /* in/out: the links were stuck at the end of the last step */
-    int status;      /* out: -1 when a step refused its input (a non-finite state) */
+    int status;      /* out: -1 when step k (the index returned) met or made a non-finite state */
 } paper_step_run_stats;
 
 /* Steps k = k0 .. k1-1 of h from x (updated in place). After each step k with (k+1) % every == 0 the state is
  * written to xs[4 ((k+1)/every - 1 - k0/every) ...]; events are appended to ev (capacity max_events) and
- * counted in st. Returns the step index reached: k1, or earlier when ev has no room for one more step's
- * events (grow it and call again from there) or a step refused its input (st->status = -1); -1 on bad
- * arguments. */
+ * counted in st. Returns the step index reached: k1; or earlier when ev has no room for one more step's
+ * events (max_events + 1 at most: grow it and call again from there; a capacity below that never
+ * advances); or the index of a step that met or made a non-finite state (st->status = -1, x and the log as
+ * before that step). -1 on bad arguments (a NULL pointer, h <= 0 or not finite, every <= 0, k1 < k0 < 0,
+ * st->events outside 0..max_events). */
 long paper_step_run(const paper_step_params *p, double x[4], double h, long k0, long k1,
     long every, double *xs, paper_step_event *ev, long max_events, paper_step_run_stats *st);
 #endif

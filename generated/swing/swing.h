@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 a27d127558ea0c51ff32088cb3bf858a5301b2fd671c9e657422b72ce2828eb8; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 45b4be78c06f9a69b2bdf67f22b09105a1dde6e5678b86614f2d862683a1f475; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

@@ -120,6 +120,7 @@ def test_event_cap_is_reported(paper):
     (dict(solver="cstep", step=3e-4), "rigid", r"solver option step = 0.0003: allowed 0 < step <= dt_out"),
     (dict(solver="cstep", step=-1.0), "rigid", r"solver option step = -1.0"),
     (dict(solver="cstep", step=math.nan), "rigid", r"solver option step = nan"),
+    (dict(solver="cstep", step=1e-320), "rigid", r"solver option step = 1e-320"),
     (dict(solver="cstep", step="1e-4"), "rigid", r"solver option step = '1e-4': allowed a real number"),
 ])
 def test_bad_cstep_options_are_refused(paper, options, mode, match):
@@ -131,7 +132,7 @@ def test_a_scene_without_a_c_step_and_too_many_steps_are_refused(paper):
     with pytest.raises(SettingError, match="scene 'stress': solver option solver = 'cstep' needs the scene's "
                                            "generated C step"):
         simulate("stress", t_end=0.1, mode="rigid", options=_cstep())
-    with pytest.raises(SettingError, match=r"step = 1e-09: 1000000 steps per output interval .* at most "
+    with pytest.raises(SettingError, match=r"step = 1e-09: 1e\+06 steps per output interval .* at most "
                                            r"max_num_steps = 200000"):
         simulate(paper, {"chi": 0.8}, t_end=0.1, mode="rigid", options=_cstep(1e-9))
 
@@ -150,3 +151,89 @@ def test_event_layout_matches_the_header(paper):
     header = (paper.where.parent / "paper_step.h").read_text()
     for name, _ in cs.Event._fields_:
         assert f" {name}" in header.split("paper_step_event;")[0].rsplit("typedef struct", 1)[1]
+
+
+def test_an_interrupt_keeps_the_run_so_far_and_says_so(paper, monkeypatch):
+    # the progress callback asks to stop after the first block of 5000 steps, as SIGINT does through the handler
+    from selfimpact.runtime import interrupt
+    from selfimpact.runtime.simulate import SimulationError
+
+    real = cstep.CStep.trace
+    monkeypatch.setattr(cstep.CStep, "trace", lambda self, *a, **k: real(self, *a, **{**k, "block": 5000}))
+    monkeypatch.setattr(interrupt, "_requested", None)
+    try:
+        with pytest.raises(SimulationError) as err:
+            simulate(paper, {"chi": 0.8}, t_end=2.0, mode="rigid", options=_cstep(),
+                     progress=lambda t: interrupt.request("SIGINT"))
+    finally:
+        monkeypatch.setattr(interrupt, "_requested", None)
+    run = err.value.run
+    tr = run.trajectory
+    assert tr.failure is not None and tr.failure.reason == "interrupted by SIGINT"
+    assert tr.t[-1] == pytest.approx(0.5, abs=1e-12) and len(tr.t) == 501 + 2 * len(run.impacts)
+    assert [im.t < 0.5 for im in run.impacts] == [True] * 4     # the 4 impacts before 0.5 s, kept
+    assert [f.check for f in run.verdict.findings] == ["solver"] and run.verdict.status == "fail"
+
+
+@pytest.mark.parametrize("t_end", [0.3899, 1.0005])
+def test_a_horizon_off_the_grid_ends_exactly_there(paper, t_end):
+    # the CVODES rigid mode's last sample is t_end itself; the C step ends with one shorter step
+    run = simulate(paper, {"chi": 0.8}, t_end=t_end, mode="rigid", options=_cstep())
+    ref = simulate(paper, {"chi": 0.8}, t_end=t_end, mode="rigid", options=REFERENCE)
+    assert run.trajectory.t[-1] == pytest.approx(t_end, abs=1e-15)
+    assert run.phases[-1].t1 == pytest.approx(t_end, abs=1e-15)
+    assert all(p.t1 >= p.t0 for p in run.phases)
+    assert np.max(np.abs(run.trajectory.x[-1] - ref.trajectory.x[-1])) < 1e-8
+    assert len(run.impacts) == len(ref.impacts)
+
+
+def test_a_blow_up_keeps_the_last_good_state(paper):
+    # 1e5 rad/s: RK4 at h = 1e-4 s overflows in the first steps; the run stops at the last finite state
+    from selfimpact.runtime.simulate import SimulationError
+
+    with pytest.raises(SimulationError) as err:
+        simulate(paper, {"chi": 0.8}, t_end=0.01, x0=[-1.0, -1.5, 1e5, 0.0], mode="rigid", options=_cstep())
+    tr = err.value.run.trajectory
+    assert np.all(np.isfinite(tr.x)) and np.all(np.isfinite(err.value.run.series["energy"]))
+    assert np.all(np.isfinite(tr.failure.x)) and "non-finite state in the step from t = " in tr.failure.reason
+    assert tr.failure.t_next - tr.failure.t == pytest.approx(1e-4)
+
+
+def test_energy_bound_of_the_c_step_ignores_rtol(paper):
+    # a start too fast for h = 1e-4 s: its energy rises; rtol (which the C step does not use) must not hide it
+    x0 = [-1.0, -1.5, 1e3, 0.0]
+    tight = simulate(paper, {"chi": 0.8}, t_end=0.5, x0=x0, mode="rigid", options=_cstep())
+    loose = simulate(paper, {"chi": 0.8}, t_end=0.5, x0=x0, mode="rigid", options=_cstep(rtol=0.5))
+    for run in (tight, loose):
+        found = {f.check: f for f in run.verdict.findings}
+        assert found["energy_rise"].severity == "fail" and "lower the step" in found["energy_rise"].message
+    assert found["energy_rise"].bound == {f.check: f for f in tight.verdict.findings}["energy_rise"].bound
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(h=0.0), "h = 0.0: allowed h > 0 s"), (dict(h=math.nan), "h = nan"), (dict(every=0), "every = 0"),
+    (dict(every=1.5), "every = 1.5"), (dict(t_end=-1.0), "t_end = -1.0"),
+])
+def test_trace_refuses_bad_arguments(paper, kw, match):
+    cs = CStep(paper.where.parent, trace=True)
+    args = {"t_end": 1.0, "h": 1e-3, "every": 1, **kw}
+    with pytest.raises(SettingError, match=match):
+        cs.trace(paper.initial_state, args["t_end"], args["h"], args["every"])
+
+
+def test_step_run_refuses_bad_arguments_without_writing(paper):
+    # the host loop checks its arguments before touching the log: a negative or too large event count, a step
+    # h <= 0 and a NULL stats pointer return -1 and leave the log as it was
+    cs = CStep(paper.where.parent, trace=True)
+    ev = (cs.Event * 16)()
+    xs = (ctypes.c_double * 40)()
+    x = (ctypes.c_double * 4)(*paper.initial_state)
+    p = ctypes.byref(cs.params)
+    for events, h, stats in ((-1, 1e-3, True), (17, 1e-3, True), (0, 0.0, True), (0, math.nan, True),
+                             (0, 1e-3, False)):
+        st = cstep.RunStats(events=events)
+        out = cs._run(p, x, ctypes.c_double(h), 0, 10, 1, xs, ev, 16, ctypes.byref(st) if stats else None)
+        assert out == -1 and st.events == events
+        assert list(x) == list(paper.initial_state) and not any(e.kind for e in ev)
+    st = cstep.RunStats()
+    assert cs._run(p, x, ctypes.c_double(1e-3), 0, 10, 1, xs, ev, 8, ctypes.byref(st)) == 0   # no room: no step

@@ -83,6 +83,12 @@ BAD_SPECS = [
     ("scene = 'paper'\nt_end = 1e9\n[grid]\nchi = [0.5]\n", ["t_end = 1000000000.0", "0 < t_end <= 10000 s"]),
     ("scene = 'paper'\nt_end = 1.0\nlimit = 3\n[grid]\nchi = [0.5]\n", ["limit = 3: unknown key", "allowed name"]),
     ("scene = paper\n", ["not valid TOML"]),
+    ("scene = 'paper'\nt_end = 1.0\n[solver]\nsolver = 'cstep'\n[grid]\nchi = [0.5]\n",
+     ["solver = 'cstep': allowed only in the rigid mode"]),
+    ("scene = 'stress'\nmode = 'rigid'\nt_end = 1.0\n[solver]\nsolver = 'cstep'\n[grid]\nk = [1e12]\n",
+     ["scene 'stress': solver option solver = 'cstep' needs the scene's generated C step"]),
+    ("scene = 'paper'\nmode = 'rigid'\nt_end = 1.0\n[solver]\nsolver = 'cstep'\n[grid]\nstep = [3e-4]\n",
+     ["point 0 (step = 0.0003)", "solver option step = 0.0003"]),
 ]
 
 
