@@ -38,7 +38,7 @@ import casadi as ca
 import numpy as np
 
 from .contact import Contact
-from .integrate import Integrator
+from .integrate import Integrator, SolverFailure
 from .result import Impact
 
 #: RK4 steps per nominal impact duration through the contact: h omega0 ~ pi / 50, global error ~5e-7
@@ -59,11 +59,21 @@ ONSET_LEAK = 1e-9
 #: against a missed contact (the landing check is the fine one). The run's impulse quadrature is not in
 #: CVODES' error test: measured 3e-4 off on fast impacts, 1.7e-2 on slow (0.17 rad/s) ones
 IMPULSE_MATCH = 5e-2
+#: the same for a sticking-entry window, whose run impulse includes the pressed stretch before the sample:
+#: there the run's quadrature is worse still (measured: the chain's impulse 0.55..0.97 of the run's over
+#: chi = 1e-3..0.2, 20 s; one re-integration of such a window gave 1.9 times the run's). A guard against a
+#: gross miss only; the window is vouched for by the integrator pass (``_vouch``)
+ENTRY_IMPULSE_MATCH = 0.6
 #: the free flight from the end to the run's next sample must land on it: angles to this [rad], rates to
 #: this relative to the gap rate [1] (the run's own error through a contact at rtol 1e-10 is ~1e-4 on rates)
 LAND_ANGLE, LAND_RATE = 1e-5, 1e-2
 #: impacts measured in one output interval at most (a longer chatter is refined)
 MAX_CHAIN = 16
+#: a sticking entry's last contact counts as settled when its gap rate has fallen below this fraction of its
+#: closing speed by the end of the longest window (the lock then removes what is left)
+SETTLED = 1e-2
+#: outputs of the one plain pass of the run's integrator that vouches for a sticking entry's chain
+VOUCH_SAMPLES = 32
 #: Newton iterations on the end's RK4 step (from an O(h^4) Hermite guess)
 END_NEWTON = 3
 
@@ -86,6 +96,8 @@ class Bracket:
 
     def __init__(self, integ: Integrator, contact: Contact, duration: float, energy, momentum):
         self.contact, self.duration = contact, duration
+        #: the run's own integrator: one plain pass over a sticking-entry window vouches for its chain
+        self._integ = integ
         #: the switch's steepness [1/rad] when the scene has one (only to place finer steps)
         self._r = float(integ.params.values.get("r", 0.0)) if contact.blocks.get("switch", False) else 0.0
         # the CasADi functions depend on the model, the parameters, the inputs and the contacts only: built
@@ -98,6 +110,11 @@ class Bracket:
         self.__dict__.update(built[key])
         #: why windows were left to refinement: reason -> count
         self.rejected: dict[str, int] = {}
+        #: per sticking entry measured: (t of the pressed sample [s], |miss| (4,) of the locked flight
+        #: [rad, rad/s], closing speed of the last contact [rad/s])
+        self.landing: list[tuple[float, np.ndarray, float]] = []
+        #: per point of a vouching pass: (t [s], |miss| (4,), rate scale [rad/s], in locked flight)
+        self.vouched: list[tuple[float, np.ndarray, float, bool]] = []
 
     def _build(self, integ: Integrator, contact: Contact, energy, momentum) -> dict:
         m, p = integ.model, ca.DM(list(integ.params.vector))
@@ -148,7 +165,21 @@ class Bracket:
         xa_ = ca.SX.sym("xa", 4)
         s_end, X_end = self._end(Xk, s)
         self._end_summary = ca.Function("end_summary", [Xk, s, xa_], [s_end, X_end, self._summary(xa_, X_end[:4])])
-        names = ("_free_step", "_free_steps", "_contact_steps", "_end", "_summary", "_sample", "_end_summary")
+        # sticking entry: the links locked (e^T a = 0, the rigid mode's sticking law with every other contact
+        # kept), the stopper carrying T_s = I e^T a_free; RK4 on (x, P) with P = int T_s dt. ``_lock`` removes
+        # the relative rate (plastic, along M^-1 e: H unchanged) and returns the impulse that took
+        e = contact.direction_sx(x)
+        a_free = ca.solve(mass, forcing)
+        minv_e = ca.solve(mass, e)
+        inertia = 1.0 / ca.dot(e, minv_e)
+        stick_torque = inertia * ca.dot(e, a_free)
+        lock_rhs = ca.Function("lock_rhs", [x], [ca.vertcat(x[2], x[3], a_free - minv_e * stick_torque, stick_torque)])
+        locked = ca.Function("locked", [X], [lock_rhs(X[:4])])
+        self._locked_steps = ca.Function("locked_steps", [X, h], [_rk4(locked, X, h)])
+        plastic = inertia * gap[1]
+        self._lock = ca.Function("lock", [x], [ca.vertcat(x[:2], x[2:] - plastic * minv_e), plastic])
+        names = ("_free_step", "_free_steps", "_contact_steps", "_end", "_summary", "_sample", "_end_summary",
+                 "_locked_steps", "_lock")
         return {**{n: getattr(self, n) for n in names}, "_maps": {}}
 
     def _no(self, reason: str) -> None:
@@ -180,22 +211,39 @@ class Bracket:
         span = t[i1s] - t[i0s]
         found: list[list[Impact]] = [[] for _ in range(W)]
         verdict: list[str | None] = [None] * W          # None while measuring; "ok" or the reason
+        #: windows whose last sample is pressed into the stopper (the run enters sticking there), and their
+        #: tails: w -> (t, x, impulse so far) where the last contact settled
+        entry = np.zeros(W, dtype=bool)
+        tails: dict[int, tuple[float, np.ndarray, float, float]] = {}
+        #: per window, the impulse of its contacts' RK4 integrations from their force-free starts [N m s] (more
+        #: than the impacts' own, counted from t_a: the soft switch's onset before t_a carries some)
+        spent = np.zeros(W)
+        #: per window, its free flights: (t0, x0, t1, rate scale [rad/s]) with the state force-free on [t0, t1]
+        segs: dict[int, list] = {w: [] for w in range(W)}
         for w in range(W):
-            leak = np.abs(at[w, :, 0]).max() * span[w]
-            if not p_run[w] > 0 or leak > ONSET_LEAK * p_run[w] or not at[w, 0, 1] < 0:
-                verdict[w] = "force at a sample"
+            leak0, leak1 = np.abs(at[w, :, 0]) * span[w]
+            if not p_run[w] > 0 or leak0 > ONSET_LEAK * p_run[w] or not at[w, 0, 1] < 0:
+                verdict[w] = "force at the first sample"
+            elif leak1 > ONSET_LEAK * p_run[w]:
+                if at[w, 1, 0] > 0 and at[w, 1, 1] > 0:
+                    entry[w] = True
+                else:
+                    verdict[w] = "force at the last sample, not pressed into the stopper"
         # tasks: windows still measuring, each from a force-free (t, x, (gap, rate))
         tasks = [(w, float(t[i0s[w]]), x[i0s[w]], at[w, 0, 1:]) for w in range(W) if verdict[w] is None]
         for _ in range(MAX_CHAIN + 1):
             if not tasks:
                 break
-            tasks = self._round(tasks, t[i1s], x[i1s], p_run, found, verdict)
+            tasks = self._round(tasks, t[i1s], x[i1s], p_run, found, verdict, entry, tails, spent, segs)
         for w, *_ in tasks:
             verdict[w] = f"more than {MAX_CHAIN} impacts in one output interval"
+        tail_impulse = self._land_locked(tails, t[i1s], x[i1s], verdict, segs)
+        self._vouch([w for w in range(W) if entry[w] and verdict[w] == "ok"], t[i0s], x[i0s], t[i1s], segs, verdict)
         out: list[list[Impact] | None] = []
         for w in range(W):
-            measured = sum(im.impulse for im in found[w])
-            if verdict[w] == "ok" and not abs(measured - p_run[w]) <= IMPULSE_MATCH * p_run[w]:
+            measured = spent[w] + tail_impulse.get(w, 0.0)
+            match = ENTRY_IMPULSE_MATCH if entry[w] else IMPULSE_MATCH
+            if verdict[w] == "ok" and not abs(measured - p_run[w]) <= match * p_run[w]:
                 verdict[w] = "impulse differs from the run's"
             if verdict[w] == "ok":
                 out.append(found[w])
@@ -204,9 +252,12 @@ class Bracket:
                 out.append(None)
         return out
 
-    def _round(self, tasks, t1s, x1s, p_run, found, verdict):
+    def _round(self, tasks, t1s, x1s, p_run, found, verdict, entry, tails, spent, segs):
         """Free flight of every task to its window's next sample; where it closes the gap, the contact by
-        RK4 and its end. Returns the tasks that continue (from the end of the impact just measured)."""
+        RK4 and its end. Returns the tasks that continue (from the end of the impact just measured). In a
+        sticking-entry window (``entry``) a contact that settles instead of ending, or closes too slowly for
+        its soft onset to fit the window, ends the chain: it goes to ``tails`` (w -> (t, x, impulse, closing
+        speed)) for ``_land_locked``."""
         dur = self.duration
         T = len(tasks)
         ws = np.array([w for w, *_ in tasks])
@@ -227,10 +278,19 @@ class Bracket:
         xs, gs = self._fn("_free_steps", n, T)(x0.T, np.repeat(hf, n)[None, :])
         fx = np.concatenate([x0[:, None, :], _cols(xs).reshape(T, n, 4)], axis=1)       # (T, n + 1, 4)
         fg = np.concatenate([g0[:, None, :], _cols(gs).reshape(T, n, 2)], axis=1)       # (T, n + 1, 2)
-        closes = (fg[:, :-1, 0] <= 0) & (fg[:, 1:, 0] > 0)
+        # a closing inside a step, also one whose gap dips below zero and back within it (a slow bounce's
+        # free flight from an end still at positive gap: both samples above zero)
+        closes, sub = _closings(fg[:, :-1], fg[:, 1:], hf[:, None])
         has = closes.any(axis=1)
+        # a flight's rates are judged relative to the fastest closing of its window so far: the run's own rate
+        # error after a contact scales with that contact's speed, not with the (much slower) last bounce
+        scale = [max([abs(im.v_before) for im in found[w]] + [abs(g0[k, 1])]) for k, w in enumerate(ws)]
         for k in np.nonzero(~has)[0]:       # no further contact before the next sample: the chain is complete
             w = ws[k]
+            segs[w].append((t0[k], x0[k], t1s[w], scale[k]))
+            if entry[w]:
+                verdict[w] = "no settled contact before the run's pressed sample"
+                continue
             if not found[w]:
                 verdict[w] = "no closing in free flight"
                 continue
@@ -242,9 +302,8 @@ class Bracket:
             return []
         # the start: root of the gap's cubic Hermite on the bracketing free-flight samples
         kk = closes[ks].argmax(axis=1)
-        g_lo, g_hi = fg[ks, kk], fg[ks, kk + 1]
-        sa = np.array([cubic_root(kk[i] * hf[k], (kk[i] + 1) * hf[k], g_lo[i, 0], g_hi[i, 0], g_lo[i, 1],
-                                   g_hi[i, 1]) for i, k in enumerate(ks)])
+        sa = np.array([cubic_root((kk[i] + sub[k, kk[i], 0]) * hf[k], (kk[i] + sub[k, kk[i], 1]) * hf[k],
+                                  *sub[k, kk[i], 2:]) for i, k in enumerate(ks)])
         offsets = np.array([0.0, *ONSETS]) * dur
         targets = sa[:, None] - offsets[None, :]                                        # (K, 1 + onsets)
         idx = np.clip(np.floor(targets / hf[ks, None]).astype(int), 0, n - 1)
@@ -264,12 +323,20 @@ class Bracket:
                     choice = o
                     break
             if choice is None:
+                if entry[w]:
+                    # a closing this slow is locked at the gap's zero (the rigid sticking law): the soft onset
+                    # and the settling it skips last ~1e-7 s; the landing on the pressed sample judges that
+                    tails[w] = (float(t0[k] + sa[i]), pts[i, 0], 0.0, float(extra[i, 0, 1]))
+                    segs[w].append((t0[k], x0[k], t0[k] + sa[i], scale[k]))
+                    continue
                 verdict[w] = "soft onset longer than the window"
                 continue
             windows.append((i, k, choice))
+            segs[w].append((t0[k], x0[k], t0[k] + targets[i, choice], scale[k]))
         # through each contact by RK4 on (x, P); a contact still open at a window's end gets a longer one
         done = []
         pending = windows
+        last = {}                   # k -> the open contact's end of window: (s, X, probe)
         for length in WINDOWS:
             if not pending:
                 break
@@ -289,16 +356,31 @@ class Bracket:
                 delta, law = probes[r, :, 0], probes[r, :, 1]
                 d_all = np.concatenate([[extra[i, o, 0]], delta])
                 if np.count_nonzero((d_all[:-1] <= 0) & (d_all[1:] > 0)) != 1:
+                    if entry[w]:
+                        # a slow closing into the pressed state: stopped by the soft switch short of the gap's
+                        # zero, or settling with the gap at round-off around it. No end is looked for: it
+                        # must settle (then locked and landed on the pressed sample, or refined)
+                        still.append((i, k, o))
+                        last[k] = self._open_end(targets[i, o], steps[r], traj[r], probes[r])
+                        continue
                     verdict[w] = "more than one closing in the window"
                     continue
                 off = np.nonzero((delta[:-1] > 0) & (law[:-1] > 0) & (law[1:] <= 0))[0]
                 if not len(off):
                     still.append((i, k, o))
+                    last[k] = self._open_end(targets[i, o], steps[r], traj[r], probes[r])
                     continue
                 done.append((i, k, o, int(off[0]) + 1, hs[r, :len(steps[r])], traj[r], probes[r]))
             pending = still
-        for _, k, _ in pending:
-            verdict[ws[k]] = "contact open at the window's end"
+        for i, k, _ in pending:
+            w = ws[k]
+            s_end, X_end, probe_end = last[k]
+            rate = float(self._sample(X_end[:4])[2])
+            v_c = float(extra[i, 0, 1])
+            if entry[w] and probe_end[1] > 0 and abs(rate) <= SETTLED * v_c:
+                tails[w] = (float(t0[k] + s_end), X_end[:4], float(X_end[4]), v_c)
+            else:
+                verdict[w] = "contact open at the window's end"
         if not done:
             return []
         # the end: Newton on the law's zero along one exact RK4 step from the last sample before it
@@ -333,8 +415,95 @@ class Bracket:
                 v_before=float(va), v_after=float(vb), chi=float(-vb / va), energy_lost=float(ea - (eb - elastic)),
                 impulse=impulse, max_penetration=peak, momentum_change=float(hb - ha), sustained=False,
                 contact=self.contact.name))
+            spent[w] += Xb[r, 4]
             nxt.append((w, float(tb), Xb[r, :4], np.array([gap_b, vb])))
         return nxt
+
+    @staticmethod
+    def _open_end(s0: float, h: np.ndarray, traj: np.ndarray, probes: np.ndarray) -> tuple:
+        """Where a contact integrated from s0 by the steps h is still open: (s, X, probe there)."""
+        return s0 + float(np.sum(h)), traj[len(h)], probes[len(h) - 1]
+
+    def _vouch(self, ws: list[int], t0s, x0s, t1s, segs, verdict) -> None:
+        """A sticking-entry window's chain is vouched for by one plain pass of the run's integrator over the
+        window (no refinement: ``VOUCH_SAMPLES`` outputs): wherever the chain is in free or locked flight, the
+        pass's state must agree with the chain's (angles to ``LAND_ANGLE``, rates to ``LAND_RATE`` of the rate
+        scale of that flight: the closing speed of the contact before it). Verdict otherwise "the run's
+        integrator disagrees with the chain" (or "... failed")."""
+        points = []                     # (w, t0 of the flight, x0, tau, scale, locked)
+        for w in ws:
+            span = t1s[w] - t0s[w]
+            try:
+                xs, _, _ = self._integ.sample(x0s[w], span, VOUCH_SAMPLES)
+            except SolverFailure:
+                verdict[w] = "the run's integrator failed over the window"
+                continue
+            taus = t0s[w] + span * np.arange(1, VOUCH_SAMPLES + 1) / VOUCH_SAMPLES
+            for j, tau in enumerate(taus):
+                for ta, xa, tb, sc, *lk in segs[w]:
+                    if ta < tau <= tb:
+                        points.append((w, ta, xa, tau, sc, bool(lk), xs[j]))
+                        break
+        if not points:
+            return
+        self.vouched.extend(self._check_points(points, verdict))
+
+    def _check_points(self, points, verdict):
+        out = []
+        for locked in (False, True):
+            sel = [pt for pt in points if pt[5] == locked]
+            if not sel:
+                continue
+            P = len(sel)
+            lengths = np.array([tau - ta for _, ta, _, tau, *_ in sel])
+            n = max(2, math.ceil(lengths.max() / FREE_STEP))
+            h = np.repeat(lengths / n, n)[None, :]
+            if locked:
+                X0 = np.array([np.concatenate([xa, [0.0]]) for _, _, xa, *_ in sel])
+                xe = _cols(self._fn("_locked_steps", n, P)(X0.T, h)).reshape(P, n, 5)[:, -1, :4]
+            else:
+                X0 = np.array([xa for _, _, xa, *_ in sel])
+                xs, _ = self._fn("_free_steps", n, P)(X0.T, h)
+                xe = _cols(xs).reshape(P, n, 4)[:, -1]
+            for r, (w, ta, xa, tau, sc, lk, xr) in enumerate(sel):
+                miss = np.abs(xe[r] - xr)
+                out.append((float(tau), miss, sc, lk))
+                if not (np.all(miss[:2] <= LAND_ANGLE) and np.all(miss[2:] <= LAND_RATE * sc)):
+                    verdict[w] = "the run's integrator disagrees with the chain"
+        return out
+
+    def _land_locked(self, tails, t1s, x1s, verdict, segs) -> dict[int, float]:
+        """Every tail (a sticking entry's last contact, settled or slow) locked (plastic on what relative rate
+        is left) and flown locked by RK4 to the window's pressed sample, which it must land on (angles to
+        ``LAND_ANGLE``, rates to ``LAND_RATE`` of the closing speed); the verdict "ok" or why not. Returns per
+        window the impulse of the tail (contact, lock and the locked flight's stopper torque) [N m s]."""
+        if not tails:
+            return {}
+        ws = np.array(sorted(tails))
+        T = len(ws)
+        tl = np.array([tails[w][0] for w in ws])
+        spans = t1s[ws] - tl
+        if np.any(spans <= 0):
+            for w in ws[spans <= 0]:
+                verdict[w] = "contact settles after the run's pressed sample"
+        xl, plastic = self._fn("_lock", 0, T)(np.array([tails[w][1] for w in ws]).T)
+        xl, plastic = _cols(xl).reshape(T, 4), _cols(plastic).ravel()
+        n = max(2, math.ceil(max(spans.max(), 0.0) / FREE_STEP))
+        hl = np.maximum(spans, 0.0) / n
+        X0 = np.concatenate([xl, np.zeros((T, 1))], axis=1)
+        traj = _cols(self._fn("_locked_steps", n, T)(X0.T, np.repeat(hl, n)[None, :])).reshape(T, n, 5)
+        out = {}
+        for r, w in enumerate(ws):
+            if verdict[w] is not None:
+                continue
+            _, _, p_contact, v_c = tails[w]
+            miss = np.abs(traj[r, -1, :4] - x1s[w])
+            self.landing.append((float(t1s[w]), miss, v_c))
+            land = np.all(miss[:2] <= LAND_ANGLE) and np.all(miss[2:] <= LAND_RATE * abs(v_c))
+            verdict[w] = "ok" if land else "locked flight does not land on the run's pressed sample"
+            out[w] = p_contact + float(plastic[r]) + float(traj[r, -1, 4])
+            segs[w].append((tl[r], xl[r], t1s[w], segs[w][-1][3] if segs[w] else abs(v_c), True))
+        return out
 
     def _steps(self, s0: float, sa: float, length: float, rate: float) -> np.ndarray:
         """RK4 steps from s0 over length: ``STEPS_PER_DURATION`` per nominal duration, and ``SWITCH_STEPS``
@@ -355,6 +524,49 @@ class Bracket:
 def _cols(dm) -> np.ndarray:
     """A CasADi matrix whose columns are records, as (records, rows)."""
     return np.array(dm).T
+
+
+def _closings(lo: np.ndarray, hi: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Upward zero crossings of the gap's cubic Hermite on steps with (gap, rate) ``lo`` and ``hi`` (..., 2)
+    at their ends, h their lengths (broadcast): per step whether it holds one, and (..., 6) the first one's
+    sub-step [s0, s1] (fractions of the step) with (gap, gap, rate, rate) at its ends, a sign change for
+    ``cubic_root``. Between the ends the Hermite's extremes (at most two) split the step."""
+    y0, y1 = lo[..., 0], hi[..., 0]
+    m0, m1 = lo[..., 1] * h, hi[..., 1] * h
+    a = 6 * y0 + 3 * m0 - 6 * y1 + 3 * m1            # y'(s) = a s^2 + b s + m0 (per unit s)
+    b = -6 * y0 - 4 * m0 + 6 * y1 - 2 * m1
+    disc = b * b - 4 * a * m0
+    root = np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = -0.5 * (b + np.copysign(root, b))      # the stable pair of quadratic roots
+        c1 = np.where(a != 0, q / a, np.where(b != 0, -m0 / b, np.nan))
+        c2 = np.where(q != 0, m0 / q, np.nan)
+    crit = np.sort(np.stack([c1, c2], axis=-1), axis=-1)
+    crit = np.where((disc >= 0)[..., None] & (crit > 0) & (crit < 1), crit, np.nan)
+    pts = np.concatenate([np.zeros_like(y0)[..., None], crit, np.ones_like(y0)[..., None]], axis=-1)
+    pts = np.where(np.isnan(pts), np.nan, pts)
+
+    def herm(s):
+        s2, s3 = s * s, s * s * s
+        y = ((2 * s3 - 3 * s2 + 1) * y0[..., None] + (s3 - 2 * s2 + s) * m0[..., None]
+             + (-2 * s3 + 3 * s2) * y1[..., None] + (s3 - s2) * m1[..., None])
+        d = ((6 * s2 - 6 * s) * y0[..., None] + (3 * s2 - 4 * s + 1) * m0[..., None]
+             + (-6 * s2 + 6 * s) * y1[..., None] + (3 * s2 - 2 * s) * m1[..., None])
+        return y, d / h[..., None] if np.ndim(h) else d / h
+
+    # the points in order with the interior extremes that exist; NaN ones carry the previous point over
+    filled = pts.copy()
+    for j in (1, 2):
+        filled[..., j] = np.where(np.isnan(pts[..., j]), filled[..., j - 1], pts[..., j])
+    ys, ds = herm(filled)
+    ys[..., 0], ys[..., 3] = y0, y1
+    ds[..., 0], ds[..., 3] = lo[..., 1], hi[..., 1]
+    up = (ys[..., :-1] <= 0) & (ys[..., 1:] > 0)
+    has = up.any(axis=-1)
+    j = up.argmax(axis=-1)[..., None]
+    pick = lambda arr, o: np.take_along_axis(arr, j + o, axis=-1)[..., 0]   # noqa: E731
+    sub = np.stack([pick(filled, 0), pick(filled, 1), pick(ys, 0), pick(ys, 1), pick(ds, 0), pick(ds, 1)], axis=-1)
+    return has, sub
 
 
 def cubic_root(t0, t1, y0, y1, d0, d1) -> float:
