@@ -74,6 +74,13 @@ MAX_CHAIN = 16
 SETTLED = 1e-2
 #: outputs of the one plain pass of the run's integrator that vouches for a sticking entry's chain
 VOUCH_SAMPLES = 32
+#: where the chain is in free flight the pass must agree with it: angles to this many times the solver's
+#: rtol [rad] (measured: <= 1.2e-9 rad at rtol 1e-10 over chi = 1e-3..0.2, 20 s), rates to this fraction of
+#: the window's fastest closing (measured <= 6.7e-6; up to 9e-3 where the soft switch's damping already
+#: acts, which the flights therefore stop short of). An error of 2e-4 v in a gap rate after an impact (chi_eff
+#: 2e-4 off, for the window's fastest closing v) moves each rate by ~1e-4 v, and the angles by 1e-8 rad after
+#: 100 us at v = 1 rad/s: at the limits (tests/runtime/test_lowchi.py injects 5e-4)
+VOUCH_ANGLE, VOUCH_RATE = 100.0, 1e-4
 #: Newton iterations on the end's RK4 step (from an O(h^4) Hermite guess)
 END_NEWTON = 3
 
@@ -98,6 +105,7 @@ class Bracket:
         self.contact, self.duration = contact, duration
         #: the run's own integrator: one plain pass over a sticking-entry window vouches for its chain
         self._integ = integ
+        self._vouch_angle = VOUCH_ANGLE * integ.options.rtol
         #: the switch's steepness [1/rad] when the scene has one (only to place finer steps)
         self._r = float(integ.params.values.get("r", 0.0)) if contact.blocks.get("switch", False) else 0.0
         # the CasADi functions depend on the model, the parameters, the inputs and the contacts only: built
@@ -238,7 +246,8 @@ class Bracket:
         for w, *_ in tasks:
             verdict[w] = f"more than {MAX_CHAIN} impacts in one output interval"
         tail_impulse = self._land_locked(tails, t[i1s], x[i1s], verdict, segs)
-        self._vouch([w for w in range(W) if entry[w] and verdict[w] == "ok"], t[i0s], x[i0s], t[i1s], segs, verdict)
+        ok = [w for w in range(W) if entry[w] and verdict[w] == "ok"]
+        self._vouch(ok, t[i0s], x[i0s], {w: tails[w][0] for w in ok}, segs, verdict)
         out: list[list[Impact] | None] = []
         for w in range(W):
             measured = spent[w] + tail_impulse.get(w, 0.0)
@@ -326,8 +335,13 @@ class Bracket:
                 if entry[w]:
                     # a closing this slow is locked at the gap's zero (the rigid sticking law): the soft onset
                     # and the settling it skips last ~1e-7 s; the landing on the pressed sample judges that
-                    tails[w] = (float(t0[k] + sa[i]), pts[i, 0], 0.0, float(extra[i, 0, 1]))
-                    segs[w].append((t0[k], x0[k], t0[k] + sa[i], scale[k]))
+                    v_c = float(extra[i, 0, 1])
+                    tails[w] = (float(t0[k] + sa[i]), pts[i, 0], 0.0, v_c)
+                    # force-free up to the soft switch's reach: its damping leaks across the open gap and can
+                    # stop a closing this slow before the gap's zero (measured at chi = 0.01: the pass's rates
+                    # 3e-3..9e-3 of the fastest closing off at t_a, 1e-3 the switch's widths before)
+                    reach = max(ONSETS[-1] * dur, 100 * SWITCH_WIDTHS / (self._r * v_c) if self._r and v_c > 0 else 0.0)
+                    segs[w].append((t0[k], x0[k], t0[k] + sa[i] - reach, scale[k]))
                     continue
                 verdict[w] = "soft onset longer than the window"
                 continue
@@ -424,15 +438,17 @@ class Bracket:
         """Where a contact integrated from s0 by the steps h is still open: (s, X, probe there)."""
         return s0 + float(np.sum(h)), traj[len(h)], probes[len(h) - 1]
 
-    def _vouch(self, ws: list[int], t0s, x0s, t1s, segs, verdict) -> None:
-        """A sticking-entry window's chain is vouched for by one plain pass of the run's integrator over the
-        window (no refinement: ``VOUCH_SAMPLES`` outputs): wherever the chain is in free or locked flight, the
-        pass's state must agree with the chain's (angles to ``LAND_ANGLE``, rates to ``LAND_RATE`` of the rate
-        scale of that flight: the closing speed of the contact before it). Verdict otherwise "the run's
-        integrator disagrees with the chain" (or "... failed")."""
-        points = []                     # (w, t0 of the flight, x0, tau, scale, locked)
+    def _vouch(self, ws: list[int], t0s, x0s, t_lock: dict, segs, verdict) -> None:
+        """A sticking-entry window's chain is vouched for by one plain pass of the run's integrator from the
+        window's first sample to where the chain locks (no refinement: ``VOUCH_SAMPLES`` outputs; the locked
+        flight after it is judged by its landing on the pressed sample, and the pass through the pressed
+        contact would cost most): wherever the chain is in free flight, the pass's state must agree with the
+        chain's (angles to ``LAND_ANGLE``, rates to ``LAND_RATE`` of the flight's rate scale: the fastest
+        closing of the window so far). Verdict otherwise "the run's integrator disagrees with the chain" (or
+        "... failed")."""
+        points = []                     # (w, t0 of the flight, x0, tau, scale, locked, x of the pass)
         for w in ws:
-            span = t1s[w] - t0s[w]
+            span = t_lock[w] - t0s[w]
             try:
                 xs, _, _ = self._integ.sample(x0s[w], span, VOUCH_SAMPLES)
             except SolverFailure:
@@ -468,7 +484,7 @@ class Bracket:
             for r, (w, ta, xa, tau, sc, lk, xr) in enumerate(sel):
                 miss = np.abs(xe[r] - xr)
                 out.append((float(tau), miss, sc, lk))
-                if not (np.all(miss[:2] <= LAND_ANGLE) and np.all(miss[2:] <= LAND_RATE * sc)):
+                if not (np.all(miss[:2] <= self._vouch_angle) and np.all(miss[2:] <= VOUCH_RATE * sc)):
                     verdict[w] = "the run's integrator disagrees with the chain"
         return out
 
