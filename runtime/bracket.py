@@ -23,10 +23,28 @@ thirds of a default run's time (issue 16). This module measures the same impacts
 
 A window is accepted only if it is such a sequence of clean impacts: each contact ends inside its window,
 the last free flight lands on the run's sample (angles to ``LAND_ANGLE``, rates to ``LAND_RATE`` of the
-opening speed) and the impulses agree with the run's over the interval. Anything else (sustained contact, a
-force-carrying sample, a slow closing whose soft onset is longer than the window) is returned as None and
-the caller refines the window the old way; ``Bracket.rejected`` counts why. Every window of a run is
-advanced together, a few CasADi calls per round (Python's per-call overhead, ~30 us, was most of the cost).
+opening speed) and the impulses agree with the run's over the interval.
+
+**Sticking entries.** At low chi a swing ends in an impact, a cascade of ever slower bounces and sticking:
+the run hands over to the rigid sticking mode (``runtime.sticking``) at a sample pressed into the stopper,
+so the window's last sample carries force and cannot be landed on by free flight (these windows, ~26 per
+20 s, were refined and cost most of a low-chi run). Such a window's chain is measured as above until its
+last contact, which does not end: it settles (gap rate below ``SETTLED`` of its closing speed by the end of
+the longest RK4 window) or closes too slowly for its soft onset to fit. There the links are locked (the
+relative rate removed along M^-1 e, H unchanged: the rigid sticking law, e^T a = 0, stopper torque
+T_s = I e^T a_free) and flown locked by RK4 to the pressed sample, on which they must land. The lock
+forgets the relative motion before it, so the chain itself is vouched for by one plain pass of the run's
+integrator (same solver and tolerances, ``VOUCH_SAMPLES`` outputs, no refinement) from the window's first
+sample to the lock: wherever the chain is in free flight the pass's state must agree with it (angles to
+``VOUCH_ANGLE`` rtol, rates to ``VOUCH_RATE`` of the window's fastest closing). The settling contact is not
+reported as an impact (it has no end; the refinement did not report it either). The run's impulse over
+such a window is a coarse guard only (``ENTRY_IMPULSE_MATCH``).
+
+Anything else (a contact still open without a pressed sample after it, a force-carrying first sample, a
+slow closing whose soft onset is longer than the window outside a sticking entry, a chain the pass
+disagrees with) is returned as None and the caller refines the window the old way; ``Bracket.rejected``
+counts why. Every window of a run is advanced together, a few CasADi calls per round (Python's per-call
+overhead, ~30 us, was most of the cost).
 """
 
 from __future__ import annotations
@@ -121,8 +139,8 @@ class Bracket:
         #: per sticking entry measured: (t of the pressed sample [s], |miss| (4,) of the locked flight
         #: [rad, rad/s], closing speed of the last contact [rad/s])
         self.landing: list[tuple[float, np.ndarray, float]] = []
-        #: per point of a vouching pass: (t [s], |miss| (4,), rate scale [rad/s], in locked flight)
-        self.vouched: list[tuple[float, np.ndarray, float, bool]] = []
+        #: per point of a vouching pass: (t [s], |miss| (4,) [rad, rad/s], rate scale [rad/s])
+        self.vouched: list[tuple[float, np.ndarray, float]] = []
 
     def _build(self, integ: Integrator, contact: Contact, energy, momentum) -> dict:
         m, p = integ.model, ca.DM(list(integ.params.vector))
@@ -207,9 +225,11 @@ class Bracket:
     def measure_all(self, t: np.ndarray, x: np.ndarray, impulse: np.ndarray,
                     runs: list[tuple[int, int]]) -> list[list[Impact] | None]:
         """The impacts of each flagged window (i0, i1) of a run (the impulse grew from sample i0 to i1), in
-        order, or None for a window that is not a sequence of clean impacts between force-free samples (the
-        caller refines it). Every window is advanced together, a few CasADi calls per round; a round
-        measures the next impact of every window that has one."""
+        order, or None for a window that is not a sequence of clean impacts between force-free samples, or
+        (ending pressed into the stopper, where the run enters sticking) such a sequence into a contact that
+        settles, locked onto the last sample and vouched for by an integrator pass (the caller refines the
+        others). Every window is advanced together, a few CasADi calls per round; a round measures the next
+        impact of every window that has one."""
         W = len(runs)
         if not W:
             return []
@@ -219,14 +239,15 @@ class Bracket:
         span = t[i1s] - t[i0s]
         found: list[list[Impact]] = [[] for _ in range(W)]
         verdict: list[str | None] = [None] * W          # None while measuring; "ok" or the reason
-        #: windows whose last sample is pressed into the stopper (the run enters sticking there), and their
-        #: tails: w -> (t, x, impulse so far) where the last contact settled
+        # windows whose last sample is pressed into the stopper (the run enters sticking there), and their
+        # tails: w -> (t [s], x (4,), impulse of the last contact [N m s], its closing speed [rad/s]) where it
+        # settled (or, closing too slowly for its onset, where it closes)
         entry = np.zeros(W, dtype=bool)
         tails: dict[int, tuple[float, np.ndarray, float, float]] = {}
-        #: per window, the impulse of its contacts' RK4 integrations from their force-free starts [N m s] (more
-        #: than the impacts' own, counted from t_a: the soft switch's onset before t_a carries some)
+        # per window, the impulse of its contacts' RK4 integrations from their force-free starts [N m s] (more
+        # than the impacts' own, counted from t_a: the soft switch's onset before t_a carries some)
         spent = np.zeros(W)
-        #: per window, its free flights: (t0, x0, t1, rate scale [rad/s]) with the state force-free on [t0, t1]
+        # per window, its free flights: (t0, x0, t1, rate scale [rad/s]), force-free on [t0, t1]
         segs: dict[int, list] = {w: [] for w in range(W)}
         for w in range(W):
             leak0, leak1 = np.abs(at[w, :, 0]) * span[w]
@@ -245,7 +266,7 @@ class Bracket:
             tasks = self._round(tasks, t[i1s], x[i1s], p_run, found, verdict, entry, tails, spent, segs)
         for w, *_ in tasks:
             verdict[w] = f"more than {MAX_CHAIN} impacts in one output interval"
-        tail_impulse = self._land_locked(tails, t[i1s], x[i1s], verdict, segs)
+        tail_impulse = self._land_locked(tails, t[i1s], x[i1s], verdict)
         ok = [w for w in range(W) if entry[w] and verdict[w] == "ok"]
         self._vouch(ok, t[i0s], x[i0s], {w: tails[w][0] for w in ok}, segs, verdict)
         out: list[list[Impact] | None] = []
@@ -446,7 +467,7 @@ class Bracket:
         chain's (angles to ``LAND_ANGLE``, rates to ``LAND_RATE`` of the flight's rate scale: the fastest
         closing of the window so far). Verdict otherwise "the run's integrator disagrees with the chain" (or
         "... failed")."""
-        points = []                     # (w, t0 of the flight, x0, tau, scale, locked, x of the pass)
+        points = []                     # (w, t0 of the flight, x0, tau, rate scale, x of the pass)
         for w in ws:
             span = t_lock[w] - t0s[w]
             try:
@@ -456,39 +477,31 @@ class Bracket:
                 continue
             taus = t0s[w] + span * np.arange(1, VOUCH_SAMPLES + 1) / VOUCH_SAMPLES
             for j, tau in enumerate(taus):
-                for ta, xa, tb, sc, *lk in segs[w]:
+                for ta, xa, tb, sc in segs[w]:
                     if ta < tau <= tb:
-                        points.append((w, ta, xa, tau, sc, bool(lk), xs[j]))
+                        points.append((w, ta, xa, tau, sc, xs[j]))
                         break
         if not points:
             return
         self.vouched.extend(self._check_points(points, verdict))
 
-    def _check_points(self, points, verdict):
+    def _check_points(self, points, verdict) -> list:
+        """The chain's free flights to each point against the pass's state there; sets the verdicts."""
         out = []
-        for locked in (False, True):
-            sel = [pt for pt in points if pt[5] == locked]
-            if not sel:
-                continue
-            P = len(sel)
-            lengths = np.array([tau - ta for _, ta, _, tau, *_ in sel])
-            n = max(2, math.ceil(lengths.max() / FREE_STEP))
-            h = np.repeat(lengths / n, n)[None, :]
-            if locked:
-                X0 = np.array([np.concatenate([xa, [0.0]]) for _, _, xa, *_ in sel])
-                xe = _cols(self._fn("_locked_steps", n, P)(X0.T, h)).reshape(P, n, 5)[:, -1, :4]
-            else:
-                X0 = np.array([xa for _, _, xa, *_ in sel])
-                xs, _ = self._fn("_free_steps", n, P)(X0.T, h)
-                xe = _cols(xs).reshape(P, n, 4)[:, -1]
-            for r, (w, ta, xa, tau, sc, lk, xr) in enumerate(sel):
-                miss = np.abs(xe[r] - xr)
-                out.append((float(tau), miss, sc, lk))
-                if not (np.all(miss[:2] <= self._vouch_angle) and np.all(miss[2:] <= VOUCH_RATE * sc)):
-                    verdict[w] = "the run's integrator disagrees with the chain"
+        P = len(points)
+        lengths = np.array([tau - ta for _, ta, _, tau, *_ in points])
+        n = max(2, math.ceil(lengths.max() / FREE_STEP))
+        xs, _ = self._fn("_free_steps", n, P)(np.array([xa for _, _, xa, *_ in points]).T,
+                                              np.repeat(lengths / n, n)[None, :])
+        xe = _cols(xs).reshape(P, n, 4)[:, -1]
+        for r, (w, _, _, tau, sc, xr) in enumerate(points):
+            miss = np.abs(xe[r] - xr)
+            out.append((float(tau), miss, sc))
+            if not (np.all(miss[:2] <= self._vouch_angle) and np.all(miss[2:] <= VOUCH_RATE * sc)):
+                verdict[w] = "the run's integrator disagrees with the chain"
         return out
 
-    def _land_locked(self, tails, t1s, x1s, verdict, segs) -> dict[int, float]:
+    def _land_locked(self, tails, t1s, x1s, verdict) -> dict[int, float]:
         """Every tail (a sticking entry's last contact, settled or slow) locked (plastic on what relative rate
         is left) and flown locked by RK4 to the window's pressed sample, which it must land on (angles to
         ``LAND_ANGLE``, rates to ``LAND_RATE`` of the closing speed); the verdict "ok" or why not. Returns per
@@ -518,7 +531,6 @@ class Bracket:
             land = np.all(miss[:2] <= LAND_ANGLE) and np.all(miss[2:] <= LAND_RATE * abs(v_c))
             verdict[w] = "ok" if land else "locked flight does not land on the run's pressed sample"
             out[w] = p_contact + float(plastic[r]) + float(traj[r, -1, 4])
-            segs[w].append((tl[r], xl[r], t1s[w], segs[w][-1][3] if segs[w] else abs(v_c), True))
         return out
 
     def _steps(self, s0: float, sa: float, length: float, rate: float) -> np.ndarray:

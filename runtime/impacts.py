@@ -2,10 +2,11 @@
 
 An impact lasts ~1e-8 s; the run is sampled every ~1e-3 s. The contact impulse P(t) = int T dt,
 integrated alongside the state, grows only during contact, so an output interval in which P grows by
-more than ``threshold`` contains contact. Such a window is first measured from the run's own force-free
-samples either side of it (``runtime.bracket``: free flight to the contact, RK4 through it); a window
-that is not a clean sequence of impacts there (a sample carrying force, sustained contact) is
-re-integrated from
+more than ``threshold`` contains contact. Such a window is first measured from the run's own samples
+either side of it (``runtime.bracket``: free flight to the contact, RK4 through it; a window ending where
+the run enters sticking by a locked flight onto that sample, vouched for by one plain integrator pass); a
+window that is not a clean sequence of impacts there (a first sample carrying force, sustained contact
+that does not end in sticking, a chain the checks refuse) is re-integrated from
 its first sample (same solver and tolerances) on a finer grid, recursively, until a window is at most
 ``LEAF`` impact durations long; that leaf is sampled with ``DENSE`` points per nominal impact duration.
 The contact force switches on at delta = 0 within ~1/r rad, inside one sample step, so the start and

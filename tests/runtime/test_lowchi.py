@@ -37,7 +37,7 @@ def test_every_sticking_entry_is_bracketed(bare_001):
     # 1.4e-10 rad, 2e-8 of the fastest closing)
     for _, miss, v_c in b.landing:
         assert np.all(miss[:2] <= 1e-8) and np.all(miss[2:] <= 1e-4 * v_c)
-    assert b.vouched and all(np.all(m[:2] <= 1e-8) and np.all(m[2:] <= 1e-5 * sc) for _, m, sc, _ in b.vouched)
+    assert b.vouched and all(np.all(m[:2] <= 1e-8) and np.all(m[2:] <= 1e-5 * sc) for _, m, sc in b.vouched)
     times = [im.t for im in found]
     assert times == sorted(times)
 
@@ -82,7 +82,8 @@ def test_the_vouching_pass_catches_a_wrong_restitution(bare_001, monkeypatch):
 
     monkeypatch.setattr(b, "_fn", skewed)
     found = finder.find(bare_001.trajectory)
-    assert b.rejected == {"the run's integrator disagrees with the chain": 3, "does not land on the run's next sample": 3}
+    assert b.rejected == {"the run's integrator disagrees with the chain": 3,
+                          "does not land on the run's next sample": 3}
     assert finder.counts == {"bracketed": 0, "refined": 6}
     assert len(found) == len(found0)
 
