@@ -464,9 +464,9 @@ class Bracket:
         window's first sample to where the chain locks (no refinement: ``VOUCH_SAMPLES`` outputs; the locked
         flight after it is judged by its landing on the pressed sample, and the pass through the pressed
         contact would cost most): wherever the chain is in free flight, the pass's state must agree with the
-        chain's (angles to ``LAND_ANGLE``, rates to ``LAND_RATE`` of the flight's rate scale: the fastest
-        closing of the window so far). Verdict otherwise "the run's integrator disagrees with the chain" (or
-        "... failed")."""
+        chain's (angles to ``VOUCH_ANGLE`` times the solver's rtol, rates to ``VOUCH_RATE`` of the flight's
+        rate scale: the fastest closing of the window so far). Verdict otherwise "the run's integrator
+        disagrees with the chain" (or "the run's integrator failed over the window")."""
         points = []                     # (w, t0 of the flight, x0, tau, rate scale, x of the pass)
         for w in ws:
             span = t_lock[w] - t0s[w]
