@@ -29,8 +29,8 @@ opening speed) and the impulses agree with the run's over the interval.
 the run hands over to the rigid sticking mode (``runtime.sticking``) at a sample pressed into the stopper,
 so the window's last sample carries force and cannot be landed on by free flight (these windows, ~26 per
 20 s, were refined and cost most of a low-chi run). Such a window's chain is measured as above until its
-last contact, which does not end: it settles (gap rate below ``SETTLED`` of its closing speed by the end of
-the longest RK4 window) or closes too slowly for its soft onset to fit. There the links are locked (the
+last contact, which does not end: it settles (gap rate below ``SETTLED`` of its closing speed over the last
+duration of an RK4 window) or closes too slowly for its soft onset to fit. There the links are locked (the
 relative rate removed along M^-1 e, H unchanged: the rigid sticking law, e^T a = 0, stopper torque
 T_s = I e^T a_free) and flown locked by RK4 to the pressed sample, on which they must land. The lock
 forgets the relative motion before it, so the chain itself is vouched for by one plain pass of the run's
@@ -87,8 +87,8 @@ ENTRY_IMPULSE_MATCH = 0.6
 LAND_ANGLE, LAND_RATE = 1e-5, 1e-2
 #: impacts measured in one output interval at most (a longer chatter is refined)
 MAX_CHAIN = 16
-#: a sticking entry's last contact counts as settled when its gap rate has fallen below this fraction of its
-#: closing speed by the end of the longest window (the lock then removes what is left)
+#: a sticking entry's last contact counts as settled when, pressed, its gap rate stays below this fraction of
+#: its closing speed over the last nominal duration of a window (the lock then removes what is left)
 SETTLED = 1e-2
 #: outputs of the one plain pass of the run's integrator that vouches for a sticking entry's chain
 VOUCH_SAMPLES = 32
@@ -406,16 +406,9 @@ class Bracket:
                     last[k] = self._open_end(targets[i, o], steps[r], traj[r], probes[r])
                     continue
                 done.append((i, k, o, int(off[0]) + 1, hs[r, :len(steps[r])], traj[r], probes[r]))
-            pending = still
-        for i, k, _ in pending:
-            w = ws[k]
-            s_end, X_end, probe_end = last[k]
-            rate = float(self._sample(X_end[:4])[2])
-            v_c = float(extra[i, 0, 1])
-            if entry[w] and probe_end[1] > 0 and abs(rate) <= SETTLED * v_c:
-                tails[w] = (float(t0[k] + s_end), X_end[:4], float(X_end[4]), v_c)
-            else:
-                verdict[w] = "contact open at the window's end"
+            pending = self._settle(pending, still, steps, traj, extra, t0, ws, entry, last, tails)
+        for _, k, _ in pending:
+            verdict[ws[k]] = "contact open at the window's end"
         if not done:
             return []
         # the end: Newton on the law's zero along one exact RK4 step from the last sample before it
@@ -453,6 +446,30 @@ class Bracket:
             spent[w] += Xb[r, 4]
             nxt.append((w, float(tb), Xb[r, :4], np.array([gap_b, vb])))
         return nxt
+
+    def _settle(self, pending, still, steps, traj, extra, t0, ws, entry, last, tails) -> list:
+        """The contacts of ``still`` (open at this window's end) that settle, in sticking entries, go to
+        ``tails``: pressed (law > 0) at the end and the gap rate below ``SETTLED`` of the closing speed over the
+        window's last ``STEPS_PER_DURATION`` steps (about one nominal duration: not just where an oscillation's
+        rate passes zero). Returns the others."""
+        rows = {k: r for r, (_, k, _) in enumerate(pending)}
+        cand = [(i, k, o) for i, k, o in still if entry[ws[k]] and last[k][2][1] > 0]
+        if not cand:
+            return still
+        K = STEPS_PER_DURATION
+        spans = [(rows[k], len(steps[rows[k]])) for _, k, _ in cand]
+        states = np.concatenate([traj[r, max(0, n - K + 1):n + 1, :4] for r, n in spans])
+        rates = _cols(self._fn("_sample", 0, len(states))(states.T))[:, 2]
+        cuts = np.cumsum([0] + [min(n, K - 1) + 1 for _, n in spans])
+        out = []
+        for c, (i, k, o) in enumerate(cand):
+            v_c = float(extra[i, 0, 1])
+            if np.abs(rates[cuts[c]:cuts[c + 1]]).max() <= SETTLED * v_c:
+                s_end, X_end, _ = last[k]
+                tails[ws[k]] = (float(t0[k] + s_end), X_end[:4], float(X_end[4]), v_c)
+            else:
+                out.append((i, k, o))
+        return [item for item in still if item not in cand] + out
 
     @staticmethod
     def _open_end(s0: float, h: np.ndarray, traj: np.ndarray, probes: np.ndarray) -> tuple:
