@@ -175,24 +175,23 @@ def rigid_rows(quick: bool) -> list[dict]:
                         "value": r["ratio"], "target": ">= 5", "met": r["ratio"] >= 5,
                         "detail": f"rigid mode rtol 1e-10: {r['cpu_s']:.3f} s CPU, state error {r['error']:.2g}; "
                                   f"the CVODES rigid mode's cost{where or ' (bench.rigid.bounds in the full run)'}"})
-        for r in engine:
-            if r["setting"] != f"h {SolverOptions().step:g}":
-                continue
-            out.append({"goal": f"scipy event-driven rigid / rigid mode, solver cstep at equal error (chi {chi:g}, "
-                                f"{r['t_end']:g} s, default {r['setting']})",
-                        "value": r["ratio"], "target": ">= 5", "met": r["ratio"] >= 5,
-                        "detail": f"simulate(mode='rigid', solver 'cstep', {r['setting']}), outputs and checks "
-                                  f"included: {r['cpu_s']:.3f} s CPU, state error {r['error']:.2g}; every h: " + ", ".join(
-                                      f"{e['setting']} x{e['ratio']:.2f} (error {e['error']:.2g})" for e in engine)})
+        default = [r for r in engine if r["setting"] == f"h {SolverOptions().step:g}"]
+        if default:
+            out.append(_step_row(f"rigid mode, solver cstep at equal error (chi {chi:g}, {default[0]['t_end']:g} s, "
+                                 f"default {default[0]['setting']})", default[0], engine,
+                                 "simulate(mode='rigid', solver 'cstep'), outputs and checks included"))
         if steps:
             best = max(steps, key=lambda r: r["ratio"])
-            out.append({"goal": f"scipy event-driven rigid / generated C step at equal error (chi {chi:g}, "
-                                f"{best['t_end']:g} s, {best['setting']})",
-                        "value": best["ratio"], "target": ">= 5", "met": best["ratio"] >= 5,
-                        "detail": f"C step {best['setting']}: {best['cpu_s']:.3f} s CPU, state error "
-                                  f"{best['error']:.2g}; every h: " + ", ".join(
-                                      f"{r['setting']} x{r['ratio']:.2f} (error {r['error']:.2g})" for r in steps)})
+            out.append(_step_row(f"generated C step at equal error (chi {chi:g}, {best['t_end']:g} s, "
+                                 f"{best['setting']})", best, steps, "CStep.run alone"))
     return out
+
+
+def _step_row(what: str, r: dict, every: list[dict], how: str) -> dict:
+    """A fixed-step goal row: the ratio of ``r``, and every step size's beside it."""
+    return {"goal": f"scipy event-driven rigid / {what}", "value": r["ratio"], "target": ">= 5", "met": r["ratio"] >= 5,
+            "detail": f"{how}, {r['setting']}: {r['cpu_s']:.3f} s CPU, state error {r['error']:.2g}; every h: "
+                      + ", ".join(f"{e['setting']} x{e['ratio']:.2f} (error {e['error']:.2g})" for e in every)}
 
 
 def measure(quick: bool, derive: dict) -> list[dict]:

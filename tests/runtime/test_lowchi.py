@@ -8,12 +8,7 @@ from selfimpact.runtime import bracket, impacts
 from selfimpact.runtime.integrate import Integrator
 from selfimpact.runtime.simulate import simulate
 
-
-def _measure(run, refine_all=False):
-    integ = Integrator(run.model, run.params, run.options)
-    finder = impacts.ImpactFinder(integ)
-    finder.refine_all = refine_all
-    return finder.find(run.trajectory), finder
+from .test_bracket import _measure
 
 
 @pytest.fixture(scope="module")
