@@ -144,8 +144,8 @@ class CStep:
             setattr(self.params, name, float(value))
 
     def energy(self, x) -> float:
-        self._x[:] = [float(v) for v in x]
-        return float(self._energy(ctypes.byref(self.params), self._x))
+        """T + V [J] of the rigid model at x (a buffer of its own: safe beside a run in another thread)."""
+        return float(self._energy(ctypes.byref(self.params), (self._scalar * 4)(*[float(v) for v in x])))
 
     def step(self, x, h: float, u=None) -> tuple[np.ndarray, int]:
         """One call: (x_next, return code: 0, 1 at the event cap, -1 bad input); details in ``self.info``."""
@@ -317,10 +317,12 @@ class CStepSimulator:
                                f"{options.max_num_steps} (raise the step or max_num_steps)")
         self.start_penetration = START_PENETRATION
         require_step(model)
-        self.cs = _loaded(model.where.parent)
+        # a CStep of its own, its parameters set once: runs of one simulator (simulate reuses it) never write them
+        self.cs = CStep(model.where.parent, trace=True)
         values = {"chi": float(chi), "resting_speed": RESTING_SPEED}
         fields = [f for f, _ in self.cs.Params._fields_]
         values.update({k: v for k, v in params.values.items() if k in fields and k != "chi"})
+        self.cs.set(**values)
         self.values = values
 
     def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> SimResult:
@@ -333,8 +335,6 @@ class CStepSimulator:
             raise SettingError(f"initial state ({state}): penetration of the {self.contact.name} stopper "
                                f"{delta:.3g} rad; the rigid mode needs a gap <= 0")
         cs = self.cs
-        cs.reset()
-        cs.set(**self.values)
         start = time.perf_counter()
         h = self.options.step
         tr = cs.trace(x0, t_end - t0, h, self.every, t0=t0, progress=progress)
@@ -413,8 +413,3 @@ def has_step(folder: Path) -> bool:
         return False
 
 
-@functools.lru_cache(maxsize=16)
-def _loaded(folder: Path) -> CStep:
-    """The host build of a generated folder's double step, loaded once per process (``CStepSimulator`` sets
-    every parameter before each run)."""
-    return CStep(folder, trace=True)

@@ -241,15 +241,18 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     check_horizon(t_end, options.dt_out)
     check_engine(model, mode, options)
     integ = None
+    # one simulator per model, parameters and options, reused by later runs: building one (its CasADi
+    # Functions, integrators and maps) was ~5 ms of a 38 ms 2 s run. Simulators keep no state between runs.
+    key = ("simulator", mode, bool(sticking and model.stopper), tuple(params.vector), options)
     if mode == "rigid" and options.solver == "cstep":
-        sim = CStepSimulator(model, params, options)
+        sim = model.remember(key, lambda: CStepSimulator(model, params, options))
     elif mode == "rigid":
-        sim = RigidSimulator(model, params, options)
+        sim = model.remember(key, lambda: RigidSimulator(model, params, options))
     elif sticking and model.stopper:
-        sim = StickingSimulator(model, params, options)
+        sim = model.remember(key, lambda: StickingSimulator(model, params, options))
         integ = sim.full or sim.compliant   # impact windows re-integrated with the caller's step budget
     else:
-        sim = integ = Integrator(model, params, options)
+        sim = integ = model.remember(key, lambda: Integrator(model, params, options))
     error = None
     try:
         res: SimResult = sim.run(x0, t_end, progress=progress)

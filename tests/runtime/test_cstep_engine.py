@@ -237,3 +237,18 @@ def test_step_run_refuses_bad_arguments_without_writing(paper):
         assert list(x) == list(paper.initial_state) and not any(e.kind for e in ev)
     st = cstep.RunStats()
     assert cs._run(p, x, ctypes.c_double(1e-3), 0, 10, 1, xs, ev, 8, ctypes.byref(st)) == 0   # no room: no step
+
+
+def test_runs_in_threads_match_the_same_runs_in_sequence(paper):
+    # simulate reuses one simulator per parameter set (Model.memo); each cstep simulator owns its C parameters,
+    # so runs of different chi side by side on one Model give the same numbers as one after the other
+    from concurrent.futures import ThreadPoolExecutor
+
+    chis = [0.8, 0.3, 0.8, 0.3, 0.5, 0.5]
+    alone = {c: simulate(paper, {"chi": c}, t_end=1.0, mode="rigid", options=_cstep()) for c in set(chis)}
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        runs = list(pool.map(lambda c: simulate(paper, {"chi": c}, t_end=1.0, mode="rigid", options=_cstep()),
+                             chis))
+    for c, run in zip(chis, runs):
+        assert np.array_equal(run.trajectory.x, alone[c].trajectory.x)
+        assert [im.t for im in run.impacts] == [im.t for im in alone[c].impacts]
