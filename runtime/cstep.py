@@ -246,24 +246,23 @@ class CStep:
                 interrupted = exc.args[0]
                 break
         kept = k // every
-        t = list(t0 + h * every * np.arange(kept + 1, dtype=float))
-        states = [np.asarray(x0, dtype=float)] + list(xs[:kept].astype(float))
-        t_last = t0 + k * h
+        t = [t0 + h * every * np.arange(kept + 1, dtype=float)]
+        states = [np.asarray(x0, dtype=float).reshape(1, 4), xs[:kept].astype(float)]
         if k % every:
-            t.append(t_last)
-            states.append(np.array(x[:], dtype=float))
+            t.append([t0 + k * h])
+            states.append(np.array([x[:]], dtype=float))
         if tail and k == steps and st.status >= 0 and interrupted is None:
             logged = st.events
             call(0, 1, tail, 1, scratch)
             events = np.frombuffer(ev, dtype=_dtype_of(self.Event), count=st.events)
             events["t"][logged:] += steps * h
             if st.status >= 0:
-                t.append(t0 + t_end)
-                states.append(np.array(x[:], dtype=float))
+                t.append([t0 + t_end])
+                states.append(np.array([x[:]], dtype=float))
         events = np.frombuffer(ev, dtype=_dtype_of(self.Event), count=st.events).copy()
         events["t"] += t0
-        return Trace(np.array(t), np.vstack(states), events, k, int(st.capped), int(st.projected), st.status < 0,
-                     interrupted)
+        return Trace(np.concatenate(t), np.concatenate(states), events, k, int(st.capped), int(st.projected),
+                     st.status < 0, interrupted)
 
     def effective_inertia(self) -> float:
         """I = 1/(e^T M^-1 e) at the stopper [kg m^2] with the current parameters."""
