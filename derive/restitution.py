@@ -186,12 +186,23 @@ def branches() -> tuple[Branch, Branch, Branch]:
 
 # -- the form that is emitted: one smooth function of u = xi^2 - 1 -----------------------------
 
+_x = sp.Symbol("x")
+
+
+def asinh_series(order: int = SERIES_ORDER) -> sp.Expr:
+    """2 asinh(x)/x to O(x^(2 order)) from the Maclaurin coefficients of asinh,
+    asinh x = sum_n (-1)^n (2n)! / (4^n (n!)^2 (2n + 1)) x^(2n + 1): the same polynomial as
+    ``sp.series(2 asinh(x)/x, x, 0, 2 order).removeO()`` (test_restitution compares them), in ~1/300 of
+    its time (the series was ~0.17 s of every cold ``generate``)."""
+    f = math.factorial
+    return sp.Add(*(sp.Rational(2 * (-1) ** n * f(2 * n), 4**n * f(n) ** 2 * (2 * n + 1)) * _x ** (2 * n)
+                    for n in range(order)))
+
+
 @cache
 def _series_tau_c() -> sp.Expr:
     """tau_c(u) = 2 asinh(sqrt u)/sqrt u as a polynomial in u (it is even in sqrt u), Horner form."""
-    x = sp.Symbol("x")
-    ser = sp.series(2 * sp.asinh(x) / x, x, 0, 2 * SERIES_ORDER).removeO()
-    return sp.horner(sp.expand(ser.subs(x, sp.sqrt(_u))), _u)
+    return sp.horner(sp.expand(asinh_series().subs(_x, sp.sqrt(_u))), _u)
 
 
 def contact_end(xi: sp.Expr = s.xi) -> sp.Expr:
@@ -251,12 +262,17 @@ def damping_ratio_steps(chi: sp.Expr = s.chi, prefix: str = "newton",
     (xi -> inf), Newton runs in w with xi = (2/pi) sinh w, in which g is close to 2 w over the whole
     range, from w0 = y/2. Unrolled Newton steps give the implicit-function derivative
     d xi / d chi = -1 / (chi g'(xi)) once converged, so gradients through it are those of the exact
-    inverse."""
+    inverse.
+
+    The first step is built; every later one is the first with its symbols renamed (``xreplace``: the
+    same tree as building it, since only the step's index in the names differs, which leaves their
+    order unchanged; test_restitution compares the two), ~0.3 s less of every cold ``generate``."""
     y = -sp.log(chi)
     defs: list[tuple[sp.Symbol, sp.Expr]] = []
     w = sp.Symbol(f"{prefix}_w0", real=True)
     defs.append((w, y / 2))
     scale = 2 / sp.pi
+    first: tuple[dict, sp.Expr, sp.Expr] | None = None
     for n in range(steps + 1):
         # sinh w = tanh(w) cosh(w): relative precision for every w with whitelisted functions only
         # ((e^w - e^-w)/2 would lose xi to cancellation as chi -> 1)
@@ -266,10 +282,17 @@ def damping_ratio_steps(chi: sp.Expr = s.chi, prefix: str = "newton",
         if n == steps:
             break
         t = sp.Symbol(f"{prefix}_tau{n}", real=True)
-        defs.append((t, contact_end(x)))
-        slope = (t + x * contact_end_rate(x, t)) * scale * ch
+        if first is None:
+            tau = contact_end(x)
+            slope = (t + x * contact_end_rate(x, t)) * scale * ch
+            step = w - (x * t - y) / slope
+            first = ((w, ch, x, t), tau, step)
+        else:
+            rename = dict(zip(first[0], (w, ch, x, t)))
+            tau, step = first[1].xreplace(rename), first[2].xreplace(rename)
+        defs.append((t, tau))
         w_next = sp.Symbol(f"{prefix}_w{n + 1}", real=True)
-        defs.append((w_next, w - (x * t - y) / slope))
+        defs.append((w_next, step))
         w = w_next
     return tuple(defs)
 

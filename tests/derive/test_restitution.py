@@ -104,3 +104,41 @@ def test_effective_inertia_is_projection_for_general_links():
                   [m2 * l1 * d2 * math.cos(ps), J2 + m2 * d2**2]])
     e = np.array([1.0, -1.0])
     assert R.inertia_of(geo) == pytest.approx(1 / (e @ np.linalg.solve(M, e)), rel=1e-13)
+
+
+def test_asinh_series_is_sympys_series():
+    """The emitted series near xi = 1 from asinh's Maclaurin coefficients is SymPy's own series, term for term."""
+    x = sp.Symbol("x")
+    for order in (1, 4, R.SERIES_ORDER):
+        series = sp.series(2 * sp.asinh(x) / x, x, 0, 2 * order).removeO()
+        assert sp.srepr(R.asinh_series(order)) == sp.srepr(series)
+
+
+def damping_ratio_steps_built(chi, prefix="newton", steps=R.NEWTON_STEPS):
+    """R.damping_ratio_steps with every Newton step built from contact_end and contact_end_rate (the
+    generator builds the first and renames its symbols for the others)."""
+    y = -sp.log(chi)
+    w = sp.Symbol(f"{prefix}_w0", real=True)
+    defs = [(w, y / 2)]
+    scale = 2 / sp.pi
+    for n in range(steps + 1):
+        ch = sp.Symbol(f"{prefix}_cosh{n}", real=True)
+        x = sp.Symbol(f"{prefix}_xi{n}" if n < steps else f"{prefix}_xi", real=True)
+        defs += [(ch, (sp.exp(w) + sp.exp(-w)) / 2), (x, scale * sp.tanh(w) * ch)]
+        if n == steps:
+            break
+        t = sp.Symbol(f"{prefix}_tau{n}", real=True)
+        defs.append((t, R.contact_end(x)))
+        slope = (t + x * R.contact_end_rate(x, t)) * scale * ch
+        w_next = sp.Symbol(f"{prefix}_w{n + 1}", real=True)
+        defs.append((w_next, w - (x * t - y) / slope))
+        w = w_next
+    return tuple(defs)
+
+
+@pytest.mark.parametrize("prefix, steps", [("newton", R.NEWTON_STEPS), ("a", 12)])
+def test_renamed_newton_steps_are_the_built_ones(prefix, steps):
+    """Renaming the first Newton step's symbols gives exactly the tree that building each step gives."""
+    renamed = R.damping_ratio_steps(s.chi, prefix, steps)
+    built = damping_ratio_steps_built(s.chi, prefix, steps)
+    assert [(a.name, sp.srepr(e)) for a, e in renamed] == [(a.name, sp.srepr(e)) for a, e in built]
