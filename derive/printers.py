@@ -61,13 +61,18 @@ def check_whitelist(spec: FunctionSpec, lang: str, scene: str | None = None) -> 
     key = (lang, tuple(spec.out), tuple(e for _, e in spec.prelude))
     if key in _WHITELISTED:   # the same expressions are printed for CasADi, C double and C float
         return
+    passed = _PASSED.setdefault(lang, set())
     allowed = _STRUCTURE + (_CASADI_ONLY if lang == "casadi" else ())
     where = f"scene {scene!r}, function {spec.name!r}" if scene else f"function {spec.name!r}"
     names = ", ".join(sorted(f.__name__ for f in WHITELIST))
     extra = ", Piecewise, relationals" if lang == "casadi" else ""
     stack = [*spec.out, *(e for _, e in spec.prelude)]
+    seen = []
     while stack:
         node = stack.pop()
+        if node in passed:   # a subtree of an expression that passed (the Newton steps of every function)
+            continue
+        seen.append(node)
         if isinstance(node, sp.Expr) and node.is_number:
             if _constant_value(node) is None:
                 raise UnsupportedFunction(f"{where}: the constant {node} is not a finite real number")
@@ -79,11 +84,14 @@ def check_whitelist(spec: FunctionSpec, lang: str, scene: str | None = None) -> 
                 "expression with these, or add the function to printers.WHITELIST with its CasADi and "
                 "C99 names")
         stack.extend(node.args)
+    passed.update(seen)
     _WHITELISTED.add(key)
 
 
 #: (lang, outputs, prelude expressions) that passed ``check_whitelist`` (a failure is never remembered)
 _WHITELISTED: set[tuple] = set()
+#: lang -> every node of the expressions that passed ``check_whitelist`` for it
+_PASSED: dict[str, set] = {}
 
 
 @cache
@@ -223,6 +231,10 @@ class CPrinter(_Shared, C99CodePrinter):
         raise UnsupportedFunction("Piecewise is not emitted to C")
 
 
+#: (lang, C back end, expression, its symbols' printed names) -> the printed definition
+_PRINTED: dict[tuple, str] = {}
+
+
 @dataclass(frozen=True)
 class PrintedFunction:
     """A function ready for a template: CSE temporaries and outputs as printed strings."""
@@ -245,8 +257,15 @@ def print_function(spec: FunctionSpec, lang: str, scene: str | None = None,
     replacements, reduced, ops = _cse(tuple(spec.out))
     printer = CasadiPrinter(names) if lang == "casadi" else CPrinter(names, c_backend or DOUBLE)
     printed_temps = []
+    backend = None if lang == "casadi" else (c_backend or DOUBLE)
     for sym, expr in spec.prelude:
-        printed_temps.append((sym.name, printer.doprint(expr)))
+        # a definition's text depends on the back end and on the names of its symbols only: the same Newton
+        # steps of xi(chi) open every function of a scene with chi free
+        key = (lang, backend, expr, tuple(sorted((names.get(x, ""), x.name) for x in expr.free_symbols)))
+        text = _PRINTED.get(key)
+        if text is None:
+            text = _PRINTED[key] = printer.doprint(expr)
+        printed_temps.append((sym.name, text))
         names[sym] = sym.name
     for sym, expr in replacements:
         printed_temps.append((str(sym), printer.doprint(expr)))
