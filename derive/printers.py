@@ -10,6 +10,7 @@ M_LN10 for log(10); a constant subexpression is printed as one exact double lite
 
 from __future__ import annotations
 
+import math
 import struct
 from dataclasses import dataclass
 from functools import cache
@@ -116,10 +117,41 @@ def _single_literal(value: float) -> str:
         struct.pack("f", float(value))
     except OverflowError:
         raise UnsupportedFunction(f"the constant {float(value)!r} overflows float") from None
-    import numpy as np  # here: only a float build needs it (~0.1 s of a cold generate otherwise)
-
-    text = str(np.float32(float(value)))
+    text = float32_text(float(value))
     return (text if any(ch in text for ch in ".e") else text + ".0") + "f"
+
+
+def _to_float32(value: float) -> float:
+    return struct.unpack("f", struct.pack("f", value))[0]
+
+
+def float32_text(value: float) -> str:
+    """``str(numpy.float32(value))`` without numpy (its import was ~0.1 s of a cold ``generate``): the
+    shortest decimal that reads back as the same float, positional for 1e-4 <= |x| < 1e6, else
+    scientific with a signed exponent of at least two digits (tests/codegen/test_whitelist.py compares
+    the two on every kind of value)."""
+    f = _to_float32(value)
+    if math.isnan(f):
+        return "nan"
+    if math.isinf(f):
+        return "inf" if f > 0 else "-inf"
+    if f == 0:
+        return "-0.0" if math.copysign(1.0, f) < 0 else "0.0"
+    for digits in range(1, 10):   # the nearest decimal of that many digits is the one that can read back
+        text = f"{f:.{digits - 1}e}"
+        if _to_float32(float(text)) == f:
+            break
+    mantissa, exponent = text.split("e")
+    sign = "-" if mantissa.startswith("-") else ""
+    figures = mantissa.lstrip("-").replace(".", "").rstrip("0") or "0"
+    power = int(exponent)
+    if not 1e-4 <= abs(f) < 1e6:
+        body = figures[0] + ("." + figures[1:] if len(figures) > 1 else "")
+        return f"{sign}{body}e{'-' if power < 0 else '+'}{abs(power):02d}"
+    if power < 0:
+        return f"{sign}0.{'0' * (-power - 1)}{figures}"
+    whole, frac = figures[:power + 1].ljust(power + 1, "0"), figures[power + 1:]
+    return f"{sign}{whole}.{frac or '0'}"
 
 
 class _Shared:

@@ -32,6 +32,8 @@ _XI = model.Argument("xi", (s.xi,), "damping ratio c / (2 sqrt(k I))")
 ROOT_ITERATIONS = {"double": 60, "float": 30}
 #: bisection iterations of chi -> xi
 XI_ITERATIONS = {"double": 64, "float": 32}
+#: numpy.finfo(...).eps of each scalar type, 2^-(mantissa bits), without importing numpy
+MACHINE_EPSILON = {"double": 2.0**-52, "float": 2.0**-23}
 #: rad: a gap within this of zero is on the stopper (double: the Python rigid mode's START_PENETRATION;
 #: float: a few ulps of an O(1) angle, since delta = theta2 - theta1 - phi_s is rounded to ~6e-8)
 CONTACT_TOLERANCE = {"double": 1e-12, "float": 1e-6}
@@ -139,8 +141,6 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
         return {}
     prefix = backend.prefix(scene.ident)
     names = build_names(prefix)
-    import numpy as np  # here: only the C builds' steps need it
-
     literal = (printers._single_literal if backend.single else printers._float_literal)
     fns = fns or functions(scene)
     printed = {f.name: _print(f, scene, backend) for f in
@@ -161,7 +161,7 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
         "root_iterations": ROOT_ITERATIONS[backend.scalar], "xi_iterations": XI_ITERATIONS[backend.scalar],
         "series_half_width": literal(float(restitution.SERIES_HALF_WIDTH)),
         "one_sixth": literal(1.0 / 6.0),
-        "eps": literal(float(np.finfo(np.float32 if backend.single else np.float64).eps)),
+        "eps": literal(MACHINE_EPSILON[backend.scalar]),
     }
     out = {}
     for tname, fname in (("step.h.jinja", names["header"]), ("step.c.jinja", names["source"])):
