@@ -55,19 +55,21 @@ def trig_simplify(expr: sp.Expr) -> sp.Expr:
 
 
 def euler_lagrange(T: sp.Expr, V: sp.Expr) -> EquationsOfMotion:
-    """Apply eq 4 to L = T - V given in the plain state symbols; return the mass-matrix form."""
-    q_t, back = s.time_functions()
-    to_t = {**dict(zip(s.Q, q_t)), **{v: qt.diff(s.t) for v, qt in zip(s.V, q_t)}}
+    """Apply eq 4 to L = T - V given in the plain state symbols; return the mass-matrix form.
+
+    d/dt (dL/d omega_i) is taken by the chain rule in the plain symbols (L does not depend on t):
+    sum_j d^2L/(d omega_i d theta_j) omega_j + d^2L/(d omega_i d omega_j) alpha_j, so that
+    M_ij = d^2L/(d omega_i d omega_j) and h_i = sum_j d^2L/(d omega_i d theta_j) omega_j - dL/d theta_i.
+    The same polynomials in sines, cosines and rates as differentiating theta_i(t) in time, hence the same
+    M and h after ``trig_simplify`` (which expands first; tests/derive/test_mechanics.py compares the two
+    routes), in half the time (SymPy differentiates by a Derivative slowly)."""
     # expanded: a sum of monomials differentiates in 2/3 of the time of the nested products, and
-    # trig_simplify expands first anyway (the same M and h)
-    L = sp.expand((T - V).subs(to_t, simultaneous=True))
-    eqs = []
-    for qt in q_t:
-        qd = qt.diff(s.t)
-        eqs.append(sp.diff(sp.diff(L, qd), s.t) - sp.diff(L, qt))
-    eqs = sp.Matrix(eqs).subs(back)
-    M = eqs.jacobian(sp.Matrix(s.A)).applyfunc(trig_simplify)
-    h = eqs.subs({a: 0 for a in s.A}).applyfunc(trig_simplify)
+    # trig_simplify expands first anyway
+    L = sp.expand(T - V)
+    momenta = [sp.diff(L, v) for v in s.V]
+    M = sp.Matrix(len(s.V), len(s.V), lambda i, j: trig_simplify(sp.diff(momenta[i], s.V[j])))
+    h = sp.Matrix([trig_simplify(sum((sp.diff(p, q) * v for q, v in zip(s.Q, s.V)), sp.Integer(0))
+                                 - sp.diff(L, q_i)) for p, q_i in zip(momenta, s.Q)])
     return EquationsOfMotion(mass_matrix=M, bias=h, lagrangian=(T - V))
 
 

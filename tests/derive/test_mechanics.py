@@ -83,6 +83,19 @@ def test_trig_simplify_gives_what_simplify_gives(eom, monkeypatch):
         assert [sp.srepr(e) for e in ours] == [sp.srepr(e) for e in theirs]
 
 
+def test_chain_rule_gives_what_time_functions_give(eom):
+    """Eq 4 with theta_i(t) differentiated in time (the textbook route) gives M and h node for node as the
+    chain rule in the plain symbols that ``euler_lagrange`` takes."""
+    q_t, back = s.time_functions()
+    to_t = {**dict(zip(s.Q, q_t)), **{v: qt.diff(s.t) for v, qt in zip(s.V, q_t)}}
+    L = sp.expand((energies.kinetic_energy() - energies.potential_energy()).subs(to_t, simultaneous=True))
+    eqs = sp.Matrix([sp.diff(sp.diff(L, qt.diff(s.t)), s.t) - sp.diff(L, qt) for qt in q_t]).subs(back)
+    M = eqs.jacobian(sp.Matrix(s.A)).applyfunc(lagrange.trig_simplify)
+    h = eqs.subs({a: 0 for a in s.A}).applyfunc(lagrange.trig_simplify)
+    for ours, theirs in ((eom.mass_matrix, M), (eom.bias, h)):
+        assert [sp.srepr(e) for e in ours] == [sp.srepr(e) for e in theirs]
+
+
 def test_mass_matrix_symmetric_positive_definite(eom):
     M = eom.mass_matrix
     assert sp.simplify(M - M.T) == sp.zeros(2, 2)
