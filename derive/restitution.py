@@ -264,7 +264,7 @@ def damping_ratio_steps(chi: sp.Expr = s.chi, prefix: str = "newton",
     d xi / d chi = -1 / (chi g'(xi)) once converged, so gradients through it are those of the exact
     inverse.
 
-    The first step is built; every later one is the first with its symbols renamed (``xreplace``: the
+    The first step is built; every later one is the first with its symbols renamed (``_renamed``: the
     same tree as building it, since only the step's index in the names differs, which leaves their
     order unchanged; test_restitution compares the two), ~0.3 s less of every cold ``generate``."""
     y = -sp.log(chi)
@@ -288,13 +288,32 @@ def damping_ratio_steps(chi: sp.Expr = s.chi, prefix: str = "newton",
             step = w - (x * t - y) / slope
             first = ((w, ch, x, t), tau, step)
         else:
-            rename = dict(zip(first[0], (w, ch, x, t)))
-            tau, step = first[1].xreplace(rename), first[2].xreplace(rename)
+            rename, memo = dict(zip(first[0], (w, ch, x, t))), {}
+            tau, step = _renamed(first[1], rename, memo), _renamed(first[2], rename, memo)
         defs.append((t, tau))
         w_next = sp.Symbol(f"{prefix}_w{n + 1}", real=True)
         defs.append((w_next, step))
         w = w_next
     return tuple(defs)
+
+
+def _renamed(node: sp.Basic, rename: dict, memo: dict) -> sp.Basic:
+    """``node.xreplace(rename)`` for a renaming of symbols that keeps their order, without evaluating the
+    rebuilt nodes again (``xreplace`` re-runs every constructor: ~0.1 s of assumption queries per step):
+    the tree is already canonical, and renaming leaves it so."""
+    done = memo.get(node)
+    if done is not None:
+        return done
+    out = rename.get(node, node)
+    if out is node and node.args:
+        args = tuple(_renamed(a, rename, memo) for a in node.args)
+        if any(a is not b for a, b in zip(args, node.args)):
+            try:
+                out = node.func(*args, evaluate=False)
+            except TypeError:  # a constructor without the option (ExprCondPair) evaluates nothing
+                out = node.func(*args)
+    memo[node] = out
+    return out
 
 
 def damping_ratio(c: sp.Expr = s.c, k: sp.Expr = s.k, inertia: sp.Expr = s.I_eff) -> sp.Expr:
