@@ -64,8 +64,11 @@ def _mass_at_stopper(eom: EquationsOfMotion) -> sp.Matrix:
 
 
 def _inverse_inertia(eom: EquationsOfMotion) -> sp.Expr:
-    """e^T M^-1 e as one cancelled rational function (in ``_cs``)."""
-    return sp.cancel((E.T * _mass_at_stopper(eom).inv() * E)[0, 0])
+    """e^T M^-1 e as one cancelled rational function (in ``_cs``), with M^-1 = adj(M) / det(M) of the 2x2
+    (``cancel`` gives the same canonical form as from ``M.inv()``, in a third of the time)."""
+    M = _mass_at_stopper(eom)
+    adjugate = sp.Matrix([[M[1, 1], -M[0, 1]], [-M[1, 0], M[0, 0]]])
+    return sp.cancel((E.T * adjugate * E)[0, 0] / (M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]))
 
 
 def effective_inertia(eom: EquationsOfMotion | None = None) -> sp.Expr:

@@ -142,3 +142,10 @@ def test_renamed_newton_steps_are_the_built_ones(prefix, steps):
     renamed = R.damping_ratio_steps(s.chi, prefix, steps)
     built = damping_ratio_steps_built(s.chi, prefix, steps)
     assert [(a.name, sp.srepr(e)) for a, e in renamed] == [(a.name, sp.srepr(e)) for a, e in built]
+
+
+def test_inverse_inertia_by_adjugate_is_by_inverse():
+    """e^T M^-1 e cancelled: the 2x2 adjugate over the determinant gives the tree M.inv() gives."""
+    eom = R._eom()
+    by_inverse = sp.cancel((R.E.T * R._mass_at_stopper(eom).inv() * R.E)[0, 0])
+    assert sp.srepr(R._inverse_inertia(eom)) == sp.srepr(by_inverse)
