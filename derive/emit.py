@@ -12,11 +12,12 @@ import json
 import shutil
 import tempfile
 from dataclasses import dataclass
-from functools import cache
-from importlib import metadata
 from pathlib import Path
 
 import jinja2
+import sympy as sp
+
+import selfimpact
 
 from . import backends, describe, model, printers, restitution, step
 from . import scene as scenes
@@ -108,10 +109,17 @@ def nominal_values(scene: Scene, values: dict) -> list[tuple[str, float]]:
     return out
 
 
-@cache
 def tool_version() -> str:
-    """The selfimpact version that generated the files (stated in the C header)."""
-    return metadata.version("selfimpact")
+    """The selfimpact version that generated the files (stated in the C header): the package's
+    ``__version__``, which tests/codegen/test_generate.py holds equal to the installed distribution's
+    (importing ``importlib.metadata`` and reading it was ~0.04 s of a cold ``generate``)."""
+    return selfimpact.__version__
+
+
+def tool_versions() -> dict[str, str]:
+    """The versions of the tools the files depend on, for the manifest (the modules' ``__version__``,
+    held equal to their distributions' by the same test)."""
+    return {"sympy": sp.__version__, "jinja2": jinja2.__version__}
 
 
 def c_build(scene: Scene, backend: backends.CBackend) -> dict[str, str]:
@@ -169,7 +177,7 @@ def render(scene: Scene) -> dict[str, str]:
     manifest = {
         "scene": scene.name,
         "input_sha256": input_hash(scene),
-        "tools": {name: metadata.version(name) for name in ("sympy", "jinja2")},
+        "tools": tool_versions(),
         "contact_blocks": model.contact_blocks(scene).__dict__,
         "free": list(scene.free),
         "baked": {k: float(v) for k, v in common["baked"]},

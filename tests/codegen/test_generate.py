@@ -140,6 +140,14 @@ def test_float_build_files_and_names():
     assert "paper_f32.c" not in emit.render(scene.load("paper-elastic")).get("manifest.json", "")
 
 
+def test_stated_versions_are_the_installed_distributions():
+    """The versions the files state (the modules' ``__version__``) are those of the installed distributions."""
+    from importlib import metadata
+
+    assert emit.tool_version() == metadata.version("selfimpact")
+    assert emit.tool_versions() == {name: metadata.version(name) for name in ("sympy", "jinja2")}
+
+
 def test_header_states_hash_and_version_and_is_cplusplus_safe():
     for name in scene.shipped():
         sc = scene.load(name)
