@@ -80,7 +80,7 @@ def subs_present(expr: sp.Expr | sp.Matrix, mapping: dict) -> sp.Expr | sp.Matri
     used = {sym: v for sym, v in mapping.items() if sym in present}
     if not used:
         return expr
-    if not all(type(n) in _PLAIN or isinstance(n, (sp.Symbol, sp.Number)) for n in sp.preorder_traversal(expr)):
+    if not _plain(expr):
         return expr.subs(used)
     for old in ordered(used, default=False, keys=(lambda x: -_nodes(x), default_sort_key)):  # subs's order
         expr = _replace(expr, old, sp.sympify(used[old]), _REPLACED.setdefault((old, used[old]), {}))
@@ -91,7 +91,7 @@ def _subs_one(expr: sp.Expr, old: sp.Symbol, new: sp.Expr) -> sp.Expr:
     """``expr.subs(old, new)``, by ``_replace`` on a ``_PLAIN`` tree, unchanged where ``old`` does not occur."""
     if old not in expr.free_symbols:
         return expr
-    if not all(type(n) in _PLAIN or isinstance(n, (sp.Symbol, sp.Number)) for n in sp.preorder_traversal(expr)):
+    if not _plain(expr):
         return expr.subs(old, new)
     return _replace(expr, old, new, _REPLACED.setdefault((old, new), {}))
 
@@ -102,6 +102,18 @@ def _subs_one(expr: sp.Expr, old: sp.Symbol, new: sp.Expr) -> sp.Expr:
 _PLAIN = frozenset({sp.Add, sp.Mul, sp.Pow, sp.sin, sp.cos, sp.tan, sp.tanh, sp.exp})
 #: (symbol, value) -> {node: node with the symbol replaced}, shared by every function of every scene
 _REPLACED: dict[tuple, dict] = {}
+#: node -> whether every node of its tree is of a ``_PLAIN`` type, a symbol or a number
+_PLAIN_TREES: dict[sp.Basic, bool] = {}
+
+
+def _plain(node: sp.Basic) -> bool:
+    """Every node of the tree is of a ``_PLAIN`` type, a symbol or a number; each distinct subtree judged once
+    (a preorder traversal visits a shared subtree at every occurrence: ~0.05 s of a cold ``generate``)."""
+    done = _PLAIN_TREES.get(node)
+    if done is None:
+        done = _PLAIN_TREES[node] = (isinstance(node, (sp.Symbol, sp.Number)) if not node.args else
+                                     type(node) in _PLAIN and all(_plain(a) for a in node.args))
+    return done
 
 
 def _replace(node: sp.Basic, old: sp.Symbol, new: sp.Basic, memo: dict) -> sp.Basic:
