@@ -73,7 +73,7 @@ class CFunction:
 
 def _c_function(scene: Scene, pf: printers.PrintedFunction, backend: backends.CBackend) -> CFunction:
     spec = pf.spec
-    used = spec.substituted().free_symbols
+    used = model.symbols_in(spec.substituted())
     scalar = backend.scalar
     args = [f"const {scalar} {a.name}[{len(a.symbols)}]" for a in spec.args]
     out = f"{scalar} {spec.out_name}[{len(pf.outputs)}]"

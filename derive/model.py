@@ -76,7 +76,7 @@ def subs_present(expr: sp.Expr | sp.Matrix, mapping: dict) -> sp.Expr | sp.Matri
     types in ``_PLAIN`` each pair replaced by ``_replace`` (memoised across calls) instead of ``_subs``."""
     if isinstance(expr, sp.MatrixBase):
         return expr.applyfunc(lambda e: subs_present(e, mapping))
-    present = expr.free_symbols
+    present = symbols_in(expr)
     used = {sym: v for sym, v in mapping.items() if sym in present}
     if not used:
         return expr
@@ -89,7 +89,7 @@ def subs_present(expr: sp.Expr | sp.Matrix, mapping: dict) -> sp.Expr | sp.Matri
 
 def _subs_one(expr: sp.Expr, old: sp.Symbol, new: sp.Expr) -> sp.Expr:
     """``expr.subs(old, new)``, by ``_replace`` on a ``_PLAIN`` tree, unchanged where ``old`` does not occur."""
-    if old not in expr.free_symbols:
+    if old not in symbols_in(expr):
         return expr
     if not _plain(expr):
         return expr.subs(old, new)
@@ -104,6 +104,32 @@ _PLAIN = frozenset({sp.Add, sp.Mul, sp.Pow, sp.sin, sp.cos, sp.tan, sp.tanh, sp.
 _REPLACED: dict[tuple, dict] = {}
 #: node -> whether every node of its tree is of a ``_PLAIN`` type, a symbol or a number
 _PLAIN_TREES: dict[sp.Basic, bool] = {}
+
+
+#: node of a plain tree -> its free symbols
+_SYMBOLS: dict[sp.Basic, frozenset] = {}
+
+
+def symbols_in(expr: sp.Basic | sp.MatrixBase) -> frozenset:
+    """``expr.free_symbols`` (of every entry of a matrix), each distinct subtree of a plain tree walked once
+    (``free_symbols`` walks a shared subtree at every occurrence, and is asked of the same trees by every
+    stage: ~0.05 s of a cold ``generate``)."""
+    if isinstance(expr, sp.MatrixBase):
+        return frozenset().union(*(symbols_in(e) for e in expr))
+    if not _plain(expr):
+        return frozenset(expr.free_symbols)
+    return _symbols(expr)
+
+
+def _symbols(node: sp.Basic) -> frozenset:
+    done = _SYMBOLS.get(node)
+    if done is None:
+        if not node.args:
+            done = frozenset((node,)) if isinstance(node, sp.Symbol) else frozenset()
+        else:
+            done = frozenset().union(*(_symbols(a) for a in node.args))
+        _SYMBOLS[node] = done
+    return done
 
 
 def _plain(node: sp.Basic) -> bool:
@@ -407,10 +433,10 @@ def check_arguments(spec: FunctionSpec) -> None:
     """Every symbol of the output must be one of the declared arguments (PyDy's rule)."""
     declared = {sym for a in spec.args for sym in a.symbols}
     for sym, expr in spec.prelude:   # a definition may use the arguments and the definitions before it
-        missing = sorted(str(x) for x in expr.free_symbols - declared)
+        missing = sorted(str(x) for x in symbols_in(expr) - declared)
         if missing:
             raise ValueError(f"function {spec.name}: {sym} uses {missing}, neither arguments nor defined before")
         declared.add(sym)
-    missing = sorted(str(x) for x in spec.out.free_symbols - declared)
+    missing = sorted(str(x) for x in symbols_in(spec.out) - declared)
     if missing:
         raise ValueError(f"function {spec.name}: symbols {missing} are neither arguments nor baked")

@@ -20,7 +20,7 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.str import StrPrinter
 
 from .backends import DOUBLE, CBackend
-from .model import FunctionSpec
+from .model import FunctionSpec, symbols_in
 
 #: SymPy function -> (CasADi name, C99 name)
 WHITELIST: dict[type, tuple[str, str]] = {
@@ -293,7 +293,7 @@ def print_function(spec: FunctionSpec, lang: str, scene: str | None = None,
     for sym, expr in spec.prelude:
         # a definition's text depends on the back end and on the names of its symbols only: the same Newton
         # steps of xi(chi) open every function of a scene with chi free
-        key = (lang, backend, expr, tuple(sorted((names.get(x, ""), x.name) for x in expr.free_symbols)))
+        key = (lang, backend, expr, tuple(sorted((names.get(x, ""), x.name) for x in symbols_in(expr))))
         text = _PRINTED.get(key)
         if text is None:
             text = _PRINTED[key] = printer.doprint(expr)

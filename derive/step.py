@@ -100,7 +100,7 @@ def _print(spec: model.FunctionSpec, scene: Scene, backend: CBackend) -> dict:
     sc = backend.scalar
     args = [f"const {sc} {a.name}[{len(a.symbols)}]" for a in spec.args]
     sig = f"static void step_{spec.name}({', '.join(args + [f'{sc} out[{len(pf.outputs)}]'])})"
-    used = spec.substituted().free_symbols
+    used = model.symbols_in(spec.substituted())
     unused = [a.name for a in spec.args if not (set(a.symbols) & used)]
     return {"signature": sig, "temporaries": pf.temporaries, "outputs": pf.outputs, "unused": unused,
             "operations": pf.operations}
