@@ -104,8 +104,6 @@ _PLAIN = frozenset({sp.Add, sp.Mul, sp.Pow, sp.sin, sp.cos, sp.tan, sp.tanh, sp.
 _REPLACED: dict[tuple, dict] = {}
 #: node -> whether every node of its tree is of a ``_PLAIN`` type, a symbol or a number
 _PLAIN_TREES: dict[sp.Basic, bool] = {}
-
-
 #: node of a plain tree -> its free symbols
 _SYMBOLS: dict[sp.Basic, frozenset] = {}
 

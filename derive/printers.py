@@ -128,8 +128,8 @@ def _to_float32(value: float) -> float:
 def float32_text(value: float) -> str:
     """``str(numpy.float32(value))`` without numpy (its import was ~0.1 s of a cold ``generate``): the
     shortest decimal that reads back as the same float, positional for 1e-4 <= |x| < 1e6, else
-    scientific with a signed exponent of at least two digits (tests/codegen/test_whitelist.py compares
-    the two on every kind of value)."""
+    scientific with a signed exponent of at least two digits (tests/codegen/test_float_literals.py
+    compares the two on edges and random values)."""
     f = _to_float32(value)
     if math.isnan(f):
         return "nan"

@@ -275,7 +275,7 @@ def damping_ratio_steps(chi: sp.Expr = s.chi, prefix: str = "newton",
     w = sp.Symbol(f"{prefix}_w0", real=True)
     defs.append((w, y / 2))
     scale = 2 / sp.pi
-    first: tuple[dict, sp.Expr, sp.Expr] | None = None
+    first: tuple[tuple[sp.Symbol, ...], sp.Expr, sp.Expr] | None = None  # the first step's symbols, tau, w
     for n in range(steps + 1):
         # sinh w = tanh(w) cosh(w): relative precision for every w with whitelisted functions only
         # ((e^w - e^-w)/2 would lose xi to cancellation as chi -> 1)
