@@ -10,6 +10,7 @@ M_LN10 for log(10); a constant subexpression is printed as one exact double lite
 
 from __future__ import annotations
 
+import math
 import struct
 from dataclasses import dataclass
 from functools import cache
@@ -19,7 +20,7 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.str import StrPrinter
 
 from .backends import DOUBLE, CBackend
-from .model import FunctionSpec
+from .model import FunctionSpec, symbols_in
 
 #: SymPy function -> (CasADi name, C99 name)
 WHITELIST: dict[type, tuple[str, str]] = {
@@ -61,13 +62,18 @@ def check_whitelist(spec: FunctionSpec, lang: str, scene: str | None = None) -> 
     key = (lang, tuple(spec.out), tuple(e for _, e in spec.prelude))
     if key in _WHITELISTED:   # the same expressions are printed for CasADi, C double and C float
         return
+    passed = _PASSED.setdefault(lang, set())
     allowed = _STRUCTURE + (_CASADI_ONLY if lang == "casadi" else ())
     where = f"scene {scene!r}, function {spec.name!r}" if scene else f"function {spec.name!r}"
     names = ", ".join(sorted(f.__name__ for f in WHITELIST))
     extra = ", Piecewise, relationals" if lang == "casadi" else ""
     stack = [*spec.out, *(e for _, e in spec.prelude)]
+    seen = []
     while stack:
         node = stack.pop()
+        if node in passed:   # a subtree of an expression that passed (the Newton steps of every function)
+            continue
+        seen.append(node)
         if isinstance(node, sp.Expr) and node.is_number:
             if _constant_value(node) is None:
                 raise UnsupportedFunction(f"{where}: the constant {node} is not a finite real number")
@@ -79,11 +85,14 @@ def check_whitelist(spec: FunctionSpec, lang: str, scene: str | None = None) -> 
                 "expression with these, or add the function to printers.WHITELIST with its CasADi and "
                 "C99 names")
         stack.extend(node.args)
+    passed.update(seen)
     _WHITELISTED.add(key)
 
 
 #: (lang, outputs, prelude expressions) that passed ``check_whitelist`` (a failure is never remembered)
 _WHITELISTED: set[tuple] = set()
+#: lang -> every node of the expressions that passed ``check_whitelist`` for it
+_PASSED: dict[str, set] = {}
 
 
 @cache
@@ -108,10 +117,41 @@ def _single_literal(value: float) -> str:
         struct.pack("f", float(value))
     except OverflowError:
         raise UnsupportedFunction(f"the constant {float(value)!r} overflows float") from None
-    import numpy as np  # here: only a float build needs it (~0.1 s of a cold generate otherwise)
-
-    text = str(np.float32(float(value)))
+    text = float32_text(float(value))
     return (text if any(ch in text for ch in ".e") else text + ".0") + "f"
+
+
+def _to_float32(value: float) -> float:
+    return struct.unpack("f", struct.pack("f", value))[0]
+
+
+def float32_text(value: float) -> str:
+    """``str(numpy.float32(value))`` without numpy (its import was ~0.1 s of a cold ``generate``): the
+    shortest decimal that reads back as the same float, positional for 1e-4 <= |x| < 1e6, else
+    scientific with a signed exponent of at least two digits (tests/codegen/test_float_literals.py
+    compares the two on edges and random values)."""
+    f = _to_float32(value)
+    if math.isnan(f):
+        return "nan"
+    if math.isinf(f):
+        return "inf" if f > 0 else "-inf"
+    if f == 0:
+        return "-0.0" if math.copysign(1.0, f) < 0 else "0.0"
+    for digits in range(1, 10):   # the nearest decimal of that many digits is the one that can read back
+        text = f"{f:.{digits - 1}e}"
+        if _to_float32(float(text)) == f:
+            break
+    mantissa, exponent = text.split("e")
+    sign = "-" if mantissa.startswith("-") else ""
+    figures = mantissa.lstrip("-").replace(".", "").rstrip("0") or "0"
+    power = int(exponent)
+    if not 1e-4 <= abs(f) < 1e6:
+        body = figures[0] + ("." + figures[1:] if len(figures) > 1 else "")
+        return f"{sign}{body}e{'-' if power < 0 else '+'}{abs(power):02d}"
+    if power < 0:
+        return f"{sign}0.{'0' * (-power - 1)}{figures}"
+    whole, frac = figures[:power + 1].ljust(power + 1, "0"), figures[power + 1:]
+    return f"{sign}{whole}.{frac or '0'}"
 
 
 class _Shared:
@@ -223,6 +263,10 @@ class CPrinter(_Shared, C99CodePrinter):
         raise UnsupportedFunction("Piecewise is not emitted to C")
 
 
+#: (lang, C back end, expression, its symbols' printed names) -> the printed definition
+_PRINTED: dict[tuple, str] = {}
+
+
 @dataclass(frozen=True)
 class PrintedFunction:
     """A function ready for a template: CSE temporaries and outputs as printed strings."""
@@ -245,8 +289,15 @@ def print_function(spec: FunctionSpec, lang: str, scene: str | None = None,
     replacements, reduced, ops = _cse(tuple(spec.out))
     printer = CasadiPrinter(names) if lang == "casadi" else CPrinter(names, c_backend or DOUBLE)
     printed_temps = []
+    backend = None if lang == "casadi" else (c_backend or DOUBLE)
     for sym, expr in spec.prelude:
-        printed_temps.append((sym.name, printer.doprint(expr)))
+        # a definition's text depends on the back end and on the names of its symbols only: the same Newton
+        # steps of xi(chi) open every function of a scene with chi free
+        key = (lang, backend, expr, tuple(sorted((names.get(x, ""), x.name) for x in symbols_in(expr))))
+        text = _PRINTED.get(key)
+        if text is None:
+            text = _PRINTED[key] = printer.doprint(expr)
+        printed_temps.append((sym.name, text))
         names[sym] = sym.name
     for sym, expr in replacements:
         printed_temps.append((str(sym), printer.doprint(expr)))
