@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 a9c09c2ebe0d3a367df8337ab0efa9df41548eac2e34c2c68740ef4065c619cb; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 a28f152d975c0bb4be9bb8da05d00ee479d367bd1dcc5d7954ba841607d96e94; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_H
 #define SELFIMPACT_EMBEDDED_F32_H

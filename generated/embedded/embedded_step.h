@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 a9c09c2ebe0d3a367df8337ab0efa9df41548eac2e34c2c68740ef4065c619cb; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 a28f152d975c0bb4be9bb8da05d00ee479d367bd1dcc5d7954ba841607d96e94; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_STEP_H
 #define SELFIMPACT_EMBEDDED_STEP_H

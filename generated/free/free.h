@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 34d38f0ac951a0a8f5f0dd1e5f084b46523bdbfb527bef17c3a672e2c11bd381; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 fe2a87ff6064b53ef6f142e4a4d2de92edd19c2a293e6719df0e19c90cde3322; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 86bc41a81276ee6a036a610553b8fa6e9c2a069c31622321acc937f8a5a7b869; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 8a22fb2f3a76ef6aa4a3888b02f2f02b34cf21fe03050a0d3ea159d4b37796f4; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 86bc41a81276ee6a036a610553b8fa6e9c2a069c31622321acc937f8a5a7b869; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 8a22fb2f3a76ef6aa4a3888b02f2f02b34cf21fe03050a0d3ea159d4b37796f4; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 5bb258bf3f46292c9193ea8517b2f0772f91aab28f3976663307df4b8d105565; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 f3cb1b73374484d34741dbf7746524cb032c30d80cd4f2275ff1f150460fdb84; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_H
 #define SELFIMPACT_PAPER_H

@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: float. Scene input sha256 5bb258bf3f46292c9193ea8517b2f0772f91aab28f3976663307df4b8d105565; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 f3cb1b73374484d34741dbf7746524cb032c30d80cd4f2275ff1f150460fdb84; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_STEP_H
 #define SELFIMPACT_PAPER_F32_STEP_H

@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 45b4be78c06f9a69b2bdf67f22b09105a1dde6e5678b86614f2d862683a1f475; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 422c8bc52549ced865cb75541dd16e05c71bf8cdb4946c53deac21373857444d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 45b4be78c06f9a69b2bdf67f22b09105a1dde6e5678b86614f2d862683a1f475; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 422c8bc52549ced865cb75541dd16e05c71bf8cdb4946c53deac21373857444d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
