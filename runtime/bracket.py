@@ -50,7 +50,6 @@ overhead, ~30 us, was most of the cost).
 from __future__ import annotations
 
 import math
-import weakref
 
 import casadi as ca
 import numpy as np
@@ -103,10 +102,6 @@ VOUCH_ANGLE, VOUCH_RATE = 100.0, 1e-4
 END_NEWTON = 3
 
 
-#: per model, the bracket's CasADi functions by (parameters, inputs, contact, contacts, outputs)
-_BUILT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
 def _rk4(f: ca.Function, X: ca.SX, h: ca.SX) -> ca.SX:
     k1 = f(X)
     k2 = f(X + h / 2 * k1)
@@ -128,12 +123,9 @@ class Bracket:
         self._r = float(integ.params.values.get("r", 0.0)) if contact.blocks.get("switch", False) else 0.0
         # the CasADi functions depend on the model, the parameters, the inputs and the contacts only: built
         # once per process for each (building them took 14 ms, 15 % of a default 2 s run)
-        key = (integ.params.vector, tuple(integ.u), contact.name, tuple(c.name for c in integ.contacts),
-               energy is not None, momentum is not None)
-        built = _BUILT.setdefault(integ.model, {})
-        if key not in built:
-            built[key] = self._build(integ, contact, energy, momentum)
-        self.__dict__.update(built[key])
+        key = ("bracket", tuple(integ.params.vector), tuple(integ.u), contact.name,
+               tuple(c.name for c in integ.contacts), energy is not None, momentum is not None)
+        self.__dict__.update(integ.model.remember(key, lambda: self._build(integ, contact, energy, momentum)))
         #: why windows were left to refinement: reason -> count
         self.rejected: dict[str, int] = {}
         #: per sticking entry measured: (t of the pressed sample [s], |miss| (4,) of the locked flight
@@ -589,7 +581,6 @@ def _closings(lo: np.ndarray, hi: np.ndarray, h: np.ndarray) -> tuple[np.ndarray
     crit = np.sort(np.stack([c1, c2], axis=-1), axis=-1)
     crit = np.where((disc >= 0)[..., None] & (crit > 0) & (crit < 1), crit, np.nan)
     pts = np.concatenate([np.zeros_like(y0)[..., None], crit, np.ones_like(y0)[..., None]], axis=-1)
-    pts = np.where(np.isnan(pts), np.nan, pts)
 
     def herm(s):
         s2, s3 = s * s, s * s * s

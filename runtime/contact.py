@@ -107,6 +107,22 @@ class Contact:
         return y
 
 
+#: entries a per-object cache of built CasADi Functions keeps (the oldest goes first): simulate reuses its
+#: simulators, so their caches live as long as the Model, and a sweep asks for ever new chunk lengths
+CACHE_ENTRIES = 16
+
+
+def cached(cache: dict, key, make):
+    """``cache[key]``, made by ``make()`` the first time; past CACHE_ENTRIES keys the oldest is dropped."""
+    value = cache.get(key)
+    if value is None:
+        value = make()
+        while len(cache) >= CACHE_ENTRIES:
+            cache.pop(next(iter(cache)), None)
+        cache[key] = value
+    return value
+
+
 def padded_map(cache: dict, name: str, f: ca.Function, rows: tuple[np.ndarray, ...], fixed: tuple = ()) -> np.ndarray:
     """``f`` evaluated on each row of the (n, k) arrays ``rows`` (``fixed`` passed to every call) -> (n, m).
 
@@ -117,8 +133,6 @@ def padded_map(cache: dict, name: str, f: ca.Function, rows: tuple[np.ndarray, .
     if n == 0:
         return np.zeros((0, f.size1_out(0)))
     size = 1 << max(0, (n - 1).bit_length()) if n <= 1024 else -(-n // 1024) * 1024
-    key = (name, size)
-    if key not in cache:
-        cache[key] = f.map(size)
+    mapped = cached(cache, (name, size), lambda: f.map(size))
     args = [np.vstack([r, np.repeat(r[-1:], size - n, axis=0)]) if size > n else r for r in rows]
-    return np.array(cache[key](*[a.T for a in args], *fixed)).T[:n]
+    return np.array(mapped(*[a.T for a in args], *fixed)).T[:n]

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import cbuild, interrupt
+from .integrate import CSTEP_RIGID_ONLY
 from .model import GENERATED, SettingError, scene_folder
 from .result import Failure, Impact, IntegrationError, Phase, SimResult, Trajectory
 
@@ -66,12 +67,15 @@ class Trace:
 
 class CStep:
     """``CStep(scene, c_type="double")``: ``params`` holds the struct with the scene's defaults (set fields by
-    name: ``cs.set(chi=0.3)``); ``step(x, h, u)`` advances one call; ``run(x0, t_end, h)`` a whole horizon."""
+    name: ``cs.set(chi=0.3)``); ``step(x, h, u)`` advances one call; ``run(x0, t_end, h)`` a whole horizon, a
+    call per step; ``CStep(scene, trace=True).trace(x0, t_end, h, every)`` a whole horizon in one C call with
+    every event logged (event times in the build's scalar type: ~1e-7 relative in a float build)."""
 
     def __init__(self, scene: str | Path, c_type: str = "double", root: Path = GENERATED,
                  extra: tuple[str, ...] = (), trace: bool = False):
-        """``trace``: build with the host-only event log and ``<prefix>_run`` (``-D<PREFIX>_TRACE``), for
-        ``trace``; the plain build is the embedded one."""
+        """``trace``: build with the host-only event log and its loop (``-D<PREFIX>_TRACE`` for the manifest's
+        step prefix, e.g. ``-DPAPER_STEP_TRACE``, giving ``paper_step_run``), for ``trace``; the plain build is
+        the embedded one."""
         folder = scene_folder(scene, root)
         try:
             manifest = json.loads((folder / "manifest.json").read_text())
@@ -124,6 +128,7 @@ class CStep:
             self.Event = type("Event", (ctypes.Structure,), {"_fields_": [
                 ("kind", ctypes.c_int), ("t", scalar), ("x_before", scalar * 4), ("x_after", scalar * 4),
                 ("v_before", scalar), ("v_after", scalar), ("energy_before", scalar), ("energy_after", scalar)]})
+            self._event_dtype = _dtype_of(self.Event)
             self._run = getattr(self.lib, f"{prefix}_run")
             self._run.restype = ctypes.c_long
             self._run.argtypes = ([ctypes.POINTER(self.Params), arr] + ([arr] if self.inputs else [])
@@ -248,18 +253,21 @@ class CStep:
         kept = k // every
         t = [t0 + h * every * np.arange(kept + 1, dtype=float)]
         states = [np.asarray(x0, dtype=float).reshape(1, 4), xs[:kept].astype(float)]
-        if k % every:
-            t.append([t0 + k * h])
-            states.append(np.array([x[:]], dtype=float))
+        logged = st.events
+        last = t0 + k * h
         if tail and k == steps and st.status >= 0 and interrupted is None:
-            logged = st.events
-            call(0, 1, tail, 1, scratch)
-            events = np.frombuffer(ev, dtype=_dtype_of(self.Event), count=st.events)
-            events["t"][logged:] += steps * h
+            x_before = np.array([x[:]], dtype=float)
+            call(0, 1, tail, 1, scratch)       # the last, shorter step: from t0 + steps h to t0 + t_end
             if st.status >= 0:
-                t.append([t0 + t_end])
-                states.append(np.array([x[:]], dtype=float))
-        events = np.frombuffer(ev, dtype=_dtype_of(self.Event), count=st.events).copy()
+                k, last = k + 1, t0 + t_end
+            elif steps % every:                # it failed: the run ends at its start
+                t.append([t0 + steps * h])
+                states.append(x_before)
+        if last > t[-1][-1]:
+            t.append([last])
+            states.append(np.array([x[:]], dtype=float))
+        events = np.frombuffer(ev, dtype=self._event_dtype, count=st.events).copy()
+        events["t"][logged:] += steps * h      # the tail step's events, logged from its own start
         events["t"] += t0
         return Trace(np.concatenate(t), np.concatenate(states), events, k, int(st.capped), int(st.projected),
                      st.status < 0, interrupted)
@@ -269,7 +277,6 @@ class CStep:
         return float(self._inertia(ctypes.byref(self.params)))
 
 
-@functools.lru_cache(maxsize=None)
 def _dtype_of(struct: type[ctypes.Structure]) -> np.dtype:
     """The numpy dtype laid out as a ctypes Structure of ints and (arrays of) one float type."""
     names, formats, offsets = [], [], []
@@ -293,10 +300,10 @@ class CStepSimulator:
     ``free`` and ``stick``. Its error falls as h^4 (measured in ``bench/RIGID_RESULTS.md``)."""
 
     def __init__(self, model, params, options, chi: float | None = None):
+        """``options``: checked already (``SolverOptions.check``), solver ``cstep``."""
         from .rigid import RESTING_SPEED, START_PENETRATION
 
-        if not model.stopper:
-            raise SettingError(f"scene {model.scene!r} has no stopper: the rigid-impact mode needs one")
+        check_engine(model, "rigid", options)
         contacts = model.contacts(params)
         if len(contacts) != 1:
             raise SettingError(f"scene {model.scene!r} has {len(contacts)} contacts: the rigid mode handles one")
@@ -305,24 +312,14 @@ class CStepSimulator:
         chi = params.values.get("chi") if chi is None else chi
         if chi is None or not (0 <= float(chi) <= 1):
             raise SettingError(f"chi = {chi!r}: allowed 0 <= chi <= 1")
-        every = options.dt_out / options.step
-        if abs(every - round(every)) > 1e-9 * every or round(every) < 1:
-            raise SettingError(f"solver option step = {options.step!r}: allowed a step that divides dt_out = "
-                               f"{options.dt_out!r} s a whole number of times (e.g. {options.dt_out / 10!r})")
-        self.every = int(round(every))
-        if self.every > options.max_num_steps:
-            raise SettingError(f"solver option step = {options.step!r}: {self.every:.3g} steps per output interval "
-                               f"dt_out = {options.dt_out!r} s; allowed at most max_num_steps = "
-                               f"{options.max_num_steps} (raise the step or max_num_steps)")
+        self.every = int(round(options.dt_out / options.step))    # whole (SolverOptions.check)
         self.start_penetration = START_PENETRATION
-        require_step(model)
         # a CStep of its own, its parameters set once: runs of one simulator (simulate reuses it) never write them
         self.cs = CStep(model.where.parent, trace=True)
         values = {"chi": float(chi), "resting_speed": RESTING_SPEED}
         fields = [f for f, _ in self.cs.Params._fields_]
         values.update({k: v for k, v in params.values.items() if k in fields and k != "chi"})
         self.cs.set(**values)
-        self.values = values
 
     def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> SimResult:
         """Integrate from t0 to t_end, as ``RigidSimulator.run``; raises IntegrationError carrying the partial
@@ -340,9 +337,10 @@ class CStepSimulator:
         t, x, ev = tr.t, tr.x, tr.events
         failure = None
         if tr.failed:
-            failure = Failure(float(t[-1]), x[-1].copy(), float(t[-1] + h),
+            t_next = min(float(t[-1]) + h, float(t_end))
+            failure = Failure(float(t[-1]), x[-1].copy(), t_next,
                               f"the C step met or made a non-finite state in the step from t = {t[-1]:.9g} s to "
-                              f"{t[-1] + h:.9g} s (the state blew up: a start too fast for the step h = {h:g} s?)")
+                              f"{t_next:.9g} s (the state blew up: a start too fast for the step h = {h:g} s?)")
         elif tr.interrupted is not None:
             failure = Failure(float(t[-1]), x[-1].copy(), float(t[-1]), f"interrupted by {tr.interrupted}")
         # samples every dt_out plus both sides of each event, in time order
@@ -396,16 +394,42 @@ class CStepSimulator:
         return phases
 
 
-def require_step(model) -> None:
-    """Refuse (SettingError) a scene whose generated folder has no C step."""
+def check_engine(model, mode: str, options) -> None:
+    """Refuse a mode and solver the scene cannot run (SettingError), before anything is built or run;
+    ``simulate`` and the sweeps (every point) call it.
+
+    Parameters
+    ----------
+    model : Model
+    mode : {"compliant", "rigid"}
+    options : SolverOptions
+        Checked already (``SolverOptions.check``).
+
+    Raises
+    ------
+    SettingError
+        The rigid mode of a scene without a stopper; solver ``cstep`` outside the rigid mode, for a scene
+        without a generated C step, or with more steps per output interval than ``max_num_steps``.
+    """
+    if mode == "rigid" and not model.stopper:
+        raise SettingError(f"scene {model.scene!r} has no stopper: the rigid-impact mode needs one")
+    if options.solver != "cstep":
+        return
+    if mode != "rigid":
+        raise SettingError(CSTEP_RIGID_ONLY)
     if not has_step(model.where.parent):
         raise SettingError(f"scene {model.scene!r}: solver option solver = 'cstep' needs the scene's generated C "
                            "step (a stopper, and \"c\" among its targets); use solver cvodes for its rigid mode")
+    every = round(options.dt_out / options.step)
+    if every > options.max_num_steps:
+        raise SettingError(f"solver option step = {options.step!r}: {every:.3g} steps per output interval "
+                           f"dt_out = {options.dt_out!r} s; allowed at most max_num_steps = "
+                           f"{options.max_num_steps} (raise the step or max_num_steps)")
 
 
-@functools.lru_cache(maxsize=64)
 def has_step(folder: Path) -> bool:
-    """Whether a generated folder has the C step (its manifest's ``step`` entry)."""
+    """Whether a generated folder has the C step (its manifest's ``step`` entry; read each time, ~0.2 ms, so a
+    folder generated later in the process is seen)."""
     try:
         return bool(json.loads((folder / "manifest.json").read_text()).get("step"))
     except (OSError, ValueError):

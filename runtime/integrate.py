@@ -38,11 +38,13 @@ import numpy as np
 from selfimpact.choices import LINEAR_SOLVERS, SOLVERS
 from selfimpact.numeric import is_real
 
-from .contact import padded_map
+from .contact import cached, padded_map
 from .model import Model, Parameters, SettingError
 from .result import STAT_KEYS, Failure, Recorder, SimResult, Stretch, add_stats
 
 Solver = Literal["cvodes", "idas", "cstep"]
+CSTEP_RIGID_ONLY = ("solver option solver = 'cstep': allowed only in the rigid mode (mode='rigid'); the compliant "
+                    "mode integrates with cvodes | idas")
 
 
 @dataclass(frozen=True)
@@ -262,8 +264,7 @@ class Integrator:
         self._rhs = rhs
         self.options = (options or SolverOptions()).check()
         if self.options.solver == "cstep":
-            raise SettingError("solver option solver = 'cstep': allowed only in the rigid mode (mode='rigid'); "
-                               "the compliant mode integrates with cvodes | idas")
+            raise SettingError(CSTEP_RIGID_ONLY)
         self.u = np.zeros(len(model.inputs)) if u is None else np.asarray(u, dtype=float)
         if self.u.shape != (len(model.inputs),):
             raise SettingError(f"inputs u = {self.u!r}: allowed {len(model.inputs)} values "
@@ -318,9 +319,7 @@ class Integrator:
             opts.update(calc_ic=False, suppress_algebraic=True, init_xdot=list(span * self.xdot(x0)[0]))
             return ca.integrator("F", "idas", self._dae, 0.0, grid, opts)
         key = (n, span if self.options.max_step < math.inf else None)
-        if key not in self._cache:
-            self._cache[key] = ca.integrator("F", "cvodes", self._dae, 0.0, grid, opts)
-        return self._cache[key]
+        return cached(self._cache, key, lambda: ca.integrator("F", "cvodes", self._dae, 0.0, grid, opts))
 
     def sample(self, x0: np.ndarray, span: float, n: int):
         """States at span * i / n, i = 1..n, from x0: (x (n, 4), impulse (n, contacts) or None, stats).

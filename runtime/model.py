@@ -178,7 +178,7 @@ def scene_folder(scene: str | Path, root: Path = GENERATED) -> Path:
 
 
 #: entries a Model keeps in ``memo`` before it starts afresh
-MEMO_ENTRIES = 64
+MEMO_ENTRIES = 32
 
 
 @dataclass(frozen=True)
@@ -262,8 +262,10 @@ class Model:
         #: the emitted contacts: name, law, blocks and the names of their functions
         self.contact_specs: tuple[dict, ...] = tuple(module.CONTACTS)
         self.outputs: tuple[str, ...] = tuple(module.OUTPUTS)
-        #: what runs of this model reuse, by parameter vector: its Contacts and the mapped Functions they and
-        #: ``simulate``'s outputs keep (building a map costs ~0.5-7 ms, a fixed cost of every run)
+        #: what runs of this model reuse, keyed by what they depend on (the parameter vector, and for simulators
+        #: the mode and options): Contacts, simulators, the output map, chi -> c, the bracket's Functions.
+        #: Building them was a fixed cost of every run (a map ~0.5-7 ms, a simulator ~3 ms, chi -> c ~5 ms);
+        #: at most MEMO_ENTRIES keys (a parameter set takes about 5)
         self.memo: dict[tuple, object] = {}
 
     @classmethod
@@ -353,11 +355,13 @@ class Model:
     def remember(self, key: tuple, make):
         """``memo[key]``, made by ``make()`` the first time (the memo starts afresh past MEMO_ENTRIES keys, so
         that a sweep over many parameter sets keeps memory bounded)."""
-        if key not in self.memo:
+        value = self.memo.get(key)
+        if value is None:
+            value = make()
             if len(self.memo) >= MEMO_ENTRIES:
                 self.memo.clear()
-            self.memo[key] = make()
-        return self.memo[key]
+            self.memo[key] = value
+        return value
 
     def energy_of(self, x, params: Parameters) -> float:
         """Total energy [J] (kinetic + potential + the stopper's elastic energy) at state ``x`` (4,), or nan

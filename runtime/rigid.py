@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from . import events
+from .contact import cached
 from .integrate import Integrator, SolverFailure, SolverOptions, next_chunk, uniform
 from .model import Model, Parameters, SettingError
 from .result import Impact, Recorder, SimResult
@@ -219,10 +220,7 @@ class RigidSimulator:
 
     def _mapped(self, mode: str, n: int) -> ca.Function:
         """The event function of ``mode`` mapped over n states (cached: building a map costs ~0.2 ms)."""
-        key = (mode, n)
-        if key not in self._maps:
-            self._maps[key] = (self.rm.gap if mode == "free" else self.rm.torque).map(n)
-        return self._maps[key]
+        return cached(self._maps, (mode, n), lambda: (self.rm.gap if mode == "free" else self.rm.torque).map(n))
 
     def _impact(self, te: float, xe: np.ndarray, rec: Recorder) -> tuple[np.ndarray, str]:
         rm = self.rm

@@ -21,7 +21,7 @@ from selfimpact.numeric import is_real
 
 from . import checks, interrupt
 from .contact import padded_map
-from .cstep import CStepSimulator, require_step
+from .cstep import CStepSimulator, check_engine
 from .impacts import ImpactFinder
 from .integrate import Integrator, SolverOptions
 from .model import Model, Parameters, SettingError
@@ -279,33 +279,6 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     if error is not None:
         raise SimulationError(str(error), run)
     return run
-
-
-def check_engine(model: Model, mode: str, options: SolverOptions) -> None:
-    """Refuse a mode and solver the scene cannot run (SettingError), before anything is built or run; the
-    sweeps check every point with it.
-
-    Parameters
-    ----------
-    model : Model
-    mode : {"compliant", "rigid"}
-    options : SolverOptions
-        Checked already (``SolverOptions.check``).
-
-    Raises
-    ------
-    SettingError
-        The rigid mode of a scene without a stopper; solver ``cstep`` outside the rigid mode, or for a scene
-        without a generated C step.
-    """
-    if mode == "rigid" and not model.stopper:
-        raise SettingError(f"scene {model.scene!r} has no stopper: the rigid-impact mode needs one")
-    if options.solver != "cstep":
-        return
-    if mode != "rigid":
-        raise SettingError("solver option solver = 'cstep': allowed only in the rigid mode (mode='rigid'); "
-                           "the compliant mode integrates with cvodes | idas")
-    require_step(model)
 
 
 #: the most output samples a run may hold (each ~100 bytes with its outputs: ~5 GB)

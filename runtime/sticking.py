@@ -116,21 +116,14 @@ class StickingSimulator:
     def _recover(self, rec: Recorder, grid: np.ndarray, t_end: float) -> None:
         """A compliant chunk failed: replay it; hand a chatter cascade to the rigid mode, retry anything else
         with the caller's full step budget, and fail (IntegrationError) when that does not get through."""
-        failure, part = self.compliant.replay(rec.x, rec.t, tuple(grid - rec.t))
-        rec.take(part)
-        if failure is None:
-            return
-        if self._cascade_like(rec.x):
-            self._cascade(rec, t_end, failure.reason + self.compliant.hint(failure))
-            return
-        if self.full is not None:
-            rest = tuple(g for g in grid - rec.t if g > 1e-15)
-            again, part = self.full.replay(rec.x, rec.t, rest)
+        # the cascade budget first, then the caller's full one; either may end on a cascade (the full budget
+        # got as far as one at chi 0.5, rtol 1e-12, after the cascade budget failed at a fast impact)
+        for integ in (self.compliant, self.full) if self.full is not None else (self.compliant,):
+            failure, part = integ.replay(rec.x, rec.t, tuple(g for g in grid - rec.t if g > 1e-15))
             rec.take(part)
-            if again is None:
+            if failure is None:
                 return
-            failure = again
-            if self._cascade_like(rec.x):   # the full budget got as far as a cascade (chi 0.5 at rtol 1e-12)
+            if self._cascade_like(rec.x):
                 self._cascade(rec, t_end, failure.reason + self.compliant.hint(failure))
                 return
         rec.fail(failure.t, failure.x, failure.t_next, failure.reason + " -- not a chatter cascade (the knee is "

@@ -79,7 +79,7 @@ def add_simulate(sub) -> None:
                    "the scene's); negative values work as they are: --x0 -1,-1,0,0")
     s.add_argument("--solver", default="cvodes", choices=SOLVERS,
                    help="integrator: cvodes | idas (compliant), cvodes | cstep (rigid: the generated C step)")
-    s.add_argument("--step", type=float, default=1e-4,
+    s.add_argument("--step", type=float, default=1e-4,   # SolverOptions().step (a test holds them equal)
                    help="fixed step of --solver cstep [s]; --dt-out must be a whole multiple of it")
     s.add_argument("--mode", default="compliant", choices=MODES,
                    help="compliant (the scene's contact) or rigid (event-driven Newton impacts)")

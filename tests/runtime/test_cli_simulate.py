@@ -85,5 +85,7 @@ def test_rigid_mode_on_the_c_step_from_the_command_line(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "rigid (events, C step)" in text and "20000 fixed steps of 0.0001 s, 13 events" in text
     meta = json.loads(out.with_suffix(".json").read_text())
-    assert meta["solver"]["solver"] == "cstep" and meta["solver"]["step"] == 1e-4
+    from selfimpact.runtime import SolverOptions
+
+    assert meta["solver"]["solver"] == "cstep" and meta["solver"]["step"] == SolverOptions().step   # the default
     assert len(meta["impacts"]) == 13 and meta["checks"]["status"] == "pass"

@@ -252,3 +252,13 @@ def test_runs_in_threads_match_the_same_runs_in_sequence(paper):
     for c, run in zip(chis, runs):
         assert np.array_equal(run.trajectory.x, alone[c].trajectory.x)
         assert [im.t for im in run.impacts] == [im.t for im in alone[c].impacts]
+
+
+@pytest.mark.parametrize("t_end", [1.00037, 1.0003])
+def test_a_horizon_off_the_grid_adds_only_its_end_sample(paper, t_end):
+    # samples at t0 + i dt_out and at t_end, as the CVODES rigid mode (not also at the last whole step)
+    run = simulate(paper, {"chi": 0.8}, t_end=t_end, mode="rigid", options=_cstep())
+    ref = simulate(paper, {"chi": 0.8}, t_end=t_end, mode="rigid", options=REFERENCE)
+    grid = lambda tr: np.unique(tr.t)
+    assert np.allclose(grid(run.trajectory)[-3:], grid(ref.trajectory)[-3:], atol=1e-12)
+    assert run.trajectory.stats["nsteps"] == math.ceil(t_end / 1e-4 - 1e-9)   # whole steps and a shorter last one
