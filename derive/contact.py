@@ -68,7 +68,7 @@ Step = Callable[[sp.Expr], sp.Expr]
 
 def penetration(q: tuple = s.Q) -> sp.Expr:
     """delta = theta2 - theta1 - phi_s [rad]; > 0 means the stopper is compressed."""
-    return q[1] - q[0] - s.phi_s
+    return joint_gap(q, 1, "upper", s.phi_s)
 
 
 def penetration_rate(v: tuple = s.V) -> sp.Expr:
@@ -99,10 +99,7 @@ def contact_torque(blocks: ContactBlocks, q: tuple = s.Q, v: tuple = s.V, atoms:
     if not blocks.stopper:
         return sp.Integer(0)
     delta, rate = _gap(q, v, atoms)
-    torque = s.k * delta
-    if blocks.damping:
-        torque += s.c * rate
-    return torque
+    return spring_damper(blocks, s.k, s.c, delta, rate)
 
 
 def contact_switch(blocks: ContactBlocks, step: Step = smooth_heaviside, q: tuple = s.Q,
@@ -110,12 +107,7 @@ def contact_switch(blocks: ContactBlocks, step: Step = smooth_heaviside, q: tupl
     """The product of the switches the blocks ask for: U(delta) (eq 9) and U(T_ct) (eq 14)."""
     if not blocks.stopper:
         return sp.Integer(0)
-    factor = sp.Integer(1)
-    if blocks.switch:
-        factor *= step(_gap(q, v, atoms)[0])
-    if blocks.adhesion_cut:
-        factor *= step(contact_torque(blocks, q, v, atoms))
-    return factor
+    return switches(blocks, step, _gap(q, v, atoms)[0], contact_torque(blocks, q, v, atoms))
 
 
 def contact_forces(blocks: ContactBlocks, step: Step = smooth_heaviside, q: tuple = s.Q,
@@ -136,30 +128,74 @@ DELTA_DOT = sp.Symbol("delta_dot", real=True)
 DELTA_RATE_DOT = sp.Symbol("delta_rate_dot", real=True)
 
 
+def spring_damper(blocks: ContactBlocks, k: sp.Expr, c: sp.Expr, delta: sp.Expr, rate: sp.Expr) -> sp.Expr:
+    """T = k delta + c d(delta)/dt (eq 12), the damping term only with ``blocks.damping`` [N m]: the one
+    place the law is written, for the paper's knee (``contact_torque``) and for every ``Contact``."""
+    torque = k * delta
+    if blocks.damping:
+        torque += c * rate
+    return torque
+
+
+def switches(blocks: ContactBlocks, step: Step, delta: sp.Expr, torque: sp.Expr) -> sp.Expr:
+    """U(delta) (eq 9) times U(T) (eq 14), each where the blocks ask for it (``step``: U with its steepness)."""
+    factor = sp.Integer(1)
+    if blocks.switch:
+        factor *= step(delta)
+    if blocks.adhesion_cut:
+        factor *= step(torque)
+    return factor
+
+
+def joint_gap(q: tuple, joint: int, side: str, angle: sp.Expr) -> sp.Expr:
+    """The gap of a joint-limit stopper [rad], > 0 when compressed: with the joint's angle
+    phi = theta_joint - theta_parent (theta_1 for the hip, joint 0), phi - angle for a stopper on the
+    ``upper`` side (touched when phi exceeds its angle), angle - phi on the ``lower`` side. The paper's knee:
+    joint 1, upper, angle phi_s: theta2 - theta1 - phi_s."""
+    phi = q[joint] - q[joint - 1] if joint > 0 else q[0]
+    if side == "upper":
+        return phi - angle
+    if side == "lower":
+        return angle - phi
+    raise ValueError(f"side = {side!r}: allowed upper, lower")
+
+
 @dataclass(frozen=True)
 class Contact:
-    """One contact of a scene: its name, law and blocks, and its gap delta(q) printed as atoms.
+    """One contact of a scene: its name, law and blocks, its gap delta(q) and its parameters.
 
     Everything the runtime needs about a contact is derived from ``gap`` here and emitted: the
     direction e = d(delta)/dq, the gap rate e . v, the law T(delta, d(delta)/dt) and its rate, the
-    switched torque and the stored energy. A second stopper is a second Contact (its own name, gap
-    and atom symbols); today every scene with a stopper has exactly one, the knee.
+    switched torque and the stored energy. The gap and its rate appear as the atoms ``atoms`` (printed
+    as computed quantities, so that a baked coefficient is never distributed over theta2 - theta1).
+
+    ``damping``: ``"c"``, a constant damping c (the parameter ``params.c``); ``"xi"``, the damping ratio
+    ``params.xi`` with c = 2 xi sqrt(k I(q)) (eq 19 per impact), I(q) = 1 / (e^T M(q)^-1 e) the contact's
+    effective inertia at the current configuration, written as the atom ``inertia`` (its definition, from
+    the factor of M, and that of its rate ``inertia_rate`` are the caller's: ``derive.model``), so that every
+    impact has restitution chi(xi) wherever the chain is (for N >= 3, or a hip stopper, I depends on q).
     """
 
     name: str
     blocks: ContactBlocks
     gap: sp.Expr
+    q: tuple[sp.Symbol, ...] = s.Q
+    v: tuple[sp.Symbol, ...] = s.V
+    params: s.StopperSymbols = s.stopper_symbols(None)
+    damping: str = "c"
     law: str = "spring-damper"
     atoms: tuple[sp.Symbol, sp.Symbol] = (DELTA, DELTA_RATE)
     rate_atoms: tuple[sp.Symbol, sp.Symbol] = (DELTA_DOT, DELTA_RATE_DOT)
+    inertia: sp.Symbol | None = None
+    inertia_rate: sp.Symbol | None = None
 
     def direction(self) -> sp.Matrix:
         """e = d(delta)/dq (n_q x 1)."""
-        return sp.Matrix([self.gap]).jacobian(sp.Matrix(s.Q)).T
+        return sp.Matrix([self.gap]).jacobian(sp.Matrix(self.q)).T
 
     def rate(self) -> sp.Expr:
         """d(delta)/dt = d(delta)/dq . v [rad/s]."""
-        return sp.expand((self.direction().T * sp.Matrix(s.V))[0, 0])
+        return sp.expand((self.direction().T * sp.Matrix(self.v))[0, 0])
 
     def definitions(self) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
         """What the atoms delta, d(delta)/dt stand for, in evaluation order."""
@@ -167,25 +203,38 @@ class Contact:
 
     def rate_definitions(self, xdot: tuple[sp.Symbol, ...]) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
         """The atoms' derivatives along xdot: d(atom)/dx . xdot."""
-        x, xd = sp.Matrix(s.STATE), sp.Matrix(xdot)
+        x, xd = sp.Matrix(self.q + self.v), sp.Matrix(xdot)
         return tuple((sym, sp.expand((sp.Matrix([expr]).jacobian(x) * xd)[0, 0]))
                      for sym, expr in zip(self.rate_atoms, (self.gap, self.rate()), strict=True))
 
-    def _on_atoms(self, expr: sp.Expr) -> sp.Expr:
-        return expr.subs({DELTA: self.atoms[0], DELTA_RATE: self.atoms[1]}, simultaneous=True)
+    def damping_coefficient(self) -> sp.Expr:
+        """c [N m s/rad]: the constant, or 2 xi sqrt(k I) on the inertia atom (eq 19)."""
+        p = self.params
+        if self.damping == "xi":
+            return 2 * p.xi * sp.sqrt(p.k * self.inertia)
+        return p.c
 
     def law_torque(self) -> sp.Expr:
         """T = k delta + c d(delta)/dt without any switch (eq 12) [N m], on the atoms."""
-        return self._on_atoms(contact_torque(self.blocks, atoms=True))
+        delta, rate = self.atoms
+        return spring_damper(self.blocks, self.params.k, self.damping_coefficient(), delta, rate)
 
     def law_torque_rate(self) -> sp.Expr:
-        """dT/dt = dT/dx . xdot through the atoms (the rate atoms stand for d(atom)/dx . xdot)."""
+        """dT/dt = dT/dx . xdot through the atoms (the rate atoms stand for d(atom)/dx . xdot; with the
+        damping ratio, the inertia's rate atom for dI/dt)."""
         T = self.law_torque()
-        return sum((T.diff(a) * ra for a, ra in zip(self.atoms, self.rate_atoms, strict=True)), sp.Integer(0))
+        out = sum((T.diff(a) * ra for a, ra in zip(self.atoms, self.rate_atoms, strict=True)), sp.Integer(0))
+        if self.damping == "xi" and self.blocks.damping:
+            out += T.diff(self.inertia) * self.inertia_rate
+        return out
 
     def torque(self) -> sp.Expr:
         """U(delta) U(T) T, the torque that enters the dynamics (eqs 9, 12, 14) [N m]."""
-        return self._on_atoms(contact_switch(self.blocks, atoms=True)) * self.law_torque()
+        T = self.law_torque()
+        return switches(self.blocks, self._step, self.atoms[0], T) * T
+
+    def _step(self, x: sp.Expr) -> sp.Expr:
+        return smooth_heaviside(x, self.params.r)
 
     def force(self) -> sp.Matrix:
         """Generalised contact force Q_c = -torque * e (eqs 15-16) [N m]."""
@@ -193,9 +242,29 @@ class Contact:
 
     def elastic_energy(self) -> sp.Expr:
         """U(delta) k delta^2 / 2 [J] (the switch without the adhesion cut: the stored spring energy)."""
-        switch = contact_switch(ContactBlocks(stopper=True, switch=self.blocks.switch, damping=False,
-                                              adhesion_cut=False), atoms=True)
-        return self._on_atoms(switch * s.k * DELTA**2 / 2)
+        only_switch = ContactBlocks(stopper=True, switch=self.blocks.switch, damping=False, adhesion_cut=False)
+        delta = self.atoms[0]
+        return switches(only_switch, self._step, delta, delta) * self.params.k * delta**2 / 2
+
+
+def contact_atoms(name: str | None) -> tuple[tuple[sp.Symbol, sp.Symbol], tuple[sp.Symbol, sp.Symbol]]:
+    """The gap atoms of a contact and their rate atoms: the paper's knee (None) keeps delta, delta_rate;
+    a chain's stopper ``knee`` has delta_knee, delta_rate_knee, ... (C and Python identifiers)."""
+    if name is None:
+        return (DELTA, DELTA_RATE), (DELTA_DOT, DELTA_RATE_DOT)
+    return ((sp.Symbol(f"delta_{name}", real=True), sp.Symbol(f"delta_rate_{name}", real=True)),
+            (sp.Symbol(f"delta_dot_{name}", real=True), sp.Symbol(f"delta_rate_dot_{name}", real=True)))
+
+
+def joint_torques(q: tuple, joints: dict[int, sp.Symbol]) -> sp.Matrix:
+    """Generalised force of joint torques {joint: u}: the parent link (the ground for joint 0) on link
+    ``joint``, reacting on the parent: u (d phi / dq) with phi = theta_joint - theta_parent."""
+    out = sp.zeros(len(q), 1)
+    for j, u in joints.items():
+        out[j] += u
+        if j > 0:
+            out[j - 1] -= u
+    return out
 
 
 def input_forces(hip: bool, knee: bool) -> sp.Matrix:
@@ -203,6 +272,4 @@ def input_forces(hip: bool, knee: bool) -> sp.Matrix:
 
     The knee torque acts on link 2 and reacts on link 1: Q_u = (u1 - u2, u2).
     """
-    u1 = s.u1 if hip else sp.Integer(0)
-    u2 = s.u2 if knee else sp.Integer(0)
-    return sp.Matrix([u1 - u2, u2])
+    return joint_torques(s.Q, {j: u for j, (on, u) in enumerate(((hip, s.u1), (knee, s.u2))) if on})

@@ -32,10 +32,19 @@ def signatures(specs: tuple[model.FunctionSpec, ...], target: str) -> dict[str, 
 
 
 def contacts(scene: Scene) -> tuple[dict, ...]:
-    """One entry per contact: name, law, blocks and the names of its emitted functions."""
-    return tuple({"name": ct.name, "law": ct.law, "blocks": dict(sorted(ct.blocks.__dict__.items())),
-                  "functions": {q: f"{ct.name}_{q}" for q in model.CONTACT_FUNCTIONS}}
-                 for ct in model.contacts(scene))
+    """One entry per contact: name, law, blocks, the names of its emitted functions, where it sits (the joint's
+    link index and name, the side) and the names of its parameters by role (angle, k, c or xi, r: the damping
+    ``c``, a constant, or ``xi``, the damping ratio with c = 2 xi sqrt(k I(q))), each an entry of the functions'
+    ``p`` where free, else a baked value."""
+    out = []
+    links = [lk.name for lk in scene.chain.links]
+    for ct, stopper in zip(model.contacts(scene), scene.stoppers, strict=True):
+        roles = ("angle", "k", stopper.damping, "r")
+        out.append({"name": ct.name, "law": ct.law, "blocks": dict(sorted(ct.blocks.__dict__.items())),
+                    "functions": {q: f"{ct.name}_{q}" for q in model.CONTACT_FUNCTIONS},
+                    "joint": stopper.joint, "joint_name": links[stopper.joint], "side": stopper.side,
+                    "damping": stopper.damping, "parameters": {role: stopper.parameter(role) for role in roles}})
+    return tuple(out)
 
 
 def outputs(scene: Scene) -> tuple[str, ...]:

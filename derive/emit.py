@@ -73,7 +73,7 @@ class CFunction:
 
 def _c_function(scene: Scene, pf: printers.PrintedFunction, backend: backends.CBackend) -> CFunction:
     spec = pf.spec
-    used = model.symbols_in(spec.substituted())
+    used = spec.used()
     scalar = backend.scalar
     args = [f"const {scalar} {a.name}[{len(a.symbols)}]" for a in spec.args]
     out = f"{scalar} {spec.out_name}[{len(pf.outputs)}]"
@@ -95,6 +95,14 @@ def input_hash(scene: Scene) -> str:
 def nominal_values(scene: Scene, values: dict) -> list[tuple[str, float]]:
     """The scene's value of each free parameter, named as the user gave it (chi rather than c)."""
     out = []
+    if not scene.legacy:
+        chis = {sp_.parameter("chi"): sp_.chi for sp_ in scene.stoppers}
+        for name in scene.free:
+            if name in chis:
+                out.append((name, chis[name] if chis[name] is not None else 1.0))
+            else:
+                out.append((name, float(values[model.parameter_symbol(name, scene)])))
+        return out
     ct = scene.contact
     for name in scene.free:
         if name == "c" and ct.chi is not None:
@@ -107,6 +115,14 @@ def nominal_values(scene: Scene, values: dict) -> list[tuple[str, float]]:
         else:
             out.append((name, float(values[model.parameter_symbol(name)])))
     return out
+
+
+def _state_doc(sm: model.SceneModel) -> str:
+    """The state's order for the modules' and headers' comments."""
+    n = sm.nq
+    if n == 2:
+        return "theta1, theta2 [rad], omega1, omega2 [rad/s]"
+    return f"theta1 .. theta{n} [rad], omega1 .. omega{n} [rad/s]"
 
 
 def tool_version() -> str:
@@ -132,18 +148,21 @@ def c_build(scene: Scene, backend: backends.CBackend) -> dict[str, str]:
 def render(scene: Scene) -> dict[str, str]:
     """File name -> text of everything generated for the scene."""
     env = _env()
+    sm = model.scene_model(scene)
     specs = model.functions(scene)
     for spec in specs:
         model.check_arguments(spec)
     values = model.parameter_values(scene)
     common = {
-        "scene": scene, "inputs": list(scene.inputs), "free": list(scene.free),
+        "scene": scene, "inputs": list(scene.inputs), "free": [sym.name for sym in model.free_symbols_of(scene)],
         "initial_state": [printers._float_literal(v) for v in scene.initial_state],
         "t_end": printers._float_literal(scene.t_end),
         "baked": [(sym.name, printers._float_literal(v)) for sym, v in model.baked_values(scene).items()],
         "nominal": [(name, printers._float_literal(v)) for name, v in nominal_values(scene, values)],
         "blocks": model.contact_blocks(scene).__dict__,
-        "nq": model.NQ, "nx": model.NX,
+        "nq": sm.nq, "nx": sm.nx, "state": [x.name for x in sm.cs.state],
+        "links": [lk.name for lk in scene.chain.links],
+        "state_doc": _state_doc(sm),
     }
     files: dict[str, str] = {}
     ops: dict[str, dict[str, int]] = {}
@@ -172,7 +191,8 @@ def render(scene: Scene) -> dict[str, str]:
                     guard=f"SELFIMPACT_{build['macro']}_H", macro=build["macro"], c=backend.variables(),
                     input_sha256=digest, version=tool_version(), **common)
             files.update(step.render(scene, backend, env, preamble, {
-                "scene": scene, "c": backend.variables(), "input_sha256": digest, "version": tool_version()}, step_fns))
+                "scene": scene, "c": backend.variables(), "input_sha256": digest, "version": tool_version(),
+                "state_doc": common["state_doc"]}, step_fns))
             ops.setdefault("c", {p.spec.name: p.operations for p in printed})
     manifest = {
         "scene": scene.name,

@@ -68,13 +68,14 @@ def check_whitelist(spec: FunctionSpec, lang: str, scene: str | None = None) -> 
     names = ", ".join(sorted(f.__name__ for f in WHITELIST))
     extra = ", Piecewise, relationals" if lang == "casadi" else ""
     stack = [*spec.out, *(e for _, e in spec.prelude)]
-    seen = []
+    seen: set = set()   # each distinct subtree once (a chain's factor of M is shared by every entry)
     while stack:
         node = stack.pop()
-        if node in passed:   # a subtree of an expression that passed (the Newton steps of every function)
+        if node in passed or node in seen:   # a subtree of an expression that passed (the Newton steps)
             continue
-        seen.append(node)
-        if isinstance(node, sp.Expr) and node.is_number:
+        seen.add(node)
+        # a constant: no free symbols (``is_number`` walks a shared subtree at every occurrence)
+        if isinstance(node, sp.Expr) and not node.is_Symbol and not symbols_in(node):
             if _constant_value(node) is None:
                 raise UnsupportedFunction(f"{where}: the constant {node} is not a finite real number")
             continue
@@ -102,6 +103,34 @@ def _cse(outputs: tuple[sp.Expr, ...]) -> tuple[tuple[tuple[sp.Symbol, sp.Expr],
     replacements, reduced = sp.cse(list(outputs), symbols=sp.numbered_symbols("w"), order="none")
     ops = sum(sp.count_ops(e) for _, e in replacements) + sum(sp.count_ops(e) for e in reduced)
     return tuple(replacements), tuple(reduced), int(ops)
+
+
+def _ordered(statements: list[tuple[sp.Symbol, sp.Expr]]) -> list[tuple[sp.Symbol, sp.Expr]]:
+    """The statements in an order where each comes after those it uses, otherwise as given (a stable
+    topological sort: the CSE temporaries and the shared definitions each come in their own order)."""
+    defined = {sym for sym, _ in statements}
+    deps = [symbols_in(expr) & defined for _, expr in statements]
+    done: set = set()
+    out, pending = [], list(range(len(statements)))
+    while pending:
+        for pos, i in enumerate(pending):
+            if deps[i] <= done:
+                out.append(statements[i])
+                done.add(statements[i][0])
+                del pending[pos]
+                break
+        else:  # pragma: no cover - definitions never refer to themselves
+            raise ValueError(f"circular definitions among {[str(statements[i][0]) for i in pending]}")
+    return out
+
+
+def _shared_cse(spec: FunctionSpec) -> tuple[list[tuple[sp.Symbol, sp.Expr]], tuple[sp.Expr, ...], int]:
+    """One CSE over the shared definitions and the outputs: (statements in evaluation order, reduced outputs,
+    operation count)."""
+    shared = spec.shared
+    replacements, reduced, ops = _cse((*(e for _, e in shared), *spec.out))
+    statements = [*replacements, *zip((sym for sym, _ in shared), reduced[:len(shared)])]
+    return _ordered(statements), reduced[len(shared):], ops
 
 
 def _float_literal(value: sp.Expr) -> str:
@@ -286,11 +315,14 @@ def print_function(spec: FunctionSpec, lang: str, scene: str | None = None,
     for arg in spec.args:
         for i, sym in enumerate(arg.symbols):
             names[sym] = f"{arg.name}[{i}]"
-    replacements, reduced, ops = _cse(tuple(spec.out))
+    if spec.shared:
+        replacements, reduced, ops = _shared_cse(spec)
+    else:
+        replacements, reduced, ops = _cse(tuple(spec.out))
     printer = CasadiPrinter(names) if lang == "casadi" else CPrinter(names, c_backend or DOUBLE)
     printed_temps = []
     backend = None if lang == "casadi" else (c_backend or DOUBLE)
-    for sym, expr in spec.prelude:
+    for sym, expr in spec.verbatim:
         # a definition's text depends on the back end and on the names of its symbols only: the same Newton
         # steps of xi(chi) open every function of a scene with chi free
         key = (lang, backend, expr, tuple(sorted((names.get(x, ""), x.name) for x in symbols_in(expr))))

@@ -20,12 +20,11 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from . import contact, energies, model, printers, restitution
+from . import energies, model, printers, restitution
 from . import symbols as s
 from .backends import CBackend
 from .scene import Scene, Target
 
-_X = model.Argument("x", s.STATE, "state (theta1, theta2 [rad], omega1, omega2 [rad/s])")
 _XI = model.Argument("xi", (s.xi,), "damping ratio c / (2 sqrt(k I))")
 #: root-finding iterations (bisection-safeguarded Newton on a cubic) per located event, by scalar type:
 #: enough for bisection alone to reach the type's resolution of the step's time
@@ -40,8 +39,10 @@ CONTACT_TOLERANCE = {"double": 1e-12, "float": 1e-6}
 
 
 def wanted(scene: Scene) -> bool:
-    """A step is emitted for a scene with the C target and a stopper, unless ``[step] enabled = false``."""
-    return Target.C in scene.targets and scene.contact.stopper and scene.step.enabled
+    """A step is emitted for a scene with the C target and exactly one stopper, unless ``[step] enabled = false``
+    (the step handles one stopper; a scene with several has none, and a ``[step]`` table on one is refused by the
+    scene reader)."""
+    return Target.C in scene.targets and len(scene.stoppers) == 1 and scene.step.enabled
 
 
 @dataclass(frozen=True)
@@ -51,48 +52,60 @@ class StepFunctions:
     energy: model.FunctionSpec
     inertia: model.FunctionSpec
     tau_branches: tuple[model.FunctionSpec, model.FunctionSpec, model.FunctionSpec]
-    geometry: tuple[sp.Symbol, ...]   # the free geometry parameters, the helpers' argument g
+    geometry: tuple[sp.Symbol, ...]   # the free parameters the helpers take (argument g)
+    state_inertia: bool               # the effective inertia depends on the configuration (takes x)
+    nq: int
+
+
+def ct_angle(scene: Scene) -> sp.Symbol:
+    """The symbol of the single stopper's limit angle (phi_s in the two-link format)."""
+    return model.stopper_symbols(scene, scene.stoppers[0]).angle
 
 
 def functions(scene: Scene) -> StepFunctions:
     """The helpers of the step, with the scene's baked parameters substituted.
 
-    dynamics(x, u, g) -> (a_free[2], w = M^-1 e [2], I = 1/(e^T M^-1 e), e[2]): free accelerations
-    M a = f (eqs 5-6 with the joint torques), the impact direction e = d(delta)/dq and its image.
+    dynamics(x, u, g) -> (a_free[nq], w = M^-1 e [nq], I = 1/(e^T M^-1 e), e[nq]): free accelerations
+    M a = f (the chain's equations with the joint torques), the impact direction e = d(delta)/dq and its image,
+    by the LDL^T factor of M (``linsolve``). The two-link format's inertia helper is eq 20's constant on the
+    stopper; a chain's is I at the configuration x.
     """
-    eom = model._eom()
-    (ct,) = model.contacts(scene)
+    sm = model.scene_model(scene)
+    (ct,) = sm.contacts
+    x_arg = model.Argument("x", sm.cs.state, "state")
     baked = model.baked_substitution(scene)
-    geo = tuple(sym for sym in model.free_symbols_of(scene) if sym in s.GEOMETRY)
+    geo = tuple(sym for sym in model.free_symbols_of(scene) if sym in set(sm.cs.geometry) | {ct_angle(scene)})
     g = (model.Argument("g", geo, "free geometry parameters"),) if geo else ()
-    inputs = tuple(model.INPUT_NAMES[n] for n in scene.inputs)
+    inputs = sm.inputs
     u = (model.Argument("u", inputs, "joint torques [N m]", tuple(scene.inputs)),) if inputs else ()
-    forcing = contact.input_forces("hip" in scene.inputs, "knee" in scene.inputs) - eom.bias
-    M = eom.mass_matrix
-    det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
-    adj = sp.Matrix([[M[1, 1], -M[0, 1]], [-M[1, 0], M[0, 0]]])
+    forcing = sm.applied - sm.eom.bias
     e = ct.direction()
-    a = adj * forcing / det
-    w = adj * e / det
-    inertia = det / (e.T * adj * e)[0, 0]
+    a = sm.ldl.solve(forcing)
+    w = sm.ldl.solve(e)
+    inertia = 1 / sm.ldl.inverse_quadratic(e)
     c_only = frozenset({"c"})
+    n = sm.nq
 
     def spec(name, args, out, doc, entries, prelude=()):
         out = model.subs_present(sp.Matrix(out), baked)
         return model.FunctionSpec(name, doc, args, "out", out, doc, c_only,
                                   tuple((sym, model.subs_present(ex, baked)) for sym, ex in prelude), entries)
 
-    dyn = spec("dynamics", (_X, *u, *g), [*a, *w, inertia, *e], "free accelerations, M^-1 e, I, e",
-               ("a1", "a2", "w1", "w2", "I", "e1", "e2"))
-    gap = spec("gap", (_X, *g), [ct.gap, ct.rate()], "gap delta [rad] and its rate [rad/s]", ("delta", "rate"))
-    energy = spec("energy", (_X, *g), [energies.kinetic_energy() + energies.potential_energy()],
+    names = [f"{stem}{i + 1}" for stem in ("a", "w") for i in range(n)] + ["I"] + [f"e{i + 1}" for i in range(n)]
+    dyn = spec("dynamics", (x_arg, *u, *g), [*a, *w, inertia, *e], "free accelerations, M^-1 e, I, e", tuple(names))
+    gap = spec("gap", (x_arg, *g), [ct.gap, ct.rate()], "gap delta [rad] and its rate [rad/s]", ("delta", "rate"))
+    energy = spec("energy", (x_arg, *g), [energies.kinetic_energy(sm.cs) + energies.potential_energy(sm.cs)],
                   "T + V [J]", ("energy",))
-    inertia_s = spec("inertia", g, [restitution.effective_inertia()],
-                     "effective knee inertia at the stopper (eq 20) [kg m^2]", ("I",))
+    if scene.legacy:
+        inertia_s = spec("inertia", g, [restitution.effective_inertia()],
+                         "effective knee inertia at the stopper (eq 20) [kg m^2]", ("I",))
+    else:
+        inertia_s = spec("inertia", (x_arg, *g), [inertia],
+                         f"effective inertia of the {ct.name} stopper at the configuration x (eq 20) [kg m^2]", ("I",))
     pieces = restitution.contact_end(s.xi).args
-    taus = tuple(spec(f"tau_{n}", (_XI,), [expr], f"omega0 t_c, {n} (eq 18)", ("tau",))
-                 for n, (expr, _) in zip(("under", "near", "over"), pieces, strict=True))
-    return StepFunctions(dyn, gap, energy, inertia_s, taus, geo)
+    taus = tuple(spec(f"tau_{n_}", (_XI,), [expr], f"omega0 t_c, {n_} (eq 18)", ("tau",))
+                 for n_, (expr, _) in zip(("under", "near", "over"), pieces, strict=True))
+    return StepFunctions(dyn, gap, energy, inertia_s, taus, geo, not scene.legacy, n)
 
 
 def _print(spec: model.FunctionSpec, scene: Scene, backend: CBackend) -> dict:
@@ -100,33 +113,47 @@ def _print(spec: model.FunctionSpec, scene: Scene, backend: CBackend) -> dict:
     sc = backend.scalar
     args = [f"const {sc} {a.name}[{len(a.symbols)}]" for a in spec.args]
     sig = f"static void step_{spec.name}({', '.join(args + [f'{sc} out[{len(pf.outputs)}]'])})"
-    used = model.symbols_in(spec.substituted())
+    used = spec.used()
     unused = [a.name for a in spec.args if not (set(a.symbols) & used)]
     return {"signature": sig, "temporaries": pf.temporaries, "outputs": pf.outputs, "unused": unused,
             "operations": pf.operations}
 
 
-def _fields(scene: Scene, literal) -> list[dict]:
+def field_name(name: str) -> str:
+    """A free parameter's name as a C struct field (a chain stopper's ``knee.k``: ``knee_k``)."""
+    return name.replace(".", "_")
+
+
+def _fields(scene: Scene, literal, fns: StepFunctions) -> list[dict]:
     """The parameter struct after chi, resting_speed and contact_tolerance: every free parameter of the scene
     with its default (the rigid step reads the geometry ones; k, c, r belong to the compliant model)."""
     values = model.parameter_values(scene)
     out = []
-    for name in scene.free:
-        sym = s.BY_NAME[name]
-        role = "used by the step" if sym in s.GEOMETRY else "the compliant model's; not used by the rigid step"
-        out.append({"name": name, "default": literal(values[sym]), "unit": s.UNITS[name], "doc": role})
+    for sym in model.free_symbols_of(scene):
+        role = "used by the step" if sym in fns.geometry else "the compliant model's; not used by the rigid step"
+        value = values.get(sym, 1.0 if sym is s.chi else 0.0)
+        out.append({"name": field_name(sym.name), "default": literal(value), "unit": s.unit_of(sym.name),
+                    "doc": role})
     return out
 
 
 def default_chi(scene: Scene) -> float:
     """The scene's restitution: its chi, else chi of its c at its k (1 for c = 0)."""
-    ct = scene.contact
-    if ct.chi is not None:
-        return ct.chi
-    c = model.parameter_values(scene)[s.c]
-    if c == 0:
-        return 1.0
-    return restitution.report(scene.geometry, ct.k, c=c).chi
+    (sp_,) = scene.stoppers
+    if sp_.chi is not None:
+        return sp_.chi
+    c = sp_.c if sp_.c is not None else 0.0
+    if c == 0 or not scene.legacy:
+        return 1.0 if c == 0 else restitution.chi_of_xi(c / (2 * (sp_.k * _start_inertia(scene)) ** 0.5))
+    return restitution.report(scene.geometry, sp_.k, c=c).chi
+
+
+def _start_inertia(scene: Scene) -> float:
+    """The single stopper's effective inertia at the scene's start [kg m^2] (a chain's varies with q)."""
+    from .scene import stopper_direction
+
+    (sp_,) = scene.stoppers
+    return scene.chain.effective_inertia(stopper_direction(sp_, scene.n), scene.initial_state[:scene.n])
 
 
 def build_names(prefix: str) -> dict[str, str]:
@@ -153,8 +180,9 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
         "macro": prefix.upper(), "S": backend.scalar, "f": backend.literal_suffix, "m": backend.math_suffix,
         "printed": printed, "dyn_args": extra, "geo_args": gextra, "inertia_args": "c.g, " if fns.geometry else "",
         "has_inputs": bool(scene.inputs), "inputs": list(scene.inputs),
-        "geometry": [sym.name for sym in fns.geometry],
-        "fields": _fields(scene, literal),
+        "geometry": [field_name(sym.name) for sym in fns.geometry],
+        "fields": _fields(scene, literal, fns), "nx": 2 * fns.nq, "nq": fns.nq,
+        "state_inertia": fns.state_inertia,
         "chi": literal(default_chi(scene)), "resting_speed": literal(opts.resting_speed),
         "contact_tolerance": literal(CONTACT_TOLERANCE[backend.scalar]),
         "substeps": opts.substeps, "max_events": opts.max_events,
@@ -174,11 +202,13 @@ def describe(scene: Scene, backends_: list[CBackend], fns: StepFunctions | None 
     if not wanted(scene):
         return {}
     fns = fns or functions(scene)
-    fields = ["chi", "resting_speed", "contact_tolerance", *scene.free]
+    free = [field_name(sym.name) for sym in model.free_symbols_of(scene)]
+    fields = ["chi", "resting_speed", "contact_tolerance", *free]
     return {
         "builds": {b.scalar: {**build_names(b.prefix(scene.ident)), "prefix": f"{b.prefix(scene.ident)}_step"}
                    for b in backends_},
-        "params": fields, "geometry": [sym.name for sym in fns.geometry], "inputs": list(scene.inputs),
+        "params": fields, "geometry": [field_name(sym.name) for sym in fns.geometry], "inputs": list(scene.inputs),
+        "nx": 2 * fns.nq, "state_inertia": fns.state_inertia,
         "substeps": scene.step.substeps, "max_events": scene.step.max_events,
         "info": ["impacts", "separations", "sticking", "capped", "projected", "t_impact", "v_before", "v_after",
                  "energy_after"],

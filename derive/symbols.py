@@ -34,6 +34,8 @@ I                              ``I_eff``                   effective knee inerti
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import sympy as sp
 
 t = sp.Symbol("t", real=True)
@@ -101,3 +103,97 @@ def time_functions() -> tuple[tuple[sp.Function, ...], dict]:
     for qt, qs in zip(q_t, Q):
         back[qt] = qs
     return q_t, back
+
+
+# -- chains: N links, m stoppers ---------------------------------------------------------------------------
+#
+# A chain's symbols follow the two-link names: theta_i, omega_i, alpha_i, m_i, l_i, d_i, J_i (i = 1..N, links
+# proximal to distal), g; joint torques u_i (the parent link, or the ground for i = 1, on link i). For N = 2
+# they are the very symbols above (SymPy caches a Symbol by its name and assumptions). A stopper of a scene in
+# the chain format has its own parameters, named ``<stopper>.<param>``: angle [rad], k [N m/rad], c [N m s/rad]
+# or xi [1] (the damping ratio, with c = 2 xi sqrt(k I(q))), r [1/rad]; the two-link format's one stopper keeps
+# the bare names phi_s, k, c, r.
+
+
+def indexed(stem: str, n: int, **assumptions) -> tuple[sp.Symbol, ...]:
+    """``stem1 .. stemN`` as an ordered tuple."""
+    return tuple(sp.Symbol(f"{stem}{i}", **assumptions) for i in range(1, n + 1))
+
+
+@dataclass(frozen=True)
+class ChainSymbols:
+    """The ordered symbols of an N-link chain: coordinates, rates, accelerations, link parameters, gravity
+    and joint torques. ``geometry`` is (m_1..m_N, l_1..l_N, d_1..d_N, J_1..J_N, g)."""
+
+    n: int
+    q: tuple[sp.Symbol, ...]
+    v: tuple[sp.Symbol, ...]
+    a: tuple[sp.Symbol, ...]
+    mass: tuple[sp.Symbol, ...]
+    length: tuple[sp.Symbol, ...]
+    com: tuple[sp.Symbol, ...]
+    inertia: tuple[sp.Symbol, ...]
+    g: sp.Symbol
+    u: tuple[sp.Symbol, ...]
+
+    @property
+    def state(self) -> tuple[sp.Symbol, ...]:
+        return self.q + self.v
+
+    @property
+    def geometry(self) -> tuple[sp.Symbol, ...]:
+        return self.mass + self.length + self.com + self.inertia + (self.g,)
+
+
+def chain_symbols(n: int) -> ChainSymbols:
+    """The symbols of an n-link chain (for n = 2 the two-link symbols above, in the same objects)."""
+    return ChainSymbols(
+        n, indexed("theta", n, real=True), indexed("omega", n, real=True), indexed("alpha", n, real=True),
+        indexed("m", n, positive=True), indexed("l", n, positive=True), indexed("d", n, positive=True),
+        indexed("J", n, nonnegative=True), g, indexed("u", n, real=True))
+
+
+#: a stopper's parameters, in argument order: (role, assumptions, unit)
+STOPPER_PARAMETERS = (("angle", {"real": True}, "rad"), ("k", {"positive": True}, "N m/rad"),
+                      ("c", {"nonnegative": True}, "N m s/rad"), ("xi", {"nonnegative": True}, "1"),
+                      ("r", {"positive": True}, "1/rad"))
+
+
+@dataclass(frozen=True)
+class StopperSymbols:
+    """One stopper's parameter symbols: its limit angle, stiffness, damping (c, or the damping ratio xi) and
+    switch steepness."""
+
+    angle: sp.Symbol
+    k: sp.Symbol
+    c: sp.Symbol
+    xi: sp.Symbol
+    r: sp.Symbol
+
+
+def stopper_symbols(name: str | None) -> StopperSymbols:
+    """``<name>.angle``, ``<name>.k``, ...; None: the two-link format's bare phi_s, k, c, r (and xi)."""
+    if name is None:
+        return StopperSymbols(phi_s, k, c, xi, r)
+    return StopperSymbols(*(sp.Symbol(f"{name}.{role}", **assume) for role, assume, _ in STOPPER_PARAMETERS))
+
+
+_UNIT_STEMS = {"theta": "rad", "omega": "rad/s", "alpha": "rad/s^2", "m": "kg", "l": "m", "d": "m",
+               "J": "kg m^2", "u": "N m"}
+
+
+def unit_of(name: str) -> str:
+    """The unit of a symbol by its name: the two-link table, a chain's indexed names (theta3: rad, J4: kg m^2,
+    ...) and a stopper's dotted ones (knee.k: N m/rad)."""
+    if name in UNITS:
+        return UNITS[name]
+    stem = name.rstrip("0123456789")
+    if stem != name and stem in _UNIT_STEMS:
+        return _UNIT_STEMS[stem]
+    role = name.rpartition(".")[2]
+    for r_, _, unit in STOPPER_PARAMETERS:
+        if role == r_:
+            return unit
+    if role == "chi":
+        return "1"
+    raise KeyError(name)

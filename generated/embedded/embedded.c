@@ -6,70 +6,65 @@ void embedded_ode(const double x[4], const double u[2], double xdot[4])
 {
     const double delta = x[1] - x[0];
     const double delta_rate = x[3] - x[2];
-    const double w0 = x[0] - x[1];
-    const double w1 = cos(w0);
-    const double w2 = 1.0/(4.444444444444446e-07 - 2.500000000000001e-07*(w1*w1));
-    const double w3 = sin(x[0]);
-    const double w4 = sin(x[1]);
-    const double w5 = (x[2]*x[2]);
-    const double w6 = sin(w0);
-    const double w7 = 0.5 + (0.5)*tanh(100000000.0*delta);
-    const double w8 = 0.5 + (0.5)*tanh(100000000000000.0*delta + 126985503.19294485*delta_rate);
-    const double w9 = 1000000.0*delta + 1.2698550319294486*delta_rate;
-    const double w10 = w7*w8*w9;
-    const double w11 = u[1] - w10;
-    const double w12 = 0.0005000000000000001*w1;
-    const double w13 = w6*(x[3]*x[3]);
+    const double w0 = sin(x[0]);
+    const double w1 = x[0] - x[1];
+    const double w2 = sin(w1);
+    const double w3 = w2*(x[3]*x[3]);
+    const double w4 = cos(w1);
+    const double w5 = 0.5 + (0.5)*tanh(100000000.0*delta);
+    const double w6 = 0.5 + (0.5)*tanh(100000000000000.0*delta + 126985503.19294485*delta_rate);
+    const double w7 = 1000000.0*delta + 1.2698550319294486*delta_rate;
+    const double w8 = w5*w6*w7;
+    const double w9 = 0.375*w4;
+    const double w10 = (u[1] - w8 - 0.04905000000000001*sin(x[1]) - w9*(w8 + u[0] - u[1] - 0.14715000000000003*w0 - 0.0005000000000000001*w3) + 0.0005000000000000001*w2*(x[2]*x[2]))/(0.0003333333333333334 - 0.00018750000000000003*(w4*w4));
     xdot[0] = x[2];
     xdot[1] = x[3];
-    xdot[2] = w2*(0.0003333333333333334*u[0] - 4.905000000000002e-05*w3 - 0.0003333333333333334*u[1] - 1.6666666666666673e-07*w13 - w12*(w11 - 0.04905000000000001*w4 + 0.0005000000000000001*w5*w6) + 0.0003333333333333334*w7*w8*w9);
-    xdot[3] = w2*(0.0013333333333333335*u[1] - 0.0013333333333333335*w10 - 6.540000000000002e-05*w4 - w12*(u[0] - w11 - 0.14715000000000003*w3 - 0.0005000000000000001*w13) + 6.666666666666669e-07*w5*w6);
+    xdot[2] = 749.9999999999999*u[0] - 0.375*w3 - 749.9999999999999*u[1] - 110.3625*w0 - w10*w9 + 749.9999999999999*w5*w6*w7;
+    xdot[3] = w10;
 }
 void embedded_ode_jac(const double x[4], const double u[2], double jac[16])
 {
     const double delta = x[1] - x[0];
     const double delta_rate = x[3] - x[2];
-    const double w0 = x[0] - x[1];
-    const double w1 = cos(w0);
-    const double w2 = 2.500000000000001e-07*(w1*w1);
-    const double w3 = 4.444444444444446e-07 - w2;
-    const double w4 = 1.0/w3;
-    const double w5 = cos(x[0]);
-    const double w6 = (x[2]*x[2]);
-    const double w7 = (x[3]*x[3]);
-    const double w8 = 1.6666666666666673e-07*w7;
-    const double w9 = sin(x[1]);
-    const double w10 = sin(w0);
-    const double w11 = 0.0005000000000000001*w10;
-    const double w12 = 1000000.0*delta + 1.2698550319294486*delta_rate;
-    const double w13 = tanh(100000000.0*delta);
-    const double w14 = 0.5 + (0.5)*w13;
-    const double w15 = tanh(100000000000000.0*delta + 126985503.19294485*delta_rate);
-    const double w16 = 0.5 + (0.5)*w15;
-    const double w17 = w14*w16;
-    const double w18 = w12*w17;
-    const double w19 = u[1] - w18;
-    const double w20 = w19 - 0.04905000000000001*w9 + w11*w6;
-    const double w21 = w1*w8 - w11*w20;
-    const double w22 = w12*w16*(1.0 - (w13*w13));
-    const double w23 = w12*w14*(1.0 - (w15*w15));
-    const double w24 = 1000000.0*w17 + 50000000.0*w22 + 50000000000000.0*w23;
-    const double w25 = 0.0005000000000000001*w1;
-    const double w26 = sin(x[0]);
-    const double w27 = 5.000000000000002e-07*w1;
-    const double w28 = w10*w27/(w3*w3);
-    const double w29 = w28*(0.0003333333333333334*u[0] - 4.905000000000002e-05*w26 - 0.0003333333333333334*u[1] - w10*w8 - w20*w25 + 0.0003333333333333334*w12*w14*w16) + w4*(16666666666.66667*w23 + 16666.66666666667*w22 + 333.33333333333337*w17 + w24*w25);
-    const double w30 = cos(x[1]);
-    const double w31 = w1*w6;
-    const double w32 = 1.2698550319294486*w17 + 63492751.59647243*w23;
-    const double w33 = w4*(0.00042328501064314963*w17 + 21164.25053215748*w23 + w25*w32);
-    const double w34 = w10*w4;
-    const double w35 = w34*x[2];
-    const double w36 = w34*x[3];
-    const double w37 = u[0] - w19 - 0.14715000000000003*w26 - w11*w7;
-    const double w38 = w11*w37;
-    const double w39 = w28*(0.0013333333333333335*u[1] - 0.0013333333333333335*w18 - 6.540000000000002e-05*w9 - w25*w37 + 6.666666666666669e-07*w10*w6) + w4*(-66666.66666666667*w22 - 1333.3333333333335*w17 - 66666666666.66668*w23 - w24*w25);
-    const double w40 = w4*(-84657.00212862992*w23 - 0.0016931400425725983*w17 - w25*w32);
+    const double w0 = sin(x[0]);
+    const double w1 = (x[3]*x[3]);
+    const double w2 = x[0] - x[1];
+    const double w3 = sin(w2);
+    const double w4 = w1*w3;
+    const double w5 = cos(w2);
+    const double w6 = 1.0/(0.0003333333333333334 - 0.00018750000000000003*(w5*w5));
+    const double w7 = 1000000.0*delta + 1.2698550319294486*delta_rate;
+    const double w8 = tanh(100000000.0*delta);
+    const double w9 = 0.5 + (0.5)*w8;
+    const double w10 = tanh(100000000000000.0*delta + 126985503.19294485*delta_rate);
+    const double w11 = 0.5 + (0.5)*w10;
+    const double w12 = w11*w9;
+    const double w13 = w12*w7;
+    const double w14 = 0.375*w5;
+    const double w15 = (x[2]*x[2]);
+    const double w16 = w6*(u[1] - w13 - 0.04905000000000001*sin(x[1]) - w14*(w13 + u[0] - u[1] - 0.14715000000000003*w0 - 0.0005000000000000001*w4) + 0.0005000000000000001*w15*w3);
+    const double w17 = cos(x[0]);
+    const double w18 = 0.0005000000000000001*w5;
+    const double w19 = 0.0005000000000000001*w3;
+    const double w20 = (w10*w10);
+    const double w21 = w7*w9;
+    const double w22 = w21*(50000000000000.0 - 50000000000000.0*w20);
+    const double w23 = w11*w7*(50000000.0 - 50000000.0*(w8*w8));
+    const double w24 = w22 + w23 + 1000000.0*w12;
+    const double w30 = 952.3912739470862*w12;
+    const double w31 = 0.0010000000000000002*w3;
+    const double w32 = w21*(63492751.59647243 - 63492751.59647243*w20);
+    const double w33 = w32 + 1.2698550319294486*w12;
+    const double w34 = w6*(w33 + w14*w33 + w31*x[2]);
+    const double w35 = 749.9999999999999*w32;
+    const double w36 = w6*(-w33 - w14*(w33 - w31*x[3]));
+    const double alpha1 = 749.9999999999999*u[0] - 0.375*w4 - 749.9999999999999*u[1] - 110.3625*w0 - w14*w16 + 749.9999999999999*w11*w7*w9;
+    const double w26 = w24 + w15*w18 + w19*alpha1;
+    const double alpha2 = w16;
+    const double w25 = w24 + w1*w18 - w19*alpha2;
+    const double w27 = w6*(w26 - w14*(-w25 - 0.14715000000000003*w17));
+    const double w28 = 749.9999999999999*w22 + 749.9999999999999*w23 + 749999999.9999999*w12 + w1*w14 - 0.375*w3*alpha2;
+    const double w29 = w6*(-w26 - 0.04905000000000001*cos(x[1]) - w14*w25);
     jac[0] = 0.0;
     jac[1] = 0.0;
     jac[2] = 1.0;
@@ -78,26 +73,19 @@ void embedded_ode_jac(const double x[4], const double u[2], double jac[16])
     jac[5] = 0.0;
     jac[6] = 0.0;
     jac[7] = 1.0;
-    jac[8] = -w29 + w4*(-w21 - 4.905000000000002e-05*w5 - w2*w6);
-    jac[9] = w29 + w4*(w21 + 2.5000000000000006e-06*w1*(0.1*w31 + 9.81*w30));
-    jac[10] = -w33 - w27*w35;
-    jac[11] = w33 - 3.3333333333333346e-07*w36;
-    jac[12] = -w39 + w4*(w38 + 6.666666666666669e-07*w31 - w25*(-0.14715000000000003*w5 - w25*w7));
-    jac[13] = w39 + w4*(-w38 - 6.540000000000002e-05*w30 - 6.666666666666669e-07*w31 - w2*w7);
-    jac[14] = -w40 + 1.3333333333333338e-06*w35;
-    jac[15] = w40 + w27*w36;
+    jac[8] = -w28 - 110.3625*w17 - w14*w27;
+    jac[9] = w28 - w14*w29;
+    jac[10] = -w30 - w35 - w14*w34;
+    jac[11] = w30 + w35 - w14*w36 - 0.75*w3*x[3];
+    jac[12] = w27;
+    jac[13] = w29;
+    jac[14] = w34;
+    jac[15] = w36;
 }
 void embedded_energy(const double x[4], double energy[1])
 {
     const double delta = x[1] - x[0];
-    const double w0 = cos(x[1]);
-    const double w1 = 0.05*x[3];
-    const double w2 = cos(x[0]);
-    const double w3 = 0.1*x[2];
-    const double w4 = sin(x[0]);
-    const double w5 = (x[2]*x[2]);
-    const double w6 = 0.00012500000000000003*w5;
-    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4) + 500000.0*(delta*delta)*(0.5 + (0.5)*tanh(100000000.0*delta));
+    energy[0] = 0.0006666666666666668*(x[2]*x[2]) + 0.0001666666666666667*(x[3]*x[3]) - 0.14715000000000003*cos(x[0]) - 0.04905000000000001*cos(x[1]) + (0.5)*(delta*delta)*(500000.0 + 500000.0*tanh(100000000.0*delta)) + 0.0005000000000000001*x[2]*x[3]*cos(x[0] - x[1]);
 }
 void embedded_contact_torque(const double x[4], double contact_torque[1])
 {
@@ -121,14 +109,7 @@ void embedded_forcing(const double x[4], const double u[2], double f[2])
 }
 void embedded_mechanical_energy(const double x[4], double energy[1])
 {
-    const double w0 = cos(x[1]);
-    const double w1 = 0.05*x[3];
-    const double w2 = cos(x[0]);
-    const double w3 = 0.1*x[2];
-    const double w4 = sin(x[0]);
-    const double w5 = (x[2]*x[2]);
-    const double w6 = 0.00012500000000000003*w5;
-    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4);
+    energy[0] = 0.0006666666666666668*(x[2]*x[2]) + 0.0001666666666666667*(x[3]*x[3]) - 0.14715000000000003*cos(x[0]) - 0.04905000000000001*cos(x[1]) + 0.0005000000000000001*x[2]*x[3]*cos(x[0] - x[1]);
 }
 void embedded_knee_gap(const double x[4], double gap[2])
 {
@@ -155,11 +136,25 @@ void embedded_knee_torque(const double x[4], double torque[1])
 void embedded_knee_elastic_energy(const double x[4], double energy[1])
 {
     const double delta = x[1] - x[0];
-    energy[0] = 500000.0*(delta*delta)*(0.5 + (0.5)*tanh(100000000.0*delta));
+    energy[0] = (0.5)*(delta*delta)*(500000.0 + 500000.0*tanh(100000000.0*delta));
 }
 void embedded_knee_direction(const double x[4], double e[2])
 {
     e[0] = -1.0;
     e[1] = 1.0;
     (void)x;
+}
+void embedded_knee_inertia(const double x[4], double inertia[1])
+{
+    const double w0 = cos(x[0] - x[1]);
+    inertia[0] = 1.0/(749.9999999999999 + ((1.0 + 0.375*w0)*(1.0 + 0.375*w0))/(0.0003333333333333334 - 0.00018750000000000003*(w0*w0)));
+}
+void embedded_joint_positions(const double x[4], double points[4])
+{
+    const double w0 = 0.1*sin(x[0]);
+    const double w1 = 0.1*cos(x[0]);
+    points[0] = w0;
+    points[1] = -w1;
+    points[2] = w0 + 0.1*sin(x[1]);
+    points[3] = -w1 - 0.1*cos(x[1]);
 }

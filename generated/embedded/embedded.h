@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 a28f152d975c0bb4be9bb8da05d00ee479d367bd1dcc5d7954ba841607d96e94; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 d3ef618af2bdb15018495fc707114553fc0930b26d3dc32a84eaa33572dbd472; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H
@@ -18,7 +18,7 @@ extern "C" {
 #define EMBEDDED_NU 2
 #define EMBEDDED_NP 0
 #define EMBEDDED_NQ 2
-/* explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule
+/* explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * u[2]: joint torques (u1 hip [N m], u2 knee [N m])
  * xdot[4]: state derivative
@@ -30,9 +30,9 @@ void embedded_ode(const double x[4], const double u[2], double xdot[4]);
  * jac[16]: 4x4 Jacobian, row-major: jac[4*i + j] = d xdot_i / d x_j
  */
 void embedded_ode_jac(const double x[4], const double u[2], double jac[16]);
-/* total energy T + V + U(delta) k delta^2 / 2 [J]
+/* total energy T + V + sum of U(delta) k delta^2 / 2 [J]
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
- * energy[1]: total energy T + V + U(delta) k delta^2 / 2 [J]
+ * energy[1]: total energy T + V + sum of U(delta) k delta^2 / 2 [J]
  */
 void embedded_energy(const double x[4], double energy[1]);
 /* switched contact torque U U T_ct on the upper link [N m]
@@ -82,6 +82,16 @@ void embedded_knee_elastic_energy(const double x[4], double energy[1]);
  * e[2]: e = d(delta)/dq [1], one entry per coordinate
  */
 void embedded_knee_direction(const double x[4], double e[2]);
+/* knee: effective inertia I = 1/(e^T M(q)^-1 e) at the configuration x (eq 20 per impact; for the paper's knee constant on the stopper)
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * inertia[1]: I [kg m^2]
+ */
+void embedded_knee_inertia(const double x[4], double inertia[1]);
+/* the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * points[4]: (x_1, y_1, ..., x_N, y_N) [m]
+ */
+void embedded_joint_positions(const double x[4], double points[4]);
 
 #ifdef __cplusplus
 }

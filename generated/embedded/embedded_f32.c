@@ -6,70 +6,65 @@ void embedded_f32_ode(const float x[4], const float u[2], float xdot[4])
 {
     const float delta = x[1] - x[0];
     const float delta_rate = x[3] - x[2];
-    const float w0 = x[0] - x[1];
-    const float w1 = cosf(w0);
-    const float w2 = 1.0f/(4.4444445e-07f - 2.5e-07f*(w1*w1));
-    const float w3 = sinf(x[0]);
-    const float w4 = sinf(x[1]);
-    const float w5 = (x[2]*x[2]);
-    const float w6 = sinf(w0);
-    const float w7 = 0.5f + (0.5f)*tanhf(1e+08f*delta);
-    const float w8 = 0.5f + (0.5f)*tanhf(1e+14f*delta + 1.269855e+08f*delta_rate);
-    const float w9 = 1e+06f*delta + 1.269855f*delta_rate;
-    const float w10 = w7*w8*w9;
-    const float w11 = u[1] - w10;
-    const float w12 = 0.0005f*w1;
-    const float w13 = w6*(x[3]*x[3]);
+    const float w0 = sinf(x[0]);
+    const float w1 = x[0] - x[1];
+    const float w2 = sinf(w1);
+    const float w3 = w2*(x[3]*x[3]);
+    const float w4 = cosf(w1);
+    const float w5 = 0.5f + (0.5f)*tanhf(1e+08f*delta);
+    const float w6 = 0.5f + (0.5f)*tanhf(1e+14f*delta + 1.269855e+08f*delta_rate);
+    const float w7 = 1e+06f*delta + 1.269855f*delta_rate;
+    const float w8 = w5*w6*w7;
+    const float w9 = 0.375f*w4;
+    const float w10 = (u[1] - w8 - 0.04905f*sinf(x[1]) - w9*(w8 + u[0] - u[1] - 0.14715f*w0 - 0.0005f*w3) + 0.0005f*w2*(x[2]*x[2]))/(0.00033333333f - 0.0001875f*(w4*w4));
     xdot[0] = x[2];
     xdot[1] = x[3];
-    xdot[2] = w2*(0.00033333333f*u[0] - 4.905e-05f*w3 - 0.00033333333f*u[1] - 1.6666667e-07f*w13 - w12*(w11 - 0.04905f*w4 + 0.0005f*w5*w6) + 0.00033333333f*w7*w8*w9);
-    xdot[3] = w2*(0.0013333333f*u[1] - 0.0013333333f*w10 - 6.54e-05f*w4 - w12*(u[0] - w11 - 0.14715f*w3 - 0.0005f*w13) + 6.6666666e-07f*w5*w6);
+    xdot[2] = 750.0f*u[0] - 0.375f*w3 - 750.0f*u[1] - 110.3625f*w0 - w10*w9 + 750.0f*w5*w6*w7;
+    xdot[3] = w10;
 }
 void embedded_f32_ode_jac(const float x[4], const float u[2], float jac[16])
 {
     const float delta = x[1] - x[0];
     const float delta_rate = x[3] - x[2];
-    const float w0 = x[0] - x[1];
-    const float w1 = cosf(w0);
-    const float w2 = 2.5e-07f*(w1*w1);
-    const float w3 = 4.4444445e-07f - w2;
-    const float w4 = 1.0f/w3;
-    const float w5 = cosf(x[0]);
-    const float w6 = (x[2]*x[2]);
-    const float w7 = (x[3]*x[3]);
-    const float w8 = 1.6666667e-07f*w7;
-    const float w9 = sinf(x[1]);
-    const float w10 = sinf(w0);
-    const float w11 = 0.0005f*w10;
-    const float w12 = 1e+06f*delta + 1.269855f*delta_rate;
-    const float w13 = tanhf(1e+08f*delta);
-    const float w14 = 0.5f + (0.5f)*w13;
-    const float w15 = tanhf(1e+14f*delta + 1.269855e+08f*delta_rate);
-    const float w16 = 0.5f + (0.5f)*w15;
-    const float w17 = w14*w16;
-    const float w18 = w12*w17;
-    const float w19 = u[1] - w18;
-    const float w20 = w19 - 0.04905f*w9 + w11*w6;
-    const float w21 = w1*w8 - w11*w20;
-    const float w22 = w12*w16*(1.0f - (w13*w13));
-    const float w23 = w12*w14*(1.0f - (w15*w15));
-    const float w24 = 1e+06f*w17 + 5e+07f*w22 + 5e+13f*w23;
-    const float w25 = 0.0005f*w1;
-    const float w26 = sinf(x[0]);
-    const float w27 = 5e-07f*w1;
-    const float w28 = w10*w27/(w3*w3);
-    const float w29 = w28*(0.00033333333f*u[0] - 4.905e-05f*w26 - 0.00033333333f*u[1] - w10*w8 - w20*w25 + 0.00033333333f*w12*w14*w16) + w4*(1.6666667e+10f*w23 + 16666.666f*w22 + 333.33334f*w17 + w24*w25);
-    const float w30 = cosf(x[1]);
-    const float w31 = w1*w6;
-    const float w32 = 1.269855f*w17 + 6.349275e+07f*w23;
-    const float w33 = w4*(0.000423285f*w17 + 21164.25f*w23 + w25*w32);
-    const float w34 = w10*w4;
-    const float w35 = w34*x[2];
-    const float w36 = w34*x[3];
-    const float w37 = u[0] - w19 - 0.14715f*w26 - w11*w7;
-    const float w38 = w11*w37;
-    const float w39 = w28*(0.0013333333f*u[1] - 0.0013333333f*w18 - 6.54e-05f*w9 - w25*w37 + 6.6666666e-07f*w10*w6) + w4*(-66666.664f*w22 - 1333.3334f*w17 - 6.666667e+10f*w23 - w24*w25);
-    const float w40 = w4*(-84657.0f*w23 - 0.00169314f*w17 - w25*w32);
+    const float w0 = sinf(x[0]);
+    const float w1 = (x[3]*x[3]);
+    const float w2 = x[0] - x[1];
+    const float w3 = sinf(w2);
+    const float w4 = w1*w3;
+    const float w5 = cosf(w2);
+    const float w6 = 1.0f/(0.00033333333f - 0.0001875f*(w5*w5));
+    const float w7 = 1e+06f*delta + 1.269855f*delta_rate;
+    const float w8 = tanhf(1e+08f*delta);
+    const float w9 = 0.5f + (0.5f)*w8;
+    const float w10 = tanhf(1e+14f*delta + 1.269855e+08f*delta_rate);
+    const float w11 = 0.5f + (0.5f)*w10;
+    const float w12 = w11*w9;
+    const float w13 = w12*w7;
+    const float w14 = 0.375f*w5;
+    const float w15 = (x[2]*x[2]);
+    const float w16 = w6*(u[1] - w13 - 0.04905f*sinf(x[1]) - w14*(w13 + u[0] - u[1] - 0.14715f*w0 - 0.0005f*w4) + 0.0005f*w15*w3);
+    const float w17 = cosf(x[0]);
+    const float w18 = 0.0005f*w5;
+    const float w19 = 0.0005f*w3;
+    const float w20 = (w10*w10);
+    const float w21 = w7*w9;
+    const float w22 = w21*(5e+13f - 5e+13f*w20);
+    const float w23 = w11*w7*(5e+07f - 5e+07f*(w8*w8));
+    const float w24 = w22 + w23 + 1e+06f*w12;
+    const float w30 = 952.3913f*w12;
+    const float w31 = 0.001f*w3;
+    const float w32 = w21*(6.349275e+07f - 6.349275e+07f*w20);
+    const float w33 = w32 + 1.269855f*w12;
+    const float w34 = w6*(w33 + w14*w33 + w31*x[2]);
+    const float w35 = 750.0f*w32;
+    const float w36 = w6*(-w33 - w14*(w33 - w31*x[3]));
+    const float alpha1 = 750.0f*u[0] - 0.375f*w4 - 750.0f*u[1] - 110.3625f*w0 - w14*w16 + 750.0f*w11*w7*w9;
+    const float w26 = w24 + w15*w18 + w19*alpha1;
+    const float alpha2 = w16;
+    const float w25 = w24 + w1*w18 - w19*alpha2;
+    const float w27 = w6*(w26 - w14*(-w25 - 0.14715f*w17));
+    const float w28 = 750.0f*w22 + 750.0f*w23 + 7.5e+08f*w12 + w1*w14 - 0.375f*w3*alpha2;
+    const float w29 = w6*(-w26 - 0.04905f*cosf(x[1]) - w14*w25);
     jac[0] = 0.0f;
     jac[1] = 0.0f;
     jac[2] = 1.0f;
@@ -78,26 +73,19 @@ void embedded_f32_ode_jac(const float x[4], const float u[2], float jac[16])
     jac[5] = 0.0f;
     jac[6] = 0.0f;
     jac[7] = 1.0f;
-    jac[8] = -w29 + w4*(-w21 - 4.905e-05f*w5 - w2*w6);
-    jac[9] = w29 + w4*(w21 + 2.5e-06f*w1*(0.1f*w31 + 9.81f*w30));
-    jac[10] = -w33 - w27*w35;
-    jac[11] = w33 - 3.3333333e-07f*w36;
-    jac[12] = -w39 + w4*(w38 + 6.6666666e-07f*w31 - w25*(-0.14715f*w5 - w25*w7));
-    jac[13] = w39 + w4*(-w38 - 6.54e-05f*w30 - 6.6666666e-07f*w31 - w2*w7);
-    jac[14] = -w40 + 1.3333333e-06f*w35;
-    jac[15] = w40 + w27*w36;
+    jac[8] = -w28 - 110.3625f*w17 - w14*w27;
+    jac[9] = w28 - w14*w29;
+    jac[10] = -w30 - w35 - w14*w34;
+    jac[11] = w30 + w35 - w14*w36 - 0.75f*w3*x[3];
+    jac[12] = w27;
+    jac[13] = w29;
+    jac[14] = w34;
+    jac[15] = w36;
 }
 void embedded_f32_energy(const float x[4], float energy[1])
 {
     const float delta = x[1] - x[0];
-    const float w0 = cosf(x[1]);
-    const float w1 = 0.05f*x[3];
-    const float w2 = cosf(x[0]);
-    const float w3 = 0.1f*x[2];
-    const float w4 = sinf(x[0]);
-    const float w5 = (x[2]*x[2]);
-    const float w6 = 0.000125f*w5;
-    energy[0] = 0.05f*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05f*((w1*sinf(x[1]) + w3*w4)*(w1*sinf(x[1]) + w3*w4)) + 4.1666666e-05f*w5 + 4.1666666e-05f*(x[3]*x[3]) - 0.14715f*w2 - 0.04905f*w0 + w6*(w2*w2) + w6*(w4*w4) + 500000.0f*(delta*delta)*(0.5f + (0.5f)*tanhf(1e+08f*delta));
+    energy[0] = 0.00066666666f*(x[2]*x[2]) + 0.00016666666f*(x[3]*x[3]) - 0.14715f*cosf(x[0]) - 0.04905f*cosf(x[1]) + (0.5f)*(delta*delta)*(500000.0f + 500000.0f*tanhf(1e+08f*delta)) + 0.0005f*x[2]*x[3]*cosf(x[0] - x[1]);
 }
 void embedded_f32_contact_torque(const float x[4], float contact_torque[1])
 {
@@ -121,14 +109,7 @@ void embedded_f32_forcing(const float x[4], const float u[2], float f[2])
 }
 void embedded_f32_mechanical_energy(const float x[4], float energy[1])
 {
-    const float w0 = cosf(x[1]);
-    const float w1 = 0.05f*x[3];
-    const float w2 = cosf(x[0]);
-    const float w3 = 0.1f*x[2];
-    const float w4 = sinf(x[0]);
-    const float w5 = (x[2]*x[2]);
-    const float w6 = 0.000125f*w5;
-    energy[0] = 0.05f*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05f*((w1*sinf(x[1]) + w3*w4)*(w1*sinf(x[1]) + w3*w4)) + 4.1666666e-05f*w5 + 4.1666666e-05f*(x[3]*x[3]) - 0.14715f*w2 - 0.04905f*w0 + w6*(w2*w2) + w6*(w4*w4);
+    energy[0] = 0.00066666666f*(x[2]*x[2]) + 0.00016666666f*(x[3]*x[3]) - 0.14715f*cosf(x[0]) - 0.04905f*cosf(x[1]) + 0.0005f*x[2]*x[3]*cosf(x[0] - x[1]);
 }
 void embedded_f32_knee_gap(const float x[4], float gap[2])
 {
@@ -155,11 +136,25 @@ void embedded_f32_knee_torque(const float x[4], float torque[1])
 void embedded_f32_knee_elastic_energy(const float x[4], float energy[1])
 {
     const float delta = x[1] - x[0];
-    energy[0] = 500000.0f*(delta*delta)*(0.5f + (0.5f)*tanhf(1e+08f*delta));
+    energy[0] = (0.5f)*(delta*delta)*(500000.0f + 500000.0f*tanhf(1e+08f*delta));
 }
 void embedded_f32_knee_direction(const float x[4], float e[2])
 {
     e[0] = -1.0f;
     e[1] = 1.0f;
     (void)x;
+}
+void embedded_f32_knee_inertia(const float x[4], float inertia[1])
+{
+    const float w0 = cosf(x[0] - x[1]);
+    inertia[0] = 1.0f/(750.0f + ((1.0f + 0.375f*w0)*(1.0f + 0.375f*w0))/(0.00033333333f - 0.0001875f*(w0*w0)));
+}
+void embedded_f32_joint_positions(const float x[4], float points[4])
+{
+    const float w0 = 0.1f*sinf(x[0]);
+    const float w1 = 0.1f*cosf(x[0]);
+    points[0] = w0;
+    points[1] = -w1;
+    points[2] = w0 + 0.1f*sinf(x[1]);
+    points[3] = -w1 - 0.1f*cosf(x[1]);
 }

@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 a28f152d975c0bb4be9bb8da05d00ee479d367bd1dcc5d7954ba841607d96e94; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 d3ef618af2bdb15018495fc707114553fc0930b26d3dc32a84eaa33572dbd472; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_STEP_H
 #define SELFIMPACT_EMBEDDED_STEP_H
@@ -22,6 +22,7 @@
 extern "C" {
 #endif
 
+#define EMBEDDED_STEP_NX 4
 #define EMBEDDED_STEP_MAX_EVENTS 8
 #define EMBEDDED_STEP_SUBSTEPS 1
 

@@ -4,45 +4,34 @@
 #include "free.h"
 void free_ode(const double x[4], const double p[9], double xdot[4])
 {
-    const double w0 = (p[5]*p[5]);
-    const double w1 = p[7] + w0*p[1];
-    const double w2 = (p[2]*p[2]);
-    const double w3 = p[6] + w2*p[1] + p[0]*(p[4]*p[4]);
-    const double w4 = x[0] - x[1];
-    const double w5 = cos(w4);
-    const double w6 = w0*(p[1]*p[1]);
-    const double w7 = 1.0/(w1*w3 - w2*w6*(w5*w5));
-    const double w8 = p[8]*sin(x[0]);
-    const double w9 = p[2]*p[1];
-    const double w10 = p[2]*sin(w4);
-    const double w11 = p[5]*p[1];
-    const double w12 = -w8*w9 - w10*w11*(x[3]*x[3]) - w8*p[4]*p[0];
-    const double w13 = p[8]*sin(x[1]) - w10*(x[2]*x[2]);
+    const double w0 = (p[2]*p[2]);
+    const double w1 = 1.0/(p[6] + w0*p[1] + p[0]*(p[4]*p[4]));
+    const double w2 = p[8]*sin(x[0]);
+    const double w3 = x[0] - x[1];
+    const double w4 = p[2]*sin(w3);
+    const double w5 = p[5]*p[1];
+    const double w6 = -w2*p[4]*p[0] - w2*p[2]*p[1] - w4*w5*(x[3]*x[3]);
+    const double w7 = (p[5]*p[5]);
+    const double w8 = cos(w3);
+    const double w9 = w5*w8*p[2];
+    const double w10 = (-w5*(p[8]*sin(x[1]) - w4*(x[2]*x[2])) - w1*w6*w9)/(p[7] + w7*p[1] - w0*w1*w7*(w8*w8)*(p[1]*p[1]));
     xdot[0] = x[2];
     xdot[1] = x[3];
-    xdot[2] = w7*(w1*w12 + w13*w5*w6*p[2]);
-    xdot[3] = w7*(-w11*w13*w3 - w12*w5*w9*p[5]);
+    xdot[2] = w1*w6 - w1*w10*w9;
+    xdot[3] = w10;
 }
 void free_energy(const double x[4], const double p[9], double energy[1])
 {
-    const double w0 = p[5]*cos(x[1]);
-    const double w1 = cos(x[0]);
-    const double w2 = w1*p[2];
-    const double w3 = (x[2]*x[2]);
-    const double w4 = w3*(p[4]*p[4]);
-    const double w5 = sin(x[0]);
-    energy[0] = p[8]*(p[1]*(-w0 - w2) - w1*p[4]*p[0]) + (0.5)*w3*p[6] + (0.5)*p[7]*(x[3]*x[3]) + (0.5)*p[0]*(w4*(w1*w1) + w4*(w5*w5)) + (0.5)*p[1]*(((w0*x[3] + w2*x[2])*(w0*x[3] + w2*x[2])) + ((w5*x[2]*p[2] + x[3]*p[5]*sin(x[1]))*(w5*x[2]*p[2] + x[3]*p[5]*sin(x[1]))));
+    const double w0 = cos(x[0]);
+    const double w1 = (x[2]*x[2]);
+    const double w2 = (0.5)*w1;
+    const double w3 = (x[3]*x[3]);
+    energy[0] = w2*p[6] + p[8]*(p[1]*(-w0*p[2] - p[5]*cos(x[1])) - w0*p[4]*p[0]) + (0.5)*w3*p[7] + (0.5)*p[1]*(w1*(p[2]*p[2]) + w3*(p[5]*p[5]) + 2.0*x[2]*x[3]*p[5]*p[2]*cos(x[0] - x[1])) + w2*p[0]*(p[4]*p[4]);
 }
 void free_angular_momentum(const double x[4], const double p[9], double angular_momentum[1])
 {
-    const double w0 = cos(x[0]);
-    const double w1 = x[2]*(p[4]*p[4]);
-    const double w2 = sin(x[0]);
-    const double w3 = p[5]*sin(x[1]);
-    const double w4 = w2*p[2];
-    const double w5 = p[5]*cos(x[1]);
-    const double w6 = w0*p[2];
-    angular_momentum[0] = x[2]*p[6] + x[3]*p[7] + p[0]*(w1*(w0*w0) + w1*(w2*w2)) + p[1]*((w3 + w4)*(w3*x[3] + w4*x[2]) - (-w5 - w6)*(w5*x[3] + w6*x[2]));
+    const double w0 = p[5]*p[2]*cos(x[0] - x[1]);
+    angular_momentum[0] = x[2]*p[6] + x[3]*p[7] + p[1]*(w0*x[2] + w0*x[3] + x[2]*(p[2]*p[2]) + x[3]*(p[5]*p[5])) + x[2]*p[0]*(p[4]*p[4]);
 }
 void free_mass_matrix(const double x[4], const double p[9], double M[4])
 {
@@ -62,11 +51,18 @@ void free_forcing(const double x[4], const double p[9], double f[2])
 }
 void free_mechanical_energy(const double x[4], const double p[9], double energy[1])
 {
-    const double w0 = p[5]*cos(x[1]);
-    const double w1 = cos(x[0]);
-    const double w2 = w1*p[2];
-    const double w3 = (x[2]*x[2]);
-    const double w4 = w3*(p[4]*p[4]);
-    const double w5 = sin(x[0]);
-    energy[0] = p[8]*(p[1]*(-w0 - w2) - w1*p[4]*p[0]) + (0.5)*w3*p[6] + (0.5)*p[7]*(x[3]*x[3]) + (0.5)*p[0]*(w4*(w1*w1) + w4*(w5*w5)) + (0.5)*p[1]*(((w0*x[3] + w2*x[2])*(w0*x[3] + w2*x[2])) + ((w5*x[2]*p[2] + x[3]*p[5]*sin(x[1]))*(w5*x[2]*p[2] + x[3]*p[5]*sin(x[1]))));
+    const double w0 = cos(x[0]);
+    const double w1 = (x[2]*x[2]);
+    const double w2 = (0.5)*w1;
+    const double w3 = (x[3]*x[3]);
+    energy[0] = w2*p[6] + p[8]*(p[1]*(-w0*p[2] - p[5]*cos(x[1])) - w0*p[4]*p[0]) + (0.5)*w3*p[7] + (0.5)*p[1]*(w1*(p[2]*p[2]) + w3*(p[5]*p[5]) + 2.0*x[2]*x[3]*p[5]*p[2]*cos(x[0] - x[1])) + w2*p[0]*(p[4]*p[4]);
+}
+void free_joint_positions(const double x[4], const double p[9], double points[4])
+{
+    const double w0 = p[2]*sin(x[0]);
+    const double w1 = p[2]*cos(x[0]);
+    points[0] = w0;
+    points[1] = -w1;
+    points[2] = w0 + p[3]*sin(x[1]);
+    points[3] = -w1 - p[3]*cos(x[1]);
 }

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 fe2a87ff6064b53ef6f142e4a4d2de92edd19c2a293e6719df0e19c90cde3322; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 1159c1e1fd7818558921c9e47729de503c13eb50ec358682cda1b4ce121412e5; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H
@@ -18,16 +18,16 @@ extern "C" {
 #define FREE_NU 0
 #define FREE_NP 9
 #define FREE_NQ 2
-/* explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule
+/* explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * p[9]: free parameters (m1, m2, l1, l2, d1, d2, J1, J2, g)
  * xdot[4]: state derivative
  */
 void free_ode(const double x[4], const double p[9], double xdot[4]);
-/* total energy T + V + U(delta) k delta^2 / 2 [J]
+/* total energy T + V + sum of U(delta) k delta^2 / 2 [J]
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * p[9]: free parameters (m1, m2, l1, l2, d1, d2, J1, J2, g)
- * energy[1]: total energy T + V + U(delta) k delta^2 / 2 [J]
+ * energy[1]: total energy T + V + sum of U(delta) k delta^2 / 2 [J]
  */
 void free_energy(const double x[4], const double p[9], double energy[1]);
 /* angular momentum about the upper hinge [kg m^2/s]
@@ -54,6 +54,12 @@ void free_forcing(const double x[4], const double p[9], double f[2]);
  * energy[1]: T + V [J]
  */
 void free_mechanical_energy(const double x[4], const double p[9], double energy[1]);
+/* the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[9]: free parameters (m1, m2, l1, l2, d1, d2, J1, J2, g)
+ * points[4]: (x_1, y_1, ..., x_N, y_N) [m]
+ */
+void free_joint_positions(const double x[4], const double p[9], double points[4]);
 
 #ifdef __cplusplus
 }

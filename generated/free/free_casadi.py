@@ -11,7 +11,9 @@ Free parameters p: (m1, m2, l1, l2, d1, d2, J1, J2, g).
 import casadi as ca
 
 SCENE = "free"
-STATE = ("theta1", "theta2", "omega1", "omega2")
+STATE = ("theta1", "theta2", "omega1", "omega2", )
+#: the links, proximal to distal (joint i is at the proximal end of link i; the first: the hip)
+LINKS = ("upper", "lower", )
 INPUTS = ()
 PARAMETERS = ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "g", )
 BAKED = {
@@ -48,7 +50,7 @@ OUTPUTS = ("energy", "angular_momentum")
 #: every Function: doc, arguments in call order and outputs, each with size, entry names and units
 SIGNATURES = {
     "ode": {
-        "doc": "explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule",
+        "doc": "explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M",
         "args": (
             {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
             {"name": "p", "size": 9, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "g"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "m/s^2")},
@@ -69,7 +71,7 @@ SIGNATURES = {
         ),
     },
     "energy": {
-        "doc": "total energy T + V + U(delta) k delta^2 / 2 [J]",
+        "doc": "total energy T + V + sum of U(delta) k delta^2 / 2 [J]",
         "args": (
             {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
             {"name": "p", "size": 9, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "g"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "m/s^2")},
@@ -118,32 +120,39 @@ SIGNATURES = {
             {"name": "energy", "size": 1, "entries": ("energy",), "units": ("J",)},
         ),
     },
+    "joint_positions": {
+        "doc": "the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "p", "size": 9, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "g"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "m/s^2")},
+        ),
+        "outputs": (
+            {"name": "points", "size": 4, "entries": ("x_upper", "y_upper", "x_lower", "y_lower"), "units": ("m", "m", "m", "m")},
+        ),
+    },
 }
 
 
 def _ode() -> ca.Function:
-    """explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule"""
+    """explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M"""
     x = ca.SX.sym("x", 4)
     p = ca.SX.sym("p", 9)
-    w0 = (p[5]*p[5])
-    w1 = p[7] + w0*p[1]
-    w2 = (p[2]*p[2])
-    w3 = p[6] + w2*p[1] + p[0]*(p[4]*p[4])
-    w4 = x[0] - x[1]
-    w5 = ca.cos(w4)
-    w6 = w0*(p[1]*p[1])
-    w7 = 1.0/(w1*w3 - w2*w6*(w5*w5))
-    w8 = p[8]*ca.sin(x[0])
-    w9 = p[2]*p[1]
-    w10 = p[2]*ca.sin(w4)
-    w11 = p[5]*p[1]
-    w12 = -w8*w9 - w10*w11*(x[3]*x[3]) - w8*p[4]*p[0]
-    w13 = p[8]*ca.sin(x[1]) - w10*(x[2]*x[2])
+    w0 = (p[2]*p[2])
+    w1 = 1.0/(p[6] + w0*p[1] + p[0]*(p[4]*p[4]))
+    w2 = p[8]*ca.sin(x[0])
+    w3 = x[0] - x[1]
+    w4 = p[2]*ca.sin(w3)
+    w5 = p[5]*p[1]
+    w6 = -w2*p[4]*p[0] - w2*p[2]*p[1] - w4*w5*(x[3]*x[3])
+    w7 = (p[5]*p[5])
+    w8 = ca.cos(w3)
+    w9 = w5*w8*p[2]
+    w10 = (-w5*(p[8]*ca.sin(x[1]) - w4*(x[2]*x[2])) - w1*w6*w9)/(p[7] + w7*p[1] - w0*w1*w7*(w8*w8)*(p[1]*p[1]))
     xdot = ca.vertcat(
         x[2],
         x[3],
-        w7*(w1*w12 + w13*w5*w6*p[2]),
-        w7*(-w11*w13*w3 - w12*w5*w9*p[5]),
+        w1*w6 - w1*w10*w9,
+        w10,
     )
     return ca.Function("ode", [x, p], [xdot],
                        ["x", "p"], ["xdot"])
@@ -170,17 +179,15 @@ def _dae_res() -> ca.Function:
 
 
 def _energy() -> ca.Function:
-    """total energy T + V + U(delta) k delta^2 / 2 [J]"""
+    """total energy T + V + sum of U(delta) k delta^2 / 2 [J]"""
     x = ca.SX.sym("x", 4)
     p = ca.SX.sym("p", 9)
-    w0 = p[5]*ca.cos(x[1])
-    w1 = ca.cos(x[0])
-    w2 = w1*p[2]
-    w3 = (x[2]*x[2])
-    w4 = w3*(p[4]*p[4])
-    w5 = ca.sin(x[0])
+    w0 = ca.cos(x[0])
+    w1 = (x[2]*x[2])
+    w2 = w1/2.0
+    w3 = (x[3]*x[3])
     energy = ca.vertcat(
-        p[8]*(p[1]*(-w0 - w2) - w1*p[4]*p[0]) + w3*p[6]/2.0 + p[7]*(x[3]*x[3])/2.0 + p[0]*(w4*(w1*w1) + w4*(w5*w5))/2.0 + p[1]*(((w0*x[3] + w2*x[2])*(w0*x[3] + w2*x[2])) + ((w5*x[2]*p[2] + x[3]*p[5]*ca.sin(x[1]))*(w5*x[2]*p[2] + x[3]*p[5]*ca.sin(x[1]))))/2.0,
+        w2*p[6] + p[8]*(p[1]*(-w0*p[2] - p[5]*ca.cos(x[1])) - w0*p[4]*p[0]) + w3*p[7]/2.0 + p[1]*(w1*(p[2]*p[2]) + w3*(p[5]*p[5]) + 2.0*x[2]*x[3]*p[5]*p[2]*ca.cos(x[0] - x[1]))/2.0 + w2*p[0]*(p[4]*p[4]),
     )
     return ca.Function("energy", [x, p], [energy],
                        ["x", "p"], ["energy"])
@@ -190,15 +197,9 @@ def _angular_momentum() -> ca.Function:
     """angular momentum about the upper hinge [kg m^2/s]"""
     x = ca.SX.sym("x", 4)
     p = ca.SX.sym("p", 9)
-    w0 = ca.cos(x[0])
-    w1 = x[2]*(p[4]*p[4])
-    w2 = ca.sin(x[0])
-    w3 = p[5]*ca.sin(x[1])
-    w4 = w2*p[2]
-    w5 = p[5]*ca.cos(x[1])
-    w6 = w0*p[2]
+    w0 = p[5]*p[2]*ca.cos(x[0] - x[1])
     angular_momentum = ca.vertcat(
-        x[2]*p[6] + x[3]*p[7] + p[0]*(w1*(w0*w0) + w1*(w2*w2)) + p[1]*((w3 + w4)*(w3*x[3] + w4*x[2]) - (-w5 - w6)*(w5*x[3] + w6*x[2])),
+        x[2]*p[6] + x[3]*p[7] + p[1]*(w0*x[2] + w0*x[3] + x[2]*(p[2]*p[2]) + x[3]*(p[5]*p[5])) + x[2]*p[0]*(p[4]*p[4]),
     )
     return ca.Function("angular_momentum", [x, p], [angular_momentum],
                        ["x", "p"], ["angular_momentum"])
@@ -238,17 +239,31 @@ def _mechanical_energy() -> ca.Function:
     """mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]"""
     x = ca.SX.sym("x", 4)
     p = ca.SX.sym("p", 9)
-    w0 = p[5]*ca.cos(x[1])
-    w1 = ca.cos(x[0])
-    w2 = w1*p[2]
-    w3 = (x[2]*x[2])
-    w4 = w3*(p[4]*p[4])
-    w5 = ca.sin(x[0])
+    w0 = ca.cos(x[0])
+    w1 = (x[2]*x[2])
+    w2 = w1/2.0
+    w3 = (x[3]*x[3])
     energy = ca.vertcat(
-        p[8]*(p[1]*(-w0 - w2) - w1*p[4]*p[0]) + w3*p[6]/2.0 + p[7]*(x[3]*x[3])/2.0 + p[0]*(w4*(w1*w1) + w4*(w5*w5))/2.0 + p[1]*(((w0*x[3] + w2*x[2])*(w0*x[3] + w2*x[2])) + ((w5*x[2]*p[2] + x[3]*p[5]*ca.sin(x[1]))*(w5*x[2]*p[2] + x[3]*p[5]*ca.sin(x[1]))))/2.0,
+        w2*p[6] + p[8]*(p[1]*(-w0*p[2] - p[5]*ca.cos(x[1])) - w0*p[4]*p[0]) + w3*p[7]/2.0 + p[1]*(w1*(p[2]*p[2]) + w3*(p[5]*p[5]) + 2.0*x[2]*x[3]*p[5]*p[2]*ca.cos(x[0] - x[1]))/2.0 + w2*p[0]*(p[4]*p[4]),
     )
     return ca.Function("mechanical_energy", [x, p], [energy],
                        ["x", "p"], ["energy"])
+
+
+def _joint_positions() -> ca.Function:
+    """the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]"""
+    x = ca.SX.sym("x", 4)
+    p = ca.SX.sym("p", 9)
+    w0 = p[2]*ca.sin(x[0])
+    w1 = p[2]*ca.cos(x[0])
+    points = ca.vertcat(
+        w0,
+        -w1,
+        w0 + p[3]*ca.sin(x[1]),
+        -w1 - p[3]*ca.cos(x[1]),
+    )
+    return ca.Function("joint_positions", [x, p], [points],
+                       ["x", "p"], ["points"])
 
 
 def build() -> dict[str, ca.Function]:
@@ -261,4 +276,5 @@ def build() -> dict[str, ca.Function]:
         "mass_matrix": _mass_matrix(),
         "forcing": _forcing(),
         "mechanical_energy": _mechanical_energy(),
+        "joint_positions": _joint_positions(),
     }

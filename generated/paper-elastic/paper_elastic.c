@@ -5,46 +5,30 @@
 void paper_elastic_ode(const double x[4], double xdot[4])
 {
     const double delta = x[1] - x[0];
-    const double w0 = x[0] - x[1];
-    const double w1 = cos(w0);
-    const double w2 = 1.0/(4.444444444444446e-07 - 2.500000000000001e-07*(w1*w1));
-    const double w3 = sin(x[0]);
-    const double w4 = sin(x[1]);
-    const double w5 = (x[2]*x[2]);
-    const double w6 = sin(w0);
-    const double w7 = 0.5 + (0.5)*tanh(10000000000.0*delta);
-    const double w8 = 0.5 + (0.5)*tanh(1e+22*delta);
-    const double w9 = w7*w8*delta;
-    const double w10 = 1000000000000.0*w9;
-    const double w11 = 0.0005000000000000001*w1;
-    const double w12 = w6*(x[3]*x[3]);
+    const double w0 = sin(x[0]);
+    const double w1 = x[0] - x[1];
+    const double w2 = sin(w1);
+    const double w3 = w2*(x[3]*x[3]);
+    const double w4 = cos(w1);
+    const double w5 = 0.5 + (0.5)*tanh(10000000000.0*delta);
+    const double w6 = 0.5 + (0.5)*tanh(1e+22*delta);
+    const double w7 = 1000000000000.0*w5*w6*delta;
+    const double w8 = 0.375*w4;
+    const double w9 = (-w7 - 0.04905000000000001*sin(x[1]) - w8*(w7 - 0.14715000000000003*w0 - 0.0005000000000000001*w3) + 0.0005000000000000001*w2*(x[2]*x[2]))/(0.0003333333333333334 - 0.00018750000000000003*(w4*w4));
     xdot[0] = x[2];
     xdot[1] = x[3];
-    xdot[2] = w2*(-4.905000000000002e-05*w3 - 1.6666666666666673e-07*w12 - w11*(-w10 - 0.04905000000000001*w4 + 0.0005000000000000001*w5*w6) + 333333333.3333334*w7*w8*delta);
-    xdot[3] = w2*(-1333333333.3333335*w9 - 6.540000000000002e-05*w4 - w11*(w10 - 0.14715000000000003*w3 - 0.0005000000000000001*w12) + 6.666666666666669e-07*w5*w6);
+    xdot[2] = -0.375*w3 - 110.3625*w0 - w8*w9 + 749999999999999.9*w5*w6*delta;
+    xdot[3] = w9;
 }
 void paper_elastic_energy(const double x[4], double energy[1])
 {
     const double delta = x[1] - x[0];
-    const double w0 = cos(x[1]);
-    const double w1 = 0.05*x[3];
-    const double w2 = cos(x[0]);
-    const double w3 = 0.1*x[2];
-    const double w4 = sin(x[0]);
-    const double w5 = (x[2]*x[2]);
-    const double w6 = 0.00012500000000000003*w5;
-    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4) + 500000000000.0*(delta*delta)*(0.5 + (0.5)*tanh(10000000000.0*delta));
+    energy[0] = 0.0006666666666666668*(x[2]*x[2]) + 0.0001666666666666667*(x[3]*x[3]) - 0.14715000000000003*cos(x[0]) - 0.04905000000000001*cos(x[1]) + (0.5)*(delta*delta)*(500000000000.0 + 500000000000.0*tanh(10000000000.0*delta)) + 0.0005000000000000001*x[2]*x[3]*cos(x[0] - x[1]);
 }
 void paper_elastic_angular_momentum(const double x[4], double angular_momentum[1])
 {
-    const double w0 = 0.05*sin(x[1]);
-    const double w1 = sin(x[0]);
-    const double w2 = 0.1*w1;
-    const double w3 = cos(x[0]);
-    const double w4 = 0.00025000000000000006*x[2];
-    const double w5 = 0.05*cos(x[1]);
-    const double w6 = 0.1*w3;
-    angular_momentum[0] = 8.333333333333336e-05*x[2] + 8.333333333333336e-05*x[3] + w4*(w1*w1) + w4*(w3*w3) + 0.1*(w0 + w2)*(w0*x[3] + w2*x[2]) - 0.1*(-w5 - w6)*(w5*x[3] + w6*x[2]);
+    const double w0 = 0.0005000000000000001*cos(x[0] - x[1]);
+    angular_momentum[0] = 0.0013333333333333335*x[2] + 0.0003333333333333334*x[3] + w0*x[2] + w0*x[3];
 }
 void paper_elastic_contact_torque(const double x[4], double contact_torque[1])
 {
@@ -76,14 +60,7 @@ void paper_elastic_forcing(const double x[4], double f[2])
 }
 void paper_elastic_mechanical_energy(const double x[4], double energy[1])
 {
-    const double w0 = cos(x[1]);
-    const double w1 = 0.05*x[3];
-    const double w2 = cos(x[0]);
-    const double w3 = 0.1*x[2];
-    const double w4 = sin(x[0]);
-    const double w5 = (x[2]*x[2]);
-    const double w6 = 0.00012500000000000003*w5;
-    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4);
+    energy[0] = 0.0006666666666666668*(x[2]*x[2]) + 0.0001666666666666667*(x[3]*x[3]) - 0.14715000000000003*cos(x[0]) - 0.04905000000000001*cos(x[1]) + 0.0005000000000000001*x[2]*x[3]*cos(x[0] - x[1]);
 }
 void paper_elastic_knee_gap(const double x[4], double gap[2])
 {
@@ -107,11 +84,25 @@ void paper_elastic_knee_torque(const double x[4], double torque[1])
 void paper_elastic_knee_elastic_energy(const double x[4], double energy[1])
 {
     const double delta = x[1] - x[0];
-    energy[0] = 500000000000.0*(delta*delta)*(0.5 + (0.5)*tanh(10000000000.0*delta));
+    energy[0] = (0.5)*(delta*delta)*(500000000000.0 + 500000000000.0*tanh(10000000000.0*delta));
 }
 void paper_elastic_knee_direction(const double x[4], double e[2])
 {
     e[0] = -1.0;
     e[1] = 1.0;
     (void)x;
+}
+void paper_elastic_knee_inertia(const double x[4], double inertia[1])
+{
+    const double w0 = cos(x[0] - x[1]);
+    inertia[0] = 1.0/(749.9999999999999 + ((1.0 + 0.375*w0)*(1.0 + 0.375*w0))/(0.0003333333333333334 - 0.00018750000000000003*(w0*w0)));
+}
+void paper_elastic_joint_positions(const double x[4], double points[4])
+{
+    const double w0 = 0.1*sin(x[0]);
+    const double w1 = 0.1*cos(x[0]);
+    points[0] = w0;
+    points[1] = -w1;
+    points[2] = w0 + 0.1*sin(x[1]);
+    points[3] = -w1 - 0.1*cos(x[1]);
 }

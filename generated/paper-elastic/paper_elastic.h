@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 8a22fb2f3a76ef6aa4a3888b02f2f02b34cf21fe03050a0d3ea159d4b37796f4; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 e23d01fb02a5e488822eac8d182e014bf1f3c7fb408d34867cc55f96bbba3950; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H
@@ -17,14 +17,14 @@ extern "C" {
 #define PAPER_ELASTIC_NU 0
 #define PAPER_ELASTIC_NP 0
 #define PAPER_ELASTIC_NQ 2
-/* explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule
+/* explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * xdot[4]: state derivative
  */
 void paper_elastic_ode(const double x[4], double xdot[4]);
-/* total energy T + V + U(delta) k delta^2 / 2 [J]
+/* total energy T + V + sum of U(delta) k delta^2 / 2 [J]
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
- * energy[1]: total energy T + V + U(delta) k delta^2 / 2 [J]
+ * energy[1]: total energy T + V + sum of U(delta) k delta^2 / 2 [J]
  */
 void paper_elastic_energy(const double x[4], double energy[1]);
 /* angular momentum about the upper hinge [kg m^2/s]
@@ -88,6 +88,16 @@ void paper_elastic_knee_elastic_energy(const double x[4], double energy[1]);
  * e[2]: e = d(delta)/dq [1], one entry per coordinate
  */
 void paper_elastic_knee_direction(const double x[4], double e[2]);
+/* knee: effective inertia I = 1/(e^T M(q)^-1 e) at the configuration x (eq 20 per impact; for the paper's knee constant on the stopper)
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * inertia[1]: I [kg m^2]
+ */
+void paper_elastic_knee_inertia(const double x[4], double inertia[1]);
+/* the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * points[4]: (x_1, y_1, ..., x_N, y_N) [m]
+ */
+void paper_elastic_joint_positions(const double x[4], double points[4]);
 
 #ifdef __cplusplus
 }

@@ -10,7 +10,9 @@ State x: (theta1, theta2 [rad], omega1, omega2 [rad/s]).
 import casadi as ca
 
 SCENE = "paper-elastic"
-STATE = ("theta1", "theta2", "omega1", "omega2")
+STATE = ("theta1", "theta2", "omega1", "omega2", )
+#: the links, proximal to distal (joint i is at the proximal end of link i; the first: the hip)
+LINKS = ("upper", "lower", )
 INPUTS = ()
 PARAMETERS = ()
 BAKED = {
@@ -46,7 +48,12 @@ CONTACTS = (
         "name": "knee",
         "law": "spring-damper",
         "blocks": {"adhesion_cut": True, "damping": False, "stopper": True, "switch": True},
-        "functions": {"gap": "knee_gap", "force": "knee_force", "torque": "knee_torque", "elastic_energy": "knee_elastic_energy", "direction": "knee_direction"},
+        "functions": {"gap": "knee_gap", "force": "knee_force", "torque": "knee_torque", "elastic_energy": "knee_elastic_energy", "direction": "knee_direction", "inertia": "knee_inertia"},
+        "joint": 1,
+        "joint_name": "lower",
+        "side": "upper",
+        "damping": "c",
+        "parameters": {"angle": "phi_s", "k": "k", "c": "c", "r": "r"},
     },
 )
 #: the scene's requested outputs, in scene order
@@ -54,7 +61,7 @@ OUTPUTS = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetr
 #: every Function: doc, arguments in call order and outputs, each with size, entry names and units
 SIGNATURES = {
     "ode": {
-        "doc": "explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule",
+        "doc": "explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M",
         "args": (
             {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
         ),
@@ -73,7 +80,7 @@ SIGNATURES = {
         ),
     },
     "energy": {
-        "doc": "total energy T + V + U(delta) k delta^2 / 2 [J]",
+        "doc": "total energy T + V + sum of U(delta) k delta^2 / 2 [J]",
         "args": (
             {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
         ),
@@ -215,6 +222,15 @@ SIGNATURES = {
             {"name": "e", "size": 2, "entries": ("d(delta)/dtheta1", "d(delta)/dtheta2"), "units": ("1", "1")},
         ),
     },
+    "knee_inertia": {
+        "doc": "knee: effective inertia I = 1/(e^T M(q)^-1 e) at the configuration x (eq 20 per impact; for the paper's knee constant on the stopper)",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "inertia", "size": 1, "entries": ("I",), "units": ("kg m^2",)},
+        ),
+    },
     "damping_ratio": {
         "doc": "damping ratio xi(chi), the inverse of eq 17 by Newton steps on the emitted chi(xi); differentiable in chi",
         "args": (
@@ -234,31 +250,37 @@ SIGNATURES = {
             {"name": "c", "size": 1, "entries": ("c",), "units": ("N m s/rad",)},
         ),
     },
+    "joint_positions": {
+        "doc": "the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+        ),
+        "outputs": (
+            {"name": "points", "size": 4, "entries": ("x_upper", "y_upper", "x_lower", "y_lower"), "units": ("m", "m", "m", "m")},
+        ),
+    },
 }
 
 
 def _ode() -> ca.Function:
-    """explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule"""
+    """explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M"""
     x = ca.SX.sym("x", 4)
     delta = x[1] - x[0]
-    w0 = x[0] - x[1]
-    w1 = ca.cos(w0)
-    w2 = 1.0/(4.444444444444446e-07 - 2.500000000000001e-07*(w1*w1))
-    w3 = ca.sin(x[0])
-    w4 = ca.sin(x[1])
-    w5 = (x[2]*x[2])
-    w6 = ca.sin(w0)
-    w7 = 0.5 + ca.tanh(10000000000.0*delta)/2.0
-    w8 = 0.5 + ca.tanh(1e+22*delta)/2.0
-    w9 = w7*w8*delta
-    w10 = 1000000000000.0*w9
-    w11 = 0.0005000000000000001*w1
-    w12 = w6*(x[3]*x[3])
+    w0 = ca.sin(x[0])
+    w1 = x[0] - x[1]
+    w2 = ca.sin(w1)
+    w3 = w2*(x[3]*x[3])
+    w4 = ca.cos(w1)
+    w5 = 0.5 + ca.tanh(10000000000.0*delta)/2.0
+    w6 = 0.5 + ca.tanh(1e+22*delta)/2.0
+    w7 = 1000000000000.0*w5*w6*delta
+    w8 = 0.375*w4
+    w9 = (-w7 - 0.04905000000000001*ca.sin(x[1]) - w8*(w7 - 0.14715000000000003*w0 - 0.0005000000000000001*w3) + 0.0005000000000000001*w2*(x[2]*x[2]))/(0.0003333333333333334 - 0.00018750000000000003*(w4*w4))
     xdot = ca.vertcat(
         x[2],
         x[3],
-        w2*(-4.905000000000002e-05*w3 - 1.6666666666666673e-07*w12 - w11*(-w10 - 0.04905000000000001*w4 + 0.0005000000000000001*w5*w6) + 333333333.3333334*w7*w8*delta),
-        w2*(-1333333333.3333335*w9 - 6.540000000000002e-05*w4 - w11*(w10 - 0.14715000000000003*w3 - 0.0005000000000000001*w12) + 6.666666666666669e-07*w5*w6),
+        -0.375*w3 - 110.3625*w0 - w8*w9 + 749999999999999.9*w5*w6*delta,
+        w9,
     )
     return ca.Function("ode", [x], [xdot],
                        ["x"], ["xdot"])
@@ -284,18 +306,11 @@ def _dae_res() -> ca.Function:
 
 
 def _energy() -> ca.Function:
-    """total energy T + V + U(delta) k delta^2 / 2 [J]"""
+    """total energy T + V + sum of U(delta) k delta^2 / 2 [J]"""
     x = ca.SX.sym("x", 4)
     delta = x[1] - x[0]
-    w0 = ca.cos(x[1])
-    w1 = 0.05*x[3]
-    w2 = ca.cos(x[0])
-    w3 = 0.1*x[2]
-    w4 = ca.sin(x[0])
-    w5 = (x[2]*x[2])
-    w6 = 0.00012500000000000003*w5
     energy = ca.vertcat(
-        0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*ca.sin(x[1]) + w3*w4)*(w1*ca.sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4) + 500000000000.0*(delta*delta)*(0.5 + ca.tanh(10000000000.0*delta)/2.0),
+        0.0006666666666666668*(x[2]*x[2]) + 0.0001666666666666667*(x[3]*x[3]) - 0.14715000000000003*ca.cos(x[0]) - 0.04905000000000001*ca.cos(x[1]) + (delta*delta)*(500000000000.0 + 500000000000.0*ca.tanh(10000000000.0*delta))/2.0 + 0.0005000000000000001*x[2]*x[3]*ca.cos(x[0] - x[1]),
     )
     return ca.Function("energy", [x], [energy],
                        ["x"], ["energy"])
@@ -304,15 +319,9 @@ def _energy() -> ca.Function:
 def _angular_momentum() -> ca.Function:
     """angular momentum about the upper hinge [kg m^2/s]"""
     x = ca.SX.sym("x", 4)
-    w0 = 0.05*ca.sin(x[1])
-    w1 = ca.sin(x[0])
-    w2 = 0.1*w1
-    w3 = ca.cos(x[0])
-    w4 = 0.00025000000000000006*x[2]
-    w5 = 0.05*ca.cos(x[1])
-    w6 = 0.1*w3
+    w0 = 0.0005000000000000001*ca.cos(x[0] - x[1])
     angular_momentum = ca.vertcat(
-        8.333333333333336e-05*x[2] + 8.333333333333336e-05*x[3] + w4*(w1*w1) + w4*(w3*w3) + 0.1*(w0 + w2)*(w0*x[3] + w2*x[2]) - 0.1*(-w5 - w6)*(w5*x[3] + w6*x[2]),
+        0.0013333333333333335*x[2] + 0.0003333333333333334*x[3] + w0*x[2] + w0*x[3],
     )
     return ca.Function("angular_momentum", [x], [angular_momentum],
                        ["x"], ["angular_momentum"])
@@ -426,15 +435,8 @@ def _forcing() -> ca.Function:
 def _mechanical_energy() -> ca.Function:
     """mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]"""
     x = ca.SX.sym("x", 4)
-    w0 = ca.cos(x[1])
-    w1 = 0.05*x[3]
-    w2 = ca.cos(x[0])
-    w3 = 0.1*x[2]
-    w4 = ca.sin(x[0])
-    w5 = (x[2]*x[2])
-    w6 = 0.00012500000000000003*w5
     energy = ca.vertcat(
-        0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*ca.sin(x[1]) + w3*w4)*(w1*ca.sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4),
+        0.0006666666666666668*(x[2]*x[2]) + 0.0001666666666666667*(x[3]*x[3]) - 0.14715000000000003*ca.cos(x[0]) - 0.04905000000000001*ca.cos(x[1]) + 0.0005000000000000001*x[2]*x[3]*ca.cos(x[0] - x[1]),
     )
     return ca.Function("mechanical_energy", [x], [energy],
                        ["x"], ["energy"])
@@ -483,7 +485,7 @@ def _knee_elastic_energy() -> ca.Function:
     x = ca.SX.sym("x", 4)
     delta = x[1] - x[0]
     energy = ca.vertcat(
-        500000000000.0*(delta*delta)*(0.5 + ca.tanh(10000000000.0*delta)/2.0),
+        (delta*delta)*(500000000000.0 + 500000000000.0*ca.tanh(10000000000.0*delta))/2.0,
     )
     return ca.Function("knee_elastic_energy", [x], [energy],
                        ["x"], ["energy"])
@@ -498,6 +500,17 @@ def _knee_direction() -> ca.Function:
     )
     return ca.Function("knee_direction", [x], [e],
                        ["x"], ["e"])
+
+
+def _knee_inertia() -> ca.Function:
+    """knee: effective inertia I = 1/(e^T M(q)^-1 e) at the configuration x (eq 20 per impact; for the paper's knee constant on the stopper)"""
+    x = ca.SX.sym("x", 4)
+    w0 = ca.cos(x[0] - x[1])
+    inertia = ca.vertcat(
+        1.0/(749.9999999999999 + ((1.0 + 0.375*w0)*(1.0 + 0.375*w0))/(0.0003333333333333334 - 0.00018750000000000003*(w0*w0))),
+    )
+    return ca.Function("knee_inertia", [x], [inertia],
+                       ["x"], ["inertia"])
 
 
 def _damping_ratio() -> ca.Function:
@@ -575,6 +588,21 @@ def _damping() -> ca.Function:
                        ["chi", "k"], ["c"])
 
 
+def _joint_positions() -> ca.Function:
+    """the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]"""
+    x = ca.SX.sym("x", 4)
+    w0 = 0.1*ca.sin(x[0])
+    w1 = 0.1*ca.cos(x[0])
+    points = ca.vertcat(
+        w0,
+        -w1,
+        w0 + 0.1*ca.sin(x[1]),
+        -w1 - 0.1*ca.cos(x[1]),
+    )
+    return ca.Function("joint_positions", [x], [points],
+                       ["x"], ["points"])
+
+
 def build() -> dict[str, ca.Function]:
     """Every Function of this scene by name."""
     return {
@@ -596,6 +624,8 @@ def build() -> dict[str, ca.Function]:
         "knee_torque": _knee_torque(),
         "knee_elastic_energy": _knee_elastic_energy(),
         "knee_direction": _knee_direction(),
+        "knee_inertia": _knee_inertia(),
         "damping_ratio": _damping_ratio(),
         "damping": _damping(),
+        "joint_positions": _joint_positions(),
     }

@@ -7,24 +7,26 @@ typedef double real;
 
 #define NMAX PAPER_ELASTIC_STEP_MAX_EVENTS
 #define ROOT_ITERATIONS 60
+#define NQ 2
+#define NX PAPER_ELASTIC_STEP_NX
 
 static void step_dynamics(const double x[4], double out[7])
 {
-    const real w0 = x[0] - x[1];
-    const real w1 = cos(w0);
-    const real w2 = 4.444444444444446e-07 - 2.500000000000001e-07*(w1*w1);
-    const real w3 = 1.0/w2;
-    const real w4 = sin(x[0]);
-    const real w5 = sin(w0);
-    const real w6 = w5*(x[3]*x[3]);
-    const real w7 = sin(x[1]);
-    const real w8 = (x[2]*x[2]);
-    const real w9 = 0.0005000000000000001*w1;
-    out[0] = w3*(-4.905000000000002e-05*w4 - 1.6666666666666673e-07*w6 + 2.5000000000000006e-06*w1*(9.81*w7 - 0.1*w5*w8));
-    out[1] = w3*(-6.540000000000002e-05*w7 - w9*(-0.14715000000000003*w4 - 0.0005000000000000001*w6) + 6.666666666666669e-07*w5*w8);
-    out[2] = w3*(-0.0003333333333333334 - w9);
-    out[3] = w3*(0.0013333333333333335 + w9);
-    out[4] = w2/(0.001666666666666667 + 0.0010000000000000002*w1);
+    const real w0 = sin(x[0]);
+    const real w1 = x[0] - x[1];
+    const real w2 = sin(w1);
+    const real w3 = w2*(x[3]*x[3]);
+    const real w4 = cos(w1);
+    const real w5 = 1.0/(0.0003333333333333334 - 0.00018750000000000003*(w4*w4));
+    const real w6 = 0.375*w4;
+    const real w7 = w5*(-0.04905000000000001*sin(x[1]) - w6*(-0.14715000000000003*w0 - 0.0005000000000000001*w3) + 0.0005000000000000001*w2*(x[2]*x[2]));
+    const real w8 = 1.0 + w6;
+    const real w9 = w5*w8;
+    out[0] = -0.375*w3 - 110.3625*w0 - w6*w7;
+    out[1] = w7;
+    out[2] = -749.9999999999999 - w6*w9;
+    out[3] = w9;
+    out[4] = 1.0/(749.9999999999999 + w5*(w8*w8));
     out[5] = -1.0;
     out[6] = 1.0;
 }
@@ -37,14 +39,7 @@ static void step_gap(const double x[4], double out[2])
 
 static void step_energy(const double x[4], double out[1])
 {
-    const real w0 = cos(x[1]);
-    const real w1 = 0.05*x[3];
-    const real w2 = cos(x[0]);
-    const real w3 = 0.1*x[2];
-    const real w4 = sin(x[0]);
-    const real w5 = (x[2]*x[2]);
-    const real w6 = 0.00012500000000000003*w5;
-    out[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4);
+    out[0] = 0.0006666666666666668*(x[2]*x[2]) + 0.0001666666666666667*(x[3]*x[3]) - 0.14715000000000003*cos(x[0]) - 0.04905000000000001*cos(x[1]) + 0.0005000000000000001*x[2]*x[3]*cos(x[0] - x[1]);
 }
 
 static void step_inertia(double out[1])
@@ -85,21 +80,31 @@ typedef struct {
 
 /* one model evaluation: free accelerations a, w = M^-1 e, I = 1/(e^T w), e */
 typedef struct {
-    real a[2], w[2], inertia, e[2];
+    real a[NQ], w[NQ], inertia, e[NQ];
 } dyn_t;
 
-static void eval(const ctx_t *c, const real x[4], dyn_t *d)
+static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
 {
-    real out[7];
+    real out[3 * NQ + 1];
+    int i;
     step_dynamics(x, out);
     (void)c;   /* unused when the scene has no inputs and no free geometry */
-    d->a[0] = out[0]; d->a[1] = out[1];
-    d->w[0] = out[2]; d->w[1] = out[3];
-    d->inertia = out[4];
-    d->e[0] = out[5]; d->e[1] = out[6];
+    for (i = 0; i < NQ; ++i) {
+        d->a[i] = out[i];
+        d->w[i] = out[NQ + i];
+        d->e[i] = out[2 * NQ + 1 + i];
+    }
+    d->inertia = out[2 * NQ];
 }
 
-static void gap_of(const ctx_t *c, const real x[4], real *delta, real *rate)
+static int finite_state(const real x[NX])
+{
+    int i;
+    for (i = 0; i < NX; ++i) if (!isfinite(x[i])) return 0;
+    return 1;
+}
+
+static void gap_of(const ctx_t *c, const real x[NX], real *delta, real *rate)
 {
     real out[2];
     step_gap(x, out);
@@ -108,7 +113,7 @@ static void gap_of(const ctx_t *c, const real x[4], real *delta, real *rate)
     *rate = out[1];
 }
 
-static real energy_of(const ctx_t *c, const real x[4])
+static real energy_of(const ctx_t *c, const real x[NX])
 {
     real out[1];
     step_energy(x, out);
@@ -119,45 +124,58 @@ static real energy_of(const ctx_t *c, const real x[4])
 /* stopper torque of the locked links T_s = I e^T a_free [N m]; > 0: the free motion presses them together */
 static real stick_torque(const dyn_t *d)
 {
-    return d->inertia * (d->e[0] * d->a[0] + d->e[1] * d->a[1]);
+    real ea = 0.0;
+    int i;
+    for (i = 0; i < NQ; ++i) ea += d->e[i] * d->a[i];
+    return d->inertia * ea;
+}
+
+/* e^T v: the gap rate of the state x */
+static real closing(const dyn_t *d, const real x[NX])
+{
+    real v = 0.0;
+    int i;
+    for (i = 0; i < NQ; ++i) v += d->e[i] * x[NQ + i];
+    return v;
 }
 
 /* xdot: free flight, or the links locked (a = a_free - w T_s, so that e^T a = 0) */
-static void rhs(const dyn_t *d, const real x[4], int locked, real f[4])
+static void rhs(const dyn_t *d, const real x[NX], int locked, real f[NX])
 {
     const real ts = locked ? stick_torque(d) : 0.0;
-    f[0] = x[2];
-    f[1] = x[3];
-    f[2] = d->a[0] - d->w[0] * ts;
-    f[3] = d->a[1] - d->w[1] * ts;
+    int i;
+    for (i = 0; i < NQ; ++i) {
+        f[i] = x[NQ + i];
+        f[NQ + i] = d->a[i] - d->w[i] * ts;
+    }
 }
 
-static void rk4(const ctx_t *c, const real x0[4], const real f0[4], real tau, int locked, real x1[4])
+static void rk4(const ctx_t *c, const real x0[NX], const real f0[NX], real tau, int locked, real x1[NX])
 {
-    real y[4], k2[4], k3[4], k4[4];
+    real y[NX], k2[NX], k3[NX], k4[NX];
     dyn_t d;
     int i;
-    for (i = 0; i < 4; ++i) y[i] = x0[i] + 0.5 * tau * f0[i];
+    for (i = 0; i < NX; ++i) y[i] = x0[i] + 0.5 * tau * f0[i];
     eval(c, y, &d);
     rhs(&d, y, locked, k2);
-    for (i = 0; i < 4; ++i) y[i] = x0[i] + 0.5 * tau * k2[i];
+    for (i = 0; i < NX; ++i) y[i] = x0[i] + 0.5 * tau * k2[i];
     eval(c, y, &d);
     rhs(&d, y, locked, k3);
-    for (i = 0; i < 4; ++i) y[i] = x0[i] + tau * k3[i];
+    for (i = 0; i < NX; ++i) y[i] = x0[i] + tau * k3[i];
     eval(c, y, &d);
     rhs(&d, y, locked, k4);
-    for (i = 0; i < 4; ++i) x1[i] = x0[i] + tau * 0.16666666666666666 * (f0[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    for (i = 0; i < NX; ++i) x1[i] = x0[i] + tau * 0.16666666666666666 * (f0[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
 }
 
 /* the state at s in [0, 1] of a step of length tau on the cubic Hermite through (x0, f0), (x1, f1) */
-static void hermite(const real x0[4], const real f0[4], const real x1[4], const real f1[4], real tau, real s,
-                    real xs[4])
+static void hermite(const real x0[NX], const real f0[NX], const real x1[NX], const real f1[NX], real tau, real s,
+                    real xs[NX])
 {
     const real s2 = s * s, s3 = s2 * s;
     const real h00 = 2.0 * s3 - 3.0 * s2 + 1.0, h10 = s3 - 2.0 * s2 + s;
     const real h01 = 3.0 * s2 - 2.0 * s3, h11 = s3 - s2;
     int i;
-    for (i = 0; i < 4; ++i) xs[i] = h00 * x0[i] + h10 * tau * f0[i] + h01 * x1[i] + h11 * tau * f1[i];
+    for (i = 0; i < NX; ++i) xs[i] = h00 * x0[i] + h10 * tau * f0[i] + h01 * x1[i] + h11 * tau * f1[i];
 }
 
 static real cubic(const real k[4], real s)
@@ -235,43 +253,43 @@ static real first_crossing(const real k[4], real tol)
 }
 
 /* remove the gap and its rate along w = M^-1 e (exact for a gap linear in q; the rate by a plastic impulse) */
-static void lock(const ctx_t *c, const dyn_t *d, real x[4])
+static void lock(const ctx_t *c, const dyn_t *d, real x[NX])
 {
     real delta, rate;
+    int i;
     gap_of(c, x, &delta, &rate);
-    x[0] -= delta * d->inertia * d->w[0];
-    x[1] -= delta * d->inertia * d->w[1];
-    x[2] -= rate * d->inertia * d->w[0];
-    x[3] -= rate * d->inertia * d->w[1];
+    for (i = 0; i < NQ; ++i) {
+        x[i] -= delta * d->inertia * d->w[i];
+        x[NQ + i] -= rate * d->inertia * d->w[i];
+    }
 }
 
 enum { MODE_FREE = 0, MODE_STICK = 1 };
 
 /* Newton's law at xe (closing rate e^T v > 0): v+ = v - (1 + chi) I (e^T v) w. Sets the mode after it:
  * stuck when the impact leaves less than resting_speed and the links are pressed (made plastic then). */
-static int impact(const ctx_t *c, real xe[4], dyn_t *d, real chi, real *v_before, real *v_after)
+static int impact(const ctx_t *c, real xe[NX], dyn_t *d, real chi, real *v_before, real *v_after)
 {
-    const real vr = d->e[0] * xe[2] + d->e[1] * xe[3];
+    const real vr = closing(d, xe);
     const real p = (1.0 + chi) * d->inertia * (vr > 0.0 ? vr : 0.0);
-    real x1[4];
+    real x1[NX];
     int i;
-    for (i = 0; i < 4; ++i) x1[i] = xe[i];
-    x1[2] -= p * d->w[0];
-    x1[3] -= p * d->w[1];
+    for (i = 0; i < NX; ++i) x1[i] = xe[i];
+    for (i = 0; i < NQ; ++i) x1[NQ + i] -= p * d->w[i];
     *v_before = vr;
-    *v_after = d->e[0] * x1[2] + d->e[1] * x1[3];
+    *v_after = closing(d, x1);
     eval(c, x1, d);
     if (fabs(*v_after) < c->rest && stick_torque(d) > 0.0) {
         lock(c, d, xe);
         eval(c, xe, d);
-        *v_after = d->e[0] * xe[2] + d->e[1] * xe[3];
+        *v_after = closing(d, xe);
         return MODE_STICK;
     }
-    for (i = 0; i < 4; ++i) xe[i] = x1[i];
+    for (i = 0; i < NX; ++i) xe[i] = x1[i];
     return MODE_FREE;
 }
 
-static void record(const ctx_t *c, paper_elastic_step_info *info, real t, const real x[4], real vb, real va)
+static void record(const ctx_t *c, paper_elastic_step_info *info, real t, const real x[NX], real vb, real va)
 {
     const int n = info->impacts;
     if (n < NMAX) {
@@ -294,7 +312,7 @@ struct trace {
 
 /* log an event at t (from the start of the call) with the state before and after it; a lock at the start of
  * a call whose previous call already ended stuck is no event */
-static void note(const ctx_t *c, int kind, real t, const real before[4], const real after[4], real vb, real va)
+static void note(const ctx_t *c, int kind, real t, const real before[NX], const real after[NX], real vb, real va)
 {
     struct trace *tr = c->tr;
     paper_elastic_step_event *e;
@@ -303,7 +321,7 @@ static void note(const ctx_t *c, int kind, real t, const real before[4], const r
     e = &tr->ev[tr->n++];
     e->kind = kind;
     e->t = tr->t0 + t;
-    for (i = 0; i < 4; ++i) {
+    for (i = 0; i < NX; ++i) {
         e->x_before[i] = before[i];
         e->x_after[i] = after[i];
     }
@@ -313,7 +331,7 @@ static void note(const ctx_t *c, int kind, real t, const real before[4], const r
     e->energy_after = energy_of(c, after);
 }
 #define NOTE(c, kind, t, before, after, vb, va) note(c, kind, t, before, after, vb, va)
-#define KEEP(dst, src) do { int j_; for (j_ = 0; j_ < 4; ++j_) (dst)[j_] = (src)[j_]; } while (0)
+#define KEEP(dst, src) do { int j_; for (j_ = 0; j_ < NX; ++j_) (dst)[j_] = (src)[j_]; } while (0)
 #else
 #define NOTE(c, kind, t, before, after, vb, va) ((void)0)
 #define KEEP(dst, src) ((void)0)
@@ -335,28 +353,28 @@ static void context(const paper_elastic_step_params *p, ctx_t *c)
 }
 
 /* one step of h with the call's constants c (the body of paper_elastic_step) */
-static int advance(const ctx_t *c, const real x[4], real h, real x_next[4], paper_elastic_step_info *info_out)
+static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], paper_elastic_step_info *info_out)
 {
     paper_elastic_step_info local;
     paper_elastic_step_info *info = info_out ? info_out : &local;
 #ifdef PAPER_ELASTIC_STEP_TRACE
-    real x0[4];
+    real x0[NX];
 #endif
-    real xa[4], fa[4], xb[4], fb[4], xe[4], t = 0.0, delta, rate;
+    real xa[NX], fa[NX], xb[NX], fb[NX], xe[NX], t = 0.0, delta, rate;
     dyn_t da, db;
     int i, mode = MODE_FREE, events = 0, detect = 1, release = 1, pass;
     const real sub = h / (real)PAPER_ELASTIC_STEP_SUBSTEPS;
     info->impacts = info->separations = info->sticking = info->capped = info->projected = 0;
     for (i = 0; i < NMAX; ++i) info->t_impact[i] = info->v_before[i] = info->v_after[i] = info->energy_after[i] = 0.0;
-    if (!(h > 0.0) || !isfinite(h) || !isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2]) || !isfinite(x[3])) {
-        for (i = 0; i < 4; ++i) x_next[i] = x[i];
+    if (!(h > 0.0) || !isfinite(h) || !finite_state(x)) {
+        for (i = 0; i < NX; ++i) x_next[i] = x[i];
         return -1;
     }
-    for (i = 0; i < 4; ++i) xa[i] = x[i];
+    for (i = 0; i < NX; ++i) xa[i] = x[i];
     eval(c, xa, &da);
     gap_of(c, xa, &delta, &rate);
     if (delta > c->tol) {   /* inside the stopper: back onto it along w */
-        for (i = 0; i < 2; ++i) xa[i] -= delta * da.inertia * da.w[i];
+        for (i = 0; i < NQ; ++i) xa[i] -= delta * da.inertia * da.w[i];
         info->projected = 1;
         eval(c, xa, &da);
     }
@@ -405,7 +423,7 @@ static int advance(const ctx_t *c, const real x[4], real h, real x_next[4], pape
                 t += s * tau;
                 record(c, info, t, xe, vb, va);
                 NOTE(c, mode == MODE_STICK ? PAPER_ELASTIC_STEP_EVENT_IMPACT_STICK : PAPER_ELASTIC_STEP_EVENT_IMPACT, t, x0, xe, vb, va);
-                for (i = 0; i < 4; ++i) xa[i] = xe[i];
+                for (i = 0; i < NX; ++i) xa[i] = xe[i];
                 if (++events >= NMAX) {
                     info->capped = 1;
                     if (mode == MODE_STICK) release = 0; else detect = 0;
@@ -415,7 +433,7 @@ static int advance(const ctx_t *c, const real x[4], real h, real x_next[4], pape
         } else if (locked && release) {
             const real t0 = stick_torque(&da), t1 = stick_torque(&db);
             if (t1 < 0.0) {
-                real xm[4], k[4], s, tm;
+                real xm[NX], k[4], s, tm;
                 dyn_t dm;
                 hermite(xa, fa, xb, fb, tau, 0.5, xm);
                 eval(c, xm, &dm);
@@ -430,7 +448,7 @@ static int advance(const ctx_t *c, const real x[4], real h, real x_next[4], pape
                 eval(c, xe, &da);
                 lock(c, &da, xe);
                 eval(c, xe, &da);
-                for (i = 0; i < 4; ++i) xa[i] = xe[i];
+                for (i = 0; i < NX; ++i) xa[i] = xe[i];
                 t += s * tau;
                 mode = MODE_FREE;
                 info->separations += 1;
@@ -442,28 +460,27 @@ static int advance(const ctx_t *c, const real x[4], real h, real x_next[4], pape
                 continue;
             }
         }
-        for (i = 0; i < 4; ++i) xa[i] = xb[i];
+        for (i = 0; i < NX; ++i) xa[i] = xb[i];
         da = db;
         t = last ? h : t + tau;
     }
     if (mode == MODE_FREE) {   /* only when events were off (cap) or a graze stayed below tol: back onto the stopper */
         gap_of(c, xa, &delta, &rate);
         if (delta > c->tol) {
-            for (i = 0; i < 2; ++i) xa[i] -= delta * da.inertia * da.w[i];
+            for (i = 0; i < NQ; ++i) xa[i] -= delta * da.inertia * da.w[i];
             if (rate > 0.0) {
-                xa[2] -= rate * da.inertia * da.w[0];
-                xa[3] -= rate * da.inertia * da.w[1];
+                for (i = 0; i < NQ; ++i) xa[NQ + i] -= rate * da.inertia * da.w[i];
             }
             info->projected = 1;
         }
     }
     info->sticking = mode == MODE_STICK;
-    for (i = 0; i < 4; ++i) x_next[i] = xa[i];
+    for (i = 0; i < NX; ++i) x_next[i] = xa[i];
     return info->capped;
 }
 
-int paper_elastic_step(const paper_elastic_step_params *p, const real x[4], real h,
-    real x_next[4], paper_elastic_step_info *info)
+int paper_elastic_step(const paper_elastic_step_params *p, const real x[NX], real h,
+    real x_next[NX], paper_elastic_step_info *info)
 {
     ctx_t c;
     context(p, &c);
@@ -474,7 +491,7 @@ int paper_elastic_step(const paper_elastic_step_params *p, const real x[4], real
 }
 
 #ifdef PAPER_ELASTIC_STEP_TRACE
-long paper_elastic_step_run(const paper_elastic_step_params *p, real x[4], real h, long k0, long k1,
+long paper_elastic_step_run(const paper_elastic_step_params *p, real x[NX], real h, long k0, long k1,
     long every, real *xs, paper_elastic_step_event *ev, long max_events, paper_elastic_step_run_stats *st)
 {
     ctx_t c;
@@ -490,16 +507,16 @@ long paper_elastic_step_run(const paper_elastic_step_params *p, real x[4], real 
     tr.cap = max_events;
     tr.sticking = st->sticking;
     for (k = k0; k < k1; ++k) {
-        real x0[4];
+        real x0[NX];
         const long logged = tr.n;
         int rc, i;
         if (tr.n + NMAX + 1 > tr.cap) break;   /* room for one more call's events: the caller grows ev and resumes */
         tr.t0 = (real)k * h;
-        for (i = 0; i < 4; ++i) x0[i] = x[i];
+        for (i = 0; i < NX; ++i) x0[i] = x[i];
         rc = advance(&c, x, h, x, &info);
-        if (rc < 0 || !isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2]) || !isfinite(x[3])) {
+        if (rc < 0 || !finite_state(x)) {
             /* refused, or blew up from a finite state: x back to the state before step k, its events dropped */
-            for (i = 0; i < 4; ++i) x[i] = x0[i];
+            for (i = 0; i < NX; ++i) x[i] = x0[i];
             tr.n = logged;
             st->status = -1;
             break;
@@ -508,9 +525,9 @@ long paper_elastic_step_run(const paper_elastic_step_params *p, real x[4], real 
         st->projected += info.projected;
         tr.sticking = info.sticking;
         if ((k + 1) % every == 0) {
-            real *out = xs + 4 * ((k + 1) / every - 1 - k0 / every);
+            real *out = xs + NX * ((k + 1) / every - 1 - k0 / every);
             int i;
-            for (i = 0; i < 4; ++i) out[i] = x[i];
+            for (i = 0; i < NX; ++i) out[i] = x[i];
         }
     }
     st->events = tr.n;
@@ -519,7 +536,7 @@ long paper_elastic_step_run(const paper_elastic_step_params *p, real x[4], real 
 }
 #endif
 
-real paper_elastic_step_energy(const paper_elastic_step_params *p, const real x[4])
+real paper_elastic_step_energy(const paper_elastic_step_params *p, const real x[NX])
 {
     ctx_t c;
     context(p, &c);

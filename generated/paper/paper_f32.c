@@ -6,77 +6,68 @@ void paper_f32_ode(const float x[4], const float p[3], float xdot[4])
 {
     const float delta = x[1] - x[0];
     const float delta_rate = x[3] - x[2];
-    const float w0 = x[0] - x[1];
-    const float w1 = cosf(w0);
-    const float w2 = 1.0f/(4.4444445e-07f - 2.5e-07f*(w1*w1));
-    const float w3 = sinf(x[0]);
-    const float w4 = sinf(x[1]);
-    const float w5 = (x[2]*x[2]);
-    const float w6 = sinf(w0);
-    const float w7 = 0.5f + (0.5f)*tanhf(delta*p[2]);
-    const float w8 = delta*p[1] + delta_rate*p[0];
-    const float w9 = 0.5f + (0.5f)*tanhf(w8*p[2]);
-    const float w10 = w7*w8*w9;
-    const float w11 = 0.0005f*w1;
-    const float w12 = w6*(x[3]*x[3]);
+    const float w0 = sinf(x[0]);
+    const float w1 = x[0] - x[1];
+    const float w2 = sinf(w1);
+    const float w3 = w2*(x[3]*x[3]);
+    const float w4 = cosf(w1);
+    const float w5 = 0.5f + (0.5f)*tanhf(delta*p[2]);
+    const float w6 = delta*p[1] + delta_rate*p[0];
+    const float w7 = 0.5f + (0.5f)*tanhf(w6*p[2]);
+    const float w8 = w5*w6*w7;
+    const float w9 = 0.375f*w4;
+    const float w10 = (-w8 - 0.04905f*sinf(x[1]) - w9*(w8 - 0.14715f*w0 - 0.0005f*w3) + 0.0005f*w2*(x[2]*x[2]))/(0.00033333333f - 0.0001875f*(w4*w4));
     xdot[0] = x[2];
     xdot[1] = x[3];
-    xdot[2] = w2*(-4.905e-05f*w3 - 1.6666667e-07f*w12 - w11*(-w10 - 0.04905f*w4 + 0.0005f*w5*w6) + 0.00033333333f*w7*w8*w9);
-    xdot[3] = w2*(-0.0013333333f*w10 - 6.54e-05f*w4 - w11*(w10 - 0.14715f*w3 - 0.0005f*w12) + 6.6666666e-07f*w5*w6);
+    xdot[2] = -0.375f*w3 - 110.3625f*w0 - w10*w9 + 750.0f*w5*w6*w7;
+    xdot[3] = w10;
 }
 void paper_f32_ode_jac(const float x[4], const float p[3], float jac[16])
 {
     const float delta = x[1] - x[0];
     const float delta_rate = x[3] - x[2];
-    const float w0 = x[0] - x[1];
-    const float w1 = cosf(w0);
-    const float w2 = 2.5e-07f*(w1*w1);
-    const float w3 = 4.4444445e-07f - w2;
-    const float w4 = 1.0f/w3;
-    const float w5 = cosf(x[0]);
-    const float w6 = (x[2]*x[2]);
-    const float w7 = (x[3]*x[3]);
-    const float w8 = 1.6666667e-07f*w7;
-    const float w9 = sinf(x[1]);
-    const float w10 = sinf(w0);
-    const float w11 = delta*p[1] + delta_rate*p[0];
-    const float w12 = tanhf(delta*p[2]);
-    const float w13 = 0.5f + (0.5f)*w12;
-    const float w14 = w11*p[2];
-    const float w15 = tanhf(w14);
-    const float w16 = 0.5f + (0.5f)*w15;
-    const float w17 = w13*w16;
-    const float w18 = w11*w17;
-    const float w19 = -w18 - 0.04905f*w9 + 0.0005f*w10*w6;
-    const float w20 = 0.0005f*w10;
-    const float w21 = w1*w8 - w19*w20;
-    const float w22 = w17*p[1];
-    const float w23 = (0.5f)*w14;
-    const float w24 = w16*(1.0f - (w12*w12));
-    const float w25 = w13*(1.0f - (w15*w15));
-    const float w26 = w25*p[1];
-    const float w27 = w22 + w23*w24 + w23*w26;
-    const float w28 = 0.0005f*w1;
-    const float w29 = w14*w24;
-    const float w30 = 0.00016666666f*w14;
-    const float w31 = sinf(x[0]);
-    const float w32 = 5e-07f*w1;
-    const float w33 = w10*w32/(w3*w3);
-    const float w34 = w33*(-4.905e-05f*w31 - w10*w8 - w19*w28 + 0.00033333333f*w11*w13*w16) + w4*(0.00016666666f*w29 + 0.00033333333f*w22 + w26*w30 + w27*w28);
-    const float w35 = cosf(x[1]);
-    const float w36 = w1*w6;
-    const float w37 = w17*p[0];
-    const float w38 = w25*p[0];
-    const float w39 = w37 + w23*w38;
-    const float w40 = w4*(0.00033333333f*w37 + w28*w39 + w30*w38);
-    const float w41 = w10*w4;
-    const float w42 = w41*x[2];
-    const float w43 = w41*x[3];
-    const float w44 = w18 - 0.14715f*w31 - w20*w7;
-    const float w45 = w20*w44;
-    const float w46 = 0.00066666666f*w14;
-    const float w47 = w33*(-0.0013333333f*w18 - 6.54e-05f*w9 - w28*w44 + 6.6666666e-07f*w10*w6) + w4*(-0.00066666666f*w29 - 0.0013333333f*w22 - w26*w46 - w27*w28);
-    const float w48 = w4*(-0.0013333333f*w37 - w28*w39 - w38*w46);
+    const float w0 = sinf(x[0]);
+    const float w1 = (x[3]*x[3]);
+    const float w2 = x[0] - x[1];
+    const float w3 = sinf(w2);
+    const float w4 = w1*w3;
+    const float w5 = cosf(w2);
+    const float w6 = 1.0f/(0.00033333333f - 0.0001875f*(w5*w5));
+    const float w7 = delta*p[1] + delta_rate*p[0];
+    const float w8 = tanhf(delta*p[2]);
+    const float w9 = 0.5f + (0.5f)*w8;
+    const float w10 = w7*p[2];
+    const float w11 = tanhf(w10);
+    const float w12 = 0.5f + (0.5f)*w11;
+    const float w13 = w12*w9;
+    const float w14 = w13*w7;
+    const float w15 = 0.375f*w5;
+    const float w16 = (x[2]*x[2]);
+    const float w17 = w6*(-w14 - 0.04905f*sinf(x[1]) - w15*(w14 - 0.14715f*w0 - 0.0005f*w4) + 0.0005f*w16*w3);
+    const float w18 = cosf(x[0]);
+    const float w19 = 0.0005f*w5;
+    const float w20 = 0.0005f*w3;
+    const float w21 = w13*p[1];
+    const float w22 = (0.5f)*w10;
+    const float w23 = w12*(1.0f - (w8*w8));
+    const float w24 = w9*(1.0f - (w11*w11));
+    const float w25 = w24*p[1];
+    const float w26 = w21 + w22*w23 + w22*w25;
+    const float w30 = 375.0f*w10;
+    const float w33 = 0.001f*w3;
+    const float w34 = w13*p[0];
+    const float w35 = w24*p[0];
+    const float w36 = w34 + w22*w35;
+    const float w37 = w6*(w36 + w15*w36 + w33*x[2]);
+    const float w38 = 750.0f*w34 + w30*w35;
+    const float w39 = w6*(-w36 - w15*(w36 - w33*x[3]));
+    const float alpha1 = -0.375f*w4 - 110.3625f*w0 - w15*w17 + 750.0f*w12*w7*w9;
+    const float w28 = w26 + w16*w19 + w20*alpha1;
+    const float alpha2 = w17;
+    const float w27 = w26 + w1*w19 - w20*alpha2;
+    const float w29 = w6*(w28 - w15*(-w27 - 0.14715f*w18));
+    const float w31 = 750.0f*w21 + w1*w15 + w23*w30 + w25*w30 - 0.375f*w3*alpha2;
+    const float w32 = w6*(-w28 - 0.04905f*cosf(x[1]) - w15*w27);
     jac[0] = 0.0f;
     jac[1] = 0.0f;
     jac[2] = 1.0f;
@@ -85,37 +76,24 @@ void paper_f32_ode_jac(const float x[4], const float p[3], float jac[16])
     jac[5] = 0.0f;
     jac[6] = 0.0f;
     jac[7] = 1.0f;
-    jac[8] = -w34 + w4*(-w21 - 4.905e-05f*w5 - w2*w6);
-    jac[9] = w34 + w4*(w21 + 2.5e-06f*w1*(0.1f*w36 + 9.81f*w35));
-    jac[10] = -w40 - w32*w42;
-    jac[11] = w40 - 3.3333333e-07f*w43;
-    jac[12] = -w47 + w4*(w45 + 6.6666666e-07f*w36 - w28*(-0.14715f*w5 - w28*w7));
-    jac[13] = w47 + w4*(-w45 - 6.54e-05f*w35 - 6.6666666e-07f*w36 - w2*w7);
-    jac[14] = -w48 + 1.3333333e-06f*w42;
-    jac[15] = w48 + w32*w43;
+    jac[8] = -w31 - 110.3625f*w18 - w15*w29;
+    jac[9] = w31 - w15*w32;
+    jac[10] = -w38 - w15*w37;
+    jac[11] = w38 - w15*w39 - 0.75f*w3*x[3];
+    jac[12] = w29;
+    jac[13] = w32;
+    jac[14] = w37;
+    jac[15] = w39;
 }
 void paper_f32_energy(const float x[4], const float p[3], float energy[1])
 {
     const float delta = x[1] - x[0];
-    const float w0 = cosf(x[1]);
-    const float w1 = 0.05f*x[3];
-    const float w2 = cosf(x[0]);
-    const float w3 = 0.1f*x[2];
-    const float w4 = sinf(x[0]);
-    const float w5 = (x[2]*x[2]);
-    const float w6 = 0.000125f*w5;
-    energy[0] = 0.05f*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05f*((w1*sinf(x[1]) + w3*w4)*(w1*sinf(x[1]) + w3*w4)) + 4.1666666e-05f*w5 + 4.1666666e-05f*(x[3]*x[3]) - 0.14715f*w2 - 0.04905f*w0 + w6*(w2*w2) + w6*(w4*w4) + (0.5f)*p[1]*(delta*delta)*(0.5f + (0.5f)*tanhf(delta*p[2]));
+    energy[0] = 0.00066666666f*(x[2]*x[2]) + 0.00016666666f*(x[3]*x[3]) - 0.14715f*cosf(x[0]) - 0.04905f*cosf(x[1]) + (0.5f)*p[1]*(delta*delta)*(0.5f + (0.5f)*tanhf(delta*p[2])) + 0.0005f*x[2]*x[3]*cosf(x[0] - x[1]);
 }
 void paper_f32_angular_momentum(const float x[4], const float p[3], float angular_momentum[1])
 {
-    const float w0 = 0.05f*sinf(x[1]);
-    const float w1 = sinf(x[0]);
-    const float w2 = 0.1f*w1;
-    const float w3 = cosf(x[0]);
-    const float w4 = 0.00025f*x[2];
-    const float w5 = 0.05f*cosf(x[1]);
-    const float w6 = 0.1f*w3;
-    angular_momentum[0] = 8.333333e-05f*x[2] + 8.333333e-05f*x[3] + w4*(w1*w1) + w4*(w3*w3) + 0.1f*(w0 + w2)*(w0*x[3] + w2*x[2]) - 0.1f*(-w5 - w6)*(w5*x[3] + w6*x[2]);
+    const float w0 = 0.0005f*cosf(x[0] - x[1]);
+    angular_momentum[0] = 0.0013333333f*x[2] + 0.00033333333f*x[3] + w0*x[2] + w0*x[3];
     (void)p;
 }
 void paper_f32_contact_torque(const float x[4], const float p[3], float contact_torque[1])
@@ -154,14 +132,7 @@ void paper_f32_forcing(const float x[4], const float p[3], float f[2])
 }
 void paper_f32_mechanical_energy(const float x[4], const float p[3], float energy[1])
 {
-    const float w0 = cosf(x[1]);
-    const float w1 = 0.05f*x[3];
-    const float w2 = cosf(x[0]);
-    const float w3 = 0.1f*x[2];
-    const float w4 = sinf(x[0]);
-    const float w5 = (x[2]*x[2]);
-    const float w6 = 0.000125f*w5;
-    energy[0] = 0.05f*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05f*((w1*sinf(x[1]) + w3*w4)*(w1*sinf(x[1]) + w3*w4)) + 4.1666666e-05f*w5 + 4.1666666e-05f*(x[3]*x[3]) - 0.14715f*w2 - 0.04905f*w0 + w6*(w2*w2) + w6*(w4*w4);
+    energy[0] = 0.00066666666f*(x[2]*x[2]) + 0.00016666666f*(x[3]*x[3]) - 0.14715f*cosf(x[0]) - 0.04905f*cosf(x[1]) + 0.0005f*x[2]*x[3]*cosf(x[0] - x[1]);
     (void)p;
 }
 void paper_f32_knee_gap(const float x[4], const float p[3], float gap[2])
@@ -198,5 +169,21 @@ void paper_f32_knee_direction(const float x[4], const float p[3], float e[2])
     e[0] = -1.0f;
     e[1] = 1.0f;
     (void)x;
+    (void)p;
+}
+void paper_f32_knee_inertia(const float x[4], const float p[3], float inertia[1])
+{
+    const float w0 = cosf(x[0] - x[1]);
+    inertia[0] = 1.0f/(750.0f + ((1.0f + 0.375f*w0)*(1.0f + 0.375f*w0))/(0.00033333333f - 0.0001875f*(w0*w0)));
+    (void)p;
+}
+void paper_f32_joint_positions(const float x[4], const float p[3], float points[4])
+{
+    const float w0 = 0.1f*sinf(x[0]);
+    const float w1 = 0.1f*cosf(x[0]);
+    points[0] = w0;
+    points[1] = -w1;
+    points[2] = w0 + 0.1f*sinf(x[1]);
+    points[3] = -w1 - 0.1f*cosf(x[1]);
     (void)p;
 }

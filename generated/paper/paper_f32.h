@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 f3cb1b73374484d34741dbf7746524cb032c30d80cd4f2275ff1f150460fdb84; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 8241f7036d39b83e2922ea343de2262650bd6b6bacdc2a3cd4e346a8219f4616; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H
@@ -18,7 +18,7 @@ extern "C" {
 #define PAPER_F32_NU 0
 #define PAPER_F32_NP 3
 #define PAPER_F32_NQ 2
-/* explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule
+/* explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * p[3]: free parameters (c, k, r)
  * xdot[4]: state derivative
@@ -30,10 +30,10 @@ void paper_f32_ode(const float x[4], const float p[3], float xdot[4]);
  * jac[16]: 4x4 Jacobian, row-major: jac[4*i + j] = d xdot_i / d x_j
  */
 void paper_f32_ode_jac(const float x[4], const float p[3], float jac[16]);
-/* total energy T + V + U(delta) k delta^2 / 2 [J]
+/* total energy T + V + sum of U(delta) k delta^2 / 2 [J]
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * p[3]: free parameters (c, k, r)
- * energy[1]: total energy T + V + U(delta) k delta^2 / 2 [J]
+ * energy[1]: total energy T + V + sum of U(delta) k delta^2 / 2 [J]
  */
 void paper_f32_energy(const float x[4], const float p[3], float energy[1]);
 /* angular momentum about the upper hinge [kg m^2/s]
@@ -109,6 +109,18 @@ void paper_f32_knee_elastic_energy(const float x[4], const float p[3], float ene
  * e[2]: e = d(delta)/dq [1], one entry per coordinate
  */
 void paper_f32_knee_direction(const float x[4], const float p[3], float e[2]);
+/* knee: effective inertia I = 1/(e^T M(q)^-1 e) at the configuration x (eq 20 per impact; for the paper's knee constant on the stopper)
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[3]: free parameters (c, k, r)
+ * inertia[1]: I [kg m^2]
+ */
+void paper_f32_knee_inertia(const float x[4], const float p[3], float inertia[1]);
+/* the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[3]: free parameters (c, k, r)
+ * points[4]: (x_1, y_1, ..., x_N, y_N) [m]
+ */
+void paper_f32_joint_positions(const float x[4], const float p[3], float points[4]);
 
 #ifdef __cplusplus
 }

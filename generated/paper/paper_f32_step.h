@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: float. Scene input sha256 f3cb1b73374484d34741dbf7746524cb032c30d80cd4f2275ff1f150460fdb84; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 8241f7036d39b83e2922ea343de2262650bd6b6bacdc2a3cd4e346a8219f4616; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_STEP_H
 #define SELFIMPACT_PAPER_F32_STEP_H
@@ -21,6 +21,7 @@
 extern "C" {
 #endif
 
+#define PAPER_F32_STEP_NX 4
 #define PAPER_F32_STEP_MAX_EVENTS 8
 #define PAPER_F32_STEP_SUBSTEPS 1
 

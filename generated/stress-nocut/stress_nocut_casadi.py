@@ -11,7 +11,9 @@ Free parameters p: (c, k, r).
 import casadi as ca
 
 SCENE = "stress-nocut"
-STATE = ("theta1", "theta2", "omega1", "omega2")
+STATE = ("theta1", "theta2", "omega1", "omega2", )
+#: the links, proximal to distal (joint i is at the proximal end of link i; the first: the hip)
+LINKS = ("upper", "lower", )
 INPUTS = ()
 PARAMETERS = ("c", "k", "r", )
 BAKED = {
@@ -47,7 +49,12 @@ CONTACTS = (
         "name": "knee",
         "law": "spring-damper",
         "blocks": {"adhesion_cut": False, "damping": True, "stopper": True, "switch": True},
-        "functions": {"gap": "knee_gap", "force": "knee_force", "torque": "knee_torque", "elastic_energy": "knee_elastic_energy", "direction": "knee_direction"},
+        "functions": {"gap": "knee_gap", "force": "knee_force", "torque": "knee_torque", "elastic_energy": "knee_elastic_energy", "direction": "knee_direction", "inertia": "knee_inertia"},
+        "joint": 1,
+        "joint_name": "lower",
+        "side": "upper",
+        "damping": "c",
+        "parameters": {"angle": "phi_s", "k": "k", "c": "c", "r": "r"},
     },
 )
 #: the scene's requested outputs, in scene order
@@ -55,7 +62,7 @@ OUTPUTS = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetr
 #: every Function: doc, arguments in call order and outputs, each with size, entry names and units
 SIGNATURES = {
     "ode": {
-        "doc": "explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule",
+        "doc": "explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M",
         "args": (
             {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
             {"name": "p", "size": 3, "entries": ("c", "k", "r"), "units": ("N m s/rad", "N m/rad", "1/rad")},
@@ -76,7 +83,7 @@ SIGNATURES = {
         ),
     },
     "energy": {
-        "doc": "total energy T + V + U(delta) k delta^2 / 2 [J]",
+        "doc": "total energy T + V + sum of U(delta) k delta^2 / 2 [J]",
         "args": (
             {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
             {"name": "p", "size": 3, "entries": ("c", "k", "r"), "units": ("N m s/rad", "N m/rad", "1/rad")},
@@ -231,6 +238,16 @@ SIGNATURES = {
             {"name": "e", "size": 2, "entries": ("d(delta)/dtheta1", "d(delta)/dtheta2"), "units": ("1", "1")},
         ),
     },
+    "knee_inertia": {
+        "doc": "knee: effective inertia I = 1/(e^T M(q)^-1 e) at the configuration x (eq 20 per impact; for the paper's knee constant on the stopper)",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "p", "size": 3, "entries": ("c", "k", "r"), "units": ("N m s/rad", "N m/rad", "1/rad")},
+        ),
+        "outputs": (
+            {"name": "inertia", "size": 1, "entries": ("I",), "units": ("kg m^2",)},
+        ),
+    },
     "damping_ratio": {
         "doc": "damping ratio xi(chi), the inverse of eq 17 by Newton steps on the emitted chi(xi); differentiable in chi",
         "args": (
@@ -250,32 +267,40 @@ SIGNATURES = {
             {"name": "c", "size": 1, "entries": ("c",), "units": ("N m s/rad",)},
         ),
     },
+    "joint_positions": {
+        "doc": "the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "p", "size": 3, "entries": ("c", "k", "r"), "units": ("N m s/rad", "N m/rad", "1/rad")},
+        ),
+        "outputs": (
+            {"name": "points", "size": 4, "entries": ("x_upper", "y_upper", "x_lower", "y_lower"), "units": ("m", "m", "m", "m")},
+        ),
+    },
 }
 
 
 def _ode() -> ca.Function:
-    """explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule"""
+    """explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M"""
     x = ca.SX.sym("x", 4)
     p = ca.SX.sym("p", 3)
     delta = x[1] - x[0]
     delta_rate = x[3] - x[2]
-    w0 = x[0] - x[1]
-    w1 = ca.cos(w0)
-    w2 = 1.0/(4.444444444444446e-07 - 2.500000000000001e-07*(w1*w1))
-    w3 = ca.sin(x[0])
-    w4 = ca.sin(x[1])
-    w5 = 0.5 + ca.tanh(delta*p[2])/2.0
-    w6 = delta*p[1] + delta_rate*p[0]
-    w7 = w5*w6
-    w8 = (x[2]*x[2])
-    w9 = ca.sin(w0)
-    w10 = 0.0005000000000000001*w1
-    w11 = w9*(x[3]*x[3])
+    w0 = ca.sin(x[0])
+    w1 = x[0] - x[1]
+    w2 = ca.sin(w1)
+    w3 = w2*(x[3]*x[3])
+    w4 = 0.5 + ca.tanh(delta*p[2])/2.0
+    w5 = delta*p[1] + delta_rate*p[0]
+    w6 = ca.cos(w1)
+    w7 = w4*w5
+    w8 = 0.375*w6
+    w9 = (-w7 - 0.04905000000000001*ca.sin(x[1]) - w8*(w7 - 0.14715000000000003*w0 - 0.0005000000000000001*w3) + 0.0005000000000000001*w2*(x[2]*x[2]))/(0.0003333333333333334 - 0.00018750000000000003*(w6*w6))
     xdot = ca.vertcat(
         x[2],
         x[3],
-        w2*(-4.905000000000002e-05*w3 - 1.6666666666666673e-07*w11 - w10*(-w7 - 0.04905000000000001*w4 + 0.0005000000000000001*w8*w9) + 0.0003333333333333334*w5*w6),
-        w2*(-0.0013333333333333335*w7 - 6.540000000000002e-05*w4 - w10*(w7 - 0.14715000000000003*w3 - 0.0005000000000000001*w11) + 6.666666666666669e-07*w8*w9),
+        -0.375*w3 - 110.3625*w0 - w8*w9 + 749.9999999999999*w4*w5,
+        w9,
     )
     return ca.Function("ode", [x, p], [xdot],
                        ["x", "p"], ["xdot"])
@@ -303,19 +328,12 @@ def _dae_res() -> ca.Function:
 
 
 def _energy() -> ca.Function:
-    """total energy T + V + U(delta) k delta^2 / 2 [J]"""
+    """total energy T + V + sum of U(delta) k delta^2 / 2 [J]"""
     x = ca.SX.sym("x", 4)
     p = ca.SX.sym("p", 3)
     delta = x[1] - x[0]
-    w0 = ca.cos(x[1])
-    w1 = 0.05*x[3]
-    w2 = ca.cos(x[0])
-    w3 = 0.1*x[2]
-    w4 = ca.sin(x[0])
-    w5 = (x[2]*x[2])
-    w6 = 0.00012500000000000003*w5
     energy = ca.vertcat(
-        0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*ca.sin(x[1]) + w3*w4)*(w1*ca.sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4) + p[1]*(delta*delta)*(0.5 + ca.tanh(delta*p[2])/2.0)/2.0,
+        0.0006666666666666668*(x[2]*x[2]) + 0.0001666666666666667*(x[3]*x[3]) - 0.14715000000000003*ca.cos(x[0]) - 0.04905000000000001*ca.cos(x[1]) + p[1]*(delta*delta)*(0.5 + ca.tanh(delta*p[2])/2.0)/2.0 + 0.0005000000000000001*x[2]*x[3]*ca.cos(x[0] - x[1]),
     )
     return ca.Function("energy", [x, p], [energy],
                        ["x", "p"], ["energy"])
@@ -325,15 +343,9 @@ def _angular_momentum() -> ca.Function:
     """angular momentum about the upper hinge [kg m^2/s]"""
     x = ca.SX.sym("x", 4)
     p = ca.SX.sym("p", 3)
-    w0 = 0.05*ca.sin(x[1])
-    w1 = ca.sin(x[0])
-    w2 = 0.1*w1
-    w3 = ca.cos(x[0])
-    w4 = 0.00025000000000000006*x[2]
-    w5 = 0.05*ca.cos(x[1])
-    w6 = 0.1*w3
+    w0 = 0.0005000000000000001*ca.cos(x[0] - x[1])
     angular_momentum = ca.vertcat(
-        8.333333333333336e-05*x[2] + 8.333333333333336e-05*x[3] + w4*(w1*w1) + w4*(w3*w3) + 0.1*(w0 + w2)*(w0*x[3] + w2*x[2]) - 0.1*(-w5 - w6)*(w5*x[3] + w6*x[2]),
+        0.0013333333333333335*x[2] + 0.0003333333333333334*x[3] + w0*x[2] + w0*x[3],
     )
     return ca.Function("angular_momentum", [x, p], [angular_momentum],
                        ["x", "p"], ["angular_momentum"])
@@ -454,15 +466,8 @@ def _mechanical_energy() -> ca.Function:
     """mechanical energy T + V, without any contact's elastic energy (eqs 1-2) [J]"""
     x = ca.SX.sym("x", 4)
     p = ca.SX.sym("p", 3)
-    w0 = ca.cos(x[1])
-    w1 = 0.05*x[3]
-    w2 = ca.cos(x[0])
-    w3 = 0.1*x[2]
-    w4 = ca.sin(x[0])
-    w5 = (x[2]*x[2])
-    w6 = 0.00012500000000000003*w5
     energy = ca.vertcat(
-        0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*ca.sin(x[1]) + w3*w4)*(w1*ca.sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4),
+        0.0006666666666666668*(x[2]*x[2]) + 0.0001666666666666667*(x[3]*x[3]) - 0.14715000000000003*ca.cos(x[0]) - 0.04905000000000001*ca.cos(x[1]) + 0.0005000000000000001*x[2]*x[3]*ca.cos(x[0] - x[1]),
     )
     return ca.Function("mechanical_energy", [x, p], [energy],
                        ["x", "p"], ["energy"])
@@ -534,6 +539,18 @@ def _knee_direction() -> ca.Function:
     )
     return ca.Function("knee_direction", [x, p], [e],
                        ["x", "p"], ["e"])
+
+
+def _knee_inertia() -> ca.Function:
+    """knee: effective inertia I = 1/(e^T M(q)^-1 e) at the configuration x (eq 20 per impact; for the paper's knee constant on the stopper)"""
+    x = ca.SX.sym("x", 4)
+    p = ca.SX.sym("p", 3)
+    w0 = ca.cos(x[0] - x[1])
+    inertia = ca.vertcat(
+        1.0/(749.9999999999999 + ((1.0 + 0.375*w0)*(1.0 + 0.375*w0))/(0.0003333333333333334 - 0.00018750000000000003*(w0*w0))),
+    )
+    return ca.Function("knee_inertia", [x, p], [inertia],
+                       ["x", "p"], ["inertia"])
 
 
 def _damping_ratio() -> ca.Function:
@@ -611,6 +628,22 @@ def _damping() -> ca.Function:
                        ["chi", "k"], ["c"])
 
 
+def _joint_positions() -> ca.Function:
+    """the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]"""
+    x = ca.SX.sym("x", 4)
+    p = ca.SX.sym("p", 3)
+    w0 = 0.1*ca.sin(x[0])
+    w1 = 0.1*ca.cos(x[0])
+    points = ca.vertcat(
+        w0,
+        -w1,
+        w0 + 0.1*ca.sin(x[1]),
+        -w1 - 0.1*ca.cos(x[1]),
+    )
+    return ca.Function("joint_positions", [x, p], [points],
+                       ["x", "p"], ["points"])
+
+
 def build() -> dict[str, ca.Function]:
     """Every Function of this scene by name."""
     return {
@@ -632,6 +665,8 @@ def build() -> dict[str, ca.Function]:
         "knee_torque": _knee_torque(),
         "knee_elastic_energy": _knee_elastic_energy(),
         "knee_direction": _knee_direction(),
+        "knee_inertia": _knee_inertia(),
         "damping_ratio": _damping_ratio(),
         "damping": _damping(),
+        "joint_positions": _joint_positions(),
     }

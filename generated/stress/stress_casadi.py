@@ -11,7 +11,9 @@ Free parameters p: (m1, m2, l1, l2, d1, d2, J1, J2, c, k, r).
 import casadi as ca
 
 SCENE = "stress"
-STATE = ("theta1", "theta2", "omega1", "omega2")
+STATE = ("theta1", "theta2", "omega1", "omega2", )
+#: the links, proximal to distal (joint i is at the proximal end of link i; the first: the hip)
+LINKS = ("upper", "lower", )
 INPUTS = ()
 PARAMETERS = ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "c", "k", "r", )
 BAKED = {
@@ -47,7 +49,12 @@ CONTACTS = (
         "name": "knee",
         "law": "spring-damper",
         "blocks": {"adhesion_cut": True, "damping": True, "stopper": True, "switch": True},
-        "functions": {"gap": "knee_gap", "force": "knee_force", "torque": "knee_torque", "elastic_energy": "knee_elastic_energy", "direction": "knee_direction"},
+        "functions": {"gap": "knee_gap", "force": "knee_force", "torque": "knee_torque", "elastic_energy": "knee_elastic_energy", "direction": "knee_direction", "inertia": "knee_inertia"},
+        "joint": 1,
+        "joint_name": "lower",
+        "side": "upper",
+        "damping": "c",
+        "parameters": {"angle": "phi_s", "k": "k", "c": "c", "r": "r"},
     },
 )
 #: the scene's requested outputs, in scene order
@@ -55,7 +62,7 @@ OUTPUTS = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetr
 #: every Function: doc, arguments in call order and outputs, each with size, entry names and units
 SIGNATURES = {
     "ode": {
-        "doc": "explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule",
+        "doc": "explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M",
         "args": (
             {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
             {"name": "p", "size": 11, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "c", "k", "r"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "N m s/rad", "N m/rad", "1/rad")},
@@ -76,7 +83,7 @@ SIGNATURES = {
         ),
     },
     "energy": {
-        "doc": "total energy T + V + U(delta) k delta^2 / 2 [J]",
+        "doc": "total energy T + V + sum of U(delta) k delta^2 / 2 [J]",
         "args": (
             {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
             {"name": "p", "size": 11, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "c", "k", "r"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "N m s/rad", "N m/rad", "1/rad")},
@@ -233,6 +240,16 @@ SIGNATURES = {
             {"name": "e", "size": 2, "entries": ("d(delta)/dtheta1", "d(delta)/dtheta2"), "units": ("1", "1")},
         ),
     },
+    "knee_inertia": {
+        "doc": "knee: effective inertia I = 1/(e^T M(q)^-1 e) at the configuration x (eq 20 per impact; for the paper's knee constant on the stopper)",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "p", "size": 11, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "c", "k", "r"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "N m s/rad", "N m/rad", "1/rad")},
+        ),
+        "outputs": (
+            {"name": "inertia", "size": 1, "entries": ("I",), "units": ("kg m^2",)},
+        ),
+    },
     "damping_ratio": {
         "doc": "damping ratio xi(chi), the inverse of eq 17 by Newton steps on the emitted chi(xi); differentiable in chi",
         "args": (
@@ -253,35 +270,43 @@ SIGNATURES = {
             {"name": "c", "size": 1, "entries": ("c",), "units": ("N m s/rad",)},
         ),
     },
+    "joint_positions": {
+        "doc": "the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "p", "size": 11, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "c", "k", "r"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "N m s/rad", "N m/rad", "1/rad")},
+        ),
+        "outputs": (
+            {"name": "points", "size": 4, "entries": ("x_upper", "y_upper", "x_lower", "y_lower"), "units": ("m", "m", "m", "m")},
+        ),
+    },
 }
 
 
 def _ode() -> ca.Function:
-    """explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule"""
+    """explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M"""
     x = ca.SX.sym("x", 4)
     p = ca.SX.sym("p", 11)
     delta = x[1] - x[0]
     delta_rate = x[3] - x[2]
-    w0 = (p[5]*p[5])
-    w1 = p[7] + w0*p[1]
-    w2 = (p[2]*p[2])
-    w3 = p[6] + w2*p[1] + p[0]*(p[4]*p[4])
-    w4 = x[0] - x[1]
-    w5 = ca.cos(w4)
-    w6 = 1.0/(w1*w3 - w0*w2*(w5*w5)*(p[1]*p[1]))
-    w7 = delta*p[9] + delta_rate*p[8]
-    w8 = w7*(0.5 + ca.tanh(w7*p[10])/2.0)*(0.5 + ca.tanh(delta*p[10])/2.0)
-    w9 = 9.81*ca.sin(x[0])
-    w10 = p[2]*ca.sin(w4)
-    w11 = p[5]*p[1]
-    w12 = w8 - w10*w11*(x[3]*x[3]) - w9*p[4]*p[0] - w9*p[2]*p[1]
-    w13 = -w8 - w11*(9.81*ca.sin(x[1]) - w10*(x[2]*x[2]))
-    w14 = w11*w5*p[2]
+    w0 = (p[2]*p[2])
+    w1 = 1.0/(p[6] + w0*p[1] + p[0]*(p[4]*p[4]))
+    w2 = delta*p[9] + delta_rate*p[8]
+    w3 = w2*(0.5 + ca.tanh(w2*p[10])/2.0)*(0.5 + ca.tanh(delta*p[10])/2.0)
+    w4 = 9.81*ca.sin(x[0])
+    w5 = x[0] - x[1]
+    w6 = p[2]*ca.sin(w5)
+    w7 = p[5]*p[1]
+    w8 = w3 - w4*p[4]*p[0] - w4*p[2]*p[1] - w6*w7*(x[3]*x[3])
+    w9 = (p[5]*p[5])
+    w10 = ca.cos(w5)
+    w11 = w10*w7*p[2]
+    w12 = (-w3 - w7*(9.81*ca.sin(x[1]) - w6*(x[2]*x[2])) - w1*w11*w8)/(p[7] + w9*p[1] - w0*w1*w9*(w10*w10)*(p[1]*p[1]))
     xdot = ca.vertcat(
         x[2],
         x[3],
-        w6*(w1*w12 - w13*w14),
-        w6*(w13*w3 - w12*w14),
+        w1*w8 - w1*w11*w12,
+        w12,
     )
     return ca.Function("ode", [x, p], [xdot],
                        ["x", "p"], ["xdot"])
@@ -312,18 +337,16 @@ def _dae_res() -> ca.Function:
 
 
 def _energy() -> ca.Function:
-    """total energy T + V + U(delta) k delta^2 / 2 [J]"""
+    """total energy T + V + sum of U(delta) k delta^2 / 2 [J]"""
     x = ca.SX.sym("x", 4)
     p = ca.SX.sym("p", 11)
     delta = x[1] - x[0]
     w0 = (x[2]*x[2])
-    w1 = ca.cos(x[0])
-    w2 = w0*(p[4]*p[4])
-    w3 = ca.sin(x[0])
-    w4 = w1*p[2]
-    w5 = p[5]*ca.cos(x[1])
+    w1 = w0/2.0
+    w2 = (x[3]*x[3])
+    w3 = ca.cos(x[0])
     energy = ca.vertcat(
-        w0*p[6]/2.0 + p[7]*(x[3]*x[3])/2.0 + p[0]*(w2*(w1*w1) + w2*(w3*w3))/2.0 + p[1]*(((w4*x[2] + w5*x[3])*(w4*x[2] + w5*x[3])) + ((w3*x[2]*p[2] + x[3]*p[5]*ca.sin(x[1]))*(w3*x[2]*p[2] + x[3]*p[5]*ca.sin(x[1]))))/2.0 + 9.81*p[1]*(-w4 - w5) + p[9]*(delta*delta)*(0.5 + ca.tanh(delta*p[10])/2.0)/2.0 - 9.81*w1*p[4]*p[0],
+        w1*p[6] + w2*p[7]/2.0 + p[1]*(w0*(p[2]*p[2]) + w2*(p[5]*p[5]) + 2.0*x[2]*x[3]*p[5]*p[2]*ca.cos(x[0] - x[1]))/2.0 + 9.81*p[1]*(-w3*p[2] - p[5]*ca.cos(x[1])) + w1*p[0]*(p[4]*p[4]) + p[9]*(delta*delta)*(0.5 + ca.tanh(delta*p[10])/2.0)/2.0 - 9.81*w3*p[4]*p[0],
     )
     return ca.Function("energy", [x, p], [energy],
                        ["x", "p"], ["energy"])
@@ -333,15 +356,9 @@ def _angular_momentum() -> ca.Function:
     """angular momentum about the upper hinge [kg m^2/s]"""
     x = ca.SX.sym("x", 4)
     p = ca.SX.sym("p", 11)
-    w0 = ca.cos(x[0])
-    w1 = x[2]*(p[4]*p[4])
-    w2 = ca.sin(x[0])
-    w3 = p[5]*ca.sin(x[1])
-    w4 = w2*p[2]
-    w5 = p[5]*ca.cos(x[1])
-    w6 = w0*p[2]
+    w0 = p[5]*p[2]*ca.cos(x[0] - x[1])
     angular_momentum = ca.vertcat(
-        x[2]*p[6] + x[3]*p[7] + p[0]*(w1*(w0*w0) + w1*(w2*w2)) + p[1]*((w3 + w4)*(w3*x[3] + w4*x[2]) - (-w5 - w6)*(w5*x[3] + w6*x[2])),
+        x[2]*p[6] + x[3]*p[7] + p[1]*(w0*x[2] + w0*x[3] + x[2]*(p[2]*p[2]) + x[3]*(p[5]*p[5])) + x[2]*p[0]*(p[4]*p[4]),
     )
     return ca.Function("angular_momentum", [x, p], [angular_momentum],
                        ["x", "p"], ["angular_momentum"])
@@ -470,13 +487,11 @@ def _mechanical_energy() -> ca.Function:
     x = ca.SX.sym("x", 4)
     p = ca.SX.sym("p", 11)
     w0 = (x[2]*x[2])
-    w1 = ca.cos(x[0])
-    w2 = w0*(p[4]*p[4])
-    w3 = ca.sin(x[0])
-    w4 = w1*p[2]
-    w5 = p[5]*ca.cos(x[1])
+    w1 = w0/2.0
+    w2 = (x[3]*x[3])
+    w3 = ca.cos(x[0])
     energy = ca.vertcat(
-        w0*p[6]/2.0 + p[7]*(x[3]*x[3])/2.0 + p[0]*(w2*(w1*w1) + w2*(w3*w3))/2.0 + p[1]*(((w4*x[2] + w5*x[3])*(w4*x[2] + w5*x[3])) + ((w3*x[2]*p[2] + x[3]*p[5]*ca.sin(x[1]))*(w3*x[2]*p[2] + x[3]*p[5]*ca.sin(x[1]))))/2.0 + 9.81*p[1]*(-w4 - w5) - 9.81*w1*p[4]*p[0],
+        w1*p[6] + w2*p[7]/2.0 + p[1]*(w0*(p[2]*p[2]) + w2*(p[5]*p[5]) + 2.0*x[2]*x[3]*p[5]*p[2]*ca.cos(x[0] - x[1]))/2.0 + 9.81*p[1]*(-w3*p[2] - p[5]*ca.cos(x[1])) + w1*p[0]*(p[4]*p[4]) - 9.81*w3*p[4]*p[0],
     )
     return ca.Function("mechanical_energy", [x, p], [energy],
                        ["x", "p"], ["energy"])
@@ -549,6 +564,21 @@ def _knee_direction() -> ca.Function:
     )
     return ca.Function("knee_direction", [x, p], [e],
                        ["x", "p"], ["e"])
+
+
+def _knee_inertia() -> ca.Function:
+    """knee: effective inertia I = 1/(e^T M(q)^-1 e) at the configuration x (eq 20 per impact; for the paper's knee constant on the stopper)"""
+    x = ca.SX.sym("x", 4)
+    p = ca.SX.sym("p", 11)
+    w0 = (p[2]*p[2])
+    w1 = 1.0/(p[6] + w0*p[1] + p[0]*(p[4]*p[4]))
+    w2 = ca.cos(x[0] - x[1])
+    w3 = (p[5]*p[5])
+    inertia = ca.vertcat(
+        1.0/(w1 + ((1.0 + w1*w2*p[5]*p[2]*p[1])*(1.0 + w1*w2*p[5]*p[2]*p[1]))/(p[7] + w3*p[1] - w0*w1*w3*(w2*w2)*(p[1]*p[1]))),
+    )
+    return ca.Function("knee_inertia", [x, p], [inertia],
+                       ["x", "p"], ["inertia"])
 
 
 def _damping_ratio() -> ca.Function:
@@ -630,6 +660,22 @@ def _damping() -> ca.Function:
                        ["chi", "k", "p"], ["c"])
 
 
+def _joint_positions() -> ca.Function:
+    """the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]"""
+    x = ca.SX.sym("x", 4)
+    p = ca.SX.sym("p", 11)
+    w0 = p[2]*ca.sin(x[0])
+    w1 = p[2]*ca.cos(x[0])
+    points = ca.vertcat(
+        w0,
+        -w1,
+        w0 + p[3]*ca.sin(x[1]),
+        -w1 - p[3]*ca.cos(x[1]),
+    )
+    return ca.Function("joint_positions", [x, p], [points],
+                       ["x", "p"], ["points"])
+
+
 def build() -> dict[str, ca.Function]:
     """Every Function of this scene by name."""
     return {
@@ -651,6 +697,8 @@ def build() -> dict[str, ca.Function]:
         "knee_torque": _knee_torque(),
         "knee_elastic_energy": _knee_elastic_energy(),
         "knee_direction": _knee_direction(),
+        "knee_inertia": _knee_inertia(),
         "damping_ratio": _damping_ratio(),
         "damping": _damping(),
+        "joint_positions": _joint_positions(),
     }

@@ -6,77 +6,68 @@ void swing_ode(const double x[4], const double u[1], const double p[3], double x
 {
     const double delta = x[1] - x[0];
     const double delta_rate = x[3] - x[2];
-    const double w0 = x[0] - x[1];
-    const double w1 = cos(w0);
-    const double w2 = 1.0/(4.444444444444446e-07 - 2.500000000000001e-07*(w1*w1));
-    const double w3 = sin(x[0]);
-    const double w4 = sin(x[1]);
-    const double w5 = (x[2]*x[2]);
-    const double w6 = sin(w0);
-    const double w7 = 0.5 + (0.5)*tanh(delta*p[2]);
-    const double w8 = delta*p[1] + delta_rate*p[0];
-    const double w9 = 0.5 + (0.5)*tanh(w8*p[2]);
-    const double w10 = w7*w8*w9;
-    const double w11 = 0.0005000000000000001*w1;
-    const double w12 = w6*(x[3]*x[3]);
+    const double w0 = sin(x[0]);
+    const double w1 = x[0] - x[1];
+    const double w2 = sin(w1);
+    const double w3 = w2*(x[3]*x[3]);
+    const double w4 = cos(w1);
+    const double w5 = 0.5 + (0.5)*tanh(delta*p[2]);
+    const double w6 = delta*p[1] + delta_rate*p[0];
+    const double w7 = 0.5 + (0.5)*tanh(w6*p[2]);
+    const double w8 = w5*w6*w7;
+    const double w9 = 0.375*w4;
+    const double w10 = (-w8 - 0.04905000000000001*sin(x[1]) - w9*(w8 + u[0] - 0.14715000000000003*w0 - 0.0005000000000000001*w3) + 0.0005000000000000001*w2*(x[2]*x[2]))/(0.0003333333333333334 - 0.00018750000000000003*(w4*w4));
     xdot[0] = x[2];
     xdot[1] = x[3];
-    xdot[2] = w2*(0.0003333333333333334*u[0] - 4.905000000000002e-05*w3 - 1.6666666666666673e-07*w12 - w11*(-w10 - 0.04905000000000001*w4 + 0.0005000000000000001*w5*w6) + 0.0003333333333333334*w7*w8*w9);
-    xdot[3] = w2*(-0.0013333333333333335*w10 - 6.540000000000002e-05*w4 - w11*(w10 + u[0] - 0.14715000000000003*w3 - 0.0005000000000000001*w12) + 6.666666666666669e-07*w5*w6);
+    xdot[2] = 749.9999999999999*u[0] - 0.375*w3 - 110.3625*w0 - w10*w9 + 749.9999999999999*w5*w6*w7;
+    xdot[3] = w10;
 }
 void swing_ode_jac(const double x[4], const double u[1], const double p[3], double jac[16])
 {
     const double delta = x[1] - x[0];
     const double delta_rate = x[3] - x[2];
-    const double w0 = x[0] - x[1];
-    const double w1 = cos(w0);
-    const double w2 = 2.500000000000001e-07*(w1*w1);
-    const double w3 = 4.444444444444446e-07 - w2;
-    const double w4 = 1.0/w3;
-    const double w5 = cos(x[0]);
-    const double w6 = (x[2]*x[2]);
-    const double w7 = (x[3]*x[3]);
-    const double w8 = 1.6666666666666673e-07*w7;
-    const double w9 = sin(x[1]);
-    const double w10 = sin(w0);
-    const double w11 = delta*p[1] + delta_rate*p[0];
-    const double w12 = tanh(delta*p[2]);
-    const double w13 = 0.5 + (0.5)*w12;
-    const double w14 = w11*p[2];
-    const double w15 = tanh(w14);
-    const double w16 = 0.5 + (0.5)*w15;
-    const double w17 = w13*w16;
-    const double w18 = w11*w17;
-    const double w19 = -w18 - 0.04905000000000001*w9 + 0.0005000000000000001*w10*w6;
-    const double w20 = 0.0005000000000000001*w10;
-    const double w21 = w1*w8 - w19*w20;
-    const double w22 = w17*p[1];
-    const double w23 = (0.5)*w14;
-    const double w24 = w16*(1.0 - (w12*w12));
-    const double w25 = w13*(1.0 - (w15*w15));
-    const double w26 = w25*p[1];
-    const double w27 = w22 + w23*w24 + w23*w26;
-    const double w28 = 0.0005000000000000001*w1;
-    const double w29 = w14*w24;
-    const double w30 = 0.0001666666666666667*w14;
-    const double w31 = sin(x[0]);
-    const double w32 = 5.000000000000002e-07*w1;
-    const double w33 = w10*w32/(w3*w3);
-    const double w34 = w33*(0.0003333333333333334*u[0] - 4.905000000000002e-05*w31 - w10*w8 - w19*w28 + 0.0003333333333333334*w11*w13*w16) + w4*(0.0001666666666666667*w29 + 0.0003333333333333334*w22 + w26*w30 + w27*w28);
-    const double w35 = cos(x[1]);
-    const double w36 = w1*w6;
-    const double w37 = w17*p[0];
-    const double w38 = w25*p[0];
-    const double w39 = w37 + w23*w38;
-    const double w40 = w4*(0.0003333333333333334*w37 + w28*w39 + w30*w38);
-    const double w41 = w10*w4;
-    const double w42 = w41*x[2];
-    const double w43 = w41*x[3];
-    const double w44 = w18 + u[0] - 0.14715000000000003*w31 - w20*w7;
-    const double w45 = w20*w44;
-    const double w46 = 0.0006666666666666668*w14;
-    const double w47 = w33*(-0.0013333333333333335*w18 - 6.540000000000002e-05*w9 - w28*w44 + 6.666666666666669e-07*w10*w6) + w4*(-0.0006666666666666668*w29 - 0.0013333333333333335*w22 - w26*w46 - w27*w28);
-    const double w48 = w4*(-0.0013333333333333335*w37 - w28*w39 - w38*w46);
+    const double w0 = sin(x[0]);
+    const double w1 = (x[3]*x[3]);
+    const double w2 = x[0] - x[1];
+    const double w3 = sin(w2);
+    const double w4 = w1*w3;
+    const double w5 = cos(w2);
+    const double w6 = 1.0/(0.0003333333333333334 - 0.00018750000000000003*(w5*w5));
+    const double w7 = delta*p[1] + delta_rate*p[0];
+    const double w8 = tanh(delta*p[2]);
+    const double w9 = 0.5 + (0.5)*w8;
+    const double w10 = w7*p[2];
+    const double w11 = tanh(w10);
+    const double w12 = 0.5 + (0.5)*w11;
+    const double w13 = w12*w9;
+    const double w14 = w13*w7;
+    const double w15 = 0.375*w5;
+    const double w16 = (x[2]*x[2]);
+    const double w17 = w6*(-w14 - 0.04905000000000001*sin(x[1]) - w15*(w14 + u[0] - 0.14715000000000003*w0 - 0.0005000000000000001*w4) + 0.0005000000000000001*w16*w3);
+    const double w18 = cos(x[0]);
+    const double w19 = 0.0005000000000000001*w5;
+    const double w20 = 0.0005000000000000001*w3;
+    const double w21 = w13*p[1];
+    const double w22 = (0.5)*w10;
+    const double w23 = w12*(1.0 - (w8*w8));
+    const double w24 = w9*(1.0 - (w11*w11));
+    const double w25 = w24*p[1];
+    const double w26 = w21 + w22*w23 + w22*w25;
+    const double w30 = 374.99999999999994*w10;
+    const double w33 = 0.0010000000000000002*w3;
+    const double w34 = w13*p[0];
+    const double w35 = w24*p[0];
+    const double w36 = w34 + w22*w35;
+    const double w37 = w6*(w36 + w15*w36 + w33*x[2]);
+    const double w38 = 749.9999999999999*w34 + w30*w35;
+    const double w39 = w6*(-w36 - w15*(w36 - w33*x[3]));
+    const double alpha1 = 749.9999999999999*u[0] - 0.375*w4 - 110.3625*w0 - w15*w17 + 749.9999999999999*w12*w7*w9;
+    const double w28 = w26 + w16*w19 + w20*alpha1;
+    const double alpha2 = w17;
+    const double w27 = w26 + w1*w19 - w20*alpha2;
+    const double w29 = w6*(w28 - w15*(-w27 - 0.14715000000000003*w18));
+    const double w31 = 749.9999999999999*w21 + w1*w15 + w23*w30 + w25*w30 - 0.375*w3*alpha2;
+    const double w32 = w6*(-w28 - 0.04905000000000001*cos(x[1]) - w15*w27);
     jac[0] = 0.0;
     jac[1] = 0.0;
     jac[2] = 1.0;
@@ -85,37 +76,24 @@ void swing_ode_jac(const double x[4], const double u[1], const double p[3], doub
     jac[5] = 0.0;
     jac[6] = 0.0;
     jac[7] = 1.0;
-    jac[8] = -w34 + w4*(-w21 - 4.905000000000002e-05*w5 - w2*w6);
-    jac[9] = w34 + w4*(w21 + 2.5000000000000006e-06*w1*(0.1*w36 + 9.81*w35));
-    jac[10] = -w40 - w32*w42;
-    jac[11] = w40 - 3.3333333333333346e-07*w43;
-    jac[12] = -w47 + w4*(w45 + 6.666666666666669e-07*w36 - w28*(-0.14715000000000003*w5 - w28*w7));
-    jac[13] = w47 + w4*(-w45 - 6.540000000000002e-05*w35 - 6.666666666666669e-07*w36 - w2*w7);
-    jac[14] = -w48 + 1.3333333333333338e-06*w42;
-    jac[15] = w48 + w32*w43;
+    jac[8] = -w31 - 110.3625*w18 - w15*w29;
+    jac[9] = w31 - w15*w32;
+    jac[10] = -w38 - w15*w37;
+    jac[11] = w38 - w15*w39 - 0.75*w3*x[3];
+    jac[12] = w29;
+    jac[13] = w32;
+    jac[14] = w37;
+    jac[15] = w39;
 }
 void swing_energy(const double x[4], const double p[3], double energy[1])
 {
     const double delta = x[1] - x[0];
-    const double w0 = cos(x[1]);
-    const double w1 = 0.05*x[3];
-    const double w2 = cos(x[0]);
-    const double w3 = 0.1*x[2];
-    const double w4 = sin(x[0]);
-    const double w5 = (x[2]*x[2]);
-    const double w6 = 0.00012500000000000003*w5;
-    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4) + (0.5)*p[1]*(delta*delta)*(0.5 + (0.5)*tanh(delta*p[2]));
+    energy[0] = 0.0006666666666666668*(x[2]*x[2]) + 0.0001666666666666667*(x[3]*x[3]) - 0.14715000000000003*cos(x[0]) - 0.04905000000000001*cos(x[1]) + (0.5)*p[1]*(delta*delta)*(0.5 + (0.5)*tanh(delta*p[2])) + 0.0005000000000000001*x[2]*x[3]*cos(x[0] - x[1]);
 }
 void swing_angular_momentum(const double x[4], const double p[3], double angular_momentum[1])
 {
-    const double w0 = 0.05*sin(x[1]);
-    const double w1 = sin(x[0]);
-    const double w2 = 0.1*w1;
-    const double w3 = cos(x[0]);
-    const double w4 = 0.00025000000000000006*x[2];
-    const double w5 = 0.05*cos(x[1]);
-    const double w6 = 0.1*w3;
-    angular_momentum[0] = 8.333333333333336e-05*x[2] + 8.333333333333336e-05*x[3] + w4*(w1*w1) + w4*(w3*w3) + 0.1*(w0 + w2)*(w0*x[3] + w2*x[2]) - 0.1*(-w5 - w6)*(w5*x[3] + w6*x[2]);
+    const double w0 = 0.0005000000000000001*cos(x[0] - x[1]);
+    angular_momentum[0] = 0.0013333333333333335*x[2] + 0.0003333333333333334*x[3] + w0*x[2] + w0*x[3];
     (void)p;
 }
 void swing_contact_torque(const double x[4], const double p[3], double contact_torque[1])
@@ -154,14 +132,7 @@ void swing_forcing(const double x[4], const double u[1], const double p[3], doub
 }
 void swing_mechanical_energy(const double x[4], const double p[3], double energy[1])
 {
-    const double w0 = cos(x[1]);
-    const double w1 = 0.05*x[3];
-    const double w2 = cos(x[0]);
-    const double w3 = 0.1*x[2];
-    const double w4 = sin(x[0]);
-    const double w5 = (x[2]*x[2]);
-    const double w6 = 0.00012500000000000003*w5;
-    energy[0] = 0.05*((w0*w1 + w2*w3)*(w0*w1 + w2*w3)) + 0.05*((w1*sin(x[1]) + w3*w4)*(w1*sin(x[1]) + w3*w4)) + 4.166666666666668e-05*w5 + 4.166666666666668e-05*(x[3]*x[3]) - 0.14715000000000003*w2 - 0.04905000000000001*w0 + w6*(w2*w2) + w6*(w4*w4);
+    energy[0] = 0.0006666666666666668*(x[2]*x[2]) + 0.0001666666666666667*(x[3]*x[3]) - 0.14715000000000003*cos(x[0]) - 0.04905000000000001*cos(x[1]) + 0.0005000000000000001*x[2]*x[3]*cos(x[0] - x[1]);
     (void)p;
 }
 void swing_knee_gap(const double x[4], const double p[3], double gap[2])
@@ -198,5 +169,21 @@ void swing_knee_direction(const double x[4], const double p[3], double e[2])
     e[0] = -1.0;
     e[1] = 1.0;
     (void)x;
+    (void)p;
+}
+void swing_knee_inertia(const double x[4], const double p[3], double inertia[1])
+{
+    const double w0 = cos(x[0] - x[1]);
+    inertia[0] = 1.0/(749.9999999999999 + ((1.0 + 0.375*w0)*(1.0 + 0.375*w0))/(0.0003333333333333334 - 0.00018750000000000003*(w0*w0)));
+    (void)p;
+}
+void swing_joint_positions(const double x[4], const double p[3], double points[4])
+{
+    const double w0 = 0.1*sin(x[0]);
+    const double w1 = 0.1*cos(x[0]);
+    points[0] = w0;
+    points[1] = -w1;
+    points[2] = w0 + 0.1*sin(x[1]);
+    points[3] = -w1 - 0.1*cos(x[1]);
     (void)p;
 }

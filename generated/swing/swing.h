@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 422c8bc52549ced865cb75541dd16e05c71bf8cdb4946c53deac21373857444d; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 a931e63f8f8d84577dee2f951d019332d3e99f6c262c9fbc361b067a1193a7f7; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
@@ -19,7 +19,7 @@ extern "C" {
 #define SWING_NU 1
 #define SWING_NP 3
 #define SWING_NQ 2
-/* explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by Cramer's rule
+/* explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * u[1]: joint torques (u1 hip [N m])
  * p[3]: free parameters (c, k, r)
@@ -33,10 +33,10 @@ void swing_ode(const double x[4], const double u[1], const double p[3], double x
  * jac[16]: 4x4 Jacobian, row-major: jac[4*i + j] = d xdot_i / d x_j
  */
 void swing_ode_jac(const double x[4], const double u[1], const double p[3], double jac[16]);
-/* total energy T + V + U(delta) k delta^2 / 2 [J]
+/* total energy T + V + sum of U(delta) k delta^2 / 2 [J]
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * p[3]: free parameters (c, k, r)
- * energy[1]: total energy T + V + U(delta) k delta^2 / 2 [J]
+ * energy[1]: total energy T + V + sum of U(delta) k delta^2 / 2 [J]
  */
 void swing_energy(const double x[4], const double p[3], double energy[1]);
 /* angular momentum about the upper hinge [kg m^2/s]
@@ -113,6 +113,18 @@ void swing_knee_elastic_energy(const double x[4], const double p[3], double ener
  * e[2]: e = d(delta)/dq [1], one entry per coordinate
  */
 void swing_knee_direction(const double x[4], const double p[3], double e[2]);
+/* knee: effective inertia I = 1/(e^T M(q)^-1 e) at the configuration x (eq 20 per impact; for the paper's knee constant on the stopper)
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[3]: free parameters (c, k, r)
+ * inertia[1]: I [kg m^2]
+ */
+void swing_knee_inertia(const double x[4], const double p[3], double inertia[1]);
+/* the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[3]: free parameters (c, k, r)
+ * points[4]: (x_1, y_1, ..., x_N, y_N) [m]
+ */
+void swing_joint_positions(const double x[4], const double p[3], double points[4]);
 
 #ifdef __cplusplus
 }

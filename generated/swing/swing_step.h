@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 422c8bc52549ced865cb75541dd16e05c71bf8cdb4946c53deac21373857444d; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 a931e63f8f8d84577dee2f951d019332d3e99f6c262c9fbc361b067a1193a7f7; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
@@ -22,6 +22,7 @@
 extern "C" {
 #endif
 
+#define SWING_STEP_NX 4
 #define SWING_STEP_MAX_EVENTS 8
 #define SWING_STEP_SUBSTEPS 1
 

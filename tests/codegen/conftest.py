@@ -32,3 +32,25 @@ def load_casadi_module(path: Path):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def reference(spec, transform=lambda out: out):
+    """A numpy reference of a FunctionSpec from its SymPy expressions: the prelude's definitions evaluated in
+    order (each may use the arguments and the definitions before it), then ``transform(spec.out)``; the
+    callable takes the flat arguments."""
+    import sympy as sp
+
+    arg_syms = [sym for a in spec.args for sym in a.symbols]
+    steps, known = [], list(arg_syms)
+    for sym, expr in spec.prelude:
+        steps.append(sp.lambdify(list(known), expr, "numpy"))
+        known.append(sym)
+    body = sp.lambdify(known, list(transform(spec.out)), "numpy")
+
+    def evaluate(*flat):
+        values = list(flat)
+        for f in steps:
+            values.append(f(*values))
+        return body(*values)
+
+    return evaluate

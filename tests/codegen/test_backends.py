@@ -21,7 +21,7 @@ import sympy as sp
 
 from selfimpact.derive import model, scene
 
-from .conftest import GENERATED, c_model, load_casadi_module
+from .conftest import GENERATED, c_model, load_casadi_module, reference
 
 N_STATES = 1000
 TOL = 1e-12
@@ -72,23 +72,10 @@ def test_backends_agree(backends):
                 "restitution", "contact_end", "effective_inertia", "damping_ratio", "damping"):
             continue
         # the reference evaluates the gap first too (numpy, un-CSE'd SymPy expressions otherwise)
-        arg_syms = [sym for a in spec.args for sym in a.symbols]
-        pre = [sp.lambdify(arg_syms, e, "numpy") for _, e in spec.prelude]
-        body = sp.lambdify(arg_syms + [sym for sym, _ in spec.prelude], list(spec.out), "numpy")
-
-        body_on = sp.lambdify(arg_syms + [sym for sym, _ in spec.prelude],
-                              list(spec.out.replace(sp.tanh, lambda a: sp.Integer(1))), "numpy")
-        magnitudes = spec.out.replace(lambda e: e.is_Add, lambda e: sp.Add(*[sp.Abs(t) for t in e.args]))
-        body_abs = sp.lambdify(arg_syms + [sym for sym, _ in spec.prelude], list(magnitudes), "numpy")
-
-        def ref(*flat, pre=pre, body=body):
-            return body(*flat, *[f(*flat) for f in pre])
-
-        def ref_on(*flat, pre=pre, body=body_on):
-            return body(*flat, *[f(*flat) for f in pre])
-
-        def ref_abs(*flat, pre=pre, body=body_abs):
-            return body(*flat, *[f(*flat) for f in pre])
+        ref = reference(spec)
+        ref_on = reference(spec, lambda out: out.replace(sp.tanh, lambda a: sp.Integer(1)))
+        ref_abs = reference(spec, lambda out: out.replace(lambda e: e.is_Add,
+                                                          lambda e: sp.Add(*[sp.Abs(t) for t in e.args])))
         for i, x in enumerate(states):
             u = rng.uniform(-0.5, 0.5, nu)
             p = _params(sc, rng)

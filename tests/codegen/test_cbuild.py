@@ -29,7 +29,7 @@ from selfimpact.derive import model, scene
 from selfimpact.runtime import cbuild
 from selfimpact.runtime.model import Model, SettingError
 
-from .conftest import GENERATED, c_model, load_casadi_module
+from .conftest import GENERATED, c_model, load_casadi_module, reference
 
 N_STATES = 300
 TOL_DOUBLE = 1e-12
@@ -60,16 +60,12 @@ def _params(sc, rng):
 
 def _lambdified(spec):
     """(value, scale) of a function from SymPy: scale = max(1, |b|, |b with switches on|, sum |terms|)."""
-    arg_syms = [sym for a in spec.args for sym in a.symbols]
-    pre_syms = [sym for sym, _ in spec.prelude]
-    pre = [sp.lambdify(arg_syms, e, "numpy") for _, e in spec.prelude]
-    magnitudes = spec.out.replace(lambda e: e.is_Add, lambda e: sp.Add(*[sp.Abs(t) for t in e.args]))
-    bodies = [sp.lambdify(arg_syms + pre_syms, list(out), "numpy")
-              for out in (spec.out, spec.out.replace(sp.tanh, lambda a: sp.Integer(1)), magnitudes)]
+    bodies = [reference(spec), reference(spec, lambda out: out.replace(sp.tanh, lambda a: sp.Integer(1))),
+              reference(spec, lambda out: out.replace(lambda e: e.is_Add,
+                                                      lambda e: sp.Add(*[sp.Abs(t) for t in e.args])))]
 
     def evaluate(*flat):
-        full = [*flat, *[f(*flat) for f in pre]]
-        value, on, mag = (np.array(b(*full), dtype=float).ravel() for b in bodies)
+        value, on, mag = (np.array(b(*flat), dtype=float).ravel() for b in bodies)
         return value, max(1.0, np.max(np.abs(value)), np.max(np.abs(on)), np.max(np.abs(mag)))
 
     return evaluate

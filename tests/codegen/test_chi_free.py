@@ -154,7 +154,10 @@ def test_a_chi_free_run_equals_the_c_free_run_at_the_converted_c(models):
     spread = np.max(np.abs(ulps.trajectory.x - b.trajectory.x))
     assert len(a.impacts) == len(b.impacts) >= 2
     assert np.max(np.abs(a.trajectory.x - b.trajectory.x)) <= max(1e-8, 10 * spread)
+    # impact times likewise: the few-ulp change of c moves them by up to ~5e-9 s (measured), so the bound is that
+    # spread, never below 1e-9 s
+    t_spread = max(abs(iu.t - ib.t) for iu, ib in zip(ulps.impacts, b.impacts))
     for ia, ib in zip(a.impacts, b.impacts):
-        assert ia.t == pytest.approx(ib.t, abs=1e-9)
+        assert ia.t == pytest.approx(ib.t, abs=max(1e-9, 10 * t_spread))
         assert ia.chi == pytest.approx(ib.chi, abs=1e-6)
         assert ia.chi == pytest.approx(0.6, abs=2e-3)

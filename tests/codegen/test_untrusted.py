@@ -66,7 +66,7 @@ def test_hostile_descriptions_are_inert_in_python_and_c(tmp_path, monkeypatch, l
     assert not (tmp_path / "PWNED").exists()
     public = {n for n in vars(module) if not n.startswith("_")}
     assert public == {"ca", "SCENE", "STATE", "INPUTS", "PARAMETERS", "BAKED", "NOMINAL", "CONTACT_BLOCKS",
-                      "INITIAL_STATE", "T_END", "NQ", "NX", "CONTACTS", "OUTPUTS", "SIGNATURES", "build"}
+                      "INITIAL_STATE", "T_END", "NQ", "NX", "CONTACTS", "OUTPUTS", "SIGNATURES", "build", "LINKS"}
     header = (folder / "hostile.h").read_text()
     comment = header[:header.index("*/")]        # the first comment ends after the description
     assert "#ifndef SELFIMPACT_HOSTILE_H" not in comment

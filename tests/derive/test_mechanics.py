@@ -74,12 +74,30 @@ def test_mass_matrix_and_forcing_match_sympy_mechanics(eom):
                 assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(b)))
 
 
-def test_trig_simplify_gives_what_simplify_gives(eom, monkeypatch):
-    """The few identities of ``trig_simplify`` give M and h exactly as ``sp.simplify`` does, node for node:
-    the generated code (byte for byte) does not depend on which one derived them."""
-    monkeypatch.setattr(lagrange, "trig_simplify", sp.simplify)
-    reference = lagrange.double_pendulum()
-    for ours, theirs in ((eom.mass_matrix, reference.mass_matrix), (eom.bias, reference.bias)):
+def _textbook_lagrangian() -> sp.Expr:
+    """T - V of the two links from the explicit position vectors (sines and cosines of each angle, no identity
+    used): the textbook form, independent of ``energies`` (which writes cos(theta_i - theta_j) directly)."""
+    def unit(th):
+        return sp.Matrix([sp.sin(th), -sp.cos(th)])
+    p1 = s.d1 * unit(s.theta1)
+    p2 = s.l1 * unit(s.theta1) + s.d2 * unit(s.theta2)
+    q, v = sp.Matrix(s.Q), sp.Matrix(s.V)
+    v1, v2 = p1.jacobian(q) * v, p2.jacobian(q) * v
+    T = (s.m1 * v1.dot(v1) + s.J1 * s.omega1**2 + s.m2 * v2.dot(v2) + s.J2 * s.omega2**2) / 2
+    return T - s.g * (s.m1 * p1[1] + s.m2 * p2[1])
+
+
+@pytest.mark.parametrize("simplify", [lagrange.trig_simplify, sp.simplify], ids=["trig_simplify", "simplify"])
+def test_the_general_route_gives_what_the_textbook_route_gives(eom, simplify):
+    """M and h of the general route (T in cos(theta_i - theta_j), expanded, common factors out) node for node as
+    eq 4 applied to the textbook Lagrangian (explicit position vectors) and simplified, by ``trig_simplify`` or by
+    ``sp.simplify``: the generated code does not depend on which route derived them."""
+    L = sp.expand(_textbook_lagrangian())
+    momenta = [sp.diff(L, v) for v in s.V]
+    M = sp.Matrix(2, 2, lambda i, j: simplify(sp.diff(momenta[i], s.V[j])))
+    h = sp.Matrix([simplify(sum(sp.diff(p, q) * v for q, v in zip(s.Q, s.V)) - sp.diff(L, qi))
+                   for p, qi in zip(momenta, s.Q)])
+    for ours, theirs in ((eom.mass_matrix, M), (eom.bias, h)):
         assert [sp.srepr(e) for e in ours] == [sp.srepr(e) for e in theirs]
 
 
@@ -109,7 +127,7 @@ def test_mass_matrix_symmetric_positive_definite(eom):
 def test_energy_conserved_symbolically(eom):
     """dE/dt = 0 along M a + h = 0 (c = 0, no contact)."""
     E = energies.kinetic_energy() + energies.potential_energy()
-    acc = eom.accelerations(sp.zeros(2, 1))
+    acc = eom.mass_matrix.LUsolve(-eom.bias)   # SymPy's own solve, not the generated code's LDL^T
     dE = sum(sp.diff(E, q) * v for q, v in zip(s.Q, s.V)) + sum(sp.diff(E, v) * a for v, a in zip(s.V, acc))
     assert sp.simplify(dE) == 0
 
@@ -121,7 +139,7 @@ def test_energy_rate_equals_contact_power(eom):
 
     Q = contact.contact_forces(contact.ContactBlocks())
     E = energies.kinetic_energy() + energies.potential_energy()
-    acc = eom.accelerations(Q)
+    acc = eom.mass_matrix.LUsolve(Q - eom.bias)
     dE = sum(sp.diff(E, q) * v for q, v in zip(s.Q, s.V)) + sum(sp.diff(E, v) * a for v, a in zip(s.V, acc))
     power = s.omega1 * Q[0] + s.omega2 * Q[1]
     f = sp.lambdify(s.PARAMETERS + s.STATE, dE - power)
@@ -148,7 +166,7 @@ def test_angular_momentum_rate_is_gravity_torque(eom):
 
     H = energies.angular_momentum()
     Q = contact.contact_forces(contact.ContactBlocks())
-    acc = eom.accelerations(Q)
+    acc = eom.mass_matrix.LUsolve(Q - eom.bias)
     dH = sum(sp.diff(H, q) * v for q, v in zip(s.Q, s.V)) + sum(sp.diff(H, v) * a for v, a in zip(s.V, acc))
     p1, p2 = energies.com_positions()
     torque = -s.g * (s.m1 * p1[0] + s.m2 * p2[0])
