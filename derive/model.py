@@ -314,7 +314,7 @@ def contacts(scene: Scene) -> tuple[contact.Contact, ...]:
 
 
 #: the quantities emitted per contact: (function suffix, CONTACTS key)
-CONTACT_FUNCTIONS = ("gap", "force", "torque", "elastic_energy", "direction", "inertia")
+CONTACT_FUNCTIONS = ("gap", "force", "torque", "elastic_energy", "direction", "inertia", "load")
 
 
 def _state_argument(sm: SceneModel) -> Argument:
@@ -419,8 +419,19 @@ def _outputs(scene: Scene, sm: SceneModel) -> dict[Output, tuple[sp.Matrix, str,
     }
 
 
+def gravity_load(cs: s.ChainSymbols, joint: int) -> sp.Expr:
+    """The largest gravity torque about a joint [N m]: g times the first moment of the links beyond it, with the
+    links aligned, g sum_{k >= j} m_k (l_j + ... + l_(k-1) + d_k) (for the paper's knee m2 g d2): the static load
+    a stopper there carries at most, against which the contact's traps are judged (the switch's leak)."""
+    total, arm = sp.Integer(0), sp.Integer(0)
+    for k in range(joint, cs.n):
+        total += cs.mass[k] * (arm + cs.com[k])
+        arm += cs.length[k]
+    return cs.g * total
+
+
 def _contact_specs(ct: contact.Contact, sm: SceneModel, x: Argument, xd: Argument, p: tuple[Argument, ...],
-                   both: frozenset[str]) -> list[FunctionSpec]:
+                   both: frozenset[str], joint: int) -> list[FunctionSpec]:
     """The functions of one contact (see CONTACT_FUNCTIONS), named <contact>_<quantity>."""
     n = ct.name
     e = ct.direction()
@@ -446,6 +457,9 @@ def _contact_specs(ct: contact.Contact, sm: SceneModel, x: Argument, xd: Argumen
         FunctionSpec(f"{n}_inertia", f"{n}: effective inertia I = 1/(e^T M(q)^-1 e) at the configuration x (eq 20 "
                      "per impact; for the paper's knee constant on the stopper)", (x, *p), "inertia",
                      sp.Matrix([inertia]), "I [kg m^2]", both, out_entries=("I",), out_units=("kg m^2",)),
+        FunctionSpec(f"{n}_load", f"{n}: the largest gravity torque about its joint, g times the first moment of the "
+                     "links beyond it (aligned)", (x, *p), "load", sp.Matrix([gravity_load(sm.cs, joint)]),
+                     "load [N m]", both, out_entries=("load",), out_units=("N m",)),
     ]
 
 
@@ -532,8 +546,8 @@ def functions(scene: Scene) -> tuple[FunctionSpec, ...]:
                                   "energy (eqs 1-2) [J]", (x, *p), "energy",
                                   sp.Matrix([energies.kinetic_energy(cs) + energies.potential_energy(cs)]),
                                   "T + V [J]", both, out_entries=("energy",), out_units=("J",)))
-    for ct in cts:
-        specs += _contact_specs(ct, sm, x, xd, p, both)
+    for ct, stopper in zip(cts, scene.stoppers, strict=True):
+        specs += _contact_specs(ct, sm, x, xd, p, both, stopper.joint)
     if legacy_stopper:
         specs += _restitution_specs(inertia, free)
     elif cts:

@@ -568,7 +568,7 @@ def _check_stoppers(where: str, stoppers: tuple[Stopper, ...], names: list[str])
                              f"(upper, angle {sp_.angle!r} rad) on joint {names[sp_.joint]!r}: allowed: the lower "
                              "limit below the upper one (else the joint is always in contact)")
     funcs = [f"{sp_.name}_{q}" for sp_ in stoppers for q in ("gap", "force", "torque", "elastic_energy",
-                                                              "direction", "inertia")]
+                                                              "direction", "inertia", "load")]
     dup = next((f for i, f in enumerate(funcs) if f in funcs[:i]), None)
     if dup is not None:
         raise SceneError(f"{where}: stopper names {[sp_.name for sp_ in stoppers]}: two of them would emit the "

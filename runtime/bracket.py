@@ -137,16 +137,17 @@ class Bracket:
     def _build(self, integ: Integrator, contact: Contact, energy, momentum) -> dict:
         m, p = integ.model, ca.DM(list(integ.params.vector))
         uargs = [ca.DM(list(integ.u))] if m.inputs else []
-        x, h = ca.SX.sym("x", 4), ca.SX.sym("h")
+        nq, nx = m.nq, m.nx
+        x, h = ca.SX.sym("x", nx), ca.SX.sym("h")
         ode = m.function("ode")(x, *uargs, p)
-        mass = ca.reshape(m.function("mass_matrix")(x, p), 2, 2).T   # emitted row-major
+        mass = ca.reshape(m.function("mass_matrix")(x, p), nq, nq).T   # emitted row-major
         # M a = f + sum_c Q_c with Q_c = -T_c e_c (derive/contact.py, eqs 15-16): every other contact stays
         # in. (Not ode + M^-1 e T: past the gap's zero that cancels two 1e8 terms in round-off.)
         forcing = m.function("forcing")(x, *uargs, p)
         for other in integ.contacts:
             if other is not contact:
                 forcing = forcing - other.direction_sx(x) * other.torque_sx(x)
-        free = ca.Function("free", [x], [ca.vertcat(x[2], x[3], ca.solve(mass, forcing))])
+        free = ca.Function("free", [x], [ca.vertcat(x[nq:], ca.solve(mass, forcing))])
         torque = contact.torque_sx(x)
         gap = contact.gap_sx(x)
         law = contact.force_sx(x, ode)
@@ -156,22 +157,22 @@ class Bracket:
                                                                               contact.torque_sx(free_step))])
         self._free_steps = ca.Function("free_steps", [x, h], [free_step, contact.gap_sx(free_step)])
         # the contact: RK4 on (x, P), P the impulse int T dt, with the gap, the law and its rate at each step
-        X = ca.SX.sym("X", 5)
-        full = ca.Function("full", [X], [ca.vertcat(m.function("ode")(X[:4], *uargs, p), contact.torque_sx(X[:4]))])
+        X = ca.SX.sym("X", nx + 1)
+        full = ca.Function("full", [X], [ca.vertcat(m.function("ode")(X[:nx], *uargs, p), contact.torque_sx(X[:nx]))])
         step = _rk4(full, X, h)
         probe = ca.Function("probe", [x], [ca.vertcat(gap[0], law[0], law[1])])
-        self._contact_steps = ca.Function("contact_steps", [X, h], [step, probe(step[:4])])
+        self._contact_steps = ca.Function("contact_steps", [X, h], [step, probe(step[:nx])])
         # the end: Newton on the law's zero along one exact step of length s from a sample before it
         s = ca.SX.sym("s")
-        Xk = ca.SX.sym("Xk", 5)
+        Xk = ca.SX.sym("Xk", nx + 1)
         si = s
         for _ in range(END_NEWTON):
             y = _rk4(full, Xk, si)
-            pl = probe(y[:4])
+            pl = probe(y[:nx])
             si = si - pl[1] / pl[2]
         self._end = ca.Function("end", [Xk, s], [si, _rk4(full, Xk, si)])
         # at the start and end of an impact: gap rates, energies (E, the contact's elastic energy) and H
-        xa, xb = ca.SX.sym("xa", 4), ca.SX.sym("xb", 4)
+        xa, xb = ca.SX.sym("xa", nx), ca.SX.sym("xb", nx)
         extra = []
         for f in (energy, momentum):
             extra += [f(xa, p), f(xb, p)] if f is not None else [ca.SX.nan(), ca.SX.nan()]
@@ -180,9 +181,9 @@ class Bracket:
             *extra)])
         # at the run's samples either side of each flagged interval: the torque and the gap
         self._sample = ca.Function("sample", [x], [ca.vertcat(torque, gap[0], gap[1])])
-        xa_ = ca.SX.sym("xa", 4)
+        xa_ = ca.SX.sym("xa", nx)
         s_end, X_end = self._end(Xk, s)
-        self._end_summary = ca.Function("end_summary", [Xk, s, xa_], [s_end, X_end, self._summary(xa_, X_end[:4])])
+        self._end_summary = ca.Function("end_summary", [Xk, s, xa_], [s_end, X_end, self._summary(xa_, X_end[:nx])])
         # sticking entry: the links locked (e^T a = 0, the rigid mode's sticking law with every other contact
         # kept), the stopper carrying T_s = I e^T a_free; RK4 on (x, P) with P = int T_s dt. ``_lock`` removes
         # the relative rate (plastic, along M^-1 e: H unchanged) and returns the impulse that took
@@ -191,14 +192,14 @@ class Bracket:
         minv_e = ca.solve(mass, e)
         inertia = 1.0 / ca.dot(e, minv_e)
         stick_torque = inertia * ca.dot(e, a_free)
-        lock_rhs = ca.Function("lock_rhs", [x], [ca.vertcat(x[2], x[3], a_free - minv_e * stick_torque, stick_torque)])
-        locked = ca.Function("locked", [X], [lock_rhs(X[:4])])
+        lock_rhs = ca.Function("lock_rhs", [x], [ca.vertcat(x[nq:], a_free - minv_e * stick_torque, stick_torque)])
+        locked = ca.Function("locked", [X], [lock_rhs(X[:nx])])
         self._locked_steps = ca.Function("locked_steps", [X, h], [_rk4(locked, X, h)])
         plastic = inertia * gap[1]
-        self._lock = ca.Function("lock", [x], [ca.vertcat(x[:2], x[2:] - plastic * minv_e), plastic])
+        self._lock = ca.Function("lock", [x], [ca.vertcat(x[:nq], x[nq:] - plastic * minv_e), plastic])
         names = ("_free_step", "_free_steps", "_contact_steps", "_end", "_summary", "_sample", "_end_summary",
                  "_locked_steps", "_lock")
-        return {**{n: getattr(self, n) for n in names}, "_maps": {}}
+        return {**{n: getattr(self, n) for n in names}, "_maps": {}, "_nq": nq, "_nx": nx}
 
     def _no(self, reason: str) -> None:
         self.rejected[reason] = self.rejected.get(reason, 0) + 1
@@ -298,7 +299,7 @@ class Bracket:
         n = max(2, math.ceil(spans.max() / FREE_STEP))
         hf = spans / n
         xs, gs = self._fn("_free_steps", n, T)(x0.T, np.repeat(hf, n)[None, :])
-        fx = np.concatenate([x0[:, None, :], _cols(xs).reshape(T, n, 4)], axis=1)       # (T, n + 1, 4)
+        fx = np.concatenate([x0[:, None, :], _cols(xs).reshape(T, n, self._nx)], axis=1)   # (T, n + 1, NX)
         fg = np.concatenate([g0[:, None, :], _cols(gs).reshape(T, n, 2)], axis=1)       # (T, n + 1, 2)
         # a closing inside a step, also one whose gap dips below zero and back within it (a slow bounce's
         # free flight from an end still at positive gap: both samples above zero)
@@ -317,7 +318,8 @@ class Bracket:
                 verdict[w] = "no closing in free flight"
                 continue
             miss = np.abs(fx[k, -1] - x1s[w])
-            land = np.all(miss[:2] <= LAND_ANGLE) and np.all(miss[2:] <= LAND_RATE * abs(found[w][-1].v_after))
+            nq = self._nq
+            land = np.all(miss[:nq] <= LAND_ANGLE) and np.all(miss[nq:] <= LAND_RATE * abs(found[w][-1].v_after))
             verdict[w] = "ok" if land else "does not land on the run's next sample"
         ks = np.nonzero(has)[0]
         if not len(ks):
@@ -329,10 +331,10 @@ class Bracket:
         offsets = np.array([0.0, *ONSETS]) * dur
         targets = sa[:, None] - offsets[None, :]                                        # (K, 1 + onsets)
         idx = np.clip(np.floor(targets / hf[ks, None]).astype(int), 0, n - 1)
-        starts = fx[ks[:, None], idx]                                                   # (K, 1 + onsets, 4)
-        pts, extra = self._fn("_free_step", 0, targets.size)(starts.reshape(-1, 4).T,
+        starts = fx[ks[:, None], idx]                                                   # (K, 1 + onsets, NX)
+        pts, extra = self._fn("_free_step", 0, targets.size)(starts.reshape(-1, self._nx).T,
                                                             (targets - idx * hf[ks, None]).ravel()[None, :])
-        pts = _cols(pts).reshape(len(ks), -1, 4)
+        pts = _cols(pts).reshape(len(ks), -1, self._nx)
         extra = _cols(extra).reshape(len(ks), -1, 3)                                    # gap, rate, torque
         windows = []
         for i, k in enumerate(ks):
@@ -375,7 +377,7 @@ class Bracket:
                 hs[r, :len(h)] = h                      # zero steps pad the shorter windows
             X0 = np.array([np.concatenate([pts[i, o], [0.0]]) for i, k, o in pending])
             traj, probes = self._fn("_contact_steps", N, len(pending))(X0.T, hs.reshape(1, -1))
-            traj = np.concatenate([X0[:, None, :], _cols(traj).reshape(len(pending), N, 5)], axis=1)
+            traj = np.concatenate([X0[:, None, :], _cols(traj).reshape(len(pending), N, self._nx + 1)], axis=1)
             probes = _cols(probes).reshape(len(pending), N, 3)
             still = []
             for r, (i, k, o) in enumerate(pending):
@@ -409,7 +411,8 @@ class Bracket:
                           for *_, kb, h, tr, pr in done])
         xa = np.array([pts[i, 0] for i, *_ in done])
         sb, Xb, summ = self._fn("_end_summary", 0, len(done))(Xk.T, guess[None, :], xa.T)
-        sb, Xb, summ = _cols(sb).ravel(), _cols(Xb).reshape(len(done), 5), _cols(summ).reshape(len(done), 8)
+        sb, Xb = _cols(sb).ravel(), _cols(Xb).reshape(len(done), self._nx + 1)
+        summ = _cols(summ).reshape(len(done), 8)
         nxt = []
         for r, (i, k, o, kb, h, tr, pr) in enumerate(done):
             w = ws[k]
@@ -429,14 +432,16 @@ class Bracket:
                 a, b, c = delta[kp - 1], delta[kp], delta[kp + 1]
                 if a - 2 * b + c < 0:
                     peak = float(b - 0.125 * (a - c) ** 2 / (a - 2 * b + c))
-            impulse = float(Xb[r, 4] - np.interp(sa[i], times, tr[:len(h) + 1, 4]))
+            nx = self._nx
+            impulse = float(Xb[r, nx] - np.interp(sa[i], times, tr[:len(h) + 1, nx]))
             found[w].append(Impact(
-                t=float(ta), duration=float(tb - ta), theta1=float(xa[r, 0]), theta2=float(xa[r, 1]),
+                t=float(ta), duration=float(tb - ta), angles=tuple(float(a) for a in xa[r, :self._nq]),
+                inertia=self.contact.inertia(xa[r]),
                 v_before=float(va), v_after=float(vb), chi=float(-vb / va), energy_lost=float(ea - (eb - elastic)),
                 impulse=impulse, max_penetration=peak, momentum_change=float(hb - ha), sustained=False,
                 contact=self.contact.name))
-            spent[w] += Xb[r, 4]
-            nxt.append((w, float(tb), Xb[r, :4], np.array([gap_b, vb])))
+            spent[w] += Xb[r, nx]
+            nxt.append((w, float(tb), Xb[r, :nx], np.array([gap_b, vb])))
         return nxt
 
     def _settle(self, pending, still, steps, traj, extra, t0, ws, entry, last, tails) -> list:
@@ -450,7 +455,7 @@ class Bracket:
             return still
         K = STEPS_PER_DURATION
         spans = [(rows[k], len(steps[rows[k]])) for _, k, _ in cand]
-        states = np.concatenate([traj[r, max(0, n - K + 1):n + 1, :4] for r, n in spans])
+        states = np.concatenate([traj[r, max(0, n - K + 1):n + 1, :self._nx] for r, n in spans])
         rates = _cols(self._fn("_sample", 0, len(states))(states.T))[:, 2]
         cuts = np.cumsum([0] + [min(n, K - 1) + 1 for _, n in spans])
         out = []
@@ -458,7 +463,7 @@ class Bracket:
             v_c = float(extra[i, 0, 1])
             if np.abs(rates[cuts[c]:cuts[c + 1]]).max() <= SETTLED * v_c:
                 s_end, X_end, _ = last[k]
-                tails[ws[k]] = (float(t0[k] + s_end), X_end[:4], float(X_end[4]), v_c)
+                tails[ws[k]] = (float(t0[k] + s_end), X_end[:self._nx], float(X_end[self._nx]), v_c)
             else:
                 out.append((i, k, o))
         return [item for item in still if item not in cand] + out
@@ -502,11 +507,11 @@ class Bracket:
         n = max(2, math.ceil(lengths.max() / FREE_STEP))
         xs, _ = self._fn("_free_steps", n, P)(np.array([xa for _, _, xa, *_ in points]).T,
                                               np.repeat(lengths / n, n)[None, :])
-        xe = _cols(xs).reshape(P, n, 4)[:, -1]
+        xe = _cols(xs).reshape(P, n, self._nx)[:, -1]
         for r, (w, _, _, tau, sc, xr) in enumerate(points):
             miss = np.abs(xe[r] - xr)
             out.append((float(tau), miss, sc))
-            if not (np.all(miss[:2] <= self._vouch_angle) and np.all(miss[2:] <= VOUCH_RATE * sc)):
+            if not (np.all(miss[:self._nq] <= self._vouch_angle) and np.all(miss[self._nq:] <= VOUCH_RATE * sc)):
                 verdict[w] = "the run's integrator disagrees with the chain"
         return out
 
@@ -525,21 +530,21 @@ class Bracket:
             for w in ws[spans <= 0]:
                 verdict[w] = "contact settles after the run's pressed sample"
         xl, plastic = self._fn("_lock", 0, T)(np.array([tails[w][1] for w in ws]).T)
-        xl, plastic = _cols(xl).reshape(T, 4), _cols(plastic).ravel()
+        xl, plastic = _cols(xl).reshape(T, self._nx), _cols(plastic).ravel()
         n = max(2, math.ceil(max(spans.max(), 0.0) / FREE_STEP))
         hl = np.maximum(spans, 0.0) / n
         X0 = np.concatenate([xl, np.zeros((T, 1))], axis=1)
-        traj = _cols(self._fn("_locked_steps", n, T)(X0.T, np.repeat(hl, n)[None, :])).reshape(T, n, 5)
+        traj = _cols(self._fn("_locked_steps", n, T)(X0.T, np.repeat(hl, n)[None, :])).reshape(T, n, self._nx + 1)
         out = {}
         for r, w in enumerate(ws):
             if verdict[w] is not None:
                 continue
             _, _, p_contact, v_c = tails[w]
-            miss = np.abs(traj[r, -1, :4] - x1s[w])
+            miss = np.abs(traj[r, -1, :self._nx] - x1s[w])
             self.landing.append((float(t1s[w]), miss, v_c))
-            land = np.all(miss[:2] <= LAND_ANGLE) and np.all(miss[2:] <= LAND_RATE * abs(v_c))
+            land = np.all(miss[:self._nq] <= LAND_ANGLE) and np.all(miss[self._nq:] <= LAND_RATE * abs(v_c))
             verdict[w] = "ok" if land else "locked flight does not land on the run's pressed sample"
-            out[w] = p_contact + float(plastic[r]) + float(traj[r, -1, 4])
+            out[w] = p_contact + float(plastic[r]) + float(traj[r, -1, self._nx])
         return out
 
     def _steps(self, s0: float, sa: float, length: float, rate: float) -> np.ndarray:

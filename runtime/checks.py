@@ -13,8 +13,8 @@ The checks and their bounds:
 - ``non_finite``: a non-finite value in the samples or the energy (fail).
 - ``energy_rise``: a passive run (``simulate`` holds joint torques at zero) cannot gain energy. E may not
   rise above its running minimum by more than ``max(ENERGY_FLOOR, ENERGY_PER_RTOL rtol) * scale + ENERGY_ABS``,
-  scale = max(abs(E0), E0 - V_min), plus the switch's own artefact 0.41 k / r^2 (fail). The floor covers what the default
-  tolerance (rtol 1e-10) keeps over the paper's runs (chi = 1: 1.9e-7 relative over 20 s); a looser rtol
+  scale = max(abs(E0), E0 - V_min), plus the switches' own artefact 0.41 k / r^2 (fail). The floor covers what the
+  default tolerance (rtol 1e-10) keeps over the paper's runs (chi = 1: 1.9e-7 relative over 20 s); a looser rtol
   loosens the bound in proportion (the integrator controls the relative error per step; measured 1.7 rtol
   at rtol 1e-4). With a switch too soft for k the rise is a warning: U(delta) k delta^2 / 2 is then not
   the potential of the switched force, so E is not conserved by the model itself.
@@ -37,8 +37,9 @@ The checks and their bounds:
 - ``event_cap`` and ``projected``: the rigid mode run by the generated C step (solver ``cstep``) ended an
   accumulation at its cap of events per step by a plastic impact, or moved a state found inside the stopper
   back onto it (warn, with the number of steps; a smaller step removes both).
-- ``knee_wrap``: the knee angle left (-2 pi, 0] (warn): the model does not wrap it, so a knee that turns a
-  full turn open does not meet the stopper's other face.
+- ``joint_wrap``: a stopper's gap fell below -2 pi (warn; the paper's knee: its angle left (-2 pi, 0]): the
+  model does not wrap joint angles, so a joint that turns a full turn open does not meet the stopper's other
+  face.
 - ``mostly_rigid``: a compliant run that spent more than half its time handed over to the rigid mode (warn:
   its numbers are the rigid model's).
 """
@@ -72,14 +73,14 @@ class Finding:
     check : str
         The check's name (``solver``, ``non_finite``, ``energy_rise``, ``switch_too_soft``,
         ``adhesive_leak``, ``switch_step``, ``chi_band``, ``unphysical_impact``, ``event_cap``, ``projected``,
-        ``knee_wrap``, ``mostly_rigid``; see the module).
+        ``joint_wrap``, ``mostly_rigid``; see the module).
     severity : {"fail", "warn"}
         ``fail``: the numbers are wrong; ``warn``: they need care.
     message : str
         What was measured against which bound, and the likely cause.
     value : float or None
         The measured value, in the check's unit (energy_rise: J; switch_too_soft: r v / omega0 [1];
-        chi_band and unphysical_impact: chi_eff [1]; event_cap and projected: steps; knee_wrap: rad;
+        chi_band and unphysical_impact: chi_eff [1]; event_cap and projected: steps; joint_wrap: rad;
         mostly_rigid: s; unphysical_impact
         below resolution: rad/s).
     bound : float or None
@@ -126,31 +127,41 @@ def omega0(k: float, inertia: float) -> float:
     return math.sqrt(k / inertia)
 
 
-def gravity_torque(values: dict) -> float:
-    """The lower link's gravity torque about the knee m2 g d2 [N m]: the load the switch's leak competes with."""
-    return values["m2"] * values["g"] * values["d2"]
+def _state_at(impact, nx: int) -> np.ndarray:
+    """A state with the impact's angles and zero rates (the contacts' inertias depend on the angles only)."""
+    x = np.zeros(nx)
+    x[:len(impact.angles)] = impact.angles
+    return x
 
 
-def resolution_speed(values: dict, inertia: float, theta: float) -> float:
-    """Closing speed [rad/s] whose peak penetration v / omega0 is ULPS ulps of the angle theta."""
-    return omega0(values["k"], inertia) * ULPS * np.spacing(max(1.0, abs(theta)))
+def resolution_speed(contact, x) -> float:
+    """Closing speed [rad/s] whose peak penetration v / omega0 is ULPS ulps of the largest angle of x."""
+    n = len(x) // 2
+    return contact.omega0(x) * ULPS * np.spacing(max(1.0, float(np.max(np.abs(x[:n])))))
 
 
-def judged_speed(model, values: dict) -> float:
-    """Closing speed [rad/s] above which an impact must realise the nominal restitution: faster than
-    BAND_SPEED (external load negligible) and with r v / omega0 >= 100 (the switch sharp to ~1 %)."""
-    return max(BAND_SPEED, 100 * omega0(values["k"], model.inertia(values)) / values["r"])
+def judged_speed(contact, x) -> float:
+    """Closing speed [rad/s] above which an impact of ``contact`` at x must realise the nominal restitution:
+    faster than BAND_SPEED (external load negligible) and with r v / omega0 >= 100 (the switch sharp to ~1 %)."""
+    return max(BAND_SPEED, 100 * contact.omega0(x) / contact.r)
+
+
+def _by_name(model, run) -> dict:
+    return {c.name: c for c in model.contacts(run.params)} if model.stopper else {}
 
 
 def screen_impacts(model, run) -> tuple[list, list]:
     """Split a run's impacts into physical ones and contacts below the gap's resolution (see the module)."""
-    values = run.params.values
-    if not model.stopper or "k" not in values or run.mode == "rigid":
+    if not model.stopper or run.mode == "rigid":
         return list(run.impacts), []
-    inertia = model.inertia(values)
+    contacts = _by_name(model, run)
     keep, below = [], []
     for im in run.impacts:
-        v_res = resolution_speed(values, inertia, max(abs(im.theta1), abs(im.theta2)))
+        contact = contacts.get(im.contact)
+        if contact is None or not math.isfinite(contact.k):
+            keep.append(im)
+            continue
+        v_res = resolution_speed(contact, _state_at(im, model.nx))
         (keep if abs(im.v_before) > v_res or im.sustained else below).append(im)
     return keep, below
 
@@ -182,11 +193,13 @@ def judge(model, run, below_resolution: list = ()) -> Verdict:
                              "grazing at the stopper", float(v), None))
     found += _impacts(model, run)
     if model.stopper and len(tr.x):
-        gaps = np.concatenate([c.gaps(tr.x)[:, 0] for c in model.contacts(run.params)])
-        if np.any(gaps < -2 * math.pi):
-            found.append(Finding("knee_wrap", "warn", f"the knee angle left (-2 pi, 0]: the gap reached "
-                                 f"{gaps.min():.3g} rad; the model does not wrap it, so the stopper's other face is "
-                                 "not met (a real knee cannot turn a full turn)", float(gaps.min()), -2 * math.pi))
+        for c in model.contacts(run.params):
+            gaps = c.gaps(tr.x)[:, 0]
+            if np.any(gaps < -2 * math.pi):
+                found.append(Finding("joint_wrap", "warn", f"the {c.name} stopper's gap reached {gaps.min():.3g} rad, "
+                                     "below -2 pi: the model does not wrap joint angles, so the stopper's other face "
+                                     "is not met (a real joint cannot turn a full turn)", float(gaps.min()),
+                                     -2 * math.pi))
     rigid_time = sum(p.t1 - p.t0 for p in run.phases if p.mode.startswith("rigid-"))
     if run.mode == "compliant" and tr.t[-1] > 0 and rigid_time > 0.5 * (tr.t[-1] - tr.t[0]):
         found.append(Finding("mostly_rigid", "warn", f"the compliant run spent {rigid_time:.4g} s of "
@@ -204,18 +217,20 @@ def energy_scale(model, run) -> float:
     if not model.has("mechanical_energy"):
         return abs(e0)
     f = model.function("mechanical_energy")
-    p = list(run.params.vector)
-    v_min = min(float(f([a, b, 0.0, 0.0], p)) for a in (0.0, math.pi) for b in (0.0, math.pi))
+    n = model.nq
+    corners = np.array([[math.pi * ((i >> j) & 1) for j in range(n)] + [0.0] * n for i in range(2**n)])
+    v_min = float(np.min(np.array(f.map(len(corners))(corners.T, list(run.params.vector)))))
     return max(abs(e0), e0 - v_min)
 
 
-def switch_artefact(model, values: dict) -> float:
-    """Largest energy rise [J] the smooth switch itself can make: the stored term U(delta) k delta^2 / 2 is not
-    the potential of the switched force, and one passage through the switch's width changes E by at most
-    (k / 2) int U'(delta) delta^2 d(delta) = (k / 2) (pi^2 / 12) / r^2 ~ 0.41 k / r^2."""
-    if not model.stopper or "k" not in values or "r" not in values:
+def switch_artefact(model, run) -> float:
+    """Largest energy rise [J] the smooth switches themselves can make: the stored term U(delta) k delta^2 / 2 is
+    not the potential of the switched force, and one passage through a switch's width changes E by at most
+    (k / 2) int U'(delta) delta^2 d(delta) = (k / 2) (pi^2 / 12) / r^2 ~ 0.41 k / r^2 (summed over the contacts)."""
+    if not model.stopper:
         return 0.0
-    return 0.5 * math.pi**2 / 12 * values["k"] / values["r"] ** 2
+    return sum(0.5 * math.pi**2 / 12 * c.k / c.r**2 for c in model.contacts(run.params)
+               if math.isfinite(c.k) and math.isfinite(c.r))
 
 
 def _step_events(stats: dict) -> list[Finding]:
@@ -240,7 +255,7 @@ def _energy(model, energy: np.ndarray, run, soft: bool) -> list[Finding]:
     rise_all = energy - np.minimum.accumulate(energy)
     rise = float(np.max(rise_all))
     scale = energy_scale(model, run)
-    artefact = switch_artefact(model, run.params.values)
+    artefact = switch_artefact(model, run)
     # the C step (solver cstep) takes fixed steps: rtol does not apply to it, so it does not loosen the bound
     cstep = run.options.solver == "cstep"
     rtol = 0.0 if cstep else run.options.rtol
@@ -265,70 +280,86 @@ def _energy(model, energy: np.ndarray, run, soft: bool) -> list[Finding]:
 
 
 def _contact(model, run, values: dict) -> list[Finding]:
+    """The switch's traps per contact, judged at its measured closing speeds."""
     out = []
-    inertia = model.inertia(values)
-    w0 = omega0(values["k"], inertia)
-    r = values["r"]
-    compliant = [im for im in run.impacts if im.duration > 0 and not im.sustained]
-    speeds = [abs(im.v_before) for im in compliant] or _closing_speeds(model, run)
+    for j, contact in enumerate(model.contacts(run.params)):
+        out += _one_contact(model, run, contact, j, len(model.contacts(run.params)) > 1)
+    return out
+
+
+def _one_contact(model, run, contact, j: int, named: bool) -> list[Finding]:
+    out = []
+    mine = [im for im in run.impacts if im.contact == contact.name]
+    compliant = [im for im in mine if im.duration > 0 and not im.sustained]
+    speeds = [abs(im.v_before) for im in compliant] or _closing_speeds(model, run, j)
     carrying = [v for v in speeds if v >= BAND_SPEED]
     # the slowest impact that carries the motion (or the fastest, or 1 rad/s when there is none)
     v_ref = min(carrying) if carrying else max(speeds, default=1.0)
-    cut = bool(model.blocks.get("adhesion_cut", True))
-    for _, msg, _ in contact_checks(values["k"], r, inertia, gravity_torque(values), cut, v_ref):
+    # where the impacts happen: their configurations (the chain's inertia varies); else the run's start
+    at = [_state_at(im, model.nx) for im in (compliant or mine)] or [run.x0]
+    w0 = max(contact.omega0(x) for x in at)
+    inertia = contact.k / w0**2
+    k, r = contact.k, contact.r
+    which = f"the {contact.name} stopper: " if named else ""
+    cut = bool(contact.blocks.get("adhesion_cut", True))
+    for _, msg, _ in contact_checks(k, r, inertia, contact.load(), cut, v_ref):
         name = "adhesive_leak" if "adhesive" in msg else "switch_step" if "ulps" in msg else None
         if name is not None and (run.mode != "rigid" or name == "switch_step"):
-            out.append(Finding(name, "warn", msg))
+            out.append(Finding(name, "warn", which + msg))
     if run.mode == "rigid":
         return out      # the rigid mode does not use the switch
     sharpness = r * v_ref / w0
     if sharpness < SHARP_WARN:
         how = "far too soft" if sharpness < 0.1 else "too soft" if sharpness < SHARP_FAIL else "soft"
-        msg = (f"r = {r:g} is {how} for k = {values['k']:g} N m/rad: r v / omega0 = {sharpness:.3g} at v = "
+        msg = (f"{which}r = {r:g} is {how} for k = {k:g} N m/rad: r v / omega0 = {sharpness:.3g} at v = "
                f"{v_ref:.3g} rad/s (omega0 = {w0:.3g} rad/s), so the switch is smeared over the impact "
                f"({'near 1/2 through it: k, c and chi change' if sharpness < SHARP_FAIL else 'chi changes'}); "
                f"use r >= {1000 * w0 / v_ref:.2g}")
         if not compliant and speeds:
             msg += " (closing speeds estimated from the samples before each contact: impacts not measured)"
-        if compliant and "chi" in values:
+        chi = contact.restitution(at[0])
+        if compliant and math.isfinite(chi):
             carried = [im for im in compliant if abs(im.v_before) >= BAND_SPEED]
             chis = [im.chi for im in carried or compliant]
-            msg += f" (measured chi_eff {min(chis):.4g} .. {max(chis):.4g} against the nominal {values['chi']:.4g})"
+            msg += f" (measured chi_eff {min(chis):.4g} .. {max(chis):.4g} against the nominal {chi:.4g})"
         out.append(Finding("switch_too_soft", "fail" if sharpness < SHARP_FAIL else "warn", msg, sharpness,
                            SHARP_FAIL if sharpness < SHARP_FAIL else SHARP_WARN))
     return out
 
 
-def _closing_speeds(model, run) -> list[float]:
-    """Closing speeds [rad/s] of a compliant run whose impacts were not measured: the gap rate at the last
-    sample before each growth of the contact impulse (within gravity x one output interval of the speed at
-    contact)."""
+def _closing_speeds(model, run, j: int = 0) -> list[float]:
+    """Closing speeds [rad/s] of contact j in a compliant run whose impacts were not measured: the gap rate at
+    the last sample before each growth of its contact impulse (within gravity x one output interval of the speed
+    at contact)."""
     impulse = run.series.get("impulse")
     if run.mode != "compliant" or impulse is None or len(run.trajectory.t) < 2:
         return []
-    first = np.asarray(impulse).reshape(len(run.trajectory.t), -1)[:, 0]
+    first = np.asarray(impulse).reshape(len(run.trajectory.t), -1)[:, j]
     before = np.nonzero(np.diff(first) > 1e-12)[0]
     before = before[np.concatenate([[True], np.diff(before) > 1])] if len(before) else before   # first of each run
     if not len(before):
         return []
-    rates = model.contacts(run.params)[0].gaps(run.trajectory.x[before])[:, 1]
+    rates = model.contacts(run.params)[j].gaps(run.trajectory.x[before])[:, 1]
     return [float(v) for v in rates if v > 0]
 
 
 def _sharp(model, run) -> callable:
     """Whether an impact is on the switch's sharp side (r v / omega0 >= 10); True for the rigid mode."""
-    values = run.params.values
     if run.mode == "rigid" or not model.stopper:
         return lambda im: True
-    w0 = omega0(values["k"], model.inertia(values))
-    return lambda im: values["r"] * abs(im.v_before) / w0 >= SHARP_WARN
+    contacts = _by_name(model, run)
+
+    def sharp(im) -> bool:
+        c = contacts.get(im.contact)
+        return c is None or c.r * abs(im.v_before) / c.omega0(_state_at(im, model.nx)) >= SHARP_WARN
+
+    return sharp
 
 
 def _impacts(model, run) -> list[Finding]:
     """Impacts on the switch's sharp side must have 0 <= chi_eff <= 1 and lose energy >= 0 (the soft ones are
     named by ``switch_too_soft``; their restitution is the smeared switch's)."""
     out = []
-    chi = run.params.values.get("chi")
     sharp = _sharp(model, run)
     energy = run.series.get("energy")
     e_scale = float(np.max(np.abs(energy))) if energy is not None and len(energy) else 0.0
@@ -344,16 +375,24 @@ def _impacts(model, run) -> list[Finding]:
     if bad:
         im = bad[0]
         out.append(Finding("unphysical_impact", "fail", f"{len(bad)} impacts break 0 <= chi_eff <= 1 or lose "
-                           f"negative energy (first at t = {im.t:.9g} s: chi_eff {im.chi:.4g}, energy lost "
-                           f"{im.energy_lost:.3g} J, closing at {im.v_before:.3g} rad/s)", float(im.chi), 1.0))
-    if chi is not None and run.mode == "compliant" and model.stopper:
-        v_judge = judged_speed(model, run.params.values)
-        off = [im for im in run.impacts if not im.sustained and im.duration > 0 and abs(im.v_before) >= v_judge
-               and abs(im.chi - chi) > CHI_BAND]
+                           f"negative energy (first at t = {im.t:.9g} s on the {im.contact} stopper: chi_eff "
+                           f"{im.chi:.4g}, energy lost {im.energy_lost:.3g} J, closing at {im.v_before:.3g} rad/s)",
+                           float(im.chi), 1.0))
+    if run.mode == "compliant" and model.stopper:
+        contacts = _by_name(model, run)
+        off = []
+        for im in run.impacts:
+            c = contacts.get(im.contact)
+            if c is None or im.sustained or not im.duration > 0:
+                continue
+            x = _state_at(im, model.nx)
+            chi = c.restitution(x)
+            if math.isfinite(chi) and abs(im.v_before) >= judged_speed(c, x) and abs(im.chi - chi) > CHI_BAND:
+                off.append((im, chi, judged_speed(c, x)))
         if off:
-            worst = max(off, key=lambda im: abs(im.chi - chi))
+            worst, chi, v_judge = max(off, key=lambda o: abs(o[0].chi - o[1]))
             out.append(Finding("chi_band", "warn", f"{len(off)} impacts faster than {v_judge:.3g} rad/s restitute "
                                f"outside chi = {chi:.4g} +- {CHI_BAND:g} (worst {worst.chi:.4g} at t = {worst.t:.6g} "
-                               "s): the contact does not realise the nominal restitution (a soft switch, or k "
-                               "and r too far apart)", float(worst.chi), CHI_BAND))
+                               f"s on the {worst.contact} stopper): the contact does not realise the nominal "
+                               "restitution (a soft switch, or k and r too far apart)", float(worst.chi), CHI_BAND))
     return out

@@ -3,40 +3,117 @@
 The generator emits, per contact, its gap and gap rate, the contact law and its rate, the switched
 torque, the stored elastic energy and the impact direction e = d(gap)/dq (module constant ``CONTACTS``).
 The engine calls those and re-derives nothing: a new contact law or a second stopper is a change in
-``derive/``. Shapes: a state x is (4,), samples xs are (n, 4); results are numpy arrays.
+``derive/``. Shapes: a state x is (NX,), samples xs are (n, NX) (NX = 2 NQ from the generated module); results
+are numpy arrays.
 """
 
 from __future__ import annotations
+
+import math
 
 import casadi as ca
 import numpy as np
 
 
 class Contact:
-    """One contact of a loaded ``Model`` for one parameter vector ``p``."""
+    """One contact of a loaded ``Model`` at one parameter set.
 
-    def __init__(self, model, spec: dict, p: list[float]):
+    Attributes
+    ----------
+    name, law : str
+        The contact's name (e.g. ``knee``) and law.
+    blocks : dict
+        Which building blocks it carries (switch, damping, adhesion_cut, stopper).
+    joint, side : int, str
+        Where it sits: the index of the link at whose proximal joint it is (0: the hip), ``upper`` or ``lower``.
+    k, r : float
+        Its stiffness [N m/rad] and switch steepness [1/rad].
+    chi : float or None
+        Its nominal restitution (eq 17): from its damping ratio, or in the two-link format from c at the
+        knee's effective inertia; None for a chain stopper with a constant c (its chi depends on where it hits).
+    """
+
+    def __init__(self, model, spec: dict, params):
         self.name: str = spec["name"]
         self.law: str = spec.get("law", "")
         #: which building blocks the contact carries (switch, damping, adhesion_cut, stopper)
         self.blocks: dict[str, bool] = dict(spec.get("blocks", {}))
+        self.joint: int = int(spec.get("joint", 1))
+        self.side: str = spec.get("side", "upper")
+        #: ``c``: a constant damping; ``xi``: the damping ratio, c = 2 xi sqrt(k I(q)) at the current configuration
+        self.damping: str = spec.get("damping", "c")
         names = spec["functions"]
-        self._p = ca.DM(list(p))
+        values = params.values
+        roles = spec.get("parameters", {"angle": "phi_s", "k": "k", "c": "c", "r": "r"})
+        self.parameter_names: dict[str, str] = dict(roles)
+        self.k = float(values.get(roles["k"], math.nan))
+        self.r = float(values.get(roles["r"], math.nan))
+        self._p = ca.DM(list(params.vector))
+        self._nx = int(model.nx)
         self._f = {role: model.function(names[role]) for role in
-                   ("gap", "force", "torque", "elastic_energy", "direction")}
+                   ("gap", "force", "torque", "elastic_energy", "direction", "inertia", "load") if role in names}
+        self._end = model.function("contact_end") if model.has("contact_end") else None
+        self._chi = model.function("restitution") if model.has("restitution") else None
+        #: the two-link format's knee: its effective inertia is eq 20's constant on the stopper
+        self._constant_inertia = model.inertia(values) if model.two_link and model.has("effective_inertia") else None
+        if self.damping == "xi":
+            self.xi_value = float(values[roles["xi"]])
+            self.chi = float(values.get(f"{self.name}.chi", math.nan))
+        else:
+            self.c = float(values.get(roles["c"], math.nan))
+            self.xi_value = None
+            self.chi = float(values["chi"]) if self._constant_inertia is not None and "chi" in values else None
         self._maps: dict[tuple[str, int], ca.Function] = {}
-        x, xdot = ca.SX.sym("x", 4), ca.SX.sym("xdot", 4)
+        nx = self._nx
+        x, xdot = ca.SX.sym("x", nx), ca.SX.sym("xdot", nx)
         g = self._f["gap"](x, self._p)
         # the gap's second derivative along xdot, by differentiating the emitted gap rate (no law re-derived)
         self._f["gap_rates"] = ca.Function("gap_rates", [x, xdot],
                                            [ca.vertcat(g[0], g[1], ca.jacobian(g[1], x) @ xdot)])
         # the gap and the contact law at x alone (the law k delta + c delta' needs no xdot): a cheap scan
-        law = self._f["force"](x, ca.DM.zeros(4), self._p)[0]
+        law = self._f["force"](x, ca.DM.zeros(nx), self._p)[0]
         self._f["probe"] = ca.Function("probe", [x], [ca.vertcat(g[0], law)])
-        e = np.array(self._f["direction"](ca.DM.zeros(4), self._p)).ravel()
+        e = np.array(self._f["direction"](ca.DM.zeros(nx), self._p)).ravel()
         #: the coordinate moved to put a state back on the contact surface: the distal one (the last with a
         #: non-zero entry in e), so the proximal link is left where it is
         self.distal = int(np.nonzero(e)[0][-1])
+
+    # -- the impact's scales at a configuration ----------------------------------------------------------
+
+    def inertia(self, x) -> float:
+        """Effective inertia I = 1/(e^T M^-1 e) [kg m^2] at the configuration of state x (eq 20 per impact; for
+        the two-link knee eq 20's constant on the stopper)."""
+        if self._constant_inertia is not None:
+            return self._constant_inertia
+        return float(self._f["inertia"](x, self._p))
+
+    def damping_ratio(self, x) -> float:
+        """xi = c / (2 sqrt(k I)) at x (eq 19; the stopper's own for a damping-ratio stopper)."""
+        if self.xi_value is not None:
+            return self.xi_value
+        return self.c / (2.0 * math.sqrt(self.k * self.inertia(x)))
+
+    def omega0(self, x) -> float:
+        """Contact frequency sqrt(k / I) [rad/s] at x (eq 28)."""
+        return math.sqrt(self.k / self.inertia(x))
+
+    def duration(self, x) -> float:
+        """Impact duration of the reduced oscillator at x, from contact to zero force [s] (eq 18)."""
+        if self._end is None:
+            return math.nan
+        return float(self._end(self.damping_ratio(x))) / self.omega0(x)
+
+    def restitution(self, x) -> float:
+        """The nominal restitution chi(xi) of an impact at x (eq 17): the stopper's chi, or for a constant c that
+        of its damping ratio there."""
+        if self.chi is not None and math.isfinite(self.chi):
+            return self.chi
+        return float(self._chi(self.damping_ratio(x))) if self._chi is not None else math.nan
+
+    def load(self) -> float:
+        """The largest gravity torque about its joint [N m] (emitted ``<name>_load``): the static load the
+        contact carries at most, against which its traps are judged."""
+        return float(self._f["load"](ca.DM.zeros(self._nx), self._p)) if "load" in self._f else math.nan
 
     # -- symbolic, for building integrands and rigid-mode functions --------------------------------------
 
@@ -57,7 +134,7 @@ class Contact:
         return self._f["elastic_energy"](x, self._p)
 
     def direction_sx(self, x: ca.SX) -> ca.SX:
-        """e = d(gap)/dq (2,) as an expression of x."""
+        """e = d(gap)/dq (NQ,) as an expression of x."""
         return self._f["direction"](x, self._p)
 
     # -- numeric -----------------------------------------------------------------------------------------
@@ -95,7 +172,7 @@ class Contact:
         return float(self._f["elastic_energy"](x, self._p))
 
     def direction(self, x: np.ndarray) -> np.ndarray:
-        """e = d(gap)/dq (2,) at one state."""
+        """e = d(gap)/dq (NQ,) at one state."""
         return np.array(self._f["direction"](x, self._p)).ravel()
 
     def project(self, x: np.ndarray) -> np.ndarray:

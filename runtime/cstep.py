@@ -48,7 +48,7 @@ class RunStats(ctypes.Structure):
 class Trace:
     """A horizon run by ``CStep.trace``: samples every ``every`` steps, the last state, and the event log.
 
-    ``t`` (n,) [s] and ``x`` (n, 4) start with t0 and x0 and end with the last state reached (t0 + t_end unless
+    ``t`` (n,) [s] and ``x`` (n, NX) start with t0 and x0 and end with the last state reached (t0 + t_end unless
     the run stopped early); ``events`` is a structured array with the fields of ``<prefix>_step_event`` (kind,
     t [s], x_before, x_after, v_before, v_after [rad/s], energy_before, energy_after [J]); ``steps`` were taken;
     ``capped`` and ``projected`` count the steps that hit the event cap or removed a penetration. ``failed``:
@@ -89,6 +89,9 @@ class CStep:
         build = spec["builds"][c_type]
         self.scene, self.c_type, self.max_events = manifest["scene"], c_type, int(spec["max_events"])
         self.inputs = tuple(spec["inputs"])
+        #: the state's size (2 x the links) and whether the effective inertia depends on the configuration
+        self.nx = int(spec["nx"])
+        self.state_inertia = bool(spec.get("state_inertia", False))
         scalar = _SCALARS[c_type]
         self._scalar, self._dtype = scalar, np.float64 if c_type == "double" else np.float32
         self.Params = type("Params", (ctypes.Structure,), {"_fields_": [(n, scalar) for n in spec["params"]]})
@@ -117,16 +120,16 @@ class CStep:
         self._default.argtypes = [ctypes.POINTER(self.Params)]
         self.reset()
         self.info = self.Info()
-        self._x = (scalar * 4)()
+        self._x = (scalar * self.nx)()
         self._u = (scalar * max(1, len(self.inputs)))()
         inertia = getattr(self.lib, f"{prefix}_effective_inertia")
         inertia.restype = scalar
-        inertia.argtypes = [ctypes.POINTER(self.Params)]
+        inertia.argtypes = [ctypes.POINTER(self.Params)] + ([arr] if self.state_inertia else [])
         self._inertia = inertia
         self._run = None
         if trace:
             self.Event = type("Event", (ctypes.Structure,), {"_fields_": [
-                ("kind", ctypes.c_int), ("t", scalar), ("x_before", scalar * 4), ("x_after", scalar * 4),
+                ("kind", ctypes.c_int), ("t", scalar), ("x_before", scalar * self.nx), ("x_after", scalar * self.nx),
                 ("v_before", scalar), ("v_after", scalar), ("energy_before", scalar), ("energy_after", scalar)]})
             self._event_dtype = _dtype_of(self.Event)
             self._run = getattr(self.lib, f"{prefix}_run")
@@ -150,7 +153,7 @@ class CStep:
 
     def energy(self, x) -> float:
         """T + V [J] of the rigid model at x (a buffer of its own: safe beside a run in another thread)."""
-        return float(self._energy(ctypes.byref(self.params), (self._scalar * 4)(*[float(v) for v in x])))
+        return float(self._energy(ctypes.byref(self.params), (self._scalar * self.nx)(*[float(v) for v in x])))
 
     def step(self, x, h: float, u=None) -> tuple[np.ndarray, int]:
         """One call: (x_next, return code: 0, 1 at the event cap, -1 bad input); details in ``self.info``."""
@@ -163,15 +166,15 @@ class CStep:
         return np.array(self._x[:], dtype=np.float64), int(rc)
 
     def run(self, x0, t_end: float, h: float, u=None) -> tuple[np.ndarray, np.ndarray, list[StepImpact]]:
-        """Fixed steps of h from t = 0 to t_end: sample times (n,), states (n, 4) and every impact."""
+        """Fixed steps of h from t = 0 to t_end: sample times (n,), states (n, NX) and every impact."""
         steps = int(round(t_end / h))
-        xs = np.empty((steps + 1, 4))
+        xs = np.empty((steps + 1, self.nx))
         xs[0] = x0
         impacts: list[StepImpact] = []
         # the same calls as ``step`` in a loop, without its per-call conversions: the state stays in one ctypes
         # array (x_next aliases x, which the C allows) and is copied out through a numpy view (measured: ~8 us
         # per call through ``step``, ~1.5 us here)
-        x = self._scalar * 4
+        x = self._scalar * self.nx
         x = x(*[float(v) for v in x0])
         view = np.frombuffer(x, dtype=self._dtype)
         p, info, hs = ctypes.byref(self.params), ctypes.byref(self.info), self._scalar(h)
@@ -208,10 +211,11 @@ class CStep:
         steps = int(math.floor(t_end / h + 1e-9))
         tail = t_end - steps * h
         tail = tail if tail > 1e-9 * h else 0.0
-        xs = np.empty((steps // every, 4), dtype=self._dtype)
+        nx = self.nx
+        xs = np.empty((steps // every, nx), dtype=self._dtype)
         cap = max(int(capacity), self.max_events + 1)
         ev = (self.Event * cap)()
-        x = (self._scalar * 4)(*[float(v) for v in x0])
+        x = (self._scalar * nx)(*[float(v) for v in x0])
         st = RunStats()
         p = ctypes.byref(self.params)
         u = [self._u] if self.inputs else []
@@ -220,7 +224,7 @@ class CStep:
         ptr = ctypes.POINTER(self._scalar)
         size = ctypes.sizeof(self._scalar)
         base = ctypes.addressof(xs.ctypes.data_as(ptr).contents) if len(xs) else 0
-        scratch = (self._scalar * 4)()
+        scratch = (self._scalar * nx)()
         k, interrupted = 0, None
 
         def call(start, stop, length, every_, out):
@@ -237,11 +241,11 @@ class CStep:
                 ev, cap = bigger, 2 * cap
                 start = done
                 if base and out is not scratch:
-                    out = ctypes.cast(base + 4 * (start // every_) * size, ptr)
+                    out = ctypes.cast(base + nx * (start // every_) * size, ptr)
 
         while k < steps and st.status >= 0:
             k1 = min(steps, k + block)
-            out = ctypes.cast(base + 4 * (k // every) * size, ptr) if len(xs) else scratch
+            out = ctypes.cast(base + nx * (k // every) * size, ptr) if len(xs) else scratch
             k = call(k, k1, h, every, out)
             if progress is not None:
                 progress(t0 + k * h)
@@ -252,7 +256,7 @@ class CStep:
                 break
         kept = k // every
         t = [t0 + h * every * np.arange(kept + 1, dtype=float)]
-        states = [np.asarray(x0, dtype=float).reshape(1, 4), xs[:kept].astype(float)]
+        states = [np.asarray(x0, dtype=float).reshape(1, nx), xs[:kept].astype(float)]
         logged = st.events
         last = t0 + k * h
         if tail and k == steps and st.status >= 0 and interrupted is None:
@@ -272,8 +276,11 @@ class CStep:
         return Trace(np.concatenate(t), np.concatenate(states), events, k, int(st.capped), int(st.projected),
                      st.status < 0, interrupted)
 
-    def effective_inertia(self) -> float:
-        """I = 1/(e^T M^-1 e) at the stopper [kg m^2] with the current parameters."""
+    def effective_inertia(self, x=None) -> float:
+        """I = 1/(e^T M^-1 e) at the stopper [kg m^2] with the current parameters (a chain's stopper: at the
+        configuration of the state x)."""
+        if self.state_inertia:
+            return float(self._inertia(ctypes.byref(self.params), (self._scalar * self.nx)(*[float(v) for v in x])))
         return float(self._inertia(ctypes.byref(self.params)))
 
 
@@ -346,19 +353,19 @@ class CStepSimulator:
         # samples every dt_out plus both sides of each event, in time order
         at = np.searchsorted(t, ev["t"], side="right")
         both_t = np.repeat(ev["t"], 2)
-        both_x = np.empty((2 * len(ev), 4))
+        both_x = np.empty((2 * len(ev), x.shape[1]))
         both_x[0::2], both_x[1::2] = ev["x_before"], ev["x_after"]
         times = np.insert(t, np.repeat(at, 2), both_t)
         states = np.insert(x, np.repeat(at, 2), both_x, axis=0)
         stats = {"nsteps": int(tr.steps), "events": int(len(ev)), "capped": tr.capped, "projected": tr.projected,
                  "event_cap": cs.max_events}
         traj = Trajectory(times, states, None, stats, time.perf_counter() - start, failure)
-        res = SimResult(traj, self._impacts(ev, cs.effective_inertia()), self._phases(t, x, ev, cs))
+        res = SimResult(traj, self._impacts(ev, cs), self._phases(t, x, ev, cs))
         if failure is not None:
             raise IntegrationError(failure, res)
         return res
 
-    def _impacts(self, ev: np.ndarray, inertia: float) -> list[Impact]:
+    def _impacts(self, ev: np.ndarray, cs: CStep) -> list[Impact]:
         hit = ev[(ev["kind"] == IMPACT) | (ev["kind"] == IMPACT_STICK)]
         if not len(hit):
             return []
@@ -370,13 +377,17 @@ class CStepSimulator:
         else:
             dH = np.full(len(hit), np.nan)
         name = self.contact.name
-        return [Impact(t=float(e["t"]), duration=0.0, theta1=float(e["x_before"][0]), theta2=float(e["x_before"][1]),
-                       v_before=float(e["v_before"]), v_after=float(e["v_after"]),
-                       chi=-float(e["v_after"]) / float(e["v_before"]) if e["v_before"] else float("nan"),
-                       energy_lost=float(e["energy_before"] - e["energy_after"]),
-                       impulse=inertia * float(e["v_before"] - e["v_after"]), max_penetration=0.0,
-                       momentum_change=float(d), contact=name)
-                for e, d in zip(hit, dH)]
+        nq = model.nq
+        out = []
+        for e, d in zip(hit, dH):
+            inertia = cs.effective_inertia(e["x_before"])
+            out.append(Impact(t=float(e["t"]), duration=0.0, angles=tuple(float(a) for a in e["x_before"][:nq]),
+                              v_before=float(e["v_before"]), v_after=float(e["v_after"]),
+                              chi=-float(e["v_after"]) / float(e["v_before"]) if e["v_before"] else float("nan"),
+                              energy_lost=float(e["energy_before"] - e["energy_after"]),
+                              impulse=inertia * float(e["v_before"] - e["v_after"]), max_penetration=0.0,
+                              momentum_change=float(d), contact=name, inertia=inertia))
+        return out
 
     @staticmethod
     def _phases(t: np.ndarray, x: np.ndarray, ev: np.ndarray, cs: CStep) -> list[Phase]:
@@ -408,11 +419,16 @@ def check_engine(model, mode: str, options) -> None:
     Raises
     ------
     SettingError
-        The rigid mode of a scene without a stopper; solver ``cstep`` outside the rigid mode, for a scene
-        without a generated C step, or with more steps per output interval than ``max_num_steps``.
+        The rigid mode of a scene without a stopper or with several; solver ``cstep`` outside the rigid mode, for a
+        scene without a generated C step, or with more steps per output interval than ``max_num_steps``.
     """
     if mode == "rigid" and not model.stopper:
         raise SettingError(f"scene {model.scene!r} has no stopper: the rigid-impact mode needs one")
+    if mode == "rigid" and len(model.contact_specs) > 1:
+        names = ", ".join(spec["name"] for spec in model.contact_specs)
+        raise SettingError(f"mode = 'rigid': scene {model.scene!r} has {len(model.contact_specs)} stoppers ({names}); "
+                           "the rigid-impact mode handles a scene with one stopper; allowed: mode = 'compliant' (the "
+                           "default), which runs any number of them")
     if options.solver != "cstep":
         return
     if mode != "rigid":

@@ -47,8 +47,10 @@ class ImpactFinder:
 
     def __init__(self, integrator: Integrator, threshold: float = THRESHOLD):
         self.integ = integrator
-        m, v = integrator.model, integrator.params.values
-        self.duration = m.impact_duration(v)
+        m = integrator.model
+        #: the nominal impact duration of the contact being measured [s] (eq 18); a chain's contact has one per
+        #: configuration, and the shortest at the starts of its flagged windows is used (``_find``)
+        self.duration = math.nan
         self.threshold = threshold
         self.unresolved: list[tuple[float, float, str]] = []   # windows whose re-integration failed
         self._energy = m.function("energy") if m.has("energy") else None
@@ -63,10 +65,13 @@ class ImpactFinder:
 
     def _bracket(self, j: int, contact: Contact) -> Bracket | None:
         m = self.integ.model
+        if not math.isfinite(self.duration):   # called before ``_find`` (tests): the duration at the start
+            self.duration = contact.duration(m.initial_state)
         if self.refine_all or not (m.has("mass_matrix") and m.has("forcing")) or not math.isfinite(self.duration):
             return None
         if j not in self._brackets:
             self._brackets[j] = Bracket(self.integ, contact, self.duration, self._energy, self._momentum)
+        self._brackets[j].duration = self.duration   # a chain's contact: the shortest at this run's windows
         return self._brackets[j]
 
     def find(self, traj: Trajectory) -> list[Impact]:
@@ -82,8 +87,11 @@ class ImpactFinder:
         impulse = traj.impulse[:, j]
         grown = np.diff(impulse) > self.threshold
         leaves: list[tuple] = []
-        bracket = self._bracket(j, contact)
         runs = _runs(grown)
+        # the shortest nominal duration where this contact's windows start (constant for the paper's knee)
+        starts = [traj.x[i0] for i0, _ in runs] or [traj.x[0]]
+        self.duration = min(contact.duration(x) for x in starts)
+        bracket = self._bracket(j, contact)
         fast = bracket.measure_all(traj.t, traj.x, impulse, runs) if bracket is not None else [None] * len(runs)
         measured = [im for ims in fast if ims is not None for im in ims]
         for (i0, i1), ims in zip(runs, fast):
@@ -196,7 +204,8 @@ class ImpactFinder:
                 ta, xa, pa = start
                 va, vb = contact.gap(xa)[1], contact.gap(x)[1]
                 impacts.append(Impact(
-                    t=float(ta), duration=float(t - ta), theta1=float(xa[0]), theta2=float(xa[1]),
+                    t=float(ta), duration=float(t - ta), angles=tuple(float(a) for a in xa[:len(xa) // 2]),
+                    inertia=contact.inertia(xa),
                     v_before=float(va), v_after=float(vb), chi=float(-vb / va) if va else float("nan"),
                     energy_lost=self._energy_lost(contact, xa, x), impulse=float(p - pa),
                     max_penetration=max(peak, dmax), momentum_change=self._momentum_change(xa, x),
@@ -219,7 +228,8 @@ class ImpactFinder:
 
 def _taylor(x: np.ndarray, f: np.ndarray, s: float) -> np.ndarray:
     """State s seconds from a force-free sample: positions to second order, rates to first."""
-    q, v, a = x[:2], x[2:], f[2:]
+    n = len(x) // 2
+    q, v, a = x[:n], x[n:], f[n:]
     return np.concatenate([q + v * s + 0.5 * a * s * s, v + a * s])
 
 

@@ -1,6 +1,7 @@
 """Integrate a generated scene with CasADi's CVODES (explicit ODE) or IDAS (implicit mass-matrix form).
 
-State x = (theta1, theta2 [rad], omega1, omega2 [rad/s]); time in s. Along with the state, one
+State x = (theta1 .. thetaN [rad], omega1 .. omegaN [rad/s]), NX = 2 NQ entries read from the generated module;
+time in s. Along with the state, one
 quadrature per contact is integrated: the contact impulse P_j(t) = int T_j dt [N m s] (T_j: the
 switched torque the generator emits for contact j). It is what finds impacts on a coarse output grid
 (``impacts``).
@@ -281,7 +282,7 @@ class Integrator:
         chunk, window and replay.
         """
         m = self.model
-        x = ca.SX.sym("x", 4)
+        x = ca.SX.sym("x", m.nx)
         span = ca.SX.sym("L")
         p = ca.DM(list(self.params.vector))
         uargs = [ca.DM(list(self.u))] if m.inputs else []
@@ -294,10 +295,11 @@ class Integrator:
         if self.options.solver == "cvodes":
             dae = {"x": x, "p": span, "ode": span * explicit}
         else:
-            a = ca.SX.sym("a", 2)
-            xdot = ca.vertcat(x[2], x[3], a)
+            nq = m.nq
+            a = ca.SX.sym("a", nq)
+            xdot = ca.vertcat(x[nq:], a)
             res = m.function("dae_res")(x, xdot, *uargs, p)
-            dae = {"x": x, "z": a, "p": span, "ode": span * xdot, "alg": res[2:]}
+            dae = {"x": x, "z": a, "p": span, "ode": span * xdot, "alg": res[nq:]}
         if self.contacts:
             dae["quad"] = span * ca.vertcat(*[c.torque_sx(x) for c in self.contacts])
         return dae, ca.Function("explicit", [x], [explicit])
@@ -307,7 +309,7 @@ class Integrator:
         return "quad" in self._dae
 
     def xdot(self, x: np.ndarray) -> np.ndarray:
-        """f(x) at the samples x, shape (n, 4) -> (n, 4)."""
+        """f(x) at the samples x, shape (n, NX) -> (n, NX)."""
         return padded_map(self._maps, "explicit", self._explicit, (np.atleast_2d(x),))
 
     def _function(self, n: int, x0: np.ndarray, span: float) -> ca.Function:
@@ -322,14 +324,14 @@ class Integrator:
         return cached(self._cache, key, lambda: ca.integrator("F", "cvodes", self._dae, 0.0, grid, opts))
 
     def sample(self, x0: np.ndarray, span: float, n: int):
-        """States at span * i / n, i = 1..n, from x0: (x (n, 4), impulse (n, contacts) or None, stats).
+        """States at span * i / n, i = 1..n, from x0: (x (n, NX), impulse (n, contacts) or None, stats).
 
         Raises SolverFailure with the solver's reason.
         """
         F = self._function(n, x0, span)
         args = {"x0": x0, "p": span}
         if "z" in self._dae:
-            args["z0"] = self.xdot(x0)[0, 2:]
+            args["z0"] = self.xdot(x0)[0, self.model.nq:]
         with _Stderr() as err:
             try:
                 out = F(**args)
@@ -350,8 +352,9 @@ class Integrator:
         ``progress(t)`` is called after every chunk.
         """
         x0 = np.asarray(x0, dtype=float)
-        if x0.shape != (4,) or not np.all(np.isfinite(x0)):
-            raise SettingError(f"initial state x0 = {x0!r}: allowed 4 finite numbers (theta1, theta2, omega1, omega2)")
+        if x0.shape != (self.model.nx,) or not np.all(np.isfinite(x0)):
+            raise SettingError(f"initial state x0 = {x0!r}: allowed {self.model.nx} finite numbers "
+                               f"({', '.join(self.model.state_names)})")
         if not (math.isfinite(t_end) and t_end > t0):
             raise SettingError(f"t_end = {t_end!r}: allowed t_end > t0 = {t0} s")
         o = self.options
@@ -410,6 +413,6 @@ class Integrator:
             good_x.append(x)
             good_q.append(q)
             prev = g
-        part = Stretch(np.array(good_t), np.array(good_x).reshape(-1, 4),
+        part = Stretch(np.array(good_t), np.array(good_x).reshape(-1, self.model.nx),
                        np.array(good_q).reshape(len(good_t), len(self.contacts)) if self.has_impulse else None, stats)
         return failure, part

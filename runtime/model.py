@@ -34,7 +34,7 @@ from .contact import Contact
 GENERATED = Path(__file__).resolve().parent.parent / "generated"
 _NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 
-#: Range of every settable parameter, as (test, text) -- the text is quoted in errors.
+#: Range of every settable parameter of the two-link format, as (test, text) -- the text is quoted in errors.
 _ALLOWED = {
     "chi": (lambda v: 0 < v <= 1, "0 < chi <= 1 (chi = 0 needs infinite damping; use e.g. 1e-3)"),
     "c": (lambda v: v >= 0, "c >= 0 N m s/rad"),
@@ -46,6 +46,26 @@ _ALLOWED = {
     "J1": (lambda v: v >= 0, "J1 >= 0 kg m^2"), "J2": (lambda v: v >= 0, "J2 >= 0 kg m^2"),
     "g": (lambda v: True, "any finite g [m/s^2]"), "phi_s": (lambda v: True, "any finite phi_s [rad]"),
 }
+
+
+#: a chain's parameters by their role (a stopper's ``<name>.<role>``) or stem (``m3``, ``J2``): (test, text)
+_ROLES = {
+    "chi": (lambda v: 0 < v <= 1, "0 < chi <= 1 (chi = 0 needs infinite damping; use e.g. 1e-3)"),
+    "xi": (lambda v: v >= 0, "xi >= 0 (the damping ratio)"), "c": (lambda v: v >= 0, "c >= 0 N m s/rad"),
+    "k": (lambda v: v > 0, "k > 0 N m/rad"), "r": (lambda v: v > 0, "r > 0 (switch steepness)"),
+    "angle": (lambda v: True, "any finite angle [rad]"),
+    "m": (lambda v: v > 0, "> 0 kg"), "l": (lambda v: v > 0, "> 0 m"), "d": (lambda v: v >= 0, ">= 0 m"),
+    "J": (lambda v: v >= 0, ">= 0 kg m^2"), "g": (lambda v: True, "any finite g [m/s^2]"),
+}
+
+
+def _allowed(name: str) -> tuple:
+    """(test, text) of a setting's range, by its name."""
+    if name in _ALLOWED:
+        return _ALLOWED[name]
+    role = name.rpartition(".")[2] if "." in name else name.rstrip("0123456789")
+    ok, text = _ROLES[role]
+    return ok, (text if "." in name or role in ("g",) else f"{name} {text}")
 
 
 _OWN_ARGUMENTS = ("restitution", "contact_end", "effective_inertia", "damping_ratio", "damping")
@@ -256,12 +276,20 @@ class Model:
         self.blocks: dict[str, bool] = dict(module.CONTACT_BLOCKS)
         self.initial_state = np.array(module.INITIAL_STATE, dtype=float)
         self.t_end = float(module.T_END)
+        #: coordinates and state size, and the state's entry names (theta1 .. thetaN, omega1 .. omegaN)
+        self.nq: int = int(module.NQ)
+        self.nx: int = int(module.NX)
+        self.state_names: tuple[str, ...] = tuple(module.STATE)
+        #: the links, proximal to distal (a module of an older generator: the two links)
+        self.links: tuple[str, ...] = tuple(getattr(module, "LINKS", ("upper", "lower")))
         self.functions: dict[str, ca.Function] = {n: _with_p(f) for n, f in module.build().items()}
         #: the emitted description of every function: arguments (name, size, entries, units) and outputs
         self.signatures: dict[str, dict] = dict(module.SIGNATURES)
         #: the emitted contacts: name, law, blocks and the names of their functions
         self.contact_specs: tuple[dict, ...] = tuple(module.CONTACTS)
         self.outputs: tuple[str, ...] = tuple(module.OUTPUTS)
+        #: the two-link format: one knee stopper with the bare parameter names (phi_s, k, c, r, chi)
+        self.two_link: bool = "phi_s" in self.baked or "phi_s" in self.free
         #: what runs of this model reuse, keyed by what they depend on (the parameter vector, and for simulators
         #: the mode and options): Contacts, simulators, the output map, chi -> c, the bracket's Functions.
         #: Building them was a fixed cost of every run (a map ~0.5-7 ms, a simulator ~3 ms, chi -> c ~5 ms);
@@ -349,8 +377,8 @@ class Model:
     def contacts(self, params: Parameters) -> list[Contact]:
         """The scene's contacts at ``params`` (a ``Parameters``; see ``runtime.contact``), the same objects for
         the same parameter vector (their mapped Functions are reused by every run)."""
-        return list(self.remember(("contacts", tuple(params.vector)),
-                                  lambda: [Contact(self, spec, list(params.vector)) for spec in self.contact_specs]))
+        key = ("contacts", tuple(params.vector), tuple(sorted(params.values.items())))
+        return list(self.remember(key, lambda: [Contact(self, spec, params) for spec in self.contact_specs]))
 
     def remember(self, key: tuple, make):
         """``memo[key]``, made by ``make()`` the first time (the memo starts afresh past MEMO_ENTRIES keys, so
@@ -370,22 +398,64 @@ class Model:
 
     @property
     def settable(self) -> tuple[str, ...]:
-        """Names --set accepts: the free parameters, with chi and c both offered wherever either is free."""
-        return tuple(n for f in self.free for n in (("chi", "c") if f in ("c", "chi") else (f,)))
+        """Names --set accepts: the free parameters, with chi and c both offered wherever either is free (the
+        two-link format); a chain stopper's damping ratio ``<name>.xi`` also as ``<name>.chi``, and with one
+        stopper its parameters also by their bare names (``chi``, ``k``, ...)."""
+        if self.two_link or not self.contact_specs:
+            return tuple(n for f in self.free for n in (("chi", "c") if f in ("c", "chi") else (f,)))
+        names = []
+        for f in self.free:
+            names += [f[:-3] + ".chi", f] if f.endswith(".xi") else [f]
+        return tuple(names) + tuple(self._bare_aliases(names))
+
+    def _bare_aliases(self, names) -> dict[str, str]:
+        """With one stopper in a chain: its parameters' bare names -> their dotted ones (where settable)."""
+        if self.two_link or len(self.contact_specs) != 1:
+            return {}
+        prefix = self.contact_specs[0]["name"] + "."
+        return {n[len(prefix):]: n for n in names if n.startswith(prefix)}
+
+    def _checked(self, settings) -> dict[str, float]:
+        """The settings with bare aliases resolved, every name and value checked (SettingError)."""
+        if settings is not None and not isinstance(settings, dict):
+            raise SettingError(f"settings = {settings!r}: allowed a dict of name -> number, e.g. {{'chi': 0.8}}")
+        settings = dict(settings or {})
+        settable = self.settable
+        aliases = self._bare_aliases(settable)
+        out: dict[str, float] = {}
+        for name, value in settings.items():
+            if not isinstance(name, str):
+                raise SettingError(f"setting name {name!r}: allowed one of {', '.join(settable) or 'none'}")
+            if name not in settable:
+                fixed = f"; {name} is baked into this scene at {self.baked[name]!r}" if name in self.baked else ""
+                raise SettingError(f"setting {name!r} = {value!r}: scene {self.scene!r} has free parameters "
+                                   f"{', '.join(settable) or 'none'}{fixed}")
+            ok, allowed = _allowed(name)
+            real = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+            if not (real and math.isfinite(value) and ok(value)):
+                raise SettingError(f"setting {name!r} = {value!r}: allowed {allowed}")
+            key = aliases.get(name, name)
+            if key in out:
+                raise SettingError(f"setting {key!r}: given twice (as {name!r} and by another name)")
+            out[key] = float(value) if not isinstance(value, float) else value
+        return out
 
     # -- parameters -------------------------------------------------------------------------------
 
     def parameters(self, settings: dict[str, float] | None = None) -> Parameters:
         """Resolve settings into the parameter vector of the generated Functions.
 
-        The scene's nominal values, overridden by ``settings``; a chi is converted to the damping c that
-        gives it at the stiffness k (eq 17 inverted on the scene's effective knee inertia, eq 20), since the
-        generated Functions take c.
+        The scene's nominal values, overridden by ``settings``. In the two-link format a chi is converted to
+        the damping c that gives it at the stiffness k (eq 17 inverted on the scene's effective knee inertia,
+        eq 20), since the generated Functions take c; a chain stopper's chi is converted to its damping ratio
+        xi (eq 17 inverted), since its Functions take xi and compute c = 2 xi sqrt(k I(q)) at each impact's
+        configuration.
 
         Parameters
         ----------
         settings : dict, optional
-            Free parameters by name (from ``settable``): e.g. ``{"chi": 0.8, "k": 1e12}``; chi or c, not both.
+            Free parameters by name (from ``settable``): e.g. ``{"chi": 0.8, "k": 1e12}``; chi or c, not both;
+            a chain's ``{"knee.chi": 0.5, "ankle_dorsi.k": 1e9}``.
 
         Returns
         -------
@@ -402,20 +472,9 @@ class Model:
         >>> round(p.values["c"], 3), p.vector == (p.values["c"], 1e12, 1e10)
         (1269.855, True)
         """
-        if settings is not None and not isinstance(settings, dict):
-            raise SettingError(f"settings = {settings!r}: allowed a dict of name -> number, e.g. {{'chi': 0.8}}")
-        settings = dict(settings or {})
-        for name, value in settings.items():
-            if not isinstance(name, str):
-                raise SettingError(f"setting name {name!r}: allowed one of {', '.join(self.settable) or 'none'}")
-            if name not in self.settable:
-                fixed = f"; {name} is baked into this scene at {self.baked[name]!r}" if name in self.baked else ""
-                raise SettingError(f"setting {name!r} = {value!r}: scene {self.scene!r} has free parameters "
-                                   f"{', '.join(self.settable) or 'none'}{fixed}")
-            ok, allowed = _ALLOWED[name]
-            real = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
-            if not (real and math.isfinite(value) and ok(value)):
-                raise SettingError(f"setting {name!r} = {value!r}: allowed {allowed}")
+        settings = self._checked(settings)
+        if not self.two_link and self.contact_specs:
+            return self._chain_parameters(settings)
         if "chi" in settings and "c" in settings:
             raise SettingError(f"settings chi = {settings['chi']!r} and c = {settings['c']!r}: give one of them")
         damping = {"chi", "c"}
@@ -437,6 +496,39 @@ class Model:
             values["chi"] = self.restitution_of(values)
         vector = tuple(float(values[n]) for n in self.free)
         return Parameters(vector, values, given)
+
+    def _chain_parameters(self, settings: dict[str, float]) -> Parameters:
+        """A chain's parameters: every stopper's chi <-> xi by eq 17 (the Functions take xi)."""
+        pairs = {spec["name"]: (f"{spec['name']}.chi", f"{spec['name']}.xi") for spec in self.contact_specs
+                 if spec.get("damping") == "xi"}
+        for chi, xi in pairs.values():
+            if chi in settings and xi in settings:
+                raise SettingError(f"settings {chi} = {settings[chi]!r} and {xi} = {settings[xi]!r}: give one of them")
+        overridden = {n for pair in pairs.values() if set(pair) & set(settings) for n in pair}
+        given = {n: v for n, v in self.nominal.items() if n not in settings and n not in overridden}
+        given.update(settings)
+        values = dict(self.baked)
+        values.update({n: v for n, v in given.items() if not n.endswith(".chi")})
+        rest = self.function("restitution")
+        for chi, xi in pairs.values():
+            if chi in given:
+                target = float(given[chi])
+                values[xi] = self.remember(("xi_for", target), lambda t=target: self.damping_ratio_for(t))
+                values[chi] = target
+            else:
+                values[chi] = float(rest(values[xi]))
+        vector = tuple(float(values[n]) for n in self.free)
+        return Parameters(vector, values, given)
+
+    def damping_ratio_for(self, chi: float) -> float:
+        """The damping ratio xi giving restitution chi (eq 17 inverted: the emitted ``damping_ratio`` where the
+        scene has it, the same Newton steps its Functions would compute; 0 for chi = 1)."""
+        if chi == 1.0:
+            return 0.0
+        if self.has("damping_ratio"):
+            return float(self.function("damping_ratio")(chi))
+        rest = self.function("restitution")
+        return bisect_decreasing(lambda z: float(rest(z)), chi, 0.0, 1.0)
 
     def inertia(self, values: dict[str, float]) -> float:
         """Effective knee inertia I = 1/(e^T M^-1 e) [kg m^2] (eq 20) at ``values`` (``Parameters.values``)."""

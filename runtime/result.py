@@ -5,7 +5,8 @@ phases, mode switches, status) or raises ``IntegrationError``, which carries the
 to the failure. A ``Recorder`` collects a run as it goes, so that no helper threads accumulator lists.
 
 Units: time s, angles rad, rates rad/s, energy J, torque N m, impulse N m s. State order everywhere:
-x = (theta1, theta2, omega1, omega2).
+x = (theta1 .. thetaN, omega1 .. omegaN), the chain's links proximal to distal (two links: theta1, theta2,
+omega1, omega2).
 """
 
 from __future__ import annotations
@@ -28,11 +29,12 @@ class Impact:
     Attributes
     ----------
     t : float
-        Contact start [s]: the gap delta = theta2 - theta1 - phi_s reaches 0, closing.
+        Contact start [s]: the contact's gap (the paper's knee: delta = theta2 - theta1 - phi_s) reaches 0,
+        closing.
     duration : float
         From the start to zero contact force [s] (eq 18); 0 for a rigid impact.
-    theta1, theta2 : float
-        Angles at the start [rad].
+    angles : tuple of float
+        The link angles theta1 .. thetaN at the start [rad].
     v_before : float
         Gap rate at the start [rad/s] (> 0: closing).
     v_after : float
@@ -47,17 +49,19 @@ class Impact:
     max_penetration : float
         Peak gap delta during the contact [rad].
     momentum_change : float
-        H(end) - H(start) [kg m^2/s], angular momentum about the upper hinge; ~0, the impulse is internal.
+        H(end) - H(start) [kg m^2/s], angular momentum about the hip; ~0, the impulse is internal.
     sustained : bool
         The contact lasted more than ``impacts.SUSTAINED`` nominal durations (links pressed, sticking).
     contact : str
         Which contact of the scene (``knee``).
+    inertia : float
+        The contact's effective inertia 1/(e^T M^-1 e) at the start [kg m^2] (eq 20 at the impact's
+        configuration; nan where not measured).
     """
 
     t: float
     duration: float
-    theta1: float
-    theta2: float
+    angles: tuple[float, ...]
     v_before: float
     v_after: float
     chi: float
@@ -67,10 +71,23 @@ class Impact:
     momentum_change: float = float("nan")
     sustained: bool = False
     contact: str = "knee"
+    inertia: float = float("nan")
+
+    @property
+    def theta1(self) -> float:
+        """The first link's angle at the start [rad]."""
+        return self.angles[0]
+
+    @property
+    def theta2(self) -> float:
+        """The second link's angle at the start [rad]."""
+        return self.angles[1]
 
     def as_dict(self) -> dict:
-        """The fields by name (the sidecar's ``impacts`` entries)."""
-        return asdict(self)
+        """The fields by name (the sidecar's ``impacts`` entries; ``angles`` a list)."""
+        out = asdict(self)
+        out["angles"] = [float(a) for a in self.angles]
+        return out
 
 
 @dataclass(frozen=True)
@@ -147,7 +164,7 @@ class Failure:
     t : float
         Last good time [s].
     x : numpy.ndarray
-        Last good state (4,): theta1, theta2 [rad], omega1, omega2 [rad/s].
+        Last good state (NX,): theta1 .. thetaN [rad], omega1 .. omegaN [rad/s].
     t_next : float
         The output time the solver failed to reach [s].
     reason : str
@@ -174,7 +191,7 @@ class Trajectory:
     t : numpy.ndarray
         Sample times [s], shape (n,): t0 + i dt_out, plus both sides of each rigid event.
     x : numpy.ndarray
-        States, shape (n, 4): theta1, theta2 [rad], omega1, omega2 [rad/s].
+        States, shape (n, NX): theta1 .. thetaN [rad], omega1 .. omegaN [rad/s].
     impulse : numpy.ndarray or None
         Contact impulses P_j(t) = int T_j dt [N m s], shape (n, contacts), of a compliant run; None otherwise.
     stats : dict
@@ -349,7 +366,7 @@ class Recorder:
 
     def result(self, failure: Failure | None = None) -> SimResult:
         phases = self.phases + [Phase(self.mode, self.phase_t0, self.t, self.phase_e0, self.energy(self.x))]
-        traj = Trajectory(np.array(self.ts), np.array(self.xs).reshape(-1, 4),
+        traj = Trajectory(np.array(self.ts), np.array(self.xs).reshape(len(self.ts), -1),
                           None if self.ps is None else np.array(self.ps), dict(self.stats),
                           time.perf_counter() - self.start, failure)
         return SimResult(traj, list(self.impacts), phases, list(self.switches), list(self.unresolved))

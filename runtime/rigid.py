@@ -56,10 +56,10 @@ class RigidModel:
         self.chi = float(params.values.get("chi") if chi is None else chi)
         if not (0 <= self.chi <= 1):
             raise SettingError(f"chi = {self.chi!r}: allowed 0 <= chi <= 1")
-        x = ca.SX.sym("x", 4)
+        nq = model.nq
+        x = ca.SX.sym("x", model.nx)
         p = ca.DM(list(params.vector))
         uargs = [ca.DM(list(np.zeros(len(model.inputs)) if u is None else u))] if model.inputs else []
-        nq = 2
         mass = ca.reshape(model.function("mass_matrix")(x, p), nq, nq).T    # emitted row-major
         forcing = model.function("forcing")(x, *uargs, p)
         e = self.contact.direction_sx(x)
@@ -69,8 +69,9 @@ class RigidModel:
         stick_torque = inertia * ca.dot(e, a_free)
         a_stick = a_free - minv_e * stick_torque
         gap = self.contact.gap_sx(x)
-        f_stick = ca.vertcat(x[2], x[3], a_stick)
-        self.free_rhs = ca.Function("free", [x], [ca.vertcat(x[2], x[3], a_free)])
+        f_stick = ca.vertcat(x[nq:], a_stick)
+        self.nq = nq
+        self.free_rhs = ca.Function("free", [x], [ca.vertcat(x[nq:], a_free)])
         self.stick_rhs = ca.Function("stick", [x], [f_stick])
         self.gap = ca.Function("gap", [x], [gap[0], gap[1]])
         self.torque = ca.Function("stick_torque", [x], [stick_torque, ca.jacobian(stick_torque, x) @ f_stick])
@@ -86,7 +87,7 @@ class RigidModel:
         v_rel = float(self.gap(x)[1])
         impulse = (1.0 + chi) * float(self.inertia(x)) * v_rel
         dv = -impulse * np.array(self.minv_e(x)).ravel()
-        return np.concatenate([x[:2], x[2:] + dv]), impulse
+        return np.concatenate([x[:self.nq], x[self.nq:] + dv]), impulse
 
     def pressing(self, x: np.ndarray) -> bool:
         """Whether the free motion presses the links into the stopper (sticking torque > 0)."""
@@ -232,7 +233,7 @@ class RigidSimulator:
             mode = "stick"
         v_after = float(rm.gap(x_plus)[1])
         rec.impacts.append(Impact(
-            t=float(te), duration=0.0, theta1=float(xe[0]), theta2=float(xe[1]),
+            t=float(te), duration=0.0, angles=tuple(float(a) for a in xe[:rm.nq]), inertia=float(rm.inertia(xe)),
             v_before=v_before, v_after=v_after, chi=-v_after / v_before if v_before else float("nan"),
             energy_lost=rm.energy_of(xe) - rm.energy_of(x_plus), impulse=float(impulse), max_penetration=0.0,
             momentum_change=rm.momentum_of(x_plus) - rm.momentum_of(xe), contact=rm.contact.name))

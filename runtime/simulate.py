@@ -29,7 +29,7 @@ from .result import Failure, Impact, IntegrationError, ModeSwitch, Phase, SimRes
 from .rigid import RigidSimulator
 from .sticking import StickingSimulator
 
-SERIES = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetration")
+SERIES = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetration", "joint_angles")
 
 
 @dataclass
@@ -48,7 +48,8 @@ class Run:
     options : SolverOptions
         The integrator settings.
     x0 : numpy.ndarray
-        Initial state (4,): theta1, theta2 [rad], omega1, omega2 [rad/s].
+        Initial state (NX,): theta1 .. thetaN [rad], omega1 .. omegaN [rad/s] (two links: theta1, theta2,
+        omega1, omega2).
     t_end : float
         Requested end time [s] (``trajectory.t[-1]`` is where the run got to).
     trajectory : Trajectory
@@ -61,12 +62,15 @@ class Run:
     switches : list of ModeSwitch
         Entries into the sticking mode and handovers to the rigid mode.
     series : dict
-        The scene's outputs on the samples, each (n,): ``energy`` [J] (kinetic + potential + the stopper's
-        elastic energy; the mechanical energy in the rigid mode), ``angular_momentum`` H about the upper
-        hinge [kg m^2/s], ``contact_torque`` [N m], ``knee_angle`` theta2 - theta1 [rad], ``penetration``
-        the gap delta [rad]; ``impulse`` the contact impulse int T dt [N m s] (compliant mode).
+        The scene's outputs on the samples, each (n,), or (n, m) for one column per stopper or joint where the
+        scene has several: ``energy`` [J] (kinetic + potential + the stoppers' elastic energy; the mechanical
+        energy in the rigid mode), ``angular_momentum`` H about the hip [kg m^2/s], ``contact_torque`` [N m],
+        ``knee_angle`` theta2 - theta1 [rad] (two-link format), ``joint_angles`` [rad], ``penetration`` the
+        gaps delta [rad]; ``impulse`` the contact impulses int T dt [N m s] (compliant mode).
     nominal_duration : float or None
-        Impact duration of the reduced oscillator at these parameters [s] (eq 18); None without a contact.
+        Impact duration of the reduced oscillator at these parameters [s] (eq 18); None without a contact, or
+        where it depends on the configuration (a chain's stoppers: each impact's own follows from its
+        ``inertia``).
     unresolved : list of tuple
         Contact windows that could not be measured: (t0 [s], t1 [s], reason).
     below_resolution : list of Impact
@@ -173,7 +177,7 @@ class SimulationError(RuntimeError):
 
 def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_end: float | None = None,
              x0=None, options: SolverOptions | None = None, mode: str = "compliant",
-             impacts: bool = True, sticking: bool = True, progress=None) -> Run:
+             impacts: bool = True, sticking: bool | None = None, progress=None) -> Run:
     """Run a generated scene: integrate, measure every impact, and judge the run.
 
     Joint torques are held at zero (every run is passive).
@@ -188,7 +192,7 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     t_end : float, optional
         End time [s]; default the scene's.
     x0 : array_like, optional
-        Initial state (theta1, theta2 [rad], omega1, omega2 [rad/s]); default the scene's.
+        Initial state (theta1 .. thetaN [rad], omega1 .. omegaN [rad/s]); default the scene's.
     options : SolverOptions, optional
         Integrator settings; default ``SolverOptions()``.
     mode : {"compliant", "rigid"}
@@ -198,9 +202,11 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     impacts : bool
         Measure each compliant impact (from the samples either side of it, ``runtime.bracket``; re-integrating
         the contact windows where that is not clean).
-    sticking : bool
+    sticking : bool or None
         Let a compliant run switch to the rigid sticking mode when the links press together slowly (and
-        hand unaffordable chatter cascades to the rigid mode); False for the plain formulation.
+        hand unaffordable chatter cascades to the rigid mode); False for the plain formulation. None (the
+        default): on for a scene with one stopper, off for one with several (the sticking mode handles one;
+        True is then refused).
     progress : callable, optional
         Called with the current time [s] as the run advances.
 
@@ -227,16 +233,22 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     model = scene if isinstance(scene, Model) else Model.load(scene)
     if not isinstance(mode, str) or mode not in MODES:
         raise SettingError(f"mode = {mode!r}: allowed {' | '.join(MODES)}")
-    for name, flag in (("impacts", impacts), ("sticking", sticking)):
+    for name, flag in (("impacts", impacts), ("sticking", True if sticking is None else sticking)):
         if not isinstance(flag, (bool, np.bool_)):
-            raise SettingError(f"{name} = {flag!r}: allowed True or False")
+            raise SettingError(f"{name} = {flag!r}: allowed True or False" + (" or None" if name == "sticking" else ""))
+    several = len(model.contact_specs) > 1
+    if sticking and several:
+        raise SettingError(f"sticking = True: scene {model.scene!r} has {len(model.contact_specs)} stoppers; the "
+                           "sticking mode handles a scene with one stopper; allowed: sticking = None (the default: "
+                           "off here) or False")
+    sticking = bool(model.stopper and not several) if sticking is None else bool(sticking)
     if settings is not None and not isinstance(settings, dict):
         raise SettingError(f"settings = {settings!r}: allowed a dict of name -> number, e.g. {{'chi': 0.8}}")
     params = model.parameters(settings)
     if options is not None and not isinstance(options, SolverOptions):
         raise SettingError(f"options = {options!r}: allowed a SolverOptions (for a dict d: SolverOptions(**d))")
     options = (options or SolverOptions()).check()
-    x0 = model.initial_state if x0 is None else _state(x0)
+    x0 = model.initial_state.copy() if x0 is None else _state(x0, model)
     t_end = model.t_end if t_end is None else _number("t_end", t_end)
     check_horizon(t_end, options.dt_out)
     check_engine(model, mode, options)
@@ -271,7 +283,8 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
                                      "complete; its compliant impacts were not measured)")
                 error = IntegrationError(tr.failure, res)
         unresolved += finder.unresolved
-    duration = model.impact_duration(params.values) if model.stopper and model.has("contact_end") else None
+    duration = (model.impact_duration(params.values) if model.stopper and model.two_link and model.has("contact_end")
+                else None)
     run = Run(model.scene, mode, params, options, x0, t_end, res.trajectory, found, res.phases, res.switches,
               _series(model, params, res.trajectory, mode, res.phases), duration, unresolved)
     run.impacts, run.below_resolution = checks.screen_impacts(model, run)
@@ -291,15 +304,18 @@ def _number(name: str, value) -> float:
     return float(value)
 
 
-def _state(x0) -> np.ndarray:
-    allowed = "allowed 4 finite numbers (theta1, theta2 [rad], omega1, omega2 [rad/s])"
+def _state(x0, model: Model) -> np.ndarray:
+    n = model.nq
+    names = ("theta1, theta2 [rad], omega1, omega2 [rad/s]" if n == 2 else
+             f"theta1 .. theta{n} [rad], omega1 .. omega{n} [rad/s]")
+    allowed = f"allowed {model.nx} finite numbers ({names})"
     if isinstance(x0, (str, bytes, dict)):
         raise SettingError(f"initial state x0 = {x0!r}: {allowed}")
     try:
         x = np.asarray(x0)
     except (TypeError, ValueError):
         raise SettingError(f"initial state x0 = {x0!r}: {allowed}") from None
-    if x.shape != (4,) or x.dtype.kind not in "iuf" or not np.all(np.isfinite(x.astype(float))):
+    if x.shape != (model.nx,) or x.dtype.kind not in "iuf" or not np.all(np.isfinite(x.astype(float))):
         raise SettingError(f"initial state x0 = {x0!r}: {allowed}")
     return x.astype(float)
 
@@ -343,7 +359,11 @@ def _series(model: Model, params: Parameters, traj: Trajectory, mode: str,
 
         every, maps = model.remember(("series", tuple(names), tuple(params.vector)), build)
         values = padded_map(maps, "series", every, (traj.x,)).T
-        out = {k: values[i] for i, k in enumerate(names)}
+        row = 0
+        for k in names:   # one row per entry: a scene with several stoppers has a column per stopper
+            size = model.function(k).size1_out(0)
+            out[k] = values[row] if size == 1 else values[row:row + size].T
+            row += size
     if swap:
         out["energy"] = np.where(rigid, out.pop("mechanical_energy"), out["energy"])
     if traj.impulse is not None:

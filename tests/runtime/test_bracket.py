@@ -77,11 +77,13 @@ def test_the_contact_steps_are_converged(bare_03, monkeypatch):
     monkeypatch.setattr(bracket, "STEPS_PER_DURATION", 200)
     fine, _ = _measure(bare_03)
     assert 0 <= len(fine) - len(base) <= 2
-    by_t = {round(b.t, 7): b for b in fine}
+    times = np.array([b.t for b in fine])
     for a in base:
         if a.v_before < 1e-4:
             continue
-        b = by_t[round(a.t, 7)]
+        k = int(np.argmin(np.abs(times - a.t)))     # the same impact: within 1e-8 s (found by its time, not by
+        assert abs(times[k] - a.t) < 1e-8            # its rounding to 7 digits, which a 1e-10 s change can flip)
+        b = fine[k]
         if a.v_before > 0.05:
             assert a.chi == pytest.approx(b.chi, abs=5e-7)
             assert a.duration == pytest.approx(b.duration, rel=1e-6)
@@ -95,7 +97,9 @@ def test_a_cascade_into_sticking_is_measured_from_the_samples(bare_03):
     # vouched for by one plain pass of the integrator and bracketed; nothing is refined (pinned, measured)
     found, finder = _measure(bare_03)
     b = finder._brackets[0]
-    assert b.rejected == {}
+    # one window is flagged inside the second sticking phase (the impulse grows there): it starts in contact,
+    # is refined, and holds no impact (pinned, measured)
+    assert b.rejected == {"force at the first sample": 1}
     assert finder.counts == {"bracketed": 24, "refined": 0}
     assert len(b.landing) == 2
     times = [im.t for im in found]

@@ -33,13 +33,13 @@ def test_shipped_scenes_at_their_defaults_raise_no_false_alarm(scene, kwargs):
     from selfimpact.runtime import simulate
     run = simulate(scene, kwargs.pop("settings", None), **kwargs)
     assert not [f for f in run.verdict.findings if f.severity == "fail"], run.verdict.findings
-    assert {f.check for f in run.verdict.findings} <= {"knee_wrap", "below_resolution"}, run.verdict.findings
+    assert {f.check for f in run.verdict.findings} <= {"joint_wrap", "below_resolution"}, run.verdict.findings
 
 
 def test_energy_rise_fails_above_its_bound_and_not_below(paper, run_08):
     e = run_08.series["energy"].copy()
     bound = (max(checks.ENERGY_FLOOR, checks.ENERGY_PER_RTOL * run_08.options.rtol) * checks.energy_scale(paper, run_08)
-             + checks.switch_artefact(paper, run_08.params.values) + checks.ENERGY_ABS)
+             + checks.switch_artefact(paper, run_08) + checks.ENERGY_ABS)
     for factor, fires in ((0.9, False), (1.1, True)):
         rose = e.copy()
         rose[1000:] += factor * bound + (e[999] - np.minimum.accumulate(e)[999])   # rise over the running min
@@ -61,7 +61,8 @@ def test_an_impact_with_chi_above_one_or_energy_gain_fails(paper, run_08):
 
 def test_chi_band_warns_only_where_eq_17_applies(paper, run_08):
     im = run_08.impacts[0]                                     # closes at 13 rad/s: judged
-    assert abs(im.v_before) > checks.judged_speed(paper, run_08.params.values)
+    (knee,) = paper.contacts(run_08.params)
+    assert abs(im.v_before) > checks.judged_speed(knee, run_08.x0)
     for chi, fires in ((0.8 + 2 * checks.CHI_BAND, True), (0.8 + 0.5 * checks.CHI_BAND, False)):
         run = _copy(run_08, impacts=[dataclasses.replace(im, chi=chi), *run_08.impacts[1:]])
         assert any(f.check == "chi_band" for f in checks.judge(paper, run).findings) == fires
@@ -80,12 +81,12 @@ def test_the_switch_is_judged_at_the_measured_speeds(paper, run_08):
         assert (found["switch_too_soft"].severity if "switch_too_soft" in found else None) == severity, sharp
 
 
-def test_knee_wrap_and_mostly_rigid_warn(paper, run_08):
+def test_joint_wrap_and_mostly_rigid_warn(paper, run_08):
     x = run_08.trajectory.x.copy()
     x[500, 1] = x[500, 0] - 7.0                                # knee angle -7 rad < -2 pi
     traj = dataclasses.replace(run_08.trajectory, x=x)
     found = _checks(_copy(run_08, verdict=checks.judge(paper, _copy(run_08, trajectory=traj))))
-    assert found["knee_wrap"].severity == "warn"
+    assert found["joint_wrap"].severity == "warn" and "knee stopper" in found["joint_wrap"].message
     phases = [Phase("compliant", 0.0, 0.5, 0, 0), Phase("rigid-stick", 0.5, 2.0, 0, 0)]
     found = checks.judge(paper, _copy(run_08, phases=phases)).findings
     assert [f.check for f in found] == ["mostly_rigid"]
@@ -98,10 +99,10 @@ def test_a_note_does_not_change_the_verdict(paper, run_08):
 
 
 def test_contacts_below_the_gaps_resolution_are_not_impacts(paper, run_08):
-    values = run_08.params.values
-    v_res = checks.resolution_speed(values, paper.inertia(values), 1.0)
+    (knee,) = paper.contacts(run_08.params)
+    v_res = checks.resolution_speed(knee, np.array([1.0, 1.0, 0.0, 0.0]))
     assert 1e-7 < v_res < 1e-5           # omega0 * 100 ulps of 1 rad: 1.17e8 * 2.2e-14 = 2.6e-6 rad/s
     fast = run_08.impacts[0]
-    slow = dataclasses.replace(fast, v_before=0.5 * v_res, theta1=-0.5, theta2=-0.5)
+    slow = dataclasses.replace(fast, v_before=0.5 * v_res, angles=(-0.5, -0.5))
     keep, below = checks.screen_impacts(paper, _copy(run_08, impacts=[fast, slow]))
     assert keep == [fast] and below == [slow]

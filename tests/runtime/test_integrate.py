@@ -12,9 +12,11 @@ OFF_STOPPER = (-1.0, -1.2, 0.0, 0.0)  # IDAS cannot start resting on the stopper
 
 
 @pytest.mark.parametrize("solver, rtol, bound", [
-    # measured max |E - E0| / |E0| over 20 s: cvodes 8.9e-9 at rtol 1e-12, idas 3.2e-7 at rtol 1e-10
-    # (idas does not improve at 1e-12: 3.1e-7, and takes 4x longer). Bounds: 3x the measurement.
-    ("cvodes", 1e-12, 3e-8),
+    # measured max |E - E0| / |E0| over 20 s: idas 3.2e-7 at rtol 1e-10 (idas does not improve at 1e-12: 3.1e-7,
+    # and takes 4x longer); cvodes at rtol 1e-12 1.9e-8 .. 7.2e-8 over starts 1e-15 .. 3e-15 rad apart (the
+    # value follows the trajectory's impacts, not the formulation: the same spread with the accelerations by
+    # Cramer's rule and by the LDL^T factor). Bounds: 2x (cvodes) and 3x (idas) the largest measurement.
+    ("cvodes", 1e-12, 1.5e-7),
     ("idas", 1e-10, 1e-6),
 ])
 def test_elastic_energy_drift_over_20_s(paper, solver, rtol, bound):

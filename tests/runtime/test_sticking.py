@@ -70,7 +70,9 @@ def test_separation_where_the_stopper_torque_changes_sign(pair, paper):
             torque = float(rm.torque(x[k])[0])
             # the stopper carries ~1e-2 N m while the links stick; at the located separation ~0
             assert abs(torque) < 1e-9
-            assert abs(x[k][1] - x[k][0]) < 1e-12      # locked: on the stopper
+            # locked: on the stopper. The gap is the difference of two angles each held to the solver's atol
+            # (1e-12 rad) through the stick phase: measured up to 1.8e-12 rad at chi = 0.4 (the links near vertical)
+            assert abs(x[k][1] - x[k][0]) < 2 * run.options.atol + 1e-13
 
 
 def test_compliant_and_rigid_agree_on_energy(pair):
