@@ -1,9 +1,9 @@
-"""An animation of a run: the two links with the knee's stopper, beside the energy with a time cursor.
+"""An animation of a run: the links with every stopper, beside the energy with a time cursor.
 
-Left: the hip at the origin, the upper link to the knee at l1 (sin theta1, -cos theta1), the lower link to
-the foot at l2 (sin theta2, -cos theta2) further; the stopper is drawn at the knee along the lower link's
-limiting direction theta1 + phi_s (the knee closes when theta2 - theta1 reaches phi_s), red while the knee
-is in contact. Right: the run's energy E(t) [J] with a cursor at the frame's time. Frames are at
+Left: the hip at the origin, link i from joint i to joint i + 1 = joint i + l_i (sin theta_i, -cos theta_i)
+(the paper's two links: the upper to the knee, the lower to the foot); each stopper is drawn at its joint
+along the limiting direction of its link, theta_parent + angle (theta_parent = 0 for the hip; the paper's
+knee closes when theta2 - theta1 reaches phi_s), on the side it closes from, red while it is in contact. Right: the run's energy E(t) [J] with a cursor at the frame's time. Frames are at
 t0 + i speed / fps (states interpolated linearly between samples).
 
 GIF is written through Pillow (which matplotlib brings); MP4 needs ffmpeg on the PATH. The file is written
@@ -48,7 +48,8 @@ def animate(run, path: str | Path, *, fps: float = 25.0, speed: float = 1.0, siz
     Parameters
     ----------
     run : selfimpact.runtime.Run
-        The run; its lengths l1, l2 [m] and stopper angle phi_s [rad] are read from ``run.params.values``.
+        The run; its link lengths l1 .. lN [m] and stopper angles [rad] are read from ``run.params.values``,
+        its links and stoppers from ``run.links`` and ``run.contact_specs``.
     path : str or Path
         ``FILE.gif`` (Pillow) or ``FILE.mp4`` (ffmpeg).
     fps : float
@@ -81,44 +82,50 @@ def animate(run, path: str | Path, *, fps: float = 25.0, speed: float = 1.0, siz
     from matplotlib import animation
 
     values = run.params.values
-    l1, l2, phi = values["l1"], values["l2"], values.get("phi_s", 0.0)
+    n = len(run.links)
+    lengths = [values[f"l{i + 1}"] for i in range(n)]
+    stoppers = [(int(s.get("joint", 1)), s.get("side", "upper"),
+                 values.get(s.get("parameters", {}).get("angle", "phi_s"), 0.0)) for s in run.contact_specs]
     t, x = run.trajectory.t, run.trajectory.x
     times = frame_times(float(t[0]), float(t[-1]), fps, speed)
-    states = np.column_stack([np.interp(times, t, x[:, i]) for i in range(4)])
-    gap = states[:, 1] - states[:, 0] - phi
+    states = np.column_stack([np.interp(times, t, x[:, i]) for i in range(2 * n)])
 
     fig, (ax, ae) = plt.subplots(1, 2, figsize=size, dpi=dpi, gridspec_kw={"width_ratios": [1, 1.3]})
-    reach = 1.1 * (l1 + l2)
+    reach = 1.1 * sum(lengths)
     ax.set(xlim=(-reach, reach), ylim=(-reach, reach), aspect="equal", xlabel="x [m]", ylabel="y [m]")
     ax.plot([0], [0], "ks", ms=6)
-    (upper,) = ax.plot([], [], "-o", color="C0", lw=3, ms=4)
-    (lower,) = ax.plot([], [], "-o", color="C1", lw=3, ms=4)
-    (stopper,) = ax.plot([], [], "-", color="0.3", lw=5, solid_capstyle="butt")
+    links = [ax.plot([], [], "-o", color=f"C{i % 10}", lw=3, ms=4)[0] for i in range(n)]
+    marks = [ax.plot([], [], "-", color="0.3", lw=5, solid_capstyle="butt")[0] for _ in stoppers]
     label = ax.set_title("")
     energy = run.series.get("energy")
     if energy is not None:
         ae.plot(t, energy, lw=0.8)
-    ae.set(xlabel="t [s]", ylabel="energy [J]", title="E = T + V (+ stopper)")
+    ae.set(xlabel="t [s]", ylabel="energy [J]", title="E = T + V (+ stoppers)")
     cursor = ae.axvline(times[0], color="C3", lw=1)
     fig.tight_layout()
-    arm = 0.35 * l2
+
+    def unit(angle: float) -> np.ndarray:
+        return np.array([math.sin(angle), -math.cos(angle)])
 
     def draw(i):
-        th1, th2 = states[i, 0], states[i, 1]
-        knee = np.array([l1 * math.sin(th1), -l1 * math.cos(th1)])
-        foot = knee + [l2 * math.sin(th2), -l2 * math.cos(th2)]
-        upper.set_data([0, knee[0]], [0, knee[1]])
-        lower.set_data([knee[0], foot[0]], [knee[1], foot[1]])
-        limit = th1 + phi        # the lower link's direction when the knee meets its stopper
-        # the stopper sits on the closing side of the lower link's limit, offset by a small angle
-        side = th1 + phi + 0.3
-        stop = knee + arm * np.array([math.sin(side), -math.cos(side)])
-        edge = knee + arm * np.array([math.sin(limit), -math.cos(limit)])
-        stopper.set_data([edge[0], stop[0]], [edge[1], stop[1]])
-        stopper.set_color("C3" if gap[i] >= 0 else "0.3")
+        th = states[i, :n]
+        joints = [np.zeros(2)]
+        for j in range(n):
+            joints.append(joints[-1] + lengths[j] * unit(th[j]))
+            links[j].set_data([joints[j][0], joints[j + 1][0]], [joints[j][1], joints[j + 1][1]])
+        for mark, (j, side, angle) in zip(marks, stoppers, strict=True):
+            parent = th[j - 1] if j > 0 else 0.0
+            limit = parent + angle       # the link's direction when the joint meets this stopper
+            beyond = limit + (0.3 if side == "upper" else -0.3)
+            arm = 0.35 * lengths[j]
+            edge, stop = joints[j] + arm * unit(limit), joints[j] + arm * unit(beyond)
+            mark.set_data([edge[0], stop[0]], [edge[1], stop[1]])
+            phi = th[j] - parent
+            gap = phi - angle if side == "upper" else angle - phi
+            mark.set_color("C3" if gap >= 0 else "0.3")
         label.set_text(f"t = {times[i]:.3f} s")
         cursor.set_xdata([times[i], times[i]])
-        return upper, lower, stopper, label, cursor
+        return (*links, *marks, label, cursor)
 
     anim = animation.FuncAnimation(fig, draw, frames=len(times), blit=False)
     if path.suffix.lower() == ".gif":

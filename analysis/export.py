@@ -28,12 +28,21 @@ import numpy as np
 UNITS = {
     "t": "s", "theta1": "rad", "theta2": "rad", "omega1": "rad/s", "omega2": "rad/s",
     "energy": "J", "angular_momentum": "kg m^2/s", "contact_torque": "N m", "knee_angle": "rad",
-    "penetration": "rad", "impulse": "N m s",
+    "penetration": "rad", "impulse": "N m s", "joint_angles": "rad", "joint_angle": "rad",
     # impacts (runtime.result.Impact)
     "duration": "s", "v_before": "rad/s", "v_after": "rad/s", "chi": "1", "energy_lost": "J",
     "max_penetration": "rad", "momentum_change": "kg m^2/s", "sustained": "bool", "contact": "name",
+    "inertia": "kg m^2",
 }
 STATE = ("theta1", "theta2", "omega1", "omega2")
+#: per multi-column series, what names its columns: the stoppers, or the joints (links)
+_BY_STOPPER = ("contact_torque", "penetration", "impulse")
+
+
+def state_names(run) -> tuple[str, ...]:
+    """theta1 .. thetaN, omega1 .. omegaN of the run's links."""
+    n = run.trajectory.x.shape[1] // 2
+    return tuple(f"theta{i + 1}" for i in range(n)) + tuple(f"omega{i + 1}" for i in range(n))
 
 
 class ExportError(OSError):
@@ -98,22 +107,48 @@ def check_mat(path: str | Path, force: bool = False, name: str = "output") -> Pa
 
 
 def columns(run) -> dict[str, np.ndarray]:
-    """The samples of ``run`` (a ``runtime.Run``) as named columns: t, the state, then every series (a
-    multi-contact impulse as ``impulse_1``, ``impulse_2``, ...)."""
+    """The samples of ``run`` (a ``runtime.Run``) as named columns: t, the state, then every series; a series with
+    a column per stopper is named by the stopper (``contact_torque_knee``, ``impulse_ankle_dorsi``), the joint
+    angles by their links (``joint_angle_shank``)."""
     tr = run.trajectory
     out = {"t": np.asarray(tr.t, dtype=float)}
-    out.update({n: np.asarray(tr.x[:, i], dtype=float) for i, n in enumerate(STATE)})
+    out.update({n: np.asarray(tr.x[:, i], dtype=float) for i, n in enumerate(state_names(run))})
+    stoppers = [s["name"] for s in run.contact_specs]
     for name, values in run.series.items():
         values = np.asarray(values, dtype=float)
         if values.ndim == 2:
-            out.update({f"{name}_{j + 1}": values[:, j] for j in range(values.shape[1])})
+            names = (stoppers if name in _BY_STOPPER and len(stoppers) == values.shape[1] else
+                     list(run.links) if name == "joint_angles" else [str(j + 1) for j in range(values.shape[1])])
+            stem = "joint_angle" if name == "joint_angles" else name
+            out.update({f"{stem}_{n}": values[:, j] for j, n in enumerate(names)})
         else:
             out[name] = values
     return out
 
 
 def _unit(name: str) -> str:
-    return UNITS.get(name, UNITS.get(name.rpartition("_")[0], "1"))
+    if name in UNITS:
+        return UNITS[name]
+    stem = name.rstrip("0123456789")
+    if stem in ("theta", "omega") and stem != name:
+        return UNITS[f"{stem}1"]
+    for key in sorted(UNITS, key=len, reverse=True):   # contact_torque_knee: contact_torque's unit
+        if name.startswith(key + "_"):
+            return UNITS[key]
+    return "1"
+
+
+def impact_rows(run) -> tuple[list[str], list[list]]:
+    """The impacts as a table: every field of ``Impact``, its angles as theta1 .. thetaN columns."""
+    n = run.trajectory.x.shape[1] // 2
+    fields = [f for f in (list(run.impacts[0].as_dict()) if run.impacts else _impact_fields()) if f != "angles"]
+    at = fields.index("duration") + 1
+    names = fields[:at] + [f"theta{i + 1}" for i in range(n)] + fields[at:]
+    rows = []
+    for im in run.impacts:
+        d = im.as_dict()
+        rows.append([d[f] for f in fields[:at]] + list(d["angles"]) + [d[f] for f in fields[at:]])
+    return names, rows
 
 
 def place(tmp: str | Path, path: Path, force: bool) -> None:
@@ -189,9 +224,8 @@ def write_csv(run, path: str | Path, force: bool = False) -> tuple[Path, Path]:
     header = [f"{n} [{_unit(n)}]" for n in cols]
     table = np.column_stack(list(cols.values()))
     samples = _csv_text(header, ([f"{v:.17g}" for v in row] for row in table))
-    fields = list(run.impacts[0].as_dict()) if run.impacts else _impact_fields()
-    impacts = _csv_text([f"{n} [{_unit(n)}]" for n in fields],
-                        ([_cell(im.as_dict()[n]) for n in fields] for im in run.impacts))
+    names, rows = impact_rows(run)
+    impacts = _csv_text([f"{n} [{_unit(n)}]" for n in names], ([_cell(v) for v in row] for row in rows))
     side = impacts_path(path)
     _write_atomically(path, samples, force)
     _write_atomically(side, impacts, force)
@@ -240,10 +274,11 @@ def write_mat(run, path: str | Path, force: bool = False) -> Path:
     cols = columns(run)
     data: dict = {"t": cols["t"][:, None], "x": np.asarray(run.trajectory.x, dtype=float)}
     data.update({n: np.asarray(v, dtype=float).reshape(len(cols["t"]), -1) for n, v in run.series.items()})
-    fields = list(run.impacts[0].as_dict()) if run.impacts else _impact_fields()
-    data["impacts"] = {n: np.array([im.as_dict()[n] for im in run.impacts],
-                                   dtype=object if n == "contact" else float)[:, None] for n in fields}
-    data["units"] = {n: _unit(n) for n in ("t", *run.series)} | {"x": "rad, rad, rad/s, rad/s"}
+    names, rows = impact_rows(run)
+    data["impacts"] = {n: np.array([row[j] for row in rows], dtype=object if n == "contact" else float)[:, None]
+                       for j, n in enumerate(names)}
+    nq = run.trajectory.x.shape[1] // 2
+    data["units"] = {n: _unit(n) for n in ("t", *run.series)} | {"x": ", ".join(["rad"] * nq + ["rad/s"] * nq)}
     data["scene"], data["mode"] = run.scene, run.mode
     data["parameters"] = {k: float(v) for k, v in run.params.values.items()}
     buf = io.BytesIO()

@@ -1,4 +1,4 @@
-"""PNG figures of a run: time waveform, phase planes of theta1 and theta2, energy and H against time.
+"""PNG figures of a run: time waveform, phase planes of every link's angle, energy and H against time.
 
 matplotlib is imported here only (the Agg backend: files, no display).
 """
@@ -24,12 +24,16 @@ def _pyplot():
 
 
 def title(run: Run) -> str:
-    chi = run.params.values.get("chi")
+    values = run.params.values
+    chi = values.get("chi")
     bits = [f"scene {run.scene}", run.mode]
     if chi is not None:
         bits.append(f"chi = {chi:.4g}")
-    if "k" in run.params.values:
-        bits.append(f"k = {run.params.values['k']:.3g} N m/rad")
+    if "k" in values:
+        bits.append(f"k = {values['k']:.3g} N m/rad")
+    chis = [f"{s['name']} {values[s['name'] + '.chi']:.3g}" for s in run.contact_specs if s["name"] + ".chi" in values]
+    if chis and chi is None:
+        bits.append("chi: " + ", ".join(chis))
     return ", ".join(bits)
 
 
@@ -47,28 +51,32 @@ def figures(run: Run, folder: str | Path, stem: str = "run", summary: Summary | 
     t, x = run.trajectory.t, run.trajectory.x
     out = []
 
+    n = x.shape[1] // 2
     fig, ax = plt.subplots(figsize=(8, 4))
-    ax.plot(t, x[:, 0], label="theta1 (upper link)")
-    ax.plot(t, x[:, 1], label="theta2 (lower link)", alpha=0.8)
+    for i in range(n):
+        name = run.links[i] if i < len(run.links) else f"link {i + 1}"
+        if run.two_link:
+            name = ("upper", "lower")[i] + " link"
+        ax.plot(t, x[:, i], label=f"theta{i + 1} ({name})", alpha=1.0 if i == 0 else 0.8)
     for im in run.impacts:
         ax.axvline(im.t, color="0.8", lw=0.5, zorder=0)
     ax.set(xlabel="t [s]", ylabel="angle [rad]", title=f"Time waveform\n{title(run)}")
     ax.legend(loc="upper right")
     out.append(_save(fig, folder / f"{stem}_waveform.png"))
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
-    for i, ax in enumerate(axes):
-        ax.plot(x[:, i], x[:, i + 2], lw=0.6)
+    fig, axes = plt.subplots(1, n, figsize=(5 * n, 4.5), squeeze=False)
+    for i, ax in enumerate(axes[0]):
+        ax.plot(x[:, i], x[:, i + n], lw=0.6)
         ax.set(xlabel=f"theta{i + 1} [rad]", ylabel=f"omega{i + 1} [rad/s]", title=f"Phase plane of theta{i + 1}")
     fig.suptitle(title(run))
     out.append(_save(fig, folder / f"{stem}_phase.png"))
 
     if "energy" in run.series and "angular_momentum" in run.series:
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-        a1.plot(t, run.series["energy"], label="E = T + V (+ stopper)")
+        a1.plot(t, run.series["energy"], label="E = T + V (+ stoppers)")
         a1.set(ylabel="energy [J]", title=f"Energy and angular momentum\n{title(run)}")
         a1.legend(loc="upper right")
-        a2.plot(t, run.series["angular_momentum"], lw=0.7, label="H about the upper hinge")
+        a2.plot(t, run.series["angular_momentum"], lw=0.7, label="H about the hip")
         if summary is not None and summary.cycles:
             env = summary.envelope
             if env.get("converged") and np.isfinite(env.get("A", np.nan)):

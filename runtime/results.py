@@ -87,7 +87,8 @@ def save(run: Run, path: str | Path, extra: dict | None = None, force: bool = Fa
             arrays[f"impact_{key}"] = np.array([im.as_dict()[key] for im in run.impacts])
     meta = _clean({"run_id": uuid.uuid4().hex, **run.metadata(), **(extra or {})})
     meta["arrays"] = {k: list(np.shape(v)) for k, v in arrays.items()}
-    meta["state"] = ["theta1 [rad]", "theta2 [rad]", "omega1 [rad/s]", "omega2 [rad/s]"]
+    n = tr.x.shape[1] // 2
+    meta["state"] = [f"theta{i + 1} [rad]" for i in range(n)] + [f"omega{i + 1} [rad/s]" for i in range(n)]
     try:
         text = json.dumps(meta, indent=2, allow_nan=False) + "\n"
     except (TypeError, ValueError) as exc:

@@ -77,6 +77,11 @@ class Run:
         Contacts closing slower than the gap's resolution, not counted as impacts.
     verdict : runtime.checks.Verdict
         The run's own checks.
+    links : tuple of str
+        The scene's links, proximal to distal (the state is their angles, then their rates).
+    contact_specs : tuple of dict
+        The scene's stoppers as emitted: name, joint (link index) and joint_name, side, damping, the names of
+        their parameters (``parameters``: angle, k, c or xi, r) and functions.
     """
 
     scene: str
@@ -94,6 +99,24 @@ class Run:
     unresolved: list = field(default_factory=list)
     below_resolution: list[Impact] = field(default_factory=list)
     verdict: checks.Verdict = field(default_factory=lambda: checks.Verdict(()))
+    links: tuple[str, ...] = ("upper", "lower")
+    contact_specs: tuple[dict, ...] = ()
+
+    @property
+    def two_link(self) -> bool:
+        """The two-link format (the paper's): one knee stopper with bare parameter names, or none."""
+        return all(spec.get("parameters", {}).get("angle", "phi_s") == "phi_s" for spec in self.contact_specs) \
+            and len(self.links) == 2
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times [s] (``trajectory.t``)."""
+        return self.trajectory.t
+
+    @property
+    def x(self) -> np.ndarray:
+        """States (n, NX) (``trajectory.x``)."""
+        return self.trajectory.x
 
     @property
     def ok(self) -> bool:
@@ -127,6 +150,9 @@ class Run:
             "solver": {k: (v if not isinstance(v, float) or np.isfinite(v) else str(v))
                        for k, v in self.options.__dict__.items()},
             "x0": [float(v) for v in self.x0], "t_end": self.t_end,
+            "links": list(self.links),
+            "stoppers": [{k: spec[k] for k in ("name", "joint", "joint_name", "side", "damping") if k in spec}
+                         for spec in self.contact_specs],
             "stats": tr.stats, "wall_time_s": tr.wall,
             "failure": None if tr.ok else {"t": tr.failure.t, "x": [float(v) for v in tr.failure.x],
                                            "t_next": tr.failure.t_next, "reason": tr.failure.reason},
@@ -286,7 +312,8 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     duration = (model.impact_duration(params.values) if model.stopper and model.two_link and model.has("contact_end")
                 else None)
     run = Run(model.scene, mode, params, options, x0, t_end, res.trajectory, found, res.phases, res.switches,
-              _series(model, params, res.trajectory, mode, res.phases), duration, unresolved)
+              _series(model, params, res.trajectory, mode, res.phases), duration, unresolved,
+              links=model.links, contact_specs=model.contact_specs)
     run.impacts, run.below_resolution = checks.screen_impacts(model, run)
     run.verdict = checks.judge(model, run, run.below_resolution)
     if error is not None:

@@ -25,13 +25,26 @@ def _setting(text: str) -> tuple[str, float]:
 
 
 def _state(text: str) -> list[float]:
+    """Comma-separated finite numbers; their count is checked against the scene (``_check_state``)."""
     try:
         values = [float(v) for v in text.split(",")]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--x0 {text!r}: allowed 4 comma-separated numbers") from None
-    if len(values) != 4 or not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"--x0 {text!r}: allowed 4 finite numbers theta1,theta2,omega1,omega2")
+        raise argparse.ArgumentTypeError(f"--x0 {text!r}: allowed comma-separated numbers (two links: "
+                                         "theta1,theta2,omega1,omega2)") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"--x0 {text!r}: allowed finite numbers (two links: "
+                                         "theta1,theta2,omega1,omega2)")
     return values
+
+
+def _check_state(x0: list[float] | None, model) -> None:
+    """--x0 has one angle and one rate per link of the scene."""
+    if x0 is None or len(x0) == model.nx:
+        return
+    n = model.nq
+    names = "theta1,theta2,omega1,omega2" if n == 2 else f"theta1..theta{n},omega1..omega{n}"
+    raise UsageError(f"--x0 {','.join(f'{v:g}' for v in x0)!r}: {len(x0)} numbers; allowed {model.nx} finite "
+                     f"numbers {names} for the scene's {n} links ({', '.join(model.links)})")
 
 
 def _progress_options(parser) -> None:
@@ -73,10 +86,12 @@ def add_simulate(sub) -> None:
     s.add_argument("scene", help="shipped scene name (generated/<name>/), a scene file SCENE.toml (generated on "
                    "demand into ~/.cache/selfimpact/scenes/) or a generated folder (./DIR)")
     s.add_argument("--set", dest="settings", action="append", type=_setting, default=[], metavar="NAME=VALUE",
-                   help="a free parameter of the scene (paper: chi or c, k, r); repeat for several")
+                   help="a free parameter of the scene (paper: chi or c, k, r; a chain's stopper: knee.chi, knee.k, "
+                   "...; with one stopper also chi, k, ...); repeat for several")
     s.add_argument("--t-end", type=float, help="end time [s] (default: the scene's)")
-    s.add_argument("--x0", type=_state, help="initial state theta1,theta2,omega1,omega2 [rad, rad/s] (default: "
-                   "the scene's); negative values work as they are: --x0 -1,-1,0,0")
+    s.add_argument("--x0", type=_state, help="initial state theta1,theta2,omega1,omega2 [rad, rad/s] (a chain: "
+                   "every link's angle, then every link's rate; default: the scene's); negative values work as they "
+                   "are: --x0 -1,-1,0,0")
     s.add_argument("--solver", default="cvodes", choices=SOLVERS,
                    help="integrator: cvodes | idas (compliant), cvodes | cstep (rigid: the generated C step)")
     s.add_argument("--step", type=float, default=1e-4,   # SolverOptions().step (a test holds them equal)
@@ -223,6 +238,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     try:
         model = Model.load(args.scene)
+        _check_state(args.x0, model)
         settings = {}
         for name, value in args.settings:
             if name in settings:
@@ -403,6 +419,14 @@ def _print_summary(run, s) -> None:
     if "chi" in v and "c" in v:
         print(f"  c = {v['c']:.6g} N m s/rad, chi = {v['chi']:.6g}"
               + (f", nominal impact duration {run.nominal_duration:.4g} s" if run.nominal_duration else ""))
+    for spec in run.contact_specs if len(run.contact_specs) > 1 or not run.two_link else ():
+        roles = spec.get("parameters", {})
+        chi = v.get(f"{spec['name']}.chi")
+        damping = (f"chi = {chi:.6g}" if chi is not None else
+                   f"c = {v.get(roles.get('c', ''), float('nan')):.6g} N m s/rad")
+        print(f"  stopper {spec['name']} ({spec.get('side', 'upper')} limit of the {spec.get('joint_name', '?')} "
+              f"joint at {v.get(roles.get('angle', ''), float('nan')):.6g} rad): k = "
+              f"{v.get(roles.get('k', ''), float('nan')):.6g} N m/rad, {damping}")
     if cstep:
         print(f"  t = 0 .. {tr.t[-1]:.6g} s in {tr.wall:.2f} s wall: {tr.stats.get('nsteps', 0)} fixed steps of "
               f"{run.options.step:g} s, {tr.stats.get('events', 0)} events, {tr.stats.get('capped', 0)} at the event "
@@ -422,9 +446,14 @@ def _print_summary(run, s) -> None:
             print(f"  eq 23 frequency: B = {fr['B']:.4g}, C = {fr['C']:.4g}, tau = {fr['tau']:.4g}, "
                   f"R^2 = {fr['R2']:.4f}")
     single = [im for im in run.impacts if not im.sustained]
-    if single:
+    names = list(dict.fromkeys(im.contact for im in single))
+    if single and len(run.contact_specs) <= 1:
         chis = [im.chi for im in single]
         print(f"  measured chi_eff over {len(chis)} impacts: {min(chis):.6f} .. {max(chis):.6f}")
+    elif single:
+        for name in names:
+            chis = [im.chi for im in single if im.contact == name]
+            print(f"  {name}: {len(chis)} impacts, measured chi_eff {min(chis):.6f} .. {max(chis):.6f}")
     sustained = len(run.impacts) - len(single)
     if sustained:
         print(f"  {sustained} sustained contacts (links pressed together for > 10 impact durations)")
