@@ -3,7 +3,8 @@
 Left: the hip at the origin, link i from joint i to joint i + 1 = joint i + l_i (sin theta_i, -cos theta_i)
 (the paper's two links: the upper to the knee, the lower to the foot); each stopper is drawn at its joint
 along the limiting direction of its link, theta_parent + angle (theta_parent = 0 for the hip; the paper's
-knee closes when theta2 - theta1 reaches phi_s), on the side it closes from, red while it is in contact. Right: the run's energy E(t) [J] with a cursor at the frame's time. Frames are at
+knee closes when theta2 - theta1 reaches phi_s), on the side it closes from, red while it is in contact.
+Right: the run's energy E(t) [J] with a cursor at the frame's time. Frames are at
 t0 + i speed / fps (states interpolated linearly between samples).
 
 GIF is written through Pillow (which matplotlib brings); MP4 needs ffmpeg on the PATH. The file is written

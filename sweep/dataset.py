@@ -25,6 +25,11 @@ import pyarrow.parquet as pq
 
 FORMAT = 1
 STARTS0 = ("theta1_0", "theta2_0", "omega1_0", "omega2_0")
+
+
+def starts0(nq: int = 2) -> tuple[str, ...]:
+    """The start columns of a chain of nq links: theta1_0 .. thetaN_0, omega1_0 .. omegaN_0."""
+    return tuple(f"theta{i + 1}_0" for i in range(nq)) + tuple(f"omega{i + 1}_0" for i in range(nq))
 OPTION_TYPES = {"solver": pa.string(), "rtol": pa.float64(), "atol": pa.float64(), "max_step": pa.float64(),
                 "max_num_steps": pa.int64(), "max_order": pa.int64(), "method": pa.string(),
                 "linear_solver": pa.string(), "dt_out": pa.float64()}
@@ -42,20 +47,25 @@ OUTCOME_FIELDS = [
     ("wall_time_s", pa.float64()), ("cpu_time_s", pa.float64()), ("worker", pa.string()), ("worker_pid", pa.int64()),
     ("model_loads", pa.int64()), ("attempts", pa.int64()),
 ]
-ARRAY_SCHEMA = pa.schema([("index", pa.int64()), ("key", pa.string())] +
-                         [(n, pa.list_(pa.float64())) for n in ("t", "theta1", "theta2", "omega1", "omega2",
-                                                                "energy", "momentum")])
+def array_schema(nq: int = 2) -> pa.Schema:
+    """The per-run arrays of a chain of nq links: t, the state, energy, H."""
+    state = [f"theta{i + 1}" for i in range(nq)] + [f"omega{i + 1}" for i in range(nq)]
+    return pa.schema([("index", pa.int64()), ("key", pa.string())] +
+                     [(n, pa.list_(pa.float64())) for n in ("t", *state, "energy", "momentum")])
+
+
+ARRAY_SCHEMA = array_schema(2)
 
 
 class DatasetError(Exception):
     """The output folder cannot be used as asked (exists, holds another sweep, is locked)."""
 
 
-def run_schema(parameters: list[str]) -> pa.Schema:
+def run_schema(parameters: list[str], nq: int = 2) -> pa.Schema:
     """Identity (index, key, scene, mode, t_end, start, p_<parameter>, opt_<solver option>), summary, outcome."""
     fields = [("index", pa.int64()), ("key", pa.string()), ("scene", pa.string()), ("mode", pa.string()),
               ("t_end", pa.float64())]
-    fields += [(n, pa.float64()) for n in STARTS0]
+    fields += [(n, pa.float64()) for n in starts0(nq)]
     fields += [(f"p_{n}", pa.float64()) for n in sorted(parameters)]
     fields += [(f"opt_{n}", t) for n, t in OPTION_TYPES.items()]
     return pa.schema(fields + SUMMARY_FIELDS + OUTCOME_FIELDS)
@@ -71,7 +81,10 @@ def read_runs(folder: str | Path, columns: list[str] | None = None) -> pa.Table:
 
 
 def read_arrays(folder: str | Path) -> pa.Table:
-    return pds.dataset(Path(folder) / "arrays", format="parquet", schema=ARRAY_SCHEMA).to_table()
+    arrays = Path(folder) / "arrays"
+    parts = sorted(arrays.glob("part-*.parquet"))
+    schema = pq.read_schema(parts[0]) if parts else ARRAY_SCHEMA
+    return pds.dataset(arrays, format="parquet", schema=schema).to_table()
 
 
 def _atomic_write(table: pa.Table, path: Path) -> None:
@@ -209,7 +222,8 @@ class Writer:
         part = self._next_part()
         arrays = [a for a in (arrays or []) if a["key"] in seen]
         if arrays:
-            _atomic_write(pa.Table.from_pylist(arrays, schema=ARRAY_SCHEMA), self.arrays / part.name)
+            nq = sum(1 for name in self.schema.names if name.startswith("theta") and name.endswith("_0"))
+            _atomic_write(pa.Table.from_pylist(arrays, schema=array_schema(nq)), self.arrays / part.name)
         _atomic_write(pa.Table.from_pylist(fresh, schema=self.schema), part)
         self.keys |= seen
         self.written += len(fresh)

@@ -15,17 +15,30 @@ from pathlib import Path
 import numpy as np
 
 from . import dataset
+from .spec import is_start
 
-START_AXES = ("theta1", "theta2", "omega1", "omega2", "knee")
 UNITS = {"theta1": "rad", "theta2": "rad", "knee": "rad", "omega1": "rad/s", "omega2": "rad/s", "k": "N m/rad",
-         "c": "N m s/rad", "r": "1/rad", "chi": "-"}
+         "c": "N m s/rad", "r": "1/rad", "chi": "-", "xi": "-", "angle": "rad"}
+
+
+def _unit(name: str) -> str | None:
+    """An axis' unit: the table's, a chain's theta_i / omega_i / phi_i, or a stopper parameter's by its role."""
+    if name in UNITS:
+        return UNITS[name]
+    role = name.rpartition(".")[2]
+    if role in UNITS:
+        return UNITS[role]
+    stem = name.rstrip("0123456789")
+    return {"theta": "rad", "phi": "rad", "omega": "rad/s"}.get(stem)
 
 
 def column(table, name: str) -> np.ndarray:
-    """The values of axis ``name`` for every row (start coordinates, p_<parameter> or opt_<option>)."""
+    """The values of axis ``name`` for every row (start coordinates, p_<parameter> or opt_<option>; a joint
+    angle phi_i (knee: phi2) as theta_i - theta_(i-1) of the start)."""
     cols = table.column_names
-    if name == "knee":
-        return np.asarray(table.column("theta2_0").to_numpy() - table.column("theta1_0").to_numpy())
+    if name == "knee" or (name.startswith("phi") and name[3:].isdigit()):
+        i = 2 if name == "knee" else int(name[3:])
+        return np.asarray(table.column(f"theta{i}_0").to_numpy() - table.column(f"theta{i - 1}_0").to_numpy())
     for c in (f"{name}_0", f"p_{name}", f"opt_{name}", name):
         if c in cols:
             return np.asarray(table.column(c).to_numpy(zero_copy_only=False), dtype=float)
@@ -33,7 +46,7 @@ def column(table, name: str) -> np.ndarray:
 
 
 def _label(name: str) -> str:
-    u = UNITS.get(name)
+    u = _unit(name)
     return f"{name} [{u}]" if u and u != "-" else name
 
 
@@ -111,8 +124,8 @@ def draw(folder: str | Path, kinds: tuple[str, ...] = ()) -> list[Path]:
     info = json.loads((folder / "sweep.json").read_text())
     table = dataset.read_runs(folder)
     axes = info.get("axes", [])
-    starts = [n for n in axes if n in START_AXES]
-    params = [n for n in axes if n not in START_AXES]
+    starts = [n for n in axes if is_start(n)]
+    params = [n for n in axes if not is_start(n)]
     kinds = kinds or tuple(info.get("figures") or ())
     if not kinds:
         kinds = (("bifurcation",) if params else ()) + (("start_map",) if len(starts) >= 2 else ())

@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from . import dataset, task
-from .spec import SOLVER_KEYS, Point, Spec, SpecError, point_key
+from .spec import SOLVER_KEYS, START, Point, Spec, SpecError, point_key, start_coordinates
 
 MAX_ATTEMPTS = 3
 ADDRESS = re.compile(r"^(?:(tcp|tls)://)?(\[[0-9A-Fa-f:]+\]|[A-Za-z0-9.-]+):(\d{1,5})$")
@@ -123,6 +123,12 @@ def _duration(s: float) -> str:
     return f"{s // 3600:.0f} h {s % 3600 // 60:.0f} min"
 
 
+def _link_of(name: str) -> int:
+    """The link a start coordinate names (theta3, omega3, phi3: 3; knee: 2)."""
+    m = START.match(name)
+    return 2 if name == "knee" else int(m.group(2) or m.group(3))
+
+
 def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
     """Check every point against the scene before anything runs (exit 2 material: SpecError) and build the
     identity part of each row. Returns the scene's parameter names and one identity dict per point."""
@@ -134,9 +140,19 @@ def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
     except SettingError as exc:
         raise SpecError(f"scene = {spec.scene!r}: {exc}") from None
     names = sorted(model.parameters({}).values)
+    beyond = [n for n in start_coordinates(spec.axes) if _link_of(n) > model.nq]
+    if beyond:
+        raise SpecError(f"axis {beyond[0]!r}: scene {spec.scene!r} has {model.nq} links ({', '.join(model.links)}); "
+                        f"allowed start coordinates theta1..theta{model.nq}, omega1..omega{model.nq}"
+                        + (f", phi2..phi{model.nq}" if model.nq > 1 else ""))
+    starts0 = dataset.starts0(model.nq)
     rows, seen = [], {}
     for p in points:
         where = f"point {p.index} ({', '.join(f'{k} = {v:g}' for k, v in p.axes)})"
+        if len(p.x0) != model.nx:
+            raise SpecError(f"x0 = {list(p.x0)}: {len(p.x0)} numbers; scene {spec.scene!r} has {model.nq} links "
+                            f"({', '.join(model.links)}): allowed {model.nx} numbers, every link's angle, then every "
+                            "link's rate")
         try:
             params = model.parameters(dict(p.settings))
             values = params.values
@@ -155,7 +171,7 @@ def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
         seen[key] = p.index
         opts = dict(p.solver)
         row = {"index": p.index, "key": key, "scene": spec.scene, "mode": spec.mode, "t_end": p.t_end,
-               **dict(zip(dataset.STARTS0, p.x0)), **{f"p_{n}": float(values[n]) for n in names if n in values},
+               **dict(zip(starts0, p.x0)), **{f"p_{n}": float(values[n]) for n in names if n in values},
                **{f"opt_{n}": opts.get(n) for n in SOLVER_KEYS}}
         rows.append(row)
     return names, rows
@@ -180,7 +196,8 @@ def run(spec: Spec, points: list[Point], client, out: str | Path, *, resume: boo
 
     stream = stream or sys.stderr
     names, identities = prepare(spec, points)
-    writer = dataset.Writer(out, meta(spec, len(points)), dataset.run_schema(names), resume=resume, force=force)
+    writer = dataset.Writer(out, meta(spec, len(points)), dataset.run_schema(names, len(points[0].x0) // 2 if points
+                                                                             else 2), resume=resume, force=force)
     try:
         planned_keys = {r["key"] for r in identities}
         foreign = writer.keys - planned_keys

@@ -4,13 +4,19 @@ The spec is data only: it is parsed with ``tomllib`` and every key is checked ag
 no value is ever evaluated. Every error is a ``SpecError`` naming the key, the value and what is allowed.
 
 Axes (in ``[grid]`` and ``[sample.ranges]``) may name
-- a free parameter of the scene (for ``paper``: chi or c, k, r), through ``simulate``'s settings;
-- a start coordinate: theta1, theta2 [rad], omega1, omega2 [rad/s], or knee = theta2 - theta1 [rad]
-  (then theta2 = theta1 + knee, so a map can stay clear of the stopper);
+- a free parameter of the scene (for ``paper``: chi or c, k, r; a chain's stopper: ``knee.chi``, ...), through
+  ``simulate``'s settings;
+- a start coordinate: theta1 .. thetaN [rad], omega1 .. omegaN [rad/s], or a joint angle phi2 .. phiN =
+  theta_i - theta_(i-1) [rad] (then theta_i = theta_(i-1) + phi_i, so a map can stay clear of a stopper; knee is
+  phi2);
 - a solver option (rtol, atol, max_step, max_num_steps, max_order, dt_out, step); ``[solver]`` also takes solver,
   method, linear_solver and step (``solver = "cstep"`` with ``mode = "rigid"``: the generated C step).
 Grid axes form a Cartesian product (first axis slowest); samples (random or Latin hypercube, seeded)
 are crossed with the grid. Point ids are the position in that order, so a plan is reproducible.
+
+``scene`` is a shipped scene's name, a scene file (``*.toml``) or a generated folder, a relative path read from
+the spec's own folder; the workers load it by that absolute path (a scene file is generated once per content
+into the private cache), so it must be readable where they run.
 """
 
 from __future__ import annotations
@@ -26,6 +32,9 @@ from pathlib import Path
 
 STARTS = ("theta1", "theta2", "omega1", "omega2")
 DERIVED_STARTS = ("knee",)
+#: a start coordinate of a chain: theta_i, omega_i, phi_i (i = 1 .. MAX_LINKS; phi from 2), or knee (= phi2)
+START = re.compile(r"^(theta|omega)([1-9][0-9]?)$|^phi([2-9]|[1-9][0-9])$|^knee$")
+MAX_LINKS = 10
 SOLVER_KEYS = ("rtol", "atol", "max_step", "max_num_steps", "max_order", "dt_out", "solver", "method",
                "linear_solver", "step")
 SOLVER_AXES = ("rtol", "atol", "max_step", "max_num_steps", "max_order", "dt_out", "step")
@@ -42,6 +51,13 @@ MAX_T_END = 1e4            # s
 ANGLE_LIMIT = 2 * math.pi  # rad, on every start angle
 RATE_LIMIT = 1e3           # rad/s, on every start rate
 SCENE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
+
+
+def is_start(name: str) -> bool:
+    """Whether an axis or settings name is a start coordinate (theta3, omega1, phi2, knee)."""
+    m = START.match(name)
+    return bool(m) and (m.group(2) is None or int(m.group(2)) <= MAX_LINKS) and \
+        (m.group(3) is None or int(m.group(3)) <= MAX_LINKS)
 
 
 class SpecError(ValueError):
@@ -81,7 +97,7 @@ class Spec:
     scene: str
     mode: str
     t_end: float
-    x0: tuple[float, float, float, float] | None
+    x0: tuple[float, ...] | None
     settings: tuple[tuple[str, float], ...]
     solver: tuple[tuple[str, object], ...]
     grid: tuple[Axis, ...]
@@ -127,7 +143,7 @@ class Spec:
                 values = dict(zip(names, combo)) | extra
                 settings, solver, start = dict(base_settings), dict(base_solver), {}
                 for key, value in values.items():
-                    if key in STARTS or key in DERIVED_STARTS:
+                    if is_start(key):
                         start[key] = float(value)
                     elif key in SOLVER_AXES:
                         solver[key] = int(round(value)) if key in INT_SOLVER else float(value)
@@ -144,21 +160,35 @@ class Point:
 
     index: int
     settings: tuple[tuple[str, float], ...]
-    x0: tuple[float, float, float, float]
+    x0: tuple[float, ...]
     solver: tuple[tuple[str, object], ...]
     t_end: float
     axes: tuple[tuple[str, float], ...]   # the swept values, by axis name
 
 
-def _start(x0: tuple, start: dict) -> tuple[float, float, float, float]:
-    """The start state: x0 with the swept coordinates put in (knee sets theta2 = theta1 + knee)."""
+def _start(x0: tuple, start: dict) -> tuple[float, ...]:
+    """The start state: x0 with the swept coordinates put in; then, proximal to distal, each joint angle phi_i
+    (knee: phi2) sets theta_i = theta_(i-1) + phi_i. A coordinate beyond the scene's links is left out here and
+    refused against the scene (``runner.prepare``)."""
     x = list(x0)
-    for i, name in enumerate(STARTS):
-        if name in start:
-            x[i] = start[name]
-    if "knee" in start:
-        x[1] = x[0] + start["knee"]
+    n = len(x) // 2
+    for name, value in start.items():
+        m = START.match(name)
+        if m and m.group(1):
+            i = int(m.group(2)) - 1 + (n if m.group(1) == "omega" else 0)
+            if int(m.group(2)) <= n:
+                x[i] = value
+    phis = {2 if name == "knee" else int(name[3:]): value for name, value in start.items()
+            if name == "knee" or name.startswith("phi")}
+    for i in sorted(phis):
+        if i <= n:
+            x[i - 1] = x[i - 2] + phis[i]
     return tuple(x)
+
+
+def start_coordinates(names) -> list[str]:
+    """The start coordinates among axis names."""
+    return [n for n in names if is_start(n)]
 
 
 def _evenly(points: list, n: int) -> list:
@@ -208,10 +238,7 @@ def load(path: str | Path) -> Spec:
 def parse(data: dict, source: str = "<spec>") -> Spec:
     _known(data, TOP_KEYS, "")
     name = _text(data.get("name", Path(source).stem), "name")
-    scene = _text(data.get("scene"), "scene")
-    if not SCENE_NAME.match(scene):
-        raise SpecError(f"scene = {scene!r}: allowed the name of a generated scene (letters, digits, - and _), "
-                        "not a path")
+    scene = _scene(_text(data.get("scene"), "scene"), source)
     mode = data.get("mode", "compliant")
     if mode not in MODES:
         raise SpecError(f"mode = {mode!r}: allowed {' | '.join(MODES)}")
@@ -222,7 +249,7 @@ def parse(data: dict, source: str = "<spec>") -> Spec:
     settings = _table(data.get("settings", {}), "settings")
     for key, value in settings.items():
         _check_axis_name(key, "settings")
-        if key in STARTS or key in DERIVED_STARTS or key in SOLVER_AXES:
+        if is_start(key) or key in SOLVER_AXES:
             raise SpecError(f"settings.{key} = {value!r}: {key} is not a scene parameter; put start coordinates "
                             "in x0 and solver options in [solver]")
         _number(value, f"settings.{key}", math.isfinite, "a finite number")
@@ -235,6 +262,11 @@ def parse(data: dict, source: str = "<spec>") -> Spec:
         raise SpecError(f"axis {dup[0]!r} appears in both [grid] and [sample.ranges]: allowed once")
     if "knee" in names and "theta2" in names:
         raise SpecError("axes knee and theta2 both set theta2: allowed one of them")
+    for name in names:
+        if name.startswith("phi") and f"theta{name[3:]}" in names:
+            raise SpecError(f"axes {name} and theta{name[3:]} both set theta{name[3:]}: allowed one of them")
+    if "knee" in names and "phi2" in names:
+        raise SpecError("axes knee and phi2 are the same joint angle: allowed one of them")
     if not names:
         raise SpecError("[grid] and [sample]: none given; allowed at least one axis, e.g. [grid] chi = [0.5, 0.8]")
     both = [n for n in names if n in settings]
@@ -282,12 +314,39 @@ def _integer(value, key: str, lo: int, hi: int) -> int:
     return value
 
 
-def _state(value, key: str) -> tuple[float, float, float, float]:
-    if not (isinstance(value, list) and len(value) == 4):
-        raise SpecError(f"{key} = {value!r}: allowed 4 numbers [theta1, theta2, omega1, omega2]")
-    for i, name in enumerate(STARTS):
+def _state(value, key: str) -> tuple[float, ...]:
+    if not (isinstance(value, list) and len(value) % 2 == 0 and 2 <= len(value) <= 2 * MAX_LINKS):
+        raise SpecError(f"{key} = {value!r}: allowed the scene's state: an angle, then a rate, per link "
+                        "[theta1, theta2, omega1, omega2] for two links")
+    n = len(value) // 2
+    names = [f"theta{i + 1}" for i in range(n)] + [f"omega{i + 1}" for i in range(n)]
+    for i, name in enumerate(names):
         _start_value(value[i], f"{key}[{i}] ({name})", name)
     return tuple(float(v) for v in value)
+
+
+def _scene(text: str, source: str) -> str:
+    """A shipped scene's name as it is; a scene file or a generated folder as an absolute path (relative ones from
+    the spec's folder)."""
+    if "/" not in text and not text.endswith(".toml") and not text.startswith("."):
+        if not SCENE_NAME.match(text):
+            raise SpecError(f"scene = {text!r}: allowed the name of a generated scene (letters, digits, - and _), "
+                            "a scene file (path ending in .toml) or a generated folder (a path with /)")
+        return text
+    if "\x00" in text or len(text) > 4096:
+        raise SpecError(f"scene = {text[:80]!r}: not a usable path (NUL or over 4096 characters)")
+    path = Path(text).expanduser()
+    if not path.is_absolute():
+        base = Path(source).parent if source and source != "<spec>" else Path(".")
+        path = base / path
+    path = path.resolve()
+    if text.endswith(".toml") and not path.is_file():
+        raise SpecError(f"scene = {text!r}: no scene file at {path}; allowed a readable scene file (relative paths "
+                        "are read from the spec's folder)")
+    if not text.endswith(".toml") and not path.is_dir():
+        raise SpecError(f"scene = {text!r}: no generated folder at {path}; allowed a folder `selfimpact generate` "
+                        "wrote (relative paths are read from the spec's folder)")
+    return str(path)
 
 
 def _start_value(value, key: str, name: str) -> float:
@@ -297,13 +356,14 @@ def _start_value(value, key: str, name: str) -> float:
 
 
 def _check_axis_name(name: str, where: str) -> None:
-    if not re.match(r"^[A-Za-z_][A-Za-z0-9_]{0,31}$", name):
-        raise SpecError(f"{where}.{name}: not a parameter name; allowed letters, digits and _")
+    if not re.match(r"^[A-Za-z_][A-Za-z0-9_]{0,31}(\.[A-Za-z_][A-Za-z0-9_]{0,31})?$", name):
+        raise SpecError(f"{where}.{name}: not a parameter name; allowed letters, digits and _ (a stopper's "
+                        "parameter: <stopper>.<name>, e.g. knee.chi)")
 
 
 def _axis_value(name: str, value, key: str):
-    if name in STARTS or name in DERIVED_STARTS:
-        return _start_value(value, key, "theta" if name == "knee" else name)
+    if is_start(name):
+        return _start_value(value, key, name if name.startswith("omega") else "theta")
     if name in INT_SOLVER:
         lo, hi = (1, 5) if name == "max_order" else (1, 10**9)
         return float(_integer(value, key, lo, hi))

@@ -90,7 +90,8 @@ def resample(run, dt: float) -> dict[str, list[float]]:
         grid = grid[grid <= t[-1]]
     x = np.asarray(run.trajectory.x, dtype=float)
     out = {"t": grid.tolist()}
-    for i, name in enumerate(("theta1", "theta2", "omega1", "omega2")):
+    n = x.shape[1] // 2
+    for i, name in enumerate([f"theta{j + 1}" for j in range(n)] + [f"omega{j + 1}" for j in range(n)]):
         out[name] = np.interp(grid, t, x[:, i]).tolist() if len(t) else []
     for name, series in (("energy", "energy"), ("momentum", "angular_momentum")):
         y = run.series.get(series)

@@ -94,7 +94,7 @@ def test_impacts_are_counted_in_the_cycle_they_fall_in():
     h[up] = 0.0
     # 1 before, 4 in [0.1, 0.84), 3 in [0.84, 1.58) (one at its start), 2 in [1.58, 2.32), 1 after
     times = [0.05, 0.2, 0.3, 0.5, 0.83, t[840], 0.85, 1.0, 1.6, 2.31, 2.5]
-    impacts = [Impact(t=ti, duration=2.7e-8, theta1=0.0, theta2=0.0, v_before=1.0, v_after=-0.8, chi=0.8,
+    impacts = [Impact(t=ti, duration=2.7e-8, angles=(0.0, 0.0), v_before=1.0, v_after=-0.8, chi=0.8,
                       energy_lost=0.0, impulse=0.0, max_penetration=0.0) for ti in times]
     c = analysis.cycles(t, h, impacts)
     assert c.starts.tolist() == t[up].tolist()
@@ -121,7 +121,7 @@ def test_summary_fields_of_a_known_series():
     from selfimpact.runtime.result import Impact
 
     t, e, h = _series()
-    impacts = [Impact(t=ti, duration=0.0, theta1=0.0, theta2=0.0, v_before=1.0, v_after=-0.8, chi=0.8,
+    impacts = [Impact(t=ti, duration=0.0, angles=(0.0, 0.0), v_before=1.0, v_after=-0.8, chi=0.8,
                       energy_lost=0.0, impulse=0.0, max_penetration=0.0) for ti in (0.2, 0.5, 0.9, 1.2, 1.5, 1.9)]
     s = analysis.summarise(t, e, h, impacts)
     assert s.cycles == 2 and s.impacts == 6 and s.impacts_per_cycle == [2, 3]

@@ -30,8 +30,11 @@ def test_csv_round_trip(run, tmp_path):
     rows = impacts.read_text().splitlines()
     assert len(rows) == 1 + len(run.impacts) >= 5
     assert rows[0].startswith("t [s],duration [s],") and "energy_lost [J]" in rows[0]
-    table = np.loadtxt(impacts, delimiter=",", skiprows=1, usecols=range(11))
-    fields = list(run.impacts[0].as_dict())[:11]
+    # the impact's angles are the columns theta1, theta2 after the duration, its other fields as they are
+    columns = rows[0].split(",")
+    assert columns[2:4] == ["theta1 [rad]", "theta2 [rad]"] and columns[-2:] == ["contact [name]", "inertia [kg m^2]"]
+    table = np.loadtxt(impacts, delimiter=",", skiprows=1, usecols=range(12))
+    fields = ["t", "duration", "theta1", "theta2"] + [f for f in run.impacts[0].as_dict() if f != "angles"][2:10]
     for j, name in enumerate(fields):
         assert np.array_equal(table[:, j], [getattr(im, name) for im in run.impacts]), name
 

@@ -163,7 +163,7 @@ def test_chi06_readings_count_what_they_say(runs_and_report):
 
     v = [10.0, 8.0] + [8.0 * 0.6 ** k for k in range(1, 12)]
     t = np.cumsum([0.0, 0.1] + [0.08 * 0.6 ** k for k in range(1, 12)])
-    ims = [Impact(t=ti, duration=0.0, theta1=0.0, theta2=0.0, v_before=vi, v_after=-0.6 * vi, chi=0.6,
+    ims = [Impact(t=ti, duration=0.0, angles=(0.0, 0.0), v_before=vi, v_after=-0.6 * vi, chi=0.6,
                   energy_lost=vi ** 2, impulse=0.0, max_penetration=0.0) for ti, vi in zip(t, v)]
     assert claims._distinct(ims, 0.75, "all", 0.0) == 13
     assert claims._distinct(ims, 0.75, "speed", 0.1) == sum(x > 0.1 for x in v)
