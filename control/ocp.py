@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from selfimpact.runtime.integrate import SolverOptions
+from selfimpact.runtime.integrate import Integrator, SolverOptions
 from selfimpact.runtime.model import Model
 from selfimpact.runtime.sticking import StickingSimulator
 
@@ -39,11 +39,13 @@ class Scales:
     Attributes
     ----------
     torque : float
-        g (m1 d1 + m2 (l1 + d2)) [N m]: the hip torque that holds the straight leg horizontal.
+        g sum_k m_k (l_1 + ... + l_(k-1) + d_k) [N m]: the hip torque that holds the straight leg horizontal
+        (two links: g (m1 d1 + m2 (l1 + d2))).
     time : float
-        sqrt((l1 + l2) / g) [s]: the time scale of a swing.
+        sqrt((l_1 + ... + l_N) / g) [s]: the time scale of a swing.
     inertia : float
-        Effective knee inertia I = 1 / (e^T M^-1 e) at the stopper [kg m^2] (eq 20).
+        Effective inertia I = 1 / (e^T M^-1 e) of the swing's stopper at the scene's start [kg m^2] (eq 20;
+        the paper's knee: constant on the stopper).
     """
 
     torque: float
@@ -82,9 +84,53 @@ def scales(model: Model, settings: dict[str, float] | None = None) -> Scales:
     -------
     Scales
     """
-    v = model.parameters(settings).values
-    return Scales(torque=v["g"] * (v["m1"] * v["d1"] + v["m2"] * (v["l1"] + v["d2"])),
-                  time=math.sqrt((v["l1"] + v["l2"]) / v["g"]), inertia=model.inertia(v))
+    params = model.parameters(settings)
+    v = params.values
+    n = model.nq
+    moment, arm = 0.0, 0.0
+    for i in range(1, n + 1):
+        moment += v[f"m{i}"] * (arm + v[f"d{i}"])
+        arm += v[f"l{i}"]
+    contact = _stopper(model, params, None)
+    return Scales(torque=v["g"] * moment, time=math.sqrt(arm / v["g"]), inertia=contact.inertia(model.initial_state))
+
+
+def _stopper(model: Model, params, name: str | None):
+    """The swing's stopper: ``name``, else the knee where the scene has one, else its first."""
+    contacts = model.contacts(params)
+    if not contacts:
+        raise ValueError(f"scene {model.scene!r} has no stopper: the swing problem is a swing through an impact")
+    by_name = {c.name: c for c in contacts}
+    if name is not None:
+        if name not in by_name:
+            raise ValueError(f"stopper = {name!r}: scene {model.scene!r} has {', '.join(by_name)}")
+        return by_name[name]
+    return by_name.get("knee", contacts[0])
+
+
+def hip_input(model: Model) -> int:
+    """The index of the hip torque among the scene's inputs (two-link format: ``hip``; a chain: its first link's
+    name, the torque at its proximal joint); ValueError without one."""
+    name = "hip" if model.two_link else model.links[0]
+    if name not in model.inputs:
+        raise ValueError(f"scene {model.scene!r} has inputs {model.inputs}: the swing problem needs the hip torque "
+                         f"(input {name!r})")
+    return model.inputs.index(name)
+
+
+def contact_settings(model: Model, chi: float, k: float, r: float) -> dict[str, float]:
+    """The NLP's contact as settings: chi, k and r for every stopper where they are free (the two-link format's
+    bare names; a chain's ``<stopper>.chi`` etc.)."""
+    if model.two_link:
+        return {"chi": chi, "k": k, "r": r}
+    out = {}
+    settable = set(model.settable)
+    for spec in model.contact_specs:
+        for role, value in (("chi", chi), ("k", k), ("r", r)):
+            name = f"{spec['name']}.{role}"
+            if name in settable:
+                out[name] = value
+    return out
 
 
 def defaults(model: Model, settings: dict[str, float] | None = None) -> dict[str, float]:
@@ -123,7 +169,7 @@ class SwingResult:
     t : numpy.ndarray
         Node times [s], shape (N + 1,).
     x : numpy.ndarray
-        States at the nodes, shape (N + 1, 4): theta1, theta2 [rad], omega1, omega2 [rad/s].
+        States at the nodes, shape (N + 1, NX): theta1 .. thetaN [rad], omega1 .. omegaN [rad/s].
     u : numpy.ndarray
         Hip torque per control interval [N m], shape (N,).
     status : str
@@ -180,6 +226,33 @@ class SwingResult:
     message: str = ""
 
 
+def _with_hip(model: Model, hip: int) -> ca.Function:
+    """The scene's ode as f(x, u_hip, p): every other input held at zero."""
+    f = model.function("ode")
+    nu = len(model.inputs)
+    if nu == 1:
+        return f
+    x, u = ca.SX.sym("x", model.nx), ca.SX.sym("u")
+    p = ca.SX.sym("p", f.size1_in(f.n_in() - 1))
+    full = ca.vertcat(*[u if i == hip else ca.SX(0) for i in range(nu)])
+    return ca.Function("ode_hip", [x, u, p], [f(x, full, p)])
+
+
+#: RK4's stability limit on the imaginary axis, omega h < 2.83: an NLP step coarser than that on a stopper's
+#: contact frequency diverges
+RK4_LIMIT = 2.8
+
+
+def _check_rk4(model: Model, params, x0, h: float) -> None:
+    """Refuse a stopper whose contact frequency the NLP's RK4 step cannot follow (a chain's baked stiff stopper)."""
+    for c in model.contacts(params):
+        w = c.omega0(x0)
+        if w * h > RK4_LIMIT:
+            raise ValueError(f"stopper {c.name}: k = {c.k:g} N m/rad gives omega0 = {w:.4g} rad/s, and the NLP's RK4 "
+                             f"step h = {h:.3g} s has omega0 h = {w * h:.3g} > {RK4_LIMIT} (RK4's stability limit): "
+                             "make its k free in the scene (the NLP sets it), or raise substeps / N")
+
+
 def _rk4(f, x, u, p, h):
     k1 = f(x, u, p)
     k2 = f(x + h / 2 * k1, u, p)
@@ -207,7 +280,7 @@ _ADVICE = {
 def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 4, target: float = 0.8,
           end: str = "stopper", u_max: float | None = None, omega_max: float | None = None, chi: float = 0.8,
           k: float | None = None, r: float | None = None, settings: dict[str, float] | None = None, x0=None,
-          max_iter: int = 1000, print_level: int = 0) -> SwingResult:
+          max_iter: int = 1000, print_level: int = 0, stopper: str | None = None) -> SwingResult:
     """Minimum-effort hip torque for a swing through a knee impact (direct multiple shooting, IPOPT).
 
     Minimises int u^2 dt over piecewise-constant hip torques on N intervals, subject to the scene's
@@ -217,7 +290,9 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     Parameters
     ----------
     model : selfimpact.runtime.Model
-        A generated scene with the input ``hip`` and a contact, with chi (or c), k and r free.
+        A generated scene with the hip torque among its inputs (two-link format: ``hip``; a chain: its first
+        link's name) and a stopper, with chi (or c), k and r free (a chain: those of its stoppers; a stopper
+        with a baked k must be soft enough for the NLP's RK4, which is checked).
     T : float, optional
         Horizon [s]; default ``defaults(model)["T"]`` (0.5 s on the ``swing`` scene).
     N : int
@@ -248,6 +323,9 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
         IPOPT iteration limit.
     print_level : int
         IPOPT's print level (0: silent).
+    stopper : str, optional
+        The stopper the swing strikes (``end = "stopper"`` ends against it); default the knee where the scene
+        has one, else its first.
 
     Returns
     -------
@@ -268,14 +346,14 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     >>> res.status, round(res.cost, 5)
     ('Solve_Succeeded', 0.00165)
     """
-    if "hip" not in model.inputs:
-        raise ValueError(f"scene {model.scene!r} has inputs {model.inputs}: the swing problem needs the hip torque")
+    hip = hip_input(model)
     if end not in ENDS:
         raise ValueError(f"end = {end!r}: allowed " + "; ".join(f"{n!r} ({d})" for n, d in ENDS.items()))
     settings = dict(settings or {})
-    clash = {"chi", "c", "k", "r"} & set(settings)
+    roles = {"chi", "c", "k", "r", "xi"}
+    clash = sorted(n for n in settings if n in roles or n.rpartition(".")[2] in roles)
     if clash:
-        raise ValueError(f"settings {sorted(clash)}: give chi, k and r as arguments of swing")
+        raise ValueError(f"settings {clash}: give chi, k and r as arguments of swing")
     scale = scales(model, settings)
     auto = defaults(model, settings)
     T = auto["T"] if T is None else float(T)
@@ -287,12 +365,15 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
             raise ValueError(f"{name} = {value!r}: allowed a finite number > 0")
     if not (isinstance(N, int) and N >= 1 and isinstance(substeps, int) and substeps >= 1):
         raise ValueError(f"N = {N!r}, substeps = {substeps!r}: allowed positive integers")
-    params = model.parameters({**settings, "chi": chi, "k": k, "r": r})
+    params = model.parameters({**settings, **contact_settings(model, chi, k, r)})
     p = ca.DM(list(params.vector))
-    f = model.function("ode")
+    f = _with_hip(model, hip)
     x0 = np.asarray(model.initial_state if x0 is None else x0, dtype=float)
-    knee = model.contacts(params)[0]
+    if x0.shape != (model.nx,) or not np.all(np.isfinite(x0)):
+        raise ValueError(f"x0 = {x0!r}: allowed {model.nx} finite numbers ({', '.join(model.state_names)})")
+    knee = _stopper(model, params, stopper)
     h = T / N / substeps
+    _check_rk4(model, params, x0, h)
     # initial guess: the passive swing (u = 0) through the same RK4, which already strikes the stopper
     guess = [x0]
     for _ in range(N):
@@ -325,7 +406,8 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
                        int(stats.get("iter_count", -1)), float(np.sum(us**2) * T / N), gap,
                        time.perf_counter() - start,
                        {"chi": chi, "k": k, "r": r, "u_max": u_max, "omega_max": omega_max, "T": T, "N": N,
-                        "substeps": substeps, "target": target, "end": end, "parameters": settings},
+                        "substeps": substeps, "target": target, "end": end, "parameters": settings,
+                        "stopper": knee.name},
                        int(np.sum(delta > 0)), float(delta.max()), violations, worst, binding, message)
 
 
@@ -341,7 +423,9 @@ class _Problem:
     def build(self, soft: bool):
         f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, rate_scale = self.args
         opti = ca.Opti()
-        X = opti.variable(4, N + 1)
+        nx = int(x0.shape[0])
+        nq = nx // 2
+        X = opti.variable(nx, N + 1)
         U = opti.variable(1, N)
         h = T / N / substeps
         defects = []
@@ -355,19 +439,19 @@ class _Problem:
         if u_max is not None:
             opti.subject_to(opti.bounded(-u_max, U, u_max))
         if omega_max is not None:
-            opti.subject_to(opti.bounded(-omega_max, X[2:, :], omega_max))
+            opti.subject_to(opti.bounded(-omega_max, X[nq:, :], omega_max))
         # each group: (expression, lower, upper, scale); violations are read back at the returned point
         self.groups = {"dynamics": (ca.vertcat(*defects), 0.0, 0.0, 1.0),
                        "initial state": (X[:, 0] - x0, 0.0, 0.0, 1.0)}
         if u_max is not None:
             self.groups["torque bound"] = (U, -u_max, u_max, u_max)
         if omega_max is not None:
-            self.groups["rate bound"] = (ca.vec(X[2:, :]), -omega_max, omega_max, rate_scale)
+            self.groups["rate bound"] = (ca.vec(X[nq:, :]), -omega_max, omega_max, rate_scale)
         ends = {"end angle": (X[0, N] - target, 1.0)}
         if end == "stopper":
             ends["end knee on stopper"] = (knee.gap_sx(X[:, N])[0], 1.0)
         if end in ("stopper", "rest"):
-            ends["end at rest"] = (X[2:, N], rate_scale)
+            ends["end at rest"] = (X[nq:, N], rate_scale)
         self.groups.update({n: (e, 0.0, 0.0, s) for n, (e, s) in ends.items()})
         if soft:
             opti.minimize(sum(ca.sumsqr(e / s) for e, s in ends.values()))
@@ -425,7 +509,7 @@ class _Problem:
             if name == "torque bound":
                 need, unit = float(np.max(np.abs(np.array(get(relaxed.U))))), "N m"
             else:
-                need, unit = float(np.max(np.abs(np.array(get(relaxed.X))[2:]))), "rad/s"
+                need, unit = float(np.max(np.abs(np.array(get(relaxed.X))[len(x0) // 2:]))), "rad/s"
             if need > bound * (1 + ACTIVE_TOL):
                 return name, (f"{status}: infeasible; the binding constraint is the {name}: without it the problem "
                               f"solves and needs {need:.4g} {unit} against the bound {bound:.4g} {unit}: "
@@ -450,15 +534,15 @@ class Resimulation:
     t : numpy.ndarray
         Sample times [s], shape (n,).
     x : numpy.ndarray
-        States, shape (n, 4): theta1, theta2 [rad], omega1, omega2 [rad/s].
+        States, shape (n, NX): theta1 .. thetaN [rad], omega1 .. omegaN [rad/s].
     impacts : int
-        Contact windows (growths of the contact impulse) met.
+        Contact windows (growths of the swing stopper's impulse) met.
     sticking_phases : int
         Phases in the sticking mode.
     miss_theta1 : float
         theta1(T) - target [rad].
     miss_knee : float
-        Knee gap theta2(T) - theta1(T) - phi_s [rad].
+        The swing stopper's gap at T [rad] (the paper's knee: theta2(T) - theta1(T) - phi_s).
     miss_rates : float
         ``max |omega_i(T)|`` [rad/s].
     settings : dict
@@ -500,26 +584,31 @@ def resimulate(model: Model, result: SwingResult, *, chi: float | None = None, k
         How far the open-loop motion lands from the target.
     """
     chi = result.settings["chi"] if chi is None else chi
-    params = model.parameters({**result.settings.get("parameters", {}), "chi": chi, "k": k, "r": r})
+    params = model.parameters({**result.settings.get("parameters", {}), **contact_settings(model, chi, k, r)})
     options = SolverOptions(dt_out=dt_out, chunk=max(dt_out, float(result.t[1] - result.t[0])))
+    hip = hip_input(model)
+    knee = _stopper(model, params, result.settings.get("stopper"))
+    j = [c.name for c in model.contacts(params)].index(knee.name)
     x = result.x[0].copy()
     ts, xs = [0.0], [x.copy()]
     impacts = sticks = 0
     for i, u in enumerate(result.u):
         t0, t1 = float(result.t[i]), float(result.t[i + 1])
-        sim = StickingSimulator(model, params, options, u=[float(u)])
+        torques = [float(u) if n == hip else 0.0 for n in range(len(model.inputs))]
+        # one stopper: with the sticking mode; several: the plain compliant model (the sticking mode handles one)
+        sim = (StickingSimulator(model, params, options, u=torques) if len(model.contact_specs) == 1 else
+               Integrator(model, params, options, u=np.array(torques)))
         res = sim.run(x, t1, t0=t0)
         traj, phases = res.trajectory, res.phases
         ts += list(traj.t[1:])
         xs += list(traj.x[1:])
         x = traj.x[-1].copy()
-        grown = np.diff(traj.impulse[:, 0]) > 1e-12
+        grown = np.diff(traj.impulse[:, j]) > 1e-12
         impacts += int(np.sum(grown[1:] & ~grown[:-1]) + (1 if len(grown) and grown[0] else 0))
         sticks += sum(p.mode.endswith("stick") for p in phases)
     target = result.settings["target"]
-    knee_gap = model.contacts(params)[0].gap(x)[0]
-    return Resimulation(np.array(ts), np.array(xs), impacts, sticks, float(x[0] - target), float(knee_gap),
-                        float(np.max(np.abs(x[2:]))), {"chi": chi, "k": k, "r": r})
+    return Resimulation(np.array(ts), np.array(xs), impacts, sticks, float(x[0] - target), float(knee.gap(x)[0]),
+                        float(np.max(np.abs(x[model.nq:]))), {"chi": chi, "k": k, "r": r})
 
 
 @dataclass
@@ -574,7 +663,7 @@ def identify(model: Model, *, chi_true: float = 0.7, k_true: float = 1e6, r: flo
     Parameters
     ----------
     model : selfimpact.runtime.Model
-        A scene with c, k and r free (e.g. ``paper``).
+        A scene in the two-link format with c, k and r free (e.g. ``paper``).
     chi_true, k_true : float
         Restitution and stiffness [N m/rad] of the simulated data.
     r : float
@@ -596,10 +685,13 @@ def identify(model: Model, *, chi_true: float = 0.7, k_true: float = 1e6, r: flo
     -------
     Identification
     """
+    if not (model.two_link and {"c", "k", "r"} <= set(model.free)):
+        raise ValueError(f"scene {model.scene!r}: identify fits the damping c and stiffness k of the two-link "
+                         f"format's knee; the scene has free parameters {model.free}")
     inertia = model.inertia(model.parameters().values)
     n = int(round(T * rate))
     grid = list(np.arange(1, n + 1) / rate)
-    x = ca.SX.sym("x", 4)
+    x = ca.SX.sym("x", model.nx)
     q = ca.SX.sym("q", 2)                       # (xi, log10 k)
     kk = 10 ** q[1]
     cc = 2 * q[0] * ca.sqrt(kk * inertia)
@@ -610,7 +702,7 @@ def identify(model: Model, *, chi_true: float = 0.7, k_true: float = 1e6, r: flo
     dae = {"x": x, "p": q, "ode": model.function("ode")(x, *uargs, pvec)}
     F = ca.integrator("F", "cvodes", dae, 0.0, grid, {"reltol": 1e-10, "abstol": 1e-12, "max_num_steps": 100000})
     x0 = model.initial_state
-    angles = lambda qq: F(x0=x0, p=qq)["xf"][:2, :]
+    angles = lambda qq: F(x0=x0, p=qq)["xf"][:model.nq, :]
     qs = ca.MX.sym("q", 2)
     res_fun = ca.Function("res", [qs], [ca.vec(angles(qs))])
     jac_fun = ca.Function("res_jac", [qs], [ca.jacobian(ca.vec(angles(qs)), qs)])
@@ -653,4 +745,5 @@ def identify(model: Model, *, chi_true: float = 0.7, k_true: float = 1e6, r: flo
     fit = np.array(res_fun(qk)).ravel()
     return Identification(float(qk[0]), float(rest(qk[0])), float(qk[1]), xi_true, chi_true, math.log10(k_true),
                           float(math.sqrt(cov[0, 0])), float(math.sqrt(cov[1, 1])), it,
-                          float(math.sqrt(cost / len(r_k))), noise, t[1:], data.reshape(-1, 2), fit.reshape(-1, 2))
+                          float(math.sqrt(cost / len(r_k))), noise, t[1:], data.reshape(-1, model.nq),
+                          fit.reshape(-1, model.nq))
