@@ -206,6 +206,8 @@ def render(scene: Scene) -> dict[str, str]:
         "contacts": describe.contacts(scene),
         "outputs": describe.outputs(scene),
         "nominal": {k: float(v) for k, v in common["nominal"]},
+        "links": common["links"],
+        "initial_state": [float(v) for v in scene.initial_state],
         "signatures": {t.value: describe.signatures(specs, t.value) for t in scene.targets},
     }
     if builds:

@@ -389,7 +389,18 @@ def report(geometry: Geometry, k: float, c: float | None = None, chi: float | No
         raise ValueError(f"k = {k!r}: allowed range is k > 0 N m/rad")
     if (c is None) == (chi is None):
         raise ValueError("give exactly one of c and chi")
-    inertia = inertia_of(geometry)
+    return report_at(inertia_of(geometry), k, c=c, chi=chi)
+
+
+def report_at(inertia: float, k: float, c: float | None = None, chi: float | None = None) -> RestitutionReport:
+    """The same for a given effective inertia I [kg m^2]: a chain's stopper at one configuration (eqs 17-21 hold
+    per impact with I = 1/(e^T M(q)^-1 e) where it happens)."""
+    if not (math.isfinite(k) and k > 0):
+        raise ValueError(f"k = {k!r}: allowed range is k > 0 N m/rad")
+    if (c is None) == (chi is None):
+        raise ValueError("give exactly one of c and chi")
+    if not (math.isfinite(inertia) and inertia > 0):
+        raise ValueError(f"effective inertia I = {inertia!r}: must be a finite positive number [kg m^2]")
     if c is None:
         if chi == 0:
             c_small = 2 * xi_for_chi(1e-3) * math.sqrt(k * inertia)

@@ -38,16 +38,22 @@ def _cmd_derive(args: argparse.Namespace) -> int:
 def _cmd_restitution(args: argparse.Namespace) -> int:
     from selfimpact.derive import restitution
 
-    geometry, where, contact = _scene_geometry(args.scene)
-    k, c, chi, used = _restitution_inputs(args, contact)
+    target = _restitution_target(args)
+    k, c, chi, used = _restitution_inputs(args, target["contact"])
     try:
-        rep = restitution.report(geometry, k, c=c, chi=chi)
+        rep = (restitution.report_at(target["inertia"], k, c=c, chi=chi) if target["inertia"] is not None
+               else restitution.report(target["geometry"], k, c=c, chi=chi))
     except ValueError as exc:
         raise UsageError(str(exc)) from exc
+    where = target["where"]
     if args.json:
-        print(json.dumps({"geometry": where, "from_scene": used, **rep.as_dict()}, indent=2))
+        extra = {k_: target[k_] for k_ in ("stopper", "at") if target.get(k_) is not None}
+        print(json.dumps({"geometry": where, **extra, "from_scene": used, **rep.as_dict()}, indent=2))
         return 0
     print(f"geometry            {where}")
+    if target.get("at"):
+        at = ", ".join(f"{v:.6g}" for v in target["at"])
+        print(f"stopper             {target['stopper']}, at theta = ({at}) [rad]")
     if used:
         print(f"from the scene      {', '.join(used)} (override with --k, --chi or --c)")
     print(f"effective inertia   I   = {rep.inertia:.6g} kg m^2")
@@ -57,6 +63,38 @@ def _cmd_restitution(args: argparse.Namespace) -> int:
     print(f"restitution         chi = {rep.chi:.6g}")
     print(f"impact duration     dt  = {rep.duration:.6g} s")
     return 0
+
+
+def _restitution_target(args: argparse.Namespace) -> dict:
+    """What --scene, --stopper and --at name: the geometry (two-link format) or the effective inertia at a
+    configuration (any chain, or a two-link scene with --at), the description, and the stopper's k, c, chi."""
+    chain, stoppers, where, contact, legacy = _scene_geometry(args.scene)
+    names = [sp_["name"] for sp_ in stoppers]
+    if args.stopper is not None and args.stopper not in names:
+        raise UsageError(f"--stopper {args.stopper!r}: {where} has " + (f"the stoppers {', '.join(names)}" if names
+                                                                         else "no stopper"))
+    if legacy and args.at is None:
+        if args.stopper is not None and not names:
+            raise UsageError(f"--stopper {args.stopper!r}: {where} has no stopper")
+        return {"geometry": chain, "inertia": None, "where": where, "contact": contact,
+                "stopper": names[0] if names else None}
+    chain_ = chain.chain() if legacy else chain
+    if not names:
+        raise UsageError(f"{where}: the scene has no stopper; allowed: a scene with a stopper, or no --at")
+    name = args.stopper or names[0]
+    if args.stopper is None and len(names) > 1:
+        raise UsageError(f"--stopper: required, {where} has several stoppers ({', '.join(names)})")
+    sp_ = stoppers[names.index(name)]
+    n = chain_.n
+    q = tuple(args.at) if args.at is not None else tuple(sp_["start"][:n])
+    if len(q) != n:
+        raise UsageError(f"--at {','.join(f'{v:g}' for v in q)!r}: {len(q)} angles; allowed {n}, theta1..theta{n} "
+                         f"[rad] of the scene's links")
+    from selfimpact.derive.scene import stopper_direction
+
+    e = stopper_direction(sp_["stopper"], n)
+    return {"geometry": None, "inertia": chain_.effective_inertia(e, q), "where": where,
+            "contact": sp_["contact"], "stopper": name, "at": list(q)}
 
 
 def _restitution_inputs(args: argparse.Namespace, contact: dict | None):
@@ -161,12 +199,14 @@ def _generate(args: argparse.Namespace, scenes, roots, emit) -> int:
 
 
 def _scene_geometry(name: str | None):
-    """(geometry, description, contact values or None) of --scene: a shipped name, a scene file or a
-    generated folder (read from its manifest; nothing of it runs)."""
+    """(geometry or chain, stoppers, description, the first stopper's k/c/chi or None, two-link format) of
+    --scene: a shipped name, a scene file or a generated folder (read from its manifest; nothing of it runs).
+    Each stopper: {"name", "stopper" (a scene.Stopper), "contact" (its k, c, chi), "start" (the scene's
+    initial state)}."""
     from selfimpact.derive import geometry
 
     if name is None:
-        return geometry.paper_geometry(), "paper (uniform rods, m = 0.1 kg, l = 0.1 m)", None
+        return geometry.paper_geometry(), [], "paper (uniform rods, m = 0.1 kg, l = 0.1 m)", None, True
     from selfimpact.derive import scene
 
     if not name.endswith(".toml") and ("/" in name or name.startswith(".")):
@@ -175,34 +215,62 @@ def _scene_geometry(name: str | None):
         spec = scene.load(name)
     except scene.SceneError as exc:
         raise UsageError(str(exc)) from exc
-    ct = spec.contact
-    contact = {"where": f"scene {spec.name}", "k": ct.k if ct.stopper else None,
-               "c": ct.c if ct.stopper else None, "chi": ct.chi if ct.stopper else None}
-    return spec.geometry, f"scene {spec.name}", contact
+    where = f"scene {spec.name}"
+    stoppers = [{"name": sp_.name, "stopper": sp_, "start": spec.initial_state,
+                 "contact": {"where": where, "k": sp_.k, "c": sp_.c, "chi": sp_.chi}} for sp_ in spec.stoppers]
+    first = stoppers[0]["contact"] if stoppers else {"where": where, "k": None, "c": None, "chi": None}
+    return (spec.geometry if spec.legacy else spec.chain), stoppers, where, first, spec.legacy
 
 
 def _folder_geometry(folder: Path):
-    from selfimpact.derive import geometry
+    from selfimpact.derive import geometry, scene
 
     manifest = folder / "manifest.json"
     try:
         data = json.loads(manifest.read_text())
         values = {**data["baked"], **data.get("nominal", {})}
-        link = [geometry.Link(values[f"m{i}"], values[f"l{i}"], values[f"d{i}"], values[f"J{i}"], name=n)
-                for i, n in ((1, "upper"), (2, "lower"))]
-        geo = geometry.Geometry(*link, gravity=values["g"], stopper_angle=values["phi_s"])
-        geo.check_regular()
+        contacts = data.get("contacts", [])
+        legacy = "phi_s" in values
+        n = sum(1 for key in values if key.startswith("l") and key[1:].isdigit())
+        names = ("upper", "lower") if legacy else data.get("links") or [f"link{j}" for j in range(1, n + 1)]
+        links = [geometry.Link(values[f"m{i}"], values[f"l{i}"], values[f"d{i}"], values[f"J{i}"], name=c_name)
+                 for i, c_name in enumerate(names, start=1)]
+        if legacy:
+            geo = geometry.Geometry(*links, gravity=values["g"], stopper_angle=values["phi_s"])
+            geo.check_regular()
+        else:
+            geo = geometry.Chain(tuple(links), values["g"])
+            geo.check_regular()
+        start = tuple(data.get("initial_state") or ([-1.0] * n + [0.0] * n))
+        stoppers = []
+        for ct in contacts:
+            roles = ct.get("parameters", {"angle": "phi_s", "k": "k", "c": "c", "r": "r"})
+            chi = values.get(f"{ct['name']}.chi", values.get("chi") if legacy else None)
+            c = values.get(roles.get("c", ""), None)
+            sp_ = scene.Stopper(ct["name"], int(ct.get("joint", 1)), ct.get("side", "upper"),
+                                float(values.get(roles["angle"], 0.0)), float(values.get(roles["k"], 1e12)), c, chi,
+                                float(values.get(roles["r"], 1e10)))
+            stoppers.append({"name": ct["name"], "stopper": sp_, "start": start,
+                             "contact": {"where": f"generated folder {folder}", "k": sp_.k,
+                                         "chi": chi, "c": None if chi is not None else c}})
     except OSError as exc:
         raise UsageError(f"--scene {str(folder)!r}: no generated folder ({manifest}: {exc.strerror or exc}); "
                          "allowed: a shipped scene name, a scene file SCENE.toml or a generated folder") from None
     except (ValueError, KeyError, TypeError) as exc:
         raise UsageError(f"--scene {str(folder)!r}: {manifest.name} does not describe a geometry ({exc})") from None
-    stopper = bool(data.get("contacts"))
-    contact = {"where": f"generated folder {folder}", "k": values.get("k") if stopper else None,
-               "chi": values.get("chi") if stopper else None, "c": values.get("c") if stopper else None}
-    if contact["chi"] is not None:
-        contact["c"] = None
-    return geo, f"scene {data.get('scene', folder.name)} (generated folder {folder})", contact
+    where = f"scene {data.get('scene', folder.name)} (generated folder {folder})"
+    first = stoppers[0]["contact"] if stoppers else {"where": where, "k": None, "c": None, "chi": None}
+    return geo, stoppers, where, first, legacy
+
+
+def _angles(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: allowed comma-separated angles [rad]") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r}: allowed finite angles [rad]")
+    return values
 
 
 def _finite(text: str) -> float:
@@ -229,7 +297,11 @@ per-user cache, ~/.cache/selfimpact/scenes/<key>/)."""
 RESTITUTION_EPILOG = """examples:
   selfimpact restitution --k 1e12 --chi 0.8              # the paper's geometry
   selfimpact restitution --scene leg.toml                # the scene's geometry, k and chi (or c)
-  selfimpact restitution --scene paper --k 1e9 --json    # override the scene's k"""
+  selfimpact restitution --scene paper --k 1e9 --json    # override the scene's k
+  selfimpact restitution --scene leg3 --stopper knee --at -0.6,-0.6,0.97   # a chain's stopper at a configuration
+
+A chain's effective inertia I = 1/(e^T M(q)^-1 e) depends on the configuration (for N >= 3 links, or a hip
+stopper): the restitution relation holds per impact at the configuration where it happens."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -261,6 +333,10 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--chi", type=_finite, help="target coefficient of restitution, 0 < chi <= 1 (default: the "
                    "scene's)")
     g.add_argument("--c", type=_finite, help="damping coefficient [N m s/rad], >= 0 (default: the scene's)")
+    r.add_argument("--stopper", help="the stopper of a scene with several (default: its only one)")
+    r.add_argument("--at", type=_angles, metavar="THETA1,THETA2,...",
+                   help="the configuration [rad] (every link's angle) at which a chain's stopper's effective inertia "
+                   "is taken (default: the scene's start; a two-link knee: on the stopper, eq 20)")
     r.add_argument("--json", action="store_true", help="print JSON")
     r.set_defaults(func=_cmd_restitution)
 

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 d3ef618af2bdb15018495fc707114553fc0930b26d3dc32a84eaa33572dbd472; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 43491ec3b40bee2476f344c950ba325099ebd2a38644e4ee95bc9058f9b6d62a; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H
@@ -87,6 +87,11 @@ void embedded_knee_direction(const double x[4], double e[2]);
  * inertia[1]: I [kg m^2]
  */
 void embedded_knee_inertia(const double x[4], double inertia[1]);
+/* knee: the largest gravity torque about its joint, g times the first moment of the links beyond it (aligned)
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * load[1]: load [N m]
+ */
+void embedded_knee_load(const double x[4], double load[1]);
 /* the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * points[4]: (x_1, y_1, ..., x_N, y_N) [m]

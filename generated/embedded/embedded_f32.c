@@ -149,6 +149,11 @@ void embedded_f32_knee_inertia(const float x[4], float inertia[1])
     const float w0 = cosf(x[0] - x[1]);
     inertia[0] = 1.0f/(750.0f + ((1.0f + 0.375f*w0)*(1.0f + 0.375f*w0))/(0.00033333333f - 0.0001875f*(w0*w0)));
 }
+void embedded_f32_knee_load(const float x[4], float load[1])
+{
+    load[0] = 0.04905f;
+    (void)x;
+}
 void embedded_f32_joint_positions(const float x[4], float points[4])
 {
     const float w0 = 0.1f*sinf(x[0]);

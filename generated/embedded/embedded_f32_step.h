@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: float. Scene input sha256 d3ef618af2bdb15018495fc707114553fc0930b26d3dc32a84eaa33572dbd472; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 43491ec3b40bee2476f344c950ba325099ebd2a38644e4ee95bc9058f9b6d62a; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 e23d01fb02a5e488822eac8d182e014bf1f3c7fb408d34867cc55f96bbba3950; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 23734eb611f8527cd404445f9b33af13bc50ae087c33ab2dadfc31579eb60ce5; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H
@@ -93,6 +93,11 @@ void paper_elastic_knee_direction(const double x[4], double e[2]);
  * inertia[1]: I [kg m^2]
  */
 void paper_elastic_knee_inertia(const double x[4], double inertia[1]);
+/* knee: the largest gravity torque about its joint, g times the first moment of the links beyond it (aligned)
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * load[1]: load [N m]
+ */
+void paper_elastic_knee_load(const double x[4], double load[1]);
 /* the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * points[4]: (x_1, y_1, ..., x_N, y_N) [m]

@@ -177,6 +177,12 @@ void paper_knee_inertia(const double x[4], const double p[3], double inertia[1])
     inertia[0] = 1.0/(749.9999999999999 + ((1.0 + 0.375*w0)*(1.0 + 0.375*w0))/(0.0003333333333333334 - 0.00018750000000000003*(w0*w0)));
     (void)p;
 }
+void paper_knee_load(const double x[4], const double p[3], double load[1])
+{
+    load[0] = 0.04905000000000001;
+    (void)x;
+    (void)p;
+}
 void paper_joint_positions(const double x[4], const double p[3], double points[4])
 {
     const double w0 = 0.1*sin(x[0]);

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 8241f7036d39b83e2922ea343de2262650bd6b6bacdc2a3cd4e346a8219f4616; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 a10a417d727ce709694f80d84484e8aee8f8a5efee129cbf678682c6062f7da4; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_H
 #define SELFIMPACT_PAPER_H
@@ -115,6 +115,12 @@ void paper_knee_direction(const double x[4], const double p[3], double e[2]);
  * inertia[1]: I [kg m^2]
  */
 void paper_knee_inertia(const double x[4], const double p[3], double inertia[1]);
+/* knee: the largest gravity torque about its joint, g times the first moment of the links beyond it (aligned)
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[3]: free parameters (c, k, r)
+ * load[1]: load [N m]
+ */
+void paper_knee_load(const double x[4], const double p[3], double load[1]);
 /* the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * p[3]: free parameters (c, k, r)

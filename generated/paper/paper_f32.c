@@ -177,6 +177,12 @@ void paper_f32_knee_inertia(const float x[4], const float p[3], float inertia[1]
     inertia[0] = 1.0f/(750.0f + ((1.0f + 0.375f*w0)*(1.0f + 0.375f*w0))/(0.00033333333f - 0.0001875f*(w0*w0)));
     (void)p;
 }
+void paper_f32_knee_load(const float x[4], const float p[3], float load[1])
+{
+    load[0] = 0.04905f;
+    (void)x;
+    (void)p;
+}
 void paper_f32_joint_positions(const float x[4], const float p[3], float points[4])
 {
     const float w0 = 0.1f*sinf(x[0]);

@@ -49,7 +49,7 @@ CONTACTS = (
         "name": "knee",
         "law": "spring-damper",
         "blocks": {"adhesion_cut": True, "damping": True, "stopper": True, "switch": True},
-        "functions": {"gap": "knee_gap", "force": "knee_force", "torque": "knee_torque", "elastic_energy": "knee_elastic_energy", "direction": "knee_direction", "inertia": "knee_inertia"},
+        "functions": {"gap": "knee_gap", "force": "knee_force", "torque": "knee_torque", "elastic_energy": "knee_elastic_energy", "direction": "knee_direction", "inertia": "knee_inertia", "load": "knee_load"},
         "joint": 1,
         "joint_name": "lower",
         "side": "upper",
@@ -248,6 +248,16 @@ SIGNATURES = {
         ),
         "outputs": (
             {"name": "inertia", "size": 1, "entries": ("I",), "units": ("kg m^2",)},
+        ),
+    },
+    "knee_load": {
+        "doc": "knee: the largest gravity torque about its joint, g times the first moment of the links beyond it (aligned)",
+        "args": (
+            {"name": "x", "size": 4, "entries": ("theta1", "theta2", "omega1", "omega2"), "units": ("rad", "rad", "rad/s", "rad/s")},
+            {"name": "p", "size": 11, "entries": ("m1", "m2", "l1", "l2", "d1", "d2", "J1", "J2", "c", "k", "r"), "units": ("kg", "kg", "m", "m", "m", "m", "kg m^2", "kg m^2", "N m s/rad", "N m/rad", "1/rad")},
+        ),
+        "outputs": (
+            {"name": "load", "size": 1, "entries": ("load",), "units": ("N m",)},
         ),
     },
     "damping_ratio": {
@@ -581,6 +591,17 @@ def _knee_inertia() -> ca.Function:
                        ["x", "p"], ["inertia"])
 
 
+def _knee_load() -> ca.Function:
+    """knee: the largest gravity torque about its joint, g times the first moment of the links beyond it (aligned)"""
+    x = ca.SX.sym("x", 4)
+    p = ca.SX.sym("p", 11)
+    load = ca.vertcat(
+        9.81*p[5]*p[1],
+    )
+    return ca.Function("knee_load", [x, p], [load],
+                       ["x", "p"], ["load"])
+
+
 def _damping_ratio() -> ca.Function:
     """damping ratio xi(chi), the inverse of eq 17 by Newton steps on the emitted chi(xi); differentiable in chi"""
     chi = ca.SX.sym("chi", 1)
@@ -698,6 +719,7 @@ def build() -> dict[str, ca.Function]:
         "knee_elastic_energy": _knee_elastic_energy(),
         "knee_direction": _knee_direction(),
         "knee_inertia": _knee_inertia(),
+        "knee_load": _knee_load(),
         "damping_ratio": _damping_ratio(),
         "damping": _damping(),
         "joint_positions": _joint_positions(),

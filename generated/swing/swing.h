@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 a931e63f8f8d84577dee2f951d019332d3e99f6c262c9fbc361b067a1193a7f7; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 1947f4d50639010142a8ac4abf0b5efb05b5a15a14b76bd828898bed6086b3ed; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
@@ -119,6 +119,12 @@ void swing_knee_direction(const double x[4], const double p[3], double e[2]);
  * inertia[1]: I [kg m^2]
  */
 void swing_knee_inertia(const double x[4], const double p[3], double inertia[1]);
+/* knee: the largest gravity torque about its joint, g times the first moment of the links beyond it (aligned)
+ * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
+ * p[3]: free parameters (c, k, r)
+ * load[1]: load [N m]
+ */
+void swing_knee_load(const double x[4], const double p[3], double load[1]);
 /* the distal end of each link (joint 2 .. N, then the tip), x and y from the hip (x to the right, y up) [m]
  * x[4]: state (theta1, theta2 [rad], omega1, omega2 [rad/s])
  * p[3]: free parameters (c, k, r)
