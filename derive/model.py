@@ -265,7 +265,7 @@ def _contact_of(scene: Scene, sp_: Stopper, cs: s.ChainSymbols, baked: dict) -> 
 
 
 def inertia_rate(ldl: LDL, M: sp.Matrix, e: sp.Matrix, q: tuple, v: tuple, inertia: sp.Expr) -> sp.Expr:
-    """dI/dt for I = 1/(e^T M^-1 e): I^2 sum_k (w^T dM/dq_k w) v_k, w = M^-1 e."""
+    """dI/dt for I = 1/(e^T M^-1 e) along dq/dt = v: I^2 sum_k (w^T dM/dq_k w) v_k, w = M^-1 e."""
     w = ldl.solve(e)
     terms = []
     for qk, vk in zip(q, v):
@@ -298,8 +298,10 @@ def _scene_model(scene: Scene) -> SceneModel:
     for ct in contacts:
         if ct.damping == "xi":
             e = ct.direction()
+            # dI/dt along the xdot argument (the law's rate is dT/dx . xdot, as the gap atoms' rates are)
             atoms += [(ct.inertia, 1 / ldl.inverse_quadratic(e)),
-                      (ct.inertia_rate, inertia_rate(ldl, eom.mass_matrix, e, cs.q, cs.v, ct.inertia))]
+                      (ct.inertia_rate, inertia_rate(ldl, eom.mass_matrix, e, cs.q, xdot_symbols(2 * cs.n)[:cs.n],
+                                                     ct.inertia))]
     return SceneModel(cs, eom, contacts, inputs, applied, ldl, tuple(atoms))
 
 

@@ -100,6 +100,9 @@ VOUCH_SAMPLES = 32
 VOUCH_ANGLE, VOUCH_RATE = 100.0, 1e-4
 #: Newton iterations on the end's RK4 step (from an O(h^4) Hermite guess)
 END_NEWTON = 3
+#: a free flight whose states or gaps exceed this (rad, rad/s) has blown up: it met another, stiff, contact of
+#: the chain, which the non-stiff RK4 cannot follow (its window goes to the refinement)
+BLOWN = 1e6
 
 
 def _rk4(f: ca.Function, X: ca.SX, h: ca.SX) -> ca.SX:
@@ -120,7 +123,7 @@ class Bracket:
         self._integ = integ
         self._vouch_angle = VOUCH_ANGLE * integ.options.rtol
         #: the switch's steepness [1/rad] when the scene has one (only to place finer steps)
-        self._r = float(integ.params.values.get("r", 0.0)) if contact.blocks.get("switch", False) else 0.0
+        self._r = float(contact.r) if contact.blocks.get("switch", False) and math.isfinite(contact.r) else 0.0
         # the CasADi functions depend on the model, the parameters, the inputs and the contacts only: built
         # once per process for each (building them took 14 ms, 15 % of a default 2 s run)
         key = ("bracket", tuple(integ.params.vector), tuple(integ.u), contact.name,
@@ -216,14 +219,20 @@ class Bracket:
         return self._maps[key]
 
     def measure_all(self, t: np.ndarray, x: np.ndarray, impulse: np.ndarray,
-                    runs: list[tuple[int, int]]) -> list[list[Impact] | None]:
+                    runs: list[tuple[int, int]], others: np.ndarray | None = None) -> list[list[Impact] | None]:
         """The impacts of each flagged window (i0, i1) of a run (the impulse grew from sample i0 to i1), in
         order, or None for a window that is not a sequence of clean impacts between force-free samples, or
         (ending pressed into the stopper, where the run enters sticking) such a sequence into a contact that
         settles, locked onto the last sample and vouched for by an integrator pass (the caller refines the
         others). Every window is advanced together, a few CasADi calls per round; a round measures the next
-        impact of every window that has one."""
+        impact of every window that has one. ``others``: the run's impulses of the scene's other contacts (n,
+        m - 1); a window in which one of them grows too is left to the refinement (the free flights here are
+        non-stiff RK4, and another stiff contact engaged is not)."""
         W = len(runs)
+        busy = set()
+        if others is not None and others.size:
+            grew = np.diff(others, axis=0) > 0
+            busy = {w for w, (i0, i1) in enumerate(runs) if grew[i0:i1].any()}
         if not W:
             return []
         i0s, i1s = np.array(runs).T
@@ -244,7 +253,9 @@ class Bracket:
         segs: dict[int, list] = {w: [] for w in range(W)}
         for w in range(W):
             leak0, leak1 = np.abs(at[w, :, 0]) * span[w]
-            if not p_run[w] > 0 or leak0 > ONSET_LEAK * p_run[w] or not at[w, 0, 1] < 0:
+            if w in busy:
+                verdict[w] = "another contact in the window"
+            elif not p_run[w] > 0 or leak0 > ONSET_LEAK * p_run[w] or not at[w, 0, 1] < 0:
                 verdict[w] = "force at the first sample"
             elif leak1 > ONSET_LEAK * p_run[w]:
                 if at[w, 1, 0] > 0 and at[w, 1, 1] > 0:
@@ -301,6 +312,18 @@ class Bracket:
         xs, gs = self._fn("_free_steps", n, T)(x0.T, np.repeat(hf, n)[None, :])
         fx = np.concatenate([x0[:, None, :], _cols(xs).reshape(T, n, self._nx)], axis=1)   # (T, n + 1, NX)
         fg = np.concatenate([g0[:, None, :], _cols(gs).reshape(T, n, 2)], axis=1)       # (T, n + 1, 2)
+        # a flight that blew up met another (stiff) contact of the chain on the way, which this non-stiff RK4
+        # cannot follow: its window is left to the refinement
+        with np.errstate(invalid="ignore"):
+            diverged = ~((np.abs(fx) < BLOWN).all(axis=(1, 2)) & (np.abs(fg) < BLOWN).all(axis=(1, 2)))
+        if diverged.any():
+            for k in np.nonzero(diverged)[0]:
+                verdict[ws[k]] = "free flight met another contact"
+            keep = ~diverged
+            ws, t0, x0, g0, spans, hf, fx, fg = (a[keep] for a in (ws, t0, x0, g0, spans, hf, fx, fg))
+            T = len(ws)
+            if not T:
+                return []
         # a closing inside a step, also one whose gap dips below zero and back within it (a slow bounce's
         # free flight from an end still at positive gap: both samples above zero)
         closes, sub = _closings(fg[:, :-1], fg[:, 1:], hf[:, None])

@@ -316,7 +316,7 @@ class CStepSimulator:
             raise SettingError(f"scene {model.scene!r} has {len(contacts)} contacts: the rigid mode handles one")
         self.model, self.params, self.options = model, params, options
         self.contact = contacts[0]
-        chi = params.values.get("chi") if chi is None else chi
+        chi = self.contact.restitution(model.initial_state) if chi is None else chi
         if chi is None or not (0 <= float(chi) <= 1):
             raise SettingError(f"chi = {chi!r}: allowed 0 <= chi <= 1")
         self.every = int(round(options.dt_out / options.step))    # whole (SolverOptions.check)
@@ -325,7 +325,9 @@ class CStepSimulator:
         self.cs = CStep(model.where.parent, trace=True)
         values = {"chi": float(chi), "resting_speed": RESTING_SPEED}
         fields = [f for f, _ in self.cs.Params._fields_]
-        values.update({k: v for k, v in params.values.items() if k in fields and k != "chi"})
+        # the step's fields are the free parameters by name, a stopper's ``knee.k`` as ``knee_k``
+        values.update({k.replace(".", "_"): v for k, v in params.values.items()
+                       if k.replace(".", "_") in fields and k != "chi"})
         self.cs.set(**values)
 
     def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> SimResult:

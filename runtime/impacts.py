@@ -92,7 +92,9 @@ class ImpactFinder:
         starts = [traj.x[i0] for i0, _ in runs] or [traj.x[0]]
         self.duration = min(contact.duration(x) for x in starts)
         bracket = self._bracket(j, contact)
-        fast = bracket.measure_all(traj.t, traj.x, impulse, runs) if bracket is not None else [None] * len(runs)
+        others = np.delete(traj.impulse, j, axis=1)
+        fast = (bracket.measure_all(traj.t, traj.x, impulse, runs, others) if bracket is not None
+                else [None] * len(runs))
         measured = [im for ims in fast if ims is not None for im in ims]
         for (i0, i1), ims in zip(runs, fast):
             interrupt.check()

@@ -53,7 +53,8 @@ class RigidModel:
                                "modes handle one")
         self.model, self.params = model, params
         self.contact = contacts[0]
-        self.chi = float(params.values.get("chi") if chi is None else chi)
+        # the stopper's nominal restitution (eq 17; a chain's stopper with a constant c: at the scene's start)
+        self.chi = float(self.contact.restitution(model.initial_state) if chi is None else chi)
         if not (0 <= self.chi <= 1):
             raise SettingError(f"chi = {self.chi!r}: allowed 0 <= chi <= 1")
         nq = model.nq

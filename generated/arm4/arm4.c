@@ -262,7 +262,7 @@ void arm4_elbow_force(const double x[8], const double xdot[8], const double p[4]
     const double I_elbow = 1.0/(3.1811918084150075 + w13*(w12*w12) + w24*(w23*w23) + w4*(w3*w3));
     const double w49 = sqrt(I_elbow);
     const double w50 = 2.0*w49;
-    const double I_rate_elbow = (I_elbow*I_elbow)*(x[4]*(-w34 - w35 - w37 + w33*(-w29 - w31 - w25*w32)) + x[5]*(w34 - w41 - w43 + w27*(-w39 - w25*w40 + 0.1385533065*w28*w33)) + x[6]*(w35 + w41 - w46 + w26*(w27*w38 + w30*w33 - w25*w44)) + x[7]*(w37 + w43 + w46 + w25*(w36 + w42 + w45)));
+    const double I_rate_elbow = (I_elbow*I_elbow)*(xdot[0]*(-w34 - w35 - w37 + w33*(-w29 - w31 - w25*w32)) + xdot[1]*(w34 - w41 - w43 + w27*(-w39 - w25*w40 + 0.1385533065*w28*w33)) + xdot[2]*(w35 + w41 - w46 + w26*(w27*w38 + w30*w33 - w25*w44)) + xdot[3]*(w37 + w43 + w46 + w25*(w36 + w42 + w45)));
     force[0] = w48*w50 + delta_elbow*p[1];
     force[1] = delta_dot_elbow*p[1] + w48*I_rate_elbow/w49 + w47*w50*delta_rate_dot_elbow*p[0];
 }
@@ -389,7 +389,7 @@ void arm4_wrist_force(const double x[8], const double xdot[8], const double p[4]
     const double I_wrist = 1.0/(w2 + w10*(w9*w9) + w21*(w20*w20));
     const double w46 = sqrt(I_wrist);
     const double w47 = 2.0*w46;
-    const double I_rate_wrist = (I_wrist*I_wrist)*(x[4]*(-w31 - w32 - w34 + w25*(-w27 - w29 - w22*w30)) + x[5]*(w31 - w38 - w40 + w24*(-w36 - w22*w37 + 0.1385533065*w25*w26)) + x[6]*(w32 + w38 - w43 + w23*(w24*w35 + w25*w28 - w22*w41)) + x[7]*(w34 + w40 + w43 + w22*(w33 + w39 + w42)));
+    const double I_rate_wrist = (I_wrist*I_wrist)*(xdot[0]*(-w31 - w32 - w34 + w25*(-w27 - w29 - w22*w30)) + xdot[1]*(w31 - w38 - w40 + w24*(-w36 - w22*w37 + 0.1385533065*w25*w26)) + xdot[2]*(w32 + w38 - w43 + w23*(w24*w35 + w25*w28 - w22*w41)) + xdot[3]*(w34 + w40 + w43 + w22*(w33 + w39 + w42)));
     force[0] = w45*w47 + delta_wrist*p[3];
     force[1] = delta_dot_wrist*p[3] + w45*I_rate_wrist/w46 + w44*w47*delta_rate_dot_wrist*p[2];
 }

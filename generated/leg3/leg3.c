@@ -485,7 +485,7 @@ void leg3_hip_flexion_force(const double x[6], const double xdot[6], const doubl
     const double I_hip_flexion = 1.0/(0.8042877173740005 + w11*(w10*w10) + 0.14870281038303884*w6*w7);
     const double w27 = sqrt(I_hip_flexion);
     const double w28 = 2.0*w27;
-    const double I_rate_hip_flexion = (I_hip_flexion*I_hip_flexion)*(x[3]*(-w19 - w21 + w18*(-w16 - w13*w17)) + x[4]*(w19 - w24 + w14*(-w13*w22 + 0.479455330921875*w15*w18)) + x[5]*(w21 + w24 + w13*(w20 + w23)));
+    const double I_rate_hip_flexion = (I_hip_flexion*I_hip_flexion)*(xdot[0]*(-w19 - w21 + w18*(-w16 - w13*w17)) + xdot[1]*(w19 - w24 + w14*(-w13*w22 + 0.479455330921875*w15*w18)) + xdot[2]*(w21 + w24 + w13*(w20 + w23)));
     force[0] = w26*w28 + delta_hip_flexion*p[0];
     force[1] = delta_dot_hip_flexion*p[0] + w26*I_rate_hip_flexion/w27 + w25*w28*delta_rate_dot_hip_flexion*p[2];
 }
@@ -577,7 +577,7 @@ void leg3_knee_force(const double x[6], const double xdot[6], const double p[12]
     const double I_knee = 1.0/(0.8042877173740005 + w12*(w11*w11) + w4*(w3*w3));
     const double w27 = sqrt(I_knee);
     const double w28 = 2.0*w27;
-    const double I_rate_knee = (I_knee*I_knee)*(x[3]*(-w19 - w21 + w18*(-w16 - w13*w17)) + x[4]*(w19 - w24 + w14*(-w13*w22 + 0.479455330921875*w15*w18)) + x[5]*(w21 + w24 + w13*(w20 + w23)));
+    const double I_rate_knee = (I_knee*I_knee)*(xdot[0]*(-w19 - w21 + w18*(-w16 - w13*w17)) + xdot[1]*(w19 - w24 + w14*(-w13*w22 + 0.479455330921875*w15*w18)) + xdot[2]*(w21 + w24 + w13*(w20 + w23)));
     force[0] = w26*w28 + delta_knee*p[3];
     force[1] = delta_dot_knee*p[3] + w26*I_rate_knee/w27 + w25*w28*delta_rate_dot_knee*p[5];
 }
@@ -667,7 +667,7 @@ void leg3_ankle_dorsi_force(const double x[6], const double xdot[6], const doubl
     const double I_ankle_dorsi = 1.0/(w2 + w10*(w9*w9));
     const double w25 = sqrt(I_ankle_dorsi);
     const double w26 = 2.0*w25;
-    const double I_rate_ankle_dorsi = (I_ankle_dorsi*I_ankle_dorsi)*(x[3]*(-w17 - w19 + w13*(-w15 - w11*w16)) + x[4]*(w17 - w22 + w12*(-w11*w20 + 0.479455330921875*w13*w14)) + x[5]*(w19 + w22 + w11*(w18 + w21)));
+    const double I_rate_ankle_dorsi = (I_ankle_dorsi*I_ankle_dorsi)*(xdot[0]*(-w17 - w19 + w13*(-w15 - w11*w16)) + xdot[1]*(w17 - w22 + w12*(-w11*w20 + 0.479455330921875*w13*w14)) + xdot[2]*(w19 + w22 + w11*(w18 + w21)));
     force[0] = w24*w26 + delta_ankle_dorsi*p[6];
     force[1] = delta_dot_ankle_dorsi*p[6] + w24*I_rate_ankle_dorsi/w25 + w23*w26*delta_rate_dot_ankle_dorsi*p[8];
 }
@@ -755,7 +755,7 @@ void leg3_ankle_plantar_force(const double x[6], const double xdot[6], const dou
     const double I_ankle_plantar = 1.0/(w2 + w10*(w9*w9));
     const double w25 = sqrt(I_ankle_plantar);
     const double w26 = 2.0*w25;
-    const double I_rate_ankle_plantar = (I_ankle_plantar*I_ankle_plantar)*(x[3]*(-w17 - w19 + w13*(-w15 - w11*w16)) + x[4]*(w17 - w22 + w12*(-w11*w20 + 0.479455330921875*w13*w14)) + x[5]*(w19 + w22 + w11*(w18 + w21)));
+    const double I_rate_ankle_plantar = (I_ankle_plantar*I_ankle_plantar)*(xdot[0]*(-w17 - w19 + w13*(-w15 - w11*w16)) + xdot[1]*(w17 - w22 + w12*(-w11*w20 + 0.479455330921875*w13*w14)) + xdot[2]*(w19 + w22 + w11*(w18 + w21)));
     force[0] = w24*w26 + delta_ankle_plantar*p[9];
     force[1] = delta_dot_ankle_plantar*p[9] + w24*I_rate_ankle_plantar/w25 + w23*w26*delta_rate_dot_ankle_plantar*p[11];
 }

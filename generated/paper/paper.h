@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 a10a417d727ce709694f80d84484e8aee8f8a5efee129cbf678682c6062f7da4; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 829ed7fc8044c5d6be2eda36cb3c01f1d0f5e032ded50a1df7f393d87d00760d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_H
 #define SELFIMPACT_PAPER_H

@@ -21,26 +21,19 @@ import sympy as sp
 
 from selfimpact.derive import model, scene
 
-from .conftest import GENERATED, c_model, load_casadi_module, reference
+from .conftest import GENERATED, c_model, gap_allowance, load_casadi_module, random_params, random_states, reference
 
 N_STATES = 1000
 TOL = 1e-12
 
 
-def _states(rng, n, theta=3.0, omega=20.0):
+def _states(rng, n, sc):
     """Random states; a third of them within 1e-9 rad of contact (either side)."""
-    x = np.column_stack([rng.uniform(-theta, theta, n), np.zeros(n),
-                         rng.uniform(-omega, omega, n), rng.uniform(-omega, omega, n)])
-    x[:, 1] = x[:, 0] + rng.uniform(-0.5, 0.5, n)
-    near = rng.random(n) < 1 / 3
-    x[near, 1] = x[near, 0] + rng.uniform(-1e-9, 1e-9, near.sum())
-    return x
+    return random_states(rng, sc, n)
 
 
 def _params(sc, rng):
-    values = model.parameter_values(sc)
-    sample = {"c": rng.uniform(0, 2e3), "k": 10 ** rng.uniform(6, 12), "r": 10 ** rng.uniform(6, 10)}
-    return np.array([sample.get(n, values[s]) for n, s in zip(sc.free, model.free_symbols_of(sc), strict=True)])
+    return random_params(sc, rng)
 
 
 def _relerr(a, b):
@@ -63,7 +56,7 @@ def backends(request, tmp_path_factory):
 def test_backends_agree(backends):
     sc, specs, c, cas = backends
     rng = np.random.default_rng(7)
-    states = _states(rng, N_STATES)
+    states = _states(rng, N_STATES, sc)
     nu = len(sc.inputs)
     worst = 0.0
     for name, spec in specs.items():
@@ -76,16 +69,22 @@ def test_backends_agree(backends):
         ref_on = reference(spec, lambda out: out.replace(sp.tanh, lambda a: sp.Integer(1)))
         ref_abs = reference(spec, lambda out: out.replace(lambda e: e.is_Add,
                                                           lambda e: sp.Add(*[sp.Abs(t) for t in e.args])))
+        # the draws as before (per state: u, p, xdot), the reference on every state at once
+        draws = [(rng.uniform(-0.5, 0.5, nu), _params(sc, rng), rng.uniform(-10, 10, 2 * sc.n)) for _ in states]
+        argv = {"x": states, "u": np.array([d[0] for d in draws]).reshape(len(states), nu),
+                "p": np.array([d[1] for d in draws]).reshape(len(states), -1), "xdot": np.array([d[2] for d in draws])}
+        columns = [c for a in spec.args for c in argv[a.name].T]
+        want_all = np.array(ref(*columns), dtype=float).T                       # (states, outputs)
+        scale_all = np.maximum.reduce([np.ones(len(states)), np.max(np.abs(want_all), axis=1),
+                                       np.max(np.abs(np.array(ref_on(*columns), dtype=float)), axis=0),
+                                       np.max(np.abs(np.array(ref_abs(*columns), dtype=float)), axis=0)])
+        # a gap off zero by a stopper's angle is rounded (theta - theta_parent - angle): inside the switch
+        # the outputs move with that rounding, however they are evaluated (zero for the paper's phi_s = 0)
+        scale_all = scale_all + gap_allowance(ref, spec, columns, sc) / TOL
         for i, x in enumerate(states):
-            u = rng.uniform(-0.5, 0.5, nu)
-            p = _params(sc, rng)
-            xd = rng.uniform(-10, 10, 4)
-            argv = {"x": x, "xdot": xd, "u": u, "p": p}
-            args = [argv[a.name] for a in spec.args]
-            flat = np.concatenate(args)
-            want = np.array(ref(*flat), dtype=float).ravel()
-            scale = max(1.0, np.max(np.abs(want)), np.max(np.abs(np.array(ref_on(*flat), dtype=float))),
-                        np.max(np.abs(np.array(ref_abs(*flat), dtype=float))))
+            args = [argv[a.name][i] for a in spec.args]
+            p = argv["p"][i]
+            want, scale = want_all[i], scale_all[i]
             got_cas = got_c = None
             if cas is not None and name in cas:
                 got_cas = np.array(cas[name](*args)).ravel()

@@ -29,7 +29,7 @@ from selfimpact.derive import model, scene
 from selfimpact.runtime import cbuild
 from selfimpact.runtime.model import Model, SettingError
 
-from .conftest import GENERATED, c_model, load_casadi_module, reference
+from .conftest import GENERATED, c_model, load_casadi_module, random_params, random_states, reference
 
 N_STATES = 300
 TOL_DOUBLE = 1e-12
@@ -43,19 +43,13 @@ def _manifest(name):
 C_BUILDS = [(name, ctype) for name in scene.shipped() for ctype in _manifest(name).get("c_types", [])]
 
 
-def _states(rng, n):
+def _states(rng, n, sc):
     """Random states; a third within 1e-9 rad of contact (either side)."""
-    x = np.column_stack([rng.uniform(-3, 3, n), np.zeros(n), rng.uniform(-20, 20, n), rng.uniform(-20, 20, n)])
-    x[:, 1] = x[:, 0] + rng.uniform(-0.5, 0.5, n)
-    near = rng.random(n) < 1 / 3
-    x[near, 1] = x[near, 0] + rng.uniform(-1e-9, 1e-9, near.sum())
-    return x
+    return random_states(rng, sc, n)
 
 
 def _params(sc, rng):
-    values = model.parameter_values(sc)
-    sample = {"c": rng.uniform(0, 2e3), "k": 10 ** rng.uniform(6, 12), "r": 10 ** rng.uniform(6, 10)}
-    return np.array([sample.get(n, values[s]) for n, s in zip(sc.free, model.free_symbols_of(sc), strict=True)])
+    return random_params(sc, rng)
 
 
 def _lambdified(spec):
@@ -85,20 +79,20 @@ def test_every_c_function_matches_the_reference(name, ctype):
     worst = {}
     for fname, fn in cm.functions.items():
         reference = _lambdified(specs[fname])
-        for x in _states(rng, N_STATES):
-            given = {"x": x, "xdot": rng.uniform(-1e3, 1e3, 4), "u": rng.uniform(-0.5, 0.5, len(sc.inputs)),
+        for x in _states(rng, N_STATES, sc):
+            given = {"x": x, "xdot": rng.uniform(-1e3, 1e3, 2 * sc.n), "u": rng.uniform(-0.5, 0.5, len(sc.inputs)),
                      "p": _params(sc, rng)}
             args = [given[a["name"]] for a in fn.args]
             if ctype == "float":  # both builds see the same (float) state
                 args = [np.float32(a).astype(np.float64) if a is not given["p"] else a for a in args]
             got = fn.raw(*args)
             assert got.shape == (fn.output["size"],)
-            want, scale = reference(*np.concatenate(args))
             if ctype == "double" and cas is not None:
                 want_cas = np.array(cas[fname](*args), dtype=float).ravel()
                 err = np.max(np.abs(got - want_cas)) / max(1.0, np.max(np.abs(want_cas)))
                 tol = TOL_DOUBLE
             else:
+                want, scale = reference(*np.concatenate(args))
                 err = np.max(np.abs(got - want)) / scale
                 tol = TOL_DOUBLE if ctype == "double" else TOL_FLOAT
             worst[fname] = max(worst.get(fname, 0.0), err)
@@ -113,25 +107,28 @@ def test_convenience_methods_follow_the_signatures(name):
     sc = scene.load(name)
     params = _params(sc, np.random.default_rng(1))
     cm = cbuild.CModel(name, params)
-    x = np.array([0.3, 0.3 + 1e-3, 1.0, -2.0])
+    n = sc.n
+    # every joint 1e-3 rad past straight, the last link the fastest
+    x = np.concatenate([0.3 + 1e-3 * np.arange(n), [1.0] * (n - 1) + [-2.0]])
     xdot = cm.ode(x)
-    assert xdot.shape == (4,) and np.all(np.isfinite(xdot)) and np.any(xdot[2:] != 0)
-    assert xdot[0] == x[2] and xdot[1] == x[3]
+    assert xdot.shape == (2 * n,) and np.all(np.isfinite(xdot)) and np.any(xdot[n:] != 0)
+    np.testing.assert_array_equal(xdot[:n], x[n:])
     if scene.Target.CASADI in sc.targets:
         m = Model.load(name)
         args = [x, *([np.zeros(len(sc.inputs))] if sc.inputs else []), params]
         np.testing.assert_allclose(xdot, np.array(m.function("ode")(*args)).ravel(), rtol=1e-13, atol=1e-13)
     if sc.jacobian:
-        assert cm.jac(x).shape == (4, 4)
+        assert cm.jac(x).shape == (2 * n, 2 * n)
     if "energy" in cm.functions:
         assert np.isfinite(cm.energy(x))
     if "knee_gap" in cm.functions:
+        (knee,) = [st for st in sc.stoppers if st.name == "knee"]
         delta, rate = cm.knee_gap(x)
-        assert delta == pytest.approx(1e-3 - model.parameter_values(sc)[model.s.phi_s], abs=1e-15)
-        assert rate == -3.0
-        if "contact_torque" in cm.functions:
+        assert delta == pytest.approx(1e-3 - knee.angle, abs=1e-15)
+        assert rate == x[n + 1] - x[n]
+        if "contact_torque" in cm.functions and len(sc.stoppers) == 1:
             assert cm.contact_torque(x) == pytest.approx(float(cm.knee_torque(x)[0]), rel=1e-15)
-        assert list(cm.knee_direction(x)) == [-1.0, 1.0]
+        assert list(cm.knee_direction(x)) == [-1.0, 1.0] + [0.0] * (n - 2)
 
 
 def test_wrong_arguments_are_refused_with_the_signature():

@@ -132,7 +132,8 @@ def _values(module, rng):
     return values, p
 
 
-CASADI_SCENES = [n for n in scene.shipped() if scene.Target.CASADI in scene.load(n).targets]
+#: the two-link scenes: the references here are the paper's equations (chains: tests/codegen/test_chain_codegen.py)
+CASADI_SCENES = [n for n in scene.shipped() if scene.Target.CASADI in scene.load(n).targets and scene.load(n).legacy]
 
 
 @pytest.fixture(scope="module", params=CASADI_SCENES)
