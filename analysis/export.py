@@ -1,11 +1,13 @@
 """Export a run for other tools: CSV (samples, and the impacts beside them) and MATLAB ``.mat``.
 
-- ``FILE.csv``: one row per sample; columns ``t``, the state ``theta1, theta2, omega1, omega2`` and every
+- ``FILE.csv``: one row per sample; columns ``t``, the state ``theta1 .. thetaN, omega1 .. omegaN`` and every
   series the run carries (``energy``, ``angular_momentum``, ``contact_torque``, ``knee_angle``,
-  ``penetration``, ``impulse``), each header naming its unit (``t [s]``); numbers with 17 significant
-  digits, so that they read back to the same doubles.
-- ``FILE_impacts.csv`` beside it: one row per impact, the fields of ``runtime.result.Impact`` with units.
-- ``FILE.mat`` (``scipy.io.savemat``, MATLAB 5 format): ``t`` (n x 1), ``x`` (n x 4), one variable per
+  ``penetration``, ``joint_angles``, ``impulse``; a series with one column per stopper or joint named by it:
+  ``contact_torque_knee``, ``joint_angle_shank``), each header naming its unit (``t [s]``); numbers with 17
+  significant digits, so that they read back to the same doubles.
+- ``FILE_impacts.csv`` beside it: one row per impact, the fields of ``runtime.result.Impact`` with units, its
+  angles as the columns ``theta1 .. thetaN``.
+- ``FILE.mat`` (``scipy.io.savemat``, MATLAB 5 format): ``t`` (n x 1), ``x`` (n x 2N), one variable per
   series, ``impacts`` (a struct of column vectors, one field per ``Impact`` field), ``units`` (a struct
   naming each variable's unit) and ``scene``, ``mode``, ``parameters`` (a struct of the values used).
 

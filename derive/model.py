@@ -22,6 +22,7 @@ from functools import cache
 import sympy as sp
 
 from . import contact, energies, lagrange, restitution
+from . import scene as scene_module
 from . import symbols as s
 from .lagrange import EquationsOfMotion
 from .linsolve import LDL
@@ -316,7 +317,7 @@ def contacts(scene: Scene) -> tuple[contact.Contact, ...]:
 
 
 #: the quantities emitted per contact: (function suffix, CONTACTS key)
-CONTACT_FUNCTIONS = ("gap", "force", "torque", "elastic_energy", "direction", "inertia", "load")
+CONTACT_FUNCTIONS = scene_module.CONTACT_SUFFIXES
 
 
 def _state_argument(sm: SceneModel) -> Argument:

@@ -81,6 +81,11 @@ _PART = {"kind", "mass", "start", "end", "at", "radius", "name"}
 _STOPPER = {"name", "joint", "side", "angle", "k", "c", "chi", "r", "adhesion_cut"}
 _CONTACT = {"stopper", "k", "c", "chi", "r", "adhesion_cut"}
 _INITIAL = {"state", "t_end"}
+#: what each stopper's functions are called after its name (derive.model.CONTACT_FUNCTIONS), and the names of the
+#: scene's other functions, which a stopper's may not take
+CONTACT_SUFFIXES = ("gap", "force", "torque", "elastic_energy", "direction", "inertia", "load")
+RESERVED = ("ode", "dae_res", "ode_jac", "mass_matrix", "forcing", "mechanical_energy", "restitution", "contact_end",
+            "effective_inertia", "damping_ratio", "damping", "joint_positions")
 #: a stopper's parameters that may be free (``<stopper>.<role>``); chi makes the damping ratio xi an argument
 STOPPER_FREE = ("angle", "k", "c", "chi", "r")
 
@@ -499,11 +504,11 @@ def _chain_free(top: _Reader, n: int, stoppers_raw: list[dict]) -> tuple[tuple[s
 
 
 def _parse_chain(data: dict, where: str) -> Scene:
+    if "contact" in data:
+        raise SceneError(f"{where}: contact = {data['contact']!r}: a chain's stoppers are [[stoppers]] tables (the "
+                         "[contact] table belongs to the two-link format with [geometry] upper and lower)")
     top = _Reader(where, data, "", _CHAIN_TOP)
     name, description = _header(top)
-    if "contact" in data:
-        top.fail("contact", data["contact"], "a chain's stoppers are [[stoppers]] tables (the [contact] table "
-                 "belongs to the two-link format with [geometry] upper and lower)")
     g = top.table_of("geometry", _CHAIN_GEOMETRY)
     link_tables = g.tables("links", _CHAIN_LINK, "link")
     if not link_tables:
@@ -567,12 +572,12 @@ def _check_stoppers(where: str, stoppers: tuple[Stopper, ...], names: list[str])
             raise SceneError(f"{where}: stoppers {low.name!r} (lower, angle {low.angle!r} rad) and {sp_.name!r} "
                              f"(upper, angle {sp_.angle!r} rad) on joint {names[sp_.joint]!r}: allowed: the lower "
                              "limit below the upper one (else the joint is always in contact)")
-    funcs = [f"{sp_.name}_{q}" for sp_ in stoppers for q in ("gap", "force", "torque", "elastic_energy",
-                                                              "direction", "inertia", "load")]
-    dup = next((f for i, f in enumerate(funcs) if f in funcs[:i]), None)
+    funcs = [f"{sp_.name}_{q}" for sp_ in stoppers for q in CONTACT_SUFFIXES]
+    taken = RESERVED + tuple(o.value for o in Output)
+    dup = next((f for i, f in enumerate(funcs) if f in funcs[:i] or f in taken), None)
     if dup is not None:
-        raise SceneError(f"{where}: stopper names {[sp_.name for sp_ in stoppers]}: two of them would emit the "
-                         f"function {dup!r}; allowed: names that are not one another's prefix with a function's name")
+        raise SceneError(f"{where}: stopper names {[sp_.name for sp_ in stoppers]}: one would emit the function "
+                         f"{dup!r}, which is another function's name; allowed: another stopper name")
 
 
 def joint_angle(state: tuple[float, ...], joint: int) -> float:

@@ -1,6 +1,8 @@
 """The engine: run generated scenes with CasADi and numpy only (never SymPy or ``derive``).
 
-State order everywhere: x = (theta1, theta2 [rad], omega1, omega2 [rad/s]); time in s.
+State order everywhere: x = (theta1 .. thetaN [rad], omega1 .. omegaN [rad/s]), the scene's links proximal to
+distal (``Model.nq``, ``Model.nx`` from the generated module; the paper's two links: theta1, theta2, omega1,
+omega2); time in s.
 
     from selfimpact.runtime import Model, SolverOptions, simulate
     run = simulate("paper", {"chi": 0.8}, t_end=20.0)            # compliant, CVODES, sticking mode on

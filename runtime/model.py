@@ -3,7 +3,7 @@
 The runtime reads ``generated/<scene>/<ident>_casadi.py`` by path (it never imports SymPy or
 ``derive``). A scene file (``*.toml``) is generated on demand, by the ``selfimpact generate`` command in a
 subprocess, into a private per-user cache keyed by the file's content (``scene_cache_dir``). State order
-everywhere: x = (theta1, theta2 [rad], omega1, omega2 [rad/s]).
+everywhere: x = (theta1 .. thetaN [rad], omega1 .. omegaN [rad/s]), N = ``Model.nq`` links proximal to distal.
 """
 
 from __future__ import annotations
@@ -244,7 +244,8 @@ class Model:
     free : tuple of str
         Free parameters, in the order of ``p`` (c, never chi: ``parameters`` converts chi to c).
     inputs : tuple of str
-        Joint torques ``u`` the Functions take (``hip``, ``knee``) [N m].
+        Joint torques ``u`` the Functions take [N m]: ``hip``, ``knee`` in the two-link format; a chain's by
+        link name (the torque at that link's proximal joint).
     baked : dict
         Parameters folded into the generated code, by name.
     nominal : dict
@@ -252,7 +253,7 @@ class Model:
     blocks : dict
         Which contact terms were emitted (e.g. ``adhesion_cut``).
     initial_state : numpy.ndarray
-        The scene's initial state, shape (4,).
+        The scene's initial state, shape (NX,).
     t_end : float
         The scene's horizon [s].
     functions : dict
@@ -392,7 +393,7 @@ class Model:
         return value
 
     def energy_of(self, x, params: Parameters) -> float:
-        """Total energy [J] (kinetic + potential + the stopper's elastic energy) at state ``x`` (4,), or nan
+        """Total energy [J] (kinetic + potential + the stoppers' elastic energy) at state ``x`` (NX,), or nan
         when the scene does not emit it."""
         return float(self.function("energy")(x, list(params.vector))) if self.has("energy") else math.nan
 
@@ -530,14 +531,23 @@ class Model:
         rest = self.function("restitution")
         return bisect_decreasing(lambda z: float(rest(z)), chi, 0.0, 1.0)
 
+    def _two_link_only(self, what: str) -> None:
+        if not self.has("effective_inertia"):
+            raise SettingError(f"scene {self.scene!r}: {what} is the two-link format's knee's (eq 20 constant on the "
+                               "stopper); a chain's stoppers have one per configuration: use "
+                               "Model.contacts(params)[j].inertia(x), .duration(x), .restitution(x)")
+
     def inertia(self, values: dict[str, float]) -> float:
-        """Effective knee inertia I = 1/(e^T M^-1 e) [kg m^2] (eq 20) at ``values`` (``Parameters.values``)."""
+        """Effective knee inertia I = 1/(e^T M^-1 e) [kg m^2] (eq 20) at ``values`` (``Parameters.values``); the
+        two-link format only (SettingError otherwise: a chain's stoppers answer ``Contact.inertia(x)``)."""
+        self._two_link_only("the effective inertia")
         args = self.signatures["effective_inertia"]["args"]
         return float(self.function("effective_inertia").call([[values[n] for n in a["entries"]] for a in args])[0])
 
     def damping_for(self, chi: float, values: dict[str, float]) -> float:
         """c [N m s/rad] giving restitution chi at stiffness values['k'] (eq 17 inverted by bisection; for a
         scene with chi free, by the emitted ``damping_ratio``, the same inverse its functions compute)."""
+        self._two_link_only("c for a chi")
         if chi == 1.0:
             return 0.0          # exactly elastic (the bisection would stop at xi ~ 1e-16)
         if "chi" in self.free:
@@ -549,11 +559,13 @@ class Model:
 
     def restitution_of(self, values: dict[str, float]) -> float:
         """Restitution chi of the reduced oscillator for ``values["c"]`` and ``values["k"]`` (eq 17)."""
+        self._two_link_only("chi of a c")
         xi = values["c"] / (2.0 * math.sqrt(values["k"] * self.inertia(values)))
         return float(self.function("restitution")(xi))
 
     def impact_duration(self, values: dict[str, float]) -> float:
         """Duration [s] of one impact of the reduced oscillator, from contact to zero force (eq 18)."""
+        self._two_link_only("the impact duration")
         inertia = self.inertia(values)
         omega0 = math.sqrt(values["k"] / inertia)
         xi = values["c"] / (2.0 * math.sqrt(values["k"] * inertia))

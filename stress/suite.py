@@ -8,8 +8,9 @@ Every case runs the compliant model (sticking mode on) unless it says otherwise,
 - bookkeeping: the energy lost by the measured impacts (plus what the sticking switches removed) must
   account for the drop of E within 5 % (else impacts were missed or mis-measured);
 - step-size collapse (more than 1e6 steps per simulated second);
-- the knee angle leaving (-2 pi, 0]: the model does not wrap it, so a knee that turns a full turn open
-  does not meet the stopper's other face (a real knee cannot do this; the model says so).
+- a stopper's gap below -2 pi (``joint_wrap``; the paper's knee leaving (-2 pi, 0]): the model does not wrap it,
+  so a knee that turns a full turn open does not meet the stopper's other face (a real knee cannot do this; the
+  model says so).
 Outcome: ``pass``, ``warn`` (a trap noticed, results usable with care) or ``fail``.
 """
 

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 9e48ab5db150e7847cd46290e1727f553037edde9677c2973a861f04dac70258; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 48369f0d09f9dc0c4ba795eaf3c7969c4d1c142e7d48575a9bccd7e9aed35e77; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

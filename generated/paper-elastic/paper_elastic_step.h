@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 9e48ab5db150e7847cd46290e1727f553037edde9677c2973a861f04dac70258; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 48369f0d09f9dc0c4ba795eaf3c7969c4d1c142e7d48575a9bccd7e9aed35e77; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H

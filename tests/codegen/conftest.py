@@ -63,7 +63,8 @@ def reference(spec, transform=lambda out: out):
 
 def gap_allowance(ref, spec, flat, sc) -> float:
     """How much a function's value can move with the unavoidable rounding of its gaps: a gap is the difference
-    theta_joint - theta_parent - angle, rounded to ~eps (|phi| + |delta|) whatever the order of evaluation, and inside the smooth switch (r delta ~ 1) the switched torque changes by U'(delta) T
+    theta_joint - theta_parent - angle, rounded to ~eps (|phi| + |delta|) whatever the order of evaluation, and
+    inside the smooth switch (r delta ~ 1) the switched torque changes by U'(delta) T
     times that (with a damping torque c delta' of ~1e3 N m and r ~ 1e10: 1e-4 N m for 1e-16 rad). The largest
     change of the reference when one gap moves by its rounding bound (below); per state when the arguments are
     arrays of states."""

@@ -56,7 +56,8 @@ def backends(request, tmp_path_factory):
 def test_backends_agree(backends):
     sc, specs, c, cas = backends
     rng = np.random.default_rng(7)
-    states = _states(rng, N_STATES, sc)
+    # a chain's functions cost ~5x a two-link scene's to evaluate: fewer states (still ~20 near each stopper)
+    states = _states(rng, N_STATES if sc.n == 2 else N_STATES // 4, sc)
     nu = len(sc.inputs)
     worst = 0.0
     for name, spec in specs.items():

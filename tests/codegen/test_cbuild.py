@@ -79,7 +79,7 @@ def test_every_c_function_matches_the_reference(name, ctype):
     worst = {}
     for fname, fn in cm.functions.items():
         reference = _lambdified(specs[fname])
-        for x in _states(rng, N_STATES, sc):
+        for x in _states(rng, N_STATES if sc.n == 2 else N_STATES // 3, sc):   # a chain's cost ~5x
             given = {"x": x, "xdot": rng.uniform(-1e3, 1e3, 2 * sc.n), "u": rng.uniform(-0.5, 0.5, len(sc.inputs)),
                      "p": _params(sc, rng)}
             args = [given[a["name"]] for a in fn.args]

@@ -116,8 +116,11 @@ FLAGGED_CLI = [
     (["--set", "chi=0.8", "--set", "k=1e15", "--set", "r=1e8", "--t-end", "0.6"], 3, "check failed: switch_too_soft"),
     (["--set", "chi=0.8", "--set", "k=1e15", "--set", "r=1e8", "--t-end", "0.6"], 3, "measured chi_eff 0.839"),
     (["--set", "chi=0.8", "--set", "r=1e8", "--t-end", "0.6"], 0, "warning: switch_too_soft"),
-    # links spinning at 1e4 rad/s graze the stopper at < 0.01 rad/s: no impact is resolved by the switch
-    (["--set", "chi=1", "--x0", "0,0,1e4,1e4", "--t-end", "0.005", "--dt-out", "1e-4"], 3, "switch_too_soft"),
+    # links spinning at 1e4 rad/s graze the stopper at ~0.01 rad/s: no impact is resolved by the switch. The
+    # fastest graze of this chaotic run moved between 0.008 and 0.012 rad/s with rounding-level changes of the
+    # model, across omega0 / r = 0.0117 rad/s at r = 1e10 (fail / warn); r = 1e9 puts them a decade below
+    (["--set", "chi=1", "--set", "r=1e9", "--x0", "0,0,1e4,1e4", "--t-end", "0.005", "--dt-out", "1e-4"], 3,
+     "switch_too_soft"),
     (["--set", "chi=0.8", "--set", "r=1e14", "--t-end", "0.3"], 0, "warning: switch_step"),
     (["--set", "chi=0.8", "--set", "r=10", "--mode", "rigid", "--t-end", "0.3"], 0, "checks: pass"),
 ]

@@ -68,7 +68,7 @@ def test_known_traps_are_named(quick):
 def test_a_knee_turning_a_full_turn_is_reported():
     case = next(c for c in stress.cases(False) if c.name == "knee turns open a full turn")
     o = stress.evaluate(case)
-    assert any("knee angle left (-2 pi, 0]" in d for d in o.diagnostics)
+    assert any("knee stopper's gap reached" in d and "below -2 pi" in d for d in o.diagnostics)
 
 
 def test_float32_is_fine_only_for_a_soft_wide_contact():
