@@ -89,7 +89,8 @@ def runs(quick: bool) -> list[dict]:
 
 
 def markdown(gen: list[dict], run: list[dict]) -> str:
-    lines = ["| scene | links | stoppers | cold generate CPU [s] | ode ops | ode_jac ops |", "|---|---|---|---|---|---|"]
+    lines = ["| scene | links | stoppers | cold generate CPU [s] | ode ops | ode_jac ops |",
+             "|---|---|---|---|---|---|"]
     lines += [f"| {r['scene']} | {r['links']} | {r['stoppers']} | {r['cpu_s']:.2f} | {r['ode_ops']} | "
               f"{r['ode_jac_ops']} |" for r in gen]
     lines += ["", "| 2 s run | CPU [s] | / paper | impacts | CVODES steps | verdict |", "|---|---|---|---|---|---|"]
