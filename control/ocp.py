@@ -44,7 +44,7 @@ class Scales:
     time : float
         sqrt((l_1 + ... + l_N) / g) [s]: the time scale of a swing.
     inertia : float
-        Effective inertia I = 1 / (e^T M^-1 e) of the swing's stopper at the scene's start [kg m^2] (eq 20;
+        The smallest effective inertia I = 1 / (e^T M^-1 e) of the scene's stoppers at its start [kg m^2] (eq 20;
         the paper's knee: constant on the stopper).
     """
 
@@ -91,8 +91,11 @@ def scales(model: Model, settings: dict[str, float] | None = None) -> Scales:
     for i in range(1, n + 1):
         moment += v[f"m{i}"] * (arm + v[f"d{i}"])
         arm += v[f"l{i}"]
-    contact = _stopper(model, params, None)
-    return Scales(torque=v["g"] * moment, time=math.sqrt(arm / v["g"]), inertia=contact.inertia(model.initial_state))
+    # the smallest effective inertia at the start: the NLP's one k then keeps every stopper's omega0 within the
+    # reference's omega0 T (a chain's ankle, with a third of the knee's inertia, would otherwise be too fast for
+    # its RK4)
+    inertia = min(c.inertia(model.initial_state) for c in model.contacts(params))
+    return Scales(torque=v["g"] * moment, time=math.sqrt(arm / v["g"]), inertia=inertia)
 
 
 def _stopper(model: Model, params, name: str | None):
