@@ -1,0 +1,85 @@
+"""Sweeps on a chain: the spec's scene as a scene file beside it, a stopper's dotted parameter and a joint angle
+as axes, the start coordinates checked against the scene's links, and a local run into a dataset whose columns
+follow the chain."""
+
+import pytest
+
+from selfimpact.cli import main
+from selfimpact.sweep import dataset
+from selfimpact.sweep import spec as sp
+from selfimpact.sweep.runner import prepare
+
+CHAIN = """name = "knee3"
+targets = ["casadi"]
+free = ["chi", "k"]
+outputs = ["energy", "angular_momentum"]
+[[geometry.links]]
+name = "thigh"
+mass = 2.0
+length = 0.4
+[[geometry.links]]
+name = "shank"
+mass = 1.0
+length = 0.4
+[[geometry.links]]
+name = "foot"
+mass = 0.3
+length = 0.15
+[[stoppers]]
+name = "knee"
+joint = "shank"
+side = "upper"
+k = 1e12
+chi = 0.8
+[initial]
+state = [-1.0, -1.0, 0.5, 0.0, 0.0, 0.0]
+"""
+SPEC = """name = "c3"
+scene = "knee3.toml"
+t_end = 0.2
+[grid]
+"knee.chi" = [0.6, 0.9]
+phi3 = [0.4, 0.9]
+"""
+
+
+@pytest.fixture
+def chain_spec(tmp_path):
+    (tmp_path / "knee3.toml").write_text(CHAIN)
+    path = tmp_path / "c3.toml"
+    path.write_text(SPEC)
+    return path
+
+
+def test_a_chain_spec_reads_its_scene_beside_it_and_sets_joint_angles(chain_spec, tmp_path):
+    s = sp.load(chain_spec)
+    assert s.scene == str((tmp_path / "knee3.toml").resolve())
+    points = s.plan([-1.0, -1.0, 0.5, 0.0, 0.0, 0.0])
+    assert len(points) == 4
+    p = points[1]
+    assert dict(p.settings) == {"knee.chi": 0.6} and p.x0[2] == pytest.approx(p.x0[1] + 0.9)
+    names, rows = prepare(s, points)
+    assert "knee.xi" in names and rows[0]["theta3_0"] == pytest.approx(-0.6)
+
+
+def test_start_coordinates_beyond_the_chain_are_refused(chain_spec):
+    s = sp.load(chain_spec)
+    scene = str(chain_spec.parent / "knee3.toml")
+    bad = sp.parse({**sp.tomllib.loads(SPEC), "scene": scene, "grid": {"theta4": [0.1]}})
+    with pytest.raises(sp.SpecError, match=r"axis 'theta4': scene .* has 3 links \(thigh, shank, foot\)"):
+        prepare(bad, bad.plan([-1.0, -1.0, 0.5, 0.0, 0.0, 0.0]))
+    short = sp.parse({**sp.tomllib.loads(SPEC), "scene": scene, "x0": [-1.0, -1.0, 0.0, 0.0]})
+    with pytest.raises(sp.SpecError, match="x0 = .*4 numbers.*3 links"):
+        prepare(short, short.plan(None))
+    assert s.axes == ("knee.chi", "phi3")
+
+
+def test_a_local_chain_sweep_writes_rows_by_the_chains_columns(chain_spec, tmp_path, capsys):
+    out = tmp_path / "ds"
+    assert main(["sweep", str(chain_spec), "--workers", "1", "--out", str(out), "--no-figures"]) == 0
+    assert "Traceback" not in capsys.readouterr().err
+    table = dataset.read_runs(out)
+    assert table.num_rows == 4
+    cols = set(table.column_names)
+    assert {"theta3_0", "omega3_0", "p_knee.xi", "p_knee.chi"} <= cols
+    assert set(table.column("verdict").to_pylist()) == {"pass"}
