@@ -36,7 +36,6 @@ UNITS = {
     "max_penetration": "rad", "momentum_change": "kg m^2/s", "sustained": "bool", "contact": "name",
     "inertia": "kg m^2",
 }
-STATE = ("theta1", "theta2", "omega1", "omega2")
 #: per multi-column series, what names its columns: the stoppers, or the joints (links)
 _BY_STOPPER = ("contact_torque", "penetration", "impulse")
 

@@ -278,7 +278,7 @@ class IntegrationError(RuntimeError):
 
 @dataclass
 class Stretch:
-    """Consecutive samples of one integrator call: times (n,), states (n, 4), impulses (n, contacts) relative
+    """Consecutive samples of one integrator call: times (n,), states (n, nx), impulses (n, contacts) relative
     to the stretch's start or None, and the solver statistics."""
 
     t: np.ndarray

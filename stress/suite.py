@@ -200,7 +200,7 @@ def _float32(case: Case, model: Model) -> Outcome:
         ref = double.ode(x)
         rel = float(np.max(np.abs(single.ode(x) - ref)) / max(1.0, np.max(np.abs(ref))))
         gap = knee.gap(x)[0]
-        if gap > 0 and abs(knee.forces(np.asarray(x)[None, :], np.zeros((1, 4)))[0, 0]) < cut:
+        if gap > 0 and abs(knee.forces(np.asarray(x)[None, :], np.zeros((1, len(x))))[0, 0]) < cut:
             worst_cut = max(worst_cut, rel)
         elif gap > 0:
             worst_contact = max(worst_contact, rel)

@@ -30,8 +30,6 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-STARTS = ("theta1", "theta2", "omega1", "omega2")
-DERIVED_STARTS = ("knee",)
 #: a start coordinate of a chain: theta_i, omega_i, phi_i (i = 1 .. MAX_LINKS; phi from 2), or knee (= phi2)
 START = re.compile(r"^(theta|omega)([1-9][0-9]?)$|^phi([2-9]|[1-9][0-9])$|^knee$")
 MAX_LINKS = 10
