@@ -7,39 +7,12 @@ import pytest
 from selfimpact.control import ocp
 from selfimpact.derive import emit, scene
 from selfimpact.runtime import Model
-
-CHAIN = """name = "{name}"
-targets = ["casadi"]
-free = [{free}]
-inputs = ["thigh"]
-outputs = ["energy"]
-[[geometry.links]]
-name = "thigh"
-mass = 2.0
-length = 0.4
-[[geometry.links]]
-name = "shank"
-mass = 1.0
-length = 0.4
-[[geometry.links]]
-name = "foot"
-mass = 0.3
-length = 0.15
-[[stoppers]]
-name = "knee"
-joint = "shank"
-side = "upper"
-k = 1e12
-chi = 0.8
-r = 1e10
-[initial]
-state = [-1.0, -1.0, 0.5, 0.0, 0.0, 0.0]
-"""
+from tests.chains import knee3
 
 
-def _model(tmp_path, name: str, free: str) -> Model:
+def _model(tmp_path, name: str, free: tuple[str, ...]) -> Model:
     path = tmp_path / f"{name}.toml"
-    path.write_text(CHAIN.format(name=name, free=free))
+    path.write_text(knee3(name, free=free, inputs=("thigh",), outputs=("energy",), r=1e10))
     return Model.load(emit.write(scene.load(path), tmp_path / "generated"))
 
 
@@ -54,7 +27,7 @@ def test_a_chain_gives_the_swing_its_hip_torque_and_its_stoppers(tmp_path):
 
 
 def test_a_stopper_the_nlp_cannot_soften_is_refused_by_name(tmp_path):
-    stiff = _model(tmp_path, "stiff", '"knee.chi"')           # k baked at 1e12
+    stiff = _model(tmp_path, "stiff", ("knee.chi",))           # k baked at 1e12
     with pytest.raises(ValueError, match=r"stopper knee: k = 1e\+12 N m/rad .*RK4's stability limit"):
         ocp.swing(stiff, N=5)
     with pytest.raises(ValueError, match="needs the hip torque"):
@@ -67,7 +40,7 @@ def test_a_three_link_chain_swings_to_rest(tmp_path):
     integrator, theta1 lands 0.0055 rad off the target (0.089 at N = 25: the NLP's RK4 discretisation); on the
     stiff k = 1e12 model 0.094 rad (the soft contact's impacts last ~10 ms, a stiff one's ~1e-6 s). The end
     condition leaves the knee free, so its gap at the end is not judged."""
-    model = _model(tmp_path, "k3", '"knee.chi", "knee.k", "knee.r"')
+    model = _model(tmp_path, "k3", ("knee.chi", "knee.k", "knee.r"))
     res = ocp.swing(model, N=50, end="rest")
     assert res.success and res.contact_nodes > 0 and abs(res.x[-1, 0] - 0.8) < 1e-8
     assert np.max(np.abs(res.x[-1, 3:])) < 1e-8          # every link at rest

@@ -15,6 +15,7 @@ import pytest
 
 from selfimpact.derive import emit, scene
 from selfimpact.runtime import Model, SettingError, SolverOptions, simulate
+from tests.chains import knee3 as knee3_scene
 
 
 @pytest.fixture(scope="module")
@@ -84,39 +85,12 @@ def test_a_chain_stopper_is_set_by_its_dotted_names_and_chi_becomes_xi(leg3):
             leg3.parameters(bad)
 
 
-KNEE3 = """name = "knee3"
-description = "three links, one stopper at the knee"
-targets = ["casadi", "c"]
-free = ["chi", "k"]
-outputs = ["energy", "angular_momentum"]
-[[geometry.links]]
-name = "thigh"
-mass = 2.0
-length = 0.4
-[[geometry.links]]
-name = "shank"
-mass = 1.0
-length = 0.4
-[[geometry.links]]
-name = "foot"
-mass = 0.3
-length = 0.15
-[[stoppers]]
-name = "knee"
-joint = "shank"
-side = "upper"
-k = 1e12
-chi = 0.8
-[initial]
-state = [-1.0, -1.0, 0.5, 0.0, 0.0, 0.0]
-t_end = 1.0
-"""
 
 
 @pytest.fixture(scope="module")
 def knee3(tmp_path_factory):
     root = tmp_path_factory.mktemp("knee3")
-    (root / "knee3.toml").write_text(KNEE3)
+    (root / "knee3.toml").write_text(knee3_scene(targets=("casadi", "c"), t_end=1.0))
     return Model.load(emit.write(scene.load(root / "knee3.toml"), root / "generated"))
 
 

@@ -8,32 +8,8 @@ from selfimpact.cli import main
 from selfimpact.sweep import dataset
 from selfimpact.sweep import spec as sp
 from selfimpact.sweep.runner import prepare
+from tests.chains import knee3
 
-CHAIN = """name = "knee3"
-targets = ["casadi"]
-free = ["chi", "k"]
-outputs = ["energy", "angular_momentum"]
-[[geometry.links]]
-name = "thigh"
-mass = 2.0
-length = 0.4
-[[geometry.links]]
-name = "shank"
-mass = 1.0
-length = 0.4
-[[geometry.links]]
-name = "foot"
-mass = 0.3
-length = 0.15
-[[stoppers]]
-name = "knee"
-joint = "shank"
-side = "upper"
-k = 1e12
-chi = 0.8
-[initial]
-state = [-1.0, -1.0, 0.5, 0.0, 0.0, 0.0]
-"""
 SPEC = """name = "c3"
 scene = "knee3.toml"
 t_end = 0.2
@@ -45,7 +21,7 @@ phi3 = [0.4, 0.9]
 
 @pytest.fixture
 def chain_spec(tmp_path):
-    (tmp_path / "knee3.toml").write_text(CHAIN)
+    (tmp_path / "knee3.toml").write_text(knee3())
     path = tmp_path / "c3.toml"
     path.write_text(SPEC)
     return path
