@@ -260,9 +260,9 @@ def parse(data: dict, source: str = "<spec>") -> Spec:
         raise SpecError(f"axis {dup[0]!r} appears in both [grid] and [sample.ranges]: allowed once")
     if "knee" in names and "theta2" in names:
         raise SpecError("axes knee and theta2 both set theta2: allowed one of them")
-    for name in names:
-        if name.startswith("phi") and f"theta{name[3:]}" in names:
-            raise SpecError(f"axes {name} and theta{name[3:]} both set theta{name[3:]}: allowed one of them")
+    for axis in names:
+        if axis.startswith("phi") and f"theta{axis[3:]}" in names:
+            raise SpecError(f"axes {axis} and theta{axis[3:]} both set theta{axis[3:]}: allowed one of them")
     if "knee" in names and "phi2" in names:
         raise SpecError("axes knee and phi2 are the same joint angle: allowed one of them")
     if not names:
@@ -357,6 +357,9 @@ def _check_axis_name(name: str, where: str) -> None:
     if not re.match(r"^[A-Za-z_][A-Za-z0-9_]{0,31}(\.[A-Za-z_][A-Za-z0-9_]{0,31})?$", name):
         raise SpecError(f"{where}.{name}: not a parameter name; allowed letters, digits and _ (a stopper's "
                         "parameter: <stopper>.<name>, e.g. knee.chi)")
+    if re.match(r"^(theta|omega|phi)[0-9]+$", name) and not is_start(name):
+        raise SpecError(f"{where}.{name}: not a start coordinate; allowed theta1 .. theta{MAX_LINKS}, omega1 .. "
+                        f"omega{MAX_LINKS}, phi2 .. phi{MAX_LINKS} (phi_i = theta_i - theta_(i-1))")
 
 
 def _axis_value(name: str, value, key: str):

@@ -29,6 +29,7 @@ def chain_spec(tmp_path):
 
 def test_a_chain_spec_reads_its_scene_beside_it_and_sets_joint_angles(chain_spec, tmp_path):
     s = sp.load(chain_spec)
+    assert s.name == "c3"                      # not the last axis' name
     assert s.scene == str((tmp_path / "knee3.toml").resolve())
     points = s.plan([-1.0, -1.0, 0.5, 0.0, 0.0, 0.0])
     assert len(points) == 4
@@ -48,6 +49,9 @@ def test_start_coordinates_beyond_the_chain_are_refused(chain_spec):
     with pytest.raises(sp.SpecError, match="x0 = .*4 numbers.*3 links"):
         prepare(short, short.plan(None))
     assert s.axes == ("knee.chi", "phi3")
+    for axis in ("phi1", "theta11", "omega0"):
+        with pytest.raises(sp.SpecError, match=f"grid.{axis}: not a start coordinate; allowed theta1 .. theta10"):
+            sp.parse({**sp.tomllib.loads(SPEC), "scene": scene, "grid": {axis: [0.1]}})
 
 
 def test_a_local_chain_sweep_writes_rows_by_the_chains_columns(chain_spec, tmp_path, capsys):
