@@ -403,7 +403,7 @@ def _outputs(scene: Scene, sm: SceneModel) -> dict[Output, tuple[sp.Matrix, str,
     names = tuple(ct.name for ct in cts)
     joint = [cs.q[0]] + [cs.q[i] - cs.q[i - 1] for i in range(1, cs.n)]
     hip = "the upper hinge" if scene.legacy else "the hip"
-    return {
+    table = {
         Output.ENERGY: (sp.Matrix([T + V + elastic]), "total energy T + V + sum of U(delta) k delta^2 / 2 [J]",
                         ("energy",), "J"),
         Output.ANGULAR_MOMENTUM: (sp.Matrix([energies.angular_momentum(cs)]),
@@ -412,14 +412,16 @@ def _outputs(scene: Scene, sm: SceneModel) -> dict[Output, tuple[sp.Matrix, str,
                                 "switched contact torque U U T_ct on the upper link [N m]" if one else
                                 "switched torque U(delta) U(T) T of each stopper [N m]",
                                 ("torque",) if one else names, "N m"),
-        Output.KNEE_ANGLE: (sp.Matrix([cs.q[1] - cs.q[0]]), "knee angle theta2 - theta1 [rad]", ("knee_angle",),
-                            "rad"),
         Output.PENETRATION: (sp.Matrix([ct.atoms[0] for ct in cts]),
                              "stopper penetration theta2 - theta1 - phi_s [rad]" if one else
                              "each stopper's gap delta (> 0: compressed) [rad]", ("delta",) if one else names, "rad"),
         Output.JOINT_ANGLES: (sp.Matrix(joint), "joint angles: theta_1 (hip), theta_i - theta_(i-1) [rad]",
                               tuple(lk.name for lk in scene.chain.links), "rad"),
     }
+    if scene.legacy:                            # the two-link format's knee (a chain has joint_angles)
+        table[Output.KNEE_ANGLE] = (sp.Matrix([cs.q[1] - cs.q[0]]), "knee angle theta2 - theta1 [rad]",
+                                    ("knee_angle",), "rad")
+    return table
 
 
 def gravity_load(cs: s.ChainSymbols, joint: int) -> sp.Expr:

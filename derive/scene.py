@@ -515,7 +515,7 @@ def _parse_chain(data: dict, where: str) -> Scene:
         raise SceneError(f"{where}: missing [[geometry.links]] (one table per link, proximal to distal)")
     if len(link_tables) > MAX_LINKS:
         g.fail("links", f"{len(link_tables)} links", f"allowed: at most {MAX_LINKS} links (deriving and emitting "
-               f"the equations grows like N^3 to N^4: {MAX_LINKS} links take about 30 s to generate, more would take "
+               f"the equations grows like N^3 to N^4: {MAX_LINKS} links take 30 to 50 s to generate, more would take "
                "minutes)")
     links = tuple(_chain_link(t, i) for i, t in enumerate(link_tables))
     names = [lk.name for lk in links]

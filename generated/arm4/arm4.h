@@ -5,7 +5,7 @@
  * State x[8]: theta1 .. theta4 [rad], omega1 .. omega4 [rad/s].
  * Free parameters p[4]: elbow.xi, elbow.k, wrist.xi, wrist.k.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 4da8dcd12b52ae1fa5c593fcc31b33337b2d647253b9915d6f49fed1d83845f5; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 a0e674267f4206b58eb921be8e6a35e689712dbfee5bd0f2eca5009c99cbb3de; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_H
 #define SELFIMPACT_ARM4_H

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 75e6baac031dde1e63acdf929d730a37524caa8357133c4036102be18a62b243; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 70c28ab611be9586f29c51f50b314d23695b3f967ce5ab9468fd24ab12eb544c; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H

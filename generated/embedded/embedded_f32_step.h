@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: float. Scene input sha256 75e6baac031dde1e63acdf929d730a37524caa8357133c4036102be18a62b243; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 70c28ab611be9586f29c51f50b314d23695b3f967ce5ab9468fd24ab12eb544c; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 48369f0d09f9dc0c4ba795eaf3c7969c4d1c142e7d48575a9bccd7e9aed35e77; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 d019a94e0b66a4f1b4cb1022b7079b31387217dea479358fc4f5f9bfdba31ed4; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 10e58aebd849f3e18f00fa41d37dd2857b9d8ac23d660498299c1e6df7d3a91f; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 6daf8832fc43d6ff825207c19d0a0ba0eec7ff1a04d16167ded01eaa97b8bfaa; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H

@@ -122,3 +122,47 @@ def test_one_stopper_on_three_links_runs_every_mode(knee3):
     sticky = simulate(knee3, {"chi": 0.3}, t_end=1.0)
     assert sticky.verdict.status == "pass" and sticky.stick_switches
     assert math.isfinite(sticky.series["energy"][-1])
+
+
+ONE = """name = "one"
+targets = ["casadi", "c"]
+free = ["chi"]
+outputs = ["energy", "joint_angles"]
+[[geometry.links]]
+name = "arm"
+mass = 1.0
+length = 0.5
+[[stoppers]]
+name = "hip"
+joint = "arm"
+side = "upper"
+angle = 0.5
+k = 1e12
+chi = 0.7
+[initial]
+state = [-1.0, 0.0]
+t_end = 1.0
+"""
+
+
+def test_a_single_link_against_its_hip_stopper_loses_what_chi_says(tmp_path):
+    """A chain of one link: a uniform rod (1 kg, 0.5 m) released at -1 rad meets its stopper at +0.5 rad. The
+    stopper's inertia is the rod's about the hip, m l^2 / 3 (1e-14: rounding); at the first impact the kinetic
+    energy E0 - V(0.5), V = -m g (l/2) cos, is multiplied by chi^2: in the rigid mode to 1e-8 relative (the impact
+    map is exact; the free flights at rtol 1e-10 drift E, measured 4e-10) and in the compliant one to 2e-6 (measured
+    2.4e-7: chi_eff 2.4e-7 from 0.7 at k = 1e12)."""
+    (tmp_path / "one.toml").write_text(ONE)
+    model = Model.load(emit.write(scene.load(tmp_path / "one.toml"), tmp_path / "generated"))
+    assert model.nq == 1 and model.links == ("arm",)
+    (hip,) = model.contacts(model.parameters({"chi": 0.7}))
+    assert hip.inertia([0.3, 0.0]) == pytest.approx(0.5**2 / 3, rel=1e-14)
+    v = lambda theta: -9.81 * 0.25 * math.cos(theta)                       # noqa: E731
+    e0 = v(-1.0)
+    expected = v(0.5) + 0.7**2 * (e0 - v(0.5))
+    for mode, tol in (("rigid", 1e-8), ("compliant", 2e-6)):
+        run = simulate(model, {"chi": 0.7}, t_end=1.0, mode=mode)
+        assert run.verdict.status == "pass" and run.impacts
+        first = run.impacts[0]
+        after = np.searchsorted(run.t, first.t + 0.05)                        # well clear of the impact
+        assert run.series["energy"][0] == pytest.approx(e0, rel=1e-9)
+        assert run.series["energy"][after] == pytest.approx(expected, rel=tol)
