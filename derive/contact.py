@@ -249,11 +249,13 @@ class Contact:
 
 def contact_atoms(name: str | None) -> tuple[tuple[sp.Symbol, sp.Symbol], tuple[sp.Symbol, sp.Symbol]]:
     """The gap atoms of a contact and their rate atoms: the paper's knee (None) keeps delta, delta_rate;
-    a chain's stopper ``knee`` has delta_knee, delta_rate_knee, ... (C and Python identifiers)."""
+    a chain's stopper ``knee`` has knee_delta, knee_delta_rate, ... (C and Python identifiers). The stopper's
+    name leads and the quantity ends the name, so no two stoppers' atoms can share a name (with the quantity
+    first, delta_rate_knee would be the knee's rate and the gap of a stopper named rate_knee)."""
     if name is None:
         return (DELTA, DELTA_RATE), (DELTA_DOT, DELTA_RATE_DOT)
-    return ((sp.Symbol(f"delta_{name}", real=True), sp.Symbol(f"delta_rate_{name}", real=True)),
-            (sp.Symbol(f"delta_dot_{name}", real=True), sp.Symbol(f"delta_rate_dot_{name}", real=True)))
+    return ((sp.Symbol(f"{name}_delta", real=True), sp.Symbol(f"{name}_delta_rate", real=True)),
+            (sp.Symbol(f"{name}_delta_dot", real=True), sp.Symbol(f"{name}_delta_rate_dot", real=True)))
 
 
 def joint_torques(q: tuple, joints: dict[int, sp.Symbol]) -> sp.Matrix:

@@ -259,7 +259,7 @@ def _contact_of(scene: Scene, sp_: Stopper, cs: s.ChainSymbols, baked: dict) -> 
     values = s.StopperSymbols(*(baked.get(sym, sym) for sym in (ss.angle, ss.k, ss.c, ss.xi, ss.r)))
     atoms, rate_atoms = contact.contact_atoms(None if sp_.bare else sp_.name)
     gap = contact.joint_gap(cs.q, sp_.joint, sp_.side, values.angle)
-    inertia = (sp.Symbol(f"I_{sp_.name}", positive=True), sp.Symbol(f"I_rate_{sp_.name}", real=True)) \
+    inertia = (sp.Symbol(f"{sp_.name}_I", positive=True), sp.Symbol(f"{sp_.name}_I_rate", real=True)) \
         if sp_.damping == "xi" else (None, None)
     return contact.Contact(sp_.name, contact_blocks(scene, sp_), gap, cs.q, cs.v, values, sp_.damping, atoms=atoms,
                            rate_atoms=rate_atoms, inertia=inertia[0], inertia_rate=inertia[1])

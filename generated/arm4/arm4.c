@@ -4,10 +4,10 @@
 #include "arm4.h"
 void arm4_ode(const double x[8], const double p[4], double xdot[8])
 {
-    const double delta_elbow = x[1] - x[0];
-    const double delta_rate_elbow = x[5] - x[4];
-    const double delta_wrist = -1.2217 + x[1] - x[2];
-    const double delta_rate_wrist = x[5] - x[6];
+    const double elbow_delta = x[1] - x[0];
+    const double elbow_delta_rate = x[5] - x[4];
+    const double wrist_delta = -1.2217 + x[1] - x[2];
+    const double wrist_delta_rate = x[5] - x[6];
     const double w0 = x[0] - x[1];
     const double w1 = cos(w0);
     const double w2 = 0.44076464366661383*w1;
@@ -41,23 +41,23 @@ void arm4_ode(const double x[8], const double p[4], double xdot[8])
     const double w30 = w28*w29;
     const double w31 = (x[5]*x[5]);
     const double w32 = sin(w0);
-    const double w33 = 1000000000.0*delta_elbow;
+    const double w33 = 1000000000.0*elbow_delta;
     const double w34 = 0.5 + (0.5)*tanh(w33);
     const double w40 = sin(w20);
     const double w41 = sin(w9);
     const double w42 = (x[4]*x[4]);
     const double w43 = sin(w17);
-    const double w44 = 1000000000.0*delta_wrist;
+    const double w44 = 1000000000.0*wrist_delta;
     const double w49 = 0.21745036606420784*w16;
-    const double I_elbow = 1.0/(3.1811918084150075 + w13*(w12*w12) + w23*((0.21745036606420784*w16 - w12*w22 - w19*w3)*(0.21745036606420784*w16 - w12*w22 - w19*w3)) + w4*(w3*w3));
-    const double w35 = delta_rate_elbow*p[0]*sqrt(I_elbow)*sqrt(p[1]);
+    const double elbow_I = 1.0/(3.1811918084150075 + w13*(w12*w12) + w23*((0.21745036606420784*w16 - w12*w22 - w19*w3)*(0.21745036606420784*w16 - w12*w22 - w19*w3)) + w4*(w3*w3));
+    const double w35 = elbow_delta_rate*p[0]*sqrt(p[1])*sqrt(elbow_I);
     const double w36 = 0.5 + (0.5)*tanh(2000000000.0*w35 + w33*p[1]);
-    const double w37 = 2.0*w35 + delta_elbow*p[1];
+    const double w37 = 2.0*w35 + elbow_delta*p[1];
     const double w38 = w34*w36*w37;
     const double w39 = w38 - 10.427566968*w25 - 0.068355*w30 - 0.05707164015*w26*w27 - 0.1385533065*w31*w32;
-    const double I_wrist = 1.0/(w4 + w13*(w24*w24) + w23*((-w19 - w22*w24)*(-w19 - w22*w24)));
-    const double w45 = delta_rate_wrist*p[2]*sqrt(I_wrist)*sqrt(p[3]);
-    const double w46 = (0.5 + (0.5)*tanh(w44))*(0.5 + (0.5)*tanh(2000000000.0*w45 + w44*p[3]))*(2.0*w45 + delta_wrist*p[3]);
+    const double wrist_I = 1.0/(w4 + w13*(w24*w24) + w23*((-w19 - w22*w24)*(-w19 - w22*w24)));
+    const double w45 = wrist_delta_rate*p[2]*sqrt(p[3])*sqrt(wrist_I);
+    const double w46 = (0.5 + (0.5)*tanh(w44))*(0.5 + (0.5)*tanh(2000000000.0*w45 + w44*p[3]))*(2.0*w45 + wrist_delta*p[3]);
     const double w47 = -w38 - w46 - 4.17575403*sin(x[1]) - w2*w39 + 0.1385533065*w32*w42 - 0.04479816915*w26*w41 - 0.053654999999999994*w28*w43;
     const double w48 = w46 - 1.720039293*sin(x[2]) - w11*w47 - w39*w8 + 0.04479816915*w31*w41 + 0.05707164015*w27*w42 - 0.039689999999999996*w28*w40;
     const double w50 = w23*(-2.0601*sin(x[3]) - w19*w47 - w39*w49 + 0.068355*w29*w42 + 0.053654999999999994*w31*w43 + 0.039689999999999996*w26*w40 - w13*w21*w48);
@@ -74,11 +74,11 @@ void arm4_ode(const double x[8], const double p[4], double xdot[8])
 }
 void arm4_energy(const double x[8], const double p[4], double energy[1])
 {
-    const double delta_elbow = x[1] - x[0];
-    const double delta_wrist = -1.2217 + x[1] - x[2];
+    const double elbow_delta = x[1] - x[0];
+    const double wrist_delta = -1.2217 + x[1] - x[2];
     const double w0 = -x[2];
     const double w1 = -x[3];
-    energy[0] = 0.03470833333333333*(x[7]*x[7]) + 0.0152691689401*(x[6]*x[6]) + 0.1571737984102*(x[4]*x[4]) + 0.048374334685*(x[5]*x[5]) - 1.720039293*cos(x[2]) - 10.427566968*cos(x[0]) - 2.0601*cos(x[3]) - 4.17575403*cos(x[1]) + (0.5)*p[1]*(delta_elbow*delta_elbow)*(0.5 + (0.5)*tanh(1000000000.0*delta_elbow)) + (0.5)*p[3]*(delta_wrist*delta_wrist)*(0.5 + (0.5)*tanh(1000000000.0*delta_wrist)) + 0.04479816915*x[5]*x[6]*cos(w0 + x[1]) + 0.05707164015*x[4]*x[6]*cos(w0 + x[0]) + 0.068355*x[4]*x[7]*cos(w1 + x[0]) + 0.1385533065*x[4]*x[5]*cos(x[0] - x[1]) + 0.039689999999999996*x[6]*x[7]*cos(w1 + x[2]) + 0.053654999999999994*x[5]*x[7]*cos(w1 + x[1]);
+    energy[0] = 0.03470833333333333*(x[7]*x[7]) + 0.0152691689401*(x[6]*x[6]) + 0.1571737984102*(x[4]*x[4]) + 0.048374334685*(x[5]*x[5]) - 1.720039293*cos(x[2]) - 10.427566968*cos(x[0]) - 2.0601*cos(x[3]) - 4.17575403*cos(x[1]) + (0.5)*p[1]*(elbow_delta*elbow_delta)*(0.5 + (0.5)*tanh(1000000000.0*elbow_delta)) + (0.5)*p[3]*(wrist_delta*wrist_delta)*(0.5 + (0.5)*tanh(1000000000.0*wrist_delta)) + 0.04479816915*x[5]*x[6]*cos(w0 + x[1]) + 0.05707164015*x[4]*x[6]*cos(w0 + x[0]) + 0.068355*x[4]*x[7]*cos(w1 + x[0]) + 0.1385533065*x[4]*x[5]*cos(x[0] - x[1]) + 0.039689999999999996*x[6]*x[7]*cos(w1 + x[2]) + 0.053654999999999994*x[5]*x[7]*cos(w1 + x[1]);
 }
 void arm4_angular_momentum(const double x[8], const double p[4], double angular_momentum[1])
 {
@@ -95,10 +95,10 @@ void arm4_angular_momentum(const double x[8], const double p[4], double angular_
 }
 void arm4_contact_torque(const double x[8], const double p[4], double contact_torque[2])
 {
-    const double delta_elbow = x[1] - x[0];
-    const double delta_rate_elbow = x[5] - x[4];
-    const double delta_wrist = -1.2217 + x[1] - x[2];
-    const double delta_rate_wrist = x[5] - x[6];
+    const double elbow_delta = x[1] - x[0];
+    const double elbow_delta_rate = x[5] - x[4];
+    const double wrist_delta = -1.2217 + x[1] - x[2];
+    const double wrist_delta_rate = x[5] - x[6];
     const double w0 = cos(x[0] - x[1]);
     const double w1 = 1.0 + 0.44076464366661383*w0;
     const double w2 = 1.0/(0.09674866937 - 0.06106939876830363*(w0*w0));
@@ -116,21 +116,21 @@ void arm4_contact_torque(const double x[8], const double p[4], double contact_to
     const double w14 = w13*w8;
     const double w15 = 1.0/(0.06941666666666665 - 0.014863819772318926*(w10*w10) - w2*(w11*w11) - w8*(w13*w13));
     const double w16 = -1.0 - w6;
-    const double w17 = 1000000000.0*delta_elbow;
-    const double w19 = 1000000000.0*delta_wrist;
-    const double I_elbow = 1.0/(3.1811918084150075 + w15*((0.21745036606420784*w10 - w1*w12 - w14*w7)*(0.21745036606420784*w10 - w1*w12 - w14*w7)) + w2*(w1*w1) + w8*(w7*w7));
-    const double w18 = delta_rate_elbow*p[0]*sqrt(I_elbow)*sqrt(p[1]);
-    const double I_wrist = 1.0/(w2 + w15*((-w12 - w14*w16)*(-w12 - w14*w16)) + w8*(w16*w16));
-    const double w20 = delta_rate_wrist*p[2]*sqrt(I_wrist)*sqrt(p[3]);
-    contact_torque[0] = (0.5 + (0.5)*tanh(w17))*(0.5 + (0.5)*tanh(2000000000.0*w18 + w17*p[1]))*(2.0*w18 + delta_elbow*p[1]);
-    contact_torque[1] = (0.5 + (0.5)*tanh(w19))*(0.5 + (0.5)*tanh(2000000000.0*w20 + w19*p[3]))*(2.0*w20 + delta_wrist*p[3]);
+    const double w17 = 1000000000.0*elbow_delta;
+    const double w19 = 1000000000.0*wrist_delta;
+    const double elbow_I = 1.0/(3.1811918084150075 + w15*((0.21745036606420784*w10 - w1*w12 - w14*w7)*(0.21745036606420784*w10 - w1*w12 - w14*w7)) + w2*(w1*w1) + w8*(w7*w7));
+    const double w18 = elbow_delta_rate*p[0]*sqrt(p[1])*sqrt(elbow_I);
+    const double wrist_I = 1.0/(w2 + w15*((-w12 - w14*w16)*(-w12 - w14*w16)) + w8*(w16*w16));
+    const double w20 = wrist_delta_rate*p[2]*sqrt(p[3])*sqrt(wrist_I);
+    contact_torque[0] = (0.5 + (0.5)*tanh(w17))*(0.5 + (0.5)*tanh(2000000000.0*w18 + w17*p[1]))*(2.0*w18 + elbow_delta*p[1]);
+    contact_torque[1] = (0.5 + (0.5)*tanh(w19))*(0.5 + (0.5)*tanh(2000000000.0*w20 + w19*p[3]))*(2.0*w20 + wrist_delta*p[3]);
 }
 void arm4_penetration(const double x[8], const double p[4], double penetration[2])
 {
-    const double delta_elbow = x[1] - x[0];
-    const double delta_wrist = -1.2217 + x[1] - x[2];
-    penetration[0] = delta_elbow;
-    penetration[1] = delta_wrist;
+    const double elbow_delta = x[1] - x[0];
+    const double wrist_delta = -1.2217 + x[1] - x[2];
+    penetration[0] = elbow_delta;
+    penetration[1] = wrist_delta;
     (void)p;
 }
 void arm4_joint_angles(const double x[8], const double p[4], double joint_angles[4])
@@ -198,18 +198,18 @@ void arm4_mechanical_energy(const double x[8], const double p[4], double energy[
 }
 void arm4_elbow_gap(const double x[8], const double p[4], double gap[2])
 {
-    const double delta_elbow = x[1] - x[0];
-    const double delta_rate_elbow = x[5] - x[4];
-    gap[0] = delta_elbow;
-    gap[1] = delta_rate_elbow;
+    const double elbow_delta = x[1] - x[0];
+    const double elbow_delta_rate = x[5] - x[4];
+    gap[0] = elbow_delta;
+    gap[1] = elbow_delta_rate;
     (void)p;
 }
 void arm4_elbow_force(const double x[8], const double xdot[8], const double p[4], double force[2])
 {
-    const double delta_elbow = x[1] - x[0];
-    const double delta_rate_elbow = x[5] - x[4];
-    const double delta_dot_elbow = xdot[1] - xdot[0];
-    const double delta_rate_dot_elbow = xdot[5] - xdot[4];
+    const double elbow_delta = x[1] - x[0];
+    const double elbow_delta_rate = x[5] - x[4];
+    const double elbow_delta_dot = xdot[1] - xdot[0];
+    const double elbow_delta_rate_dot = xdot[5] - xdot[4];
     const double w0 = x[0] - x[1];
     const double w1 = cos(w0);
     const double w2 = 0.44076464366661383*w1;
@@ -258,18 +258,18 @@ void arm4_elbow_force(const double x[8], const double xdot[8], const double p[4]
     const double w45 = w26*w44;
     const double w46 = w25*w45;
     const double w47 = sqrt(p[1]);
-    const double w48 = w47*delta_rate_elbow*p[0];
-    const double I_elbow = 1.0/(3.1811918084150075 + w13*(w12*w12) + w24*(w23*w23) + w4*(w3*w3));
-    const double w49 = sqrt(I_elbow);
+    const double w48 = w47*elbow_delta_rate*p[0];
+    const double elbow_I = 1.0/(3.1811918084150075 + w13*(w12*w12) + w24*(w23*w23) + w4*(w3*w3));
+    const double w49 = sqrt(elbow_I);
     const double w50 = 2.0*w49;
-    const double I_rate_elbow = (I_elbow*I_elbow)*(xdot[0]*(-w34 - w35 - w37 + w33*(-w29 - w31 - w25*w32)) + xdot[1]*(w34 - w41 - w43 + w27*(-w39 - w25*w40 + 0.1385533065*w28*w33)) + xdot[2]*(w35 + w41 - w46 + w26*(w27*w38 + w30*w33 - w25*w44)) + xdot[3]*(w37 + w43 + w46 + w25*(w36 + w42 + w45)));
-    force[0] = w48*w50 + delta_elbow*p[1];
-    force[1] = delta_dot_elbow*p[1] + w48*I_rate_elbow/w49 + w47*w50*delta_rate_dot_elbow*p[0];
+    const double elbow_I_rate = (elbow_I*elbow_I)*(xdot[0]*(-w34 - w35 - w37 + w33*(-w29 - w31 - w25*w32)) + xdot[1]*(w34 - w41 - w43 + w27*(-w39 - w25*w40 + 0.1385533065*w28*w33)) + xdot[2]*(w35 + w41 - w46 + w26*(w27*w38 + w30*w33 - w25*w44)) + xdot[3]*(w37 + w43 + w46 + w25*(w36 + w42 + w45)));
+    force[0] = w48*w50 + elbow_delta*p[1];
+    force[1] = elbow_delta_dot*p[1] + w48*elbow_I_rate/w49 + w47*w50*elbow_delta_rate_dot*p[0];
 }
 void arm4_elbow_torque(const double x[8], const double p[4], double torque[1])
 {
-    const double delta_elbow = x[1] - x[0];
-    const double delta_rate_elbow = x[5] - x[4];
+    const double elbow_delta = x[1] - x[0];
+    const double elbow_delta_rate = x[5] - x[4];
     const double w0 = cos(x[0] - x[1]);
     const double w1 = 1.0 + 0.44076464366661383*w0;
     const double w2 = 1.0/(0.09674866937 - 0.06106939876830363*(w0*w0));
@@ -283,15 +283,15 @@ void arm4_elbow_torque(const double x[8], const double p[4], double torque[1])
     const double w10 = cos(w9 + x[0]);
     const double w11 = 0.053654999999999994*cos(w9 + x[1]) - 0.030128467217831387*w0*w10;
     const double w12 = 0.039689999999999996*cos(w9 + x[2]) - 0.012410249042502241*w10*w4 - w11*w2*w5;
-    const double w13 = 1000000000.0*delta_elbow;
-    const double I_elbow = 1.0/(3.1811918084150075 + w2*(w1*w1) + w8*(w7*w7) + ((0.21745036606420784*w10 - w11*w6 - w12*w7*w8)*(0.21745036606420784*w10 - w11*w6 - w12*w7*w8))/(0.06941666666666665 - 0.014863819772318926*(w10*w10) - w2*(w11*w11) - w8*(w12*w12)));
-    const double w14 = delta_rate_elbow*p[0]*sqrt(I_elbow)*sqrt(p[1]);
-    torque[0] = (0.5 + (0.5)*tanh(w13))*(0.5 + (0.5)*tanh(2000000000.0*w14 + w13*p[1]))*(2.0*w14 + delta_elbow*p[1]);
+    const double w13 = 1000000000.0*elbow_delta;
+    const double elbow_I = 1.0/(3.1811918084150075 + w2*(w1*w1) + w8*(w7*w7) + ((0.21745036606420784*w10 - w11*w6 - w12*w7*w8)*(0.21745036606420784*w10 - w11*w6 - w12*w7*w8))/(0.06941666666666665 - 0.014863819772318926*(w10*w10) - w2*(w11*w11) - w8*(w12*w12)));
+    const double w14 = elbow_delta_rate*p[0]*sqrt(p[1])*sqrt(elbow_I);
+    torque[0] = (0.5 + (0.5)*tanh(w13))*(0.5 + (0.5)*tanh(2000000000.0*w14 + w13*p[1]))*(2.0*w14 + elbow_delta*p[1]);
 }
 void arm4_elbow_elastic_energy(const double x[8], const double p[4], double energy[1])
 {
-    const double delta_elbow = x[1] - x[0];
-    energy[0] = (0.5)*p[1]*(delta_elbow*delta_elbow)*(0.5 + (0.5)*tanh(1000000000.0*delta_elbow));
+    const double elbow_delta = x[1] - x[0];
+    energy[0] = (0.5)*p[1]*(elbow_delta*elbow_delta)*(0.5 + (0.5)*tanh(1000000000.0*elbow_delta));
 }
 void arm4_elbow_direction(const double x[8], const double p[4], double e[4])
 {
@@ -328,18 +328,18 @@ void arm4_elbow_load(const double x[8], const double p[4], double load[1])
 }
 void arm4_wrist_gap(const double x[8], const double p[4], double gap[2])
 {
-    const double delta_wrist = -1.2217 + x[1] - x[2];
-    const double delta_rate_wrist = x[5] - x[6];
-    gap[0] = delta_wrist;
-    gap[1] = delta_rate_wrist;
+    const double wrist_delta = -1.2217 + x[1] - x[2];
+    const double wrist_delta_rate = x[5] - x[6];
+    gap[0] = wrist_delta;
+    gap[1] = wrist_delta_rate;
     (void)p;
 }
 void arm4_wrist_force(const double x[8], const double xdot[8], const double p[4], double force[2])
 {
-    const double delta_wrist = -1.2217 + x[1] - x[2];
-    const double delta_rate_wrist = x[5] - x[6];
-    const double delta_dot_wrist = xdot[1] - xdot[2];
-    const double delta_rate_dot_wrist = xdot[5] - xdot[6];
+    const double wrist_delta = -1.2217 + x[1] - x[2];
+    const double wrist_delta_rate = x[5] - x[6];
+    const double wrist_delta_dot = xdot[1] - xdot[2];
+    const double wrist_delta_rate_dot = xdot[5] - xdot[6];
     const double w0 = x[0] - x[1];
     const double w1 = cos(w0);
     const double w2 = 1.0/(0.09674866937 - 0.06106939876830363*(w1*w1));
@@ -385,18 +385,18 @@ void arm4_wrist_force(const double x[8], const double xdot[8], const double p[4]
     const double w42 = w23*w41;
     const double w43 = w22*w42;
     const double w44 = sqrt(p[3]);
-    const double w45 = w44*delta_rate_wrist*p[2];
-    const double I_wrist = 1.0/(w2 + w10*(w9*w9) + w21*(w20*w20));
-    const double w46 = sqrt(I_wrist);
+    const double w45 = w44*wrist_delta_rate*p[2];
+    const double wrist_I = 1.0/(w2 + w10*(w9*w9) + w21*(w20*w20));
+    const double w46 = sqrt(wrist_I);
     const double w47 = 2.0*w46;
-    const double I_rate_wrist = (I_wrist*I_wrist)*(xdot[0]*(-w31 - w32 - w34 + w25*(-w27 - w29 - w22*w30)) + xdot[1]*(w31 - w38 - w40 + w24*(-w36 - w22*w37 + 0.1385533065*w25*w26)) + xdot[2]*(w32 + w38 - w43 + w23*(w24*w35 + w25*w28 - w22*w41)) + xdot[3]*(w34 + w40 + w43 + w22*(w33 + w39 + w42)));
-    force[0] = w45*w47 + delta_wrist*p[3];
-    force[1] = delta_dot_wrist*p[3] + w45*I_rate_wrist/w46 + w44*w47*delta_rate_dot_wrist*p[2];
+    const double wrist_I_rate = (wrist_I*wrist_I)*(xdot[0]*(-w31 - w32 - w34 + w25*(-w27 - w29 - w22*w30)) + xdot[1]*(w31 - w38 - w40 + w24*(-w36 - w22*w37 + 0.1385533065*w25*w26)) + xdot[2]*(w32 + w38 - w43 + w23*(w24*w35 + w25*w28 - w22*w41)) + xdot[3]*(w34 + w40 + w43 + w22*(w33 + w39 + w42)));
+    force[0] = w45*w47 + wrist_delta*p[3];
+    force[1] = wrist_delta_dot*p[3] + w45*wrist_I_rate/w46 + w44*w47*wrist_delta_rate_dot*p[2];
 }
 void arm4_wrist_torque(const double x[8], const double p[4], double torque[1])
 {
-    const double delta_wrist = -1.2217 + x[1] - x[2];
-    const double delta_rate_wrist = x[5] - x[6];
+    const double wrist_delta = -1.2217 + x[1] - x[2];
+    const double wrist_delta_rate = x[5] - x[6];
     const double w0 = cos(x[0] - x[1]);
     const double w1 = 1.0/(0.09674866937 - 0.06106939876830363*(w0*w0));
     const double w2 = -x[2];
@@ -409,15 +409,15 @@ void arm4_wrist_torque(const double x[8], const double p[4], double torque[1])
     const double w9 = cos(w8 + x[0]);
     const double w10 = 0.053654999999999994*cos(w8 + x[1]) - 0.030128467217831387*w0*w9;
     const double w11 = 0.039689999999999996*cos(w8 + x[2]) - w10*w5 - 0.012410249042502241*w3*w9;
-    const double w12 = 1000000000.0*delta_wrist;
-    const double I_wrist = 1.0/(w1 + w7*(w6*w6) + ((-w1*w10 - w11*w6*w7)*(-w1*w10 - w11*w6*w7))/(0.06941666666666665 - 0.014863819772318926*(w9*w9) - w1*(w10*w10) - w7*(w11*w11)));
-    const double w13 = delta_rate_wrist*p[2]*sqrt(I_wrist)*sqrt(p[3]);
-    torque[0] = (0.5 + (0.5)*tanh(w12))*(0.5 + (0.5)*tanh(2000000000.0*w13 + w12*p[3]))*(2.0*w13 + delta_wrist*p[3]);
+    const double w12 = 1000000000.0*wrist_delta;
+    const double wrist_I = 1.0/(w1 + w7*(w6*w6) + ((-w1*w10 - w11*w6*w7)*(-w1*w10 - w11*w6*w7))/(0.06941666666666665 - 0.014863819772318926*(w9*w9) - w1*(w10*w10) - w7*(w11*w11)));
+    const double w13 = wrist_delta_rate*p[2]*sqrt(p[3])*sqrt(wrist_I);
+    torque[0] = (0.5 + (0.5)*tanh(w12))*(0.5 + (0.5)*tanh(2000000000.0*w13 + w12*p[3]))*(2.0*w13 + wrist_delta*p[3]);
 }
 void arm4_wrist_elastic_energy(const double x[8], const double p[4], double energy[1])
 {
-    const double delta_wrist = -1.2217 + x[1] - x[2];
-    energy[0] = (0.5)*p[3]*(delta_wrist*delta_wrist)*(0.5 + (0.5)*tanh(1000000000.0*delta_wrist));
+    const double wrist_delta = -1.2217 + x[1] - x[2];
+    energy[0] = (0.5)*p[3]*(wrist_delta*wrist_delta)*(0.5 + (0.5)*tanh(1000000000.0*wrist_delta));
 }
 void arm4_wrist_direction(const double x[8], const double p[4], double e[4])
 {

@@ -5,7 +5,7 @@
  * State x[8]: theta1 .. theta4 [rad], omega1 .. omega4 [rad/s].
  * Free parameters p[4]: elbow.xi, elbow.k, wrist.xi, wrist.k.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 a0e674267f4206b58eb921be8e6a35e689712dbfee5bd0f2eca5009c99cbb3de; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 1d2332bbb029e314aeb563eeb2b093ebc9873c22f922a742897d195c551e6100; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_H
 #define SELFIMPACT_ARM4_H

@@ -371,10 +371,10 @@ def _ode() -> ca.Function:
     """explicit ODE xdot = f(x, u, p): M(q) a = Q - h solved by an LDL^T factor of M"""
     x = ca.SX.sym("x", 8)
     p = ca.SX.sym("p", 4)
-    delta_elbow = x[1] - x[0]
-    delta_rate_elbow = x[5] - x[4]
-    delta_wrist = -1.2217 + x[1] - x[2]
-    delta_rate_wrist = x[5] - x[6]
+    elbow_delta = x[1] - x[0]
+    elbow_delta_rate = x[5] - x[4]
+    wrist_delta = -1.2217 + x[1] - x[2]
+    wrist_delta_rate = x[5] - x[6]
     w0 = x[0] - x[1]
     w1 = ca.cos(w0)
     w2 = 0.44076464366661383*w1
@@ -408,23 +408,23 @@ def _ode() -> ca.Function:
     w30 = w28*w29
     w31 = (x[5]*x[5])
     w32 = ca.sin(w0)
-    w33 = 1000000000.0*delta_elbow
+    w33 = 1000000000.0*elbow_delta
     w34 = 0.5 + ca.tanh(w33)/2.0
     w40 = ca.sin(w20)
     w41 = ca.sin(w9)
     w42 = (x[4]*x[4])
     w43 = ca.sin(w17)
-    w44 = 1000000000.0*delta_wrist
+    w44 = 1000000000.0*wrist_delta
     w49 = 0.21745036606420784*w16
-    I_elbow = 1.0/(3.1811918084150075 + w13*(w12*w12) + w23*((0.21745036606420784*w16 - w12*w22 - w19*w3)*(0.21745036606420784*w16 - w12*w22 - w19*w3)) + w4*(w3*w3))
-    w35 = delta_rate_elbow*p[0]*ca.sqrt(I_elbow)*ca.sqrt(p[1])
+    elbow_I = 1.0/(3.1811918084150075 + w13*(w12*w12) + w23*((0.21745036606420784*w16 - w12*w22 - w19*w3)*(0.21745036606420784*w16 - w12*w22 - w19*w3)) + w4*(w3*w3))
+    w35 = elbow_delta_rate*p[0]*ca.sqrt(p[1])*ca.sqrt(elbow_I)
     w36 = 0.5 + ca.tanh(2000000000.0*w35 + w33*p[1])/2.0
-    w37 = 2.0*w35 + delta_elbow*p[1]
+    w37 = 2.0*w35 + elbow_delta*p[1]
     w38 = w34*w36*w37
     w39 = w38 - 10.427566968*w25 - 0.068355*w30 - 0.05707164015*w26*w27 - 0.1385533065*w31*w32
-    I_wrist = 1.0/(w4 + w13*(w24*w24) + w23*((-w19 - w22*w24)*(-w19 - w22*w24)))
-    w45 = delta_rate_wrist*p[2]*ca.sqrt(I_wrist)*ca.sqrt(p[3])
-    w46 = (0.5 + ca.tanh(w44)/2.0)*(0.5 + ca.tanh(2000000000.0*w45 + w44*p[3])/2.0)*(2.0*w45 + delta_wrist*p[3])
+    wrist_I = 1.0/(w4 + w13*(w24*w24) + w23*((-w19 - w22*w24)*(-w19 - w22*w24)))
+    w45 = wrist_delta_rate*p[2]*ca.sqrt(p[3])*ca.sqrt(wrist_I)
+    w46 = (0.5 + ca.tanh(w44)/2.0)*(0.5 + ca.tanh(2000000000.0*w45 + w44*p[3])/2.0)*(2.0*w45 + wrist_delta*p[3])
     w47 = -w38 - w46 - 4.17575403*ca.sin(x[1]) - w2*w39 + 0.1385533065*w32*w42 - 0.04479816915*w26*w41 - 0.053654999999999994*w28*w43
     w48 = w46 - 1.720039293*ca.sin(x[2]) - w11*w47 - w39*w8 + 0.04479816915*w31*w41 + 0.05707164015*w27*w42 - 0.039689999999999996*w28*w40
     w50 = w23*(-2.0601*ca.sin(x[3]) - w19*w47 - w39*w49 + 0.068355*w29*w42 + 0.053654999999999994*w31*w43 + 0.039689999999999996*w26*w40 - w13*w21*w48)
@@ -449,10 +449,10 @@ def _dae_res() -> ca.Function:
     x = ca.SX.sym("x", 8)
     xdot = ca.SX.sym("xdot", 8)
     p = ca.SX.sym("p", 4)
-    delta_elbow = x[1] - x[0]
-    delta_rate_elbow = x[5] - x[4]
-    delta_wrist = -1.2217 + x[1] - x[2]
-    delta_rate_wrist = x[5] - x[6]
+    elbow_delta = x[1] - x[0]
+    elbow_delta_rate = x[5] - x[4]
+    wrist_delta = -1.2217 + x[1] - x[2]
+    wrist_delta_rate = x[5] - x[6]
     w0 = x[0] - x[1]
     w1 = ca.cos(w0)
     w2 = 1.0 + 0.44076464366661383*w1
@@ -488,21 +488,21 @@ def _dae_res() -> ca.Function:
     w32 = (x[5]*x[5])
     w33 = 0.1385533065*ca.sin(w0)
     w34 = 0.05707164015*w6
-    w35 = 1000000000.0*delta_elbow
+    w35 = 1000000000.0*elbow_delta
     w38 = 0.04479816915*w8
     w39 = 0.04479816915*ca.sin(w7)
     w40 = 0.053654999999999994*w17
     w41 = ca.sin(w16)
     w42 = (x[4]*x[4])
-    w43 = 1000000000.0*delta_wrist
+    w43 = 1000000000.0*wrist_delta
     w46 = 0.039689999999999996*w21
     w47 = ca.sin(w20)
-    I_elbow = 1.0/(3.1811918084150075 + w12*(w11*w11) + w24*((0.21745036606420784*w15 - w11*w23 - w19*w2)*(0.21745036606420784*w15 - w11*w23 - w19*w2)) + w3*(w2*w2))
-    w36 = delta_rate_elbow*p[0]*ca.sqrt(I_elbow)*ca.sqrt(p[1])
-    w37 = (0.5 + ca.tanh(w35)/2.0)*(0.5 + ca.tanh(2000000000.0*w36 + w35*p[1])/2.0)*(2.0*w36 + delta_elbow*p[1])
-    I_wrist = 1.0/(w3 + w12*(w25*w25) + w24*((-w19 - w23*w25)*(-w19 - w23*w25)))
-    w44 = delta_rate_wrist*p[2]*ca.sqrt(I_wrist)*ca.sqrt(p[3])
-    w45 = (0.5 + ca.tanh(w43)/2.0)*(0.5 + ca.tanh(2000000000.0*w44 + w43*p[3])/2.0)*(2.0*w44 + delta_wrist*p[3])
+    elbow_I = 1.0/(3.1811918084150075 + w12*(w11*w11) + w24*((0.21745036606420784*w15 - w11*w23 - w19*w2)*(0.21745036606420784*w15 - w11*w23 - w19*w2)) + w3*(w2*w2))
+    w36 = elbow_delta_rate*p[0]*ca.sqrt(p[1])*ca.sqrt(elbow_I)
+    w37 = (0.5 + ca.tanh(w35)/2.0)*(0.5 + ca.tanh(2000000000.0*w36 + w35*p[1])/2.0)*(2.0*w36 + elbow_delta*p[1])
+    wrist_I = 1.0/(w3 + w12*(w25*w25) + w24*((-w19 - w23*w25)*(-w19 - w23*w25)))
+    w44 = wrist_delta_rate*p[2]*ca.sqrt(p[3])*ca.sqrt(wrist_I)
+    w45 = (0.5 + ca.tanh(w43)/2.0)*(0.5 + ca.tanh(2000000000.0*w44 + w43*p[3])/2.0)*(2.0*w44 + wrist_delta*p[3])
     res = ca.vertcat(
         xdot[0] - x[4],
         xdot[1] - x[5],
@@ -521,12 +521,12 @@ def _energy() -> ca.Function:
     """total energy T + V + sum of U(delta) k delta^2 / 2 [J]"""
     x = ca.SX.sym("x", 8)
     p = ca.SX.sym("p", 4)
-    delta_elbow = x[1] - x[0]
-    delta_wrist = -1.2217 + x[1] - x[2]
+    elbow_delta = x[1] - x[0]
+    wrist_delta = -1.2217 + x[1] - x[2]
     w0 = -x[2]
     w1 = -x[3]
     energy = ca.vertcat(
-        0.03470833333333333*(x[7]*x[7]) + 0.0152691689401*(x[6]*x[6]) + 0.1571737984102*(x[4]*x[4]) + 0.048374334685*(x[5]*x[5]) - 1.720039293*ca.cos(x[2]) - 10.427566968*ca.cos(x[0]) - 2.0601*ca.cos(x[3]) - 4.17575403*ca.cos(x[1]) + p[1]*(delta_elbow*delta_elbow)*(0.5 + ca.tanh(1000000000.0*delta_elbow)/2.0)/2.0 + p[3]*(delta_wrist*delta_wrist)*(0.5 + ca.tanh(1000000000.0*delta_wrist)/2.0)/2.0 + 0.04479816915*x[5]*x[6]*ca.cos(w0 + x[1]) + 0.05707164015*x[4]*x[6]*ca.cos(w0 + x[0]) + 0.068355*x[4]*x[7]*ca.cos(w1 + x[0]) + 0.1385533065*x[4]*x[5]*ca.cos(x[0] - x[1]) + 0.039689999999999996*x[6]*x[7]*ca.cos(w1 + x[2]) + 0.053654999999999994*x[5]*x[7]*ca.cos(w1 + x[1]),
+        0.03470833333333333*(x[7]*x[7]) + 0.0152691689401*(x[6]*x[6]) + 0.1571737984102*(x[4]*x[4]) + 0.048374334685*(x[5]*x[5]) - 1.720039293*ca.cos(x[2]) - 10.427566968*ca.cos(x[0]) - 2.0601*ca.cos(x[3]) - 4.17575403*ca.cos(x[1]) + p[1]*(elbow_delta*elbow_delta)*(0.5 + ca.tanh(1000000000.0*elbow_delta)/2.0)/2.0 + p[3]*(wrist_delta*wrist_delta)*(0.5 + ca.tanh(1000000000.0*wrist_delta)/2.0)/2.0 + 0.04479816915*x[5]*x[6]*ca.cos(w0 + x[1]) + 0.05707164015*x[4]*x[6]*ca.cos(w0 + x[0]) + 0.068355*x[4]*x[7]*ca.cos(w1 + x[0]) + 0.1385533065*x[4]*x[5]*ca.cos(x[0] - x[1]) + 0.039689999999999996*x[6]*x[7]*ca.cos(w1 + x[2]) + 0.053654999999999994*x[5]*x[7]*ca.cos(w1 + x[1]),
     )
     return ca.Function("energy", [x, p], [energy],
                        ["x", "p"], ["energy"])
@@ -555,10 +555,10 @@ def _contact_torque() -> ca.Function:
     """switched torque U(delta) U(T) T of each stopper [N m]"""
     x = ca.SX.sym("x", 8)
     p = ca.SX.sym("p", 4)
-    delta_elbow = x[1] - x[0]
-    delta_rate_elbow = x[5] - x[4]
-    delta_wrist = -1.2217 + x[1] - x[2]
-    delta_rate_wrist = x[5] - x[6]
+    elbow_delta = x[1] - x[0]
+    elbow_delta_rate = x[5] - x[4]
+    wrist_delta = -1.2217 + x[1] - x[2]
+    wrist_delta_rate = x[5] - x[6]
     w0 = ca.cos(x[0] - x[1])
     w1 = 1.0 + 0.44076464366661383*w0
     w2 = 1.0/(0.09674866937 - 0.06106939876830363*(w0*w0))
@@ -576,15 +576,15 @@ def _contact_torque() -> ca.Function:
     w14 = w13*w8
     w15 = 1.0/(0.06941666666666665 - 0.014863819772318926*(w10*w10) - w2*(w11*w11) - w8*(w13*w13))
     w16 = -1.0 - w6
-    w17 = 1000000000.0*delta_elbow
-    w19 = 1000000000.0*delta_wrist
-    I_elbow = 1.0/(3.1811918084150075 + w15*((0.21745036606420784*w10 - w1*w12 - w14*w7)*(0.21745036606420784*w10 - w1*w12 - w14*w7)) + w2*(w1*w1) + w8*(w7*w7))
-    w18 = delta_rate_elbow*p[0]*ca.sqrt(I_elbow)*ca.sqrt(p[1])
-    I_wrist = 1.0/(w2 + w15*((-w12 - w14*w16)*(-w12 - w14*w16)) + w8*(w16*w16))
-    w20 = delta_rate_wrist*p[2]*ca.sqrt(I_wrist)*ca.sqrt(p[3])
+    w17 = 1000000000.0*elbow_delta
+    w19 = 1000000000.0*wrist_delta
+    elbow_I = 1.0/(3.1811918084150075 + w15*((0.21745036606420784*w10 - w1*w12 - w14*w7)*(0.21745036606420784*w10 - w1*w12 - w14*w7)) + w2*(w1*w1) + w8*(w7*w7))
+    w18 = elbow_delta_rate*p[0]*ca.sqrt(p[1])*ca.sqrt(elbow_I)
+    wrist_I = 1.0/(w2 + w15*((-w12 - w14*w16)*(-w12 - w14*w16)) + w8*(w16*w16))
+    w20 = wrist_delta_rate*p[2]*ca.sqrt(p[3])*ca.sqrt(wrist_I)
     contact_torque = ca.vertcat(
-        (0.5 + ca.tanh(w17)/2.0)*(0.5 + ca.tanh(2000000000.0*w18 + w17*p[1])/2.0)*(2.0*w18 + delta_elbow*p[1]),
-        (0.5 + ca.tanh(w19)/2.0)*(0.5 + ca.tanh(2000000000.0*w20 + w19*p[3])/2.0)*(2.0*w20 + delta_wrist*p[3]),
+        (0.5 + ca.tanh(w17)/2.0)*(0.5 + ca.tanh(2000000000.0*w18 + w17*p[1])/2.0)*(2.0*w18 + elbow_delta*p[1]),
+        (0.5 + ca.tanh(w19)/2.0)*(0.5 + ca.tanh(2000000000.0*w20 + w19*p[3])/2.0)*(2.0*w20 + wrist_delta*p[3]),
     )
     return ca.Function("contact_torque", [x, p], [contact_torque],
                        ["x", "p"], ["contact_torque"])
@@ -594,11 +594,11 @@ def _penetration() -> ca.Function:
     """each stopper's gap delta (> 0: compressed) [rad]"""
     x = ca.SX.sym("x", 8)
     p = ca.SX.sym("p", 4)
-    delta_elbow = x[1] - x[0]
-    delta_wrist = -1.2217 + x[1] - x[2]
+    elbow_delta = x[1] - x[0]
+    wrist_delta = -1.2217 + x[1] - x[2]
     penetration = ca.vertcat(
-        delta_elbow,
-        delta_wrist,
+        elbow_delta,
+        wrist_delta,
     )
     return ca.Function("penetration", [x, p], [penetration],
                        ["x", "p"], ["penetration"])
@@ -733,11 +733,11 @@ def _elbow_gap() -> ca.Function:
     """elbow: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt"""
     x = ca.SX.sym("x", 8)
     p = ca.SX.sym("p", 4)
-    delta_elbow = x[1] - x[0]
-    delta_rate_elbow = x[5] - x[4]
+    elbow_delta = x[1] - x[0]
+    elbow_delta_rate = x[5] - x[4]
     gap = ca.vertcat(
-        delta_elbow,
-        delta_rate_elbow,
+        elbow_delta,
+        elbow_delta_rate,
     )
     return ca.Function("elbow_gap", [x, p], [gap],
                        ["x", "p"], ["gap"])
@@ -748,10 +748,10 @@ def _elbow_force() -> ca.Function:
     x = ca.SX.sym("x", 8)
     xdot = ca.SX.sym("xdot", 8)
     p = ca.SX.sym("p", 4)
-    delta_elbow = x[1] - x[0]
-    delta_rate_elbow = x[5] - x[4]
-    delta_dot_elbow = xdot[1] - xdot[0]
-    delta_rate_dot_elbow = xdot[5] - xdot[4]
+    elbow_delta = x[1] - x[0]
+    elbow_delta_rate = x[5] - x[4]
+    elbow_delta_dot = xdot[1] - xdot[0]
+    elbow_delta_rate_dot = xdot[5] - xdot[4]
     w0 = x[0] - x[1]
     w1 = ca.cos(w0)
     w2 = 0.44076464366661383*w1
@@ -800,14 +800,14 @@ def _elbow_force() -> ca.Function:
     w45 = w26*w44
     w46 = w25*w45
     w47 = ca.sqrt(p[1])
-    w48 = w47*delta_rate_elbow*p[0]
-    I_elbow = 1.0/(3.1811918084150075 + w13*(w12*w12) + w24*(w23*w23) + w4*(w3*w3))
-    w49 = ca.sqrt(I_elbow)
+    w48 = w47*elbow_delta_rate*p[0]
+    elbow_I = 1.0/(3.1811918084150075 + w13*(w12*w12) + w24*(w23*w23) + w4*(w3*w3))
+    w49 = ca.sqrt(elbow_I)
     w50 = 2.0*w49
-    I_rate_elbow = (I_elbow*I_elbow)*(xdot[0]*(-w34 - w35 - w37 + w33*(-w29 - w31 - w25*w32)) + xdot[1]*(w34 - w41 - w43 + w27*(-w39 - w25*w40 + 0.1385533065*w28*w33)) + xdot[2]*(w35 + w41 - w46 + w26*(w27*w38 + w30*w33 - w25*w44)) + xdot[3]*(w37 + w43 + w46 + w25*(w36 + w42 + w45)))
+    elbow_I_rate = (elbow_I*elbow_I)*(xdot[0]*(-w34 - w35 - w37 + w33*(-w29 - w31 - w25*w32)) + xdot[1]*(w34 - w41 - w43 + w27*(-w39 - w25*w40 + 0.1385533065*w28*w33)) + xdot[2]*(w35 + w41 - w46 + w26*(w27*w38 + w30*w33 - w25*w44)) + xdot[3]*(w37 + w43 + w46 + w25*(w36 + w42 + w45)))
     force = ca.vertcat(
-        w48*w50 + delta_elbow*p[1],
-        delta_dot_elbow*p[1] + w48*I_rate_elbow/w49 + w47*w50*delta_rate_dot_elbow*p[0],
+        w48*w50 + elbow_delta*p[1],
+        elbow_delta_dot*p[1] + w48*elbow_I_rate/w49 + w47*w50*elbow_delta_rate_dot*p[0],
     )
     return ca.Function("elbow_force", [x, xdot, p], [force],
                        ["x", "xdot", "p"], ["force"])
@@ -817,8 +817,8 @@ def _elbow_torque() -> ca.Function:
     """elbow: switched torque U(delta) U(T) T that enters the dynamics (eqs 9, 12, 14); Q_c = -torque * e"""
     x = ca.SX.sym("x", 8)
     p = ca.SX.sym("p", 4)
-    delta_elbow = x[1] - x[0]
-    delta_rate_elbow = x[5] - x[4]
+    elbow_delta = x[1] - x[0]
+    elbow_delta_rate = x[5] - x[4]
     w0 = ca.cos(x[0] - x[1])
     w1 = 1.0 + 0.44076464366661383*w0
     w2 = 1.0/(0.09674866937 - 0.06106939876830363*(w0*w0))
@@ -832,11 +832,11 @@ def _elbow_torque() -> ca.Function:
     w10 = ca.cos(w9 + x[0])
     w11 = 0.053654999999999994*ca.cos(w9 + x[1]) - 0.030128467217831387*w0*w10
     w12 = 0.039689999999999996*ca.cos(w9 + x[2]) - 0.012410249042502241*w10*w4 - w11*w2*w5
-    w13 = 1000000000.0*delta_elbow
-    I_elbow = 1.0/(3.1811918084150075 + w2*(w1*w1) + w8*(w7*w7) + ((0.21745036606420784*w10 - w11*w6 - w12*w7*w8)*(0.21745036606420784*w10 - w11*w6 - w12*w7*w8))/(0.06941666666666665 - 0.014863819772318926*(w10*w10) - w2*(w11*w11) - w8*(w12*w12)))
-    w14 = delta_rate_elbow*p[0]*ca.sqrt(I_elbow)*ca.sqrt(p[1])
+    w13 = 1000000000.0*elbow_delta
+    elbow_I = 1.0/(3.1811918084150075 + w2*(w1*w1) + w8*(w7*w7) + ((0.21745036606420784*w10 - w11*w6 - w12*w7*w8)*(0.21745036606420784*w10 - w11*w6 - w12*w7*w8))/(0.06941666666666665 - 0.014863819772318926*(w10*w10) - w2*(w11*w11) - w8*(w12*w12)))
+    w14 = elbow_delta_rate*p[0]*ca.sqrt(p[1])*ca.sqrt(elbow_I)
     torque = ca.vertcat(
-        (0.5 + ca.tanh(w13)/2.0)*(0.5 + ca.tanh(2000000000.0*w14 + w13*p[1])/2.0)*(2.0*w14 + delta_elbow*p[1]),
+        (0.5 + ca.tanh(w13)/2.0)*(0.5 + ca.tanh(2000000000.0*w14 + w13*p[1])/2.0)*(2.0*w14 + elbow_delta*p[1]),
     )
     return ca.Function("elbow_torque", [x, p], [torque],
                        ["x", "p"], ["torque"])
@@ -846,9 +846,9 @@ def _elbow_elastic_energy() -> ca.Function:
     """elbow: stored elastic energy U(delta) k delta^2 / 2"""
     x = ca.SX.sym("x", 8)
     p = ca.SX.sym("p", 4)
-    delta_elbow = x[1] - x[0]
+    elbow_delta = x[1] - x[0]
     energy = ca.vertcat(
-        p[1]*(delta_elbow*delta_elbow)*(0.5 + ca.tanh(1000000000.0*delta_elbow)/2.0)/2.0,
+        p[1]*(elbow_delta*elbow_delta)*(0.5 + ca.tanh(1000000000.0*elbow_delta)/2.0)/2.0,
     )
     return ca.Function("elbow_elastic_energy", [x, p], [energy],
                        ["x", "p"], ["energy"])
@@ -907,11 +907,11 @@ def _wrist_gap() -> ca.Function:
     """wrist: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt"""
     x = ca.SX.sym("x", 8)
     p = ca.SX.sym("p", 4)
-    delta_wrist = -1.2217 + x[1] - x[2]
-    delta_rate_wrist = x[5] - x[6]
+    wrist_delta = -1.2217 + x[1] - x[2]
+    wrist_delta_rate = x[5] - x[6]
     gap = ca.vertcat(
-        delta_wrist,
-        delta_rate_wrist,
+        wrist_delta,
+        wrist_delta_rate,
     )
     return ca.Function("wrist_gap", [x, p], [gap],
                        ["x", "p"], ["gap"])
@@ -922,10 +922,10 @@ def _wrist_force() -> ca.Function:
     x = ca.SX.sym("x", 8)
     xdot = ca.SX.sym("xdot", 8)
     p = ca.SX.sym("p", 4)
-    delta_wrist = -1.2217 + x[1] - x[2]
-    delta_rate_wrist = x[5] - x[6]
-    delta_dot_wrist = xdot[1] - xdot[2]
-    delta_rate_dot_wrist = xdot[5] - xdot[6]
+    wrist_delta = -1.2217 + x[1] - x[2]
+    wrist_delta_rate = x[5] - x[6]
+    wrist_delta_dot = xdot[1] - xdot[2]
+    wrist_delta_rate_dot = xdot[5] - xdot[6]
     w0 = x[0] - x[1]
     w1 = ca.cos(w0)
     w2 = 1.0/(0.09674866937 - 0.06106939876830363*(w1*w1))
@@ -971,14 +971,14 @@ def _wrist_force() -> ca.Function:
     w42 = w23*w41
     w43 = w22*w42
     w44 = ca.sqrt(p[3])
-    w45 = w44*delta_rate_wrist*p[2]
-    I_wrist = 1.0/(w2 + w10*(w9*w9) + w21*(w20*w20))
-    w46 = ca.sqrt(I_wrist)
+    w45 = w44*wrist_delta_rate*p[2]
+    wrist_I = 1.0/(w2 + w10*(w9*w9) + w21*(w20*w20))
+    w46 = ca.sqrt(wrist_I)
     w47 = 2.0*w46
-    I_rate_wrist = (I_wrist*I_wrist)*(xdot[0]*(-w31 - w32 - w34 + w25*(-w27 - w29 - w22*w30)) + xdot[1]*(w31 - w38 - w40 + w24*(-w36 - w22*w37 + 0.1385533065*w25*w26)) + xdot[2]*(w32 + w38 - w43 + w23*(w24*w35 + w25*w28 - w22*w41)) + xdot[3]*(w34 + w40 + w43 + w22*(w33 + w39 + w42)))
+    wrist_I_rate = (wrist_I*wrist_I)*(xdot[0]*(-w31 - w32 - w34 + w25*(-w27 - w29 - w22*w30)) + xdot[1]*(w31 - w38 - w40 + w24*(-w36 - w22*w37 + 0.1385533065*w25*w26)) + xdot[2]*(w32 + w38 - w43 + w23*(w24*w35 + w25*w28 - w22*w41)) + xdot[3]*(w34 + w40 + w43 + w22*(w33 + w39 + w42)))
     force = ca.vertcat(
-        w45*w47 + delta_wrist*p[3],
-        delta_dot_wrist*p[3] + w45*I_rate_wrist/w46 + w44*w47*delta_rate_dot_wrist*p[2],
+        w45*w47 + wrist_delta*p[3],
+        wrist_delta_dot*p[3] + w45*wrist_I_rate/w46 + w44*w47*wrist_delta_rate_dot*p[2],
     )
     return ca.Function("wrist_force", [x, xdot, p], [force],
                        ["x", "xdot", "p"], ["force"])
@@ -988,8 +988,8 @@ def _wrist_torque() -> ca.Function:
     """wrist: switched torque U(delta) U(T) T that enters the dynamics (eqs 9, 12, 14); Q_c = -torque * e"""
     x = ca.SX.sym("x", 8)
     p = ca.SX.sym("p", 4)
-    delta_wrist = -1.2217 + x[1] - x[2]
-    delta_rate_wrist = x[5] - x[6]
+    wrist_delta = -1.2217 + x[1] - x[2]
+    wrist_delta_rate = x[5] - x[6]
     w0 = ca.cos(x[0] - x[1])
     w1 = 1.0/(0.09674866937 - 0.06106939876830363*(w0*w0))
     w2 = -x[2]
@@ -1002,11 +1002,11 @@ def _wrist_torque() -> ca.Function:
     w9 = ca.cos(w8 + x[0])
     w10 = 0.053654999999999994*ca.cos(w8 + x[1]) - 0.030128467217831387*w0*w9
     w11 = 0.039689999999999996*ca.cos(w8 + x[2]) - w10*w5 - 0.012410249042502241*w3*w9
-    w12 = 1000000000.0*delta_wrist
-    I_wrist = 1.0/(w1 + w7*(w6*w6) + ((-w1*w10 - w11*w6*w7)*(-w1*w10 - w11*w6*w7))/(0.06941666666666665 - 0.014863819772318926*(w9*w9) - w1*(w10*w10) - w7*(w11*w11)))
-    w13 = delta_rate_wrist*p[2]*ca.sqrt(I_wrist)*ca.sqrt(p[3])
+    w12 = 1000000000.0*wrist_delta
+    wrist_I = 1.0/(w1 + w7*(w6*w6) + ((-w1*w10 - w11*w6*w7)*(-w1*w10 - w11*w6*w7))/(0.06941666666666665 - 0.014863819772318926*(w9*w9) - w1*(w10*w10) - w7*(w11*w11)))
+    w13 = wrist_delta_rate*p[2]*ca.sqrt(p[3])*ca.sqrt(wrist_I)
     torque = ca.vertcat(
-        (0.5 + ca.tanh(w12)/2.0)*(0.5 + ca.tanh(2000000000.0*w13 + w12*p[3])/2.0)*(2.0*w13 + delta_wrist*p[3]),
+        (0.5 + ca.tanh(w12)/2.0)*(0.5 + ca.tanh(2000000000.0*w13 + w12*p[3])/2.0)*(2.0*w13 + wrist_delta*p[3]),
     )
     return ca.Function("wrist_torque", [x, p], [torque],
                        ["x", "p"], ["torque"])
@@ -1016,9 +1016,9 @@ def _wrist_elastic_energy() -> ca.Function:
     """wrist: stored elastic energy U(delta) k delta^2 / 2"""
     x = ca.SX.sym("x", 8)
     p = ca.SX.sym("p", 4)
-    delta_wrist = -1.2217 + x[1] - x[2]
+    wrist_delta = -1.2217 + x[1] - x[2]
     energy = ca.vertcat(
-        p[3]*(delta_wrist*delta_wrist)*(0.5 + ca.tanh(1000000000.0*delta_wrist)/2.0)/2.0,
+        p[3]*(wrist_delta*wrist_delta)*(0.5 + ca.tanh(1000000000.0*wrist_delta)/2.0)/2.0,
     )
     return ca.Function("wrist_elastic_energy", [x, p], [energy],
                        ["x", "p"], ["energy"])

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 70c28ab611be9586f29c51f50b314d23695b3f967ce5ab9468fd24ab12eb544c; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 21c171c1fec09bf27fc95dcbd6230846281a532be9f89062889a838a3612c25e; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_H
 #define SELFIMPACT_EMBEDDED_F32_H

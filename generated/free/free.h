@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 b2156f19bb1ef41b2e52307f222d5ca0319573b9b5c7170d1bdc1f1a2efda633; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 8081d7a41f477db45c658802dd6dd7d8adacb4262b70b9ee0e715a0074d730c8; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

@@ -4,14 +4,14 @@
 #include "leg3.h"
 void leg3_ode(const double x[6], const double u[1], const double p[12], double xdot[6])
 {
-    const double delta_hip_flexion = -2.0944 + x[0];
-    const double delta_rate_hip_flexion = x[3];
-    const double delta_knee = x[1] - x[0];
-    const double delta_rate_knee = x[4] - x[3];
-    const double delta_ankle_dorsi = -1.9199 + x[2] - x[1];
-    const double delta_rate_ankle_dorsi = x[5] - x[4];
-    const double delta_ankle_plantar = 0.6981 + x[1] - x[2];
-    const double delta_rate_ankle_plantar = x[4] - x[5];
+    const double hip_flexion_delta = -2.0944 + x[0];
+    const double hip_flexion_delta_rate = x[3];
+    const double knee_delta = x[1] - x[0];
+    const double knee_delta_rate = x[4] - x[3];
+    const double ankle_dorsi_delta = -1.9199 + x[2] - x[1];
+    const double ankle_dorsi_delta_rate = x[5] - x[4];
+    const double ankle_plantar_delta = 0.6981 + x[1] - x[2];
+    const double ankle_plantar_delta_rate = x[4] - x[5];
     const double w0 = -x[2];
     const double w1 = w0 + x[0];
     const double w2 = cos(w1);
@@ -34,22 +34,22 @@ void leg3_ode(const double x[6], const double u[1], const double p[12], double x
     const double w19 = (x[5]*x[5]);
     const double w20 = sin(w8);
     const double w21 = sin(w1);
-    const double w24 = 0.5 + (0.5)*tanh(delta_knee*p[4]);
+    const double w24 = 0.5 + (0.5)*tanh(knee_delta*p[4]);
     const double w29 = (x[3]*x[3]);
-    const double I_hip_flexion = 1.0/(0.8042877173740005 + w10*((-w3 + 0.38562003368995085*w5*w7*w9)*(-w3 + 0.38562003368995085*w5*w7*w9)) + 0.14870281038303884*w6*w7);
-    const double w22 = delta_hip_flexion*p[0] + 2.0*delta_rate_hip_flexion*p[2]*sqrt(I_hip_flexion)*sqrt(p[0]);
-    const double w23 = w22*(0.5 + (0.5)*tanh(w22*p[1]))*(0.5 + (0.5)*tanh(delta_hip_flexion*p[1]));
-    const double I_knee = 1.0/(0.8042877173740005 + w10*((w3 - w12*w13)*(w3 - w12*w13)) + w7*(w12*w12));
-    const double w25 = delta_knee*p[3] + 2.0*delta_rate_knee*p[5]*sqrt(I_knee)*sqrt(p[3]);
+    const double hip_flexion_I = 1.0/(0.8042877173740005 + w10*((-w3 + 0.38562003368995085*w5*w7*w9)*(-w3 + 0.38562003368995085*w5*w7*w9)) + 0.14870281038303884*w6*w7);
+    const double w22 = hip_flexion_delta*p[0] + 2.0*hip_flexion_delta_rate*p[2]*sqrt(p[0])*sqrt(hip_flexion_I);
+    const double w23 = w22*(0.5 + (0.5)*tanh(w22*p[1]))*(0.5 + (0.5)*tanh(hip_flexion_delta*p[1]));
+    const double knee_I = 1.0/(0.8042877173740005 + w10*((w3 - w12*w13)*(w3 - w12*w13)) + w7*(w12*w12));
+    const double w25 = knee_delta*p[3] + 2.0*knee_delta_rate*p[5]*sqrt(p[3])*sqrt(knee_I);
     const double w26 = 0.5 + (0.5)*tanh(w25*p[4]);
     const double w27 = w24*w25*w26;
     const double w28 = w27 + u[0] - w23 - 0.479455330921875*w18 - 32.901746737500005*w15 - 0.062013328125*w19*w21;
-    const double I_ankle_dorsi = 1.0/(w7 + w10*(w14*w14));
-    const double w32 = delta_ankle_dorsi*p[6] + 2.0*delta_rate_ankle_dorsi*p[8]*sqrt(I_ankle_dorsi)*sqrt(p[6]);
-    const double w33 = w32*(0.5 + (0.5)*tanh(w32*p[7]))*(0.5 + (0.5)*tanh(delta_ankle_dorsi*p[7]));
-    const double I_ankle_plantar = 1.0/(w7 + w10*(w14*w14));
-    const double w30 = delta_ankle_plantar*p[9] + 2.0*delta_rate_ankle_plantar*p[11]*sqrt(I_ankle_plantar)*sqrt(p[9]);
-    const double w31 = w30*(0.5 + (0.5)*tanh(w30*p[10]))*(0.5 + (0.5)*tanh(delta_ankle_plantar*p[10]));
+    const double ankle_dorsi_I = 1.0/(w7 + w10*(w14*w14));
+    const double w32 = ankle_dorsi_delta*p[6] + 2.0*ankle_dorsi_delta_rate*p[8]*sqrt(p[6])*sqrt(ankle_dorsi_I);
+    const double w33 = w32*(0.5 + (0.5)*tanh(w32*p[7]))*(0.5 + (0.5)*tanh(ankle_dorsi_delta*p[7]));
+    const double ankle_plantar_I = 1.0/(w7 + w10*(w14*w14));
+    const double w30 = ankle_plantar_delta*p[9] + 2.0*ankle_plantar_delta_rate*p[11]*sqrt(p[9])*sqrt(ankle_plantar_I);
+    const double w31 = w30*(0.5 + (0.5)*tanh(w30*p[10]))*(0.5 + (0.5)*tanh(ankle_plantar_delta*p[10]));
     const double w34 = w33 - w27 - w31 - 10.970161624125*sin(x[1]) - w11*w28 + 0.479455330921875*w17*w29 - 0.06226644375*w19*w20;
     const double w35 = w10*(w31 - w33 - 1.418893875*sin(x[2]) - w13*w34 - w28*w3 + 0.06226644375*w16*w20 + 0.062013328125*w21*w29);
     const double w36 = w34*w7 - w13*w35;
@@ -62,14 +62,14 @@ void leg3_ode(const double x[6], const double u[1], const double p[12], double x
 }
 void leg3_ode_jac(const double x[6], const double u[1], const double p[12], double jac[36])
 {
-    const double delta_hip_flexion = -2.0944 + x[0];
-    const double delta_rate_hip_flexion = x[3];
-    const double delta_knee = x[1] - x[0];
-    const double delta_rate_knee = x[4] - x[3];
-    const double delta_ankle_dorsi = -1.9199 + x[2] - x[1];
-    const double delta_rate_ankle_dorsi = x[5] - x[4];
-    const double delta_ankle_plantar = 0.6981 + x[1] - x[2];
-    const double delta_rate_ankle_plantar = x[4] - x[5];
+    const double hip_flexion_delta = -2.0944 + x[0];
+    const double hip_flexion_delta_rate = x[3];
+    const double knee_delta = x[1] - x[0];
+    const double knee_delta_rate = x[4] - x[3];
+    const double ankle_dorsi_delta = -1.9199 + x[2] - x[1];
+    const double ankle_dorsi_delta_rate = x[5] - x[4];
+    const double ankle_plantar_delta = 0.6981 + x[1] - x[2];
+    const double ankle_plantar_delta_rate = x[4] - x[5];
     const double w0 = -x[2];
     const double w1 = w0 + x[0];
     const double w2 = cos(w1);
@@ -99,21 +99,21 @@ void leg3_ode_jac(const double x[6], const double u[1], const double p[12], doub
     const double w26 = sin(w1);
     const double w27 = 0.062013328125*w26;
     const double w28 = sqrt(p[0]);
-    const double w29 = w28*delta_rate_hip_flexion*p[2];
-    const double w33 = tanh(delta_hip_flexion*p[1]);
+    const double w29 = w28*hip_flexion_delta_rate*p[2];
+    const double w33 = tanh(hip_flexion_delta*p[1]);
     const double w34 = 0.5 + (0.5)*w33;
     const double w40 = sqrt(p[3]);
-    const double w41 = w40*delta_rate_knee*p[5];
-    const double w45 = tanh(delta_knee*p[4]);
+    const double w41 = w40*knee_delta_rate*p[5];
+    const double w45 = tanh(knee_delta*p[4]);
     const double w46 = 0.5 + (0.5)*w45;
     const double w53 = (x[3]*x[3]);
     const double w54 = sqrt(p[9]);
-    const double w55 = w54*delta_rate_ankle_plantar*p[11];
-    const double w59 = tanh(delta_ankle_plantar*p[10]);
+    const double w55 = w54*ankle_plantar_delta_rate*p[11];
+    const double w59 = tanh(ankle_plantar_delta*p[10]);
     const double w60 = 0.5 + (0.5)*w59;
     const double w66 = sqrt(p[6]);
-    const double w67 = w66*delta_rate_ankle_dorsi*p[8];
-    const double w71 = tanh(delta_ankle_dorsi*p[7]);
+    const double w67 = w66*ankle_dorsi_delta_rate*p[8];
+    const double w71 = tanh(ankle_dorsi_delta*p[7]);
     const double w72 = 0.5 + (0.5)*w71;
     const double w81 = 0.049876558124421155*w26;
     const double w82 = cos(x[0]);
@@ -150,61 +150,63 @@ void leg3_ode_jac(const double x[6], const double u[1], const double p[12], doub
     const double w147 = w145*w146;
     const double w148 = w145*w27;
     const double w149 = w143*w148;
-    const double w162 = w25*w90;
-    const double w163 = w162*w89;
-    const double w166 = w104*w25;
-    const double w167 = w103*w166;
-    const double w168 = w107 - w167 + w104*(-w103*w25 + 0.479455330921875*w106*w21);
-    const double w171 = w129*w25;
-    const double w172 = w128*w171;
-    const double w173 = w132 - w172 + w129*(-w128*w25 + 0.479455330921875*w130*w21);
-    const double w174 = w144*w25;
-    const double w175 = w143*w174;
-    const double w176 = w147 - w175 + w144*(-w143*w25 + 0.479455330921875*w145*w21);
-    const double w177 = 0.06226644375*w9;
-    const double w188 = w134 + w172 + w128*(w133 + w171);
-    const double w189 = w149 + w175 + w143*(w148 + w174);
-    const double w193 = 0.95891066184375*w21;
-    const double w194 = w28*p[2];
-    const double w197 = w40*p[5];
-    const double w208 = w66*p[8];
-    const double w209 = w54*p[11];
-    const double w212 = 0.1245328875*w24;
-    const double w215 = w26*x[5];
-    const double I_hip_flexion = 1.0/(0.8042877173740005 + w12*(w11*w11) + 0.14870281038303884*w6*w7);
-    const double w30 = sqrt(I_hip_flexion);
+    const double w158 = w23*w3;
+    const double w163 = w25*w90;
+    const double w164 = w163*w89;
+    const double w167 = w104*w25;
+    const double w168 = w103*w167;
+    const double w169 = w107 - w168 + w104*(-w103*w25 + 0.479455330921875*w106*w21);
+    const double w172 = w129*w25;
+    const double w173 = w128*w172;
+    const double w174 = w132 - w173 + w129*(-w128*w25 + 0.479455330921875*w130*w21);
+    const double w175 = w144*w25;
+    const double w176 = w143*w175;
+    const double w177 = w147 - w176 + w144*(-w143*w25 + 0.479455330921875*w145*w21);
+    const double w178 = 0.06226644375*w9;
+    const double w185 = w164 + w96 + w89*(w163 + w95);
+    const double w186 = w109 + w168 + w103*(w108 + w167);
+    const double w189 = w134 + w173 + w128*(w133 + w172);
+    const double w190 = w149 + w176 + w143*(w148 + w175);
+    const double w194 = 0.95891066184375*w21;
+    const double w195 = w28*p[2];
+    const double w198 = w40*p[5];
+    const double w209 = w66*p[8];
+    const double w210 = w54*p[11];
+    const double w213 = 0.1245328875*w24;
+    const double w216 = w26*x[5];
+    const double hip_flexion_I = 1.0/(0.8042877173740005 + w12*(w11*w11) + 0.14870281038303884*w6*w7);
+    const double w30 = sqrt(hip_flexion_I);
     const double w31 = 2.0*w30;
-    const double w32 = w29*w31 + delta_hip_flexion*p[0];
+    const double w32 = w29*w31 + hip_flexion_delta*p[0];
     const double w35 = w32*p[1];
     const double w36 = tanh(w35);
     const double w37 = 0.5 + (0.5)*w36;
     const double w38 = w34*w37;
     const double w39 = w32*w38;
     const double w83 = w38*p[0];
-    const double w84 = (I_hip_flexion*I_hip_flexion);
+    const double w84 = (hip_flexion_I*hip_flexion_I);
     const double w85 = w29/w30;
     const double w86 = (0.5)*w35;
     const double w87 = w34*(1.0 - (w36*w36));
     const double w88 = -w38*w85 - w85*w86*w87;
     const double w111 = w37*(1.0 - (w33*w33));
     const double w112 = w87*p[0];
-    const double w158 = 0.40214385868700026*w35;
-    const double w164 = w84*w88;
-    const double w165 = w164*(w94 - w163 + w90*(-w25*w89 + 0.479455330921875*w21*w93));
-    const double w184 = w164*(w163 + w96 + w89*(w162 + w95));
-    const double w195 = w194*w38;
-    const double w196 = w194*w30*w35*w87;
-    const double I_knee = 1.0/(0.8042877173740005 + w12*(w16*w16) + w7*(w14*w14));
-    const double w42 = sqrt(I_knee);
+    const double w160 = 0.40214385868700026*w35;
+    const double w165 = w84*w88;
+    const double w166 = w165*(w94 - w164 + w90*(-w25*w89 + 0.479455330921875*w21*w93));
+    const double w196 = w195*w38;
+    const double w197 = w195*w30*w35*w87;
+    const double knee_I = 1.0/(0.8042877173740005 + w12*(w16*w16) + w7*(w14*w14));
+    const double w42 = sqrt(knee_I);
     const double w43 = 2.0*w42;
-    const double w44 = w41*w43 + delta_knee*p[3];
+    const double w44 = w41*w43 + knee_delta*p[3];
     const double w47 = w44*p[4];
     const double w48 = tanh(w47);
     const double w49 = 0.5 + (0.5)*w48;
     const double w50 = w46*w49;
     const double w51 = w44*w50;
     const double w52 = w51 + u[0] - w39 - 0.479455330921875*w22 - 32.901746737500005*w19 - w23*w27;
-    const double w98 = (I_knee*I_knee);
+    const double w98 = (knee_I*knee_I);
     const double w99 = w41/w42;
     const double w100 = (0.5)*w47;
     const double w101 = w46*(1.0 - (w48*w48));
@@ -214,24 +216,23 @@ void leg3_ode_jac(const double x[6], const double u[1], const double p[12], doub
     const double w118 = w101*p[3];
     const double w119 = w116 + w100*w117 + w100*w118;
     const double w151 = -w102;
-    const double w160 = 0.40214385868700026*w47;
-    const double w169 = w102*w168*w98;
-    const double w185 = w98*(w109 + w167 + w103*(w108 + w166));
-    const double w186 = w102*w185;
-    const double w198 = w197*w50;
-    const double w199 = w101*w197*w42*w47;
-    const double w200 = w199 + w198*w43;
-    const double w201 = -w196 - w200 - w195*w31;
-    const double w202 = w200 + w193*x[3] - w13*w201;
-    const double w203 = w12*(-w15*w202 - w201*w3 + 0.12402665625*w26*x[3]);
-    const double w204 = w202*w7 - w15*w203;
-    const double w205 = 1.608575434748001*w198*w42;
-    const double w206 = 0.8042877173740005*w199;
-    const double w207 = w200 - w193*x[4];
-    const double I_ankle_dorsi = 1.0/(w7 + w12*(w17*w17));
-    const double w68 = sqrt(I_ankle_dorsi);
+    const double w161 = 0.40214385868700026*w47;
+    const double w170 = w102*w169*w98;
+    const double w187 = w186*w98;
+    const double w199 = w198*w50;
+    const double w200 = w101*w198*w42*w47;
+    const double w201 = w200 + w199*w43;
+    const double w202 = -w197 - w201 - w196*w31;
+    const double w203 = w201 + w194*x[3] - w13*w202;
+    const double w204 = w12*(-w15*w203 - w202*w3 + 0.12402665625*w26*x[3]);
+    const double w205 = w203*w7 - w15*w204;
+    const double w206 = 1.608575434748001*w199*w42;
+    const double w207 = 0.8042877173740005*w200;
+    const double w208 = w201 - w194*x[4];
+    const double ankle_dorsi_I = 1.0/(w7 + w12*(w17*w17));
+    const double w68 = sqrt(ankle_dorsi_I);
     const double w69 = 2.0*w68;
-    const double w70 = w67*w69 + delta_ankle_dorsi*p[6];
+    const double w70 = w67*w69 + ankle_dorsi_delta*p[6];
     const double w73 = w70*p[7];
     const double w74 = tanh(w73);
     const double w75 = 0.5 + (0.5)*w74;
@@ -242,13 +243,13 @@ void leg3_ode_jac(const double x[6], const double u[1], const double p[12], doub
     const double w124 = w72*(1.0 - (w74*w74));
     const double w125 = w123*w124;
     const double w126 = w122*w125 + w122*w76;
-    const double w127 = (I_ankle_dorsi*I_ankle_dorsi);
+    const double w127 = (ankle_dorsi_I*ankle_dorsi_I);
     const double w135 = w127*(-w132 - w134 + w130*(-w131 - w128*w27));
     const double w154 = -w126;
-    const double I_ankle_plantar = 1.0/(w7 + w12*(w18*w18));
-    const double w56 = sqrt(I_ankle_plantar);
+    const double ankle_plantar_I = 1.0/(w7 + w12*(w18*w18));
+    const double w56 = sqrt(ankle_plantar_I);
     const double w57 = 2.0*w56;
-    const double w58 = w55*w57 + delta_ankle_plantar*p[9];
+    const double w58 = w55*w57 + ankle_plantar_delta*p[9];
     const double w61 = w58*p[10];
     const double w62 = tanh(w61);
     const double w63 = 0.5 + (0.5)*w62;
@@ -263,39 +264,39 @@ void leg3_ode_jac(const double x[6], const double u[1], const double p[12], doub
     const double w139 = w137*w138;
     const double w140 = w136*w139 + w136*w64;
     const double w141 = -w140;
-    const double w142 = (I_ankle_plantar*I_ankle_plantar);
+    const double w142 = (ankle_plantar_I*ankle_plantar_I);
     const double w150 = w142*(-w147 - w149 + w145*(-w146 - w143*w27));
-    const double w178 = w125*p[6] + w139*p[9] + w64*p[9] + w76*p[6] + w123*w75*(1.0 - (w71*w71)) + w137*w63*(1.0 - (w59*w59));
-    const double w210 = w208*w69*w76 + w209*w57*w64 + w124*w208*w68*w73 + w138*w209*w56*w61;
-    const double w211 = -w200 - w210 - w13*w207;
-    const double w213 = w12*(w210 + w212*x[4] - w15*w211 - w207*w3);
-    const double w214 = w211*w7 - w15*w213;
-    const double w216 = w210 - w212*x[5] + 0.047827163361576955*w215*w5;
-    const double w217 = w12*(-w210 - w15*w216 + 0.006186022729430728*w2*w26*x[5]);
-    const double w218 = w216*w7 - w15*w217;
+    const double w179 = w125*p[6] + w139*p[9] + w64*p[9] + w76*p[6] + w123*w75*(1.0 - (w71*w71)) + w137*w63*(1.0 - (w59*w59));
+    const double w211 = w209*w69*w76 + w210*w57*w64 + w124*w209*w68*w73 + w138*w210*w56*w61;
+    const double w212 = -w201 - w211 - w13*w208;
+    const double w214 = w12*(w211 + w213*x[4] - w15*w212 - w208*w3);
+    const double w215 = w212*w7 - w15*w214;
+    const double w217 = w211 - w213*x[5] + 0.047827163361576955*w216*w5;
+    const double w218 = w12*(-w211 - w15*w217 + 0.006186022729430728*w2*w26*x[5]);
+    const double w219 = w217*w7 - w15*w218;
     const double alpha1 = 0.8042877173740005*u[0] - 0.38562003368995085*w22 - 0.8042877173740005*w39 - 26.462470781121343*w19 - w13*w80 - w23*w81 - w3*w79 + 0.8042877173740005*w44*w46*w49;
     const double w152 = w119 + w115*w53 + w91*alpha1;
     const double w155 = w113*w53 + w27*alpha1;
     const double alpha2 = w80;
     const double w120 = w119 + w115*w20 - w91*alpha2;
-    const double w161 = 0.8042877173740005*w116 + w117*w160 + w118*w160 + w13*w20 - 0.38562003368995085*w21*alpha2;
-    const double w170 = w120 + w165 + w169;
-    const double w181 = w178 + w177*w20 + w25*alpha2;
+    const double w162 = 0.8042877173740005*w116 + w117*w161 + w118*w161 + w13*w20 - 0.38562003368995085*w21*alpha2;
+    const double w171 = w120 + w166 + w170;
+    const double w182 = w179 + w178*w20 + w25*alpha2;
     const double alpha3 = w79;
     const double w114 = w113*w23 - w27*alpha3;
     const double w121 = -w114 - w120 - w83 - 32.901746737500005*w82 - w111*w86 - w112*w86 + w102*w110*w98 + w84*w88*w97;
     const double w153 = w152 + w126*w135 + w141*w150 - w121*w13 + w110*w151*w98;
     const double w156 = w12*(w155 + w135*w154 + w140*w150 - w121*w3 - w15*w153);
     const double w157 = w153*w7 - w15*w156;
-    const double w159 = w23*w3 - w81*alpha3;
-    const double w179 = w178 + w177*w23 - w25*alpha3;
-    const double w180 = -w152 - w179 - 10.970161624125*cos(x[1]) - w13*w170 + w126*w127*w173 + w141*w142*w176 + w151*w168*w98;
-    const double w182 = w12*(w181 - w15*w180 - w170*w3 + w127*w154*w173 + w140*w142*w176);
-    const double w183 = w180*w7 - w15*w182;
-    const double w187 = w114 + w184 + w186;
-    const double w190 = w179 + w151*w185 - w13*w187 + w126*w127*w188 + w141*w142*w189;
-    const double w191 = w12*(-w155 - w181 - 1.418893875*cos(x[2]) - w15*w190 - w187*w3 + w127*w154*w188 + w140*w142*w189);
-    const double w192 = w190*w7 - w15*w191;
+    const double w159 = w81*alpha3;
+    const double w180 = w179 + w178*w23 - w25*alpha3;
+    const double w181 = -w152 - w180 - 10.970161624125*cos(x[1]) - w13*w171 + w126*w127*w174 + w141*w142*w177 + w151*w169*w98;
+    const double w183 = w12*(w182 - w15*w181 - w171*w3 + w127*w154*w174 + w140*w142*w177);
+    const double w184 = w181*w7 - w15*w183;
+    const double w188 = w114 + w102*w187 + w165*w185;
+    const double w191 = w180 + w151*w187 - w13*w188 + w126*w127*w189 + w141*w142*w190;
+    const double w192 = w12*(-w155 - w182 - 1.418893875*cos(x[2]) - w15*w191 - w188*w3 + w127*w154*w189 + w140*w142*w190);
+    const double w193 = w191*w7 - w15*w192;
     jac[0] = 0.0;
     jac[1] = 0.0;
     jac[2] = 0.0;
@@ -314,33 +315,33 @@ void leg3_ode_jac(const double x[6], const double u[1], const double p[12], doub
     jac[15] = 0.0;
     jac[16] = 0.0;
     jac[17] = 1.0;
-    jac[18] = -w159 - w161 - 0.8042877173740005*w83 - 26.462470781121343*w82 - w111*w158 - w112*w158 - w13*w157 - w156*w3 + 0.8042877173740005*w102*w110*w98 + 0.8042877173740005*w84*w88*w97;
-    jac[19] = w161 + 0.8042877173740005*w165 + 0.8042877173740005*w169 - w13*w183 - w182*w3;
-    jac[20] = w159 + 0.8042877173740005*w184 + 0.8042877173740005*w186 - w13*w192 - w191*w3;
-    jac[21] = -w205 - w206 - 0.8042877173740005*w196 - w13*w204 - w203*w3 - 1.608575434748001*w195*w30;
-    jac[22] = w205 + w206 - w13*w214 - w213*w3 - 0.7712400673799017*w21*x[4];
-    jac[23] = -0.09975311624884231*w215 - w13*w218 - w217*w3;
+    jac[18] = w159 - w158 - w162 - 0.8042877173740005*w83 - 26.462470781121343*w82 - w111*w160 - w112*w160 - w13*w157 - w156*w3 + 0.8042877173740005*w102*w110*w98 + 0.8042877173740005*w84*w88*w97;
+    jac[19] = w162 + 0.8042877173740005*w166 + 0.8042877173740005*w170 - w13*w184 - w183*w3;
+    jac[20] = w158 - w159 - w13*w193 - w192*w3 + 0.8042877173740005*w102*w186*w98 + 0.8042877173740005*w185*w84*w88;
+    jac[21] = -w206 - w207 - 0.8042877173740005*w197 - w13*w205 - w204*w3 - 1.608575434748001*w196*w30;
+    jac[22] = w206 + w207 - w13*w215 - w214*w3 - 0.7712400673799017*w21*x[4];
+    jac[23] = -0.09975311624884231*w216 - w13*w219 - w218*w3;
     jac[24] = w157;
-    jac[25] = w183;
-    jac[26] = w192;
-    jac[27] = w204;
-    jac[28] = w214;
-    jac[29] = w218;
+    jac[25] = w184;
+    jac[26] = w193;
+    jac[27] = w205;
+    jac[28] = w215;
+    jac[29] = w219;
     jac[30] = w156;
-    jac[31] = w182;
-    jac[32] = w191;
-    jac[33] = w203;
-    jac[34] = w213;
-    jac[35] = w217;
+    jac[31] = w183;
+    jac[32] = w192;
+    jac[33] = w204;
+    jac[34] = w214;
+    jac[35] = w218;
 }
 void leg3_energy(const double x[6], const double p[12], double energy[1])
 {
-    const double delta_hip_flexion = -2.0944 + x[0];
-    const double delta_knee = x[1] - x[0];
-    const double delta_ankle_dorsi = -1.9199 + x[2] - x[1];
-    const double delta_ankle_plantar = 0.6981 + x[1] - x[2];
+    const double hip_flexion_delta = -2.0944 + x[0];
+    const double knee_delta = x[1] - x[0];
+    const double ankle_dorsi_delta = -1.9199 + x[2] - x[1];
+    const double ankle_plantar_delta = 0.6981 + x[1] - x[2];
     const double w0 = -x[2];
-    energy[0] = 0.01829889375*(x[5]*x[5]) + 0.6216680787225001*(x[3]*x[3]) + 0.19083889801294374*(x[4]*x[4]) - 10.970161624125*cos(x[1]) - 32.901746737500005*cos(x[0]) - 1.418893875*cos(x[2]) + (0.5)*p[6]*(delta_ankle_dorsi*delta_ankle_dorsi)*(0.5 + (0.5)*tanh(delta_ankle_dorsi*p[7])) + (0.5)*p[9]*(delta_ankle_plantar*delta_ankle_plantar)*(0.5 + (0.5)*tanh(delta_ankle_plantar*p[10])) + (0.5)*p[0]*(delta_hip_flexion*delta_hip_flexion)*(0.5 + (0.5)*tanh(delta_hip_flexion*p[1])) + (0.5)*p[3]*(delta_knee*delta_knee)*(0.5 + (0.5)*tanh(delta_knee*p[4])) + 0.06226644375*x[4]*x[5]*cos(w0 + x[1]) + 0.479455330921875*x[3]*x[4]*cos(x[0] - x[1]) + 0.062013328125*x[3]*x[5]*cos(w0 + x[0]);
+    energy[0] = 0.01829889375*(x[5]*x[5]) + 0.6216680787225001*(x[3]*x[3]) + 0.19083889801294374*(x[4]*x[4]) - 10.970161624125*cos(x[1]) - 32.901746737500005*cos(x[0]) - 1.418893875*cos(x[2]) + (0.5)*p[6]*(ankle_dorsi_delta*ankle_dorsi_delta)*(0.5 + (0.5)*tanh(ankle_dorsi_delta*p[7])) + (0.5)*p[9]*(ankle_plantar_delta*ankle_plantar_delta)*(0.5 + (0.5)*tanh(ankle_plantar_delta*p[10])) + (0.5)*p[0]*(hip_flexion_delta*hip_flexion_delta)*(0.5 + (0.5)*tanh(hip_flexion_delta*p[1])) + (0.5)*p[3]*(knee_delta*knee_delta)*(0.5 + (0.5)*tanh(knee_delta*p[4])) + 0.06226644375*x[4]*x[5]*cos(w0 + x[1]) + 0.479455330921875*x[3]*x[4]*cos(x[0] - x[1]) + 0.062013328125*x[3]*x[5]*cos(w0 + x[0]);
 }
 void leg3_angular_momentum(const double x[6], const double p[12], double angular_momentum[1])
 {
@@ -353,14 +354,14 @@ void leg3_angular_momentum(const double x[6], const double p[12], double angular
 }
 void leg3_contact_torque(const double x[6], const double p[12], double contact_torque[4])
 {
-    const double delta_hip_flexion = -2.0944 + x[0];
-    const double delta_rate_hip_flexion = x[3];
-    const double delta_knee = x[1] - x[0];
-    const double delta_rate_knee = x[4] - x[3];
-    const double delta_ankle_dorsi = -1.9199 + x[2] - x[1];
-    const double delta_rate_ankle_dorsi = x[5] - x[4];
-    const double delta_ankle_plantar = 0.6981 + x[1] - x[2];
-    const double delta_rate_ankle_plantar = x[4] - x[5];
+    const double hip_flexion_delta = -2.0944 + x[0];
+    const double hip_flexion_delta_rate = x[3];
+    const double knee_delta = x[1] - x[0];
+    const double knee_delta_rate = x[4] - x[3];
+    const double ankle_dorsi_delta = -1.9199 + x[2] - x[1];
+    const double ankle_dorsi_delta_rate = x[5] - x[4];
+    const double ankle_plantar_delta = 0.6981 + x[1] - x[2];
+    const double ankle_plantar_delta_rate = x[4] - x[5];
     const double w0 = -x[2];
     const double w1 = cos(w0 + x[0]);
     const double w2 = 0.049876558124421155*w1;
@@ -372,29 +373,29 @@ void leg3_contact_torque(const double x[6], const double p[12], double contact_t
     const double w8 = 1.0 + 0.38562003368995085*w3;
     const double w9 = w5*w6;
     const double w10 = 1.0 + w9;
-    const double I_hip_flexion = 1.0/(0.8042877173740005 + w7*((-w2 + 0.38562003368995085*w3*w5*w6)*(-w2 + 0.38562003368995085*w3*w5*w6)) + 0.14870281038303884*w4*w5);
-    const double w11 = delta_hip_flexion*p[0] + 2.0*delta_rate_hip_flexion*p[2]*sqrt(I_hip_flexion)*sqrt(p[0]);
-    const double I_knee = 1.0/(0.8042877173740005 + w5*(w8*w8) + w7*((w2 - w8*w9)*(w2 - w8*w9)));
-    const double w12 = delta_knee*p[3] + 2.0*delta_rate_knee*p[5]*sqrt(I_knee)*sqrt(p[3]);
-    const double I_ankle_dorsi = 1.0/(w5 + w7*(w10*w10));
-    const double w13 = delta_ankle_dorsi*p[6] + 2.0*delta_rate_ankle_dorsi*p[8]*sqrt(I_ankle_dorsi)*sqrt(p[6]);
-    const double I_ankle_plantar = 1.0/(w5 + w7*(w10*w10));
-    const double w14 = delta_ankle_plantar*p[9] + 2.0*delta_rate_ankle_plantar*p[11]*sqrt(I_ankle_plantar)*sqrt(p[9]);
-    contact_torque[0] = w11*(0.5 + (0.5)*tanh(w11*p[1]))*(0.5 + (0.5)*tanh(delta_hip_flexion*p[1]));
-    contact_torque[1] = w12*(0.5 + (0.5)*tanh(w12*p[4]))*(0.5 + (0.5)*tanh(delta_knee*p[4]));
-    contact_torque[2] = w13*(0.5 + (0.5)*tanh(w13*p[7]))*(0.5 + (0.5)*tanh(delta_ankle_dorsi*p[7]));
-    contact_torque[3] = w14*(0.5 + (0.5)*tanh(w14*p[10]))*(0.5 + (0.5)*tanh(delta_ankle_plantar*p[10]));
+    const double hip_flexion_I = 1.0/(0.8042877173740005 + w7*((-w2 + 0.38562003368995085*w3*w5*w6)*(-w2 + 0.38562003368995085*w3*w5*w6)) + 0.14870281038303884*w4*w5);
+    const double w11 = hip_flexion_delta*p[0] + 2.0*hip_flexion_delta_rate*p[2]*sqrt(p[0])*sqrt(hip_flexion_I);
+    const double knee_I = 1.0/(0.8042877173740005 + w5*(w8*w8) + w7*((w2 - w8*w9)*(w2 - w8*w9)));
+    const double w12 = knee_delta*p[3] + 2.0*knee_delta_rate*p[5]*sqrt(p[3])*sqrt(knee_I);
+    const double ankle_dorsi_I = 1.0/(w5 + w7*(w10*w10));
+    const double w13 = ankle_dorsi_delta*p[6] + 2.0*ankle_dorsi_delta_rate*p[8]*sqrt(p[6])*sqrt(ankle_dorsi_I);
+    const double ankle_plantar_I = 1.0/(w5 + w7*(w10*w10));
+    const double w14 = ankle_plantar_delta*p[9] + 2.0*ankle_plantar_delta_rate*p[11]*sqrt(p[9])*sqrt(ankle_plantar_I);
+    contact_torque[0] = w11*(0.5 + (0.5)*tanh(w11*p[1]))*(0.5 + (0.5)*tanh(hip_flexion_delta*p[1]));
+    contact_torque[1] = w12*(0.5 + (0.5)*tanh(w12*p[4]))*(0.5 + (0.5)*tanh(knee_delta*p[4]));
+    contact_torque[2] = w13*(0.5 + (0.5)*tanh(w13*p[7]))*(0.5 + (0.5)*tanh(ankle_dorsi_delta*p[7]));
+    contact_torque[3] = w14*(0.5 + (0.5)*tanh(w14*p[10]))*(0.5 + (0.5)*tanh(ankle_plantar_delta*p[10]));
 }
 void leg3_penetration(const double x[6], const double p[12], double penetration[4])
 {
-    const double delta_hip_flexion = -2.0944 + x[0];
-    const double delta_knee = x[1] - x[0];
-    const double delta_ankle_dorsi = -1.9199 + x[2] - x[1];
-    const double delta_ankle_plantar = 0.6981 + x[1] - x[2];
-    penetration[0] = delta_hip_flexion;
-    penetration[1] = delta_knee;
-    penetration[2] = delta_ankle_dorsi;
-    penetration[3] = delta_ankle_plantar;
+    const double hip_flexion_delta = -2.0944 + x[0];
+    const double knee_delta = x[1] - x[0];
+    const double ankle_dorsi_delta = -1.9199 + x[2] - x[1];
+    const double ankle_plantar_delta = 0.6981 + x[1] - x[2];
+    penetration[0] = hip_flexion_delta;
+    penetration[1] = knee_delta;
+    penetration[2] = ankle_dorsi_delta;
+    penetration[3] = ankle_plantar_delta;
     (void)p;
 }
 void leg3_joint_angles(const double x[6], const double p[12], double joint_angles[3])
@@ -443,18 +444,18 @@ void leg3_mechanical_energy(const double x[6], const double p[12], double energy
 }
 void leg3_hip_flexion_gap(const double x[6], const double p[12], double gap[2])
 {
-    const double delta_hip_flexion = -2.0944 + x[0];
-    const double delta_rate_hip_flexion = x[3];
-    gap[0] = delta_hip_flexion;
-    gap[1] = delta_rate_hip_flexion;
+    const double hip_flexion_delta = -2.0944 + x[0];
+    const double hip_flexion_delta_rate = x[3];
+    gap[0] = hip_flexion_delta;
+    gap[1] = hip_flexion_delta_rate;
     (void)p;
 }
 void leg3_hip_flexion_force(const double x[6], const double xdot[6], const double p[12], double force[2])
 {
-    const double delta_hip_flexion = -2.0944 + x[0];
-    const double delta_rate_hip_flexion = x[3];
-    const double delta_dot_hip_flexion = xdot[0];
-    const double delta_rate_dot_hip_flexion = xdot[3];
+    const double hip_flexion_delta = -2.0944 + x[0];
+    const double hip_flexion_delta_rate = x[3];
+    const double hip_flexion_delta_dot = xdot[0];
+    const double hip_flexion_delta_rate_dot = xdot[3];
     const double w0 = -x[2];
     const double w1 = w0 + x[0];
     const double w2 = cos(w1);
@@ -481,32 +482,32 @@ void leg3_hip_flexion_force(const double x[6], const double xdot[6], const doubl
     const double w23 = w14*w22;
     const double w24 = w13*w23;
     const double w25 = sqrt(p[0]);
-    const double w26 = w25*delta_rate_hip_flexion*p[2];
-    const double I_hip_flexion = 1.0/(0.8042877173740005 + w11*(w10*w10) + 0.14870281038303884*w6*w7);
-    const double w27 = sqrt(I_hip_flexion);
+    const double w26 = w25*hip_flexion_delta_rate*p[2];
+    const double hip_flexion_I = 1.0/(0.8042877173740005 + w11*(w10*w10) + 0.14870281038303884*w6*w7);
+    const double w27 = sqrt(hip_flexion_I);
     const double w28 = 2.0*w27;
-    const double I_rate_hip_flexion = (I_hip_flexion*I_hip_flexion)*(xdot[0]*(-w19 - w21 + w18*(-w16 - w13*w17)) + xdot[1]*(w19 - w24 + w14*(-w13*w22 + 0.479455330921875*w15*w18)) + xdot[2]*(w21 + w24 + w13*(w20 + w23)));
-    force[0] = w26*w28 + delta_hip_flexion*p[0];
-    force[1] = delta_dot_hip_flexion*p[0] + w26*I_rate_hip_flexion/w27 + w25*w28*delta_rate_dot_hip_flexion*p[2];
+    const double hip_flexion_I_rate = (hip_flexion_I*hip_flexion_I)*(xdot[0]*(-w19 - w21 + w18*(-w16 - w13*w17)) + xdot[1]*(w19 - w24 + w14*(-w13*w22 + 0.479455330921875*w15*w18)) + xdot[2]*(w21 + w24 + w13*(w20 + w23)));
+    force[0] = w26*w28 + hip_flexion_delta*p[0];
+    force[1] = hip_flexion_delta_dot*p[0] + w26*hip_flexion_I_rate/w27 + w25*w28*hip_flexion_delta_rate_dot*p[2];
 }
 void leg3_hip_flexion_torque(const double x[6], const double p[12], double torque[1])
 {
-    const double delta_hip_flexion = -2.0944 + x[0];
-    const double delta_rate_hip_flexion = x[3];
+    const double hip_flexion_delta = -2.0944 + x[0];
+    const double hip_flexion_delta_rate = x[3];
     const double w0 = -x[2];
     const double w1 = cos(w0 + x[0]);
     const double w2 = cos(x[0] - x[1]);
     const double w3 = (w2*w2);
     const double w4 = 1.0/(0.3816777960258875 - 0.18488758086291998*w3);
     const double w5 = 0.06226644375*cos(w0 + x[1]) - 0.023913581680788477*w1*w2;
-    const double I_hip_flexion = 1.0/(0.8042877173740005 + ((-0.049876558124421155*w1 + 0.38562003368995085*w2*w4*w5)*(-0.049876558124421155*w1 + 0.38562003368995085*w2*w4*w5))/(0.0365977875 - 0.003093011364715364*(w1*w1) - w4*(w5*w5)) + 0.14870281038303884*w3*w4);
-    const double w6 = delta_hip_flexion*p[0] + 2.0*delta_rate_hip_flexion*p[2]*sqrt(I_hip_flexion)*sqrt(p[0]);
-    torque[0] = w6*(0.5 + (0.5)*tanh(w6*p[1]))*(0.5 + (0.5)*tanh(delta_hip_flexion*p[1]));
+    const double hip_flexion_I = 1.0/(0.8042877173740005 + ((-0.049876558124421155*w1 + 0.38562003368995085*w2*w4*w5)*(-0.049876558124421155*w1 + 0.38562003368995085*w2*w4*w5))/(0.0365977875 - 0.003093011364715364*(w1*w1) - w4*(w5*w5)) + 0.14870281038303884*w3*w4);
+    const double w6 = hip_flexion_delta*p[0] + 2.0*hip_flexion_delta_rate*p[2]*sqrt(p[0])*sqrt(hip_flexion_I);
+    torque[0] = w6*(0.5 + (0.5)*tanh(w6*p[1]))*(0.5 + (0.5)*tanh(hip_flexion_delta*p[1]));
 }
 void leg3_hip_flexion_elastic_energy(const double x[6], const double p[12], double energy[1])
 {
-    const double delta_hip_flexion = -2.0944 + x[0];
-    energy[0] = (0.5)*p[0]*(delta_hip_flexion*delta_hip_flexion)*(0.5 + (0.5)*tanh(delta_hip_flexion*p[1]));
+    const double hip_flexion_delta = -2.0944 + x[0];
+    energy[0] = (0.5)*p[0]*(hip_flexion_delta*hip_flexion_delta)*(0.5 + (0.5)*tanh(hip_flexion_delta*p[1]));
 }
 void leg3_hip_flexion_direction(const double x[6], const double p[12], double e[3])
 {
@@ -535,18 +536,18 @@ void leg3_hip_flexion_load(const double x[6], const double p[12], double load[1]
 }
 void leg3_knee_gap(const double x[6], const double p[12], double gap[2])
 {
-    const double delta_knee = x[1] - x[0];
-    const double delta_rate_knee = x[4] - x[3];
-    gap[0] = delta_knee;
-    gap[1] = delta_rate_knee;
+    const double knee_delta = x[1] - x[0];
+    const double knee_delta_rate = x[4] - x[3];
+    gap[0] = knee_delta;
+    gap[1] = knee_delta_rate;
     (void)p;
 }
 void leg3_knee_force(const double x[6], const double xdot[6], const double p[12], double force[2])
 {
-    const double delta_knee = x[1] - x[0];
-    const double delta_rate_knee = x[4] - x[3];
-    const double delta_dot_knee = xdot[1] - xdot[0];
-    const double delta_rate_dot_knee = xdot[4] - xdot[3];
+    const double knee_delta = x[1] - x[0];
+    const double knee_delta_rate = x[4] - x[3];
+    const double knee_delta_dot = xdot[1] - xdot[0];
+    const double knee_delta_rate_dot = xdot[4] - xdot[3];
     const double w0 = x[0] - x[1];
     const double w1 = cos(w0);
     const double w2 = 0.38562003368995085*w1;
@@ -573,32 +574,32 @@ void leg3_knee_force(const double x[6], const double xdot[6], const double p[12]
     const double w23 = w14*w22;
     const double w24 = w13*w23;
     const double w25 = sqrt(p[3]);
-    const double w26 = w25*delta_rate_knee*p[5];
-    const double I_knee = 1.0/(0.8042877173740005 + w12*(w11*w11) + w4*(w3*w3));
-    const double w27 = sqrt(I_knee);
+    const double w26 = w25*knee_delta_rate*p[5];
+    const double knee_I = 1.0/(0.8042877173740005 + w12*(w11*w11) + w4*(w3*w3));
+    const double w27 = sqrt(knee_I);
     const double w28 = 2.0*w27;
-    const double I_rate_knee = (I_knee*I_knee)*(xdot[0]*(-w19 - w21 + w18*(-w16 - w13*w17)) + xdot[1]*(w19 - w24 + w14*(-w13*w22 + 0.479455330921875*w15*w18)) + xdot[2]*(w21 + w24 + w13*(w20 + w23)));
-    force[0] = w26*w28 + delta_knee*p[3];
-    force[1] = delta_dot_knee*p[3] + w26*I_rate_knee/w27 + w25*w28*delta_rate_dot_knee*p[5];
+    const double knee_I_rate = (knee_I*knee_I)*(xdot[0]*(-w19 - w21 + w18*(-w16 - w13*w17)) + xdot[1]*(w19 - w24 + w14*(-w13*w22 + 0.479455330921875*w15*w18)) + xdot[2]*(w21 + w24 + w13*(w20 + w23)));
+    force[0] = w26*w28 + knee_delta*p[3];
+    force[1] = knee_delta_dot*p[3] + w26*knee_I_rate/w27 + w25*w28*knee_delta_rate_dot*p[5];
 }
 void leg3_knee_torque(const double x[6], const double p[12], double torque[1])
 {
-    const double delta_knee = x[1] - x[0];
-    const double delta_rate_knee = x[4] - x[3];
+    const double knee_delta = x[1] - x[0];
+    const double knee_delta_rate = x[4] - x[3];
     const double w0 = cos(x[0] - x[1]);
     const double w1 = 1.0 + 0.38562003368995085*w0;
     const double w2 = 1.0/(0.3816777960258875 - 0.18488758086291998*(w0*w0));
     const double w3 = -x[2];
     const double w4 = cos(w3 + x[0]);
     const double w5 = 0.06226644375*cos(w3 + x[1]) - 0.023913581680788477*w0*w4;
-    const double I_knee = 1.0/(0.8042877173740005 + w2*(w1*w1) + ((0.049876558124421155*w4 - w1*w2*w5)*(0.049876558124421155*w4 - w1*w2*w5))/(0.0365977875 - 0.003093011364715364*(w4*w4) - w2*(w5*w5)));
-    const double w6 = delta_knee*p[3] + 2.0*delta_rate_knee*p[5]*sqrt(I_knee)*sqrt(p[3]);
-    torque[0] = w6*(0.5 + (0.5)*tanh(w6*p[4]))*(0.5 + (0.5)*tanh(delta_knee*p[4]));
+    const double knee_I = 1.0/(0.8042877173740005 + w2*(w1*w1) + ((0.049876558124421155*w4 - w1*w2*w5)*(0.049876558124421155*w4 - w1*w2*w5))/(0.0365977875 - 0.003093011364715364*(w4*w4) - w2*(w5*w5)));
+    const double w6 = knee_delta*p[3] + 2.0*knee_delta_rate*p[5]*sqrt(p[3])*sqrt(knee_I);
+    torque[0] = w6*(0.5 + (0.5)*tanh(w6*p[4]))*(0.5 + (0.5)*tanh(knee_delta*p[4]));
 }
 void leg3_knee_elastic_energy(const double x[6], const double p[12], double energy[1])
 {
-    const double delta_knee = x[1] - x[0];
-    energy[0] = (0.5)*p[3]*(delta_knee*delta_knee)*(0.5 + (0.5)*tanh(delta_knee*p[4]));
+    const double knee_delta = x[1] - x[0];
+    energy[0] = (0.5)*p[3]*(knee_delta*knee_delta)*(0.5 + (0.5)*tanh(knee_delta*p[4]));
 }
 void leg3_knee_direction(const double x[6], const double p[12], double e[3])
 {
@@ -627,18 +628,18 @@ void leg3_knee_load(const double x[6], const double p[12], double load[1])
 }
 void leg3_ankle_dorsi_gap(const double x[6], const double p[12], double gap[2])
 {
-    const double delta_ankle_dorsi = -1.9199 + x[2] - x[1];
-    const double delta_rate_ankle_dorsi = x[5] - x[4];
-    gap[0] = delta_ankle_dorsi;
-    gap[1] = delta_rate_ankle_dorsi;
+    const double ankle_dorsi_delta = -1.9199 + x[2] - x[1];
+    const double ankle_dorsi_delta_rate = x[5] - x[4];
+    gap[0] = ankle_dorsi_delta;
+    gap[1] = ankle_dorsi_delta_rate;
     (void)p;
 }
 void leg3_ankle_dorsi_force(const double x[6], const double xdot[6], const double p[12], double force[2])
 {
-    const double delta_ankle_dorsi = -1.9199 + x[2] - x[1];
-    const double delta_rate_ankle_dorsi = x[5] - x[4];
-    const double delta_dot_ankle_dorsi = xdot[2] - xdot[1];
-    const double delta_rate_dot_ankle_dorsi = xdot[5] - xdot[4];
+    const double ankle_dorsi_delta = -1.9199 + x[2] - x[1];
+    const double ankle_dorsi_delta_rate = x[5] - x[4];
+    const double ankle_dorsi_delta_dot = xdot[2] - xdot[1];
+    const double ankle_dorsi_delta_rate_dot = xdot[5] - xdot[4];
     const double w0 = x[0] - x[1];
     const double w1 = cos(w0);
     const double w2 = 1.0/(0.3816777960258875 - 0.18488758086291998*(w1*w1));
@@ -663,31 +664,31 @@ void leg3_ankle_dorsi_force(const double x[6], const double xdot[6], const doubl
     const double w21 = w12*w20;
     const double w22 = w11*w21;
     const double w23 = sqrt(p[6]);
-    const double w24 = w23*delta_rate_ankle_dorsi*p[8];
-    const double I_ankle_dorsi = 1.0/(w2 + w10*(w9*w9));
-    const double w25 = sqrt(I_ankle_dorsi);
+    const double w24 = w23*ankle_dorsi_delta_rate*p[8];
+    const double ankle_dorsi_I = 1.0/(w2 + w10*(w9*w9));
+    const double w25 = sqrt(ankle_dorsi_I);
     const double w26 = 2.0*w25;
-    const double I_rate_ankle_dorsi = (I_ankle_dorsi*I_ankle_dorsi)*(xdot[0]*(-w17 - w19 + w13*(-w15 - w11*w16)) + xdot[1]*(w17 - w22 + w12*(-w11*w20 + 0.479455330921875*w13*w14)) + xdot[2]*(w19 + w22 + w11*(w18 + w21)));
-    force[0] = w24*w26 + delta_ankle_dorsi*p[6];
-    force[1] = delta_dot_ankle_dorsi*p[6] + w24*I_rate_ankle_dorsi/w25 + w23*w26*delta_rate_dot_ankle_dorsi*p[8];
+    const double ankle_dorsi_I_rate = (ankle_dorsi_I*ankle_dorsi_I)*(xdot[0]*(-w17 - w19 + w13*(-w15 - w11*w16)) + xdot[1]*(w17 - w22 + w12*(-w11*w20 + 0.479455330921875*w13*w14)) + xdot[2]*(w19 + w22 + w11*(w18 + w21)));
+    force[0] = w24*w26 + ankle_dorsi_delta*p[6];
+    force[1] = ankle_dorsi_delta_dot*p[6] + w24*ankle_dorsi_I_rate/w25 + w23*w26*ankle_dorsi_delta_rate_dot*p[8];
 }
 void leg3_ankle_dorsi_torque(const double x[6], const double p[12], double torque[1])
 {
-    const double delta_ankle_dorsi = -1.9199 + x[2] - x[1];
-    const double delta_rate_ankle_dorsi = x[5] - x[4];
+    const double ankle_dorsi_delta = -1.9199 + x[2] - x[1];
+    const double ankle_dorsi_delta_rate = x[5] - x[4];
     const double w0 = cos(x[0] - x[1]);
     const double w1 = 1.0/(0.3816777960258875 - 0.18488758086291998*(w0*w0));
     const double w2 = -x[2];
     const double w3 = cos(w2 + x[0]);
     const double w4 = 0.06226644375*cos(w2 + x[1]) - 0.023913581680788477*w0*w3;
-    const double I_ankle_dorsi = 1.0/(w1 + ((1.0 + w1*w4)*(1.0 + w1*w4))/(0.0365977875 - 0.003093011364715364*(w3*w3) - w1*(w4*w4)));
-    const double w5 = delta_ankle_dorsi*p[6] + 2.0*delta_rate_ankle_dorsi*p[8]*sqrt(I_ankle_dorsi)*sqrt(p[6]);
-    torque[0] = w5*(0.5 + (0.5)*tanh(w5*p[7]))*(0.5 + (0.5)*tanh(delta_ankle_dorsi*p[7]));
+    const double ankle_dorsi_I = 1.0/(w1 + ((1.0 + w1*w4)*(1.0 + w1*w4))/(0.0365977875 - 0.003093011364715364*(w3*w3) - w1*(w4*w4)));
+    const double w5 = ankle_dorsi_delta*p[6] + 2.0*ankle_dorsi_delta_rate*p[8]*sqrt(p[6])*sqrt(ankle_dorsi_I);
+    torque[0] = w5*(0.5 + (0.5)*tanh(w5*p[7]))*(0.5 + (0.5)*tanh(ankle_dorsi_delta*p[7]));
 }
 void leg3_ankle_dorsi_elastic_energy(const double x[6], const double p[12], double energy[1])
 {
-    const double delta_ankle_dorsi = -1.9199 + x[2] - x[1];
-    energy[0] = (0.5)*p[6]*(delta_ankle_dorsi*delta_ankle_dorsi)*(0.5 + (0.5)*tanh(delta_ankle_dorsi*p[7]));
+    const double ankle_dorsi_delta = -1.9199 + x[2] - x[1];
+    energy[0] = (0.5)*p[6]*(ankle_dorsi_delta*ankle_dorsi_delta)*(0.5 + (0.5)*tanh(ankle_dorsi_delta*p[7]));
 }
 void leg3_ankle_dorsi_direction(const double x[6], const double p[12], double e[3])
 {
@@ -715,18 +716,18 @@ void leg3_ankle_dorsi_load(const double x[6], const double p[12], double load[1]
 }
 void leg3_ankle_plantar_gap(const double x[6], const double p[12], double gap[2])
 {
-    const double delta_ankle_plantar = 0.6981 + x[1] - x[2];
-    const double delta_rate_ankle_plantar = x[4] - x[5];
-    gap[0] = delta_ankle_plantar;
-    gap[1] = delta_rate_ankle_plantar;
+    const double ankle_plantar_delta = 0.6981 + x[1] - x[2];
+    const double ankle_plantar_delta_rate = x[4] - x[5];
+    gap[0] = ankle_plantar_delta;
+    gap[1] = ankle_plantar_delta_rate;
     (void)p;
 }
 void leg3_ankle_plantar_force(const double x[6], const double xdot[6], const double p[12], double force[2])
 {
-    const double delta_ankle_plantar = 0.6981 + x[1] - x[2];
-    const double delta_rate_ankle_plantar = x[4] - x[5];
-    const double delta_dot_ankle_plantar = xdot[1] - xdot[2];
-    const double delta_rate_dot_ankle_plantar = xdot[4] - xdot[5];
+    const double ankle_plantar_delta = 0.6981 + x[1] - x[2];
+    const double ankle_plantar_delta_rate = x[4] - x[5];
+    const double ankle_plantar_delta_dot = xdot[1] - xdot[2];
+    const double ankle_plantar_delta_rate_dot = xdot[4] - xdot[5];
     const double w0 = x[0] - x[1];
     const double w1 = cos(w0);
     const double w2 = 1.0/(0.3816777960258875 - 0.18488758086291998*(w1*w1));
@@ -751,31 +752,31 @@ void leg3_ankle_plantar_force(const double x[6], const double xdot[6], const dou
     const double w21 = w12*w20;
     const double w22 = w11*w21;
     const double w23 = sqrt(p[9]);
-    const double w24 = w23*delta_rate_ankle_plantar*p[11];
-    const double I_ankle_plantar = 1.0/(w2 + w10*(w9*w9));
-    const double w25 = sqrt(I_ankle_plantar);
+    const double w24 = w23*ankle_plantar_delta_rate*p[11];
+    const double ankle_plantar_I = 1.0/(w2 + w10*(w9*w9));
+    const double w25 = sqrt(ankle_plantar_I);
     const double w26 = 2.0*w25;
-    const double I_rate_ankle_plantar = (I_ankle_plantar*I_ankle_plantar)*(xdot[0]*(-w17 - w19 + w13*(-w15 - w11*w16)) + xdot[1]*(w17 - w22 + w12*(-w11*w20 + 0.479455330921875*w13*w14)) + xdot[2]*(w19 + w22 + w11*(w18 + w21)));
-    force[0] = w24*w26 + delta_ankle_plantar*p[9];
-    force[1] = delta_dot_ankle_plantar*p[9] + w24*I_rate_ankle_plantar/w25 + w23*w26*delta_rate_dot_ankle_plantar*p[11];
+    const double ankle_plantar_I_rate = (ankle_plantar_I*ankle_plantar_I)*(xdot[0]*(-w17 - w19 + w13*(-w15 - w11*w16)) + xdot[1]*(w17 - w22 + w12*(-w11*w20 + 0.479455330921875*w13*w14)) + xdot[2]*(w19 + w22 + w11*(w18 + w21)));
+    force[0] = w24*w26 + ankle_plantar_delta*p[9];
+    force[1] = ankle_plantar_delta_dot*p[9] + w24*ankle_plantar_I_rate/w25 + w23*w26*ankle_plantar_delta_rate_dot*p[11];
 }
 void leg3_ankle_plantar_torque(const double x[6], const double p[12], double torque[1])
 {
-    const double delta_ankle_plantar = 0.6981 + x[1] - x[2];
-    const double delta_rate_ankle_plantar = x[4] - x[5];
+    const double ankle_plantar_delta = 0.6981 + x[1] - x[2];
+    const double ankle_plantar_delta_rate = x[4] - x[5];
     const double w0 = cos(x[0] - x[1]);
     const double w1 = 1.0/(0.3816777960258875 - 0.18488758086291998*(w0*w0));
     const double w2 = -x[2];
     const double w3 = cos(w2 + x[0]);
     const double w4 = 0.06226644375*cos(w2 + x[1]) - 0.023913581680788477*w0*w3;
-    const double I_ankle_plantar = 1.0/(w1 + ((-1.0 - w1*w4)*(-1.0 - w1*w4))/(0.0365977875 - 0.003093011364715364*(w3*w3) - w1*(w4*w4)));
-    const double w5 = delta_ankle_plantar*p[9] + 2.0*delta_rate_ankle_plantar*p[11]*sqrt(I_ankle_plantar)*sqrt(p[9]);
-    torque[0] = w5*(0.5 + (0.5)*tanh(w5*p[10]))*(0.5 + (0.5)*tanh(delta_ankle_plantar*p[10]));
+    const double ankle_plantar_I = 1.0/(w1 + ((-1.0 - w1*w4)*(-1.0 - w1*w4))/(0.0365977875 - 0.003093011364715364*(w3*w3) - w1*(w4*w4)));
+    const double w5 = ankle_plantar_delta*p[9] + 2.0*ankle_plantar_delta_rate*p[11]*sqrt(p[9])*sqrt(ankle_plantar_I);
+    torque[0] = w5*(0.5 + (0.5)*tanh(w5*p[10]))*(0.5 + (0.5)*tanh(ankle_plantar_delta*p[10]));
 }
 void leg3_ankle_plantar_elastic_energy(const double x[6], const double p[12], double energy[1])
 {
-    const double delta_ankle_plantar = 0.6981 + x[1] - x[2];
-    energy[0] = (0.5)*p[9]*(delta_ankle_plantar*delta_ankle_plantar)*(0.5 + (0.5)*tanh(delta_ankle_plantar*p[10]));
+    const double ankle_plantar_delta = 0.6981 + x[1] - x[2];
+    energy[0] = (0.5)*p[9]*(ankle_plantar_delta*ankle_plantar_delta)*(0.5 + (0.5)*tanh(ankle_plantar_delta*p[10]));
 }
 void leg3_ankle_plantar_direction(const double x[6], const double p[12], double e[3])
 {

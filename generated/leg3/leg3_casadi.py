@@ -555,14 +555,14 @@ def _ode() -> ca.Function:
     x = ca.SX.sym("x", 6)
     u = ca.SX.sym("u", 1)
     p = ca.SX.sym("p", 12)
-    delta_hip_flexion = -2.0944 + x[0]
-    delta_rate_hip_flexion = x[3]
-    delta_knee = x[1] - x[0]
-    delta_rate_knee = x[4] - x[3]
-    delta_ankle_dorsi = -1.9199 + x[2] - x[1]
-    delta_rate_ankle_dorsi = x[5] - x[4]
-    delta_ankle_plantar = 0.6981 + x[1] - x[2]
-    delta_rate_ankle_plantar = x[4] - x[5]
+    hip_flexion_delta = -2.0944 + x[0]
+    hip_flexion_delta_rate = x[3]
+    knee_delta = x[1] - x[0]
+    knee_delta_rate = x[4] - x[3]
+    ankle_dorsi_delta = -1.9199 + x[2] - x[1]
+    ankle_dorsi_delta_rate = x[5] - x[4]
+    ankle_plantar_delta = 0.6981 + x[1] - x[2]
+    ankle_plantar_delta_rate = x[4] - x[5]
     w0 = -x[2]
     w1 = w0 + x[0]
     w2 = ca.cos(w1)
@@ -585,22 +585,22 @@ def _ode() -> ca.Function:
     w19 = (x[5]*x[5])
     w20 = ca.sin(w8)
     w21 = ca.sin(w1)
-    w24 = 0.5 + ca.tanh(delta_knee*p[4])/2.0
+    w24 = 0.5 + ca.tanh(knee_delta*p[4])/2.0
     w29 = (x[3]*x[3])
-    I_hip_flexion = 1.0/(0.8042877173740005 + w10*((-w3 + 0.38562003368995085*w5*w7*w9)*(-w3 + 0.38562003368995085*w5*w7*w9)) + 0.14870281038303884*w6*w7)
-    w22 = delta_hip_flexion*p[0] + 2.0*delta_rate_hip_flexion*p[2]*ca.sqrt(I_hip_flexion)*ca.sqrt(p[0])
-    w23 = w22*(0.5 + ca.tanh(w22*p[1])/2.0)*(0.5 + ca.tanh(delta_hip_flexion*p[1])/2.0)
-    I_knee = 1.0/(0.8042877173740005 + w10*((w3 - w12*w13)*(w3 - w12*w13)) + w7*(w12*w12))
-    w25 = delta_knee*p[3] + 2.0*delta_rate_knee*p[5]*ca.sqrt(I_knee)*ca.sqrt(p[3])
+    hip_flexion_I = 1.0/(0.8042877173740005 + w10*((-w3 + 0.38562003368995085*w5*w7*w9)*(-w3 + 0.38562003368995085*w5*w7*w9)) + 0.14870281038303884*w6*w7)
+    w22 = hip_flexion_delta*p[0] + 2.0*hip_flexion_delta_rate*p[2]*ca.sqrt(p[0])*ca.sqrt(hip_flexion_I)
+    w23 = w22*(0.5 + ca.tanh(w22*p[1])/2.0)*(0.5 + ca.tanh(hip_flexion_delta*p[1])/2.0)
+    knee_I = 1.0/(0.8042877173740005 + w10*((w3 - w12*w13)*(w3 - w12*w13)) + w7*(w12*w12))
+    w25 = knee_delta*p[3] + 2.0*knee_delta_rate*p[5]*ca.sqrt(p[3])*ca.sqrt(knee_I)
     w26 = 0.5 + ca.tanh(w25*p[4])/2.0
     w27 = w24*w25*w26
     w28 = w27 + u[0] - w23 - 0.479455330921875*w18 - 32.901746737500005*w15 - 0.062013328125*w19*w21
-    I_ankle_dorsi = 1.0/(w7 + w10*(w14*w14))
-    w32 = delta_ankle_dorsi*p[6] + 2.0*delta_rate_ankle_dorsi*p[8]*ca.sqrt(I_ankle_dorsi)*ca.sqrt(p[6])
-    w33 = w32*(0.5 + ca.tanh(w32*p[7])/2.0)*(0.5 + ca.tanh(delta_ankle_dorsi*p[7])/2.0)
-    I_ankle_plantar = 1.0/(w7 + w10*(w14*w14))
-    w30 = delta_ankle_plantar*p[9] + 2.0*delta_rate_ankle_plantar*p[11]*ca.sqrt(I_ankle_plantar)*ca.sqrt(p[9])
-    w31 = w30*(0.5 + ca.tanh(w30*p[10])/2.0)*(0.5 + ca.tanh(delta_ankle_plantar*p[10])/2.0)
+    ankle_dorsi_I = 1.0/(w7 + w10*(w14*w14))
+    w32 = ankle_dorsi_delta*p[6] + 2.0*ankle_dorsi_delta_rate*p[8]*ca.sqrt(p[6])*ca.sqrt(ankle_dorsi_I)
+    w33 = w32*(0.5 + ca.tanh(w32*p[7])/2.0)*(0.5 + ca.tanh(ankle_dorsi_delta*p[7])/2.0)
+    ankle_plantar_I = 1.0/(w7 + w10*(w14*w14))
+    w30 = ankle_plantar_delta*p[9] + 2.0*ankle_plantar_delta_rate*p[11]*ca.sqrt(p[9])*ca.sqrt(ankle_plantar_I)
+    w31 = w30*(0.5 + ca.tanh(w30*p[10])/2.0)*(0.5 + ca.tanh(ankle_plantar_delta*p[10])/2.0)
     w34 = w33 - w27 - w31 - 10.970161624125*ca.sin(x[1]) - w11*w28 + 0.479455330921875*w17*w29 - 0.06226644375*w19*w20
     w35 = w10*(w31 - w33 - 1.418893875*ca.sin(x[2]) - w13*w34 - w28*w3 + 0.06226644375*w16*w20 + 0.062013328125*w21*w29)
     w36 = w34*w7 - w13*w35
@@ -622,14 +622,14 @@ def _dae_res() -> ca.Function:
     xdot = ca.SX.sym("xdot", 6)
     u = ca.SX.sym("u", 1)
     p = ca.SX.sym("p", 12)
-    delta_hip_flexion = -2.0944 + x[0]
-    delta_rate_hip_flexion = x[3]
-    delta_knee = x[1] - x[0]
-    delta_rate_knee = x[4] - x[3]
-    delta_ankle_dorsi = -1.9199 + x[2] - x[1]
-    delta_rate_ankle_dorsi = x[5] - x[4]
-    delta_ankle_plantar = 0.6981 + x[1] - x[2]
-    delta_rate_ankle_plantar = x[4] - x[5]
+    hip_flexion_delta = -2.0944 + x[0]
+    hip_flexion_delta_rate = x[3]
+    knee_delta = x[1] - x[0]
+    knee_delta_rate = x[4] - x[3]
+    ankle_dorsi_delta = -1.9199 + x[2] - x[1]
+    ankle_dorsi_delta_rate = x[5] - x[4]
+    ankle_plantar_delta = 0.6981 + x[1] - x[2]
+    ankle_plantar_delta_rate = x[4] - x[5]
     w0 = -x[2]
     w1 = w0 + x[0]
     w2 = ca.cos(w1)
@@ -654,22 +654,22 @@ def _dae_res() -> ca.Function:
     w24 = 0.06226644375*w9
     w25 = 0.06226644375*ca.sin(w8)
     w26 = (x[3]*x[3])
-    I_hip_flexion = 1.0/(0.8042877173740005 + w11*((-w3 + 0.38562003368995085*w10*w5*w7)*(-w3 + 0.38562003368995085*w10*w5*w7)) + 0.14870281038303884*w6*w7)
-    w21 = delta_hip_flexion*p[0] + 2.0*delta_rate_hip_flexion*p[2]*ca.sqrt(I_hip_flexion)*ca.sqrt(p[0])
-    I_knee = 1.0/(0.8042877173740005 + w11*((w3 - w12*w13)*(w3 - w12*w13)) + w7*(w12*w12))
-    w22 = delta_knee*p[3] + 2.0*delta_rate_knee*p[5]*ca.sqrt(I_knee)*ca.sqrt(p[3])
-    w23 = w22*(0.5 + ca.tanh(w22*p[4])/2.0)*(0.5 + ca.tanh(delta_knee*p[4])/2.0)
-    I_ankle_dorsi = 1.0/(w7 + w11*(w14*w14))
-    w29 = delta_ankle_dorsi*p[6] + 2.0*delta_rate_ankle_dorsi*p[8]*ca.sqrt(I_ankle_dorsi)*ca.sqrt(p[6])
-    w30 = w29*(0.5 + ca.tanh(w29*p[7])/2.0)*(0.5 + ca.tanh(delta_ankle_dorsi*p[7])/2.0)
-    I_ankle_plantar = 1.0/(w7 + w11*(w14*w14))
-    w27 = delta_ankle_plantar*p[9] + 2.0*delta_rate_ankle_plantar*p[11]*ca.sqrt(I_ankle_plantar)*ca.sqrt(p[9])
-    w28 = w27*(0.5 + ca.tanh(w27*p[10])/2.0)*(0.5 + ca.tanh(delta_ankle_plantar*p[10])/2.0)
+    hip_flexion_I = 1.0/(0.8042877173740005 + w11*((-w3 + 0.38562003368995085*w10*w5*w7)*(-w3 + 0.38562003368995085*w10*w5*w7)) + 0.14870281038303884*w6*w7)
+    w21 = hip_flexion_delta*p[0] + 2.0*hip_flexion_delta_rate*p[2]*ca.sqrt(p[0])*ca.sqrt(hip_flexion_I)
+    knee_I = 1.0/(0.8042877173740005 + w11*((w3 - w12*w13)*(w3 - w12*w13)) + w7*(w12*w12))
+    w22 = knee_delta*p[3] + 2.0*knee_delta_rate*p[5]*ca.sqrt(p[3])*ca.sqrt(knee_I)
+    w23 = w22*(0.5 + ca.tanh(w22*p[4])/2.0)*(0.5 + ca.tanh(knee_delta*p[4])/2.0)
+    ankle_dorsi_I = 1.0/(w7 + w11*(w14*w14))
+    w29 = ankle_dorsi_delta*p[6] + 2.0*ankle_dorsi_delta_rate*p[8]*ca.sqrt(p[6])*ca.sqrt(ankle_dorsi_I)
+    w30 = w29*(0.5 + ca.tanh(w29*p[7])/2.0)*(0.5 + ca.tanh(ankle_dorsi_delta*p[7])/2.0)
+    ankle_plantar_I = 1.0/(w7 + w11*(w14*w14))
+    w27 = ankle_plantar_delta*p[9] + 2.0*ankle_plantar_delta_rate*p[11]*ca.sqrt(p[9])*ca.sqrt(ankle_plantar_I)
+    w28 = w27*(0.5 + ca.tanh(w27*p[10])/2.0)*(0.5 + ca.tanh(ankle_plantar_delta*p[10])/2.0)
     res = ca.vertcat(
         xdot[0] - x[3],
         xdot[1] - x[4],
         xdot[2] - x[5],
-        -w23 - u[0] + 32.901746737500005*ca.sin(x[0]) + 1.2433361574450001*xdot[3] + w15*xdot[4] + w16*w17 + w18*xdot[5] + w19*w20 + w21*(0.5 + ca.tanh(w21*p[1])/2.0)*(0.5 + ca.tanh(delta_hip_flexion*p[1])/2.0),
+        -w23 - u[0] + 32.901746737500005*ca.sin(x[0]) + 1.2433361574450001*xdot[3] + w15*xdot[4] + w16*w17 + w18*xdot[5] + w19*w20 + w21*(0.5 + ca.tanh(w21*p[1])/2.0)*(0.5 + ca.tanh(hip_flexion_delta*p[1])/2.0),
         w23 + w28 - w30 + 10.970161624125*ca.sin(x[1]) + 0.3816777960258875*xdot[4] + w15*xdot[3] + w19*w25 + w24*xdot[5] - w17*w26,
         w30 - w28 + 0.0365977875*xdot[5] + 1.418893875*ca.sin(x[2]) + w18*xdot[3] + w24*xdot[4] - w16*w25 - w20*w26,
     )
@@ -682,14 +682,14 @@ def _ode_jac() -> ca.Function:
     x = ca.SX.sym("x", 6)
     u = ca.SX.sym("u", 1)
     p = ca.SX.sym("p", 12)
-    delta_hip_flexion = -2.0944 + x[0]
-    delta_rate_hip_flexion = x[3]
-    delta_knee = x[1] - x[0]
-    delta_rate_knee = x[4] - x[3]
-    delta_ankle_dorsi = -1.9199 + x[2] - x[1]
-    delta_rate_ankle_dorsi = x[5] - x[4]
-    delta_ankle_plantar = 0.6981 + x[1] - x[2]
-    delta_rate_ankle_plantar = x[4] - x[5]
+    hip_flexion_delta = -2.0944 + x[0]
+    hip_flexion_delta_rate = x[3]
+    knee_delta = x[1] - x[0]
+    knee_delta_rate = x[4] - x[3]
+    ankle_dorsi_delta = -1.9199 + x[2] - x[1]
+    ankle_dorsi_delta_rate = x[5] - x[4]
+    ankle_plantar_delta = 0.6981 + x[1] - x[2]
+    ankle_plantar_delta_rate = x[4] - x[5]
     w0 = -x[2]
     w1 = w0 + x[0]
     w2 = ca.cos(w1)
@@ -719,21 +719,21 @@ def _ode_jac() -> ca.Function:
     w26 = ca.sin(w1)
     w27 = 0.062013328125*w26
     w28 = ca.sqrt(p[0])
-    w29 = w28*delta_rate_hip_flexion*p[2]
-    w33 = ca.tanh(delta_hip_flexion*p[1])
+    w29 = w28*hip_flexion_delta_rate*p[2]
+    w33 = ca.tanh(hip_flexion_delta*p[1])
     w34 = 0.5 + w33/2.0
     w40 = ca.sqrt(p[3])
-    w41 = w40*delta_rate_knee*p[5]
-    w45 = ca.tanh(delta_knee*p[4])
+    w41 = w40*knee_delta_rate*p[5]
+    w45 = ca.tanh(knee_delta*p[4])
     w46 = 0.5 + w45/2.0
     w53 = (x[3]*x[3])
     w54 = ca.sqrt(p[9])
-    w55 = w54*delta_rate_ankle_plantar*p[11]
-    w59 = ca.tanh(delta_ankle_plantar*p[10])
+    w55 = w54*ankle_plantar_delta_rate*p[11]
+    w59 = ca.tanh(ankle_plantar_delta*p[10])
     w60 = 0.5 + w59/2.0
     w66 = ca.sqrt(p[6])
-    w67 = w66*delta_rate_ankle_dorsi*p[8]
-    w71 = ca.tanh(delta_ankle_dorsi*p[7])
+    w67 = w66*ankle_dorsi_delta_rate*p[8]
+    w71 = ca.tanh(ankle_dorsi_delta*p[7])
     w72 = 0.5 + w71/2.0
     w81 = 0.049876558124421155*w26
     w82 = ca.cos(x[0])
@@ -770,61 +770,63 @@ def _ode_jac() -> ca.Function:
     w147 = w145*w146
     w148 = w145*w27
     w149 = w143*w148
-    w162 = w25*w90
-    w163 = w162*w89
-    w166 = w104*w25
-    w167 = w103*w166
-    w168 = w107 - w167 + w104*(-w103*w25 + 0.479455330921875*w106*w21)
-    w171 = w129*w25
-    w172 = w128*w171
-    w173 = w132 - w172 + w129*(-w128*w25 + 0.479455330921875*w130*w21)
-    w174 = w144*w25
-    w175 = w143*w174
-    w176 = w147 - w175 + w144*(-w143*w25 + 0.479455330921875*w145*w21)
-    w177 = 0.06226644375*w9
-    w188 = w134 + w172 + w128*(w133 + w171)
-    w189 = w149 + w175 + w143*(w148 + w174)
-    w193 = 0.95891066184375*w21
-    w194 = w28*p[2]
-    w197 = w40*p[5]
-    w208 = w66*p[8]
-    w209 = w54*p[11]
-    w212 = 0.1245328875*w24
-    w215 = w26*x[5]
-    I_hip_flexion = 1.0/(0.8042877173740005 + w12*(w11*w11) + 0.14870281038303884*w6*w7)
-    w30 = ca.sqrt(I_hip_flexion)
+    w158 = w23*w3
+    w163 = w25*w90
+    w164 = w163*w89
+    w167 = w104*w25
+    w168 = w103*w167
+    w169 = w107 - w168 + w104*(-w103*w25 + 0.479455330921875*w106*w21)
+    w172 = w129*w25
+    w173 = w128*w172
+    w174 = w132 - w173 + w129*(-w128*w25 + 0.479455330921875*w130*w21)
+    w175 = w144*w25
+    w176 = w143*w175
+    w177 = w147 - w176 + w144*(-w143*w25 + 0.479455330921875*w145*w21)
+    w178 = 0.06226644375*w9
+    w185 = w164 + w96 + w89*(w163 + w95)
+    w186 = w109 + w168 + w103*(w108 + w167)
+    w189 = w134 + w173 + w128*(w133 + w172)
+    w190 = w149 + w176 + w143*(w148 + w175)
+    w194 = 0.95891066184375*w21
+    w195 = w28*p[2]
+    w198 = w40*p[5]
+    w209 = w66*p[8]
+    w210 = w54*p[11]
+    w213 = 0.1245328875*w24
+    w216 = w26*x[5]
+    hip_flexion_I = 1.0/(0.8042877173740005 + w12*(w11*w11) + 0.14870281038303884*w6*w7)
+    w30 = ca.sqrt(hip_flexion_I)
     w31 = 2.0*w30
-    w32 = w29*w31 + delta_hip_flexion*p[0]
+    w32 = w29*w31 + hip_flexion_delta*p[0]
     w35 = w32*p[1]
     w36 = ca.tanh(w35)
     w37 = 0.5 + w36/2.0
     w38 = w34*w37
     w39 = w32*w38
     w83 = w38*p[0]
-    w84 = (I_hip_flexion*I_hip_flexion)
+    w84 = (hip_flexion_I*hip_flexion_I)
     w85 = w29/w30
     w86 = w35/2.0
     w87 = w34*(1.0 - (w36*w36))
     w88 = -w38*w85 - w85*w86*w87
     w111 = w37*(1.0 - (w33*w33))
     w112 = w87*p[0]
-    w158 = 0.40214385868700026*w35
-    w164 = w84*w88
-    w165 = w164*(w94 - w163 + w90*(-w25*w89 + 0.479455330921875*w21*w93))
-    w184 = w164*(w163 + w96 + w89*(w162 + w95))
-    w195 = w194*w38
-    w196 = w194*w30*w35*w87
-    I_knee = 1.0/(0.8042877173740005 + w12*(w16*w16) + w7*(w14*w14))
-    w42 = ca.sqrt(I_knee)
+    w160 = 0.40214385868700026*w35
+    w165 = w84*w88
+    w166 = w165*(w94 - w164 + w90*(-w25*w89 + 0.479455330921875*w21*w93))
+    w196 = w195*w38
+    w197 = w195*w30*w35*w87
+    knee_I = 1.0/(0.8042877173740005 + w12*(w16*w16) + w7*(w14*w14))
+    w42 = ca.sqrt(knee_I)
     w43 = 2.0*w42
-    w44 = w41*w43 + delta_knee*p[3]
+    w44 = w41*w43 + knee_delta*p[3]
     w47 = w44*p[4]
     w48 = ca.tanh(w47)
     w49 = 0.5 + w48/2.0
     w50 = w46*w49
     w51 = w44*w50
     w52 = w51 + u[0] - w39 - 0.479455330921875*w22 - 32.901746737500005*w19 - w23*w27
-    w98 = (I_knee*I_knee)
+    w98 = (knee_I*knee_I)
     w99 = w41/w42
     w100 = w47/2.0
     w101 = w46*(1.0 - (w48*w48))
@@ -834,24 +836,23 @@ def _ode_jac() -> ca.Function:
     w118 = w101*p[3]
     w119 = w116 + w100*w117 + w100*w118
     w151 = -w102
-    w160 = 0.40214385868700026*w47
-    w169 = w102*w168*w98
-    w185 = w98*(w109 + w167 + w103*(w108 + w166))
-    w186 = w102*w185
-    w198 = w197*w50
-    w199 = w101*w197*w42*w47
-    w200 = w199 + w198*w43
-    w201 = -w196 - w200 - w195*w31
-    w202 = w200 + w193*x[3] - w13*w201
-    w203 = w12*(-w15*w202 - w201*w3 + 0.12402665625*w26*x[3])
-    w204 = w202*w7 - w15*w203
-    w205 = 1.608575434748001*w198*w42
-    w206 = 0.8042877173740005*w199
-    w207 = w200 - w193*x[4]
-    I_ankle_dorsi = 1.0/(w7 + w12*(w17*w17))
-    w68 = ca.sqrt(I_ankle_dorsi)
+    w161 = 0.40214385868700026*w47
+    w170 = w102*w169*w98
+    w187 = w186*w98
+    w199 = w198*w50
+    w200 = w101*w198*w42*w47
+    w201 = w200 + w199*w43
+    w202 = -w197 - w201 - w196*w31
+    w203 = w201 + w194*x[3] - w13*w202
+    w204 = w12*(-w15*w203 - w202*w3 + 0.12402665625*w26*x[3])
+    w205 = w203*w7 - w15*w204
+    w206 = 1.608575434748001*w199*w42
+    w207 = 0.8042877173740005*w200
+    w208 = w201 - w194*x[4]
+    ankle_dorsi_I = 1.0/(w7 + w12*(w17*w17))
+    w68 = ca.sqrt(ankle_dorsi_I)
     w69 = 2.0*w68
-    w70 = w67*w69 + delta_ankle_dorsi*p[6]
+    w70 = w67*w69 + ankle_dorsi_delta*p[6]
     w73 = w70*p[7]
     w74 = ca.tanh(w73)
     w75 = 0.5 + w74/2.0
@@ -862,13 +863,13 @@ def _ode_jac() -> ca.Function:
     w124 = w72*(1.0 - (w74*w74))
     w125 = w123*w124
     w126 = w122*w125 + w122*w76
-    w127 = (I_ankle_dorsi*I_ankle_dorsi)
+    w127 = (ankle_dorsi_I*ankle_dorsi_I)
     w135 = w127*(-w132 - w134 + w130*(-w131 - w128*w27))
     w154 = -w126
-    I_ankle_plantar = 1.0/(w7 + w12*(w18*w18))
-    w56 = ca.sqrt(I_ankle_plantar)
+    ankle_plantar_I = 1.0/(w7 + w12*(w18*w18))
+    w56 = ca.sqrt(ankle_plantar_I)
     w57 = 2.0*w56
-    w58 = w55*w57 + delta_ankle_plantar*p[9]
+    w58 = w55*w57 + ankle_plantar_delta*p[9]
     w61 = w58*p[10]
     w62 = ca.tanh(w61)
     w63 = 0.5 + w62/2.0
@@ -883,39 +884,39 @@ def _ode_jac() -> ca.Function:
     w139 = w137*w138
     w140 = w136*w139 + w136*w64
     w141 = -w140
-    w142 = (I_ankle_plantar*I_ankle_plantar)
+    w142 = (ankle_plantar_I*ankle_plantar_I)
     w150 = w142*(-w147 - w149 + w145*(-w146 - w143*w27))
-    w178 = w125*p[6] + w139*p[9] + w64*p[9] + w76*p[6] + w123*w75*(1.0 - (w71*w71)) + w137*w63*(1.0 - (w59*w59))
-    w210 = w208*w69*w76 + w209*w57*w64 + w124*w208*w68*w73 + w138*w209*w56*w61
-    w211 = -w200 - w210 - w13*w207
-    w213 = w12*(w210 + w212*x[4] - w15*w211 - w207*w3)
-    w214 = w211*w7 - w15*w213
-    w216 = w210 - w212*x[5] + 0.047827163361576955*w215*w5
-    w217 = w12*(-w210 - w15*w216 + 0.006186022729430728*w2*w26*x[5])
-    w218 = w216*w7 - w15*w217
+    w179 = w125*p[6] + w139*p[9] + w64*p[9] + w76*p[6] + w123*w75*(1.0 - (w71*w71)) + w137*w63*(1.0 - (w59*w59))
+    w211 = w209*w69*w76 + w210*w57*w64 + w124*w209*w68*w73 + w138*w210*w56*w61
+    w212 = -w201 - w211 - w13*w208
+    w214 = w12*(w211 + w213*x[4] - w15*w212 - w208*w3)
+    w215 = w212*w7 - w15*w214
+    w217 = w211 - w213*x[5] + 0.047827163361576955*w216*w5
+    w218 = w12*(-w211 - w15*w217 + 0.006186022729430728*w2*w26*x[5])
+    w219 = w217*w7 - w15*w218
     alpha1 = 0.8042877173740005*u[0] - 0.38562003368995085*w22 - 0.8042877173740005*w39 - 26.462470781121343*w19 - w13*w80 - w23*w81 - w3*w79 + 0.8042877173740005*w44*w46*w49
     w152 = w119 + w115*w53 + w91*alpha1
     w155 = w113*w53 + w27*alpha1
     alpha2 = w80
     w120 = w119 + w115*w20 - w91*alpha2
-    w161 = 0.8042877173740005*w116 + w117*w160 + w118*w160 + w13*w20 - 0.38562003368995085*w21*alpha2
-    w170 = w120 + w165 + w169
-    w181 = w178 + w177*w20 + w25*alpha2
+    w162 = 0.8042877173740005*w116 + w117*w161 + w118*w161 + w13*w20 - 0.38562003368995085*w21*alpha2
+    w171 = w120 + w166 + w170
+    w182 = w179 + w178*w20 + w25*alpha2
     alpha3 = w79
     w114 = w113*w23 - w27*alpha3
     w121 = -w114 - w120 - w83 - 32.901746737500005*w82 - w111*w86 - w112*w86 + w102*w110*w98 + w84*w88*w97
     w153 = w152 + w126*w135 + w141*w150 - w121*w13 + w110*w151*w98
     w156 = w12*(w155 + w135*w154 + w140*w150 - w121*w3 - w15*w153)
     w157 = w153*w7 - w15*w156
-    w159 = w23*w3 - w81*alpha3
-    w179 = w178 + w177*w23 - w25*alpha3
-    w180 = -w152 - w179 - 10.970161624125*ca.cos(x[1]) - w13*w170 + w126*w127*w173 + w141*w142*w176 + w151*w168*w98
-    w182 = w12*(w181 - w15*w180 - w170*w3 + w127*w154*w173 + w140*w142*w176)
-    w183 = w180*w7 - w15*w182
-    w187 = w114 + w184 + w186
-    w190 = w179 + w151*w185 - w13*w187 + w126*w127*w188 + w141*w142*w189
-    w191 = w12*(-w155 - w181 - 1.418893875*ca.cos(x[2]) - w15*w190 - w187*w3 + w127*w154*w188 + w140*w142*w189)
-    w192 = w190*w7 - w15*w191
+    w159 = w81*alpha3
+    w180 = w179 + w178*w23 - w25*alpha3
+    w181 = -w152 - w180 - 10.970161624125*ca.cos(x[1]) - w13*w171 + w126*w127*w174 + w141*w142*w177 + w151*w169*w98
+    w183 = w12*(w182 - w15*w181 - w171*w3 + w127*w154*w174 + w140*w142*w177)
+    w184 = w181*w7 - w15*w183
+    w188 = w114 + w102*w187 + w165*w185
+    w191 = w180 + w151*w187 - w13*w188 + w126*w127*w189 + w141*w142*w190
+    w192 = w12*(-w155 - w182 - 1.418893875*ca.cos(x[2]) - w15*w191 - w188*w3 + w127*w154*w189 + w140*w142*w190)
+    w193 = w191*w7 - w15*w192
     jac = ca.vertcat(
         0.0,
         0.0,
@@ -935,24 +936,24 @@ def _ode_jac() -> ca.Function:
         0.0,
         0.0,
         1.0,
-        -w159 - w161 - 0.8042877173740005*w83 - 26.462470781121343*w82 - w111*w158 - w112*w158 - w13*w157 - w156*w3 + 0.8042877173740005*w102*w110*w98 + 0.8042877173740005*w84*w88*w97,
-        w161 + 0.8042877173740005*w165 + 0.8042877173740005*w169 - w13*w183 - w182*w3,
-        w159 + 0.8042877173740005*w184 + 0.8042877173740005*w186 - w13*w192 - w191*w3,
-        -w205 - w206 - 0.8042877173740005*w196 - w13*w204 - w203*w3 - 1.608575434748001*w195*w30,
-        w205 + w206 - w13*w214 - w213*w3 - 0.7712400673799017*w21*x[4],
-        -0.09975311624884231*w215 - w13*w218 - w217*w3,
+        w159 - w158 - w162 - 0.8042877173740005*w83 - 26.462470781121343*w82 - w111*w160 - w112*w160 - w13*w157 - w156*w3 + 0.8042877173740005*w102*w110*w98 + 0.8042877173740005*w84*w88*w97,
+        w162 + 0.8042877173740005*w166 + 0.8042877173740005*w170 - w13*w184 - w183*w3,
+        w158 - w159 - w13*w193 - w192*w3 + 0.8042877173740005*w102*w186*w98 + 0.8042877173740005*w185*w84*w88,
+        -w206 - w207 - 0.8042877173740005*w197 - w13*w205 - w204*w3 - 1.608575434748001*w196*w30,
+        w206 + w207 - w13*w215 - w214*w3 - 0.7712400673799017*w21*x[4],
+        -0.09975311624884231*w216 - w13*w219 - w218*w3,
         w157,
+        w184,
+        w193,
+        w205,
+        w215,
+        w219,
+        w156,
         w183,
         w192,
         w204,
         w214,
         w218,
-        w156,
-        w182,
-        w191,
-        w203,
-        w213,
-        w217,
     )
     return ca.Function("ode_jac", [x, u, p], [jac],
                        ["x", "u", "p"], ["jac"])
@@ -962,13 +963,13 @@ def _energy() -> ca.Function:
     """total energy T + V + sum of U(delta) k delta^2 / 2 [J]"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_hip_flexion = -2.0944 + x[0]
-    delta_knee = x[1] - x[0]
-    delta_ankle_dorsi = -1.9199 + x[2] - x[1]
-    delta_ankle_plantar = 0.6981 + x[1] - x[2]
+    hip_flexion_delta = -2.0944 + x[0]
+    knee_delta = x[1] - x[0]
+    ankle_dorsi_delta = -1.9199 + x[2] - x[1]
+    ankle_plantar_delta = 0.6981 + x[1] - x[2]
     w0 = -x[2]
     energy = ca.vertcat(
-        0.01829889375*(x[5]*x[5]) + 0.6216680787225001*(x[3]*x[3]) + 0.19083889801294374*(x[4]*x[4]) - 10.970161624125*ca.cos(x[1]) - 32.901746737500005*ca.cos(x[0]) - 1.418893875*ca.cos(x[2]) + p[6]*(delta_ankle_dorsi*delta_ankle_dorsi)*(0.5 + ca.tanh(delta_ankle_dorsi*p[7])/2.0)/2.0 + p[9]*(delta_ankle_plantar*delta_ankle_plantar)*(0.5 + ca.tanh(delta_ankle_plantar*p[10])/2.0)/2.0 + p[0]*(delta_hip_flexion*delta_hip_flexion)*(0.5 + ca.tanh(delta_hip_flexion*p[1])/2.0)/2.0 + p[3]*(delta_knee*delta_knee)*(0.5 + ca.tanh(delta_knee*p[4])/2.0)/2.0 + 0.06226644375*x[4]*x[5]*ca.cos(w0 + x[1]) + 0.479455330921875*x[3]*x[4]*ca.cos(x[0] - x[1]) + 0.062013328125*x[3]*x[5]*ca.cos(w0 + x[0]),
+        0.01829889375*(x[5]*x[5]) + 0.6216680787225001*(x[3]*x[3]) + 0.19083889801294374*(x[4]*x[4]) - 10.970161624125*ca.cos(x[1]) - 32.901746737500005*ca.cos(x[0]) - 1.418893875*ca.cos(x[2]) + p[6]*(ankle_dorsi_delta*ankle_dorsi_delta)*(0.5 + ca.tanh(ankle_dorsi_delta*p[7])/2.0)/2.0 + p[9]*(ankle_plantar_delta*ankle_plantar_delta)*(0.5 + ca.tanh(ankle_plantar_delta*p[10])/2.0)/2.0 + p[0]*(hip_flexion_delta*hip_flexion_delta)*(0.5 + ca.tanh(hip_flexion_delta*p[1])/2.0)/2.0 + p[3]*(knee_delta*knee_delta)*(0.5 + ca.tanh(knee_delta*p[4])/2.0)/2.0 + 0.06226644375*x[4]*x[5]*ca.cos(w0 + x[1]) + 0.479455330921875*x[3]*x[4]*ca.cos(x[0] - x[1]) + 0.062013328125*x[3]*x[5]*ca.cos(w0 + x[0]),
     )
     return ca.Function("energy", [x, p], [energy],
                        ["x", "p"], ["energy"])
@@ -993,14 +994,14 @@ def _contact_torque() -> ca.Function:
     """switched torque U(delta) U(T) T of each stopper [N m]"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_hip_flexion = -2.0944 + x[0]
-    delta_rate_hip_flexion = x[3]
-    delta_knee = x[1] - x[0]
-    delta_rate_knee = x[4] - x[3]
-    delta_ankle_dorsi = -1.9199 + x[2] - x[1]
-    delta_rate_ankle_dorsi = x[5] - x[4]
-    delta_ankle_plantar = 0.6981 + x[1] - x[2]
-    delta_rate_ankle_plantar = x[4] - x[5]
+    hip_flexion_delta = -2.0944 + x[0]
+    hip_flexion_delta_rate = x[3]
+    knee_delta = x[1] - x[0]
+    knee_delta_rate = x[4] - x[3]
+    ankle_dorsi_delta = -1.9199 + x[2] - x[1]
+    ankle_dorsi_delta_rate = x[5] - x[4]
+    ankle_plantar_delta = 0.6981 + x[1] - x[2]
+    ankle_plantar_delta_rate = x[4] - x[5]
     w0 = -x[2]
     w1 = ca.cos(w0 + x[0])
     w2 = 0.049876558124421155*w1
@@ -1012,19 +1013,19 @@ def _contact_torque() -> ca.Function:
     w8 = 1.0 + 0.38562003368995085*w3
     w9 = w5*w6
     w10 = 1.0 + w9
-    I_hip_flexion = 1.0/(0.8042877173740005 + w7*((-w2 + 0.38562003368995085*w3*w5*w6)*(-w2 + 0.38562003368995085*w3*w5*w6)) + 0.14870281038303884*w4*w5)
-    w11 = delta_hip_flexion*p[0] + 2.0*delta_rate_hip_flexion*p[2]*ca.sqrt(I_hip_flexion)*ca.sqrt(p[0])
-    I_knee = 1.0/(0.8042877173740005 + w5*(w8*w8) + w7*((w2 - w8*w9)*(w2 - w8*w9)))
-    w12 = delta_knee*p[3] + 2.0*delta_rate_knee*p[5]*ca.sqrt(I_knee)*ca.sqrt(p[3])
-    I_ankle_dorsi = 1.0/(w5 + w7*(w10*w10))
-    w13 = delta_ankle_dorsi*p[6] + 2.0*delta_rate_ankle_dorsi*p[8]*ca.sqrt(I_ankle_dorsi)*ca.sqrt(p[6])
-    I_ankle_plantar = 1.0/(w5 + w7*(w10*w10))
-    w14 = delta_ankle_plantar*p[9] + 2.0*delta_rate_ankle_plantar*p[11]*ca.sqrt(I_ankle_plantar)*ca.sqrt(p[9])
+    hip_flexion_I = 1.0/(0.8042877173740005 + w7*((-w2 + 0.38562003368995085*w3*w5*w6)*(-w2 + 0.38562003368995085*w3*w5*w6)) + 0.14870281038303884*w4*w5)
+    w11 = hip_flexion_delta*p[0] + 2.0*hip_flexion_delta_rate*p[2]*ca.sqrt(p[0])*ca.sqrt(hip_flexion_I)
+    knee_I = 1.0/(0.8042877173740005 + w5*(w8*w8) + w7*((w2 - w8*w9)*(w2 - w8*w9)))
+    w12 = knee_delta*p[3] + 2.0*knee_delta_rate*p[5]*ca.sqrt(p[3])*ca.sqrt(knee_I)
+    ankle_dorsi_I = 1.0/(w5 + w7*(w10*w10))
+    w13 = ankle_dorsi_delta*p[6] + 2.0*ankle_dorsi_delta_rate*p[8]*ca.sqrt(p[6])*ca.sqrt(ankle_dorsi_I)
+    ankle_plantar_I = 1.0/(w5 + w7*(w10*w10))
+    w14 = ankle_plantar_delta*p[9] + 2.0*ankle_plantar_delta_rate*p[11]*ca.sqrt(p[9])*ca.sqrt(ankle_plantar_I)
     contact_torque = ca.vertcat(
-        w11*(0.5 + ca.tanh(w11*p[1])/2.0)*(0.5 + ca.tanh(delta_hip_flexion*p[1])/2.0),
-        w12*(0.5 + ca.tanh(w12*p[4])/2.0)*(0.5 + ca.tanh(delta_knee*p[4])/2.0),
-        w13*(0.5 + ca.tanh(w13*p[7])/2.0)*(0.5 + ca.tanh(delta_ankle_dorsi*p[7])/2.0),
-        w14*(0.5 + ca.tanh(w14*p[10])/2.0)*(0.5 + ca.tanh(delta_ankle_plantar*p[10])/2.0),
+        w11*(0.5 + ca.tanh(w11*p[1])/2.0)*(0.5 + ca.tanh(hip_flexion_delta*p[1])/2.0),
+        w12*(0.5 + ca.tanh(w12*p[4])/2.0)*(0.5 + ca.tanh(knee_delta*p[4])/2.0),
+        w13*(0.5 + ca.tanh(w13*p[7])/2.0)*(0.5 + ca.tanh(ankle_dorsi_delta*p[7])/2.0),
+        w14*(0.5 + ca.tanh(w14*p[10])/2.0)*(0.5 + ca.tanh(ankle_plantar_delta*p[10])/2.0),
     )
     return ca.Function("contact_torque", [x, p], [contact_torque],
                        ["x", "p"], ["contact_torque"])
@@ -1034,15 +1035,15 @@ def _penetration() -> ca.Function:
     """each stopper's gap delta (> 0: compressed) [rad]"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_hip_flexion = -2.0944 + x[0]
-    delta_knee = x[1] - x[0]
-    delta_ankle_dorsi = -1.9199 + x[2] - x[1]
-    delta_ankle_plantar = 0.6981 + x[1] - x[2]
+    hip_flexion_delta = -2.0944 + x[0]
+    knee_delta = x[1] - x[0]
+    ankle_dorsi_delta = -1.9199 + x[2] - x[1]
+    ankle_plantar_delta = 0.6981 + x[1] - x[2]
     penetration = ca.vertcat(
-        delta_hip_flexion,
-        delta_knee,
-        delta_ankle_dorsi,
-        delta_ankle_plantar,
+        hip_flexion_delta,
+        knee_delta,
+        ankle_dorsi_delta,
+        ankle_plantar_delta,
     )
     return ca.Function("penetration", [x, p], [penetration],
                        ["x", "p"], ["penetration"])
@@ -1159,11 +1160,11 @@ def _hip_flexion_gap() -> ca.Function:
     """hip_flexion: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_hip_flexion = -2.0944 + x[0]
-    delta_rate_hip_flexion = x[3]
+    hip_flexion_delta = -2.0944 + x[0]
+    hip_flexion_delta_rate = x[3]
     gap = ca.vertcat(
-        delta_hip_flexion,
-        delta_rate_hip_flexion,
+        hip_flexion_delta,
+        hip_flexion_delta_rate,
     )
     return ca.Function("hip_flexion_gap", [x, p], [gap],
                        ["x", "p"], ["gap"])
@@ -1174,10 +1175,10 @@ def _hip_flexion_force() -> ca.Function:
     x = ca.SX.sym("x", 6)
     xdot = ca.SX.sym("xdot", 6)
     p = ca.SX.sym("p", 12)
-    delta_hip_flexion = -2.0944 + x[0]
-    delta_rate_hip_flexion = x[3]
-    delta_dot_hip_flexion = xdot[0]
-    delta_rate_dot_hip_flexion = xdot[3]
+    hip_flexion_delta = -2.0944 + x[0]
+    hip_flexion_delta_rate = x[3]
+    hip_flexion_delta_dot = xdot[0]
+    hip_flexion_delta_rate_dot = xdot[3]
     w0 = -x[2]
     w1 = w0 + x[0]
     w2 = ca.cos(w1)
@@ -1204,14 +1205,14 @@ def _hip_flexion_force() -> ca.Function:
     w23 = w14*w22
     w24 = w13*w23
     w25 = ca.sqrt(p[0])
-    w26 = w25*delta_rate_hip_flexion*p[2]
-    I_hip_flexion = 1.0/(0.8042877173740005 + w11*(w10*w10) + 0.14870281038303884*w6*w7)
-    w27 = ca.sqrt(I_hip_flexion)
+    w26 = w25*hip_flexion_delta_rate*p[2]
+    hip_flexion_I = 1.0/(0.8042877173740005 + w11*(w10*w10) + 0.14870281038303884*w6*w7)
+    w27 = ca.sqrt(hip_flexion_I)
     w28 = 2.0*w27
-    I_rate_hip_flexion = (I_hip_flexion*I_hip_flexion)*(xdot[0]*(-w19 - w21 + w18*(-w16 - w13*w17)) + xdot[1]*(w19 - w24 + w14*(-w13*w22 + 0.479455330921875*w15*w18)) + xdot[2]*(w21 + w24 + w13*(w20 + w23)))
+    hip_flexion_I_rate = (hip_flexion_I*hip_flexion_I)*(xdot[0]*(-w19 - w21 + w18*(-w16 - w13*w17)) + xdot[1]*(w19 - w24 + w14*(-w13*w22 + 0.479455330921875*w15*w18)) + xdot[2]*(w21 + w24 + w13*(w20 + w23)))
     force = ca.vertcat(
-        w26*w28 + delta_hip_flexion*p[0],
-        delta_dot_hip_flexion*p[0] + w26*I_rate_hip_flexion/w27 + w25*w28*delta_rate_dot_hip_flexion*p[2],
+        w26*w28 + hip_flexion_delta*p[0],
+        hip_flexion_delta_dot*p[0] + w26*hip_flexion_I_rate/w27 + w25*w28*hip_flexion_delta_rate_dot*p[2],
     )
     return ca.Function("hip_flexion_force", [x, xdot, p], [force],
                        ["x", "xdot", "p"], ["force"])
@@ -1221,18 +1222,18 @@ def _hip_flexion_torque() -> ca.Function:
     """hip_flexion: switched torque U(delta) U(T) T that enters the dynamics (eqs 9, 12, 14); Q_c = -torque * e"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_hip_flexion = -2.0944 + x[0]
-    delta_rate_hip_flexion = x[3]
+    hip_flexion_delta = -2.0944 + x[0]
+    hip_flexion_delta_rate = x[3]
     w0 = -x[2]
     w1 = ca.cos(w0 + x[0])
     w2 = ca.cos(x[0] - x[1])
     w3 = (w2*w2)
     w4 = 1.0/(0.3816777960258875 - 0.18488758086291998*w3)
     w5 = 0.06226644375*ca.cos(w0 + x[1]) - 0.023913581680788477*w1*w2
-    I_hip_flexion = 1.0/(0.8042877173740005 + ((-0.049876558124421155*w1 + 0.38562003368995085*w2*w4*w5)*(-0.049876558124421155*w1 + 0.38562003368995085*w2*w4*w5))/(0.0365977875 - 0.003093011364715364*(w1*w1) - w4*(w5*w5)) + 0.14870281038303884*w3*w4)
-    w6 = delta_hip_flexion*p[0] + 2.0*delta_rate_hip_flexion*p[2]*ca.sqrt(I_hip_flexion)*ca.sqrt(p[0])
+    hip_flexion_I = 1.0/(0.8042877173740005 + ((-0.049876558124421155*w1 + 0.38562003368995085*w2*w4*w5)*(-0.049876558124421155*w1 + 0.38562003368995085*w2*w4*w5))/(0.0365977875 - 0.003093011364715364*(w1*w1) - w4*(w5*w5)) + 0.14870281038303884*w3*w4)
+    w6 = hip_flexion_delta*p[0] + 2.0*hip_flexion_delta_rate*p[2]*ca.sqrt(p[0])*ca.sqrt(hip_flexion_I)
     torque = ca.vertcat(
-        w6*(0.5 + ca.tanh(w6*p[1])/2.0)*(0.5 + ca.tanh(delta_hip_flexion*p[1])/2.0),
+        w6*(0.5 + ca.tanh(w6*p[1])/2.0)*(0.5 + ca.tanh(hip_flexion_delta*p[1])/2.0),
     )
     return ca.Function("hip_flexion_torque", [x, p], [torque],
                        ["x", "p"], ["torque"])
@@ -1242,9 +1243,9 @@ def _hip_flexion_elastic_energy() -> ca.Function:
     """hip_flexion: stored elastic energy U(delta) k delta^2 / 2"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_hip_flexion = -2.0944 + x[0]
+    hip_flexion_delta = -2.0944 + x[0]
     energy = ca.vertcat(
-        p[0]*(delta_hip_flexion*delta_hip_flexion)*(0.5 + ca.tanh(delta_hip_flexion*p[1])/2.0)/2.0,
+        p[0]*(hip_flexion_delta*hip_flexion_delta)*(0.5 + ca.tanh(hip_flexion_delta*p[1])/2.0)/2.0,
     )
     return ca.Function("hip_flexion_elastic_energy", [x, p], [energy],
                        ["x", "p"], ["energy"])
@@ -1295,11 +1296,11 @@ def _knee_gap() -> ca.Function:
     """knee: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_knee = x[1] - x[0]
-    delta_rate_knee = x[4] - x[3]
+    knee_delta = x[1] - x[0]
+    knee_delta_rate = x[4] - x[3]
     gap = ca.vertcat(
-        delta_knee,
-        delta_rate_knee,
+        knee_delta,
+        knee_delta_rate,
     )
     return ca.Function("knee_gap", [x, p], [gap],
                        ["x", "p"], ["gap"])
@@ -1310,10 +1311,10 @@ def _knee_force() -> ca.Function:
     x = ca.SX.sym("x", 6)
     xdot = ca.SX.sym("xdot", 6)
     p = ca.SX.sym("p", 12)
-    delta_knee = x[1] - x[0]
-    delta_rate_knee = x[4] - x[3]
-    delta_dot_knee = xdot[1] - xdot[0]
-    delta_rate_dot_knee = xdot[4] - xdot[3]
+    knee_delta = x[1] - x[0]
+    knee_delta_rate = x[4] - x[3]
+    knee_delta_dot = xdot[1] - xdot[0]
+    knee_delta_rate_dot = xdot[4] - xdot[3]
     w0 = x[0] - x[1]
     w1 = ca.cos(w0)
     w2 = 0.38562003368995085*w1
@@ -1340,14 +1341,14 @@ def _knee_force() -> ca.Function:
     w23 = w14*w22
     w24 = w13*w23
     w25 = ca.sqrt(p[3])
-    w26 = w25*delta_rate_knee*p[5]
-    I_knee = 1.0/(0.8042877173740005 + w12*(w11*w11) + w4*(w3*w3))
-    w27 = ca.sqrt(I_knee)
+    w26 = w25*knee_delta_rate*p[5]
+    knee_I = 1.0/(0.8042877173740005 + w12*(w11*w11) + w4*(w3*w3))
+    w27 = ca.sqrt(knee_I)
     w28 = 2.0*w27
-    I_rate_knee = (I_knee*I_knee)*(xdot[0]*(-w19 - w21 + w18*(-w16 - w13*w17)) + xdot[1]*(w19 - w24 + w14*(-w13*w22 + 0.479455330921875*w15*w18)) + xdot[2]*(w21 + w24 + w13*(w20 + w23)))
+    knee_I_rate = (knee_I*knee_I)*(xdot[0]*(-w19 - w21 + w18*(-w16 - w13*w17)) + xdot[1]*(w19 - w24 + w14*(-w13*w22 + 0.479455330921875*w15*w18)) + xdot[2]*(w21 + w24 + w13*(w20 + w23)))
     force = ca.vertcat(
-        w26*w28 + delta_knee*p[3],
-        delta_dot_knee*p[3] + w26*I_rate_knee/w27 + w25*w28*delta_rate_dot_knee*p[5],
+        w26*w28 + knee_delta*p[3],
+        knee_delta_dot*p[3] + w26*knee_I_rate/w27 + w25*w28*knee_delta_rate_dot*p[5],
     )
     return ca.Function("knee_force", [x, xdot, p], [force],
                        ["x", "xdot", "p"], ["force"])
@@ -1357,18 +1358,18 @@ def _knee_torque() -> ca.Function:
     """knee: switched torque U(delta) U(T) T that enters the dynamics (eqs 9, 12, 14); Q_c = -torque * e"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_knee = x[1] - x[0]
-    delta_rate_knee = x[4] - x[3]
+    knee_delta = x[1] - x[0]
+    knee_delta_rate = x[4] - x[3]
     w0 = ca.cos(x[0] - x[1])
     w1 = 1.0 + 0.38562003368995085*w0
     w2 = 1.0/(0.3816777960258875 - 0.18488758086291998*(w0*w0))
     w3 = -x[2]
     w4 = ca.cos(w3 + x[0])
     w5 = 0.06226644375*ca.cos(w3 + x[1]) - 0.023913581680788477*w0*w4
-    I_knee = 1.0/(0.8042877173740005 + w2*(w1*w1) + ((0.049876558124421155*w4 - w1*w2*w5)*(0.049876558124421155*w4 - w1*w2*w5))/(0.0365977875 - 0.003093011364715364*(w4*w4) - w2*(w5*w5)))
-    w6 = delta_knee*p[3] + 2.0*delta_rate_knee*p[5]*ca.sqrt(I_knee)*ca.sqrt(p[3])
+    knee_I = 1.0/(0.8042877173740005 + w2*(w1*w1) + ((0.049876558124421155*w4 - w1*w2*w5)*(0.049876558124421155*w4 - w1*w2*w5))/(0.0365977875 - 0.003093011364715364*(w4*w4) - w2*(w5*w5)))
+    w6 = knee_delta*p[3] + 2.0*knee_delta_rate*p[5]*ca.sqrt(p[3])*ca.sqrt(knee_I)
     torque = ca.vertcat(
-        w6*(0.5 + ca.tanh(w6*p[4])/2.0)*(0.5 + ca.tanh(delta_knee*p[4])/2.0),
+        w6*(0.5 + ca.tanh(w6*p[4])/2.0)*(0.5 + ca.tanh(knee_delta*p[4])/2.0),
     )
     return ca.Function("knee_torque", [x, p], [torque],
                        ["x", "p"], ["torque"])
@@ -1378,9 +1379,9 @@ def _knee_elastic_energy() -> ca.Function:
     """knee: stored elastic energy U(delta) k delta^2 / 2"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_knee = x[1] - x[0]
+    knee_delta = x[1] - x[0]
     energy = ca.vertcat(
-        p[3]*(delta_knee*delta_knee)*(0.5 + ca.tanh(delta_knee*p[4])/2.0)/2.0,
+        p[3]*(knee_delta*knee_delta)*(0.5 + ca.tanh(knee_delta*p[4])/2.0)/2.0,
     )
     return ca.Function("knee_elastic_energy", [x, p], [energy],
                        ["x", "p"], ["energy"])
@@ -1431,11 +1432,11 @@ def _ankle_dorsi_gap() -> ca.Function:
     """ankle_dorsi: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_ankle_dorsi = -1.9199 + x[2] - x[1]
-    delta_rate_ankle_dorsi = x[5] - x[4]
+    ankle_dorsi_delta = -1.9199 + x[2] - x[1]
+    ankle_dorsi_delta_rate = x[5] - x[4]
     gap = ca.vertcat(
-        delta_ankle_dorsi,
-        delta_rate_ankle_dorsi,
+        ankle_dorsi_delta,
+        ankle_dorsi_delta_rate,
     )
     return ca.Function("ankle_dorsi_gap", [x, p], [gap],
                        ["x", "p"], ["gap"])
@@ -1446,10 +1447,10 @@ def _ankle_dorsi_force() -> ca.Function:
     x = ca.SX.sym("x", 6)
     xdot = ca.SX.sym("xdot", 6)
     p = ca.SX.sym("p", 12)
-    delta_ankle_dorsi = -1.9199 + x[2] - x[1]
-    delta_rate_ankle_dorsi = x[5] - x[4]
-    delta_dot_ankle_dorsi = xdot[2] - xdot[1]
-    delta_rate_dot_ankle_dorsi = xdot[5] - xdot[4]
+    ankle_dorsi_delta = -1.9199 + x[2] - x[1]
+    ankle_dorsi_delta_rate = x[5] - x[4]
+    ankle_dorsi_delta_dot = xdot[2] - xdot[1]
+    ankle_dorsi_delta_rate_dot = xdot[5] - xdot[4]
     w0 = x[0] - x[1]
     w1 = ca.cos(w0)
     w2 = 1.0/(0.3816777960258875 - 0.18488758086291998*(w1*w1))
@@ -1474,14 +1475,14 @@ def _ankle_dorsi_force() -> ca.Function:
     w21 = w12*w20
     w22 = w11*w21
     w23 = ca.sqrt(p[6])
-    w24 = w23*delta_rate_ankle_dorsi*p[8]
-    I_ankle_dorsi = 1.0/(w2 + w10*(w9*w9))
-    w25 = ca.sqrt(I_ankle_dorsi)
+    w24 = w23*ankle_dorsi_delta_rate*p[8]
+    ankle_dorsi_I = 1.0/(w2 + w10*(w9*w9))
+    w25 = ca.sqrt(ankle_dorsi_I)
     w26 = 2.0*w25
-    I_rate_ankle_dorsi = (I_ankle_dorsi*I_ankle_dorsi)*(xdot[0]*(-w17 - w19 + w13*(-w15 - w11*w16)) + xdot[1]*(w17 - w22 + w12*(-w11*w20 + 0.479455330921875*w13*w14)) + xdot[2]*(w19 + w22 + w11*(w18 + w21)))
+    ankle_dorsi_I_rate = (ankle_dorsi_I*ankle_dorsi_I)*(xdot[0]*(-w17 - w19 + w13*(-w15 - w11*w16)) + xdot[1]*(w17 - w22 + w12*(-w11*w20 + 0.479455330921875*w13*w14)) + xdot[2]*(w19 + w22 + w11*(w18 + w21)))
     force = ca.vertcat(
-        w24*w26 + delta_ankle_dorsi*p[6],
-        delta_dot_ankle_dorsi*p[6] + w24*I_rate_ankle_dorsi/w25 + w23*w26*delta_rate_dot_ankle_dorsi*p[8],
+        w24*w26 + ankle_dorsi_delta*p[6],
+        ankle_dorsi_delta_dot*p[6] + w24*ankle_dorsi_I_rate/w25 + w23*w26*ankle_dorsi_delta_rate_dot*p[8],
     )
     return ca.Function("ankle_dorsi_force", [x, xdot, p], [force],
                        ["x", "xdot", "p"], ["force"])
@@ -1491,17 +1492,17 @@ def _ankle_dorsi_torque() -> ca.Function:
     """ankle_dorsi: switched torque U(delta) U(T) T that enters the dynamics (eqs 9, 12, 14); Q_c = -torque * e"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_ankle_dorsi = -1.9199 + x[2] - x[1]
-    delta_rate_ankle_dorsi = x[5] - x[4]
+    ankle_dorsi_delta = -1.9199 + x[2] - x[1]
+    ankle_dorsi_delta_rate = x[5] - x[4]
     w0 = ca.cos(x[0] - x[1])
     w1 = 1.0/(0.3816777960258875 - 0.18488758086291998*(w0*w0))
     w2 = -x[2]
     w3 = ca.cos(w2 + x[0])
     w4 = 0.06226644375*ca.cos(w2 + x[1]) - 0.023913581680788477*w0*w3
-    I_ankle_dorsi = 1.0/(w1 + ((1.0 + w1*w4)*(1.0 + w1*w4))/(0.0365977875 - 0.003093011364715364*(w3*w3) - w1*(w4*w4)))
-    w5 = delta_ankle_dorsi*p[6] + 2.0*delta_rate_ankle_dorsi*p[8]*ca.sqrt(I_ankle_dorsi)*ca.sqrt(p[6])
+    ankle_dorsi_I = 1.0/(w1 + ((1.0 + w1*w4)*(1.0 + w1*w4))/(0.0365977875 - 0.003093011364715364*(w3*w3) - w1*(w4*w4)))
+    w5 = ankle_dorsi_delta*p[6] + 2.0*ankle_dorsi_delta_rate*p[8]*ca.sqrt(p[6])*ca.sqrt(ankle_dorsi_I)
     torque = ca.vertcat(
-        w5*(0.5 + ca.tanh(w5*p[7])/2.0)*(0.5 + ca.tanh(delta_ankle_dorsi*p[7])/2.0),
+        w5*(0.5 + ca.tanh(w5*p[7])/2.0)*(0.5 + ca.tanh(ankle_dorsi_delta*p[7])/2.0),
     )
     return ca.Function("ankle_dorsi_torque", [x, p], [torque],
                        ["x", "p"], ["torque"])
@@ -1511,9 +1512,9 @@ def _ankle_dorsi_elastic_energy() -> ca.Function:
     """ankle_dorsi: stored elastic energy U(delta) k delta^2 / 2"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_ankle_dorsi = -1.9199 + x[2] - x[1]
+    ankle_dorsi_delta = -1.9199 + x[2] - x[1]
     energy = ca.vertcat(
-        p[6]*(delta_ankle_dorsi*delta_ankle_dorsi)*(0.5 + ca.tanh(delta_ankle_dorsi*p[7])/2.0)/2.0,
+        p[6]*(ankle_dorsi_delta*ankle_dorsi_delta)*(0.5 + ca.tanh(ankle_dorsi_delta*p[7])/2.0)/2.0,
     )
     return ca.Function("ankle_dorsi_elastic_energy", [x, p], [energy],
                        ["x", "p"], ["energy"])
@@ -1563,11 +1564,11 @@ def _ankle_plantar_gap() -> ca.Function:
     """ankle_plantar: gap delta (> 0: the stopper is compressed) and its rate d(delta)/dt"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_ankle_plantar = 0.6981 + x[1] - x[2]
-    delta_rate_ankle_plantar = x[4] - x[5]
+    ankle_plantar_delta = 0.6981 + x[1] - x[2]
+    ankle_plantar_delta_rate = x[4] - x[5]
     gap = ca.vertcat(
-        delta_ankle_plantar,
-        delta_rate_ankle_plantar,
+        ankle_plantar_delta,
+        ankle_plantar_delta_rate,
     )
     return ca.Function("ankle_plantar_gap", [x, p], [gap],
                        ["x", "p"], ["gap"])
@@ -1578,10 +1579,10 @@ def _ankle_plantar_force() -> ca.Function:
     x = ca.SX.sym("x", 6)
     xdot = ca.SX.sym("xdot", 6)
     p = ca.SX.sym("p", 12)
-    delta_ankle_plantar = 0.6981 + x[1] - x[2]
-    delta_rate_ankle_plantar = x[4] - x[5]
-    delta_dot_ankle_plantar = xdot[1] - xdot[2]
-    delta_rate_dot_ankle_plantar = xdot[4] - xdot[5]
+    ankle_plantar_delta = 0.6981 + x[1] - x[2]
+    ankle_plantar_delta_rate = x[4] - x[5]
+    ankle_plantar_delta_dot = xdot[1] - xdot[2]
+    ankle_plantar_delta_rate_dot = xdot[4] - xdot[5]
     w0 = x[0] - x[1]
     w1 = ca.cos(w0)
     w2 = 1.0/(0.3816777960258875 - 0.18488758086291998*(w1*w1))
@@ -1606,14 +1607,14 @@ def _ankle_plantar_force() -> ca.Function:
     w21 = w12*w20
     w22 = w11*w21
     w23 = ca.sqrt(p[9])
-    w24 = w23*delta_rate_ankle_plantar*p[11]
-    I_ankle_plantar = 1.0/(w2 + w10*(w9*w9))
-    w25 = ca.sqrt(I_ankle_plantar)
+    w24 = w23*ankle_plantar_delta_rate*p[11]
+    ankle_plantar_I = 1.0/(w2 + w10*(w9*w9))
+    w25 = ca.sqrt(ankle_plantar_I)
     w26 = 2.0*w25
-    I_rate_ankle_plantar = (I_ankle_plantar*I_ankle_plantar)*(xdot[0]*(-w17 - w19 + w13*(-w15 - w11*w16)) + xdot[1]*(w17 - w22 + w12*(-w11*w20 + 0.479455330921875*w13*w14)) + xdot[2]*(w19 + w22 + w11*(w18 + w21)))
+    ankle_plantar_I_rate = (ankle_plantar_I*ankle_plantar_I)*(xdot[0]*(-w17 - w19 + w13*(-w15 - w11*w16)) + xdot[1]*(w17 - w22 + w12*(-w11*w20 + 0.479455330921875*w13*w14)) + xdot[2]*(w19 + w22 + w11*(w18 + w21)))
     force = ca.vertcat(
-        w24*w26 + delta_ankle_plantar*p[9],
-        delta_dot_ankle_plantar*p[9] + w24*I_rate_ankle_plantar/w25 + w23*w26*delta_rate_dot_ankle_plantar*p[11],
+        w24*w26 + ankle_plantar_delta*p[9],
+        ankle_plantar_delta_dot*p[9] + w24*ankle_plantar_I_rate/w25 + w23*w26*ankle_plantar_delta_rate_dot*p[11],
     )
     return ca.Function("ankle_plantar_force", [x, xdot, p], [force],
                        ["x", "xdot", "p"], ["force"])
@@ -1623,17 +1624,17 @@ def _ankle_plantar_torque() -> ca.Function:
     """ankle_plantar: switched torque U(delta) U(T) T that enters the dynamics (eqs 9, 12, 14); Q_c = -torque * e"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_ankle_plantar = 0.6981 + x[1] - x[2]
-    delta_rate_ankle_plantar = x[4] - x[5]
+    ankle_plantar_delta = 0.6981 + x[1] - x[2]
+    ankle_plantar_delta_rate = x[4] - x[5]
     w0 = ca.cos(x[0] - x[1])
     w1 = 1.0/(0.3816777960258875 - 0.18488758086291998*(w0*w0))
     w2 = -x[2]
     w3 = ca.cos(w2 + x[0])
     w4 = 0.06226644375*ca.cos(w2 + x[1]) - 0.023913581680788477*w0*w3
-    I_ankle_plantar = 1.0/(w1 + ((-1.0 - w1*w4)*(-1.0 - w1*w4))/(0.0365977875 - 0.003093011364715364*(w3*w3) - w1*(w4*w4)))
-    w5 = delta_ankle_plantar*p[9] + 2.0*delta_rate_ankle_plantar*p[11]*ca.sqrt(I_ankle_plantar)*ca.sqrt(p[9])
+    ankle_plantar_I = 1.0/(w1 + ((-1.0 - w1*w4)*(-1.0 - w1*w4))/(0.0365977875 - 0.003093011364715364*(w3*w3) - w1*(w4*w4)))
+    w5 = ankle_plantar_delta*p[9] + 2.0*ankle_plantar_delta_rate*p[11]*ca.sqrt(p[9])*ca.sqrt(ankle_plantar_I)
     torque = ca.vertcat(
-        w5*(0.5 + ca.tanh(w5*p[10])/2.0)*(0.5 + ca.tanh(delta_ankle_plantar*p[10])/2.0),
+        w5*(0.5 + ca.tanh(w5*p[10])/2.0)*(0.5 + ca.tanh(ankle_plantar_delta*p[10])/2.0),
     )
     return ca.Function("ankle_plantar_torque", [x, p], [torque],
                        ["x", "p"], ["torque"])
@@ -1643,9 +1644,9 @@ def _ankle_plantar_elastic_energy() -> ca.Function:
     """ankle_plantar: stored elastic energy U(delta) k delta^2 / 2"""
     x = ca.SX.sym("x", 6)
     p = ca.SX.sym("p", 12)
-    delta_ankle_plantar = 0.6981 + x[1] - x[2]
+    ankle_plantar_delta = 0.6981 + x[1] - x[2]
     energy = ca.vertcat(
-        p[9]*(delta_ankle_plantar*delta_ankle_plantar)*(0.5 + ca.tanh(delta_ankle_plantar*p[10])/2.0)/2.0,
+        p[9]*(ankle_plantar_delta*ankle_plantar_delta)*(0.5 + ca.tanh(ankle_plantar_delta*p[10])/2.0)/2.0,
     )
     return ca.Function("ankle_plantar_elastic_energy", [x, p], [energy],
                        ["x", "p"], ["energy"])

@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 d019a94e0b66a4f1b4cb1022b7079b31387217dea479358fc4f5f9bfdba31ed4; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 bd64d4ac82ae3dc051193e416bcaa954d67a4378743e98c4afff3d9476594a98; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H

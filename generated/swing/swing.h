@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 c8d57a9811deed226fb9cd4074e2e627f7febd964cc4c8021b713260d47dbcb4; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 5bfe8a140b40f91dd54fd3e766677652d9390dea57ff6d9fad113759043e0dae; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 c8d57a9811deed226fb9cd4074e2e627f7febd964cc4c8021b713260d47dbcb4; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 5bfe8a140b40f91dd54fd3e766677652d9390dea57ff6d9fad113759043e0dae; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H

@@ -72,16 +72,15 @@ def gap_allowance(ref, spec, flat, sc) -> float:
 
     from selfimpact.derive import model
 
-    gaps = {sym.name for sym, _ in spec.prelude if sym.name.startswith("delta") and "rate" not in sym.name
-            and "dot" not in sym.name}
+    gap_of = {st: "delta" if st.bare else f"{st.name}_delta" for st in sc.stoppers}     # contact.contact_atoms
+    gaps = {sym.name for sym, _ in spec.prelude} & set(gap_of.values())
     if not gaps:
         return 0.0
     x = flat[:2 * sc.n]
     base = np.array(ref(*flat), dtype=float)
     values = model.parameter_values(sc)
     worst = 0.0
-    for st in sc.stoppers:
-        name = "delta" if st.bare else f"delta_{st.name}"
+    for st, name in gap_of.items():
         if name not in gaps:
             continue
         angle = values.get(model.stopper_symbols(sc, st).angle, st.angle)

@@ -159,3 +159,50 @@ def test_the_two_link_format_is_the_chain_of_two(tmp_path):
         ya = np.array(a.function("ode")(x, list(pa.vector))).ravel()
         yb = np.array(b.function("ode")(x, list(pb.vector))).ravel()
         assert np.max(np.abs(ya - yb)) <= 1e-13 * np.max(np.abs(ya))
+
+
+NESTED = """name = "nested"
+targets = ["casadi"]
+outputs = ["penetration"]
+[[geometry.links]]
+name = "a"
+mass = 1.0
+length = 0.3
+[[geometry.links]]
+name = "b"
+mass = 1.0
+length = 0.3
+[[stoppers]]
+name = "knee"
+joint = "b"
+side = "upper"
+angle = 0.5
+chi = 0.8
+[[stoppers]]
+name = "{other}"
+joint = "b"
+side = "lower"
+angle = -0.5
+chi = 0.8
+[initial]
+state = [0.0, 0.0, 0.0, 0.0]
+"""
+
+
+@pytest.mark.parametrize("other", ["rate_knee", "dot_knee", "knee_delta", "rate"])
+def test_stoppers_whose_names_nest_keep_their_own_gaps_and_inertias(tmp_path, other):
+    """Each stopper's atoms (gap, rate, inertia) are named after it; names chosen so that a quantity-first naming
+    (delta_rate_knee: the knee's rate, or the gap of rate_knee) would make two stoppers share one. Each stopper's
+    gap and rate must be its own joint's, exactly (one subtraction each)."""
+    (tmp_path / "s.toml").write_text(NESTED.format(other=other))
+    m = Model.load(emit.write(scene.load(tmp_path / "s.toml"), tmp_path / "generated"))
+    knee, second = m.contacts(m.parameters())
+    x = np.array([0.1, 0.7, 0.3, 2.3])                    # phi = 0.6, phi' = 2.0
+    assert knee.gap(x) == pytest.approx((0.6 - 0.5, 2.0), abs=1e-15)
+    assert second.gap(x) == pytest.approx((-0.5 - 0.6, -2.0), abs=1e-15)
+    vec = list(m.parameters().vector)
+    for c, sign in ((knee, 1.0), (second, -1.0)):
+        T, _ = np.array(m.function(f"{c.name}_force")(x, np.zeros(4), vec)).ravel()
+        delta, rate = c.gap(x)
+        want = c.k * delta + 2 * c.xi_value * np.sqrt(c.k * c.inertia(x)) * rate
+        assert T == pytest.approx(want, rel=1e-12)
