@@ -26,7 +26,7 @@ from .impacts import ImpactFinder
 from .integrate import Integrator, SolverOptions
 from .model import Model, Parameters, SettingError
 from .result import Failure, Impact, IntegrationError, ModeSwitch, Phase, SimResult, Trajectory
-from .rigid import RigidSimulator
+from .rigid import START_PENETRATION, RigidSimulator
 from .sticking import StickingSimulator
 
 SERIES = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetration", "joint_angles")
@@ -203,7 +203,8 @@ class SimulationError(RuntimeError):
 
 def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_end: float | None = None,
              x0=None, options: SolverOptions | None = None, mode: str = "compliant",
-             impacts: bool = True, sticking: bool | None = None, progress=None) -> Run:
+             impacts: bool = True, sticking: bool | None = None, start_inside: bool = False,
+             progress=None) -> Run:
     """Run a generated scene: integrate, measure every impact, and judge the run.
 
     Joint torques are held at zero (every run is passive).
@@ -233,6 +234,10 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
         hand unaffordable chatter cascades to the rigid mode); False for the plain formulation. None (the
         default): on for a scene with one stopper, off for one with several (the sticking mode handles one;
         True is then refused).
+    start_inside : bool
+        Let a compliant run start with a stopper compressed (a gap above 1e-12 rad, its spring loaded with
+        k delta^2 / 2); False (the default) refuses such a start, as the scene reader does, naming the stopper.
+        The rigid mode always refuses it.
     progress : callable, optional
         Called with the current time [s] as the run advances.
 
@@ -259,7 +264,8 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     model = scene if isinstance(scene, Model) else Model.load(scene)
     if not isinstance(mode, str) or mode not in MODES:
         raise SettingError(f"mode = {mode!r}: allowed {' | '.join(MODES)}")
-    for name, flag in (("impacts", impacts), ("sticking", True if sticking is None else sticking)):
+    for name, flag in (("impacts", impacts), ("sticking", True if sticking is None else sticking),
+                       ("start_inside", start_inside)):
         if not isinstance(flag, (bool, np.bool_)):
             raise SettingError(f"{name} = {flag!r}: allowed True or False" + (" or None" if name == "sticking" else ""))
     several = len(model.contact_specs) > 1
@@ -275,6 +281,8 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
         raise SettingError(f"options = {options!r}: allowed a SolverOptions (for a dict d: SolverOptions(**d))")
     options = (options or SolverOptions()).check()
     x0 = model.initial_state.copy() if x0 is None else _state(x0, model)
+    if not (start_inside and mode == "compliant"):
+        check_start(model, params, x0, hint=mode == "compliant")
     t_end = model.t_end if t_end is None else _number("t_end", t_end)
     check_horizon(t_end, options.dt_out)
     check_engine(model, mode, options)
@@ -345,6 +353,21 @@ def _state(x0, model: Model) -> np.ndarray:
     if x.shape != (model.nx,) or x.dtype.kind not in "iuf" or not np.all(np.isfinite(x.astype(float))):
         raise SettingError(f"initial state x0 = {x0!r}: {allowed}")
     return x.astype(float)
+
+
+def check_start(model: Model, params: Parameters, x0, *, hint: bool = False) -> None:
+    """Refuse a start inside a stopper: a gap above START_PENETRATION (the scene reader's and the rigid mode's
+    bound) names the stopper and its penetration. Compressed by 0.1 rad at k = 1e12 N m/rad a stopper would push
+    with 1e11 N m and store 5e9 J: the run that follows (the hip spun through hundreds of turns) is the model's,
+    but no leg's. ``hint``: name simulate's way round it."""
+    for contact in model.contacts(params):
+        gap = float(contact.gap(x0)[0])
+        if gap > START_PENETRATION:
+            raise SettingError(f"initial state x0 = {[float(v) for v in x0]}: {gap:.6g} rad penetration of the "
+                               f"{contact.name} stopper (k delta^2 / 2 = {contact.k * gap * gap / 2:.3g} J stored); "
+                               f"allowed a start with every stopper's gap <= {START_PENETRATION:g} rad" +
+                               (" (a compliant run may start compressed with start_inside, --start-inside)"
+                                if hint else ""))
 
 
 def check_horizon(t_end: float, dt_out: float) -> None:

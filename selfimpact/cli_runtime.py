@@ -107,6 +107,8 @@ def add_simulate(sub) -> None:
     s.add_argument("--linear-solver", default="qr", choices=LINEAR_SOLVERS)
     s.add_argument("--dt-out", type=float, default=1e-3, help="output grid spacing [s]")
     s.add_argument("--no-impacts", action="store_true", help="skip measuring each impact")
+    s.add_argument("--start-inside", action="store_true",
+                   help="let a compliant run start with a stopper compressed (refused otherwise)")
     s.add_argument("--out", type=Path, help="save the run: RUN.npz (arrays and metadata) plus RUN.json (the "
                    "metadata, readable); an existing result is kept unless --force")
     s.add_argument("--force", action="store_true", help="replace an existing --out result or export")
@@ -261,7 +263,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     with interrupt.handle_signals():
         try:
             run = simulate(model, settings, t_end=t_end, x0=args.x0, options=options, mode=args.mode,
-                           impacts=not args.no_impacts, progress=bar)
+                           impacts=not args.no_impacts, start_inside=args.start_inside, progress=bar)
         except SettingError as exc:
             bar.close()
             raise UsageError(str(exc)) from exc

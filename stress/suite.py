@@ -134,7 +134,8 @@ def evaluate(case: Case) -> Outcome:
         return Outcome(case, "fail", 0, 0.0, math.nan, 0, [f"rejected input: {exc}"])
     v = params.values
     try:
-        run = simulate(model, case.settings, x0=case.x0, t_end=case.t_end, mode=case.mode,
+        # the contact-boundary cases start compressed on purpose (the rigid mode still refuses them)
+        run = simulate(model, case.settings, x0=case.x0, t_end=case.t_end, mode=case.mode, start_inside=True,
                        options=SolverOptions(**case.options))
     except SimulationError as exc:
         run = exc.run

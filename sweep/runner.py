@@ -133,7 +133,7 @@ def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
     """Check every point against the scene before anything runs (exit 2 material: SpecError) and build the
     identity part of each row. Returns the scene's parameter names and one identity dict per point."""
     from selfimpact.runtime import SettingError, SolverOptions
-    from selfimpact.runtime.simulate import check_engine
+    from selfimpact.runtime.simulate import check_engine, check_start
 
     try:
         model = task.model(spec.scene)
@@ -157,13 +157,9 @@ def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
             params = model.parameters(dict(p.settings))
             values = params.values
             check_engine(model, spec.mode, SolverOptions(**dict(p.solver)).check())
+            check_start(model, params, list(p.x0))
         except SettingError as exc:
             raise SpecError(f"{where}: {exc}") from None
-        for contact in model.contacts(params):
-            gap = contact.gap(list(p.x0))[0]
-            if gap > 0:
-                raise SpecError(f"{where}: the start is inside the {contact.name} stopper (gap {gap:.6g} rad); "
-                                "allowed gap <= 0")
         key = point_key(spec, p)
         if key in seen:
             raise SpecError(f"{where}: the same run as point {seen[key]}; allowed each run once (repeated values "

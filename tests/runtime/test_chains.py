@@ -166,3 +166,15 @@ def test_a_single_link_against_its_hip_stopper_loses_what_chi_says(tmp_path):
         after = np.searchsorted(run.t, first.t + 0.05)                        # well clear of the impact
         assert run.series["energy"][0] == pytest.approx(e0, rel=1e-9)
         assert run.series["energy"][after] == pytest.approx(expected, rel=tol)
+
+
+def test_a_start_inside_a_stopper_is_refused_by_name(leg3):
+    """0.1 rad into the knee (the scene reader refuses the same start in a file): compressed at k = 1e12 the knee
+    would push with 1e11 N m; the run is refused before it starts, naming the stopper and the penetration. A start
+    on the stopper (gap 0) runs."""
+    inside = [-0.6, -0.5, 0.9708, 0.0, 0.0, 0.0]
+    for mode in ("compliant", "rigid"):
+        with pytest.raises(SettingError, match=r"0\.1 rad penetration of the knee stopper \(k delta\^2 / 2 = 5e\+09 J stored\); allowed a start with every"):
+            simulate(leg3, x0=inside, t_end=0.1, mode=mode)
+    on = simulate(leg3, x0=[-0.6, -0.6, 0.9708, 0.0, 0.0, 0.0], t_end=0.05)
+    assert on.verdict.status == "pass"

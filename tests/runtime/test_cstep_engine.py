@@ -138,9 +138,13 @@ def test_a_scene_without_a_c_step_and_too_many_steps_are_refused(paper):
 
 
 def test_a_start_inside_the_stopper_is_refused(paper):
+    """simulate refuses it before any engine runs (as for every mode); the C step's engine refuses it too."""
     x0 = np.array([0.0, 1e-6, 0.0, 0.0])
-    with pytest.raises(SettingError, match="penetration of the knee stopper"):
+    with pytest.raises(SettingError, match="1e-06 rad penetration of the knee stopper"):
         simulate(paper, {"chi": 0.8}, t_end=0.1, x0=x0, mode="rigid", options=_cstep())
+    engine = cstep.CStepSimulator(paper, paper.parameters({"chi": 0.8}), _cstep().check())
+    with pytest.raises(SettingError, match="penetration of the knee stopper"):
+        engine.run(x0, 0.1)
 
 
 def test_event_layout_matches_the_header(paper):
