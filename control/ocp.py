@@ -29,6 +29,7 @@ import numpy as np
 
 from selfimpact.runtime.integrate import Integrator, SolverOptions
 from selfimpact.runtime.model import Model
+from selfimpact.runtime.simulate import check_start
 from selfimpact.runtime.sticking import StickingSimulator
 
 
@@ -94,15 +95,21 @@ def scales(model: Model, settings: dict[str, float] | None = None) -> Scales:
     # the smallest effective inertia at the start: the NLP's one k then keeps every stopper's omega0 within the
     # reference's omega0 T (a chain's ankle, with a third of the knee's inertia, would otherwise be too fast for
     # its RK4)
-    inertia = min(c.inertia(model.initial_state) for c in model.contacts(params))
+    inertia = min(c.inertia(model.initial_state) for c in _contacts(model, params))
     return Scales(torque=v["g"] * moment, time=math.sqrt(arm / v["g"]), inertia=inertia)
+
+
+def _contacts(model: Model, params) -> list:
+    """The scene's contacts; a scene without a stopper refused (the swing problem is a swing through an impact)."""
+    contacts = model.contacts(params)
+    if not contacts:
+        raise ValueError(f"scene {model.scene!r} has no stopper: the swing problem is a swing through an impact")
+    return contacts
 
 
 def _stopper(model: Model, params, name: str | None):
     """The swing's stopper: ``name``, else the knee where the scene has one, else its first."""
-    contacts = model.contacts(params)
-    if not contacts:
-        raise ValueError(f"scene {model.scene!r} has no stopper: the swing problem is a swing through an impact")
+    contacts = _contacts(model, params)
     by_name = {c.name: c for c in contacts}
     if name is not None:
         if name not in by_name:
@@ -251,9 +258,11 @@ def _check_rk4(model: Model, params, x0, h: float) -> None:
     for c in model.contacts(params):
         w = c.omega0(x0)
         if w * h > RK4_LIMIT:
+            way = ("pass a lower k (the NLP's one k for every free stopper)" if c.parameter_names["k"] in model.free
+                   else "make its k free in the scene (the NLP sets it)")
             raise ValueError(f"stopper {c.name}: k = {c.k:g} N m/rad gives omega0 = {w:.4g} rad/s, and the NLP's RK4 "
                              f"step h = {h:.3g} s has omega0 h = {w * h:.3g} > {RK4_LIMIT} (RK4's stability limit): "
-                             "make its k free in the scene (the NLP sets it), or raise substeps / N")
+                             f"{way}, or raise substeps / N")
 
 
 def _rk4(f, x, u, p, h):
@@ -374,6 +383,7 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     x0 = np.asarray(model.initial_state if x0 is None else x0, dtype=float)
     if x0.shape != (model.nx,) or not np.all(np.isfinite(x0)):
         raise ValueError(f"x0 = {x0!r}: allowed {model.nx} finite numbers ({', '.join(model.state_names)})")
+    check_start(model, params, x0)
     knee = _stopper(model, params, stopper)
     h = T / N / substeps
     _check_rk4(model, params, x0, h)

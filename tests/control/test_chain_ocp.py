@@ -28,10 +28,18 @@ def test_a_chain_gives_the_swing_its_hip_torque_and_its_stoppers(tmp_path):
 
 def test_a_stopper_the_nlp_cannot_soften_is_refused_by_name(tmp_path):
     stiff = _model(tmp_path, "stiff", ("knee.chi",))           # k baked at 1e12
-    with pytest.raises(ValueError, match=r"stopper knee: k = 1e\+12 N m/rad .*RK4's stability limit"):
+    with pytest.raises(ValueError, match=r"stopper knee: k = 1e\+12 N m/rad .*RK4's stability limit\): make its k "
+                                         "free in the scene"):
         ocp.swing(stiff, N=5)
+    leg3 = Model.load("leg3")                                  # every k free: the NLP's own k is too stiff here
+    with pytest.raises(ValueError, match=r"stopper hip_flexion: .*: pass a lower k \(the NLP's one k"):
+        ocp.swing(leg3, N=5, k=1e7)
+    with pytest.raises(ValueError, match=r"0\.1 rad penetration of the knee stopper"):
+        ocp.swing(leg3, N=5, x0=[-0.6, -0.5, 0.9708, 0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="needs the hip torque"):
         ocp.swing(Model.load("arm4"), N=5)
+    with pytest.raises(ValueError, match="scene 'free' has no stopper"):
+        ocp.defaults(Model.load("free"))
 
 
 @pytest.mark.slow
