@@ -221,13 +221,34 @@ def render(scene: Scene) -> dict[str, str]:
 
 def check_destination(scene: Scene, out_root: Path) -> None:
     """An external scene never replaces a shipped scene's folder: refuse ``generated/<shipped name>``
-    of the toolkit itself for any scene that is not that shipped scene."""
+    of the toolkit itself for any scene that is not that shipped scene. And a folder is replaced whole only if
+    the generator wrote it: refuse ``out_root/<scene>`` when it holds anything else (or is a file)."""
+    target = out_root / scene.name
+    foreign = _foreign(target, scene.ident) if target.exists() or target.is_symlink() else []
+    if foreign:
+        where = scene.path.name if scene.path else "<scene>"
+        shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
+        raise SceneError(f"{where}: name = {scene.name!r}: {target}/ exists and holds what the generator did not "
+                         f"write ({shown}); it would be replaced whole; allowed: a generated folder or a new "
+                         "one (move those files, rename the scene, or write elsewhere with --out DIR)")
     if (not scene.shipped and scene.name in scenes.shipped()
             and out_root.resolve() == GENERATED.resolve()):
         where = scene.path.name if scene.path else "<scene>"
         raise SceneError(f"{where}: name = {scene.name!r}: the toolkit's generated/{scene.name}/ belongs to the "
                          f"shipped scene of that name and is never replaced; allowed: another name, or an "
                          "output folder of your own (--out DIR)")
+
+
+def _foreign(target: Path, name: str) -> list[str]:
+    """What in ``target`` the generator did not write: anything but its manifest.json and <ident>.* / <ident>_*
+    files (``name``: the scene's identifier) (and Python's __pycache__); the folder itself when it is a file, a link or has no manifest."""
+    if target.is_symlink() or not target.is_dir():
+        return [f"{target.name} (not a folder)"]
+    if not (target / "manifest.json").is_file():
+        return ["no manifest.json"]
+    ours = lambda p: (p.is_file() and not p.is_symlink() and (p.name == "manifest.json" or  # noqa: E731
+                      p.name.startswith((f"{name}.", f"{name}_")))) or (p.name == "__pycache__" and p.is_dir())
+    return sorted(p.name for p in target.iterdir() if not ours(p))
 
 
 def write(scene: Scene, out_root: Path = GENERATED) -> Path:

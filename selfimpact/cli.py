@@ -136,8 +136,13 @@ def _cmd_generate(args: argparse.Namespace) -> int:
         try:
             scenes = [scene.load(n) for n in names]  # validate every scene before writing anything
             roots = [_out_root(args.out, sc, emit) for sc in scenes]
-            for sc, root in zip(scenes, roots):
+            for i, (sc, root) in enumerate(zip(scenes, roots)):
                 emit.check_destination(sc, root)
+                twin = next((j for j in range(i) if (roots[j] / scenes[j].name).resolve()
+                             == (root / sc.name).resolve()), None)
+                if twin is not None:
+                    raise scene.SceneError(f"{names[i]} and {names[twin]}: both are scene {sc.name!r} and would "
+                                           f"write {root / sc.name}/; allowed: each scene of one call its own name")
         except scene.SceneError as exc:
             raise UsageError(str(exc)) from exc
     for w in caught:

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 ec3388213d73d396e48e48bfba869d7b81d4a27310b7ecea4e90230a168364c3; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 c921de0afe73444473eaf9cde3f14827517975736ef724bad1d58901b4199d3c; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H

@@ -213,3 +213,31 @@ def test_a_scene_files_warnings_reach_the_caller(tmp_path, cache):
     with pytest.warns(runtime_model.SceneFileWarning, match=r"elastic.toml: r = 1e\+09 is soft for k = 1e\+12"):
         m = Model.load(path)
     assert m.scene == "elastic" and m.free == ()
+
+
+def test_generate_replaces_only_a_folder_it_wrote(tmp_path, capsys):
+    """A folder in the way that the generator did not write (a user's files, a file, no manifest) is refused by
+    name and left as it was; a generated folder is replaced whole (a file of the old generation it would not
+    write again goes too); two scenes of one call with the same name are refused before anything is written."""
+    path = _scene(tmp_path)
+    out = tmp_path / "out"
+    (out / "mine").mkdir(parents=True)
+    (out / "mine" / "thesis.txt").write_text("four years")
+    assert cli.main(["generate", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "holds what the generator did not write (no manifest.json)" in err and "Traceback" not in err
+    assert (out / "mine" / "thesis.txt").read_text() == "four years"
+    (out / "mine" / "thesis.txt").unlink()
+    (out / "mine").rmdir()
+    assert cli.main(["generate", str(path), "--out", str(out)]) == 0
+    (out / "mine" / "mine_old.c").write_text("/* an earlier generation's */")
+    assert cli.main(["generate", str(path), "--out", str(out)]) == 0
+    assert sorted(p.name for p in (out / "mine").iterdir()) == ["manifest.json", "mine_casadi.py"]
+    (out / "mine" / "notes.md").write_text("mine")
+    assert cli.main(["generate", str(path), "--out", str(out)]) == 2
+    assert "(notes.md)" in capsys.readouterr().err and (out / "mine" / "notes.md").is_file()
+    twin = tmp_path / "twin"
+    twin.mkdir()
+    _scene(twin)
+    assert cli.main(["generate", str(path), str(twin / "mine.toml"), "--out", str(tmp_path / "two")]) == 2
+    assert "both are scene 'mine'" in capsys.readouterr().err and not (tmp_path / "two").exists()
