@@ -228,39 +228,72 @@ def _scene_geometry(name: str | None):
 
 
 def _folder_geometry(folder: Path):
-    from selfimpact.derive import geometry, scene
+    from selfimpact.derive import geometry, restitution, scene
 
     manifest = folder / "manifest.json"
     try:
         data = json.loads(manifest.read_text())
-        values = {**data["baked"], **data.get("nominal", {})}
-        contacts = data.get("contacts", [])
-        legacy = "phi_s" in values
-        n = sum(1 for key in values if key.startswith("l") and key[1:].isdigit())
-        names = ("upper", "lower") if legacy else data.get("links") or [f"link{j}" for j in range(1, n + 1)]
+    except OSError as exc:
+        raise UsageError(f"--scene {str(folder)!r}: no generated folder ({manifest}: {exc.strerror or exc}); "
+                         "allowed: a shipped scene name, a scene file SCENE.toml or a generated folder") from None
+    except ValueError as exc:
+        raise UsageError(f"--scene {str(folder)!r}: {manifest.name} is not JSON ({exc})") from None
+
+    def bad(key: str, value, allowed: str):
+        return UsageError(f"--scene {str(folder)!r}: {manifest.name}: {key} = {value!r}: allowed {allowed}")
+
+    def field(table, key: str, kind, allowed: str, default=None, where: str = ""):
+        value = table.get(key, default) if isinstance(table, dict) else None
+        if not isinstance(value, kind) or isinstance(value, bool):
+            raise bad(where + key, value, allowed)
+        return value
+
+    field({"manifest": data}, "manifest", dict, "a JSON object")
+    values = {**field(data, "baked", dict, "an object of parameter values"),
+              **field(data, "nominal", dict, "an object of parameter values", {})}
+    legacy = "phi_s" in values
+    n = sum(1 for key in values if key.startswith("l") and key[1:].isdigit())
+    contacts = field(data, "contacts", list, "a list of stoppers", [])
+    names = field(data, "links", list, f"a list of the {n} links' names", ["upper", "lower"] if legacy else
+                  [f"link{j}" for j in range(1, n + 1)])
+    if len(names) != n or not all(isinstance(v, str) for v in names):
+        raise bad("links", names, f"{n} names (the folder's parameters give {n} links)")
+    start = field(data, "initial_state", list, f"{2 * n} numbers", [-1.0] * n + [0.0] * n)
+    if len(start) != 2 * n or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in start):
+        raise bad("initial_state", start, f"{2 * n} finite numbers (every link's angle, then every link's rate)")
+    try:
         links = [geometry.Link(values[f"m{i}"], values[f"l{i}"], values[f"d{i}"], values[f"J{i}"], name=c_name)
                  for i, c_name in enumerate(names, start=1)]
         if legacy:
             geo = geometry.Geometry(*links, gravity=values["g"], stopper_angle=values["phi_s"])
-            geo.check_regular()
         else:
             geo = geometry.Chain(tuple(links), values["g"])
-            geo.check_regular()
-        start = tuple(data.get("initial_state") or ([-1.0] * n + [0.0] * n))
+        geo.check_regular()
         stoppers = []
-        for ct in contacts:
-            roles = ct.get("parameters", {"angle": "phi_s", "k": "k", "c": "c", "r": "r"})
-            chi = values.get(f"{ct['name']}.chi", values.get("chi") if legacy else None)
+        for j, ct in enumerate(contacts):
+            where = f"contacts[{j}]"
+            field({where: ct}, where, dict, "an object describing a stopper")
+            name = field(ct, "name", str, "a stopper's name", where=f"{where}.")
+            if not scene.PART_NAME.fullmatch(name):
+                raise bad(f"{where}.name", name, "a stopper's name (a letter, then letters, digits and _)")
+            joint = field(ct, "joint", int, f"a joint index 0 .. {n - 1}", 1, where=f"{where}.")
+            if not (0 <= joint < n) or (legacy and joint != 1):
+                raise bad(f"{where}.joint", joint, "1 (the knee)" if legacy else f"a joint index 0 .. {n - 1}")
+            side = field(ct, "side", str, "'upper' or 'lower'", "upper", where=f"{where}.")
+            if side not in ("upper", "lower"):
+                raise bad(f"{where}.side", side, "'upper' or 'lower'")
+            roles = field(ct, "parameters", dict, "an object of role -> parameter name",
+                          {"angle": "phi_s", "k": "k", "c": "c", "r": "r"}, where=f"{where}.")
+            chi = values.get(f"{name}.chi", values.get("chi") if legacy else None)
+            if chi is None and roles.get("xi") in values:          # a chain's baked chi is stored as its xi
+                chi = restitution.chi_of_xi(float(values[roles["xi"]]))
             c = values.get(roles.get("c", ""), None)
-            sp_ = scene.Stopper(ct["name"], int(ct.get("joint", 1)), ct.get("side", "upper"),
-                                float(values.get(roles["angle"], 0.0)), float(values.get(roles["k"], 1e12)), c, chi,
-                                float(values.get(roles["r"], 1e10)))
-            stoppers.append({"name": ct["name"], "stopper": sp_, "start": start,
+            sp_ = scene.Stopper(name, joint, side, float(values.get(roles.get("angle", ""), 0.0)),
+                                float(values.get(roles.get("k", ""), 1e12)), c, chi,
+                                float(values.get(roles.get("r", ""), 1e10)))
+            stoppers.append({"name": name, "stopper": sp_, "start": tuple(start),
                              "contact": {"where": f"generated folder {folder}", "k": sp_.k,
                                          "chi": chi, "c": None if chi is not None else c}})
-    except OSError as exc:
-        raise UsageError(f"--scene {str(folder)!r}: no generated folder ({manifest}: {exc.strerror or exc}); "
-                         "allowed: a shipped scene name, a scene file SCENE.toml or a generated folder") from None
     except (ValueError, KeyError, TypeError) as exc:
         raise UsageError(f"--scene {str(folder)!r}: {manifest.name} does not describe a geometry ({exc})") from None
     where = f"scene {data.get('scene', folder.name)} (generated folder {folder})"

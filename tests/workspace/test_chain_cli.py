@@ -70,3 +70,54 @@ def test_simulate_a_chain_by_its_stoppers_names(capsys, tmp_path):
     assert "ankle_plantar:" in out and "checks: pass" in out
     header = (tmp_path / "r.csv").read_text().splitlines()[0]
     assert "theta3 [rad]" in header and "contact_torque_knee [N m]" in header and "joint_angle_foot [rad]" in header
+
+
+def _folder(tmp_path, edit):
+    """A copy of generated/leg3's manifest (all restitution reads of a folder), edited."""
+    from selfimpact.derive import emit
+
+    data = json.loads((emit.GENERATED / "leg3" / "manifest.json").read_text())
+    edit(data)
+    folder = tmp_path / "leg3"
+    folder.mkdir()
+    (folder / "manifest.json").write_text(json.dumps(data))
+    return str(folder)
+
+
+def _set(path, value):
+    def edit(data):
+        *keys, last = path
+        for key in keys:
+            data = data[key]
+        data[last] = value
+    return edit
+
+
+@pytest.mark.parametrize("edit, words", [
+    (_set(("links",), ["thigh", "shank"]), "links = ['thigh', 'shank']: allowed 3 names"),
+    (_set(("contacts", 1, "joint"), -1), "contacts[1].joint = -1: allowed a joint index 0 .. 2"),
+    (_set(("contacts", 1, "joint"), 7), "contacts[1].joint = 7: allowed a joint index 0 .. 2"),
+    (_set(("contacts", 1, "side"), 3), "contacts[1].side = 3: allowed 'upper' or 'lower'"),
+    (_set(("contacts", 1, "name"), "../../etc"), "contacts[1].name = '../../etc': allowed a stopper's name"),
+    (_set(("contacts",), {"name": "knee"}), "contacts = {'name': 'knee'}: allowed a list of stoppers"),
+    (_set(("contacts", 0), "knee"), "contacts[0] = 'knee': allowed an object describing a stopper"),
+    (_set(("initial_state",), [0, 0]), "initial_state = [0, 0]: allowed 6 finite numbers"),
+    (_set(("baked", "m2"), -1.0), "does not describe a geometry (shank.mass = -1"),
+])
+def test_a_generated_folders_broken_manifest_is_refused_by_key(tmp_path, edit, words, capsys):
+    """What restitution reads of a folder's manifest is checked key by key (it is data a user may have edited):
+    a wrong joint would silently pick another stopper's inertia (-1: the last joint), a short link list a
+    shorter chain."""
+    code, _, err = _run(["restitution", "--scene", _folder(tmp_path, edit), "--stopper", "knee"], capsys)
+    assert code == 2 and words in err
+
+
+def test_a_generated_chain_folder_with_a_baked_chi(tmp_path, capsys):
+    """A chain's baked chi is stored as its damping ratio: restitution of the folder reads it back (chi 0.8)."""
+    from selfimpact.derive import restitution
+
+    def bake(data):
+        data["baked"]["knee.xi"] = restitution.xi_for_chi(0.8)
+        del data["nominal"]["knee.chi"]
+    code, out, _ = _run(["restitution", "--scene", _folder(tmp_path, bake), "--stopper", "knee", "--json"], capsys)
+    assert code == 0 and json.loads(out)["chi"] == pytest.approx(0.8, abs=1e-12)
