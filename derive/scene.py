@@ -86,6 +86,9 @@ _INITIAL = {"state", "t_end"}
 CONTACT_SUFFIXES = ("gap", "force", "torque", "elastic_energy", "direction", "inertia", "load")
 RESERVED = ("ode", "dae_res", "ode_jac", "mass_matrix", "forcing", "mechanical_energy", "restitution", "contact_end",
             "effective_inertia", "damping_ratio", "damping", "joint_positions")
+#: the C step's names after the scene's prefix (templates/step.h.jinja; a test reads them from the template)
+STEP_NAMES = ("step", "step_damping", "step_damping_ratio", "step_effective_inertia", "step_energy", "step_event",
+              "step_info", "step_params", "step_params_default", "step_restitution", "step_run", "step_run_stats")
 #: a stopper's parameters that may be free (``<stopper>.<role>``); chi makes the damping ratio xi an argument
 STOPPER_FREE = ("angle", "k", "c", "chi", "r")
 
@@ -572,12 +575,15 @@ def _check_stoppers(where: str, stoppers: tuple[Stopper, ...], names: list[str])
             raise SceneError(f"{where}: stoppers {low.name!r} (lower, angle {low.angle!r} rad) and {sp_.name!r} "
                              f"(upper, angle {sp_.angle!r} rad) on joint {names[sp_.joint]!r}: allowed: the lower "
                              "limit below the upper one (else the joint is always in contact)")
+    # every C name after the scene's prefix: the functions, the C step's, and the float32 build's (prefix_f32_...)
     funcs = [f"{sp_.name}_{q}" for sp_ in stoppers for q in CONTACT_SUFFIXES]
-    taken = RESERVED + tuple(o.value for o in Output)
+    taken = RESERVED + tuple(o.value for o in Output) + STEP_NAMES
+    taken += tuple(f"f32_{name}" for name in taken + tuple(funcs))
     dup = next((f for i, f in enumerate(funcs) if f in funcs[:i] or f in taken), None)
     if dup is not None:
         raise SceneError(f"{where}: stopper names {[sp_.name for sp_ in stoppers]}: one would emit the function "
-                         f"{dup!r}, which is another function's name; allowed: another stopper name")
+                         f"{dup!r}, which is another function's name (or the C step's, or the float32 build's); "
+                         "allowed: another stopper name")
 
 
 def joint_angle(state: tuple[float, ...], joint: int) -> float:

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 d4926c888c97877c0296ed9d122a33f2d26958548c967bef29037207607e3ab2; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 ddb9b6cc22ab7031d44d36c0abe455c4e4807be5c3ab9dec2b26c7b88321a2db; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_H
 #define SELFIMPACT_EMBEDDED_F32_H

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 3f38d172b4503e8976962ca048e11886efe63a0e2ae74575fbcb5e89c5f2de48; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 ed5ae64e000541ad17ad46928c95503230c138660f935387283647dcc3105027; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 3f38d172b4503e8976962ca048e11886efe63a0e2ae74575fbcb5e89c5f2de48; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 ed5ae64e000541ad17ad46928c95503230c138660f935387283647dcc3105027; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H

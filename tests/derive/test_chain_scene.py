@@ -3,7 +3,7 @@ refusal naming the key, the value and what is allowed."""
 
 import pytest
 
-from selfimpact.derive import model, scene
+from selfimpact.derive import emit, model, scene
 from selfimpact.derive.geometry import Link, Part
 
 BASE = """name = "c3"
@@ -96,6 +96,8 @@ def test_parts_give_mass_centre_and_inertia_by_the_parallel_axis_theorem():
     ({"stoppers": ANKLE + ANKLE.replace('"ankle"', '"dorsi"').replace('"lower"', '"upper"')},
      ["lower limit below the upper one"]),
     ({"stoppers": KNEE.replace('"knee"', '"contact"')}, ["would emit the function 'contact_torque'"]),
+    ({"stoppers": KNEE.replace('"knee"', '"step_effective"')}, ["would emit the function 'step_effective_inertia'"]),
+    ({"stoppers": KNEE + ANKLE.replace('"ankle"', '"f32_knee"')}, ["would emit the function 'f32_knee_gap'"]),
     ({"foot": "mass = 1.0\nlength = 0.0"}, ["geometry.links[2].length = 0.0", "length > 0"]),
     ({"foot": "mass = 1.0\nlength = 0.25\ncom = 0.3"}, ["geometry.links[2].com = 0.3", "0 <= com <= length"]),
     ({"foot": 'length = 0.25\nmass = 1.0\nparts = [{ kind = "point", mass = 0.2, at = 0.1 }]'},
@@ -141,3 +143,13 @@ def test_too_many_links_and_a_singular_chain_are_refused():
     # a point mass at the joint of the last link: it has no inertia about its own joint
     with pytest.raises(scene.SceneError, match=r"geometry.links\[2\] \('foot'\).*singular"):
         _parse(foot="mass = 1.0\nlength = 0.25\ncom = 0.0\ninertia = 0.0")
+
+
+def test_the_c_steps_names_are_reserved():
+    """Every name the C step's header and source declare after the scene's prefix is in scene.STEP_NAMES (which a stopper's
+    functions may not take: <scene>_step_effective_inertia is both a stopper's and the step's)."""
+    import re
+
+    step = "".join((emit.TEMPLATES / f"step.{ext}.jinja").read_text() for ext in ("h", "c"))
+    declared = set(re.findall(r"\{\{ *prefix *\}\}_([A-Za-z_]+)", step))
+    assert declared and declared <= set(scene.STEP_NAMES)
