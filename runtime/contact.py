@@ -78,11 +78,26 @@ class Contact:
         #: non-zero entry in e), so the proximal link is left where it is
         self.distal = int(np.nonzero(e)[0][-1])
 
+    def _state(self, x) -> np.ndarray:
+        """x as a state of the scene (NX numbers); anything else refused by name (not a CasADi shape error)."""
+        try:
+            a = np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or a.shape != (self._nx,):
+            from .model import SettingError
+
+            what = f"x = {x!r}" if a is None or a.size > 8 * self._nx else f"x = {a.tolist()}"
+            raise SettingError(f"stopper {self.name}: {what}: allowed a state of {self._nx} numbers (every "
+                               "link's angle, then every link's rate)")
+        return a
+
     # -- the impact's scales at a configuration ----------------------------------------------------------
 
     def inertia(self, x) -> float:
         """Effective inertia I = 1/(e^T M^-1 e) [kg m^2] at the configuration of state x (eq 20 per impact; for
         the two-link knee eq 20's constant on the stopper)."""
+        x = self._state(x)
         if self._constant_inertia is not None:
             return self._constant_inertia
         return float(self._f["inertia"](x, self._p))
@@ -90,6 +105,7 @@ class Contact:
     def damping_ratio(self, x) -> float:
         """xi = c / (2 sqrt(k I)) at x (eq 19; the stopper's own for a damping-ratio stopper)."""
         if self.xi_value is not None:
+            self._state(x)
             return self.xi_value
         return self.c / (2.0 * math.sqrt(self.k * self.inertia(x)))
 
@@ -107,6 +123,7 @@ class Contact:
         """The nominal restitution chi(xi) of an impact at x (eq 17): the stopper's chi, or for a constant c that
         of its damping ratio there."""
         if self.chi is not None and math.isfinite(self.chi):
+            self._state(x)
             return self.chi
         return float(self._chi(self.damping_ratio(x))) if self._chi is not None else math.nan
 
@@ -144,7 +161,7 @@ class Contact:
 
     def gap(self, x: np.ndarray) -> tuple[float, float]:
         """(gap [rad], gap rate [rad/s]) at one state; gap > 0: compressed."""
-        g = np.array(self._f["gap"](x, self._p)).ravel()
+        g = np.array(self._f["gap"](self._state(x), self._p)).ravel()
         return float(g[0]), float(g[1])
 
     def gaps(self, xs: np.ndarray) -> np.ndarray:
@@ -165,15 +182,15 @@ class Contact:
 
     def torque(self, x: np.ndarray) -> float:
         """The switched torque [N m] at one state."""
-        return float(self._f["torque"](x, self._p))
+        return float(self._f["torque"](self._state(x), self._p))
 
     def elastic_energy(self, x: np.ndarray) -> float:
         """The elastic energy stored in the contact [J] at one state."""
-        return float(self._f["elastic_energy"](x, self._p))
+        return float(self._f["elastic_energy"](self._state(x), self._p))
 
     def direction(self, x: np.ndarray) -> np.ndarray:
         """e = d(gap)/dq (NQ,) at one state."""
-        return np.array(self._f["direction"](x, self._p)).ravel()
+        return np.array(self._f["direction"](self._state(x), self._p)).ravel()
 
     def project(self, x: np.ndarray) -> np.ndarray:
         """The state with the gap set to zero by moving the distal coordinate (one Newton step, exact for a

@@ -375,9 +375,12 @@ class Model:
         """Whether the scene has any contact."""
         return bool(self.contact_specs)
 
-    def contacts(self, params: Parameters) -> list[Contact]:
-        """The scene's contacts at ``params`` (a ``Parameters``; see ``runtime.contact``), the same objects for
-        the same parameter vector (their mapped Functions are reused by every run)."""
+    def contacts(self, params: Parameters | dict | None = None) -> list[Contact]:
+        """The scene's contacts at ``params`` (a ``Parameters``, or settings by name for ``parameters``; default
+        the nominal ones; see ``runtime.contact``), the same objects for the same parameter vector (their mapped
+        Functions are reused by every run)."""
+        if not isinstance(params, Parameters):
+            params = self.parameters(params)
         key = ("contacts", tuple(params.vector), tuple(sorted(params.values.items())))
         return list(self.remember(key, lambda: [Contact(self, spec, params) for spec in self.contact_specs]))
 

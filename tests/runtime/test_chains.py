@@ -178,3 +178,15 @@ def test_a_start_inside_a_stopper_is_refused_by_name(leg3):
             simulate(leg3, x0=inside, t_end=0.1, mode=mode)
     on = simulate(leg3, x0=[-0.6, -0.6, 0.9708, 0.0, 0.0, 0.0], t_end=0.05)
     assert on.verdict.status == "pass"
+
+
+def test_a_contacts_functions_refuse_a_state_of_the_wrong_size(leg3):
+    """A stopper's functions of a state (inertia, gap, restitution, ...) take the scene's 2N numbers; a state of
+    another size (q alone, the paper's 4) is refused by name, not by a CasADi shape error. Settings by name work
+    as well as a Parameters."""
+    knee = leg3.contacts({"knee.chi": 0.7})[1]
+    assert knee.name == "knee" and knee.restitution(leg3.initial_state) == 0.7
+    for method in ("inertia", "gap", "restitution", "duration", "torque", "direction"):
+        for bad in ([0.0, 0.0, 0.0], [0.0] * 4, np.zeros((2, 6)), "x"):
+            with pytest.raises(SettingError, match="stopper knee: x = .*allowed a state of 6 numbers"):
+                getattr(knee, method)(bad)
