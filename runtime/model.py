@@ -44,7 +44,7 @@ _ALLOWED = {
     "l1": (lambda v: v > 0, "l1 > 0 m"), "l2": (lambda v: v > 0, "l2 > 0 m"),
     "d1": (lambda v: v >= 0, "d1 >= 0 m"), "d2": (lambda v: v >= 0, "d2 >= 0 m"),
     "J1": (lambda v: v >= 0, "J1 >= 0 kg m^2"), "J2": (lambda v: v >= 0, "J2 >= 0 kg m^2"),
-    "g": (lambda v: True, "any finite g [m/s^2]"), "phi_s": (lambda v: True, "any finite phi_s [rad]"),
+    "g": (lambda v: v >= 0, "g >= 0 m/s^2"), "phi_s": (lambda v: -math.pi < v <= math.pi, "-pi < phi_s <= pi rad"),
 }
 
 
@@ -53,10 +53,13 @@ _ROLES = {
     "chi": (lambda v: 0 < v <= 1, "0 < chi <= 1 (chi = 0 needs infinite damping; use e.g. 1e-3)"),
     "xi": (lambda v: v >= 0, "xi >= 0 (the damping ratio)"), "c": (lambda v: v >= 0, "c >= 0 N m s/rad"),
     "k": (lambda v: v > 0, "k > 0 N m/rad"), "r": (lambda v: v > 0, "r > 0 (switch steepness)"),
-    "angle": (lambda v: True, "any finite angle [rad]"),
+    "angle": (lambda v: -math.pi < v <= math.pi, "-pi < angle <= pi rad"),
     "m": (lambda v: v > 0, "> 0 kg"), "l": (lambda v: v > 0, "> 0 m"), "d": (lambda v: v >= 0, ">= 0 m"),
-    "J": (lambda v: v >= 0, ">= 0 kg m^2"), "g": (lambda v: True, "any finite g [m/s^2]"),
+    "J": (lambda v: v >= 0, ">= 0 kg m^2"), "g": (lambda v: v >= 0, "g >= 0 m/s^2"),
 }
+#: the settings that change the geometry (checked together: a centre of mass within its link, a regular mass
+#: matrix, a lower limit below the upper one)
+_GEOMETRIC = re.compile(r"^[mldJ][0-9]+$|^phi_s$|\.angle$")
 
 
 def _allowed(name: str) -> tuple:
@@ -477,6 +480,8 @@ class Model:
         (1269.855, True)
         """
         settings = self._checked(settings)
+        if any(_GEOMETRIC.search(n) for n in settings):
+            self._check_geometry(settings)
         if not self.two_link and self.contact_specs:
             return self._chain_parameters(settings)
         if "chi" in settings and "c" in settings:
@@ -500,6 +505,30 @@ class Model:
             values["chi"] = self.restitution_of(values)
         vector = tuple(float(values[n]) for n in self.free)
         return Parameters(vector, values, given)
+
+    def _check_geometry(self, settings: dict[str, float]) -> None:
+        """What the scene reader checks of a geometry, on the settings' values: each centre of mass within its
+        link, a mass matrix regular in every configuration (``derive.geometry.Chain.check_regular``: a link
+        with no inertia about its joint makes the ODE divide by 0), each joint's lower limit below its upper."""
+        from selfimpact.derive.geometry import Chain, GeometryError, Link
+
+        v = {**self.baked, **self.nominal, **settings}
+        shown = ", ".join(f"{n} = {x!r}" for n, x in settings.items() if _GEOMETRIC.search(n))
+        try:
+            links = tuple(Link(v[f"m{i}"], v[f"l{i}"], v[f"d{i}"], v[f"J{i}"], name=name)
+                          for i, name in enumerate(self.links, start=1))
+            Chain(links, v["g"]).check_regular()
+        except GeometryError as exc:
+            raise SettingError(f"settings {shown}: {exc}") from None
+        limits: dict[int, dict[str, tuple[str, float]]] = {}
+        for spec in self.contact_specs:
+            name = spec.get("parameters", {}).get("angle", "phi_s")
+            limits.setdefault(int(spec.get("joint", 1)), {})[spec.get("side", "upper")] = (spec["name"], v[name])
+        for sides in limits.values():
+            if "upper" in sides and "lower" in sides and not sides["lower"][1] < sides["upper"][1]:
+                (low, a), (up, b) = sides["lower"], sides["upper"]
+                raise SettingError(f"settings {shown}: stoppers {low!r} (lower, angle {a!r} rad) and {up!r} (upper, "
+                                   f"angle {b!r} rad) on one joint: allowed the lower limit below the upper one")
 
     def _chain_parameters(self, settings: dict[str, float]) -> Parameters:
         """A chain's parameters: every stopper's chi <-> xi by eq 17 (the Functions take xi)."""

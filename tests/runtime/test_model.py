@@ -59,3 +59,59 @@ def test_scene_without_free_parameters_and_unknown_scene():
         elastic.parameters({"chi": 0.5})
     with pytest.raises(SettingError, match="no generated CasADi module.*paper"):
         Model.load("no-such-scene")
+
+
+LIMITS = """name = "limits"
+targets = ["casadi"]
+free = ["flex.angle", "ext.angle"]
+[[geometry.links]]
+name = "thigh"
+mass = 1.0
+length = 0.4
+[[geometry.links]]
+name = "shank"
+mass = 1.0
+length = 0.4
+[[stoppers]]
+name = "flex"
+joint = "shank"
+side = "upper"
+angle = 0.5
+chi = 0.8
+[[stoppers]]
+name = "ext"
+joint = "shank"
+side = "lower"
+angle = -0.5
+chi = 0.8
+[initial]
+state = [0.0, 0.0, 0.0, 0.0]
+"""
+
+
+@pytest.mark.parametrize("settings, words", [
+    ({"d2": 0.0, "J2": 0.0}, ["settings d2 = 0.0, J2 = 0.0", "('lower')", "mass matrix is singular"]),
+    ({"d1": 5.0}, ["settings d1 = 5.0", "upper.com = 5.0", "0 <= com <= length = 0.1 m"]),
+    ({"l2": 0.01}, ["settings l2 = 0.01", "lower.com = 0.05", "length = 0.01 m"]),
+    ({"g": -9.81}, ["'g' = -9.81", "g >= 0 m/s^2"]),
+])
+def test_free_geometry_is_checked_as_the_scene_reader_checks_it(settings, words):
+    """What the scene reader refuses in a file, the settings of a free geometry may not make: a link with no
+    inertia about its joint (singular M: the ODE would divide by 0), a centre of mass off its link, gravity up."""
+    with pytest.raises(SettingError) as info:
+        Model.load("free").parameters(settings)
+    for w in words:
+        assert w in str(info.value)
+
+
+def test_free_stopper_angles_keep_the_lower_limit_below_the_upper(tmp_path):
+    from selfimpact.derive import emit, scene
+
+    (tmp_path / "limits.toml").write_text(LIMITS)
+    m = Model.load(emit.write(scene.load(tmp_path / "limits.toml"), tmp_path / "generated"))
+    assert m.parameters({"flex.angle": 0.2, "ext.angle": 0.1}).values["flex.angle"] == 0.2
+    with pytest.raises(SettingError, match=r"stoppers 'ext' \(lower, angle 0\.6 rad\) and 'flex' \(upper, angle "
+                                           r"0\.5 rad\) on one joint: allowed the lower limit below the upper one"):
+        m.parameters({"ext.angle": 0.6})
+    with pytest.raises(SettingError, match=r"'flex.angle' = 4.0: allowed -pi < angle <= pi rad"):
+        m.parameters({"flex.angle": 4.0})
