@@ -23,8 +23,8 @@ import pyarrow as pa
 import pyarrow.dataset as pds
 import pyarrow.parquet as pq
 
-FORMAT = 1
-STARTS0 = ("theta1_0", "theta2_0", "omega1_0", "omega2_0")
+#: 2: the per-stopper chi_eff column (chi_eff_by_stopper); a dataset of format 1 is not resumed into
+FORMAT = 2
 
 
 def starts0(nq: int = 2) -> tuple[str, ...]:
@@ -40,7 +40,11 @@ SUMMARY_FIELDS = [
     ("impacts_per_cycle_median", pa.float64()), ("impacts_per_cycle_last", pa.float64()),
     ("energy_lost_impacts", pa.float64()), ("stick_time", pa.float64()), ("chi_eff_count", pa.int64()),
     ("chi_eff_mean", pa.float64()), ("chi_eff_std", pa.float64()), ("chi_eff_min", pa.float64()),
-    ("chi_eff_max", pa.float64()), ("max_energy_gain", pa.float64()),
+    ("chi_eff_max", pa.float64()),
+    # per stopper, in the scene's order (the columns above pool every stopper's impacts)
+    ("chi_eff_by_stopper", pa.list_(pa.struct([("stopper", pa.string()), ("count", pa.int64()), ("mean", pa.float64()),
+                                               ("std", pa.float64()), ("min", pa.float64()), ("max", pa.float64())]))),
+    ("max_energy_gain", pa.float64()),
 ]
 OUTCOME_FIELDS = [
     ("verdict", pa.string()), ("diagnostics", pa.string()), ("error", pa.string()), ("error_type", pa.string()),

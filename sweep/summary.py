@@ -7,7 +7,9 @@ Units: energies in J, angular momentum H in kg m^2/s, times in s, rates in rad/s
 - time sticking: the total length of the phases in which the links are locked ('stick', 'rigid-stick');
 - chi_eff statistics: over the measured impacts that are not sustained contacts and close at >= 1e-3 rad/s
   (the sticking mode's own threshold): in a chatter cascade the closing speeds fall to 1e-9 rad/s, where
-  the ratio of two rounding-level rates is no restitution (chi = 0.665 gave "chi_eff" = 701 there);
+  the ratio of two rounding-level rates is no restitution (chi = 0.665 gave "chi_eff" = 701 there); the
+  chi_eff_* columns pool every stopper's impacts, chi_eff_by_stopper has the same statistics per stopper (a
+  chain's stoppers have chi of their own: a leg's knee at 0.9 and ankle at 0.6 pool to a mean of neither);
 - verdict: the run's own checks (``selfimpact.runtime.checks``: energy rise, the contact traps at the
   measured speeds, unphysical impacts, chi_eff band, the knee angle leaving (-2 pi, 0]) as ``pass``, ``warn``
   or ``fail``; ``error`` (the run stopped: its message is kept and the partial run is summarised).
@@ -35,11 +37,15 @@ def impacts_per_cycle(t: np.ndarray, momentum: np.ndarray, impact_times: np.ndar
 
 
 def _stats(values: np.ndarray) -> dict[str, float]:
+    """mean, std, min, max of the chi_eff values (nan for none)."""
     if not len(values):
-        return {"chi_eff_mean": math.nan, "chi_eff_std": math.nan, "chi_eff_min": math.nan,
-                "chi_eff_max": math.nan}
-    return {"chi_eff_mean": float(np.mean(values)), "chi_eff_std": float(np.std(values)),
-            "chi_eff_min": float(np.min(values)), "chi_eff_max": float(np.max(values))}
+        return {"mean": math.nan, "std": math.nan, "min": math.nan, "max": math.nan}
+    return {"mean": float(np.mean(values)), "std": float(np.std(values)), "min": float(np.min(values)),
+            "max": float(np.max(values))}
+
+
+def _measures_chi(im) -> bool:
+    return not im.sustained and math.isfinite(im.chi) and im.v_before >= CHI_MIN_SPEED
 
 
 def summarise(run, *, min_impact_speed: float = 0.0) -> dict:
@@ -51,8 +57,13 @@ def summarise(run, *, min_impact_speed: float = 0.0) -> dict:
     counted = [im for im in run.impacts if im.v_before >= min_impact_speed]
     times = np.array([im.t for im in counted], dtype=float)
     per_cycle = impacts_per_cycle(t, momentum, times) if len(t) > 1 else []
-    chis = np.array([im.chi for im in counted if not im.sustained and math.isfinite(im.chi)
-                     and im.v_before >= CHI_MIN_SPEED], dtype=float)
+    chis = np.array([im.chi for im in counted if _measures_chi(im)], dtype=float)
+    stoppers = [spec["name"] for spec in getattr(run, "contact_specs", ())] or \
+        sorted({getattr(im, "contact", "knee") for im in counted})
+    by_stopper = []
+    for name in stoppers:
+        own = np.array([im.chi for im in counted if _measures_chi(im) and getattr(im, "contact", name) == name])
+        by_stopper.append({"stopper": name, "count": len(own), **_stats(own)})
     stick = sum(p.t1 - p.t0 for p in run.phases if p.mode in STICK_MODES)
     row = {
         "t_reached": float(t[-1]) if len(t) else 0.0,
@@ -68,7 +79,8 @@ def summarise(run, *, min_impact_speed: float = 0.0) -> dict:
         "energy_lost_impacts": float(sum(im.energy_lost for im in run.impacts)),
         "stick_time": float(stick),
         "chi_eff_count": len(chis),
-        **_stats(chis),
+        **{f"chi_eff_{k}": v for k, v in _stats(chis).items()},
+        "chi_eff_by_stopper": by_stopper,
     }
     finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(energy)))
     row["max_energy_gain"] = float(np.max(energy - np.minimum.accumulate(energy))) if finite and len(t) else math.nan

@@ -12,7 +12,7 @@ from tests.chains import knee3
 
 SPEC = """name = "c3"
 scene = "knee3.toml"
-t_end = 0.2
+t_end = 0.8
 [grid]
 "knee.chi" = [0.6, 0.9]
 phi3 = [0.4, 0.9]
@@ -63,3 +63,9 @@ def test_a_local_chain_sweep_writes_rows_by_the_chains_columns(chain_spec, tmp_p
     cols = set(table.column_names)
     assert {"theta3_0", "omega3_0", "p_knee.xi", "p_knee.chi"} <= cols
     assert set(table.column("verdict").to_pylist()) == {"pass"}
+    # one stopper: its own statistics are the pooled ones; the cleanest impact of each run restitutes the nominal
+    # chi (measured within 7e-6; the later ones of a chi 0.6 run, in a sequence of small impacts, up to 0.638)
+    for row in table.to_pylist():
+        (knee,) = row["chi_eff_by_stopper"]
+        assert knee["stopper"] == "knee" and knee["count"] == row["chi_eff_count"] >= 3
+        assert knee["mean"] == row["chi_eff_mean"] and knee["min"] == pytest.approx(row["p_knee.chi"], abs=1e-4)

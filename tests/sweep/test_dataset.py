@@ -8,7 +8,7 @@ import pytest
 
 from selfimpact.sweep import dataset
 
-META = {"format": 1, "name": "t", "scene": "paper", "mode": "compliant", "record": {"trajectory": True}}
+META = {"format": 2, "name": "t", "scene": "paper", "mode": "compliant", "record": {"trajectory": True}}
 SCHEMA = dataset.run_schema(["chi", "k"])
 
 

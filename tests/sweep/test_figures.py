@@ -11,7 +11,7 @@ SCHEMA = dataset.run_schema(["chi"])
 
 
 def _dataset(tmp_path, axes, rows):
-    meta = {"format": 1, "name": "fig", "scene": "paper", "mode": "compliant", "record": {}, "axes": axes}
+    meta = {"format": 2, "name": "fig", "scene": "paper", "mode": "compliant", "record": {}, "axes": axes}
     w = dataset.Writer(tmp_path / "d", meta, SCHEMA)
     w.append(rows)
     w.release()

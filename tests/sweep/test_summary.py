@@ -111,3 +111,20 @@ def test_the_worker_cache_loads_a_scene_once():
     first = task.model("paper")
     assert task.model("paper") is first and task._LOADS["paper"] == 1
     assert SolverOptions(**{}).check()
+
+
+def test_each_stopper_has_its_own_chi_eff_statistics():
+    """Impacts of a knee at chi 0.9 and an ankle at 0.6 pool to a mean of neither; per stopper they are apart
+    (the scene's order; a stopper without a measured impact has count 0 and nan statistics)."""
+    t = np.linspace(0, 1, 11)
+    imps = [NS(**vars(_impact(0.1, chi=0.9)), contact="knee"), NS(**vars(_impact(0.2, chi=0.6)), contact="ankle"),
+            NS(**vars(_impact(0.3, chi=0.9)), contact="knee")]
+    run = _fake(t, np.zeros((11, 6)), np.full(11, -0.1), np.sin(t), imps)
+    run.contact_specs = ({"name": "hip"}, {"name": "knee"}, {"name": "ankle"})
+    row = summary.summarise(run)
+    assert row["chi_eff_mean"] == pytest.approx(0.8, abs=1e-12)
+    hip, knee, ankle = row["chi_eff_by_stopper"]
+    assert [s["stopper"] for s in (hip, knee, ankle)] == ["hip", "knee", "ankle"]
+    assert knee["count"] == 2 and knee["mean"] == pytest.approx(0.9, abs=1e-12) and knee["std"] == 0.0
+    assert ankle["count"] == 1 and ankle["max"] == pytest.approx(0.6, abs=1e-12)
+    assert hip["count"] == 0 and math.isnan(hip["mean"])
