@@ -238,6 +238,8 @@ class _Reader:
         return v
 
     def string(self, k: str, default: str | None = None) -> str:
+        if k not in self.table and default is None:
+            raise SceneError(f"{self.where}: {self._key(k)}: missing; allowed: a string")
         v = self.table.get(k, default)
         if not isinstance(v, str):
             self.fail(k, v, "allowed: a string")
@@ -428,6 +430,8 @@ def _chain_link(t: _Reader, i: int) -> Link:
         t.fail(given[0], t.table[given[0]], "allowed: either parts or mass/com/inertia, not both (the parts give "
                "the link's mass, centre of mass and inertia)")
     parts = []
+    if t.table["parts"] == []:
+        t.fail("parts", [], "allowed: at least one part (an array of tables [[geometry.links.parts]])")
     for j, pt in enumerate(t.tables("parts", _PART, "part")):
         kind = pt.string("kind")
         if kind not in Part.KINDS:
@@ -457,12 +461,17 @@ def _chain_link(t: _Reader, i: int) -> Link:
         raise SceneError(f"{t.where}: {exc}") from exc
 
 
-def _chain_stopper(t: _Reader, links: tuple[Link, ...], free: set[str]) -> Stopper:
-    names = [lk.name for lk in links]
+def _stopper_name(t: _Reader) -> str:
     name = t.string("name")
     if not PART_NAME.fullmatch(name):
         t.fail("name", _clip(name), "allowed: ASCII letters, digits and '_', starting with a letter, at most 32 "
                "characters (it names C functions: <name>_gap, ...)")
+    return name
+
+
+def _chain_stopper(t: _Reader, links: tuple[Link, ...], free: set[str]) -> Stopper:
+    names = [lk.name for lk in links]
+    name = _stopper_name(t)
     joint = t.string("joint")
     if joint not in names:
         t.fail("joint", joint, f"allowed: a link's name ({', '.join(names)}): the stopper sits at the joint at that "
@@ -493,10 +502,9 @@ def _chain_stopper(t: _Reader, links: tuple[Link, ...], free: set[str]) -> Stopp
     return Stopper(name, names.index(joint), side, angle, k, c, chi, r, t.boolean("adhesion_cut", True), damping)
 
 
-def _chain_free(top: _Reader, n: int, stoppers_raw: list[dict]) -> tuple[tuple[str, ...], set[str]]:
+def _chain_free(top: _Reader, n: int, snames: list[str]) -> tuple[tuple[str, ...], set[str]]:
     """The free list with a single stopper's bare names (k, chi, ...) given their stopper's prefix."""
     geometry = tuple(f"{stem}{i}" for stem in ("m", "l", "d", "J") for i in range(1, n + 1)) + ("g",)
-    snames = [t.get("name") for t in stoppers_raw if isinstance(t.get("name"), str)]
     dotted = tuple(f"{sn}.{role}" for sn in snames for role in STOPPER_FREE)
     bare = STOPPER_FREE if len(snames) == 1 else ()
     raw = top.strings("free", (), geometry + dotted + bare)
@@ -532,9 +540,8 @@ def _parse_chain(data: dict, where: str) -> Scene:
     except GeometryError as exc:
         raise SceneError(f"{where}: {exc}") from exc
     n = len(links)
-    raw_stoppers = data.get("stoppers", [])
-    free, free_set = _chain_free(top, n, raw_stoppers if isinstance(raw_stoppers, list) else [])
-    readers = top.tables("stoppers", _STOPPER, "stopper")
+    readers = top.tables("stoppers", _STOPPER, "stopper")   # the stoppers' names first: the free list uses them
+    free, free_set = _chain_free(top, n, [_stopper_name(t) for t in readers])
     stoppers = tuple(_chain_stopper(t, links, free_set) for t in readers)
     _check_stoppers(where, stoppers, names)
     inputs = top.strings("inputs", (), tuple(names))

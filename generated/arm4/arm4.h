@@ -5,7 +5,7 @@
  * State x[8]: theta1 .. theta4 [rad], omega1 .. omega4 [rad/s].
  * Free parameters p[4]: elbow.xi, elbow.k, wrist.xi, wrist.k.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 440548abb3d0a24fad351fdf21a707c0a30056f0352bba2545abc2583fa4e4bf; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 747c77ed6e6d70b901a5aacea79396ba515708c72932145dd39b0eac02ed778f; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_H
 #define SELFIMPACT_ARM4_H

@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 ddb9b6cc22ab7031d44d36c0abe455c4e4807be5c3ab9dec2b26c7b88321a2db; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 104f41f637e02a72197f2e8353406026ad8c605d16256aba42af89cd239afa8f; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_STEP_H
 #define SELFIMPACT_EMBEDDED_STEP_H

@@ -6,7 +6,7 @@
  * Inputs u[1]: thigh [N m].
  * Free parameters p[12]: hip_flexion.k, hip_flexion.r, hip_flexion.xi, knee.k, knee.r, knee.xi, ankle_dorsi.k, ankle_dorsi.r, ankle_dorsi.xi, ankle_plantar.k, ankle_plantar.r, ankle_plantar.xi.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 147618cd82d5729ee1f4ebe9568646254e9e06f0ca22635a3d9e3cb739d7e1f0; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 a6fbffe526f3d577c4f792631dc00b86f1e1e01e3678f9b8d8ddd76350dab0f4; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_H
 #define SELFIMPACT_LEG3_H

@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 ebd3cfb07019bbdb9ef384e25591e49e5921d3950f925223af1818ac92f9c026; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 942fda0f2551f36a4869ea3163e1c2f05d4c153d2f885eb28b60c14fe11e92da; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
