@@ -267,11 +267,3 @@ def joint_torques(q: tuple, joints: dict[int, sp.Symbol]) -> sp.Matrix:
         if j > 0:
             out[j - 1] -= u
     return out
-
-
-def input_forces(hip: bool, knee: bool) -> sp.Matrix:
-    """Generalised force of a hip torque u1 (ground on link 1) and a knee torque u2 (link 1 on link 2).
-
-    The knee torque acts on link 2 and reacts on link 1: Q_u = (u1 - u2, u2).
-    """
-    return joint_torques(s.Q, {j: u for j, (on, u) in enumerate(((hip, s.u1), (knee, s.u2))) if on})

@@ -240,8 +240,9 @@ def check_destination(scene: Scene, out_root: Path) -> None:
 
 
 def _foreign(target: Path, name: str) -> list[str]:
-    """What in ``target`` the generator did not write: anything but its manifest.json and <ident>.* / <ident>_*
-    files (``name``: the scene's identifier) (and Python's __pycache__); the folder itself when it is a file, a link or has no manifest."""
+    """What in ``target`` the generator did not write: anything but its manifest.json, the <name>.* and <name>_*
+    files (``name``: the scene's identifier) and Python's __pycache__; the folder itself when it is a file, a
+    link or has no manifest."""
     if target.is_symlink() or not target.is_dir():
         return [f"{target.name} (not a folder)"]
     if not (target / "manifest.json").is_file():

@@ -34,12 +34,6 @@ def xdot_symbols(nx: int) -> tuple[sp.Symbol, ...]:
     return tuple(sp.Symbol(f"xdot{i}", real=True) for i in range(nx))
 
 
-#: the two-link scene's dimensions and xdot (the chain's come from ``SceneModel``)
-NQ = len(s.Q)
-NX = len(s.STATE)
-XDOT = xdot_symbols(NX)
-
-
 @dataclass(frozen=True)
 class Argument:
     name: str  # C / CasADi argument name
@@ -113,11 +107,6 @@ def chain_eom(n: int) -> EquationsOfMotion:
     return lagrange.chain(s.chain_symbols(n))
 
 
-def _eom() -> EquationsOfMotion:
-    """The double pendulum, derived once per process (shared with the restitution report)."""
-    return restitution._eom()
-
-
 # -- the scene's parameters ------------------------------------------------------------------------------------
 
 #: the damping c = 2 xi(chi) sqrt(k I) computed inside the functions of a scene with chi free
@@ -146,7 +135,7 @@ def contact_blocks(scene: Scene, stopper: Stopper | None = None) -> contact.Cont
     return contact.ContactBlocks(stopper=True, switch=True, damping=damping, adhesion_cut=stopper.adhesion_cut)
 
 
-def stopper_symbols(scene: Scene, stopper: Stopper) -> s.StopperSymbols:
+def stopper_symbols(stopper: Stopper) -> s.StopperSymbols:
     return s.stopper_symbols(None if stopper.bare else stopper.name)
 
 
@@ -158,7 +147,7 @@ def parameter_table(scene: Scene) -> dict[str, sp.Symbol]:
     cs = s.chain_symbols(scene.n)
     table = {sym.name: sym for sym in cs.geometry}
     for sp_ in scene.stoppers:
-        ss = stopper_symbols(scene, sp_)
+        ss = stopper_symbols(sp_)
         damping = ss.xi if sp_.damping == "xi" else ss.c
         for sym in (ss.angle, ss.k, damping, ss.r):
             table[sym.name] = sym
@@ -189,7 +178,7 @@ def parameter_values(scene: Scene) -> dict[sp.Symbol, float]:
     cs = s.chain_symbols(scene.n)
     values = dict(zip(cs.geometry, scene.chain.values(), strict=True))
     for sp_ in scene.stoppers:
-        ss = stopper_symbols(scene, sp_)
+        ss = stopper_symbols(sp_)
         values[ss.angle], values[ss.k], values[ss.r] = sp_.angle, sp_.k, sp_.r
         if sp_.damping == "xi":
             values[ss.xi] = restitution.xi_for_chi(sp_.chi) if sp_.chi is not None else 0.0
@@ -255,7 +244,7 @@ class SceneModel:
 def _contact_of(scene: Scene, sp_: Stopper, cs: s.ChainSymbols, baked: dict) -> contact.Contact:
     """The stopper's Contact with its baked parameters as numbers (and, for a two-link scene with chi free, c as
     the symbol C_OF_CHI computed from chi inside the functions)."""
-    ss = stopper_symbols(scene, sp_)
+    ss = stopper_symbols(sp_)
     values = s.StopperSymbols(*(baked.get(sym, sym) for sym in (ss.angle, ss.k, ss.c, ss.xi, ss.r)))
     atoms, rate_atoms = contact.contact_atoms(None if sp_.bare else sp_.name)
     gap = contact.joint_gap(cs.q, sp_.joint, sp_.side, values.angle)

@@ -59,7 +59,7 @@ class StepFunctions:
 
 def ct_angle(scene: Scene) -> sp.Symbol:
     """The symbol of the single stopper's limit angle (phi_s in the two-link format)."""
-    return model.stopper_symbols(scene, scene.stoppers[0]).angle
+    return model.stopper_symbols(scene.stoppers[0]).angle
 
 
 def functions(scene: Scene) -> StepFunctions:

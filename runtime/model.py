@@ -277,7 +277,6 @@ class Model:
         self.inputs: tuple[str, ...] = tuple(module.INPUTS)
         self.baked: dict[str, float] = dict(module.BAKED)
         self.nominal: dict[str, float] = dict(module.NOMINAL)
-        self.blocks: dict[str, bool] = dict(module.CONTACT_BLOCKS)
         self.initial_state = np.array(module.INITIAL_STATE, dtype=float)
         self.t_end = float(module.T_END)
         #: coordinates and state size, and the state's entry names (theta1 .. thetaN, omega1 .. omegaN)

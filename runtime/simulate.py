@@ -82,6 +82,8 @@ class Run:
     contact_specs : tuple of dict
         The scene's stoppers as emitted: name, joint (link index) and joint_name, side, damping, the names of
         their parameters (``parameters``: angle, k, c or xi, r) and functions.
+    two_link : bool
+        The scene is in the two-link format (the paper's knee with bare parameter names; ``Model.two_link``).
     """
 
     scene: str
@@ -101,12 +103,8 @@ class Run:
     verdict: checks.Verdict = field(default_factory=lambda: checks.Verdict(()))
     links: tuple[str, ...] = ("upper", "lower")
     contact_specs: tuple[dict, ...] = ()
-
-    @property
-    def two_link(self) -> bool:
-        """The two-link format (the paper's): one knee stopper with bare parameter names, or none."""
-        return all(spec.get("parameters", {}).get("angle", "phi_s") == "phi_s" for spec in self.contact_specs) \
-            and len(self.links) == 2
+    #: the scene is in the two-link format (the paper's; ``Model.two_link``)
+    two_link: bool = True
 
     @property
     def t(self) -> np.ndarray:
@@ -321,7 +319,7 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
                 else None)
     run = Run(model.scene, mode, params, options, x0, t_end, res.trajectory, found, res.phases, res.switches,
               _series(model, params, res.trajectory, mode, res.phases), duration, unresolved,
-              links=model.links, contact_specs=model.contact_specs)
+              links=model.links, contact_specs=model.contact_specs, two_link=model.two_link)
     run.impacts, run.below_resolution = checks.screen_impacts(model, run)
     run.verdict = checks.judge(model, run, run.below_resolution)
     if error is not None:

@@ -45,6 +45,7 @@ NOMINAL = {
     "wrist.chi": 0.5,
     "wrist.k": 10000000000.0,
 }
+#: the first contact's blocks (the two-link format's knee); every contact's own are CONTACTS[j]["blocks"]
 CONTACT_BLOCKS = {
     "adhesion_cut": True,
     "damping": True,

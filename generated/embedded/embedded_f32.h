@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 104f41f637e02a72197f2e8353406026ad8c605d16256aba42af89cd239afa8f; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 f407dbf62b3aea8a4fb77aba28ac7e660a0e4ec9efd706dc502cb4c06efa6125; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_H
 #define SELFIMPACT_EMBEDDED_F32_H

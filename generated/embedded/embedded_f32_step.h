@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: float. Scene input sha256 104f41f637e02a72197f2e8353406026ad8c605d16256aba42af89cd239afa8f; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 f407dbf62b3aea8a4fb77aba28ac7e660a0e4ec9efd706dc502cb4c06efa6125; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H

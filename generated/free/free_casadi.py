@@ -33,6 +33,7 @@ NOMINAL = {
     "J2": 8.333333333333336e-05,
     "g": 9.81,
 }
+#: the first contact's blocks (the two-link format's knee); every contact's own are CONTACTS[j]["blocks"]
 CONTACT_BLOCKS = {
     "adhesion_cut": False,
     "damping": False,

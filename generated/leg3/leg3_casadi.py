@@ -50,6 +50,7 @@ NOMINAL = {
     "ankle_plantar.r": 10000000000.0,
     "ankle_plantar.chi": 0.6,
 }
+#: the first contact's blocks (the two-link format's knee); every contact's own are CONTACTS[j]["blocks"]
 CONTACT_BLOCKS = {
     "adhesion_cut": True,
     "damping": True,

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 ca1053e1ca704bbbd21108fd7fd2048127ce4f155a69227b0ced9ee2e8333ed1; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 ed778375cf6391b595af35fde643394fea9fbc5534ae0ac8f490492fc32e7827; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

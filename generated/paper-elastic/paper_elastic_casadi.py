@@ -32,6 +32,7 @@ BAKED = {
 }
 NOMINAL = {
 }
+#: the first contact's blocks (the two-link format's knee); every contact's own are CONTACTS[j]["blocks"]
 CONTACT_BLOCKS = {
     "adhesion_cut": True,
     "damping": False,

@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 ca1053e1ca704bbbd21108fd7fd2048127ce4f155a69227b0ced9ee2e8333ed1; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 ed778375cf6391b595af35fde643394fea9fbc5534ae0ac8f490492fc32e7827; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H

@@ -33,6 +33,7 @@ NOMINAL = {
     "k": 1000000000000.0,
     "r": 10000000000.0,
 }
+#: the first contact's blocks (the two-link format's knee); every contact's own are CONTACTS[j]["blocks"]
 CONTACT_BLOCKS = {
     "adhesion_cut": False,
     "damping": True,

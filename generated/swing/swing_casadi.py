@@ -34,6 +34,7 @@ NOMINAL = {
     "k": 10.0,
     "r": 1000.0,
 }
+#: the first contact's blocks (the two-link format's knee); every contact's own are CONTACTS[j]["blocks"]
 CONTACT_BLOCKS = {
     "adhesion_cut": True,
     "damping": True,

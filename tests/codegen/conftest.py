@@ -83,7 +83,7 @@ def gap_allowance(ref, spec, flat, sc) -> float:
     for st, name in gap_of.items():
         if name not in gaps:
             continue
-        angle = values.get(model.stopper_symbols(sc, st).angle, st.angle)
+        angle = values.get(model.stopper_symbols(st).angle, st.angle)
         phi = x[st.joint] - (x[st.joint - 1] if st.joint else 0.0)
         # phi = theta_j - theta_parent rounds by eps |phi| (exactly 0 for the paper's knee near contact, where
         # theta2 ~ theta1: Sterbenz), and phi - angle by eps |delta|

@@ -201,7 +201,7 @@ def test_stoppers_whose_names_nest_keep_their_own_gaps_and_inertias(tmp_path, ot
     assert knee.gap(x) == pytest.approx((0.6 - 0.5, 2.0), abs=1e-15)
     assert second.gap(x) == pytest.approx((-0.5 - 0.6, -2.0), abs=1e-15)
     vec = list(m.parameters().vector)
-    for c, sign in ((knee, 1.0), (second, -1.0)):
+    for c in (knee, second):
         T, _ = np.array(m.function(f"{c.name}_force")(x, np.zeros(4), vec)).ravel()
         delta, rate = c.gap(x)
         want = c.k * delta + 2 * c.xi_value * np.sqrt(c.k * c.inertia(x)) * rate

@@ -153,8 +153,8 @@ def test_too_many_links_and_a_singular_chain_are_refused():
 
 
 def test_the_c_steps_names_are_reserved():
-    """Every name the C step's header and source declare after the scene's prefix is in scene.STEP_NAMES (which a stopper's
-    functions may not take: <scene>_step_effective_inertia is both a stopper's and the step's)."""
+    """Every name the C step's header and source declare after the scene's prefix is in scene.STEP_NAMES (which a
+    stopper's functions may not take: <scene>_step_effective_inertia is both a stopper's and the step's)."""
     import re
 
     step = "".join((emit.TEMPLATES / f"step.{ext}.jinja").read_text() for ext in ("h", "c"))

@@ -174,7 +174,8 @@ def test_a_start_inside_a_stopper_is_refused_by_name(leg3):
     on the stopper (gap 0) runs."""
     inside = [-0.6, -0.5, 0.9708, 0.0, 0.0, 0.0]
     for mode in ("compliant", "rigid"):
-        with pytest.raises(SettingError, match=r"0\.1 rad penetration of the knee stopper \(k delta\^2 / 2 = 5e\+09 J stored\); allowed a start with every"):
+        with pytest.raises(SettingError, match=r"0\.1 rad penetration of the knee stopper \(k delta\^2 / 2 = 5e\+09 J "
+                                               r"stored\); allowed a start with every"):
             simulate(leg3, x0=inside, t_end=0.1, mode=mode)
     on = simulate(leg3, x0=[-0.6, -0.6, 0.9708, 0.0, 0.0, 0.0], t_end=0.05)
     assert on.verdict.status == "pass"
