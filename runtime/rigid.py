@@ -193,8 +193,8 @@ class RigidSimulator:
     def _initial_mode(self, x: np.ndarray) -> str:
         delta, v_rel = (float(v) for v in self.rm.gap(x))
         if delta > START_PENETRATION:
-            raise SettingError(f"initial state {tuple(x)}: penetration of the {self.rm.contact.name} stopper "
-                               f"{delta:.3g} rad; the rigid mode needs a gap <= 0")
+            raise SettingError(f"initial state {tuple(float(v) for v in x)}: penetration of the "
+                               f"{self.rm.contact.name} stopper {delta:.3g} rad; the rigid mode needs a gap <= 0")
         on_stopper = delta > -START_PENETRATION and abs(v_rel) < self.resting_speed
         return "stick" if on_stopper and self.rm.pressing(x) else "free"
 

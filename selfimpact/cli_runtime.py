@@ -29,11 +29,11 @@ def _state(text: str) -> list[float]:
     try:
         values = [float(v) for v in text.split(",")]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--x0 {text!r}: allowed comma-separated numbers (two links: "
-                                         "theta1,theta2,omega1,omega2)") from None
+        raise argparse.ArgumentTypeError(f"--x0 {text!r}: allowed comma-separated numbers (every link's angle, "
+                                         "then every link's rate: theta1,theta2,omega1,omega2 for two links)") from None
     if not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"--x0 {text!r}: allowed finite numbers (two links: "
-                                         "theta1,theta2,omega1,omega2)")
+        raise argparse.ArgumentTypeError(f"--x0 {text!r}: allowed finite numbers (every link's angle, then every "
+                                         "link's rate: theta1,theta2,omega1,omega2 for two links)")
     return values
 
 
