@@ -34,21 +34,8 @@ from .contact import Contact
 GENERATED = Path(__file__).resolve().parent.parent / "generated"
 _NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 
-#: Range of every settable parameter of the two-link format, as (test, text) -- the text is quoted in errors.
-_ALLOWED = {
-    "chi": (lambda v: 0 < v <= 1, "0 < chi <= 1 (chi = 0 needs infinite damping; use e.g. 1e-3)"),
-    "c": (lambda v: v >= 0, "c >= 0 N m s/rad"),
-    "k": (lambda v: v > 0, "k > 0 N m/rad"),
-    "r": (lambda v: v > 0, "r > 0 (switch steepness)"),
-    "m1": (lambda v: v > 0, "m1 > 0 kg"), "m2": (lambda v: v > 0, "m2 > 0 kg"),
-    "l1": (lambda v: v > 0, "l1 > 0 m"), "l2": (lambda v: v > 0, "l2 > 0 m"),
-    "d1": (lambda v: v >= 0, "d1 >= 0 m"), "d2": (lambda v: v >= 0, "d2 >= 0 m"),
-    "J1": (lambda v: v >= 0, "J1 >= 0 kg m^2"), "J2": (lambda v: v >= 0, "J2 >= 0 kg m^2"),
-    "g": (lambda v: v >= 0, "g >= 0 m/s^2"), "phi_s": (lambda v: -math.pi < v <= math.pi, "-pi < phi_s <= pi rad"),
-}
-
-
-#: a chain's parameters by their role (a stopper's ``<name>.<role>``) or stem (``m3``, ``J2``): (test, text)
+#: the parameters by their role (a stopper's ``<name>.<role>``, the two-link format's bare chi, k, ...) or stem
+#: (``m3``, ``J2``): (test, text)
 _ROLES = {
     "chi": (lambda v: 0 < v <= 1, "0 < chi <= 1 (chi = 0 needs infinite damping; use e.g. 1e-3)"),
     "xi": (lambda v: v >= 0, "xi >= 0 (the damping ratio)"), "c": (lambda v: v >= 0, "c >= 0 N m s/rad"),
@@ -63,12 +50,13 @@ _GEOMETRIC = re.compile(r"^[mldJ][0-9]+$|^phi_s$|\.angle$")
 
 
 def _allowed(name: str) -> tuple:
-    """(test, text) of a setting's range, by its name."""
-    if name in _ALLOWED:
-        return _ALLOWED[name]
+    """(test, text) of a setting's range, by its name: a stopper's role (``knee.k``, or the two-link format's bare
+    ``k``), or a geometry stem (``m3``)."""
+    if name == "phi_s":                                    # the two-link format's stopper angle
+        return (lambda v: -math.pi < v <= math.pi), "-pi < phi_s <= pi rad"
     role = name.rpartition(".")[2] if "." in name else name.rstrip("0123456789")
     ok, text = _ROLES[role]
-    return ok, (text if "." in name or role in ("g",) else f"{name} {text}")
+    return ok, (f"{name} {text}" if role in ("m", "l", "d", "J") else text)
 
 
 _OWN_ARGUMENTS = ("restitution", "contact_end", "effective_inertia", "damping_ratio", "damping")
