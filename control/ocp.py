@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from selfimpact.derive.geometry import first_moment
 from selfimpact.runtime.integrate import Integrator, SolverOptions
 from selfimpact.runtime.model import Model
 from selfimpact.runtime.simulate import check_start
@@ -88,10 +89,8 @@ def scales(model: Model, settings: dict[str, float] | None = None) -> Scales:
     params = model.parameters(settings)
     v = params.values
     n = model.nq
-    moment, arm = 0.0, 0.0
-    for i in range(1, n + 1):
-        moment += v[f"m{i}"] * (arm + v[f"d{i}"])
-        arm += v[f"l{i}"]
+    moment = first_moment(*([v[f"{stem}{i}"] for i in range(1, n + 1)] for stem in "mld"), 0)
+    arm = sum(v[f"l{i}"] for i in range(1, n + 1))
     # the smallest effective inertia at the start: the NLP's one k then keeps every stopper's omega0 within the
     # reference's omega0 T (a chain's ankle, with a third of the knee's inertia, would otherwise be too fast for
     # its RK4)

@@ -123,6 +123,33 @@ class Part:
         return 0.0
 
 
+def ldl(a) -> tuple[list[list[float]], list[float]]:
+    """The LDL^T factors of a symmetric matrix in numbers: (L below the diagonal, the pivots D), stopped at the
+    first pivot that is not > 0 (then fewer than n pivots: the matrix is not positive definite)."""
+    n = len(a)
+    lower = [[0.0] * n for _ in range(n)]
+    pivots: list[float] = []
+    for j in range(n):
+        dj = a[j][j] - math.fsum(lower[j][k] ** 2 * pivots[k] for k in range(j))
+        if not dj > 0:
+            break
+        pivots.append(dj)
+        for i in range(j + 1, n):
+            lower[i][j] = (a[i][j] - math.fsum(lower[i][k] * lower[j][k] * pivots[k] for k in range(j))) / dj
+    return lower, pivots
+
+
+def first_moment(mass, length, com, joint: int):
+    """sum_{k >= joint} m_k (l_joint + ... + l_(k-1) + d_k): the first moment of mass of the links distal to a
+    joint with the links aligned [kg m], in numbers or SymPy symbols (times g: the largest gravity torque about
+    the joint)."""
+    total, arm = 0, 0
+    for k in range(joint, len(mass)):
+        total += mass[k] * (arm + com[k])
+        arm += length[k]
+    return total
+
+
 def aligned_mass_matrix(links: tuple[Link, ...]) -> list[list[float]]:
     """M(q) of the chain with every link aligned (all cos(theta_i - theta_j) = 1), the configuration of the
     smallest eigenvalue: M_ij = A_ij cos(theta_i - theta_j) with A >= 0 elementwise off the diagonal, and
@@ -161,11 +188,9 @@ class Chain:
         to its diagonal must be at least ``SINGULAR`` and finite (a link with no inertia about its joint, J = 0
         and com = 0 on the last link, or a point mass shared by two links, makes one 0)."""
         a = aligned_mass_matrix(self.links)
-        n = self.n
-        lower = [[0.0] * n for _ in range(n)]
-        pivots = []
-        for j in range(n):
-            dj = a[j][j] - math.fsum(lower[j][k] ** 2 * pivots[k] for k in range(j))
+        _, pivots = ldl(a)
+        for j in range(self.n):
+            dj = pivots[j] if j < len(pivots) else math.nan
             ratio = dj / a[j][j] if math.isfinite(a[j][j]) and a[j][j] > 0 else math.nan
             if not ratio >= SINGULAR:
                 link = self.links[j]
@@ -175,9 +200,6 @@ class Chain:
                     f">= {SINGULAR:g}): the link needs inertia about its own joint that the links beyond it do not "
                     "give it (inertia > 0 or com > 0), and every product of masses and lengths must stay a finite "
                     "positive number")
-            pivots.append(dj)
-            for i in range(j + 1, n):
-                lower[i][j] = (a[i][j] - math.fsum(lower[i][k] * lower[j][k] * pivots[k] for k in range(j))) / dj
 
     def mass_matrix(self, q) -> list[list[float]]:
         """M(q) [kg m^2] in numbers: the aligned matrix times cos(theta_i - theta_j) (``aligned_mass_matrix``;
@@ -188,27 +210,19 @@ class Chain:
     def effective_inertia(self, e, q) -> float:
         """I = 1 / (e^T M(q)^-1 e) [kg m^2] of a contact direction e at q (eq 20 per configuration), by an LDL^T
         of M(q) in numbers."""
-        m = self.mass_matrix(q)
-        n = self.n
-        lower = [[0.0] * n for _ in range(n)]
-        pivots: list[float] = []
-        for j in range(n):
-            pivots.append(m[j][j] - math.fsum(lower[j][k] ** 2 * pivots[k] for k in range(j)))
-            for i in range(j + 1, n):
-                lower[i][j] = (m[i][j] - math.fsum(lower[i][k] * lower[j][k] * pivots[k] for k in range(j))) / pivots[j]
+        lower, pivots = ldl(self.mass_matrix(q))
+        if len(pivots) < self.n:
+            raise GeometryError(f"the mass matrix at q = {list(q)} is singular (pivot {len(pivots) + 1} <= 0)")
         y: list[float] = []
-        for i in range(n):
+        for i in range(self.n):
             y.append(e[i] - math.fsum(lower[i][k] * y[k] for k in range(i)))
         return 1.0 / math.fsum(yi * yi / di for yi, di in zip(y, pivots))
 
     def first_moment(self, joint: int) -> float:
         """The largest gravity torque about a joint per unit g: the first moment of mass of the links distal to
         it, aligned [kg m] (for the two-link knee m2 d2)."""
-        total, arm = 0.0, 0.0
-        for lk in self.links[joint:]:
-            total += lk.mass * (arm + lk.com)
-            arm += lk.length
-        return total
+        ls = self.links
+        return first_moment([lk.mass for lk in ls], [lk.length for lk in ls], [lk.com for lk in ls], joint)
 
     def values(self) -> tuple[float, ...]:
         """Numeric values in the order of ``symbols.ChainSymbols.geometry``: masses, lengths, centres of mass,

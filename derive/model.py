@@ -21,7 +21,7 @@ from functools import cache
 
 import sympy as sp
 
-from . import contact, energies, lagrange, restitution
+from . import contact, energies, geometry, lagrange, restitution
 from . import scene as scene_module
 from . import symbols as s
 from .lagrange import EquationsOfMotion
@@ -417,11 +417,7 @@ def gravity_load(cs: s.ChainSymbols, joint: int) -> sp.Expr:
     """The largest gravity torque about a joint [N m]: g times the first moment of the links beyond it, with the
     links aligned, g sum_{k >= j} m_k (l_j + ... + l_(k-1) + d_k) (for the paper's knee m2 g d2): the static load
     a stopper there carries at most, against which the contact's traps are judged (the switch's leak)."""
-    total, arm = sp.Integer(0), sp.Integer(0)
-    for k in range(joint, cs.n):
-        total += cs.mass[k] * (arm + cs.com[k])
-        arm += cs.length[k]
-    return cs.g * total
+    return cs.g * geometry.first_moment(cs.mass, cs.length, cs.com, joint)
 
 
 def _contact_specs(ct: contact.Contact, sm: SceneModel, x: Argument, xd: Argument, p: tuple[Argument, ...],

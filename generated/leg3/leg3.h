@@ -6,7 +6,7 @@
  * Inputs u[1]: thigh [N m].
  * Free parameters p[12]: hip_flexion.k, hip_flexion.r, hip_flexion.xi, knee.k, knee.r, knee.xi, ankle_dorsi.k, ankle_dorsi.r, ankle_dorsi.xi, ankle_plantar.k, ankle_plantar.r, ankle_plantar.xi.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 601aaaff079770cdbd3ff2bc14cfe719268d6078a5bbae1de1eb335f6ba74496; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 e488448ce3691444a5082680d2819ad4d216780fe4d353af2d419576be0f6b04; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_H
 #define SELFIMPACT_LEG3_H

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 ed778375cf6391b595af35fde643394fea9fbc5534ae0ac8f490492fc32e7827; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 36ef5e373e70434fe8d90824f4892b5eae412575f963f62d48fcdcdcf8a270a7; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H
