@@ -231,6 +231,8 @@ class SceneModel:
     ldl: LDL
     #: (atom, expression): each contact's inertia and its rate (contacts with a damping ratio), in order
     inertia: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    #: dM/dq_k for each coordinate (differentiated once: the inertia rates and the ODE's Jacobian use them)
+    mass_rates: tuple[sp.Matrix, ...]
 
     @property
     def nq(self) -> int:
@@ -254,15 +256,11 @@ def _contact_of(scene: Scene, sp_: Stopper, cs: s.ChainSymbols, baked: dict) -> 
                            rate_atoms=rate_atoms, inertia=inertia[0], inertia_rate=inertia[1])
 
 
-def inertia_rate(ldl: LDL, M: sp.Matrix, e: sp.Matrix, q: tuple, v: tuple, inertia: sp.Expr) -> sp.Expr:
-    """dI/dt for I = 1/(e^T M^-1 e) along dq/dt = v: I^2 sum_k (w^T dM/dq_k w) v_k, w = M^-1 e."""
+def inertia_rate(ldl: LDL, mass_rates: tuple[sp.Matrix, ...], e: sp.Matrix, v: tuple, inertia: sp.Expr) -> sp.Expr:
+    """dI/dt for I = 1/(e^T M^-1 e) along dq/dt = v: I^2 sum_k (w^T dM/dq_k w) v_k, w = M^-1 e (``mass_rates``:
+    dM/dq_k)."""
     w = ldl.solve(e)
-    terms = []
-    for qk, vk in zip(q, v):
-        dM = M.diff(qk)
-        if dM.is_zero_matrix:
-            continue
-        terms.append((w.T * dM * w)[0, 0] * vk)
+    terms = [(w.T * dM * w)[0, 0] * vk for dM, vk in zip(mass_rates, v, strict=True) if not dM.is_zero_matrix]
     return inertia**2 * sp.Add(*terms)
 
 
@@ -284,15 +282,15 @@ def _scene_model(scene: Scene) -> SceneModel:
         inputs = tuple(cs.u[j] for j in scene.input_joints)
     applied = contact.joint_torques(cs.q, dict(zip(scene.input_joints, inputs, strict=True)))
     ldl = LDL(eom.mass_matrix)
+    mass_rates = tuple(eom.mass_matrix.diff(q) for q in cs.q)
     atoms = []
     for ct in contacts:
         if ct.damping == "xi":
             e = ct.direction()
             # dI/dt along the xdot argument (the law's rate is dT/dx . xdot, as the gap atoms' rates are)
             atoms += [(ct.inertia, 1 / ldl.inverse_quadratic(e)),
-                      (ct.inertia_rate, inertia_rate(ldl, eom.mass_matrix, e, cs.q, xdot_symbols(2 * cs.n)[:cs.n],
-                                                     ct.inertia))]
-    return SceneModel(cs, eom, contacts, inputs, applied, ldl, tuple(atoms))
+                      (ct.inertia_rate, inertia_rate(ldl, mass_rates, e, xdot_symbols(2 * cs.n)[:cs.n], ct.inertia))]
+    return SceneModel(cs, eom, contacts, inputs, applied, ldl, tuple(atoms), mass_rates)
 
 
 def scene_model(scene: Scene) -> SceneModel:
@@ -345,9 +343,11 @@ def _jacobian(sm: SceneModel, total: sp.Matrix, acc: sp.Matrix) -> sp.Matrix:
     """d(xdot)/dx, row-major, with xdot = (v, a) and M a = F(x, gap atoms, inertia atoms):
     da/dx_k = M^-1 (dF/dx_k - (dM/dx_k) a), dF/dx_k through the gap atoms (linear in x) and the inertia atoms
     (dI/dq_k = I^2 w^T dM/dq_k w)."""
-    cs, eom, ldl = sm.cs, sm.eom, sm.ldl
+    cs, ldl = sm.cs, sm.ldl
     n = sm.nq
     state = cs.state
+    zero = sp.zeros(n, n)
+    mass_rates = sm.mass_rates + (zero,) * n           # M depends on q only
     links = []   # (atom, d atom / d x as a row)
     for ct in sm.contacts:
         for atom, expr in ct.definitions():
@@ -355,17 +355,17 @@ def _jacobian(sm: SceneModel, total: sp.Matrix, acc: sp.Matrix) -> sp.Matrix:
         if ct.damping == "xi":
             w = ldl.solve(ct.direction())
             inertia = ct.inertia
-            row = [inertia**2 * (w.T * eom.mass_matrix.diff(x) * w)[0, 0] if x in cs.q else sp.Integer(0)
-                   for x in state]
-            links.append((inertia, row))
+            links.append((inertia, [inertia**2 * (w.T * dM * w)[0, 0] if not dM.is_zero_matrix else sp.Integer(0)
+                                    for dM in mass_rates]))
+    by_atom = {atom: total.diff(atom) for atom, row in links if any(v != 0 for v in row)}
     a_atoms = sp.Matrix(cs.a)
     columns = []
     for k, x in enumerate(state):
         dF = total.diff(x)
         for atom, row in links:
             if row[k] != 0:
-                dF += total.diff(atom) * row[k]
-        dM = eom.mass_matrix.diff(x)
+                dF += by_atom[atom] * row[k]
+        dM = mass_rates[k]
         rhs = dF - dM * a_atoms if not dM.is_zero_matrix else dF
         columns.append(ldl.solve(rhs))
     jac = sp.zeros(2 * n, 2 * n)

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 b2fee272bfce4d0fcf2c7f4f9e405052e33e50a92a8cdb0c6d293848468b260f; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 09da6d2c6dd5c300c1f9276e03cfc8c0804316d90c2e618658af6806a948aacc; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_H
 #define SELFIMPACT_EMBEDDED_F32_H

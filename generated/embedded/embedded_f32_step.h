@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: float. Scene input sha256 b2fee272bfce4d0fcf2c7f4f9e405052e33e50a92a8cdb0c6d293848468b260f; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 09da6d2c6dd5c300c1f9276e03cfc8c0804316d90c2e618658af6806a948aacc; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H

@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 6ac870ff9accb926660024c2d3d65f78e7081727ee738ef5e96c29bd5744afc3; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 0f3771ac28d4732cb86485bc419f02552266858ddf8ec5de781bf288eaed7cb4; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
