@@ -143,9 +143,11 @@ def default_chi(scene: Scene) -> float:
     if sp_.chi is not None:
         return sp_.chi
     c = sp_.c if sp_.c is not None else 0.0
-    if c == 0 or not scene.legacy:
-        return 1.0 if c == 0 else restitution.chi_of_xi(c / (2 * (sp_.k * _start_inertia(scene)) ** 0.5))
-    return restitution.report(scene.geometry, sp_.k, c=c).chi
+    if c == 0:
+        return 1.0
+    # the two-link knee's inertia is eq 20's constant; a chain's stopper's, the one at the scene's start
+    inertia = restitution.inertia_of(scene.geometry) if scene.legacy else _start_inertia(scene)
+    return restitution.report_at(inertia, sp_.k, c=c).chi
 
 
 def _start_inertia(scene: Scene) -> float:

@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 09da6d2c6dd5c300c1f9276e03cfc8c0804316d90c2e618658af6806a948aacc; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 5b0f5f03be0b6e6b49842026795404377c8550bc78cfe5d8ac2b63e6b85f0027; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_STEP_H
 #define SELFIMPACT_EMBEDDED_STEP_H

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 221b591ce5fc4a0051cea79baa7faed0dfb5bdc9d972d684a1353eda42f6f322; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 94b97997509d4f3e8aab341cf0d631b286fb27eb6da40480353cf0668facef3e; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

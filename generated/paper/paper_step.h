@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 2219e0c7454520629f5ae5d12903b640096434d6a54e6935f88b465a1fbab6a9; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 2e245d8e66f7e7964a4e520bcd6368efe0c0c479e31f16c4817f78d63dac2f97; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_STEP_H
 #define SELFIMPACT_PAPER_STEP_H
