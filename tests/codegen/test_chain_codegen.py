@@ -206,3 +206,17 @@ def test_stoppers_whose_names_nest_keep_their_own_gaps_and_inertias(tmp_path, ot
         delta, rate = c.gap(x)
         want = c.k * delta + 2 * c.xi_value * np.sqrt(c.k * c.inertia(x)) * rate
         assert T == pytest.approx(want, rel=1e-12)
+
+
+def test_joint_positions_are_the_links_laid_end_to_end(model):
+    """``joint_positions``: the distal end of link j is sum_{i <= j} l_i (sin theta_i, -cos theta_i) from the hip
+    (angles from the downward vertical, as the kinetic energy's positions); numbers against numbers (1e-15 m:
+    rounding of a sum of N terms of ~0.5 m)."""
+    v = model.parameters().values
+    lengths = np.array([v[f"l{i}"] for i in range(1, model.nq + 1)])
+    f = model.function("joint_positions")
+    for x in _states(model, 10, False):
+        th = x[:model.nq]
+        want = np.cumsum(lengths[:, None] * np.stack([np.sin(th), -np.cos(th)], axis=1), axis=0).ravel()
+        got = np.array(f(x, list(model.parameters().vector))).ravel()
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
