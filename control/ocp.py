@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from selfimpact.derive.geometry import first_moment
+from selfimpact.numeric import first_moment
 from selfimpact.runtime.integrate import Integrator, SolverOptions
 from selfimpact.runtime.model import Model
 from selfimpact.runtime.simulate import check_start

@@ -14,8 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
-#: det M / (M11 M22) with the links aligned below this is a singular mass matrix (``check_regular``)
-SINGULAR = 1e-12
+from selfimpact.numeric import SINGULAR, first_moment, ldl  # noqa: F401  (SINGULAR re-exported)
 
 
 class GeometryError(ValueError):
@@ -121,33 +120,6 @@ class Part:
         if self.kind == "cylinder":
             return self.mass * (3 * self.radius**2 + span**2) / 12
         return 0.0
-
-
-def ldl(a) -> tuple[list[list[float]], list[float]]:
-    """The LDL^T factors of a symmetric matrix in numbers: (L below the diagonal, the pivots D), stopped at the
-    first pivot that is not > 0 (then fewer than n pivots: the matrix is not positive definite)."""
-    n = len(a)
-    lower = [[0.0] * n for _ in range(n)]
-    pivots: list[float] = []
-    for j in range(n):
-        dj = a[j][j] - math.fsum(lower[j][k] ** 2 * pivots[k] for k in range(j))
-        if not dj > 0:
-            break
-        pivots.append(dj)
-        for i in range(j + 1, n):
-            lower[i][j] = (a[i][j] - math.fsum(lower[i][k] * lower[j][k] * pivots[k] for k in range(j))) / dj
-    return lower, pivots
-
-
-def first_moment(mass, length, com, joint: int):
-    """sum_{k >= joint} m_k (l_joint + ... + l_(k-1) + d_k): the first moment of mass of the links distal to a
-    joint with the links aligned [kg m], in numbers or SymPy symbols (times g: the largest gravity torque about
-    the joint)."""
-    total, arm = 0, 0
-    for k in range(joint, len(mass)):
-        total += mass[k] * (arm + com[k])
-        arm += length[k]
-    return total
 
 
 def aligned_mass_matrix(links: tuple[Link, ...]) -> list[list[float]]:

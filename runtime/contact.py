@@ -14,6 +14,8 @@ import math
 import casadi as ca
 import numpy as np
 
+from .errors import SettingError
+
 
 class Contact:
     """One contact of a loaded ``Model`` at one parameter set.
@@ -85,8 +87,6 @@ class Contact:
         except (TypeError, ValueError):
             a = None
         if a is None or a.shape != (self._nx,):
-            from .model import SettingError
-
             what = f"x = {x!r}" if a is None or a.size > 8 * self._nx else f"x = {a.tolist()}"
             raise SettingError(f"stopper {self.name}: {what}: allowed a state of {self._nx} numbers (every "
                                "link's angle, then every link's rate)")

@@ -27,9 +27,10 @@ from types import ModuleType
 import casadi as ca
 import numpy as np
 
-from selfimpact.numeric import bisect_decreasing
+from selfimpact.numeric import SINGULAR, bisect_decreasing, ldl
 
 from .contact import Contact
+from .errors import SettingError
 
 GENERATED = Path(__file__).resolve().parent.parent / "generated"
 _NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
@@ -74,14 +75,6 @@ def _with_p(f: ca.Function) -> ca.Function:
 
 class SceneFileWarning(UserWarning):
     """A scene file generated on demand whose settings are in a known trap (the generator's warning)."""
-
-
-class SettingError(ValueError):
-    """A setting, option or input the scene cannot take.
-
-    Raised before anything runs (nothing is written). The message names the setting, its value and what
-    is allowed, e.g. ``setting 'chi' = 2: allowed 0 < chi <= 1 ...``. A ``ValueError``.
-    """
 
 
 #: the folder of scenes generated on demand; None: $XDG_CACHE_HOME/selfimpact/scenes, else
@@ -494,19 +487,29 @@ class Model:
         return Parameters(vector, values, given)
 
     def _check_geometry(self, settings: dict[str, float]) -> None:
-        """What the scene reader checks of a geometry, on the settings' values: each centre of mass within its
-        link, a mass matrix regular in every configuration (``derive.geometry.Chain.check_regular``: a link
-        with no inertia about its joint makes the ODE divide by 0), each joint's lower limit below its upper."""
-        from selfimpact.derive.geometry import Chain, GeometryError, Link
-
+        """What the scene reader checks of a geometry, on the settings' values: each centre of mass on its link,
+        a mass matrix regular in every configuration (the LDL^T pivots of the emitted ``mass_matrix`` with the
+        links aligned, its smallest eigenvalue over q, at least SINGULAR of their diagonal, as
+        ``derive.geometry.Chain.check_regular``: a link with no inertia about its joint makes the ODE divide by
+        0), each joint's lower limit below its upper."""
         v = {**self.baked, **self.nominal, **settings}
         shown = ", ".join(f"{n} = {x!r}" for n, x in settings.items() if _GEOMETRIC.search(n))
-        try:
-            links = tuple(Link(v[f"m{i}"], v[f"l{i}"], v[f"d{i}"], v[f"J{i}"], name=name)
-                          for i, name in enumerate(self.links, start=1))
-            Chain(links, v["g"]).check_regular()
-        except GeometryError as exc:
-            raise SettingError(f"settings {shown}: {exc}") from None
+        for i, name in enumerate(self.links, start=1):
+            d, length = v[f"d{i}"], v[f"l{i}"]
+            if not d <= length:
+                raise SettingError(f"settings {shown}: link {name!r}: its centre of mass d{i} = {d!r} m is off the "
+                                   f"link: allowed 0 <= d{i} <= l{i} = {length!r} m")
+        # M does not depend on the stoppers' parameters: any value of theirs gives the same matrix
+        p = [float(v.get(n, 0.0)) for n in self.free]
+        aligned = np.array(self.function("mass_matrix")(np.zeros(self.nx), p)).reshape(self.nq, self.nq)
+        _, pivots = ldl(aligned.tolist())
+        for j, name in enumerate(self.links):
+            diagonal = aligned[j, j]
+            ratio = pivots[j] / diagonal if j < len(pivots) and math.isfinite(diagonal) and diagonal > 0 else math.nan
+            if not ratio >= SINGULAR:
+                raise SettingError(f"settings {shown}: the mass matrix is singular with the links aligned (pivot "
+                                   f"{j + 1}, link {name!r}: {ratio:.3g} of its diagonal, allowed >= {SINGULAR:g}): "
+                                   f"the link needs inertia about its own joint (J{j + 1} > 0 or d{j + 1} > 0)")
         limits: dict[int, dict[str, tuple[str, float]]] = {}
         for spec in self.contact_specs:
             name = spec.get("parameters", {}).get("angle", "phi_s")

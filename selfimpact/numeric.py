@@ -73,3 +73,35 @@ def contact_checks(k: float, r: float, inertia: float, gravity_torque: float, ad
         out.append(("warn", f"r = {r:g} makes the switch narrower than ~50 ulps of an O(1) angle: in double "
                     "precision it is a step, and the right-hand side is effectively discontinuous", ULP_RANGE))
     return out
+
+
+#: a pivot of the aligned mass matrix's LDL^T below this fraction of its diagonal is a singular mass matrix
+#: (``derive.geometry.Chain.check_regular``, and the engine's check of a free geometry's settings)
+SINGULAR = 1e-12
+
+
+def ldl(a) -> tuple[list[list[float]], list[float]]:
+    """The LDL^T factors of a symmetric matrix in numbers: (L below the diagonal, the pivots D), stopped at the
+    first pivot that is not > 0 (then fewer than n pivots: the matrix is not positive definite)."""
+    n = len(a)
+    lower = [[0.0] * n for _ in range(n)]
+    pivots: list[float] = []
+    for j in range(n):
+        dj = a[j][j] - math.fsum(lower[j][k] ** 2 * pivots[k] for k in range(j))
+        if not dj > 0:
+            break
+        pivots.append(dj)
+        for i in range(j + 1, n):
+            lower[i][j] = (a[i][j] - math.fsum(lower[i][k] * lower[j][k] * pivots[k] for k in range(j))) / dj
+    return lower, pivots
+
+
+def first_moment(mass, length, com, joint: int):
+    """sum_{k >= joint} m_k (l_joint + ... + l_(k-1) + d_k): the first moment of mass of the links distal to a
+    joint with the links aligned [kg m], in numbers or SymPy symbols (times g: the largest gravity torque about
+    the joint)."""
+    total, arm = 0, 0
+    for k in range(joint, len(mass)):
+        total += mass[k] * (arm + com[k])
+        arm += length[k]
+    return total

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 5b0f5f03be0b6e6b49842026795404377c8550bc78cfe5d8ac2b63e6b85f0027; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 39506b55479830ba889a14274e0600aab827e731e2ee0e4c12304730a79c91b0; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H

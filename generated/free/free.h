@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 2995905cfc997f77f69971970134e8967dcc74830e15705b01ce2f9d8e5c972e; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 cabad28347b3cc39e9b61e1c18c2d37b115bfde8d5c2964e49a7a2cccd2a006b; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

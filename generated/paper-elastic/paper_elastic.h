@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 94b97997509d4f3e8aab341cf0d631b286fb27eb6da40480353cf0668facef3e; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 81476a55d6c09734ad0c53080c96e46a6ea4382aae1ee6699fe3b15feb442085; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

@@ -90,9 +90,9 @@ state = [0.0, 0.0, 0.0, 0.0]
 
 
 @pytest.mark.parametrize("settings, words", [
-    ({"d2": 0.0, "J2": 0.0}, ["settings d2 = 0.0, J2 = 0.0", "('lower')", "mass matrix is singular"]),
-    ({"d1": 5.0}, ["settings d1 = 5.0", "upper.com = 5.0", "0 <= com <= length = 0.1 m"]),
-    ({"l2": 0.01}, ["settings l2 = 0.01", "lower.com = 0.05", "length = 0.01 m"]),
+    ({"d2": 0.0, "J2": 0.0}, ["settings d2 = 0.0, J2 = 0.0", "mass matrix is singular", "pivot 2, link 'lower'"]),
+    ({"d1": 5.0}, ["settings d1 = 5.0", "link 'upper'", "d1 = 5.0 m is off the link", "l1 = 0.1 m"]),
+    ({"l2": 0.01}, ["settings l2 = 0.01", "d2 = 0.05 m is off the link", "l2 = 0.01 m"]),
     ({"g": -9.81}, ["'g' = -9.81", "g >= 0 m/s^2"]),
 ])
 def test_free_geometry_is_checked_as_the_scene_reader_checks_it(settings, words):
