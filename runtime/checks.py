@@ -122,11 +122,6 @@ class Verdict:
         return {"status": self.status, "findings": [f.as_dict() for f in self.findings]}
 
 
-def omega0(k: float, inertia: float) -> float:
-    """Contact frequency sqrt(k / I) [rad/s] of the reduced oscillator (eq 28)."""
-    return math.sqrt(k / inertia)
-
-
 def _state_at(impact, nx: int) -> np.ndarray:
     """A state with the impact's angles and zero rates (the contacts' inertias depend on the angles only)."""
     x = np.zeros(nx)
@@ -281,10 +276,8 @@ def _energy(model, energy: np.ndarray, run, soft: bool) -> list[Finding]:
 
 def _contact(model, run, values: dict) -> list[Finding]:
     """The switch's traps per contact, judged at its measured closing speeds."""
-    out = []
-    for j, contact in enumerate(model.contacts(run.params)):
-        out += _one_contact(model, run, contact, j, len(model.contacts(run.params)) > 1)
-    return out
+    contacts = model.contacts(run.params)
+    return [f for j, c in enumerate(contacts) for f in _one_contact(model, run, c, j, len(contacts) > 1)]
 
 
 def _one_contact(model, run, contact, j: int, named: bool) -> list[Finding]:
