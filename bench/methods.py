@@ -18,8 +18,9 @@ import numpy as np
 from selfimpact.runtime.cbuild import CModel
 from selfimpact.runtime.integrate import Integrator, SolverOptions
 from selfimpact.runtime.model import Model
+from selfimpact.runtime.plant import Plant
 from selfimpact.runtime.result import IntegrationError
-from selfimpact.runtime.rigid import RigidSimulator
+from selfimpact.runtime.simulators.rigid import RigidSimulator
 
 DT_OUT = 1e-3
 
@@ -184,7 +185,7 @@ class Methods:
 
     def _rigid(self, case: Case, rtol: float) -> Result:
         params = self.model.parameters(case.settings)
-        sim = RigidSimulator(self.model, params, SolverOptions(rtol=rtol, atol=rtol * 1e-2, dt_out=DT_OUT))
+        sim = RigidSimulator(Plant(self.model, params), SolverOptions(rtol=rtol, atol=rtol * 1e-2, dt_out=DT_OUT))
         rr, wall = _timed(lambda: sim.run(self.model.initial_state, case.horizon), self.repeats)
         tr = rr.trajectory
         return Result("rigid-events", rtol, True, wall, tr.t, tr.x, None, tr.stats,

@@ -24,7 +24,8 @@ from selfimpact.runtime.cbuild import CModel
 from selfimpact.runtime.cstep import CStep
 from selfimpact.runtime.integrate import SolverOptions
 from selfimpact.runtime.model import Model
-from selfimpact.runtime.rigid import RESTING_SPEED, RigidSimulator
+from selfimpact.runtime.plant import Plant
+from selfimpact.runtime.simulators.rigid import RESTING_SPEED, RigidSimulator
 from selfimpact.runtime.simulate import simulate
 
 SCENE = "paper"
@@ -51,7 +52,7 @@ def _fast(f):
 class ScipyRigid:
     """Event-driven rigid model with scipy's solve_ivp: free flight M a = f until the gap closes (terminal event,
     rising), Newton's impact law along M^-1 e, sticking when an impact leaves less than ``resting_speed`` with the
-    links pressed (as runtime.rigid), separation where the sticking torque falls through zero. The right-hand
+    links pressed (as the runtime rigid mode), separation where the sticking torque falls through zero. The right-hand
     side is the scene's compiled C (mass_matrix, forcing, knee_gap, knee_direction) through ctypes."""
 
     def __init__(self, model: Model, chi: float, resting_speed: float = RESTING_SPEED):
@@ -223,13 +224,13 @@ def rigid_ratios(quick: bool, chis: tuple[float, ...] | None = None) -> list[dic
         for rtol in rtols_rigid if not quick else ():
             # the schedule of integrator calls before issue 16 (every call a full options.chunk)
             opts = SolverOptions(rtol=rtol, atol=rtol * 1e-2)
-            sim = RigidSimulator(model, model.parameters({"chi": chi}), opts, adaptive_chunk=False)
+            sim = RigidSimulator(Plant(model, model.parameters({"chi": chi})), opts, adaptive_chunk=False)
             cpu, res = _cpu(lambda: sim.run(x0, t_end), repeats)
             add("rigid-fixed-chunk", f"rtol {rtol:g}", cpu, res.trajectory.x[-1],
                 [(im.t, im.v_before) for im in res.impacts], "RigidSimulator.run only")
         for rtol in rtols_rigid if not quick else ():
             opts = SolverOptions(rtol=rtol, atol=rtol * 1e-2)
-            sim = RigidSimulator(model, model.parameters({"chi": chi}), opts)
+            sim = RigidSimulator(Plant(model, model.parameters({"chi": chi})), opts)
             cpu, res = _cpu(lambda: sim.run(x0, t_end), repeats)
             add("rigid-adaptive", f"rtol {rtol:g}", cpu, res.trajectory.x[-1],
                 [(im.t, im.v_before) for im in res.impacts], "RigidSimulator.run only")
@@ -258,7 +259,7 @@ def bounds(chi: float = 0.8, rtol: float = 1e-10) -> dict:
     from selfimpact.runtime.integrate import _Stderr
 
     model = Model.load(SCENE)
-    sim = RigidSimulator(model, model.parameters({"chi": chi}), SolverOptions(rtol=rtol, atol=rtol * 1e-2))
+    sim = RigidSimulator(Plant(model, model.parameters({"chi": chi})), SolverOptions(rtol=rtol, atol=rtol * 1e-2))
     x0 = model.initial_state
 
     def per(fn, reps):
@@ -280,7 +281,7 @@ def bounds(chi: float = 0.8, rtol: float = 1e-10) -> dict:
             pass
 
     out["us_stderr_capture"] = per(capture, 1000)[0] * 1e6
-    out["us_casadi_function_from_python"] = per(lambda: sim.rm.gap(x0), 2000)[0] * 1e6
+    out["us_casadi_function_from_python"] = per(lambda: sim.mech.at(x0), 2000)[0] * 1e6
     counts = {"calls": 0, "steps": 0}
     sample = sim.free.sample
 

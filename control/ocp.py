@@ -28,10 +28,11 @@ import casadi as ca
 import numpy as np
 
 from selfimpact.numeric import first_moment
-from selfimpact.runtime.integrate import Integrator, SolverOptions
+from selfimpact.runtime.integrate import SolverOptions
 from selfimpact.runtime.model import Model
+from selfimpact.runtime.plant import Plant
 from selfimpact.runtime.simulate import check_start
-from selfimpact.runtime.sticking import StickingSimulator
+from selfimpact.runtime.simulators.sticking import StickingSimulator
 
 
 @dataclass(frozen=True)
@@ -607,9 +608,7 @@ def resimulate(model: Model, result: SwingResult, *, chi: float | None = None, k
     for i, u in enumerate(result.u):
         t0, t1 = float(result.t[i]), float(result.t[i + 1])
         torques = [float(u) if n == hip else 0.0 for n in range(len(model.inputs))]
-        # one stopper: with the sticking mode; several: the plain compliant model (the sticking mode handles one)
-        sim = (StickingSimulator(model, params, options, u=torques) if len(model.contact_specs) == 1 else
-               Integrator(model, params, options, u=np.array(torques)))
+        sim = StickingSimulator(Plant(model, params, u=torques), options)
         res = sim.run(x, t1, t0=t0)
         traj, phases = res.trajectory, res.phases
         ts += list(traj.t[1:])

@@ -1,7 +1,7 @@
 """The generated bounded-time rigid-impact step: ``<prefix>_step.c/.h`` for every C build of a scene with a
 stopper (scene key ``[step]``, derive/stepspec.py).
 
-The step advances the k -> infinity model of the runtime's rigid mode (runtime/rigid.py) by a time h with a
+The step advances the k -> infinity model of the runtime's rigid mode (runtime/simulators/rigid.py) by a time h with a
 fixed worst-case cost: free flight by fixed-step RK4 (``substeps`` per call), the gap crossing located on the
 step's cubic Hermite interpolant (a root of a cubic, bounded iterations), Newton's impact law along M^-1 e,
 sticking with the stopper torque T_s = I e^T a_free and separation where T_s falls through zero (located on a

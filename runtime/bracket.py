@@ -26,7 +26,7 @@ the last free flight lands on the run's sample (angles to ``LAND_ANGLE``, rates 
 opening speed) and the impulses agree with the run's over the interval.
 
 **Sticking entries.** At low chi a swing ends in an impact, a cascade of ever slower bounces and sticking:
-the run hands over to the rigid sticking mode (``runtime.sticking``) at a sample pressed into the stopper,
+the run hands over to the rigid sticking mode (``runtime.simulators.sticking``) at a sample pressed into the stopper,
 so the window's last sample carries force and cannot be landed on by free flight (these windows, ~26 per
 20 s, were refined and cost most of a low-chi run). Such a window's chain is measured as above until its
 last contact, which does not end: it settles (gap rate below ``SETTLED`` of its closing speed over the last
@@ -56,6 +56,7 @@ import numpy as np
 
 from .contact import Contact
 from .integrate import Integrator, SolverFailure
+from .mechanics import lock_impulse, locked_acceleration
 from .result import Impact
 
 #: RK4 steps per nominal impact duration through the contact: h omega0 ~ pi / 50, global error ~5e-7
@@ -191,14 +192,13 @@ class Bracket:
         # kept), the stopper carrying T_s = I e^T a_free; RK4 on (x, P) with P = int T_s dt. ``_lock`` removes
         # the relative rate (plastic, along M^-1 e: H unchanged) and returns the impulse that took
         e = contact.direction_sx(x)
-        a_free = ca.solve(mass, forcing)
-        minv_e = ca.solve(mass, e)
-        inertia = 1.0 / ca.dot(e, minv_e)
-        stick_torque = inertia * ca.dot(e, a_free)
-        lock_rhs = ca.Function("lock_rhs", [x], [ca.vertcat(x[nq:], a_free - minv_e * stick_torque, stick_torque)])
+        a_free, minv_e = ca.solve(mass, forcing), ca.solve(mass, e)
+        curvature = ca.dot(ca.jacobian(gap[1], x[:nq]).T, x[nq:])
+        a_lock, stick_torque = locked_acceleration(a_free, [e], [minv_e], [curvature])
+        lock_rhs = ca.Function("lock_rhs", [x], [ca.vertcat(x[nq:], a_lock, stick_torque)])
         locked = ca.Function("locked", [X], [lock_rhs(X[:nx])])
         self._locked_steps = ca.Function("locked_steps", [X, h], [_rk4(locked, X, h)])
-        plastic = inertia * gap[1]
+        plastic = lock_impulse([e], [minv_e], [gap[1]])
         self._lock = ca.Function("lock", [x], [ca.vertcat(x[:nq], x[nq:] - plastic * minv_e), plastic])
         names = ("_free_step", "_free_steps", "_contact_steps", "_end", "_summary", "_sample", "_end_summary",
                  "_locked_steps", "_lock")

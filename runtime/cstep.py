@@ -11,7 +11,6 @@ import ctypes
 import functools
 import json
 import math
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,7 +19,6 @@ import numpy as np
 from . import cbuild, interrupt
 from .integrate import CSTEP_RIGID_ONLY
 from .model import GENERATED, SettingError, scene_folder
-from .result import Failure, Impact, IntegrationError, Phase, SimResult, Trajectory
 
 _SCALARS = {"double": ctypes.c_double, "float": ctypes.c_float}
 
@@ -297,116 +295,6 @@ def _dtype_of(struct: type[ctypes.Structure]) -> np.dtype:
     return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": ctypes.sizeof(struct)})
 
 
-class CStepSimulator:
-    """The rigid mode run by the generated C step (``SolverOptions(solver="cstep", step=h)``): fixed RK4 steps
-    of h with the gap crossing located on each step's cubic Hermite, Newton's impact law, sticking and
-    separation, as ``runtime.rigid.RigidSimulator`` does with CVODES (the same model, the same laws; the
-    C step's header says how it locates events). The whole horizon runs in C (``CStep.trace``); this class
-    turns the samples and the event log into the engine's ``SimResult``: samples every dt_out plus both sides
-    of each event, one ``Impact`` per impact (duration 0, impulse I (v_before - v_after)), and the phases
-    ``free`` and ``stick``. Its error falls as h^4 (measured in ``bench/RIGID_RESULTS.md``)."""
-
-    def __init__(self, model, params, options, chi: float | None = None):
-        """``options``: checked already (``SolverOptions.check``), solver ``cstep``."""
-        from .rigid import RESTING_SPEED, START_PENETRATION
-
-        check_engine(model, "rigid", options)
-        contacts = model.contacts(params)
-        if len(contacts) != 1:
-            raise SettingError(f"scene {model.scene!r} has {len(contacts)} contacts: the rigid mode handles one")
-        self.model, self.params, self.options = model, params, options
-        self.contact = contacts[0]
-        chi = self.contact.restitution(model.initial_state) if chi is None else chi
-        if chi is None or not (0 <= float(chi) <= 1):
-            raise SettingError(f"chi = {chi!r}: allowed 0 <= chi <= 1")
-        self.every = int(round(options.dt_out / options.step))    # whole (SolverOptions.check)
-        self.start_penetration = START_PENETRATION
-        # a CStep of its own, its parameters set once: runs of one simulator (simulate reuses it) never write them
-        self.cs = CStep(model.where.parent, trace=True)
-        values = {"chi": float(chi), "resting_speed": RESTING_SPEED}
-        fields = [f for f, _ in self.cs.Params._fields_]
-        # the step's fields are the free parameters by name, a stopper's ``knee.k`` as ``knee_k``
-        values.update({k.replace(".", "_"): v for k, v in params.values.items()
-                       if k.replace(".", "_") in fields and k != "chi"})
-        self.cs.set(**values)
-
-    def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> SimResult:
-        """Integrate from t0 to t_end, as ``RigidSimulator.run``; raises IntegrationError carrying the partial
-        result when a step meets or makes a non-finite state or a signal interrupts the run."""
-        x0 = np.asarray(x0, dtype=float)
-        delta = self.contact.gap(x0)[0]
-        if delta > self.start_penetration:
-            state = ", ".join(f"{v:.10g}" for v in x0)
-            raise SettingError(f"initial state ({state}): penetration of the {self.contact.name} stopper "
-                               f"{delta:.3g} rad; the rigid mode needs a gap <= 0")
-        cs = self.cs
-        start = time.perf_counter()
-        h = self.options.step
-        tr = cs.trace(x0, t_end - t0, h, self.every, t0=t0, progress=progress)
-        t, x, ev = tr.t, tr.x, tr.events
-        failure = None
-        if tr.failed:
-            t_next = min(float(t[-1]) + h, float(t_end))
-            failure = Failure(float(t[-1]), x[-1].copy(), t_next,
-                              f"the C step met or made a non-finite state in the step from t = {t[-1]:.9g} s to "
-                              f"{t_next:.9g} s (the state blew up: a start too fast for the step h = {h:g} s?)")
-        elif tr.interrupted is not None:
-            failure = Failure(float(t[-1]), x[-1].copy(), float(t[-1]), f"interrupted by {tr.interrupted}")
-        # samples every dt_out plus both sides of each event, in time order
-        at = np.searchsorted(t, ev["t"], side="right")
-        both_t = np.repeat(ev["t"], 2)
-        both_x = np.empty((2 * len(ev), x.shape[1]))
-        both_x[0::2], both_x[1::2] = ev["x_before"], ev["x_after"]
-        times = np.insert(t, np.repeat(at, 2), both_t)
-        states = np.insert(x, np.repeat(at, 2), both_x, axis=0)
-        stats = {"nsteps": int(tr.steps), "events": int(len(ev)), "capped": tr.capped, "projected": tr.projected,
-                 "event_cap": cs.max_events}
-        traj = Trajectory(times, states, None, stats, time.perf_counter() - start, failure)
-        res = SimResult(traj, self._impacts(ev, cs), self._phases(t, x, ev, cs))
-        if failure is not None:
-            raise IntegrationError(failure, res)
-        return res
-
-    def _impacts(self, ev: np.ndarray, cs: CStep) -> list[Impact]:
-        hit = ev[(ev["kind"] == IMPACT) | (ev["kind"] == IMPACT_STICK)]
-        if not len(hit):
-            return []
-        model = self.model
-        if model.has("angular_momentum"):
-            both = np.vstack([hit["x_before"], hit["x_after"]])
-            H = np.array(model.function("angular_momentum").map(len(both))(both.T, list(self.params.vector))).ravel()
-            dH = H[len(hit):] - H[:len(hit)]
-        else:
-            dH = np.full(len(hit), np.nan)
-        name = self.contact.name
-        nq = model.nq
-        out = []
-        for e, d in zip(hit, dH):
-            inertia = cs.effective_inertia(e["x_before"])
-            out.append(Impact(t=float(e["t"]), duration=0.0, angles=tuple(float(a) for a in e["x_before"][:nq]),
-                              v_before=float(e["v_before"]), v_after=float(e["v_after"]),
-                              chi=-float(e["v_after"]) / float(e["v_before"]) if e["v_before"] else float("nan"),
-                              energy_lost=float(e["energy_before"] - e["energy_after"]),
-                              impulse=inertia * float(e["v_before"] - e["v_after"]), max_penetration=0.0,
-                              momentum_change=float(d), contact=name, inertia=inertia))
-        return out
-
-    @staticmethod
-    def _phases(t: np.ndarray, x: np.ndarray, ev: np.ndarray, cs: CStep) -> list[Phase]:
-        """free / stick stretches from the event log, one per stretch between events as in ``RigidSimulator``
-        (a lock at the very start opens the run in stick)."""
-        mode, t_open, e_open = "free", float(t[0]), cs.energy(x[0])
-        phases = []
-        for e in ev:
-            new = "stick" if int(e["kind"]) in (IMPACT_STICK, STICK) else "free"
-            te = float(e["t"])
-            if te > t_open or phases:
-                phases.append(Phase(mode, t_open, te, e_open, float(e["energy_before"])))
-            mode, t_open, e_open = new, te, float(e["energy_after"])
-        phases.append(Phase(mode, t_open, float(t[-1]), e_open, cs.energy(x[-1])))
-        return phases
-
-
 def check_engine(model, mode: str, options) -> None:
     """Refuse a mode and solver the scene cannot run (SettingError), before anything is built or run;
     ``simulate`` and the sweeps (every point) call it.
@@ -421,20 +309,21 @@ def check_engine(model, mode: str, options) -> None:
     Raises
     ------
     SettingError
-        The rigid mode of a scene without a stopper or with several; solver ``cstep`` outside the rigid mode, for a
-        scene without a generated C step, or with more steps per output interval than ``max_num_steps``.
+        The rigid mode of a scene without a stopper; solver ``cstep`` outside the rigid mode, for a scene with
+        several stoppers or without a generated C step, or with more steps per output interval than
+        ``max_num_steps``.
     """
     if mode == "rigid" and not model.stopper:
         raise SettingError(f"scene {model.scene!r} has no stopper: the rigid-impact mode needs one")
-    if mode == "rigid" and len(model.contact_specs) > 1:
-        names = ", ".join(spec["name"] for spec in model.contact_specs)
-        raise SettingError(f"mode = 'rigid': scene {model.scene!r} has {len(model.contact_specs)} stoppers ({names}); "
-                           "the rigid-impact mode handles a scene with one stopper; allowed: mode = 'compliant' (the "
-                           "default), which runs any number of them")
     if options.solver != "cstep":
         return
     if mode != "rigid":
         raise SettingError(CSTEP_RIGID_ONLY)
+    if len(model.contact_specs) > 1:
+        names = ", ".join(spec["name"] for spec in model.contact_specs)
+        raise SettingError(f"solver option solver = 'cstep': scene {model.scene!r} has {len(model.contact_specs)} "
+                           f"stoppers ({names}); the generated C step handles a scene with one stopper; allowed: "
+                           "solver cvodes or idas, whose rigid mode runs any number of them")
     if not has_step(model.where.parent):
         raise SettingError(f"scene {model.scene!r}: solver option solver = 'cstep' needs the scene's generated C "
                            "step (a stopper, and \"c\" among its targets); use solver cvodes for its rigid mode")

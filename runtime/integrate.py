@@ -259,8 +259,8 @@ class Integrator:
 
     def __init__(self, model: Model, params: Parameters, options: SolverOptions | None = None,
                  u: np.ndarray | None = None, rhs: ca.Function | None = None):
-        """``rhs(x) -> xdot`` replaces the scene's ODE (the rigid mode's free flight and sticking);
-        it needs the CVODES solver and carries no impulse quadrature."""
+        """``rhs(x) -> xdot`` replaces the scene's ODE (the rigid mode's free flight and locked contacts), as an
+        explicit ODE for CVODES or IDAS, without the impulse quadrature."""
         self.model, self.params = model, params
         self._rhs = rhs
         self.options = (options or SolverOptions()).check()
@@ -287,8 +287,6 @@ class Integrator:
         p = ca.DM(list(self.params.vector))
         uargs = [ca.DM(list(self.u))] if m.inputs else []
         if self._rhs is not None:
-            if self.options.solver != "cvodes":
-                raise SettingError(f"solver {self.options.solver!r}: the rigid-impact mode integrates with cvodes")
             explicit = self._rhs(x)
             return {"x": x, "p": span, "ode": span * explicit}, ca.Function("explicit", [x], [explicit])
         explicit = m.function("ode")(x, *uargs, p)

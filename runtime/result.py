@@ -103,6 +103,8 @@ class Phase:
         Start and end [s].
     energy0, energy1 : float
         Energy at the start and the end [J].
+    locked : tuple of str
+        The contacts locked through the phase (``stick``; empty otherwise).
     """
 
     mode: str
@@ -110,6 +112,7 @@ class Phase:
     t1: float
     energy0: float
     energy1: float
+    locked: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -295,8 +298,10 @@ def add_stats(total: dict[str, int], part: dict[str, int]) -> None:
 class Recorder:
     """Collects one run: samples with their cumulative impulses, statistics, impacts, phases, switches."""
 
-    def __init__(self, t0: float, x0: np.ndarray, contacts: int, impulse: bool, mode: str, energy):
-        """``energy(x) -> float`` gives the phases' energies; ``impulse``: keep an impulse column per contact."""
+    def __init__(self, t0: float, x0: np.ndarray, contacts: int, impulse: bool, mode: str, energy,
+                 locked: tuple[str, ...] = ()):
+        """``energy(x) -> float`` gives the phases' energies; ``impulse``: keep an impulse column per contact;
+        ``locked``: the contacts locked in the first phase."""
         self.ts: list[float] = [t0]
         self.xs: list[np.ndarray] = [np.array(x0, dtype=float)]
         self.ps: list[np.ndarray] | None = [np.zeros(contacts)] if impulse else None
@@ -308,6 +313,7 @@ class Recorder:
         self.energy = energy
         self.start = time.perf_counter()
         self.mode, self.phase_t0, self.phase_e0 = mode, t0, energy(self.xs[0])
+        self.locked = tuple(locked)
 
     @property
     def t(self) -> float:
@@ -347,12 +353,17 @@ class Recorder:
         """Record a jump of the state at the current time (an impact or a projection onto the stopper)."""
         self.extend([self.t], [x])
 
-    def switch_mode(self, mode: str, x: np.ndarray | None = None) -> None:
-        """Close the current phase at the current sample (before any jump) and open ``mode``."""
-        self.phases.append(Phase(self.mode, self.phase_t0, self.t, self.phase_e0, self.energy(self.x)))
+    def switch_mode(self, mode: str, x: np.ndarray | None = None, locked: tuple[str, ...] = ()) -> None:
+        """Close the current phase at the current sample (before any jump) and open ``mode`` (with the contacts
+        ``locked``)."""
+        self.phases.append(self._phase())
         if x is not None:
             self.set_state(x)
         self.mode, self.phase_t0, self.phase_e0 = mode, self.t, self.energy(self.x)
+        self.locked = tuple(locked)
+
+    def _phase(self) -> Phase:
+        return Phase(self.mode, self.phase_t0, self.t, self.phase_e0, self.energy(self.x), self.locked)
 
     def tick(self, progress) -> None:
         """Report progress and stop cleanly (IntegrationError, reason 'interrupted by SIG...') when a signal
@@ -365,7 +376,7 @@ class Recorder:
             self.fail(self.t, self.x, self.t, f"interrupted by {exc.args[0]}")
 
     def result(self, failure: Failure | None = None) -> SimResult:
-        phases = self.phases + [Phase(self.mode, self.phase_t0, self.t, self.phase_e0, self.energy(self.x))]
+        phases = self.phases + [self._phase()]
         traj = Trajectory(np.array(self.ts), np.array(self.xs).reshape(len(self.ts), -1),
                           None if self.ps is None else np.array(self.ps), dict(self.stats),
                           time.perf_counter() - self.start, failure)

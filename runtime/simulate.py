@@ -19,15 +19,15 @@ import numpy as np
 from selfimpact.choices import MODES
 from selfimpact.numeric import is_real
 
-from . import checks, interrupt
+from . import checks, interrupt, simulators
 from .contact import padded_map
-from .cstep import CStepSimulator, check_engine
+from .cstep import check_engine
 from .impacts import ImpactFinder
-from .integrate import Integrator, SolverOptions
+from .integrate import SolverOptions
 from .model import Model, Parameters, SettingError
+from .plant import Plant
 from .result import Failure, Impact, IntegrationError, ModeSwitch, Phase, SimResult, Trajectory
-from .rigid import START_PENETRATION, RigidSimulator
-from .sticking import StickingSimulator
+from .simulators.rigid import START_PENETRATION
 
 SERIES = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetration", "joint_angles")
 
@@ -84,6 +84,8 @@ class Run:
         their parameters (``parameters``: angle, k, c or xi, r) and functions.
     two_link : bool
         The scene is in the two-link format (the paper's knee with bare parameter names; ``Model.two_link``).
+    simulator : dict
+        What ran: ``simulator`` (compliant, sticking, rigid or cstep), ``solver``, ``contacts``.
     """
 
     scene: str
@@ -105,6 +107,8 @@ class Run:
     contact_specs: tuple[dict, ...] = ()
     #: the scene is in the two-link format (the paper's; ``Model.two_link``)
     two_link: bool = True
+    #: what ran (``Simulator.describe``): the method, the solver, the number of contacts
+    simulator: dict = field(default_factory=dict)
 
     @property
     def t(self) -> np.ndarray:
@@ -143,7 +147,7 @@ class Run:
         the docs' "Sidecar" page), less those ``runtime.results.save`` and the CLI add."""
         tr = self.trajectory
         return {
-            "scene": self.scene, "mode": self.mode, "status": self.status,
+            "scene": self.scene, "mode": self.mode, "status": self.status, "simulator": dict(self.simulator),
             "parameters": {"given": self.params.given, "values": self.params.values},
             "solver": {k: (v if not isinstance(v, float) or np.isfinite(v) else str(v))
                        for k, v in self.options.__dict__.items()},
@@ -230,8 +234,7 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     sticking : bool or None
         Let a compliant run switch to the rigid sticking mode when the links press together slowly (and
         hand unaffordable chatter cascades to the rigid mode); False for the plain formulation. None (the
-        default): on for a scene with one stopper, off for one with several (the sticking mode handles one;
-        True is then refused).
+        default): on for a scene with a stopper.
     start_inside : bool
         Let a compliant run start with a stopper compressed (a gap above 1e-12 rad, its spring loaded with
         k delta^2 / 2); False (the default) refuses such a start, as the scene reader does, naming the stopper.
@@ -266,12 +269,7 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
                        ("start_inside", start_inside)):
         if not isinstance(flag, (bool, np.bool_)):
             raise SettingError(f"{name} = {flag!r}: allowed True or False" + (" or None" if name == "sticking" else ""))
-    several = len(model.contact_specs) > 1
-    if sticking and several:
-        raise SettingError(f"sticking = True: scene {model.scene!r} has {len(model.contact_specs)} stoppers; the "
-                           "sticking mode handles a scene with one stopper; allowed: sticking = None (the default: "
-                           "off here) or False")
-    sticking = bool(model.stopper and not several) if sticking is None else bool(sticking)
+    sticking = bool(model.stopper) if sticking is None else bool(sticking)
     if settings is not None and not isinstance(settings, dict):
         raise SettingError(f"settings = {settings!r}: allowed a dict of name -> number, e.g. {{'chi': 0.8}}")
     params = model.parameters(settings)
@@ -284,19 +282,13 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     t_end = model.t_end if t_end is None else _number("t_end", t_end)
     check_horizon(t_end, options.dt_out)
     check_engine(model, mode, options)
-    integ = None
     # one simulator per model, parameters and options, reused by later runs: building one (its CasADi
     # Functions, integrators and maps) was ~5 ms of a 38 ms 2 s run. Simulators keep no state between runs.
-    key = ("simulator", mode, bool(sticking and model.stopper), tuple(params.vector), options)
-    if mode == "rigid" and options.solver == "cstep":
-        sim = model.remember(key, lambda: CStepSimulator(model, params, options))
-    elif mode == "rigid":
-        sim = model.remember(key, lambda: RigidSimulator(model, params, options))
-    elif sticking and model.stopper:
-        sim = model.remember(key, lambda: StickingSimulator(model, params, options))
-        integ = sim.full or sim.compliant   # impact windows re-integrated with the caller's step budget
-    else:
-        sim = integ = model.remember(key, lambda: Integrator(model, params, options))
+    method = "rigid" if mode == "rigid" else "sticking" if sticking and model.stopper else "compliant"
+    make = simulators.select(method, options.solver)
+    plant = model.remember(("plant", tuple(params.vector)), lambda: Plant(model, params))
+    sim = model.remember(("simulator", method, tuple(params.vector), options), lambda: make(plant, options))
+    integ = getattr(sim, "measurer", None)   # compliant impact windows are re-integrated with it
     error = None
     try:
         res: SimResult = sim.run(x0, t_end, progress=progress)
@@ -317,9 +309,10 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
         unresolved += finder.unresolved
     duration = (model.impact_duration(params.values) if model.stopper and model.two_link and model.has("contact_end")
                 else None)
-    run = Run(model.scene, mode, params, options, x0, t_end, res.trajectory, found, res.phases, res.switches,
+    run = Run(model.scene, mode, params, options, x0.copy(), t_end, res.trajectory, found, res.phases, res.switches,
               _series(model, params, res.trajectory, mode, res.phases), duration, unresolved,
-              links=model.links, contact_specs=model.contact_specs, two_link=model.two_link)
+              links=model.links, contact_specs=model.contact_specs, two_link=model.two_link,
+              simulator=sim.describe())
     run.impacts, run.below_resolution = checks.screen_impacts(model, run)
     run.verdict = checks.judge(model, run, run.below_resolution)
     if error is not None:

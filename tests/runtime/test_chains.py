@@ -65,13 +65,16 @@ def test_compliant_runs_converge_in_k(leg3):
         assert err[soft] > 2 * err[stiff] and de[soft] > 2 * de[stiff]
 
 
-def test_several_stoppers_run_the_compliant_mode_and_refuse_the_others(leg3):
-    run = simulate(leg3, t_end=0.2)
-    assert run.status == "ok" and not run.switches
-    with pytest.raises(SettingError, match="sticking mode handles a scene with one stopper"):
-        simulate(leg3, t_end=0.2, sticking=True)
-    with pytest.raises(SettingError, match="rigid-impact mode handles a scene with one stopper"):
-        simulate(leg3, t_end=0.2, mode="rigid")
+def test_several_stoppers_run_every_mode_but_the_c_step(leg3):
+    """The compliant run (with and without the sticking mode) and the rigid mode run leg3's four stoppers, and
+    say which simulator ran; the generated C step (one stopper) is refused by name, never replaced."""
+    for kwargs, ran in (({}, "sticking"), ({"sticking": False}, "compliant"), ({"mode": "rigid"}, "rigid")):
+        run = simulate(leg3, t_end=0.2, **kwargs)
+        assert run.status == "ok" and run.verdict.status == "pass"
+        assert run.simulator == {"simulator": ran, "solver": "cvodes", "contacts": 4}
+        assert run.metadata()["simulator"]["simulator"] == ran
+    with pytest.raises(SettingError, match="the generated C step handles a scene with one stopper"):
+        simulate(leg3, t_end=0.2, mode="rigid", options=SolverOptions(solver="cstep", step=1e-3))
 
 
 def test_a_chain_stopper_is_set_by_its_dotted_names_and_chi_becomes_xi(leg3):

@@ -142,7 +142,10 @@ def test_a_start_inside_the_stopper_is_refused(paper):
     x0 = np.array([0.0, 1e-6, 0.0, 0.0])
     with pytest.raises(SettingError, match="1e-06 rad penetration of the knee stopper"):
         simulate(paper, {"chi": 0.8}, t_end=0.1, x0=x0, mode="rigid", options=_cstep())
-    engine = cstep.CStepSimulator(paper, paper.parameters({"chi": 0.8}), _cstep().check())
+    from selfimpact.runtime.plant import Plant
+    from selfimpact.runtime.simulators.cstep import CStepSimulator
+
+    engine = CStepSimulator(Plant(paper, paper.parameters({"chi": 0.8})), _cstep())
     with pytest.raises(SettingError, match="penetration of the knee stopper"):
         engine.run(x0, 0.1)
 

@@ -7,7 +7,7 @@ import pytest
 
 from selfimpact.analysis import summarise_run
 from selfimpact.derive import geometry, restitution
-from selfimpact.runtime.rigid import RigidModel
+from selfimpact.runtime.plant import Plant
 
 INERTIA = restitution.inertia_of(geometry.paper_geometry())
 
@@ -27,18 +27,19 @@ def test_rigid_and_compliant_agree_over_2_s(run_08, rigid_08):
 
 def test_impact_map_follows_newton_and_keeps_angular_momentum(paper):
     params = paper.parameters({"chi": 0.8})
-    rm = RigidModel(paper, params)
+    mech = Plant(paper, params).mechanics
     rng = np.random.default_rng(4)
     for _ in range(20):
         th = rng.uniform(-2, 2)
         x = np.array([th, th, rng.uniform(-5, 5), 0.0])
         x[3] = x[2] + rng.uniform(0.1, 20)   # closing
         for chi in (0.0, 0.3, 0.8, 1.0):
-            xp, impulse = rm.impact(x, chi)
+            xp, impulses = mech.impact(x, [0], [chi])
+            impulse = impulses[0]
             v, vp = x[3] - x[2], xp[3] - xp[2]
             assert vp == pytest.approx(-chi * v, abs=1e-12 * v)
-            assert rm.momentum_of(xp) == pytest.approx(rm.momentum_of(x), abs=1e-15)
-            lost = rm.energy_of(x) - rm.energy_of(xp)
+            assert mech.momentum(xp) == pytest.approx(mech.momentum(x), abs=1e-15)
+            lost = mech.energy(x) - mech.energy(xp)
             assert lost == pytest.approx(0.5 * INERTIA * (1 - chi**2) * v * v, rel=1e-10, abs=1e-15)
             assert impulse == pytest.approx((1 + chi) * INERTIA * v, rel=1e-12)
 
@@ -56,11 +57,11 @@ def test_rigid_sticking_at_low_chi_never_gains_energy(paper):
     energy = run.series["energy"]
     assert np.all(np.diff(energy) < 1e-9)
     # separation where the sticking torque changes sign: at each stick end it is ~0
-    rm = RigidModel(paper, paper.parameters({"chi": 0.4}))
+    locked = Plant(paper, paper.parameters({"chi": 0.4})).mechanics.locked((0,))
     t = run.trajectory.t
     for p in sticks:
         if p.t1 < 3.0 - 1e-9:
             k = np.nonzero(np.isclose(t, p.t1, rtol=0, atol=1e-15))[0][0]
-            torque = float(rm.torque(run.trajectory.x[k])[0])
+            torque = float(locked.multipliers(run.trajectory.x[k]))
             assert abs(torque) < 1e-9          # N m (the stopper carries ~1e-2 N m while sticking)
     assert math.isfinite(summarise_run(run).energy_final)

@@ -8,7 +8,7 @@ sticking is the independent reference.
 import numpy as np
 import pytest
 
-from selfimpact.runtime.rigid import RigidModel
+from selfimpact.runtime.plant import Plant
 from selfimpact.runtime.simulate import simulate
 
 CHIS = [0.6, 0.4, 0.2, 1e-3]   # 1e-3: chi_min, overdamped (xi ~ 15.7)
@@ -60,14 +60,14 @@ def test_impacts_before_sticking_are_finite_and_reported(pair):
 
 def test_separation_where_the_stopper_torque_changes_sign(pair, paper):
     chi, compliant, rigid = pair
-    rm = RigidModel(paper, paper.parameters({"chi": chi}))
+    locked = Plant(paper, paper.parameters({"chi": chi})).mechanics.locked((0,))
     for run in (compliant, rigid):
         t, x = run.trajectory.t, run.trajectory.x
         ends = [p.t1 for p in run.phases if p.mode.endswith("stick") and p.t1 < 3.0 - 1e-9]
         assert ends
         for te in ends:
             k = np.nonzero(t == te)[0][-1]
-            torque = float(rm.torque(x[k])[0])
+            torque = float(locked.multipliers(x[k]))
             # the stopper carries ~1e-2 N m while the links stick; at the located separation ~0
             assert abs(torque) < 1e-9
             # locked: on the stopper. The gap is the difference of two angles each held to the solver's atol

@@ -1,0 +1,272 @@
+"""What the rigid modes need of a chain, from the emitted functions only: the active-set rigid model.
+
+Built from the scene's generated Functions (no SymPy, no law written here): the mass matrix M(q), the forcing f
+(every generalised force but the contacts: free flight is M a = f), and per contact its gap delta_i and gap rate
+(delta_i > 0: penetration) and its direction e_i = d(delta_i)/dq, the columns of E(q) (NQ x m). From those:
+
+- the Delassus matrix W = E^T M^-1 E (m x m; W_ii = 1 / I_i, I_i the contact's effective inertia, eq 20);
+- **impacts** (Newton's law per contact, simultaneous impacts as one linear complementarity problem over the
+  touching set A, in the manner of Siconos' event-driven scheme): impulses P_A >= 0 with
+  v+ = v- - W_AA P_A, w = -v+ - chi max(v-, 0) >= 0 and P^T w = 0, i.e. the LCP
+  w = W_AA P + q, q_i = -v-_i - chi_i max(v-_i, 0). Each closing contact leaves at no less than chi_i times its
+  closing speed; a contact that would not close stays (P_i = 0) or is held at zero rate. The impulses are
+  internal (angular momentum about the hip unchanged) and with 0 <= chi <= 1 the kinetic energy does not rise;
+- **locked contacts** (sticking): M a = f - E_S lambda with E_S^T a + (dE_S^T/dt) v = 0, so
+  W_SS lambda = E_S^T a_free + (dE_S^T/dt) v; lambda_i >= 0 is the torque contact i carries. A contact is
+  released when its lambda falls through zero; which of the touching contacts lock is again an LCP
+  (w = W lambda - (E^T a_free + dE^T/dt v), lambda >= 0, w >= 0: no gap accelerating inwards, no pull).
+
+LCPs with at most ``ENUMERATION_MAX`` contacts are solved by enumerating the index sets (exact, and W is positive
+definite for stoppers on distinct joints, so the solution is unique); larger ones by Lemke's complementary pivoting.
+Shapes: x (NX,) theta1..thetaN [rad] then omega1..omegaN [rad/s]; contact vectors (m,) in ``Model.contacts`` order.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import casadi as ca
+import numpy as np
+
+from .contact import Contact, cached
+
+#: LCPs of at most this many contacts are solved by enumeration of the 2^m index sets, larger ones by Lemke
+ENUMERATION_MAX = 4
+#: relative slack of the LCP's sign conditions (W and q are O(1) in SI units for a leg; rounding is ~1e-16)
+LCP_TOL = 1e-12
+
+
+def lcp_enumerate(W: np.ndarray, q: np.ndarray, tol: float = LCP_TOL) -> np.ndarray:
+    """z >= 0 with w = W z + q >= 0 and z^T w = 0, by trying the index sets of the non-zero z in order of size
+    (the empty set first: q >= 0 means nothing acts). For W positive definite the first set that satisfies the
+    signs is the unique solution. Raises ValueError when none does (W not a P-matrix)."""
+    n = len(q)
+    # slack relative to the problem's own scale (no absolute floor: a closing speed of 1e-11 rad/s is an impact)
+    q_scale, w_scale = float(np.max(np.abs(q), initial=0.0)), float(np.max(np.abs(W), initial=0.0))
+    for size in range(n + 1):
+        for chosen in itertools.combinations(range(n), size):
+            z = np.zeros(n)
+            if size:
+                idx = list(chosen)
+                try:
+                    z[idx] = np.linalg.solve(W[np.ix_(idx, idx)], -q[idx])
+                except np.linalg.LinAlgError:
+                    continue
+                if np.any(z[idx] < -tol * float(np.max(np.abs(z)))):
+                    continue
+            w = W @ z + q
+            if np.all(w >= -tol * (q_scale + w_scale * float(np.max(np.abs(z), initial=0.0)))):
+                return np.maximum(z, 0.0)
+    raise ValueError(f"no solution of the LCP by enumeration (W = {W.tolist()}, q = {q.tolist()})")
+
+
+def lcp_lemke(W: np.ndarray, q: np.ndarray, max_pivots: int = 1000) -> np.ndarray:
+    """The LCP of ``lcp_enumerate`` by Lemke's method (covering vector of ones, lexicographic ties broken by the
+    smallest index). Terminates for W positive definite; raises ValueError on a ray or after ``max_pivots``."""
+    n = len(q)
+    if np.all(q >= 0):
+        return np.zeros(n)
+    # tableau rows: w - W z - z0 * 1 = q; basis starts as w; columns 0..n-1 w, n..2n-1 z, 2n the artificial z0
+    T = np.hstack([np.eye(n), -W, -np.ones((n, 1)), q.reshape(-1, 1)]).astype(float)
+    basis = list(range(n))
+    row = int(np.argmin(q))
+    entering = 2 * n
+    for _ in range(max_pivots):
+        T[row] /= T[row, entering]
+        for r in range(n):
+            if r != row:
+                T[r] -= T[r, entering] * T[row]
+        leaving, basis[row] = basis[row], entering
+        if leaving == 2 * n:
+            break
+        entering = leaving + n if leaving < n else leaving - n
+        col = T[:, entering]
+        ratios = np.where(col > 1e-14, T[:, -1] / np.where(col > 1e-14, col, 1.0), np.inf)
+        if not np.isfinite(ratios).any():
+            raise ValueError(f"Lemke's method met a ray (W = {W.tolist()}, q = {q.tolist()})")
+        row = int(np.argmin(ratios))
+    else:
+        raise ValueError(f"Lemke's method did not end in {max_pivots} pivots")
+    z = np.zeros(n)
+    for r, var in enumerate(basis):
+        if n <= var < 2 * n:
+            z[var - n] = T[r, -1]
+    return np.maximum(z, 0.0)
+
+
+def solve_lcp(W: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """The LCP w = W z + q, z >= 0, w >= 0, z^T w = 0: by enumeration up to ENUMERATION_MAX unknowns, else Lemke."""
+    return lcp_enumerate(W, q) if len(q) <= ENUMERATION_MAX else lcp_lemke(W, q)
+
+
+def locked_acceleration(a_free, E, minv_E, bias) -> tuple:
+    """Accelerations and contact torques with the contacts of columns E (their M^-1 e in ``minv_E``, their gaps'
+    curvature terms dE^T/dt v in ``bias``) locked: M a = f - E lambda, E^T a + bias = 0, so
+    (E^T M^-1 E) lambda = E^T a_free + bias and a = a_free - M^-1 E lambda (CasADi expressions; one contact:
+    lambda = I (e^T a_free + bias), I = 1 / (e^T M^-1 e) the effective inertia, eq 20)."""
+    if not E:
+        return a_free, ca.SX(0, 1)
+    if len(E) == 1:
+        lam = (1.0 / ca.dot(E[0], minv_E[0])) * (ca.dot(E[0], a_free) + bias[0])
+        return a_free - minv_E[0] * lam, lam
+    E_S, M_E = ca.horzcat(*E), ca.horzcat(*minv_E)
+    lam = ca.solve(E_S.T @ M_E, ca.vertcat(*[ca.dot(e, a_free) + b for e, b in zip(E, bias)]))
+    return a_free - M_E @ lam, lam
+
+
+def lock_impulse(E, minv_E, rates):
+    """The impulses P that stop the gap rates ``rates`` of the contacts of columns E: (E^T M^-1 E) P = rates (a
+    plastic, bilateral lock; CasADi expressions; one contact: P = I rate)."""
+    if len(E) == 1:
+        return (1.0 / ca.dot(E[0], minv_E[0])) * rates[0]
+    return ca.solve(ca.horzcat(*E).T @ ca.horzcat(*minv_E), ca.vertcat(*rates))
+
+
+class Mechanics:
+    """The rigid model of a scene at one parameter set: free flight, impacts and locked contacts.
+
+    ``contacts`` are the ``Model.contacts(params)`` the gaps and directions come from; ``u`` the joint torques
+    [N m], held constant. Locked sets are tuples of contact indices (sorted); ``()`` is free flight.
+    """
+
+    def __init__(self, model, params, contacts: list[Contact], u=None):
+        self.model, self.contacts = model, list(contacts)
+        self.names = tuple(c.name for c in self.contacts)
+        self.nq, self.nx = int(model.nq), int(model.nx)
+        nq = self.nq
+        x = ca.SX.sym("x", self.nx)
+        self._x = x
+        self._p = list(params.vector)
+        p = ca.DM(self._p)
+        uargs = [ca.DM(list(np.zeros(len(model.inputs)) if u is None else u))] if model.inputs else []
+        mass = ca.reshape(model.function("mass_matrix")(x, p), nq, nq).T    # emitted row-major
+        forcing = model.function("forcing")(x, *uargs, p)
+        gaps = [c.gap_sx(x) for c in self.contacts]
+        self._gap = ca.vertcat(*[g[0] for g in gaps]) if gaps else ca.SX(0, 1)
+        self._rate = ca.vertcat(*[g[1] for g in gaps]) if gaps else ca.SX(0, 1)
+        self._E = [c.direction_sx(x) for c in self.contacts]
+        self._mass, self._a_free = mass, ca.solve(mass, forcing)
+        self._minv_e = [ca.solve(mass, e) for e in self._E]
+        # the gap's acceleration is e^T a + (d rate / dq) v: the second term vanishes for gaps linear in q
+        self._bias = [ca.dot(ca.jacobian(r, x[:nq]).T, x[nq:]) for r in ca.vertsplit(self._rate)] if gaps else []
+        m = len(self.contacts)
+        W = ca.SX(m, m)
+        for i in range(m):
+            for j in range(m):
+                W[i, j] = ca.dot(self._E[i], self._minv_e[j])
+        demand = ca.vertcat(*[ca.dot(e, self._a_free) + b for e, b in zip(self._E, self._bias)]) if m else ca.SX(0, 1)
+        minv_E = ca.horzcat(*self._minv_e) if m else ca.SX(nq, 0)
+        #: (gap, rate, W, M^-1 E, E^T a_free + dE^T/dt v) at a state: everything an event's law needs
+        self._at = ca.Function("contacts_at", [x], [self._gap, self._rate, W, minv_E, demand])
+        self.free_rhs = ca.Function("free", [x], [ca.vertcat(x[nq:], self._a_free)])
+        energy = model.function("mechanical_energy") if model.has("mechanical_energy") else None
+        momentum = model.function("angular_momentum") if model.has("angular_momentum") else None
+        self._energy = ca.Function("energy", [x], [energy(x, p)]) if energy is not None else None
+        self._momentum = ca.Function("momentum", [x], [momentum(x, p)]) if momentum is not None else None
+        self._sets: dict = {}
+
+    # -- numbers at a state ------------------------------------------------------------------------------
+
+    def at(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(gaps (m,) [rad], gap rates (m,) [rad/s], W (m, m) [1/(kg m^2)], M^-1 E (NQ, m), demand (m,)
+        [rad/s^2]) at x; demand = E^T a_free + dE^T/dt v, the gaps' acceleration in free flight."""
+        gap, rate, W, minv_E, demand = self._at(x)
+        m = len(self.contacts)
+        return (np.array(gap).reshape(m), np.array(rate).reshape(m), np.array(W).reshape(m, m),
+                np.array(minv_E).reshape(self.nq, m), np.array(demand).reshape(m))
+
+    def inertia(self, x: np.ndarray, i: int) -> float:
+        """Effective inertia of contact i at x, I_i = 1 / (e_i^T M^-1 e_i) [kg m^2] (eq 20)."""
+        return 1.0 / float(self.at(x)[2][i, i])
+
+    def impact(self, x: np.ndarray, active, chi) -> tuple[np.ndarray, np.ndarray]:
+        """Newton's law over the touching contacts ``active`` (indices) with restitutions ``chi`` (m,): the
+        post-impact state and the impulses P (m,) [N m s] (zero off ``active``), from the LCP above."""
+        active = list(active)
+        _, rate, W, minv_E, _ = self.at(x)
+        P = np.zeros(len(self.contacts))
+        if active:
+            v = rate[active]
+            chi_a = np.asarray(chi, dtype=float)[active]
+            P[active] = solve_lcp(W[np.ix_(active, active)], -v - chi_a * np.maximum(v, 0.0))
+        y = np.array(x, dtype=float)
+        y[self.nq:] -= minv_E @ P
+        return y, P
+
+    def lock(self, x: np.ndarray, S) -> np.ndarray:
+        """The state with the gap rates of the contacts S removed by a plastic impulse along M^-1 E_S (either
+        sign: a bilateral lock of contacts already at rest to within the resting speed; the angular momentum
+        about the hip unchanged)."""
+        idx = list(S)
+        y = np.array(x, dtype=float)
+        if idx:
+            _, rate, W, minv_E, _ = self.at(x)
+            y[self.nq:] -= minv_E[:, idx] @ np.linalg.solve(W[np.ix_(idx, idx)], rate[idx])
+        return y
+
+    def pressed(self, x: np.ndarray, candidates) -> tuple[int, ...]:
+        """Which of the ``candidates`` (touching, at rest relative to their stoppers) the free motion presses
+        into their stoppers: those with lambda > 0 in the acceleration LCP over the candidates."""
+        idx = list(candidates)
+        if not idx:
+            return ()
+        _, _, W, _, demand = self.at(x)
+        lam = solve_lcp(W[np.ix_(idx, idx)], -demand[idx])
+        return tuple(i for i, value in zip(idx, lam) if value > 0)
+
+    def energy(self, x: np.ndarray) -> float:
+        """The rigid model's energy T + V [J] (the emitted ``mechanical_energy``: without the contacts' elastic
+        terms, which belong to the compliant model)."""
+        return float(self._energy(x)) if self._energy is not None else float("nan")
+
+    def momentum(self, x: np.ndarray) -> float:
+        """Angular momentum about the hip [kg m^2/s] (NaN where the scene does not emit it)."""
+        return float(self._momentum(x)) if self._momentum is not None else float("nan")
+
+    # -- a locked set as Functions -----------------------------------------------------------------------
+
+    def locked(self, S: tuple[int, ...]) -> LockedSet:
+        """The dynamics and events of the locked set S (cached per set)."""
+        return cached(self._sets, tuple(S), lambda: LockedSet(self, tuple(S)))
+
+
+class LockedSet:
+    """Free flight with the contacts S locked, as CasADi Functions of x.
+
+    ``rhs(x)`` -> xdot; ``events(x)`` -> (h (m,), dh/dt (m,)) with h_j the gap of a contact j not in S (an event
+    when it rises through zero: an impact) and h_i = lambda_i for i in S (an event when it falls through zero: a
+    release); ``event(k)`` the k-th as a scalar Function (for ``runtime.events.locate``); ``rising[k]`` the
+    direction of event k.
+    """
+
+    def __init__(self, mech: Mechanics, S: tuple[int, ...]):
+        x, nq = mech._x, mech.nq
+        self.S = S
+        a, lam = locked_acceleration(mech._a_free, [mech._E[i] for i in S], [mech._minv_e[i] for i in S],
+                                     [mech._bias[i] for i in S])
+        f = ca.vertcat(x[nq:], a)
+        self.rhs = ca.Function("locked", [x], [f])
+        values, rates, rising = [], [], []
+        for k in range(len(mech.contacts)):
+            if k in S:
+                li = lam[S.index(k)]
+                values.append(li)
+                rates.append(ca.dot(ca.jacobian(li, x).T, f))
+                rising.append(False)
+            else:
+                values.append(mech._gap[k])
+                rates.append(mech._rate[k])
+                rising.append(True)
+        self.rising = tuple(rising)
+        self.events = ca.Function("events", [x], [ca.vertcat(*values), ca.vertcat(*rates)]) if values else None
+        self._one = [ca.Function(f"event{k}", [x], [values[k], rates[k]]) for k in range(len(values))]
+        self.multipliers = ca.Function("lambda", [x], [lam])
+        self._maps: dict = {}
+
+    def event(self, k: int) -> ca.Function:
+        """Event k as x -> (h, dh/dt)."""
+        return self._one[k]
+
+    def mapped(self, n: int) -> ca.Function:
+        """``events`` mapped over n states (cached: a map costs ~0.2 ms to build)."""
+        return cached(self._maps, n, lambda: self.events.map(n))

@@ -1,0 +1,126 @@
+"""The rigid mode run by the scene's generated C step (``runtime.cstep``): one C call for the whole horizon."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..cstep import IMPACT, IMPACT_STICK, STICK, CStep, check_engine
+from ..errors import SettingError
+from ..integrate import SolverOptions
+from ..plant import Plant
+from ..result import Failure, Impact, IntegrationError, Phase, SimResult, Trajectory
+from .base import register
+from .rigid import RESTING_SPEED, START_PENETRATION
+
+
+@register("rigid", ("cstep",))
+class CStepSimulator:
+    """The rigid mode run by the generated C step (``SolverOptions(solver="cstep", step=h)``): fixed RK4 steps
+    of h with the gap crossing located on each step's cubic Hermite, Newton's impact law, sticking and
+    separation, as ``simulators.rigid.RigidSimulator`` does with CVODES (the same model, the same laws; the
+    C step's header says how it locates events). The whole horizon runs in C (``CStep.trace``); this class
+    turns the samples and the event log into the engine's ``SimResult``: samples every dt_out plus both sides
+    of each event, one ``Impact`` per impact (duration 0, impulse I (v_before - v_after)), and the phases
+    ``free`` and ``stick``. Its error falls as h^4 (measured in ``bench/RIGID_RESULTS.md``)."""
+
+    mode = "rigid"
+
+    def __init__(self, plant: Plant, options: SolverOptions, chi: float | None = None):
+        """``options``: solver ``cstep``, checked here against the scene (``check_engine``)."""
+        model, params = plant.model, plant.params
+        options = options.check()
+        check_engine(model, "rigid", options)
+        self.model, self.params, self.options = model, params, options
+        self.contact = plant.contacts[0]
+        chi = float(plant.restitutions(chi)[0])
+        self.every = int(round(options.dt_out / options.step))    # whole (SolverOptions.check)
+        self.start_penetration = START_PENETRATION
+        # a CStep of its own, its parameters set once: runs of one simulator (simulate reuses it) never write them
+        self.cs = CStep(model.where.parent, trace=True)
+        values = {"chi": float(chi), "resting_speed": RESTING_SPEED}
+        fields = [f for f, _ in self.cs.Params._fields_]
+        # the step's fields are the free parameters by name, a stopper's ``knee.k`` as ``knee_k``
+        values.update({k.replace(".", "_"): v for k, v in params.values.items()
+                       if k.replace(".", "_") in fields and k != "chi"})
+        self.cs.set(**values)
+
+    def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> SimResult:
+        """Integrate from t0 to t_end, as ``RigidSimulator.run``; raises IntegrationError carrying the partial
+        result when a step meets or makes a non-finite state or a signal interrupts the run."""
+        x0 = np.asarray(x0, dtype=float)
+        delta = self.contact.gap(x0)[0]
+        if delta > self.start_penetration:
+            state = ", ".join(f"{v:.10g}" for v in x0)
+            raise SettingError(f"initial state ({state}): penetration of the {self.contact.name} stopper "
+                               f"{delta:.3g} rad; the rigid mode needs a gap <= 0")
+        cs = self.cs
+        start = time.perf_counter()
+        h = self.options.step
+        tr = cs.trace(x0, t_end - t0, h, self.every, t0=t0, progress=progress)
+        t, x, ev = tr.t, tr.x, tr.events
+        failure = None
+        if tr.failed:
+            t_next = min(float(t[-1]) + h, float(t_end))
+            failure = Failure(float(t[-1]), x[-1].copy(), t_next,
+                              f"the C step met or made a non-finite state in the step from t = {t[-1]:.9g} s to "
+                              f"{t_next:.9g} s (the state blew up: a start too fast for the step h = {h:g} s?)")
+        elif tr.interrupted is not None:
+            failure = Failure(float(t[-1]), x[-1].copy(), float(t[-1]), f"interrupted by {tr.interrupted}")
+        # samples every dt_out plus both sides of each event, in time order
+        at = np.searchsorted(t, ev["t"], side="right")
+        both_t = np.repeat(ev["t"], 2)
+        both_x = np.empty((2 * len(ev), x.shape[1]))
+        both_x[0::2], both_x[1::2] = ev["x_before"], ev["x_after"]
+        times = np.insert(t, np.repeat(at, 2), both_t)
+        states = np.insert(x, np.repeat(at, 2), both_x, axis=0)
+        stats = {"nsteps": int(tr.steps), "events": int(len(ev)), "capped": tr.capped, "projected": tr.projected,
+                 "event_cap": cs.max_events}
+        traj = Trajectory(times, states, None, stats, time.perf_counter() - start, failure)
+        res = SimResult(traj, self._impacts(ev, cs), self._phases(t, x, ev, cs))
+        if failure is not None:
+            raise IntegrationError(failure, res)
+        return res
+
+    def _impacts(self, ev: np.ndarray, cs: CStep) -> list[Impact]:
+        hit = ev[(ev["kind"] == IMPACT) | (ev["kind"] == IMPACT_STICK)]
+        if not len(hit):
+            return []
+        model = self.model
+        if model.has("angular_momentum"):
+            both = np.vstack([hit["x_before"], hit["x_after"]])
+            H = np.array(model.function("angular_momentum").map(len(both))(both.T, list(self.params.vector))).ravel()
+            dH = H[len(hit):] - H[:len(hit)]
+        else:
+            dH = np.full(len(hit), np.nan)
+        name = self.contact.name
+        nq = model.nq
+        out = []
+        for e, d in zip(hit, dH):
+            inertia = cs.effective_inertia(e["x_before"])
+            out.append(Impact(t=float(e["t"]), duration=0.0, angles=tuple(float(a) for a in e["x_before"][:nq]),
+                              v_before=float(e["v_before"]), v_after=float(e["v_after"]),
+                              chi=-float(e["v_after"]) / float(e["v_before"]) if e["v_before"] else float("nan"),
+                              energy_lost=float(e["energy_before"] - e["energy_after"]),
+                              impulse=inertia * float(e["v_before"] - e["v_after"]), max_penetration=0.0,
+                              momentum_change=float(d), contact=name, inertia=inertia))
+        return out
+
+    @staticmethod
+    def _phases(t: np.ndarray, x: np.ndarray, ev: np.ndarray, cs: CStep) -> list[Phase]:
+        """free / stick stretches from the event log, one per stretch between events as in ``RigidSimulator``
+        (a lock at the very start opens the run in stick)."""
+        mode, t_open, e_open = "free", float(t[0]), cs.energy(x[0])
+        phases = []
+        for e in ev:
+            new = "stick" if int(e["kind"]) in (IMPACT_STICK, STICK) else "free"
+            te = float(e["t"])
+            if te > t_open or phases:
+                phases.append(Phase(mode, t_open, te, e_open, float(e["energy_before"])))
+            mode, t_open, e_open = new, te, float(e["energy_after"])
+        phases.append(Phase(mode, t_open, float(t[-1]), e_open, cs.energy(x[-1])))
+        return phases
+
+    def describe(self) -> dict:
+        return {"simulator": "cstep", "solver": "cstep", "step": self.options.step, "contacts": 1}

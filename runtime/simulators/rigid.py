@@ -1,0 +1,262 @@
+"""The event-driven rigid mode: the k -> infinity reference for the compliant model, for any set of stoppers.
+
+Between events the chain moves with a set S of its contacts locked (``runtime.mechanics``: S empty is free
+flight, M a = f), integrated by CVODES or IDAS (the caller's solver). The events, located to 1e-14 by Newton steps
+on re-integrations (``runtime.events``), are
+
+- a free contact's gap rising through zero (closing): an impact. The touching contacts (gap within
+  ``TOUCH`` of zero, the locked ones among them) take impulses from one LCP (Newton's law per contact,
+  simultaneous impacts); the impulses are internal, so the angular momentum about the hip is unchanged;
+- a locked contact's torque lambda falling through zero: a release (the set left locked is the acceleration
+  LCP's answer over the others).
+
+Sticking: when an impact leaves touching contacts with less than ``resting_speed`` of opening speed while the free
+motion presses them in (the acceleration LCP), those are made plastic (the impact re-solved with chi = 0 there)
+and locked. That ends the accumulation of ever smaller impacts a chatter would be.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import events
+from ..contact import cached
+from ..errors import SettingError
+from ..integrate import Integrator, SolverFailure, SolverOptions, next_chunk, uniform
+from ..mechanics import LockedSet
+from ..plant import Plant
+from ..result import Impact, Recorder, SimResult
+from .base import register
+
+#: rad/s: an impact leaving less opening speed than this, with the contact pressed in, is made plastic and locked
+RESTING_SPEED = 1e-5
+#: rad: a start with more penetration than this is refused (the rigid mode lives at gap <= 0)
+START_PENETRATION = 1e-12
+#: rad: a contact whose gap is within this of zero at an impact is touching and takes part in it
+TOUCH = 1e-12
+MAX_EVENTS = 1_000_000
+#: output intervals: the shortest integrator call after an event (below it the calls' overhead dominates)
+MIN_CHUNK = 8
+#: the call after an event spans at least this many times the time since the previous event
+CHUNK_FACTOR = 2.0
+
+
+@register("rigid", ("cvodes", "idas"))
+class RigidSimulator:
+    """Integrates the rigid mode between events; see the module docstring.
+
+    ``chi``: one restitution for every stopper, or one per stopper (default each stopper's nominal one);
+    ``adaptive_chunk``: shorten the integrator calls after events (False: every call spans ``options.chunk``)."""
+
+    mode = "rigid"
+
+    def __init__(self, plant: Plant, options: SolverOptions | None = None, chi=None,
+                 resting_speed: float = RESTING_SPEED, max_events: int = MAX_EVENTS, adaptive_chunk: bool = True):
+        if not plant.contacts:
+            raise SettingError(f"scene {plant.model.scene!r} has no stopper: the rigid-impact mode needs one")
+        self.plant, self.mech = plant, plant.mechanics
+        self.chi = plant.restitutions(chi)
+        self.options = (options or SolverOptions()).check()
+        self.resting_speed, self.max_events, self.adaptive_chunk = resting_speed, max_events, adaptive_chunk
+        self._integrators: dict = {}
+
+    def describe(self) -> dict:
+        """What runs: the method and the solver the phases are integrated with."""
+        return {"simulator": "rigid", "solver": self.options.solver, "contacts": len(self.mech.contacts)}
+
+    def integrator(self, S: tuple[int, ...]) -> Integrator:
+        """The integrator of the locked set S (free flight for S = ())."""
+        return cached(self._integrators, S, lambda: Integrator(self.plant.model, self.plant.params, self.options,
+                                                               rhs=self.mech.locked(S).rhs))
+
+    def run(self, x0, t_end: float, t0: float = 0.0, progress=None, until_separation: bool = False) -> SimResult:
+        """Integrate to t_end (or, with ``until_separation``, until every contact locked is released). Phases are
+        'free' and 'stick' (``Phase.locked`` names the locked contacts); raises IntegrationError carrying the
+        partial result."""
+        x = np.asarray(x0, dtype=float)
+        S = self._initial_set(x)
+        rec = Recorder(t0, x, 0, False, _mode(S), self.mech.energy, locked=self._names(S))
+        rec.stats["events"] = 0
+        o = self.options
+        # seconds per integrator call: o.chunk, shortened after a bounce to about twice the time since the previous
+        # event and doubled after each call without an event. The part of a call past an event is thrown away, and
+        # with events every ~0.15 s a full 0.5 s chunk wasted most of the work (chi = 0.8, 20 s: 95.7k CVODES steps
+        # with fixed 0.5 s chunks)
+        chunk, last_event = o.chunk, t0
+        while rec.t < t_end - 1e-12 * max(1.0, abs(t_end)):
+            t, x = rec.t, rec.x
+            grid = next_chunk(t, t0, t_end, o.dt_out, chunk)
+            span, n = uniform(t, grid)
+            integ, locked = self.integrator(S), self.mech.locked(S)
+            try:
+                xf, _, st = integ.sample(x, span, n)
+            except SolverFailure as exc:
+                rec.fail(t, x, t + span, exc.at(t))
+            hit = _first_event(locked, x, xf, span / n)
+            if hit is None:
+                rec.take_samples(grid, xf, st)
+                rec.tick(progress)
+                if n > 1 and self.adaptive_chunk:
+                    chunk = min(o.chunk, 2 * chunk)
+                continue
+            k, which = hit
+            rec.take_samples(grid[:k], xf[:k], st)   # samples before the event; it lies in (rec.t, grid[k]]
+            te, xe, kind = self._locate(locked, integ, rec, grid[k], which)
+            rec.extend([te], [xe])
+            rec.stats["events"] += 1
+            if rec.stats["events"] > self.max_events:
+                rec.fail(te, xe, te, f"more than {self.max_events} events (an accumulation the sticking switch did "
+                         "not catch)")
+            # after a bounce the next call spans a power of two times MIN_CHUNK output intervals, about CHUNK_FACTOR
+            # times the time since the previous event: few distinct call lengths, so the cached integrators are
+            # reused (building one costs ~3 ms)
+            n_want = max(MIN_CHUNK, CHUNK_FACTOR * (te - last_event) / o.dt_out)
+            short = min(o.chunk, MIN_CHUNK * 2 ** math.ceil(math.log2(n_want / MIN_CHUNK)) * o.dt_out)
+            last_event = te
+            new_S, x_plus = self._event(kind, S, te, xe, rec)
+            if new_S is None:      # a graze: no impact, free flight goes on from the located state
+                rec.tick(progress)
+                continue
+            rec.switch_mode(_mode(new_S), x_plus, locked=self._names(new_S))
+            # sticking, and the swing after a separation, last: short calls there cost restarts (chi = 0.001)
+            bounce = kind[0] == "impact" and not new_S and not S
+            chunk = short if bounce and self.adaptive_chunk else o.chunk
+            left_locked, S = bool(S) and not new_S, new_S
+            if until_separation and left_locked:
+                break
+            rec.tick(progress)
+        return rec.result()
+
+    # -- events ------------------------------------------------------------------------------------------
+
+    def _locate(self, locked: LockedSet, integ, rec: Recorder, tb: float, which: list[tuple[int, tuple | None]]):
+        """The earliest of the events ``which`` (index, (h, dh/dt) at tb or None) in (rec.t, tb]: time, state and
+        (kind, index) with kind 'impact' (a gap closing) or 'release' (a locked torque falling through zero)."""
+        best = None
+        for k, ends in which:
+            te, xe = events.locate(locked.event(k), integ, rec.t, rec.x, tb, rising=locked.rising[k], end=ends)
+            if best is None or te < best[0]:
+                best = (te, xe, ("impact" if locked.rising[k] else "release", k))
+        return best
+
+    def _event(self, kind, S: tuple[int, ...], te: float, xe: np.ndarray, rec: Recorder):
+        """The new locked set and the state after the event (None, None: a graze, nothing happens)."""
+        what, k = kind
+        mech = self.mech
+        if what == "release":
+            rest = tuple(i for i in S if i != k)
+            return self._lockable(xe, rest), xe
+        rate = mech.at(xe)[1]
+        if rate[k] <= 0:
+            # not closing: a graze (the gap's cubic peaked at ~0 between samples) or a state resting on the stopper
+            # read a few ulps inside by rounding. Resting and pressed, the contact locks (a relative speed below
+            # resting_speed removed); else free flight goes on
+            new_S = self._lockable(xe, S + (k,)) if abs(rate[k]) < self.resting_speed else ()
+            if k not in new_S:
+                return None, None
+            return new_S, mech.lock(xe, new_S)
+        return self._impact(te, xe, S, rec)
+
+    def _lockable(self, x: np.ndarray, candidates) -> tuple[int, ...]:
+        """Of the candidates, those at rest on their stoppers that the free motion presses in (sorted)."""
+        gap, rate = self.mech.at(x)[:2]
+        resting = [i for i in candidates if gap[i] > -TOUCH and abs(rate[i]) < self.resting_speed]
+        return tuple(sorted(self.mech.pressed(x, resting)))
+
+    def _impact(self, te: float, xe: np.ndarray, S: tuple[int, ...], rec: Recorder):
+        """Newton's law over the touching contacts; those left at rest and pressed in are made plastic and lock."""
+        mech = self.mech
+        gap, v_before = mech.at(xe)[:2]
+        active = sorted(set(np.nonzero(gap > -TOUCH)[0].tolist()) | set(S))
+        x_plus, P = mech.impact(xe, active, self.chi)
+        new_S = self._lockable(x_plus, active)
+        if new_S:
+            chi = self.chi.copy()
+            chi[list(new_S)] = 0.0
+            x_plus, P = mech.impact(xe, active, chi)
+        self._record(te, xe, x_plus, P, v_before, active, rec)
+        return new_S, x_plus
+
+    def _record(self, te, xe, x_plus, P, v_before, active, rec: Recorder) -> None:
+        """One Impact per contact that closed and took an impulse (a touching contact the others' impulses open
+        takes none and has no impact); simultaneous impacts share the energy lost in proportion to
+        P_i (v-_i + v+_i) / 2, each contact's part of the kinetic energy the impulses removed."""
+        mech = self.mech
+        _, v_after, W = mech.at(x_plus)[:3]
+        closing = [i for i in active if v_before[i] > 0 and P[i] > 0]
+        lost = mech.energy(xe) - mech.energy(x_plus)
+        dH = mech.momentum(x_plus) - mech.momentum(xe)
+        share = {i: P[i] * (v_before[i] + v_after[i]) / 2 for i in active}
+        total = sum(share.values())
+        for i in closing:
+            rec.impacts.append(Impact(
+                t=float(te), duration=0.0, angles=tuple(float(a) for a in xe[:mech.nq]), inertia=1.0 / float(W[i, i]),
+                v_before=float(v_before[i]), v_after=float(v_after[i]), chi=-float(v_after[i]) / float(v_before[i]),
+                energy_lost=lost if len(closing) == len(active) == 1 else
+                (lost * share[i] / total if total else 0.0),
+                impulse=float(P[i]), max_penetration=0.0, momentum_change=dH, contact=mech.names[i]))
+
+    def _initial_set(self, x: np.ndarray) -> tuple[int, ...]:
+        gap = self.mech.at(x)[0]
+        for c, g in zip(self.mech.contacts, gap):
+            if g > START_PENETRATION:
+                raise SettingError(f"initial state {tuple(float(v) for v in x)}: penetration of the {c.name} "
+                                   f"stopper {g:.3g} rad; the rigid mode needs every gap <= {START_PENETRATION:g}")
+        return self._lockable(x, range(len(gap)))
+
+    def _names(self, S: tuple[int, ...]) -> tuple[str, ...]:
+        return tuple(self.mech.names[i] for i in S)
+
+
+def _mode(S: tuple[int, ...]) -> str:
+    return "stick" if S else "free"
+
+
+def _first_event(locked: LockedSet, x: np.ndarray, xf: np.ndarray, h: float):
+    """(k, [(index, ends)]): k the index of the first sample past an event (None: no event), the events crossing
+    there with (h, dh/dt) at that sample (None for a graze). An event: a free gap turning positive or a locked
+    torque negative. A gap that rises above zero and falls back between two samples is caught from the cubic
+    through the samples' gaps and rates."""
+    if locked.events is None:
+        return None
+    both = np.vstack([x, xf])
+    g, d = (np.array(v).reshape(-1, len(both)) for v in locked.mapped(len(both))(both.T))
+    first: dict[int, list] = {}
+    for j, rising in enumerate(locked.rising):
+        hit = _crossing(g[j], d[j], rising, h)
+        if hit is not None:
+            first.setdefault(hit[0], []).append((j, hit[1]))
+    if not first:
+        return None
+    k = min(first)
+    return k, first[k]
+
+
+def _crossing(g: np.ndarray, d: np.ndarray, rising: bool, h: float):
+    """(k, ends) of one event function on the samples (index 0 the call's start), or None."""
+    if not rising:
+        below = np.nonzero(g[1:] < 0)[0]
+        if not len(below):
+            return None
+        k = int(below[0])
+        return k, (float(g[k + 1]), float(d[k + 1]))
+    up = np.nonzero(g[1:] > 0)[0]
+    last = int(up[0]) + 1 if len(up) else len(g)
+    for k in np.nonzero((d[:last - 1] > 0) & (d[1:last] < 0))[0] + 1:
+        if _cubic_max(g[k - 1], g[k], d[k - 1] * h, d[k] * h) > 0:
+            return int(k) - 1, None     # a graze: the sample past it is not across the zero
+    if not len(up):
+        return None
+    k = last - 1
+    return k, (float(g[k + 1]), float(d[k + 1]))
+
+
+def _cubic_max(g0: float, g1: float, d0: float, d1: float, n: int = 64) -> float:
+    """Largest value on [0, 1] of the cubic Hermite with end values g0, g1 and end slopes d0, d1
+    (slopes per unit interval: rates times the interval length)."""
+    s = np.linspace(0.0, 1.0, n)
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    return float(np.max(h00 * g0 + h10 * d0 + h01 * g1 + h11 * d1))

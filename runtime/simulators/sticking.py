@@ -1,0 +1,226 @@
+"""Compliant runs with a sticking mode: every chi at k = 1e12 without the integrator crawling.
+
+For chi below ~0.6 a stopper chatters and then sticks: it carries the links' relative load at a static
+penetration of ~1e-14 rad (tens of ulps of theta), and plain CVODES crawls (measured on the paper's knee at
+chi = 0.4: 2.5M steps for 3 s; at chi = 0.2: CV_TOO_MUCH_WORK at t = 1.17 s after 5.9M steps).
+
+Here the compliant model runs as usual until, at an output sample, some contacts are in contact (gap > 0, contact
+law k delta + c delta' > 0), slower than ``LOCK_SPEED`` and pressed in by the free motion (the acceleration LCP of
+``runtime.mechanics``). Those are locked (the rigid model's constrained dynamics, their torques lambda as the
+outputs) until one of the torques falls through zero or another contact closes, located to 1e-14; the compliant
+model resumes from that state (the locked contacts on their stoppers, at rest relative to them).
+
+Bookkeeping at the switch into sticking: the remaining relative speeds are removed by a plastic impulse along
+M^-1 E (angular momentum unchanged; kinetic energy below I delta'^2 / 2 per contact lost, delta' below
+``LOCK_SPEED``), the penetrations are set to zero (their elastic energy k delta^2 / 2 lost). Both are reported per
+switch; nothing is gained anywhere. A chatter cascade the compliant integrator cannot afford is handed to the
+rigid mode (the registry's, with the caller's solver) until every contact it locked is released.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import events
+from ..integrate import Integrator, SolverFailure, SolverOptions, next_chunk, uniform
+from ..plant import Plant
+from ..result import STAT_KEYS, IntegrationError, ModeSwitch, Phase, Recorder, SimResult
+from .base import register, select
+
+LOCK_SPEED = 1e-3   # rad/s; measured: the loss I v^2/2 at the switch is then < 4e-11 J
+CASCADE_BUDGET = 5_000    # compliant steps per output interval before a chatter cascade is handed over
+# a failure counts as a chatter cascade only near a stopper and slow; measured at the 62 handovers of
+# chi = 0.2..0.6 over 20 s: |delta| <= 1.1e-5 rad, |delta'| <= 0.058 rad/s at the last good sample
+CASCADE_GAP = 1e-3        # rad
+CASCADE_SPEED = 0.5       # rad/s
+
+
+@register("sticking", ("cvodes", "idas"))
+class StickingSimulator:
+    """Compliant integration (CVODES or IDAS) with the rigid sticking mode; see the module docstring.
+
+    ``run`` returns a SimResult whose phases are 'compliant', 'stick', 'rigid-free' and 'rigid-stick', whose
+    switches are the entries into sticking ('stick', one per contact locked) and the cascades handed to the rigid
+    mode ('handover'), and whose impacts are those of the handovers (the compliant ones are measured afterwards by
+    ``impacts.ImpactFinder`` on ``measurer``)."""
+
+    mode = "compliant"
+
+    def __init__(self, plant: Plant, options: SolverOptions | None = None, lock_speed: float = LOCK_SPEED):
+        self.options = (options or SolverOptions()).check()
+        model, params = plant.model, plant.params
+        budget = min(self.options.max_num_steps, CASCADE_BUDGET)
+        self.compliant = Integrator(model, params, SolverOptions(**{**self.options.__dict__, "max_num_steps": budget}),
+                                    u=plant.u)
+        self.rigid = select("rigid", self.options.solver)(plant, self.options)
+        # the caller's own step budget, for failures that are not chatter cascades (a BDF order cap or a
+        # very tight tolerance can need more than CASCADE_BUDGET steps for one ordinary impact)
+        self.full = Integrator(model, params, self.options, u=plant.u) if budget < self.options.max_num_steps else None
+        #: the integrator the compliant impacts' windows are re-integrated with (the caller's step budget)
+        self.measurer = self.full or self.compliant
+        self.plant, self.mech, self.contacts = plant, plant.mechanics, plant.contacts
+        self.lock_speed = lock_speed
+
+    def describe(self) -> dict:
+        return {"simulator": "sticking", "solver": self.options.solver, "contacts": len(self.contacts)}
+
+    def _stick_at(self, xs: np.ndarray, impulse: np.ndarray):
+        """(sample, locked set) of the first sample with contacts in contact, pressed by their law, slower than the
+        lock speed and pressed in by the free motion; None when there is none. Only samples next to a growth of a
+        contact's impulse (its switched torque positive there) can be in contact, so the contacts are probed there
+        alone."""
+        grew = np.diff(impulse, axis=0, prepend=np.zeros((1, impulse.shape[1]))) > 0   # interval i ends at sample i
+        near_each = grew | np.vstack([grew[1:], np.zeros((1, grew.shape[1]), dtype=bool)])
+        near = np.nonzero(near_each.any(axis=1))[0]
+        if not len(near):
+            return None
+        sub = xs[near]
+        slow = np.zeros((len(near), len(self.contacts)), dtype=bool)
+        for j, c in enumerate(self.contacts):
+            delta, rate = c.gaps(sub).T
+            law = c.forces(sub, np.zeros_like(sub))[:, 0]
+            slow[:, j] = (delta > 0) & (law > 0) & (np.abs(rate) < self.lock_speed)
+        inside = np.column_stack([c.gaps(sub)[:, 0] > 0 for c in self.contacts])
+        for row in np.nonzero(slow.any(axis=1))[0]:
+            if np.any(inside[row] & ~slow[row]):
+                continue    # another contact is in the middle of an impact: the compliant model finishes it
+            S = tuple(sorted(self.mech.pressed(xs[near[row]], np.nonzero(slow[row])[0].tolist())))
+            if S:
+                return int(near[row]), S
+        return None
+
+    def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> SimResult:
+        rec = Recorder(t0, np.asarray(x0, dtype=float), len(self.contacts), True, "compliant", self.mech.energy)
+        rec.stats["stick_phases"] = 0
+        o = self.options
+        S: tuple[int, ...] = ()
+        while rec.t < t_end - 1e-12 * max(1.0, abs(t_end)):
+            t, x = rec.t, rec.x
+            grid = next_chunk(t, t0, t_end, o.dt_out, o.chunk)
+            span, n = uniform(t, grid)
+            integ = self.compliant if not S else self.rigid.integrator(S)
+            try:
+                xf, qf, st = integ.sample(x, span, n)
+            except SolverFailure as exc:
+                if S:
+                    rec.fail(t, x, t + span, exc.at(t))
+                self._recover(rec, grid, t_end)
+                rec.tick(progress)
+                continue
+            if not S:
+                hit = self._stick_at(xf, qf)
+                if hit is None:
+                    rec.take_samples(grid, xf, st, qf)
+                else:
+                    k, S = hit
+                    rec.take_samples(grid[:k + 1], xf[:k + 1], st, qf[:k + 1])
+                    self._enter_stick(rec, S)
+            else:
+                S = self._locked_chunk(rec, S, integ, grid, xf, st)
+            rec.tick(progress)
+        return rec.result()
+
+    def _locked_chunk(self, rec: Recorder, S, integ, grid, xf, st) -> tuple[int, ...]:
+        """Take a locked chunk up to its first event (a torque falling through zero, another contact closing);
+        at the event the compliant model resumes (returns ())."""
+        locked = self.mech.locked(S)
+        values = np.array(locked.mapped(len(xf))(xf.T)[0]).reshape(-1, len(xf))
+        crossed = [np.nonzero(values[j] > 0 if up else values[j] < 0)[0] for j, up in enumerate(locked.rising)]
+        firsts = [(int(c[0]), j) for j, c in enumerate(crossed) if len(c)]
+        if not firsts:
+            rec.take_samples(grid, xf, st)
+            return S
+        k = min(firsts)[0]
+        rec.take_samples(grid[:k], xf[:k], st)
+        best = None
+        for kk, j in firsts:
+            if kk == k:
+                te, xe = events.locate(locked.event(j), integ, rec.t, rec.x, grid[k], rising=locked.rising[j])
+                best = (te, xe) if best is None or te < best[0] else best
+        rec.extend([best[0]], [best[1]])
+        rec.switch_mode("compliant")
+        return ()
+
+    def _recover(self, rec: Recorder, grid: np.ndarray, t_end: float) -> None:
+        """A compliant chunk failed: replay it; hand a chatter cascade to the rigid mode, retry anything else
+        with the caller's full step budget, and fail (IntegrationError) when that does not get through."""
+        # the cascade budget first, then the caller's full one; either may end on a cascade (the full budget
+        # got as far as one at chi 0.5, rtol 1e-12, after the cascade budget failed at a fast impact)
+        for integ in (self.compliant, self.full) if self.full is not None else (self.compliant,):
+            failure, part = integ.replay(rec.x, rec.t, tuple(g for g in grid - rec.t if g > 1e-15))
+            rec.take(part)
+            if failure is None:
+                return
+            if self._cascading(rec.x) is not None:
+                self._cascade(rec, t_end, failure.reason + self.compliant.hint(failure))
+                return
+        rec.fail(failure.t, failure.x, failure.t_next, failure.reason + " -- not a chatter cascade (no stopper is "
+                 "slow at its limit), so not handed to the rigid mode" + self.compliant.hint(failure))
+
+    def _cascading(self, x: np.ndarray) -> int | None:
+        """The contact slow at its stopper (a chatter cascade), or None."""
+        gap, rate = self.mech.at(x)[:2]
+        near = np.nonzero((np.abs(gap) < CASCADE_GAP) & (np.abs(rate) < CASCADE_SPEED))[0]
+        return int(near[np.argmin(np.abs(gap[near]))]) if len(near) else None
+
+    def _cascade(self, rec: Recorder, t_end: float, reason: str) -> None:
+        """Hand a chatter cascade to the rigid mode until the contacts it locks are released."""
+        t, x = rec.t, rec.x
+        j = self._cascading(x)
+        gap, rate = self.mech.at(x)[:2]
+        e0 = self.mech.energy(x)
+        start = self._finish_contacts(x, gap, rate)
+        try:
+            sub = self.rigid.run(start, t_end, t0=t, until_separation=True)
+        except IntegrationError as exc:
+            why = exc.failure.reason
+            rec.fail(t, x, t_end, why if why.startswith("interrupted") else
+                     f"the rigid mode, finishing a chatter cascade from t = {t:.9g} s, failed at "
+                     f"t = {exc.failure.t:.9g} s: {why}")
+        tr = sub.trajectory
+        rec.phases.append(Phase("compliant", rec.phase_t0, t, rec.phase_e0, e0))
+        rec.take_samples(tr.t[1:], tr.x[1:], {k: tr.stats.get(k, 0) for k in STAT_KEYS})
+        rec.stats["handovers"] = rec.stats.get("handovers", 0) + 1
+        rec.impacts += sub.impacts
+        rec.phases += [Phase(f"rigid-{p.mode}", p.t0, p.t1, p.energy0, p.energy1, p.locked) for p in sub.phases]
+        rec.switches.append(ModeSwitch("handover", t, speed=rate[j], penetration=max(gap[j], 0.0),
+                                       energy_lost=e0 - self.mech.energy(start), t_end=float(tr.t[-1]),
+                                       impacts=len(sub.impacts), reason=reason, contact=self.contacts[j].name))
+        rec.mode, rec.phase_t0, rec.phase_e0 = "compliant", rec.t, self.mech.energy(rec.x)
+        rec.locked = ()
+
+    def _finish_contacts(self, x: np.ndarray, gap: np.ndarray, rate: np.ndarray) -> np.ndarray:
+        """The contacts in progress finished as rigid impacts at zero penetration: the closing ones with their
+        restitution, the opening ones locked at zero rate."""
+        inside = [j for j in np.argsort([c.joint for c in self.contacts]) if gap[j] > 0]
+        y = x
+        for j in inside:       # proximal first: projecting a joint moves the distal links' gaps
+            y = self.contacts[j].project(y)
+        opening = [j for j in inside if rate[j] <= 0]
+        closing = [j for j in inside if rate[j] > 0]
+        if opening:
+            y = self.mech.lock(y, opening)
+        if closing:
+            y, _ = self.mech.impact(y, closing, self.rigid.chi)
+        return y
+
+    def _enter_stick(self, rec: Recorder, S: tuple[int, ...]) -> None:
+        """Lock the contacts S: a plastic impulse on their remaining relative speeds, their penetrations set to
+        zero; one 'stick' switch per contact, the energy removed shared by each one's kinetic and elastic part."""
+        x = rec.x
+        gap, rate, W = self.mech.at(x)[:3]
+        locked = self.mech.lock(x, S)
+        for j in sorted(S, key=lambda i: self.contacts[i].joint):
+            locked = self.contacts[j].project(locked)
+        lost = self.mech.energy(x) - self.mech.energy(locked)
+        idx = list(S)
+        P = np.linalg.solve(W[np.ix_(idx, idx)], rate[idx])
+        parts = [P[n] * rate[j] / 2 + self.contacts[j].elastic_energy(x) for n, j in enumerate(idx)]
+        total = sum(parts)
+        for n, j in enumerate(idx):
+            rec.switches.append(ModeSwitch("stick", rec.t, speed=rate[j], penetration=gap[j],
+                                           energy_lost=lost if len(idx) == 1 else
+                                           (lost * parts[n] / total if total else 0.0),
+                                           contact=self.contacts[j].name))
+        rec.switch_mode("stick", locked, locked=tuple(self.contacts[j].name for j in S))
+        rec.stats["stick_phases"] += 1

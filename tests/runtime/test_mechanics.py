@@ -1,0 +1,177 @@
+"""The active-set rigid model (``runtime.mechanics``): the LCP solvers against each other, Newton's law over
+simultaneous impacts, locked contacts, and the rigid mode with several stoppers (leg3, arm4)."""
+
+import numpy as np
+import pytest
+
+from selfimpact.runtime import Model, simulate
+from selfimpact.runtime.mechanics import ENUMERATION_MAX, lcp_enumerate, lcp_lemke, solve_lcp
+from selfimpact.runtime.plant import Plant
+
+# leg3 exactly at its knee limit (theta2 = theta1) and its plantarflexion limit (theta3 - theta2 = 0.6981), both
+# closing (knee rate omega2 - omega1 = 1, plantar rate -(omega3 - omega2) = 2 rad/s): both take impulses
+BOTH_LIMITS = np.array([-0.3, -0.3, -0.3 + 0.6981, 0.0, 1.0, -1.0])
+
+
+@pytest.fixture(scope="module")
+def leg3():
+    return Model.load("leg3")
+
+
+def _complementary(W, q, z, tol):
+    w = W @ z + q
+    return np.all(z >= 0) and np.all(w >= -tol) and abs(float(z @ w)) <= tol
+
+
+def test_enumeration_and_lemke_agree_on_random_problems():
+    """Random SPD W (a P-matrix: the LCP has one solution) of sizes 1..7 with q of either sign: both solvers
+    satisfy the conditions to 1e-10 (the entries are O(1): round-off ~1e-15) and agree to 1e-9."""
+    rng = np.random.default_rng(25)
+    for n in range(1, 8):
+        for _ in range(40):
+            A = rng.normal(size=(n, n))
+            W = A @ A.T + 0.1 * np.eye(n)
+            q = rng.normal(size=n)
+            z1, z2 = lcp_enumerate(W, q), lcp_lemke(W, q)
+            assert _complementary(W, q, z1, 1e-10) and _complementary(W, q, z2, 1e-10)
+            assert np.allclose(z1, z2, rtol=1e-9, atol=1e-12)
+    # the dispatch: enumeration up to ENUMERATION_MAX unknowns (documented), Lemke above
+    W, q = np.eye(ENUMERATION_MAX + 1), -np.ones(ENUMERATION_MAX + 1)
+    assert np.allclose(solve_lcp(W, q), 1.0)
+
+
+def test_a_tiny_closing_speed_still_gets_its_impulse():
+    """No absolute slack: a closing speed of 2e-11 rad/s is an impact like any other (an absolute 1e-12 slack
+    once let it through unresolved, leaving the contact closing after the 'impact')."""
+    W, q = np.array([[20.0]]), np.array([-2.8e-11])
+    for solve in (lcp_enumerate, lcp_lemke):
+        assert solve(W, q)[0] == pytest.approx(1.4e-12, rel=1e-12)
+
+
+def test_simultaneous_impact_follows_newton_per_contact(leg3):
+    """At both limits, both closing: each contact that takes an impulse leaves at exactly chi times its closing
+    speed (1e-12 relative), H about the hip is unchanged (internal impulses; 1e-13 of its scale), the kinetic energy
+    lost equals sum P_i (v-_i + v+_i) / 2 (1e-12) and vanishes at chi = 1 (1e-12 of T)."""
+    mech = Plant(leg3, leg3.parameters()).mechanics
+    names = mech.names
+    both = [names.index("knee"), names.index("ankle_plantar")]
+    x = BOTH_LIMITS
+    _, v_before = mech.at(x)[:2]
+    for chi in (0.0, 0.3, 0.8, 1.0):
+        chis = np.full(len(names), chi)
+        xp, P = mech.impact(x, both, chis)
+        v_after = mech.at(xp)[1]
+        assert np.all(P[both] > 0) and np.all(np.delete(P, both) == 0)
+        assert np.allclose(v_after[both], -chi * v_before[both], rtol=1e-12, atol=1e-14)
+        assert mech.momentum(xp) == pytest.approx(mech.momentum(x), abs=1e-13 * (1 + abs(mech.momentum(x))))
+        lost = mech.energy(x) - mech.energy(xp)
+        assert lost == pytest.approx(float(P @ (v_before + v_after)) / 2, rel=1e-10, abs=1e-13)
+        if chi == 1.0:
+            assert abs(lost) < 1e-12 * abs(mech.energy(x))
+
+
+def test_a_contact_opened_by_the_others_takes_no_impulse(leg3):
+    """Complementarity: at both limits with the plantar stop closing slowly, the knee's impulse opens it faster
+    than chi times its closing speed, so it takes none and records no impact (it would read chi_eff > 1)."""
+    x0 = np.array([-0.3, -0.3, -0.3 + 0.6981, 0.0, 1.0, 0.0])
+    run = simulate(leg3, t_end=0.01, x0=x0, mode="rigid")
+    first = [im for im in run.impacts if im.t < 1e-9]
+    assert [im.contact for im in first] == ["knee"]
+    mech = Plant(leg3, leg3.parameters()).mechanics
+    _, P = mech.impact(x0, [mech.names.index("knee"), mech.names.index("ankle_plantar")], np.full(4, 0.6))
+    assert P[mech.names.index("ankle_plantar")] == 0.0
+
+
+def test_the_rigid_mode_resolves_both_limits_at_once(leg3):
+    """The run starting at both limits: one event with an impact per contact at the same time, Newton's law on
+    each (leg3's knee chi 0.8, plantar 0.6), and every later impact following its stopper's chi, but for the
+    last of an accumulation, made plastic (chi 0) where its contact then locks (a 'stick' phase naming it)."""
+    run = simulate(leg3, t_end=0.3, x0=BOTH_LIMITS, mode="rigid")
+    first = [im for im in run.impacts if im.t < 1e-9]
+    assert sorted(im.contact for im in first) == ["ankle_plantar", "knee"]
+    chi = {"knee": 0.8, "ankle_plantar": 0.6, "ankle_dorsi": 0.6, "hip_flexion": 0.5}
+    locks = {(p.t0, name) for p in run.phases if p.mode == "stick" for name in p.locked}
+    for im in run.impacts:
+        want = 0.0 if (im.t, im.contact) in locks else chi[im.contact]
+        assert im.chi == pytest.approx(want, abs=1e-9)
+        assert im.energy_lost >= 0
+    assert any(im.chi == 0 for im in run.impacts)     # the plantar stop's chatter ends locked
+    assert run.verdict.status == "pass"
+
+
+def test_energy_is_conserved_at_chi_one_through_simultaneous_impacts(leg3):
+    """Every stopper elastic, starting at both limits: 2 s with the simultaneous impact and ~15 more; T + V holds to
+    5e-10 of |E| (measured 2.6e-10: CVODES at rtol 1e-10 between events, each event exact)."""
+    names = [s["name"] for s in leg3.contact_specs]
+    run = simulate(leg3, {f"{n}.chi": 1.0 for n in names}, t_end=2.0, x0=BOTH_LIMITS, mode="rigid")
+    e = run.series["energy"]
+    assert len(run.impacts) >= 10
+    assert sum(im.t < 1e-9 for im in run.impacts) == 2
+    assert np.max(np.abs(e - e[0])) < 5e-10 * abs(e[0])
+
+
+def test_a_locked_set_holds_its_gaps_and_carries_its_torques(leg3):
+    """With the knee and the plantar stop locked: the locked gaps do not accelerate (1e-12 rad/s^2), and the
+    torques lambda solve M a = f - E_S lambda with the accelerations (checked in numpy from the emitted M, f)."""
+    plant = Plant(leg3, leg3.parameters())
+    mech = plant.mechanics
+    S = tuple(sorted((mech.names.index("knee"), mech.names.index("ankle_plantar"))))
+    locked = mech.locked(S)
+    rng = np.random.default_rng(7)
+    p = list(plant.params.vector)
+    uargs = [np.zeros(len(leg3.inputs))] if leg3.inputs else []
+    for _ in range(10):
+        x = BOTH_LIMITS.copy()
+        x[:3] += rng.uniform(-0.5, 0.5)          # the whole chain turned: both still on their limits
+        x[3:] = rng.uniform(-2, 2)                # and moving as one
+        a = np.array(locked.rhs(x)).ravel()[3:]
+        lam = np.array(locked.multipliers(x)).ravel()
+        E = np.column_stack([np.array(plant.contacts[i].direction(x)) for i in S])
+        assert np.allclose(E.T @ a, 0.0, atol=1e-12)
+        M = np.array(leg3.function("mass_matrix")(x, p)).reshape(3, 3)
+        f = np.array(leg3.function("forcing")(x, *uargs, p)).ravel()
+        assert np.allclose(M @ a, f - E @ lam, rtol=1e-12, atol=1e-12)
+
+
+def test_idas_is_honoured_in_the_rigid_mode():
+    """The caller's solver runs the rigid mode's phases (it was once replaced by CVODES while the metadata said
+    IDAS): the run says so, and agrees with CVODES (impact times within 1e-7 s at rtol 1e-10)."""
+    from selfimpact.runtime import SolverOptions
+
+    a = simulate("paper", {"chi": 0.8}, t_end=1.0, mode="rigid")
+    b = simulate("paper", {"chi": 0.8}, t_end=1.0, mode="rigid", options=SolverOptions(solver="idas"))
+    assert a.simulator["solver"] == "cvodes" and b.simulator["solver"] == "idas"
+    assert b.metadata()["simulator"] == {"simulator": "rigid", "solver": "idas", "contacts": 1}
+    assert len(a.impacts) == len(b.impacts) > 3
+    assert max(abs(x.t - y.t) for x, y in zip(a.impacts, b.impacts)) < 1e-7
+
+
+def test_the_registry_refuses_what_no_simulator_honours():
+    from selfimpact.runtime import SettingError, SolverOptions
+    from selfimpact.runtime.simulators import REGISTRY, select
+
+    assert set(REGISTRY) == {("compliant", "cvodes"), ("compliant", "idas"), ("sticking", "cvodes"),
+                             ("sticking", "idas"), ("rigid", "cvodes"), ("rigid", "idas"), ("rigid", "cstep")}
+    with pytest.raises(SettingError, match="the compliant mode runs with cvodes | idas"):
+        select("compliant", "cstep")
+    with pytest.raises(SettingError, match="solver option solver = 'cstep'"):
+        simulate("paper", t_end=0.1, options=SolverOptions(solver="cstep", step=1e-3))
+
+
+#: a start per leg3 stopper that closes it first (within 0.15 s), the others open
+FIRST_HITS = {"hip_flexion": [1.9, 0.9, 0.9 + np.pi / 2, 6, 6, 6], "knee": [0, -0.4, -0.4 + np.pi / 2, 0, 4, 4],
+              "ankle_dorsi": [0, -0.3, 1.4, 0, 0, 6], "ankle_plantar": [0, -0.3, 0.6, 0, 0, -3]}
+
+
+@pytest.mark.parametrize("stopper", sorted(FIRST_HITS))
+def test_the_compliant_runs_converge_to_the_rigid_one_per_stopper(leg3, stopper):
+    """That stopper's k from 1e9 to 1e12 (the others at the scene's 1e12): the state at 0.15 s approaches the rigid
+    mode's by about sqrt(10) per decade (the impact's duration ~ 1/sqrt(k); measured 3.16 .. 3.4), within 1.5e-4
+    at 1e12 (measured 1.6e-5 .. 1.1e-4)."""
+    x0 = FIRST_HITS[stopper]
+    rigid = simulate(leg3, t_end=0.15, x0=x0, mode="rigid")
+    assert rigid.impacts[0].contact == stopper
+    err = [float(np.max(np.abs(simulate(leg3, {f"{stopper}.k": k}, t_end=0.15, x0=x0).trajectory.x[-1]
+                               - rigid.trajectory.x[-1]))) for k in (1e9, 1e10, 1e11, 1e12)]
+    assert all(soft > 2.5 * stiff for soft, stiff in zip(err, err[1:])), err
+    assert err[-1] < 1.5e-4
