@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from selfimpact.numeric import first_moment
+from selfimpact.runtime.contact import damping
 from selfimpact.runtime.integrate import SolverOptions
 from selfimpact.runtime.model import Model
 from selfimpact.runtime.plant import Plant
@@ -705,7 +706,7 @@ def identify(model: Model, *, chi_true: float = 0.7, k_true: float = 1e6, r: flo
     x = ca.SX.sym("x", model.nx)
     q = ca.SX.sym("q", 2)                       # (xi, log10 k)
     kk = 10 ** q[1]
-    cc = 2 * q[0] * ca.sqrt(kk * inertia)
+    cc = damping(q[0], kk, inertia)
     names = model.free
     values = {"c": cc, "k": kk, "r": r}
     pvec = ca.vertcat(*[values[nm] for nm in names])

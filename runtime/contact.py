@@ -17,6 +17,27 @@ import numpy as np
 from .errors import SettingError
 
 
+# The reduced oscillator I delta'' + c delta' + k delta = 0 of an impact (eqs 18-19, 28): the one place the engine
+# writes its scales. Numbers or CasADi expressions (the optimal-control stage differentiates through them).
+def _sqrt(v):
+    return math.sqrt(v) if isinstance(v, (int, float)) else ca.sqrt(v)
+
+
+def frequency(k, inertia):
+    """omega0 = sqrt(k / I) [rad/s] (eq 28)."""
+    return _sqrt(k / inertia)
+
+
+def damping_ratio(c, k, inertia):
+    """xi = c / (2 sqrt(k I)) [1] (eq 19)."""
+    return c / (2.0 * _sqrt(k * inertia))
+
+
+def damping(xi, k, inertia):
+    """c = 2 xi sqrt(k I) [N m s/rad]: eq 19 solved for c."""
+    return 2.0 * xi * _sqrt(k * inertia)
+
+
 class Contact:
     """One contact of a loaded ``Model`` at one parameter set.
 
@@ -107,11 +128,11 @@ class Contact:
         if self.xi_value is not None:
             self._state(x)
             return self.xi_value
-        return self.c / (2.0 * math.sqrt(self.k * self.inertia(x)))
+        return damping_ratio(self.c, self.k, self.inertia(x))
 
     def omega0(self, x) -> float:
         """Contact frequency sqrt(k / I) [rad/s] at x (eq 28)."""
-        return math.sqrt(self.k / self.inertia(x))
+        return frequency(self.k, self.inertia(x))
 
     def duration(self, x) -> float:
         """Impact duration of the reduced oscillator at x, from contact to zero force [s] (eq 18)."""

@@ -29,7 +29,7 @@ import numpy as np
 
 from selfimpact.numeric import SINGULAR, bisect_decreasing, ldl
 
-from .contact import Contact
+from .contact import Contact, damping, damping_ratio, frequency
 from .errors import SettingError
 
 GENERATED = Path(__file__).resolve().parent.parent / "generated"
@@ -574,21 +574,19 @@ class Model:
             return 0.0          # exactly elastic (the bisection would stop at xi ~ 1e-16)
         if "chi" in self.free:
             xi = float(self.function("damping_ratio")(chi))
-            return 2.0 * xi * math.sqrt(values["k"] * self.inertia(values))
+            return damping(xi, values["k"], self.inertia(values))
         rest = self.function("restitution")
         xi = bisect_decreasing(lambda z: float(rest(z)), chi, 0.0, 1.0)
-        return 2.0 * xi * math.sqrt(values["k"] * self.inertia(values))
+        return damping(xi, values["k"], self.inertia(values))
 
     def restitution_of(self, values: dict[str, float]) -> float:
         """Restitution chi of the reduced oscillator for ``values["c"]`` and ``values["k"]`` (eq 17)."""
         self._two_link_only("chi of a c")
-        xi = values["c"] / (2.0 * math.sqrt(values["k"] * self.inertia(values)))
-        return float(self.function("restitution")(xi))
+        return float(self.function("restitution")(damping_ratio(values["c"], values["k"], self.inertia(values))))
 
     def impact_duration(self, values: dict[str, float]) -> float:
         """Duration [s] of one impact of the reduced oscillator, from contact to zero force (eq 18)."""
         self._two_link_only("the impact duration")
         inertia = self.inertia(values)
-        omega0 = math.sqrt(values["k"] / inertia)
-        xi = values["c"] / (2.0 * math.sqrt(values["k"] * inertia))
-        return float(self.function("contact_end")(xi)) / omega0
+        xi = damping_ratio(values["c"], values["k"], inertia)
+        return float(self.function("contact_end")(xi)) / frequency(values["k"], inertia)

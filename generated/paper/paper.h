@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 8a579393edafff9dbb2ee6f8b6b53d1c0da0e48c89b1d40edb554aaffbcbe125; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 c6d76f4887e815ab3f6c5bc8d11fe3e357358ba09681554318c687c54c2ddcf7; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_H
 #define SELFIMPACT_PAPER_H

@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 e40de7cfe1ef706f888d75f344704ed3edf4c9a30c5867d70cac5bee0b137b04; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 652c8323d69372f5f359138b70471f8140b3d7befa00506e678bbbf977310e0e; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

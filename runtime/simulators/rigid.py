@@ -184,7 +184,7 @@ class RigidSimulator:
         takes none and has no impact); simultaneous impacts share the energy lost in proportion to
         P_i (v-_i + v+_i) / 2, each contact's part of the kinetic energy the impulses removed."""
         mech = self.mech
-        _, v_after, W = mech.at(x_plus)[:3]
+        v_after = mech.at(x_plus)[1]
         closing = [i for i in active if v_before[i] > 0 and P[i] > 0]
         lost = mech.energy(xe) - mech.energy(x_plus)
         dH = mech.momentum(x_plus) - mech.momentum(xe)
@@ -192,7 +192,7 @@ class RigidSimulator:
         total = sum(share.values())
         for i in closing:
             rec.impacts.append(Impact(
-                t=float(te), duration=0.0, angles=tuple(float(a) for a in xe[:mech.nq]), inertia=1.0 / float(W[i, i]),
+                t=float(te), duration=0.0, angles=tuple(float(a) for a in xe[:mech.nq]), inertia=mech.inertia(xe, i),
                 v_before=float(v_before[i]), v_after=float(v_after[i]), chi=-float(v_after[i]) / float(v_before[i]),
                 energy_lost=lost if len(closing) == len(active) == 1 else
                 (lost * share[i] / total if total else 0.0),
