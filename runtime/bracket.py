@@ -50,6 +50,7 @@ overhead, ~30 us, was most of the cost).
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
@@ -292,22 +293,37 @@ class Bracket:
         sticking-entry window (``entry``) a contact that settles instead of ending, or closes too slowly for
         its soft onset to fit the window, ends the chain: it goes to ``tails`` (w -> (t, x, impulse, closing
         speed)) for ``_land_locked``."""
-        dur = self.duration
-        T = len(tasks)
+        fl = self._flights(tasks, t1s, verdict)
+        if fl is None:
+            return []
+        # a flight's rates are judged relative to the fastest closing of its window so far: the run's own rate
+        # error after a contact scales with that contact's speed, not with the (much slower) last bounce
+        fl.scale = [max([abs(im.v_before) for im in found[w]] + [abs(fl.g0[k, 1])]) for k, w in enumerate(fl.ws)]
+        has = fl.closes.any(axis=1)
+        for k in np.nonzero(~has)[0]:       # no further contact before the next sample: the chain is complete
+            verdict[fl.ws[k]] = self._complete(fl, k, t1s, x1s, found, entry, segs)
+        if not has.any():
+            return []
+        on = self._onsets(fl, np.nonzero(has)[0], p_run, verdict, entry, tails, segs)
+        done = self._through(fl, on, verdict, entry, tails)
+        return self._ends(fl, on, done, found, verdict, spent) if done else []
+
+    def _flights(self, tasks, t1s, verdict):
+        """Every task's free flight by RK4 to its window's next sample, and where its gap closes inside a step (also
+        one whose gap dips below zero and back within it: a slow bounce's free flight from an end still at positive
+        gap, both samples above zero). None when no task is left."""
         ws = np.array([w for w, *_ in tasks])
         t0 = np.array([tc for _, tc, _, _ in tasks])
         x0 = np.array([xc for _, _, xc, _ in tasks])
         g0 = np.array([gc for _, _, _, gc in tasks])
         spans = t1s[ws] - t0
-        if np.any(spans <= 0):
-            for k in np.nonzero(spans <= 0)[0]:
-                verdict[ws[k]] = "end after the run's next sample"
-            keep = spans > 0
-            ws, t0, x0, g0, spans = ws[keep], t0[keep], x0[keep], g0[keep], spans[keep]
-            T = len(ws)
-            if not T:
-                return []
-        n = max(2, math.ceil(spans.max() / FREE_STEP))
+        for k in np.nonzero(spans <= 0)[0]:
+            verdict[ws[k]] = "end after the run's next sample"
+        keep = spans > 0
+        ws, t0, x0, g0, spans = ws[keep], t0[keep], x0[keep], g0[keep], spans[keep]
+        if not len(ws):
+            return None
+        T, n = len(ws), max(2, math.ceil(spans.max() / FREE_STEP))
         hf = spans / n
         xs, gs = self._fn("_free_steps", n, T)(x0.T, np.repeat(hf, n)[None, :])
         fx = np.concatenate([x0[:, None, :], _cols(xs).reshape(T, n, self._nx)], axis=1)   # (T, n + 1, NX)
@@ -316,153 +332,133 @@ class Bracket:
         # cannot follow: its window is left to the refinement
         with np.errstate(invalid="ignore"):
             diverged = ~((np.abs(fx) < BLOWN).all(axis=(1, 2)) & (np.abs(fg) < BLOWN).all(axis=(1, 2)))
-        if diverged.any():
-            for k in np.nonzero(diverged)[0]:
-                verdict[ws[k]] = "free flight met another contact"
-            keep = ~diverged
-            ws, t0, x0, g0, spans, hf, fx, fg = (a[keep] for a in (ws, t0, x0, g0, spans, hf, fx, fg))
-            T = len(ws)
-            if not T:
-                return []
-        # a closing inside a step, also one whose gap dips below zero and back within it (a slow bounce's
-        # free flight from an end still at positive gap: both samples above zero)
+        for k in np.nonzero(diverged)[0]:
+            verdict[ws[k]] = "free flight met another contact"
+        keep = ~diverged
+        ws, t0, x0, g0, spans, hf, fx, fg = (a[keep] for a in (ws, t0, x0, g0, spans, hf, fx, fg))
+        if not len(ws):
+            return None
         closes, sub = _closings(fg[:, :-1], fg[:, 1:], hf[:, None])
-        has = closes.any(axis=1)
-        # a flight's rates are judged relative to the fastest closing of its window so far: the run's own rate
-        # error after a contact scales with that contact's speed, not with the (much slower) last bounce
-        scale = [max([abs(im.v_before) for im in found[w]] + [abs(g0[k, 1])]) for k, w in enumerate(ws)]
-        for k in np.nonzero(~has)[0]:       # no further contact before the next sample: the chain is complete
-            w = ws[k]
-            segs[w].append((t0[k], x0[k], t1s[w], scale[k]))
-            if entry[w]:
-                verdict[w] = "no settled contact before the run's pressed sample"
-                continue
-            if not found[w]:
-                verdict[w] = "no closing in free flight"
-                continue
-            miss = np.abs(fx[k, -1] - x1s[w])
-            nq = self._nq
-            land = np.all(miss[:nq] <= LAND_ANGLE) and np.all(miss[nq:] <= LAND_RATE * abs(found[w][-1].v_after))
-            verdict[w] = "ok" if land else "does not land on the run's next sample"
-        ks = np.nonzero(has)[0]
-        if not len(ks):
-            return []
-        # the start: root of the gap's cubic Hermite on the bracketing free-flight samples
-        kk = closes[ks].argmax(axis=1)
+        return SimpleNamespace(ws=ws, t0=t0, x0=x0, g0=g0, hf=hf, fx=fx, fg=fg, n=n, closes=closes, sub=sub)
+
+    def _complete(self, fl, k: int, t1s, x1s, found, entry, segs) -> str:
+        """The verdict on a window whose flight k meets no further contact before the run's next sample."""
+        w = fl.ws[k]
+        segs[w].append((fl.t0[k], fl.x0[k], t1s[w], fl.scale[k]))
+        if entry[w]:
+            return "no settled contact before the run's pressed sample"
+        if not found[w]:
+            return "no closing in free flight"
+        miss = np.abs(fl.fx[k, -1] - x1s[w])
+        nq = self._nq
+        land = np.all(miss[:nq] <= LAND_ANGLE) and np.all(miss[nq:] <= LAND_RATE * abs(found[w][-1].v_after))
+        return "ok" if land else "does not land on the run's next sample"
+
+    def _onsets(self, fl, ks, p_run, verdict, entry, tails, segs):
+        """Where each closing flight k in ``ks`` starts its contact: the root s_a of the gap's cubic Hermite on the
+        bracketing free-flight samples, and the latest of the onsets before it (``ONSETS`` nominal durations) whose
+        switched torque leaks less than ONSET_LEAK of the window's impulse. Too slow a closing in a sticking entry
+        goes to ``tails`` (locked at the gap's zero)."""
+        dur, hf, sub = self.duration, fl.hf, fl.sub
+        kk = fl.closes[ks].argmax(axis=1)
         sa = np.array([cubic_root((kk[i] + sub[k, kk[i], 0]) * hf[k], (kk[i] + sub[k, kk[i], 1]) * hf[k],
                                   *sub[k, kk[i], 2:]) for i, k in enumerate(ks)])
         offsets = np.array([0.0, *ONSETS]) * dur
         targets = sa[:, None] - offsets[None, :]                                        # (K, 1 + onsets)
-        idx = np.clip(np.floor(targets / hf[ks, None]).astype(int), 0, n - 1)
-        starts = fx[ks[:, None], idx]                                                   # (K, 1 + onsets, NX)
+        idx = np.clip(np.floor(targets / hf[ks, None]).astype(int), 0, fl.n - 1)
+        starts = fl.fx[ks[:, None], idx]                                                # (K, 1 + onsets, NX)
         pts, extra = self._fn("_free_step", 0, targets.size)(starts.reshape(-1, self._nx).T,
                                                             (targets - idx * hf[ks, None]).ravel()[None, :])
-        pts = _cols(pts).reshape(len(ks), -1, self._nx)
-        extra = _cols(extra).reshape(len(ks), -1, 3)                                    # gap, rate, torque
-        windows = []
+        on = SimpleNamespace(sa=sa, targets=targets, pts=_cols(pts).reshape(len(ks), -1, self._nx),
+                             extra=_cols(extra).reshape(len(ks), -1, 3), windows=[])   # extra: gap, rate, torque
         for i, k in enumerate(ks):
-            w = ws[k]
-            choice = None
-            for o in range(1, targets.shape[1]):
-                if targets[i, o] < 0:
-                    break
-                if abs(extra[i, o, 2]) * dur <= ONSET_LEAK * p_run[w] and extra[i, o, 0] < 0:
-                    choice = o
-                    break
-            if choice is None:
-                if entry[w]:
-                    # a closing this slow is locked at the gap's zero (the rigid sticking law): the soft onset
-                    # and the settling it skips last ~1e-7 s; the landing on the pressed sample judges that
-                    v_c = float(extra[i, 0, 1])
-                    tails[w] = (float(t0[k] + sa[i]), pts[i, 0], 0.0, v_c)
-                    # force-free up to the soft switch's reach: its damping leaks across the open gap and can
-                    # stop a closing this slow before the gap's zero (measured at chi = 0.01: the pass's rates
-                    # 3e-3..9e-3 of the fastest closing off at t_a, 1e-3 the switch's widths before)
-                    reach = max(ONSETS[-1] * dur, 100 * SWITCH_WIDTHS / (self._r * v_c) if self._r and v_c > 0 else 0.0)
-                    segs[w].append((t0[k], x0[k], t0[k] + sa[i] - reach, scale[k]))
-                    continue
+            w = fl.ws[k]
+            choice = next((o for o in range(1, targets.shape[1]) if targets[i, o] >= 0 and
+                           abs(on.extra[i, o, 2]) * dur <= ONSET_LEAK * p_run[w] and on.extra[i, o, 0] < 0), None)
+            if choice is not None:
+                on.windows.append((i, k, choice))
+                segs[w].append((fl.t0[k], fl.x0[k], fl.t0[k] + targets[i, choice], fl.scale[k]))
+            elif entry[w]:
+                # a closing this slow is locked at the gap's zero (the rigid sticking law): the soft onset and the
+                # settling it skips last ~1e-7 s; the landing on the pressed sample judges that
+                v_c = float(on.extra[i, 0, 1])
+                tails[w] = (float(fl.t0[k] + sa[i]), on.pts[i, 0], 0.0, v_c)
+                # force-free up to the soft switch's reach: its damping leaks across the open gap and can stop a
+                # closing this slow before the gap's zero (measured at chi = 0.01: the pass's rates 3e-3..9e-3 of
+                # the fastest closing off at t_a, 1e-3 the switch's widths before)
+                reach = max(ONSETS[-1] * dur, 100 * SWITCH_WIDTHS / (self._r * v_c) if self._r and v_c > 0 else 0.0)
+                segs[w].append((fl.t0[k], fl.x0[k], fl.t0[k] + sa[i] - reach, fl.scale[k]))
+            else:
                 verdict[w] = "soft onset longer than the window"
-                continue
-            windows.append((i, k, choice))
-            segs[w].append((t0[k], x0[k], t0[k] + targets[i, choice], scale[k]))
-        # through each contact by RK4 on (x, P); a contact still open at a window's end gets a longer one
-        done = []
-        pending = windows
-        last = {}                   # k -> the open contact's end of window: (s, X, probe)
+        return on
+
+    def _through(self, fl, on, verdict, entry, tails) -> list:
+        """Each contact by RK4 on (x, P) from its onset, in windows of WINDOWS nominal durations (a contact still
+        open at a window's end gets a longer one): (i, k, onset, step of the law's zero, steps, trajectory, probes)
+        per contact that ended."""
+        dur, done, pending, last = self.duration, [], on.windows, {}   # last: k -> the open contact's (s, X, probe)
         for length in WINDOWS:
             if not pending:
                 break
-            steps = [self._steps(targets[i, o], sa[i], sa[i] - targets[i, o] + length * dur, extra[i, 0, 1])
-                     for i, k, o in pending]
-            N = max(len(h) for h in steps)
-            hs = np.zeros((len(pending), N))
+            steps = [self._steps(on.targets[i, o], on.sa[i], on.sa[i] - on.targets[i, o] + length * dur,
+                                 on.extra[i, 0, 1]) for i, k, o in pending]
+            hs = np.zeros((len(pending), max(len(h) for h in steps)))
             for r, h in enumerate(steps):
                 hs[r, :len(h)] = h                      # zero steps pad the shorter windows
-            X0 = np.array([np.concatenate([pts[i, o], [0.0]]) for i, k, o in pending])
-            traj, probes = self._fn("_contact_steps", N, len(pending))(X0.T, hs.reshape(1, -1))
-            traj = np.concatenate([X0[:, None, :], _cols(traj).reshape(len(pending), N, self._nx + 1)], axis=1)
-            probes = _cols(probes).reshape(len(pending), N, 3)
+            X0 = np.array([np.concatenate([on.pts[i, o], [0.0]]) for i, k, o in pending])
+            traj, probes = self._fn("_contact_steps", hs.shape[1], len(pending))(X0.T, hs.reshape(1, -1))
+            traj = np.concatenate([X0[:, None, :], _cols(traj).reshape(len(pending), hs.shape[1], self._nx + 1)],
+                                  axis=1)
+            probes = _cols(probes).reshape(len(pending), hs.shape[1], 3)
             still = []
             for r, (i, k, o) in enumerate(pending):
-                w = ws[k]
                 delta, law = probes[r, :, 0], probes[r, :, 1]
-                d_all = np.concatenate([[extra[i, o, 0]], delta])
-                if np.count_nonzero((d_all[:-1] <= 0) & (d_all[1:] > 0)) != 1:
-                    if entry[w]:
-                        # a slow closing into the pressed state: stopped by the soft switch short of the gap's
-                        # zero, or settling with the gap at round-off around it. No end is looked for: it
-                        # must settle (then locked and landed on the pressed sample, or refined)
-                        still.append((i, k, o))
-                        last[k] = self._open_end(targets[i, o], steps[r], traj[r], probes[r])
-                        continue
-                    verdict[w] = "more than one closing in the window"
-                    continue
+                d_all = np.concatenate([[on.extra[i, o, 0]], delta])
                 off = np.nonzero((delta[:-1] > 0) & (law[:-1] > 0) & (law[1:] <= 0))[0]
-                if not len(off):
+                if np.count_nonzero((d_all[:-1] <= 0) & (d_all[1:] > 0)) != 1 and not entry[fl.ws[k]]:
+                    verdict[fl.ws[k]] = "more than one closing in the window"
+                elif np.count_nonzero((d_all[:-1] <= 0) & (d_all[1:] > 0)) != 1 or not len(off):
+                    # open at the window's end; in a sticking entry a slow closing stopped by the soft switch short
+                    # of the gap's zero, or settling at round-off around it, is not looked at for an end: it must
+                    # settle (then locked and landed on the pressed sample, or refined)
                     still.append((i, k, o))
-                    last[k] = self._open_end(targets[i, o], steps[r], traj[r], probes[r])
-                    continue
-                done.append((i, k, o, int(off[0]) + 1, hs[r, :len(steps[r])], traj[r], probes[r]))
-            pending = self._settle(pending, still, steps, traj, extra, t0, ws, entry, last, tails)
+                    last[k] = self._open_end(on.targets[i, o], steps[r], traj[r], probes[r])
+                else:
+                    done.append((i, k, o, int(off[0]) + 1, hs[r, :len(steps[r])], traj[r], probes[r]))
+            pending = self._settle(pending, still, steps, traj, on.extra, fl.t0, fl.ws, entry, last, tails)
         for _, k, _ in pending:
-            verdict[ws[k]] = "contact open at the window's end"
-        if not done:
-            return []
-        # the end: Newton on the law's zero along one exact RK4 step from the last sample before it
+            verdict[fl.ws[k]] = "contact open at the window's end"
+        return done
+
+    def _ends(self, fl, on, done, found, verdict, spent) -> list:
+        """The end of each contact (Newton on the law's zero along one exact RK4 step from the last sample before
+        it), its Impact appended to ``found``; returns the tasks that continue from the ends."""
         Xk = np.array([tr[kb] for *_, kb, h, tr, pr in done])
         guess = np.array([cubic_root(0.0, h[kb], pr[kb - 1, 1], pr[kb, 1], pr[kb - 1, 2], pr[kb, 2])
                           for *_, kb, h, tr, pr in done])
-        xa = np.array([pts[i, 0] for i, *_ in done])
+        xa = np.array([on.pts[i, 0] for i, *_ in done])
         sb, Xb, summ = self._fn("_end_summary", 0, len(done))(Xk.T, guess[None, :], xa.T)
         sb, Xb = _cols(sb).ravel(), _cols(Xb).reshape(len(done), self._nx + 1)
         summ = _cols(summ).reshape(len(done), 8)
-        nxt = []
+        nxt, nx = [], self._nx
         for r, (i, k, o, kb, h, tr, pr) in enumerate(done):
-            w = ws[k]
+            w = fl.ws[k]
+            va, vb, gap_b, elastic, ea, eb, ha, hb = summ[r]
             if not (0 <= sb[r] <= 1.5 * h[kb]):
                 verdict[w] = "end not located"
                 continue
-            va, vb, gap_b, elastic, ea, eb, ha, hb = summ[r]
             if not va > 0 > vb:
                 verdict[w] = "gap rates of the wrong sign"
                 continue
-            times = targets[i, o] + np.concatenate([[0.0], np.cumsum(h)])
-            ta, tb = t0[k] + sa[i], t0[k] + times[kb] + sb[r]
-            delta = pr[:len(h), 0]
-            kp = int(np.argmax(delta))
-            peak = float(delta[kp])
-            if 0 < kp < len(h) - 1 and h[kp] == h[kp + 1]:
-                a, b, c = delta[kp - 1], delta[kp], delta[kp + 1]
-                if a - 2 * b + c < 0:
-                    peak = float(b - 0.125 * (a - c) ** 2 / (a - 2 * b + c))
-            nx = self._nx
-            impulse = float(Xb[r, nx] - np.interp(sa[i], times, tr[:len(h) + 1, nx]))
+            times = on.targets[i, o] + np.concatenate([[0.0], np.cumsum(h)])
+            ta, tb = fl.t0[k] + on.sa[i], fl.t0[k] + times[kb] + sb[r]
+            impulse = float(Xb[r, nx] - np.interp(on.sa[i], times, tr[:len(h) + 1, nx]))
             found[w].append(Impact(
                 t=float(ta), duration=float(tb - ta), angles=tuple(float(a) for a in xa[r, :self._nq]),
                 inertia=self.contact.inertia(xa[r]),
                 v_before=float(va), v_after=float(vb), chi=float(-vb / va), energy_lost=float(ea - (eb - elastic)),
-                impulse=impulse, max_penetration=peak, momentum_change=float(hb - ha), sustained=False,
-                contact=self.contact.name))
+                impulse=impulse, max_penetration=_peak(pr[:len(h), 0], h), momentum_change=float(hb - ha),
+                sustained=False, contact=self.contact.name))
             spent[w] += Xb[r, nx]
             nxt.append((w, float(tb), Xb[r, :nx], np.array([gap_b, vb])))
         return nxt
@@ -584,6 +580,18 @@ class Bracket:
         na = math.ceil((s0 + length - b) / h)
         return np.concatenate([np.full(nb, (a - s0) / nb) if nb else [], np.full(SWITCH_STEPS, (b - a) / SWITCH_STEPS),
                                np.full(na, (s0 + length - b) / na) if na else []])
+
+
+def _peak(delta: np.ndarray, h: np.ndarray) -> float:
+    """The largest gap of a contact's RK4 samples, refined by the parabola through the three around it where the
+    steps there are equal [rad]."""
+    kp = int(np.argmax(delta))
+    peak = float(delta[kp])
+    if 0 < kp < len(h) - 1 and h[kp] == h[kp + 1]:
+        a, b, c = delta[kp - 1], delta[kp], delta[kp + 1]
+        if a - 2 * b + c < 0:
+            peak = float(b - 0.125 * (a - c) ** 2 / (a - 2 * b + c))
+    return peak
 
 
 def _cols(dm) -> np.ndarray:

@@ -225,9 +225,8 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     options : SolverOptions, optional
         Integrator settings; default ``SolverOptions()``.
     mode : {"compliant", "rigid"}
-        The scene's smooth contact (CVODES or IDAS), or event-driven Newton impacts with sticking (the
-        k -> infinity reference; by CVODES, or with ``options.solver = "cstep"`` by the scene's generated C
-        step at the fixed ``options.step``, the whole horizon in one C call).
+        The scene's smooth contacts, or event-driven Newton impacts with locked stoppers (the k -> infinity
+        reference): by CVODES or IDAS, or with ``options.solver = "cstep"`` by the generated C step.
     impacts : bool
         Measure each compliant impact (from the samples either side of it, ``runtime.bracket``; re-integrating
         the contact windows where that is not clean).
@@ -260,6 +259,26 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     >>> len(run.impacts), round(run.impacts[0].chi, 4), run.verdict.status
     (6, 0.8, 'pass')
     """
+    return _execute(_request(scene, settings, t_end, x0, options, mode, impacts, sticking, start_inside), progress)
+
+
+@dataclass(frozen=True)
+class _Request:
+    """One run, its inputs checked and resolved: the plant (the model at its parameters), the method the registry
+    runs it with, the solver options, the start and the horizon."""
+
+    plant: Plant
+    mode: str
+    method: str
+    options: SolverOptions
+    x0: np.ndarray
+    t_end: float
+    impacts: bool
+
+
+def _request(scene, settings, t_end, x0, options, mode, impacts, sticking, start_inside) -> _Request:
+    """``simulate``'s arguments checked (SettingError naming the argument, the value and what is allowed) and
+    resolved once: nothing below goes back to the Model with a dict."""
     if not isinstance(scene, (str, Path, Model)):
         raise SettingError(f"scene = {scene!r}: allowed a scene name, a generated folder (str or Path) or a Model")
     model = scene if isinstance(scene, Model) else Model.load(scene)
@@ -282,35 +301,29 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     t_end = model.t_end if t_end is None else _number("t_end", t_end)
     check_horizon(t_end, options.dt_out)
     check_engine(model, mode, options)
+    method = "rigid" if mode == "rigid" else "sticking" if sticking and model.stopper else "compliant"
+    plant = model.remember(("plant", tuple(params.vector)), lambda: Plant(model, params))
+    return _Request(plant, mode, method, options, x0, t_end, bool(impacts))
+
+
+def _execute(req: _Request, progress) -> Run:
+    """Run the request's simulator, measure the compliant impacts, judge the run."""
+    model, params = req.plant.model, req.plant.params
     # one simulator per model, parameters and options, reused by later runs: building one (its CasADi
     # Functions, integrators and maps) was ~5 ms of a 38 ms 2 s run. Simulators keep no state between runs.
-    method = "rigid" if mode == "rigid" else "sticking" if sticking and model.stopper else "compliant"
-    make = simulators.select(method, options.solver)
-    plant = model.remember(("plant", tuple(params.vector)), lambda: Plant(model, params))
-    sim = model.remember(("simulator", method, tuple(params.vector), options), lambda: make(plant, options))
-    integ = getattr(sim, "measurer", None)   # compliant impact windows are re-integrated with it
+    make = simulators.select(req.method, req.options.solver)
+    sim = model.remember(("simulator", req.method, tuple(params.vector), req.options),
+                         lambda: make(req.plant, req.options))
     error = None
     try:
-        res: SimResult = sim.run(x0, t_end, progress=progress)
+        res: SimResult = sim.run(req.x0, req.t_end, progress=progress)
     except IntegrationError as exc:
         res, error = exc.result, exc
-    found, unresolved = list(res.impacts), list(res.unresolved)
-    if integ is not None and impacts and integ.has_impulse:
-        finder = ImpactFinder(integ)
-        try:
-            found = sorted(found + finder.find(res.trajectory), key=lambda im: im.t)
-        except interrupt.Interrupted as exc:   # keep the run, unmeasured, and say so
-            tr = res.trajectory
-            if tr.failure is None:
-                tr.failure = Failure(float(tr.t[-1]), tr.x[-1].copy(), float(tr.t[-1]),
-                                     f"interrupted by {exc.args[0]} while measuring impacts (the trajectory is "
-                                     "complete; its compliant impacts were not measured)")
-                error = IntegrationError(tr.failure, res)
-        unresolved += finder.unresolved
+    found, unresolved, error = _measure(getattr(sim, "measurer", None) if req.impacts else None, res, error)
     duration = (model.impact_duration(params.values) if model.stopper and model.two_link and model.has("contact_end")
                 else None)
-    run = Run(model.scene, mode, params, options, x0.copy(), t_end, res.trajectory, found, res.phases, res.switches,
-              _series(model, params, res.trajectory, mode, res.phases), duration, unresolved,
+    run = Run(model.scene, req.mode, params, req.options, req.x0.copy(), req.t_end, res.trajectory, found, res.phases,
+              res.switches, _series(model, params, res.trajectory, req.mode, res.phases), duration, unresolved,
               links=model.links, contact_specs=model.contact_specs, two_link=model.two_link,
               simulator=sim.describe())
     run.impacts, run.below_resolution = checks.screen_impacts(model, run)
@@ -318,6 +331,26 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     if error is not None:
         raise SimulationError(str(error), run)
     return run
+
+
+def _measure(integ, res: SimResult, error):
+    """The run's impacts (the simulator's own, and the compliant ones measured on ``integ``, which re-integrates
+    their windows; None: not measured), the windows left unmeasured, and the error to raise (an interrupt while
+    measuring keeps the run, unmeasured, and says so)."""
+    found, unresolved = list(res.impacts), list(res.unresolved)
+    if integ is None or not integ.has_impulse:
+        return found, unresolved, error
+    finder = ImpactFinder(integ)
+    try:
+        found = sorted(found + finder.find(res.trajectory), key=lambda im: im.t)
+    except interrupt.Interrupted as exc:
+        tr = res.trajectory
+        if tr.failure is None:
+            tr.failure = Failure(float(tr.t[-1]), tr.x[-1].copy(), float(tr.t[-1]),
+                                 f"interrupted by {exc.args[0]} while measuring impacts (the trajectory is "
+                                 "complete; its compliant impacts were not measured)")
+            error = IntegrationError(tr.failure, res)
+    return found, unresolved + finder.unresolved, error
 
 
 #: the most output samples a run may hold (each ~100 bytes with its outputs: ~5 GB)
