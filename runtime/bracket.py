@@ -189,10 +189,18 @@ class Bracket:
         xa_ = ca.SX.sym("xa", nx)
         s_end, X_end = self._end(Xk, s)
         self._end_summary = ca.Function("end_summary", [Xk, s, xa_], [s_end, X_end, self._summary(xa_, X_end[:nx])])
-        # sticking entry: the links locked (e^T a = 0, the rigid mode's sticking law with every other contact
-        # kept), the stopper carrying T_s = I e^T a_free; RK4 on (x, P) with P = int T_s dt. ``_lock`` removes
-        # the relative rate (plastic, along M^-1 e: H unchanged) and returns the impulse that took
-        e = contact.direction_sx(x)
+        self._build_lock(x, X, h, mass, forcing, contact)
+        names = ("_free_step", "_free_steps", "_contact_steps", "_end", "_summary", "_sample", "_end_summary",
+                 "_locked_steps", "_lock")
+        return {**{n: getattr(self, n) for n in names}, "_maps": {}, "_nq": nq, "_nx": nx}
+
+    def _build_lock(self, x, X, h, mass, forcing, contact: Contact) -> None:
+        """Sticking entry: the links locked (e^T a = 0, the rigid model's locked law with every other contact
+        kept), the stopper carrying T_s = I e^T a_free; RK4 on (x, P) with P = int T_s dt. ``_lock`` removes the
+        relative rate (plastic, along M^-1 e: H unchanged) and returns the impulse that took."""
+        nx = x.numel()
+        nq = nx // 2
+        e, gap = contact.direction_sx(x), contact.gap_sx(x)
         a_free, minv_e = ca.solve(mass, forcing), ca.solve(mass, e)
         curvature = ca.dot(ca.jacobian(gap[1], x[:nq]).T, x[nq:])
         a_lock, stick_torque = locked_acceleration(a_free, [e], [minv_e], [curvature])
@@ -201,9 +209,6 @@ class Bracket:
         self._locked_steps = ca.Function("locked_steps", [X, h], [_rk4(locked, X, h)])
         plastic = lock_impulse([e], [minv_e], [gap[1]])
         self._lock = ca.Function("lock", [x], [ca.vertcat(x[:nq], x[nq:] - plastic * minv_e), plastic])
-        names = ("_free_step", "_free_steps", "_contact_steps", "_end", "_summary", "_sample", "_end_summary",
-                 "_locked_steps", "_lock")
-        return {**{n: getattr(self, n) for n in names}, "_maps": {}, "_nq": nq, "_nx": nx}
 
     def _no(self, reason: str) -> None:
         self.rejected[reason] = self.rejected.get(reason, 0) + 1
@@ -253,16 +258,7 @@ class Bracket:
         # per window, its free flights: (t0, x0, t1, rate scale [rad/s]), force-free on [t0, t1]
         segs: dict[int, list] = {w: [] for w in range(W)}
         for w in range(W):
-            leak0, leak1 = np.abs(at[w, :, 0]) * span[w]
-            if w in busy:
-                verdict[w] = "another contact in the window"
-            elif not p_run[w] > 0 or leak0 > ONSET_LEAK * p_run[w] or not at[w, 0, 1] < 0:
-                verdict[w] = "force at the first sample"
-            elif leak1 > ONSET_LEAK * p_run[w]:
-                if at[w, 1, 0] > 0 and at[w, 1, 1] > 0:
-                    entry[w] = True
-                else:
-                    verdict[w] = "force at the last sample, not pressed into the stopper"
+            verdict[w], entry[w] = _opening(at[w], span[w], p_run[w], w in busy)
         # tasks: windows still measuring, each from a force-free (t, x, (gap, rate))
         tasks = [(w, float(t[i0s[w]]), x[i0s[w]], at[w, 0, 1:]) for w in range(W) if verdict[w] is None]
         for _ in range(MAX_CHAIN + 1):
@@ -580,6 +576,21 @@ class Bracket:
         na = math.ceil((s0 + length - b) / h)
         return np.concatenate([np.full(nb, (a - s0) / nb) if nb else [], np.full(SWITCH_STEPS, (b - a) / SWITCH_STEPS),
                                np.full(na, (s0 + length - b) / na) if na else []])
+
+
+def _opening(at: np.ndarray, span: float, p_run: float, busy: bool) -> tuple[str | None, bool]:
+    """A window's verdict from its end samples ``at`` ((torque, gap, rate) at its first and last sample): None to
+    measure it, else why not; and whether it enters sticking (its last sample pressed into the stopper)."""
+    leak0, leak1 = np.abs(at[:, 0]) * span
+    if busy:
+        return "another contact in the window", False
+    if not p_run > 0 or leak0 > ONSET_LEAK * p_run or not at[0, 1] < 0:
+        return "force at the first sample", False
+    if leak1 > ONSET_LEAK * p_run:
+        if at[1, 0] > 0 and at[1, 1] > 0:
+            return None, True
+        return "force at the last sample, not pressed into the stopper", False
+    return None, False
 
 
 def _peak(delta: np.ndarray, h: np.ndarray) -> float:

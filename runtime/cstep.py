@@ -106,6 +106,10 @@ class CStep:
         key = cbuild.source_hash(c_file.read_text(), header.read_text(), extra)
         self.lib = cbuild.load(cbuild.build(c_file, extra), key)
         self.prefix = prefix
+        self._bind(prefix, scalar, trace)
+
+    def _bind(self, prefix: str, scalar, trace: bool) -> None:
+        """The library's entry points with their C prototypes, and the buffers the calls reuse."""
         arr = ctypes.POINTER(scalar)
         self._step = getattr(self.lib, prefix)
         self._step.restype = ctypes.c_int
@@ -199,13 +203,7 @@ class CStep:
         between blocks of ``block`` steps: an interrupt ends the run there (``Trace.interrupted``), keeping
         everything so far. The log starts with room for ``capacity`` events and doubles whenever a step might
         not fit."""
-        if self._run is None:
-            raise SettingError("CStep.trace needs the host build: CStep(scene, trace=True)")
-        for name, v, ok in (("h", h, "h > 0 s"), ("t_end", t_end, "t_end > 0 s")):
-            if not (isinstance(v, (int, float, np.integer, np.floating)) and math.isfinite(v) and v > 0):
-                raise SettingError(f"CStep.trace: {name} = {v!r}: allowed {ok}")
-        if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
-            raise SettingError(f"CStep.trace: every = {every!r}: allowed an integer >= 1")
+        self._check_trace(h, t_end, every)
         steps = int(math.floor(t_end / h + 1e-9))
         tail = t_end - steps * h
         tail = tail if tail > 1e-9 * h else 0.0
@@ -252,6 +250,14 @@ class CStep:
             except interrupt.Interrupted as exc:
                 interrupted = exc.args[0]
                 break
+        return self._finish(x0, x, xs, lambda: ev, st, k, steps, every, h, t0, t_end, tail, interrupted,
+                            lambda: call(0, 1, tail, 1, scratch))
+
+    def _finish(self, x0, x, xs, log, st, k, steps, every, h, t0, t_end, tail, interrupted, last_step) -> Trace:
+        """The samples kept, the last (shorter) step when t_end is not a whole number of steps (``last_step``
+        runs it), and the event log (``log()``: the buffer, which a step may have grown) with times from the
+        run's start."""
+        nx = self.nx
         kept = k // every
         t = [t0 + h * every * np.arange(kept + 1, dtype=float)]
         states = [np.asarray(x0, dtype=float).reshape(1, nx), xs[:kept].astype(float)]
@@ -259,7 +265,7 @@ class CStep:
         last = t0 + k * h
         if tail and k == steps and st.status >= 0 and interrupted is None:
             x_before = np.array([x[:]], dtype=float)
-            call(0, 1, tail, 1, scratch)       # the last, shorter step: from t0 + steps h to t0 + t_end
+            last_step()                        # the last, shorter step: from t0 + steps h to t0 + t_end
             if st.status >= 0:
                 k, last = k + 1, t0 + t_end
             elif steps % every:                # it failed: the run ends at its start
@@ -268,11 +274,20 @@ class CStep:
         if last > t[-1][-1]:
             t.append([last])
             states.append(np.array([x[:]], dtype=float))
-        events = np.frombuffer(ev, dtype=self._event_dtype, count=st.events).copy()
+        events = np.frombuffer(log(), dtype=self._event_dtype, count=st.events).copy()
         events["t"][logged:] += steps * h      # the tail step's events, logged from its own start
         events["t"] += t0
         return Trace(np.concatenate(t), np.concatenate(states), events, k, int(st.capped), int(st.projected),
                      st.status < 0, interrupted)
+
+    def _check_trace(self, h, t_end, every) -> None:
+        if self._run is None:
+            raise SettingError("CStep.trace needs the host build: CStep(scene, trace=True)")
+        for name, v, ok in (("h", h, "h > 0 s"), ("t_end", t_end, "t_end > 0 s")):
+            if not (isinstance(v, (int, float, np.integer, np.floating)) and math.isfinite(v) and v > 0):
+                raise SettingError(f"CStep.trace: {name} = {v!r}: allowed {ok}")
+        if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+            raise SettingError(f"CStep.trace: every = {every!r}: allowed an integer >= 1")
 
     def effective_inertia(self, x=None) -> float:
         """I = 1/(e^T M^-1 e) at the stopper [kg m^2] with the current parameters (a chain's stopper: at the

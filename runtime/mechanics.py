@@ -8,9 +8,11 @@ Built from the scene's generated Functions (no SymPy, no law written here): the 
 - **impacts** (Newton's law per contact, simultaneous impacts as one linear complementarity problem over the
   touching set A, in the manner of Siconos' event-driven scheme): impulses P_A >= 0 with
   v+ = v- - W_AA P_A, w = -v+ - chi max(v-, 0) >= 0 and P^T w = 0, i.e. the LCP
-  w = W_AA P + q, q_i = -v-_i - chi_i max(v-_i, 0). Each closing contact leaves at no less than chi_i times its
-  closing speed; a contact that would not close stays (P_i = 0) or is held at zero rate. The impulses are
-  internal (angular momentum about the hip unchanged) and with 0 <= chi <= 1 the kinetic energy does not rise;
+  w = W_AA P + q, q_i = -v-_i - chi_i max(v-_i, 0), over the touching contacts that close or rest, in stages
+  (``Mechanics.impact``: a touching contact the impulses turn round to closing takes the next stage). Each closing
+  contact leaves at no less than chi_i times its closing speed; a contact that would not close stays (P_i = 0).
+  The impulses are internal (angular momentum about the hip unchanged) and every stage loses
+  sum P_i (1 - chi_i) v-_i / 2 >= 0 of kinetic energy;
 - **locked contacts** (sticking): M a = f - E_S lambda with E_S^T a + (dE_S^T/dt) v = 0, so
   W_SS lambda = E_S^T a_free + (dE_S^T/dt) v; lambda_i >= 0 is the torque contact i carries. A contact is
   released when its lambda falls through zero; which of the touching contacts lock is again an LCP
@@ -24,6 +26,7 @@ Shapes: x (NX,) theta1..thetaN [rad] then omega1..omegaN [rad/s]; contact vector
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -32,6 +35,10 @@ from .contact import Contact, cached
 
 #: LCPs of at most this many contacts are solved by enumeration of the 2^m index sets, larger ones by Lemke
 ENUMERATION_MAX = 4
+#: stages of one impact (Newton's law re-applied to the touching contacts the impulses turned round to closing)
+MAX_STAGES = 64
+#: a touching contact with a gap rate within this of zero (relative to the fastest, in rad/s) is at rest
+RATE_SLACK = 1e-12
 #: relative slack of the LCP's sign conditions (W and q are O(1) in SI units for a leg; rounding is ~1e-16)
 LCP_TOL = 1e-12
 
@@ -122,6 +129,21 @@ def lock_impulse(E, minv_E, rates):
     return ca.solve(ca.horzcat(*E).T @ ca.horzcat(*minv_E), ca.vertcat(*rates))
 
 
+@dataclass(frozen=True)
+class Jump:
+    """An impact: the state after (NX,), each contact's impulse P (m,) [N m s], its closing speed where it first
+    took an impulse (else its gap rate before) [rad/s], and the kinetic energy its impulses removed [J]. Unpacks as
+    (x, P)."""
+
+    x: np.ndarray
+    impulse: np.ndarray
+    closing: np.ndarray
+    lost: np.ndarray
+
+    def __iter__(self):
+        return iter((self.x, self.impulse))
+
+
 class Mechanics:
     """The rigid model of a scene at one parameter set: free flight, impacts and locked contacts.
 
@@ -179,19 +201,34 @@ class Mechanics:
         """Effective inertia of contact i at x, I_i = 1 / (e_i^T M^-1 e_i) [kg m^2] (eq 20)."""
         return 1.0 / float(self.at(x)[2][i, i])
 
-    def impact(self, x: np.ndarray, active, chi) -> tuple[np.ndarray, np.ndarray]:
-        """Newton's law over the touching contacts ``active`` (indices) with restitutions ``chi`` (m,): the
-        post-impact state and the impulses P (m,) [N m s] (zero off ``active``), from the LCP above."""
+    def impact(self, x: np.ndarray, active, chi) -> Jump:
+        """Newton's law over the touching contacts ``active`` (indices) with restitutions ``chi`` (m,), in stages
+        within the instant: each stage solves the LCP above over the touching contacts that close or rest
+        (v- >= 0: one that is opening takes no part, as it would gain energy held at zero rate) and the next stage
+        takes those the impulses turned round to closing. Every stage dissipates,
+        sum P_i (v-_i + v+_i) / 2 = sum P_i (1 - chi_i) v-_i / 2 >= 0, and ends with no touching contact closing.
+        Unpacks as (state after, impulses P (m,) [N m s], zero off ``active``)."""
         active = list(active)
-        _, rate, W, minv_E, _ = self.at(x)
-        P = np.zeros(len(self.contacts))
-        if active:
-            v = rate[active]
-            chi_a = np.asarray(chi, dtype=float)[active]
-            P[active] = solve_lcp(W[np.ix_(active, active)], -v - chi_a * np.maximum(v, 0.0))
+        m = len(self.contacts)
+        chi = np.broadcast_to(np.asarray(chi, dtype=float), (m,))
         y = np.array(x, dtype=float)
-        y[self.nq:] -= minv_E @ P
-        return y, P
+        P, lost, took = np.zeros(m), np.zeros(m), np.zeros(m, dtype=bool)
+        closing = self.at(y)[1].copy()
+        for _ in range(MAX_STAGES):
+            _, rate, W, minv_E, _ = self.at(y)
+            slack = RATE_SLACK * max(1.0, float(np.max(np.abs(rate[active]), initial=0.0)))
+            part = [i for i in active if rate[i] >= -slack]
+            if not any(rate[i] > slack for i in part):
+                break
+            v = rate[part]
+            Pa = solve_lcp(W[np.ix_(part, part)], -v - chi[part] * np.maximum(v, 0.0))
+            for i, p in zip(part, Pa):
+                if p > 0 and not took[i]:
+                    closing[i], took[i] = rate[i], True
+            lost[part] += Pa * (2 * v - W[np.ix_(part, part)] @ Pa) / 2
+            P[part] += Pa
+            y[self.nq:] -= minv_E[:, part] @ Pa
+        return Jump(y, P, closing, lost)
 
     def lock(self, x: np.ndarray, S) -> np.ndarray:
         """The state with the gap rates of the contacts S removed by a plastic impulse along M^-1 E_S (either

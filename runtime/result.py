@@ -363,7 +363,8 @@ class Recorder:
         self.locked = tuple(locked)
 
     def _phase(self) -> Phase:
-        return Phase(self.mode, self.phase_t0, self.t, self.phase_e0, self.energy(self.x), self.locked)
+        return Phase(self.mode, float(self.phase_t0), float(self.t), float(self.phase_e0), float(self.energy(self.x)),
+                     self.locked)
 
     def tick(self, progress) -> None:
         """Report progress and stop cleanly (IntegrationError, reason 'interrupted by SIG...') when a signal

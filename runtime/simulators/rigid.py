@@ -157,7 +157,7 @@ class RigidSimulator:
             if k not in new_S:
                 return None, None
             return new_S, mech.lock(xe, new_S)
-        return self._impact(te, xe, S, rec)
+        return self._impact(te, xe, S, k, rec)
 
     def _lockable(self, x: np.ndarray, candidates) -> tuple[int, ...]:
         """Of the candidates, those at rest on their stoppers that the free motion presses in (sorted)."""
@@ -165,38 +165,38 @@ class RigidSimulator:
         resting = [i for i in candidates if gap[i] > -TOUCH and abs(rate[i]) < self.resting_speed]
         return tuple(sorted(self.mech.pressed(x, resting)))
 
-    def _impact(self, te: float, xe: np.ndarray, S: tuple[int, ...], rec: Recorder):
-        """Newton's law over the touching contacts; those left at rest and pressed in are made plastic and lock."""
+    def _impact(self, te: float, xe: np.ndarray, S: tuple[int, ...], k: int, rec: Recorder):
+        """Newton's law over the touching contacts (the closing one k among them); those left at rest and pressed
+        in are made plastic and lock."""
         mech = self.mech
-        gap, v_before = mech.at(xe)[:2]
-        active = sorted(set(np.nonzero(gap > -TOUCH)[0].tolist()) | set(S))
-        x_plus, P = mech.impact(xe, active, self.chi)
-        new_S = self._lockable(x_plus, active)
+        gap = mech.at(xe)[0]
+        active = sorted(set(np.nonzero(gap > -TOUCH)[0].tolist()) | set(S) | {k})
+        jump = mech.impact(xe, active, self.chi)
+        new_S = self._lockable(jump.x, active)
         if new_S:
             chi = self.chi.copy()
             chi[list(new_S)] = 0.0
-            x_plus, P = mech.impact(xe, active, chi)
-        self._record(te, xe, x_plus, P, v_before, active, rec)
-        return new_S, x_plus
+            jump = mech.impact(xe, active, chi)
+        self._record(te, xe, jump, active, rec)
+        return new_S, jump.x
 
-    def _record(self, te, xe, x_plus, P, v_before, active, rec: Recorder) -> None:
+    def _record(self, te, xe, jump, active, rec: Recorder) -> None:
         """One Impact per contact that closed and took an impulse (a touching contact the others' impulses open
-        takes none and has no impact); simultaneous impacts share the energy lost in proportion to
-        P_i (v-_i + v+_i) / 2, each contact's part of the kinetic energy the impulses removed."""
+        takes none and has no impact); the energy lost is shared by the contacts' parts of the kinetic energy
+        their impulses removed (``Jump.lost``), which sum to the whole."""
         mech = self.mech
-        v_after = mech.at(x_plus)[1]
-        closing = [i for i in active if v_before[i] > 0 and P[i] > 0]
-        lost = mech.energy(xe) - mech.energy(x_plus)
-        dH = mech.momentum(x_plus) - mech.momentum(xe)
-        share = {i: P[i] * (v_before[i] + v_after[i]) / 2 for i in active}
-        total = sum(share.values())
-        for i in closing:
+        v_after = mech.at(jump.x)[1]
+        hit = [i for i in active if jump.impulse[i] > 0 and jump.closing[i] > 0]
+        lost = mech.energy(xe) - mech.energy(jump.x)
+        dH = mech.momentum(jump.x) - mech.momentum(xe)
+        total = float(np.sum(jump.lost))
+        for i in hit:
             rec.impacts.append(Impact(
                 t=float(te), duration=0.0, angles=tuple(float(a) for a in xe[:mech.nq]), inertia=mech.inertia(xe, i),
-                v_before=float(v_before[i]), v_after=float(v_after[i]), chi=-float(v_after[i]) / float(v_before[i]),
-                energy_lost=lost if len(closing) == len(active) == 1 else
-                (lost * share[i] / total if total else 0.0),
-                impulse=float(P[i]), max_penetration=0.0, momentum_change=dH, contact=mech.names[i]))
+                v_before=float(jump.closing[i]), v_after=float(v_after[i]),
+                chi=-float(v_after[i]) / float(jump.closing[i]),
+                energy_lost=lost if len(hit) == 1 else (lost * float(jump.lost[i]) / total if total else 0.0),
+                impulse=float(jump.impulse[i]), max_penetration=0.0, momentum_change=dH, contact=mech.names[i]))
 
     def _initial_set(self, x: np.ndarray) -> tuple[int, ...]:
         gap = self.mech.at(x)[0]

@@ -38,8 +38,8 @@ def test_cstep_runs_the_rigid_mode_of_cvodes(paper, reference, chi):
     # over its closing speed: 1.5e-8 s at 4e-5 rad/s, chi 0.01; bound 1e-9 s + 1e-10 rad / v), closing speeds
     # within 3e-10 relative
     # (chi 0.8; at chi 0.01 1.2e-7 relative above 0.01 rad/s; a re-closing after a separation at 4e-5 rad/s, whose
-    # speed is ill-conditioned in the gap, within 5.5e-7 rad/s: bound 2e-6 rad/s), state at 2 s within 9e-10, energy within 2e-12 J, the stick phases' ends
-    # (separations) within 2e-11 s. Bounds 5-100x above.
+    # speed is ill-conditioned in the gap, within 5.5e-7 rad/s: bound 2e-6 rad/s), state at 2 s within 9e-10,
+    # energy within 2e-12 J, the stick phases' ends (separations) within 2e-11 s. Bounds 5-100x above.
     ref = reference[chi]
     run = simulate(paper, {"chi": chi}, t_end=2.0, mode="rigid", options=_cstep())
     assert run.verdict.status == "pass", run.verdict.findings

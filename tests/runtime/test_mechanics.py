@@ -175,3 +175,25 @@ def test_the_compliant_runs_converge_to_the_rigid_one_per_stopper(leg3, stopper)
                                - rigid.trajectory.x[-1]))) for k in (1e9, 1e10, 1e11, 1e12)]
     assert all(soft > 2.5 * stiff for soft, stiff in zip(err, err[1:])), err
     assert err[-1] < 1.5e-4
+
+
+def test_a_touching_contact_turned_round_takes_the_next_stage_and_nothing_is_gained(leg3):
+    """The hip closing at 3.7 rad/s while the knee touches and opens at 8 rad/s: the hip's impulse turns the knee
+    round to closing. Held at zero rate in one LCP (the opening knee taking an impulse), the chain gained
+    13.4 J at chi = 1 (27.70 -> 41.15 J, found by the independent reference's author); in stages the knee takes
+    its own impact: at chi = 1 the energy holds to 1e-12 relative, below it every stage loses >= 0, and no
+    touching contact is left closing."""
+    mech = Plant(leg3, leg3.parameters()).mechanics
+    hip, knee = mech.names.index("hip_flexion"), mech.names.index("knee")
+    th = 2.0944
+    x = np.array([th, th, th + np.pi / 2, 3.7, -4.3, -4.3])
+    for chi in (1.0, 0.8, 0.5, 0.0):
+        jump = mech.impact(x, [hip, knee], np.full(4, chi))
+        lost = mech.energy(x) - mech.energy(jump.x)
+        assert lost >= -1e-12 * abs(mech.energy(x)) and np.all(jump.lost >= -1e-12)
+        assert lost == pytest.approx(float(np.sum(jump.lost)), abs=1e-10)
+        if chi == 1.0:
+            assert abs(lost) < 1e-12 * abs(mech.energy(x))
+        rate = mech.at(jump.x)[1]
+        assert rate[hip] <= 1e-12 and rate[knee] <= 1e-12
+        assert jump.impulse[knee] > 0 and jump.closing[knee] > 0     # the knee's own impact, from closing
