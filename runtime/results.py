@@ -64,6 +64,25 @@ def check_output(path: str | Path, name: str = "output") -> Path:
     return folder
 
 
+def _contents(run: Run, path: Path, extra: dict | None) -> tuple[dict[str, np.ndarray], str]:
+    """The arrays of a result and its sidecar's text (OutputError when ``extra`` is not JSON)."""
+    tr = run.trajectory
+    arrays = {"t": tr.t, "x": tr.x, **{f"series_{k}": v for k, v in run.series.items()}}
+    if run.impacts:
+        for key in run.impacts[0].as_dict():
+            arrays[f"impact_{key}"] = np.array([im.as_dict()[key] for im in run.impacts])
+    meta = _clean({"run_id": uuid.uuid4().hex, **run.metadata(), **(extra or {})})
+    meta["arrays"] = {k: list(np.shape(v)) for k, v in arrays.items()}
+    n = tr.x.shape[1] // 2
+    meta["state"] = [f"theta{i + 1} [rad]" for i in range(n)] + [f"omega{i + 1} [rad/s]" for i in range(n)]
+    try:
+        text = json.dumps(meta, indent=2, allow_nan=False) + "\n"
+    except (TypeError, ValueError) as exc:
+        raise OutputError(f"output {str(path)!r}: the metadata is not JSON ({exc}); extra must hold numbers, "
+                          "strings, lists and dicts") from None
+    return arrays, text
+
+
 def save(run: Run, path: str | Path, extra: dict | None = None, force: bool = False) -> tuple[Path, Path]:
     """Write ``path`` (.npz) and its ``.json`` sidecar; return both paths. ``extra``: further JSON-ready
     entries of the sidecar from the stages above the engine (e.g. ``summary``).
@@ -80,20 +99,7 @@ def save(run: Run, path: str | Path, extra: dict | None = None, force: bool = Fa
     path = Path(path)
     folder = check_output(path)
     side = sidecar_path(path)
-    tr = run.trajectory
-    arrays = {"t": tr.t, "x": tr.x, **{f"series_{k}": v for k, v in run.series.items()}}
-    if run.impacts:
-        for key in run.impacts[0].as_dict():
-            arrays[f"impact_{key}"] = np.array([im.as_dict()[key] for im in run.impacts])
-    meta = _clean({"run_id": uuid.uuid4().hex, **run.metadata(), **(extra or {})})
-    meta["arrays"] = {k: list(np.shape(v)) for k, v in arrays.items()}
-    n = tr.x.shape[1] // 2
-    meta["state"] = [f"theta{i + 1} [rad]" for i in range(n)] + [f"omega{i + 1} [rad/s]" for i in range(n)]
-    try:
-        text = json.dumps(meta, indent=2, allow_nan=False) + "\n"
-    except (TypeError, ValueError) as exc:
-        raise OutputError(f"output {str(path)!r}: the metadata is not JSON ({exc}); extra must hold numbers, "
-                          "strings, lists and dicts") from None
+    arrays, text = _contents(run, path, extra)
     arrays["metadata.json"] = np.frombuffer(text.encode(), dtype=np.uint8)
     temps = []
     lock = os.open(folder, os.O_RDONLY)

@@ -165,7 +165,8 @@ class Run:
             "contacts_below_resolution": len(self.below_resolution),
             "unresolved_contact_windows": [{"t0": a, "t1": b, "reason": r} for a, b, r in self.unresolved],
             "phases": [p.__dict__ for p in self.phases],
-            "stick_switches": [_fields(s, ("t", "speed", "penetration", "energy_lost")) for s in self.stick_switches],
+            "stick_switches": [_fields(s, ("contact", "t", "speed", "penetration", "energy_lost"))
+                               for s in self.stick_switches],
             "rigid_handovers": [{"t0": s.t, "t1": s.t_end, "reason": s.reason, "impacts": s.impacts,
                                  "penetration": s.penetration, "energy_lost": s.energy_lost} for s in self.handovers],
             "versions": {name: _version(name) for name in ("selfimpact", "casadi", "numpy")},

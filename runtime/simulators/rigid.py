@@ -194,7 +194,7 @@ class RigidSimulator:
             rec.impacts.append(Impact(
                 t=float(te), duration=0.0, angles=tuple(float(a) for a in xe[:mech.nq]), inertia=mech.inertia(xe, i),
                 v_before=float(jump.closing[i]), v_after=float(v_after[i]),
-                chi=-float(v_after[i]) / float(jump.closing[i]),
+                chi=-float(v_after[i]) / float(jump.closing[i]) + 0.0,   # + 0.0: a plastic impact reads 0, not -0
                 energy_lost=lost if len(hit) == 1 else (lost * float(jump.lost[i]) / total if total else 0.0),
                 impulse=float(jump.impulse[i]), max_penetration=0.0, momentum_change=dH, contact=mech.names[i]))
 
