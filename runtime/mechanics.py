@@ -102,7 +102,10 @@ def lcp_lemke(W: np.ndarray, q: np.ndarray, max_pivots: int = 1000) -> np.ndarra
 
 
 def solve_lcp(W: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """The LCP w = W z + q, z >= 0, w >= 0, z^T w = 0: by enumeration up to ENUMERATION_MAX unknowns, else Lemke."""
+    """The LCP w = W z + q, z >= 0, w >= 0, z^T w = 0: by enumeration up to ENUMERATION_MAX unknowns, else Lemke
+    (one unknown in closed form, z = max(0, -q / W): the enumeration's answer without its overhead, ~0.3 ms)."""
+    if len(q) == 1 and W[0, 0] > 0:
+        return np.array([max(0.0, -float(q[0]) / float(W[0, 0]))])
     return lcp_enumerate(W, q) if len(q) <= ENUMERATION_MAX else lcp_lemke(W, q)
 
 
@@ -178,8 +181,11 @@ class Mechanics:
                 W[i, j] = ca.dot(self._E[i], self._minv_e[j])
         demand = ca.vertcat(*[ca.dot(e, self._a_free) + b for e, b in zip(self._E, self._bias)]) if m else ca.SX(0, 1)
         minv_E = ca.horzcat(*self._minv_e) if m else ca.SX(nq, 0)
-        #: (gap, rate, W, M^-1 E, E^T a_free + dE^T/dt v) at a state: everything an event's law needs
-        self._at = ca.Function("contacts_at", [x], [self._gap, self._rate, W, minv_E, demand])
+        #: (gap, rate, W, M^-1 E, E^T a_free + dE^T/dt v) at a state, in one vector (one conversion to numpy):
+        #: everything an event's law needs
+        self._at = ca.Function("contacts_at", [x], [ca.vertcat(self._gap, self._rate, ca.vec(W), ca.vec(minv_E),
+                                                               demand)])
+        self._last: dict[bytes, tuple] = {}
         self.free_rhs = ca.Function("free", [x], [ca.vertcat(x[nq:], self._a_free)])
         energy = model.function("mechanical_energy") if model.has("mechanical_energy") else None
         momentum = model.function("angular_momentum") if model.has("angular_momentum") else None
@@ -191,11 +197,24 @@ class Mechanics:
 
     def at(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
         """(gaps (m,) [rad], gap rates (m,) [rad/s], W (m, m) [1/(kg m^2)], M^-1 E (NQ, m), demand (m,)
-        [rad/s^2]) at x; demand = E^T a_free + dE^T/dt v, the gaps' acceleration in free flight."""
-        gap, rate, W, minv_E, demand = self._at(x)
-        m = len(self.contacts)
-        return (np.array(gap).reshape(m), np.array(rate).reshape(m), np.array(W).reshape(m, m),
-                np.array(minv_E).reshape(self.nq, m), np.array(demand).reshape(m))
+        [rad/s^2]) at x; demand = E^T a_free + dE^T/dt v, the gaps' acceleration in free flight. The last few
+        states' answers are kept (an event asks several times about the same state; read-only arrays)."""
+        x = np.ascontiguousarray(x, dtype=float)
+        key = x.tobytes()
+        hit = self._last.get(key)
+        if hit is not None:
+            return hit
+        m, nq = len(self.contacts), self.nq
+        v = np.array(self._at(x)).ravel()
+        cuts = np.cumsum([m, m, m * m, nq * m])
+        gap, rate, W, minv_E, demand = np.split(v, cuts)
+        out = (gap, rate, W.reshape(m, m, order="F"), minv_E.reshape(nq, m, order="F"), demand)
+        for a in out:
+            a.flags.writeable = False
+        if len(self._last) >= 8:
+            self._last.pop(next(iter(self._last)))
+        self._last[key] = out
+        return out
 
     def inertia(self, x: np.ndarray, i: int) -> float:
         """Effective inertia of contact i at x, I_i = 1 / (e_i^T M^-1 e_i) [kg m^2] (eq 20)."""
@@ -213,7 +232,7 @@ class Mechanics:
         chi = np.broadcast_to(np.asarray(chi, dtype=float), (m,))
         y = np.array(x, dtype=float)
         P, lost, took = np.zeros(m), np.zeros(m), np.zeros(m, dtype=bool)
-        closing = self.at(y)[1].copy()
+        closing = np.array(self.at(y)[1])
         for _ in range(MAX_STAGES):
             _, rate, W, minv_E, _ = self.at(y)
             slack = RATE_SLACK * max(1.0, float(np.max(np.abs(rate[active]), initial=0.0)))

@@ -76,11 +76,12 @@ class StickingSimulator:
             return None
         sub = xs[near]
         slow = np.zeros((len(near), len(self.contacts)), dtype=bool)
+        inside = np.zeros_like(slow)
         for j, c in enumerate(self.contacts):
             delta, rate = c.gaps(sub).T
             law = c.forces(sub, np.zeros_like(sub))[:, 0]
-            slow[:, j] = (delta > 0) & (law > 0) & (np.abs(rate) < self.lock_speed)
-        inside = np.column_stack([c.gaps(sub)[:, 0] > 0 for c in self.contacts])
+            inside[:, j] = delta > 0
+            slow[:, j] = inside[:, j] & (law > 0) & (np.abs(rate) < self.lock_speed)
         for row in np.nonzero(slow.any(axis=1))[0]:
             if np.any(inside[row] & ~slow[row]):
                 continue    # another contact is in the middle of an impact: the compliant model finishes it
