@@ -5,7 +5,9 @@ The step advances the k -> infinity model of the runtime's rigid mode (runtime/s
 fixed worst-case cost: free flight by fixed-step RK4 (``substeps`` per call), the gap crossing located on the
 step's cubic Hermite interpolant (a root of a cubic, bounded iterations), Newton's impact law along M^-1 e,
 sticking with the stopper torque T_s = I e^T a_free and separation where T_s falls through zero (located on a
-quadratic through T_s at the ends and the middle of the step), at most ``max_events`` events per call.
+quadratic through T_s at the ends and the middle of the step), at most ``max_events`` events per call. The laws
+(the locked dynamics and T_s, Newton's law, the plastic lock and projection, c of a damping ratio) are emitted
+here from the derivation; the template only places them.
 docs: bench/CSTEP_RESULTS.md gives the design's measurements against the Moreau-Jean alternative.
 
 This module supplies the SymPy side only: the helper functions the step calls, built from the same
@@ -26,6 +28,7 @@ from .backends import CBackend
 from .scene import Scene, Target
 
 _XI = model.Argument("xi", (s.xi,), "damping ratio c / (2 sqrt(k I))")
+_CHI = model.Argument("chi", (s.chi,), "coefficient of restitution")
 #: root-finding iterations (bisection-safeguarded Newton on a cubic) per located event, by scalar type:
 #: enough for bisection alone to reach the type's resolution of the step's time
 ROOT_ITERATIONS = {"double": 60, "float": 30}
@@ -51,6 +54,9 @@ class StepFunctions:
     gap: model.FunctionSpec
     energy: model.FunctionSpec
     inertia: model.FunctionSpec
+    impact: model.FunctionSpec        # Newton's law: the rates after an impact
+    lock: model.FunctionSpec          # the gap and its rate removed along M^-1 e (projection, plastic lock)
+    damping: model.FunctionSpec       # c = 2 xi sqrt(k I), eq 19 solved for c
     tau_branches: tuple[model.FunctionSpec, model.FunctionSpec, model.FunctionSpec]
     geometry: tuple[sp.Symbol, ...]   # the free parameters the helpers take (argument g)
     state_inertia: bool               # the effective inertia depends on the configuration (takes x)
@@ -91,21 +97,42 @@ def functions(scene: Scene) -> StepFunctions:
         return model.FunctionSpec(name, doc, args, "out", out, doc, c_only,
                                   tuple((sym, model.subs_present(ex, baked)) for sym, ex in prelude), entries)
 
-    names = [f"{stem}{i + 1}" for stem in ("a", "w") for i in range(n)] + ["I"] + [f"e{i + 1}" for i in range(n)]
-    dyn = spec("dynamics", (x_arg, *u, *g), [*a, *w, inertia, *e], "free accelerations, M^-1 e, I, e", tuple(names))
+    # the locked links (e^T a = 0): the stopper torque T_s = I e^T a_free and a = a_free - M^-1 e T_s
+    torque = inertia * (e.T * a)[0, 0]
+    locked = [a[i] - w[i] * torque for i in range(n)]
+    names = ([f"{stem}{i + 1}" for stem in ("a", "w") for i in range(n)] + ["I"] + [f"e{i + 1}" for i in range(n)]
+             + ["Ts"] + [f"al{i + 1}" for i in range(n)])
+    dyn = spec("dynamics", (x_arg, *u, *g), [*a, *w, inertia, *e, torque, *locked],
+               "free accelerations, M^-1 e, I, e, the stopper torque and the accelerations of the locked links",
+               tuple(names))
     gap = spec("gap", (x_arg, *g), [ct.gap, ct.rate()], "gap delta [rad] and its rate [rad/s]", ("delta", "rate"))
     energy = spec("energy", (x_arg, *g), [energies.kinetic_energy(sm.cs) + energies.potential_energy(sm.cs)],
                   "T + V [J]", ("energy",))
+    q, v = sm.cs.state[:n], sm.cs.state[n:]
+    closing = sum(e[i] * v[i] for i in range(n))
+    impact = spec("impact", (x_arg, *g, _CHI), [v[i] - (1 + s.chi) * inertia * closing * w[i] for i in range(n)],
+                  "Newton's law at a closing gap: v+ = v - (1 + chi) I (e^T v) M^-1 e",
+                  tuple(f"v{i + 1}" for i in range(n)))
+    lock = spec("lock", (x_arg, *g), [*(q[i] - ct.gap * inertia * w[i] for i in range(n)),
+                                      *(v[i] - ct.rate() * inertia * w[i] for i in range(n))],
+                "the state with the gap and its rate removed along M^-1 e (exact for a gap linear in q)",
+                tuple(f"{stem}{i + 1}" for stem in ("q", "v") for i in range(n)))
     if scene.legacy:
         inertia_s = spec("inertia", g, [restitution.effective_inertia()],
                          "effective knee inertia at the stopper (eq 20) [kg m^2]", ("I",))
+        held = restitution.effective_inertia()
     else:
         inertia_s = spec("inertia", (x_arg, *g), [inertia],
                          f"effective inertia of the {ct.name} stopper at the configuration x (eq 20) [kg m^2]", ("I",))
+        held = inertia
+    k_sym = model.stopper_symbols(scene.stoppers[0]).k
+    k_arg = model.Argument("k", (k_sym,), "stiffness [N m/rad]")
+    damping = spec("damping", (*((x_arg,) if not scene.legacy else ()), *g, _XI, k_arg),
+                   [2 * s.xi * sp.sqrt(k_sym * held)], "c = 2 xi sqrt(k I) (eq 19)", ("c",))
     pieces = restitution.contact_end(s.xi).args
     taus = tuple(spec(f"tau_{n_}", (_XI,), [expr], f"omega0 t_c, {n_} (eq 18)", ("tau",))
                  for n_, (expr, _) in zip(("under", "near", "over"), pieces, strict=True))
-    return StepFunctions(dyn, gap, energy, inertia_s, taus, geo, not scene.legacy, n)
+    return StepFunctions(dyn, gap, energy, inertia_s, impact, lock, damping, taus, geo, not scene.legacy, n)
 
 
 def _print(spec: model.FunctionSpec, scene: Scene, backend: CBackend) -> dict:
@@ -173,7 +200,8 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
     literal = (printers._single_literal if backend.single else printers._float_literal)
     fns = fns or functions(scene)
     printed = {f.name: _print(f, scene, backend) for f in
-               (fns.dynamics, fns.gap, fns.energy, fns.inertia, *fns.tau_branches)}
+               (fns.dynamics, fns.gap, fns.energy, fns.inertia, fns.impact, fns.lock, fns.damping,
+                *fns.tau_branches)}
     extra = ("c->u, " if scene.inputs else "") + ("c->g, " if fns.geometry else "")
     gextra = "c->g, " if fns.geometry else ""
     opts = scene.step

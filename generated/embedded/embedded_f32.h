@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 7cfe5e0ddf01885086c731cf760f9fdf36eb355c7cb49e15367c06296874907d; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 af4d598e6b04684e6a4754c51e48770c799e76e8d89d230a7dfaa2878fc7e63a; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_H
 #define SELFIMPACT_EMBEDDED_F32_H

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 275dbda40c6e43f3df4b1cb9fa3184431d82e3463b726b43611454c718f8440f; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 463ee4b87f444aabaac99fde1f94f3b70167fde4cbbf198a56e4c62d12b8a02d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

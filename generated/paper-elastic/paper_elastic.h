@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 d16aa0fcf8a2ff8272892406f5f8470968e094dc1feed79e63f687b39e2fc6e8; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 7fabdbc2f719cc0e65915d383980169a0c4d33b951042fee7703a03a05f22130; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

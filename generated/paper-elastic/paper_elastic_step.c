@@ -10,7 +10,7 @@ typedef double real;
 #define NQ 2
 #define NX PAPER_ELASTIC_STEP_NX
 
-static void step_dynamics(const double x[4], double out[7])
+static void step_dynamics(const double x[4], double out[10])
 {
     const real w0 = sin(x[0]);
     const real w1 = x[0] - x[1];
@@ -20,15 +20,22 @@ static void step_dynamics(const double x[4], double out[7])
     const real w5 = 1.0/(0.0003333333333333334 - 0.00018750000000000003*(w4*w4));
     const real w6 = 0.375*w4;
     const real w7 = w5*(-0.04905000000000001*sin(x[1]) - w6*(-0.14715000000000003*w0 - 0.0005000000000000001*w3) + 0.0005000000000000001*w2*(x[2]*x[2]));
-    const real w8 = 1.0 + w6;
-    const real w9 = w5*w8;
-    out[0] = -0.375*w3 - 110.3625*w0 - w6*w7;
+    const real w8 = 0.375*w3 + 110.3625*w0 + w6*w7;
+    const real w9 = 1.0 + w6;
+    const real w10 = w5*w9;
+    const real w11 = -749.9999999999999 - w10*w6;
+    const real w12 = 1.0/(749.9999999999999 + w5*(w9*w9));
+    const real w13 = w12*(w7 + w8);
+    out[0] = -w8;
     out[1] = w7;
-    out[2] = -749.9999999999999 - w6*w9;
-    out[3] = w9;
-    out[4] = 1.0/(749.9999999999999 + w5*(w8*w8));
+    out[2] = w11;
+    out[3] = w10;
+    out[4] = w12;
     out[5] = -1.0;
     out[6] = 1.0;
+    out[7] = w13;
+    out[8] = -w8 - w11*w13;
+    out[9] = w7 - w10*w13;
 }
 
 static void step_gap(const double x[4], double out[2])
@@ -45,6 +52,43 @@ static void step_energy(const double x[4], double out[1])
 static void step_inertia(double out[1])
 {
     out[0] = 7.291666666666669e-05;
+}
+
+static void step_impact(const double x[4], const double chi[1], double out[2])
+{
+    const real w0 = cos(x[0] - x[1]);
+    const real w1 = 0.375*w0;
+    const real w2 = 1.0/(0.0003333333333333334 - 0.00018750000000000003*(w0*w0));
+    const real w3 = 1.0 + w1;
+    const real w4 = w2*w3;
+    const real w5 = (1.0 + chi[0])*(x[3] - x[2])/(749.9999999999999 + w2*(w3*w3));
+    out[0] = x[2] - w5*(-749.9999999999999 - w1*w4);
+    out[1] = x[3] - w4*w5;
+}
+
+static void step_lock(const double x[4], double out[4])
+{
+    const real w0 = x[0] - x[1];
+    const real w1 = -w0;
+    const real w2 = cos(w0);
+    const real w3 = 0.375*w2;
+    const real w4 = 1.0 + w3;
+    const real w5 = 1.0/(0.0003333333333333334 - 0.00018750000000000003*(w2*w2));
+    const real w6 = 1.0/(749.9999999999999 + w5*(w4*w4));
+    const real w7 = w4*w5;
+    const real w8 = w6*(-749.9999999999999 - w3*w7);
+    const real w9 = w6*w7;
+    const real w10 = x[3] - x[2];
+    out[0] = x[0] - w1*w8;
+    out[1] = x[1] - w1*w9;
+    out[2] = x[2] - w10*w8;
+    out[3] = x[3] - w10*w9;
+}
+
+static void step_damping(const double xi[1], const double k[1], double out[1])
+{
+    out[0] = 17078.251276599334*xi[0];
+    (void)k;
 }
 
 static void step_tau_under(const double xi[1], double out[1])
@@ -78,14 +122,15 @@ typedef struct {
 #endif
 } ctx_t;
 
-/* one model evaluation: free accelerations a, w = M^-1 e, I = 1/(e^T w), e */
+/* one model evaluation: free accelerations a, w = M^-1 e, I = 1/(e^T w), e, the stopper torque of the locked
+ * links ts and their accelerations al (emitted by step_dynamics) */
 typedef struct {
-    real a[NQ], w[NQ], inertia, e[NQ];
+    real a[NQ], w[NQ], inertia, e[NQ], ts, al[NQ];
 } dyn_t;
 
 static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
 {
-    real out[3 * NQ + 1];
+    real out[4 * NQ + 2];
     int i;
     step_dynamics(x, out);
     (void)c;   /* unused when the scene has no inputs and no free geometry */
@@ -93,8 +138,10 @@ static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
         d->a[i] = out[i];
         d->w[i] = out[NQ + i];
         d->e[i] = out[2 * NQ + 1 + i];
+        d->al[i] = out[3 * NQ + 2 + i];
     }
     d->inertia = out[2 * NQ];
+    d->ts = out[3 * NQ + 1];
 }
 
 static int finite_state(const real x[NX])
@@ -121,13 +168,10 @@ static real energy_of(const ctx_t *c, const real x[NX])
     return out[0];
 }
 
-/* stopper torque of the locked links T_s = I e^T a_free [N m]; > 0: the free motion presses them together */
+/* stopper torque of the locked links T_s [N m] (emitted); > 0: the free motion presses them together */
 static real stick_torque(const dyn_t *d)
 {
-    real ea = 0.0;
-    int i;
-    for (i = 0; i < NQ; ++i) ea += d->e[i] * d->a[i];
-    return d->inertia * ea;
+    return d->ts;
 }
 
 /* e^T v: the gap rate of the state x */
@@ -139,14 +183,13 @@ static real closing(const dyn_t *d, const real x[NX])
     return v;
 }
 
-/* xdot: free flight, or the links locked (a = a_free - w T_s, so that e^T a = 0) */
+/* xdot: free flight, or the links locked (the emitted accelerations with e^T a = 0) */
 static void rhs(const dyn_t *d, const real x[NX], int locked, real f[NX])
 {
-    const real ts = locked ? stick_torque(d) : 0.0;
     int i;
     for (i = 0; i < NQ; ++i) {
         f[i] = x[NQ + i];
-        f[NQ + i] = d->a[i] - d->w[i] * ts;
+        f[NQ + i] = locked ? d->al[i] : d->a[i];
     }
 }
 
@@ -252,35 +295,42 @@ static real first_crossing(const real k[4], real tol)
     return bracketed_root(k, 0.0, hi, 1.0);
 }
 
-/* remove the gap and its rate along w = M^-1 e (exact for a gap linear in q; the rate by a plastic impulse) */
-static void lock(const ctx_t *c, const dyn_t *d, real x[NX])
+/* the state with the gap and (with rates) its rate removed along w = M^-1 e (emitted step_lock: exact for a gap
+ * linear in q; the rate by a plastic impulse) */
+static void lock_state(const ctx_t *c, real x[NX], int rates)
 {
-    real delta, rate;
+    real out[NX];
     int i;
-    gap_of(c, x, &delta, &rate);
-    for (i = 0; i < NQ; ++i) {
-        x[i] -= delta * d->inertia * d->w[i];
-        x[NQ + i] -= rate * d->inertia * d->w[i];
-    }
+    step_lock(x, out);
+    (void)c;
+    for (i = 0; i < (rates ? NX : NQ); ++i) x[i] = out[i];
+}
+
+static void lock(const ctx_t *c, real x[NX])
+{
+    lock_state(c, x, 1);
 }
 
 enum { MODE_FREE = 0, MODE_STICK = 1 };
 
-/* Newton's law at xe (closing rate e^T v > 0): v+ = v - (1 + chi) I (e^T v) w. Sets the mode after it:
- * stuck when the impact leaves less than resting_speed and the links are pressed (made plastic then). */
+/* Newton's law at xe when the gap closes (e^T v > 0; the emitted step_impact). Sets the mode after it: stuck
+ * when the impact leaves less than resting_speed and the links are pressed (made plastic then). */
 static int impact(const ctx_t *c, real xe[NX], dyn_t *d, real chi, real *v_before, real *v_after)
 {
     const real vr = closing(d, xe);
-    const real p = (1.0 + chi) * d->inertia * (vr > 0.0 ? vr : 0.0);
-    real x1[NX];
+    real x1[NX], out[NQ];
+    const real k[1] = { chi };
     int i;
     for (i = 0; i < NX; ++i) x1[i] = xe[i];
-    for (i = 0; i < NQ; ++i) x1[NQ + i] -= p * d->w[i];
+    if (vr > 0.0) {
+        step_impact(xe, k, out);
+        for (i = 0; i < NQ; ++i) x1[NQ + i] = out[i];
+    }
     *v_before = vr;
     *v_after = closing(d, x1);
     eval(c, x1, d);
     if (fabs(*v_after) < c->rest && stick_torque(d) > 0.0) {
-        lock(c, d, xe);
+        lock(c, xe);
         eval(c, xe, d);
         *v_after = closing(d, xe);
         return MODE_STICK;
@@ -374,7 +424,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
     eval(c, xa, &da);
     gap_of(c, xa, &delta, &rate);
     if (delta > c->tol) {   /* inside the stopper: back onto it along w */
-        for (i = 0; i < NQ; ++i) xa[i] -= delta * da.inertia * da.w[i];
+        lock_state(c, xa, 0);
         info->projected = 1;
         eval(c, xa, &da);
     }
@@ -388,7 +438,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
             ++events;
         } else if (fabs(rate) <= c->rest && stick_torque(&da) > 0.0) {
             KEEP(x0, xa);
-            lock(c, &da, xa);
+            lock(c, xa);
             eval(c, xa, &da);
             mode = MODE_STICK;
             NOTE(c, PAPER_ELASTIC_STEP_EVENT_STICK, 0.0, x0, xa, rate, 0.0);
@@ -404,7 +454,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
         rk4(c, xa, fa, tau, locked, xb);
         eval(c, xb, &db);
         if (locked) {
-            lock(c, &db, xb);
+            lock(c, xb);
         }
         rhs(&db, xb, locked, fb);
         if (!locked && detect) {
@@ -445,8 +495,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
                 k[0] = t0;
                 s = t0 > 0.0 ? bracketed_root(k, 0.0, 1.0, -1.0) : 0.0;
                 hermite(xa, fa, xb, fb, tau, s, xe);
-                eval(c, xe, &da);
-                lock(c, &da, xe);
+                lock(c, xe);
                 eval(c, xe, &da);
                 for (i = 0; i < NX; ++i) xa[i] = xe[i];
                 t += s * tau;
@@ -467,10 +516,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
     if (mode == MODE_FREE) {   /* only when events were off (cap) or a graze stayed below tol: back onto the stopper */
         gap_of(c, xa, &delta, &rate);
         if (delta > c->tol) {
-            for (i = 0; i < NQ; ++i) xa[i] -= delta * da.inertia * da.w[i];
-            if (rate > 0.0) {
-                for (i = 0; i < NQ; ++i) xa[NQ + i] -= rate * da.inertia * da.w[i];
-            }
+            lock_state(c, xa, rate > 0.0);
             info->projected = 1;
         }
     }
@@ -581,6 +627,13 @@ real paper_elastic_step_damping_ratio(real chi)
 
 real paper_elastic_step_damping(const paper_elastic_step_params *p, real k, real chi)
 {
-    const real xi = paper_elastic_step_damping_ratio(chi);
-    return xi < 0.0 ? -1.0 : 2.0 * xi * sqrt(k * paper_elastic_step_effective_inertia(p));
+    ctx_t c;
+    real a[1], b[1], out[1];
+    context(p, &c);
+    (void)c;
+    a[0] = paper_elastic_step_damping_ratio(chi);
+    b[0] = k;
+    if (a[0] < 0.0) return -1.0;
+    step_damping(a, b, out);
+    return out[0];
 }

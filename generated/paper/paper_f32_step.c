@@ -10,7 +10,7 @@ typedef float real;
 #define NQ 2
 #define NX PAPER_F32_STEP_NX
 
-static void step_dynamics(const float x[4], float out[7])
+static void step_dynamics(const float x[4], float out[10])
 {
     const real w0 = sinf(x[0]);
     const real w1 = x[0] - x[1];
@@ -20,15 +20,22 @@ static void step_dynamics(const float x[4], float out[7])
     const real w5 = 1.0f/(0.00033333333f - 0.0001875f*(w4*w4));
     const real w6 = 0.375f*w4;
     const real w7 = w5*(-0.04905f*sinf(x[1]) - w6*(-0.14715f*w0 - 0.0005f*w3) + 0.0005f*w2*(x[2]*x[2]));
-    const real w8 = 1.0f + w6;
-    const real w9 = w5*w8;
-    out[0] = -0.375f*w3 - 110.3625f*w0 - w6*w7;
+    const real w8 = 0.375f*w3 + 110.3625f*w0 + w6*w7;
+    const real w9 = 1.0f + w6;
+    const real w10 = w5*w9;
+    const real w11 = -750.0f - w10*w6;
+    const real w12 = 1.0f/(750.0f + w5*(w9*w9));
+    const real w13 = w12*(w7 + w8);
+    out[0] = -w8;
     out[1] = w7;
-    out[2] = -750.0f - w6*w9;
-    out[3] = w9;
-    out[4] = 1.0f/(750.0f + w5*(w8*w8));
+    out[2] = w11;
+    out[3] = w10;
+    out[4] = w12;
     out[5] = -1.0f;
     out[6] = 1.0f;
+    out[7] = w13;
+    out[8] = -w8 - w11*w13;
+    out[9] = w7 - w10*w13;
 }
 
 static void step_gap(const float x[4], float out[2])
@@ -45,6 +52,42 @@ static void step_energy(const float x[4], float out[1])
 static void step_inertia(float out[1])
 {
     out[0] = 7.2916664e-05f;
+}
+
+static void step_impact(const float x[4], const float chi[1], float out[2])
+{
+    const real w0 = cosf(x[0] - x[1]);
+    const real w1 = 0.375f*w0;
+    const real w2 = 1.0f/(0.00033333333f - 0.0001875f*(w0*w0));
+    const real w3 = 1.0f + w1;
+    const real w4 = w2*w3;
+    const real w5 = (1.0f + chi[0])*(x[3] - x[2])/(750.0f + w2*(w3*w3));
+    out[0] = x[2] - w5*(-750.0f - w1*w4);
+    out[1] = x[3] - w4*w5;
+}
+
+static void step_lock(const float x[4], float out[4])
+{
+    const real w0 = x[0] - x[1];
+    const real w1 = -w0;
+    const real w2 = cosf(w0);
+    const real w3 = 0.375f*w2;
+    const real w4 = 1.0f + w3;
+    const real w5 = 1.0f/(0.00033333333f - 0.0001875f*(w2*w2));
+    const real w6 = 1.0f/(750.0f + w5*(w4*w4));
+    const real w7 = w4*w5;
+    const real w8 = w6*(-750.0f - w3*w7);
+    const real w9 = w6*w7;
+    const real w10 = x[3] - x[2];
+    out[0] = x[0] - w1*w8;
+    out[1] = x[1] - w1*w9;
+    out[2] = x[2] - w10*w8;
+    out[3] = x[3] - w10*w9;
+}
+
+static void step_damping(const float xi[1], const float k[1], float out[1])
+{
+    out[0] = 0.01707825f*xi[0]*sqrtf(k[0]);
 }
 
 static void step_tau_under(const float xi[1], float out[1])
@@ -78,14 +121,15 @@ typedef struct {
 #endif
 } ctx_t;
 
-/* one model evaluation: free accelerations a, w = M^-1 e, I = 1/(e^T w), e */
+/* one model evaluation: free accelerations a, w = M^-1 e, I = 1/(e^T w), e, the stopper torque of the locked
+ * links ts and their accelerations al (emitted by step_dynamics) */
 typedef struct {
-    real a[NQ], w[NQ], inertia, e[NQ];
+    real a[NQ], w[NQ], inertia, e[NQ], ts, al[NQ];
 } dyn_t;
 
 static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
 {
-    real out[3 * NQ + 1];
+    real out[4 * NQ + 2];
     int i;
     step_dynamics(x, out);
     (void)c;   /* unused when the scene has no inputs and no free geometry */
@@ -93,8 +137,10 @@ static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
         d->a[i] = out[i];
         d->w[i] = out[NQ + i];
         d->e[i] = out[2 * NQ + 1 + i];
+        d->al[i] = out[3 * NQ + 2 + i];
     }
     d->inertia = out[2 * NQ];
+    d->ts = out[3 * NQ + 1];
 }
 
 static int finite_state(const real x[NX])
@@ -121,13 +167,10 @@ static real energy_of(const ctx_t *c, const real x[NX])
     return out[0];
 }
 
-/* stopper torque of the locked links T_s = I e^T a_free [N m]; > 0: the free motion presses them together */
+/* stopper torque of the locked links T_s [N m] (emitted); > 0: the free motion presses them together */
 static real stick_torque(const dyn_t *d)
 {
-    real ea = 0.0f;
-    int i;
-    for (i = 0; i < NQ; ++i) ea += d->e[i] * d->a[i];
-    return d->inertia * ea;
+    return d->ts;
 }
 
 /* e^T v: the gap rate of the state x */
@@ -139,14 +182,13 @@ static real closing(const dyn_t *d, const real x[NX])
     return v;
 }
 
-/* xdot: free flight, or the links locked (a = a_free - w T_s, so that e^T a = 0) */
+/* xdot: free flight, or the links locked (the emitted accelerations with e^T a = 0) */
 static void rhs(const dyn_t *d, const real x[NX], int locked, real f[NX])
 {
-    const real ts = locked ? stick_torque(d) : 0.0f;
     int i;
     for (i = 0; i < NQ; ++i) {
         f[i] = x[NQ + i];
-        f[NQ + i] = d->a[i] - d->w[i] * ts;
+        f[NQ + i] = locked ? d->al[i] : d->a[i];
     }
 }
 
@@ -252,35 +294,42 @@ static real first_crossing(const real k[4], real tol)
     return bracketed_root(k, 0.0f, hi, 1.0f);
 }
 
-/* remove the gap and its rate along w = M^-1 e (exact for a gap linear in q; the rate by a plastic impulse) */
-static void lock(const ctx_t *c, const dyn_t *d, real x[NX])
+/* the state with the gap and (with rates) its rate removed along w = M^-1 e (emitted step_lock: exact for a gap
+ * linear in q; the rate by a plastic impulse) */
+static void lock_state(const ctx_t *c, real x[NX], int rates)
 {
-    real delta, rate;
+    real out[NX];
     int i;
-    gap_of(c, x, &delta, &rate);
-    for (i = 0; i < NQ; ++i) {
-        x[i] -= delta * d->inertia * d->w[i];
-        x[NQ + i] -= rate * d->inertia * d->w[i];
-    }
+    step_lock(x, out);
+    (void)c;
+    for (i = 0; i < (rates ? NX : NQ); ++i) x[i] = out[i];
+}
+
+static void lock(const ctx_t *c, real x[NX])
+{
+    lock_state(c, x, 1);
 }
 
 enum { MODE_FREE = 0, MODE_STICK = 1 };
 
-/* Newton's law at xe (closing rate e^T v > 0): v+ = v - (1 + chi) I (e^T v) w. Sets the mode after it:
- * stuck when the impact leaves less than resting_speed and the links are pressed (made plastic then). */
+/* Newton's law at xe when the gap closes (e^T v > 0; the emitted step_impact). Sets the mode after it: stuck
+ * when the impact leaves less than resting_speed and the links are pressed (made plastic then). */
 static int impact(const ctx_t *c, real xe[NX], dyn_t *d, real chi, real *v_before, real *v_after)
 {
     const real vr = closing(d, xe);
-    const real p = (1.0f + chi) * d->inertia * (vr > 0.0f ? vr : 0.0f);
-    real x1[NX];
+    real x1[NX], out[NQ];
+    const real k[1] = { chi };
     int i;
     for (i = 0; i < NX; ++i) x1[i] = xe[i];
-    for (i = 0; i < NQ; ++i) x1[NQ + i] -= p * d->w[i];
+    if (vr > 0.0f) {
+        step_impact(xe, k, out);
+        for (i = 0; i < NQ; ++i) x1[NQ + i] = out[i];
+    }
     *v_before = vr;
     *v_after = closing(d, x1);
     eval(c, x1, d);
     if (fabsf(*v_after) < c->rest && stick_torque(d) > 0.0f) {
-        lock(c, d, xe);
+        lock(c, xe);
         eval(c, xe, d);
         *v_after = closing(d, xe);
         return MODE_STICK;
@@ -374,7 +423,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
     eval(c, xa, &da);
     gap_of(c, xa, &delta, &rate);
     if (delta > c->tol) {   /* inside the stopper: back onto it along w */
-        for (i = 0; i < NQ; ++i) xa[i] -= delta * da.inertia * da.w[i];
+        lock_state(c, xa, 0);
         info->projected = 1;
         eval(c, xa, &da);
     }
@@ -388,7 +437,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
             ++events;
         } else if (fabsf(rate) <= c->rest && stick_torque(&da) > 0.0f) {
             KEEP(x0, xa);
-            lock(c, &da, xa);
+            lock(c, xa);
             eval(c, xa, &da);
             mode = MODE_STICK;
             NOTE(c, PAPER_F32_STEP_EVENT_STICK, 0.0f, x0, xa, rate, 0.0f);
@@ -404,7 +453,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
         rk4(c, xa, fa, tau, locked, xb);
         eval(c, xb, &db);
         if (locked) {
-            lock(c, &db, xb);
+            lock(c, xb);
         }
         rhs(&db, xb, locked, fb);
         if (!locked && detect) {
@@ -445,8 +494,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
                 k[0] = t0;
                 s = t0 > 0.0f ? bracketed_root(k, 0.0f, 1.0f, -1.0f) : 0.0f;
                 hermite(xa, fa, xb, fb, tau, s, xe);
-                eval(c, xe, &da);
-                lock(c, &da, xe);
+                lock(c, xe);
                 eval(c, xe, &da);
                 for (i = 0; i < NX; ++i) xa[i] = xe[i];
                 t += s * tau;
@@ -467,10 +515,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
     if (mode == MODE_FREE) {   /* only when events were off (cap) or a graze stayed below tol: back onto the stopper */
         gap_of(c, xa, &delta, &rate);
         if (delta > c->tol) {
-            for (i = 0; i < NQ; ++i) xa[i] -= delta * da.inertia * da.w[i];
-            if (rate > 0.0f) {
-                for (i = 0; i < NQ; ++i) xa[NQ + i] -= rate * da.inertia * da.w[i];
-            }
+            lock_state(c, xa, rate > 0.0f);
             info->projected = 1;
         }
     }
@@ -581,6 +626,13 @@ real paper_f32_step_damping_ratio(real chi)
 
 real paper_f32_step_damping(const paper_f32_step_params *p, real k, real chi)
 {
-    const real xi = paper_f32_step_damping_ratio(chi);
-    return xi < 0.0f ? -1.0f : 2.0f * xi * sqrtf(k * paper_f32_step_effective_inertia(p));
+    ctx_t c;
+    real a[1], b[1], out[1];
+    context(p, &c);
+    (void)c;
+    a[0] = paper_f32_step_damping_ratio(chi);
+    b[0] = k;
+    if (a[0] < 0.0f) return -1.0f;
+    step_damping(a, b, out);
+    return out[0];
 }

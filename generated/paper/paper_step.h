@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 c6d76f4887e815ab3f6c5bc8d11fe3e357358ba09681554318c687c54c2ddcf7; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 d8dc6d801c0cb7da050451ab5917ae28134b3b363eb957e1faf5a96bbc95dd69; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_STEP_H
 #define SELFIMPACT_PAPER_STEP_H
