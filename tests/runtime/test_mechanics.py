@@ -197,3 +197,19 @@ def test_a_touching_contact_turned_round_takes_the_next_stage_and_nothing_is_gai
         rate = mech.at(jump.x)[1]
         assert rate[hip] <= 1e-12 and rate[knee] <= 1e-12
         assert jump.impulse[knee] > 0 and jump.closing[knee] > 0     # the knee's own impact, from closing
+
+
+def test_the_sticking_mode_locks_a_chain_stopper_where_the_rigid_mode_does(leg3):
+    """leg3 from its start, 3 s: the compliant run (k = 1e12, the sticking mode on) and the rigid mode lock the
+    plantar stop in the same four phases, released at the same times (within 1e-3 s: measured 1e-5 s), and end
+    within 2e-5 J of each other (measured 5.7e-6 J of 40 J: the compliant impacts' k = 1e12 residue)."""
+    compliant = simulate(leg3, t_end=3.0)
+    rigid = simulate(leg3, t_end=3.0, mode="rigid")
+    assert compliant.verdict.status == rigid.verdict.status == "pass"
+    a = [p for p in compliant.phases if p.mode.endswith("stick")]
+    b = [p for p in rigid.phases if p.mode == "stick" and p.t1 - p.t0 > 1e-3]
+    assert [p.locked for p in a] == [p.locked for p in b] == [("ankle_plantar",)] * 4
+    for x, y in zip(a, b):
+        assert abs(x.t1 - y.t1) < 1e-3
+    assert abs(compliant.series["energy"][-1] - rigid.series["energy"][-1]) < 2e-5
+    assert [s.contact for s in compliant.stick_switches] == ["ankle_plantar"] * 3
