@@ -34,6 +34,10 @@ from .base import register
 RESTING_SPEED = 1e-5
 #: rad: a start with more penetration than this is refused (the rigid mode lives at gap <= 0)
 START_PENETRATION = 1e-12
+#: a bounce lower than this many atol that comes back slower than RETURN_MATCH of its leaving speed was not
+#: resolved by the integrator: the contact locks instead (``_unresolved``)
+RESOLVED_HEIGHT = 1e4
+RETURN_MATCH = 0.9
 #: rad: a contact whose gap is within this of zero at an impact is touching and takes part in it
 TOUCH = 1e-12
 MAX_EVENTS = 1_000_000
@@ -79,6 +83,7 @@ class RigidSimulator:
         S = self._initial_set(x)
         rec = Recorder(t0, x, 0, False, _mode(S), self.mech.energy, locked=self._names(S))
         rec.stats["events"] = 0
+        rec.leaving = {}        # contact -> the opening speed its last impact left it with [rad/s]
         o = self.options
         # seconds per integrator call: o.chunk, shortened after a bounce to about twice the time since the previous
         # event and doubled after each call without an event. The part of a call past an event is thrown away, and
@@ -153,31 +158,46 @@ class RigidSimulator:
             # not closing: a graze (the gap's cubic peaked at ~0 between samples) or a state resting on the stopper
             # read a few ulps inside by rounding. Resting and pressed, the contact locks (a relative speed below
             # resting_speed removed); else free flight goes on
-            new_S = self._lockable(xe, S + (k,)) if abs(rate[k]) < self.resting_speed else ()
+            new_S = self._lockable(xe, S + (k,))
             if k not in new_S:
                 return None, None
             return new_S, mech.lock(xe, new_S)
         return self._impact(te, xe, S, k, rec)
 
-    def _lockable(self, x: np.ndarray, candidates) -> tuple[int, ...]:
-        """Of the candidates, those at rest on their stoppers that the free motion presses in (sorted)."""
+    def _lockable(self, x: np.ndarray, candidates, also=()) -> tuple[int, ...]:
+        """Of the candidates, those at rest on their stoppers (slower than ``resting_speed``, or in ``also``) that
+        the free motion presses in (sorted)."""
         gap, rate = self.mech.at(x)[:2]
-        resting = [i for i in candidates if gap[i] > -TOUCH and abs(rate[i]) < self.resting_speed]
+        resting = [i for i in candidates if gap[i] > -TOUCH and (abs(rate[i]) < self.resting_speed or i in also)]
         return tuple(sorted(self.mech.pressed(x, resting)))
+
+    def _unresolved(self, k: int, closing: float, demand: float, rec: Recorder) -> bool:
+        """Whether contact k's last flight was too low for the integrator: it left at v and comes back markedly
+        slower (below RETURN_MATCH v) from a flight of height v^2 / (2 d) below RESOLVED_HEIGHT atol (d the gap's
+        free acceleration into the stopper). The gap is a difference of angles each held to atol, and such a flight
+        ends where the integrator's error puts it (leg3 at rtol 1e-8: bounces below 1e-3 rad/s came back 41 %
+        slower than they left). The accumulation the cascade would end in is then taken at once: locked."""
+        left = rec.leaving.get(k)
+        if left is None or demand <= 0:
+            return False
+        return closing < RETURN_MATCH * left and left * left / (2.0 * demand) < RESOLVED_HEIGHT * self.options.atol
 
     def _impact(self, te: float, xe: np.ndarray, S: tuple[int, ...], k: int, rec: Recorder):
         """Newton's law over the touching contacts (the closing one k among them); those left at rest and pressed
         in are made plastic and lock."""
         mech = self.mech
-        gap = mech.at(xe)[0]
+        gap, rate, _, _, demand = mech.at(xe)
         active = sorted(set(np.nonzero(gap > -TOUCH)[0].tolist()) | set(S) | {k})
+        also = (k,) if self._unresolved(k, float(rate[k]), float(demand[k]), rec) else ()
         jump = mech.impact(xe, active, self.chi)
-        new_S = self._lockable(jump.x, active)
+        new_S = self._lockable(jump.x, active, also)
         if new_S:
             chi = self.chi.copy()
             chi[list(new_S)] = 0.0
             jump = mech.impact(xe, active, chi)
         self._record(te, xe, jump, active, rec)
+        rate_after = mech.at(jump.x)[1]
+        rec.leaving = {i: -float(rate_after[i]) for i in active if rate_after[i] < 0}
         return new_S, jump.x
 
     def _record(self, te, xe, jump, active, rec: Recorder) -> None:
