@@ -73,7 +73,8 @@ REPRODUCE_EPILOG = """examples:
 
 BENCH_EPILOG = """examples:
   selfimpact bench --quick                   # a reduced grid into bench-report/ (needs .[bench])
-  selfimpact bench --out bench-full/"""
+  selfimpact bench --out bench-full/
+  selfimpact bench --chain-rigid --quick     # only leg3's rigid mode against scipy DOP853 (a few seconds)"""
 
 STRESS_EPILOG = """examples:
   selfimpact stress --quick                  # 12 representative cases into stress-report/
@@ -139,6 +140,8 @@ def add_bench(sub) -> None:
                        epilog=BENCH_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     b.add_argument("--out", type=Path, default=Path("bench-report"), help="report folder (default: bench-report/)")
     b.add_argument("--quick", action="store_true", help="a reduced grid (about a minute)")
+    b.add_argument("--chain-rigid", action="store_true", help="only the rigid mode on leg3 against scipy DOP853 "
+                   "with events, and the paper scene's 20 s runs (bench/chain_rigid.py): CHAIN_RIGID.md into --out")
     _progress_options(b)
     b.set_defaults(func=cmd_bench)
 
@@ -150,6 +153,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
     except ImportError:
         raise UsageError("bench compares against scipy: pip install -e '.[bench]'") from None
     _check_folder(args.out)
+    if args.chain_rigid:
+        from selfimpact.bench import chain_rigid
+
+        path, text = chain_rigid.run(args.out, quick=args.quick)
+        print(text)
+        print(f"wrote {path}")
+        return 0
     from selfimpact import bench
     from selfimpact.bench.workprecision import Bench
     from selfimpact.runtime.progress import Progress
