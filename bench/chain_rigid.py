@@ -45,11 +45,12 @@ import casadi as ca
 import numpy as np
 
 from selfimpact.runtime import cbuild
+from selfimpact.runtime.contact import START_PENETRATION
 from selfimpact.runtime.integrate import SolverOptions
 from selfimpact.runtime.model import Model
 from selfimpact.runtime.plant import Plant
 from selfimpact.runtime.simulate import simulate
-from selfimpact.runtime.simulators.rigid import MAX_EVENTS, RESTING_SPEED, START_PENETRATION, TOUCH, RigidSimulator
+from selfimpact.runtime.simulators.rigid import MAX_EVENTS, RESTING_SPEED, TOUCH, RigidSimulator
 
 SCENE = "leg3"
 T_END = 20.0

@@ -27,13 +27,16 @@ The checks and their bounds:
   used (after ``--set``): without the adhesion cut the switch leaks an adhesive torque; r above ~1e13
   makes the switch a step in double precision (warn).
 - ``chi_band``: an impact closing faster than ``judged_speed`` (BAND_SPEED, and r v / omega0 >= 100) must
-  restitute within ``CHI_BAND`` of the nominal chi (warn). Slower impacts feel the external load (measured:
+  restitute within ``CHI_BAND`` of the nominal chi (warn; not an impact overlapping another stopper's, see
+  below). Slower impacts feel the external load (measured:
   chi_eff 0.40 -> 0.44 below 0.1 rad/s in a chatter cascade at chi = 0.4), which is the compliant model's
   physics, not an error.
 - ``unphysical_impact``: a reported impact must close faster than the resolution of the gap (its peak
   penetration v / omega0 above 100 ulps of the angle), have 0 <= chi_eff <= 1 and lose energy >= 0, each
   within ``IMPACT_TOL``; contacts below the resolution are removed from the impacts and counted
   (``below_resolution``, a note: resting or grazing, not an impact), anything else that breaks these is a fail.
+  Impacts of several stoppers overlapping in time are judged together (their energy lost >= 0): coupled through
+  M, one stopper may leave faster than it came while the other takes the energy.
 - ``event_cap`` and ``projected``: the rigid mode run by the generated C step (solver ``cstep``) ended an
   accumulation at its cap of events per step by a plastic impact, or moved a state found inside the stopper
   back onto it (warn, with the number of steps; a smaller step removes both).
@@ -349,6 +352,24 @@ def _sharp(model, run) -> callable:
     return sharp
 
 
+def _coupled(impacts) -> list[list]:
+    """The impacts in groups: an impact whose contact overlaps another stopper's in time (within its duration;
+    the rigid mode's simultaneous impacts share their instant) is one group with it. In a group each stopper's
+    chi_eff and share of the energy are not bounded by themselves (the impulses couple through M); their sum of
+    energy lost is."""
+    order = sorted(impacts, key=lambda im: im.t)
+    groups: list[list] = []
+    end = -math.inf
+    for im in order:
+        if groups and im.t <= end + 1e-12 and im.contact not in {o.contact for o in groups[-1]}:
+            groups[-1].append(im)
+        else:
+            groups.append([im])
+            end = -math.inf
+        end = max(end, im.t + (im.duration if math.isfinite(im.duration) else 0.0))
+    return groups
+
+
 def _impacts(model, run) -> list[Finding]:
     """Impacts on the switch's sharp side must have 0 <= chi_eff <= 1 and lose energy >= 0 (the soft ones are
     named by ``switch_too_soft``; their restitution is the smeared switch's)."""
@@ -357,14 +378,22 @@ def _impacts(model, run) -> list[Finding]:
     energy = run.series.get("energy")
     e_scale = float(np.max(np.abs(energy))) if energy is not None and len(energy) else 0.0
     bad = []
-    for im in run.impacts:
-        if im.sustained or not math.isfinite(im.chi) or not sharp(im):
-            continue
-        # tolerance on the energy lost: IMPACT_TOL of the impact's own kinetic energy ~ |impulse v| / 2, plus
-        # the rounding of E itself (1e3 ulps of the largest |E| of the run)
-        tol = IMPACT_TOL * 0.5 * abs(im.impulse * im.v_before) + 1e3 * np.spacing(e_scale) + ENERGY_ABS
-        if not (-IMPACT_TOL <= im.chi <= 1 + IMPACT_TOL) or im.energy_lost < -tol:
-            bad.append(im)
+    groups = _coupled(run.impacts)
+
+    def tol(ims) -> float:
+        # IMPACT_TOL of the impacts' own kinetic energy ~ |impulse v| / 2, plus the rounding of E itself (1e3 ulps
+        # of the largest |E| of the run)
+        return (IMPACT_TOL * 0.5 * sum(abs(im.impulse * im.v_before) for im in ims) + 1e3 * np.spacing(e_scale)
+                + ENERGY_ABS)
+
+    for group in groups:
+        ims = [im for im in group if not im.sustained and math.isfinite(im.chi) and sharp(im)]
+        if len(group) == 1 and ims:
+            im = ims[0]
+            if not (-IMPACT_TOL <= im.chi <= 1 + IMPACT_TOL) or im.energy_lost < -tol(ims):
+                bad.append(im)
+        elif ims and sum(im.energy_lost for im in group) < -tol(group):
+            bad.append(min(group, key=lambda im: im.energy_lost))
     if bad:
         im = bad[0]
         out.append(Finding("unphysical_impact", "fail", f"{len(bad)} impacts break 0 <= chi_eff <= 1 or lose "
@@ -373,10 +402,11 @@ def _impacts(model, run) -> list[Finding]:
                            float(im.chi), 1.0))
     if run.mode == "compliant" and model.stopper:
         contacts = _by_name(model, run)
+        alone = {id(g[0]) for g in groups if len(g) == 1}     # a coupled impact has no nominal chi of its own
         off = []
         for im in run.impacts:
             c = contacts.get(im.contact)
-            if c is None or im.sustained or not im.duration > 0:
+            if c is None or im.sustained or not im.duration > 0 or id(im) not in alone:
                 continue
             x = _state_at(im, model.nx)
             chi = c.restitution(x)

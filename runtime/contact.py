@@ -16,6 +16,10 @@ import numpy as np
 
 from .errors import SettingError
 
+#: rad: a start with a gap above this is inside its stopper (refused; the scene reader's bound too); one within it
+#: is on the stopper
+START_PENETRATION = 1e-12
+
 
 # The reduced oscillator I delta'' + c delta' + k delta = 0 of an impact (eqs 18-19, 28): the one place the engine
 # writes its scales. Numbers or CasADi expressions (the optimal-control stage differentiates through them).

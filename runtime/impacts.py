@@ -30,7 +30,7 @@ import numpy as np
 
 from . import interrupt
 from .bracket import Bracket, cubic_root
-from .contact import Contact
+from .contact import START_PENETRATION, Contact
 from .integrate import Integrator, SolverFailure
 from .result import Impact, Trajectory
 
@@ -62,6 +62,7 @@ class ImpactFinder:
         self.refine_all = False
         #: how many impacts were measured from the samples ('bracketed') and by refinement ('refined')
         self.counts = {"bracketed": 0, "refined": 0}
+        self._run_start = math.nan
 
     def _bracket(self, j: int, contact: Contact) -> Bracket | None:
         m = self.integ.model
@@ -85,6 +86,7 @@ class ImpactFinder:
 
     def _find(self, traj: Trajectory, j: int, contact: Contact) -> list[Impact]:
         impulse = traj.impulse[:, j]
+        self._run_start = float(traj.t[0])
         grown = np.diff(impulse) > self.threshold
         leaves: list[tuple] = []
         runs = _runs(grown)
@@ -164,6 +166,8 @@ class ImpactFinder:
         ps = p0 + np.concatenate([[0.0], ps[:, j]])
         # scan the gap and the law on every sample; rates and xdot only where a start or an end lies
         delta, force = contact.probe(xs).T
+        if t0 == self._run_start and 0 < delta[0] <= START_PENETRATION:
+            delta[0] = 0.0      # a start on the stopper (within the start's tolerance): its contact starts at t0
         starts = (delta[:-1] <= 0) & (delta[1:] > 0)
         ends = ~starts & (delta[:-1] > 0) & (force[:-1] > 0) & (force[1:] <= 0)
         rows = np.unique(np.concatenate([np.nonzero(starts)[0], np.nonzero(ends)[0], np.nonzero(ends)[0] + 1]))

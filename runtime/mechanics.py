@@ -104,6 +104,8 @@ def lcp_lemke(W: np.ndarray, q: np.ndarray, max_pivots: int = 1000) -> np.ndarra
 def solve_lcp(W: np.ndarray, q: np.ndarray) -> np.ndarray:
     """The LCP w = W z + q, z >= 0, w >= 0, z^T w = 0: by enumeration up to ENUMERATION_MAX unknowns, else Lemke
     (one unknown in closed form, z = max(0, -q / W): the enumeration's answer without its overhead, ~0.3 ms)."""
+    if not (np.all(np.isfinite(W)) and np.all(np.isfinite(q))):
+        raise ValueError(f"an LCP with non-finite entries (W = {np.asarray(W).tolist()}, q = {np.asarray(q).tolist()})")
     if len(q) == 1 and W[0, 0] > 0:
         return np.array([max(0.0, -float(q[0]) / float(W[0, 0]))])
     return lcp_enumerate(W, q) if len(q) <= ENUMERATION_MAX else lcp_lemke(W, q)

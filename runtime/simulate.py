@@ -20,14 +20,13 @@ from selfimpact.choices import MODES
 from selfimpact.numeric import is_real
 
 from . import checks, interrupt, simulators
-from .contact import padded_map
+from .contact import START_PENETRATION, padded_map
 from .cstep import check_engine
 from .impacts import ImpactFinder
 from .integrate import SolverOptions
 from .model import Model, Parameters, SettingError
 from .plant import Plant
 from .result import Failure, Impact, IntegrationError, ModeSwitch, Phase, SimResult, Trajectory
-from .simulators.rigid import START_PENETRATION
 
 SERIES = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetration", "joint_angles")
 

@@ -6,13 +6,14 @@ import time
 
 import numpy as np
 
+from ..contact import START_PENETRATION
 from ..cstep import IMPACT, IMPACT_STICK, STICK, CStep, check_engine
 from ..errors import SettingError
 from ..integrate import SolverOptions
 from ..plant import Plant
 from ..result import Failure, Impact, IntegrationError, Phase, SimResult, Trajectory
 from .base import register
-from .rigid import RESTING_SPEED, START_PENETRATION
+from .rigid import RESTING_SPEED
 
 
 @register("rigid", ("cstep",))

@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from .. import events
-from ..contact import cached
+from ..contact import START_PENETRATION, cached
 from ..errors import SettingError
 from ..integrate import Integrator, SolverFailure, SolverOptions, next_chunk, uniform
 from ..mechanics import LockedSet
@@ -32,8 +32,6 @@ from .base import register
 
 #: rad/s: an impact leaving less opening speed than this, with the contact pressed in, is made plastic and locked
 RESTING_SPEED = 1e-5
-#: rad: a start with more penetration than this is refused (the rigid mode lives at gap <= 0)
-START_PENETRATION = 1e-12
 #: a bounce lower than this many atol that comes back slower than RETURN_MATCH of its leaving speed was not
 #: resolved by the integrator: the contact locks instead (``_unresolved``)
 RESOLVED_HEIGHT = 1e4
@@ -82,6 +80,8 @@ class RigidSimulator:
         x = np.asarray(x0, dtype=float)
         S = self._initial_set(x)
         rec = Recorder(t0, x, 0, False, _mode(S), self.mech.energy, locked=self._names(S))
+        if S:       # resting on its stoppers: the rate left below resting_speed removed, as a lock at an event does
+            rec.set_state(self.mech.lock(x, S))
         rec.stats["events"] = 0
         rec.leaving = {}        # contact -> the opening speed its last impact left it with [rad/s]
         o = self.options
@@ -189,12 +189,16 @@ class RigidSimulator:
         gap, rate, _, _, demand = mech.at(xe)
         active = sorted(set(np.nonzero(gap > -TOUCH)[0].tolist()) | set(S) | {k})
         also = (k,) if self._unresolved(k, float(rate[k]), float(demand[k]), rec) else ()
-        jump = mech.impact(xe, active, self.chi)
-        new_S = self._lockable(jump.x, active, also)
-        if new_S:
-            chi = self.chi.copy()
-            chi[list(new_S)] = 0.0
-            jump = mech.impact(xe, active, chi)
+        try:
+            jump = mech.impact(xe, active, self.chi)
+            new_S = self._lockable(jump.x, active, also)
+            if new_S:
+                chi = self.chi.copy()
+                chi[list(new_S)] = 0.0
+                jump = mech.impact(xe, active, chi)
+        except ValueError as exc:
+            rec.fail(te, xe, te, f"the impact of the {', '.join(mech.names[i] for i in active)} stoppers has no "
+                     f"solution: {exc}")
         self._record(te, xe, jump, active, rec)
         rate_after = mech.at(jump.x)[1]
         rec.leaving = {i: -float(rate_after[i]) for i in active if rate_after[i] < 0}

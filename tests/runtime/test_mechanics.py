@@ -213,3 +213,47 @@ def test_the_sticking_mode_locks_a_chain_stopper_where_the_rigid_mode_does(leg3)
         assert abs(x.t1 - y.t1) < 1e-3
     assert abs(compliant.series["energy"][-1] - rigid.series["energy"][-1]) < 2e-5
     assert [s.contact for s in compliant.stick_switches] == ["ankle_plantar"] * 3
+
+
+@pytest.mark.parametrize("rate", [9e-6, -9e-6])
+def test_a_start_resting_on_a_stopper_is_locked_without_its_residual_rate(leg3, rate):
+    """leg3 hanging on its plantar stop with a gap rate below resting_speed: locked at the start with that rate
+    removed (it once kept it, and over 20 s the stop was 1.8e-4 rad inside, verdict pass). Over 5 s the plantar gap
+    stays within 1e-13 rad of zero (measured 7e-15) and the end energy within 1e-9 of |E| of the run without the
+    rate (measured 2e-10: the swings after the release, at rtol 1e-10)."""
+    base = simulate(leg3, t_end=5.0, x0=[0.0, -0.3, -0.3 + 0.6981, 0.0, 0.0, 0.0], mode="rigid")
+    run = simulate(leg3, t_end=5.0, x0=[0.0, -0.3, -0.3 + 0.6981, 0.0, 0.0, rate], mode="rigid")
+    assert run.phases[0].mode == "stick" and run.phases[0].locked == ("ankle_plantar",)
+    assert float(np.max(run.series["penetration"][:, 3])) < 1e-13
+    assert abs(run.series["energy"][-1] - base.series["energy"][-1]) < 1e-9 * abs(base.series["energy"][-1])
+
+
+def test_a_compliant_start_on_a_stopper_measures_its_first_impact(leg3):
+    """A start 1e-15 rad inside the dorsiflexion stop (within the start's tolerance), closing at 2 rad/s: its impact
+    starts at t = 0 and is measured (it was in no list: neither impacts nor unresolved, with 0.11 N m s of impulse)."""
+    run = simulate(leg3, t_end=0.01, x0=[-0.6, -0.7, -0.7 + 1.9199 + 1e-15, 0.0, 0.0, 2.0])
+    assert [im.contact for im in run.impacts] == ["ankle_dorsi"]
+    assert run.impacts[0].t == 0.0 and run.impacts[0].chi == pytest.approx(0.6, abs=0.01)
+
+
+def test_coupled_compliant_impacts_are_judged_together(leg3):
+    """Knee and dorsiflexion stops closing together, every chi 1, compliant: coupled through M, the knee leaves
+    faster than it came (chi_eff 1.49) while the ankle takes less (0.83); energy is conserved to 1e-7 J, and the run
+    passes (judged one stopper at a time, it failed as 'unphysical'). The rigid mode's LCP gives 1 and 1: the two
+    models differ on a simultaneous impact (the compliant contacts overlap for a microsecond, not an instant)."""
+    names = [s["name"] for s in leg3.contact_specs]
+    x0 = [-0.6, -0.6, -0.6 + 1.9199, 0.0, 1.0, 3.0]
+    run = simulate(leg3, {f"{n}.chi": 1.0 for n in names}, t_end=0.05, x0=x0)
+    chis = {im.contact: im.chi for im in run.impacts}
+    assert chis["knee"] > 1.2 and chis["ankle_dorsi"] < 0.9
+    assert abs(sum(im.energy_lost for im in run.impacts)) < 1e-7
+    assert run.verdict.status == "pass"
+    rigid = simulate(leg3, {f"{n}.chi": 1.0 for n in names}, t_end=0.05, x0=x0, mode="rigid")
+    assert [round(im.chi, 12) for im in rigid.impacts] == [1.0, 1.0]
+
+
+def test_a_non_finite_lcp_is_refused():
+    for W, q in ((np.eye(1), np.array([np.nan])), (np.eye(3), np.array([np.inf, -1.0, -1.0])),
+                 (np.array([[np.nan, 0.0], [0.0, 1.0]]), np.array([-1.0, -1.0]))):
+        with pytest.raises(ValueError, match="non-finite"):
+            solve_lcp(W, q)
