@@ -125,10 +125,11 @@ def functions(scene: Scene) -> StepFunctions:
         inertia_s = spec("inertia", (x_arg, *g), [inertia],
                          f"effective inertia of the {ct.name} stopper at the configuration x (eq 20) [kg m^2]", ("I",))
         held = inertia
-    k_sym = model.stopper_symbols(scene.stoppers[0]).k
-    k_arg = model.Argument("k", (k_sym,), "stiffness [N m/rad]")
+    # the caller's k, never the scene's (a baked k would be substituted into the stopper's own symbol)
+    k_any = sp.Symbol("k_any", positive=True)
+    k_arg = model.Argument("k", (k_any,), "stiffness [N m/rad]", ("k",), ("N m/rad",))
     damping = spec("damping", (*((x_arg,) if not scene.legacy else ()), *g, _XI, k_arg),
-                   [2 * s.xi * sp.sqrt(k_sym * held)], "c = 2 xi sqrt(k I) (eq 19)", ("c",))
+                   [2 * s.xi * sp.sqrt(k_any * held)], "c = 2 xi sqrt(k I) (eq 19)", ("c",))
     pieces = restitution.contact_end(s.xi).args
     taus = tuple(spec(f"tau_{n_}", (_XI,), [expr], f"omega0 t_c, {n_} (eq 18)", ("tau",))
                  for n_, (expr, _) in zip(("under", "near", "over"), pieces, strict=True))

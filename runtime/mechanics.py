@@ -39,7 +39,7 @@ ENUMERATION_MAX = 4
 MAX_STAGES = 64
 #: a touching contact with a gap rate within this of zero (relative to the fastest, in rad/s) is at rest
 RATE_SLACK = 1e-12
-#: relative slack of the LCP's sign conditions (W and q are O(1) in SI units for a leg; rounding is ~1e-16)
+#: relative slack of the LCP's sign conditions (relative to the largest |q| and |W| |z|: rounding is ~1e-16 of them)
 LCP_TOL = 1e-12
 
 
@@ -68,8 +68,9 @@ def lcp_enumerate(W: np.ndarray, q: np.ndarray, tol: float = LCP_TOL) -> np.ndar
 
 
 def lcp_lemke(W: np.ndarray, q: np.ndarray, max_pivots: int = 1000) -> np.ndarray:
-    """The LCP of ``lcp_enumerate`` by Lemke's method (covering vector of ones, lexicographic ties broken by the
-    smallest index). Terminates for W positive definite; raises ValueError on a ray or after ``max_pivots``."""
+    """The LCP of ``lcp_enumerate`` by Lemke's method (covering vector of ones; ratio-test ties go to the smallest
+    row, no lexicographic rule). Terminates for W positive definite (fuzzed: 20k degenerate problems); raises
+    ValueError on a ray or after ``max_pivots``."""
     n = len(q)
     if np.all(q >= 0):
         return np.zeros(n)
@@ -249,6 +250,9 @@ class Mechanics:
             lost[part] += Pa * (2 * v - W[np.ix_(part, part)] @ Pa) / 2
             P[part] += Pa
             y[self.nq:] -= minv_E[:, part] @ Pa
+        else:
+            raise ValueError(f"the impact did not end in {MAX_STAGES} stages (the touching contacts kept turning each "
+                             "other round to closing)")
         return Jump(y, P, closing, lost)
 
     def lock(self, x: np.ndarray, S) -> np.ndarray:

@@ -44,13 +44,12 @@ class Plant:
         if chi is None:
             values = [c.restitution(x0) for c in self.contacts]
         else:
-            values = list(np.broadcast_to(np.asarray(chi, dtype=float), (len(self.contacts),)))
+            given = np.atleast_1d(np.asarray(chi, dtype=float))
+            if given.shape not in ((1,), (len(self.contacts),)):
+                raise SettingError(f"chi = {chi!r}: allowed one number, or one per stopper "
+                                   f"({', '.join(c.name for c in self.contacts)})")
+            values = list(np.broadcast_to(given, (len(self.contacts),)))
         for c, value in zip(self.contacts, values):
             if not (0 <= float(value) <= 1):
                 raise SettingError(f"{c.name}.chi = {value!r}: allowed 0 <= chi <= 1")
         return np.array(values, dtype=float)
-
-    @property
-    def key(self) -> tuple:
-        """What identifies the plant among others of its model (for caching simulators)."""
-        return tuple(self.params.vector), tuple(self.u)

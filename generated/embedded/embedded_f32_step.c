@@ -87,8 +87,7 @@ static void step_lock(const float x[4], float out[4])
 
 static void step_damping(const float xi[1], const float k[1], float out[1])
 {
-    out[0] = 17.07825f*xi[0];
-    (void)k;
+    out[0] = 0.01707825f*xi[0]*sqrtf(k[0]);
 }
 
 static void step_tau_under(const float xi[1], float out[1])

@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: float. Scene input sha256 af4d598e6b04684e6a4754c51e48770c799e76e8d89d230a7dfaa2878fc7e63a; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 64229065e960bf5f5af24a96f10d029889b5921848974a2e0ba646eb788dd23a; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H

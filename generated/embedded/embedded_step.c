@@ -87,8 +87,7 @@ static void step_lock(const double x[4], double out[4])
 
 static void step_damping(const double xi[1], const double k[1], double out[1])
 {
-    out[0] = 17.07825127659933*xi[0];
-    (void)k;
+    out[0] = 0.017078251276599333*xi[0]*sqrt(k[0]);
 }
 
 static void step_tau_under(const double xi[1], double out[1])

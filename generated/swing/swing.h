@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 cf528f628291e21c62c8eef325ff05e4d9f1d1119ea252f6c0f84473cbee56b2; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 680b8a556c6d41aa97b86823020db103807644569f7a2767ebd06092cc22addb; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

@@ -5,8 +5,9 @@ flight, M a = f), integrated by CVODES or IDAS (the caller's solver). The events
 on re-integrations (``runtime.events``), are
 
 - a free contact's gap rising through zero (closing): an impact. The touching contacts (gap within
-  ``TOUCH`` of zero, the locked ones among them) take impulses from one LCP (Newton's law per contact,
-  simultaneous impacts); the impulses are internal, so the angular momentum about the hip is unchanged;
+  ``TOUCH`` of zero, the locked ones among them) take impulses from Newton's law per contact, simultaneous
+  impacts as an LCP in stages (``Mechanics.impact``); the impulses are internal, so the angular momentum about
+  the hip is unchanged;
 - a locked contact's torque lambda falling through zero: a release (the set left locked is the acceleration
   LCP's answer over the others).
 
@@ -32,10 +33,6 @@ from .base import register
 
 #: rad/s: an impact leaving less opening speed than this, with the contact pressed in, is made plastic and locked
 RESTING_SPEED = 1e-5
-#: a bounce lower than this many atol that comes back slower than RETURN_MATCH of its leaving speed was not
-#: resolved by the integrator: the contact locks instead (``_unresolved``)
-RESOLVED_HEIGHT = 1e4
-RETURN_MATCH = 0.9
 #: rad: a contact whose gap is within this of zero at an impact is touching and takes part in it
 TOUCH = 1e-12
 MAX_EVENTS = 1_000_000
@@ -83,7 +80,6 @@ class RigidSimulator:
         if S:       # resting on its stoppers: the rate left below resting_speed removed, as a lock at an event does
             rec.set_state(self.mech.lock(x, S))
         rec.stats["events"] = 0
-        rec.leaving = {}        # contact -> the opening speed its last impact left it with [rad/s]
         o = self.options
         # seconds per integrator call: o.chunk, shortened after a bounce to about twice the time since the previous
         # event and doubled after each call without an event. The part of a call past an event is thrown away, and
@@ -164,34 +160,22 @@ class RigidSimulator:
             return new_S, mech.lock(xe, new_S)
         return self._impact(te, xe, S, k, rec)
 
-    def _lockable(self, x: np.ndarray, candidates, also=()) -> tuple[int, ...]:
-        """Of the candidates, those at rest on their stoppers (slower than ``resting_speed``, or in ``also``) that
-        the free motion presses in (sorted)."""
+    def _lockable(self, x: np.ndarray, candidates) -> tuple[int, ...]:
+        """Of the candidates, those at rest on their stoppers (slower than ``resting_speed``) that the free motion
+        presses in (sorted)."""
         gap, rate = self.mech.at(x)[:2]
-        resting = [i for i in candidates if gap[i] > -TOUCH and (abs(rate[i]) < self.resting_speed or i in also)]
+        resting = [i for i in candidates if gap[i] > -TOUCH and abs(rate[i]) < self.resting_speed]
         return tuple(sorted(self.mech.pressed(x, resting)))
-
-    def _unresolved(self, k: int, closing: float, demand: float, rec: Recorder) -> bool:
-        """Whether contact k's last flight was too low for the integrator: it left at v and comes back markedly
-        slower (below RETURN_MATCH v) from a flight of height v^2 / (2 d) below RESOLVED_HEIGHT atol (d the gap's
-        free acceleration into the stopper). The gap is a difference of angles each held to atol, and such a flight
-        ends where the integrator's error puts it (leg3 at rtol 1e-8: bounces below 1e-3 rad/s came back 41 %
-        slower than they left). The accumulation the cascade would end in is then taken at once: locked."""
-        left = rec.leaving.get(k)
-        if left is None or demand <= 0:
-            return False
-        return closing < RETURN_MATCH * left and left * left / (2.0 * demand) < RESOLVED_HEIGHT * self.options.atol
 
     def _impact(self, te: float, xe: np.ndarray, S: tuple[int, ...], k: int, rec: Recorder):
         """Newton's law over the touching contacts (the closing one k among them); those left at rest and pressed
         in are made plastic and lock."""
         mech = self.mech
-        gap, rate, _, _, demand = mech.at(xe)
+        gap = mech.at(xe)[0]
         active = sorted(set(np.nonzero(gap > -TOUCH)[0].tolist()) | set(S) | {k})
-        also = (k,) if self._unresolved(k, float(rate[k]), float(demand[k]), rec) else ()
         try:
             jump = mech.impact(xe, active, self.chi)
-            new_S = self._lockable(jump.x, active, also)
+            new_S = self._lockable(jump.x, active)
             if new_S:
                 chi = self.chi.copy()
                 chi[list(new_S)] = 0.0
@@ -200,9 +184,9 @@ class RigidSimulator:
             rec.fail(te, xe, te, f"the impact of the {', '.join(mech.names[i] for i in active)} stoppers has no "
                      f"solution: {exc}")
         self._record(te, xe, jump, active, rec)
-        rate_after = mech.at(jump.x)[1]
-        rec.leaving = {i: -float(rate_after[i]) for i in active if rate_after[i] < 0}
-        return new_S, jump.x
+        # a locked contact keeps no rate: one the others' impulses opened slowly (it took none, so the plastic
+        # re-solve left its rate) would drift off its stopper while carrying lambda
+        return new_S, mech.lock(jump.x, new_S) if new_S else jump.x
 
     def _record(self, te, xe, jump, active, rec: Recorder) -> None:
         """One Impact per contact that closed and took an impulse (a touching contact the others' impulses open

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import events
+from ..errors import SettingError
 from ..integrate import Integrator, SolverFailure, SolverOptions, next_chunk, uniform
 from ..plant import Plant
 from ..result import STAT_KEYS, IntegrationError, ModeSwitch, Phase, Recorder, SimResult
@@ -85,9 +86,12 @@ class StickingSimulator:
         for row in np.nonzero(slow.any(axis=1))[0]:
             if np.any(inside[row] & ~slow[row]):
                 continue    # another contact is in the middle of an impact: the compliant model finishes it
-            S = tuple(sorted(self.mech.pressed(xs[near[row]], np.nonzero(slow[row])[0].tolist())))
-            if S:
+            candidates = np.nonzero(slow[row])[0].tolist()
+            S = tuple(sorted(self.mech.pressed(xs[near[row]], candidates)))
+            if S and len(S) == len(candidates):
                 return int(near[row]), S
+            # a slow contact inside but not pressed by the free motion is leaving its stopper: the compliant model
+            # finishes it (locked beside it, the others would leave it penetrating with no force)
         return None
 
     def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> SimResult:
@@ -173,6 +177,9 @@ class StickingSimulator:
         start = self._finish_contacts(x, gap, rate)
         try:
             sub = self.rigid.run(start, t_end, t0=t, until_separation=True)
+        except SettingError as exc:     # a start the rigid mode refuses: the cascade cannot be handed over
+            rec.fail(t, x, t_end, f"the chatter cascade from t = {t:.9g} s could not be handed to the rigid mode: "
+                     f"{exc}")
         except IntegrationError as exc:
             why = exc.failure.reason
             rec.fail(t, x, t_end, why if why.startswith("interrupted") else
@@ -193,16 +200,18 @@ class StickingSimulator:
     def _finish_contacts(self, x: np.ndarray, gap: np.ndarray, rate: np.ndarray) -> np.ndarray:
         """The contacts in progress finished as rigid impacts at zero penetration: the closing ones with their
         restitution, the opening ones locked at zero rate."""
-        inside = [j for j in np.argsort([c.joint for c in self.contacts]) if gap[j] > 0]
-        y = x
-        for j in inside:       # proximal first: projecting a joint moves the distal links' gaps
-            y = self.contacts[j].project(y)
+        y, inside = x, []
+        for j in np.argsort([c.joint for c in self.contacts], kind="stable"):
+            # proximal first, each gap read after the projections before it: projecting a joint moves the distal
+            # links, and with them the next joint's gap (a neighbour pushed inside is projected too)
+            if self.contacts[j].gap(y)[0] > 0:
+                y = self.contacts[j].project(y)
+                inside.append(int(j))
         opening = [j for j in inside if rate[j] <= 0]
-        closing = [j for j in inside if rate[j] > 0]
         if opening:
             y = self.mech.lock(y, opening)
-        if closing:
-            y, _ = self.mech.impact(y, closing, self.rigid.chi)
+        if any(rate[j] > 0 for j in inside):
+            y, _ = self.mech.impact(y, inside, self.rigid.chi)    # the locked ones held, not turned round
         return y
 
     def _enter_stick(self, rec: Recorder, S: tuple[int, ...]) -> None:
