@@ -47,7 +47,7 @@ CONTACT = ("12", "13", "14", "15", "16")
 
 MUTATIONS = [
     # eq 19/32: c = 2 xi sqrt(k I), the float code derive/model.py uses to bake c from chi
-    Mutation("damping factor 2 in c = 2 xi sqrt(kI) (report)", restitution, "report",
+    Mutation("damping factor 2 in c = 2 xi sqrt(kI) (report)", restitution, "report_at",
              "c = 2 * xi * math.sqrt(k * inertia)", "c = xi * math.sqrt(k * inertia)", _rows("32")),
     Mutation("damping factor 2 in xi = c / (2 sqrt(kI)) (damping_ratio)", restitution, "damping_ratio",
              "c / (2 * sp.sqrt(k * inertia))", "c / sp.sqrt(k * inertia)", _rows("19")),
@@ -59,22 +59,22 @@ MUTATIONS = [
              "delta, rate = _gap(q, v, atoms)", "rate, delta = _gap(q, v, atoms)",
              _rows("7", "8", "10", "11", *CONTACT)),
     # eq 14: the adhesion cut of the wrong sign (this is what made simplify run for 15 minutes)
-    Mutation("adhesion cut U(-T_ct)", contact, "contact_switch",
-             "factor *= step(contact_torque(blocks, q, v, atoms))",
-             "factor *= step(-contact_torque(blocks, q, v, atoms))", _rows("14", "15", "16")),
+    Mutation("adhesion cut U(-T_ct)", contact, "switches",
+             "factor *= step(torque)", "factor *= step(-torque)", _rows("14", "15", "16")),
     # eq 1: potential energy of the wrong sign
-    Mutation("sign of V", energies, "potential_energy", "return s.g * (", "return -s.g * (",
+    Mutation("sign of V", energies, "potential_energy", "return cs.g * sp.Add(", "return -cs.g * sp.Add(",
              _rows("1b", "2", "3", *MOTION)),
     # eq 1: the 1/2 of the kinetic energy lost: M doubles, so does I
     Mutation("missing 1/2 in T", energies, "kinetic_energy",
-             "+ s.J2 * w2**2) / 2", "+ s.J2 * w2**2)",
+             "+ cs.inertia[k] * cs.v[k] ** 2) / 2", "+ cs.inertia[k] * cs.v[k] ** 2)",
              _rows("1a", "2", "3", *MOTION, "20", "21", "26", "27", "29")),
-    # eq 1: m1 for m2 on the lower link's translation
-    Mutation("m1 for m2 in T", energies, "kinetic_energy", "s.m2 * v2.dot(v2)", "s.m1 * v2.dot(v2)",
+    # eq 1: m1 for m2 on the lower link's translation (the first link's mass on every link's)
+    Mutation("m1 for m2 in T", energies, "kinetic_energy", "(cs.mass[k] * _speed_squared(cs, k)",
+             "(cs.mass[0] * _speed_squared(cs, k)",
              _rows("1a", "2", "3", *MOTION, "20", "21", "26", "27", "29")),
     # eq 4: d/dt dL/dv + dL/dq
     Mutation("sign in Euler-Lagrange", lagrange, "euler_lagrange",
-             "sp.diff(sp.diff(L, qd), s.t) - sp.diff(L, qt)", "sp.diff(sp.diff(L, qd), s.t) + sp.diff(L, qt)",
+             "- sp.diff(L, qi)", "+ sp.diff(L, qi)",
              _rows(*MOTION)),
     # eqs 17-18: the first zero of the contact force misplaced
     Mutation("contact end gamma / s for (pi - gamma) / s", restitution, "underdamped",

@@ -215,15 +215,22 @@ def test_impacts_per_cycle_and_the_loss_extremum_against_the_analysis_stage(runs
 @pytest.mark.slow
 def test_the_long_runs_rigid_mode_matches_the_compliant_model_at_the_papers_horizon():
     # the asymptotic-zone claims run 100 s in the rigid mode (reproduce.LONG); at chi = 0.8 the compliant
-    # k = 1e12 run over the same 100 s gives the same cycles, period and fits (measured: 0.7374 against
-    # 0.7375 s, beta 0.548 against 0.549, tau 11.1 both; ~13 s against ~7 s of CPU)
+    # k = 1e12 run over the same 100 s gives the same cycles, period and fits (measured: 0.73742 against
+    # 0.73744 s, tau 11.16 against 11.10; ~13 s against ~7 s of CPU)
     runs = {mode: simulate("paper", {"chi": 0.8}, t_end=rp.LONG, mode=mode) for mode in ("compliant", "rigid")}
     c = {m: cycles(r.trajectory.t, r.series["angular_momentum"], r.impacts) for m, r in runs.items()}
     assert c["compliant"].count == c["rigid"].count == pv.FIG12_CYCLES
     assert c["compliant"].mean_period() == pytest.approx(c["rigid"].mean_period(), rel=1e-3)
     from selfimpact import analysis
 
-    for law, names in ((analysis.envelope_fit, ("A", "alpha", "beta")), (analysis.frequency_fit, ("B", "C", "tau"))):
-        f = {m: law(v) for m, v in c.items()}
-        for k in names:
-            assert f["compliant"][k] == pytest.approx(f["rigid"][k], rel=1e-2), k
+    f = {m: analysis.frequency_fit(v) for m, v in c.items()}
+    for k in ("B", "C", "tau"):
+        assert f["compliant"][k] == pytest.approx(f["rigid"][k], rel=1e-2), k
+    # eq 22's A, alpha and beta are correlated (r^2 0.998 either way; measured 0.6 %, 1.1 %, 0.9 % apart), so the
+    # fitted envelopes are compared where they are fitted: within 1 % of A at every cycle (measured 0.3 %)
+    import numpy as np
+
+    env = {m: analysis.envelope_fit(v) for m, v in c.items()}
+    t = c["rigid"].peak_t[c["rigid"].peak_t > 0]
+    curve = {m: e["A"] * np.exp(-(t / e["alpha"]) ** e["beta"]) for m, e in env.items()}
+    assert np.max(np.abs(curve["compliant"] - curve["rigid"])) < 1e-2 * env["rigid"]["A"]

@@ -62,7 +62,8 @@ def test_a_non_editable_install_writes_nothing_into_site_packages(tmp_path):
     assert (user / "generated" / "leg" / "leg_casadi.py").is_file()
     check = run("generate", "--check")                # the shipped scenes, in the installed package
     assert check.returncode == 0, check.stdout + check.stderr
-    assert "up to date for 7 scene(s)" in check.stdout
+    shipped = sorted(p.stem for p in (Path(__file__).resolve().parents[2] / "scenes").glob("*.toml"))
+    assert f"up to date for {len(shipped)} scene(s): {', '.join(shipped)}" in check.stdout
 
     sim = run("simulate", "leg.toml", "--set", "chi=0.6", "--t-end", "0.5", "--out", "run.npz")
     assert sim.returncode == 0, sim.stderr
