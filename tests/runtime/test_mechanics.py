@@ -257,3 +257,48 @@ def test_a_non_finite_lcp_is_refused():
                  (np.array([[np.nan, 0.0], [0.0, 1.0]]), np.array([-1.0, -1.0]))):
         with pytest.raises(ValueError, match="non-finite"):
             solve_lcp(W, q)
+
+
+def test_the_locked_law_holds_a_curved_gap():
+    """``locked_acceleration`` with its curvature term on a gap nonlinear in q (every shipped gap is linear, so the
+    runs never exercise it): g(q) = sin(q1) + q2^2 - q1 q3 on 3 coordinates with an SPD M(q) and a forcing f(q, v);
+    the locked accelerations keep g'' = e^T a + (de^T/dt) v at 0 and solve M a = f - e lambda (1e-12)."""
+    import casadi as ca
+
+    from selfimpact.runtime.mechanics import lock_impulse, locked_acceleration
+
+    q, v = ca.SX.sym("q", 3), ca.SX.sym("v", 3)
+    g = ca.sin(q[0]) + q[1] ** 2 - q[0] * q[2]
+    e = ca.gradient(g, q)
+    A = ca.vertcat(ca.horzcat(2 + ca.cos(q[1]), 0.3, 0.1), ca.horzcat(0.3, 1.5, 0.2 * q[0]),
+                   ca.horzcat(0.1, 0.2 * q[0], 1))
+    M = A @ A.T
+    f = ca.vertcat(-ca.sin(q[0]) + v[1] ** 2, q[2] * v[0], -0.5 * v[2])
+    a_free, minv_e = ca.solve(M, f), ca.solve(M, e)
+    rate = ca.dot(e, v)
+    bias = ca.dot(ca.jacobian(rate, q).T, v)
+    a, lam = locked_acceleration(a_free, [e], [minv_e], [bias])
+    check = ca.Function("check", [q, v], [ca.dot(e, a) + bias, M @ a - f + e * lam,
+                                          rate - lock_impulse([e], [minv_e], [rate]) * ca.dot(e, minv_e)])
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        gdd, res, after = (np.array(o).ravel() for o in check(rng.normal(size=3), rng.normal(size=3)))
+        assert np.allclose(gdd, 0, atol=1e-12) and np.allclose(res, 0, atol=1e-12) and np.allclose(after, 0, atol=1e-12)
+
+
+def test_lemke_answers_above_the_enumeration_limit(monkeypatch):
+    """solve_lcp hands a problem of ENUMERATION_MAX + 1 unknowns to Lemke (and one of ENUMERATION_MAX to the
+    enumeration), and both answers satisfy the LCP."""
+    from selfimpact.runtime import mechanics
+
+    called = []
+    for name in ("lcp_lemke", "lcp_enumerate"):
+        real = getattr(mechanics, name)
+        monkeypatch.setattr(mechanics, name, lambda W, q, _real=real, _name=name: called.append(_name) or _real(W, q))
+    rng = np.random.default_rng(11)
+    for n, solver in ((ENUMERATION_MAX + 1, "lcp_lemke"), (ENUMERATION_MAX, "lcp_enumerate")):
+        A = rng.normal(size=(n, n))
+        W, q = A @ A.T + 0.1 * np.eye(n), rng.normal(size=n)
+        called.clear()
+        z = mechanics.solve_lcp(W, q)
+        assert called == [solver] and _complementary(W, q, z, 1e-10)
