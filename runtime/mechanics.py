@@ -262,9 +262,14 @@ class Mechanics:
         idx = list(S)
         y = np.array(x, dtype=float)
         if idx:
-            _, rate, W, minv_E, _ = self.at(x)
-            y[self.nq:] -= minv_E[:, idx] @ np.linalg.solve(W[np.ix_(idx, idx)], rate[idx])
+            y[self.nq:] -= self.at(x)[3][:, idx] @ self.lock_impulses(x, idx)
         return y
+
+    def lock_impulses(self, x: np.ndarray, S) -> np.ndarray:
+        """The impulses (|S|,) [N m s] that stop the gap rates of the contacts S: W_SS P = rates (``lock``)."""
+        idx = list(S)
+        _, rate, W, _, _ = self.at(x)
+        return np.linalg.solve(W[np.ix_(idx, idx)], rate[idx])
 
     def pressed(self, x: np.ndarray, candidates) -> tuple[int, ...]:
         """Which of the ``candidates`` (touching, at rest relative to their stoppers) the free motion presses

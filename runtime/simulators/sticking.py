@@ -218,13 +218,13 @@ class StickingSimulator:
         """Lock the contacts S: a plastic impulse on their remaining relative speeds, their penetrations set to
         zero; one 'stick' switch per contact, the energy removed shared by each one's kinetic and elastic part."""
         x = rec.x
-        gap, rate, W = self.mech.at(x)[:3]
+        gap, rate = self.mech.at(x)[:2]
         locked = self.mech.lock(x, S)
         for j in sorted(S, key=lambda i: self.contacts[i].joint):
             locked = self.contacts[j].project(locked)
         lost = self.mech.energy(x) - self.mech.energy(locked)
         idx = list(S)
-        P = np.linalg.solve(W[np.ix_(idx, idx)], rate[idx])
+        P = self.mech.lock_impulses(x, idx)
         parts = [P[n] * rate[j] / 2 + self.contacts[j].elastic_energy(x) for n, j in enumerate(idx)]
         total = sum(parts)
         for n, j in enumerate(idx):
