@@ -77,8 +77,9 @@ class RigidSimulator:
         x = np.asarray(x0, dtype=float)
         S = self._initial_set(x)
         rec = Recorder(t0, x, 0, False, _mode(S), self.mech.energy, locked=self._names(S))
-        if S:       # resting on its stoppers: the rate left below resting_speed removed, as a lock at an event does
-            rec.set_state(self.mech.lock(x, S))
+        y = self.mech.lock(x, S)
+        if not np.array_equal(y, x):    # resting on its stoppers: a rate below resting_speed removed, as at an event
+            rec.set_state(y)
         rec.stats["events"] = 0
         o = self.options
         # seconds per integrator call: o.chunk, shortened after a bounce to about twice the time since the previous
