@@ -1,7 +1,8 @@
 """Locating an event (a scalar function of the state crossing zero) between two samples of an integrator.
 
 Shared by the rigid mode (gap closing, sticking torque falling through zero) and the sticking mode of the
-compliant runs. ``f(x) -> (g, dg/dt)`` is a CasADi Function of the state; time in s.
+compliant runs: ``first_event`` finds the first crossing among a locked set's components on a call's samples,
+``earliest`` locates it. ``f(x) -> (g, dg/dt)`` is a CasADi Function of the state; time in s.
 """
 
 from __future__ import annotations
@@ -77,3 +78,63 @@ def locate(f: ca.Function, integ, ta: float, xa: np.ndarray, tb: float, rising: 
         xe = integ.sample(xa, lo - ta, 1)[0][-1] if lo > ta else xa
         te = lo
     return te, xe
+
+
+def earliest(locked, integ, ta: float, xa: np.ndarray, tb: float, which) -> tuple[float, np.ndarray, int]:
+    """The earliest in (ta, tb] of the components ``which`` ((index, ends) from ``first_event``) of a locked set,
+    each located by ``locate``: (time, state, index)."""
+    best = None
+    for k, ends in which:
+        te, xe = locate(locked.event(k), integ, ta, xa, tb, rising=locked.rising[k], end=ends)
+        if best is None or te < best[0]:
+            best = (te, xe, k)
+    return best
+
+
+def first_event(locked, x: np.ndarray, xf: np.ndarray, h: float):
+    """The first event of a locked set's components (``mechanics.LockedSet``: ``events`` mapped, ``rising``) on
+    the samples xf of a call from x (h apart): (k, [(index, ends)]), k the index of the first sample past an
+    event, the components crossing there with (h, dh/dt) at that sample (None for a graze); None without an
+    event. An event: a free gap turning positive or a locked torque negative. A gap that rises above zero and
+    falls back between two samples is caught from the cubic through the samples' gaps and rates."""
+    if locked.events is None:
+        return None
+    both = np.vstack([x, xf])
+    g, d = (np.array(v).reshape(-1, len(both)) for v in locked.mapped(len(both))(both.T))
+    first: dict[int, list] = {}
+    for j, rising in enumerate(locked.rising):
+        hit = _crossing(g[j], d[j], rising, h)
+        if hit is not None:
+            first.setdefault(hit[0], []).append((j, hit[1]))
+    if not first:
+        return None
+    k = min(first)
+    return k, first[k]
+
+
+def _crossing(g: np.ndarray, d: np.ndarray, rising: bool, h: float):
+    """(k, ends) of one event function on the samples (index 0 the call's start), or None."""
+    if not rising:
+        below = np.nonzero(g[1:] < 0)[0]
+        if not len(below):
+            return None
+        k = int(below[0])
+        return k, (float(g[k + 1]), float(d[k + 1]))
+    up = np.nonzero(g[1:] > 0)[0]
+    last = int(up[0]) + 1 if len(up) else len(g)
+    for k in np.nonzero((d[:last - 1] > 0) & (d[1:last] < 0))[0] + 1:
+        if _cubic_max(g[k - 1], g[k], d[k - 1] * h, d[k] * h) > 0:
+            return int(k) - 1, None     # a graze: the sample past it is not across the zero
+    if not len(up):
+        return None
+    k = last - 1
+    return k, (float(g[k + 1]), float(d[k + 1]))
+
+
+def _cubic_max(g0: float, g1: float, d0: float, d1: float, n: int = 64) -> float:
+    """Largest value on [0, 1] of the cubic Hermite with end values g0, g1 and end slopes d0, d1
+    (slopes per unit interval: rates times the interval length)."""
+    s = np.linspace(0.0, 1.0, n)
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    return float(np.max(h00 * g0 + h10 * d0 + h01 * g1 + h11 * d1))

@@ -96,7 +96,7 @@ class RigidSimulator:
                 xf, _, st = integ.sample(x, span, n)
             except SolverFailure as exc:
                 rec.fail(t, x, t + span, exc.at(t))
-            hit = _first_event(locked, x, xf, span / n)
+            hit = events.first_event(locked, x, xf, span / n)
             if hit is None:
                 rec.take_samples(grid, xf, st)
                 rec.tick(progress)
@@ -134,14 +134,10 @@ class RigidSimulator:
     # -- events ------------------------------------------------------------------------------------------
 
     def _locate(self, locked: LockedSet, integ, rec: Recorder, tb: float, which: list[tuple[int, tuple | None]]):
-        """The earliest of the events ``which`` (index, (h, dh/dt) at tb or None) in (rec.t, tb]: time, state and
-        (kind, index) with kind 'impact' (a gap closing) or 'release' (a locked torque falling through zero)."""
-        best = None
-        for k, ends in which:
-            te, xe = events.locate(locked.event(k), integ, rec.t, rec.x, tb, rising=locked.rising[k], end=ends)
-            if best is None or te < best[0]:
-                best = (te, xe, ("impact" if locked.rising[k] else "release", k))
-        return best
+        """The earliest of the events ``which`` in (rec.t, tb]: time, state and (kind, index) with kind 'impact' (a
+        gap closing) or 'release' (a locked torque falling through zero)."""
+        te, xe, k = events.earliest(locked, integ, rec.t, rec.x, tb, which)
+        return te, xe, ("impact" if locked.rising[k] else "release", k)
 
     def _event(self, kind, S: tuple[int, ...], te: float, xe: np.ndarray, rec: Recorder):
         """The new locked set and the state after the event (None, None: a graze, nothing happens)."""
@@ -221,51 +217,3 @@ class RigidSimulator:
 
 def _mode(S: tuple[int, ...]) -> str:
     return "stick" if S else "free"
-
-
-def _first_event(locked: LockedSet, x: np.ndarray, xf: np.ndarray, h: float):
-    """(k, [(index, ends)]): k the index of the first sample past an event (None: no event), the events crossing
-    there with (h, dh/dt) at that sample (None for a graze). An event: a free gap turning positive or a locked
-    torque negative. A gap that rises above zero and falls back between two samples is caught from the cubic
-    through the samples' gaps and rates."""
-    if locked.events is None:
-        return None
-    both = np.vstack([x, xf])
-    g, d = (np.array(v).reshape(-1, len(both)) for v in locked.mapped(len(both))(both.T))
-    first: dict[int, list] = {}
-    for j, rising in enumerate(locked.rising):
-        hit = _crossing(g[j], d[j], rising, h)
-        if hit is not None:
-            first.setdefault(hit[0], []).append((j, hit[1]))
-    if not first:
-        return None
-    k = min(first)
-    return k, first[k]
-
-
-def _crossing(g: np.ndarray, d: np.ndarray, rising: bool, h: float):
-    """(k, ends) of one event function on the samples (index 0 the call's start), or None."""
-    if not rising:
-        below = np.nonzero(g[1:] < 0)[0]
-        if not len(below):
-            return None
-        k = int(below[0])
-        return k, (float(g[k + 1]), float(d[k + 1]))
-    up = np.nonzero(g[1:] > 0)[0]
-    last = int(up[0]) + 1 if len(up) else len(g)
-    for k in np.nonzero((d[:last - 1] > 0) & (d[1:last] < 0))[0] + 1:
-        if _cubic_max(g[k - 1], g[k], d[k - 1] * h, d[k] * h) > 0:
-            return int(k) - 1, None     # a graze: the sample past it is not across the zero
-    if not len(up):
-        return None
-    k = last - 1
-    return k, (float(g[k + 1]), float(d[k + 1]))
-
-
-def _cubic_max(g0: float, g1: float, d0: float, d1: float, n: int = 64) -> float:
-    """Largest value on [0, 1] of the cubic Hermite with end values g0, g1 and end slopes d0, d1
-    (slopes per unit interval: rates times the interval length)."""
-    s = np.linspace(0.0, 1.0, n)
-    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-    return float(np.max(h00 * g0 + h10 * d0 + h01 * g1 + h11 * d1))

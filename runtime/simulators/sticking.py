@@ -129,20 +129,15 @@ class StickingSimulator:
         """Take a locked chunk up to its first event (a torque falling through zero, another contact closing);
         at the event the compliant model resumes (returns ())."""
         locked = self.mech.locked(S)
-        values = np.array(locked.mapped(len(xf))(xf.T)[0]).reshape(-1, len(xf))
-        crossed = [np.nonzero(values[j] > 0 if up else values[j] < 0)[0] for j, up in enumerate(locked.rising)]
-        firsts = [(int(c[0]), j) for j, c in enumerate(crossed) if len(c)]
-        if not firsts:
+        hit = events.first_event(locked, rec.x, xf, float(grid[0] - rec.t))
+        if hit is None:
             rec.take_samples(grid, xf, st)
             return S
-        k = min(firsts)[0]
+        k, which = hit
         rec.take_samples(grid[:k], xf[:k], st)
-        best = None
-        for kk, j in firsts:
-            if kk == k:
-                te, xe = events.locate(locked.event(j), integ, rec.t, rec.x, grid[k], rising=locked.rising[j])
-                best = (te, xe) if best is None or te < best[0] else best
-        rec.extend([best[0]], [best[1]])
+        # located from the chunk's start alone (no Hermite guess from the sample past it)
+        te, xe, _ = events.earliest(locked, integ, rec.t, rec.x, grid[k], [(j, None) for j, _ in which])
+        rec.extend([te], [xe])
         rec.switch_mode("compliant")
         return ()
 
