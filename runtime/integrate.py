@@ -116,6 +116,10 @@ class SolverOptions:
         for key in ("rtol", "atol", "max_step", "dt_out", "chunk", "step"):
             if not is_real(getattr(self, key)):
                 bad(key, getattr(self, key), "a real number")
+            try:
+                float(getattr(self, key))
+            except OverflowError:
+                bad(key, getattr(self, key), "a number within the float range")
         for key in ("max_num_steps", "max_order"):
             v = getattr(self, key)
             if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
@@ -131,8 +135,8 @@ class SolverOptions:
                 bad(key, v, "0 < value < 1")
         if not (self.max_step > 0):
             bad("max_step", self.max_step, "max_step > 0 s (inf for none)")
-        if not self.max_num_steps > 0:
-            bad("max_num_steps", self.max_num_steps, "a positive integer")
+        if not 0 < self.max_num_steps < 2**31:
+            bad("max_num_steps", self.max_num_steps, "an integer 1 .. 2^31 - 1 (SUNDIALS counts steps in a long)")
         if self.max_order not in (1, 2, 3, 4, 5):
             bad("max_order", self.max_order, "1, 2, 3, 4 or 5")
         if self.method not in ("bdf", "adams") or (self.method == "adams" and self.solver != "cvodes"):

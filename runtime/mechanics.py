@@ -39,6 +39,8 @@ ENUMERATION_MAX = 4
 MAX_STAGES = 64
 #: a touching contact with a gap rate within this of zero (relative to the fastest, in rad/s) is at rest
 RATE_SLACK = 1e-12
+#: rad per rad of the largest angle: how far beyond its stopper a projected gap lands (a few ulps of the angles)
+PROJECTION_MARGIN = 8e-16
 #: relative slack of the LCP's sign conditions (relative to the largest |q| and |W| |z|: rounding is ~1e-16 of them)
 LCP_TOL = 1e-12
 
@@ -270,6 +272,21 @@ class Mechanics:
         idx = list(S)
         _, rate, W, _, _ = self.at(x)
         return np.linalg.solve(W[np.ix_(idx, idx)], rate[idx])
+
+    def project(self, x: np.ndarray) -> np.ndarray:
+        """The state with every positive gap (a contact a rounding's width inside its stopper) moved onto its
+        stopper along M^-1 E (the least change of configuration in the kinetic metric), rates unchanged. A
+        state resting a few 1e-13 rad inside an unpressed stopper is otherwise an event at every step."""
+        y = np.array(x, dtype=float)
+        for _ in range(4):
+            gap, _, W, minv_E, _ = self.at(y)
+            inside = [i for i in range(len(gap)) if gap[i] > 0]
+            if not inside:
+                break
+            # aim a little beyond the surface: landing exactly on it leaves half the states an ulp inside
+            aim = gap[inside] + PROJECTION_MARGIN * np.maximum(1.0, np.abs(y[:self.nq]).max())
+            y[:self.nq] -= minv_E[:, inside] @ np.linalg.solve(W[np.ix_(inside, inside)], aim)
+        return y
 
     def pressed(self, x: np.ndarray, candidates) -> tuple[int, ...]:
         """Which of the ``candidates`` (touching, at rest relative to their stoppers) the free motion presses

@@ -18,6 +18,7 @@ import stat
 import subprocess
 import sys
 import tempfile
+import threading
 import warnings
 from dataclasses import dataclass
 from importlib import metadata
@@ -27,7 +28,7 @@ from types import ModuleType
 import casadi as ca
 import numpy as np
 
-from selfimpact.numeric import SINGULAR, bisect_decreasing, ldl
+from selfimpact.numeric import SINGULAR, bisect_decreasing, finite, ldl
 
 from .contact import Contact, damping, damping_ratio, frequency
 from .errors import SettingError
@@ -277,8 +278,9 @@ class Model:
         #: what runs of this model reuse, keyed by what they depend on (the parameter vector, and for simulators
         #: the mode and options): Contacts, simulators, the output map, chi -> c, the bracket's Functions.
         #: Building them was a fixed cost of every run (a map ~0.5-7 ms, a simulator ~3 ms, chi -> c ~5 ms);
-        #: at most MEMO_ENTRIES keys (a parameter set takes about 5)
-        self.memo: dict[tuple, object] = {}
+        #: at most MEMO_ENTRIES keys (a parameter set takes about 5). One memo per thread: a simulator carries
+        #: its integrators' memory and the states it last asked about, and two threads in one crashed CVODES
+        self._local = threading.local()
 
     @classmethod
     def load(cls, scene: str | Path, root: Path = GENERATED) -> Model:
@@ -367,15 +369,24 @@ class Model:
         key = ("contacts", tuple(params.vector), tuple(sorted(params.values.items())))
         return list(self.remember(key, lambda: [Contact(self, spec, params) for spec in self.contact_specs]))
 
+    @property
+    def memo(self) -> dict[tuple, object]:
+        """This thread's reusable objects (``remember``)."""
+        memo = getattr(self._local, "memo", None)
+        if memo is None:
+            memo = self._local.memo = {}
+        return memo
+
     def remember(self, key: tuple, make):
         """``memo[key]``, made by ``make()`` the first time (the memo starts afresh past MEMO_ENTRIES keys, so
         that a sweep over many parameter sets keeps memory bounded)."""
-        value = self.memo.get(key)
+        memo = self.memo
+        value = memo.get(key)
         if value is None:
             value = make()
-            if len(self.memo) >= MEMO_ENTRIES:
-                self.memo.clear()
-            self.memo[key] = value
+            if len(memo) >= MEMO_ENTRIES:
+                memo.clear()
+            memo[key] = value
         return value
 
     def energy_of(self, x, params: Parameters) -> float:
@@ -418,13 +429,15 @@ class Model:
                 raise SettingError(f"setting {name!r} = {value!r}: scene {self.scene!r} has free parameters "
                                    f"{', '.join(settable) or 'none'}{fixed}")
             ok, allowed = _allowed(name)
-            real = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
-            if not (real and math.isfinite(value) and ok(value)):
-                raise SettingError(f"setting {name!r} = {value!r}: allowed {allowed}")
+            number = finite(value)
+            if number is None or not ok(number):
+                text = repr(value)
+                shown = text if len(text) <= 40 else f"{text[:30]}... ({len(text)} characters)"
+                raise SettingError(f"setting {name!r} = {shown}: allowed {allowed}")
             key = aliases.get(name, name)
             if key in out:
                 raise SettingError(f"setting {key!r}: given twice (as {name!r} and by another name)")
-            out[key] = float(value) if not isinstance(value, float) else value
+            out[key] = number
         return out
 
     # -- parameters -------------------------------------------------------------------------------

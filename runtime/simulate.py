@@ -9,6 +9,7 @@ settings and the requested outputs on the samples. Cycles and fits are the analy
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -85,6 +86,9 @@ class Run:
         The scene is in the two-link format (the paper's knee with bare parameter names; ``Model.two_link``).
     simulator : dict
         What ran: ``simulator`` (compliant, sticking, rigid or cstep), ``solver``, ``contacts``.
+    start_projected : dict
+        The gaps [rad] by stopper that a start at most 1e-12 rad inside its stoppers had, removed by moving it
+        onto them (``x0`` is the moved start); empty when the start was clear.
     """
 
     scene: str
@@ -108,6 +112,7 @@ class Run:
     two_link: bool = True
     #: what ran (``Simulator.describe``): the method, the solver, the number of contacts
     simulator: dict = field(default_factory=dict)
+    start_projected: dict = field(default_factory=dict)
 
     @property
     def t(self) -> np.ndarray:
@@ -150,7 +155,7 @@ class Run:
             "parameters": {"given": self.params.given, "values": self.params.values},
             "solver": {k: (v if not isinstance(v, float) or np.isfinite(v) else str(v))
                        for k, v in self.options.__dict__.items()},
-            "x0": [float(v) for v in self.x0], "t_end": self.t_end,
+            "x0": [float(v) for v in self.x0], "t_end": self.t_end, "start_projected": dict(self.start_projected),
             "links": list(self.links),
             "stoppers": [{k: spec[k] for k in ("name", "joint", "joint_name", "side", "damping") if k in spec}
                          for spec in self.contact_specs],
@@ -274,6 +279,7 @@ class _Request:
     x0: np.ndarray
     t_end: float
     impacts: bool
+    projected: dict
 
 
 def _request(scene, settings, t_end, x0, options, mode, impacts, sticking, start_inside) -> _Request:
@@ -303,7 +309,18 @@ def _request(scene, settings, t_end, x0, options, mode, impacts, sticking, start
     check_engine(model, mode, options)
     method = "rigid" if mode == "rigid" else "sticking" if sticking and model.stopper else "compliant"
     plant = model.remember(("plant", tuple(params.vector)), lambda: Plant(model, params))
-    return _Request(plant, mode, method, options, x0, t_end, bool(impacts))
+    x0, projected = (x0, {}) if start_inside and mode == "compliant" else _onto_stoppers(plant, x0)
+    return _Request(plant, mode, method, options, x0, t_end, bool(impacts), projected)
+
+
+def _onto_stoppers(plant: Plant, x0: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
+    """A start at most START_PENETRATION inside a stopper moved onto it (``Mechanics.project``), and the gaps
+    removed by stopper [rad]; a start clear of every stopper unchanged."""
+    gaps = {c.name: float(c.gap(x0)[0]) for c in plant.contacts}
+    inside = {name: g for name, g in gaps.items() if g > 0}
+    if not inside or not (plant.model.has("mass_matrix") and plant.model.has("forcing")):
+        return x0, {}
+    return plant.mechanics.project(x0), inside
 
 
 def _execute(req: _Request, progress) -> Run:
@@ -325,7 +342,7 @@ def _execute(req: _Request, progress) -> Run:
     run = Run(model.scene, req.mode, params, req.options, req.x0.copy(), req.t_end, res.trajectory, found, res.phases,
               res.switches, _series(model, params, res.trajectory, req.mode, res.phases), duration, unresolved,
               links=model.links, contact_specs=model.contact_specs, two_link=model.two_link,
-              simulator=sim.describe())
+              simulator=sim.describe(), start_projected=dict(req.projected))
     run.impacts, run.below_resolution = checks.screen_impacts(model, run)
     run.verdict = checks.judge(model, run, run.below_resolution)
     if error is not None:
@@ -353,6 +370,9 @@ def _measure(integ, res: SimResult, error):
     return found, unresolved + finder.unresolved, error
 
 
+#: the shortest output interval [s] (and so the shortest run): the simulators take times within 1e-12 s x max(1,
+#: t_end / 1 s) as one; past t_end = 1 s, MAX_SAMPLES keeps dt_out far above that
+RESOLUTION = 1e-10
 #: the most output samples a run may hold (each ~100 bytes with its outputs: ~5 GB)
 MAX_SAMPLES = 50_000_000
 
@@ -360,7 +380,10 @@ MAX_SAMPLES = 50_000_000
 def _number(name: str, value) -> float:
     if not is_real(value):
         raise SettingError(f"{name} = {value!r}: allowed a real number")
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError:      # an int beyond the float range: refused as infinite
+        return math.inf
 
 
 def _state(x0, model: Model) -> np.ndarray:
@@ -398,6 +421,9 @@ def check_horizon(t_end: float, dt_out: float) -> None:
     """Refuse a horizon with no output interval, or one whose samples would not fit in memory."""
     if not (np.isfinite(t_end) and t_end > 0):
         raise SettingError(f"t_end = {t_end!r}: allowed t_end > 0 s")
+    if dt_out < RESOLUTION:
+        raise SettingError(f"dt_out = {dt_out:g} s: allowed dt_out >= {RESOLUTION:g} s (the simulators take times "
+                           "within 1e-12 s of each other as one)")
     if t_end < dt_out:
         raise SettingError(f"t_end = {t_end:g} s is shorter than one output interval dt_out = {dt_out:g} s: "
                            f"allowed t_end >= dt_out (lower dt_out for a short run)")

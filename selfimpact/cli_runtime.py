@@ -439,6 +439,8 @@ def _print_summary(run, s) -> None:
         print(f"  stopper {spec['name']} ({spec.get('side', 'upper')} limit of the {spec.get('joint_name', '?')} "
               f"joint at {v.get(roles.get('angle', ''), float('nan')):.6g} rad): k = "
               f"{v.get(roles.get('k', ''), float('nan')):.6g} N m/rad, {damping}")
+    for name, gap in run.start_projected.items():
+        print(f"  start moved onto the {name} stopper: {gap:.3g} rad inside it (within the start tolerance)")
     if cstep:
         print(f"  t = 0 .. {tr.t[-1]:.6g} s in {tr.wall:.2f} s wall: {tr.stats.get('nsteps', 0)} fixed steps of "
               f"{run.options.step:g} s, {tr.stats.get('events', 0)} events, {tr.stats.get('capped', 0)} at the event "

@@ -13,6 +13,18 @@ def is_real(value) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool) and type(value).__name__ != "bool_"
 
 
+def finite(value) -> float | None:
+    """``value`` as a finite float, or None: not a real number (``is_real``), nan, inf, or an int too large for a
+    float (10**400 would raise OverflowError in float())."""
+    if not is_real(value):
+        return None
+    try:
+        out = float(value)
+    except OverflowError:
+        return None
+    return out if math.isfinite(out) else None
+
+
 def bisect_decreasing(f: Callable[[float], float], target: float, lo: float = 0.0,
                       hi: float = 1.0, rel_tol: float = 1e-15, max_iter: int = 400) -> float:
     """x >= lo with f(x) = target for a strictly decreasing f (f(lo) >= target).

@@ -74,8 +74,7 @@ class RigidSimulator:
         """Integrate to t_end (or, with ``until_separation``, until every contact locked is released). Phases are
         'free' and 'stick' (``Phase.locked`` names the locked contacts); raises IntegrationError carrying the
         partial result."""
-        x = np.asarray(x0, dtype=float)
-        S = self._initial_set(x)
+        x, S = self._start(np.asarray(x0, dtype=float))
         rec = Recorder(t0, x, 0, False, _mode(S), self.mech.energy, locked=self._names(S))
         y = self.mech.lock(x, S)
         if not np.array_equal(y, x):    # resting on its stoppers: a rate below resting_speed removed, as at an event
@@ -203,13 +202,14 @@ class RigidSimulator:
                 energy_lost=lost if len(hit) == 1 else (lost * float(jump.lost[i]) / total if total else 0.0),
                 impulse=float(jump.impulse[i]), max_penetration=0.0, momentum_change=dH, contact=mech.names[i]))
 
-    def _initial_set(self, x: np.ndarray) -> tuple[int, ...]:
-        gap = self.mech.at(x)[0]
-        for c, g in zip(self.mech.contacts, gap):
+    def _start(self, x: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
+        """The start moved onto the stoppers it is a rounding's width inside, and the contacts locked there."""
+        for c, g in zip(self.mech.contacts, self.mech.at(x)[0]):
             if g > START_PENETRATION:
                 raise SettingError(f"initial state {tuple(float(v) for v in x)}: penetration of the {c.name} "
                                    f"stopper {g:.3g} rad; the rigid mode needs every gap <= {START_PENETRATION:g}")
-        return self._lockable(x, range(len(gap)))
+        x = self.mech.project(x)
+        return x, self._lockable(x, range(self.mech.at(x)[0].size))
 
     def _names(self, S: tuple[int, ...]) -> tuple[str, ...]:
         return tuple(self.mech.names[i] for i in S)

@@ -53,6 +53,8 @@ REFUSED_CLI = [
     (["--x0", "1,2"], "--x0"), (["--x0", "a,b,c,d"], "--x0"), (["--x0", "1,2,3,4,5"], "--x0"),
     (["--x0", "nan,0,0,0"], "--x0"), (["--x0", "inf,0,0,0"], "--x0"), (["--x0", ""], "--x0"),
     (["--x0", "0.1,0.5,0,0", "--mode", "rigid"], "penetration"),
+    (["--x0", "0,1e-6,0,0"], "penetration"), (["--t-end", "5e-13", "--dt-out", "1e-13"], "dt_out"),
+    (["--dt-out", "1e-11"], "dt_out"), (["--max-steps", str(2**31)], "max_num_steps"),
 ]
 REFUSED_SCENES = [("nonexistent", "no generated CasADi module"), ("../etc", "no generated CasADi module"),
                   ("/", "no generated CasADi module"), ("embedded", "no generated CasADi module"),
@@ -230,7 +232,7 @@ def test_api_refuses_bad_settings(paper, name, value):
         paper.parameters({name: value})
 
 
-@pytest.mark.parametrize("value", ["1", {"a": 1}, complex(1, 0), True, [1.0], float("inf"), -1.0, 0.0])
+@pytest.mark.parametrize("value", ["1", {"a": 1}, complex(1, 0), True, [1.0], float("inf"), -1.0, 0.0, 10**400])
 def test_api_refuses_bad_t_end(paper, value):
     with pytest.raises(SettingError, match="t_end"):
         simulate(paper, {"chi": 0.8}, t_end=value)
@@ -258,11 +260,30 @@ def test_api_refuses_bad_arguments(paper, kwargs, words):
     ("rtol", "1e-8"), ("rtol", True), ("rtol", complex(1e-8)), ("rtol", None), ("atol", [1e-12]),
     ("max_step", "inf"), ("max_num_steps", 1.5), ("max_num_steps", True), ("max_num_steps", "100"),
     ("max_order", 2.0), ("max_order", None), ("dt_out", "0.001"), ("dt_out", {"a": 1}), ("solver", 1),
-    ("solver", "CVODES"), ("method", None), ("linear_solver", "ldl"), ("chunk", 0.0),
+    ("solver", "CVODES"), ("method", None), ("linear_solver", "ldl"), ("chunk", 0.0), ("max_step", 10**400),
+    ("max_num_steps", 10**400), ("max_num_steps", 2**31),
 ])
 def test_api_refuses_bad_solver_options(field, value):
     with pytest.raises(SettingError, match=field):
         SolverOptions(**{field: value}).check()
+
+
+@pytest.mark.parametrize("name", ["chi", "k", "r"])
+def test_api_refuses_an_int_beyond_the_float_range(paper, name):
+    """10**400 is a real number float() cannot hold: refused naming the setting (it was an OverflowError)."""
+    with pytest.raises(SettingError, match=f"'{name}' = 1000.*401 characters"):
+        paper.parameters({name: 10**400})
+
+
+@pytest.mark.parametrize("mode", ["rigid", "compliant"])
+def test_a_start_a_rounding_inside_the_stopper_is_moved_onto_it(paper, mode):
+    """Hanging at rest 1e-13 rad inside the knee stop (within the start tolerance): the rigid mode never left
+    t = 0 (every step an event at the same instant). Now the start is moved onto the stop, the run says so, and
+    it rests: no impact, energy constant to 1e-15 J (a rest state's rounding)."""
+    run = simulate(paper, {"chi": 0.8}, t_end=0.05, x0=[0.0, 1e-13, 0.0, 0.0], mode=mode)
+    assert run.ok and run.t[-1] == pytest.approx(0.05) and run.impacts == []
+    assert run.start_projected == {"knee": 1e-13} and run.x0[1] - run.x0[0] <= 0
+    assert np.ptp(run.series["energy"]) < 1e-15 and run.verdict.status == "pass"
 
 
 def test_api_refuses_a_scene_of_the_wrong_type():
@@ -279,5 +300,5 @@ def test_api_takes_numpy_scalars(paper):
 
 def test_the_corpus_is_large():
     n = (len(REFUSED_CLI) + len(REFUSED_SCENES) + 3 + 1 + len(FLAGGED_CLI) + len(CORRECT_CLI) + 1 + 2 + 2
-         + len(BAD_VALUES) * 4 + 8 + 8 + 8 + 18 + 2)
+         + len(BAD_VALUES) * 4 + 9 + 8 + 8 + 21 + 2 + 3 + 2)
     assert n >= 150, n

@@ -230,10 +230,13 @@ def test_a_start_resting_on_a_stopper_is_locked_without_its_residual_rate(leg3, 
 
 def test_a_compliant_start_on_a_stopper_measures_its_first_impact(leg3):
     """A start 1e-15 rad inside the dorsiflexion stop (within the start's tolerance), closing at 2 rad/s: its impact
-    starts at t = 0 and is measured (it was in no list: neither impacts nor unresolved, with 0.11 N m s of impulse)."""
+    starts at t = 0 and is measured (it was in no list: neither impacts nor unresolved, with 0.11 N m s of impulse).
+    The start is moved onto the stop first, and says so: the impact then starts a few ulps after t = 0 (the gap
+    left, ~1e-15 rad, over the closing speed, 2 rad/s)."""
     run = simulate(leg3, t_end=0.01, x0=[-0.6, -0.7, -0.7 + 1.9199 + 1e-15, 0.0, 0.0, 2.0])
+    assert list(run.start_projected) == ["ankle_dorsi"] and 0 < run.start_projected["ankle_dorsi"] < 2e-15
     assert [im.contact for im in run.impacts] == ["ankle_dorsi"]
-    assert run.impacts[0].t == 0.0 and run.impacts[0].chi == pytest.approx(0.6, abs=0.01)
+    assert 0 <= run.impacts[0].t < 1e-14 and run.impacts[0].chi == pytest.approx(0.6, abs=0.01)
 
 
 def test_coupled_compliant_impacts_are_judged_together(leg3):
