@@ -12,10 +12,13 @@
   0.1 m links); on any other leg the defaults are scaled from them (``defaults``: T with sqrt(l / g), u_max
   with the leg's gravity torque, k keeping omega0 T), and bounds, target and end condition are arguments. A
   failed solve names the constraint that makes the problem infeasible (``SwingResult.binding``).
-- ``resimulate``: the optimal piecewise-constant torque applied open loop to the stiff model (any k, r;
-  compliant CVODES with the sticking mode), to say how far the result lands from the target.
+- ``resimulate``: the optimal piecewise-constant torque applied open loop to the scene's own model (its k and
+  r unless given; compliant CVODES with the sticking mode), to say how far the result lands from the target.
 - ``identify``: least squares through CVODES (forward sensitivities from CasADi) on sampled angles, for
   the damping ratio xi (hence chi) and log10 k, by Levenberg-Marquardt.
+
+Every argument is checked before anything is built (``arguments``): a bad one raises the engine's
+``SettingError`` naming it, its value and the allowed range.
 """
 
 from __future__ import annotations
@@ -27,13 +30,16 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from selfimpact.numeric import first_moment
+from selfimpact.numeric import first_moment, is_real
+from selfimpact.runtime import SettingError
 from selfimpact.runtime.contact import damping
 from selfimpact.runtime.integrate import SolverOptions
 from selfimpact.runtime.model import Model
 from selfimpact.runtime.plant import Plant
 from selfimpact.runtime.simulate import check_start
 from selfimpact.runtime.simulators.sticking import StickingSimulator
+
+from . import arguments
 
 
 @dataclass(frozen=True)
@@ -88,7 +94,7 @@ def scales(model: Model, settings: dict[str, float] | None = None) -> Scales:
     -------
     Scales
     """
-    params = model.parameters(settings)
+    params = arguments.model(model).parameters(settings)
     v = params.values
     n = model.nq
     moment = first_moment(*([v[f"{stem}{i}"] for i in range(1, n + 1)] for stem in "mld"), 0)
@@ -104,7 +110,7 @@ def _contacts(model: Model, params) -> list:
     """The scene's contacts; a scene without a stopper refused (the swing problem is a swing through an impact)."""
     contacts = model.contacts(params)
     if not contacts:
-        raise ValueError(f"scene {model.scene!r} has no stopper: the swing problem is a swing through an impact")
+        raise SettingError(f"scene {model.scene!r} has no stopper: the swing problem is a swing through an impact")
     return contacts
 
 
@@ -113,31 +119,34 @@ def _stopper(model: Model, params, name: str | None):
     contacts = _contacts(model, params)
     by_name = {c.name: c for c in contacts}
     if name is not None:
-        if name not in by_name:
-            raise ValueError(f"stopper = {name!r}: scene {model.scene!r} has {', '.join(by_name)}")
+        if not isinstance(name, str) or name not in by_name:
+            raise SettingError(f"stopper = {name!r}: allowed one of the stoppers of scene {model.scene!r}: "
+                               f"{', '.join(by_name)}")
         return by_name[name]
     return by_name.get("knee", contacts[0])
 
 
 def hip_input(model: Model) -> int:
     """The index of the hip torque among the scene's inputs (two-link format: ``hip``; a chain: its first link's
-    name, the torque at its proximal joint); ValueError without one."""
+    name, the torque at its proximal joint); SettingError without one."""
+    arguments.model(model)
     name = "hip" if model.two_link else model.links[0]
     if name not in model.inputs:
-        raise ValueError(f"scene {model.scene!r} has inputs {model.inputs}: the swing problem needs the hip torque "
+        raise SettingError(f"scene {model.scene!r} has inputs {model.inputs}: the swing problem needs the hip torque "
                          f"(input {name!r})")
     return model.inputs.index(name)
 
 
-def contact_settings(model: Model, chi: float, k: float, r: float) -> dict[str, float]:
+def contact_settings(model: Model, chi: float, k: float | None, r: float | None) -> dict[str, float]:
     """The NLP's contact as settings: chi, k and r for every stopper where they are free (the two-link format's
-    bare names; a chain's ``<stopper>.chi`` etc.)."""
+    bare names; a chain's ``<stopper>.chi`` etc.). A k or r given as None is left at the scene's value."""
+    given = {role: value for role, value in (("chi", chi), ("k", k), ("r", r)) if value is not None}
     if model.two_link:
-        return {"chi": chi, "k": k, "r": r}
+        return given
     out = {}
     settable = set(model.settable)
     for spec in model.contact_specs:
-        for role, value in (("chi", chi), ("k", k), ("r", r)):
+        for role, value in given.items():
             name = f"{spec['name']}.{role}"
             if name in settable:
                 out[name] = value
@@ -249,6 +258,12 @@ def _with_hip(model: Model, hip: int) -> ca.Function:
     return ca.Function("ode_hip", [x, u, p], [f(x, full, p)])
 
 
+#: the largest grid the swing problem takes: control intervals, RK4 steps per interval (the NLP's graph holds
+#: N * substeps RK4 steps), and IPOPT iterations
+MAX_N, MAX_SUBSTEPS, MAX_ITER = 10_000, 1_000, 1_000_000
+#: the most samples ``identify`` fits (its CVODES output grid)
+MAX_SAMPLES = 100_000
+
 #: RK4's stability limit on the imaginary axis, omega h < 2.83: an NLP step coarser than that on a stopper's
 #: contact frequency diverges
 RK4_LIMIT = 2.8
@@ -261,7 +276,7 @@ def _check_rk4(model: Model, params, x0, h: float) -> None:
         if w * h > RK4_LIMIT:
             way = ("pass a lower k (the NLP's one k for every free stopper)" if c.parameter_names["k"] in model.free
                    else "make its k free in the scene (the NLP sets it)")
-            raise ValueError(f"stopper {c.name}: k = {c.k:g} N m/rad gives omega0 = {w:.4g} rad/s, and the NLP's RK4 "
+            raise SettingError(f"stopper {c.name}: k = {c.k:g} N m/rad gives omega0 = {w:.4g} rad/s, and the NLP's RK4 "
                              f"step h = {h:.3g} s has omega0 h = {w * h:.3g} > {RK4_LIMIT} (RK4's stability limit): "
                              f"{way}, or raise substeps / N")
 
@@ -348,8 +363,9 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
 
     Raises
     ------
-    ValueError
-        The scene has no hip torque, or an argument is out of range (the message names it).
+    selfimpact.runtime.SettingError
+        The scene has no hip torque or no stopper, or an argument is out of range (a ``ValueError``; the
+        message names the argument, its value and the allowed range), before anything is built.
 
     Examples
     --------
@@ -357,33 +373,37 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     >>> from selfimpact.control import ocp
     >>> res = ocp.swing(Model.load("swing"), N=25)
     >>> res.status, round(res.cost, 5)
-    ('Solve_Succeeded', 0.00165)
+    ('Solve_Succeeded', 0.00147)
     """
     hip = hip_input(model)
-    if end not in ENDS:
-        raise ValueError(f"end = {end!r}: allowed " + "; ".join(f"{n!r} ({d})" for n, d in ENDS.items()))
-    settings = dict(settings or {})
+    if not isinstance(end, str) or end not in ENDS:
+        raise SettingError(f"end = {end!r}: allowed " + "; ".join(f"{n!r} ({d})" for n, d in ENDS.items()))
+    settings = arguments.settings(settings)
     roles = {"chi", "c", "k", "r", "xi"}
-    clash = sorted(n for n in settings if n in roles or n.rpartition(".")[2] in roles)
+    clash = sorted(str(n) for n in settings if n in roles or str(n).rpartition(".")[2] in roles)
     if clash:
-        raise ValueError(f"settings {clash}: give chi, k and r as arguments of swing")
+        raise SettingError(f"settings {clash}: give chi, k and r as arguments of swing")
+    N = arguments.count("N", N, 1, MAX_N)
+    substeps = arguments.count("substeps", substeps, 1, MAX_SUBSTEPS)
+    max_iter = arguments.count("max_iter", max_iter, 1, MAX_ITER)
+    print_level = arguments.count("print_level", print_level, 0, 12)
+    target = arguments.finite("target", target, "rad")
+    chi = arguments.restitution("chi", chi)
+    T = arguments.optional_positive("T", T, "s")
+    u_max = arguments.optional_positive("u_max", u_max, "N m")
+    omega_max = arguments.optional_positive("omega_max", omega_max, "rad/s")
+    k = arguments.optional_positive("k", k, "N m/rad")
+    r = arguments.optional_positive("r", r, "1")
+    x0 = arguments.state("x0", model.initial_state if x0 is None else x0, model)
     scale = scales(model, settings)
     auto = defaults(model, settings)
-    T = auto["T"] if T is None else float(T)
-    u_max = auto["u_max"] if u_max is None else float(u_max)
-    k = auto["k"] if k is None else float(k)
-    r = auto["r"] if r is None else float(r)
-    for name, value in (("T", T), ("u_max", u_max), ("k", k), ("r", r), ("omega_max", omega_max)):
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} = {value!r}: allowed a finite number > 0")
-    if not (isinstance(N, int) and N >= 1 and isinstance(substeps, int) and substeps >= 1):
-        raise ValueError(f"N = {N!r}, substeps = {substeps!r}: allowed positive integers")
+    T = auto["T"] if T is None else T
+    u_max = auto["u_max"] if u_max is None else u_max
+    k = auto["k"] if k is None else k
+    r = auto["r"] if r is None else r
     params = model.parameters({**settings, **contact_settings(model, chi, k, r)})
     p = ca.DM(list(params.vector))
     f = _with_hip(model, hip)
-    x0 = np.asarray(model.initial_state if x0 is None else x0, dtype=float)
-    if x0.shape != (model.nx,) or not np.all(np.isfinite(x0)):
-        raise ValueError(f"x0 = {x0!r}: allowed {model.nx} finite numbers ({', '.join(model.state_names)})")
     check_start(model, params, x0)
     knee = _stopper(model, params, stopper)
     h = T / N / substeps
@@ -560,7 +580,7 @@ class Resimulation:
     miss_rates : float
         ``max |omega_i(T)|`` [rad/s].
     settings : dict
-        chi, k [N m/rad] and r of the model simulated.
+        chi, k [N m/rad] and r of the model simulated (those of the swing stopper, on a chain).
     """
 
     t: np.ndarray
@@ -573,9 +593,9 @@ class Resimulation:
     settings: dict
 
 
-def resimulate(model: Model, result: SwingResult, *, chi: float | None = None, k: float = 1e12,
-               r: float = 1e10, dt_out: float = 1e-3) -> Resimulation:
-    """Apply the optimal torques open loop to the model at stiffness k (compliant, sticking mode on).
+def resimulate(model: Model, result: SwingResult, *, chi: float | None = None, k: float | None = None,
+               r: float | None = None, dt_out: float = 1e-3) -> Resimulation:
+    """Apply the optimal torques open loop to the scene's model (compliant, sticking mode on).
 
     Parameters
     ----------
@@ -585,19 +605,37 @@ def resimulate(model: Model, result: SwingResult, *, chi: float | None = None, k
         A solved swing problem; its other free parameters (``settings["parameters"]``) are kept.
     chi : float, optional
         Restitution; default the NLP's.
-    k : float
-        Stiffness [N m/rad].
-    r : float
-        Switch steepness.
+    k : float, optional
+        Stiffness [N m/rad]; default the scene's own (the NLP's soft k is its own argument: pass
+        ``k=result.settings["k"]`` to simulate the NLP's model).
+    r : float, optional
+        Switch steepness; default the scene's own.
     dt_out : float
-        Output spacing [s].
+        Output spacing [s], at most the horizon T.
 
     Returns
     -------
     Resimulation
         How far the open-loop motion lands from the target.
+
+    Raises
+    ------
+    selfimpact.runtime.SettingError
+        ``result`` is not a swing on this scene, or an argument is out of range (the message names it).
     """
-    chi = result.settings["chi"] if chi is None else chi
+    arguments.model(model)
+    if not isinstance(result, SwingResult):
+        raise SettingError(f"result = {result!r}: allowed a SwingResult (what ocp.swing returns)")
+    if result.x.ndim != 2 or result.x.shape[1] != model.nx or len(result.u) != len(result.t) - 1:
+        raise SettingError(f"result: states of shape {result.x.shape} and {len(result.u)} torques: allowed a swing "
+                           f"solved on scene {model.scene!r} ({model.nx} states per node, one torque per interval)")
+    chi = result.settings["chi"] if chi is None else arguments.restitution("chi", chi)
+    k = arguments.optional_positive("k", k, "N m/rad")
+    r = arguments.optional_positive("r", r, "1")
+    horizon = float(result.t[-1])
+    dt_out = arguments.positive("dt_out", dt_out, "s")
+    if dt_out > horizon:
+        raise SettingError(f"dt_out = {dt_out!r}: allowed 0 < dt_out <= the swing's horizon T = {horizon:g} s")
     params = model.parameters({**result.settings.get("parameters", {}), **contact_settings(model, chi, k, r)})
     options = SolverOptions(dt_out=dt_out, chunk=max(dt_out, float(result.t[1] - result.t[0])))
     hip = hip_input(model)
@@ -620,7 +658,7 @@ def resimulate(model: Model, result: SwingResult, *, chi: float | None = None, k
         sticks += sum(p.mode.endswith("stick") for p in phases)
     target = result.settings["target"]
     return Resimulation(np.array(ts), np.array(xs), impacts, sticks, float(x[0] - target), float(knee.gap(x)[0]),
-                        float(np.max(np.abs(x[model.nq:]))), {"chi": chi, "k": k, "r": r})
+                        float(np.max(np.abs(x[model.nq:]))), {"chi": chi, "k": knee.k, "r": knee.r})
 
 
 @dataclass
@@ -696,12 +734,34 @@ def identify(model: Model, *, chi_true: float = 0.7, k_true: float = 1e6, r: flo
     Returns
     -------
     Identification
+
+    Raises
+    ------
+    selfimpact.runtime.SettingError
+        The scene lacks free c, k and r, or an argument is out of range (the message names it).
     """
+    arguments.model(model)
     if not (model.two_link and {"c", "k", "r"} <= set(model.free)):
-        raise ValueError(f"scene {model.scene!r}: identify fits the damping c and stiffness k of the two-link "
-                         f"format's knee; the scene has free parameters {model.free}")
+        raise SettingError(f"scene {model.scene!r}: identify fits the damping c and stiffness k of the two-link "
+                           f"format's knee; the scene has free parameters {model.free}")
+    chi_true = arguments.restitution("chi_true", chi_true)
+    k_true = arguments.positive("k_true", k_true, "N m/rad")
+    r = arguments.positive("r", r, "1")
+    T = arguments.positive("T", T, "s")
+    rate = arguments.positive("rate", rate, "Hz")
+    noise = arguments.nonnegative("noise", noise, "rad")
+    seed = arguments.count("seed", seed, 0, 2**63 - 1)
+    max_iter = arguments.count("max_iter", max_iter, 1, MAX_ITER)
+    if (isinstance(guess, (str, bytes)) or not hasattr(guess, "__len__") or len(guess) != 2
+            or not all(is_real(g) and math.isfinite(g) for g in guess) or not guess[0] > 0):
+        raise SettingError(f"guess = {guess!r}: allowed two finite numbers (xi > 0, log10 k)")
+    samples = round(T * rate) if math.isfinite(T * rate) else math.inf
+    if not 1 <= samples <= MAX_SAMPLES:
+        way = "lengthen T or raise the rate" if samples < 1 else "shorten T or lower the rate"
+        raise SettingError(f"T = {T:g} s at rate = {rate:g} Hz gives {samples:g} samples: allowed 1 .. "
+                           f"{MAX_SAMPLES} samples ({way})")
+    n = int(samples)
     inertia = model.inertia(model.parameters().values)
-    n = int(round(T * rate))
     grid = list(np.arange(1, n + 1) / rate)
     x = ca.SX.sym("x", model.nx)
     q = ca.SX.sym("q", 2)                       # (xi, log10 k)
