@@ -1,50 +1,22 @@
 """Measure impacts from the run's force-free samples either side of them, without re-integrating the window.
 
-``impacts.ImpactFinder`` used to re-integrate every flagged 1 ms output interval three times with CVODES
-(1 ms -> 16 us -> 250 ns -> a dense leaf), and each pass paid ~330 steps through the stiff contact: two
-thirds of a default run's time (issue 16). This module measures the same impacts with cheap pieces:
+1. **Free flight to the contact**, this contact's torque removed (non-stiff): fixed-step RK4 at h <= ``FREE_STEP``.
+   The start t_a is the root of the gap's cubic Hermite on its samples, the state there one RK4 step away.
+2. **The contact**, from a force-free state a little before t_a (``ONSETS``): the full model by fixed-step RK4 on
+   (x, P), ``STEPS_PER_DURATION`` steps per nominal duration (eq 18), ``SWITCH_STEPS`` across the soft switch: an
+   error relative to the contact's own scales (a variable-step rtol acts on abs(theta) ~ 1 rad, 1e8 times the
+   penetration). The end (k delta + c delta' = 0, eq 18) by Newton on exact RK4 steps: the adhesion cut's kink
+   never lies inside a step.
+3. **On to the next sample**: another closing is the next impact of a chatter (up to ``MAX_CHAIN``); else the
+   flight must land on the run's sample (``LAND_ANGLE``, ``LAND_RATE``), the impulses agree (``IMPULSE_MATCH``).
 
-1. **Free flight to the contact.** The sample before the flagged interval is force-free, so the motion up
-   to the contact is the scene's motion with this contact's torque removed: non-stiff, integrated by
-   fixed-step RK4 at h <= ``FREE_STEP`` (h omega ~ 1e-3 for the pendulum: local error ~1e-17). Its
-   samples bracket the gap's zero crossing; the start t_a is the root of the cubic Hermite interpolant of
-   the gap (its rate is the derivative), the state there one exact RK4 step from the sample before.
-2. **The contact itself.** From the free state a little before t_a (where the soft switch U(delta) has
-   not yet switched anything on: the torque there is checked to be negligible), the full model is
-   integrated through the contact by fixed-step classical RK4, ``STEPS_PER_DURATION`` steps per nominal
-   duration (eq 18), with ``SWITCH_STEPS`` finer steps across the switch's +-10/(r v) around t_a. The step
-   is far inside RK4's stability bound (h omega0 ~ 0.06) and its error is relative to the contact's own
-   scales (a variable-step solver's rtol applies to abs(theta) ~ 1 rad, 1e8 times the penetration). The end
-   (the contact law k delta + c delta' back to zero, eq 18) is located by Newton on exact RK4 steps from
-   the last sample before it, so the kink of the adhesion cut at the end never lies inside a step used.
-3. **On to the next sample.** Free flight from the end: another closing before the run's next sample is
-   the next impact of a chatter (measured the same way, up to ``MAX_CHAIN``); otherwise it must land on
-   the run's own next sample.
+**Sticking entries** (the last sample pressed into the stopper): the chain's last contact settles (``SETTLED``)
+or closes too slowly for its onset; there the links are locked (the relative rate removed along M^-1 e, H kept;
+e^T a = 0, T_s = I e^T a_free) and flown to the pressed sample, on which they must land. The lock forgets the
+motion before it: one plain pass of the run's integrator vouches for the chain (``VOUCH_ANGLE``, ``VOUCH_RATE``).
 
-A window is accepted only if it is such a sequence of clean impacts: each contact ends inside its window,
-the last free flight lands on the run's sample (angles to ``LAND_ANGLE``, rates to ``LAND_RATE`` of the
-opening speed) and the impulses agree with the run's over the interval.
-
-**Sticking entries.** At low chi a swing ends in an impact, a cascade of ever slower bounces and sticking:
-the run hands over to the rigid sticking mode (``runtime.simulators.sticking``) at a sample pressed into the stopper,
-so the window's last sample carries force and cannot be landed on by free flight (these windows, ~26 per
-20 s, were refined and cost most of a low-chi run). Such a window's chain is measured as above until its
-last contact, which does not end: it settles (gap rate below ``SETTLED`` of its closing speed over the last
-duration of an RK4 window) or closes too slowly for its soft onset to fit. There the links are locked (the
-relative rate removed along M^-1 e, H unchanged: the rigid sticking law, e^T a = 0, stopper torque
-T_s = I e^T a_free) and flown locked by RK4 to the pressed sample, on which they must land. The lock
-forgets the relative motion before it, so the chain itself is vouched for by one plain pass of the run's
-integrator (same solver and tolerances, ``VOUCH_SAMPLES`` outputs, no refinement) from the window's first
-sample to the lock: wherever the chain is in free flight the pass's state must agree with it (angles to
-``VOUCH_ANGLE`` rtol, rates to ``VOUCH_RATE`` of the window's fastest closing). The settling contact is not
-reported as an impact (it has no end; the refinement did not report it either). The run's impulse over
-such a window is a coarse guard only (``ENTRY_IMPULSE_MATCH``).
-
-Anything else (a contact still open without a pressed sample after it, a force-carrying first sample, a
-slow closing whose soft onset is longer than the window outside a sticking entry, a chain the pass
-disagrees with) is returned as None and the caller refines the window the old way; ``Bracket.rejected``
-counts why. Every window of a run is advanced together, a few CasADi calls per round (Python's per-call
-overhead, ~30 us, was most of the cost).
+Any other window is returned as None and refined (``runtime.impacts``); ``Bracket.rejected`` counts why. All of
+a run's windows advance together, a few CasADi calls per round (a call costs ~30 us of Python).
 """
 
 from __future__ import annotations
@@ -60,51 +32,31 @@ from .integrate import Integrator, SolverFailure
 from .mechanics import lock_impulse, locked_acceleration
 from .result import Impact
 
-#: RK4 steps per nominal impact duration through the contact: h omega0 ~ pi / 50, global error ~5e-7
-#: relative over a contact (measured against 200 steps: see tests/runtime/test_bracket.py)
-STEPS_PER_DURATION = 50
-#: the window covers the onset before t_a plus this many nominal durations, tried in turn
-WINDOWS = (1.3, 5.0, 20.0)
-#: the soft switch U(delta) ~ (1 + tanh(r delta)) / 2 is crossed in 1/(r v) s: this many steps across
-#: +-SWITCH_WIDTHS of it (RK4 across a switch much shorter than its step errs by ~1e-5 on chi_eff)
+STEPS_PER_DURATION = 50      # RK4 steps per nominal duration: h omega0 ~ pi / 50, ~5e-7 relative (vs 200 steps)
+WINDOWS = (1.3, 5.0, 20.0)   # the contact's window: its onset plus this many nominal durations, tried in turn
+# steps across +-SWITCH_WIDTHS / (r v) of the switch U(delta): RK4 stepping over it errs by ~1e-5 on chi_eff
 SWITCH_STEPS, SWITCH_WIDTHS = 40, 10.0
-#: onset lengths tried before t_a, in nominal durations: the first whose start is force-free is used
-ONSETS = (0.1, 0.4, 1.6, 6.4)
-#: free-flight RK4 step at most [s]
-FREE_STEP = 1e-4
-#: the torque left at the window's start may carry at most this fraction of the impact's impulse
-ONSET_LEAK = 1e-9
-#: the run's own impulse over the interval and the windows' must agree to this (relative): a coarse guard
-#: against a missed contact (the landing check is the fine one). The run's impulse quadrature is not in
-#: CVODES' error test: measured 3e-4 off on fast impacts, 1.7e-2 on slow (0.17 rad/s) ones
+ONSETS = (0.1, 0.4, 1.6, 6.4)  # onsets tried before t_a [nominal durations]: the first force-free one is used
+FREE_STEP = 1e-4             # free-flight RK4 step at most [s]
+ONSET_LEAK = 1e-9            # the torque at the window's start carries at most this of the impact's impulse
+# the run's impulse and the windows' agree to this (relative): a coarse guard against a missed contact (the run's
+# quadrature is not in CVODES' error test: measured 3e-4 off on fast impacts, 1.7e-2 on slow 0.17 rad/s ones)
 IMPULSE_MATCH = 5e-2
-#: the same for a sticking-entry window, whose run impulse includes the pressed stretch before the sample:
-#: there the run's quadrature is worse still (measured: the chain's impulse 0.55..0.97 of the run's over
-#: chi = 1e-3..0.2, 20 s; one re-integration of such a window gave 1.9 times the run's). A guard against a
-#: gross miss only; the window is vouched for by the integrator pass (``_vouch``)
+# the same in a sticking entry, whose run impulse includes the pressed stretch (measured: the chain's 0.55..0.97
+# of the run's over chi = 1e-3..0.2, 20 s): a guard against a gross miss only; the pass vouches
 ENTRY_IMPULSE_MATCH = 0.6
-#: the free flight from the end to the run's next sample must land on it: angles to this [rad], rates to
-#: this relative to the gap rate [1] (the run's own error through a contact at rtol 1e-10 is ~1e-4 on rates)
+# landing on the run's next sample: angles [rad], rates relative to the gap rate (the run's own error through a
+# contact at rtol 1e-10 is ~1e-4 on rates)
 LAND_ANGLE, LAND_RATE = 1e-5, 1e-2
-#: impacts measured in one output interval at most (a longer chatter is refined)
-MAX_CHAIN = 16
-#: a sticking entry's last contact counts as settled when, pressed, its gap rate stays below this fraction of
-#: its closing speed over the last nominal duration of a window (the lock then removes what is left)
-SETTLED = 1e-2
-#: outputs of the one plain pass of the run's integrator that vouches for a sticking entry's chain
-VOUCH_SAMPLES = 32
-#: where the chain is in free flight the pass must agree with it: angles to this many times the solver's
-#: rtol [rad] (measured: <= 1.2e-9 rad at rtol 1e-10 over chi = 1e-3..0.2, 20 s), rates to this fraction of
-#: the window's fastest closing (measured <= 6.7e-6; up to 9e-3 where the soft switch's damping already
-#: acts, which the flights therefore stop short of). An error of 2e-4 v in a gap rate after an impact (chi_eff
-#: 2e-4 off, for the window's fastest closing v) moves each rate by ~1e-4 v, and the angles by 1e-8 rad after
-#: 100 us at v = 1 rad/s: at the limits (tests/runtime/test_lowchi.py injects 5e-4)
+MAX_CHAIN = 16               # impacts measured in one output interval at most (a longer chatter is refined)
+SETTLED = 1e-2               # settled: the pressed gap rate below this of the closing speed over a duration
+VOUCH_SAMPLES = 32           # outputs of the integrator pass that vouches for a sticking entry's chain
+# the pass agrees with the free flights: angles to this times rtol [rad] (measured <= 1.2e-9 rad at rtol 1e-10,
+# chi = 1e-3..0.2, 20 s), rates to this of the window's fastest closing v (measured <= 6.7e-6; up to 9e-3 where
+# the switch's damping acts, which the flights stop short of). chi_eff 2e-4 off moves rates by ~1e-4 v
 VOUCH_ANGLE, VOUCH_RATE = 100.0, 1e-4
-#: Newton iterations on the end's RK4 step (from an O(h^4) Hermite guess)
-END_NEWTON = 3
-#: a free flight whose states or gaps exceed this (rad, rad/s) has blown up: it met another, stiff, contact of
-#: the chain, which the non-stiff RK4 cannot follow (its window goes to the refinement)
-BLOWN = 1e6
+END_NEWTON = 3               # Newton iterations on the end's RK4 step (from an O(h^4) Hermite guess)
+BLOWN = 1e6                  # a free flight beyond this [rad, rad/s] met another, stiff, contact (refined)
 
 
 def _rk4(f: ca.Function, X: ca.SX, h: ca.SX) -> ca.SX:
@@ -116,103 +68,25 @@ def _rk4(f: ca.Function, X: ca.SX, h: ca.SX) -> ca.SX:
 
 
 class Bracket:
-    """One contact of an ``Integrator``'s scene at its parameters: ``measure_all(t, x, impulse, windows)`` ->
-    per window the list of its impacts, or None (refine it); ``rejected`` counts why."""
+    """One contact of an ``Integrator``'s scene at its parameters: ``measure_all`` -> per window the list of its
+    impacts, or None (refine it); ``rejected`` counts why."""
 
     def __init__(self, integ: Integrator, contact: Contact, duration: float, energy, momentum):
-        self.contact, self.duration = contact, duration
-        #: the run's own integrator: one plain pass over a sticking-entry window vouches for its chain
-        self._integ = integ
+        self.contact, self.duration, self._integ = contact, duration, integ
         self._vouch_angle = VOUCH_ANGLE * integ.options.rtol
-        #: the switch's steepness [1/rad] when the scene has one (only to place finer steps)
+        #: the switch's steepness [1/rad] where the scene has one (only to place finer steps)
         self._r = float(contact.r) if contact.blocks.get("switch", False) and math.isfinite(contact.r) else 0.0
-        # the CasADi functions depend on the model, the parameters, the inputs and the contacts only: built
-        # once per process for each (building them took 14 ms, 15 % of a default 2 s run)
+        # built once per process per model, parameters, inputs and contacts (14 ms: 15 % of a default 2 s run)
         key = ("bracket", tuple(integ.params.vector), tuple(integ.u), contact.name,
                tuple(c.name for c in integ.contacts), energy is not None, momentum is not None)
-        self.__dict__.update(integ.model.remember(key, lambda: self._build(integ, contact, energy, momentum)))
+        self.__dict__.update(integ.model.remember(key, lambda: _build(integ, contact, energy, momentum)))
         #: why windows were left to refinement: reason -> count
         self.rejected: dict[str, int] = {}
-        #: per sticking entry measured: (t of the pressed sample [s], |miss| (4,) of the locked flight
-        #: [rad, rad/s], closing speed of the last contact [rad/s])
+        #: per sticking entry: (t of the pressed sample [s], |miss| (NX,) of the locked flight [rad, rad/s],
+        #: closing speed of the last contact [rad/s])
         self.landing: list[tuple[float, np.ndarray, float]] = []
-        #: per point of a vouching pass: (t [s], |miss| (4,) [rad, rad/s], rate scale [rad/s])
+        #: per point of a vouching pass: (t [s], |miss| (NX,) [rad, rad/s], rate scale [rad/s])
         self.vouched: list[tuple[float, np.ndarray, float]] = []
-
-    def _build(self, integ: Integrator, contact: Contact, energy, momentum) -> dict:
-        m, p = integ.model, ca.DM(list(integ.params.vector))
-        uargs = [ca.DM(list(integ.u))] if m.inputs else []
-        nq, nx = m.nq, m.nx
-        x, h = ca.SX.sym("x", nx), ca.SX.sym("h")
-        ode = m.function("ode")(x, *uargs, p)
-        mass = ca.reshape(m.function("mass_matrix")(x, p), nq, nq).T   # emitted row-major
-        # M a = f + sum_c Q_c with Q_c = -T_c e_c (derive/contact.py, eqs 15-16): every other contact stays
-        # in. (Not ode + M^-1 e T: past the gap's zero that cancels two 1e8 terms in round-off.)
-        forcing = m.function("forcing")(x, *uargs, p)
-        for other in integ.contacts:
-            if other is not contact:
-                forcing = forcing - other.direction_sx(x) * other.torque_sx(x)
-        free = ca.Function("free", [x], [ca.vertcat(x[nq:], ca.solve(mass, forcing))])
-        torque = contact.torque_sx(x)
-        gap = contact.gap_sx(x)
-        law = contact.force_sx(x, ode)
-        # free flight: one step (with the gap and torque where it lands), and n steps with the gap
-        free_step = _rk4(free, x, h)
-        self._free_step = ca.Function("free_step", [x, h], [free_step, ca.vertcat(contact.gap_sx(free_step),
-                                                                              contact.torque_sx(free_step))])
-        self._free_steps = ca.Function("free_steps", [x, h], [free_step, contact.gap_sx(free_step)])
-        # the contact: RK4 on (x, P), P the impulse int T dt, with the gap, the law and its rate at each step
-        X = ca.SX.sym("X", nx + 1)
-        full = ca.Function("full", [X], [ca.vertcat(m.function("ode")(X[:nx], *uargs, p), contact.torque_sx(X[:nx]))])
-        step = _rk4(full, X, h)
-        probe = ca.Function("probe", [x], [ca.vertcat(gap[0], law[0], law[1])])
-        self._contact_steps = ca.Function("contact_steps", [X, h], [step, probe(step[:nx])])
-        # the end: Newton on the law's zero along one exact step of length s from a sample before it
-        s = ca.SX.sym("s")
-        Xk = ca.SX.sym("Xk", nx + 1)
-        si = s
-        for _ in range(END_NEWTON):
-            y = _rk4(full, Xk, si)
-            pl = probe(y[:nx])
-            si = si - pl[1] / pl[2]
-        self._end = ca.Function("end", [Xk, s], [si, _rk4(full, Xk, si)])
-        # at the start and end of an impact: gap rates, energies (E, the contact's elastic energy) and H
-        xa, xb = ca.SX.sym("xa", nx), ca.SX.sym("xb", nx)
-        extra = []
-        for f in (energy, momentum):
-            extra += [f(xa, p), f(xb, p)] if f is not None else [ca.SX.nan(), ca.SX.nan()]
-        self._summary = ca.Function("summary", [xa, xb], [ca.vertcat(
-            contact.gap_sx(xa)[1], contact.gap_sx(xb)[1], contact.gap_sx(xb)[0], contact.elastic_energy_sx(xb),
-            *extra)])
-        # at the run's samples either side of each flagged interval: the torque and the gap
-        self._sample = ca.Function("sample", [x], [ca.vertcat(torque, gap[0], gap[1])])
-        xa_ = ca.SX.sym("xa", nx)
-        s_end, X_end = self._end(Xk, s)
-        self._end_summary = ca.Function("end_summary", [Xk, s, xa_], [s_end, X_end, self._summary(xa_, X_end[:nx])])
-        self._build_lock(x, X, h, mass, forcing, contact)
-        names = ("_free_step", "_free_steps", "_contact_steps", "_end", "_summary", "_sample", "_end_summary",
-                 "_locked_steps", "_lock")
-        return {**{n: getattr(self, n) for n in names}, "_maps": {}, "_nq": nq, "_nx": nx}
-
-    def _build_lock(self, x, X, h, mass, forcing, contact: Contact) -> None:
-        """Sticking entry: the links locked (e^T a = 0, the rigid model's locked law with every other contact
-        kept), the stopper carrying T_s = I e^T a_free; RK4 on (x, P) with P = int T_s dt. ``_lock`` removes the
-        relative rate (plastic, along M^-1 e: H unchanged) and returns the impulse that took."""
-        nx = x.numel()
-        nq = nx // 2
-        e, gap = contact.direction_sx(x), contact.gap_sx(x)
-        a_free, minv_e = ca.solve(mass, forcing), ca.solve(mass, e)
-        curvature = ca.dot(ca.jacobian(gap[1], x[:nq]).T, x[nq:])
-        a_lock, stick_torque = locked_acceleration(a_free, [e], [minv_e], [curvature])
-        lock_rhs = ca.Function("lock_rhs", [x], [ca.vertcat(x[nq:], a_lock, stick_torque)])
-        locked = ca.Function("locked", [X], [lock_rhs(X[:nx])])
-        self._locked_steps = ca.Function("locked_steps", [X, h], [_rk4(locked, X, h)])
-        plastic = lock_impulse([e], [minv_e], [gap[1]])
-        self._lock = ca.Function("lock", [x], [ca.vertcat(x[:nq], x[nq:] - plastic * minv_e), plastic])
-
-    def _no(self, reason: str) -> None:
-        self.rejected[reason] = self.rejected.get(reason, 0) + 1
-        return None
 
     def _fn(self, name: str, acc: int, width: int) -> ca.Function:
         """``name`` accumulated over ``acc`` steps (0: a single call) and mapped over ``width`` tasks."""
@@ -226,45 +100,30 @@ class Bracket:
 
     def measure_all(self, t: np.ndarray, x: np.ndarray, impulse: np.ndarray,
                     runs: list[tuple[int, int]], others: np.ndarray | None = None) -> list[list[Impact] | None]:
-        """The impacts of each flagged window (i0, i1) of a run (the impulse grew from sample i0 to i1), in
-        order, or None for a window that is not a sequence of clean impacts between force-free samples, or
-        (ending pressed into the stopper, where the run enters sticking) such a sequence into a contact that
-        settles, locked onto the last sample and vouched for by an integrator pass (the caller refines the
-        others). Every window is advanced together, a few CasADi calls per round; a round measures the next
-        impact of every window that has one. ``others``: the run's impulses of the scene's other contacts (n,
-        m - 1); a window in which one of them grows too is left to the refinement (the free flights here are
-        non-stiff RK4, and another stiff contact engaged is not)."""
+        """The impacts of each flagged window (i0, i1) of a run (samples ``t`` (n,) [s], ``x`` (n, NX); this
+        contact's ``impulse`` (n,) [N m s] grew from i0 to i1), or None for a window to refine. ``others``: the
+        other contacts' impulses (n, m - 1); a window where one grows too is refined (the flights are non-stiff)."""
         W = len(runs)
-        busy = set()
-        if others is not None and others.size:
-            grew = np.diff(others, axis=0) > 0
-            busy = {w for w, (i0, i1) in enumerate(runs) if grew[i0:i1].any()}
         if not W:
             return []
+        grew = np.diff(others, axis=0) > 0 if others is not None and others.size else np.zeros((len(t), 0), bool)
         i0s, i1s = np.array(runs).T
         at = _cols(self._fn("_sample", 0, 2 * W)(x[np.array(runs).ravel()].T)).reshape(W, 2, 3)
-        p_run = impulse[i1s] - impulse[i0s]
-        span = t[i1s] - t[i0s]
+        p_run, span = impulse[i1s] - impulse[i0s], t[i1s] - t[i0s]
+        # verdict: None while measuring, "ok" or the reason; entry: the last sample pressed (the run sticks there)
+        verdict, entry = (list(v) for v in zip(*(_opening(at[w], span[w], p_run[w], grew[i0s[w]:i1s[w]].any())
+                                                for w in range(W))))
+        entry = np.array(entry)
         found: list[list[Impact]] = [[] for _ in range(W)]
-        verdict: list[str | None] = [None] * W          # None while measuring; "ok" or the reason
-        # windows whose last sample is pressed into the stopper (the run enters sticking there), and their
-        # tails: w -> (t [s], x (4,), impulse of the last contact [N m s], its closing speed [rad/s]) where it
-        # settled (or, closing too slowly for its onset, where it closes)
-        entry = np.zeros(W, dtype=bool)
+        # w -> (t [s], x (NX,), impulse of the last contact [N m s], its closing speed [rad/s]) where it settled
         tails: dict[int, tuple[float, np.ndarray, float, float]] = {}
-        # per window, the impulse of its contacts' RK4 integrations from their force-free starts [N m s] (more
-        # than the impacts' own, counted from t_a: the soft switch's onset before t_a carries some)
-        spent = np.zeros(W)
-        # per window, its free flights: (t0, x0, t1, rate scale [rad/s]), force-free on [t0, t1]
-        segs: dict[int, list] = {w: [] for w in range(W)}
-        for w in range(W):
-            verdict[w], entry[w] = _opening(at[w], span[w], p_run[w], w in busy)
+        spent = np.zeros(W)     # the contacts' RK4 impulse from their force-free starts (the onset carries some)
+        segs: dict[int, list] = {w: [] for w in range(W)}    # free flights (t0, x0, t1, rate scale [rad/s])
         # tasks: windows still measuring, each from a force-free (t, x, (gap, rate))
         tasks = [(w, float(t[i0s[w]]), x[i0s[w]], at[w, 0, 1:]) for w in range(W) if verdict[w] is None]
         for _ in range(MAX_CHAIN + 1):
-            if not tasks:
-                break
-            tasks = self._round(tasks, t[i1s], x[i1s], p_run, found, verdict, entry, tails, spent, segs)
+            if tasks:
+                tasks = self._round(tasks, t[i1s], x[i1s], p_run, found, verdict, entry, tails, spent, segs)
         for w, *_ in tasks:
             verdict[w] = f"more than {MAX_CHAIN} impacts in one output interval"
         tail_impulse = self._land_locked(tails, t[i1s], x[i1s], verdict)
@@ -272,31 +131,26 @@ class Bracket:
         self._vouch(ok, t[i0s], x[i0s], {w: tails[w][0] for w in ok}, segs, verdict)
         out: list[list[Impact] | None] = []
         for w in range(W):
-            measured = spent[w] + tail_impulse.get(w, 0.0)
             match = ENTRY_IMPULSE_MATCH if entry[w] else IMPULSE_MATCH
-            if verdict[w] == "ok" and not abs(measured - p_run[w]) <= match * p_run[w]:
+            if verdict[w] == "ok" and not abs(spent[w] + tail_impulse.get(w, 0.0) - p_run[w]) <= match * p_run[w]:
                 verdict[w] = "impulse differs from the run's"
-            if verdict[w] == "ok":
-                out.append(found[w])
-            else:
-                self._no(verdict[w])
-                out.append(None)
+            if verdict[w] != "ok":
+                self.rejected[verdict[w]] = self.rejected.get(verdict[w], 0) + 1
+            out.append(found[w] if verdict[w] == "ok" else None)
         return out
 
     def _round(self, tasks, t1s, x1s, p_run, found, verdict, entry, tails, spent, segs):
-        """Free flight of every task to its window's next sample; where it closes the gap, the contact by
-        RK4 and its end. Returns the tasks that continue (from the end of the impact just measured). In a
-        sticking-entry window (``entry``) a contact that settles instead of ending, or closes too slowly for
-        its soft onset to fit the window, ends the chain: it goes to ``tails`` (w -> (t, x, impulse, closing
-        speed)) for ``_land_locked``."""
+        """Free flight of every task to its window's next sample; where it closes the gap, the contact and its end.
+        Returns the tasks that continue from the ends. In a sticking entry a contact that settles, or closes too
+        slowly for its onset, ends the chain in ``tails``."""
         fl = self._flights(tasks, t1s, verdict)
         if fl is None:
             return []
-        # a flight's rates are judged relative to the fastest closing of its window so far: the run's own rate
-        # error after a contact scales with that contact's speed, not with the (much slower) last bounce
+        # rates are judged relative to the window's fastest closing so far: the run's own rate error after a
+        # contact scales with that contact's speed, not with the (much slower) last bounce
         fl.scale = [max([abs(im.v_before) for im in found[w]] + [abs(fl.g0[k, 1])]) for k, w in enumerate(fl.ws)]
         has = fl.closes.any(axis=1)
-        for k in np.nonzero(~has)[0]:       # no further contact before the next sample: the chain is complete
+        for k in np.nonzero(~has)[0]:
             verdict[fl.ws[k]] = self._complete(fl, k, t1s, x1s, found, entry, segs)
         if not has.any():
             return []
@@ -305,18 +159,11 @@ class Bracket:
         return self._ends(fl, on, done, found, verdict, spent) if done else []
 
     def _flights(self, tasks, t1s, verdict):
-        """Every task's free flight by RK4 to its window's next sample, and where its gap closes inside a step (also
-        one whose gap dips below zero and back within it: a slow bounce's free flight from an end still at positive
-        gap, both samples above zero). None when no task is left."""
-        ws = np.array([w for w, *_ in tasks])
-        t0 = np.array([tc for _, tc, _, _ in tasks])
-        x0 = np.array([xc for _, _, xc, _ in tasks])
-        g0 = np.array([gc for _, _, _, gc in tasks])
+        """Every task's free flight by RK4 to its window's next sample, and where its gap closes inside a step
+        (also a dip above zero and back within one: a slow bounce). None when no task is left."""
+        ws, t0, x0, g0 = (np.array(a) for a in zip(*tasks))
         spans = t1s[ws] - t0
-        for k in np.nonzero(spans <= 0)[0]:
-            verdict[ws[k]] = "end after the run's next sample"
-        keep = spans > 0
-        ws, t0, x0, g0, spans = ws[keep], t0[keep], x0[keep], g0[keep], spans[keep]
+        ws, t0, x0, g0, spans = _drop(verdict, spans <= 0, "end after the run's next sample", ws, t0, x0, g0, spans)
         if not len(ws):
             return None
         T, n = len(ws), max(2, math.ceil(spans.max() / FREE_STEP))
@@ -324,14 +171,10 @@ class Bracket:
         xs, gs = self._fn("_free_steps", n, T)(x0.T, np.repeat(hf, n)[None, :])
         fx = np.concatenate([x0[:, None, :], _cols(xs).reshape(T, n, self._nx)], axis=1)   # (T, n + 1, NX)
         fg = np.concatenate([g0[:, None, :], _cols(gs).reshape(T, n, 2)], axis=1)       # (T, n + 1, 2)
-        # a flight that blew up met another (stiff) contact of the chain on the way, which this non-stiff RK4
-        # cannot follow: its window is left to the refinement
         with np.errstate(invalid="ignore"):
             diverged = ~((np.abs(fx) < BLOWN).all(axis=(1, 2)) & (np.abs(fg) < BLOWN).all(axis=(1, 2)))
-        for k in np.nonzero(diverged)[0]:
-            verdict[ws[k]] = "free flight met another contact"
-        keep = ~diverged
-        ws, t0, x0, g0, spans, hf, fx, fg = (a[keep] for a in (ws, t0, x0, g0, spans, hf, fx, fg))
+        ws, t0, x0, g0, hf, fx, fg = _drop(verdict, diverged, "free flight met another contact", ws, t0, x0, g0, hf,
+                                           fx, fg)
         if not len(ws):
             return None
         closes, sub = _closings(fg[:, :-1], fg[:, 1:], hf[:, None])
@@ -351,10 +194,9 @@ class Bracket:
         return "ok" if land else "does not land on the run's next sample"
 
     def _onsets(self, fl, ks, p_run, verdict, entry, tails, segs):
-        """Where each closing flight k in ``ks`` starts its contact: the root s_a of the gap's cubic Hermite on the
-        bracketing free-flight samples, and the latest of the onsets before it (``ONSETS`` nominal durations) whose
-        switched torque leaks less than ONSET_LEAK of the window's impulse. Too slow a closing in a sticking entry
-        goes to ``tails`` (locked at the gap's zero)."""
+        """Where each closing flight k in ``ks`` starts its contact: s_a, the root of the gap's cubic Hermite, and
+        the latest onset before it (``ONSETS``) whose torque leaks less than ONSET_LEAK of the window's impulse.
+        Too slow a closing in a sticking entry goes to ``tails`` (locked at the gap's zero)."""
         dur, hf, sub = self.duration, fl.hf, fl.sub
         kk = fl.closes[ks].argmax(axis=1)
         sa = np.array([cubic_root((kk[i] + sub[k, kk[i], 0]) * hf[k], (kk[i] + sub[k, kk[i], 1]) * hf[k],
@@ -375,13 +217,12 @@ class Bracket:
                 on.windows.append((i, k, choice))
                 segs[w].append((fl.t0[k], fl.x0[k], fl.t0[k] + targets[i, choice], fl.scale[k]))
             elif entry[w]:
-                # a closing this slow is locked at the gap's zero (the rigid sticking law): the soft onset and the
-                # settling it skips last ~1e-7 s; the landing on the pressed sample judges that
+                # locked at the gap's zero: the soft onset and the settling it skips last ~1e-7 s
                 v_c = float(on.extra[i, 0, 1])
                 tails[w] = (float(fl.t0[k] + sa[i]), on.pts[i, 0], 0.0, v_c)
-                # force-free up to the soft switch's reach: its damping leaks across the open gap and can stop a
-                # closing this slow before the gap's zero (measured at chi = 0.01: the pass's rates 3e-3..9e-3 of
-                # the fastest closing off at t_a, 1e-3 the switch's widths before)
+                # force-free only up to the switch's reach: its damping leaks across the open gap and can stop so
+                # slow a closing short of the zero (measured at chi = 0.01: the pass's rates 3e-3..9e-3 of the
+                # fastest closing off at t_a, 1e-3 the switch's widths before)
                 reach = max(ONSETS[-1] * dur, 100 * SWITCH_WIDTHS / (self._r * v_c) if self._r and v_c > 0 else 0.0)
                 segs[w].append((fl.t0[k], fl.x0[k], fl.t0[k] + sa[i] - reach, fl.scale[k]))
             else:
@@ -389,9 +230,8 @@ class Bracket:
         return on
 
     def _through(self, fl, on, verdict, entry, tails) -> list:
-        """Each contact by RK4 on (x, P) from its onset, in windows of WINDOWS nominal durations (a contact still
-        open at a window's end gets a longer one): (i, k, onset, step of the law's zero, steps, trajectory, probes)
-        per contact that ended."""
+        """Each contact by RK4 on (x, P) from its onset, in windows of WINDOWS nominal durations (one still open
+        gets the next): (i, k, onset, step of the law's zero, steps, trajectory, probes) per contact that ended."""
         dur, done, pending, last = self.duration, [], on.windows, {}   # last: k -> the open contact's (s, X, probe)
         for length in WINDOWS:
             if not pending:
@@ -411,14 +251,15 @@ class Bracket:
                 delta, law = probes[r, :, 0], probes[r, :, 1]
                 d_all = np.concatenate([[on.extra[i, o, 0]], delta])
                 off = np.nonzero((delta[:-1] > 0) & (law[:-1] > 0) & (law[1:] <= 0))[0]
-                if np.count_nonzero((d_all[:-1] <= 0) & (d_all[1:] > 0)) != 1 and not entry[fl.ws[k]]:
+                closings = np.count_nonzero((d_all[:-1] <= 0) & (d_all[1:] > 0))
+                if closings != 1 and not entry[fl.ws[k]]:
                     verdict[fl.ws[k]] = "more than one closing in the window"
-                elif np.count_nonzero((d_all[:-1] <= 0) & (d_all[1:] > 0)) != 1 or not len(off):
-                    # open at the window's end; in a sticking entry a slow closing stopped by the soft switch short
-                    # of the gap's zero, or settling at round-off around it, is not looked at for an end: it must
-                    # settle (then locked and landed on the pressed sample, or refined)
+                elif closings != 1 or not len(off):
+                    # open at the window's end (in a sticking entry also a slow closing the switch stopped short of
+                    # the zero, or one settling at round-off around it): it must settle, or go on
                     still.append((i, k, o))
-                    last[k] = self._open_end(on.targets[i, o], steps[r], traj[r], probes[r])
+                    n = len(steps[r])
+                    last[k] = on.targets[i, o] + float(np.sum(steps[r])), traj[r][n], probes[r][n - 1]
                 else:
                     done.append((i, k, o, int(off[0]) + 1, hs[r, :len(steps[r])], traj[r], probes[r]))
             pending = self._settle(pending, still, steps, traj, on.extra, fl.t0, fl.ws, entry, last, tails)
@@ -460,10 +301,9 @@ class Bracket:
         return nxt
 
     def _settle(self, pending, still, steps, traj, extra, t0, ws, entry, last, tails) -> list:
-        """The contacts of ``still`` (open at this window's end) that settle, in sticking entries, go to
-        ``tails``: pressed (law > 0) at the end and the gap rate below ``SETTLED`` of the closing speed over the
-        window's last ``STEPS_PER_DURATION`` steps (about one nominal duration: not just where an oscillation's
-        rate passes zero). Returns the others."""
+        """The contacts of ``still`` (open at this window's end) that settle, in sticking entries, go to ``tails``:
+        pressed (law > 0) at the end and the gap rate below ``SETTLED`` of the closing speed over the window's last
+        ``STEPS_PER_DURATION`` steps (not just where an oscillation's rate passes zero). Returns the others."""
         rows = {k: r for r, (_, k, _) in enumerate(pending)}
         cand = [(i, k, o) for i, k, o in still if entry[ws[k]] and last[k][2][1] > 0]
         if not cand:
@@ -483,19 +323,11 @@ class Bracket:
                 out.append((i, k, o))
         return [item for item in still if item not in cand] + out
 
-    @staticmethod
-    def _open_end(s0: float, h: np.ndarray, traj: np.ndarray, probes: np.ndarray) -> tuple:
-        """Where a contact integrated from s0 by the steps h is still open: (s, X, probe there)."""
-        return s0 + float(np.sum(h)), traj[len(h)], probes[len(h) - 1]
-
     def _vouch(self, ws: list[int], t0s, x0s, t_lock: dict, segs, verdict) -> None:
-        """A sticking-entry window's chain is vouched for by one plain pass of the run's integrator from the
-        window's first sample to where the chain locks (no refinement: ``VOUCH_SAMPLES`` outputs; the locked
-        flight after it is judged by its landing on the pressed sample, and the pass through the pressed
-        contact would cost most): wherever the chain is in free flight, the pass's state must agree with the
-        chain's (angles to ``VOUCH_ANGLE`` times the solver's rtol, rates to ``VOUCH_RATE`` of the flight's
-        rate scale: the fastest closing of the window so far). Verdict otherwise "the run's integrator
-        disagrees with the chain" (or "the run's integrator failed over the window")."""
+        """One plain pass of the run's integrator (``VOUCH_SAMPLES`` outputs) over each sticking entry w in ``ws``
+        from its first sample to the lock (the locked flight after it is judged by its landing, and a pass through
+        the pressed contact would cost most). Wherever the chain is in free flight the pass's state must agree with
+        it: angles to ``VOUCH_ANGLE`` rtol, rates to ``VOUCH_RATE`` of the window's fastest closing so far."""
         points = []                     # (w, t0 of the flight, x0, tau, rate scale, x of the pass)
         for w in ws:
             span = t_lock[w] - t0s[w]
@@ -512,11 +344,6 @@ class Bracket:
                         break
         if not points:
             return
-        self.vouched.extend(self._check_points(points, verdict))
-
-    def _check_points(self, points, verdict) -> list:
-        """The chain's free flights to each point against the pass's state there; sets the verdicts."""
-        out = []
         P = len(points)
         lengths = np.array([tau - ta for _, ta, _, tau, *_ in points])
         n = max(2, math.ceil(lengths.max() / FREE_STEP))
@@ -525,25 +352,22 @@ class Bracket:
         xe = _cols(xs).reshape(P, n, self._nx)[:, -1]
         for r, (w, _, _, tau, sc, xr) in enumerate(points):
             miss = np.abs(xe[r] - xr)
-            out.append((float(tau), miss, sc))
+            self.vouched.append((float(tau), miss, sc))
             if not (np.all(miss[:self._nq] <= self._vouch_angle) and np.all(miss[self._nq:] <= VOUCH_RATE * sc)):
                 verdict[w] = "the run's integrator disagrees with the chain"
-        return out
 
     def _land_locked(self, tails, t1s, x1s, verdict) -> dict[int, float]:
-        """Every tail (a sticking entry's last contact, settled or slow) locked (plastic on what relative rate
-        is left) and flown locked by RK4 to the window's pressed sample, which it must land on (angles to
-        ``LAND_ANGLE``, rates to ``LAND_RATE`` of the closing speed); the verdict "ok" or why not. Returns per
-        window the impulse of the tail (contact, lock and the locked flight's stopper torque) [N m s]."""
+        """Every tail locked (plastic on the relative rate left) and flown locked by RK4 to its window's pressed
+        sample, which it must land on (angles to ``LAND_ANGLE``, rates to ``LAND_RATE`` of the closing speed).
+        Returns per window the tail's impulse (contact, lock and the locked flight's stopper torque) [N m s]."""
         if not tails:
             return {}
         ws = np.array(sorted(tails))
         T = len(ws)
         tl = np.array([tails[w][0] for w in ws])
         spans = t1s[ws] - tl
-        if np.any(spans <= 0):
-            for w in ws[spans <= 0]:
-                verdict[w] = "contact settles after the run's pressed sample"
+        for w in ws[spans <= 0]:
+            verdict[w] = "contact settles after the run's pressed sample"
         xl, plastic = self._fn("_lock", 0, T)(np.array([tails[w][1] for w in ws]).T)
         xl, plastic = _cols(xl).reshape(T, self._nx), _cols(plastic).ravel()
         n = max(2, math.ceil(max(spans.max(), 0.0) / FREE_STEP))
@@ -563,11 +387,9 @@ class Bracket:
         return out
 
     def _steps(self, s0: float, sa: float, length: float, rate: float) -> np.ndarray:
-        """RK4 steps from s0 over length: ``STEPS_PER_DURATION`` per nominal duration, and ``SWITCH_STEPS``
-        across +-``SWITCH_WIDTHS`` / (r v) around the start sa where U(delta) switches (when r is known and
-        that is finer)."""
-        dur = self.duration
-        h = length / math.ceil(length / dur * STEPS_PER_DURATION)
+        """RK4 steps from s0 over length: ``STEPS_PER_DURATION`` per nominal duration, and ``SWITCH_STEPS`` across
+        +-``SWITCH_WIDTHS`` / (r v) around the start sa (where r is known and that is finer)."""
+        h = length / math.ceil(length / self.duration * STEPS_PER_DURATION)
         w = SWITCH_WIDTHS / (self._r * rate) if self._r and rate > 0 else math.inf
         if not 2 * w < h * SWITCH_STEPS / 4:
             return np.full(round(length / h), h)
@@ -578,9 +400,80 @@ class Bracket:
                                np.full(na, (s0 + length - b) / na) if na else []])
 
 
+def _build(integ: Integrator, contact: Contact, energy, momentum) -> dict:
+    """The bracket's CasADi functions for ``contact`` (``energy``, ``momentum``: the scene's or None)."""
+    m, p = integ.model, ca.DM(list(integ.params.vector))
+    uargs = [ca.DM(list(integ.u))] if m.inputs else []
+    nq, nx = m.nq, m.nx
+    x, h = ca.SX.sym("x", nx), ca.SX.sym("h")
+    ode = m.function("ode")(x, *uargs, p)
+    mass = ca.reshape(m.function("mass_matrix")(x, p), nq, nq).T   # emitted row-major
+    # M a = f + sum_c Q_c, Q_c = -T_c e_c (eqs 15-16), every other contact kept. (Not ode + M^-1 e T: past the
+    # gap's zero that cancels two 1e8 terms in round-off.)
+    forcing = m.function("forcing")(x, *uargs, p)
+    for other in integ.contacts:
+        if other is not contact:
+            forcing = forcing - other.direction_sx(x) * other.torque_sx(x)
+    free = ca.Function("free", [x], [ca.vertcat(x[nq:], ca.solve(mass, forcing))])
+    gap, law = contact.gap_sx(x), contact.force_sx(x, ode)
+    # free flight: one step (with the gap and torque where it lands), and steps to accumulate (with the gap)
+    fstep = _rk4(free, x, h)
+    fs = {"_free_step": ca.Function("free_step", [x, h], [fstep, ca.vertcat(contact.gap_sx(fstep),
+                                                                             contact.torque_sx(fstep))]),
+          "_free_steps": ca.Function("free_steps", [x, h], [fstep, contact.gap_sx(fstep)]),
+          "_sample": ca.Function("sample", [x], [ca.vertcat(contact.torque_sx(x), gap[0], gap[1])])}
+    # the contact: RK4 on (x, P), P = int T dt, with the gap, the law and its rate after each step
+    X = ca.SX.sym("X", nx + 1)
+    full = ca.Function("full", [X], [ca.vertcat(m.function("ode")(X[:nx], *uargs, p), contact.torque_sx(X[:nx]))])
+    step = _rk4(full, X, h)
+    probe = ca.Function("probe", [x], [ca.vertcat(gap[0], law[0], law[1])])
+    fs["_contact_steps"] = ca.Function("contact_steps", [X, h], [step, probe(step[:nx])])
+    # the end: Newton on the law's zero along one exact step of length s from a sample before it; with the gap
+    # rates, energies (E, the contact's elastic energy) and H at the impact's start xa and end
+    s, Xk = ca.SX.sym("s"), ca.SX.sym("Xk", nx + 1)
+    si = s
+    for _ in range(END_NEWTON):
+        pl = probe(_rk4(full, Xk, si)[:nx])
+        si = si - pl[1] / pl[2]
+    end = ca.Function("end", [Xk, s], [si, _rk4(full, Xk, si)])
+    xa, xb = ca.SX.sym("xa", nx), ca.SX.sym("xb", nx)
+    extra = []
+    for f in (energy, momentum):
+        extra += [f(xa, p), f(xb, p)] if f is not None else [ca.SX.nan(), ca.SX.nan()]
+    summary = ca.Function("summary", [xa, xb], [ca.vertcat(
+        contact.gap_sx(xa)[1], contact.gap_sx(xb)[1], contact.gap_sx(xb)[0], contact.elastic_energy_sx(xb), *extra)])
+    s_end, X_end = end(Xk, s)
+    fs["_end_summary"] = ca.Function("end_summary", [Xk, s, xa], [s_end, X_end, summary(xa, X_end[:nx])])
+    return {**fs, **_build_lock(x, X, h, mass, forcing, contact), "_maps": {}, "_nq": nq, "_nx": nx}
+
+
+def _build_lock(x, X, h, mass, forcing, contact: Contact) -> dict:
+    """Sticking entry: the links locked (e^T a = 0, every other contact kept), the stopper carrying T_s = I e^T
+    a_free; RK4 on (x, P), P = int T_s dt. ``_lock`` removes the relative rate (plastic, along M^-1 e: H
+    unchanged) and returns the impulse that took."""
+    nx = x.numel()
+    nq = nx // 2
+    e, gap = contact.direction_sx(x), contact.gap_sx(x)
+    a_free, minv_e = ca.solve(mass, forcing), ca.solve(mass, e)
+    curvature = ca.dot(ca.jacobian(gap[1], x[:nq]).T, x[nq:])
+    a_lock, stick_torque = locked_acceleration(a_free, [e], [minv_e], [curvature])
+    lock_rhs = ca.Function("lock_rhs", [x], [ca.vertcat(x[nq:], a_lock, stick_torque)])
+    locked = ca.Function("locked", [X], [lock_rhs(X[:nx])])
+    plastic = lock_impulse([e], [minv_e], [gap[1]])
+    return {"_locked_steps": ca.Function("locked_steps", [X, h], [_rk4(locked, X, h)]),
+            "_lock": ca.Function("lock", [x], [ca.vertcat(x[:nq], x[nq:] - plastic * minv_e), plastic])}
+
+
+def _drop(verdict: list, bad: np.ndarray, reason: str, ws: np.ndarray, *arrays: np.ndarray) -> list[np.ndarray]:
+    """The tasks' arrays without the ``bad`` ones, whose windows get the verdict ``reason``."""
+    for w in ws[bad]:
+        verdict[w] = reason
+    return [a[~bad] for a in (ws, *arrays)]
+
+
 def _opening(at: np.ndarray, span: float, p_run: float, busy: bool) -> tuple[str | None, bool]:
-    """A window's verdict from its end samples ``at`` ((torque, gap, rate) at its first and last sample): None to
-    measure it, else why not; and whether it enters sticking (its last sample pressed into the stopper)."""
+    """A window's verdict from ``at``, (torque, gap, rate) at its first and last sample: None to measure it, else
+    why not; and whether it enters sticking (its last sample pressed into the stopper)."""
     leak0, leak1 = np.abs(at[:, 0]) * span
     if busy:
         return "another contact in the window", False
@@ -594,8 +487,8 @@ def _opening(at: np.ndarray, span: float, p_run: float, busy: bool) -> tuple[str
 
 
 def _peak(delta: np.ndarray, h: np.ndarray) -> float:
-    """The largest gap of a contact's RK4 samples, refined by the parabola through the three around it where the
-    steps there are equal [rad]."""
+    """The largest gap of a contact's RK4 samples [rad], refined by the parabola through the three around it
+    where the steps there are equal."""
     kp = int(np.argmax(delta))
     peak = float(delta[kp])
     if 0 < kp < len(h) - 1 and h[kp] == h[kp + 1]:
@@ -611,10 +504,10 @@ def _cols(dm) -> np.ndarray:
 
 
 def _closings(lo: np.ndarray, hi: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Upward zero crossings of the gap's cubic Hermite on steps with (gap, rate) ``lo`` and ``hi`` (..., 2)
-    at their ends, h their lengths (broadcast): per step whether it holds one, and (..., 6) the first one's
-    sub-step [s0, s1] (fractions of the step) with (gap, gap, rate, rate) at its ends, a sign change for
-    ``cubic_root``. Between the ends the Hermite's extremes (at most two) split the step."""
+    """Upward zero crossings of the gap's cubic Hermite on steps with (gap, rate) ``lo`` and ``hi`` (..., 2) at
+    their ends, h their lengths (broadcast): per step whether it holds one, and (..., 6) the first one's sub-step
+    [s0, s1] (fractions of the step) with (gap, gap, rate, rate) at its ends, a sign change for ``cubic_root``.
+    The Hermite's interior extremes (at most two) split the step."""
     y0, y1 = lo[..., 0], hi[..., 0]
     m0, m1 = lo[..., 1] * h, hi[..., 1] * h
     a = 6 * y0 + 3 * m0 - 6 * y1 + 3 * m1            # y'(s) = a s^2 + b s + m0 (per unit s)
@@ -637,7 +530,7 @@ def _closings(lo: np.ndarray, hi: np.ndarray, h: np.ndarray) -> tuple[np.ndarray
              + (-6 * s2 + 6 * s) * y1[..., None] + (3 * s2 - 2 * s) * m1[..., None])
         return y, d / h[..., None] if np.ndim(h) else d / h
 
-    # the points in order with the interior extremes that exist; NaN ones carry the previous point over
+    # the points in order; a missing (NaN) extreme carries the previous point over
     filled = pts.copy()
     for j in (1, 2):
         filled[..., j] = np.where(np.isnan(pts[..., j]), filled[..., j - 1], pts[..., j])
@@ -645,24 +538,21 @@ def _closings(lo: np.ndarray, hi: np.ndarray, h: np.ndarray) -> tuple[np.ndarray
     ys[..., 0], ys[..., 3] = y0, y1
     ds[..., 0], ds[..., 3] = lo[..., 1], hi[..., 1]
     up = (ys[..., :-1] <= 0) & (ys[..., 1:] > 0)
-    has = up.any(axis=-1)
     j = up.argmax(axis=-1)[..., None]
     pick = lambda arr, o: np.take_along_axis(arr, j + o, axis=-1)[..., 0]   # noqa: E731
     sub = np.stack([pick(filled, 0), pick(filled, 1), pick(ys, 0), pick(ys, 1), pick(ds, 0), pick(ds, 1)], axis=-1)
-    return has, sub
+    return up.any(axis=-1), sub
 
 
 def cubic_root(t0, t1, y0, y1, d0, d1) -> float:
     """Root in [t0, t1] of the cubic Hermite interpolant (values y0, y1 of opposite signs, derivatives d0, d1):
     Newton safeguarded by bisection, to the interval's round-off."""
     h = t1 - t0
-    lo, hi = 0.0, 1.0
-    flo = y0
+    lo, hi, flo = 0.0, 1.0, y0
     s = y0 / (y0 - y1) if y0 != y1 else 0.5
     for _ in range(60):
         s2, s3 = s * s, s * s * s
-        f = ((2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * h * d0 + (-2 * s3 + 3 * s2) * y1
-             + (s3 - s2) * h * d1)
+        f = (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * h * d0 + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * h * d1
         if f == 0:
             return t0 + s * h
         if (f > 0) == (flo > 0):
