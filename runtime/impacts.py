@@ -1,25 +1,15 @@
-"""Find and measure impacts of a compliant run without a nanosecond output grid.
+"""Find and measure the impacts of a compliant run without a nanosecond output grid.
 
-An impact lasts ~1e-8 s; the run is sampled every ~1e-3 s. The contact impulse P(t) = int T dt,
-integrated alongside the state, grows only during contact, so an output interval in which P grows by
-more than ``threshold`` contains contact. Such a window is first measured from the run's own samples
-either side of it (``runtime.bracket``: free flight to the contact, RK4 through it; a window ending where
-the run enters sticking by a locked flight onto that sample, vouched for by one plain integrator pass); a
-window that is not a clean sequence of impacts there (a first sample carrying force, sustained contact
-that does not end in sticking, a chain the checks refuse) is re-integrated from
-its first sample (same solver and tolerances) on a finer grid, recursively, until a window is at most
-``LEAF`` impact durations long; that leaf is sampled with ``DENSE`` points per nominal impact duration.
-The contact force switches on at delta = 0 within ~1/r rad, inside one sample step, so the start and
-the state there come from the force-free sample before it by Taylor expansion; the end (zero force,
-C1 in time) by cubic Hermite interpolation of the force, the state there from the force-free sample
-after it. A contact still open at the end of a leaf is followed into the next ``EXTEND`` leaves; a run
-of contact longer than three sub-intervals (links pressed together) is refined at its two ends only
-and reported as ``sustained``.
-
-Definitions (the paper's, section 2 and appendix), all from the generated contact functions: contact
-starts when the gap (for the knee: delta = theta2 - theta1 - phi_s) crosses 0 upwards and ends when the
-contact law (k delta + c delta') returns to zero (eq 18: no adhesion). chi_eff = -delta'(end) / delta'(start).
-Each contact of the scene is measured on its own impulse.
+An impact lasts ~1e-8 s, the run is sampled every ~1e-3 s. The contact impulse P(t) = int T dt, integrated with
+the state, grows only in contact: an output interval where P grows by more than ``threshold`` holds contact. Such
+a window is measured from the run's samples either side of it (``runtime.bracket``); a window that is not a clean
+sequence of impacts there is re-integrated from its first sample (same solver and tolerances) on a finer grid,
+recursively, down to leaves of at most ``LEAF`` impact durations sampled with ``DENSE`` points per duration. The
+start (the gap crossing 0 upwards) and the state there come from the force-free sample before it by Taylor
+expansion; the end (the contact law k delta + c delta' back to zero, eq 18) by cubic Hermite interpolation of the
+law, the state from the force-free sample after it. chi_eff = -delta'(end) / delta'(start). A contact open at a
+leaf's end is followed into the next ``EXTEND`` leaves; one longer than three sub-intervals (links pressed
+together) is refined at its ends only and reported as ``sustained``. Each contact is measured on its own impulse.
 """
 
 from __future__ import annotations
@@ -43,24 +33,23 @@ THRESHOLD = 1e-12  # N m s; an impact at relative speed v carries ~(1 + chi) I v
 
 
 class ImpactFinder:
-    """Re-integrates contact windows of a run made by ``integrator`` and measures each impact."""
+    """Measures each impact of a run made by ``integrator`` (``find``)."""
 
     def __init__(self, integrator: Integrator, threshold: float = THRESHOLD):
         self.integ = integrator
         m = integrator.model
-        #: the nominal impact duration of the contact being measured [s] (eq 18); a chain's contact has one per
-        #: configuration, and the shortest at the starts of its flagged windows is used (``_find``)
+        #: the nominal impact duration of the contact being measured [s] (eq 18): a chain's, the shortest at the
+        #: starts of its flagged windows
         self.duration = math.nan
         self.threshold = threshold
         self.unresolved: list[tuple[float, float, str]] = []   # windows whose re-integration failed
         self._energy = m.function("energy") if m.has("energy") else None
         self._momentum = m.function("angular_momentum") if m.has("angular_momentum") else None
         self._p = list(integrator.params.vector)
-        #: per contact, the fast measurement from the run's own samples (``runtime.bracket``); None where the
-        #: scene lacks what it needs (the mass matrix) or ``refine_all`` asks for the old way everywhere
+        #: per contact its ``Bracket``; None where the scene lacks the mass matrix or ``refine_all`` refines all
         self._brackets: dict[int, Bracket | None] = {}
         self.refine_all = False
-        #: how many impacts were measured from the samples ('bracketed') and by refinement ('refined')
+        #: impacts measured from the samples ('bracketed') and by refinement ('refined')
         self.counts = {"bracketed": 0, "refined": 0}
         self._run_start = math.nan
 
@@ -72,7 +61,7 @@ class ImpactFinder:
             return None
         if j not in self._brackets:
             self._brackets[j] = Bracket(self.integ, contact, self.duration, self._energy, self._momentum)
-        self._brackets[j].duration = self.duration   # a chain's contact: the shortest at this run's windows
+        self._brackets[j].duration = self.duration
         return self._brackets[j]
 
     def find(self, traj: Trajectory) -> list[Impact]:
@@ -87,12 +76,9 @@ class ImpactFinder:
     def _find(self, traj: Trajectory, j: int, contact: Contact) -> list[Impact]:
         impulse = traj.impulse[:, j]
         self._run_start = float(traj.t[0])
-        grown = np.diff(impulse) > self.threshold
         leaves: list[tuple] = []
-        runs = _runs(grown)
-        # the shortest nominal duration where this contact's windows start (constant for the paper's knee)
-        starts = [traj.x[i0] for i0, _ in runs] or [traj.x[0]]
-        self.duration = min(contact.duration(x) for x in starts)
+        runs = _runs(np.diff(impulse) > self.threshold)
+        self.duration = min(contact.duration(x) for x in [traj.x[i0] for i0, _ in runs] or [traj.x[0]])
         bracket = self._bracket(j, contact)
         others = np.delete(traj.impulse, j, axis=1)
         fast = (bracket.measure_all(traj.t, traj.x, impulse, runs, others) if bracket is not None
@@ -132,38 +118,30 @@ class ImpactFinder:
             out += more
         return out
 
-    def _split(self, j: int, t0: float, x0: np.ndarray, span: float, p0: float, leaves: list) -> None:
-        """Collect leaf windows (t0, x0, span, P0) covering every contact start and end in the window.
+    def _sample(self, j: int, t0: float, x0: np.ndarray, span: float, p0: float, n: int) -> tuple:
+        """The run's integrator from (t0, x0) over span at n outputs: times, states and impulse P of contact j,
+        each with the start first."""
+        xs, ps, _ = self.integ.sample(x0, span, n)
+        return t0 + span * np.arange(n + 1) / n, np.vstack([x0, xs]), p0 + np.concatenate([[0.0], ps[:, j]])
 
-        A run of more than three contact sub-intervals is sustained contact (the links pressed
-        together): only its first and last sub-intervals are refined, so that a 0.2 s sticking phase
-        costs a few leaves, not 1e5. Impacts inside such a stretch (chatter under load) are not
-        resolved; the start and the final separation are.
-        """
+    def _split(self, j: int, t0: float, x0: np.ndarray, span: float, p0: float, leaves: list) -> None:
+        """Collect leaf windows (t0, x0, span, P0) covering every contact start and end in the window. Of a run
+        of more than three contact sub-intervals (sustained contact) only the first and last are refined: a 0.2 s
+        sticking phase costs a few leaves, not 1e5 (chatter under load inside it is not resolved)."""
         if span <= LEAF * self.duration:
             leaves.append((t0, x0, span, p0))
             return
-        xs, ps, _ = self.integ.sample(x0, span, SPLIT)
-        ts = t0 + span * np.arange(SPLIT + 1) / SPLIT
-        xs = np.vstack([x0, xs])
-        ps = p0 + np.concatenate([[0.0], ps[:, j]])
-        grown = np.diff(ps) > self.threshold
-        for i0, i1 in _runs(grown):
-            if i1 - i0 <= 3:
-                self._split(j, ts[i0], xs[i0], ts[i1] - ts[i0], ps[i0], leaves)
-            else:
-                self._split(j, ts[i0], xs[i0], ts[i0 + 1] - ts[i0], ps[i0], leaves)
-                self._split(j, ts[i1 - 1], xs[i1 - 1], ts[i1] - ts[i1 - 1], ps[i1 - 1], leaves)
+        ts, xs, ps = self._sample(j, t0, x0, span, p0, SPLIT)
+        for i0, i1 in _runs(np.diff(ps) > self.threshold):
+            for a, b in ([(i0, i1)] if i1 - i0 <= 3 else [(i0, i0 + 1), (i1 - 1, i1)]):
+                self._split(j, ts[a], xs[a], ts[b] - ts[a], ps[a], leaves)
 
     def _events(self, j: int, contact: Contact, t0: float, x0: np.ndarray, span: float,
                 p0: float) -> tuple[list[tuple], np.ndarray, float]:
         """Contact starts ('start', t, x, P, gap_max) and ends ('end', t, x, P, gap_max) in a leaf,
         with the state and impulse at its end."""
         n = max(8, int(np.ceil(span / self.duration * DENSE)))
-        xs, ps, _ = self.integ.sample(x0, span, n)
-        ts = t0 + span * np.arange(n + 1) / n
-        xs = np.vstack([x0, xs])
-        ps = p0 + np.concatenate([[0.0], ps[:, j]])
+        ts, xs, ps = self._sample(j, t0, x0, span, p0, n)
         # scan the gap and the law on every sample; rates and xdot only where a start or an end lies
         delta, force = contact.probe(xs).T
         if t0 == self._run_start and 0 < delta[0] <= START_PENETRATION:
@@ -181,8 +159,8 @@ class ImpactFinder:
         last = 0
         for i in np.nonzero(starts | ends)[0]:
             if starts[i]:
-                # the force switches on at gap = 0 within ~1/r rad, far inside one sample step, so the
-                # start and the state there come from the force-free side (sample i) by Taylor expansion
+                # the force switches on at gap = 0 within ~1/r rad, far inside one sample step: the start and
+                # the state there from the force-free side (sample i)
                 ta = ts[i] + _first_root(delta[i], rate[i], accel[i], ts[i + 1] - ts[i])
                 events.append(("start", ta, _taylor(xs[i], fs[i], ta - ts[i]), ps[i], 0.0))
                 last = i
@@ -199,37 +177,29 @@ class ImpactFinder:
         return events, xs[-1], float(ps[-1])
 
     def _pair(self, contact: Contact, events: list[tuple]) -> list[Impact]:
+        """The impacts from a contact's events. Energy lost counts the elastic energy left at the end as lost (the
+        adhesion cut switches the force off at that penetration and never returns it)."""
         impacts = []
         start, peak = None, 0.0
-        for kind, t, x, p, dmax in events:
+        nan = float("nan")
+        E, H, p = self._energy, self._momentum, self._p
+        for kind, t, x, pe, dmax in events:
             if kind == "start":
-                start, peak = (t, x, p), 0.0
+                start, peak = (t, x, pe), 0.0
             elif kind == "peak":
                 peak = max(peak, dmax)
             elif start is not None:
                 ta, xa, pa = start
                 va, vb = contact.gap(xa)[1], contact.gap(x)[1]
+                lost = float(E(xa, p)) - (float(E(x, p)) - contact.elastic_energy(x)) if E is not None else nan
                 impacts.append(Impact(
                     t=float(ta), duration=float(t - ta), angles=tuple(float(a) for a in xa[:len(xa) // 2]),
-                    inertia=contact.inertia(xa),
-                    v_before=float(va), v_after=float(vb), chi=float(-vb / va) if va else float("nan"),
-                    energy_lost=self._energy_lost(contact, xa, x), impulse=float(p - pa),
-                    max_penetration=max(peak, dmax), momentum_change=self._momentum_change(xa, x),
+                    inertia=contact.inertia(xa), v_before=float(va), v_after=float(vb),
+                    chi=float(-vb / va) if va else nan, impulse=float(pe - pa), max_penetration=max(peak, dmax),
+                    energy_lost=lost, momentum_change=float(H(x, p)) - float(H(xa, p)) if H is not None else nan,
                     sustained=bool(t - ta > SUSTAINED * self.duration), contact=contact.name))
                 start = None
         return impacts
-
-    def _energy_lost(self, contact: Contact, xa, xb) -> float:
-        """E(start) - E(end) with the contact's elastic energy at the end counted as lost: the adhesion cut
-        switches the force off at that penetration and never returns it."""
-        if self._energy is None:
-            return float("nan")
-        return float(self._energy(xa, self._p)) - (float(self._energy(xb, self._p)) - contact.elastic_energy(xb))
-
-    def _momentum_change(self, xa, xb) -> float:
-        if self._momentum is None:
-            return float("nan")
-        return float(self._momentum(xb, self._p)) - float(self._momentum(xa, self._p))
 
 
 def _taylor(x: np.ndarray, f: np.ndarray, s: float) -> np.ndarray:
@@ -251,18 +221,6 @@ def _first_root(d: float, v: float, a: float, h: float) -> float:
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Index pairs (i0, i1) of sample windows covering each run of consecutive True intervals.
-
-    Interval k lies between samples k and k + 1; a run k0..k1 gives the window (k0, k1 + 1).
-    """
-    out = []
-    k = 0
-    n = len(mask)
-    while k < n:
-        if mask[k]:
-            k0 = k
-            while k + 1 < n and mask[k + 1]:
-                k += 1
-            out.append((k0, k + 1))
-        k += 1
-    return out
+    """Sample windows (k0, k1 + 1) covering each run k0..k1 of True intervals (interval k: samples k to k + 1)."""
+    edges = np.diff(np.concatenate([[0], np.asarray(mask, dtype=int), [0]]))
+    return list(zip(np.nonzero(edges == 1)[0].tolist(), np.nonzero(edges == -1)[0].tolist()))
