@@ -10,7 +10,7 @@ settings and the requested outputs on the samples. Cycles and fits are the analy
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import metadata
 from pathlib import Path
 
@@ -86,6 +86,10 @@ class Run:
         The scene is in the two-link format (the paper's knee with bare parameter names; ``Model.two_link``).
     simulator : dict
         What ran: ``simulator`` (compliant, sticking, rigid or cstep), ``solver``, ``contacts``.
+    dt_measure : float
+        The sample interval the run was simulated and measured on [s]: ``options.dt_out``, or a whole part of it
+        of at most 1e-3 s (the trajectory is then taken from it at dt_out; impacts never depend on the output
+        grid).
     start_projected : dict
         The gaps [rad] by stopper that a start at most 1e-12 rad inside its stoppers had, removed by moving it
         onto them (``x0`` is the moved start); empty when the start was clear.
@@ -113,6 +117,7 @@ class Run:
     #: what ran (``Simulator.describe``): the method, the solver, the number of contacts
     simulator: dict = field(default_factory=dict)
     start_projected: dict = field(default_factory=dict)
+    dt_measure: float = math.nan
 
     @property
     def t(self) -> np.ndarray:
@@ -156,6 +161,7 @@ class Run:
             "solver": {k: (v if not isinstance(v, float) or np.isfinite(v) else str(v))
                        for k, v in self.options.__dict__.items()},
             "x0": [float(v) for v in self.x0], "t_end": self.t_end, "start_projected": dict(self.start_projected),
+            "dt_measure_s": self.dt_measure,
             "links": list(self.links),
             "stoppers": [{k: spec[k] for k in ("name", "joint", "joint_name", "side", "damping") if k in spec}
                          for spec in self.contact_specs],
@@ -324,30 +330,72 @@ def _onto_stoppers(plant: Plant, x0: np.ndarray) -> tuple[np.ndarray, dict[str, 
 
 
 def _execute(req: _Request, progress) -> Run:
-    """Run the request's simulator, measure the compliant impacts, judge the run."""
+    """Run the request's simulator on the measuring grid, measure the compliant impacts, judge the run on the
+    output grid."""
     model, params = req.plant.model, req.plant.params
+    inner = _measuring(req.options, req.t_end)
     # one simulator per model, parameters and options, reused by later runs: building one (its CasADi
     # Functions, integrators and maps) was ~5 ms of a 38 ms 2 s run. Simulators keep no state between runs.
-    make = simulators.select(req.method, req.options.solver)
-    sim = model.remember(("simulator", req.method, tuple(params.vector), req.options),
-                         lambda: make(req.plant, req.options))
+    make = simulators.select(req.method, inner.solver)
+    sim = model.remember(("simulator", req.method, tuple(params.vector), inner), lambda: make(req.plant, inner))
     error = None
     try:
         res: SimResult = sim.run(req.x0, req.t_end, progress=progress)
     except IntegrationError as exc:
         res, error = exc.result, exc
     found, unresolved, error = _measure(getattr(sim, "measurer", None) if req.impacts else None, res, error)
+    traj = _output_samples(res.trajectory, req.options.dt_out, inner.dt_out)
     duration = (model.impact_duration(params.values) if model.stopper and model.two_link and model.has("contact_end")
                 else None)
-    run = Run(model.scene, req.mode, params, req.options, req.x0.copy(), req.t_end, res.trajectory, found, res.phases,
-              res.switches, _series(model, params, res.trajectory, req.mode, res.phases), duration, unresolved,
+    run = Run(model.scene, req.mode, params, req.options, req.x0.copy(), req.t_end, traj, found, res.phases,
+              res.switches, _series(model, params, traj, req.mode, res.phases), duration, unresolved,
               links=model.links, contact_specs=model.contact_specs, two_link=model.two_link,
-              simulator=sim.describe(), start_projected=dict(req.projected))
+              simulator=sim.describe(), start_projected=dict(req.projected), dt_measure=inner.dt_out)
     run.impacts, run.below_resolution = checks.screen_impacts(model, run)
     run.verdict = checks.judge(model, run, run.below_resolution)
     if error is not None:
         raise SimulationError(str(error), run)
     return run
+
+
+#: the coarsest sample interval the simulators run on [s]: their sticking switch looks at samples, their step
+#: budget is per sample interval and the impact measurement brackets each contact between samples, so an output
+#: grid of 0.25 s measured 16 of the 56 impacts of the paper's chi = 0.4 over 3 s. A coarser output grid is
+#: taken from this one
+MEASURE_DT = 1e-3
+#: the most samples a run is measured on (past it the measuring grid is coarser than MEASURE_DT)
+MEASURE_SAMPLES = 5_000_000
+
+
+def _measuring(options: SolverOptions, t_end: float) -> SolverOptions:
+    """The options the simulator runs with: the output interval divided into whole parts of at most MEASURE_DT
+    (at most MEASURE_SAMPLES of them over the run); unchanged for the C step, which locates its events inside
+    each fixed step."""
+    parts = math.ceil(options.dt_out / MEASURE_DT - 1e-9)
+    parts = min(parts, max(1, math.floor(MEASURE_SAMPLES * options.dt_out / t_end)))
+    if parts <= 1 or options.solver == "cstep":
+        return options
+    return replace(options, dt_out=options.dt_out / parts)
+
+
+def _output_samples(traj: Trajectory, dt_out: float, dt: float) -> Trajectory:
+    """The samples on the output grid t0 + i dt_out (at exactly those times), with every sample off the measuring
+    grid t0 + j dt (both sides of an event), both sides of a jump, and the last sample."""
+    if dt == dt_out or len(traj.t) < 2:
+        return traj
+    t0 = traj.t[0]
+    j = (traj.t - t0) / dt
+    on_grid = np.abs(j - np.round(j)) <= 1e-9 * np.maximum(1.0, np.abs(j))
+    ratio = round(dt_out / dt)
+    output = on_grid & (np.round(j).astype(np.int64) % ratio == 0)
+    jump = np.zeros(len(traj.t), dtype=bool)
+    jump[1:] |= traj.t[1:] == traj.t[:-1]
+    jump[:-1] |= traj.t[1:] == traj.t[:-1]
+    keep = output | ~on_grid | jump
+    keep[[0, -1]] = True
+    t = np.where(output, t0 + np.round(j / ratio) * dt_out, traj.t)[keep]
+    return Trajectory(t, traj.x[keep], None if traj.impulse is None else traj.impulse[keep], traj.stats, traj.wall,
+                      traj.failure)
 
 
 def _measure(integ, res: SimResult, error):
