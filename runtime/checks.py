@@ -1,50 +1,35 @@
-"""Every run judges its own result: the checks a run must pass before its numbers can be trusted.
+"""Every run judges its own result: ``judge(run)``, used by ``simulate`` (the API, the CLI, the stress suite and
+the sweeps see the same findings). A finding names the check, what was measured against which bound, and the
+likely cause. Severities: ``fail`` (a physical law or a numerical precondition is broken: the numbers are wrong),
+``warn`` (a trap is near: they need care), ``note`` (what a reader should know; not part of the verdict, which is
+the worst of fail and warn).
 
-One function, ``judge(run)``, used by ``simulate`` (so the API, the CLI, the stress suite and the
-sweeps all see the same findings). Each finding names the check, says what was measured against which
-bound, and the likely cause. Severities: ``fail`` (a physical law or a numerical precondition is broken:
-the numbers are wrong), ``warn`` (a trap is near: the numbers need care), ``note`` (what the run did that a
-reader should know, e.g. contacts too slow to be impacts; does not change the verdict). The verdict is the
-worst of fail and warn.
-
-The checks and their bounds:
-
-- ``solver``: the integration stopped before t_end (fail), or was interrupted (fail, status 'interrupted').
+- ``solver``: the integration stopped before t_end, or was interrupted (fail, status 'interrupted').
 - ``non_finite``: a non-finite value in the samples or the energy (fail).
-- ``energy_rise``: a passive run (``simulate`` holds joint torques at zero) cannot gain energy. E may not
-  rise above its running minimum by more than ``max(ENERGY_FLOOR, ENERGY_PER_RTOL rtol) * scale + ENERGY_ABS``,
-  scale = max(abs(E0), E0 - V_min), plus the switches' own artefact 0.41 k / r^2 (fail). The floor covers what the
-  default tolerance (rtol 1e-10) keeps over the paper's runs (chi = 1: 1.9e-7 relative over 20 s); a looser rtol
-  loosens the bound in proportion (the integrator controls the relative error per step; measured 1.7 rtol
-  at rtol 1e-4). With a switch too soft for k the rise is a warning: U(delta) k delta^2 / 2 is then not
-  the potential of the switched force, so E is not conserved by the model itself.
-- ``switch_too_soft``: the smooth switch must be sharp on the impact's scale, r v / omega0 >> 1 at the
-  measured closing speeds v (NUMERICS trap 3), judged at the slowest impact closing faster than BAND_SPEED
-  (or at the fastest, or at 1 rad/s when there is none): below SHARP_FAIL fail (the switch sits near 1/2
-  through the impact), below SHARP_WARN warn (measured: chi_eff 0.803..0.813 for a nominal 0.8 at 4.4).
-  Slower chatter impacts are always smeared by a finite r; they are not judged.
-- ``adhesive_leak`` and ``switch_step``: ``selfimpact.numeric.contact_checks`` on the parameters actually
-  used (after ``--set``): without the adhesion cut the switch leaks an adhesive torque; r above ~1e13
-  makes the switch a step in double precision (warn).
-- ``chi_band``: an impact closing faster than ``judged_speed`` (BAND_SPEED, and r v / omega0 >= 100) must
-  restitute within ``CHI_BAND`` of the nominal chi (warn; not an impact overlapping another stopper's, see
-  below). Slower impacts feel the external load (measured:
-  chi_eff 0.40 -> 0.44 below 0.1 rad/s in a chatter cascade at chi = 0.4), which is the compliant model's
-  physics, not an error.
-- ``unphysical_impact``: a reported impact must close faster than the resolution of the gap (its peak
-  penetration v / omega0 above 100 ulps of the angle), have 0 <= chi_eff <= 1 and lose energy >= 0, each
-  within ``IMPACT_TOL``; contacts below the resolution are removed from the impacts and counted
-  (``below_resolution``, a note: resting or grazing, not an impact), anything else that breaks these is a fail.
-  Impacts of several stoppers overlapping in time are judged together (their energy lost >= 0): coupled through
-  M, one stopper may leave faster than it came while the other takes the energy.
-- ``event_cap`` and ``projected``: the rigid mode run by the generated C step (solver ``cstep``) ended an
-  accumulation at its cap of events per step by a plastic impact, or moved a state found inside the stopper
-  back onto it (warn, with the number of steps; a smaller step removes both).
-- ``joint_wrap``: a stopper's gap fell below -2 pi (warn; the paper's knee: its angle left (-2 pi, 0]): the
-  model does not wrap joint angles, so a joint that turns a full turn open does not meet the stopper's other
-  face.
-- ``mostly_rigid``: a compliant run that spent more than half its time handed over to the rigid mode (warn:
-  its numbers are the rigid model's).
+- ``energy_rise``: a passive run cannot gain energy: E may rise above its running minimum by at most
+  ``max(ENERGY_FLOOR, ENERGY_PER_RTOL rtol) * scale + ENERGY_ABS``, scale = max(abs(E0), E0 - V_min), plus the
+  switches' own artefact 0.41 k / r^2 (fail). The floor covers what rtol 1e-10 keeps over the paper's runs (chi =
+  1: 1.9e-7 relative over 20 s); a looser rtol loosens it in proportion (measured 1.7 rtol at rtol 1e-4). A warning
+  with a switch too soft for k: U(delta) k delta^2 / 2 is then not the switched force's potential.
+- ``switch_too_soft``: the switch must be sharp on the impact's scale, r v / omega0 >> 1 (NUMERICS trap 3), judged
+  at the slowest impact closing faster than BAND_SPEED (else the fastest, else 1 rad/s): below SHARP_FAIL fail,
+  below SHARP_WARN warn (measured: chi_eff 0.803..0.813 for a nominal 0.8 at 4.4). Slower chatter is not judged.
+- ``adhesive_leak`` and ``switch_step``: ``selfimpact.numeric.contact_checks`` on the parameters used (after
+  ``--set``): without the adhesion cut the switch leaks an adhesive torque; r above ~1e13 makes it a step in
+  double precision (warn).
+- ``chi_band``: an impact closing faster than ``judged_speed`` (BAND_SPEED, and r v / omega0 >= 100), not
+  overlapping another stopper's, must restitute within ``CHI_BAND`` of the nominal chi (warn). Slower ones feel the
+  external load (measured: chi_eff 0.40 -> 0.44 below 0.1 rad/s at chi = 0.4): the model's physics, not an error.
+- ``unphysical_impact``: 0 <= chi_eff <= 1 and energy lost >= 0, within ``IMPACT_TOL`` (fail); impacts of several
+  stoppers overlapping in time are judged together (energy lost >= 0: coupled through M, one stopper may leave
+  faster than it came). Contacts closing slower than the gap's resolution (peak penetration v / omega0 under 100
+  ulps of the angle) are removed from the impacts and counted (``below_resolution``, a note: resting or grazing).
+- ``event_cap`` and ``projected``: the rigid mode's C step (solver ``cstep``) ended an accumulation at its cap of
+  events per step by a plastic impact, or moved a state inside the stopper back onto it (warn; a smaller step).
+- ``joint_wrap``: a stopper's gap fell below -2 pi (warn): joint angles are not wrapped, so a joint that turns a
+  full turn open does not meet the stopper's other face.
+- ``mostly_rigid``: a compliant run spent more than half its time in the rigid mode (warn: its numbers are the
+  rigid model's).
 """
 
 from __future__ import annotations
@@ -74,18 +59,15 @@ class Finding:
     Attributes
     ----------
     check : str
-        The check's name (``solver``, ``non_finite``, ``energy_rise``, ``switch_too_soft``,
-        ``adhesive_leak``, ``switch_step``, ``chi_band``, ``unphysical_impact``, ``event_cap``, ``projected``,
-        ``joint_wrap``, ``mostly_rigid``; see the module).
-    severity : {"fail", "warn"}
-        ``fail``: the numbers are wrong; ``warn``: they need care.
+        The check's name (see the module).
+    severity : {"fail", "warn", "note"}
+        ``fail``: the numbers are wrong; ``warn``: they need care; ``note``: for the reader.
     message : str
         What was measured against which bound, and the likely cause.
     value : float or None
         The measured value, in the check's unit (energy_rise: J; switch_too_soft: r v / omega0 [1];
         chi_band and unphysical_impact: chi_eff [1]; event_cap and projected: steps; joint_wrap: rad;
-        mostly_rigid: s; unphysical_impact
-        below resolution: rad/s).
+        mostly_rigid: s; below_resolution: rad/s).
     bound : float or None
         The bound it was held against, in the same unit.
     """
@@ -168,7 +150,6 @@ def judge(model, run, below_resolution: list = ()) -> Verdict:
     """The findings of ``run`` (a ``simulate.Run``) of ``model``; ``below_resolution``: the contacts
     ``screen_impacts`` removed."""
     found: list[Finding] = []
-    values = run.params.values
     tr = run.trajectory
     if tr.failure is not None:
         interrupted = tr.failure.reason.startswith("interrupted")
@@ -178,7 +159,8 @@ def judge(model, run, below_resolution: list = ()) -> Verdict:
     energy = run.series.get("energy")
     if not np.all(np.isfinite(tr.x)) or (energy is not None and not np.all(np.isfinite(energy))):
         found.append(Finding("non_finite", "fail", "non-finite values in the samples: the solution blew up"))
-    contact = _contact(model, run, values) if model.stopper else []
+    contacts = model.contacts(run.params) if model.stopper else []
+    contact = [f for j, c in enumerate(contacts) for f in _one_contact(model, run, c, j, len(contacts) > 1)]
     found += contact
     if energy is not None and len(energy) > 1 and np.all(np.isfinite(energy)) and np.all(np.isfinite(tr.x)):
         soft = any(f.check == "switch_too_soft" for f in contact)
@@ -190,8 +172,8 @@ def judge(model, run, below_resolution: list = ()) -> Verdict:
                              f"{v:.3g} rad/s) and are not reported as impacts: the links were resting or "
                              "grazing at the stopper", float(v), None))
     found += _impacts(model, run)
-    if model.stopper and len(tr.x):
-        for c in model.contacts(run.params):
+    if len(tr.x):
+        for c in contacts:
             gaps = c.gaps(tr.x)[:, 0]
             if np.any(gaps < -2 * math.pi):
                 found.append(Finding("joint_wrap", "warn", f"the {c.name} stopper's gap reached {gaps.min():.3g} rad, "
@@ -231,31 +213,28 @@ def switch_artefact(model, run) -> float:
                if math.isfinite(c.k) and math.isfinite(c.r))
 
 
+_STEP_EVENTS = (("capped", "event_cap", "reached its cap of {cap} events per step: each ended an accumulation of "
+                 "impacts there by a plastic one, not at resting_speed as the model does"),
+                ("projected", "projected", "found the links inside the stopper by more than contact_tolerance (a "
+                 "graze between its samples, or after the event cap) and moved them back onto it"))
+
+
 def _step_events(stats: dict) -> list[Finding]:
     """The fixed-step rigid mode (solver ``cstep``) departs from the model in two places, counted per step."""
     out = []
-    cap = stats.get("event_cap", 0)
-    if stats.get("capped"):
-        n = int(stats["capped"])
-        out.append(Finding("event_cap", "warn", f"{n} step(s) of the C step reached its cap of {cap} events per "
-                           "step: each ended an accumulation of impacts there by a plastic one, not at "
-                           "resting_speed as the model does; lower the step", float(n), 0.0))
-    if stats.get("projected"):
-        n = int(stats["projected"])
-        out.append(Finding("projected", "warn", f"{n} step(s) of the C step found the links inside the stopper "
-                           "by more than contact_tolerance (a graze between its samples, or after the event cap) "
-                           "and moved them back onto it; lower the step", float(n), 0.0))
+    for key, check, what in _STEP_EVENTS:
+        if stats.get(key):
+            n = int(stats[key])
+            what = what.format(cap=stats.get("event_cap", 0))
+            out.append(Finding(check, "warn", f"{n} step(s) of the C step {what}; lower the step", float(n), 0.0))
     return out
 
 
 def _energy(model, energy: np.ndarray, run, soft: bool) -> list[Finding]:
-    # ``simulate`` holds the scene's joint torques at zero: every run it makes is passive
     rise_all = energy - np.minimum.accumulate(energy)
     rise = float(np.max(rise_all))
-    scale = energy_scale(model, run)
-    artefact = switch_artefact(model, run)
-    # the C step (solver cstep) takes fixed steps: rtol does not apply to it, so it does not loosen the bound
-    cstep = run.options.solver == "cstep"
+    scale, artefact = energy_scale(model, run), switch_artefact(model, run)
+    cstep = run.options.solver == "cstep"      # fixed steps: no rtol to loosen the bound
     rtol = 0.0 if cstep else run.options.rtol
     bound = max(ENERGY_FLOOR, ENERGY_PER_RTOL * rtol) * scale + artefact + ENERGY_ABS
     if rise <= bound:
@@ -268,19 +247,11 @@ def _energy(model, energy: np.ndarray, run, soft: bool) -> list[Finding]:
     if cstep:
         return [Finding("energy_rise", "fail", where + f": the numbers are wrong; the C step's fixed step "
                         f"{run.options.step:g} s is too long for this motion (lower the step)", rise, bound)]
-    if soft:
-        # with a smeared switch the stored term U(delta) k delta^2 / 2 is not the potential of the switched
-        # force U(delta) U(T) T, so E is no longer a Lyapunov function: the rise is the switch's artefact
+    if soft:    # E is then not a Lyapunov function of the switched force: the rise is the switch's artefact
         return [Finding("energy_rise", "warn", where + ": with the switch too soft for k (see switch_too_soft) the "
                         "energy output is not conserved by the switched force; raise r", rise, bound)]
     return [Finding("energy_rise", "fail", where + ": the numbers are wrong; likely a tolerance too loose "
                     "(lower rtol) or a switch too soft for k (raise r)", rise, bound)]
-
-
-def _contact(model, run, values: dict) -> list[Finding]:
-    """The switch's traps per contact, judged at its measured closing speeds."""
-    contacts = model.contacts(run.params)
-    return [f for j, c in enumerate(contacts) for f in _one_contact(model, run, c, j, len(contacts) > 1)]
 
 
 def _one_contact(model, run, contact, j: int, named: bool) -> list[Finding]:
@@ -293,12 +264,10 @@ def _one_contact(model, run, contact, j: int, named: bool) -> list[Finding]:
     v_ref = min(carrying) if carrying else max(speeds, default=1.0)
     # where the impacts happen: their configurations (the chain's inertia varies); else the run's start
     at = [_state_at(im, model.nx) for im in (compliant or mine)] or [run.x0]
-    w0 = max(contact.omega0(x) for x in at)
-    inertia = contact.k / w0**2
-    k, r = contact.k, contact.r
+    w0, k, r = max(contact.omega0(x) for x in at), contact.k, contact.r
     which = f"the {contact.name} stopper: " if named else ""
-    cut = bool(contact.blocks.get("adhesion_cut", True))
-    for _, msg, _ in contact_checks(k, r, inertia, contact.load(), cut, v_ref):
+    for _, msg, _ in contact_checks(k, r, k / w0**2, contact.load(), bool(contact.blocks.get("adhesion_cut", True)),
+                                    v_ref):
         name = "adhesive_leak" if "adhesive" in msg else "switch_step" if "ulps" in msg else None
         if name is not None and (run.mode != "rigid" or name == "switch_step"):
             out.append(Finding(name, "warn", which + msg))
@@ -332,24 +301,11 @@ def _closing_speeds(model, run, j: int = 0) -> list[float]:
         return []
     first = np.asarray(impulse).reshape(len(run.trajectory.t), -1)[:, j]
     before = np.nonzero(np.diff(first) > 1e-12)[0]
-    before = before[np.concatenate([[True], np.diff(before) > 1])] if len(before) else before   # first of each run
     if not len(before):
         return []
+    before = before[np.concatenate([[True], np.diff(before) > 1])]   # the first of each run
     rates = model.contacts(run.params)[j].gaps(run.trajectory.x[before])[:, 1]
     return [float(v) for v in rates if v > 0]
-
-
-def _sharp(model, run) -> callable:
-    """Whether an impact is on the switch's sharp side (r v / omega0 >= 10); True for the rigid mode."""
-    if run.mode == "rigid" or not model.stopper:
-        return lambda im: True
-    contacts = _by_name(model, run)
-
-    def sharp(im) -> bool:
-        c = contacts.get(im.contact)
-        return c is None or c.r * abs(im.v_before) / c.omega0(_state_at(im, model.nx)) >= SHARP_WARN
-
-    return sharp
 
 
 def _coupled(impacts) -> list[list]:
@@ -373,12 +329,15 @@ def _coupled(impacts) -> list[list]:
 def _impacts(model, run) -> list[Finding]:
     """Impacts on the switch's sharp side must have 0 <= chi_eff <= 1 and lose energy >= 0 (the soft ones are
     named by ``switch_too_soft``; their restitution is the smeared switch's)."""
-    out = []
-    sharp = _sharp(model, run)
+    out, bad, groups = [], [], _coupled(run.impacts)
+    contacts, rigid = _by_name(model, run), run.mode == "rigid" or not model.stopper
     energy = run.series.get("energy")
     e_scale = float(np.max(np.abs(energy))) if energy is not None and len(energy) else 0.0
-    bad = []
-    groups = _coupled(run.impacts)
+
+    def sharp(im) -> bool:
+        """On the switch's sharp side (r v / omega0 >= SHARP_WARN); every rigid-mode impact."""
+        c = contacts.get(im.contact)
+        return rigid or c is None or c.r * abs(im.v_before) / c.omega0(_state_at(im, model.nx)) >= SHARP_WARN
 
     def tol(ims) -> float:
         # IMPACT_TOL of the impacts' own kinetic energy ~ |impulse v| / 2, plus the rounding of E itself (1e3 ulps
@@ -401,7 +360,6 @@ def _impacts(model, run) -> list[Finding]:
                            f"{im.chi:.4g}, energy lost {im.energy_lost:.3g} J, closing at {im.v_before:.3g} rad/s)",
                            float(im.chi), 1.0))
     if run.mode == "compliant" and model.stopper:
-        contacts = _by_name(model, run)
         alone = {id(g[0]) for g in groups if len(g) == 1}     # a coupled impact has no nominal chi of its own
         off = []
         for im in run.impacts:
