@@ -1,10 +1,6 @@
-"""A scene's contacts at fixed parameters, evaluated through the generated functions only.
-
-The generator emits, per contact, its gap and gap rate, the contact law and its rate, the switched
-torque, the stored elastic energy and the impact direction e = d(gap)/dq (module constant ``CONTACTS``).
-The engine calls those and re-derives nothing: a new contact law or a second stopper is a change in
-``derive/``. Shapes: a state x is (NX,), samples xs are (n, NX) (NX = 2 NQ from the generated module); results
-are numpy arrays.
+"""A scene's contacts at fixed parameters, through the generated functions only (module constant ``CONTACTS``:
+gap and rate, contact law and rate, switched torque, elastic energy, direction e = d(gap)/dq); nothing is
+re-derived here. A state x is (NX,), samples xs (n, NX), NX = 2 NQ; results are numpy arrays.
 """
 
 from __future__ import annotations
@@ -16,8 +12,7 @@ import numpy as np
 
 from .errors import SettingError
 
-#: rad: a start with a gap above this is inside its stopper (refused; the scene reader's bound too); one within it
-#: is on the stopper
+#: rad: a start with a gap above this is inside its stopper (refused); one within it is on the stopper
 START_PENETRATION = 1e-12
 
 
@@ -63,25 +58,22 @@ class Contact:
     def __init__(self, model, spec: dict, params):
         self.name: str = spec["name"]
         self.law: str = spec.get("law", "")
-        #: which building blocks the contact carries (switch, damping, adhesion_cut, stopper)
         self.blocks: dict[str, bool] = dict(spec.get("blocks", {}))
         self.joint: int = int(spec.get("joint", 1))
         self.side: str = spec.get("side", "upper")
-        #: ``c``: a constant damping; ``xi``: the damping ratio, c = 2 xi sqrt(k I(q)) at the current configuration
+        #: ``c``: a constant damping; ``xi``: a damping ratio, c = 2 xi sqrt(k I(q)) at the configuration
         self.damping: str = spec.get("damping", "c")
-        names = spec["functions"]
-        values = params.values
+        names, values = spec["functions"], params.values
         roles = spec.get("parameters", {"angle": "phi_s", "k": "k", "c": "c", "r": "r"})
         self.parameter_names: dict[str, str] = dict(roles)
         self.k = float(values.get(roles["k"], math.nan))
         self.r = float(values.get(roles["r"], math.nan))
-        self._p = ca.DM(list(params.vector))
-        self._nx = int(model.nx)
+        self._p, self._nx = ca.DM(list(params.vector)), int(model.nx)
         self._f = {role: model.function(names[role]) for role in
                    ("gap", "force", "torque", "elastic_energy", "direction", "inertia", "load") if role in names}
         self._end = model.function("contact_end") if model.has("contact_end") else None
         self._chi = model.function("restitution") if model.has("restitution") else None
-        #: the two-link format's knee: its effective inertia is eq 20's constant on the stopper
+        # the two-link format's knee: its effective inertia is eq 20's constant on the stopper
         self._constant_inertia = model.inertia(values) if model.two_link and model.has("effective_inertia") else None
         if self.damping == "xi":
             self.xi_value = float(values[roles["xi"]])
@@ -97,12 +89,11 @@ class Contact:
         # the gap's second derivative along xdot, by differentiating the emitted gap rate (no law re-derived)
         self._f["gap_rates"] = ca.Function("gap_rates", [x, xdot],
                                            [ca.vertcat(g[0], g[1], ca.jacobian(g[1], x) @ xdot)])
-        # the gap and the contact law at x alone (the law k delta + c delta' needs no xdot): a cheap scan
+        # the gap and the law k delta + c delta' at x alone (no xdot): a cheap scan
         law = self._f["force"](x, ca.DM.zeros(nx), self._p)[0]
         self._f["probe"] = ca.Function("probe", [x], [ca.vertcat(g[0], law)])
         e = np.array(self._f["direction"](ca.DM.zeros(nx), self._p)).ravel()
-        #: the coordinate moved to put a state back on the contact surface: the distal one (the last with a
-        #: non-zero entry in e), so the proximal link is left where it is
+        #: the coordinate ``project`` moves: the distal one (the last non-zero in e), the proximal link left alone
         self.distal = int(np.nonzero(e)[0][-1])
 
     def _state(self, x) -> np.ndarray:
@@ -117,15 +108,11 @@ class Contact:
                                "link's angle, then every link's rate)")
         return a
 
-    # -- the impact's scales at a configuration ----------------------------------------------------------
-
     def inertia(self, x) -> float:
         """Effective inertia I = 1/(e^T M^-1 e) [kg m^2] at the configuration of state x (eq 20 per impact; for
         the two-link knee eq 20's constant on the stopper)."""
         x = self._state(x)
-        if self._constant_inertia is not None:
-            return self._constant_inertia
-        return float(self._f["inertia"](x, self._p))
+        return self._constant_inertia if self._constant_inertia is not None else float(self._f["inertia"](x, self._p))
 
     def damping_ratio(self, x) -> float:
         """xi = c / (2 sqrt(k I)) at x (eq 19; the stopper's own for a damping-ratio stopper)."""
@@ -140,9 +127,7 @@ class Contact:
 
     def duration(self, x) -> float:
         """Impact duration of the reduced oscillator at x, from contact to zero force [s] (eq 18)."""
-        if self._end is None:
-            return math.nan
-        return float(self._end(self.damping_ratio(x))) / self.omega0(x)
+        return float(self._end(self.damping_ratio(x))) / self.omega0(x) if self._end is not None else math.nan
 
     def restitution(self, x) -> float:
         """The nominal restitution chi(xi) of an impact at x (eq 17): the stopper's chi, or for a constant c that
@@ -156,8 +141,6 @@ class Contact:
         """The largest gravity torque about its joint [N m] (emitted ``<name>_load``): the static load the
         contact carries at most, against which its traps are judged."""
         return float(self._f["load"](ca.DM.zeros(self._nx), self._p)) if "load" in self._f else math.nan
-
-    # -- symbolic, for building integrands and rigid-mode functions --------------------------------------
 
     def torque_sx(self, x: ca.SX) -> ca.SX:
         """The switched contact torque [N m] as an expression of the CasADi symbol x."""
@@ -179,11 +162,6 @@ class Contact:
         """e = d(gap)/dq (NQ,) as an expression of x."""
         return self._f["direction"](x, self._p)
 
-    # -- numeric -----------------------------------------------------------------------------------------
-
-    def _mapped(self, role: str, *args: np.ndarray) -> np.ndarray:
-        return padded_map(self._maps, role, self._f[role], args, (self._p,))
-
     def gap(self, x: np.ndarray) -> tuple[float, float]:
         """(gap [rad], gap rate [rad/s]) at one state; gap > 0: compressed."""
         g = np.array(self._f["gap"](self._state(x), self._p)).ravel()
@@ -191,7 +169,7 @@ class Contact:
 
     def gaps(self, xs: np.ndarray) -> np.ndarray:
         """(n, 2): gap and gap rate at each sample."""
-        return self._mapped("gap", np.atleast_2d(xs))
+        return padded_map(self._maps, "gap", self._f["gap"], (np.atleast_2d(xs),), (self._p,))
 
     def gap_rates(self, xs: np.ndarray, xdots: np.ndarray) -> np.ndarray:
         """(n, 3): gap [rad], its rate [rad/s] and its second derivative [rad/s^2] along xdot."""
@@ -203,7 +181,7 @@ class Contact:
 
     def forces(self, xs: np.ndarray, xdots: np.ndarray) -> np.ndarray:
         """(n, 2): the contact law T (unswitched) [N m] and its rate dT/dt [N m/s] along xdot."""
-        return self._mapped("force", np.atleast_2d(xs), np.atleast_2d(xdots))
+        return padded_map(self._maps, "force", self._f["force"], (np.atleast_2d(xs), np.atleast_2d(xdots)), (self._p,))
 
     def torque(self, x: np.ndarray) -> float:
         """The switched torque [N m] at one state."""
@@ -226,8 +204,8 @@ class Contact:
         return y
 
 
-#: entries a per-object cache of built CasADi Functions keeps (the oldest goes first): simulate reuses its
-#: simulators, so their caches live as long as the Model, and a sweep asks for ever new chunk lengths
+#: entries a per-object cache of built CasADi Functions keeps, the oldest dropped first (simulators live as long
+#: as their Model, and a sweep asks for ever new chunk lengths)
 CACHE_ENTRIES = 16
 
 
@@ -243,11 +221,9 @@ def cached(cache: dict, key, make):
 
 
 def padded_map(cache: dict, name: str, f: ca.Function, rows: tuple[np.ndarray, ...], fixed: tuple = ()) -> np.ndarray:
-    """``f`` evaluated on each row of the (n, k) arrays ``rows`` (``fixed`` passed to every call) -> (n, m).
-
-    Mapped over the next power of two up to 1024, then the next multiple of 1024 (the last row repeated):
-    a run asks for many different n, and building a mapped Function costs ~0.5 ms, more than evaluating
-    it for a few rows; this keeps a handful of them."""
+    """``f`` on each row of the (n, k) arrays ``rows`` (``fixed`` passed to every call) -> (n, m). Mapped over the
+    next power of two up to 1024, then the next multiple of 1024 (the last row repeated): building a mapped
+    Function costs ~0.5 ms, more than a few rows' evaluation, and a run asks for many n."""
     n = rows[0].shape[0]
     if n == 0:
         return np.zeros((0, f.size1_out(0)))
