@@ -1,8 +1,6 @@
-"""Locating an event (a scalar function of the state crossing zero) between two samples of an integrator.
-
-Shared by the rigid mode (gap closing, sticking torque falling through zero) and the sticking mode of the
-compliant runs: ``first_event`` finds the first crossing among a locked set's components on a call's samples,
-``earliest`` locates it. ``f(x) -> (g, dg/dt)`` is a CasADi Function of the state; time in s.
+"""Events (a scalar function of the state crossing zero: a gap closing, a sticking torque falling through zero)
+between an integrator's samples, for the rigid and sticking modes: ``first_event`` finds the first crossing among a
+locked set's components, ``earliest`` locates it. ``f(x) -> (g, dg/dt)`` is a CasADi Function; time in s.
 """
 
 from __future__ import annotations
@@ -28,40 +26,33 @@ def _hermite_root(g0: float, d0: float, g1: float, d1: float, h: float, rising: 
 
 def locate(f: ca.Function, integ, ta: float, xa: np.ndarray, tb: float, rising: bool,
            end: tuple[float, float] | None = None) -> tuple[float, np.ndarray]:
-    """Time and state in (ta, tb] where g = f(x)[0] crosses zero, by Newton steps on g' safeguarded by
-    bisection, each a re-integration from (ta, xa) with ``integ.sample``. ``end``: (g, dg/dt) at tb when the
-    caller has them (a sample): the first guess is then the root of the cubic Hermite on [ta, tb] rather than
-    a Newton step from ta (which crawls by halving when the state leaves the stopper slowly: a bounce of a
-    chatter cascade). Where Newton overshoots (the new iterate is across the zero from the last one) the
-    secant through the two is taken instead: near the zero the re-integrated g carries the integrator's error
-    (~1e-13 rad at rtol 1e-10), and Newton's analytic slope then ping-pongs across it for many re-integrations.
+    """Time and state in (ta, tb] where g = f(x)[0] crosses zero: Newton on g' safeguarded by bisection, each
+    step a re-integration from (ta, xa) (``integ.sample``). ``end``: (g, dg/dt) at tb where known; the first guess
+    is then the cubic Hermite's root (a Newton step from ta crawls by halving when the state leaves the stopper
+    slowly). Across the zero from the last iterate the secant is taken: there g carries the integrator's error
+    (~1e-13 rad at rtol 1e-10), across which Newton's analytic slope ping-pongs.
 
-    ``rising``: the event is g going from <= 0 to > 0 (a gap closing); else from >= 0 to < 0. For a rising
-    event the returned state is on the near side (g <= EVENT_TOL), so that the caller applies its jump to
-    a state that has not yet crossed.
+    ``rising``: g from <= 0 to > 0 (a gap closing), else from >= 0 to < 0. A rising event's state is on the near
+    side (g <= EVENT_TOL): the caller's jump applies to a state not yet across.
     """
     g0, d0 = (float(v) for v in f(xa))
-    if rising:
-        # the caller's start is before the event by construction (a sample, or the state an impact left on the
-        # stopper); a gap a few ulps above zero there is rounding, not a crossing already passed
+    if rising:      # the start is before the event by construction: a gap a few ulps above zero is rounding
         g0 = min(g0, 0.0)
     lo, hi = ta, tb
     guess = None
-    # only across a clear crossing: a state resting on the stopper reads gaps of a few ulps at both ends, and a
-    # guess next to ta would then creep along it instead of bisecting its way through the interval
+    # only across a clear crossing: at rest on the stopper (gaps of a few ulps at both ends) a guess next to ta
+    # would creep along it instead of bisecting through the interval
     if end is not None and abs(end[0]) > EVENT_TOL:
         s = _hermite_root(g0, d0, end[0], end[1], tb - ta, rising)
         guess = None if s is None else ta + s * (tb - ta)
     if guess is None and d0 != 0:
         guess = ta - g0 / d0
     te = guess if guess is not None and lo < guess < hi else 0.5 * (lo + hi)
-    xe = xa
-    last = None
+    xe, last = xa, None
     for _ in range(MAX_ITER):
         xe = integ.sample(xa, te - ta, 1)[0][-1] if te > ta else xa
         g, d = (float(v) for v in f(xe))
-        before = (g <= 0) if rising else (g >= 0)
-        if before:
+        if (g <= 0) if rising else (g >= 0):
             lo = te
         else:
             hi = te
@@ -73,8 +64,7 @@ def locate(f: ca.Function, integ, ta: float, xa: np.ndarray, tb: float, rising: 
             step = te - g / d if d != 0 else None
         last = (te, g)
         te = step if step is not None and lo < step < hi else 0.5 * (lo + hi)
-    if rising and float(f(xe)[0]) > EVENT_TOL:
-        # the last iterate overshot: step back to the bracket's low end
+    if rising and float(f(xe)[0]) > EVENT_TOL:     # the last iterate overshot: back to the bracket's low end
         xe = integ.sample(xa, lo - ta, 1)[0][-1] if lo > ta else xa
         te = lo
     return te, xe
@@ -92,11 +82,10 @@ def earliest(locked, integ, ta: float, xa: np.ndarray, tb: float, which) -> tupl
 
 
 def first_event(locked, x: np.ndarray, xf: np.ndarray, h: float):
-    """The first event of a locked set's components (``mechanics.LockedSet``: ``events`` mapped, ``rising``) on
-    the samples xf of a call from x (h apart): (k, [(index, ends)]), k the index of the first sample past an
-    event, the components crossing there with (h, dh/dt) at that sample (None for a graze); None without an
-    event. An event: a free gap turning positive or a locked torque negative. A gap that rises above zero and
-    falls back between two samples is caught from the cubic through the samples' gaps and rates."""
+    """The first event (a free gap turning positive, a locked torque negative) of a locked set's components
+    (``mechanics.LockedSet``) on the samples xf of a call from x, h apart: (k, [(index, ends)]), k the index of the
+    first sample past it, the components crossing there with (g, dg/dt) at that sample (None for a graze: a gap
+    above zero and back between two samples, from the cubic through their gaps and rates); None without one."""
     if locked.events is None:
         return None
     both = np.vstack([x, xf])
