@@ -92,9 +92,7 @@ class Bracket:
         """``name`` accumulated over ``acc`` steps (0: a single call) and mapped over ``width`` tasks."""
         key = (name, acc, width)
         if key not in self._maps:
-            f = getattr(self, name)
-            if acc:
-                f = f.mapaccum(name.strip("_"), acc)
+            f = getattr(self, name).mapaccum(name.strip("_"), acc) if acc else getattr(self, name)
             self._maps[key] = f.map(width) if width > 1 else f
         return self._maps[key]
 
@@ -188,8 +186,7 @@ class Bracket:
             return "no settled contact before the run's pressed sample"
         if not found[w]:
             return "no closing in free flight"
-        miss = np.abs(fl.fx[k, -1] - x1s[w])
-        nq = self._nq
+        miss, nq = np.abs(fl.fx[k, -1] - x1s[w]), self._nq
         land = np.all(miss[:nq] <= LAND_ANGLE) and np.all(miss[nq:] <= LAND_RATE * abs(found[w][-1].v_after))
         return "ok" if land else "does not land on the run's next sample"
 
@@ -344,8 +341,7 @@ class Bracket:
                         break
         if not points:
             return
-        P = len(points)
-        lengths = np.array([tau - ta for _, ta, _, tau, *_ in points])
+        P, lengths = len(points), np.array([tau - ta for _, ta, _, tau, *_ in points])
         n = max(2, math.ceil(lengths.max() / FREE_STEP))
         xs, _ = self._fn("_free_steps", n, P)(np.array([xa for _, _, xa, *_ in points]).T,
                                               np.repeat(lengths / n, n)[None, :])
@@ -363,9 +359,7 @@ class Bracket:
         if not tails:
             return {}
         ws = np.array(sorted(tails))
-        T = len(ws)
-        tl = np.array([tails[w][0] for w in ws])
-        spans = t1s[ws] - tl
+        T, spans = len(ws), t1s[ws] - np.array([tails[w][0] for w in ws])
         for w in ws[spans <= 0]:
             verdict[w] = "contact settles after the run's pressed sample"
         xl, plastic = self._fn("_lock", 0, T)(np.array([tails[w][1] for w in ws]).T)
@@ -451,8 +445,7 @@ def _build_lock(x, X, h, mass, forcing, contact: Contact) -> dict:
     """Sticking entry: the links locked (e^T a = 0, every other contact kept), the stopper carrying T_s = I e^T
     a_free; RK4 on (x, P), P = int T_s dt. ``_lock`` removes the relative rate (plastic, along M^-1 e: H
     unchanged) and returns the impulse that took."""
-    nx = x.numel()
-    nq = nx // 2
+    nx, nq = x.numel(), x.numel() // 2
     e, gap = contact.direction_sx(x), contact.gap_sx(x)
     a_free, minv_e = ca.solve(mass, forcing), ca.solve(mass, e)
     curvature = ca.dot(ca.jacobian(gap[1], x[:nq]).T, x[nq:])
