@@ -8,6 +8,7 @@ everywhere: x = (theta1 .. thetaN [rad], omega1 .. omegaN [rad/s]), N = ``Model.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import math
@@ -111,10 +112,22 @@ def scene_cache_dir() -> Path:
     return folder
 
 
+@functools.lru_cache(maxsize=1)
+def _generator_digest() -> bytes:
+    """sha256 over the derivation's and the templates' files, by name (read as files: the runtime never imports
+    ``derive``): an editable install whose derivation changed must not serve code an older one generated."""
+    root = GENERATED.parent
+    h = hashlib.sha256()
+    for f in sorted((root / "derive").glob("*.py")) + sorted((root / "templates").glob("*.jinja")):
+        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.digest()
+
+
 def scene_key(data: bytes) -> str:
-    """The cache key of a scene file: sha256 over the selfimpact version and the file's bytes (32 hex digits)."""
+    """The cache key of a scene file: sha256 over the selfimpact version, the generator's files
+    (``_generator_digest``) and the file's bytes (32 hex digits)."""
     version = metadata.version("selfimpact")
-    return hashlib.sha256(f"selfimpact {version}\0".encode() + data).hexdigest()[:32]
+    return hashlib.sha256(f"selfimpact {version}\0".encode() + _generator_digest() + data).hexdigest()[:32]
 
 
 def _generated_in(folder: Path) -> Path | None:

@@ -241,3 +241,31 @@ def test_generate_replaces_only_a_folder_it_wrote(tmp_path, capsys):
     _scene(twin)
     assert cli.main(["generate", str(path), str(twin / "mine.toml"), "--out", str(tmp_path / "two")]) == 2
     assert "both are scene 'mine'" in capsys.readouterr().err and not (tmp_path / "two").exists()
+
+
+def test_the_cache_key_follows_the_generator(tmp_path, monkeypatch):
+    """An editable install whose derivation changed must not serve a scene file's code from the cache made by the
+    older derivation: the key covers the derivation's and the templates' files (read as files), not only the
+    version and the scene's bytes."""
+    (tmp_path / "derive").mkdir()
+    (tmp_path / "templates").mkdir()
+    (tmp_path / "derive" / "lagrange.py").write_text("M = 1\n")
+    (tmp_path / "templates" / "step.c.jinja").write_text("int x;\n")
+    monkeypatch.setattr(runtime_model, "GENERATED", tmp_path / "generated")
+
+    def key():
+        runtime_model._generator_digest.cache_clear()
+        return runtime_model.scene_key(b"name = 'mine'\n")
+
+    try:
+        first = key()
+        assert key() == first                                      # deterministic
+        (tmp_path / "derive" / "lagrange.py").write_text("M = 2\n")
+        second = key()
+        (tmp_path / "templates" / "step.c.jinja").write_text("int y;\n")
+        third = key()
+        (tmp_path / "derive" / "notes.txt").write_text("not code\n")  # neither a module nor a template
+        assert len({first, second, third}) == 3 and key() == third
+        assert runtime_model.scene_key(b"name = 'other'\n") != third
+    finally:
+        runtime_model._generator_digest.cache_clear()
