@@ -139,8 +139,7 @@ class Bracket:
 
     def _round(self, tasks, t1s, x1s, p_run, found, verdict, entry, tails, spent, segs):
         """Free flight of every task to its window's next sample; where it closes the gap, the contact and its end.
-        Returns the tasks that continue from the ends. In a sticking entry a contact that settles, or closes too
-        slowly for its onset, ends the chain in ``tails``."""
+        Returns the tasks that continue from the ends (a sticking entry's last contact goes to ``tails``)."""
         fl = self._flights(tasks, t1s, verdict)
         if fl is None:
             return []
@@ -191,9 +190,8 @@ class Bracket:
         return "ok" if land else "does not land on the run's next sample"
 
     def _onsets(self, fl, ks, p_run, verdict, entry, tails, segs):
-        """Where each closing flight k in ``ks`` starts its contact: s_a, the root of the gap's cubic Hermite, and
-        the latest onset before it (``ONSETS``) whose torque leaks less than ONSET_LEAK of the window's impulse.
-        Too slow a closing in a sticking entry goes to ``tails`` (locked at the gap's zero)."""
+        """Where each closing flight k in ``ks`` starts its contact (s_a, the gap's Hermite root), and the first onset
+        before it (``ONSETS``) leaking under ONSET_LEAK; too slow a closing in a sticking entry goes to ``tails``."""
         dur, hf, sub = self.duration, fl.hf, fl.sub
         kk = fl.closes[ks].argmax(axis=1)
         sa = np.array([cubic_root((kk[i] + sub[k, kk[i], 0]) * hf[k], (kk[i] + sub[k, kk[i], 1]) * hf[k],
@@ -298,9 +296,8 @@ class Bracket:
         return nxt
 
     def _settle(self, pending, still, steps, traj, extra, t0, ws, entry, last, tails) -> list:
-        """The contacts of ``still`` (open at this window's end) that settle, in sticking entries, go to ``tails``:
-        pressed (law > 0) at the end and the gap rate below ``SETTLED`` of the closing speed over the window's last
-        ``STEPS_PER_DURATION`` steps (not just where an oscillation's rate passes zero). Returns the others."""
+        """The sticking entries' contacts of ``still`` that settle go to ``tails``: pressed (law > 0) at the end, gap
+        rate below ``SETTLED`` of the closing speed over the last ``STEPS_PER_DURATION`` steps. Returns the others."""
         rows = {k: r for r, (_, k, _) in enumerate(pending)}
         cand = [(i, k, o) for i, k, o in still if entry[ws[k]] and last[k][2][1] > 0]
         if not cand:
@@ -321,10 +318,8 @@ class Bracket:
         return [item for item in still if item not in cand] + out
 
     def _vouch(self, ws: list[int], t0s, x0s, t_lock: dict, segs, verdict) -> None:
-        """One plain pass of the run's integrator (``VOUCH_SAMPLES`` outputs) over each sticking entry w in ``ws``
-        from its first sample to the lock (the locked flight after it is judged by its landing, and a pass through
-        the pressed contact would cost most). Wherever the chain is in free flight the pass's state must agree with
-        it: angles to ``VOUCH_ANGLE`` rtol, rates to ``VOUCH_RATE`` of the window's fastest closing so far."""
+        """One plain pass of the run's integrator over each sticking entry in ``ws``, from its first sample to the lock
+        (not through the pressed contact, which would cost most), against the chain's free flights."""
         points = []                     # (w, t0 of the flight, x0, tau, rate scale, x of the pass)
         for w in ws:
             span = t_lock[w] - t0s[w]
@@ -353,8 +348,7 @@ class Bracket:
                 verdict[w] = "the run's integrator disagrees with the chain"
 
     def _land_locked(self, tails, t1s, x1s, verdict) -> dict[int, float]:
-        """Every tail locked (plastic on the relative rate left) and flown locked by RK4 to its window's pressed
-        sample, which it must land on (angles to ``LAND_ANGLE``, rates to ``LAND_RATE`` of the closing speed).
+        """Every tail locked (plastic) and flown locked by RK4 to its window's pressed sample, which it must land on.
         Returns per window the tail's impulse (contact, lock and the locked flight's stopper torque) [N m s]."""
         if not tails:
             return {}
@@ -442,9 +436,8 @@ def _build(integ: Integrator, contact: Contact, energy, momentum) -> dict:
 
 
 def _build_lock(x, X, h, mass, forcing, contact: Contact) -> dict:
-    """Sticking entry: the links locked (e^T a = 0, every other contact kept), the stopper carrying T_s = I e^T
-    a_free; RK4 on (x, P), P = int T_s dt. ``_lock`` removes the relative rate (plastic, along M^-1 e: H
-    unchanged) and returns the impulse that took."""
+    """The locked flight (e^T a = 0, every other contact kept, T_s = I e^T a_free) by RK4 on (x, P = int T_s dt);
+    ``_lock``: the relative rate removed along M^-1 e (H unchanged), and the impulse that took."""
     nx, nq = x.numel(), x.numel() // 2
     e, gap = contact.direction_sx(x), contact.gap_sx(x)
     a_free, minv_e = ca.solve(mass, forcing), ca.solve(mass, e)
