@@ -6,11 +6,15 @@ Output is deterministic: no dates, no absolute paths, no set iteration.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import difflib
+import errno
 import hashlib
 import json
-import shutil
+import os
 import tempfile
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -220,53 +224,176 @@ def render(scene: Scene) -> dict[str, str]:
 
 
 def check_destination(scene: Scene, out_root: Path) -> None:
-    """An external scene never replaces a shipped scene's folder: refuse ``generated/<shipped name>``
-    of the toolkit itself for any scene that is not that shipped scene. And a folder is replaced whole only if
-    the generator wrote it: refuse ``out_root/<scene>`` when it holds anything else (or is a file)."""
+    """Refuse to write ``out_root/<scene>`` unless the generator may replace it (``_in_the_way``); and an
+    external scene never replaces a shipped scene's folder in the toolkit's own generated/."""
     target = out_root / scene.name
-    foreign = _foreign(target, scene.ident) if target.exists() or target.is_symlink() else []
-    if foreign:
-        where = scene.path.name if scene.path else "<scene>"
-        shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
-        raise SceneError(f"{where}: name = {scene.name!r}: {target}/ exists and holds what the generator did not "
-                         f"write ({shown}); it would be replaced whole; allowed: a generated folder or a new "
-                         "one (move those files, rename the scene, or write elsewhere with --out DIR)")
+    where = scene.path.name if scene.path else "<scene>"
+    found = _in_the_way(target, scene.name)
+    if found is not None:
+        what = (f"{target} exists and is {found}" if found in NOT_A_FOLDER else
+                f"{target}/ exists and holds what the generator did not write {found}")
+        raise SceneError(f"{where}: name = {scene.name!r}: {what}; generate writes only into a new or empty folder "
+                         "or one it wrote for this scene, and never deletes a file of yours; allowed: move those "
+                         "files out, rename the scene, or write elsewhere with --out DIR")
     if (not scene.shipped and scene.name in scenes.shipped()
             and out_root.resolve() == GENERATED.resolve()):
-        where = scene.path.name if scene.path else "<scene>"
         raise SceneError(f"{where}: name = {scene.name!r}: the toolkit's generated/{scene.name}/ belongs to the "
                          f"shipped scene of that name and is never replaced; allowed: another name, or an "
                          "output folder of your own (--out DIR)")
 
 
-def _foreign(target: Path, name: str) -> list[str]:
-    """What in ``target`` the generator did not write: anything but its manifest.json, the <name>.* and <name>_*
-    files (``name``: the scene's identifier) and Python's __pycache__; the folder itself when it is a file, a
-    link or has no manifest."""
+MANIFEST = "manifest.json"
+NOT_A_FOLDER = ("a file, not a folder", "a link, not a folder")
+
+
+def generation(folder: Path, name: str) -> frozenset[str] | str:
+    """The file names of the generation for scene ``name`` that ``folder`` holds, read from its manifest.json
+    (the ``files`` it lists, and the manifest itself); or, when it is no such folder, why not (a phrase).
+    A manifest is the generator's when it is a JSON object whose ``scene`` is ``name`` and whose ``files`` is
+    a list of plain file names."""
+    try:
+        data = json.loads((folder / MANIFEST).read_text())
+    except FileNotFoundError:
+        return f"(no {MANIFEST})"
+    except (OSError, ValueError) as exc:
+        return f"({MANIFEST} is not the generator's: {getattr(exc, 'strerror', None) or exc})"
+    listed = data.get("files") if isinstance(data, dict) else None
+    if not isinstance(data, dict) or data.get("scene") != name:
+        scene = data.get("scene") if isinstance(data, dict) else None
+        return (f"({MANIFEST} is not the generator's for scene {name!r}"
+                + (f": it names scene {scene!r})" if isinstance(scene, str) else ")"))
+    if (not isinstance(listed, list)
+            or not all(isinstance(f, str) and f and Path(f).name == f and f not in (".", "..") for f in listed)):
+        return f"({MANIFEST} is not the generator's: its files = {_clip(listed)} is no list of file names)"
+    return frozenset([*listed, MANIFEST])
+
+
+def _clip(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _in_the_way(target: Path, name: str) -> str | None:
+    """Why the generator may not replace ``target`` (a phrase naming what it found), or None when it may: the
+    folder does not exist, is empty, or is a generation of scene ``name`` and nothing else. A generation holds
+    its manifest.json, the files the manifest lists (plain files, not links) and Python's __pycache__ of
+    the modules it lists; anything else in it (a file it does not list, a sub-folder, a link) is a user's and
+    is never deleted, so the folder is refused."""
+    if not (target.exists() or target.is_symlink()):
+        return None
     if target.is_symlink() or not target.is_dir():
-        return [f"{target.name} (not a folder)"]
-    if not (target / "manifest.json").is_file():
-        return ["no manifest.json"]
-    ours = lambda p: (p.is_file() and not p.is_symlink() and (p.name == "manifest.json" or  # noqa: E731
-                      p.name.startswith((f"{name}.", f"{name}_")))) or (p.name == "__pycache__" and p.is_dir())
-    return sorted(p.name for p in target.iterdir() if not ours(p))
+        return NOT_A_FOLDER[target.is_symlink()]
+    entries = sorted(target.iterdir())
+    if not entries:
+        return None
+    files = generation(target, name)
+    if isinstance(files, str):
+        return f"{files}; found: {_shown(entries)}"
+    foreign = [p for p in entries if not _ours(p, files)]
+    if foreign:
+        return f"({_shown(foreign)}): not listed in its {MANIFEST}"
+    return None
+
+
+def _ours(p: Path, files: frozenset[str]) -> bool:
+    if p.name == "__pycache__" and p.is_dir() and not p.is_symlink():
+        modules = {f.removesuffix(".py") for f in files if f.endswith(".py")}
+        return all(c.is_file() and not c.is_symlink() and c.suffix == ".pyc" and c.name.split(".")[0] in modules
+                   for c in p.iterdir())
+    return p.name in files and p.is_file() and not p.is_symlink()
+
+
+def _shown(paths: list[Path]) -> str:
+    names = [p.name + ("/" if p.is_dir() and not p.is_symlink() else "") for p in paths]
+    return ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
 
 
 def write(scene: Scene, out_root: Path = GENERATED) -> Path:
-    """Render completely, then replace ``out_root/<scene>`` in one move (nothing half-written)."""
+    """Render completely into a staging folder beside ``out_root/<scene>``, then put it in that folder's place
+    in one step (``_swap``), so that a reader sees the old generation or the new one, never a mix, and a
+    failure (a full disk) leaves the old one as it was. The folder it replaces is checked first
+    (``check_destination``) and again just before the swap; of the old generation only the files its
+    manifest lists are deleted."""
     check_destination(scene, out_root)
     files = render(scene)
     out_root.mkdir(parents=True, exist_ok=True)
     target = out_root / scene.name
-    with tempfile.TemporaryDirectory(dir=out_root, prefix=f".{scene.name}-") as tmp:
-        staging = Path(tmp) / scene.name
+    tmp = Path(tempfile.mkdtemp(dir=out_root, prefix=f".{scene.name}-"))
+    try:
+        staging = tmp / scene.name
         staging.mkdir()
         for name, text in files.items():
-            (staging / name).write_text(text)
-        if target.exists():
-            shutil.rmtree(target)
-        staging.rename(target)
+            with open(staging / name, "w") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+        check_destination(scene, out_root)        # rendering took seconds: the folder may have changed
+        _swap(staging, target)
+    finally:
+        _discard(tmp, scene.name, frozenset(files), target)
     return target
+
+
+def _swap(staging: Path, target: Path) -> None:
+    """Put ``staging`` in the place of ``target``; the old ``target``, if any, is left in ``staging``'s folder.
+    Onto no folder or an empty one this is a rename; onto a generation it is one exchange where the system
+    has it (Linux's renameat2 RENAME_EXCHANGE), elsewhere the old folder is renamed aside first and put back if
+    the new one cannot take its place."""
+    try:
+        os.rename(staging, target)
+        return
+    except OSError as exc:
+        if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+            raise
+    if _exchange(staging, target):
+        return
+    old = staging.parent / f"{target.name}.old"
+    os.rename(target, old)
+    try:
+        os.rename(staging, target)
+    except OSError:
+        os.rename(old, target)
+        raise
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths atomically (Linux renameat2 with RENAME_EXCHANGE); False where that call is missing
+    or the file system does not support it."""
+    try:
+        renameat2 = ctypes.CDLL(None, use_errno=True).renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    at_fdcwd, rename_exchange = -100, 2
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _discard(tmp: Path, name: str, wrote: frozenset[str], target: Path) -> None:
+    """Remove the staging folder ``tmp``: what this call wrote (``wrote``, before a swap) and the generation it
+    replaced (what its manifest lists, after one). Anything else found there (a file that appeared in the old
+    folder while it was replaced) is kept, and said."""
+    for folder in sorted(tmp.iterdir()):
+        listed = generation(folder, name)
+        names = wrote | (listed if isinstance(listed, frozenset) else frozenset())
+        for p in sorted(folder.iterdir()):
+            if _ours(p, names):
+                for c in (sorted(p.iterdir()) if p.is_dir() else []):
+                    with contextlib.suppress(OSError):
+                        c.unlink()
+                with contextlib.suppress(OSError):
+                    p.rmdir() if p.is_dir() else p.unlink()
+        with contextlib.suppress(OSError):
+            folder.rmdir()
+    try:
+        tmp.rmdir()
+    except OSError:
+        warnings.warn(f"{target}/: files the generator did not write appeared in it while it was replaced; they "
+                      f"are kept in {tmp}/", scenes.SceneWarning, stacklevel=3)
 
 
 def stale(scene: Scene, out_root: Path = GENERATED) -> list[str]:

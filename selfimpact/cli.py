@@ -14,6 +14,9 @@ from selfimpact import cli_runtime
 from selfimpact.sweep import cli as sweep_cli
 from selfimpact.usage import UsageError
 
+#: the exit code of a verb that could not write (or read) a file: simulate's EXIT_SAVE
+EXIT_WRITE = cli_runtime.EXIT_SAVE
+
 
 def _cmd_derive(args: argparse.Namespace) -> int:
     from selfimpact.derive import check
@@ -134,26 +137,60 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", scene.SceneWarning)
         try:
-            scenes = [scene.load(n) for n in names]  # validate every scene before writing anything
+            scenes = [scene.load(_scene_argument(n, scene)) for n in names]  # every scene before writing anything
             roots = [_out_root(args.out, sc, emit) for sc in scenes]
-            for i, (sc, root) in enumerate(zip(scenes, roots)):
-                emit.check_destination(sc, root)
-                twin = next((j for j in range(i) if (roots[j] / scenes[j].name).resolve()
-                             == (root / sc.name).resolve()), None)
-                if twin is not None:
-                    raise scene.SceneError(f"{names[i]} and {names[twin]}: both are scene {sc.name!r} and would "
-                                           f"write {root / sc.name}/; allowed: each scene of one call its own name")
+            if not (args.check or args.report):     # those two write nothing
+                _check_destinations(names, scenes, roots, emit, scene.SceneError, args.out is not None)
         except scene.SceneError as exc:
             raise UsageError(str(exc)) from exc
+        except OSError as exc:    # a folder in the way that cannot be read
+            raise UsageError(f"--out {str(args.out or './generated')!r}: cannot read {exc.filename!r} "
+                             f"({exc.strerror or exc}); allowed: a folder you can read and write") from None
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
     try:
         return _generate(args, scenes, roots, emit)
     except printers.UnsupportedFunction as exc:
         raise UsageError(str(exc)) from exc
-    except OSError as exc:
-        raise UsageError(f"--out {str(args.out or './generated')!r}: cannot write there "
-                         f"({exc.strerror or exc}); allowed: a folder you can write to") from None
+
+
+def _scene_argument(text: str, scene) -> str:
+    """A scene argument as the scene reader takes it: a scene file (``*.toml``, which must exist) or a shipped
+    scene's name (a scene name, never a path: ``../x`` would read ``scenes/../x.toml``)."""
+    if text.endswith(".toml"):
+        if "\0" in text or not Path(text).is_file():
+            raise scene.SceneError(f"{text!r}: no such scene file; allowed: a shipped scene name "
+                                   f"({', '.join(scene.shipped())}) or a scene file SCENE.toml")
+        return text
+    if not scene.NAME.fullmatch(text) or text not in scene.shipped():
+        raise scene.SceneError(f"{text!r}: no shipped scene of that name; allowed: a shipped scene name "
+                               f"({', '.join(scene.shipped())}) or a scene file SCENE.toml")
+    return text
+
+
+def _check_destinations(names, scenes, roots, emit, SceneError, given: bool) -> None:
+    """Refuse, before anything is written, an output folder that cannot be made or written, two scenes of one
+    call that would write one folder, and a folder in the way that the generator may not replace
+    (``emit.check_destination``). ``given``: the roots are --out's."""
+    for root in dict.fromkeys(roots):
+        made = next(p for p in (root, *root.parents) if p.exists() or p.is_symlink() or p == Path(p.anchor))
+        label = f"--out {str(root)!r}" if given else f"{root}/"
+        if not made.is_dir():
+            raise SceneError(f"{label}: {made} is a file, not a folder; allowed: a folder, or a new one in a folder")
+        if not os.access(made, os.W_OK | os.X_OK):
+            raise SceneError(f"{label}: {'it' if made == root else made} is not writable; allowed: a folder you "
+                             "can write to")
+    seen: dict[Path, int] = {}
+    for i, (sc, root) in enumerate(zip(scenes, roots)):
+        folder = (root / sc.name).resolve()
+        if folder in seen:
+            j = seen[folder]
+            raise SceneError(f"{names[j]} and {names[i]}: both are scene {sc.name!r} and would write "
+                             f"{root / sc.name}/ (the second would replace the first); allowed: each scene of one "
+                             "call its own name (rename one, or generate them with different --out folders)")
+        seen[folder] = i
+    for sc, root in zip(scenes, roots):
+        emit.check_destination(sc, root)
 
 
 def _out_root(out: Path | None, sc, emit) -> Path:
@@ -196,9 +233,26 @@ def _generate(args: argparse.Namespace, scenes, roots, emit) -> int:
                 print(f"{name:<14} {target:<7} {cells}")
         print("\n(operation counts after CSE, SymPy count_ops; '-': not emitted for that scene)")
         return 0
+    import warnings
+
+    done = []
     for sc, root in zip(scenes, roots):
         t0 = time.perf_counter()
-        out = emit.write(sc, root)
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                out = emit.write(sc, root)
+        except emit.SceneError as exc:    # the folder changed while the scene was rendered
+            raise UsageError(str(exc)) from None
+        except OSError as exc:     # not bad input (that was refused above): a full disk, a folder gone read-only
+            before = f"; written before it: {', '.join(done)}" if done else ""
+            print(f"selfimpact generate: error: {root / sc.name}/ could not be written ({exc.strerror or exc}); "
+                  f"nothing was changed there{before}; allowed: a folder you can write to, with free space",
+                  file=sys.stderr)
+            return EXIT_WRITE
+        for w in caught:
+            print(f"warning: {w.message}", file=sys.stderr)
+        done.append(sc.name)
         print(f"{sc.name}: wrote {_shown(out)}{os.sep} in {time.perf_counter() - t0:.1f} s")
     return 0
 
@@ -432,6 +486,9 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(f"selfimpact {args.verb}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:    # a file that could not be written (a full disk, a read-only folder) or read
+        print(f"selfimpact {args.verb}: error: {exc}", file=sys.stderr)
+        return EXIT_WRITE
 
 
 def entry() -> None:
