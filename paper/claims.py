@@ -19,6 +19,7 @@ import numpy as np
 from selfimpact import analysis
 from selfimpact.runtime.model import Model
 
+from . import output
 from . import values as pv
 from .study import WINDOWS, cycles_upto, energy_at, energy_scan, horizon_of, long_run, plastic_cycles, window
 
@@ -528,22 +529,30 @@ def plastic_rows(run, model: Model) -> list[Claim]:
 
 
 def write_tables(outcomes: dict, rows: list[Claim], out: Path) -> None:
-    with open(out / "claims.csv", "w", newline="") as fh:
+    """claims.csv, sensitivity.csv and chi06_readings.csv, each written whole or not at all (``output``)."""
+    def claims_rows(fh):
         w = csv.writer(fh)
         w.writerow(["where", "claim", "paper", "measured", "verdict", "reason"])
         for r in rows:
             w.writerow([r.where, r.claim, r.paper, r.measured, r.verdict, r.reason])
-    with open(out / "sensitivity.csv", "w", newline="") as fh:
+
+    def sensitivity_rows(fh):
         w = csv.writer(fh)
         sens = sensitivity(outcomes)
         w.writerow(["run"] + SENS_KEYS)
         for name, v in sens.items():
             w.writerow([name] + ["" if v[k] is None else v[k] for k in SENS_KEYS])
-    with open(out / "chi06_readings.csv", "w", newline="") as fh:
+
+    def readings_rows(fh):
         readings = chi06_readings(outcomes["chi=0.6"].run)
         w = csv.DictWriter(fh, fieldnames=list(readings[0]))
         w.writeheader()
         w.writerows(readings)
+
+    texts = {name: output.csv_text(rows_of) for name, rows_of in (
+        ("claims.csv", claims_rows), ("sensitivity.csv", sensitivity_rows), ("chi06_readings.csv", readings_rows))}
+    for name, text in texts.items():
+        output.write_text(out / name, text)
 
 
 def horizon_section(outcomes: dict) -> list[str]:
@@ -576,7 +585,8 @@ def report(outcomes: dict, rows: list[Claim], figures: list, quick: bool, wall: 
         "",
         "Model: scene `paper` (uniform rods m = 0.1 kg, l = 0.1 m; k = 1e12 N m/rad, r = 1e10; c from chi by eq 17), "
         "compliant contact with the adhesion cut (eqs 15-16 in tanh form), CVODES BDF rtol 1e-10 / atol 1e-12, "
-        "output every 1 ms, impacts measured from the samples either side (re-integrated where that is not clean), sticking mode on. chi = 0 is run as chi = 1e-3 "
+        "output every 1 ms, impacts measured from the samples either side (re-integrated where that is not clean), "
+        "sticking mode on. chi = 0 is run as chi = 1e-3 "
         "(no finite damping gives chi = 0). Initial condition (-1, -1, 0, 0) unless stated."
         + (" Quick mode: horizons of 4-8 s instead of 20-100 s; the claims that need a longer horizon are "
            "marked `not judged (horizon)`." if quick else ""),

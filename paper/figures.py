@@ -14,6 +14,7 @@ from selfimpact import analysis
 from selfimpact.runtime.integrate import Integrator
 from selfimpact.runtime.model import Model
 
+from . import output
 from . import values as pv
 from .study import energy_scan, horizon_of, long_run, plastic_cycles
 
@@ -36,13 +37,16 @@ def _plt():
 
 
 def _save(fig, out: Path, name: str, caption: str, number: str, **data) -> Figure:
+    """The figure as ``out/<name>.png`` and its data as ``out/<name>.npz``, each written whole or not at all
+    (``output.write``: a full disk leaves the previous file, never an npz with some of its arrays)."""
     plt = _plt()
-    fig.tight_layout()
-    path = out / f"{name}.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    npz = out / f"{name}.npz"
-    np.savez_compressed(npz, **{k: np.asarray(v) for k, v in data.items()})
+    try:
+        fig.tight_layout()
+        path = output.write(out / f"{name}.png", lambda fh: fig.savefig(fh, format="png", dpi=100))
+    finally:
+        plt.close(fig)
+    arrays = {k: np.asarray(v) for k, v in data.items()}
+    npz = output.write(out / f"{name}.npz", lambda fh: np.savez_compressed(fh, **arrays))
     return Figure(number, path, npz, caption)
 
 

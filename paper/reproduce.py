@@ -25,6 +25,7 @@ from pathlib import Path
 from selfimpact.runtime.model import Model
 from selfimpact.runtime.simulate import Run, SimulationError, simulate
 
+from . import output
 from . import values as pv
 from .energy_levels import same_energy_state
 
@@ -147,24 +148,26 @@ def _cost(job: Job) -> float:
 
 
 def reproduce(out_dir: str | Path, quick: bool = False, workers: int | None = None, progress=None) -> Path:
-    """Run everything, write ``out_dir/REPORT.md``, figures (PNG) and their data (CSV/npz)."""
+    """Run everything, write ``out_dir/REPORT.md``, figures (PNG) and their data (CSV/npz). Each file is
+    written whole or not at all, REPORT.md last; a file that cannot be written raises ``output.WriteError``
+    naming it (a folder that cannot take a file, before any run)."""
     from . import claims
     from . import figures as paper_figures
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output.check_folder(Path(out_dir))      # before the runs, not after them
     jobs = plan(quick)
     start = time.perf_counter()
     outcomes = run_all(jobs, workers, progress)
     wall = time.perf_counter() - start
     model = _model()
     start = time.perf_counter()
-    figures = paper_figures.draw_all(outcomes, model, out, quick)
-    rows = claims.judge(outcomes, model, quick)
-    post = time.perf_counter() - start
-    text = claims.report(outcomes, rows, figures, quick, wall, workers or os.cpu_count() or 1, post)
-    tmp = out / ".REPORT.md.tmp"
-    tmp.write_text(text)
-    tmp.replace(out / "REPORT.md")
-    claims.write_tables(outcomes, rows, out)
-    return out / "REPORT.md"
+    try:
+        figures = paper_figures.draw_all(outcomes, model, out, quick)
+        rows = claims.judge(outcomes, model, quick)
+        post = time.perf_counter() - start
+        text = claims.report(outcomes, rows, figures, quick, wall, workers or os.cpu_count() or 1, post)
+        claims.write_tables(outcomes, rows, out)
+        return output.write_text(out / "REPORT.md", text)     # last: a new REPORT.md means every file is new
+    except output.WriteError as exc:
+        raise output.WriteError(f"{exc}; the report is incomplete: {out / 'REPORT.md'} was not written by this "
+                                "run") from exc
