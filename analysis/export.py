@@ -90,6 +90,9 @@ def check_path(path: str | Path, suffixes: tuple[str, ...], force: bool = False,
         raise ExportError(f"{name} {str(path)!r}: folder {str(folder)!r} is not writable")
     targets = [path, impacts_path(path)] if path.suffix.lower() == ".csv" else [path]
     for existing in targets:
+        if existing.exists() and not existing.is_file():
+            raise ExportError(f"{name} {str(path)!r}: {str(existing)!r} exists and is not a file (a folder?); "
+                              "--force replaces files only: choose another name")
         if existing.exists() and not force:
             raise ExportError(f"{name} {str(path)!r}: {str(existing)!r} exists; add --force (force=True) to "
                               "replace it, or choose another name")

@@ -61,6 +61,10 @@ def check_output(path: str | Path, name: str = "output") -> Path:
         raise OutputError(f"{name} {str(path)!r}: folder {str(folder)!r} does not exist")
     if not os.access(folder, os.W_OK):
         raise OutputError(f"{name} {str(path)!r}: folder {str(folder)!r} is not writable")
+    for target in (path, sidecar_path(path)):
+        if os.path.lexists(target) and not target.is_file():
+            raise OutputError(f"{name} {str(path)!r}: {str(target)!r} exists and is not a file (a folder?); --force "
+                              "replaces files only: choose another name")
     return folder
 
 

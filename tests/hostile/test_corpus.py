@@ -96,6 +96,18 @@ def test_cli_refuses_outputs(out, words, tmp_path, capsys, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("flag, name", [("--csv", "runs.csv"), ("--csv", "runs_impacts.csv"), ("--mat", "runs.mat"),
+                                        ("--out", "runs.npz")])
+def test_an_output_that_is_a_folder_is_refused_before_the_run(flag, name, tmp_path, capsys, monkeypatch):
+    """A folder where a file would go, even with --force: refused at once (a --csv folder failed after the run)."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / name).mkdir()
+    target = name if flag != "--csv" else "runs.csv"
+    code, out, err = _cli(["simulate", "paper", *SHORT, flag, target, "--force"], capsys)
+    assert code == 2 and "not a file" in err + out and "Traceback" not in err + out and "checks:" not in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
+
+
 def test_a_folder_named_like_a_shipped_scene_is_not_loaded(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     evil = tmp_path / "paper"
@@ -300,5 +312,5 @@ def test_api_takes_numpy_scalars(paper):
 
 def test_the_corpus_is_large():
     n = (len(REFUSED_CLI) + len(REFUSED_SCENES) + 3 + 1 + len(FLAGGED_CLI) + len(CORRECT_CLI) + 1 + 2 + 2
-         + len(BAD_VALUES) * 4 + 9 + 8 + 8 + 21 + 2 + 3 + 2)
+         + len(BAD_VALUES) * 4 + 9 + 8 + 8 + 21 + 2 + 3 + 2 + 4)
     assert n >= 150, n
