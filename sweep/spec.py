@@ -26,6 +26,7 @@ import itertools
 import json
 import math
 import re
+import sys
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -49,6 +50,7 @@ MAX_T_END = 1e4            # s
 ANGLE_LIMIT = 2 * math.pi  # rad, on every start angle
 RATE_LIMIT = 1e3           # rad/s, on every start rate
 SCENE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
+NAME_LIMIT = 100           # characters of a spec's name, which names the dataset folder (sweep-<name>)
 
 
 def is_start(name: str) -> bool:
@@ -235,11 +237,14 @@ def load(path: str | Path) -> Spec:
 
 def parse(data: dict, source: str = "<spec>") -> Spec:
     _known(data, TOP_KEYS, "")
-    name = _text(data.get("name", Path(source).stem), "name")
+    if "name" in data:
+        name = _folder_name(_text(data["name"], "name"), "name")
+    else:
+        name = _folder_name(_text(Path(source).stem, "name (the spec's file name)"), "name (the spec's file name)")
     scene = _scene(_text(data.get("scene"), "scene"), source)
     mode = data.get("mode", "compliant")
     if mode not in MODES:
-        raise SpecError(f"mode = {mode!r}: allowed {' | '.join(MODES)}")
+        raise SpecError(f"mode = {_show(mode)}: allowed {' | '.join(MODES)}")
     t_end = _number(data.get("t_end"), "t_end", lambda v: 0 < v <= MAX_T_END, f"0 < t_end <= {MAX_T_END:g} s")
     x0 = data.get("x0")
     if x0 is not None:
@@ -248,7 +253,7 @@ def parse(data: dict, source: str = "<spec>") -> Spec:
     for key, value in settings.items():
         _check_axis_name(key, "settings")
         if is_start(key) or key in SOLVER_AXES:
-            raise SpecError(f"settings.{key} = {value!r}: {key} is not a scene parameter; put start coordinates "
+            raise SpecError(f"settings.{key} = {_show(value)}: {key} is not a scene parameter; put start coordinates "
                             "in x0 and solver options in [solver]")
         _number(value, f"settings.{key}", math.isfinite, "a finite number")
     solver = _solver(_table(data.get("solver", {}), "solver"))
@@ -277,44 +282,72 @@ def parse(data: dict, source: str = "<spec>") -> Spec:
     quick = _quick(_table(data.get("quick", {}), "quick"), t_end)
     figures = data.get("figures", [])
     if not (isinstance(figures, list) and all(f in FIGURE_KEYS for f in figures)):
-        raise SpecError(f"figures = {figures!r}: allowed a list of {', '.join(FIGURE_KEYS)}")
+        raise SpecError(f"figures = {_show(figures)}: allowed a list of {', '.join(FIGURE_KEYS)}")
     return Spec(name, scene, mode, t_end, x0, tuple(sorted(settings.items())), tuple(sorted(solver.items())),
                 grid, sample, record, quick, tuple(figures), str(data.get("description", "")), source)
+
+
+def _show(value, limit: int = 80) -> str:
+    """``repr(value)``, cut to ``limit`` characters: a message stays one readable line whatever the spec holds."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit - 3]}... ({len(text)} characters)"
+
+
+def _key(name: str) -> str:
+    """A key as the spec wrote it, quoted (and cut) when it is not a plain short name."""
+    return name if re.match(r"^[A-Za-z0-9_.]{1,40}$", name) else _show(name, 40)
 
 
 def _known(table: dict, allowed: tuple[str, ...], where: str) -> None:
     for key in table:
         if key not in allowed:
-            raise SpecError(f"{where}{key} = {table[key]!r}: unknown key; allowed {', '.join(allowed)}")
+            raise SpecError(f"{where}{_key(key)} = {_show(table[key])}: unknown key; allowed {', '.join(allowed)}")
 
 
 def _text(value, key: str) -> str:
     if not isinstance(value, str) or not value.strip():
-        raise SpecError(f"{key} = {value!r}: allowed a non-empty string")
+        raise SpecError(f"{key} = {_show(value)}: allowed a non-empty string")
     return value.strip()
+
+
+def _folder_name(value: str, key: str) -> str:
+    """A name that becomes one path component (the default dataset folder ``sweep-<name>``): refused when it
+    could name another place (a separator, '..'), cannot be a file name (NUL, over the length) or would garble
+    a terminal (control characters)."""
+    problem = ("holds a path separator" if "/" in value or "\\" in value else
+               "holds '..'" if ".." in value else
+               "holds a NUL character" if "\x00" in value else
+               "holds a control character" if not value.isprintable() else
+               f"has {len(value)} characters" if len(value) > NAME_LIMIT else
+               f"has {len(value.encode())} bytes in UTF-8" if len(value.encode()) > 2 * NAME_LIMIT else None)
+    if problem:
+        raise SpecError(f"{key} = {_show(value)}: {problem}; allowed 1 to {NAME_LIMIT} printable characters "
+                        "without / \\ or '..' (the name is the dataset folder sweep-<name>)")
+    return value
 
 
 def _table(value, key: str) -> dict:
     if not isinstance(value, dict):
-        raise SpecError(f"{key} = {value!r}: allowed a table ([{key}])")
+        raise SpecError(f"{key} = {_show(value)}: allowed a table ([{key}])")
     return value
 
 
 def _number(value, key: str, ok, allowed: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not ok(value):
-        raise SpecError(f"{key} = {value!r}: allowed {allowed}")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or abs(value) > sys.float_info.max or \
+            not math.isfinite(value) or not ok(float(value)):   # TOML integers are unbounded: 10**400 is one
+        raise SpecError(f"{key} = {_show(value)}: allowed {allowed}")
     return float(value)
 
 
 def _integer(value, key: str, lo: int, hi: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise SpecError(f"{key} = {value!r}: allowed an integer {lo}..{hi}")
+        raise SpecError(f"{key} = {_show(value)}: allowed an integer {lo}..{hi}")
     return value
 
 
 def _state(value, key: str) -> tuple[float, ...]:
     if not (isinstance(value, list) and len(value) % 2 == 0 and 2 <= len(value) <= 2 * MAX_LINKS):
-        raise SpecError(f"{key} = {value!r}: allowed the scene's state: an angle, then a rate, per link "
+        raise SpecError(f"{key} = {_show(value)}: allowed the scene's state: an angle, then a rate, per link "
                         "[theta1, theta2, omega1, omega2] for two links")
     n = len(value) // 2
     names = [f"theta{i + 1}" for i in range(n)] + [f"omega{i + 1}" for i in range(n)]
@@ -355,7 +388,7 @@ def _start_value(value, key: str, name: str) -> float:
 
 def _check_axis_name(name: str, where: str) -> None:
     if not re.match(r"^[A-Za-z_][A-Za-z0-9_]{0,31}(\.[A-Za-z_][A-Za-z0-9_]{0,31})?$", name):
-        raise SpecError(f"{where}.{name}: not a parameter name; allowed letters, digits and _ (a stopper's "
+        raise SpecError(f"{where}.{_key(name)}: not a parameter name; allowed letters, digits and _ (a stopper's "
                         "parameter: <stopper>.<name>, e.g. knee.chi)")
     if re.match(r"^(theta|omega|phi)[0-9]+$", name) and not is_start(name):
         raise SpecError(f"{where}.{name}: not a start coordinate; allowed theta1 .. theta{MAX_LINKS}, omega1 .. "
@@ -393,7 +426,7 @@ def _axis(name: str, value) -> Axis:
         n = _integer(value["num"], f"{key}.num", 1, MAX_POINTS)
         scale = value.get("scale", "linear")
         if scale not in ("linear", "log"):
-            raise SpecError(f"{key}.scale = {scale!r}: allowed linear | log")
+            raise SpecError(f"{key}.scale = {_show(scale)}: allowed linear | log")
         import numpy as np  # here, see _draw
 
         if scale == "log":
@@ -408,7 +441,7 @@ def _axis(name: str, value) -> Axis:
         return Axis(name, tuple(vals))
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return Axis(name, (_axis_value(name, value, key),))
-    raise SpecError(f"{key} = {value!r}: allowed a number, a list of numbers or {{start, stop, num[, scale]}}")
+    raise SpecError(f"{key} = {_show(value)}: allowed a number, a list of numbers or {{start, stop, num[, scale]}}")
 
 
 def _sampling(value) -> Sampling:
@@ -416,7 +449,7 @@ def _sampling(value) -> Sampling:
     _known(s, ("method", "n", "seed", "ranges"), "sample.")
     method = s.get("method", "lhs")
     if method not in METHODS:
-        raise SpecError(f"sample.method = {method!r}: allowed {' | '.join(METHODS)}")
+        raise SpecError(f"sample.method = {_show(method)}: allowed {' | '.join(METHODS)}")
     n = _integer(s.get("n"), "sample.n", 1, MAX_POINTS)
     seed = _integer(s.get("seed", 0), "sample.seed", 0, 2**63 - 1)
     ranges = []
@@ -424,10 +457,10 @@ def _sampling(value) -> Sampling:
         _check_axis_name(name, "sample.ranges")
         key = f"sample.ranges.{name}"
         if not (isinstance(bounds, list) and len(bounds) == 2):
-            raise SpecError(f"{key} = {bounds!r}: allowed [low, high]")
+            raise SpecError(f"{key} = {_show(bounds)}: allowed [low, high]")
         lo, hi = (_axis_value(name, b, f"{key}[{i}]") for i, b in enumerate(bounds))
         if not lo < hi:
-            raise SpecError(f"{key} = {bounds!r}: allowed low < high")
+            raise SpecError(f"{key} = {_show(bounds)}: allowed low < high")
         if name in INT_SOLVER:
             raise SpecError(f"{key}: {name} is an integer option; allowed in [grid] only")
         ranges.append((name, lo, hi))
