@@ -9,11 +9,7 @@ run's key. The same code runs on a LocalCluster (``connect(None, n)``) or on a s
 
 from __future__ import annotations
 
-import contextlib
-import logging
 import math
-import os
-import re
 import sys
 import time
 from collections import Counter
@@ -21,59 +17,15 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from . import dataset, task
+from .atomic import why
+from .cluster import ClusterError, check_address, check_timeout, connect
 from .spec import SOLVER_KEYS, START, Point, Spec, SpecError, point_key, start_coordinates
 
+__all__ = ["ClusterError", "Outcome", "Progress", "check_address", "check_dataset", "check_timeout", "connect",
+           "meta", "prepare", "run"]
+
 MAX_ATTEMPTS = 3
-ADDRESS = re.compile(r"^(?:(tcp|tls)://)?(\[[0-9A-Fa-f:]+\]|[A-Za-z0-9.-]+):(\d{1,5})$")
 FAILED = ("error", "fail")
-
-
-class ClusterError(Exception):
-    """The scheduler address is malformed or no scheduler answered there."""
-
-
-def check_address(address: str) -> str:
-    m = ADDRESS.match(address.strip())
-    if not m or not 1 <= int(m.group(3)) <= 65535:
-        raise ClusterError(f"--scheduler {address!r}: allowed [tcp://|tls://]HOST:PORT with PORT 1..65535, "
-                           "e.g. tcp://127.0.0.1:8786")
-    return f"{m.group(1) or 'tcp'}://{m.group(2)}:{m.group(3)}"
-
-
-@contextlib.contextmanager
-def connect(scheduler: str | None, workers: int | None, *, timeout: float = 20.0):
-    """A dask Client: to the scheduler at ``scheduler`` (waiting for ``workers`` workers when given), or to
-    a new LocalCluster of ``workers`` processes (default: one per core), one thread each, on 127.0.0.1."""
-    from distributed import Client, LocalCluster
-
-    cluster = None
-    if scheduler:
-        address = check_address(scheduler)
-        try:
-            client = Client(address, timeout=f"{timeout}s")
-        except (OSError, TimeoutError) as exc:
-            raise ClusterError(f"--scheduler {scheduler!r}: no dask scheduler answered within {timeout:g} s "
-                               f"({exc.__class__.__name__}); allowed the address of a running scheduler, "
-                               "e.g. tcp://127.0.0.1:8786") from None
-        if workers:
-            try:
-                client.wait_for_workers(workers, timeout=timeout)
-            except TimeoutError:
-                have = len(client.scheduler_info(n_workers=-1)["workers"])
-                client.close()
-                raise ClusterError(f"--workers {workers}: the scheduler at {address} has {have} workers after "
-                                   f"{timeout:g} s; allowed at most the workers it has") from None
-    else:
-        n = workers or os.cpu_count() or 1
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
-        client = Client(cluster)
-    try:
-        yield client
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 @dataclass
@@ -133,7 +85,7 @@ def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
     """Check every point against the scene before anything runs (exit 2 material: SpecError) and build the
     identity part of each row. Returns the scene's parameter names and one identity dict per point."""
     from selfimpact.runtime import SettingError, SolverOptions
-    from selfimpact.runtime.simulate import check_engine, check_start
+    from selfimpact.runtime.simulate import check_engine, check_horizon, check_start
 
     try:
         model = task.model(spec.scene)
@@ -156,10 +108,17 @@ def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
         try:
             params = model.parameters(dict(p.settings))
             values = params.values
-            check_engine(model, spec.mode, SolverOptions(**dict(p.solver)).check())
+            options = SolverOptions(**dict(p.solver)).check()
+            check_horizon(p.t_end, options.dt_out)     # a run without one output interval is no run
+            check_engine(model, spec.mode, options)
             check_start(model, params, list(p.x0))
         except SettingError as exc:
             raise SpecError(f"{where}: {exc}") from None
+        except (ArithmeticError, ValueError, RuntimeError) as exc:   # the model could not take these values
+            shown = ", ".join(f"{k} = {v:g}" for k, v in p.settings) or "the scene's own"
+            raise SpecError(f"{where}: the scene {spec.scene!r} cannot be set up with settings {shown} "
+                            f"({exc.__class__.__name__}: {str(exc).strip()[:200]}); allowed settings the scene's "
+                            "model accepts (selfimpact simulate SCENE --set NAME=VALUE tries one)") from None
         key = point_key(spec, p)
         if key in seen:
             raise SpecError(f"{where}: the same run as point {seen[key]}; allowed each run once (repeated values "
@@ -184,26 +143,48 @@ def meta(spec: Spec, planned: int) -> dict:
             "planned": planned, "spec": spec.source and Path(spec.source).name}
 
 
+def check_dataset(spec: Spec, points: list[Point], out: str | Path, identities: list[dict], schema=None, *,
+                  resume: bool = False, force: bool = False) -> dataset.Found:
+    """Refuse, reading only and before a cluster starts, an output folder the sweep cannot use (DatasetError):
+    one ``dataset.check`` refuses, or a resumed dataset holding runs this plan does not name."""
+    found = dataset.check(out, meta(spec, len(points)), schema, resume=resume, force=force)
+    foreign = found.keys - {r["key"] for r in identities} if resume else set()
+    if foreign:
+        raise dataset.DatasetError(
+            f"--resume into {str(out)!r}: the dataset holds {len(foreign)} runs that this plan does not name "
+            "(another spec, --quick or --stride?); allowed --resume with the same plan or one that contains "
+            "it, else --force or another --out")
+    return found
+
+
+def schema(names: list[str], points: list[Point]):
+    """The runs schema of a plan: the scene's parameters and its links (from the points' starts)."""
+    return dataset.run_schema(names, len(points[0].x0) // 2 if points else 2)
+
+
 def run(spec: Spec, points: list[Point], client, out: str | Path, *, resume: bool = False, force: bool = False,
         flush_seconds: float = 5.0, stream=None, on_row=None) -> Outcome:
     """Run ``points`` on ``client`` into the dataset at ``out``. ``on_row(row)`` is called after each result
-    (tests use it to kill a worker mid-sweep)."""
+    (tests use it to kill a worker mid-sweep). DatasetError before anything runs (the folder, the plan);
+    WriteError when a part cannot be written (the sweep stops: what was written before is kept)."""
     from distributed import as_completed
 
     stream = stream or sys.stderr
     names, identities = prepare(spec, points)
-    writer = dataset.Writer(out, meta(spec, len(points)), dataset.run_schema(names, len(points[0].x0) // 2 if points
-                                                                             else 2), resume=resume, force=force)
+    run_schema = schema(names, points)
+    check_dataset(spec, points, out, identities, run_schema, resume=resume, force=force)
+    writer = dataset.Writer(out, meta(spec, len(points)), run_schema, resume=resume, force=force)
     try:
-        planned_keys = {r["key"] for r in identities}
-        foreign = writer.keys - planned_keys
-        if foreign:
-            raise dataset.DatasetError(
-                f"--resume into {str(out)!r}: the dataset holds {len(foreign)} runs that this plan does not name "
-                "(another spec, --quick or --stride?); allowed --resume with the same plan or one that contains "
-                "it, else --force or another --out")
+        foreign = writer.keys - {r["key"] for r in identities}
+        if foreign:   # the folder changed between the check and the lock
+            raise dataset.DatasetError(f"--resume into {str(out)!r}: the dataset holds {len(foreign)} runs that this "
+                                       "plan does not name; allowed --resume with the same plan, else --force")
         if spec.source and Path(spec.source).is_file():
-            dataset.copy_atomic(Path(spec.source), writer.folder / "spec.toml")
+            try:
+                dataset.copy_atomic(Path(spec.source), writer.folder / "spec.toml")
+            except OSError as exc:
+                raise dataset.WriteError(f"{writer.folder / 'spec.toml'}: could not be written "
+                                         f"({why(exc)}); nothing was run") from None
         todo = [(p, r) for p, r in zip(points, identities) if r["key"] not in writer.keys]
         outcome = Outcome(planned=len(points), skipped=len(points) - len(todo))
         info = client.scheduler_info(n_workers=-1)
@@ -222,6 +203,7 @@ def run(spec: Spec, points: list[Point], client, out: str | Path, *, resume: boo
             attempts[ident["key"]] = 1
         pending_rows, pending_arrays, last_flush = [], [], time.perf_counter()
         queue = as_completed(list(by_future))
+        broken = False   # a part could not be written: stop, and do not try again on the way out
         try:
             for fut in queue:
                 p, ident = by_future.pop(fut)
@@ -250,13 +232,22 @@ def run(spec: Spec, points: list[Point], client, out: str | Path, *, resume: boo
                 outcome.verdicts[row["verdict"]] += 1
                 outcome.failed += row["verdict"] in FAILED
                 if time.perf_counter() - last_flush >= flush_seconds or not by_future:
-                    writer.append(pending_rows, pending_arrays)
+                    rows, arrays_now = pending_rows, pending_arrays
                     pending_rows, pending_arrays, last_flush = [], [], time.perf_counter()
+                    broken = True
+                    try:
+                        writer.append(rows, arrays_now)
+                    except dataset.WriteError as exc:
+                        lost, left = outcome.done - writer.written, len(by_future)
+                        raise dataset.WriteError(f"{exc} ({lost} finished runs were not written, {left} not "
+                                                 "run)") from None
+                    broken = False
                 progress.update(outcome.done, outcome.failed, final=not by_future)
                 if on_row is not None:
                     on_row(row)
         finally:
-            writer.append(pending_rows, pending_arrays)   # whatever arrived is kept, even on Ctrl-C
+            if not broken:
+                writer.append(pending_rows, pending_arrays)   # whatever arrived is kept, even on Ctrl-C
             for f in by_future:
                 f.cancel()
         outcome.wall = time.perf_counter() - t0
