@@ -3,25 +3,40 @@
 Layout of a dataset folder::
 
     sweep.json            what it holds: spec name, scene, mode, record options, the spec's text
+    spec.toml             the spec it was run from
     runs/part-NNNNNN.parquet     one row per run (schema: ``run_schema``)
-    arrays/part-NNNNNN.parquet   per-run arrays when the spec records trajectories (``ARRAY_SCHEMA``)
+    arrays/part-NNNNNN.parquet   per-run arrays when the spec records trajectories (``array_schema``)
+    figures/*.png         the figures (``figures.draw``)
 
-Each part is written to a hidden temporary file and renamed into place (``os.replace``), so a reader or a
-crash never sees half a part; an arrays part is renamed before the runs part of the same number, so a row
-implies its arrays. Readers (``pyarrow.dataset``) skip the hidden temporaries. A run's ``key`` is unique
-in ``runs/``: the writer drops a second result for a key it has written.
+Every file is written to a hidden temporary beside it, fsynced and renamed into place (``atomic_write``), so a
+reader, a crash or a full disk never leaves half a file; an arrays part is renamed before the runs part of the
+same number, so a row implies its arrays. A run's ``key`` is unique in ``runs/``: the writer drops a second
+result for a key it has written.
+
+A folder is checked whole before a sweep writes into it (``check``): its ``sweep.json`` must be a sweep's
+(a JSON object), ``runs/`` and ``arrays/`` folders holding only parts this module names, and, to be resumed,
+every runs part readable with this plan's schema. Anything else is refused naming the file (DatasetError),
+before a run is started: a dataset is never half resumed, and nothing this module did not write is deleted.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
-import shutil
+import re
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pyarrow as pa
-import pyarrow.dataset as pds
 import pyarrow.parquet as pq
+
+from .atomic import atomic_write, copy_atomic, write_json
+from .atomic import why as _why
+
+__all__ = ["ARRAY_SCHEMA", "DatasetError", "FORMAT", "Found", "WriteError", "Writer", "array_schema", "atomic_write",
+           "check", "copy_atomic", "parts", "read_arrays", "read_meta", "read_part", "read_runs", "run_schema",
+           "starts0", "write_parquet"]
 
 #: 2: the per-stopper chi_eff column (chi_eff_by_stopper); a dataset of format 1 is not resumed into
 FORMAT = 2
@@ -61,8 +76,20 @@ def array_schema(nq: int = 2) -> pa.Schema:
 ARRAY_SCHEMA = array_schema(2)
 
 
+PART = re.compile(r"^part-(\d{6})\.parquet$")
+TEMPORARY = re.compile(r"^\.(part-\d{6}\.parquet|sweep\.json|spec\.toml|bifurcation\.png|start_map\.png)\..*")
+FIGURES = ("bifurcation.png", "start_map.png")
+MIN_FREE = 1 << 20     # bytes: a filesystem with less room left is refused before a sweep writes to it
+
+
 class DatasetError(Exception):
-    """The output folder cannot be used as asked (exists, holds another sweep, is locked)."""
+    """The dataset folder cannot be used as asked, or a file of it cannot be read: the message names the file
+    and what is allowed. Raised before any run starts (exit 2)."""
+
+
+class WriteError(Exception):
+    """A file of the dataset could not be written after runs were computed (a full or failing disk): the
+    message names the file; the parts written before are whole and ``--resume`` continues from them."""
 
 
 def run_schema(parameters: list[str], nq: int = 2) -> pa.Schema:
@@ -75,40 +102,82 @@ def run_schema(parameters: list[str], nq: int = 2) -> pa.Schema:
     return pa.schema(fields + SUMMARY_FIELDS + OUTCOME_FIELDS)
 
 
+def write_parquet(table: pa.Table, path: Path) -> Path:
+    """A Parquet file written atomically, with page checksums (a reader finds a flipped byte)."""
+    return atomic_write(path, lambda fh: pq.write_table(table, fh, write_page_checksum=True))
+
+
+# ---------------------------------------------------------------------------------------------- reading
+
+
+def read_meta(folder: str | Path) -> dict:
+    """The dataset's ``sweep.json``, a JSON object; DatasetError naming the file otherwise."""
+    path = Path(folder) / "sweep.json"
+    allowed = "allowed the sweep.json a sweep wrote (a JSON object: format, name, scene, mode, ...)"
+    try:
+        if not path.is_file():
+            raise DatasetError(f"{path}: {'missing' if not os.path.lexists(path) else 'not a file'}; {allowed}")
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise DatasetError(f"{path}: cannot be read as a sweep's metadata ({_why(exc)}); {allowed}") from None
+    if not isinstance(data, dict):
+        raise DatasetError(f"{path}: holds a JSON {type(data).__name__}, not a sweep's metadata; {allowed}")
+    return data
+
+
+def parts(folder: Path) -> list[Path]:
+    """The part files of a runs/ or arrays/ folder, in order (none if it does not exist). DatasetError naming
+    the first entry that is no part this module writes; hidden files (temporaries) are passed over."""
+    if not os.path.lexists(folder):
+        return []
+    if folder.is_symlink() or not folder.is_dir():
+        raise DatasetError(f"{folder}: not a folder; a sweep dataset's {folder.name}/ is a folder of part files: "
+                           f"allowed a dataset a sweep wrote (move {folder} away, or use another --out)")
+    found = []
+    for entry in sorted(folder.iterdir()):
+        if entry.name.startswith("."):
+            continue
+        if not PART.match(entry.name) or entry.is_symlink() or not entry.is_file():
+            raise DatasetError(f"{entry}: not a part a sweep wrote; allowed only {folder.name}/part-NNNNNN.parquet "
+                               "files there (move it away, or use another --out)")
+        found.append(entry)
+    return found
+
+
+def read_part(path: Path, columns: list[str] | None = None) -> pa.Table:
+    """One part file; DatasetError naming it when it is corrupt or truncated."""
+    try:
+        return pq.read_table(path, columns=columns, page_checksum_verification=True)
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise DatasetError(f"{path}: cannot be read ({_why(exc)}): a corrupt or truncated part; allowed whole "
+                           "parts only (move it away: --resume then runs its points again)") from None
+
+
+def _concat(tables: list[pa.Table], files: list[Path]) -> pa.Table:
+    for table, path in zip(tables[1:], files[1:]):
+        if not table.schema.equals(tables[0].schema):
+            raise DatasetError(f"{path}: its columns differ from those of {files[0]} (another scene or format?); "
+                               "allowed the parts of one sweep")
+    return pa.concat_tables(tables)
+
+
 def read_runs(folder: str | Path, columns: list[str] | None = None) -> pa.Table:
-    """Every row of a dataset folder (or of its runs/ subfolder)."""
+    """Every row of a dataset folder (or of its runs/ subfolder); DatasetError naming a file it cannot read."""
     folder = Path(folder)
-    runs = folder / "runs" if (folder / "runs").is_dir() else folder
-    if not any(runs.glob("part-*.parquet")):
+    runs = folder / "runs" if os.path.lexists(folder / "sweep.json") or os.path.lexists(folder / "runs") else folder
+    files = parts(runs)
+    if not files:
         raise DatasetError(f"{folder}: no sweep rows (runs/part-*.parquet) there")
-    return pds.dataset(runs, format="parquet").to_table(columns=columns)
+    return _concat([read_part(p, columns) for p in files], files)
 
 
 def read_arrays(folder: str | Path) -> pa.Table:
-    arrays = Path(folder) / "arrays"
-    parts = sorted(arrays.glob("part-*.parquet"))
-    schema = pq.read_schema(parts[0]) if parts else ARRAY_SCHEMA
-    return pds.dataset(arrays, format="parquet", schema=schema).to_table()
+    """Every run's arrays (an empty table when the sweep recorded none)."""
+    files = parts(Path(folder) / "arrays")
+    return _concat([read_part(p) for p in files], files) if files else ARRAY_SCHEMA.empty_table()
 
 
-def _atomic_write(table: pa.Table, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    pq.write_table(table, tmp)
-    with open(tmp, "rb") as fh:
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
-
-def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
-    os.replace(tmp, path)
-
-
-def copy_atomic(src: Path, dst: Path) -> None:
-    tmp = dst.with_name(f".{dst.name}.tmp-{os.getpid()}")
-    tmp.write_bytes(src.read_bytes())
-    os.replace(tmp, dst)
+# ---------------------------------------------------------------------------------------------- checking
 
 
 def _pid_alive(pid: int) -> bool:
@@ -121,8 +190,114 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+def _holder(lock: Path) -> int:
+    """The live process holding ``lock``, or 0."""
+    try:
+        pid = int(lock.read_text().strip() or 0)
+    except (OSError, ValueError):
+        return 0
+    return pid if pid > 0 and _pid_alive(pid) else 0
+
+
+def _content(folder: Path) -> list[Path]:
+    """What a folder holds, apart from a sweep's lock and temporaries."""
+    return [p for p in folder.iterdir() if p.name != ".lock" and not TEMPORARY.match(p.name)]
+
+
+def _writable(place: Path, where: str) -> None:
+    """Refuse a folder the sweep cannot write into, or whose filesystem is (nearly) full."""
+    try:
+        st = os.statvfs(place)
+    except OSError:
+        st = None
+    readonly = st is not None and bool(st.f_flag & os.ST_RDONLY)
+    if readonly or not os.access(place, os.W_OK | os.X_OK):
+        raise DatasetError(f"{where}: {place} is {'on a read-only filesystem' if readonly else 'not writable'}; "
+                           "allowed a folder the sweep can write into")
+    if st is not None and st.f_bavail * st.f_frsize < MIN_FREE:
+        raise DatasetError(f"{where}: the filesystem holding {place} has {st.f_bavail * st.f_frsize / 1024:.0f} kB "
+                           f"free; allowed a place with at least {MIN_FREE // 1024} kB free")
+
+
+@dataclass
+class Found:
+    """What ``check`` found in a dataset folder."""
+
+    exists: bool                                 # it holds a dataset (to be resumed or replaced)
+    keys: set[str] = field(default_factory=set)  # the runs already in it (when resumed)
+    next_part: int = 0                           # the number of the next runs part
+
+
+def check(folder: str | Path, meta: dict, schema: pa.Schema | None = None, *, resume: bool = False,
+          force: bool = False, locked: bool = False) -> Found:
+    """Check, reading only, that a sweep can write ``meta``'s dataset into ``folder`` as asked: new (a new or an
+    empty folder), ``resume`` (the same scene, mode, record and format; every runs part readable with ``schema``)
+    or ``force`` (replace a dataset: only files a sweep writes are in its runs/ and arrays/). ``locked``: the
+    caller holds the folder's lock. DatasetError naming the file and what is allowed otherwise."""
+    f = Path(folder)
+    where = f"--out {str(f)!r}"
+    try:
+        if os.path.lexists(f) and not f.is_dir():
+            raise DatasetError(f"{where}: exists and is not a folder; allowed a new folder or a sweep dataset")
+        if not f.exists():
+            parent = f.absolute().parent
+            while not os.path.lexists(parent):
+                parent = parent.parent
+            if not parent.is_dir():
+                raise DatasetError(f"{where}: {parent} is a file, not a folder; allowed a folder path whose existing "
+                                   "part is a folder")
+            _writable(parent, where)
+            return Found(False)
+        _writable(f, where)
+        lock = f / ".lock"
+        if not locked and os.path.lexists(lock) and (pid := _holder(lock)) and pid != os.getpid():
+            raise DatasetError(f"{where}: in use by process {pid} (.lock); allowed one sweep per dataset at a time")
+        if not _content(f):
+            return Found(False)
+        if not os.path.lexists(f / "sweep.json"):
+            raise DatasetError(f"{where}: a non-empty folder that is not a sweep dataset (no sweep.json); allowed a "
+                               "new folder or an existing sweep dataset")
+        if not (resume or force):
+            raise DatasetError(f"{where}: already holds a sweep dataset; allowed --resume (run what is missing), "
+                               "--force (replace it) or another --out")
+        old = read_meta(f)
+        for sub in ("runs", "arrays", "figures"):
+            path = f / sub
+            if os.path.lexists(path) and (path.is_symlink() or not path.is_dir()):
+                raise DatasetError(f"{path}: not a folder; a sweep dataset's {sub}/ is a folder it writes: allowed "
+                                   f"a dataset a sweep wrote (move {path} away, or use another --out)")
+        runs, arrays = parts(f / "runs"), parts(f / "arrays")
+        found = Found(True, next_part=max((int(PART.match(p.name).group(1)) for p in runs), default=-1) + 1)
+        if not resume:
+            return found
+        for k in ("format", "scene", "mode", "record"):
+            if old.get(k) != meta.get(k):
+                raise DatasetError(f"--resume into {str(f)!r}: the dataset's {k} is {old.get(k)!r}, this spec's "
+                                   f"{meta.get(k)!r}; allowed --resume with the same {k}, or --force")
+        for part in runs:
+            table = read_part(part)
+            if schema is not None and not table.schema.equals(schema):
+                raise DatasetError(f"{part}: its columns differ from this sweep's (another scene version or format?); "
+                                   "allowed --resume into the dataset of the same scene, or --force")
+            found.keys |= set(table.column("key").to_pylist())
+        for part in arrays:
+            if (f / "runs" / part.name).exists():
+                try:
+                    pq.read_metadata(part)
+                except (pa.ArrowException, OSError, ValueError) as exc:
+                    raise DatasetError(f"{part}: cannot be read ({_why(exc)}): a corrupt or truncated part; allowed "
+                                       "whole parts only (move it and its runs part away)") from None
+        return found
+    except OSError as exc:
+        raise DatasetError(f"{where}: cannot be used ({_why(exc)}); allowed a readable, writable folder") from None
+
+
+# ---------------------------------------------------------------------------------------------- writing
+
+
 class Writer:
-    """Opens (new, resume or force) a dataset folder, holds its lock, and appends parts."""
+    """Opens (new, resume or force) a dataset folder, holds its lock, and appends parts. What it opens is
+    ``check``ed first; if opening fails, what it made is removed again."""
 
     def __init__(self, folder: str | Path, meta: dict, schema: pa.Schema, *, resume: bool = False,
                  force: bool = False):
@@ -131,40 +306,53 @@ class Writer:
         self.meta = meta
         self.runs = self.folder / "runs"
         self.arrays = self.folder / "arrays"
-        self._open(resume, force)
-        self.keys: set[str] = self._existing_keys()
+        self.keys: set[str] = set()
         self.duplicates = 0
         self.written = 0
+        self._lockfile: Path | None = None
+        self._made: list[Path] = []
+        self._number = 0
+        try:
+            self._open(resume, force)
+        except BaseException:
+            self._undo()
+            raise
 
     def _open(self, resume: bool, force: bool) -> None:
-        f = self.folder
-        info = f / "sweep.json"
-        if f.exists() and not f.is_dir():
-            raise DatasetError(f"--out {str(f)!r}: exists and is not a folder; allowed a new or a sweep folder")
-        existing = f.is_dir() and any(f.iterdir())
-        if existing and not info.exists():
-            raise DatasetError(f"--out {str(f)!r}: a non-empty folder that is not a sweep dataset (no sweep.json); "
-                               "allowed a new folder or an existing sweep dataset")
-        if existing and not (resume or force):
-            raise DatasetError(f"--out {str(f)!r}: already holds a sweep dataset; allowed --resume (run what is "
-                               "missing), --force (replace it) or another --out")
-        f.mkdir(parents=True, exist_ok=True)
-        self._lock()
-        if existing and force and not resume:
-            for sub in (self.runs, self.arrays):
-                shutil.rmtree(sub, ignore_errors=True)
-            info.unlink()
-        elif existing and resume:
-            old = json.loads(info.read_text())
-            for k in ("format", "scene", "mode", "record"):
-                if old.get(k) != self.meta.get(k):
-                    self.release()
-                    raise DatasetError(f"--resume into {str(f)!r}: the dataset's {k} is {old.get(k)!r}, this spec's "
-                                       f"{self.meta.get(k)!r}; allowed --resume with the same {k}, or --force")
-            self._clean()
-        self.runs.mkdir(exist_ok=True)
-        self.arrays.mkdir(exist_ok=True)
-        _write_json(info, self.meta)
+        check(self.folder, self.meta, self.schema, resume=resume, force=force)   # before anything is made
+        try:
+            self._make(self.folder)
+            self._lock()
+            found = check(self.folder, self.meta, self.schema, resume=resume, force=force, locked=True)
+            self.keys, self._number = found.keys, found.next_part
+            if found.exists and force and not resume:
+                self._replace()
+            elif found.exists:
+                self._clean()
+            self._make(self.runs)
+            self._make(self.arrays)
+            write_json(self.folder / "sweep.json", self.meta)
+        except OSError as exc:
+            raise DatasetError(f"--out {str(self.folder)!r}: cannot be written ({_why(exc)}); allowed a writable "
+                               "folder with room for the dataset") from None
+
+    def _make(self, folder: Path) -> None:
+        """mkdir -p, remembering each folder it made (removed again if opening fails)."""
+        missing = []
+        p = folder
+        while not os.path.lexists(p):
+            missing.append(p)
+            p = p.parent
+        for d in reversed(missing):
+            d.mkdir()
+            self._made.append(d)
+
+    def _undo(self) -> None:
+        self.release()
+        for d in reversed(self._made):
+            with contextlib.suppress(OSError):
+                d.rmdir()
+        self._made = []
 
     def _lock(self) -> None:
         lock = self.folder / ".lock"
@@ -172,48 +360,53 @@ class Writer:
             try:
                 fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
             except FileExistsError:
-                try:
-                    pid = int(lock.read_text().strip() or 0)
-                except (OSError, ValueError):
-                    pid = 0
-                if pid and _pid_alive(pid):
+                pid = _holder(lock)
+                if pid:
                     raise DatasetError(f"--out {str(self.folder)!r}: in use by process {pid} (.lock); allowed one "
                                        "sweep per dataset at a time") from None
                 lock.unlink(missing_ok=True)   # left by a sweep that died
                 continue
-            os.write(fd, str(os.getpid()).encode())
-            os.close(fd)
             self._lockfile = lock
+            try:
+                os.write(fd, str(os.getpid()).encode())
+            finally:
+                os.close(fd)
             return
         raise DatasetError(f"--out {str(self.folder)!r}: cannot take the lock {lock}")
 
     def release(self) -> None:
-        lock = getattr(self, "_lockfile", None)
+        lock = self._lockfile
         if lock is not None:
-            lock.unlink(missing_ok=True)
+            with contextlib.suppress(OSError):
+                lock.unlink(missing_ok=True)
             self._lockfile = None
+
+    def _replace(self) -> None:
+        """--force: remove what a sweep wrote (``check`` made sure runs/ and arrays/ hold nothing else)."""
+        for sub in (self.runs, self.arrays):
+            for entry in sub.iterdir() if sub.is_dir() else []:
+                if PART.match(entry.name) or TEMPORARY.match(entry.name):
+                    entry.unlink()
+        figures = self.folder / "figures"
+        for name in FIGURES if figures.is_dir() else ():
+            (figures / name).unlink(missing_ok=True)
+        (self.folder / "spec.toml").unlink(missing_ok=True)
+        self._number = 0
 
     def _clean(self) -> None:
         """Drop what a crashed sweep left: temporaries, and arrays parts whose runs part never landed."""
-        for sub in (self.runs, self.arrays):
-            for tmp in sub.glob(".part-*") if sub.is_dir() else []:
-                tmp.unlink()
+        for sub in (self.folder, self.runs, self.arrays, self.folder / "figures"):
+            for entry in sub.iterdir() if sub.is_dir() else []:
+                if TEMPORARY.match(entry.name) and entry.is_file():
+                    entry.unlink()
         if self.arrays.is_dir():
             for part in self.arrays.glob("part-*.parquet"):
                 if not (self.runs / part.name).exists():
                     part.unlink()
 
-    def _existing_keys(self) -> set[str]:
-        if not any(self.runs.glob("part-*.parquet")):
-            return set()
-        return set(read_runs(self.folder, ["key"]).column("key").to_pylist())
-
-    def _next_part(self) -> Path:
-        numbers = [int(p.stem.split("-")[1]) for p in self.runs.glob("part-*.parquet")]
-        return self.runs / f"part-{(max(numbers) + 1) if numbers else 0:06d}.parquet"
-
     def append(self, rows: list[dict], arrays: list[dict] | None = None) -> int:
-        """Write one part from ``rows`` (dicts by column name); returns the rows written."""
+        """Write one part from ``rows`` (dicts by column name); returns the rows written. WriteError naming the
+        part when it cannot be written (nothing of it is left)."""
         fresh, seen = [], set()
         for r in rows:
             if r["key"] in self.keys or r["key"] in seen:
@@ -223,12 +416,24 @@ class Writer:
             fresh.append(r)
         if not fresh:
             return 0
-        part = self._next_part()
+        part = self.runs / f"part-{self._number:06d}.parquet"
         arrays = [a for a in (arrays or []) if a["key"] in seen]
-        if arrays:
-            nq = sum(1 for name in self.schema.names if name.startswith("theta") and name.endswith("_0"))
-            _atomic_write(pa.Table.from_pylist(arrays, schema=array_schema(nq)), self.arrays / part.name)
-        _atomic_write(pa.Table.from_pylist(fresh, schema=self.schema), part)
+        table = pa.Table.from_pylist(fresh, schema=self.schema)
+        made, target = None, part
+        try:
+            if arrays:
+                nq = sum(1 for name in self.schema.names if name.startswith("theta") and name.endswith("_0"))
+                target = self.arrays / part.name
+                made = write_parquet(pa.Table.from_pylist(arrays, schema=array_schema(nq)), target)
+            target = part
+            write_parquet(table, part)
+        except OSError as exc:
+            if made is not None:
+                with contextlib.suppress(OSError):
+                    made.unlink()        # its rows never landed: no arrays without their rows
+            raise WriteError(f"{target}: could not be written ({_why(exc)}); the dataset's {len(self.keys)} runs "
+                             f"before it are kept whole in {self.folder}: make room and rerun with --resume") from None
+        self._number += 1
         self.keys |= seen
         self.written += len(fresh)
         return len(fresh)
