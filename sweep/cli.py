@@ -1,8 +1,10 @@
 """``selfimpact sweep SPEC.toml [--scheduler ADDRESS] [--workers N] [--out DIR] [--resume] [--quick]``.
 
 Exit codes: 0 when every run was recorded (failed runs included: they are rows with their error);
-2 on bad input (the spec, an option, the output folder, the scheduler address), with a message naming the
-key, the value and what is allowed; 130 when interrupted (what finished is kept: rerun with --resume).
+2 on bad input (the spec, an option, the output folder or a file in it, the scheduler address), with a message
+naming the key or the file, the value and what is allowed, before anything runs; 4 when the dataset or its
+figures could not be written after runs were computed (a full disk: the parts written before are whole, rerun
+with --resume); 130 when interrupted (what finished is kept: rerun with --resume).
 """
 
 from __future__ import annotations
@@ -45,8 +47,12 @@ def add_parser(subparsers) -> None:
     s.add_argument("--figures-only", action="store_true", help="redraw the figures of DIR, run nothing")
     s.add_argument("--no-figures", action="store_true", help="do not draw figures at the end")
     s.add_argument("--timeout", type=float, default=20.0, metavar="S",
-                   help="seconds to wait for the scheduler and its workers (default 20)")
+                   help="seconds to wait for the scheduler and its workers, from the first byte (default 20, at "
+                        "most 86400)")
     s.set_defaults(func=cmd_sweep)
+
+
+EXIT_WRITE = 4   # as simulate's: computed, but not (all) written
 
 
 def shipped_spec(path: Path) -> Path:
@@ -59,13 +65,22 @@ def shipped_spec(path: Path) -> Path:
     return shipped if shipped.is_file() else path
 
 
+def _draw(figures, out: Path) -> None:
+    for p in figures.draw(out):
+        print(f"wrote {p}")
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     def bad(message: str) -> int:
         print(f"selfimpact sweep: error: {message}", file=sys.stderr)
         return 2
 
+    def unwritten(message: str) -> int:
+        print(f"selfimpact sweep: error: {message}", file=sys.stderr)
+        return EXIT_WRITE
+
     try:
-        from . import dataset, figures, runner
+        from . import cluster, dataset, figures, runner
         from . import spec as spec_mod
     except ImportError as exc:
         return bad(f"{exc.name or exc}: not installed; `selfimpact sweep` needs the sweep extra "
@@ -73,25 +88,28 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.resume and args.force:
         return bad("--resume and --force: allowed one of them (--resume keeps the dataset, --force replaces it)")
-    if args.timeout <= 0 or args.timeout != args.timeout:
-        return bad(f"--timeout {args.timeout!r}: allowed a number of seconds > 0")
+    try:
+        timeout = cluster.check_timeout(args.timeout)
+        if args.scheduler:
+            cluster.check_address(args.scheduler)
+    except cluster.ClusterError as exc:
+        return bad(str(exc))
     try:
         sp = spec_mod.load(shipped_spec(args.spec))
     except spec_mod.SpecError as exc:
         return bad(str(exc))
+    except (OSError, ValueError) as exc:   # a path the OS refuses to look at (too long, NUL)
+        return bad(f"spec {str(args.spec)[:200]!r}: cannot be read ({exc.__class__.__name__}: {exc}); allowed a "
+                   "readable TOML file or a shipped spec's name (chi-scan, start-map)")
     out = args.out or Path(f"sweep-{sp.name}{'-quick' if args.quick else ''}")
     if args.figures_only:
         try:
-            for p in figures.draw(out):
-                print(f"wrote {p}")
-        except (dataset.DatasetError, OSError) as exc:
-            return bad(f"--figures-only --out {str(out)!r}: {exc}")
+            _draw(figures, out)
+        except dataset.DatasetError as exc:
+            return bad(f"--figures-only: {exc}")
+        except dataset.WriteError as exc:
+            return unwritten(str(exc))
         return 0
-    if args.scheduler:
-        try:
-            runner.check_address(args.scheduler)
-        except runner.ClusterError as exc:
-            return bad(str(exc))
     try:
         from selfimpact.runtime import Model, SettingError
 
@@ -100,11 +118,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         except SettingError as exc:
             return bad(f"scene = {sp.scene!r}: {exc}")
         points = sp.plan(scene_x0, quick=args.quick, stride=args.stride)
-        runner.prepare(sp, points)   # every point checked before a cluster starts
-        with runner.connect(args.scheduler, args.workers, timeout=args.timeout) as client:
+        names, identities = runner.prepare(sp, points)   # every point checked before a cluster starts
+        runner.check_dataset(sp, points, out, identities, runner.schema(names, points), resume=args.resume,
+                             force=args.force)           # and the folder it writes into
+        with runner.connect(args.scheduler, args.workers, timeout=timeout) as client:
             outcome = runner.run(sp, points, client, out, resume=args.resume, force=args.force)
     except (spec_mod.SpecError, dataset.DatasetError, runner.ClusterError) as exc:
         return bad(str(exc))
+    except dataset.WriteError as exc:
+        return unwritten(f"{exc}")
     except KeyboardInterrupt:
         print(f"\nselfimpact sweep: interrupted; the finished runs are in {out}: rerun with --resume",
               file=sys.stderr)
@@ -113,6 +135,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(f"sweep {sp.name}: {outcome.done} runs in {outcome.wall:.1f} s ({outcome.skipped} were already there), "
           f"{outcome.failed} failed; verdicts: {verdicts}; dataset {out}")
     if not args.no_figures and outcome.done + outcome.skipped:
-        for p in figures.draw(out):
-            print(f"wrote {p}")
+        try:
+            _draw(figures, out)
+        except (dataset.DatasetError, dataset.WriteError) as exc:
+            return unwritten(f"the figures could not be drawn: {exc}; the runs are kept in {out} (redraw with "
+                             "--figures-only)")
     return 0

@@ -5,16 +5,20 @@
   the end [J]; runs that failed are marked on the axis.
 - ``start_map``: over two start coordinates: the energy at the end [J] and the median impacts per cycle,
   as a mesh for a full grid, else as a scatter.
+
+Text from the spec (its name) is shown as written: a ``$`` is escaped, so matplotlib never reads it as mathtext.
+Each figure is written atomically (``atomic.atomic_write``); a write that fails raises ``dataset.WriteError``.
 """
 
 from __future__ import annotations
 
-import json
+import os
 from pathlib import Path
 
 import numpy as np
 
 from . import dataset
+from .atomic import atomic_write, why
 from .spec import is_start
 
 UNITS = {"theta1": "rad", "theta2": "rad", "knee": "rad", "omega1": "rad/s", "omega2": "rad/s", "k": "N m/rad",
@@ -47,7 +51,7 @@ def column(table, name: str) -> np.ndarray:
 
 def _label(name: str) -> str:
     u = _unit(name)
-    return f"{name} [{u}]" if u and u != "-" else name
+    return plain(f"{name} [{u}]" if u and u != "-" else name)
 
 
 def _plt():
@@ -57,6 +61,24 @@ def _plt():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def plain(text: str) -> str:
+    """``text`` for a matplotlib title as it is written: ``$`` escaped (no mathtext), no TeX."""
+    return text.replace("$", r"\$")
+
+
+def _save(fig, out: Path) -> Path:
+    """The figure into ``out`` (a PNG), atomically; WriteError naming the file when it cannot be written."""
+    plt = _plt()
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(out, lambda fh: fig.savefig(fh, dpi=120, format="png"))
+    except OSError as exc:
+        raise dataset.WriteError(f"{out}: could not be written ({why(exc)})") from None
+    finally:
+        plt.close(fig)
+    return out
 
 
 def bifurcation(table, out: Path, axis: str = "chi", title: str = "") -> Path:
@@ -82,12 +104,9 @@ def bifurcation(table, out: Path, axis: str = "chi", title: str = "") -> Path:
         ax2.legend(loc="best", fontsize=8)
     ax2.set_ylabel("energy at the end [J]")
     ax2.set_xlabel(_label(axis))
-    ax1.set_title(title or f"impacts per cycle and final energy against {axis}")
+    ax1.set_title(plain(title) if title else f"impacts per cycle and final energy against {axis}")
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def start_map(table, out: Path, axes: tuple[str, str], title: str = "") -> Path:
@@ -110,31 +129,41 @@ def start_map(table, out: Path, axes: tuple[str, str], title: str = "") -> Path:
         ax.set_ylabel(_label(axes[1]))
         ax.set_title(name)
     if title:
-        fig.suptitle(title)
+        fig.suptitle(plain(title))
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def draw(folder: str | Path, kinds: tuple[str, ...] = ()) -> list[Path]:
     """The figures a dataset supports (or those named in ``kinds``), into ``folder/figures/``."""
     folder = Path(folder)
-    info = json.loads((folder / "sweep.json").read_text())
+    info = dataset.read_meta(folder)
+    axes, wanted, name = info.get("axes", []), info.get("figures") or [], info.get("name", folder.name)
+    for key, value, ok in (("axes", axes, isinstance(axes, list) and all(isinstance(a, str) for a in axes)),
+                           ("figures", wanted, isinstance(wanted, list) and all(isinstance(a, str) for a in wanted)),
+                           ("name", name, isinstance(name, str))):
+        if not ok:
+            raise dataset.DatasetError(f"{folder / 'sweep.json'}: {key} = {str(value)[:80]!r}; allowed what a sweep "
+                                       "writes there (axes and figures: lists of names; name: a string)")
     table = dataset.read_runs(folder)
-    axes = info.get("axes", [])
+    figures = folder / "figures"
+    if os.path.lexists(figures) and (figures.is_symlink() or not figures.is_dir()):
+        raise dataset.DatasetError(f"{figures}: not a folder; allowed the dataset's own figures/ folder (move it away)")
     starts = [n for n in axes if is_start(n)]
     params = [n for n in axes if not is_start(n)]
-    kinds = kinds or tuple(info.get("figures") or ())
+    kinds = kinds or tuple(wanted)
     if not kinds:
         kinds = (("bifurcation",) if params else ()) + (("start_map",) if len(starts) >= 2 else ())
     out = []
-    name = info.get("name", folder.name)
-    if "bifurcation" in kinds and params:
-        axis = "chi" if "chi" in params else params[0]
-        out.append(bifurcation(table, folder / "figures" / "bifurcation.png", axis, f"{name}: {len(table)} runs"))
-    if "start_map" in kinds and len(starts) >= 2:
-        out.append(start_map(table, folder / "figures" / "start_map.png", (starts[0], starts[1]),
-                             f"{name}: {len(table)} runs"))
+    plt = _plt()
+    try:
+        with plt.rc_context({"text.usetex": False}):   # a user's matplotlibrc may ask for TeX: titles stay text
+            if "bifurcation" in kinds and params:
+                axis = "chi" if "chi" in params else params[0]
+                out.append(bifurcation(table, figures / "bifurcation.png", axis, f"{name}: {len(table)} runs"))
+            if "start_map" in kinds and len(starts) >= 2:
+                out.append(start_map(table, figures / "start_map.png", (starts[0], starts[1]),
+                                     f"{name}: {len(table)} runs"))
+    except KeyError as exc:   # an axis of sweep.json with no column in runs/
+        raise dataset.DatasetError(f"{folder / 'sweep.json'}: {exc.args[0]}; allowed the axes the sweep ran") from None
     return out
