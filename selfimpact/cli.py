@@ -382,9 +382,11 @@ GENERATE_EPILOG = """examples:
   selfimpact generate leg.toml                 # your scene: writes ./generated/leg/
   selfimpact generate leg.toml --out models/   # writes models/leg/
 
-A scene file's folder never replaces a shipped scene's (a scene named 'paper' needs --out or another
-name). simulate and restitution also take the scene file itself (generated on demand into a private
-per-user cache, ~/.cache/selfimpact/scenes/<key>/)."""
+DIR/<scene>/ is written only when it is new, empty, or a folder generate made for that scene (its
+manifest.json lists every file in it); anything else is refused by name, and no file of yours is deleted.
+The new folder is staged beside the old one and swapped in whole. A scene file's folder never replaces a
+shipped scene's (a scene named 'paper' needs --out or another name). simulate and restitution also take
+the scene file itself (generated on demand into a private per-user cache, ~/.cache/selfimpact/scenes/<key>/)."""
 
 RESTITUTION_EPILOG = """examples:
   selfimpact restitution --k 1e12 --chi 0.8              # the paper's geometry
