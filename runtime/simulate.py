@@ -343,6 +343,7 @@ def _execute(req: _Request, progress) -> Run:
         res: SimResult = sim.run(req.x0, req.t_end, progress=progress)
     except IntegrationError as exc:
         res, error = exc.result, exc
+    error = error or _short(res, req.t_end)
     found, unresolved, error = _measure(getattr(sim, "measurer", None) if req.impacts else None, res, error)
     traj = _output_samples(res.trajectory, req.options.dt_out, inner.dt_out)
     duration = (model.impact_duration(params.values) if model.stopper and model.two_link and model.has("contact_end")
@@ -356,6 +357,16 @@ def _execute(req: _Request, progress) -> Run:
     if error is not None:
         raise SimulationError(str(error), run)
     return run
+
+
+def _short(res: SimResult, t_end: float) -> IntegrationError | None:
+    """A run that ended before t_end without saying why is a failure, never 'ok' (one that reached no time was)."""
+    tr = res.trajectory
+    if tr.failure is None and tr.t[-1] < t_end - 1e-9 * max(1.0, t_end):
+        tr.failure = Failure(float(tr.t[-1]), tr.x[-1].copy(), t_end, f"the simulator stopped at t = {tr.t[-1]:.9g} "
+                             f"s, before t_end = {t_end:.9g} s, without a reason")
+        return IntegrationError(tr.failure, res)
+    return None
 
 
 #: the coarsest sample interval the simulators run on [s]: their sticking switch looks at samples, their step

@@ -312,5 +312,46 @@ def test_api_takes_numpy_scalars(paper):
 
 def test_the_corpus_is_large():
     n = (len(REFUSED_CLI) + len(REFUSED_SCENES) + 3 + 1 + len(FLAGGED_CLI) + len(CORRECT_CLI) + 1 + 2 + 2
-         + len(BAD_VALUES) * 4 + 9 + 8 + 8 + 21 + 2 + 3 + 2 + 4)
+         + len(BAD_VALUES) * 4 + 9 + 8 + 8 + 21 + 2 + 3 + 2 + 4 + 4)
     assert n >= 150, n
+
+
+def test_a_run_does_not_share_its_start_with_the_model(paper):
+    """Changing one run's x0 in place must not move the next run's start (Run.x0 was Model.initial_state)."""
+    first = simulate(paper, {"chi": 0.8}, t_end=0.01)
+    first.x0[:] = 0.3
+    assert np.array_equal(paper.initial_state, [-1.0, -1.0, 0.0, 0.0])
+    assert np.array_equal(simulate(paper, {"chi": 0.8}, t_end=0.01).x0, [-1.0, -1.0, 0.0, 0.0])
+
+
+def test_a_run_that_stops_short_without_a_reason_is_a_failure():
+    """A simulator's result that ends before t_end with no failure is made one (a run that reached no time read
+    'ok')."""
+    from selfimpact.runtime.result import SimResult, Trajectory
+    from selfimpact.runtime.simulate import _short
+
+    short = SimResult(Trajectory(np.array([0.0]), np.zeros((1, 4)), None))
+    error = _short(short, 5e-3)
+    assert error is not None and "before t_end = 0.005" in str(error) and short.status == "failed"
+    whole = SimResult(Trajectory(np.array([0.0, 5e-3]), np.zeros((2, 4)), None))
+    assert _short(whole, 5e-3) is None and whole.status == "ok"
+
+
+def test_a_degenerate_geometry_by_set_is_refused(capsys, tmp_path, monkeypatch):
+    """J2 = 0 with d2 = 0: the lower link has no inertia about its joint (a ZeroDivisionError once)."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err = _cli(["simulate", "stress", "--set", "J2=0", "--set", "d2=0", *SHORT], capsys)
+    assert code == 2 and "mass matrix is singular" in err and "Traceback" not in out + err
+
+
+def test_a_scene_file_starting_inside_its_stopper_is_refused(capsys, tmp_path, monkeypatch):
+    """The scene's own [initial] 0.2 rad inside the knee stop ran with exit 0 once (energy 19,982 -> 13,809 J)."""
+    from selfimpact.runtime import model as runtime_model
+
+    monkeypatch.setattr(runtime_model, "SCENE_CACHE", tmp_path / "cache")
+    monkeypatch.chdir(tmp_path)
+    text = (runtime_model.GENERATED.parent / "scenes" / "paper.toml").read_text()
+    text = text.replace('name = "paper"', 'name = "inside"').replace("[-1.0, -1.0, 0.0, 0.0]", "[-1.0, -0.8, 0.0, 0.0]")
+    (tmp_path / "inside.toml").write_text(text)
+    code, out, err = _cli(["simulate", "inside.toml", *SHORT], capsys)
+    assert code == 2 and "0.2 rad inside the knee stopper" in err and "Traceback" not in out + err
