@@ -217,8 +217,9 @@ def test_a_scene_files_warnings_reach_the_caller(tmp_path, cache):
 
 def test_generate_replaces_only_a_folder_it_wrote(tmp_path, capsys):
     """A folder in the way that the generator did not write (a user's files, a file, no manifest) is refused by
-    name and left as it was; a generated folder is replaced whole (a file of the old generation it would not
-    write again goes too); two scenes of one call with the same name are refused before anything is written."""
+    name and left as it was; a generated folder is replaced whole (a file its manifest lists that the new
+    generation does not write goes too; a file it does not list is a user's and refused by name, kept); two scenes
+    of one call with the same name are refused before anything is written."""
     path = _scene(tmp_path)
     out = tmp_path / "out"
     (out / "mine").mkdir(parents=True)
@@ -230,8 +231,15 @@ def test_generate_replaces_only_a_folder_it_wrote(tmp_path, capsys):
     (out / "mine" / "thesis.txt").unlink()
     (out / "mine").rmdir()
     assert cli.main(["generate", str(path), "--out", str(out)]) == 0
-    (out / "mine" / "mine_old.c").write_text("/* an earlier generation's */")
-    assert cli.main(["generate", str(path), "--out", str(out)]) == 0
+    (out / "mine" / "mine_old.c").write_text("/* named like the generator's, but not in its manifest */")
+    assert cli.main(["generate", str(path), "--out", str(out)]) == 2
+    assert "(mine_old.c)" in capsys.readouterr().err and (out / "mine" / "mine_old.c").is_file()
+    (out / "mine" / "mine_old.c").unlink()
+    (tmp_path / "c").mkdir()
+    with_c = _scene(tmp_path / "c", targets='["casadi", "c"]')
+    assert cli.main(["generate", str(with_c), "--out", str(out)]) == 0
+    assert {"mine.c", "mine.h"} <= {p.name for p in (out / "mine").iterdir()}
+    assert cli.main(["generate", str(path), "--out", str(out)]) == 0      # casadi only: the old C files go
     assert sorted(p.name for p in (out / "mine").iterdir()) == ["manifest.json", "mine_casadi.py"]
     (out / "mine" / "notes.md").write_text("mine")
     assert cli.main(["generate", str(path), "--out", str(out)]) == 2
