@@ -26,6 +26,13 @@ the worst of fail and warn).
   ulps of the angle) are removed from the impacts and counted (``below_resolution``, a note: resting or grazing).
 - ``event_cap`` and ``projected``: the rigid mode's C step (solver ``cstep``) ended an accumulation at its cap of
   events per step by a plastic impact, or moved a state inside the stopper back onto it (warn; a smaller step).
+- ``step_halving``: the C step's states change by more than HALVING_WARN (warn) or HALVING_FAIL (fail) of their
+  scale when the horizon is run again at h/2 (a fixed step has no error control; about its own error, RK4 falling
+  as h^4). Measured: <= 4e-8 on the paper's scene at h = 1e-4 s; 0.17 on links of 0.1 mm at h = 5e-4 s, whose
+  end rates were 66 rad/s off.
+- ``unmeasured_contact``: contact windows whose impacts could not be measured (their re-integration failed):
+  their impacts are missing from the list; fail when the energy changed across them by more than
+  UNMEASURED_FAIL of the energy scale (they carried the motion's losses), warn otherwise.
 - ``joint_wrap``: a stopper's gap fell below -2 pi (warn): joint angles are not wrapped, so a joint that turns a
   full turn open does not meet the stopper's other face.
 - ``mostly_rigid``: a compliant run spent more than half its time in the rigid mode (warn: its numbers are the
@@ -50,6 +57,9 @@ SHARP_FAIL = 1.0         # r v / omega0 below this: the switch sits near 1/2 thr
 SHARP_WARN = 10.0        # below this the restitution measurably changes (chi_eff 0.813 for 0.8 at 4.4)
 IMPACT_TOL = 1e-3        # on chi_eff in [0, 1] and on energy lost relative to the impact's kinetic energy
 ULPS = 100               # resolution of the gap in ulps of the angle
+HALVING_WARN = 1e-6      # the C step's change at h/2, relative to the states' scale
+HALVING_FAIL = 1e-3
+UNMEASURED_FAIL = 1e-3   # energy change across unmeasured contact windows, relative to the energy scale
 
 
 @dataclass(frozen=True)
@@ -66,8 +76,8 @@ class Finding:
         What was measured against which bound, and the likely cause.
     value : float or None
         The measured value, in the check's unit (energy_rise: J; switch_too_soft: r v / omega0 [1];
-        chi_band and unphysical_impact: chi_eff [1]; event_cap and projected: steps; joint_wrap: rad;
-        mostly_rigid: s; below_resolution: rad/s).
+        chi_band and unphysical_impact: chi_eff [1]; event_cap and projected: steps; step_halving: [1];
+        unmeasured_contact: J; joint_wrap: rad; mostly_rigid: s; below_resolution: rad/s).
     bound : float or None
         The bound it was held against, in the same unit.
     """
@@ -155,8 +165,10 @@ def judge(model, run, below_resolution: list = ()) -> Verdict:
         interrupted = tr.failure.reason.startswith("interrupted")
         found.append(Finding("solver", "fail", ("run interrupted" if interrupted else "integration failed")
                              + f" at t = {tr.failure.t:.9g} s: {tr.failure.reason}"))
-    found += _step_events(tr.stats)
+    found += _step_events(tr.stats) + _halving(tr.stats)
     energy = run.series.get("energy")
+    if run.unresolved and energy is not None and len(energy):
+        found.append(_unmeasured(model, run, energy))
     if not np.all(np.isfinite(tr.x)) or (energy is not None and not np.all(np.isfinite(energy))):
         found.append(Finding("non_finite", "fail", "non-finite values in the samples: the solution blew up"))
     contacts = model.contacts(run.params) if model.stopper else []
@@ -228,6 +240,34 @@ def _step_events(stats: dict) -> list[Finding]:
             what = what.format(cap=stats.get("event_cap", 0))
             out.append(Finding(check, "warn", f"{n} step(s) of the C step {what}; lower the step", float(n), 0.0))
     return out
+
+
+def _halving(stats: dict) -> list[Finding]:
+    err = stats.get("halving_error")
+    if err is None or err <= HALVING_WARN:      # nan falls through: a failed re-run is judged as a failure
+        return []
+    severity = "fail" if not err <= HALVING_FAIL else "warn"
+    return [Finding("step_halving", severity, f"the C step's states change by {err:.3g} of their scale when the "
+                    f"step is halved (bound {HALVING_WARN:g}, fail above {HALVING_FAIL:g}): the fixed step is too "
+                    "long for this motion; lower the step", float(err), HALVING_WARN)]
+
+
+def _unmeasured(model, run, energy: np.ndarray) -> Finding:
+    """The contact windows the impact measurement could not re-integrate, judged by the energy change across
+    them."""
+    t = run.trajectory.t
+    change = 0.0
+    for t0, t1, _ in run.unresolved:
+        i0, i1 = (min(int(np.searchsorted(t, v)), len(t) - 1) for v in (t0, t1))
+        change += abs(float(energy[i1] - energy[i0]))
+    bound = UNMEASURED_FAIL * energy_scale(model, run)
+    t0, t1, why = run.unresolved[0]
+    span = sum(b - a for a, b, _ in run.unresolved)
+    return Finding("unmeasured_contact", "fail" if not change <= bound else "warn",
+                   f"{len(run.unresolved)} contact window(s) ({span:.3g} s in all, the first {t0:.6g} .. {t1:.6g} s: "
+                   f"{why}) could not be measured: their impacts are missing from the list; the energy changed by "
+                   f"{change:.3g} J across them (fail above {bound:.3g} J, {UNMEASURED_FAIL:g} of the energy scale)",
+                   change, bound)
 
 
 def _energy(model, energy: np.ndarray, run, soft: bool) -> list[Finding]:

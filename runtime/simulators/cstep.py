@@ -28,8 +28,10 @@ class CStepSimulator:
 
     mode = "rigid"
 
-    def __init__(self, plant: Plant, options: SolverOptions, chi: float | None = None):
-        """``options``: solver ``cstep``, checked here against the scene (``check_engine``)."""
+    def __init__(self, plant: Plant, options: SolverOptions, chi: float | None = None, verify: bool = True):
+        """``options``: solver ``cstep``, checked here against the scene (``check_engine``). ``verify``: run the
+        horizon again at h/2 and record the states' change (``stats["halving_error"]``, judged by the check
+        ``step_halving``): a fixed step has no error control of its own."""
         model, params = plant.model, plant.params
         options = options.check()
         check_engine(model, "rigid", options)
@@ -46,6 +48,7 @@ class CStepSimulator:
         values.update({k.replace(".", "_"): v for k, v in params.values.items()
                        if k.replace(".", "_") in fields and k != "chi"})
         self.cs.set(**values)
+        self.verify = verify
 
     def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> SimResult:
         """Integrate from t0 to t_end, as ``RigidSimulator.run``; raises IntegrationError carrying the partial
@@ -78,11 +81,24 @@ class CStepSimulator:
         states = np.insert(x, np.repeat(at, 2), both_x, axis=0)
         stats = {"nsteps": int(tr.steps), "events": int(len(ev)), "capped": tr.capped, "projected": tr.projected,
                  "event_cap": cs.max_events}
+        if self.verify and failure is None:
+            stats["halving_error"] = self._halving_error(x0, t0, t_end, x)
         traj = Trajectory(times, states, None, stats, time.perf_counter() - start, failure)
         res = SimResult(traj, self._impacts(ev, cs), self._phases(t, x, ev, cs))
         if failure is not None:
             raise IntegrationError(failure, res)
         return res
+
+    def _halving_error(self, x0: np.ndarray, t0: float, t_end: float, x: np.ndarray) -> float:
+        """The largest change of the samples x when the horizon is run again at h/2, relative to each state
+        entry's scale over the run (its largest |value|, at least 1 rad or rad/s): about 15/16 of the error of x
+        itself (RK4's error falls as h^4). Measured: 4e-8 at most on the paper's scene at h = 1e-4 s over 20 s
+        (chi 0.3 .. 0.95); 0.17 on links of 0.1 mm at h = 5e-4 s over 1 s, whose end rates were 66 rad/s off."""
+        half = self.cs.trace(x0, t_end - t0, self.options.step / 2, 2 * self.every, t0=t0).x
+        if half.shape != x.shape or not np.all(np.isfinite(half)):
+            return float("inf")
+        scale = np.maximum(1.0, np.max(np.abs(half), axis=0))
+        return float(np.max(np.abs(x - half) / scale))
 
     def _impacts(self, ev: np.ndarray, cs: CStep) -> list[Impact]:
         hit = ev[(ev["kind"] == IMPACT) | (ev["kind"] == IMPACT_STICK)]

@@ -106,3 +106,24 @@ def test_contacts_below_the_gaps_resolution_are_not_impacts(paper, run_08):
     slow = dataclasses.replace(fast, v_before=0.5 * v_res, angles=(-0.5, -0.5))
     keep, below = checks.screen_impacts(paper, _copy(run_08, impacts=[fast, slow]))
     assert keep == [fast] and below == [slow]
+
+
+def test_an_unmeasured_contact_window_is_a_finding_by_its_size(paper, run_08):
+    """A contact window the impact measurement could not re-integrate was printed, not judged: its impacts are
+    simply missing. Over the first impact (chi 0.8 takes 36 % of the kinetic energy there) it fails; over a stretch
+    of free flight (the energy changes by rounding alone) it warns."""
+    t_hit = run_08.impacts[0].t
+    for window, severity in (((t_hit - 2e-3, t_hit + 2e-3), "fail"), ((0.05, 0.06), "warn")):
+        run = _copy(run_08, unresolved=[(*window, "CV_CONV_FAILURE")])
+        found = _checks(_copy(run, verdict=checks.judge(paper, run)))
+        f = found["unmeasured_contact"]
+        assert f.severity == severity and "CV_CONV_FAILURE" in f.message
+        assert f.bound == pytest.approx(checks.UNMEASURED_FAIL * checks.energy_scale(paper, run_08))
+        assert (f.value > f.bound) == (severity == "fail")
+
+
+@pytest.mark.parametrize("err, severity", [(None, None), (9e-7, None), (1.1e-6, "warn"), (1e-3, "warn"),
+                                           (1.01e-3, "fail"), (math.inf, "fail"), (math.nan, "fail")])
+def test_the_c_steps_halving_error_is_judged(err, severity):
+    found = checks._halving({} if err is None else {"halving_error": err})
+    assert [f.severity for f in found] == ([] if severity is None else [severity])
