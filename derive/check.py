@@ -16,6 +16,13 @@ under a wall budget of ``PROOF_BUDGET_S`` per row:
 
 Rows whose numbers the toolkit computes by float code as well (restitution's chi, c, xi, I, duration,
 which ``derive/model.py`` bakes into the scenes) also compare that code with the printed form.
+
+The restitution rows (eqs 17-18, 30-31, 33) are printed for xi < 1 only, while the toolkit emits and uses every
+branch: they are also checked at critical damping and in the overdamped range (``continuations``) against the
+printed form's analytic continuation, for the emitted forms (chi, the duration, the inverse xi(chi)) and the
+float code. The branches derived by dsolve (``restitution.critically_damped``, ``overdamped``), which nothing
+emits, are compared with the emitted form in tests/derive/test_restitution.py instead: deriving them costs
+~1.9 s, against a whole check of ~3 s.
 """
 
 from __future__ import annotations
@@ -468,11 +475,164 @@ def float_discrepancy(form: sp.Expr, value: Callable[[dict[str, float]], tuple[f
     return worst
 
 
+# -- beyond the printed range: the critically and overdamped continuations of eqs 17-18 --------------
+
+#: damping ratios of the continuation check: both sides of the emitted series band |xi^2 - 1| <= 1e-3 and inside
+#: it, critical damping, and the overdamped branch past chi = 1e-3 (xi = 15.7, the reproduction's "chi = 0")
+CONTINUATION_XI = (0.9996, 0.99995, 1.0, 1.00005, 1.0004, 1.0006, 1.01, 1.2, 2.0, 5.0, 15.7, 40.0)
+#: the emitted inverse xi(chi) is checked in the printed range too (nothing else compares it with the paper)
+INVERSE_XI = (0.02, 0.3, 0.7, *CONTINUATION_XI)
+#: the printed forms are evaluated at xi + i CONTINUATION_EPS (``continued``); their real part is then off by
+#: O(eps^2) ~ 1e-24 relative, far below ``TOLERANCE``
+CONTINUATION_EPS = 1e-12
+#: the values of the other symbols of the printed forms (I_eff, k, omega_in by name): generic, O(1), not special
+CONTINUATION_AT = {"I_eff": 0.37, "k": 2.9, "omega": 1.7}
+
+
+def continued(form: sp.Expr, xi: float, at: dict[str, float] = CONTINUATION_AT) -> mpmath.mpf:
+    """A printed restitution form (written for xi < 1) at any xi >= 0, as its analytic continuation.
+
+    Eqs 17-18 depend on xi through F(u) = acos(1 + 2u) / sqrt(-u), u = xi^2 - 1 (times xi or sqrt(I/k)): F is
+    analytic for |u| < 1 (the zero of sqrt(-u) at u = 0 cancels acos's) and along u > 0, where it is
+    acosh(1 + 2u) / sqrt(u) = 2 asinh(sqrt u) / sqrt u. The printed expression, with the principal branches of
+    acos and sqrt, is analytic in the upper half u-plane (both cuts lie on the real axis at u > 0) and equal to
+    F on -1 < u < 0, so it equals F there; at xi + i eps (u + 2 i xi eps) its real part is F(u) + O(eps^2).
+    Physically the same holds: the contact force's first zero is a simple root that moves analytically with xi
+    through xi = 1, so chi and tau_c continue analytically into the overdamped range (the continuation is
+    checked against an integration of psi'' + 2 xi psi' + psi = 0 in tests/derive)."""
+    symbols = sorted(form.free_symbols, key=lambda x: x.name)
+    f = sp.lambdify(symbols, form, modules="mpmath")
+    with mpmath.workdps(DIGITS):
+        args = [mpmath.mpc(xi, CONTINUATION_EPS) if x.name == "xi" else mpmath.mpf(at[x.name]) for x in symbols]
+        return mpmath.re(f(*args))
+
+
+@dataclass(frozen=True)
+class Continuation:
+    """The worst disagreement of the forms the toolkit uses beyond xi < 1 with the printed form continued."""
+
+    relative: float
+    absolute: float = 0.0
+    form: str = ""
+    xi: float = math.nan
+    tolerance: float = TOLERANCE
+
+    @property
+    def ok(self) -> bool:
+        return self.relative <= self.tolerance  # nan is not ok
+
+    def describe(self) -> str:
+        return (f"{self.form} disagrees with the printed form (continued analytically to xi >= 1): "
+                f"largest |ours - printed| = {self.absolute:.3g} ({self.relative:.3g} relative) at "
+                f"xi={self.xi:.6g}")
+
+
+def _symbolic(expr: sp.Expr, at: dict[str, float] = CONTINUATION_AT) -> Callable[[float], object]:
+    """xi -> expr at xi (real, ``DIGITS`` digits), the other symbols at ``at``."""
+    symbols = sorted(expr.free_symbols, key=lambda x: x.name)
+    f = sp.lambdify(symbols, expr, modules="mpmath")
+
+    def value(xi: float):
+        with mpmath.workdps(DIGITS):
+            return f(*(mpmath.mpf(xi) if x.name == "xi" else mpmath.mpf(at[x.name]) for x in symbols))
+    return value
+
+
+def _float_chi(xi: float) -> float:
+    return restitution.chi_of_xi(xi)
+
+
+def _float_duration(xi: float) -> float:
+    """The duration ``restitution.report_at`` gives at I_eff, k and the chi of xi (the bisection to xi included)."""
+    at = CONTINUATION_AT
+    return restitution.report_at(at["I_eff"], at["k"], chi=restitution.chi_of_xi(xi)).duration
+
+
+def _emitted_inverse(chi: object) -> object:
+    """xi from chi by the emitted Newton steps (``restitution.damping_ratio_steps``), with ``DIGITS`` digits."""
+    with mpmath.workdps(DIGITS):
+        return _inverse()(mpmath.mpf(chi))
+
+
+@cache
+def _inverse() -> Callable:
+    """The emitted definitions as one mpmath function of chi: lambdify prints them as its own common
+    subexpressions, in their order, so the steps are neither expanded into each other nor printed one by one."""
+    steps = restitution.damping_ratio_steps()
+    return sp.lambdify([s.chi], steps[-1][0], modules="mpmath", cse=lambda expr: (list(steps), expr))
+
+
+def _worst(printed: sp.Expr, forms: dict[str, tuple[Callable[[float], object], float]]) -> Continuation:
+    """The largest relative difference of each form (name -> (xi -> value, tolerance)) from ``printed`` continued,
+    over ``CONTINUATION_XI``; the first form out of its tolerance, else the worst relative to its tolerance."""
+    worst = Continuation(0.0)
+    for name, (value, tolerance) in forms.items():
+        for xi in CONTINUATION_XI:
+            reference = continued(printed, xi)
+            try:
+                with mpmath.workdps(DIGITS):
+                    ours = value(xi)
+                    absolute = float(abs(ours - reference))
+            except (ZeroDivisionError, ValueError, TypeError, OverflowError):
+                absolute = math.inf
+            relative = absolute / float(abs(reference)) if reference != 0 else absolute
+            found = Continuation(relative, absolute, name, xi, tolerance)
+            if not found.ok:
+                return found
+            if found.relative / tolerance > worst.relative / worst.tolerance:
+                worst = found
+    return worst
+
+
+def chi_continuation(printed: sp.Expr) -> Continuation:
+    """Eqs 17/33 continued: the emitted chi(xi) and the float code; the emitted inverse xi(chi), at the continued
+    chi, must give back xi."""
+    found = _worst(printed, {
+        "the emitted chi(xi) (restitution.restitution)": (_symbolic(restitution.restitution()), TOLERANCE),
+        "the float code (restitution.chi_of_xi)": (_float_chi, FLOAT_TOLERANCE)})
+    if not found.ok:
+        return found
+    inverse = Continuation(0.0)
+    for xi in INVERSE_XI:
+        try:
+            back = _emitted_inverse(continued(printed, xi))
+            relative = float(abs(back - xi)) / xi
+        except (ZeroDivisionError, ValueError, TypeError, OverflowError):
+            relative = math.inf
+        inverse = max(inverse, Continuation(relative, relative * xi, "the emitted inverse xi(chi) "
+                                            "(restitution.damping_ratio_steps) at the printed chi(xi)", xi,
+                                            FLOAT_TOLERANCE), key=lambda c: c.relative)
+    return found if inverse.ok else inverse
+
+
+def duration_continuation(printed: sp.Expr) -> Continuation:
+    """Eqs 18/30 continued: the emitted sqrt(I/k) tau_c(xi) and the float code's duration."""
+    return _worst(printed, {
+        "the emitted impact duration (restitution.impact_duration)": (_symbolic(restitution.impact_duration()),
+                                                                     TOLERANCE),
+        "the float code (restitution.report_at)": (_float_duration, FLOAT_TOLERANCE)})
+
+
+def separation_continuation(printed: sp.Expr) -> Continuation:
+    """Eq 31 continued: omega_in times the emitted chi."""
+    return _worst(printed, {
+        "the emitted separation speed omega_in chi(xi)": (_symbolic(s.omega_in * restitution.restitution()),
+                                                          TOLERANCE)})
+
+
+def continuations() -> dict[str, Callable[[sp.Expr], Continuation]]:
+    """The rows printed for xi < 1 whose forms the toolkit also uses at xi >= 1."""
+    return {"17": chi_continuation, "18": duration_continuation, "30": duration_continuation,
+            "31": separation_continuation, "33": chi_continuation}
+
+
 def check_equation(eq: paper.PaperEquation, derived: sp.Expr, budget: float | None = PROOF_BUDGET_S,
-                   implementation: Callable | None = None) -> Row:
+                   implementation: Callable | None = None,
+                   continuation: Callable[[sp.Expr], Continuation] | None = None) -> Row:
     """One row: the numeric pre-check decides 'differs' at once; the symbolic proof only runs on a
     form that agrees at every sample point. ``implementation`` (see ``implementations``) is float code
-    that must agree with the matching form too."""
+    that must agree with the matching form too; ``continuation`` (see ``continuations``) compares what the
+    toolkit uses beyond the printed range with the printed form's analytic continuation."""
     printed = compare(derived, eq.printed, budget)
     target, result, prefix = eq.printed, printed, ""
     if printed.status == DIFFERS and eq.corrected is not None:
@@ -490,6 +650,10 @@ def check_equation(eq: paper.PaperEquation, derived: sp.Expr, budget: float | No
             return Row(eq.number, eq.what, f"{DIFFERS}: the float code ({implementation.__name__}) "
                                            f"disagrees with the {'corrected' if prefix else 'printed'} "
                                            f"form; {detail}", detail)
+    if continuation is not None:
+        found = continuation(target)
+        if not found.ok:
+            return Row(eq.number, eq.what, f"{DIFFERS}: {found.describe()}", found.describe())
     if result.status == IDENTICAL:
         verdict = f"{FIXED}: {eq.misprint}" if prefix else IDENTICAL
     else:
@@ -498,8 +662,8 @@ def check_equation(eq: paper.PaperEquation, derived: sp.Expr, budget: float | No
 
 
 def check_all(budget: float | None = PROOF_BUDGET_S) -> list[Row]:
-    derived, floats = derived_expressions(), implementations()
-    return [check_equation(eq, derived[eq.number](), budget, floats.get(eq.number))
+    derived, floats, beyond = derived_expressions(), implementations(), continuations()
+    return [check_equation(eq, derived[eq.number](), budget, floats.get(eq.number), beyond.get(eq.number))
             for eq in paper.equations()]
 
 
@@ -522,4 +686,8 @@ def format_table(rows: list[Row]) -> str:
     lines = [f"{'eq':>4}  {'what':<{width}}  verdict", f"{'-' * 4}  {'-' * width}  {'-' * 7}"]
     lines += [f"{r.number:>4}  {r.what:<{width}}  {r.verdict}" for r in rows]
     lines += ["", "Misprints outside the equations:"] + [f"  - {m}" for m in paper.TEXT_MISPRINTS]
+    lines += ["", f"Beyond the printed xi < 1: eqs {', '.join(continuations())} also at xi = "
+              f"{', '.join(f'{x:g}' for x in CONTINUATION_XI)} (critically and overdamped, the emitted series "
+              "band): the emitted forms and the float code against the analytic continuation of the printed "
+              "forms."]
     return "\n".join(lines)
