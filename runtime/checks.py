@@ -12,8 +12,9 @@ the worst of fail and warn).
   1: 1.9e-7 relative over 20 s); a looser rtol loosens it in proportion (measured 1.7 rtol at rtol 1e-4). A warning
   with a switch too soft for k: U(delta) k delta^2 / 2 is then not the switched force's potential.
 - ``switch_too_soft``: the switch must be sharp on the impact's scale, r v / omega0 >> 1 (NUMERICS trap 3), judged
-  at the slowest impact closing faster than BAND_SPEED (else the fastest, else 1 rad/s): below SHARP_FAIL fail,
-  below SHARP_WARN warn (measured: chi_eff 0.803..0.813 for a nominal 0.8 at 4.4). Slower chatter is not judged.
+  at the slowest impact closing faster than BAND_SPEED (else the fastest): below SHARP_FAIL fail, below SHARP_WARN
+  warn (measured: chi_eff 0.803..0.813 for a nominal 0.8 at 4.4); its advice is an r that passes it. Slower chatter
+  is not judged, nor a stopper without impacts (a start resting on it closes at rounding speeds).
 - ``adhesive_leak`` and ``switch_step``: ``selfimpact.numeric.contact_checks`` on the parameters used (after
   ``--set``): without the adhesion cut the switch leaks an adhesive torque; r above ~1e13 makes it a step in
   double precision (warn).
@@ -298,7 +299,15 @@ def _one_contact(model, run, contact, j: int, named: bool) -> list[Finding]:
     out = []
     mine = [im for im in run.impacts if im.contact == contact.name]
     compliant = [im for im in mine if im.duration > 0 and not im.sustained]
-    speeds = [abs(im.v_before) for im in compliant] or _closing_speeds(model, run, j)
+    # the impacts that happened: the compliant ones measured, else closings estimated from the samples, else those
+    # the rigid mode finished in a handover
+    speeds, source = [abs(im.v_before) for im in compliant], ""
+    if not speeds:
+        speeds, source = _closing_speeds(model, run, j), " (closing speeds estimated from the samples before each " \
+            "contact: impacts not measured)"
+    if not speeds:
+        speeds, source = [abs(im.v_before) for im in mine if abs(im.v_before) > 0], " (closing speeds of the rigid " \
+            "impacts that finished its chatter cascades)"
     carrying = [v for v in speeds if v >= BAND_SPEED]
     # the slowest impact that carries the motion (or the fastest, or 1 rad/s when there is none)
     v_ref = min(carrying) if carrying else max(speeds, default=1.0)
@@ -311,17 +320,20 @@ def _one_contact(model, run, contact, j: int, named: bool) -> list[Finding]:
         name = "adhesive_leak" if "adhesive" in msg else "switch_step" if "ulps" in msg else None
         if name is not None and (run.mode != "rigid" or name == "switch_step"):
             out.append(Finding(name, "warn", which + msg))
-    if run.mode == "rigid":
-        return out      # the rigid mode does not use the switch
+    if run.mode == "rigid" or not speeds:
+        return out      # the rigid mode does not use the switch; nor does a run whose stopper saw no impact
     sharpness = r * v_ref / w0
+    # the advice holds whichever impact is the slowest to carry the motion at the new r: this check judges none
+    # slower than BAND_SPEED while any carries it
+    v_low = min(v_ref, BAND_SPEED)
     if sharpness < SHARP_WARN:
         how = "far too soft" if sharpness < 0.1 else "too soft" if sharpness < SHARP_FAIL else "soft"
         msg = (f"{which}r = {r:g} is {how} for k = {k:g} N m/rad: r v / omega0 = {sharpness:.3g} at v = "
                f"{v_ref:.3g} rad/s (omega0 = {w0:.3g} rad/s), so the switch is smeared over the impact "
                f"({'near 1/2 through it: k, c and chi change' if sharpness < SHARP_FAIL else 'chi changes'}); "
-               f"use r >= {1000 * w0 / v_ref:.2g}")
-        if not compliant and speeds:
-            msg += " (closing speeds estimated from the samples before each contact: impacts not measured)"
+               f"use r >= {SHARP_WARN * w0 / v_low:.2g} (this check's bound at every impact faster than "
+               f"{v_low:.3g} rad/s; r >= {100 * w0 / v_low:.2g} keeps their chi_eff within 1 % of the nominal chi)")
+        msg += source
         chi = contact.restitution(at[0])
         if compliant and math.isfinite(chi):
             carried = [im for im in compliant if abs(im.v_before) >= BAND_SPEED]
@@ -344,8 +356,10 @@ def _closing_speeds(model, run, j: int = 0) -> list[float]:
     if not len(before):
         return []
     before = before[np.concatenate([[True], np.diff(before) > 1])]   # the first of each run
-    rates = model.contacts(run.params)[j].gaps(run.trajectory.x[before])[:, 1]
-    return [float(v) for v in rates if v > 0]
+    contact = model.contacts(run.params)[j]
+    rates = contact.gaps(run.trajectory.x[before])[:, 1]
+    # a closing slower than the gap's resolution is a resting contact, as screen_impacts has it for measured ones
+    return [float(v) for x, v in zip(run.trajectory.x[before], rates) if v > resolution_speed(contact, x)]
 
 
 def _coupled(impacts) -> list[list]:

@@ -127,3 +127,28 @@ def test_an_unmeasured_contact_window_is_a_finding_by_its_size(paper, run_08):
 def test_the_c_steps_halving_error_is_judged(err, severity):
     found = checks._halving({} if err is None else {"halving_error": err})
     assert [f.severity for f in found] == ([] if severity is None else [severity])
+
+
+def test_a_start_resting_on_the_stopper_is_no_soft_switch():
+    """Folded onto the knee stop at rest: the first closings are rounding (1.8e-15 rad/s) and read as impacts they
+    asked for r >= 6.6e25 (a fail). Judged at the impacts that happened there is none: the run warns only that the
+    rigid mode carried it (its sticking at the start)."""
+    from selfimpact.runtime import simulate
+    run = simulate("paper", {"chi": 0.8}, t_end=0.3, x0=[1.0, 1.0, 0.0, 0.0])
+    assert [(f.check, f.severity) for f in run.verdict.findings] == [("mostly_rigid", "warn")]
+
+
+@pytest.mark.parametrize("r", [1e5, 1e6])
+def test_the_r_advice_passes_its_check(r):
+    """The advice names an r this check passes at (it named 100x the bound at the soft run's slowest impact, while
+    r = 1e6 then passed silently): the bound at BAND_SPEED, the slowest impact the check judges while any impact
+    carries the motion (at a sharper r the slowest one changes)."""
+    import re
+
+    from selfimpact.runtime import simulate
+    soft = simulate("paper", {"chi": 0.8, "r": r}, t_end=0.6)
+    found = _checks(soft)["switch_too_soft"]
+    advised = float(re.search(r"use r >= ([0-9.e+]+)", found.message).group(1))
+    assert advised >= 0.95 * checks.SHARP_WARN * r / found.value    # at least the bound at the soft run's impacts
+    again = simulate("paper", {"chi": 0.8, "r": advised * 1.06}, t_end=0.6)   # 1.06: the advice's two digits
+    assert "switch_too_soft" not in _checks(again)
