@@ -17,31 +17,45 @@ from selfimpact.runtime import SettingError
 from selfimpact.runtime.model import Model
 
 
+def shown(value) -> str:
+    """``repr(value)``, cut to 40 characters (a 400-digit int is named, not printed)."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:30]}... ({len(text)} characters)"
+
+
+def as_float(value) -> float:
+    """float(value) of a real number; +-inf for one beyond the floats (an int of 400 digits)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
+
+
 def model(value) -> Model:
     """A generated scene (``Model.load(scene)``)."""
     if not isinstance(value, Model):
-        raise SettingError(f"model = {value!r}: allowed a selfimpact.runtime.Model (e.g. Model.load('swing'))")
+        raise SettingError(f"model = {shown(value)}: allowed a selfimpact.runtime.Model (e.g. Model.load('swing'))")
     return value
 
 
 def finite(name: str, value, unit: str) -> float:
     """A finite real number (not a bool, a string or a complex)."""
-    if not is_real(value) or not math.isfinite(float(value)):
-        raise SettingError(f"{name} = {value!r}: allowed a finite real number [{unit}]")
+    if not is_real(value) or not math.isfinite(as_float(value)):
+        raise SettingError(f"{name} = {shown(value)}: allowed a finite real number [{unit}]")
     return float(value)
 
 
 def positive(name: str, value, unit: str) -> float:
     """A finite real number > 0."""
-    if not is_real(value) or not (math.isfinite(float(value)) and float(value) > 0):
-        raise SettingError(f"{name} = {value!r}: allowed a finite number > 0 [{unit}]")
+    if not is_real(value) or not (math.isfinite(as_float(value)) and value > 0):
+        raise SettingError(f"{name} = {shown(value)}: allowed a finite number > 0 [{unit}]")
     return float(value)
 
 
 def nonnegative(name: str, value, unit: str) -> float:
     """A finite real number >= 0."""
-    if not is_real(value) or not (math.isfinite(float(value)) and float(value) >= 0):
-        raise SettingError(f"{name} = {value!r}: allowed a finite number >= 0 [{unit}]")
+    if not is_real(value) or not (math.isfinite(as_float(value)) and value >= 0):
+        raise SettingError(f"{name} = {shown(value)}: allowed a finite number >= 0 [{unit}]")
     return float(value)
 
 
@@ -52,8 +66,8 @@ def optional_positive(name: str, value, unit: str) -> float | None:
 
 def restitution(name: str, value) -> float:
     """A restitution 0 < chi <= 1 (chi = 0 needs infinite damping)."""
-    if not is_real(value) or not (0 < float(value) <= 1):
-        raise SettingError(f"{name} = {value!r}: allowed 0 < {name} <= 1 (chi = 0 needs infinite damping; "
+    if not is_real(value) or not (0 < as_float(value) <= 1):
+        raise SettingError(f"{name} = {shown(value)}: allowed 0 < {name} <= 1 (chi = 0 needs infinite damping; "
                            "use e.g. 1e-3)")
     return float(value)
 
@@ -61,7 +75,7 @@ def restitution(name: str, value) -> float:
 def count(name: str, value, lo: int, hi: int) -> int:
     """An integer in [lo, hi] (a Python or numpy integer; not a bool, not a float such as 25.0)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= int(value) <= hi:
-        raise SettingError(f"{name} = {value!r}: allowed an integer {lo} <= {name} <= {hi}")
+        raise SettingError(f"{name} = {shown(value)}: allowed an integer {lo} <= {name} <= {hi}")
     return int(value)
 
 
@@ -69,15 +83,16 @@ def state(name: str, value, scene: Model) -> np.ndarray:
     """A state of the scene: ``scene.nx`` finite real numbers in its state order."""
     n = scene.nq
     names = f"{', '.join(scene.state_names[:n])} [rad], {', '.join(scene.state_names[n:])} [rad/s]"
-    allowed = f"allowed {scene.nx} finite numbers ({names})"
+    refused = f"{name} = {shown(value)}: allowed {scene.nx} finite numbers ({names})"
     if isinstance(value, (str, bytes, dict)):
-        raise SettingError(f"{name} = {value!r}: {allowed}")
+        raise SettingError(refused)
     try:
         x = np.asarray(value)
-    except (TypeError, ValueError):
-        raise SettingError(f"{name} = {value!r}: {allowed}") from None
-    if x.shape != (scene.nx,) or x.dtype.kind not in "iuf" or not np.all(np.isfinite(x.astype(float))):
-        raise SettingError(f"{name} = {value!r}: {allowed}")
+        good = x.shape == (scene.nx,) and x.dtype.kind in "iuf" and bool(np.all(np.isfinite(x.astype(float))))
+    except (TypeError, ValueError, OverflowError):
+        good = False
+    if not good:
+        raise SettingError(refused)
     return x.astype(float)
 
 
@@ -86,5 +101,5 @@ def settings(value) -> dict:
     if value is None:
         return {}
     if not isinstance(value, dict):
-        raise SettingError(f"settings = {value!r}: allowed a dict of name -> number, e.g. {{'m1': 7.0}}")
+        raise SettingError(f"settings = {shown(value)}: allowed a dict of name -> number, e.g. {{'m1': 7.0}}")
     return dict(value)

@@ -120,8 +120,8 @@ def _stopper(model: Model, params, name: str | None):
     by_name = {c.name: c for c in contacts}
     if name is not None:
         if not isinstance(name, str) or name not in by_name:
-            raise SettingError(f"stopper = {name!r}: allowed one of the stoppers of scene {model.scene!r}: "
-                               f"{', '.join(by_name)}")
+            raise SettingError(f"stopper = {arguments.shown(name)}: allowed one of the stoppers of scene "
+                               f"{model.scene!r}: {', '.join(by_name)}")
         return by_name[name]
     return by_name.get("knee", contacts[0])
 
@@ -377,7 +377,8 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     """
     hip = hip_input(model)
     if not isinstance(end, str) or end not in ENDS:
-        raise SettingError(f"end = {end!r}: allowed " + "; ".join(f"{n!r} ({d})" for n, d in ENDS.items()))
+        raise SettingError(f"end = {arguments.shown(end)}: allowed "
+                           + "; ".join(f"{n!r} ({d})" for n, d in ENDS.items()))
     settings = arguments.settings(settings)
     roles = {"chi", "c", "k", "r", "xi"}
     clash = sorted(str(n) for n in settings if n in roles or str(n).rpartition(".")[2] in roles)
@@ -625,7 +626,7 @@ def resimulate(model: Model, result: SwingResult, *, chi: float | None = None, k
     """
     arguments.model(model)
     if not isinstance(result, SwingResult):
-        raise SettingError(f"result = {result!r}: allowed a SwingResult (what ocp.swing returns)")
+        raise SettingError(f"result = {arguments.shown(result)}: allowed a SwingResult (what ocp.swing returns)")
     if result.x.ndim != 2 or result.x.shape[1] != model.nx or len(result.u) != len(result.t) - 1:
         raise SettingError(f"result: states of shape {result.x.shape} and {len(result.u)} torques: allowed a swing "
                            f"solved on scene {model.scene!r} ({model.nx} states per node, one torque per interval)")
@@ -752,9 +753,9 @@ def identify(model: Model, *, chi_true: float = 0.7, k_true: float = 1e6, r: flo
     noise = arguments.nonnegative("noise", noise, "rad")
     seed = arguments.count("seed", seed, 0, 2**63 - 1)
     max_iter = arguments.count("max_iter", max_iter, 1, MAX_ITER)
-    if (isinstance(guess, (str, bytes)) or not hasattr(guess, "__len__") or len(guess) != 2
-            or not all(is_real(g) and math.isfinite(g) for g in guess) or not guess[0] > 0):
-        raise SettingError(f"guess = {guess!r}: allowed two finite numbers (xi > 0, log10 k)")
+    if (isinstance(guess, (str, bytes, dict)) or not hasattr(guess, "__len__") or len(guess) != 2
+            or not all(is_real(g) and math.isfinite(arguments.as_float(g)) for g in guess) or not guess[0] > 0):
+        raise SettingError(f"guess = {arguments.shown(guess)}: allowed two finite numbers (xi > 0, log10 k)")
     samples = round(T * rate) if math.isfinite(T * rate) else math.inf
     if not 1 <= samples <= MAX_SAMPLES:
         way = "lengthen T or raise the rate" if samples < 1 else "shorten T or lower the rate"
