@@ -2,7 +2,8 @@
 
 - ``FILE.csv``: one row per sample; columns ``t``, the state ``theta1 .. thetaN, omega1 .. omegaN`` and every
   series the run carries (``energy``, ``angular_momentum``, ``contact_torque``, ``knee_angle``,
-  ``penetration``, ``joint_angles``, ``impulse``; a series with one column per stopper or joint named by it:
+  ``penetration`` (max(gap, 0)), ``gap`` (signed), ``joint_angles``, ``impulse``; a series with one column per
+  stopper or joint named by it:
   ``contact_torque_knee``, ``joint_angle_shank``), each header naming its unit (``t [s]``); numbers with 17
   significant digits, so that they read back to the same doubles.
 - ``FILE_impacts.csv`` beside it: one row per impact, the fields of ``runtime.result.Impact`` with units, its
@@ -30,14 +31,14 @@ import numpy as np
 UNITS = {
     "t": "s", "theta1": "rad", "theta2": "rad", "omega1": "rad/s", "omega2": "rad/s",
     "energy": "J", "angular_momentum": "kg m^2/s", "contact_torque": "N m", "knee_angle": "rad",
-    "penetration": "rad", "impulse": "N m s", "joint_angles": "rad", "joint_angle": "rad",
+    "penetration": "rad", "gap": "rad", "impulse": "N m s", "joint_angles": "rad", "joint_angle": "rad",
     # impacts (runtime.result.Impact)
     "duration": "s", "v_before": "rad/s", "v_after": "rad/s", "chi": "1", "energy_lost": "J",
     "max_penetration": "rad", "momentum_change": "kg m^2/s", "sustained": "bool", "contact": "name",
     "inertia": "kg m^2",
 }
 #: per multi-column series, what names its columns: the stoppers, or the joints (links)
-_BY_STOPPER = ("contact_torque", "penetration", "impulse")
+_BY_STOPPER = ("contact_torque", "penetration", "gap", "impulse")
 
 
 def state_names(run) -> tuple[str, ...]:

@@ -115,7 +115,7 @@ def fig03(run, model: Model, out: Path) -> Figure:
         a1.plot((tf - im.t) * us, (xf[:, 1] - xf[:, 0]) * 1e6, style, ms=3, label=f"fixed step RK4, h = {h * us:g} ns")
     a1.plot((ta - im.t) * us, (xa[:, 1] - xa[:, 0]) * 1e6, "k-", lw=1.2, label="adaptive BDF (CVODES), sampled")
     a1.axhline(0, color="0.6", lw=0.6)
-    a1.set(ylabel="penetration theta2 - theta1 [micro rad]",
+    a1.set(ylabel="gap theta2 - theta1 [micro rad] (> 0: inside)",
            title=f"Fig. 3: the first impact (t = {im.t:.6f} s), scene paper, chi = 0.8, k = 1e12 N m/rad")
     a1.set_ylim(-0.6, 0.3)
     a1.legend(fontsize=8)

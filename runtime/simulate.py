@@ -34,7 +34,8 @@ SERIES = ("energy", "angular_momentum", "contact_torque", "knee_angle", "penetra
 
 @dataclass
 class Run:
-    """Everything a run produced (``simulate``'s result). Arrays are on the samples ``trajectory.t``.
+    """Everything a run produced (``simulate``'s result). Arrays are on the samples ``t`` (``trajectory.t``); the
+    states are ``x``, each series also an attribute (``run.energy``).
 
     Attributes
     ----------
@@ -65,8 +66,9 @@ class Run:
         The scene's outputs on the samples, each (n,), or (n, m) for one column per stopper or joint where the
         scene has several: ``energy`` [J] (kinetic + potential + the stoppers' elastic energy; the mechanical
         energy in the rigid mode), ``angular_momentum`` H about the hip [kg m^2/s], ``contact_torque`` [N m],
-        ``knee_angle`` theta2 - theta1 [rad] (two-link format), ``joint_angles`` [rad], ``penetration`` the
-        gaps delta [rad]; ``impulse`` the contact impulses int T dt [N m s] (compliant mode).
+        ``knee_angle`` theta2 - theta1 [rad] (two-link format), ``joint_angles`` [rad], ``gap`` the signed
+        gaps delta [rad] (> 0 inside the stopper) and ``penetration`` max(delta, 0) [rad]; ``impulse`` the
+        contact impulses int T dt [N m s] (compliant mode).
     nominal_duration : float or None
         Impact duration of the reduced oscillator at these parameters [s] (eq 18); None without a contact, or
         where it depends on the configuration (a chain's stoppers: each impact's own follows from its
@@ -118,6 +120,13 @@ class Run:
     simulator: dict = field(default_factory=dict)
     start_projected: dict = field(default_factory=dict)
     dt_measure: float = math.nan
+
+    def __getattr__(self, name: str):
+        """A series by name, as an attribute (``run.energy`` is ``run.series["energy"]``)."""
+        series = self.__dict__.get("series") or {}
+        if name in series:
+            return series[name]
+        raise AttributeError(f"{type(self).__name__!r} has no attribute {name!r} (series: {', '.join(series)})")
 
     @property
     def t(self) -> np.ndarray:
@@ -525,6 +534,14 @@ def _series(model: Model, params: Parameters, traj: Trajectory, mode: str,
             row += size
     if swap:
         out["energy"] = np.where(rigid, out.pop("mechanical_energy"), out["energy"])
+    if "penetration" in out:    # the emitted output is the signed gap: named so, and the penetration its part > 0
+        named = {}
+        for name, values in out.items():
+            if name == "penetration":
+                named["penetration"], named["gap"] = np.maximum(values, 0.0), values
+            else:
+                named[name] = values
+        out = named
     if traj.impulse is not None:
         out["impulse"] = traj.impulse[:, 0] if traj.impulse.shape[1] == 1 else traj.impulse
     return out
