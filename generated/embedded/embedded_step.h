@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 64229065e960bf5f5af24a96f10d029889b5921848974a2e0ba646eb788dd23a; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 0abd0b2894168e59d5f08d3a296b4ec245f78a3eaa107d313aead45f701470b5; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_STEP_H
 #define SELFIMPACT_EMBEDDED_STEP_H

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 407105e1a5458b383539d380ac1bbc09456248c07193bc5cd2d00703bcf8074b; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 7fac54daae7973aa99ea1526464a1f3ac305e198c3f4e41cdc9cc18f369e9f46; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 763221689c8383f4d00cf339cbc226ec06882c13e01687b3fda8938ff2d8c56c; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 7d0f92412e15bc9c9e406013025ff7c7a379daa9c495f952968c862477a469d3; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H

@@ -12,7 +12,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: float. Scene input sha256 2307738ec592edb7b9be79327fd3a6d992fabb748eca3a38d69ae2e5de9ed860; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 60ea7f8bfd1d0c451a442b921af606756470b82366ecdcd9531a8e9fe2c97835; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_STEP_H
 #define SELFIMPACT_PAPER_F32_STEP_H

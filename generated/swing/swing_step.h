@@ -13,7 +13,7 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 680b8a556c6d41aa97b86823020db103807644569f7a2767ebd06092cc22addb; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 0abbf0c9833cb61d5e751b903c2eaf8ccb32dcc95839ee2aa36dcc53ff26a48f; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
