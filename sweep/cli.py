@@ -10,6 +10,7 @@ with --resume); 130 when interrupted (what finished is kept: rerun with --resume
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -88,6 +89,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.resume and args.force:
         return bad("--resume and --force: allowed one of them (--resume keeps the dataset, --force replaces it)")
+    cores = os.cpu_count() or 1
+    if not args.scheduler and args.workers and args.workers > max(8, 4 * cores):
+        return bad(f"--workers {args.workers}: a local cluster of that many processes on {cores} cores; allowed "
+                   f"1..{max(8, 4 * cores)} (or --scheduler ADDRESS with workers of its own)")
     try:
         timeout = cluster.check_timeout(args.timeout)
         if args.scheduler:
@@ -104,9 +109,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = args.out or Path(f"sweep-{sp.name}{'-quick' if args.quick else ''}")
     if args.figures_only:
         try:
+            dataset.read_meta(out)
+            dataset.writable(out, f"--figures-only --out {str(out)!r}")
             _draw(figures, out)
         except dataset.DatasetError as exc:
-            return bad(f"--figures-only: {exc}")
+            return bad(f"--figures-only: {exc}" if not str(exc).startswith("--figures-only") else str(exc))
         except dataset.WriteError as exc:
             return unwritten(str(exc))
         return 0

@@ -36,7 +36,7 @@ from .atomic import why as _why
 
 __all__ = ["ARRAY_SCHEMA", "DatasetError", "FORMAT", "Found", "WriteError", "Writer", "array_schema", "atomic_write",
            "check", "copy_atomic", "parts", "read_arrays", "read_meta", "read_part", "read_runs", "run_schema",
-           "starts0", "write_parquet"]
+           "starts0", "writable", "write_parquet"]
 
 #: 2: the per-stopper chi_eff column (chi_eff_by_stopper); a dataset of format 1 is not resumed into
 FORMAT = 2
@@ -80,6 +80,7 @@ PART = re.compile(r"^part-(\d{6})\.parquet$")
 TEMPORARY = re.compile(r"^\.(part-\d{6}\.parquet|sweep\.json|spec\.toml|bifurcation\.png|start_map\.png)\..*")
 FIGURES = ("bifurcation.png", "start_map.png")
 MIN_FREE = 1 << 20     # bytes: a filesystem with less room left is refused before a sweep writes to it
+NAME_MAX = 255         # bytes of one name in a path (Linux, macOS)
 
 
 class DatasetError(Exception):
@@ -204,7 +205,7 @@ def _content(folder: Path) -> list[Path]:
     return [p for p in folder.iterdir() if p.name != ".lock" and not TEMPORARY.match(p.name)]
 
 
-def _writable(place: Path, where: str) -> None:
+def writable(place: Path, where: str) -> None:
     """Refuse a folder the sweep cannot write into, or whose filesystem is (nearly) full."""
     try:
         st = os.statvfs(place)
@@ -235,8 +236,13 @@ def check(folder: str | Path, meta: dict, schema: pa.Schema | None = None, *, re
     or ``force`` (replace a dataset: only files a sweep writes are in its runs/ and arrays/). ``locked``: the
     caller holds the folder's lock. DatasetError naming the file and what is allowed otherwise."""
     f = Path(folder)
-    where = f"--out {str(f)!r}"
+    where = f"--out {str(f)[:200]!r}"
     try:
+        long = [len(os.fsencode(part)) for part in f.parts if len(os.fsencode(part)) > NAME_MAX]
+        if "\x00" in str(f) or long:
+            what = f"a name of {long[0]} bytes" if long else "a NUL character"
+            raise DatasetError(f"{where}: {what} in the path; allowed a folder path without NUL whose names have up "
+                               f"to {NAME_MAX} bytes")
         if os.path.lexists(f) and not f.is_dir():
             raise DatasetError(f"{where}: exists and is not a folder; allowed a new folder or a sweep dataset")
         if not f.exists():
@@ -246,9 +252,9 @@ def check(folder: str | Path, meta: dict, schema: pa.Schema | None = None, *, re
             if not parent.is_dir():
                 raise DatasetError(f"{where}: {parent} is a file, not a folder; allowed a folder path whose existing "
                                    "part is a folder")
-            _writable(parent, where)
+            writable(parent, where)
             return Found(False)
-        _writable(f, where)
+        writable(f, where)
         lock = f / ".lock"
         if not locked and os.path.lexists(lock) and (pid := _holder(lock)) and pid != os.getpid():
             raise DatasetError(f"{where}: in use by process {pid} (.lock); allowed one sweep per dataset at a time")
@@ -288,7 +294,7 @@ def check(folder: str | Path, meta: dict, schema: pa.Schema | None = None, *, re
                     raise DatasetError(f"{part}: cannot be read ({_why(exc)}): a corrupt or truncated part; allowed "
                                        "whole parts only (move it and its runs part away)") from None
         return found
-    except OSError as exc:
+    except (OSError, ValueError) as exc:
         raise DatasetError(f"{where}: cannot be used ({_why(exc)}); allowed a readable, writable folder") from None
 
 
