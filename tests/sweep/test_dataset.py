@@ -1,5 +1,6 @@
 """The Parquet dataset: atomic parts, no silent overwrite, one row per key, resume bookkeeping."""
 
+import errno
 import os
 
 import pyarrow as pa
@@ -80,3 +81,70 @@ def test_leftovers_of_a_crash_are_invisible_and_cleaned_on_resume(tmp_path):
     r.append([_row(1)], [_arrays(1)])
     r.release()
     assert dataset.read_arrays(tmp_path / "d").num_rows == 2
+
+
+def _full(*args, **kwargs):
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+def test_a_write_that_fails_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):
+    from selfimpact.sweep import atomic
+
+    target = tmp_path / "f.json"
+    target.write_text("old")
+
+    def half(fh):
+        fh.write(b"half a file")
+        _full()
+
+    with pytest.raises(OSError, match="No space left"):
+        atomic.atomic_write(target, half)
+    assert target.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["f.json"]
+    atomic.write_json(target, {"a": 1})
+    assert target.read_text() == '{\n  "a": 1\n}\n' and oct(target.stat().st_mode & 0o777) != "0o600"
+
+
+def test_a_part_that_cannot_be_written_is_a_write_error_and_leaves_no_arrays_without_rows(tmp_path, monkeypatch):
+    w = dataset.Writer(tmp_path / "d", META, SCHEMA)
+    w.append([_row(0)], [_arrays(0)])
+    real = pq.write_table
+    calls = []
+
+    def runs_part_fails(table, where, **kw):
+        calls.append(table.schema.names[:3])
+        if "p_chi" in table.schema.names:      # the runs part, after its arrays part landed
+            _full()
+        return real(table, where, **kw)
+
+    monkeypatch.setattr(pq, "write_table", runs_part_fails)
+    with pytest.raises(dataset.WriteError, match=r"runs/part-000001.parquet: could not be written \(No space left"):
+        w.append([_row(1)], [_arrays(1)])
+    monkeypatch.setattr(pq, "write_table", real)
+    assert len(calls) == 2
+    d = tmp_path / "d"
+    assert sorted(p.name for p in (d / "arrays").iterdir()) == ["part-000000.parquet"]   # the new one removed
+    assert sorted(p.name for p in (d / "runs").iterdir()) == ["part-000000.parquet"]
+    assert w.append([_row(1)], [_arrays(1)]) == 1 and w.keys == {_row(0)["key"], _row(1)["key"]}   # room again
+    w.release()
+    assert sorted(dataset.read_runs(d).column("index").to_pylist()) == [0, 1]
+
+
+def test_opening_fails_without_leaving_what_it_made(tmp_path, monkeypatch):
+    from selfimpact.sweep import atomic
+
+    monkeypatch.setattr(atomic.tempfile, "mkstemp", _full)
+    with pytest.raises(dataset.DatasetError, match="cannot be written .No space left on device"):
+        dataset.Writer(tmp_path / "new" / "d", META, SCHEMA)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_check_reads_only_and_names_what_it_cannot_use(tmp_path):
+    w = dataset.Writer(tmp_path / "d", META, SCHEMA)
+    w.append([_row(0), _row(1)])
+    w.release()
+    found = dataset.check(tmp_path / "d", META, SCHEMA, resume=True)
+    assert found.exists and found.keys == {_row(0)["key"], _row(1)["key"]} and found.next_part == 1
+    assert dataset.check(tmp_path / "d", META, SCHEMA, force=True).keys == set()   # replaced: not read
+    with pytest.raises(dataset.DatasetError, match="columns differ"):
+        dataset.check(tmp_path / "d", META, dataset.run_schema(["chi"]), resume=True)
+    assert dataset.check(tmp_path / "new", META).exists is False and not (tmp_path / "new").exists()
