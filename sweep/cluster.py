@@ -198,9 +198,9 @@ def _client(address: str, scheduler: str, timeout: float):
         raise ClusterError(stalled.replace("; allowed", f" ({exc.__class__.__name__}); allowed")) from None
     except Exception as exc:   # a dask peer that is no scheduler (a worker, a nanny) answers the client's calls wrongly
         first = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else ""
-        raise ClusterError(f"--scheduler {scheduler!r}: the dask server there is no scheduler (a worker or a nanny?): "
-                           f"{exc.__class__.__name__}: {first}; allowed the address of a dask scheduler, "
-                           f"{EXAMPLE}") from None
+        raise ClusterError(f"--scheduler {scheduler!r}: the dask server there did not take a client (a worker or a "
+                           f"nanny rather than a scheduler?): {exc.__class__.__name__}: {first}; allowed the address "
+                           f"of a dask scheduler, {EXAMPLE}") from None
 
 
 @contextlib.contextmanager

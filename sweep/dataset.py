@@ -229,6 +229,66 @@ class Found:
     next_part: int = 0                           # the number of the next runs part
 
 
+def _place(f: Path, where: str) -> bool:
+    """Refuse a path the sweep cannot make or write into; whether it is an existing folder."""
+    long = [len(os.fsencode(part)) for part in f.parts if len(os.fsencode(part)) > NAME_MAX]
+    if "\x00" in str(f) or long:
+        what = f"a name of {long[0]} bytes" if long else "a NUL character"
+        raise DatasetError(f"{where}: {what} in the path; allowed a folder path without NUL whose names have up to "
+                           f"{NAME_MAX} bytes")
+    if os.path.lexists(f) and not f.is_dir():
+        raise DatasetError(f"{where}: exists and is not a folder; allowed a new folder or a sweep dataset")
+    if f.exists():
+        writable(f, where)
+        return True
+    parent = f.absolute().parent
+    while not os.path.lexists(parent):
+        parent = parent.parent
+    if not parent.is_dir():
+        raise DatasetError(f"{where}: {parent} is a file, not a folder; allowed a folder path whose existing part is "
+                           "a folder")
+    writable(parent, where)
+    return False
+
+
+def _layout(f: Path) -> None:
+    """Refuse a dataset whose folders or files a sweep writes are something else (a file, a link, a folder)."""
+    for sub in ("runs", "arrays", "figures"):
+        path = f / sub
+        if os.path.lexists(path) and (path.is_symlink() or not path.is_dir()):
+            raise DatasetError(f"{path}: not a folder; a sweep dataset's {sub}/ is a folder it writes: allowed a "
+                               f"dataset a sweep wrote (move {path} away, or use another --out)")
+    for name in ("spec.toml", *(f"figures/{n}" for n in FIGURES)):
+        path = f / name
+        if os.path.lexists(path) and not path.is_symlink() and not path.is_file():
+            raise DatasetError(f"{path}: not a file; a sweep writes its {name} there: allowed a dataset a sweep wrote "
+                               f"(move {path} away, or use another --out)")
+
+
+def _resumable(f: Path, old: dict, meta: dict, schema: pa.Schema | None, runs: list[Path], arrays: list[Path]
+               ) -> set[str]:
+    """The keys of a dataset to be resumed, every runs part read whole; DatasetError naming what differs."""
+    for k in ("format", "scene", "mode", "record"):
+        if old.get(k) != meta.get(k):
+            raise DatasetError(f"--resume into {str(f)!r}: the dataset's {k} is {old.get(k)!r}, this spec's "
+                               f"{meta.get(k)!r}; allowed --resume with the same {k}, or --force")
+    keys: set[str] = set()
+    for part in runs:
+        table = read_part(part)
+        if schema is not None and not table.schema.equals(schema):
+            raise DatasetError(f"{part}: its columns differ from this sweep's (another scene version or format?); "
+                               "allowed --resume into the dataset of the same scene, or --force")
+        keys |= set(table.column("key").to_pylist())
+    for part in arrays:
+        if (f / "runs" / part.name).exists():
+            try:
+                pq.read_metadata(part)
+            except (pa.ArrowException, OSError, ValueError) as exc:
+                raise DatasetError(f"{part}: cannot be read ({_why(exc)}): a corrupt or truncated part; allowed whole "
+                                   "parts only (move it and its runs part away)") from None
+    return keys
+
+
 def check(folder: str | Path, meta: dict, schema: pa.Schema | None = None, *, resume: bool = False,
           force: bool = False, locked: bool = False) -> Found:
     """Check, reading only, that a sweep can write ``meta``'s dataset into ``folder`` as asked: new (a new or an
@@ -238,23 +298,8 @@ def check(folder: str | Path, meta: dict, schema: pa.Schema | None = None, *, re
     f = Path(folder)
     where = f"--out {str(f)[:200]!r}"
     try:
-        long = [len(os.fsencode(part)) for part in f.parts if len(os.fsencode(part)) > NAME_MAX]
-        if "\x00" in str(f) or long:
-            what = f"a name of {long[0]} bytes" if long else "a NUL character"
-            raise DatasetError(f"{where}: {what} in the path; allowed a folder path without NUL whose names have up "
-                               f"to {NAME_MAX} bytes")
-        if os.path.lexists(f) and not f.is_dir():
-            raise DatasetError(f"{where}: exists and is not a folder; allowed a new folder or a sweep dataset")
-        if not f.exists():
-            parent = f.absolute().parent
-            while not os.path.lexists(parent):
-                parent = parent.parent
-            if not parent.is_dir():
-                raise DatasetError(f"{where}: {parent} is a file, not a folder; allowed a folder path whose existing "
-                                   "part is a folder")
-            writable(parent, where)
+        if not _place(f, where):
             return Found(False)
-        writable(f, where)
         lock = f / ".lock"
         if not locked and os.path.lexists(lock) and (pid := _holder(lock)) and pid != os.getpid():
             raise DatasetError(f"{where}: in use by process {pid} (.lock); allowed one sweep per dataset at a time")
@@ -267,32 +312,11 @@ def check(folder: str | Path, meta: dict, schema: pa.Schema | None = None, *, re
             raise DatasetError(f"{where}: already holds a sweep dataset; allowed --resume (run what is missing), "
                                "--force (replace it) or another --out")
         old = read_meta(f)
-        for sub in ("runs", "arrays", "figures"):
-            path = f / sub
-            if os.path.lexists(path) and (path.is_symlink() or not path.is_dir()):
-                raise DatasetError(f"{path}: not a folder; a sweep dataset's {sub}/ is a folder it writes: allowed "
-                                   f"a dataset a sweep wrote (move {path} away, or use another --out)")
+        _layout(f)
         runs, arrays = parts(f / "runs"), parts(f / "arrays")
         found = Found(True, next_part=max((int(PART.match(p.name).group(1)) for p in runs), default=-1) + 1)
-        if not resume:
-            return found
-        for k in ("format", "scene", "mode", "record"):
-            if old.get(k) != meta.get(k):
-                raise DatasetError(f"--resume into {str(f)!r}: the dataset's {k} is {old.get(k)!r}, this spec's "
-                                   f"{meta.get(k)!r}; allowed --resume with the same {k}, or --force")
-        for part in runs:
-            table = read_part(part)
-            if schema is not None and not table.schema.equals(schema):
-                raise DatasetError(f"{part}: its columns differ from this sweep's (another scene version or format?); "
-                                   "allowed --resume into the dataset of the same scene, or --force")
-            found.keys |= set(table.column("key").to_pylist())
-        for part in arrays:
-            if (f / "runs" / part.name).exists():
-                try:
-                    pq.read_metadata(part)
-                except (pa.ArrowException, OSError, ValueError) as exc:
-                    raise DatasetError(f"{part}: cannot be read ({_why(exc)}): a corrupt or truncated part; allowed "
-                                       "whole parts only (move it and its runs part away)") from None
+        if resume:
+            found.keys = _resumable(f, old, meta, schema, runs, arrays)
         return found
     except (OSError, ValueError) as exc:
         raise DatasetError(f"{where}: cannot be used ({_why(exc)}); allowed a readable, writable folder") from None

@@ -318,6 +318,21 @@ def test_refused_schedulers_within_the_timeout(kind, server, words, box, capsys)
         assert time.monotonic() - t0 < TIMEOUT + SLACK
 
 
+def test_refused_a_dask_worker_at_the_scheduler_address(box, capsys):
+    from distributed import LocalCluster
+
+    root, cwd = box
+    (root / "s.toml").write_text(NAMED)
+    with LocalCluster(n_workers=1, processes=False, protocol="tcp://", host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0") as lc:
+        worker = next(iter(lc.scheduler_info["workers"]))
+        t0 = time.monotonic()
+        _refused([str(root / "s.toml"), "--out", str(cwd / "o"), "--scheduler", worker, "--timeout", str(TIMEOUT)],
+                 [f"--scheduler '{worker}'", "did not take a client", "rather than a scheduler"], root, capsys,
+                 connects=True)
+        assert time.monotonic() - t0 < TIMEOUT + SLACK
+
+
 # -- refused: a dataset it cannot read is never half resumed, nothing of it is deleted --------------------------
 
 
@@ -372,6 +387,9 @@ BROKEN = [
     (lambda ds: ((ds / "arrays").rmdir(), (ds / "arrays").symlink_to(ds.parent)), ["--resume"],
      ["arrays: not a folder"]),
     (lambda ds: (ds / "figures").write_text("x"), ["--resume"], ["figures: not a folder"]),
+    (lambda ds: (ds / "spec.toml").mkdir(), ["--resume"], ["spec.toml: not a file"]),
+    (lambda ds: (ds / "figures" / "bifurcation.png").mkdir(parents=True), ["--force"],
+     ["bifurcation.png: not a file"]),
     (lambda ds: (ds / ".lock").write_text("1"), ["--resume"], ["in use by process 1"]),
     (lambda ds: None, [], ["already holds a sweep dataset", "--resume", "--force"]),
     (lambda ds: (ds / "sweep.json").write_text(json.dumps({**json.loads((ds / "sweep.json").read_text()),
@@ -566,6 +584,6 @@ def test_a_disk_that_fills_up_mid_sweep_keeps_whole_parts_and_says_so(mount, box
 
 
 def test_the_corpus_is_large():
-    n = (len(REFUSED_SPECS) + 1 + len(REFUSED_OPTIONS) + len(REFUSED_OUTS) + 1 + len(SCHEDULERS) + len(BROKEN)
+    n = (len(REFUSED_SPECS) + 1 + len(REFUSED_OPTIONS) + len(REFUSED_OUTS) + 1 + len(SCHEDULERS) + 1 + len(BROKEN)
          + len(FIGURES_ONLY) + 7 + 1 + 1 + 1 + 1 + 1 + 1 + 1)
     assert n >= 80, n
