@@ -4,8 +4,10 @@
     selfimpact sweep my.toml --scheduler tcp://10.0.0.5:8786 --out scan/ --resume
 
 Modules: ``spec`` (the TOML spec -> points), ``task`` (one point on a worker, with the worker's model
-cache), ``summary`` (what a row records, from the runtime's public Run), ``dataset`` (Parquet parts,
-written atomically), ``runner`` (cluster, submission, streaming, progress), ``figures``, ``cli``.
+cache), ``summary`` (what a row records, from the runtime's public Run), ``atomic`` (every file written whole
+or not at all), ``dataset`` (the folder checked before a sweep writes, Parquet parts), ``cluster`` (a scheduler
+by address, probed within --timeout, or a LocalCluster), ``runner`` (submission, streaming, progress),
+``figures``, ``cli``.
 Needs the ``sweep`` extra: ``pip install -e ".[sweep]"``.
 """
 
