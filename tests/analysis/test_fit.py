@@ -122,3 +122,20 @@ def test_levenberg_marquardt_reports_a_minimum_and_an_exhausted_budget():
     _, ok = fit.levenberg_marquardt(lambda p: np.exp(p) - np.array([5.0, 7.0]), lambda p: np.diag(np.exp(p)),
                                     np.zeros(2), max_iter=1)
     assert not ok
+
+
+def test_a_short_fit_names_its_three_parameters():
+    for law, names in ((fit.stretched_exponential, ("A", "alpha", "beta")), (fit.exponential_chirp, ("B", "C", "tau"))):
+        f = law(np.array([0.5, 1.0]), np.array([0.02, 0.01]))
+        assert f.names == names and len(f.values) == 3 and list(f.as_dict())[:3] == list(names)
+
+
+@pytest.mark.parametrize("law", [fit.stretched_exponential, fit.exponential_chirp])
+def test_a_minimisation_that_did_not_converge_is_not_reported_as_converged(law, monkeypatch):
+    # the same data converge; with Levenberg-Marquardt reporting its budget spent, the fit must say so
+    t, y = _envelope_data() if law is fit.stretched_exponential else _chirp_data()
+    assert law(t, y).converged
+    real = fit.levenberg_marquardt
+    monkeypatch.setattr(fit, "levenberg_marquardt", lambda *a, **k: (real(*a, **k)[0], False))
+    f = law(t, y)
+    assert not f.converged and np.isfinite(f.r2) and all(np.isfinite(f.values))

@@ -1,8 +1,10 @@
 """The swing problem in the default suite (control/ocp.py): its arguments refused by name before anything is
 built, every node's rates and every interval's torque bounded in the NLP as built, one tuned solve with its
-constraints holding, and the open-loop check on the scene's own contact.
+constraints holding, the open-loop check on the scene's own contact and on a stiff one, and one short
+identification.
 
-About 4 s: two IPOPT solves on the shipped ``swing`` scene at N = 25 (~1.5 s each) and one open-loop run.
+About 6 s: two IPOPT solves on the shipped ``swing`` scene at N = 25 (~1.5 s each), four open-loop runs and
+0.3 s of data identified (~1.5 s).
 """
 
 import casadi as ca
@@ -127,3 +129,25 @@ def test_contact_settings_leave_an_unset_k_and_r_to_the_scene():
     chi_only = ocp.contact_settings(leg3, 0.7, None, None)
     assert chi_only and all(name.endswith(".chi") for name in chi_only) and set(chi_only.values()) == {0.7}
     assert ocp.contact_settings(Model.load("swing"), 0.7, None, 2e3) == {"chi": 0.7, "r": 2e3}
+
+
+def test_resimulate_records_every_sample_and_the_stiff_models_sticking(swing_model, soft):
+    scene = ocp.resimulate(swing_model, soft, dt_out=0.01)
+    assert len(scene.t) == len(scene.x) == 51 and np.allclose(np.diff(scene.t), 0.01, atol=1e-12)
+    assert np.array_equal(scene.x[0], soft.x[0])
+    # the stiff model's impacts end in sticking (measured: 14 phases, 6 contact windows, theta1 0.048 rad short)
+    stiff = ocp.resimulate(swing_model, soft, k=1e12, r=1e10, dt_out=0.01)
+    assert stiff.sticking_phases >= 5 and stiff.impacts >= 2 and len(stiff.t) == len(stiff.x)
+    assert stiff.miss_rates == pytest.approx(np.max(np.abs(stiff.x[-1, 2:])), rel=1e-12)
+    assert stiff.miss_theta1 == pytest.approx(stiff.x[-1, 0] - 0.8, rel=1e-12)
+
+
+def test_identify_recovers_chi_and_k_from_the_default_rate(paper):
+    """0.3 s at the default 1 kHz (measured 1.5 s): chi to 8.7e-5 (bound 1e-3), log10 k to 0.071 (bound 0.15, about
+    3 sigma; a k read as 11^q instead of 10^q is 0.24 off), the residual at the noise."""
+    res = ocp.identify(paper, T=0.3)
+    assert abs(res.chi - res.chi_true) < 1e-3 and abs(res.xi - res.xi_true) < 10 * res.sigma_xi + 1e-6
+    assert abs(res.log10_k - res.log10_k_true) < 0.15 and res.log10_k_true == 6.0
+    assert res.residual_rms == pytest.approx(res.noise, rel=0.1) and 0 < res.sigma_log10_k < 0.15
+    assert np.array_equal(res.t, np.arange(1, 301) / 1000.0) and res.data.shape == res.fit.shape == (300, 2)
+    assert np.sqrt(np.mean((res.data - res.fit) ** 2)) == pytest.approx(res.residual_rms, rel=1e-9)

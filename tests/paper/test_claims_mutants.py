@@ -51,6 +51,12 @@ class Knobs:
     impacts_06: int = 4            # impacts per cycle at chi = 0.6
     frequency: dict = field(default_factory=dict)   # chi -> (B, C, tau) replacing Table 2 in the H of that chi
     noisy_peaks: float = 0.0       # relative ripple on the chi = 0.7 run's envelope points
+    late_separation: float = 0.0   # theta1 after T / 2 in the chi = 0.4 run (its later sticking phases end there)
+    late_stick: float | None = None    # a chi = 0.4 sticking phase ending at this time, theta1 0.3 rad from T - 0.01
+    grid: tuple = (0.2, 0.5, 0.76, 0.84)   # the scan's grid runs besides the figure runs
+    impacts_06_first: int = 4      # impacts in the first cycle at chi = 0.6
+    sustained_last: bool = False   # chi = 0: the last cycle sticks by a sustained second impact, no sticking phase
+    long: bool = False             # add the 100 s rigid run at chi = 0.8 (the full reproduction's "long chi=0.8")
 
 
 def _impact(t, *, v=1.0, lost=0.0, theta1=0.0, duration=pv.IMPACT_DURATION, momentum=0.0):
@@ -87,13 +93,15 @@ class World:
         self.first_impact = S0 + 0.1
         for chi in (1.0, 0.9, 0.8, 0.7, 0.6):
             self._figure_run(chi)
-        self._add("chi=0.4", 0.4, self._plain_energy(0.4), self._impacts_per_cycle(0.8, 5),
-                  phases=[SimpleNamespace(mode="stick", t0=a + 0.5, t1=a + 0.6) for a in self._starts(0.8)[:-1]],
-                  x0=kn.separation)
+        sticks = [SimpleNamespace(mode="stick", t0=a + 0.5, t1=a + 0.6) for a in self._starts(0.8)[:-1]]
+        theta = np.where(self.t > T / 2, kn.late_separation, kn.separation)
+        if kn.late_stick is not None:
+            sticks.append(SimpleNamespace(mode="stick", t0=kn.late_stick - 0.05, t1=kn.late_stick))
+            theta = np.where(self.t > T - 0.01, 0.3, theta)
+        self._add("chi=0.4", 0.4, self._plain_energy(0.4), self._impacts_per_cycle(0.8, 5), phases=sticks, x0=theta)
         self._plastic_run()
-        for chi in (0.2, 0.5, 0.76, 0.84, 1.0 - 1e-9):
-            if chi < 1:
-                self._add(f"grid chi={chi:g}", chi, self._plain_energy(chi), [], h_of=0.8)
+        for chi in kn.grid:
+            self._add(f"grid chi={chi:g}", chi, self._plain_energy(chi), [], h_of=0.8)
         e08 = self.outcomes["chi=0.8"].run.series["energy"]
         lost = e08[0] - e08[-1]
         fig10 = e08.copy()
@@ -105,6 +113,11 @@ class World:
                       mode="rigid" if name.startswith("rigid") else "compliant",
                       settings={"chi": 0.8, name.split("=")[0]: 1.0} if name[0] in "rk" and "chi" not in name else None)
         self._add("rigid chi=0.4", 0.4, self._plain_energy(0.4), [], mode="rigid", h_of=0.8)
+        if kn.long:
+            t, self.t = self.t, np.arange(0.0, pv.PAPER_HORIZON + DT / 2, DT)
+            self._add("long chi=0.8", 0.8, np.full_like(self.t, self.rest + 0.1), [], mode="rigid", steps=5000)
+            self.outcomes["long chi=0.8"].job.t_end = pv.PAPER_HORIZON
+            self.t = t
 
     # -- the pieces --------------------------------------------------------------------------------------
 
@@ -136,6 +149,13 @@ class World:
         n = kn.impacts_07 if chi == 0.7 else kn.impacts_06 if chi == 0.6 else 5
         impacts = self._impacts_per_cycle(chi, n, lost=0.01,
                                           duration=pv.IMPACT_DURATION * (1 + (kn.duration if chi == 1 else 0)))
+        if chi == 0.6 and kn.impacts_06_first != n:
+            a = self._starts(0.6)[0]
+            impacts = [_impact(a + 0.05 + 0.1 * j, lost=0.01) for j in range(kn.impacts_06_first)] + impacts[n:]
+        if chi == 0.9:
+            # a contact at zero closing speed in every cycle: not an impact the count of impacts per cycle takes
+            impacts += [_impact(a + 0.65, v=0.0, lost=0.0) for a in self._starts(chi)[:-1]]
+            impacts.sort(key=lambda im: im.t)
         energy = self._plain_energy(chi)
         if chi == 1.0:
             energy = np.full_like(self.t, self.rest + 0.2)
@@ -153,6 +173,9 @@ class World:
             first = 0.01 * kn.ratio**k
             impacts += [_impact(a + 0.1, lost=first, theta1=-0.3), _impact(a + 0.4, lost=kn.share * first, theta1=0.3)]
         sticks = [SimpleNamespace(mode="stick", t0=im.t + 0.05, t1=im.t + 0.2) for im in impacts[1::2]]
+        if kn.sustained_last:
+            impacts[-1] = replace(impacts[-1], sustained=True)
+            sticks = sticks[:-1]
         self._add("chi=0", 1e-3, self._plain_energy(0.0), impacts, phases=sticks, h_of=0.0)
 
     def _gravity(self):
@@ -163,7 +186,7 @@ class World:
              settings=None, x0_job=None):
         h, _ = _h(self.t, *self._laws(chi if h_of is None else h_of))
         x = np.zeros((len(self.t), 4))
-        x[:, 0] = x0
+        x[:, 0] = x0                    # theta1: where the chi = 0.4 run's sticking phases end
         run = SimpleNamespace(trajectory=SimpleNamespace(t=self.t, x=x, stats={"nsteps": steps}),
                               series={"angular_momentum": h, "energy": energy}, impacts=list(impacts),
                               phases=list(phases), params=self.params, mode=mode,
@@ -237,6 +260,14 @@ def test_the_world_reproduces_every_claim_it_is_built_for(baseline):
     tables = [r for r in baseline.values() if r.where in ("Table 1", "Table 2")]
     assert len(tables) == 10 and all(r.verdict == REP for r in tables), [(r.claim, r.measured) for r in tables]
     assert baseline[DURATION].measured.startswith("2.68e-08 s (mean of 75 impacts")     # 5 in each of 15 cycles
+    assert baseline[SAME].measured == "chi 0.9: 15, chi 0.8: 15, chi 0.7: 15, chi 0.6: 15 in 12 s"
+    assert baseline[LIMITING].measured == ("energy above rest after the first impact: chi=0.9: 0.10000 J, chi=0.8: "
+                                           "0.10000 J, chi=0.7: 0.10000 J, chi=0.6: 0.10000 J, fig10 second start: "
+                                           "0.10000 J")
+    assert baseline[STICK].measured == "15/15 cycles separate after the first, 15/15 stick after the second"
+    assert baseline[SIGNS].measured == "15/15 cycles"
+    assert baseline[TWO].measured == "median 2 over 15 cycles (chi = 1e-3)"
+    assert baseline[SEPARATION].measured.endswith("over 15 sticking phases")
     assert "largest relative difference 0 %" in baseline[ENV09].reason
     # four equal impacts 0.1 s apart in each cycle: every reading counts 4, up to thresholds of the impacts' own size
     assert "closing speed > 0.1 rad/s: 0.0001 .. 0.944 rad/s" in baseline[FOUR].reason
@@ -351,3 +382,86 @@ def test_the_gate_judges_a_claim_only_at_its_horizon(seconds, cycles, judged):
     if not judged:
         assert out.verdict == claims.NOT_JUDGED and "(would be: reproduced). why" in out.reason
         assert out.reason.startswith("needs ") and "the runs here reach 12 s, 17 cycles" in out.reason
+
+
+# -- the readings, the sensitivity table, the phases a claim leaves out ------------------------------------------
+
+def test_each_reading_of_distinct_counts_what_it_says():
+    def ims(speeds, times, losses):
+        return [_impact(t, v=v, lost=e) for v, t, e in zip(speeds, times, losses)]
+
+    for kind, threshold in claims.READINGS.values():
+        assert claims._distinct([], 0.74, kind, threshold) == 0
+    cycle = ims([1.0, 0.5, 0.1, 0.01], [0.0, 0.1, 0.1074, 0.2], [0.5, 0.3, 0.199, 0.001])
+    assert claims._distinct(cycle, 0.74, "all", 0.0) == 4
+    assert claims._distinct(cycle, 0.74, "speed", 0.1) == 2                # strictly faster than 0.1 rad/s
+    assert claims._distinct(cycle, 0.74, "relative speed", 0.5) == 1       # strictly above half the fastest
+    assert claims._distinct(cycle, 0.74, "time gap", 0.01) == 3            # 0.0074 s apart is not distinct
+    assert claims._distinct(cycle, 0.74, "energy share", 0.199) == 2       # strictly above 19.9 % of 1 J
+    with pytest.raises(ValueError, match="rate"):
+        claims._distinct(cycle, 0.74, "rate", 0.1)
+
+
+def test_the_four_impact_readings_are_over_the_first_13_cycles(paper):
+    # 5 impacts in the first cycle, 4 in every other: the 13-cycle median is 4, the first cycle's 5
+    rows = _judge(paper, readings=True, impacts_06_first=5)
+    assert rows[FOUR].verdict == REP
+    world = World(paper, Knobs(impacts_06_first=5))
+    every = claims.chi06_readings(world.outcomes["chi=0.6"].run)[0]
+    assert every["reading"] == "every impact" and every["first cycle"] == 5.0 and every["range"] == "4-5"
+    assert every["Fig. 5's 13 cycles"] == 4.0 and every["all cycles"] == 4.0
+    assert claims.distinct_counts(world.outcomes["chi=0.6"].run, "all", 0.0).tolist() == [5] + [4] * 14
+
+
+def test_the_separation_is_the_worst_phase_and_an_unfinished_one_is_left_out(paper):
+    # later phases end at 0.06 rad: the worst one decides
+    rows = _judge(paper, late_separation=0.06)
+    assert rows[SEPARATION].verdict == PART
+    assert "0.000 .. 0.060 rad over 15 sticking phases" in rows[SEPARATION].measured
+    # a phase ending between the last two samples is finished (and ends at 0.3 rad); one ending at the run's end is not
+    assert _judge(paper, late_stick=T - DT / 2)[SEPARATION].verdict == PART
+    rows = _judge(paper, late_stick=T)
+    assert rows[SEPARATION].verdict == REP and rows[SEPARATION].measured.endswith("over 15 sticking phases")
+
+
+def test_a_coarse_scan_judges_the_extremum_within_its_own_step(paper):
+    # grid 1e-3, 0.2, 0.4 .. 1 (step 0.1): the least energy at 0.9 is one step from 0.8, within max(0.05, step)
+    rows = _judge(paper, grid=(0.2, 0.5), extremum=0.9)
+    assert rows[EXTREMUM].verdict == REP and "grid of 9 chi" in rows[EXTREMUM].measured
+    assert _judge(paper, grid=(0.2, 0.5), extremum=0.4)[EXTREMUM].verdict == NOT
+
+
+def test_a_sustained_second_impact_sticks_without_a_phase(paper):
+    rows = _judge(paper, sustained_last=True)
+    assert rows[STICK].verdict == REP and rows[STICK].measured.endswith("15/15 stick after the second")
+
+
+def test_the_locked_links_period_in_the_reason_is_the_compound_pendulums(paper):
+    # two uniform rods of 0.1 kg and 0.1 m locked straight: J about the hip m l^2 / 3 + m l^2 / 12 + m (1.5 l)^2,
+    # m g d with d = l from the hip (the centre of the pair)
+    m, l, g = 0.1, 0.1, 9.81
+    period = 2 * math.pi * math.sqrt((m * l**2 / 3 + m * l**2 / 12 + m * (1.5 * l) ** 2) / (2 * m * g * l))
+    row = claims.period_claim(_sine(0.74, 12.0), paper, {})
+    assert f"2 pi sqrt(J/(m g d)) = {period:.4f} s" in row.reason and f"{period:.4f}" == "0.7325"
+
+
+def test_the_sensitivity_table_cuts_the_long_run_at_each_horizon_and_window(paper):
+    world = World(paper, Knobs(long=True))
+    sens = claims.sensitivity(world.outcomes)
+    horizons = [f"horizon {h:g} s, all cycles" for h in claims.SENS_HORIZONS]
+    assert list(sens) == ["chi=0.8", "r=1e8", "r=1e12", "rtol=1e-08", "k=1e9", "rigid chi=0.8", *horizons[:4],
+                          horizons[4], "horizon 100 s, skip cycle 1", "horizon 100 s, 2nd half"]
+    assert [sens[k]["horizon"] for k in horizons] == [20.0, 40.0, 60.0, 80.0, 100.0]
+    # the k -> infinity row is the long run cut at the figure runs' horizon, without a cost of its own
+    assert sens["rigid chi=0.8"]["horizon"] == T and sens["rigid chi=0.8"]["steps"] is None
+    assert [sens[k]["steps"] for k in horizons] == [None] * 4 + [5000]
+    assert sens["r=1e8"]["steps"] == 1000 and sens["r=1e8"]["wall"] == 1.0
+    full = sens["horizon 100 s, all cycles"]
+    assert sens["horizon 100 s, skip cycle 1"]["cycles"] == full["cycles"] - 1
+    assert sens["horizon 100 s, 2nd half"]["cycles"] == full["cycles"] - full["cycles"] // 2
+    # the mean period claim then reads the long run and names the 20 s rows only among its numerics
+    row = claims.period_claim(world.outcomes["long chi=0.8"].run, paper, sens, world.outcomes["chi=0.8"].run)
+    assert "rigid limit (horizon 20 s, all cycles: " in row.reason and "r=1e8: " not in row.reason
+    p20 = claims.cycles_upto(world.outcomes["chi=0.8"].run, 20.0).mean_period()
+    assert "100 s: " in row.reason
+    assert row.measured.endswith(f"over 20 s: {p20:.4f} s ({claims._pct(p20, pv.MEAN_PERIOD)})")

@@ -147,3 +147,38 @@ def test_plastic_cycles_give_each_cycles_first_and_second_losses():
     assert c.count == 5
     assert np.array_equal(first, [10.0, 20.0, 30.0, np.nan, 50.0], equal_nan=True)
     assert np.array_equal(second, [11.0, np.nan, 31.0, np.nan, 51.0], equal_nan=True)
+
+
+def test_the_scan_leaves_out_runs_named_like_it_but_not_plain():
+    # named like scan runs, but another mode, another setting, another start or solver options: not in the scan
+    outcomes = dict([
+        _outcome("grid chi=0.2", 0.2, 4.0, energy_end=0.5),
+        _outcome("grid chi=0.3", 0.3, 4.0, mode="rigid"),
+        _outcome("chi=0.4", 0.4, 4.0, settings={"chi": 0.4, "r": 1e8}),
+        _outcome("grid chi=0.6", 0.6, 4.0, x0=(0.0, 0.0, 0.0, 0.0)),
+        _outcome("chi=0.7", 0.7, 4.0, options={"rtol": 1e-8}),
+    ])
+    scan, horizon = study.energy_scan(outcomes)
+    assert horizon == 4.0 and list(scan) == [0.2]
+
+
+def test_an_impact_on_a_cycle_start_belongs_to_the_cycle_it_starts():
+    run = _run(horizon=4.0)
+    c = cycles(run.trajectory.t, run.series["angular_momentum"])
+    # cycle 0 holds one impact; the next impact sits exactly on cycle 1's start
+    run.impacts = [_impact(c.starts[0] + 0.1, energy_lost=1.0), _impact(c.starts[1], energy_lost=2.0),
+                   _impact(c.starts[1] + 0.1, energy_lost=3.0)]
+    _, first, second = study.plastic_cycles(run)
+    assert np.array_equal(first[:2], [1.0, 2.0]) and np.isnan(second[0]) and second[1] == 3.0
+
+
+def test_a_cut_between_the_last_two_samples_leaves_out_the_last():
+    # the last up-crossing lies between the last two samples: a cut just before the last sample has one cycle less
+    dt = 1e-3
+    t = np.arange(0, 2322) * dt                          # up through zero at 0.1005 + 0.74 n: the last at 2.3205 s
+    h = np.sin(2 * np.pi * (t - 0.1005) / PERIOD)
+    assert h[-2] < 0 <= h[-1]
+    run = SimpleNamespace(trajectory=SimpleNamespace(t=t), series={"angular_momentum": h, "energy": 0 * t}, impacts=[])
+    assert study.cycles_upto(run).count == 3
+    assert study.cycles_upto(run, t[-2] + dt / 2).count == 2
+    assert study.cycles_upto(run, t[-1]).count == 3

@@ -104,6 +104,81 @@ def test_load_reads_the_sidecar_of_an_npz_without_metadata(tmp_path):
     assert meta == {"run_id": "x"} and list(arrays) == ["t"]
 
 
+def test_the_npz_carries_its_own_description(run, tmp_path):
+    npz, side = results.save(run, tmp_path / "r.npz")
+    text = side.read_text()
+    side.unlink()
+    with np.load(npz) as data:
+        assert bytes(data["metadata.json"]).decode() == text
+    _, meta = results.load(str(npz))               # a str path, and no sidecar: the npz's own copy
+    assert meta == json.loads(text)
+
+
+def test_load_falls_back_to_the_sidecar_for_a_str_path(tmp_path):
+    np.savez(tmp_path / "old.npz", t=np.arange(3.0))
+    (tmp_path / "old.json").write_text('{"run_id": "y"}')
+    assert results.load(str(tmp_path / "old.npz"))[1] == {"run_id": "y"}
+
+
+def test_check_output_takes_str_paths(tmp_path):
+    assert results.check_output(str(tmp_path / "r.npz")) == tmp_path
+    with pytest.raises(results.OutputError, match="ending in .npz"):
+        results.check_output(str(tmp_path / "r.txt"))
+
+
+def test_a_run_with_one_impact_saves_its_impact(run, tmp_path):
+    from dataclasses import replace
+
+    one = replace(run, impacts=run.impacts[:1])
+    arrays, meta = results.load(results.save(one, tmp_path / "one.npz")[0])
+    assert arrays["impact_t"].tolist() == [run.impacts[0].t] and len(meta["impacts"]) == 1
+
+
+def test_files_take_the_umask_and_nothing_more(run, tmp_path):
+    old = os.umask(0)
+    try:
+        npz, side = results.save(run, tmp_path / "r.npz")
+    finally:
+        os.umask(old)
+    assert npz.stat().st_mode & 0o777 == 0o666 and side.stat().st_mode & 0o777 == 0o666
+
+
+def test_a_second_writer_waits_for_the_folders_lock(run, tmp_path):
+    import fcntl
+    import threading
+
+    lock = os.open(tmp_path, os.O_RDONLY)
+    fcntl.flock(lock, fcntl.LOCK_EX)
+    done = threading.Event()
+    worker = threading.Thread(target=lambda: (results.save(run, tmp_path / "r.npz"), done.set()))
+    try:
+        worker.start()
+        assert not done.wait(0.5) and not (tmp_path / "r.npz").exists()   # blocked while another holds the lock
+    finally:
+        fcntl.flock(lock, fcntl.LOCK_UN)
+        os.close(lock)
+    worker.join(30)
+    assert done.is_set() and _names(tmp_path) == ["r.json", "r.npz"]
+
+
+def test_a_failure_between_the_two_renames_leaves_no_stale_sidecar(run, tmp_path, monkeypatch):
+    npz, side = results.save(run, tmp_path / "r.npz")
+    real = os.replace
+
+    def replace_then_fail(src, dst):
+        if str(dst).endswith(".json"):
+            raise OSError(5, "Input/output error")
+        real(src, dst)
+
+    monkeypatch.setattr(os, "replace", replace_then_fail)
+    with pytest.raises(results.OutputError, match="saving failed"):
+        results.save(run, npz, force=True)
+    # the new npz is in place; the old sidecar (another run_id) is gone rather than left beside it
+    _, meta = results.load(npz)
+    assert not side.exists() or json.loads(side.read_text())["run_id"] == meta["run_id"]
+    assert _names(tmp_path) in (["r.npz"], ["r.json", "r.npz"])
+
+
 # -- interrupt -----------------------------------------------------------------------------------------
 
 @pytest.fixture
