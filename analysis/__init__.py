@@ -5,7 +5,9 @@ and figures of a run. Imports ``selfimpact.runtime`` only.
     summary = analysis.summarise_run(run)
 """
 
+from .attractor import Attractor, Section, classify, section_of
 from .cycles import Cycles, Summary, cycles, envelope_fit, frequency_fit, summarise, summarise_run, upward_crossings
 
-__all__ = ["Cycles", "Summary", "cycles", "envelope_fit", "frequency_fit", "summarise", "summarise_run",
+__all__ = ["Attractor", "Section", "classify", "section_of",
+           "Cycles", "Summary", "cycles", "envelope_fit", "frequency_fit", "summarise", "summarise_run",
            "upward_crossings"]
