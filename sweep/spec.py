@@ -12,7 +12,15 @@ Axes (in ``[grid]`` and ``[sample.ranges]``) may name
 - a solver option (rtol, atol, max_step, max_num_steps, max_order, dt_out, step); ``[solver]`` also takes solver,
   method, linear_solver and step (``solver = "cstep"`` with ``mode = "rigid"``: the generated C step).
 Grid axes form a Cartesian product (first axis slowest); samples (random or Latin hypercube, seeded)
-are crossed with the grid. Point ids are the position in that order, so a plan is reproducible.
+are crossed with the grid. Point ids are the position in that order, so a plan is reproducible. A linear
+``{start, stop, num}`` axis is computed in decimal from the numbers as written and rounded once (0.005 .. 1 in 200
+values holds 0.5 itself, not 0.49999999999999994), and every value runs and is stored as that float.
+
+``[analysis]`` says how each run's attractor is read (``analysis.attractor``): ``transient`` (the share of the
+horizon before the Poincaré section's window, default 0.5), ``section`` (the coordinate the bifurcation diagram
+plots: theta<i>, omega<i>, phi<i>, knee or their rates knee_rate / phi<i>_rate; default theta1), ``tolerance``
+(recurrence, relative to each coordinate's range; default 1e-3), ``max_period`` (default 12) and ``lyapunov``
+(run a twin from a start 1e-8 rad away for the largest Lyapunov estimate; default false).
 
 ``scene`` is a shipped scene's name, a scene file (``*.toml``) or a generated folder, a relative path read from
 the spec's own folder; the workers load it by that absolute path (a scene file is generated once per content
@@ -29,6 +37,7 @@ import re
 import sys
 import tomllib
 from dataclasses import dataclass, field, replace
+from decimal import Decimal, localcontext
 from pathlib import Path
 
 #: a start coordinate of a chain: theta_i, omega_i, phi_i (i = 1 .. MAX_LINKS; phi from 2), or knee (= phi2)
@@ -41,7 +50,9 @@ INT_SOLVER = ("max_num_steps", "max_order")
 MODES = ("compliant", "rigid")
 METHODS = ("random", "lhs")
 TOP_KEYS = ("name", "description", "scene", "mode", "t_end", "x0", "settings", "solver", "grid", "sample",
-            "record", "quick", "figures")
+            "record", "analysis", "quick", "figures")
+ANALYSIS_KEYS = ("transient", "section", "tolerance", "max_period", "lyapunov")
+SECTION = re.compile(r"^(theta|omega)([1-9][0-9]?)$|^(phi([2-9]|[1-9][0-9])|knee)(_rate)?$")
 RECORD_KEYS = ("trajectory", "dt", "min_impact_speed")
 QUICK_KEYS = ("t_end", "points")
 FIGURE_KEYS = ("bifurcation", "start_map")
@@ -86,6 +97,24 @@ class Record:
 
 
 @dataclass(frozen=True)
+class Analysis:
+    """How each run's attractor is read (``analysis.attractor``): the section's window starts after
+    ``transient`` of the horizon; ``section`` is the coordinate the bifurcation diagram plots; points recur
+    within ``tolerance`` of each coordinate's range, periods up to ``max_period``; ``lyapunov``: run a twin from
+    a start 1e-8 rad away for the largest Lyapunov estimate (twice the cost)."""
+
+    transient: float = 0.5
+    section: str = "theta1"
+    tolerance: float = 1e-3
+    max_period: int = 12
+    lyapunov: bool = False
+
+    def identity(self) -> dict:
+        """What decides a row's content (the plotted coordinate does not)."""
+        return {k: v for k, v in self.__dict__.items() if k != "section"}
+
+
+@dataclass(frozen=True)
 class Quick:
     t_end: float = 1.0
     points: int = 6
@@ -107,6 +136,7 @@ class Spec:
     figures: tuple[str, ...] = ()
     description: str = ""
     source: str = field(default="", compare=False)
+    analysis: Analysis = field(default_factory=Analysis)
 
     @property
     def axes(self) -> tuple[str, ...]:
@@ -136,22 +166,30 @@ class Spec:
         if self.sample:
             samples = _draw(self.sample)
         out = []
-        base_settings = dict(self.settings)
-        base_solver = dict(self.solver)
         for combo in grid:
             for extra in samples:
-                values = dict(zip(names, combo)) | extra
-                settings, solver, start = dict(base_settings), dict(base_solver), {}
-                for key, value in values.items():
-                    if is_start(key):
-                        start[key] = float(value)
-                    elif key in SOLVER_AXES:
-                        solver[key] = int(round(value)) if key in INT_SOLVER else float(value)
-                    else:
-                        settings[key] = float(value)
-                out.append(Point(len(out), tuple(sorted(settings.items())), _start(x0, start),
-                                 tuple(sorted(solver.items())), self.t_end, tuple(sorted(values.items()))))
+                out.append(self.point(len(out), dict(zip(names, combo)) | extra, x0))
         return out
+
+    def point(self, index: int, values: dict[str, float], x0: tuple) -> Point:
+        """The run at the swept ``values`` (by axis name) from the start ``x0`` (before the swept start
+        coordinates are put in): the fixed settings and solver options with the swept ones over them. The
+        values are used as given: a row stores the very floats that ran."""
+        settings, solver, start = dict(self.settings), dict(self.solver), {}
+        for key, value in values.items():
+            if is_start(key):
+                start[key] = float(value)
+            elif key in SOLVER_AXES:
+                solver[key] = int(round(value)) if key in INT_SOLVER else float(value)
+            else:
+                settings[key] = float(value)
+        return Point(index, tuple(sorted(settings.items())), _start(tuple(x0), start), tuple(sorted(solver.items())),
+                     self.t_end, tuple(sorted((k, float(v)) for k, v in values.items())))
+
+    def with_scene(self, text: str) -> Spec:
+        """This spec on another scene (``--scene``): a shipped name, a scene file or a generated folder, a
+        relative path read from the current folder."""
+        return replace(self, scene=_scene(_text(text, "--scene"), "<command line>", "--scene"))
 
 
 @dataclass(frozen=True)
@@ -214,7 +252,8 @@ def _draw(s: Sampling) -> list[dict[str, float]]:
 def point_key(spec: Spec, p: Point) -> str:
     """Identity of a run, from everything that decides its result (not its position in the plan), so that
     ``--resume`` recognises a run whatever spec, stride or order produced it."""
-    body = [spec.scene, spec.mode, spec.record.__dict__, p.settings, p.x0, p.solver, p.t_end]
+    body = [spec.scene, spec.mode, spec.record.__dict__, spec.analysis.identity(), p.settings, p.x0, p.solver,
+            p.t_end]
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -280,11 +319,12 @@ def parse(data: dict, source: str = "<spec>") -> Spec:
         raise SpecError(f"the spec names {n_points} runs: allowed at most {MAX_POINTS}")
     record = _record(_table(data.get("record", {}), "record"))
     quick = _quick(_table(data.get("quick", {}), "quick"), t_end)
+    analysis = _analysis(_table(data.get("analysis", {}), "analysis"))
     figures = data.get("figures", [])
     if not (isinstance(figures, list) and all(f in FIGURE_KEYS for f in figures)):
         raise SpecError(f"figures = {_show(figures)}: allowed a list of {', '.join(FIGURE_KEYS)}")
     return Spec(name, scene, mode, t_end, x0, tuple(sorted(settings.items())), tuple(sorted(solver.items())),
-                grid, sample, record, quick, tuple(figures), str(data.get("description", "")), source)
+                grid, sample, record, quick, tuple(figures), str(data.get("description", "")), source, analysis)
 
 
 def _show(value, limit: int = 80) -> str:
@@ -356,27 +396,34 @@ def _state(value, key: str) -> tuple[float, ...]:
     return tuple(float(v) for v in value)
 
 
-def _scene(text: str, source: str) -> str:
+def _scene(text: str, source: str, key: str = "scene") -> str:
     """A shipped scene's name as it is; a scene file or a generated folder as an absolute path (relative ones from
-    the spec's folder)."""
+    the spec's folder; from the current folder for ``--scene``)."""
+    shown = f"{key} = {_show(text)}" if key == "scene" else f"{key} {_show(text)}"
+    base_text = "the current folder" if source == "<command line>" else "the spec's folder"
     if "/" not in text and not text.endswith(".toml") and not text.startswith("."):
         if not SCENE_NAME.match(text):
-            raise SpecError(f"scene = {text!r}: allowed the name of a generated scene (letters, digits, - and _), "
+            raise SpecError(f"{shown}: allowed the name of a generated scene (letters, digits, - and _), "
                             "a scene file (path ending in .toml) or a generated folder (a path with /)")
         return text
     if "\x00" in text or len(text) > 4096:
-        raise SpecError(f"scene = {text[:80]!r}: not a usable path (NUL or over 4096 characters)")
+        raise SpecError(f"{key} = {text[:80]!r}: not a usable path (NUL or over 4096 characters)")
     path = Path(text).expanduser()
     if not path.is_absolute():
-        base = Path(source).parent if source and source != "<spec>" else Path(".")
+        base = Path(source).parent if source and source not in ("<spec>", "<command line>") else Path(".")
         path = base / path
-    path = path.resolve()
-    if text.endswith(".toml") and not path.is_file():
-        raise SpecError(f"scene = {text!r}: no scene file at {path}; allowed a readable scene file (relative paths "
-                        "are read from the spec's folder)")
-    if not text.endswith(".toml") and not path.is_dir():
-        raise SpecError(f"scene = {text!r}: no generated folder at {path}; allowed a folder `selfimpact generate` "
-                        "wrote (relative paths are read from the spec's folder)")
+    try:
+        path = path.resolve()
+        is_file, is_dir = path.is_file(), path.is_dir()
+    except (OSError, RuntimeError) as exc:   # a loop of links, a name too long
+        raise SpecError(f"{shown}: cannot be looked at ({exc.__class__.__name__}); allowed a readable scene file "
+                        "or a generated folder") from None
+    if text.endswith(".toml") and not is_file:
+        raise SpecError(f"{shown}: no scene file at {path}; allowed a readable scene file (relative paths "
+                        f"are read from {base_text})")
+    if not text.endswith(".toml") and not is_dir:
+        raise SpecError(f"{shown}: no generated folder at {path}; allowed a folder `selfimpact generate` "
+                        f"wrote (relative paths are read from {base_text})")
     return str(path)
 
 
@@ -432,16 +479,46 @@ def _axis(name: str, value) -> Axis:
         if scale == "log":
             if not (a > 0 and b > 0):
                 raise SpecError(f"{key}: scale = \"log\" with start = {a!r}, stop = {b!r}: allowed start, stop > 0")
-            vals = np.geomspace(a, b, n)
+            vals = [float(f"{v:.14g}") for v in np.geomspace(a, b, n)]   # 0.01, not 0.010000000000000002
+            vals[0], vals[-1] = a, b
         else:
-            vals = np.linspace(a, b, n)
-        vals = [float(f"{v:.14g}") for v in vals]   # 0.205, not 0.20499999999999982: ids read as written
+            vals = _linear(a, b, n)
         if name in INT_SOLVER:
             vals = [float(round(v)) for v in vals]
         return Axis(name, tuple(vals))
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return Axis(name, (_axis_value(name, value, key),))
     raise SpecError(f"{key} = {_show(value)}: allowed a number, a list of numbers or {{start, stop, num[, scale]}}")
+
+
+def _linear(a: float, b: float, n: int) -> list[float]:
+    """n values from a to b, evenly, in decimal: start + i (stop - start) / (n - 1) computed from the numbers as
+    written (their shortest repr) and rounded once to a float, so that 0.005 .. 1 in 200 steps gives 0.5, not
+    0.49999999999999994, and the ends are the spec's own floats."""
+    if n == 1:
+        return [a]
+    da, db = Decimal(repr(a)), Decimal(repr(b))
+    with localcontext() as ctx:
+        ctx.prec = 40
+        step = (db - da) / (n - 1)
+        return [a] + [float(da + i * step) for i in range(1, n - 1)] + [b]
+
+
+def _analysis(table: dict) -> Analysis:
+    _known(table, ANALYSIS_KEYS, "analysis.")
+    transient = _number(table.get("transient", 0.5), "analysis.transient", lambda v: 0 <= v < 1,
+                        "0 <= transient < 1 (the share of the horizon before the section's window)")
+    section = table.get("section", "theta1")
+    if not isinstance(section, str) or not SECTION.match(section):
+        raise SpecError(f"analysis.section = {_show(section)}: allowed a start coordinate theta<i> or omega<i>, a "
+                        "joint angle phi<i> (knee = phi2) or its rate phi<i>_rate (knee_rate)")
+    tolerance = _number(table.get("tolerance", 1e-3), "analysis.tolerance", lambda v: 0 < v < 1,
+                        "0 < tolerance < 1 (a share of each coordinate's range)")
+    max_period = _integer(table.get("max_period", 12), "analysis.max_period", 1, 100)
+    lyapunov = table.get("lyapunov", False)
+    if not isinstance(lyapunov, bool):
+        raise SpecError(f"analysis.lyapunov = {_show(lyapunov)}: allowed true | false")
+    return Analysis(transient, section, tolerance, max_period, lyapunov)
 
 
 def _sampling(value) -> Sampling:

@@ -105,6 +105,13 @@ BAD = [
     ({**BASE, "grid": {"chi": [0.5]}, "solver": {"max_num_step": 5}}, ["solver.max_num_step", "unknown key"]),
     ({**BASE, "grid": {"chi": [0.5]}, "quick": {"points": 0}}, ["quick.points = 0", "integer 1..10000"]),
     ({**BASE, "grid": {"knee": [-1.0], "theta2": [0.0]}}, ["knee and theta2", "one of them"]),
+    ({**BASE, "grid": {"chi": [0.5]}, "analysis": {"transient": 1.0}},
+     ["analysis.transient = 1.0", "0 <= transient < 1"]),
+    ({**BASE, "grid": {"chi": [0.5]}, "analysis": {"section": "energy"}}, ["analysis.section = 'energy'", "knee_rate"]),
+    ({**BASE, "grid": {"chi": [0.5]}, "analysis": {"tolerance": 0}}, ["analysis.tolerance = 0", "0 < tolerance < 1"]),
+    ({**BASE, "grid": {"chi": [0.5]}, "analysis": {"max_period": 0}}, ["analysis.max_period = 0", "integer 1..100"]),
+    ({**BASE, "grid": {"chi": [0.5]}, "analysis": {"lyapunov": "yes"}}, ["analysis.lyapunov = 'yes'", "true | false"]),
+    ({**BASE, "grid": {"chi": [0.5]}, "analysis": {"window": 3}}, ["analysis.window", "unknown key", "transient"]),
 ]
 
 
@@ -123,3 +130,44 @@ def test_spec_text_is_never_evaluated(write_spec):
     with pytest.raises(sp.SpecError, match="not valid TOML"):
         sp.load(write_spec("scene = paper\n", "broken"))
     assert math.isfinite(sp.parse({**BASE, "grid": {"chi": 1}}).t_end)
+
+
+def test_a_linear_axis_holds_the_decimal_values_it_names_so_a_row_stores_what_ran():
+    # np.linspace(0.005, 1, 200) holds 43 values that are not the decimals 0.005 i (0.20499999999999999 ...)
+    chi = sp.parse({**BASE, "grid": {"chi": {"start": 0.005, "stop": 1.0, "num": 200}}}).grid[0].values
+    assert chi[99] == 0.5 and chi[40] == 0.205 and chi[0] == 0.005 and chi[-1] == 1.0
+    assert all(float(f"{v:.12g}") == v for v in chi)
+    fine = sp.parse({**BASE, "grid": {"chi": {"start": 0.6, "stop": 0.75, "num": 16}}}).grid[0].values
+    assert list(fine) == [round(0.6 + 0.01 * i, 10) for i in range(16)]
+    thirds = sp.parse({**BASE, "grid": {"chi": {"start": 0.0, "stop": 1.0, "num": 4}}}).grid[0].values
+    assert thirds == (0.0, 1 / 3, 2 / 3, 1.0)             # correctly rounded where no decimal is exact
+    s = sp.parse({**BASE, "grid": {"chi": [0.1]}, "settings": {"k": 1e12}})
+    p = s.point(7, {"chi": 0.30000000000000004, "theta1": -0.5}, X0)
+    assert dict(p.settings) == {"chi": 0.30000000000000004, "k": 1e12} and p.x0 == (-0.5, -1.0, 0.0, 0.0)
+    assert p.index == 7 and dict(p.axes) == {"chi": 0.30000000000000004, "theta1": -0.5}
+
+
+def test_the_analysis_table_and_its_part_in_a_run_s_key():
+    s = sp.parse({**BASE, "grid": {"chi": [0.5]}})
+    assert s.analysis == sp.Analysis(0.5, "theta1", 1e-3, 12, False)
+    t = sp.parse({**BASE, "grid": {"chi": [0.5]}, "analysis": {"transient": 0.25, "section": "knee_rate",
+                                                            "max_period": 4, "lyapunov": True}})
+    assert t.analysis.section == "knee_rate" and t.analysis.lyapunov and t.analysis.transient == 0.25
+    p = s.plan(X0)[0]
+    assert sp.point_key(s, p) != sp.point_key(t, p)   # another classification: another row
+    plotted = sp.parse({**BASE, "grid": {"chi": [0.5]}, "analysis": {"section": "omega2"}})
+    assert sp.point_key(plotted, p) == sp.point_key(s, p)   # the plotted coordinate is not part of it
+
+
+def test_scene_override_reads_a_path_from_the_current_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "mine.toml").write_text("name = 'mine'\n")
+    s = sp.parse({**BASE, "grid": {"chi": [0.5]}})
+    assert s.with_scene("mine.toml").scene == str(tmp_path / "mine.toml")
+    assert s.with_scene("leg3").scene == "leg3"
+    with pytest.raises(sp.SpecError, match=r"--scene 'none.toml': no scene file at .*current folder"):
+        s.with_scene("none.toml")
+    with pytest.raises(sp.SpecError, match=r"--scene './nodir': no generated folder"):
+        s.with_scene("./nodir")
+    with pytest.raises(sp.SpecError, match=r"--scene 'a b': allowed the name of a generated scene"):
+        s.with_scene("a b")
