@@ -151,3 +151,17 @@ def test_identify_recovers_chi_and_k_from_the_default_rate(paper):
     assert res.residual_rms == pytest.approx(res.noise, rel=0.1) and 0 < res.sigma_log10_k < 0.15
     assert np.array_equal(res.t, np.arange(1, 301) / 1000.0) and res.data.shape == res.fit.shape == (300, 2)
     assert np.sqrt(np.mean((res.data - res.fit) ** 2)) == pytest.approx(res.residual_rms, rel=1e-9)
+
+
+def test_identify_simulates_its_data_at_the_stated_truth(paper):
+    """Without noise the data are the model at (chi_true, k_true): they match the engine's own run at those
+    settings to 1e-6 rad (measured 2e-9; the same data at k = 11^6 instead of 1e6 are 6.5e-5 rad off)."""
+    from selfimpact.runtime import SolverOptions, simulate
+
+    res = ocp.identify(paper, T=0.3, noise=0.0, max_iter=3)
+    run = simulate(paper, {"chi": 0.7, "k": 1e6, "r": 1e8}, t_end=0.3,
+                   options=SolverOptions(rtol=1e-10, atol=1e-12, dt_out=1e-3))
+    tr = run.trajectory
+    reference = np.column_stack([np.interp(res.t, tr.t, tr.x[:, i]) for i in range(2)])
+    assert np.max(np.abs(res.data - reference)) < 1e-6
+    assert res.chi_true == 0.7 and res.log10_k_true == 6.0 and res.noise == 0.0
