@@ -2,11 +2,13 @@
 
 Layout of a dataset folder::
 
-    sweep.json            what it holds: spec name, scene, mode, record options, the spec's text
+    sweep.json            what it holds: spec name, scene and its content hash (scene_sha256), mode, record and
+                          analysis options, fixed settings, horizon, start, --quick / --stride, refinement options
     spec.toml             the spec it was run from
-    runs/part-NNNNNN.parquet     one row per run (schema: ``run_schema``)
+    runs/part-NNNNNN.parquet     one row per run (schema: ``run_schema``): the plan's runs and the refinement's
+                                 (``refine_round`` > 0), each with its Poincaré section and attractor
     arrays/part-NNNNNN.parquet   per-run arrays when the spec records trajectories (``array_schema``)
-    figures/*.png         the figures (``figures.draw``)
+    figures/*.png|svg|pdf the figures (``figures.draw``)
 
 Every file is written to a hidden temporary beside it, fsynced and renamed into place (``atomic_write``), so a
 reader, a crash or a full disk never leaves half a file; an arrays part is renamed before the runs part of the
@@ -15,7 +17,8 @@ result for a key it has written.
 
 A folder is checked whole before a sweep writes into it (``check``): its ``sweep.json`` must be a sweep's
 (a JSON object), ``runs/`` and ``arrays/`` folders holding only parts this module names, and, to be resumed,
-every runs part readable with this plan's schema. Anything else is refused naming the file (DatasetError),
+every runs part readable with this plan's schema and the same scene content, mode, record and analysis options.
+Anything else is refused naming the file (DatasetError),
 before a run is started: a dataset is never half resumed, and nothing this module did not write is deleted.
 """
 
@@ -38,8 +41,10 @@ __all__ = ["ARRAY_SCHEMA", "DatasetError", "FORMAT", "Found", "WriteError", "Wri
            "check", "copy_atomic", "parts", "read_arrays", "read_meta", "read_part", "read_runs", "run_schema",
            "starts0", "writable", "write_parquet"]
 
-#: 2: the per-stopper chi_eff column (chi_eff_by_stopper); a dataset of format 1 is not resumed into
-FORMAT = 2
+#: 2: the per-stopper chi_eff column (chi_eff_by_stopper); 3: the Poincaré section, the attractor, the end state,
+#: the swept values and settings as given, refinement rows, the scene's content hash. An older dataset is not
+#: resumed into
+FORMAT = 3
 
 
 def starts0(nq: int = 2) -> tuple[str, ...]:
@@ -47,7 +52,9 @@ def starts0(nq: int = 2) -> tuple[str, ...]:
     return tuple(f"theta{i + 1}_0" for i in range(nq)) + tuple(f"omega{i + 1}_0" for i in range(nq))
 OPTION_TYPES = {"solver": pa.string(), "rtol": pa.float64(), "atol": pa.float64(), "max_step": pa.float64(),
                 "max_num_steps": pa.int64(), "max_order": pa.int64(), "method": pa.string(),
-                "linear_solver": pa.string(), "dt_out": pa.float64()}
+                "linear_solver": pa.string(), "dt_out": pa.float64(), "step": pa.float64()}
+#: (name, value) pairs: the swept values by axis name, the settings as given to simulate
+NAMED_VALUES = pa.list_(pa.struct([("name", pa.string()), ("value", pa.float64())]))
 SUMMARY_FIELDS = [
     ("t_reached", pa.float64()), ("energy_initial", pa.float64()), ("energy_final", pa.float64()),
     ("momentum_final", pa.float64()), ("cycles", pa.int64()), ("impacts", pa.int64()),
@@ -60,6 +67,18 @@ SUMMARY_FIELDS = [
     ("chi_eff_by_stopper", pa.list_(pa.struct([("stopper", pa.string()), ("count", pa.int64()), ("mean", pa.float64()),
                                                ("std", pa.float64()), ("min", pa.float64()), ("max", pa.float64())]))),
     ("max_energy_gain", pa.float64()),
+    ("x_final", pa.list_(pa.float64())),                 # the state at the last sample (theta.., omega..)
+    # the Poincaré section: the state at each upward zero crossing of H from section_from [s] to t_end
+    ("section_from", pa.float64()), ("section_t", pa.list_(pa.float64())),
+    ("section", pa.list_(pa.list_(pa.float64()))),
+    ("impacts_per_cycle_window", pa.float64()),         # median over the cycles of the section's window
+]
+#: ``analysis.attractor.classify``'s answer and evidence
+ATTRACTOR_FIELDS = [
+    ("attractor", pa.string()), ("period", pa.int64()), ("attractor_points", pa.int64()),
+    ("attractor_spread", pa.float64()), ("attractor_recurrence", pa.float64()), ("attractor_mismatch", pa.float64()),
+    ("attractor_drift", pa.float64()), ("attractor_rotation", pa.float64()), ("lyapunov", pa.float64()),
+    ("stick_fraction", pa.float64()), ("attractor_energy_change", pa.float64()), ("attractor_note", pa.string()),
 ]
 OUTCOME_FIELDS = [
     ("verdict", pa.string()), ("diagnostics", pa.string()), ("error", pa.string()), ("error_type", pa.string()),
@@ -77,8 +96,8 @@ ARRAY_SCHEMA = array_schema(2)
 
 
 PART = re.compile(r"^part-(\d{6})\.parquet$")
-TEMPORARY = re.compile(r"^\.(part-\d{6}\.parquet|sweep\.json|spec\.toml|bifurcation\.png|start_map\.png)\..*")
-FIGURES = ("bifurcation.png", "start_map.png")
+TEMPORARY = re.compile(r"^\.(part-\d{6}\.parquet|sweep\.json|spec\.toml|(bifurcation|start_map)\.(png|svg|pdf))\..*")
+FIGURES = tuple(f"{name}.{ext}" for name in ("bifurcation", "start_map") for ext in ("png", "svg", "pdf"))
 MIN_FREE = 1 << 20     # bytes: a filesystem with less room left is refused before a sweep writes to it
 NAME_MAX = 255         # bytes of one name in a path (Linux, macOS)
 
@@ -94,13 +113,16 @@ class WriteError(Exception):
 
 
 def run_schema(parameters: list[str], nq: int = 2) -> pa.Schema:
-    """Identity (index, key, scene, mode, t_end, start, p_<parameter>, opt_<solver option>), summary, outcome."""
-    fields = [("index", pa.int64()), ("key", pa.string()), ("scene", pa.string()), ("mode", pa.string()),
-              ("t_end", pa.float64())]
+    """Identity (index, key, refine_round, scene, mode, t_end, start, p_<parameter>, opt_<solver option>, the
+    swept values and the settings as given), summary, attractor, outcome. ``refine_round``: 0 for the plan's
+    runs, r for those the r-th refinement round added."""
+    fields = [("index", pa.int64()), ("key", pa.string()), ("refine_round", pa.int64()), ("scene", pa.string()),
+              ("mode", pa.string()), ("t_end", pa.float64())]
     fields += [(n, pa.float64()) for n in starts0(nq)]
     fields += [(f"p_{n}", pa.float64()) for n in sorted(parameters)]
     fields += [(f"opt_{n}", t) for n, t in OPTION_TYPES.items()]
-    return pa.schema(fields + SUMMARY_FIELDS + OUTCOME_FIELDS)
+    fields += [("axes", NAMED_VALUES), ("settings_given", NAMED_VALUES)]
+    return pa.schema(fields + SUMMARY_FIELDS + ATTRACTOR_FIELDS + OUTCOME_FIELDS)
 
 
 def write_parquet(table: pa.Table, path: Path) -> Path:
@@ -226,6 +248,7 @@ class Found:
 
     exists: bool                                 # it holds a dataset (to be resumed or replaced)
     keys: set[str] = field(default_factory=set)  # the runs already in it (when resumed)
+    refined: set[str] = field(default_factory=set)   # those of them a refinement round added
     next_part: int = 0                           # the number of the next runs part
 
 
@@ -266,19 +289,26 @@ def _layout(f: Path) -> None:
 
 
 def _resumable(f: Path, old: dict, meta: dict, schema: pa.Schema | None, runs: list[Path], arrays: list[Path]
-               ) -> set[str]:
-    """The keys of a dataset to be resumed, every runs part read whole; DatasetError naming what differs."""
-    for k in ("format", "scene", "mode", "record"):
+               ) -> tuple[set[str], set[str]]:
+    """The keys of a dataset to be resumed and those of its refinement rows, every runs part read whole;
+    DatasetError naming what differs."""
+    for k in ("format", "scene", "scene_sha256", "mode", "record", "analysis"):
         if old.get(k) != meta.get(k):
-            raise DatasetError(f"--resume into {str(f)!r}: the dataset's {k} is {old.get(k)!r}, this spec's "
-                               f"{meta.get(k)!r}; allowed --resume with the same {k}, or --force")
+            what = "scene's content (sha256)" if k == "scene_sha256" else k
+            raise DatasetError(f"--resume into {str(f)!r}: the dataset's {what} is {_short(old.get(k))}, this "
+                               f"spec's {_short(meta.get(k))}; allowed --resume with the same {what}, or --force "
+                               "(or another --out)")
     keys: set[str] = set()
+    refined: set[str] = set()
     for part in runs:
         table = read_part(part)
         if schema is not None and not table.schema.equals(schema):
             raise DatasetError(f"{part}: its columns differ from this sweep's (another scene version or format?); "
                                "allowed --resume into the dataset of the same scene, or --force")
-        keys |= set(table.column("key").to_pylist())
+        part_keys = table.column("key").to_pylist()
+        keys |= set(part_keys)
+        if "refine_round" in table.column_names:
+            refined |= {k for k, r in zip(part_keys, table.column("refine_round").to_pylist()) if r}
     for part in arrays:
         if (f / "runs" / part.name).exists():
             try:
@@ -286,7 +316,13 @@ def _resumable(f: Path, old: dict, meta: dict, schema: pa.Schema | None, runs: l
             except (pa.ArrowException, OSError, ValueError) as exc:
                 raise DatasetError(f"{part}: cannot be read ({_why(exc)}): a corrupt or truncated part; allowed whole "
                                    "parts only (move it and its runs part away)") from None
-    return keys
+    return keys, refined
+
+
+def _short(value) -> str:
+    """A metadata value in a message: its repr, cut to 80 characters."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def check(folder: str | Path, meta: dict, schema: pa.Schema | None = None, *, resume: bool = False,
@@ -316,7 +352,7 @@ def check(folder: str | Path, meta: dict, schema: pa.Schema | None = None, *, re
         runs, arrays = parts(f / "runs"), parts(f / "arrays")
         found = Found(True, next_part=max((int(PART.match(p.name).group(1)) for p in runs), default=-1) + 1)
         if resume:
-            found.keys = _resumable(f, old, meta, schema, runs, arrays)
+            found.keys, found.refined = _resumable(f, old, meta, schema, runs, arrays)
         return found
     except (OSError, ValueError) as exc:
         raise DatasetError(f"{where}: cannot be used ({_why(exc)}); allowed a readable, writable folder") from None
@@ -337,6 +373,7 @@ class Writer:
         self.runs = self.folder / "runs"
         self.arrays = self.folder / "arrays"
         self.keys: set[str] = set()
+        self.refined: set[str] = set()     # the keys of refinement rows found when resumed
         self.duplicates = 0
         self.written = 0
         self._lockfile: Path | None = None
@@ -354,7 +391,7 @@ class Writer:
             self._make(self.folder)
             self._lock()
             found = check(self.folder, self.meta, self.schema, resume=resume, force=force, locked=True)
-            self.keys, self._number = found.keys, found.next_part
+            self.keys, self.refined, self._number = found.keys, found.refined, found.next_part
             if found.exists and force and not resume:
                 self._replace()
             elif found.exists:

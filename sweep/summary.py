@@ -10,6 +10,11 @@ Units: energies in J, angular momentum H in kg m^2/s, times in s, rates in rad/s
   the ratio of two rounding-level rates is no restitution (chi = 0.665 gave "chi_eff" = 701 there); the
   chi_eff_* columns pool every stopper's impacts, chi_eff_by_stopper has the same statistics per stopper (a
   chain's stoppers have chi of their own: a leg's knee at 0.9 and ankle at 0.6 pool to a mean of neither);
+- the Poincaré section (``analysis.attractor``): the state at each upward zero crossing of H after the
+  transient (``section_from`` [s] = t0 + transient (t_end - t0)), ``section_t`` [s] and ``section`` (one row per
+  crossing: theta1 .. thetaN [rad], omega1 .. omegaN [rad/s]); ``impacts_per_cycle_window``: the median impacts
+  per cycle over the cycles between those crossings; ``x_final``: the state at the last sample;
+- the attractor (``attractor_columns``): its kind, period and evidence (``analysis.attractor.Attractor``);
 - verdict: the run's own checks (``selfimpact.runtime.checks``: energy rise, the contact traps at the
   measured speeds, unphysical impacts, chi_eff band, the knee angle leaving (-2 pi, 0]) as ``pass``, ``warn``
   or ``fail``; ``error`` (the run stopped: its message is kept and the partial run is summarised).
@@ -48,7 +53,7 @@ def _measures_chi(im) -> bool:
     return not im.sustained and math.isfinite(im.chi) and im.v_before >= CHI_MIN_SPEED
 
 
-def summarise(run, *, min_impact_speed: float = 0.0) -> dict:
+def summarise(run, *, min_impact_speed: float = 0.0, transient: float = 0.5) -> dict:
     """The summary columns of one (possibly partial) run, and its verdict (pass, warn or fail)."""
     t = np.asarray(run.trajectory.t, dtype=float)
     x = np.asarray(run.trajectory.x, dtype=float)
@@ -82,6 +87,7 @@ def summarise(run, *, min_impact_speed: float = 0.0) -> dict:
         **{f"chi_eff_{k}": v for k, v in _stats(chis).items()},
         "chi_eff_by_stopper": by_stopper,
     }
+    row.update(section_columns(run, per_cycle, transient))
     finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(energy)))
     row["max_energy_gain"] = float(np.max(energy - np.minimum.accumulate(energy))) if finite and len(t) else math.nan
     # the run's own verdict (selfimpact.runtime.checks): the same checks as every simulate, CLI and stress case
@@ -90,6 +96,32 @@ def summarise(run, *, min_impact_speed: float = 0.0) -> dict:
                       else "warn" if findings else "pass")
     row["diagnostics"] = "; ".join(f"{f.check}: {f.message}" for f in findings)
     return row
+
+
+def section_columns(run, per_cycle: list[int], transient: float) -> dict:
+    """The end state, the Poincaré section after the transient and the median impacts per cycle in its window."""
+    from selfimpact.analysis.attractor import section_of
+
+    x = np.asarray(run.trajectory.x, dtype=float)
+    sec = section_of(run, transient)
+    # the window's crossings are the last ones of the run: its cycles are the last len - 1 complete cycles
+    window = per_cycle[len(per_cycle) - (len(sec) - 1):] if len(sec) > 1 else []
+    return {"x_final": x[-1].tolist() if len(x) else [], "section_from": float(sec.t_from),
+            "section_t": sec.t.tolist(), "section": sec.x.tolist(),
+            "impacts_per_cycle_window": float(np.median(window)) if window else math.nan}
+
+
+def attractor_columns(att) -> dict:
+    """An ``analysis.attractor.Attractor`` as row columns (None for what was not measured)."""
+    def num(v):
+        return None if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
+
+    return {"attractor": att.kind, "period": att.period, "attractor_points": att.points,
+            "attractor_spread": num(att.spread), "attractor_recurrence": num(att.recurrence),
+            "attractor_mismatch": num(att.mismatch), "attractor_drift": num(att.drift),
+            "attractor_rotation": num(att.rotation), "lyapunov": num(att.lyapunov),
+            "stick_fraction": num(att.stick_fraction), "attractor_energy_change": num(att.energy_change),
+            "attractor_note": att.note}
 
 
 def resample(run, dt: float) -> dict[str, list[float]]:

@@ -9,7 +9,8 @@ import pytest
 
 from selfimpact.sweep import dataset
 
-META = {"format": 2, "name": "t", "scene": "paper", "mode": "compliant", "record": {"trajectory": True}}
+META = {"format": 3, "scene_sha256": "a" * 64, "name": "t", "scene": "paper", "mode": "compliant",
+        "record": {"trajectory": True}}
 SCHEMA = dataset.run_schema(["chi", "k"])
 
 
@@ -148,3 +149,16 @@ def test_check_reads_only_and_names_what_it_cannot_use(tmp_path):
     with pytest.raises(dataset.DatasetError, match="columns differ"):
         dataset.check(tmp_path / "d", META, dataset.run_schema(["chi"]), resume=True)
     assert dataset.check(tmp_path / "new", META).exists is False and not (tmp_path / "new").exists()
+
+
+def test_a_resume_is_refused_when_the_scene_s_content_or_the_analysis_changed(tmp_path):
+    w = dataset.Writer(tmp_path / "d", META, SCHEMA)
+    w.append([_row(0), {**_row(1), "refine_round": 2}])
+    w.release()
+    found = dataset.check(tmp_path / "d", META, SCHEMA, resume=True)
+    assert found.keys == {"k000000000000000", "k000000000000001"} and found.refined == {"k000000000000001"}
+    with pytest.raises(dataset.DatasetError, match=r"the dataset's scene's content \(sha256\) is 'aaaa"):
+        dataset.check(tmp_path / "d", {**META, "scene_sha256": "b" * 64}, SCHEMA, resume=True)
+    with pytest.raises(dataset.DatasetError, match="the dataset's analysis is None, this spec's"):
+        dataset.check(tmp_path / "d", {**META, "analysis": {"transient": 0.25}}, SCHEMA, resume=True)
+    dataset.check(tmp_path / "d", {**META, "scene_sha256": "b" * 64}, SCHEMA, force=True)   # replacing is fine

@@ -128,3 +128,35 @@ def test_each_stopper_has_its_own_chi_eff_statistics():
     assert knee["count"] == 2 and knee["mean"] == pytest.approx(0.9, abs=1e-12) and knee["std"] == 0.0
     assert ankle["count"] == 1 and ankle["max"] == pytest.approx(0.6, abs=1e-12)
     assert hip["count"] == 0 and math.isnan(hip["mean"])
+
+
+def test_the_section_window_and_its_impacts_per_cycle():
+    t = np.linspace(0, 6, 6001)
+    h = np.sin(2 * np.pi * t - 0.3)      # up-crossings at 0.0477 + n: five complete cycles in 6 s
+    x = np.stack([0.1 * t, 0.2 * t, np.ones_like(t), 2 * np.ones_like(t)], axis=1)
+    imps = [_impact(c + 0.5) for c in range(5) for _ in range(c + 1)]     # 1, 2, 3, 4, 5 impacts per cycle
+    row = summary.summarise(_fake(t, x, np.full(len(t), -0.1), h, imps), transient=0.5)
+    assert row["impacts_per_cycle"] == [1, 2, 3, 4, 5]
+    assert row["section_from"] == 3.0
+    np.testing.assert_allclose(row["section_t"], 0.3 / (2 * np.pi) + np.arange(3, 6), atol=1e-6)
+    np.testing.assert_allclose(np.array(row["section"])[:, 0], 0.1 * np.array(row["section_t"]), atol=1e-12)
+    assert row["impacts_per_cycle_window"] == 4.5       # the cycles from 3.05 and 4.05 s: 4 and 5
+    assert row["x_final"] == x[-1].tolist()
+    early = summary.summarise(_fake(t, x, np.full(len(t), -0.1), h, imps), transient=0.0)
+    assert early["impacts_per_cycle_window"] == 3.0 and len(early["section_t"]) == 6
+
+
+def test_a_row_records_the_attractor_and_a_worker_checks_the_scene_s_content(paper, tmp_path):
+    rec = {"trajectory": False, "dt": 0.01, "min_impact_speed": 0.0}
+    point = {"scene": "paper", "mode": "compliant", "settings": {"chi": 0.8}, "x0": [0, 0, 0, 0], "t_end": 0.5,
+             "solver": {}, "record": rec, "analysis": {"transient": 0.5}, "scene_sha256": task.scene_digest("paper")}
+    out = task.run_point(point)
+    assert out["verdict"] == "pass" and out["attractor"] == "rest" and out["period"] is None
+    assert out["x_final"] == [0.0, 0.0, 0.0, 0.0] and out["attractor_points"] == 0
+    other = task.run_point({**point, "scene_sha256": "0" * 64})
+    assert other["verdict"] == "error" and "every worker must read the same scene" in other["error"]
+    scene = tmp_path / "s.toml"
+    scene.write_bytes(b"name = 's'\n")
+    digest = task.scene_digest(str(scene))
+    scene.write_bytes(b"name = 's' \n")
+    assert task.scene_digest(str(scene)) != digest
