@@ -1,10 +1,12 @@
-"""Run a sweep on a dask cluster and stream its rows into the dataset: ``run(spec, client, out, ...)``.
+"""Run a sweep on a dask cluster and stream its rows into the dataset: ``run(spec, points, client, out, ...)``.
 
-The client submits every point not already in the dataset, takes results as they finish, and writes
-them in atomic parts (at least every ``flush_seconds``). A point whose worker dies is rescheduled by the
-scheduler; if the scheduler gives up on it (``KilledWorker``) the client submits it again, up to
-``MAX_ATTEMPTS`` times, then records the error. A point is written once: the writer keys rows by the
-run's key. The same code runs on a LocalCluster (``connect(None, n)``) or on a scheduler by address.
+The client submits every point not already in the dataset, takes results as they finish, and writes them in
+atomic parts (at least every ``flush_seconds``); with ``refine_options`` (``refine.Refine``) it then bisects,
+round by round, the intervals of one axis where neighbouring rows differ, into the same dataset. A point whose
+worker dies is rescheduled by the scheduler; if the scheduler gives up on it (``KilledWorker``) the client
+submits it again, up to ``MAX_ATTEMPTS`` times, then records the error. A point is written once: the writer
+keys rows by the run's key. The same code runs on a LocalCluster (``connect(None, n)``) or on a scheduler by
+address.
 """
 
 from __future__ import annotations
@@ -16,13 +18,13 @@ from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from . import dataset, task
+from . import dataset, refine, task
 from .atomic import why
 from .cluster import ClusterError, check_address, check_timeout, connect
-from .spec import SOLVER_KEYS, START, Point, Spec, SpecError, point_key, start_coordinates
+from .spec import SECTION, SOLVER_KEYS, START, Point, Spec, SpecError, point_key, start_coordinates
 
 __all__ = ["ClusterError", "Outcome", "Progress", "check_address", "check_dataset", "check_timeout", "connect",
-           "meta", "prepare", "run"]
+           "meta", "prepare", "run", "scene_sha256"]
 
 MAX_ATTEMPTS = 3
 FAILED = ("error", "fail")
@@ -38,6 +40,9 @@ class Outcome:
     verdicts: Counter = field(default_factory=Counter)
     duplicates: int = 0
     resubmitted: int = 0
+    refined: int = 0                                       # runs the refinement rounds added
+    rounds: int = 0                                        # refinement rounds that ran
+    located: list = field(default_factory=list)            # refine.Change: the intervals still differing
 
 
 class Progress:
@@ -81,9 +86,12 @@ def _link_of(name: str) -> int:
     return 2 if name == "knee" else int(m.group(2) or m.group(3))
 
 
-def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
+def prepare(spec: Spec, points: list[Point], refine_round: int = 0) -> tuple[list[str], list[dict]]:
     """Check every point against the scene before anything runs (exit 2 material: SpecError) and build the
-    identity part of each row. Returns the scene's parameter names and one identity dict per point."""
+    identity part of each row. Returns the scene's parameter names and one identity dict per point.
+
+    A row's p_<name> is the value given where the point sets that parameter (the very float that ran; the model's
+    resolved chi of a given chi is the round trip through c, 0.4999999999999999 for 0.5), else the model's."""
     from selfimpact.runtime import SettingError, SolverOptions
     from selfimpact.runtime.simulate import check_engine, check_horizon, check_start
 
@@ -97,6 +105,7 @@ def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
         raise SpecError(f"axis {beyond[0]!r}: scene {spec.scene!r} has {model.nq} links ({', '.join(model.links)}); "
                         f"allowed start coordinates theta1..theta{model.nq}, omega1..omega{model.nq}"
                         + (f", phi2..phi{model.nq}" if model.nq > 1 else ""))
+    _check_section(spec, model)
     starts0 = dataset.starts0(model.nq)
     rows, seen = [], {}
     for p in points:
@@ -125,30 +134,66 @@ def prepare(spec: Spec, points: list[Point]) -> tuple[list[str], list[dict]]:
                             "in an axis?)")
         seen[key] = p.index
         opts = dict(p.solver)
-        row = {"index": p.index, "key": key, "scene": spec.scene, "mode": spec.mode, "t_end": p.t_end,
-               **dict(zip(starts0, p.x0)), **{f"p_{n}": float(values[n]) for n in names if n in values},
-               **{f"opt_{n}": opts.get(n) for n in SOLVER_KEYS}}
+        given = dict(p.settings)
+        row = {"index": p.index, "key": key, "refine_round": refine_round, "scene": spec.scene, "mode": spec.mode,
+               "t_end": p.t_end, **dict(zip(starts0, p.x0)),
+               **{f"p_{n}": float(given[n] if n in given else values[n]) for n in names if n in values},
+               **{f"opt_{n}": opts.get(n) for n in SOLVER_KEYS},
+               "axes": [{"name": k, "value": v} for k, v in p.axes],
+               "settings_given": [{"name": k, "value": v} for k, v in p.settings]}
         rows.append(row)
     return names, rows
 
 
-def _task(spec: Spec, p: Point) -> dict:
-    return {"scene": spec.scene, "mode": spec.mode, "settings": dict(p.settings), "x0": list(p.x0),
-            "t_end": p.t_end, "solver": dict(p.solver), "record": asdict(spec.record)}
+def _check_section(spec: Spec, model) -> None:
+    """analysis.section names a coordinate of this scene's links."""
+    name = spec.analysis.section
+    m = SECTION.match(name)
+    link = 2 if m and m.group(3) and m.group(3).startswith("knee") else int(m.group(2) or m.group(4))
+    if link > model.nq:
+        raise SpecError(f"analysis.section = {name!r}: scene {spec.scene!r} has {model.nq} links; allowed "
+                        f"theta1..theta{model.nq}, omega1..omega{model.nq}"
+                        + (f", phi2..phi{model.nq} and their rates" if model.nq > 1 else ""))
 
 
-def meta(spec: Spec, planned: int) -> dict:
-    return {"format": dataset.FORMAT, "name": spec.name, "scene": spec.scene, "mode": spec.mode,
-            "record": asdict(spec.record), "axes": list(spec.axes), "figures": list(spec.figures),
-            "planned": planned, "spec": spec.source and Path(spec.source).name}
+def _task(spec: Spec, p: Point, digest: str | None = None) -> dict:
+    return {"scene": spec.scene, "scene_sha256": digest, "mode": spec.mode, "settings": dict(p.settings),
+            "x0": list(p.x0), "t_end": p.t_end, "solver": dict(p.solver), "record": asdict(spec.record),
+            "analysis": asdict(spec.analysis)}
+
+
+def scene_sha256(spec: Spec) -> str:
+    """The content hash of the spec's scene (``task.scene_digest``); SpecError when it cannot be read."""
+    from selfimpact.runtime import SettingError
+
+    try:
+        return task.scene_digest(spec.scene)
+    except SettingError as exc:
+        raise SpecError(f"scene = {spec.scene!r}: {exc}") from None
+
+
+def meta(spec: Spec, planned: int, *, digest: str | None = None, quick: bool = False, stride: int = 1,
+         x0=None, refine_options: refine.Refine | None = None) -> dict:
+    """sweep.json: what the dataset holds. ``digest``: the scene's content hash (computed when None); ``x0``:
+    the start the plan is built on (the spec's, else the scene's)."""
+    return {"format": dataset.FORMAT, "name": spec.name, "scene": spec.scene,
+            "scene_sha256": digest or scene_sha256(spec), "mode": spec.mode, "record": asdict(spec.record),
+            "analysis": spec.analysis.identity(), "section": spec.analysis.section, "axes": list(spec.axes),
+            "figures": list(spec.figures), "planned": planned, "spec": spec.source and Path(spec.source).name,
+            "description": spec.description, "settings": dict(spec.settings), "solver": dict(spec.solver),
+            "t_end": min(spec.t_end, spec.quick.t_end) if quick else spec.t_end,
+            "x0": [float(v) for v in x0] if x0 is not None else (list(spec.x0) if spec.x0 is not None else None),
+            "quick": bool(quick), "stride": int(stride),
+            "refine": asdict(refine_options) if refine_options is not None else None}
 
 
 def check_dataset(spec: Spec, points: list[Point], out: str | Path, identities: list[dict], schema=None, *,
-                  resume: bool = False, force: bool = False) -> dataset.Found:
+                  resume: bool = False, force: bool = False, info: dict | None = None) -> dataset.Found:
     """Refuse, reading only and before a cluster starts, an output folder the sweep cannot use (DatasetError):
-    one ``dataset.check`` refuses, or a resumed dataset holding runs this plan does not name."""
-    found = dataset.check(out, meta(spec, len(points)), schema, resume=resume, force=force)
-    foreign = found.keys - {r["key"] for r in identities} if resume else set()
+    one ``dataset.check`` refuses, or a resumed dataset holding runs this plan does not name (refinement rows
+    are the plan's: they are found again from its rows). ``info``: sweep.json as ``meta`` makes it."""
+    found = dataset.check(out, info or meta(spec, len(points)), schema, resume=resume, force=force)
+    foreign = found.keys - found.refined - {r["key"] for r in identities} if resume else set()
     if foreign:
         raise dataset.DatasetError(
             f"--resume into {str(out)!r}: the dataset holds {len(foreign)} runs that this plan does not name "
@@ -163,19 +208,21 @@ def schema(names: list[str], points: list[Point]):
 
 
 def run(spec: Spec, points: list[Point], client, out: str | Path, *, resume: bool = False, force: bool = False,
-        flush_seconds: float = 5.0, stream=None, on_row=None) -> Outcome:
-    """Run ``points`` on ``client`` into the dataset at ``out``. ``on_row(row)`` is called after each result
-    (tests use it to kill a worker mid-sweep). DatasetError before anything runs (the folder, the plan);
-    WriteError when a part cannot be written (the sweep stops: what was written before is kept)."""
-    from distributed import as_completed
-
+        flush_seconds: float = 5.0, stream=None, on_row=None, info: dict | None = None,
+        refine_options: refine.Refine | None = None) -> Outcome:
+    """Run ``points`` on ``client`` into the dataset at ``out``, then the refinement rounds of
+    ``refine_options``. ``on_row(row)`` is called after each result (tests use it to kill a worker mid-sweep);
+    ``info``: sweep.json as ``meta`` makes it (default: ``meta(spec, len(points))``). DatasetError before anything
+    runs (the folder, the plan); WriteError when a part cannot be written (the sweep stops: what was written before
+    is kept)."""
     stream = stream or sys.stderr
     names, identities = prepare(spec, points)
     run_schema = schema(names, points)
-    check_dataset(spec, points, out, identities, run_schema, resume=resume, force=force)
-    writer = dataset.Writer(out, meta(spec, len(points)), run_schema, resume=resume, force=force)
+    info = info or meta(spec, len(points), refine_options=refine_options)
+    check_dataset(spec, points, out, identities, run_schema, resume=resume, force=force, info=info)
+    writer = dataset.Writer(out, info, run_schema, resume=resume, force=force)
     try:
-        foreign = writer.keys - {r["key"] for r in identities}
+        foreign = writer.keys - {r["key"] for r in identities} - writer.refined
         if foreign:   # the folder changed between the check and the lock
             raise dataset.DatasetError(f"--resume into {str(out)!r}: the dataset holds {len(foreign)} runs that this "
                                        "plan does not name; allowed --resume with the same plan, else --force")
@@ -187,20 +234,68 @@ def run(spec: Spec, points: list[Point], client, out: str | Path, *, resume: boo
                                          f"({why(exc)}); nothing was run") from None
         todo = [(p, r) for p, r in zip(points, identities) if r["key"] not in writer.keys]
         outcome = Outcome(planned=len(points), skipped=len(points) - len(todo))
-        info = client.scheduler_info(n_workers=-1)
-        dashboard = client.dashboard_link if "dashboard" in info.get("services", {}) else \
+        details = client.scheduler_info(n_workers=-1)
+        dashboard = client.dashboard_link if "dashboard" in details.get("services", {}) else \
             "not served (the scheduler has no bokeh; install the sweep extra there)"
         stream.write(f"sweep {spec.name}: {len(points)} runs of scene {spec.scene} ({outcome.skipped} already in "
-                     f"{out}), {len(todo)} to run on {len(info['workers'])} workers at {client.scheduler.address}\n"
+                     f"{out}), {len(todo)} to run on {len(details['workers'])} workers at {client.scheduler.address}\n"
                      f"dashboard: {dashboard}\n")
         stream.flush()
         t0 = time.perf_counter()
-        progress = Progress(len(todo), stream)
+        job = _Job(spec, client, writer, outcome, stream, flush_seconds, on_row, info["scene_sha256"])
+        job.execute(todo)
+        if refine_options is not None:
+            _refine(spec, points, job, refine_options, out, stream)
+        outcome.wall = time.perf_counter() - t0
+        outcome.duplicates = writer.duplicates
+        return outcome
+    finally:
+        writer.release()
+
+
+def _refine(spec: Spec, points: list[Point], job: _Job, options: refine.Refine, out, stream) -> None:
+    """The refinement rounds: bisect, round by round, the intervals whose neighbours differ, into the dataset."""
+    base = task.model(spec.scene).initial_state if spec.x0 is None else spec.x0
+    for r in range(1, options.rounds + 1):
+        rows = refine.rows(out)
+        start = max([p.index for p in points] + [row["index"] for row in rows], default=-1) + 1
+        new = refine.midpoints(spec, options, rows, start, tuple(float(v) for v in base))
+        if not new:
+            stream.write(f"refinement: nothing left to bisect on {options.axis} after {r - 1} rounds\n")
+            break
+        _, identities = prepare(spec, new, refine_round=r)
+        todo = [(p, ident) for p, ident in zip(new, identities) if ident["key"] not in job.writer.keys]
+        stream.write(f"refinement round {r}/{options.rounds}: {len(todo)} midpoints on {options.axis}\n")
+        stream.flush()
+        job.execute(todo)
+        job.outcome.refined += len(todo)
+        job.outcome.rounds = r
+    job.outcome.located = refine.changes(refine.rows(out), options)
+
+
+class _Job:
+    """Submits (point, identity) pairs, takes their results as they finish, writes them in parts."""
+
+    def __init__(self, spec, client, writer, outcome, stream, flush_seconds, on_row, digest):
+        self.spec, self.client, self.writer, self.outcome = spec, client, writer, outcome
+        self.stream, self.flush_seconds, self.on_row, self.digest = stream, flush_seconds, on_row, digest
+
+    def _submit(self, p: Point, key: str, attempt: int):
+        return self.client.submit(task.run_point, _task(self.spec, p, self.digest), key=f"sweep-{key}-a{attempt}",
+                                  pure=False)
+
+    def execute(self, todo: list[tuple[Point, dict]]) -> None:
+        from distributed import as_completed
+
+        outcome, writer = self.outcome, self.writer
+        progress = Progress(len(todo), self.stream)
         by_future, attempts = {}, {}
+        done = failed = 0
         for p, ident in todo:
-            f = client.submit(task.run_point, _task(spec, p), key=f"sweep-{ident['key']}-a1", pure=False)
-            by_future[f] = (p, ident)
+            by_future[self._submit(p, ident["key"], 1)] = (p, ident)
             attempts[ident["key"]] = 1
+        if not todo:
+            return
         pending_rows, pending_arrays, last_flush = [], [], time.perf_counter()
         queue = as_completed(list(by_future))
         broken = False   # a part could not be written: stop, and do not try again on the way out
@@ -213,8 +308,7 @@ def run(spec: Spec, points: list[Point], client, out: str | Path, *, resume: boo
                     n = attempts[ident["key"]]
                     if n < MAX_ATTEMPTS and not isinstance(exc, (OSError, TimeoutError)):
                         attempts[ident["key"]] = n + 1
-                        new = client.submit(task.run_point, _task(spec, p), key=f"sweep-{ident['key']}-a{n + 1}",
-                                            pure=False)
+                        new = self._submit(p, ident["key"], n + 1)
                         by_future[new] = (p, ident)
                         queue.add(new)
                         outcome.resubmitted += 1
@@ -229,9 +323,11 @@ def run(spec: Spec, points: list[Point], client, out: str | Path, *, resume: boo
                 if arrays is not None:
                     pending_arrays.append({"index": ident["index"], "key": ident["key"], **arrays})
                 outcome.done += 1
+                done += 1
                 outcome.verdicts[row["verdict"]] += 1
                 outcome.failed += row["verdict"] in FAILED
-                if time.perf_counter() - last_flush >= flush_seconds or not by_future:
+                failed += row["verdict"] in FAILED
+                if time.perf_counter() - last_flush >= self.flush_seconds or not by_future:
                     rows, arrays_now = pending_rows, pending_arrays
                     pending_rows, pending_arrays, last_flush = [], [], time.perf_counter()
                     broken = True
@@ -242,16 +338,11 @@ def run(spec: Spec, points: list[Point], client, out: str | Path, *, resume: boo
                         raise dataset.WriteError(f"{exc} ({lost} finished runs were not written, {left} not "
                                                  "run)") from None
                     broken = False
-                progress.update(outcome.done, outcome.failed, final=not by_future)
-                if on_row is not None:
-                    on_row(row)
+                progress.update(done, failed, final=not by_future)
+                if self.on_row is not None:
+                    self.on_row(row)
         finally:
             if not broken:
                 writer.append(pending_rows, pending_arrays)   # whatever arrived is kept, even on Ctrl-C
             for f in by_future:
                 f.cancel()
-        outcome.wall = time.perf_counter() - t0
-        outcome.duplicates = writer.duplicates
-        return outcome
-    finally:
-        writer.release()
