@@ -148,9 +148,10 @@ def _cost(job: Job) -> float:
 
 
 def reproduce(out_dir: str | Path, quick: bool = False, workers: int | None = None, progress=None) -> Path:
-    """Run everything, write ``out_dir/REPORT.md``, figures (PNG) and their data (CSV/npz). Each file is
-    written whole or not at all, REPORT.md last; a file that cannot be written raises ``output.WriteError``
-    naming it (a folder that cannot take a file, before any run)."""
+    """Run everything, write ``out_dir/REPORT.md``, figures (PNG, with SVG and PDF beside it) and their data
+    (CSV/npz). Each file is written whole or not at all (a figure's the same bytes for the same runs), REPORT.md
+    last; a file that cannot be written raises ``output.WriteError`` naming it (a folder that cannot take a file,
+    before any run)."""
     from . import claims
     from . import figures as paper_figures
 

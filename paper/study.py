@@ -13,13 +13,24 @@ def energy_scan(outcomes: dict) -> tuple[dict[float, tuple[float, object]], floa
     horizon = min(o.job.t_end for n, o in outcomes.items() if n.startswith("grid"))
     scan = {}
     for name, o in outcomes.items():
-        plain = o.job.mode == "compliant" and set(o.job.settings) == {"chi"} and o.job.x0 is None and not o.job.options
-        if plain and (name.startswith("grid") or name.startswith("chi=")) and o.job.t_end >= horizon:
+        if _in_scan(name, o, horizon):
             t = o.run.trajectory.t
             k = min(int(np.searchsorted(t, horizon - 1e-9)), len(t) - 1)
             if t[k] >= horizon - 1e-6:
                 scan[o.job.settings["chi"]] = (float(o.run.series["energy"][k]), o.run)
     return dict(sorted(scan.items())), horizon
+
+
+def scan_missing(outcomes: dict, scan: dict, horizon: float) -> dict[float, object]:
+    """The scan's runs (``energy_scan``) with no energy at its horizon (they stopped before it), by chi."""
+    return {o.job.settings["chi"]: o for name, o in outcomes.items()
+            if _in_scan(name, o, horizon) and o.job.settings["chi"] not in scan}
+
+
+def _in_scan(name: str, o, horizon: float) -> bool:
+    """A plain chi run (grid or figure run) planned to reach the scan's horizon."""
+    plain = o.job.mode == "compliant" and set(o.job.settings) == {"chi"} and o.job.x0 is None and not o.job.options
+    return plain and (name.startswith("grid") or name.startswith("chi=")) and o.job.t_end >= horizon
 
 
 def plastic_cycles(run):
