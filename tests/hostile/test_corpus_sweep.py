@@ -175,6 +175,22 @@ REFUSED_OPTIONS = [
     (["--scheduler", "tcp://no-such-host.invalid:8786", "--timeout", "2"], ["the host is not known"]),
     (["--workers", "100000"], ["--workers 100000", "allowed 1.."]),
     (["--resume", "--force"], ["allowed one of them"]),
+    # refinement and the scene override
+    (["--refine", "-1"], ["--refine -1", "allowed a number of rounds 0..60"]),
+    (["--refine", "1000"], ["--refine 1000", "0..60"]),
+    (["--refine", "2", "--refine-resolution", "0"], ["--refine-resolution 0.0", "0 < R < 1"]),
+    (["--refine", "2", "--refine-resolution", "nan"], ["--refine-resolution nan"]),
+    (["--refine", "2", "--refine-resolution", "1e400"], ["--refine-resolution inf"]),
+    (["--refine", "2", "--refine-jump", "-1"], ["--refine-jump -1.0", "> 0"]),
+    (["--refine", "2", "--refine-axis", "k"], ["--refine-axis 'k'", "not an axis of the spec; allowed chi"]),
+    (["--refine", "2", "--refine-axis", "../chi"], ["--refine-axis '../chi'"]),
+    (["--refine", "2", "--quick", "--stride", "2"], ["--refine 2: the axis chi has 1 value"]),
+    (["--scene", "nosuch.toml"], ["--scene 'nosuch.toml': no scene file at", "read from the current folder"]),
+    (["--scene", "./nosuch"], ["--scene './nosuch': no generated folder"]),
+    (["--scene", "/etc"], ["scene = '/etc'", "no generated CasADi module"]),
+    (["--scene", ""], ["--scene = ''", "non-empty string"]),
+    (["--scene", "a;rm -rf"], ["--scene 'a;rm -rf'", "allowed the name of a generated scene"]),
+    (["--scene", "d" * 5000 + ".toml"], ["not a usable path"]),
 ]
 
 
@@ -184,6 +200,46 @@ def test_refused_options(args, words, box, capsys):
     (root / "s.toml").write_text(NAMED)
     _refused([str(root / "s.toml"), "--out", str(cwd / "o"), *args], words, root, capsys,
              connects="--scheduler" in args)
+
+
+def _dataset_of_two(root: Path) -> Path:
+    """A dataset of two rows written by hand (no runs): what `sweep show` reads."""
+    meta = {"format": dataset.FORMAT, "name": "h", "scene": "paper", "mode": "compliant", "record": {}}
+    w = dataset.Writer(root / "ds", meta, dataset.run_schema(["chi"]))
+    w.append([{"index": i, "key": f"{i:016x}", "scene": "paper", "mode": "compliant", "t_end": 0.3, "verdict": "pass"}
+              for i in range(2)])
+    w.release()
+    return root / "ds"
+
+
+REFUSED_SHOW = [
+    (lambda root: ["show", str(root / "nothing"), "0"], ["sweep show:", "nothing/sweep.json: missing"]),
+    (lambda root: ["show", str(root / "afile"), "0"], ["afile/sweep.json"]),
+    (lambda root: ["show", str(root / "mine"), "0"], ["mine/sweep.json: missing"]),
+    (lambda root: ["show", str(_dataset_of_two(root)), "2"], ["row '2': not in", "(2 rows, indices 0..1)"]),
+    (lambda root: ["show", str(_dataset_of_two(root)), "-1"], ["row '-1': not in"]),
+    (lambda root: ["show", str(_dataset_of_two(root)), "x" * 500], ["row 'xxxxxxxx", "a row's index or its key"]),
+    (lambda root: ["show", str(_dataset_of_two(root))], ["sweep show: 1 arguments", "show DIR ROW"]),
+    (lambda root: ["show", str(_dataset_of_two(root)), "0", "1"], ["sweep show: 3 arguments"]),
+    (lambda root: ["show"], ["sweep show: 0 arguments"]),
+]
+
+
+@pytest.mark.parametrize("argv, words", REFUSED_SHOW, ids=[f"show{i}" for i in range(len(REFUSED_SHOW))])
+def test_refused_show(argv, words, box, capsys):
+    root, cwd = box
+    (root / "afile").write_text("a user's file\n")
+    (root / "mine").mkdir()
+    (root / "mine" / "thesis.tex").write_text("mine\n")
+    _refused(argv(root), words, root, capsys)
+
+
+def test_show_of_a_corrupt_part_names_it(box, capsys):
+    root, cwd = box
+    folder = _dataset_of_two(root)
+    part = next((folder / "runs").iterdir())
+    part.write_bytes(part.read_bytes()[:100])
+    _refused(["show", str(folder), "0"], [f"{part}: cannot be read", "corrupt or truncated"], root, capsys)
 
 
 def _long_name(root: Path) -> str:
