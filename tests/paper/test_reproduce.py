@@ -18,7 +18,6 @@ from selfimpact.derive import geometry, restitution
 from selfimpact.paper import claims
 from selfimpact.paper import reproduce as rp
 from selfimpact.paper import values as pv
-from selfimpact.paper.reproduce import reproduce
 from selfimpact.runtime.simulate import simulate
 from tests import golden
 
@@ -29,21 +28,9 @@ FIGURES = ["fig02_heaviside", "fig03_impact_region", "fig04_elastic", "fig04e_en
 
 
 @pytest.fixture(scope="module")
-def runs_and_report(tmp_path_factory):
-    """One `reproduce --quick`; its outcomes (the runs) are kept for judging them again below."""
-    out = tmp_path_factory.mktemp("report")
-    kept = {}
-
-    def run_all(*args, **kwargs):
-        kept.update(real(*args, **kwargs))
-        return kept
-
-    real = rp.run_all
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(rp, "run_all", run_all)
-        path = reproduce(out, quick=True, workers=2)
-    rows = list(csv.DictReader(open(out / "claims.csv")))
-    return kept, (out, path.read_text(), rows)
+def runs_and_report(quick_reproduction):
+    """One `reproduce --quick` (tests/paper/conftest.py); its outcomes (the runs) are kept for judging them again."""
+    return quick_reproduction
 
 
 @pytest.fixture(scope="module")
