@@ -470,8 +470,8 @@ def _no_runs(monkeypatch):
 
 
 #: the report's files in the order reproduce writes them (REPORT.md last)
-REPORT_ORDER = ["fig02_heaviside.png", "fig02_heaviside.npz", "claims.csv", "sensitivity.csv", "chi06_readings.csv",
-                "REPORT.md"]
+REPORT_ORDER = ["fig02_heaviside.png", "fig02_heaviside.npz", "fig02_heaviside.svg", "fig02_heaviside.pdf",
+                "claims.csv", "sensitivity.csv", "chi06_readings.csv", "REPORT.md"]
 REPORT_FILES = sorted(REPORT_ORDER)
 
 
@@ -539,8 +539,8 @@ def test_reproduce_a_folder_that_takes_no_file_fails_before_the_runs(tmp_path, c
 FULL_DISK = [
     ("at the png", lambda s: 0, "fig02_heaviside.png"),
     ("in the npz", lambda s: s["fig02_heaviside.png"] + s["fig02_heaviside.npz"] // 2, "fig02_heaviside.npz"),
-    ("at a table", lambda s: s["fig02_heaviside.png"] + s["fig02_heaviside.npz"] + s["claims.csv"] + 10,
-     "sensitivity.csv"),
+    ("at a table", lambda s: s["fig02_heaviside.png"] + s["fig02_heaviside.npz"] + s["fig02_heaviside.svg"]
+     + s["fig02_heaviside.pdf"] + s["claims.csv"] + 10, "sensitivity.csv"),
     ("at REPORT.md", lambda s: sum(v for k, v in s.items() if k != "REPORT.md") + 10, "REPORT.md"),
 ]
 
