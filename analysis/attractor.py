@@ -18,6 +18,10 @@ The classification (``classify``), first match wins
     ``period``         period k <= ``max_period``: the smallest k for which the section points k apart, all of
                        them, lie within ``tolerance`` of each other in every coordinate (needs 2k + 1 points);
     ``unclassified``   fewer than ``min_points`` section points: the horizon is too short to say more;
+    ``transient``      still losing energy: the window's losses exceed ``energy_tolerance`` of the run's (and the
+                       integration's floor, ``ENERGY_FLOOR`` of the energy's size). A passive run with dissipative
+                       impacts is not on an attractor while it loses energy, however irregular its section (transient
+                       chaos; the note gives the Lyapunov estimate when there is a twin);
     ``chaotic``        with a ``twin`` run (the same run from a start 1e-8 rad away, ``twin_start``): a largest
                        Lyapunov estimate above ``lyapunov_min`` [1/s] with the separation grown >= ``GROWTH``;
     ``quasi-periodic`` the points lie on a closed curve which the return map turns in order (an invariant
@@ -25,10 +29,9 @@ The classification (``classify``), first match wins
                        axes, each point's successor is the same number of places on (+-1) for at least
                        ``ROTATION`` of them, the orbit winds round at least ``WINDING`` times, the angles leave no
                        gap above pi/2 and the radius changes smoothly along the curve;
-    ``transient``      the section drifts one way through the window (a decaying orbit not yet at its
-                       attractor, as every dissipative run of the paper's scene within 20 s; or a rotation too
-                       slow to tell from one): the net displacement of every k-strided subsequence is at least
-                       ``DRIFT`` of its path length, for some k;
+    ``transient``      the section drifts one way through the window (an orbit not yet at its attractor; or a
+                       rotation too slow to tell from one): the net displacement of every k-strided subsequence
+                       is at least ``DRIFT`` of its path length, for some k;
     ``chaotic``        otherwise, without a twin: by the return map's non-recurrence (no recurrence, no drift,
                        no invariant circle); with a twin whose estimate is not positive: ``unclassified``.
 
@@ -53,6 +56,7 @@ DRIFT = 0.8              # net displacement / path length of a strided subsequen
 ROTATION = 0.9           # share of successors the same number of places on along the curve (+-1)
 WINDING = 2.0            # turns round the curve an invariant circle's points make at least
 ROUGHNESS = 0.25         # largest median change of the radius along the curve, relative to the median radius
+ENERGY_FLOOR = 1e-6       # of the energy's size: a change below it is the integration's, not a loss
 GROWTH = 1e3             # growth of the twin's separation that a chaotic estimate needs
 SATURATION = 1e-2        # separation (range units) beyond which the twin's pairs are no longer fitted
 TWIN_OFFSET = 1e-8       # rad: the twin's start turns every link by this (joint angles unchanged)
@@ -325,7 +329,7 @@ def _stick_fraction(run, t_from: float, t_to: float) -> float:
 
 def classify(run, *, transient: float = 0.5, tolerance: float = 1e-3, max_period: int = 12,
              min_points: int = 12, rest_rate: float = 1e-3, stick_fraction: float = 0.9, twin=None,
-             lyapunov_min: float = 0.05) -> Attractor:
+             lyapunov_min: float = 0.05, energy_tolerance: float = 0.01) -> Attractor:
     """The attractor a run shows after its transient (module docstring: the rules and their order).
 
     Parameters
@@ -349,6 +353,8 @@ def classify(run, *, transient: float = 0.5, tolerance: float = 1e-3, max_period
         The same run from ``twin_start(run.x0)``: gives the largest Lyapunov estimate.
     lyapunov_min : float
         The estimate above which a run with a twin is chaotic [1/s].
+    energy_tolerance : float
+        A run that loses more than this share of its losses in the window is a transient [1].
 
     Returns
     -------
@@ -392,12 +398,17 @@ def classify(run, *, transient: float = 0.5, tolerance: float = 1e-3, max_period
                          f"(needs {min_points}: a longer horizon or a shorter transient)", **ev)
     share, curve = rotation(q)
     ev["rotation"], ev["drift"] = share, drift(q, max_period)
+    lam = growth = math.nan
     if twin is not None:
         lam, growth = largest_lyapunov(section(t, x, run.series["angular_momentum"]), _twin_section(twin), scale)
         ev["lyapunov"] = None if math.isnan(lam) else lam
-        if lam > lyapunov_min and growth >= GROWTH:
-            return Attractor("chaotic", note=f"largest Lyapunov estimate {lam:.3g} 1/s (separation grew "
-                             f"{growth:.3g}-fold)", **ev)
+    losing = _losing(energy, t_from, t, energy_tolerance)
+    if losing:
+        told = f"; largest Lyapunov estimate {lam:.3g} 1/s" if not math.isnan(lam) else ""
+        return Attractor("transient", note=f"still losing energy: {losing}{told}", **ev)
+    if lam > lyapunov_min and growth >= GROWTH:
+        return Attractor("chaotic", note=f"largest Lyapunov estimate {lam:.3g} 1/s (separation grew "
+                         f"{growth:.3g}-fold)", **ev)
     if curve and share >= ROTATION:
         return Attractor("quasi-periodic", note=f"an invariant circle: {share:.0%} of the returns turn it in "
                          "order", **ev)
@@ -409,6 +420,20 @@ def classify(run, *, transient: float = 0.5, tolerance: float = 1e-3, max_period
                          f"({ev['lyapunov']})", **ev)
     return Attractor("chaotic", note=f"no recurrence, no drift, no invariant circle (recurrence rate {rate:.2g}; "
                      "by the return map, no Lyapunov estimate)", **ev)
+
+
+def _losing(energy, t_from: float, t: np.ndarray, share: float) -> str:
+    """Why the run is still losing energy through the window (its losses there above ``share`` of the run's and
+    above the integration's floor, 1e-6 of the energy's size), or ''."""
+    if energy is None or len(t) < 2:
+        return ""
+    e = np.asarray(energy, dtype=float)
+    lost_window = float(np.interp(t_from, t, e) - e[-1])
+    lost_total = float(e[0] - e[-1])
+    floor = ENERGY_FLOOR * float(np.nanmax(np.abs(e)))
+    if lost_window > floor and lost_total > 0 and lost_window > share * lost_total:
+        return f"{lost_window:.3g} J in the window, {lost_window / lost_total:.0%} of the run's losses"
+    return ""
 
 
 def _twin_section(twin) -> Section:

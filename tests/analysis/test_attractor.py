@@ -87,6 +87,20 @@ def test_an_invariant_circle_is_quasi_periodic_and_a_random_cloud_is_chaotic():
     assert c.kind == "chaotic" and c.rotation < 0.5 and c.lyapunov is None and "no Lyapunov" in c.note
 
 
+def test_an_irregular_section_that_still_loses_energy_is_a_transient_not_chaos():
+    rng = np.random.default_rng(3)
+    cloud = rng.standard_normal((2, 100))
+    run = fake(lambda t: swing(t) + 0.2 * np.interp(t, np.arange(100), cloud[0]),
+               lambda t: 2 * np.cos(2 * np.pi * t) + np.interp(t, np.arange(100), cloud[1]), cycles=60)
+    t = run.trajectory.t
+    run.series["energy"] = -0.1 - 0.01 * t / 60                 # half of the losses in the window (30 .. 60 s)
+    a = at.classify(run)
+    assert a.kind == "transient" and "50% of the run's losses" in a.note and a.energy_change == pytest.approx(-0.005)
+    assert at.classify(run, energy_tolerance=0.6).kind == "chaotic"
+    run.series["energy"] = -0.1 - 1e-9 * t / 60                 # below the integration's floor (1e-6 of 0.1 J)
+    assert at.classify(run).kind == "chaotic"
+
+
 def test_a_drifting_section_is_a_transient_not_chaos_or_a_circle():
     run = fake(lambda t: 0.3 * np.exp(-t / 20) * np.sin(2 * np.pi * t) + 0.2 * np.exp(-t / 30),
                lambda t: 2 * np.exp(-t / 20) * np.cos(2 * np.pi * t) + np.exp(-t / 25), cycles=60)
