@@ -24,7 +24,7 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     model = Model.load("swing")
     res = ocp.swing(model, N=args.N)
-    stiff = ocp.resimulate(model, res)                     # k = 1e12, r = 1e10
+    stiff = ocp.resimulate(model, res, k=1e12, r=1e10)     # the stiff contact the paper uses
     same = ocp.resimulate(model, res, k=res.settings["k"], r=res.settings["r"])   # the NLP's model, adaptive
     import matplotlib
 

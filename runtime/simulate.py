@@ -279,6 +279,8 @@ def simulate(scene: str | Model, settings: dict[str, float] | None = None, *, t_
     >>> len(run.impacts), round(run.impacts[0].chi, 4), run.verdict.status
     (6, 0.8, 'pass')
     """
+    if progress is not None and not callable(progress):
+        raise SettingError(f"progress = {progress!r}: allowed None or a callable taking the time [s]")
     return _execute(_request(scene, settings, t_end, x0, options, mode, impacts, sticking, start_inside), progress)
 
 
@@ -450,8 +452,13 @@ def _number(name: str, value) -> float:
         raise SettingError(f"{name} = {value!r}: allowed a real number")
     try:
         return float(value)
-    except OverflowError:      # an int beyond the float range: refused as infinite
-        return math.inf
+    except OverflowError:
+        raise SettingError(f"{name} = {repr(value)[:20]}... ({len(repr(value))} digits): allowed a real number "
+                           "within the float range") from None
+
+
+#: the largest start angle [rad]: its ulp (1.1e-13 rad) stays below the stoppers' start tolerance START_PENETRATION
+MAX_ANGLE = 1e3
 
 
 def _state(x0, model: Model) -> np.ndarray:
@@ -467,7 +474,11 @@ def _state(x0, model: Model) -> np.ndarray:
         raise SettingError(f"initial state x0 = {x0!r}: {allowed}") from None
     if x.shape != (model.nx,) or x.dtype.kind not in "iuf" or not np.all(np.isfinite(x.astype(float))):
         raise SettingError(f"initial state x0 = {x0!r}: {allowed}")
-    return x.astype(float)
+    x = x.astype(float)
+    if np.max(np.abs(x[:n])) > MAX_ANGLE:
+        raise SettingError(f"initial state x0 = {x.tolist()!r}: allowed angles within +-{MAX_ANGLE:g} rad (a larger "
+                           "angle's rounding exceeds the stoppers' 1e-12 rad tolerance; angles are not wrapped)")
+    return x
 
 
 def check_start(model: Model, params: Parameters, x0, *, hint: bool = False) -> None:

@@ -251,7 +251,8 @@ def test_api_refuses_bad_t_end(paper, value):
 
 
 @pytest.mark.parametrize("value", ["-1,-1,0,0", {"a": 1}, [1, 2, 3], [1, 2, 3, 4, 5], [complex(1, 1), 0, 0, 0],
-                                   [math.nan, 0, 0, 0], [[1, 2], [3, 4]], [True, False, True, False]])
+                                   [math.nan, 0, 0, 0], [[1, 2], [3, 4]], [True, False, True, False],
+                                   [1e300, 0, 0, 0], [0, -1001.0, 0, 0]])
 def test_api_refuses_bad_x0(paper, value):
     with pytest.raises(SettingError, match="x0"):
         simulate(paper, {"chi": 0.8}, t_end=0.01, x0=value)
@@ -260,7 +261,7 @@ def test_api_refuses_bad_x0(paper, value):
 @pytest.mark.parametrize("kwargs, words", [
     ({"options": {"rtol": 1e-8}}, "SolverOptions"), ({"mode": 3}, "mode"), ({"mode": "Rigid"}, "mode"),
     ({"settings": [("chi", 0.8)]}, "settings"), ({"settings": "chi=0.8"}, "settings"), ({"impacts": "yes"}, "impacts"),
-    ({"sticking": 1}, "sticking"), ({"settings": {1: 0.8}}, "setting name"),
+    ({"sticking": 1}, "sticking"), ({"settings": {1: 0.8}}, "setting name"), ({"progress": 3}, "progress"),
 ])
 def test_api_refuses_bad_arguments(paper, kwargs, words):
     settings = kwargs.pop("settings", {"chi": 0.8})
@@ -312,7 +313,7 @@ def test_api_takes_numpy_scalars(paper):
 
 def test_the_corpus_is_large():
     n = (len(REFUSED_CLI) + len(REFUSED_SCENES) + 3 + 1 + len(FLAGGED_CLI) + len(CORRECT_CLI) + 1 + 2 + 2
-         + len(BAD_VALUES) * 4 + 9 + 8 + 8 + 21 + 2 + 3 + 2 + 4 + 4)
+         + len(BAD_VALUES) * 4 + 9 + 10 + 9 + 21 + 2 + 3 + 2 + 4 + 4)
     assert n >= 150, n
 
 
