@@ -356,3 +356,21 @@ def test_a_scene_file_starting_inside_its_stopper_is_refused(capsys, tmp_path, m
     (tmp_path / "inside.toml").write_text(text)
     code, out, err = _cli(["simulate", "inside.toml", *SHORT], capsys)
     assert code == 2 and "0.2 rad inside the knee stopper" in err and "Traceback" not in out + err
+
+
+def test_a_c_step_too_long_for_small_links_fails_its_check(capsys, tmp_path, monkeypatch):
+    """Links of 0.1 mm at h = 5e-4 s: the C step passed with end rates 66 rad/s off the CVODES rigid run. Run again
+    at h/2 its samples change by 0.17 of their scale: step_halving fails the run (exit 3); at h = 1e-5 s the change
+    is below its 1e-6 bound and the run passes."""
+    from selfimpact.runtime import model as runtime_model
+
+    monkeypatch.setattr(runtime_model, "SCENE_CACHE", tmp_path / "cache")
+    monkeypatch.chdir(tmp_path)
+    text = (runtime_model.GENERATED.parent / "scenes" / "paper.toml").read_text()
+    (tmp_path / "tiny.toml").write_text(text.replace('name = "paper"', 'name = "tiny"')
+                                        .replace("length = 0.1", "length = 1e-4"))
+    base = ["simulate", "tiny.toml", "--mode", "rigid", "--solver", "cstep", "--t-end", "1", "--no-progress"]
+    code, out, err = _cli([*base, "--step", "5e-4"], capsys)
+    assert code == 3 and "check failed: step_halving" in out and "Traceback" not in out + err
+    code, out, err = _cli([*base, "--step", "1e-5"], capsys)
+    assert code == 0 and "step_halving" not in out, out
