@@ -222,7 +222,7 @@ def _why_empty(info: dict, what: str) -> str:
     transient = (info.get("analysis") or {}).get("transient", 0.5)
     if not isinstance(t_end, (int, float)):
         return f"no {what}"
-    text = f"no {what}: no complete cycle in the window {transient * t_end:g} .. {t_end:g} s"
+    text = f"no {what}:\nno complete cycle in the window {transient * t_end:g} .. {t_end:g} s"
     return text + ("\n(--quick: horizon too short for cycles)" if info.get("quick") else
                    "\n(a longer horizon, or a shorter analysis.transient)")
 
@@ -361,6 +361,16 @@ def _raster(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nd
     return ua, ub, cell, full
 
 
+def _extent(ax, ua: np.ndarray, ub: np.ndarray) -> None:
+    """An empty panel spans the grid of starts, as the images beside it."""
+    def edges(u):
+        half = (u[1] - u[0]) / 2 if len(u) > 1 else 0.5
+        return u[0] - half, u[-1] + (u[-1] - u[-2]) / 2 if len(u) > 1 else u[0] + half
+
+    ax.set_xlim(*edges(ua))
+    ax.set_ylim(*edges(ub))
+
+
 def start_map_figure(table, info: dict, axes: tuple[str, str]):
     """The start map (module docstring) as a matplotlib Figure."""
     import matplotlib
@@ -398,6 +408,7 @@ def start_map_figure(table, info: dict, axes: tuple[str, str]):
         fig.colorbar(im, ax=panels[1], ticks=np.arange(lo, hi + 1, step), label="median impacts per cycle")
     else:
         _empty(panels[1], _why_empty(info, "cycles"))
+        _extent(panels[1], ua, ub)
     energy = np.array([np.nan if v is None else v for v in _values(table, "energy_final")], dtype=float)
     t_end = info.get("t_end")
     horizon = f"$t_\\mathrm{{end}}$ = {t_end:g} s" if isinstance(t_end, (int, float)) else "$t_\\mathrm{end}$"
@@ -406,6 +417,7 @@ def start_map_figure(table, info: dict, axes: tuple[str, str]):
         fig.colorbar(im, ax=panels[2], label=f"$E$ at {horizon} [J]")
     else:
         _empty(panels[2], "no run reached its end")
+        _extent(panels[2], ua, ub)
     for ax, what in zip(panels, ("attractor", "impacts per cycle in the window", f"energy at {horizon}")):
         ax.set_xlabel(label(axes[0]))
         ax.set_ylabel(label(axes[1]))
