@@ -30,7 +30,7 @@ SWEEP_EPILOG = """examples:
   selfimpact sweep chi-scan --quick                    # the paper's chi scan, small, on a local cluster
   selfimpact sweep my-sweep.toml --workers 2 --out runs/sweep
   selfimpact sweep chi-scan --scene leg.toml --out leg-scan    # the same sweep on your own scene file
-  selfimpact sweep chi-scan --refine 12                # then bisect where the attractor or impacts per cycle jump
+  selfimpact sweep chi-jump --refine 12                # then bisect where the attractor or impacts per cycle jump
   selfimpact sweep chi-scan --scheduler tcp://10.0.0.5:8786 --resume
   selfimpact sweep show sweep-chi-scan 17              # the simulate command that reproduces row 17"""
 
@@ -38,8 +38,9 @@ SWEEP_EPILOG = """examples:
 def add_parser(subparsers) -> None:
     s = subparsers.add_parser("sweep", help="run a parameter / start sweep on dask into a Parquet dataset",
                               epilog=SWEEP_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    s.add_argument("spec", type=Path, help="sweep spec (TOML); shipped: chi-scan, start-map (sweep/specs/); or "
-                   "`show DIR ROW`: print the simulate command that reproduces row ROW (its index or key) of DIR")
+    s.add_argument("spec", type=Path, help="sweep spec (TOML); shipped: chi-scan, chi-jump, start-map "
+                   "(sweep/specs/); or `show DIR ROW`: print the simulate command that reproduces row ROW (its index "
+                   "or key) of DIR")
     s.add_argument("rest", nargs="*", help=argparse.SUPPRESS)
     s.add_argument("--scene", metavar="SCENE", help="run the spec on this scene instead: a shipped name, a scene file "
                    "SCENE.toml (generated into the private cache by content) or a generated folder (./DIR)")
@@ -90,7 +91,7 @@ def _show(args: argparse.Namespace, bad) -> int:
 
 
 def shipped_spec(path: Path) -> Path:
-    """A spec path, or the name of a shipped spec (``chi-scan``, ``start-map``)."""
+    """A spec path, or the name of a shipped spec (``chi-scan``, ``chi-jump``, ``start-map``)."""
     if path.exists() or path.suffix:
         return path
     from importlib import resources
@@ -146,7 +147,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         return bad(str(exc))
     except (OSError, ValueError) as exc:   # a path the OS refuses to look at (too long, NUL)
         return bad(f"spec {str(args.spec)[:200]!r}: cannot be read ({exc.__class__.__name__}: {exc}); allowed a "
-                   "readable TOML file or a shipped spec's name (chi-scan, start-map)")
+                   "readable TOML file or a shipped spec's name (chi-scan, chi-jump, start-map)")
     try:
         if args.scene is not None:
             sp = sp.with_scene(args.scene)
