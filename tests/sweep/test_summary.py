@@ -160,3 +160,13 @@ def test_a_row_records_the_attractor_and_a_worker_checks_the_scene_s_content(pap
     digest = task.scene_digest(str(scene))
     scene.write_bytes(b"name = 's' \n")
     assert task.scene_digest(str(scene)) != digest
+
+
+def test_a_point_with_the_lyapunov_option_runs_a_twin_and_records_its_estimate():
+    rec = {"trajectory": False, "dt": 0.01, "min_impact_speed": 0.0}
+    point = {"scene": "paper", "mode": "compliant", "settings": {"chi": 1.0, "k": 1e12, "r": 1e10},
+             "x0": [-1.0, -1.0, 0.0, 0.0], "t_end": 20.0, "solver": {}, "record": rec,
+             "analysis": {"transient": 0.5, "lyapunov": True}}
+    out = task.run_point(point)
+    assert out["attractor"] == "chaotic" and 0.5 < out["lyapunov"] < 1.0     # 0.75 1/s
+    assert "Lyapunov" in out["attractor_note"] and out["attractor_points"] == 13
