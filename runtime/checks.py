@@ -27,10 +27,10 @@ the worst of fail and warn).
   ulps of the angle) are removed from the impacts and counted (``below_resolution``, a note: resting or grazing).
 - ``event_cap`` and ``projected``: the rigid mode's C step (solver ``cstep``) ended an accumulation at its cap of
   events per step by a plastic impact, or moved a state inside the stopper back onto it (warn; a smaller step).
-- ``step_halving``: the C step's states change by more than HALVING_WARN (warn) or HALVING_FAIL (fail) of their
-  scale when the horizon is run again at h/2 (a fixed step has no error control; about its own error, RK4 falling
-  as h^4). Measured: <= 4e-8 on the paper's scene at h = 1e-4 s; 0.17 on links of 0.1 mm at h = 5e-4 s, whose
-  end rates were 66 rad/s off.
+- ``step_halving``: the C step's samples' error, estimated from the horizon run again at 2h (or h/2; RK4's error
+  falls as h^4), above HALVING_WARN (warn) or HALVING_FAIL (fail) of their scale (a fixed step has no error
+  control). Measured: <= 1.9e-7 on the paper's scene at h = 1e-4 s over 20 s; 0.028 on links of 0.1 mm at
+  h = 5e-4 s, whose end rates were 66 rad/s off.
 - ``unmeasured_contact``: contact windows whose impacts could not be measured (their re-integration failed):
   their impacts are missing from the list; fail when the energy changed across them by more than
   UNMEASURED_FAIL of the energy scale (they carried the motion's losses), warn otherwise.
@@ -248,9 +248,10 @@ def _halving(stats: dict) -> list[Finding]:
     if err is None or err <= HALVING_WARN:      # nan falls through: a failed re-run is judged as a failure
         return []
     severity = "fail" if not err <= HALVING_FAIL else "warn"
-    return [Finding("step_halving", severity, f"the C step's states change by {err:.3g} of their scale when the "
-                    f"step is halved (bound {HALVING_WARN:g}, fail above {HALVING_FAIL:g}): the fixed step is too "
-                    "long for this motion; lower the step", float(err), HALVING_WARN)]
+    return [Finding("step_halving", severity, f"the C step's samples are off by about {err:.3g} of their scale "
+                    f"(estimated from the horizon run again at twice or half the step; bound {HALVING_WARN:g}, fail "
+                    f"above {HALVING_FAIL:g}): the fixed step is too long for this motion; lower the step", float(err),
+                    HALVING_WARN)]
 
 
 def _unmeasured(model, run, energy: np.ndarray) -> Finding:

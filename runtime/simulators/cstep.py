@@ -30,8 +30,9 @@ class CStepSimulator:
 
     def __init__(self, plant: Plant, options: SolverOptions, chi: float | None = None, verify: bool = True):
         """``options``: solver ``cstep``, checked here against the scene (``check_engine``). ``verify``: run the
-        horizon again at h/2 and record the states' change (``stats["halving_error"]``, judged by the check
-        ``step_halving``): a fixed step has no error control of its own."""
+        horizon again at 2h (or h/2) and record the samples' error estimated from the two
+        (``stats["halving_error"]``, judged by the check ``step_halving``): a fixed step has no error control
+        of its own."""
         model, params = plant.model, plant.params
         options = options.check()
         check_engine(model, "rigid", options)
@@ -90,15 +91,20 @@ class CStepSimulator:
         return res
 
     def _halving_error(self, x0: np.ndarray, t0: float, t_end: float, x: np.ndarray) -> float:
-        """The largest change of the samples x when the horizon is run again at h/2, relative to each state
-        entry's scale over the run (its largest |value|, at least 1 rad or rad/s): about 15/16 of the error of x
-        itself (RK4's error falls as h^4). Measured: 4e-8 at most on the paper's scene at h = 1e-4 s over 20 s
-        (chi 0.3 .. 0.95); 0.17 on links of 0.1 mm at h = 5e-4 s over 1 s, whose end rates were 66 rad/s off."""
-        half = self.cs.trace(x0, t_end - t0, self.options.step / 2, 2 * self.every, t0=t0).x
-        if half.shape != x.shape or not np.all(np.isfinite(half)):
+        """The error of the samples x estimated by Richardson's rule for RK4 (error ~ h^4), relative to each state
+        entry's scale over the run (its largest |value|, at least 1 rad or rad/s): the horizon run again at 2h
+        (half the cost of the run itself), error(h) ~ |x_h - x_2h| / 15; at h/2 where dt_out holds an odd number
+        of steps, error(h) ~ 16 |x_h - x_h/2| / 15. Measured: 1.9e-7 at most on the paper's scene at h = 1e-4 s
+        over 20 s (chi 0.3 .. 0.95); 0.028 on links of 0.1 mm at h = 5e-4 s over 1 s, whose end rates were
+        66 rad/s off."""
+        double = self.every % 2 == 0
+        h, every = (2 * self.options.step, self.every // 2) if double else (self.options.step / 2, 2 * self.every)
+        other = self.cs.trace(x0, t_end - t0, h, every, t0=t0).x
+        if other.shape != x.shape or not np.all(np.isfinite(other)):
             return float("inf")
-        scale = np.maximum(1.0, np.max(np.abs(half), axis=0))
-        return float(np.max(np.abs(x - half) / scale))
+        scale = np.maximum(1.0, np.max(np.abs(x), axis=0))
+        change = float(np.max(np.abs(x - other) / scale))
+        return change / 15 if double else change * 16 / 15
 
     def _impacts(self, ev: np.ndarray, cs: CStep) -> list[Impact]:
         hit = ev[(ev["kind"] == IMPACT) | (ev["kind"] == IMPACT_STICK)]
