@@ -16,6 +16,9 @@ from selfimpact.numeric import is_real
 from selfimpact.runtime import SettingError
 from selfimpact.runtime.model import Model
 
+#: the largest iteration limit the control API's solvers take
+MAX_ITER = 1_000_000
+
 
 def shown(value) -> str:
     """``repr(value)``, cut to 40 characters (a 400-digit int is named, not printed)."""
@@ -77,6 +80,13 @@ def count(name: str, value, lo: int, hi: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= int(value) <= hi:
         raise SettingError(f"{name} = {shown(value)}: allowed an integer {lo} <= {name} <= {hi}")
     return int(value)
+
+
+def flag(name: str, value) -> bool:
+    """A bool (or a numpy bool): not 0, 1 or a string such as "no", which would read as true."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise SettingError(f"{name} = {shown(value)}: allowed True or False")
+    return bool(value)
 
 
 def state(name: str, value, scene: Model) -> np.ndarray:

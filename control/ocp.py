@@ -11,11 +11,24 @@
   Those values (T = 0.5 s, u_max = 0.5 N m, k = 10 N m/rad, r = 1e3) were tuned on the ``swing`` scene (0.1 kg,
   0.1 m links); on any other leg the defaults are scaled from them (``defaults``: T with sqrt(l / g), u_max
   with the leg's gravity torque, k keeping omega0 T), and bounds, target and end condition are arguments. A
-  failed solve names the constraint that makes the problem infeasible (``SwingResult.binding``).
+  failed solve names the constraint that makes the problem infeasible (``SwingResult.binding``), found by
+  solving again without each bound in turn (within widening trust regions: ``_Problem.diagnose``). A torque
+  bound looser than the tuned one is solved within the tuned one first (an optimum that stays inside it is the
+  problem's). Nothing is printed unless ``print_level`` > 0 (``quiet``). The "NaN/Inf detected for output g"
+  warnings CasADi gave are IPOPT's second-order corrections: from the passive swing the first full Newton
+  step is rejected (``swing``, N = 25: the knee 0.47 rad into its stopper at a node, rollouts reaching 100
+  rad/s, the constraint violation 576 against 13), and the correction computed from that residual lands
+  further out, where the omega^2 terms overflow over an interval's 16 RK4 stages; IPOPT rejects the
+  correction ("SOC step rejected due to evaluation error") and backtracks. Every expression of the generated
+  ode is finite for finite arguments (tanh, sin, cos, a mass-matrix determinant bounded away from 0), so
+  there is no domain to guard; with ``max_soc = 0`` the count is 0 (measured on ``swing`` at N = 20 .. 30
+  and 50, and on the tutorial's leg) but IPOPT takes 193 iterations instead of 76 on the default swing, so
+  the corrections stay and their failures are counted (``SwingResult.nonfinite_evaluations``).
+- ``plot``: the figure of a solution (``control.plot``).
 - ``resimulate``: the optimal piecewise-constant torque applied open loop to the scene's own model (its k and
   r unless given; compliant CVODES with the sticking mode), to say how far the result lands from the target.
-- ``identify``: least squares through CVODES (forward sensitivities from CasADi) on sampled angles, for
-  the damping ratio xi (hence chi) and log10 k, by Levenberg-Marquardt.
+- ``identify`` (``control.identify``): least squares through CVODES (forward sensitivities from CasADi) on
+  sampled angles, for the damping ratio xi (hence chi) and log10 k, by Levenberg-Marquardt.
 
 Every argument is checked before anything is built (``arguments``): a bad one raises the engine's
 ``SettingError`` naming it, its value and the allowed range.
@@ -30,16 +43,16 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from selfimpact.numeric import first_moment, is_real
+from selfimpact.numeric import first_moment
 from selfimpact.runtime import SettingError
-from selfimpact.runtime.contact import damping
 from selfimpact.runtime.integrate import SolverOptions
 from selfimpact.runtime.model import Model
 from selfimpact.runtime.plant import Plant
 from selfimpact.runtime.simulate import check_start
 from selfimpact.runtime.simulators.sticking import StickingSimulator
 
-from . import arguments
+from . import arguments, quiet
+from .identify import MAX_SAMPLES, Identification, identify  # noqa: F401 (the control API's identification)
 
 
 @dataclass(frozen=True)
@@ -197,16 +210,17 @@ class SwingResult:
     success : bool
         Whether IPOPT converged.
     iterations : int
-        IPOPT iterations.
+        IPOPT iterations of the solve that gave the result.
     cost : float
         int u^2 dt [N^2 m^2 s].
     defect : float
         Largest multiple-shooting gap [rad or rad/s].
     solve_time : float
-        Wall time [s].
+        Wall time of the solves [s] (the diagnosis' included).
     settings : dict
-        The problem as solved: chi, k, r, u_max, omega_max, T, N, substeps, target, end and ``parameters``
-        (the other free parameters set).
+        The problem as solved: chi, k, r, u_max, omega_max, T, N, substeps, target, end, ``parameters`` (the
+        other free parameters set), ``stopper``, ``scene`` and ``trust`` (the tuned torque bound the optimum was
+        found within, when ``u_max`` is looser and the optimum does not reach it; None otherwise).
     contact_nodes : int
         Nodes with the knee in contact (penetration > 0).
     max_penetration : float
@@ -221,11 +235,20 @@ class SwingResult:
     binding : str or None
         When the solve failed, the constraint that makes the problem infeasible, found by solving again without
         each bound in turn: the first bound (``torque bound``, then ``rate bound``) whose removal lets IPOPT
-        converge to a point that breaks it (``message`` says how much torque or rate that solution needs);
+        converge to a point that breaks it (``message`` says the peak torque or rate of that solution);
         with no such bound, ``worst``. None on success, and when a relaxed solve converges inside the bound
         (the problem was feasible: the failure is IPOPT's, and ``message`` says so).
     message : str
         One line saying what happened, naming ``binding`` and what to try.
+    nonfinite_evaluations : int
+        Evaluations of the NLP's functions that gave NaN or Inf, over every solve made (the diagnosis' too):
+        IPOPT's trial points (its second-order corrections) where an RK4 rollout overflowed, each rejected by
+        IPOPT, which backtracks. CasADi's warning for each is shown only at ``print_level`` > 0.
+    gap : numpy.ndarray or None
+        The swing stopper's gap at the nodes [rad], shape (N + 1,): > 0 compressed (the paper's knee:
+        theta2 - theta1 - phi_s).
+    rollout : Rollout or None
+        The NLP's own motion between the nodes, at its RK4 substeps (what ``plot`` draws).
     """
 
     t: np.ndarray
@@ -244,6 +267,71 @@ class SwingResult:
     worst: str = ""
     binding: str | None = None
     message: str = ""
+    nonfinite_evaluations: int = 0
+    gap: np.ndarray | None = None
+    rollout: Rollout | None = None
+
+    def plot(self, path=None, **options):
+        """``ocp.plot(self, path, **options)``: the figure of this solution (see ``plot``)."""
+        return plot(self, path, **options)
+
+
+@dataclass
+class Rollout:
+    """The NLP's motion at its RK4 substeps: from each node, the interval's torque through ``substeps`` RK4
+    steps (at a converged point each interval's end meets the next node within ``SwingResult.defect``; at a
+    failed one the jumps are the dynamics' violation).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Times [s], shape (N substeps + 1,).
+    x : numpy.ndarray
+        States, shape (N substeps + 1, NX).
+    gap : numpy.ndarray
+        The swing stopper's gap [rad] (> 0 compressed), shape (N substeps + 1,).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    gap: np.ndarray
+
+    def impacts(self) -> np.ndarray:
+        """Times [s] at which the gap closes (from open, < 0, to >= 0), linearly interpolated between substeps (a
+        start resting on the stopper, gap 0, is no impact)."""
+        g = self.gap
+        i = np.nonzero((g[:-1] < 0) & (g[1:] >= 0))[0]
+        return self.t[i] + (self.t[i + 1] - self.t[i]) * (-g[i]) / (g[i + 1] - g[i])
+
+
+def plot(result: SwingResult, path=None, **options):
+    """The figure of a swing solution: angles, rates, the stopper's gap and the torque against t, with the
+    bounds, the stopper and the impacts marked and a caption stating the problem and the outcome; written as
+    PNG, SVG and PDF when ``path`` is given. See ``selfimpact.control.plot.swing_figure`` for the options.
+
+    Examples
+    --------
+    >>> from selfimpact.runtime import Model
+    >>> from selfimpact.control import ocp
+    >>> fig = ocp.plot(ocp.swing(Model.load("swing"), N=25))
+    >>> [ax.get_ylabel() for ax in fig.axes]   # doctest: +NORMALIZE_WHITESPACE
+    ['angle [rad]', 'rate [rad/s]', 'gap of knee [rad]', 'hip torque $u$ [N m]']
+    """
+    from .plot import swing_figure
+
+    return swing_figure(result, path, **options)
+
+
+def _fixed(f: ca.Function, p) -> ca.Function:
+    """f(x, u, p) with its parameters p folded in as numbers: a function of (x, u, p) whose p is empty.
+
+    The NLP's parameters are numbers, and a scene whose generated ode takes a restitution chi computes c from it
+    by a Newton iteration of ~1500 operations at every evaluation (the tutorial's leg: 26 s of its 37 s solve
+    went to Hessians of that); folded, SX evaluates those operations once, on the same doubles, and the ode
+    keeps only what depends on the state and the torque (the same values bit for bit; measured on ``swing`` and
+    on the leg: the same IPOPT iterations)."""
+    x, u = ca.SX.sym("x", f.size1_in(0)), ca.SX.sym("u", f.size1_in(1))
+    return ca.Function(f"{f.name()}_fixed", [x, u, ca.SX.sym("p", 0)], [f(x, u, p)])
 
 
 def _with_hip(model: Model, hip: int) -> ca.Function:
@@ -260,9 +348,7 @@ def _with_hip(model: Model, hip: int) -> ca.Function:
 
 #: the largest grid the swing problem takes: control intervals, RK4 steps per interval (the NLP's graph holds
 #: N * substeps RK4 steps), and IPOPT iterations
-MAX_N, MAX_SUBSTEPS, MAX_ITER = 10_000, 1_000, 1_000_000
-#: the most samples ``identify`` fits (its CVODES output grid)
-MAX_SAMPLES = 100_000
+MAX_N, MAX_SUBSTEPS, MAX_ITER = 10_000, 1_000, arguments.MAX_ITER
 
 #: RK4's stability limit on the imaginary axis, omega h < 2.83: an NLP step coarser than that on a stopper's
 #: contact frequency diverges
@@ -292,6 +378,9 @@ def _rk4(f, x, u, p, h):
 #: an inequality's entry counts as at its limit within this fraction of the bound's width (at a converged
 #: IPOPT point, tol 1e-10)
 ACTIVE_TOL = 1e-6
+
+#: a failed solve is diagnosed with each bound removed by steps of this factor (see ``_Problem.diagnose``)
+RELAX = 10.0
 
 #: what to try when a group binds
 _ADVICE = {
@@ -350,7 +439,9 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     max_iter : int
         IPOPT iteration limit.
     print_level : int
-        IPOPT's print level (0: silent).
+        IPOPT's print level. At 0 (the default) nothing is printed: IPOPT's log and CasADi's warnings of NaN/Inf
+        evaluations are held back (their count is ``nonfinite_evaluations``); above 0 both are shown, for every
+        solve (the diagnosis' too).
     stopper : str, optional
         The stopper the swing strikes (``end = "stopper"`` ends against it); default the knee where the scene
         has one, else its first.
@@ -403,8 +494,8 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     k = auto["k"] if k is None else k
     r = auto["r"] if r is None else r
     params = model.parameters({**settings, **contact_settings(model, chi, k, r)})
-    p = ca.DM(list(params.vector))
-    f = _with_hip(model, hip)
+    f = _fixed(_with_hip(model, hip), ca.DM(list(params.vector)))
+    p = ca.DM.zeros(0, 1)
     check_start(model, params, x0)
     knee = _stopper(model, params, stopper)
     h = T / N / substeps
@@ -419,9 +510,21 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     guess = np.array(guess)
     if not np.all(np.isfinite(guess)):
         guess = np.tile(x0, (N + 1, 1))
-    problem = _Problem(f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, 1.0 / scale.time)
+    shape = (f, p, knee, x0, T, N, substeps, target, end)
+    tuned = auto["u_max"]
     start = time.perf_counter()
-    success, get, stats = problem.solve(guess, max_iter, print_level, soft=False)
+    tally = quiet.Tally()
+    # a torque bound looser than the tuned one is solved within the tuned one first, as a trust region: the
+    # passive swing's first Newton steps are far outside the physical motion, and a loose bound lets IPOPT
+    # follow them (measured on ``swing``, N = 25: u_max = 5 N m took 858 iterations, 8 s, to the optimum that
+    # 0.5 N m reaches in 74 without touching its bound); an optimum inside the trust region is the problem's
+    problem = _Problem(*shape, u_max, omega_max, 1.0 / scale.time, trust=tuned)
+    success, get, stats = problem.solve(guess, max_iter, print_level, soft=False, tally=tally)
+    trusted = problem.trust is not None and success and problem.inside_trust(get)
+    if problem.trust is not None and not trusted:
+        # the optimum needs more than the tuned bound (or IPOPT failed within it): the problem as given
+        problem = _Problem(*shape, u_max, omega_max, 1.0 / scale.time)
+        success, get, stats = problem.solve(guess, max_iter, print_level, soft=False, tally=tally)
     xs = np.array(get(problem.X)).T
     us = np.array(get(problem.U)).ravel()
     gap = max(float(np.max(np.abs(get(d)))) for d in problem.defects)
@@ -430,30 +533,61 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     status = stats.get("return_status", "?")
     worst = max(scaled, key=scaled.get)
     binding = None
-    problem.last_get = get
     if success:
         message = f"{status}: cost {float(np.sum(us**2) * T / N):.6g} N^2 m^2 s"
+        if trusted:
+            message += (f" (solved with |u| kept within the tuned {tuned:.4g} N m, which the optimum does not reach: "
+                        f"the optimum under u_max = {u_max:.4g} N m too)")
     else:
-        binding, message = problem.diagnose(guess, max_iter, status)
+        binding, message = problem.diagnose(guess, max_iter, status, print_level, tally, tuned)
         bits = ", ".join(f"{n} {violations[n]:.3g}" for n in violations if scaled[n] > 1e-6)
         message += f"; violated at the returned point: {bits or 'none'} (u_max = {u_max:.4g} N m, T = {T:.4g} s)"
+    elapsed = time.perf_counter() - start
+    rollout = _rollout(f, p, knee, xs, us, T / N, substeps)
     return SwingResult(np.linspace(0, T, N + 1), xs, us, status, success,
                        int(stats.get("iter_count", -1)), float(np.sum(us**2) * T / N), gap,
-                       time.perf_counter() - start,
+                       elapsed,
                        {"chi": chi, "k": k, "r": r, "u_max": u_max, "omega_max": omega_max, "T": T, "N": N,
                         "substeps": substeps, "target": target, "end": end, "parameters": settings,
-                        "stopper": knee.name},
-                       int(np.sum(delta > 0)), float(delta.max()), violations, worst, binding, message)
+                        "stopper": knee.name, "scene": model.scene, "trust": tuned if trusted else None},
+                       int(np.sum(delta > 0)), float(delta.max()), violations, worst, binding, message,
+                       tally.nonfinite, delta, rollout)
+
+
+def _rollout(f, p, knee, xs: np.ndarray, us: np.ndarray, dt: float, substeps: int) -> Rollout:
+    """The NLP's RK4 from each node with its interval's torque, at every substep (``Rollout``)."""
+    h = dt / substeps
+    ts, states = [0.0], [xs[0]]
+    for i, u in enumerate(us):
+        xi = ca.DM(xs[i])
+        for j in range(1, substeps + 1):
+            xi = _rk4(f, xi, ca.DM(float(u)), p, h)
+            ts.append(i * dt + j * h)
+            states.append(np.array(xi).ravel())
+    states = np.array(states)
+    return Rollout(np.array(ts), states, knee.gaps(states)[:, 0])
 
 
 class _Problem:
     """The swing NLP: the effort problem, or its feasibility version (``soft``: the end conditions become the
     least-squares objective, the dynamics, initial state and bounds stay constraints). A bound given as None
-    is left out."""
+    is left out.
 
-    def __init__(self, f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, rate_scale):
+    ``trust``: a torque bound tighter than ``u_max`` (or given without one) that the NLP is solved within, as a
+    trust region: where the solution stays inside it (``inside_trust``), it is the solution of the problem
+    without it. It is not one of the problem's constraint groups (``violations`` reports ``u_max``)."""
+
+    def __init__(self, f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, rate_scale,
+                 trust: float | None = None):
         self.args = (f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, rate_scale)
         self.N, self.u_max, self.omega_max = N, u_max, omega_max
+        self.trust = trust if trust is not None and (u_max is None or trust < u_max) else None
+
+    def inside_trust(self, get) -> bool:
+        """Whether the torques at ``get`` stay off the trust region's bound (True without one)."""
+        if self.trust is None:
+            return True
+        return float(np.max(np.abs(np.array(get(self.U))))) < self.trust * (1 - 2 * ACTIVE_TOL)
 
     def build(self, soft: bool):
         f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, rate_scale = self.args
@@ -471,7 +605,9 @@ class _Problem:
             defects.append(X[:, i + 1] - xi)
             opti.subject_to(X[:, i + 1] == xi)
         opti.subject_to(X[:, 0] == x0)
-        if u_max is not None:
+        if self.trust is not None:
+            opti.subject_to(opti.bounded(-self.trust, U, self.trust))
+        elif u_max is not None:
             opti.subject_to(opti.bounded(-u_max, U, u_max))
         if omega_max is not None:
             opti.subject_to(opti.bounded(-omega_max, X[nq:, :], omega_max))
@@ -497,19 +633,22 @@ class _Problem:
         self.opti, self.X, self.U, self.defects = opti, X, U, defects
         return opti
 
-    def solve(self, guess, max_iter: int, print_level: int, soft: bool):
+    def solve(self, guess, max_iter: int, print_level: int, soft: bool, tally: quiet.Tally | None = None):
+        """Solve from ``guess`` (states at the nodes; torques from zero). IPOPT's output and CasADi's warnings
+        are shown only at ``print_level`` > 0; the NaN/Inf evaluations are counted into ``tally`` either way."""
         opti = self.build(soft)
         opti.set_initial(self.X, guess.T)
         opti.set_initial(self.U, 0.0)
         opti.solver("ipopt", {"print_time": False}, {"print_level": print_level, "max_iter": max_iter,
                                                       "tol": 1e-10, "sb": "yes"})
-        try:
-            sol = opti.solve()
-            self.last_get = sol.value
-            return True, sol.value, sol.stats()
-        except RuntimeError:
-            self.last_get = opti.debug.value
-            return False, opti.debug.value, opti.stats()
+        with quiet.held(print_level > 0, tally):
+            try:
+                sol = opti.solve()
+                self.last_get = sol.value
+                return True, sol.value, sol.stats()
+            except RuntimeError:
+                self.last_get = opti.debug.value
+                return False, opti.debug.value, opti.stats()
 
     def violations(self, get):
         """Each group's largest violation (own units), scaled, and how many entries of each bound are at it."""
@@ -523,35 +662,53 @@ class _Problem:
                 active[name] = int(np.sum(excess >= -ACTIVE_TOL * (hi - lo)))
         return violations, scaled, active
 
-    def diagnose(self, guess, max_iter: int, status: str) -> tuple[str | None, str]:
+    def diagnose(self, guess, max_iter: int, status: str, print_level: int = 0, tally: quiet.Tally | None = None,
+                 tuned: float | None = None) -> tuple[str | None, str]:
         """Why the effort problem failed: solve it again without each bound in turn. The first bound whose
-        removal lets IPOPT converge to a point that breaks it binds (and the message says how far the solution
-        needs it moved); a converged point inside the bound means the problem was feasible and the failure
-        IPOPT's (None); if no removal helps, the end conditions cannot be met within the dynamics (``worst``
-        at the returned point names the group)."""
+        removal lets IPOPT converge to a point that breaks it binds (and the message says how far that solution
+        takes the torque or the rates); a converged point inside the bound means the problem was feasible and
+        the failure IPOPT's (None); if no removal helps, the end conditions cannot be met within the dynamics
+        (``worst`` at the returned point names the group).
+
+        A bound is removed by steps, each solve within a wider one (the torque: the ``tuned`` bound or ``RELAX``
+        times the given one, whichever is larger, then ``RELAX`` times that; the rates: ``RELAX`` and
+        ``RELAX**2`` times the given bound), and the first solution that stays inside its wider bound is the
+        solution without it; only when each presses against its bound is the bound dropped. IPOPT's trial
+        points are then bounded too: without any torque bound the ``swing`` scene's relaxed problem took 690
+        iterations (8 s) and overflowed its RK4 at six trial points, within the tuned 0.5 N m it is the tuned
+        problem (74 iterations, 0.8 s)."""
         f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, rate_scale = self.args
+        shape = (f, p, knee, x0, T, N, substeps, target, end)
         tried = []
         for name, bound in (("torque bound", u_max), ("rate bound", omega_max)):
             if bound is None:
                 continue
-            relaxed = _Problem(f, p, knee, x0, T, N, substeps, target, end,
-                               None if name == "torque bound" else u_max,
-                               None if name == "rate bound" else omega_max, rate_scale)
-            ok, get, stats = relaxed.solve(guess, max_iter, 0, soft=False)
+            first = max(RELAX * bound, tuned or 0.0) if name == "torque bound" else RELAX * bound
+            for wider in (first, RELAX * first, None):
+                if name == "torque bound":
+                    relaxed = _Problem(*shape, None, omega_max, rate_scale, trust=wider)
+                else:
+                    relaxed = _Problem(*shape, u_max, wider, rate_scale)
+                ok, get, stats = relaxed.solve(guess, max_iter, print_level, soft=False, tally=tally)
+                if not ok:
+                    break
+                if name == "torque bound":
+                    need, unit, what = float(np.max(np.abs(np.array(get(relaxed.U))))), "N m", "torque"
+                else:
+                    rates = np.array(get(relaxed.X))[len(x0) // 2:]
+                    need, unit, what = float(np.max(np.abs(rates))), "rad/s", "rates"
+                if wider is None or need < wider * (1 - 2 * ACTIVE_TOL):
+                    break
             if not ok:
                 tried.append(f"{name} ({stats.get('return_status', '?')})")
                 continue
-            if name == "torque bound":
-                need, unit = float(np.max(np.abs(np.array(get(relaxed.U))))), "N m"
-            else:
-                need, unit = float(np.max(np.abs(np.array(get(relaxed.X))[len(x0) // 2:]))), "rad/s"
             if need > bound * (1 + ACTIVE_TOL):
                 return name, (f"{status}: infeasible; the binding constraint is the {name}: without it the problem "
-                              f"solves and needs {need:.4g} {unit} against the bound {bound:.4g} {unit}: "
-                              f"{_ADVICE[name]}")
+                              f"solves, its {what} peaking at {need:.4g} {unit} against the bound {bound:.4g} "
+                              f"{unit}: {_ADVICE[name]}")
             return None, (f"{status}, although the problem is feasible (without the {name} it solves within it, "
-                          f"{need:.4g} {unit} <= {bound:.4g} {unit}): the failure is IPOPT's; try a larger "
-                          "max_iter, a finer grid (N, substeps) or a softer NLP contact (lower k)")
+                          f"its {what} peaking at {need:.4g} {unit} <= {bound:.4g} {unit}): the failure is IPOPT's; "
+                          "try a larger max_iter, a finer grid (N, substeps) or a softer NLP contact (lower k)")
         _, scaled, _ = self.violations(self.last_get)
         worst = max(scaled, key=scaled.get)
         without = f" even without the {' or the '.join(tried)}" if tried else ""
@@ -660,163 +817,3 @@ def resimulate(model: Model, result: SwingResult, *, chi: float | None = None, k
     target = result.settings["target"]
     return Resimulation(np.array(ts), np.array(xs), impacts, sticks, float(x[0] - target), float(knee.gap(x)[0]),
                         float(np.max(np.abs(x[model.nq:]))), {"chi": chi, "k": knee.k, "r": knee.r})
-
-
-@dataclass
-class Identification:
-    """An identification of (xi, log10 k) from sampled angles.
-
-    Attributes
-    ----------
-    xi, chi, log10_k : float
-        Estimated damping ratio, its restitution (eq 17) and log10 of k [N m/rad].
-    xi_true, chi_true, log10_k_true : float
-        The values the data were simulated with.
-    sigma_xi, sigma_log10_k : float
-        Standard errors from the Gauss-Newton covariance.
-    iterations : int
-        Levenberg-Marquardt iterations.
-    residual_rms : float
-        Root mean square residual [rad].
-    noise : float
-        Standard deviation of the added noise [rad].
-    t : numpy.ndarray
-        Sample times [s], shape (n,).
-    data, fit : numpy.ndarray
-        Noisy and fitted angles theta1, theta2 [rad], shape (n, 2).
-    """
-
-    xi: float
-    chi: float
-    log10_k: float
-    xi_true: float
-    chi_true: float
-    log10_k_true: float
-    sigma_xi: float
-    sigma_log10_k: float
-    iterations: int
-    residual_rms: float      # rad
-    noise: float             # rad
-    t: np.ndarray
-    data: np.ndarray
-    fit: np.ndarray
-
-
-def identify(model: Model, *, chi_true: float = 0.7, k_true: float = 1e6, r: float = 1e8, T: float = 0.6,
-             rate: float = 1000.0, noise: float = 1e-4, seed: int = 3, guess: tuple[float, float] = (0.02, 5.0),
-             max_iter: int = 30) -> Identification:
-    """Estimate (xi, log10 k) from noisy angles sampled at ``rate`` Hz over T s of a simulated swing.
-
-    The restitution depends on xi = c / (2 sqrt(k I)) alone, so (xi, log10 k) rather than (c, k): c and k
-    trade off along constant xi. The residuals are the two angles at every sample; their Jacobian comes
-    from CVODES forward sensitivities (CasADi), the step from Levenberg-Marquardt.
-
-    Parameters
-    ----------
-    model : selfimpact.runtime.Model
-        A scene in the two-link format with c, k and r free (e.g. ``paper``).
-    chi_true, k_true : float
-        Restitution and stiffness [N m/rad] of the simulated data.
-    r : float
-        Switch steepness.
-    T : float
-        Observed time [s].
-    rate : float
-        Sampling rate [Hz].
-    noise : float
-        Standard deviation of the Gaussian noise on the angles [rad].
-    seed : int
-        Seed of the noise.
-    guess : tuple of float
-        Starting (xi, log10 k).
-    max_iter : int
-        Iteration limit.
-
-    Returns
-    -------
-    Identification
-
-    Raises
-    ------
-    selfimpact.runtime.SettingError
-        The scene lacks free c, k and r, or an argument is out of range (the message names it).
-    """
-    arguments.model(model)
-    if not (model.two_link and {"c", "k", "r"} <= set(model.free)):
-        raise SettingError(f"scene {model.scene!r}: identify fits the damping c and stiffness k of the two-link "
-                           f"format's knee; the scene has free parameters {model.free}")
-    chi_true = arguments.restitution("chi_true", chi_true)
-    k_true = arguments.positive("k_true", k_true, "N m/rad")
-    r = arguments.positive("r", r, "1")
-    T = arguments.positive("T", T, "s")
-    rate = arguments.positive("rate", rate, "Hz")
-    noise = arguments.nonnegative("noise", noise, "rad")
-    seed = arguments.count("seed", seed, 0, 2**63 - 1)
-    max_iter = arguments.count("max_iter", max_iter, 1, MAX_ITER)
-    if (isinstance(guess, (str, bytes, dict)) or not hasattr(guess, "__len__") or len(guess) != 2
-            or not all(is_real(g) and math.isfinite(arguments.as_float(g)) for g in guess) or not guess[0] > 0):
-        raise SettingError(f"guess = {arguments.shown(guess)}: allowed two finite numbers (xi > 0, log10 k)")
-    samples = round(T * rate) if math.isfinite(T * rate) else math.inf
-    if not 1 <= samples <= MAX_SAMPLES:
-        way = "lengthen T or raise the rate" if samples < 1 else "shorten T or lower the rate"
-        raise SettingError(f"T = {T:g} s at rate = {rate:g} Hz gives {samples:g} samples: allowed 1 .. "
-                           f"{MAX_SAMPLES} samples ({way})")
-    n = int(samples)
-    inertia = model.inertia(model.parameters().values)
-    grid = list(np.arange(1, n + 1) / rate)
-    x = ca.SX.sym("x", model.nx)
-    q = ca.SX.sym("q", 2)                       # (xi, log10 k)
-    kk = 10 ** q[1]
-    cc = damping(q[0], kk, inertia)
-    names = model.free
-    values = {"c": cc, "k": kk, "r": r}
-    pvec = ca.vertcat(*[values[nm] for nm in names])
-    uargs = [ca.DM.zeros(len(model.inputs))] if model.inputs else []
-    dae = {"x": x, "p": q, "ode": model.function("ode")(x, *uargs, pvec)}
-    F = ca.integrator("F", "cvodes", dae, 0.0, grid, {"reltol": 1e-10, "abstol": 1e-12, "max_num_steps": 100000})
-    x0 = model.initial_state
-    angles = lambda qq: F(x0=x0, p=qq)["xf"][:model.nq, :]
-    qs = ca.MX.sym("q", 2)
-    res_fun = ca.Function("res", [qs], [ca.vec(angles(qs))])
-    jac_fun = ca.Function("res_jac", [qs], [ca.jacobian(ca.vec(angles(qs)), qs)])
-    from selfimpact.numeric import bisect_decreasing
-
-    rest = model.function("restitution")
-    xi_true = bisect_decreasing(lambda z: float(rest(z)), chi_true, 0.0, 1.0)
-    q_true = np.array([xi_true, math.log10(k_true)])
-    clean = np.array(res_fun(q_true)).ravel()
-    rng = np.random.default_rng(seed)
-    data = clean + rng.normal(0.0, noise, clean.shape)
-    qk = np.array(guess, dtype=float)
-    lam = 1e-2
-    r_k = np.array(res_fun(qk)).ravel() - data
-    cost = r_k @ r_k
-    it = 0
-    for it in range(1, max_iter + 1):  # noqa: B007 (it is reported after the loop)
-        J = np.array(jac_fun(qk))
-        A = J.T @ J
-        grad = J.T @ r_k
-        if np.linalg.norm(grad) <= 1e-10 * np.linalg.norm(J) * np.linalg.norm(r_k) or lam > 1e6:
-            break   # stationary to rounding: no step can lower the cost further
-        step = np.linalg.solve(A + lam * np.diag(np.diag(A)), -grad)
-        trial = qk + step
-        trial[0] = max(trial[0], 1e-6)
-        r_t = np.array(res_fun(trial)).ravel() - data
-        if r_t @ r_t < cost:
-            done = abs(cost - r_t @ r_t) < 1e-10 * cost or np.max(np.abs(step)) < 1e-10 * (1 + np.max(np.abs(qk)))
-            qk, r_k, cost = trial, r_t, r_t @ r_t
-            lam = max(lam / 5, 1e-8)
-            if done:
-                break
-        else:
-            lam *= 10
-    J = np.array(jac_fun(qk))
-    dof = max(1, len(r_k) - 2)
-    s2 = cost / dof
-    cov = s2 * np.linalg.pinv(J.T @ J)
-    t = np.arange(0, n + 1) / rate
-    fit = np.array(res_fun(qk)).ravel()
-    return Identification(float(qk[0]), float(rest(qk[0])), float(qk[1]), xi_true, chi_true, math.log10(k_true),
-                          float(math.sqrt(cov[0, 0])), float(math.sqrt(cov[1, 1])), it,
-                          float(math.sqrt(cost / len(r_k))), noise, t[1:], data.reshape(-1, model.nq),
-                          fit.reshape(-1, model.nq))
