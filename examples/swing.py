@@ -2,7 +2,7 @@
 
     python examples/swing.py [--N 50] [--out examples-out/swing]
 
-Writes REPORT.md and figures (trajectories, torque history) into --out.
+Writes REPORT.md and the solution's figure (``ocp.plot``: swing.png, .svg and .pdf) into --out.
 """
 
 from __future__ import annotations
@@ -26,31 +26,15 @@ def main(argv=None) -> int:
     res = ocp.swing(model, N=args.N)
     stiff = ocp.resimulate(model, res, k=1e12, r=1e10)     # the stiff contact the paper uses
     same = ocp.resimulate(model, res, k=res.settings["k"], r=res.settings["r"])   # the NLP's model, adaptive
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
-    a1.plot(res.t, res.x[:, 0], "o", ms=3, label="theta1, NLP nodes (k = 10)")
-    a1.plot(res.t, res.x[:, 1], "s", ms=3, label="theta2, NLP nodes")
-    a1.plot(same.t, same.x[:, 0], "-", lw=1, label="theta1, open loop, k = 10 (CVODES)")
-    a1.plot(stiff.t, stiff.x[:, 0], "--", lw=1, label="theta1, open loop, k = 1e12")
-    a1.plot(stiff.t, stiff.x[:, 1], ":", lw=1, label="theta2, open loop, k = 1e12")
-    a1.axhline(res.settings["target"], color="0.6", lw=0.6)
-    a1.set(ylabel="angle [rad]", title="Swing to theta1 = 0.8 rad, knee on its stopper, at rest (scene swing, chi 0.8)")
-    a1.legend(fontsize=7)
-    a2.step(res.t[:-1], res.u, where="post")
-    a2.set(xlabel="t [s]", ylabel="hip torque u [N m]", title=f"optimal torque, int u^2 dt = {res.cost:.4g} N^2 m^2 s")
-    fig.tight_layout()
-    fig.savefig(args.out / "swing.png", dpi=100)
-    plt.close(fig)
+    # the NLP's motion at its RK4 substeps, the bounds, the stopper and the impacts; swing.png, .svg and .pdf
+    ocp.plot(res, args.out / "swing", resimulations=[same, stiff])
     text = f"""# Swing problem
 
 Direct multiple shooting (casadi.Opti + IPOPT, exact derivatives from the generated CasADi functions) on
 scene `swing`: {res.settings}. Contact for the NLP: k = {res.settings['k']:g} N m/rad, r = {res.settings['r']:g}.
 
-- IPOPT: {res.status} after {res.iterations} iterations, {res.solve_time:.2f} s; cost {res.cost:.6g} N^2 m^2 s;
+- IPOPT: {res.status} after {res.iterations} iterations, {res.solve_time:.2f} s ({res.nonfinite_evaluations} trial
+  points rejected for an RK4 overflow); cost {res.cost:.6g} N^2 m^2 s;
   largest shooting gap {res.defect:.2g}; max |u| = {np.max(np.abs(res.u)):.4g} N m (bound {res.settings['u_max']:g});
   {res.contact_nodes} nodes in contact (peak penetration {res.max_penetration:.3g} rad): the swing goes through
   the knee impact.
@@ -62,6 +46,10 @@ scene `swing`: {res.settings}. Contact for the NLP: k = {res.settings['k']:g} N 
   and penetrates ~0.03 rad, at k = 1e12 it lasts 2.6e-8 s; an open-loop torque cannot correct for that.
 
 ![swing](swing.png)
+
+The figure ([SVG](swing.svg), [PDF](swing.pdf)): the NLP's nodes (dots) and its RK4 substeps (lines), the open-loop
+runs dashed (k = 10) and dotted (k = 1e12), the knee's gap with the stopper at 0 and the impacts dotted, the
+torque with its bounds.
 """
     (args.out / "REPORT.md").write_text(text)
     print(text)
