@@ -12,9 +12,8 @@
   0.1 m links); on any other leg the defaults are scaled from them (``defaults``: T with sqrt(l / g), u_max
   with the leg's gravity torque, k keeping omega0 T), and bounds, target and end condition are arguments. A
   failed solve names the constraint that makes the problem infeasible (``SwingResult.binding``), found by
-  solving again without each bound in turn (within widening trust regions: ``_Problem.diagnose``). A torque
-  bound looser than the tuned one is solved within the tuned one first (an optimum that stays inside it is the
-  problem's). Nothing is printed unless ``print_level`` > 0 (``quiet``). The "NaN/Inf detected for output g"
+  solving again without each bound in turn (within widening trust regions: ``_Problem.diagnose``). Nothing
+  is printed unless ``print_level`` > 0 (``quiet``). The "NaN/Inf detected for output g"
   warnings CasADi gave are IPOPT's second-order corrections: from the passive swing the first full Newton
   step is rejected (``swing``, N = 25: the knee 0.47 rad into its stopper at a node, rollouts reaching 100
   rad/s, the constraint violation 576 against 13), and the correction computed from that residual lands
@@ -219,8 +218,7 @@ class SwingResult:
         Wall time of the solves [s] (the diagnosis' included).
     settings : dict
         The problem as solved: chi, k, r, u_max, omega_max, T, N, substeps, target, end, ``parameters`` (the
-        other free parameters set), ``stopper``, ``scene`` and ``trust`` (the tuned torque bound the optimum was
-        found within, when ``u_max`` is looser and the optimum does not reach it; None otherwise).
+        other free parameters set), ``stopper`` and ``scene``.
     contact_nodes : int
         Nodes with the knee in contact (penetration > 0).
     max_penetration : float
@@ -510,21 +508,10 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     guess = np.array(guess)
     if not np.all(np.isfinite(guess)):
         guess = np.tile(x0, (N + 1, 1))
-    shape = (f, p, knee, x0, T, N, substeps, target, end)
-    tuned = auto["u_max"]
     start = time.perf_counter()
     tally = quiet.Tally()
-    # a torque bound looser than the tuned one is solved within the tuned one first, as a trust region: the
-    # passive swing's first Newton steps are far outside the physical motion, and a loose bound lets IPOPT
-    # follow them (measured on ``swing``, N = 25: u_max = 5 N m took 858 iterations, 8 s, to the optimum that
-    # 0.5 N m reaches in 74 without touching its bound); an optimum inside the trust region is the problem's
-    problem = _Problem(*shape, u_max, omega_max, 1.0 / scale.time, trust=tuned)
+    problem = _Problem(f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, 1.0 / scale.time)
     success, get, stats = problem.solve(guess, max_iter, print_level, soft=False, tally=tally)
-    trusted = problem.trust is not None and success and problem.inside_trust(get)
-    if problem.trust is not None and not trusted:
-        # the optimum needs more than the tuned bound (or IPOPT failed within it): the problem as given
-        problem = _Problem(*shape, u_max, omega_max, 1.0 / scale.time)
-        success, get, stats = problem.solve(guess, max_iter, print_level, soft=False, tally=tally)
     xs = np.array(get(problem.X)).T
     us = np.array(get(problem.U)).ravel()
     gap = max(float(np.max(np.abs(get(d)))) for d in problem.defects)
@@ -535,11 +522,8 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
     binding = None
     if success:
         message = f"{status}: cost {float(np.sum(us**2) * T / N):.6g} N^2 m^2 s"
-        if trusted:
-            message += (f" (solved with |u| kept within the tuned {tuned:.4g} N m, which the optimum does not reach: "
-                        f"the optimum under u_max = {u_max:.4g} N m too)")
     else:
-        binding, message = problem.diagnose(guess, max_iter, status, print_level, tally, tuned)
+        binding, message = problem.diagnose(guess, max_iter, status, print_level, tally, auto["u_max"])
         bits = ", ".join(f"{n} {violations[n]:.3g}" for n in violations if scaled[n] > 1e-6)
         message += f"; violated at the returned point: {bits or 'none'} (u_max = {u_max:.4g} N m, T = {T:.4g} s)"
     elapsed = time.perf_counter() - start
@@ -549,7 +533,7 @@ def swing(model: Model, *, T: float | None = None, N: int = 50, substeps: int = 
                        elapsed,
                        {"chi": chi, "k": k, "r": r, "u_max": u_max, "omega_max": omega_max, "T": T, "N": N,
                         "substeps": substeps, "target": target, "end": end, "parameters": settings,
-                        "stopper": knee.name, "scene": model.scene, "trust": tuned if trusted else None},
+                        "stopper": knee.name, "scene": model.scene},
                        int(np.sum(delta > 0)), float(delta.max()), violations, worst, binding, message,
                        tally.nonfinite, delta, rollout)
 
@@ -574,20 +558,14 @@ class _Problem:
     is left out.
 
     ``trust``: a torque bound tighter than ``u_max`` (or given without one) that the NLP is solved within, as a
-    trust region: where the solution stays inside it (``inside_trust``), it is the solution of the problem
-    without it. It is not one of the problem's constraint groups (``violations`` reports ``u_max``)."""
+    trust region: where the solution stays inside it, it is the solution of the problem without it. It is not
+    one of the problem's constraint groups (``violations`` reports ``u_max``)."""
 
     def __init__(self, f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, rate_scale,
                  trust: float | None = None):
         self.args = (f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, rate_scale)
         self.N, self.u_max, self.omega_max = N, u_max, omega_max
         self.trust = trust if trust is not None and (u_max is None or trust < u_max) else None
-
-    def inside_trust(self, get) -> bool:
-        """Whether the torques at ``get`` stay off the trust region's bound (True without one)."""
-        if self.trust is None:
-            return True
-        return float(np.max(np.abs(np.array(get(self.U))))) < self.trust * (1 - 2 * ACTIVE_TOL)
 
     def build(self, soft: bool):
         f, p, knee, x0, T, N, substeps, target, end, u_max, omega_max, rate_scale = self.args
@@ -633,14 +611,15 @@ class _Problem:
         self.opti, self.X, self.U, self.defects = opti, X, U, defects
         return opti
 
-    def solve(self, guess, max_iter: int, print_level: int, soft: bool, tally: quiet.Tally | None = None):
+    def solve(self, guess, max_iter: int, print_level: int, soft: bool, tally: quiet.Tally | None = None,
+              options: dict | None = None):
         """Solve from ``guess`` (states at the nodes; torques from zero). IPOPT's output and CasADi's warnings
         are shown only at ``print_level`` > 0; the NaN/Inf evaluations are counted into ``tally`` either way."""
         opti = self.build(soft)
         opti.set_initial(self.X, guess.T)
         opti.set_initial(self.U, 0.0)
         opti.solver("ipopt", {"print_time": False}, {"print_level": print_level, "max_iter": max_iter,
-                                                      "tol": 1e-10, "sb": "yes"})
+                                                      "tol": 1e-10, "sb": "yes", **(options or {})})
         with quiet.held(print_level > 0, tally):
             try:
                 sol = opti.solve()
