@@ -274,6 +274,11 @@ class SwingResult:
         return plot(self, path, **options)
 
 
+#: a closing rate below this [rad/s] where the gap reaches 0 is a touch, not an impact (``end = "stopper"``
+#: brings the knee onto its stopper at rest)
+TOUCH_RATE = 1e-6
+
+
 @dataclass
 class Rollout:
     """The NLP's motion at its RK4 substeps: from each node, the interval's torque through ``substeps`` RK4
@@ -288,18 +293,24 @@ class Rollout:
         States, shape (N substeps + 1, NX).
     gap : numpy.ndarray
         The swing stopper's gap [rad] (> 0 compressed), shape (N substeps + 1,).
+    gap_rate : numpy.ndarray
+        Its rate [rad/s] (> 0 closing), shape (N substeps + 1,).
     """
 
     t: np.ndarray
     x: np.ndarray
     gap: np.ndarray
+    gap_rate: np.ndarray
 
     def impacts(self) -> np.ndarray:
-        """Times [s] at which the gap closes (from open, < 0, to >= 0), linearly interpolated between substeps (a
-        start resting on the stopper, gap 0, is no impact)."""
-        g = self.gap
+        """Times [s] at which the gap closes from open (< 0) to >= 0 at a closing rate of at least
+        ``TOUCH_RATE``, both linearly interpolated between substeps (a start resting on the stopper is no
+        impact, nor an end arriving on it at rest)."""
+        g, v = self.gap, self.gap_rate
         i = np.nonzero((g[:-1] < 0) & (g[1:] >= 0))[0]
-        return self.t[i] + (self.t[i + 1] - self.t[i]) * (-g[i]) / (g[i + 1] - g[i])
+        frac = -g[i] / (g[i + 1] - g[i])
+        closing = v[i] + frac * (v[i + 1] - v[i]) >= TOUCH_RATE
+        return (self.t[i] + (self.t[i + 1] - self.t[i]) * frac)[closing]
 
 
 def plot(result: SwingResult, path=None, **options):
@@ -549,7 +560,8 @@ def _rollout(f, p, knee, xs: np.ndarray, us: np.ndarray, dt: float, substeps: in
             ts.append(i * dt + j * h)
             states.append(np.array(xi).ravel())
     states = np.array(states)
-    return Rollout(np.array(ts), states, knee.gaps(states)[:, 0])
+    gaps = knee.gaps(states)
+    return Rollout(np.array(ts), states, gaps[:, 0], gaps[:, 1])
 
 
 class _Problem:

@@ -76,13 +76,8 @@ def _sci(value: float) -> str:
 
 
 def _impacts(result) -> np.ndarray:
-    if result.rollout is not None:
-        return result.rollout.impacts()
-    if result.gap is None:
-        return np.array([])
-    g, t = result.gap, result.t
-    i = np.nonzero((g[:-1] < 0) & (g[1:] >= 0))[0]
-    return t[i] + (t[i + 1] - t[i]) * (-g[i]) / (g[i + 1] - g[i])
+    """The impacts of the NLP's motion (``Rollout.impacts``); none known without a rollout."""
+    return result.rollout.impacts() if result.rollout is not None else np.array([])
 
 
 def swing_figure(result, path=None, *, resimulations: Sequence = (), formats: Sequence[str] = FORMATS,
