@@ -12,7 +12,7 @@ from selfimpact.control import ocp
 from selfimpact.derive import emit, scene
 from selfimpact.runtime.model import Model
 
-# slow: about 55 s of IPOPT solves on a human-leg scene
+# slow: about 15 s of IPOPT solves on a human-leg scene
 pytestmark = pytest.mark.slow
 
 LEG = """\
@@ -78,14 +78,17 @@ def test_the_human_leg_swings_with_the_scaled_defaults(leg):
 
 def test_a_too_small_torque_bound_is_named_as_binding(leg):
     res = ocp.swing(leg, N=25, u_max=5.0)
-    # measured: Infeasible_Problem_Detected; |u| = 5 N m on the returned point, theta1(T) 0.33 rad short; solved
-    # again without the bound, the swing needs 13.85 N m
+    # measured: Infeasible_Problem_Detected in 4.4 s (56 s before the ode's parameters were folded); |u| = 5 N m
+    # on the returned point, theta1(T) 0.3 rad short; solved again without the bound (within the tuned 94.9 N m,
+    # which it does not reach: the tuned problem itself), the swing's torque peaks at 14.7 N m
     assert not res.success and res.status == "Infeasible_Problem_Detected"
     assert res.binding == "torque bound"
     assert res.violations["torque bound"] < 1e-6 and res.violations["end angle"] > 0.1
     assert "binding constraint is the torque bound" in res.message and "raise u_max" in res.message
-    need = float(re.search(r"needs ([0-9.]+) N m against the bound 5 N m", res.message).group(1))
-    assert 5.0 < need < ocp.defaults(leg)["u_max"] and need == pytest.approx(13.85, rel=0.05)
+    peak = float(re.search(r"its torque peaking at ([0-9.]+) N m against the bound 5 N m", res.message).group(1))
+    assert 5.0 < peak < ocp.defaults(leg)["u_max"] and peak == pytest.approx(14.7, rel=0.05)
+    tuned = ocp.swing(leg, N=25)
+    assert peak == pytest.approx(np.max(np.abs(tuned.u)), rel=1e-3)
 
 
 def test_end_conditions_are_arguments():
