@@ -66,14 +66,14 @@ def test_defaults_scale_with_the_leg(leg):
 
 def test_the_human_leg_swings_with_the_scaled_defaults(leg):
     res = ocp.swing(leg, N=25)
-    # measured: Solve_Succeeded in 210 iterations, cost 89.52 N^2 m^2 s, max |u| 13.9 N m of 94.9
+    # measured: Solve_Succeeded in 110 iterations, cost 91.15 N^2 m^2 s, max |u| 14.7 N m of 94.9 (the tutorial's)
     assert res.success and res.status == "Solve_Succeeded" and res.binding is None
     assert res.defect < 1e-8 and max(res.violations.values()) < 1e-8
     assert np.max(np.abs(res.u)) <= res.settings["u_max"] + 1e-8
     xT = res.x[-1]
     assert abs(xT[0] - 0.8) < 1e-8 and abs(xT[1] - xT[0] - 0.05) < 1e-8 and np.max(np.abs(xT[2:])) < 1e-8
     assert res.contact_nodes >= 1
-    assert res.cost == pytest.approx(89.52, rel=0.02)
+    assert res.cost == pytest.approx(91.15, rel=0.02)
 
 
 def test_a_too_small_torque_bound_is_named_as_binding(leg):
