@@ -48,7 +48,8 @@ c / (2 sqrt(k I)); residual Jacobian from CVODES forward sensitivities (CasADi);
   error {res.chi - res.chi_true:+.2g})
 - log10 k = {res.log10_k:.3f} +- {res.sigma_log10_k:.2g} (true {res.log10_k_true:g}): the stiffness is only weakly
   identifiable, because an impact lasts ~3e-5 s, far below the 1 ms sampling; chi is set by the impact velocities.
-- {res.iterations} iterations; residual rms {res.residual_rms:.3g} rad against noise {res.noise:g} rad.
+- {res.iterations} iterations ({res.message}; {res.failed_evaluations} trial parameters CVODES could not
+  integrate); residual rms {res.residual_rms:.3g} rad against noise {res.noise:g} rad.
 
 ![identify](identify.png)
 """
