@@ -328,6 +328,12 @@ def plot(result: SwingResult, path=None, **options):
     """
     from .plot import swing_figure
 
+    if not isinstance(result, SwingResult):
+        raise SettingError(f"result = {arguments.shown(result)}: allowed a SwingResult (what ocp.swing returns)")
+    for run in options.get("resimulations", ()):
+        if not isinstance(run, Resimulation):
+            raise SettingError(f"resimulations: {arguments.shown(run)}: allowed Resimulation objects "
+                               "(what ocp.resimulate returns)")
     return swing_figure(result, path, **options)
 
 

@@ -7,7 +7,7 @@ line across the panels. The caption states the scene, the horizon, the grid, the
 the NLP's contact, the cost and IPOPT's status (and, for a failed solve, the binding constraint).
 
 The layout is fixed (no layout engine), so a figure drawn again from the same result is the same bytes; the
-files are written through ``selfimpact.paper.output.write`` (atomically, with no date or version in them).
+files are written through ``selfimpact.analysis.output.write`` (atomically, with no date or version in them).
 """
 
 from __future__ import annotations
@@ -108,22 +108,17 @@ def swing_figure(result, path=None, *, resimulations: Sequence = (), formats: Se
     Raises
     ------
     selfimpact.runtime.SettingError
-        ``result`` is not a SwingResult, a format is not one of ``FORMATS``, or ``dpi`` is not a number > 0.
+        A format is not one of ``FORMATS``, or ``dpi`` is not a number > 0 (``ocp.plot``, the entrance, also
+        checks that ``result`` and ``resimulations`` are what ``ocp.swing`` and ``ocp.resimulate`` return).
     """
     import matplotlib
     from matplotlib.figure import Figure
 
-    from . import arguments, ocp
+    from . import arguments
 
-    if not isinstance(result, ocp.SwingResult):
-        raise SettingError(f"result = {arguments.shown(result)}: allowed a SwingResult (what ocp.swing returns)")
     if isinstance(formats, str) or not all(isinstance(f, str) and f in FORMATS for f in formats):
         raise SettingError(f"formats = {arguments.shown(formats)}: allowed a sequence of {', '.join(FORMATS)}")
     dpi = arguments.positive("dpi", dpi, "1/inch")
-    for run in resimulations:
-        if not isinstance(run, ocp.Resimulation):
-            raise SettingError(f"resimulations: {arguments.shown(run)}: allowed Resimulation objects "
-                               "(what ocp.resimulate returns)")
     s = result.settings
     nq = result.x.shape[1] // 2
     lines = textwrap.wrap(caption(result, math=True), 150)
@@ -187,7 +182,7 @@ def swing_figure(result, path=None, *, resimulations: Sequence = (), formats: Se
     fig.text(0.02, 0.012, "\n".join(lines), fontsize=7.2, va="bottom", ha="left",
              color="0.1" if result.success else "C3", gid="caption")
     if path is not None:
-        from selfimpact.paper import output
+        from selfimpact.analysis import output
 
         stem = Path(path)
         if stem.suffix in {f".{f}" for f in FORMATS}:

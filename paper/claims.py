@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from selfimpact import analysis
+from selfimpact.analysis import output
 from selfimpact.runtime.model import Model
 
-from . import output
 from . import values as pv
 from .study import WINDOWS, cycles_upto, energy_at, energy_scan, horizon_of, long_run, plastic_cycles, window
 

@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from selfimpact import analysis
+from selfimpact.analysis import output
 from selfimpact.runtime.integrate import Integrator
 from selfimpact.runtime.model import Model
 
-from . import output
 from . import values as pv
 from .study import energy_scan, horizon_of, long_run, plastic_cycles, scan_missing
 

@@ -22,10 +22,10 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from selfimpact.analysis import output
 from selfimpact.runtime.model import Model
 from selfimpact.runtime.simulate import Run, SimulationError, simulate
 
-from . import output
 from . import values as pv
 from .energy_levels import same_energy_state
 

@@ -30,9 +30,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from selfimpact.analysis import output
 from selfimpact.cli import main
 from selfimpact.derive import emit
-from selfimpact.paper import claims, figures, output
+from selfimpact.paper import claims, figures
 from selfimpact.paper import reproduce as rp
 
 SCENE = """name = {name}

@@ -4,7 +4,7 @@ import csv
 
 import pytest
 
-from selfimpact.paper import output
+from selfimpact.analysis import output
 from selfimpact.paper import reproduce as rp
 
 from .figure_checks import inspecting

@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from selfimpact.paper import figures, output
+from selfimpact.analysis import output
+from selfimpact.paper import figures
 from selfimpact.paper import reproduce as rp
 from selfimpact.runtime.result import Failure
 

@@ -1,4 +1,4 @@
-"""The report's files, each written whole or not at all.
+"""Files written whole or not at all (the reproduction's report, the optimal-control figures).
 
 A file is written to a temporary file in its own folder and renamed over the old one (``os.replace``), so
 that a failed write (a full disk, a folder made read-only) leaves the previous file, or none, and never a
