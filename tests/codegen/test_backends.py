@@ -40,7 +40,13 @@ def _relerr(a, b):
     return np.max(np.abs(a - b)) / max(1.0, np.max(np.abs(b)))
 
 
-@pytest.fixture(scope="module", params=scene.shipped())
+#: the chain with a foot and inputs takes 44 s here (its symbolic functions lambdified at many states): run on demand;
+#: arm4 (four links) and the two-link scenes cover chains and the paper in the default run
+SLOW_SCENES = ("leg3",)
+
+
+@pytest.fixture(scope="module", params=[pytest.param(n, marks=pytest.mark.slow) if n in SLOW_SCENES else n
+                                        for n in scene.shipped()])
 def backends(request, tmp_path_factory):
     sc = scene.load(request.param)
     specs = {f.name: f for f in model.functions(sc)}

@@ -65,8 +65,9 @@ def _lambdified(spec):
     return evaluate
 
 
-@pytest.mark.parametrize("name, ctype", C_BUILDS, ids=[f"{n}-{t}" for n, t in C_BUILDS])
-def test_every_c_function_matches_the_reference(name, ctype):
+@pytest.mark.parametrize("name, ctype", [pytest.param(n, t, marks=pytest.mark.slow) if n == "leg3" else (n, t)
+                                         for n, t in C_BUILDS], ids=[f"{n}-{t}" for n, t in C_BUILDS])
+def test_every_c_function_matches_the_reference(name, ctype):   # leg3 (34 s) on demand; arm4 covers chains
     sc = scene.load(name)
     manifest = _manifest(name)
     cm = c_model(name, ctype)

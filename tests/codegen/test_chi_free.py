@@ -93,6 +93,7 @@ def test_damping_is_two_xi_sqrt_k_inertia_and_its_derivatives_are_the_inverse_fu
     assert d[1] == pytest.approx(xi * math.sqrt(inertia / 1e6), rel=1e-12)
 
 
+@pytest.mark.slow   # 21 s
 def test_an_nlp_gradient_wrt_chi_through_the_ode_matches_finite_differences(models):
     """chi as a decision variable: the gradient of an RK4 shooting objective through the generated ode
     (soft stopper k = 300 N m/rad so that a fixed step resolves the impact) against central differences,

@@ -21,6 +21,10 @@ from selfimpact.runtime.result import Failure
 from .figure_checks import inspecting, problems
 from .test_reproduce import FIGURES
 
+#: every figure of a quick reproduction drawn and judged (~100 s: the reproduction and three formats per figure): on
+#: demand, with -m slow; the default run keeps tests/paper/test_reproduce.py's figures
+pytestmark = pytest.mark.slow
+
 FORMATS = ("png", "svg", "pdf")
 
 
