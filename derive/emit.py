@@ -23,7 +23,7 @@ import sympy as sp
 
 import selfimpact
 
-from . import backends, describe, model, printers, restitution, step
+from . import backends, buildfiles, describe, model, printers, restitution, step
 from . import scene as scenes
 from .scene import Scene, SceneError, Target
 
@@ -198,6 +198,9 @@ def render(scene: Scene) -> dict[str, str]:
                 "scene": scene, "c": backend.variables(), "input_sha256": digest, "version": tool_version(),
                 "state_doc": common["state_doc"]}, step_fns))
             ops.setdefault("c", {p.spec.name: p.operations for p in printed})
+    step_entry = (step.describe(scene, [backends.CBackend.of(t) for t in scene.c_types], step_fns)
+                  if builds and step.wanted(scene) else {})
+    files.update(buildfiles.render(scene, env, preamble, builds, step_entry.get("builds", {})))
     manifest = {
         "scene": scene.name,
         "input_sha256": input_hash(scene),
@@ -217,8 +220,9 @@ def render(scene: Scene) -> dict[str, str]:
     if builds:
         manifest["c_types"] = [ctype.value for ctype in scene.c_types]
         manifest["c_builds"] = builds
-        if step.wanted(scene):
-            manifest["step"] = step.describe(scene, [backends.CBackend.of(t) for t in scene.c_types], step_fns)
+        if step_entry:
+            manifest["step"] = step_entry
+        manifest["build_files"] = buildfiles.describe(scene, builds, step_entry.get("builds", {}))
     files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
     return files
 
