@@ -1,0 +1,420 @@
+"""FMU export of a scene: an FMI 2.0 Co-Simulation FMU around the scene's generated rigid-impact C step.
+
+``selfimpact generate SCENE --fmu OUT.fmu``. The step (``<prefix>_step.c/.h``, derive/step.py) is rendered for the
+scene in memory by the generator (``emit.render``, the code path of ``generate --out DIR``); its manifest's
+``step`` entry names the build, the params struct's fields, the inputs and the info fields, and this module
+builds the FMU from those alone, so it follows the step as it changes:
+
+- the params' defaults are read by compiling and running a probe that calls ``<prefix>_step_params_default``;
+  their units, descriptions and documented ranges from the comments of the struct in the step's header;
+- ``templates/fmu/fmi2.c.jinja`` (the fmi2 functions) and ``modelDescription.xml.jinja`` are rendered;
+- the sources are compiled with the machine's C compiler into ``binaries/linux64/<model>.so``; the zip holds
+  the sources under ``sources/`` and is written byte for byte the same for the same inputs (sorted entries, fixed
+  times), its guid derived from the scene's input hash and the FMU's own templates.
+
+fmi2DoStep(t, H) calls the step n = ceil(H / h_max) times with h = H / n (``h_max``: the parameter ``h_max``,
+default ``INTERNAL_STEP``), so the run does not depend on the master's communication step beyond that.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import uuid
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import jinja2
+
+#: s: the longest call of the step inside one fmi2DoStep (the FMU's parameter ``h_max``, its default)
+INTERNAL_STEP = 1e-4
+#: the FMI headers shipped beside the templates (Modelica Association, 2-clause BSD licence)
+FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+TEMPLATES = Path(__file__).resolve().parent.parent / "templates" / "fmu"
+#: the platform folder of the binary (FMI 2.0: binaries/linux64 for 64-bit Linux)
+PLATFORM = "linux64"
+#: a fixed time for every zip entry (the zip format's earliest), so the archive's bytes depend on its contents only
+ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+#: the fixed and the scene-dependent descriptions of the params fields the step always has
+KNOWN_FIELDS = {
+    "resting_speed": "an impact leaving less opening speed, pressed, sticks",
+    "contact_tolerance": "a gap within this of zero is on the stopper",
+}
+
+
+class FmuError(Exception):
+    """A scene or a build the FMU cannot be made of; the message names what and why."""
+
+
+@dataclass
+class Param:
+    name: str
+    default: float
+    unit: str
+    description: str
+    low: float | None = None
+    low_op: str = ">="
+    high: float | None = None
+    high_op: str = "<="
+
+    @property
+    def range(self) -> str:
+        lo = "" if self.low is None else f"{_num(self.low)} {'<=' if self.low_op == '>=' else '<'} "
+        hi = "" if self.high is None else f" {'<=' if self.high_op == '<=' else '<'} {_num(self.high)}"
+        return f"{lo}{self.name}{hi}"
+
+
+@dataclass
+class StepApi:
+    """What the FMU needs of the scene's step: its names, sizes and files (from the manifest's ``step``)."""
+    scene: str
+    ident: str
+    description: str
+    input_sha256: str
+    version: str
+    prefix: str                  # C name prefix of the step: <prefix>(), <prefix>_params, <prefix>_info
+    header: str
+    source: str
+    scalar: str
+    nx: int
+    inputs: list[str]
+    params: list[str]
+    info: list[str]
+    links: list[str]
+    initial_state: list[float]
+    t_end: float
+    files: dict[str, str] = field(repr=False)
+
+    @property
+    def macro(self) -> str:
+        return self.prefix.upper()
+
+
+def step_api(sc) -> StepApi:
+    """Render the scene (in memory) and read its step's entry of the manifest; the double build when there is
+    one (the FMI Real is a double)."""
+    from . import emit
+
+    files = emit.render(sc)
+    manifest = json.loads(files["manifest.json"])
+    step = manifest.get("step")
+    if not step:
+        raise FmuError(f"scene {sc.name!r}: has no generated C step (the FMU wraps it); allowed: a scene with the "
+                       "C target and stoppers whose step is generated (the manifest's 'step' entry), e.g. paper")
+    builds = step["builds"]
+    scalar = "double" if "double" in builds else sorted(builds)[0]
+    build = builds[scalar]
+    params = [p if isinstance(p, str) else p["name"] for p in step["params"]]
+    return StepApi(scene=sc.name, ident=sc.ident, description=getattr(sc, "description", "") or "",
+                   input_sha256=manifest["input_sha256"], version=emit.tool_version(), prefix=build["prefix"],
+                   header=build["header"], source=build["source"], scalar=scalar, nx=int(step["nx"]),
+                   inputs=list(step.get("inputs", [])), params=params, info=list(step.get("info", [])),
+                   links=list(manifest.get("links", [])), initial_state=[float(v) for v in manifest["initial_state"]],
+                   t_end=float(sc.t_end), files=files)
+
+
+def _num(v: float) -> str:
+    """A float as the shortest text that reads back to it (XML attributes and C literals alike)."""
+    if not math.isfinite(v):
+        raise FmuError(f"a non-finite value {v!r} cannot be written into the FMU")
+    text = repr(float(v))
+    return text
+
+
+_NUMBER = r"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)"
+
+
+def _field_comment(header: str, scalar: str, name: str) -> str:
+    m = re.search(rf"^\s*{scalar}\s+{re.escape(name)}\s*;\s*/\*(.*?)\*/", header, re.MULTILINE | re.DOTALL)
+    return " ".join(m.group(1).split()) if m else ""
+
+
+def _range(comment: str, name: str) -> tuple[float | None, str, float | None, str]:
+    """The documented range of a field from its comment: ``a <= name <= b``, ``name >= a``, ``name > a``."""
+    n = rf"(?:{re.escape(name)}|value)"
+    m = re.search(rf"{_NUMBER}\s*(<=|<)\s*{n}\s*(<=|<)\s*{_NUMBER}", comment)
+    if m:
+        return float(m.group(1)), ">=" if m.group(2) == "<=" else ">", float(m.group(4)), m.group(3)
+    m = re.search(rf"\b{n}\s*(>=|>)\s*{_NUMBER}", comment)
+    if m:
+        return float(m.group(2)), m.group(1), None, "<="
+    return None, ">=", None, "<="
+
+
+def _unit_of(name: str, comment: str) -> str:
+    m = re.search(r"\[([^\]]*)\]", comment)
+    if m:
+        return m.group(1).strip()
+    from . import symbols
+
+    try:
+        return symbols.unit_of(name.replace("_", ".", 1) if "_" in name else name)
+    except KeyError:
+        try:
+            return symbols.unit_of(name)
+        except KeyError:
+            return ""
+
+
+def _description(name: str, comment: str) -> str:
+    text = re.sub(r"\[[^\]]*\]", "", comment)
+    text = re.sub(r"\(default[^)]*\)", "", text)
+    text = " ".join(text.split()).strip(" ;,")
+    if not text:
+        text = KNOWN_FIELDS.get(name, name)
+    return text
+
+
+def _compiler() -> str:
+    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    if not cc:
+        raise FmuError("no C compiler found (CC, cc, gcc or clang); allowed: a machine with a C compiler on PATH")
+    return cc
+
+
+def _run(cmd: list[str], cwd: Path, what: str) -> str:
+    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise FmuError(f"{what} failed ({' '.join(cmd)}):\n{proc.stderr.strip() or proc.stdout.strip()}")
+    return proc.stdout
+
+
+def _defaults(api: StepApi, cc: str, work: Path) -> list[float]:
+    """The params' defaults, as ``<prefix>_params_default`` fills them (a probe compiled and run)."""
+    lines = [f'#include <stdio.h>\n#include "{api.header}"\nint main(void)\n{{\n    {api.prefix}_params p;',
+             f"    {api.prefix}_params_default(&p);"]
+    lines += [f'    printf("%.17g\\n", (double)p.{name});' for name in api.params]
+    lines.append("    return 0;\n}\n")
+    (work / "probe.c").write_text("\n".join(lines))
+    exe = work / "probe"
+    _run([cc, "-std=c99", "-O0", "-o", str(exe), "probe.c", api.source, "-lm"], work, "compiling the defaults probe")
+    out = _run([str(exe)], work, "running the defaults probe").split()
+    if len(out) != len(api.params):
+        raise FmuError(f"the defaults probe printed {len(out)} values for {len(api.params)} fields")
+    return [float(v) for v in out]
+
+
+def _params(api: StepApi, defaults: list[float]) -> list[Param]:
+    header = api.files[api.header]
+    out = []
+    for name, value in zip(api.params, defaults, strict=True):
+        comment = _field_comment(header, api.scalar, name)
+        low, low_op, high, high_op = _range(comment, name)
+        out.append(Param(name, value, _unit_of(name, comment), _description(name, comment),
+                         low, low_op, high, high_op))
+    return out
+
+
+#: the SI base exponents of the unit symbols the project writes (N m, kg m^2, rad/s, ...)
+_BASE = {"kg": {"kg": 1}, "m": {"m": 1}, "s": {"s": 1}, "rad": {"rad": 1}, "N": {"kg": 1, "m": 1, "s": -2},
+         "J": {"kg": 1, "m": 2, "s": -2}, "1": {}}
+
+
+def _base_units(unit: str) -> list[tuple[str, int]] | None:
+    """The FMI BaseUnit exponents of a unit text (``N m s/rad``: kg m^2 s^-1 rad^-1); None when unknown."""
+    num, _, den = unit.partition("/")
+    exps: dict[str, int] = {}
+    for part, sign in ((num, 1), (den, -1)):
+        for token in part.split():
+            sym, _, power = token.partition("^")
+            if sym not in _BASE:
+                return None
+            p = int(power) if power.lstrip("-").isdigit() else 1
+            for k, v in _BASE[sym].items():
+                exps[k] = exps.get(k, 0) + sign * p * v
+    return [(k, v) for k, v in sorted(exps.items()) if v]
+
+
+def guid(api: StepApi) -> str:
+    """The FMU's guid: a name-based UUID of the scene's input hash and the FMU's own templates and step."""
+    h = hashlib.sha256(api.input_sha256.encode())
+    for f in sorted(TEMPLATES.glob("*.jinja")):
+        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
+    h.update(f"{INTERNAL_STEP!r}".encode())
+    return "{" + str(uuid.UUID(h.hexdigest()[:32])) + "}"
+
+
+def _env() -> jinja2.Environment:
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)), undefined=jinja2.StrictUndefined,
+                              keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True, autoescape=False)
+
+
+def variables(api: StepApi, params: list[Param]) -> dict:
+    """The template variables of both files: every model variable with its value reference, the C fields."""
+    n = api.nx // 2
+    links = api.links if len(api.links) == n else [f"link {i + 1}" for i in range(n)]
+    real, integer = [], []
+    x0 = api.initial_state
+
+    def var(kind, name, vr, description, causality, variability, initial, unit="", start=None, field_=None,
+            settable=None, lo=None, hi=None):
+        return {"type": kind, "name": name, "vr": vr, "description": description, "causality": causality,
+                "variability": variability, "initial": initial, "unit": unit, "start": start,
+                "field": field_, "settable": settable, "min": lo, "max": hi}
+
+    for i in range(n):
+        real.append(var("Real", f"theta{i + 1}", i, f"angle of the {links[i]} link (state; set before "
+                        "initialization to start elsewhere)", "output", "continuous", "exact", "rad",
+                        _num(x0[i]), f"x[{i}]", "fixed"))
+    for i in range(n):
+        real.append(var("Real", f"omega{i + 1}", n + i, f"angular rate of the {links[i]} link (state)", "output",
+                        "continuous", "exact", "rad/s", _num(x0[n + i]), f"x[{n + i}]", "fixed"))
+    real.append(var("Real", "energy", api.nx, "mechanical energy T + V of the rigid model", "output", "continuous",
+                    None, "J", None, "energy"))
+    vr = api.nx + 1
+    for p in params:
+        real.append(var("Real", p.name, vr, p.description, "parameter", "fixed", "exact", p.unit if p.unit != "1"
+                        else "", _num(p.default), f"p.{p.name}", "fixed",
+                        None if p.low is None else _num(p.low), None if p.high is None else _num(p.high)))
+        vr += 1
+    real.append(var("Real", "h_max", vr, "longest call of the C step inside one fmi2DoStep: a communication step "
+                    "H is done in ceil(H / h_max) equal calls", "parameter", "fixed", "exact", "s",
+                    _num(INTERNAL_STEP), "h_max", "fixed"))
+    vr += 1
+    for i, joint in enumerate(api.inputs):
+        real.append(var("Real", f"u_{joint}", vr, f"joint torque at the {joint} joint, held over a communication "
+                        "step", "input", "continuous", None, "N.m", "0.0", f"u[{i}]", "input"))
+        vr += 1
+    counters = []
+    updates = []
+    integer.append(var("Integer", "impacts", 0, "impacts since the start", "output", "discrete", None,
+                       field_="impacts"))
+    extra = (("separations", "separations", "ends of sticking since the start", "info.separations"),
+             ("capped", "capped_steps", "calls of the step that reached its event cap", "(info.capped ? 1 : 0)"),
+             ("projected", "projected_steps", "calls of the step that removed a penetration",
+              "(info.projected ? 1 : 0)"))
+    for info_field, name, description, expr in extra:
+        if info_field in api.info:
+            integer.append(var("Integer", name, len(integer), description, "output", "discrete", None, field_=name))
+            counters.append(name)
+            updates.append((name, info_field, expr))
+    booleans = []
+    if "sticking" in api.info:
+        booleans.append(var("Boolean", "sticking", 0, "the links are stuck on a stopper (contact state at the end "
+                            "of the last step)", "output", "discrete", None, field_="sticking"))
+    ordered = real + integer + booleans
+    outputs = [i + 1 for i, v in enumerate(ordered) if v["causality"] == "output"]
+    initial_unknowns = [i + 1 for i, v in enumerate(ordered) if v["causality"] == "output" and v["initial"] is None]
+    for v in ordered:
+        if v["unit"] == "N m":
+            v["unit"] = "N.m"
+    units = sorted({v["unit"] for v in ordered if v["unit"]})
+    unit_defs = [{"name": u, "base": _base_units(u.replace(".", " "))} for u in units]
+    return {"reals": real, "integers": integer, "booleans": booleans, "variables": ordered, "outputs": outputs,
+            "initial_unknowns": initial_unknowns, "units": unit_defs, "counters": counters,
+            "counter_updates": updates, "has_sticking": bool(booleans)}
+
+
+def render(api: StepApi, params: list[Param]) -> dict[str, str]:
+    """Archive path -> text of the FMU's modelDescription.xml and sources."""
+    env = _env()
+    model = api.ident
+    fmi_c = f"{model}_fmi2.c"
+    v = variables(api, params)
+    header = api.files[api.header]
+    common = {
+        "model": model, "scene": api.scene, "guid": guid(api), "version": api.version,
+        "input_sha256": api.input_sha256, "nx": api.nx, "nu": len(api.inputs), "S": api.scalar,
+        "step": {"prefix": api.prefix, "macro": api.macro, "header": api.header},
+        "h_max": {"name": "h_max", "default": _num(INTERNAL_STEP)},
+        "x0": [_num(x) for x in api.initial_state],
+        "params": [{"name": p.name, "low": None if p.low is None else _num(p.low), "low_op": p.low_op,
+                    "high": None if p.high is None else _num(p.high), "high_op": p.high_op, "range": p.range}
+                   for p in params],
+        "strerror": re.search(rf"\b{re.escape(api.prefix)}_strerror\s*\(", header) is not None,
+        "compiled": [fmi_c, api.source],
+        "description": (f"scene {api.scene}: rigid-impact model (selfimpact's generated C step {api.prefix}, "
+                        f"at most {_num(INTERNAL_STEP)} s per call)" + (f"; {api.description}" if api.description
+                                                                        else "")),
+        "stop_time": _num(api.t_end), "step_size": _num(1e-3),
+        **v,
+    }
+    files = {"modelDescription.xml": env.get_template("modelDescription.xml.jinja").render(**common),
+             f"sources/{fmi_c}": env.get_template("fmi2.c.jinja").render(**common),
+             f"sources/{api.header}": header, f"sources/{api.source}": api.files[api.source]}
+    for h in FMI2_HEADERS:
+        files[f"sources/{h}"] = (TEMPLATES / h).read_text()
+    return files
+
+
+def _compile(files: dict[str, str], model: str, cc: str, work: Path) -> bytes:
+    src = work / "sources"
+    src.mkdir()
+    for name, text in files.items():
+        if name.startswith("sources/"):
+            (src / name.removeprefix("sources/")).write_text(text)
+    compiled = sorted(n.removeprefix("sources/") for n in files if n.endswith(".c"))
+    so = work / f"{model}.so"
+    _run([cc, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-I.", "-o", str(so), *compiled, "-lm"],
+         src, f"compiling the FMU's sources with {cc}")
+    return so.read_bytes()
+
+
+def archive(files: dict[str, str], binary: bytes, model: str) -> bytes:
+    """The FMU's zip: sorted entries, a fixed time and mode, so equal contents give equal bytes."""
+    import io
+
+    entries = {name: text.encode() for name, text in files.items()}
+    entries[f"binaries/{PLATFORM}/{model}.so"] = binary
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+        for name in sorted(entries):
+            info = zipfile.ZipInfo(name, ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+            z.writestr(info, entries[name])
+    return buf.getvalue()
+
+
+def build(sc, out: Path, cc: str | None = None) -> Path:
+    """Write the FMU of a loaded scene to ``out`` (replaced whole: written beside it, then renamed)."""
+    if sys.platform != "linux":
+        raise FmuError(f"the FMU's binary is built for {PLATFORM} only (this is {sys.platform})")
+    out = Path(out)
+    if out.suffix != ".fmu":
+        raise FmuError(f"--fmu {str(out)!r}: allowed a file name ending in .fmu")
+    if out.is_dir():
+        raise FmuError(f"--fmu {str(out)!r}: is a folder; allowed a file name ending in .fmu")
+    cc = cc or _compiler()
+    api = step_api(sc)
+    with tempfile.TemporaryDirectory(prefix="selfimpact-fmu-") as tmp:
+        work = Path(tmp)
+        probe = work / "probe"
+        probe.mkdir()
+        (probe / api.header).write_text(api.files[api.header])
+        (probe / api.source).write_text(api.files[api.source])
+        params = _params(api, _defaults(api, cc, probe))
+        files = render(api, params)
+        binary = _compile(files, api.ident, cc, work)
+        data = archive(files, binary, api.ident)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    part = out.with_name(out.name + ".part")
+    part.write_bytes(data)
+    os.replace(part, out)
+    return out
+
+
+def command(args, scenes) -> int:
+    """``selfimpact generate SCENE --fmu OUT.fmu``: one scene, nothing else written."""
+    from selfimpact.usage import UsageError
+
+    if len(scenes) != 1:
+        raise UsageError(f"--fmu {str(args.fmu)!r}: takes exactly one scene ({len(scenes)} given); allowed: "
+                         "selfimpact generate SCENE --fmu OUT.fmu")
+    if args.check or args.report or args.out is not None:
+        given = "--check" if args.check else "--report" if args.report else "--out"
+        raise UsageError(f"--fmu with {given}: --fmu writes the FMU only; allowed: --fmu alone")
+    try:
+        path = build(scenes[0], args.fmu)
+    except FmuError as exc:
+        raise UsageError(str(exc)) from None
+    print(f"{scenes[0].name}: wrote {path} (FMI 2.0 Co-Simulation, {PLATFORM}, h_max = {INTERNAL_STEP:g} s)")
+    return 0
