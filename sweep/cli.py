@@ -171,6 +171,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             scene_x0 = Model.load(sp.scene).initial_state
         except SettingError as exc:
             return bad(f"scene = {sp.scene!r}: {exc}")
+        if sp.continuation is not None and (args.refine or args.stride > 1):
+            return bad(f"{'--refine' if args.refine else '--stride'} with [continuation]: a continued run starts "
+                       "from its neighbour's end state, so its line runs whole and in order; allowed one of them")
         points = sp.plan(scene_x0, quick=args.quick, stride=args.stride)
         refining = refine.check(sp, points, args.refine, args.refine_axis, args.refine_resolution,
                                 args.refine_jump)

@@ -42,9 +42,9 @@ __all__ = ["ARRAY_SCHEMA", "DatasetError", "FORMAT", "Found", "WriteError", "Wri
            "starts0", "writable", "write_parquet"]
 
 #: 2: the per-stopper chi_eff column (chi_eff_by_stopper); 3: the Poincaré section, the attractor, the end state,
-#: the swept values and settings as given, refinement rows, the scene's content hash. An older dataset is not
-#: resumed into
-FORMAT = 3
+#: the swept values and settings as given, refinement rows, the scene's content hash; 4: continuation (branch,
+#: continued_from, start_inside). An older dataset is not resumed into
+FORMAT = 4
 
 
 def starts0(nq: int = 2) -> tuple[str, ...]:
@@ -119,6 +119,9 @@ def run_schema(parameters: list[str], nq: int = 2) -> pa.Schema:
     fields = [("index", pa.int64()), ("key", pa.string()), ("refine_round", pa.int64()), ("scene", pa.string()),
               ("mode", pa.string()), ("t_end", pa.float64())]
     fields += [(n, pa.float64()) for n in starts0(nq)]
+    # continuation: the branch (up | down; null without), the index of the run whose end state this one started
+    # from (null: the spec's start), and whether a compliant start was taken as it is (simulate --start-inside)
+    fields += [("branch", pa.string()), ("continued_from", pa.int64()), ("start_inside", pa.bool_())]
     fields += [(f"p_{n}", pa.float64()) for n in sorted(parameters)]
     fields += [(f"opt_{n}", t) for n, t in OPTION_TYPES.items()]
     fields += [("axes", NAMED_VALUES), ("settings_given", NAMED_VALUES)]

@@ -6,6 +6,8 @@
   attractor), the impacts in each cycle of that window (one dot per cycle and run, so a period-n pattern shows
   as n levels) with the median per run, and the energy at the end of the horizon [J]. Failed runs are marked
   on the axis (a red cross, counted in the legend), refinement runs by ticks along the top of the section panel.
+  A continued sweep draws its branches apart: the medians and end energies of the way up solid, of the way back
+  down dashed, so a hysteresis loop (two attractors at one value) shows as two lines.
 - ``start_map``: over two start coordinates, three images over the grid of starts: the attractor (a discrete
   colour per kind, a legend with counts), the median impacts per cycle in the window (one colour per integer
   level) and the energy at the end [J]. A strided or refined map is drawn over the grid of starts it has, each
@@ -196,6 +198,10 @@ def caption(info: dict, table, swept: tuple[str, ...]) -> list[str]:
         runs += f"; --stride {info['stride']}: every {info['stride']}-th point of the plan"
     if info.get("quick"):
         runs += "; --quick (short horizon, few points)"
+    cont = info.get("continuation")
+    if isinstance(cont, dict) and cont.get("axis"):
+        way = {"up": "increasing", "down": "decreasing", "both": "up, then back down"}.get(cont.get("direction"), "")
+        runs += f"; continuation in {symbol(str(cont['axis']))} ({way}): each run from the previous run's end state"
     parts.append(runs)
     lines, line = [], ""
     for part in parts:
@@ -258,6 +264,23 @@ def save(fig, stem: Path, title: str) -> list[Path]:
 # ---------------------------------------------------------------------------------------------- bifurcation
 
 
+#: continuation branches: the way up solid, the way back down dashed (a hysteresis loop shows as two lines)
+BRANCH_STYLE = {"": {"color": "k", "ls": "-"}, "up": {"color": "k", "ls": "-"},
+                "down": {"color": "tab:purple", "ls": "--"}}
+BRANCH_NAMES = {"up": "continued up", "down": "continued down"}
+
+
+def _branches(table, order: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
+    """(branch, legend label, runs in axis order) per continuation branch; one unnamed group without a
+    continuation. A line per branch joins its runs along the axis (the order they ran in, up or back down)."""
+    names = [b or "" for b in _values(table, "branch", "")]
+    found = [b for b in ("up", "down") if b in names]
+    if not found:
+        return [("", "", order)]
+    return [(b, BRANCH_NAMES[b] if len(found) > 1 else "", np.array([i for i in order if names[i] == b], dtype=int))
+            for b in found]
+
+
 def _mark_failed(ax, x: np.ndarray, bad: np.ndarray) -> None:
     if bad.any():
         ax.plot(x[bad], np.full(bad.sum(), 0.03), transform=ax.get_xaxis_transform(), ms=6, mew=1.2,
@@ -308,10 +331,13 @@ def bifurcation_figure(table, info: dict, axis: str = "chi"):
         window = counts[len(counts) - (len(crossings) - 1):] if len(crossings) > 1 else []
         xs += [x[i]] * len(window)
         ys += list(window)
+    branches = _branches(table, order)
     if ys:
         ax2.scatter(xs, ys, s=5, alpha=0.4, lw=0, color="tab:blue", label="one cycle")
-        ok = order[np.isfinite(median[order])]
-        ax2.plot(x[ok], median[ok], color="k", lw=0.8, label="median per run")
+        for b, name, idx in branches:
+            ok = idx[np.isfinite(median[idx])]
+            ax2.plot(x[ok], median[ok], lw=0.8, label="median per run" + (f", {name}" if name else ""),
+                     **BRANCH_STYLE[b])
         ax2.legend(loc="best", fontsize=7)
     else:
         _empty(ax2, _why_empty(info, "cycles"))
@@ -321,7 +347,12 @@ def bifurcation_figure(table, info: dict, axis: str = "chi"):
     t_end = info.get("t_end")
     horizon = f"$t_\\mathrm{{end}}$ = {t_end:g} s" if isinstance(t_end, (int, float)) else "$t_\\mathrm{end}$"
     if len(good):
-        ax3.plot(x[good], energy[good], ".-", ms=3, lw=0.6, color="tab:red")
+        for b, name, idx in branches:
+            ok = idx[np.isfinite(energy[idx]) & ~bad[idx]]
+            ax3.plot(x[ok], energy[ok], marker=".", ms=3, lw=0.6, label=name or "_energy",
+                     **{**BRANCH_STYLE[b], "color": "tab:purple" if b == "down" else "tab:red"})
+        if any(name for _, name, _ in branches):
+            ax3.legend(loc="best", fontsize=7)
     else:
         _empty(ax3, "no run reached its end")
     ax3.set_ylabel(f"$E$ at {horizon} [J]")

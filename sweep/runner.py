@@ -15,7 +15,7 @@ import math
 import sys
 import time
 from collections import Counter
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from . import dataset, refine, task
@@ -136,7 +136,8 @@ def prepare(spec: Spec, points: list[Point], refine_round: int = 0) -> tuple[lis
         opts = dict(p.solver)
         given = dict(p.settings)
         row = {"index": p.index, "key": key, "refine_round": refine_round, "scene": spec.scene, "mode": spec.mode,
-               "t_end": p.t_end, **dict(zip(starts0, p.x0)),
+               "t_end": p.t_end, **dict(zip(starts0, p.x0)), "branch": p.branch or None, "continued_from": None,
+               "start_inside": False,
                **{f"p_{n}": float(given[n] if n in given else values[n]) for n in names if n in values},
                **{f"opt_{n}": opts.get(n) for n in SOLVER_KEYS},
                "axes": [{"name": k, "value": v} for k, v in p.axes],
@@ -156,10 +157,10 @@ def _check_section(spec: Spec, model) -> None:
                         + (f", phi2..phi{model.nq} and their rates" if model.nq > 1 else ""))
 
 
-def _task(spec: Spec, p: Point, digest: str | None = None) -> dict:
+def _task(spec: Spec, p: Point, digest: str | None = None, start_inside: bool = False) -> dict:
     return {"scene": spec.scene, "scene_sha256": digest, "mode": spec.mode, "settings": dict(p.settings),
             "x0": list(p.x0), "t_end": p.t_end, "solver": dict(p.solver), "record": asdict(spec.record),
-            "analysis": asdict(spec.analysis)}
+            "analysis": asdict(spec.analysis), "start_inside": start_inside}
 
 
 def scene_sha256(spec: Spec) -> str:
@@ -184,7 +185,8 @@ def meta(spec: Spec, planned: int, *, digest: str | None = None, quick: bool = F
             "t_end": min(spec.t_end, spec.quick.t_end) if quick else spec.t_end,
             "x0": [float(v) for v in x0] if x0 is not None else (list(spec.x0) if spec.x0 is not None else None),
             "quick": bool(quick), "stride": int(stride),
-            "refine": asdict(refine_options) if refine_options is not None else None}
+            "refine": asdict(refine_options) if refine_options is not None else None,
+            "continuation": asdict(spec.continuation) if spec.continuation is not None else None}
 
 
 def check_dataset(spec: Spec, points: list[Point], out: str | Path, identities: list[dict], schema=None, *,
@@ -243,7 +245,10 @@ def run(spec: Spec, points: list[Point], client, out: str | Path, *, resume: boo
         stream.flush()
         t0 = time.perf_counter()
         job = _Job(spec, client, writer, outcome, stream, flush_seconds, on_row, info["scene_sha256"])
-        job.execute(todo)
+        if spec.continuation is not None:
+            _continue(spec, points, identities, job, out)
+        else:
+            job.execute(todo)
         if refine_options is not None:
             _refine(spec, points, job, refine_options, out, stream)
         outcome.wall = time.perf_counter() - t0
@@ -273,16 +278,59 @@ def _refine(spec: Spec, points: list[Point], job: _Job, options: refine.Refine, 
     job.outcome.located = refine.changes(refine.rows(out), options)
 
 
+def _continued_start(spec: Spec, row: dict | None, nx: int) -> tuple[float, ...] | None:
+    """The start a continued run takes from its predecessor's row: the predecessor's end state when it ran to its
+    horizon without an error, else None (the line starts again from the spec's start)."""
+    if row is None or row.get("error") is not None:
+        return None
+    x, reached = row.get("x_final") or [], row.get("t_reached")
+    if len(x) != nx or not all(math.isfinite(v) for v in x) or reached is None or \
+            not reached >= row["t_end"] * (1 - 1e-12):
+        return None
+    return tuple(float(v) for v in x)
+
+
+def _continue(spec: Spec, points: list[Point], identities: list[dict], job: _Job, out) -> None:
+    """Natural-parameter continuation: run the plan in waves, each run once its predecessor's row is written,
+    from that row's end state (compliant runs take it as it is, compressed or not: ``start_inside``). The rows
+    of a resumed dataset are read back for their end states."""
+    by_key = {r["key"]: r for r in dataset.read_runs(out).to_pylist()} if job.writer.keys else {}
+    done = {p.index: by_key[ident["key"]] for p, ident in zip(points, identities) if ident["key"] in by_key}
+    waiting = [(p, ident) for p, ident in zip(points, identities) if p.index not in done]
+    nx = len(points[0].x0) if points else 0
+    while waiting:
+        ready = [(p, ident) for p, ident in waiting if p.previous is None or p.previous in done]
+        if not ready:   # cannot happen for a plan from Spec.plan: every predecessor comes earlier
+            raise SpecError("continuation: runs wait on predecessors that are not in the plan")
+        todo = []
+        for p, ident in ready:
+            start = _continued_start(spec, done.get(p.previous), nx) if p.previous is not None else None
+            if start is not None:
+                p = replace(p, x0=start)
+                ident = {**ident, **dict(zip(dataset.starts0(nx // 2), start)), "continued_from": p.previous,
+                         "start_inside": spec.mode == "compliant"}
+            elif p.previous is not None:
+                job.stream.write(f"continuation: run {p.index} starts from the spec's start (run {p.previous} did "
+                                 "not reach its horizon)\n")
+            todo.append((p, ident))
+        job.execute(todo)
+        for p, ident in ready:
+            done[p.index] = job.rows[ident["key"]]
+        waiting = [(p, ident) for p, ident in waiting if p.index not in done]
+
+
 class _Job:
-    """Submits (point, identity) pairs, takes their results as they finish, writes them in parts."""
+    """Submits (point, identity) pairs, takes their results as they finish, writes them in parts; ``rows``: the
+    rows it wrote, by key."""
 
     def __init__(self, spec, client, writer, outcome, stream, flush_seconds, on_row, digest):
         self.spec, self.client, self.writer, self.outcome = spec, client, writer, outcome
         self.stream, self.flush_seconds, self.on_row, self.digest = stream, flush_seconds, on_row, digest
+        self.rows: dict[str, dict] = {}
 
-    def _submit(self, p: Point, key: str, attempt: int):
-        return self.client.submit(task.run_point, _task(self.spec, p, self.digest), key=f"sweep-{key}-a{attempt}",
-                                  pure=False)
+    def _submit(self, p: Point, key: str, attempt: int, start_inside: bool = False):
+        return self.client.submit(task.run_point, _task(self.spec, p, self.digest, start_inside),
+                                  key=f"sweep-{key}-a{attempt}", pure=False)
 
     def execute(self, todo: list[tuple[Point, dict]]) -> None:
         from distributed import as_completed
@@ -292,7 +340,7 @@ class _Job:
         by_future, attempts = {}, {}
         done = failed = 0
         for p, ident in todo:
-            by_future[self._submit(p, ident["key"], 1)] = (p, ident)
+            by_future[self._submit(p, ident["key"], 1, ident["start_inside"])] = (p, ident)
             attempts[ident["key"]] = 1
         if not todo:
             return
@@ -308,7 +356,7 @@ class _Job:
                     n = attempts[ident["key"]]
                     if n < MAX_ATTEMPTS and not isinstance(exc, (OSError, TimeoutError)):
                         attempts[ident["key"]] = n + 1
-                        new = self._submit(p, ident["key"], n + 1)
+                        new = self._submit(p, ident["key"], n + 1, ident["start_inside"])
                         by_future[new] = (p, ident)
                         queue.add(new)
                         outcome.resubmitted += 1
@@ -319,6 +367,7 @@ class _Job:
                 fut.release()
                 arrays = result.pop("arrays", None)
                 row = {**ident, **result, "attempts": attempts[ident["key"]]}
+                self.rows[ident["key"]] = row
                 pending_rows.append(row)
                 if arrays is not None:
                     pending_arrays.append({"index": ident["index"], "key": ident["key"], **arrays})

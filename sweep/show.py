@@ -52,6 +52,8 @@ def argv(row: dict) -> list[str]:
     for item in row.get("settings_given") or []:
         out += ["--set", f"{item['name']}={float(item['value'])!r}"]
     out += [f"--x0={','.join(repr(float(v)) for v in x0)}", "--t-end", repr(float(row["t_end"]))]
+    if row.get("start_inside"):
+        out += ["--start-inside"]
     defaults = SolverOptions()
     for name, option in OPTIONS:
         value = row.get(f"opt_{name}")

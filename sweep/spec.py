@@ -50,7 +50,9 @@ INT_SOLVER = ("max_num_steps", "max_order")
 MODES = ("compliant", "rigid")
 METHODS = ("random", "lhs")
 TOP_KEYS = ("name", "description", "scene", "mode", "t_end", "x0", "settings", "solver", "grid", "sample",
-            "record", "analysis", "quick", "figures")
+            "record", "analysis", "quick", "figures", "continuation")
+CONTINUATION_KEYS = ("axis", "direction")
+DIRECTIONS = ("up", "down", "both")
 ANALYSIS_KEYS = ("transient", "section", "tolerance", "max_period", "lyapunov")
 SECTION = re.compile(r"^(theta|omega)([1-9][0-9]?)$|^(phi([2-9]|[1-9][0-9])|knee)(_rate)?$")
 RECORD_KEYS = ("trajectory", "dt", "min_impact_speed")
@@ -115,6 +117,17 @@ class Analysis:
 
 
 @dataclass(frozen=True)
+class Continuation:
+    """Natural-parameter continuation along one grid axis (``[continuation]``): the runs of a line (the other
+    axes fixed) go in order along ``axis``, each from the previous run's end state; the first from the spec's
+    start. ``direction``: ``up`` (increasing values), ``down``, or ``both``: up, then back down from the top's end
+    state (a hysteresis loop: where the two branches differ, two attractors coexist)."""
+
+    axis: str
+    direction: str = "both"
+
+
+@dataclass(frozen=True)
 class Quick:
     t_end: float = 1.0
     points: int = 6
@@ -137,6 +150,7 @@ class Spec:
     description: str = ""
     source: str = field(default="", compare=False)
     analysis: Analysis = field(default_factory=Analysis)
+    continuation: Continuation | None = None
 
     @property
     def axes(self) -> tuple[str, ...]:
@@ -160,6 +174,8 @@ class Spec:
         return replace(self, grid=grid, sample=sample, t_end=min(self.t_end, self.quick.t_end))
 
     def _points(self, x0: tuple) -> list[Point]:
+        if self.continuation is not None:
+            return self._branches(x0)
         grid = list(itertools.product(*[a.values for a in self.grid])) or [()]
         names = [a.name for a in self.grid]
         samples: list[dict[str, float]] = [{}]
@@ -169,6 +185,27 @@ class Spec:
         for combo in grid:
             for extra in samples:
                 out.append(self.point(len(out), dict(zip(names, combo)) | extra, x0))
+        return out
+
+    def _branches(self, x0: tuple) -> list[Point]:
+        """The continuation's runs: per line (each combination of the other grid axes, in plan order), the
+        continued axis up, down, or up and back down (the top run once), each knowing its predecessor."""
+        cont = self.continuation
+        others = [a for a in self.grid if a.name != cont.axis]
+        values = sorted(next(a for a in self.grid if a.name == cont.axis).values)
+        out: list[Point] = []
+        for combo in itertools.product(*[a.values for a in others]) or [()]:
+            fixed = dict(zip([a.name for a in others], combo))
+            order = {"up": [("up", v) for v in values], "down": [("down", v) for v in reversed(values)],
+                     "both": [("up", v) for v in values] + [("down", v) for v in reversed(values[:-1])]}
+            previous = None
+            chain: tuple[float, ...] = ()
+            for branch, v in order[cont.direction]:
+                chain = (*chain, v)
+                p = replace(self.point(len(out), fixed | {cont.axis: v}, x0), branch=branch, chain=chain,
+                            previous=previous)
+                previous = p.index
+                out.append(p)
         return out
 
     def point(self, index: int, values: dict[str, float], x0: tuple) -> Point:
@@ -202,6 +239,11 @@ class Point:
     solver: tuple[tuple[str, object], ...]
     t_end: float
     axes: tuple[tuple[str, float], ...]   # the swept values, by axis name
+    # continuation: the branch ("up" | "down"; "" without), the continued axis' values from the line's first run
+    # to this one, and the index of the run whose end state this one starts from (None: the spec's start)
+    branch: str = ""
+    chain: tuple[float, ...] = ()
+    previous: int | None = None
 
 
 def _start(x0: tuple, start: dict) -> tuple[float, ...]:
@@ -254,6 +296,8 @@ def point_key(spec: Spec, p: Point) -> str:
     ``--resume`` recognises a run whatever spec, stride or order produced it."""
     body = [spec.scene, spec.mode, spec.record.__dict__, spec.analysis.identity(), p.settings, p.x0, p.solver,
             p.t_end]
+    if p.branch:   # a continued run starts where its line's earlier runs left it: their values decide its start
+        body += ["continuation", p.branch, list(p.chain)]
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -323,8 +367,10 @@ def parse(data: dict, source: str = "<spec>") -> Spec:
     figures = data.get("figures", [])
     if not (isinstance(figures, list) and all(f in FIGURE_KEYS for f in figures)):
         raise SpecError(f"figures = {_show(figures)}: allowed a list of {', '.join(FIGURE_KEYS)}")
+    continuation = _continuation(data["continuation"], grid, sample) if "continuation" in data else None
     return Spec(name, scene, mode, t_end, x0, tuple(sorted(settings.items())), tuple(sorted(solver.items())),
-                grid, sample, record, quick, tuple(figures), str(data.get("description", "")), source, analysis)
+                grid, sample, record, quick, tuple(figures), str(data.get("description", "")), source, analysis,
+                continuation)
 
 
 def _show(value, limit: int = 80) -> str:
@@ -502,6 +548,32 @@ def _linear(a: float, b: float, n: int) -> list[float]:
         ctx.prec = 40
         step = (db - da) / (n - 1)
         return [a] + [float(da + i * step) for i in range(1, n - 1)] + [b]
+
+
+def _continuation(value, grid: tuple[Axis, ...], sample: Sampling | None) -> Continuation:
+    table = _table(value, "continuation")
+    _known(table, CONTINUATION_KEYS, "continuation.")
+    params = [a.name for a in grid if not is_start(a.name) and a.name not in SOLVER_AXES]
+    if sample is not None:
+        raise SpecError("[continuation] with [sample]: a continuation follows a grid axis in order; allowed "
+                        "[grid] axes only")
+    default = params[0] if len(params) == 1 else None
+    axis = table.get("axis", default)
+    if axis is None:
+        raise SpecError(f"continuation.axis: not given; allowed one of the swept scene parameters "
+                        f"{', '.join(params) or '(none: [grid] sweeps no scene parameter)'}")
+    if axis not in params:
+        why = " (a start coordinate is set by the previous run's end state)" if isinstance(axis, str) and \
+            is_start(axis) else ""
+        raise SpecError(f"continuation.axis = {_show(axis)}{why}: allowed a scene parameter swept in [grid]: "
+                        f"{', '.join(params) or '(none)'}")
+    values = next(a.values for a in grid if a.name == axis)
+    if len(values) < 2:
+        raise SpecError(f"continuation.axis = {axis!r}: the grid gives it {len(values)} value; allowed at least 2")
+    direction = table.get("direction", "both")
+    if direction not in DIRECTIONS:
+        raise SpecError(f"continuation.direction = {_show(direction)}: allowed {' | '.join(DIRECTIONS)}")
+    return Continuation(axis, direction)
 
 
 def _analysis(table: dict) -> Analysis:

@@ -84,7 +84,8 @@ def _worker_name() -> str:
 
 def run_point(task: dict) -> dict:
     """``task``: scene, scene_sha256, mode, settings, x0, t_end, solver (SolverOptions fields), record (Record
-    fields), analysis (Analysis fields).
+    fields), analysis (Analysis fields), start_inside (a continued compliant run starts from its predecessor's end
+    state as it is, compressed or not).
 
     Returns the summary and attractor columns, the verdict, ``error`` (None or the message), the worker's
     identity and its model-load count, and ``arrays`` (the resampled trajectory, when asked for, else None).
@@ -105,7 +106,8 @@ def run_point(task: dict) -> dict:
         def once(x0):
             try:
                 return simulate(m, task["settings"], t_end=task["t_end"], x0=list(x0),
-                                options=SolverOptions(**task["solver"]), mode=task["mode"]), None
+                                options=SolverOptions(**task["solver"]), mode=task["mode"],
+                                start_inside=bool(task.get("start_inside"))), None
             except SimulationError as exc:
                 return exc.run, exc
 
