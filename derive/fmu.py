@@ -412,9 +412,11 @@ def command(args, scenes) -> int:
     if args.check or args.report or args.out is not None:
         given = "--check" if args.check else "--report" if args.report else "--out"
         raise UsageError(f"--fmu with {given}: --fmu writes the FMU only; allowed: --fmu alone")
+    from . import printers
+
     try:
         path = build(scenes[0], args.fmu)
-    except FmuError as exc:
+    except (FmuError, printers.UnsupportedFunction) as exc:
         raise UsageError(str(exc)) from None
     print(f"{scenes[0].name}: wrote {path} (FMI 2.0 Co-Simulation, {PLATFORM}, h_max = {INTERNAL_STEP:g} s)")
     return 0

@@ -139,7 +139,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
         try:
             scenes = [scene.load(_scene_argument(n, scene)) for n in names]  # every scene before writing anything
             roots = [_out_root(args.out, sc, emit) for sc in scenes]
-            if not (args.check or args.report):     # those two write nothing
+            if not (args.check or args.report or args.fmu):     # those write nothing into generated/
                 _check_destinations(names, scenes, roots, emit, scene.SceneError, args.out is not None)
         except scene.SceneError as exc:
             raise UsageError(str(exc)) from exc
@@ -148,6 +148,10 @@ def _cmd_generate(args: argparse.Namespace) -> int:
                              f"({exc.strerror or exc}); allowed: a folder you can read and write") from None
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
+    if args.fmu is not None:     # the scene's FMU only (derive/fmu.py)
+        from selfimpact.derive import fmu
+
+        return fmu.command(args, scenes)
     try:
         return _generate(args, scenes, roots, emit)
     except printers.UnsupportedFunction as exc:
@@ -416,6 +420,8 @@ def build_parser() -> argparse.ArgumentParser:
     mode = gen.add_mutually_exclusive_group()
     mode.add_argument("--check", action="store_true", help="fail with a diff when generated/ is stale")
     mode.add_argument("--report", action="store_true", help="print per-scene operation counts")
+    gen.add_argument("--fmu", type=Path, metavar="OUT.fmu", help="write the scene's FMI 2.0 Co-Simulation FMU "
+                     "(its rigid-impact C step, compiled for linux64) to OUT.fmu, nothing else")
     gen.set_defaults(func=_cmd_generate)
 
     r = sub.add_parser("restitution", help="I_eff, xi, c, chi and impact duration for a geometry",
