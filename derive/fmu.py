@@ -261,9 +261,9 @@ def variables(api: StepApi, params: list[Param]) -> dict:
                 "field": field_, "settable": settable, "min": lo, "max": hi}
 
     for i in range(n):
-        real.append(var("Real", f"theta{i + 1}", i, f"angle of the {links[i]} link (state; set before "
-                        "initialization to start elsewhere)", "output", "continuous", "exact", "rad",
-                        _num(x0[i]), f"x[{i}]", "fixed"))
+        real.append(var("Real", f"theta{i + 1}", i, f"absolute angle of the {links[i]} link from the "
+                        "downward vertical (state; set it before initialization to start elsewhere)", "output",
+                        "continuous", "exact", "rad", _num(x0[i]), f"x[{i}]", "fixed"))
     for i in range(n):
         real.append(var("Real", f"omega{i + 1}", n + i, f"angular rate of the {links[i]} link (state)", "output",
                         "continuous", "exact", "rad/s", _num(x0[n + i]), f"x[{n + i}]", "fixed"))
