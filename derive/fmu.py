@@ -233,6 +233,16 @@ def _base_units(unit: str) -> list[tuple[str, int]] | None:
     return [(k, v) for k, v in sorted(exps.items()) if v]
 
 
+def _info_fields(api: StepApi) -> dict[str, bool]:
+    """The int fields of the step's info struct, by name: True for one entry per stopper (an array)."""
+    header = api.files[api.header]
+    m = re.search(rf"typedef struct\s*\{{([^{{}}]*)\}}\s*{re.escape(api.prefix)}_info\s*;", header)
+    if not m:
+        raise FmuError(f"{api.header}: no typedef struct {{ ... }} {api.prefix}_info; found")
+    body = re.sub(r"/\*.*?\*/", "", m.group(1), flags=re.DOTALL)
+    return {f.group(1): bool(f.group(2)) for f in re.finditer(r"\bint\s+(\w+)\s*(\[[^\]]*\])?\s*;", body)}
+
+
 def guid(api: StepApi) -> str:
     """The FMU's guid: a name-based UUID of the scene's input hash and the FMU's own templates and step."""
     h = hashlib.sha256(api.input_sha256.encode())
@@ -283,23 +293,36 @@ def variables(api: StepApi, params: list[Param]) -> dict:
         real.append(var("Real", f"u_{joint}", vr, f"joint torque at the {joint} joint, held over a communication "
                         "step", "input", "continuous", None, "N.m", "0.0", f"u[{i}]", "input"))
         vr += 1
-    counters = []
-    updates = []
-    integer.append(var("Integer", "impacts", 0, "impacts since the start", "output", "discrete", None,
-                       field_="impacts"))
-    extra = (("separations", "separations", "ends of sticking since the start", "info.separations"),
-             ("capped", "capped_steps", "calls of the step that reached its event cap", "(info.capped ? 1 : 0)"),
-             ("projected", "projected_steps", "calls of the step that removed a penetration",
-              "(info.projected ? 1 : 0)"))
-    for info_field, name, description, expr in extra:
-        if info_field in api.info:
-            integer.append(var("Integer", name, len(integer), description, "output", "discrete", None, field_=name))
+    info = _info_fields(api)
+    if "impacts" not in info:
+        raise FmuError(f"{api.header}: {api.prefix}_info has no int field 'impacts' (the FMU counts them)")
+    counters, updates = [], []
+    # (info field, output, description, adds: the field's count, else 1 for a call that set the flag)
+    extra = (("impacts", "impacts", "impacts since the start", True),
+             ("separations", "separations", "ends of sticking since the start", True),
+             ("capped", "capped_steps", "calls of the step that reached its event cap", False),
+             ("projected", "projected_steps", "calls of the step that removed a penetration", False))
+    for info_field, name, description, adds in extra:
+        if info_field not in info:
+            continue
+        integer.append(var("Integer", name, len(integer), description, "output", "discrete", None, field_=name))
+        if name != "impacts":
             counters.append(name)
-            updates.append((name, info_field, expr))
+        one = f"info.{info_field}[j]" if info[info_field] else f"info.{info_field}"
+        inc = f"m->s.{name} += {one if adds else f'({one} ? 1 : 0)'};"
+        if info[info_field]:     # one entry per stopper: their sum (a flag: any)
+            inc = (f"for (j = 0; j < sizeof info.{info_field} / sizeof info.{info_field}[0]; j++) "
+                   + (inc if adds else f"if ({one}) {{ m->s.{name} += 1; break; }}"))
+        updates.append(inc)
     booleans = []
-    if "sticking" in api.info:
+    if "sticking" in info:
         booleans.append(var("Boolean", "sticking", 0, "the links are stuck on a stopper (contact state at the end "
-                            "of the last step)", "output", "discrete", None, field_="sticking"))
+                            "of the last step; with several stoppers: on any)", "output", "discrete", None,
+                            field_="sticking"))
+        one = "info.sticking[j]" if info["sticking"] else "info.sticking"
+        set_ = f"if ({one}) m->s.sticking = fmi2True;"
+        updates.append(f"for (j = 0; j < sizeof info.sticking / sizeof info.sticking[0]; j++) {set_}"
+                       if info["sticking"] else set_)
     ordered = real + integer + booleans
     outputs = [i + 1 for i, v in enumerate(ordered) if v["causality"] == "output"]
     initial_unknowns = [i + 1 for i, v in enumerate(ordered) if v["causality"] == "output" and v["initial"] is None]
@@ -310,7 +333,7 @@ def variables(api: StepApi, params: list[Param]) -> dict:
     unit_defs = [{"name": u, "base": _base_units(u.replace(".", " "))} for u in units]
     return {"reals": real, "integers": integer, "booleans": booleans, "variables": ordered, "outputs": outputs,
             "initial_unknowns": initial_unknowns, "units": unit_defs, "counters": counters,
-            "counter_updates": updates, "has_sticking": bool(booleans)}
+            "info_updates": updates, "has_sticking": bool(booleans)}
 
 
 def render(api: StepApi, params: list[Param]) -> dict[str, str]:
