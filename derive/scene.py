@@ -88,7 +88,8 @@ RESERVED = ("ode", "dae_res", "ode_jac", "mass_matrix", "forcing", "mechanical_e
             "effective_inertia", "damping_ratio", "damping", "joint_positions")
 #: the C step's names after the scene's prefix (templates/step.h.jinja; a test reads them from the template)
 STEP_NAMES = ("step", "step_damping", "step_damping_ratio", "step_effective_inertia", "step_energy", "step_event",
-              "step_info", "step_params", "step_params_default", "step_restitution", "step_run", "step_run_stats")
+              "step_info", "step_params", "step_params_default", "step_restitution", "step_run", "step_run_stats",
+              "step_strerror", "step_param_count", "step_param_name", "step_params_size", "step_info_size")
 #: a stopper's parameters that may be free (``<stopper>.<role>``); chi makes the damping ratio xi an argument
 STOPPER_FREE = ("angle", "k", "c", "chi", "r")
 

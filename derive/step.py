@@ -39,6 +39,47 @@ MACHINE_EPSILON = {"double": 2.0**-52, "float": 2.0**-23}
 #: rad: a gap within this of zero is on the stopper (double: the Python rigid mode's START_PENETRATION;
 #: float: a few ulps of an O(1) angle, since delta = theta2 - theta1 - phi_s is rounded to ~6e-8)
 CONTACT_TOLERANCE = {"double": 1e-12, "float": 1e-6}
+#: rad: a start deeper inside a stopper than this is refused (STEP_ERR_PENETRATION), shallower ones projected;
+#: contact_tolerance may be set up to it. Float: ~4 ulps of a 256 rad angle (the state range), so a float state
+#: at the range's end, rounded onto its stopper, is still accepted
+PROJECTION_LIMIT = {"double": 1e-6, "float": 1e-4}
+#: the state and input ranges of the header (STEP_ERR_STATE / STEP_ERR_INPUT outside them): |theta| [rad] (a
+#: double angle of 1024 rad is resolved to 2.3e-13 rad, below the contact tolerance; a float one of 256 rad to
+#: 3e-5 rad, which is the gap's resolution there), |omega| [rad/s], |u| [N m], h [s]
+THETA_MAX = {"double": 1024.0, "float": 256.0}
+OMEGA_MAX = 1e4
+U_MAX = 1e4
+H_MAX = 0.01
+#: a call whose energy T + V rises by more than ENERGY_REL (T + |V|) + ENERGY_ABS (+ the held torques' work)
+#: fails with STEP_ERR_ENERGY. RK4 at h = H_MAX on the paper's leg swinging at 30 rad/s changes the energy by
+#: ~1e-9 of it per call (double); a float energy is rounded to ~1e-7 of T + |V|, so its bound is 64 ulps
+ENERGY_REL = {"double": 1e-6, "float": 64 * 2.0**-23}
+ENERGY_ABS = {"double": 1e-12, "float": 1e-9}
+#: bits of each part of 2 pi in the angle reduction (Cody-Waite: k P1 and k P2 exact for |k| < 2^(mantissa - bits))
+_SPLIT_BITS = {"double": 26, "float": 11}
+
+
+def two_pi_parts(scalar: str) -> tuple[float, float, float]:
+    """2 pi as P1 + P2 + P3, P1 and P2 with ``_SPLIT_BITS`` significant bits each (so k P1 and k P2 are exact in
+    the scalar type for every k = round(theta / 2 pi) within THETA_MAX), P3 the rest rounded to the type."""
+    import mpmath
+
+    mpmath.mp.prec = 200
+    rest = 2 * mpmath.pi
+    parts = []
+    for _ in range(2):
+        e = int(mpmath.floor(mpmath.log(abs(rest), 2)))
+        scale = mpmath.mpf(2) ** (_SPLIT_BITS[scalar] - 1 - e)
+        part = mpmath.floor(rest * scale) / scale
+        parts.append(float(part))
+        rest -= part
+    if scalar == "float":
+        import struct
+
+        parts.append(struct.unpack("f", struct.pack("f", float(rest)))[0])
+    else:
+        parts.append(float(rest))
+    return tuple(parts)
 
 
 def wanted(scene: Scene) -> bool:
@@ -61,6 +102,7 @@ class StepFunctions:
     geometry: tuple[sp.Symbol, ...]   # the free parameters the helpers take (argument g)
     state_inertia: bool               # the effective inertia depends on the configuration (takes x)
     nq: int
+    work: model.FunctionSpec | None = None   # the held torques' work over a change of the angles (inputs only)
 
 
 def ct_angle(scene: Scene) -> sp.Symbol:
@@ -106,17 +148,29 @@ def functions(scene: Scene) -> StepFunctions:
                "free accelerations, M^-1 e, I, e, the stopper torque and the accelerations of the locked links",
                tuple(names))
     gap = spec("gap", (x_arg, *g), [ct.gap, ct.rate()], "gap delta [rad] and its rate [rad/s]", ("delta", "rate"))
-    energy = spec("energy", (x_arg, *g), [energies.kinetic_energy(sm.cs) + energies.potential_energy(sm.cs)],
-                  "T + V [J]", ("energy",))
-    q, v = sm.cs.state[:n], sm.cs.state[n:]
+    energy = spec("energy", (x_arg, *g), [energies.kinetic_energy(sm.cs), energies.potential_energy(sm.cs)],
+                  "T and V [J] (T + V the energy, T + |V| its scale)", ("T", "V"))
+    v = sm.cs.state[n:]
     closing = sum(e[i] * v[i] for i in range(n))
     impact = spec("impact", (x_arg, *g, _CHI), [v[i] - (1 + s.chi) * inertia * closing * w[i] for i in range(n)],
                   "Newton's law at a closing gap: v+ = v - (1 + chi) I (e^T v) M^-1 e",
                   tuple(f"v{i + 1}" for i in range(n)))
-    lock = spec("lock", (x_arg, *g), [*(q[i] - ct.gap * inertia * w[i] for i in range(n)),
-                                      *(v[i] - ct.rate() * inertia * w[i] for i in range(n))],
-                "the state with the gap and its rate removed along M^-1 e (exact for a gap linear in q)",
-                tuple(f"{stem}{i + 1}" for stem in ("q", "v") for i in range(n)))
+    # the gap and its rate come in as arguments: the gap is evaluated on the raw angles, the direction M^-1 e
+    # on the reduced ones (x_arg), and the template adds these changes to the raw state
+    gd, gr = sp.Symbol("gap_delta", real=True), sp.Symbol("gap_rate", real=True)
+    gap_arg = model.Argument("gr", (gd, gr), "the gap [rad] and its rate [rad/s] to remove", ("delta", "rate"),
+                             ("rad", "rad/s"))
+    lock = spec("lock", (x_arg, *g, gap_arg), [*(-gd * inertia * w[i] for i in range(n)),
+                                               *(-gr * inertia * w[i] for i in range(n))],
+                "the change of the state removing the gap delta and its rate along M^-1 e (exact for a gap linear "
+                "in q)", tuple(f"d{stem}{i + 1}" for stem in ("q", "v") for i in range(n)))
+    if inputs:
+        dq = tuple(sp.Symbol(f"dq{i + 1}", real=True) for i in range(n))
+        dq_arg = model.Argument("dq", dq, "change of the angles over the call [rad]", units=("rad",) * n)
+        work = spec("work", (*u, dq_arg), [sum(sm.applied[i] * dq[i] for i in range(n))],
+                    "work of the held joint torques over a change dq of the angles [J]", ("W",))
+    else:
+        work = None
     if scene.legacy:
         inertia_s = spec("inertia", g, [restitution.effective_inertia()],
                          "effective knee inertia at the stopper (eq 20) [kg m^2]", ("I",))
@@ -133,7 +187,7 @@ def functions(scene: Scene) -> StepFunctions:
     pieces = restitution.contact_end(s.xi).args
     taus = tuple(spec(f"tau_{n_}", (_XI,), [expr], f"omega0 t_c, {n_} (eq 18)", ("tau",))
                  for n_, (expr, _) in zip(("under", "near", "over"), pieces, strict=True))
-    return StepFunctions(dyn, gap, energy, inertia_s, impact, lock, damping, taus, geo, not scene.legacy, n)
+    return StepFunctions(dyn, gap, energy, inertia_s, impact, lock, damping, taus, geo, not scene.legacy, n, work)
 
 
 def _print(spec: model.FunctionSpec, scene: Scene, backend: CBackend) -> dict:
@@ -153,16 +207,35 @@ def field_name(name: str) -> str:
 
 
 def _fields(scene: Scene, literal, fns: StepFunctions) -> list[dict]:
-    """The parameter struct after chi, resting_speed and contact_tolerance: every free parameter of the scene
-    with its default (the rigid step reads the geometry ones; k, c, r belong to the compliant model)."""
+    """The parameter struct after chi, resting_speed and contact_tolerance: the free parameters the rigid step
+    reads (its free geometry, in the scene's order), with their defaults, units and valid ranges (the compliant
+    model's k, c, r are not the step's)."""
     values = model.parameter_values(scene)
     out = []
-    for sym in model.free_symbols_of(scene):
-        role = "used by the step" if sym in fns.geometry else "the compliant model's; not used by the rigid step"
-        value = values.get(sym, 1.0 if sym is s.chi else 0.0)
-        out.append({"name": field_name(sym.name), "default": literal(value), "unit": s.unit_of(sym.name),
-                    "doc": role})
+    for sym in fns.geometry:
+        unit = s.unit_of(sym.name)
+        lo, hi, allowed = _field_range(unit)
+        out.append({"name": field_name(sym.name), "default": literal(values.get(sym, 0.0)), "unit": unit,
+                    "doc": allowed, "lo": literal(lo) if lo is not None else None,
+                    "hi": literal(hi) if hi is not None else None, "positive": unit in _POSITIVE_UNITS})
     return out
+
+
+#: units of the free geometry that must be > 0 (masses, lengths, inertias); gravity >= 0; angles within 2 pi
+_POSITIVE_UNITS = {"kg", "m", "kg m^2"}
+#: the largest value any free geometry field may take (a finite bound keeps the step's arithmetic finite)
+GEOMETRY_MAX = 1e6
+
+
+def _field_range(unit: str) -> tuple[float | None, float | None, str]:
+    """(lo, hi, text) of a free geometry field by its unit: lo exclusive for positive quantities."""
+    if unit in _POSITIVE_UNITS:
+        return 0.0, GEOMETRY_MAX, f"0 < value <= {GEOMETRY_MAX:g}"
+    if unit == "rad":
+        return -6.283185307179586, 6.283185307179586, "|value| <= 2 pi"
+    if unit == "m/s^2":
+        return 0.0, 1000.0, "0 <= value <= 1000 (gravity)"
+    return -GEOMETRY_MAX, GEOMETRY_MAX, f"|value| <= {GEOMETRY_MAX:g}"
 
 
 def default_chi(scene: Scene) -> float:
@@ -202,7 +275,7 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
     fns = fns or functions(scene)
     printed = {f.name: _print(f, scene, backend) for f in
                (fns.dynamics, fns.gap, fns.energy, fns.inertia, fns.impact, fns.lock, fns.damping,
-                *fns.tau_branches)}
+                *fns.tau_branches, *((fns.work,) if fns.work is not None else ()))}
     extra = ("c->u, " if scene.inputs else "") + ("c->g, " if fns.geometry else "")
     gextra = "c->g, " if fns.geometry else ""
     opts = scene.step
@@ -221,6 +294,18 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
         "series_half_width": literal(float(restitution.SERIES_HALF_WIDTH)),
         "one_sixth": literal(1.0 / 6.0),
         "eps": literal(MACHINE_EPSILON[backend.scalar]),
+        "projection_limit": literal(PROJECTION_LIMIT[backend.scalar]),
+        "theta_max": literal(THETA_MAX[backend.scalar]), "omega_max": literal(OMEGA_MAX), "u_max": literal(U_MAX),
+        "h_max": literal(H_MAX), "energy_rel": literal(ENERGY_REL[backend.scalar]),
+        "energy_abs": literal(ENERGY_ABS[backend.scalar]),
+        "two_pi": [literal(v) for v in two_pi_parts(backend.scalar)],
+        "inv_two_pi": literal(1.0 / (2.0 * 3.141592653589793)),
+        "bits": 64 if backend.scalar == "double" else 32,
+        "exponent_mask": "0x7ff0000000000000u" if backend.scalar == "double" else "0x7f800000u",
+        "params": ["chi", "resting_speed", "contact_tolerance", *(fl["name"] for fl in _fields(scene, literal, fns))],
+        "nc": len(scene.stoppers),
+        "text": {"h_max": f"{H_MAX:g}", "theta_max": f"{THETA_MAX[backend.scalar]:g}", "omega_max": f"{OMEGA_MAX:g}",
+                 "u_max": f"{U_MAX:g}", "projection_limit": f"{PROJECTION_LIMIT[backend.scalar]:g}"},
     }
     out = {}
     for tname, fname in (("step.h.jinja", names["header"]), ("step.c.jinja", names["source"])):
@@ -233,8 +318,7 @@ def describe(scene: Scene, backends_: list[CBackend], fns: StepFunctions | None 
     if not wanted(scene):
         return {}
     fns = fns or functions(scene)
-    free = [field_name(sym.name) for sym in model.free_symbols_of(scene)]
-    fields = ["chi", "resting_speed", "contact_tolerance", *free]
+    fields = ["chi", "resting_speed", "contact_tolerance", *(field_name(sym.name) for sym in fns.geometry)]
     return {
         "builds": {b.scalar: {**build_names(b.prefix(scene.ident)), "prefix": f"{b.prefix(scene.ident)}_step"}
                    for b in backends_},
@@ -243,4 +327,14 @@ def describe(scene: Scene, backends_: list[CBackend], fns: StepFunctions | None 
         "substeps": scene.step.substeps, "max_events": scene.step.max_events,
         "info": ["impacts", "separations", "sticking", "capped", "projected", "t_impact", "v_before", "v_after",
                  "energy_after"],
+        "nq": fns.nq, "nc": len(scene.stoppers),
+        # the header's ranges and bounds by scalar type (STEP_ERR_H, _STATE, _INPUT, _PENETRATION, _ENERGY)
+        "ranges": {b.scalar: {"h_max": H_MAX, "theta_max": THETA_MAX[b.scalar], "omega_max": OMEGA_MAX,
+                              "u_max": U_MAX, "projection_limit": PROJECTION_LIMIT[b.scalar],
+                              "contact_tolerance": CONTACT_TOLERANCE[b.scalar],
+                              "energy_rel": ENERGY_REL[b.scalar], "energy_abs": ENERGY_ABS[b.scalar]}
+                   for b in backends_},
+        "return_codes": {"OK": 0, "CAPPED": 1, "PROJECTED": 2, "ERR_NULL": -1, "ERR_H": -2, "ERR_STATE": -3,
+                         "ERR_INPUT": -4, "ERR_PARAMS": -5, "ERR_PENETRATION": -6, "ERR_RESULT": -7,
+                         "ERR_ENERGY": -8},
     }

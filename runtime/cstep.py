@@ -33,6 +33,9 @@ class StepImpact:
 
 #: the event kinds of the host build's log (``<PREFIX>_STEP_EVENT_*``)
 IMPACT, IMPACT_STICK, STICK, SEPARATION = 1, 2, 3, 4
+#: the step's return codes (``<PREFIX>_STEP_*`` in the header): OK, the warning bits, the errors
+OK, CAPPED, PROJECTED = 0, 1, 2
+ERR_NULL, ERR_H, ERR_STATE, ERR_INPUT, ERR_PARAMS, ERR_PENETRATION, ERR_RESULT, ERR_ENERGY = range(-1, -9, -1)
 
 
 class RunStats(ctypes.Structure):
@@ -50,7 +53,8 @@ class Trace:
     the run stopped early); ``events`` is a structured array with the fields of ``<prefix>_step_event`` (kind,
     t [s], x_before, x_after, v_before, v_after [rad/s], energy_before, energy_after [J]); ``steps`` were taken;
     ``capped`` and ``projected`` count the steps that hit the event cap or removed a penetration. ``failed``:
-    the step from ``t[-1]`` met or made a non-finite state (``x[-1]`` is the last good one); ``interrupted``:
+    the step from ``t[-1]`` returned an error (``status``, its ``<PREFIX>_STEP_ERR_*`` code; ``x[-1]`` is the
+    last good state); ``interrupted``:
     the signal's name when ``interrupt`` stopped the run between blocks, else None."""
 
     t: np.ndarray
@@ -61,6 +65,7 @@ class Trace:
     projected: int
     failed: bool
     interrupted: str | None = None
+    status: int = 0
 
 
 class CStep:
@@ -89,6 +94,9 @@ class CStep:
         self.inputs = tuple(spec["inputs"])
         #: the state's size (2 x the links) and whether the effective inertia depends on the configuration
         self.nx = int(spec["nx"])
+        #: the header's valid ranges and bounds of this build (h_max [s], theta_max [rad], omega_max [rad/s], u_max
+        #: [N m], projection_limit [rad], energy_rel, energy_abs [J]); empty for a manifest from before them
+        self.ranges = dict(spec.get("ranges", {}).get(c_type, {}))
         self.state_inertia = bool(spec.get("state_inertia", False))
         scalar = _SCALARS[c_type]
         self._scalar, self._dtype = scalar, np.float64 if c_type == "double" else np.float32
@@ -120,6 +128,16 @@ class CStep:
         self._energy.argtypes = [ctypes.POINTER(self.Params), arr]
         self._default = getattr(self.lib, f"{prefix}_params_default")
         self._default.argtypes = [ctypes.POINTER(self.Params)]
+        self._strerror = getattr(self.lib, f"{prefix}_strerror")
+        self._strerror.restype = ctypes.c_char_p
+        self._strerror.argtypes = [ctypes.c_int]
+        # the struct layouts as the library has them: a manifest out of step with the build is refused here
+        for what, struct in (("params", self.Params), ("info", self.Info)):
+            size = getattr(self.lib, f"{prefix}_{what}_size")
+            size.restype = ctypes.c_ulong
+            if size() != ctypes.sizeof(struct):
+                raise SettingError(f"scene {self.scene!r}: the step's {what} struct has {size()} bytes, the "
+                                   f"manifest's fields {ctypes.sizeof(struct)}: regenerate (selfimpact generate)")
         self.reset()
         self.info = self.Info()
         self._x = (scalar * self.nx)()
@@ -153,12 +171,17 @@ class CStep:
                 raise SettingError(f"step of {self.scene!r} has no parameter {name!r} (it has: {', '.join(names)})")
             setattr(self.params, name, float(value))
 
+    def strerror(self, rc: int) -> str:
+        """The step's name of a return code (``<prefix>_strerror``, with the build's ranges in numbers)."""
+        return self._strerror(int(rc)).decode()
+
     def energy(self, x) -> float:
         """T + V [J] of the rigid model at x (a buffer of its own: safe beside a run in another thread)."""
         return float(self._energy(ctypes.byref(self.params), (self._scalar * self.nx)(*[float(v) for v in x])))
 
     def step(self, x, h: float, u=None) -> tuple[np.ndarray, int]:
-        """One call: (x_next, return code: 0, 1 at the event cap, -1 bad input); details in ``self.info``."""
+        """One call: (x_next, return code: OK 0, an OR of the warning bits CAPPED 1 and PROJECTED 2, or a negative
+        ERR_* with x_next = x; ``strerror`` names it); details in ``self.info``."""
         self._x[:] = [float(v) for v in x]
         if self.inputs:
             self._u[:] = [0.0] * len(self.inputs) if u is None else [float(v) for v in u]
@@ -168,7 +191,8 @@ class CStep:
         return np.array(self._x[:], dtype=np.float64), int(rc)
 
     def run(self, x0, t_end: float, h: float, u=None) -> tuple[np.ndarray, np.ndarray, list[StepImpact]]:
-        """Fixed steps of h from t = 0 to t_end: sample times (n,), states (n, NX) and every impact."""
+        """Fixed steps of h from t = 0 to t_end: sample times (n,), states (n, NX) and every impact. A call
+        returning an error raises SettingError naming it and the step."""
         steps = int(round(t_end / h))
         xs = np.empty((steps + 1, self.nx))
         xs[0] = x0
@@ -187,7 +211,10 @@ class CStep:
             call = functools.partial(self._step, p, x, hs, x, info)
         rec = self.info
         for k in range(steps):
-            call()
+            rc = call()
+            if rc < 0:
+                raise SettingError(f"CStep.run: the step from t = {k * h:.9g} s failed: {self.strerror(rc)} "
+                                   f"(return code {rc}; state {', '.join(f'{v:.10g}' for v in view)})")
             xs[k + 1] = view
             if rec.impacts:
                 for i in range(min(rec.impacts, self.max_events)):
@@ -278,7 +305,7 @@ class CStep:
         events["t"][logged:] += steps * h      # the tail step's events, logged from its own start
         events["t"] += t0
         return Trace(np.concatenate(t), np.concatenate(states), events, k, int(st.capped), int(st.projected),
-                     st.status < 0, interrupted)
+                     st.status < 0, interrupted, int(st.status))
 
     def _check_trace(self, h, t_end, every) -> None:
         if self._run is None:

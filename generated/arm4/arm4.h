@@ -5,7 +5,7 @@
  * State x[8]: theta1 .. theta4 [rad], omega1 .. omega4 [rad/s].
  * Free parameters p[4]: elbow.xi, elbow.k, wrist.xi, wrist.k.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 4f2e554436c7d1ee0ed89a87761900624836996f989f3eba724c6eac742fb1f5; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 db9f492ebdfa49bdb7847cebe31a49321f2fe839c2c242f25d86113a6b7a69ea; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_H
 #define SELFIMPACT_ARM4_H

@@ -13,7 +13,19 @@
  * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
  * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
- * Scalar type: double. Scene input sha256 0abd0b2894168e59d5f08d3a296b4ec245f78a3eaa107d313aead45f701470b5; selfimpact 0.1.0.
+ *
+ * Conventions: theta_i is link i's absolute angle [rad] from the downward vertical, positive forward; the state
+ * is kept unwrapped (theta is never reduced in x), while the model's trigonometry takes the angles reduced to
+ * (-pi, pi] (the model is 2 pi-periodic in each), so a call's cost does not depend on |theta|. The stopper's gap
+ * delta (linear in the angles, evaluated on the raw ones) is < 0 open, 0 on the stopper, > 0 inside it
+ * (penetration); its rate > 0 is closing. Valid inputs: 0 < h <= EMBEDDED_STEP_H_MAX,
+ * |theta_i| <= EMBEDDED_STEP_THETA_MAX, |omega_i| <= EMBEDDED_STEP_OMEGA_MAX, |u_i| <= EMBEDDED_STEP_U_MAX,
+ * delta <= EMBEDDED_STEP_PROJECTION_LIMIT, and the params fields within the ranges given at each field.
+ * Return codes: EMBEDDED_STEP_OK, or an OR of the warning bits EMBEDDED_STEP_CAPPED and
+ * EMBEDDED_STEP_PROJECTED (x_next valid), or a negative EMBEDDED_STEP_ERR_* (x_next = x, info reports
+ * no events); embedded_step_strerror names each. The NaN/inf checks test the bits, so they hold under
+ * -ffast-math.
+ * Scalar type: double. Scene input sha256 e8d0b57aeb8fac540b54c185916a00fbee943a5d0241547ff815237fbf2e39f5; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_STEP_H
 #define SELFIMPACT_EMBEDDED_STEP_H
@@ -23,15 +35,44 @@ extern "C" {
 #endif
 
 #define EMBEDDED_STEP_NX 4
+#define EMBEDDED_STEP_NQ 2
+#define EMBEDDED_STEP_NU 2
+#define EMBEDDED_STEP_NC 1               /* stoppers */
 #define EMBEDDED_STEP_MAX_EVENTS 8
 #define EMBEDDED_STEP_SUBSTEPS 1
+#define EMBEDDED_STEP_VERSION "0.1.0"
+#define EMBEDDED_STEP_INPUT_HASH "e8d0b57aeb8fac540b54c185916a00fbee943a5d0241547ff815237fbf2e39f5"
+
+/* valid ranges (outside them: EMBEDDED_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
+#define EMBEDDED_STEP_H_MAX 0.01                  /* [s] */
+#define EMBEDDED_STEP_THETA_MAX 1024.0          /* |theta_i| [rad] */
+#define EMBEDDED_STEP_OMEGA_MAX 10000.0          /* |omega_i| [rad/s] */
+#define EMBEDDED_STEP_U_MAX 10000.0                  /* |u_i| [N m] */
+#define EMBEDDED_STEP_PROJECTION_LIMIT 1e-06  /* [rad]: a deeper start is refused, a shallower one projected */
+/* the energy bound of EMBEDDED_STEP_ERR_ENERGY: T + V may rise by at most ENERGY_REL (T + |V|) + ENERGY_ABS
+ * [J] in a call beyond the held torques' work (rounding and RK4's error) */
+#define EMBEDDED_STEP_ENERGY_REL 1e-06
+#define EMBEDDED_STEP_ENERGY_ABS 1e-12
+
+/* return codes */
+#define EMBEDDED_STEP_OK 0
+#define EMBEDDED_STEP_CAPPED 1               /* warning bit: the event cap was reached (state valid) */
+#define EMBEDDED_STEP_PROJECTED 2            /* warning bit: a penetration above contact_tolerance removed */
+#define EMBEDDED_STEP_ERR_NULL (-1)          /* p, x or x_next NULL (or u) */
+#define EMBEDDED_STEP_ERR_H (-2)             /* h not finite, <= 0 or > EMBEDDED_STEP_H_MAX */
+#define EMBEDDED_STEP_ERR_STATE (-3)         /* x not finite or outside the ranges above */
+#define EMBEDDED_STEP_ERR_INPUT (-4)         /* u not finite or outside |u| <= EMBEDDED_STEP_U_MAX */
+#define EMBEDDED_STEP_ERR_PARAMS (-5)        /* a params field NaN or outside its range */
+#define EMBEDDED_STEP_ERR_PENETRATION (-6)   /* x inside the stopper deeper than EMBEDDED_STEP_PROJECTION_LIMIT */
+#define EMBEDDED_STEP_ERR_RESULT (-7)        /* the step produced a non-finite state */
+#define EMBEDDED_STEP_ERR_ENERGY (-8)        /* the energy rose beyond the bound above */
 
 /* Parameters of the step, with the scene's defaults (embedded_step_params_default or
  * EMBEDDED_STEP_PARAMS_DEFAULT). */
 typedef struct {
     double chi;                /* restitution of the rigid impact law, 0 <= chi <= 1 [1] (default 0.8) */
-    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks [rad/s] */
-    double contact_tolerance;  /* |gap| below this is on the stopper [rad] */
+    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s] */
+    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= EMBEDDED_STEP_PROJECTION_LIMIT [rad] */
 } embedded_step_params;
 
 #define EMBEDDED_STEP_PARAMS_DEFAULT { 0.8, 1e-05, 1e-12 }
@@ -52,9 +93,8 @@ typedef struct {
 /* Fill p with the scene's defaults. */
 void embedded_step_params_default(embedded_step_params *p);
 
-/* Advance x by h > 0 [s] into x_next (x_next may alias x); info may be NULL.
- * Returns 0, 1 when the event cap was reached, -1 on bad input (h <= 0 or not finite, x not finite:
- * x_next = x). */
+/* Advance x by h [s] into x_next (x_next may alias x); info may be NULL. Returns EMBEDDED_STEP_OK, an OR of
+ * the warning bits, or a negative EMBEDDED_STEP_ERR_* (x_next = x, info reports no events). */
 int embedded_step(const embedded_step_params *p, const double x[4], const double u[2], double h,
     double x_next[4], embedded_step_info *info);
 
@@ -80,19 +120,29 @@ typedef struct {
     long capped;     /* in/out: calls that reached EMBEDDED_STEP_MAX_EVENTS */
     long projected;  /* in/out: calls that removed a penetration above contact_tolerance */
     int sticking;    /* in/out: the links were stuck at the end of the last step */
-    int status;      /* out: -1 when step k (the index returned) met or made a non-finite state */
+    int status;      /* out: 0, or the EMBEDDED_STEP_ERR_* of step k (the index returned), which was refused */
 } embedded_step_run_stats;
 
 /* Steps k = k0 .. k1-1 of h from x (updated in place). After each step k with (k+1) % every == 0 the state is
  * written to xs[4 ((k+1)/every - 1 - k0/every) ...]; events are appended to ev (capacity max_events) and
  * counted in st. Returns the step index reached: k1; or earlier when ev has no room for one more step's
  * events (max_events + 1 at most: grow it and call again from there; a capacity below that never
- * advances); or the index of a step that met or made a non-finite state (st->status = -1, x and the log as
- * before that step). -1 on bad arguments (a NULL pointer, h <= 0 or not finite, every <= 0, k1 < k0 < 0,
- * st->events outside 0..max_events). */
+ * advances); or the index of a step that failed (st->status = its EMBEDDED_STEP_ERR_*, x and the log as
+ * before that step). -1 on bad arguments (a NULL pointer, h, params or u refused by embedded_step, every <= 0,
+ * k1 < k0 < 0, st->events outside 0..max_events). */
 long embedded_step_run(const embedded_step_params *p, double x[4], const double u[2], double h, long k0, long k1,
     long every, double *xs, embedded_step_event *ev, long max_events, embedded_step_run_stats *st);
 #endif
+
+/* The name of a return code (warning bits included). */
+const char *embedded_step_strerror(int rc);
+
+/* The params struct's fields: how many, the i-th's name (NULL outside 0..count-1), and the sizes of the
+ * params and info structs [bytes] (a binding checks its layout with them). */
+int embedded_step_param_count(void);
+const char *embedded_step_param_name(int i);
+unsigned long embedded_step_params_size(void);
+unsigned long embedded_step_info_size(void);
 
 /* Mechanical energy T + V of the rigid model [J]. */
 double embedded_step_energy(const embedded_step_params *p, const double x[4]);

@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 0abbf0c9833cb61d5e751b903c2eaf8ccb32dcc95839ee2aa36dcc53ff26a48f; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 160ec384111b30df1d63d10975ea54b9dfc7b19129e7d48824be90bee910a19e; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

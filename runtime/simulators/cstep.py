@@ -69,8 +69,9 @@ class CStepSimulator:
         if tr.failed:
             t_next = min(float(t[-1]) + h, float(t_end))
             failure = Failure(float(t[-1]), x[-1].copy(), t_next,
-                              f"the C step met or made a non-finite state in the step from t = {t[-1]:.9g} s to "
-                              f"{t_next:.9g} s (the state blew up: a start too fast for the step h = {h:g} s?)")
+                              f"the C step failed in the step from t = {t[-1]:.9g} s to {t_next:.9g} s: "
+                              f"{cs.strerror(tr.status)} (return code {tr.status}; a state too fast for the "
+                              f"step h = {h:g} s?)")
         elif tr.interrupted is not None:
             failure = Failure(float(t[-1]), x[-1].copy(), float(t[-1]), f"interrupted by {tr.interrupted}")
         # samples every dt_out plus both sides of each event, in time order

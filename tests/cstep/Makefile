@@ -1,6 +1,8 @@
 # Plain-C tests of the generated rigid-impact steps against the golden vectors (tests/data/cstep/).
 #   make [BUILD=dir] check              every build: plain, ASan+UBSan, and valgrind when installed
-#   make check-embedded_f32-plain       one build, one variant (variants: plain asan valgrind)
+#   make check-embedded_f32-plain       one build, one variant (variants: plain fine asan valgrind)
+#   check-<build>-fine runs the rigid reference at H_FINE = 1e-4 s: the float builds must converge below 1 ms too
+#   (a float chatter once went on for thousands of calls at h <= 3e-4 s instead of coming to rest)
 # Tolerances (stated in bench/CSTEP_RESULTS.md):
 #   rigid reference, double: impact times 1e-6 s, energy after each impact 1e-6 J (the issue's targets);
 #   rigid reference, float:  2e-5 s and 2e-6 J -- a float angle near 1 rad is resolved to 6e-8 rad and the
@@ -20,6 +22,7 @@ CFLAGS_COMMON := -std=c99 -O2 -g -Wall -Wextra -Werror -pedantic -Wshadow -Wdoub
 ASAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 VALGRIND ?= valgrind
 H ?= 1e-3
+H_FINE ?= 1e-4
 
 TOL_double := 1e-6 1e-6
 TOL_float := 2e-5 2e-6
@@ -37,9 +40,9 @@ inputs_flag = $(if $(filter 0,$(call arg,4,$(1))),,-DSTEP_INPUTS=$(call arg,4,$(
 defs = -I$(GEN)/$(call arg,1,$(1)) -DSTEP_H='"$(1)_step.h"' -DPREFIX=$(1) -DPREFIX_MACRO=$(call arg,2,$(1)) \
        -DSCALAR=$(call arg,3,$(1)) $(call inputs_flag,$(1))
 
-.PHONY: check $(foreach b,$(BUILDS),check-$(b)-plain check-$(b)-asan check-$(b)-valgrind)
+.PHONY: check $(foreach b,$(BUILDS),check-$(b)-plain check-$(b)-fine check-$(b)-asan check-$(b)-valgrind)
 
-check: $(foreach b,$(BUILDS),check-$(b)-plain check-$(b)-asan check-$(b)-valgrind)
+check: $(foreach b,$(BUILDS),check-$(b)-plain check-$(b)-fine check-$(b)-asan check-$(b)-valgrind)
 
 $(BUILD):
 	mkdir -p $@
@@ -52,6 +55,8 @@ $(BUILD)/test_$(1)_asan: $(SRC) $(GEN)/$(call arg,1,$(1))/$(1)_step.c $(GEN)/$(c
 check-$(1)-plain: $(BUILD)/test_$(1)
 	$$< $(DATA)/rigid.txt $(H) $(TOL_$(call arg,3,$(1))) 0.05
 	$$< $(DATA)/compliant.txt $(H) $(TOL_COMPLIANT) 0.1
+check-$(1)-fine: $(BUILD)/test_$(1)
+	$$< $(DATA)/rigid.txt $(H_FINE) $(TOL_$(call arg,3,$(1))) 0.05
 check-$(1)-asan: $(BUILD)/test_$(1)_asan
 	$$< $(DATA)/rigid.txt $(H) $(TOL_$(call arg,3,$(1))) 0.05
 	$$< $(DATA)/compliant.txt $(H) $(TOL_COMPLIANT) 0.1

@@ -40,6 +40,18 @@ def test_step_matches_golden_vectors(tmp_path, build):
     assert _ok_lines(out) == 2 * CASES, out
 
 
+@pytest.mark.parametrize("build", BUILDS)
+def test_step_converges_below_a_millisecond(tmp_path, build):
+    # h = 1e-4 s against the rigid reference with the same tolerances, no error return and no impact that does
+    # not close (the float build at 1e-4 s recorded 21 zero-impulse impacts at chi = 0.3 and chattered instead of
+    # sticking); test_step.c checks both for every call
+    out = _make(tmp_path, f"check-{build}-fine")
+    assert _ok_lines(out) == CASES, out
+    sticking = [int(m.group(1)) for m in re.finditer(r"chi=0\.3 .*stick-steps (\d+)", out)]
+    # the chatter comes to rest: ~5400..6900 of the 20000 calls end stuck at chi = 0.3 (double and float alike)
+    assert len(sticking) == 3 and min(sticking) > 4000, out
+
+
 @pytest.mark.parametrize("build", [pytest.param(b, marks=pytest.mark.slow) if b.startswith("paper") else b
                                    for b in BUILDS])
 def test_step_under_asan_ubsan(tmp_path, build):

@@ -5,7 +5,9 @@
  *   every reference impact closing faster than VMIN [rad/s] must have a step impact within TOL_T [s]
  *   whose energy after it is within TOL_E [J] of the reference's, and the step must have no other impact
  *   closing faster than 2 VMIN; the energy at the end of every step must never rise above the start by
- *   more than TOL_E. Prints one line per case with the worst errors; exit 0 when all pass.
+ *   more than TOL_E; every call must return a non-negative code (no error) and every impact the step reports
+ *   must close (v_before > 0: no zero-impulse impacts). Prints one line per case with the worst errors; exit 0
+ *   when all pass.
  * The comparison stops at the reference's first impact with a closing speed <= 0: the Python rigid mode
  * records such non-physical impacts at the end of some chatter cascades and after some separations (the
  * gap found positive by rounding right after an event), and its trajectory is not a reference after it. */
@@ -58,7 +60,7 @@ static int read_case(FILE *f, ref_case *c)
 typedef struct {
     int n;
     double t[4 * MAX_IMPACTS], vb[4 * MAX_IMPACTS], e[4 * MAX_IMPACTS];
-    int capped, sticking_steps, projected, max_events;
+    int capped, sticking_steps, projected, max_events, errors, first_error, not_closing;
     double energy_rise;
 } run_out;
 
@@ -81,12 +83,18 @@ static void run(const ref_case *c, double h, run_out *o)
     for (k = 0; k < steps; ++k) {
         const double t0 = (double)k * h;
         double e;
+        int rc;
 #ifdef STEP_INPUTS
-        FN(_step)(&p, x, u, (real)h, x, &info);
+        rc = FN(_step)(&p, x, u, (real)h, x, &info);
 #else
-        FN(_step)(&p, x, (real)h, x, &info);
+        rc = FN(_step)(&p, x, (real)h, x, &info);
 #endif
+        if (rc < 0) {
+            if (!o->errors) o->first_error = rc;
+            o->errors++;
+        }
         for (i = 0; i < info.impacts && i < STEP_MAX; ++i) {
+            if (!(info.v_before[i] > 0)) o->not_closing++;
             if (o->n < 4 * MAX_IMPACTS) {
                 o->t[o->n] = t0 + (double)info.t_impact[i];
                 o->vb[o->n] = (double)info.v_before[i];
@@ -150,11 +158,14 @@ int main(int argc, char **argv)
                 if (fabs(o->t[j] - c->t[i]) < best) best = fabs(o->t[j] - c->t[i]);
             if (best > tol_t) ++extra;
         }
-        ok = matched == wanted && extra == 0 && worst_t <= tol_t && worst_e <= tol_e && o->energy_rise <= tol_e;
+        ok = matched == wanted && extra == 0 && worst_t <= tol_t && worst_e <= tol_e && o->energy_rise <= tol_e
+             && o->errors == 0 && o->not_closing == 0;
         printf("%-6s chi=%-6g h=%g impacts ref %d (>%g rad/s: %d) step %d matched %d extra %d "
-               "max|dt| %.3e s max|dE| %.3e J rise %.3e J up to %.4f s capped %d stick-steps %d projected %d max-events %d %s\n",
+               "max|dt| %.3e s max|dE| %.3e J rise %.3e J up to %.4f s capped %d stick-steps %d projected %d max-events %d "
+               "errors %d (first %d) not-closing %d %s\n",
                c->name, c->chi, h, c->n, vmin, wanted, o->n, matched, extra, worst_t, worst_e, o->energy_rise, horizon,
-               o->capped, o->sticking_steps, o->projected, o->max_events, ok ? "ok" : "FAIL");
+               o->capped, o->sticking_steps, o->projected, o->max_events, o->errors, o->first_error, o->not_closing,
+               ok ? "ok" : "FAIL");
         if (!ok) status = 1;
         ++cases;
     }

@@ -1,0 +1,57 @@
+"""The generated C step's contract (tests/cstep/test_step_contract.c), per build, with and without -ffast-math:
+every return code provoked (NULL arguments, h, the state, the inputs, every params field NaN and the documented
+ranges, a penetration beyond the projection limit, an energy gain), x_next = x bit for bit and no events on every
+error, strerror naming each code, the params and info struct sizes; and the angle reduction: 300 calls of 1 ms
+from theta + 2 pi k land 2 pi k from those at k = 0 with the same impacts, for k = 1, 2, 4, ... up to the
+header's THETA_MAX. PERIOD_TOL: double 1e-9 (the raw angles near 2 pi k carry ulp(2 pi k) ~ 1e-13 rad of
+rounding per call, chaotic growth over 0.3 s keeps it far below); float 2e-2 (a float angle of ~200 rad is resolved
+to 1.5e-5 rad, and each call's RK4 increment of ~3e-3 rad is rounded to it: 300 such roundings walk to ~1e-3 rad,
+and the rates follow through the impacts)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+GEN = HERE.parents[1] / "generated"
+#: (build prefix, scene folder, scalar): the paper's leg without and with inputs (embedded has two torques)
+BUILDS = (("paper", "paper", "double"), ("paper_f32", "paper", "float"), ("embedded", "embedded", "double"),
+          ("embedded_f32", "embedded", "float"))
+PERIOD_TOL = {"double": 1e-9, "float": 2e-2}
+
+
+def _build(tmp_path: Path, prefix: str, folder: str, scalar: str, fast: bool) -> Path:
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler (cc)")
+    spec = json.loads((GEN / folder / "manifest.json").read_text())["step"]
+    inputs = len(spec["inputs"])
+    out = tmp_path / f"contract_{prefix}{'_fast' if fast else ''}"
+    cmd = ["cc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wshadow", "-Wdouble-promotion",
+           *(["-ffast-math"] if fast else []), f"-I{GEN / folder}", f"-DSTEP_H=\"{prefix}_step.h\"",
+           f"-DPREFIX={prefix}", f"-DPREFIX_MACRO={prefix.upper()}",
+           f"-DSCALAR={scalar}", "-DX_OPEN={0.3,-0.6,3.0,0.0}", "-DOPEN_GAP=-0.9", "-DGAP_PLUS={0,1,0,0}",
+           f"-DPERIOD_TOL={PERIOD_TOL[scalar]!r}", *([f"-DSTEP_INPUTS={inputs}"] if inputs else []),
+           str(HERE / "test_step_contract.c"), str(GEN / folder / f"{prefix}_step.c"), "-lm", "-o", str(out)]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    assert done.returncode == 0, f"{' '.join(cmd)}\n{done.stderr}"
+    return out
+
+
+@pytest.mark.parametrize("fast", [False, True], ids=["plain", "fast-math"])
+@pytest.mark.parametrize("prefix, folder, scalar", BUILDS)
+def test_step_contract(tmp_path, prefix, folder, scalar, fast):
+    exe = _build(tmp_path, prefix, folder, scalar, fast)
+    done = subprocess.run([str(exe)], capture_output=True, text=True)
+    lines = done.stdout.splitlines()
+    assert done.returncode == 0 and lines[-1] == "0 failure(s)", done.stdout + done.stderr
+    names = {line.split()[0] for line in lines[:-1]}
+    # every check ran (the params' NaN checks one per field of the manifest)
+    params = json.loads((GEN / folder / "manifest.json").read_text())["step"]["params"]
+    assert {f"param_nan_{n}" for n in params} <= names
+    assert {"null_p", "h_nan", "x_nan", "theta_range", "penetration_refused", "penetration_projected",
+            "energy_gain_refused", "strerror", "periodic"} <= names
