@@ -25,7 +25,7 @@
  * EMBEDDED_F32_STEP_PROJECTED (x_next valid), or a negative EMBEDDED_F32_STEP_ERR_* (x_next = x, info reports
  * no events); embedded_f32_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: float. Scene input sha256 e8d0b57aeb8fac540b54c185916a00fbee943a5d0241547ff815237fbf2e39f5; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 9ebf534ac368e389f0aec4c37a6b477f3a7b07a3366d7bd1537c1f5b24858db6; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H
@@ -41,7 +41,7 @@ extern "C" {
 #define EMBEDDED_F32_STEP_MAX_EVENTS 8
 #define EMBEDDED_F32_STEP_SUBSTEPS 1
 #define EMBEDDED_F32_STEP_VERSION "0.1.0"
-#define EMBEDDED_F32_STEP_INPUT_HASH "e8d0b57aeb8fac540b54c185916a00fbee943a5d0241547ff815237fbf2e39f5"
+#define EMBEDDED_F32_STEP_INPUT_HASH "9ebf534ac368e389f0aec4c37a6b477f3a7b07a3366d7bd1537c1f5b24858db6"
 
 /* valid ranges (outside them: EMBEDDED_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_F32_STEP_H_MAX 0.01f                  /* [s] */

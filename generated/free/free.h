@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 7716bec52d545084aa53ed3eaac6121c69b6219694e82bb1ecdd8741e3cf264f; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 543d25b7b1961254c52ec2e0f46b764bf4c397c87f1789ed3f3020ec14f7dfc9; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

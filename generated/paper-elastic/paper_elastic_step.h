@@ -24,7 +24,7 @@
  * PAPER_ELASTIC_STEP_PROJECTED (x_next valid), or a negative PAPER_ELASTIC_STEP_ERR_* (x_next = x, info reports
  * no events); paper_elastic_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 06160fc9842690f0ccd1f9bfeb4bcf3befee6a5a183fe658db228d00fde0d32b; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 fcf0507a63798e97a4c324495715b47663b2db6d0a1ed92b3c97ee2e01cec77e; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -40,7 +40,7 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_MAX_EVENTS 8
 #define PAPER_ELASTIC_STEP_SUBSTEPS 1
 #define PAPER_ELASTIC_STEP_VERSION "0.1.0"
-#define PAPER_ELASTIC_STEP_INPUT_HASH "06160fc9842690f0ccd1f9bfeb4bcf3befee6a5a183fe658db228d00fde0d32b"
+#define PAPER_ELASTIC_STEP_INPUT_HASH "fcf0507a63798e97a4c324495715b47663b2db6d0a1ed92b3c97ee2e01cec77e"
 
 /* valid ranges (outside them: PAPER_ELASTIC_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_ELASTIC_STEP_H_MAX 0.01                  /* [s] */

@@ -24,7 +24,7 @@
  * PAPER_STEP_PROJECTED (x_next valid), or a negative PAPER_STEP_ERR_* (x_next = x, info reports
  * no events); paper_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 8c933e1bb659962c8da25ed93b5e237928ffbb129ec19421202d8c58aa42039a; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 eba84161c67e838706c586201d25c8eb1ff28826d0b71d9c3d53a0ecd079ceea; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_STEP_H
 #define SELFIMPACT_PAPER_STEP_H
@@ -40,7 +40,7 @@ extern "C" {
 #define PAPER_STEP_MAX_EVENTS 8
 #define PAPER_STEP_SUBSTEPS 1
 #define PAPER_STEP_VERSION "0.1.0"
-#define PAPER_STEP_INPUT_HASH "8c933e1bb659962c8da25ed93b5e237928ffbb129ec19421202d8c58aa42039a"
+#define PAPER_STEP_INPUT_HASH "eba84161c67e838706c586201d25c8eb1ff28826d0b71d9c3d53a0ecd079ceea"
 
 /* valid ranges (outside them: PAPER_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_STEP_H_MAX 0.01                  /* [s] */

@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 160ec384111b30df1d63d10975ea54b9dfc7b19129e7d48824be90bee910a19e; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 5a9e3c1fe2757ce3a123ccbdd5c78d3428384aec5a6c4f318010b88d03da4173; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

@@ -25,7 +25,7 @@
  * SWING_STEP_PROJECTED (x_next valid), or a negative SWING_STEP_ERR_* (x_next = x, info reports
  * no events); swing_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 160ec384111b30df1d63d10975ea54b9dfc7b19129e7d48824be90bee910a19e; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 5a9e3c1fe2757ce3a123ccbdd5c78d3428384aec5a6c4f318010b88d03da4173; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
@@ -41,7 +41,7 @@ extern "C" {
 #define SWING_STEP_MAX_EVENTS 8
 #define SWING_STEP_SUBSTEPS 1
 #define SWING_STEP_VERSION "0.1.0"
-#define SWING_STEP_INPUT_HASH "160ec384111b30df1d63d10975ea54b9dfc7b19129e7d48824be90bee910a19e"
+#define SWING_STEP_INPUT_HASH "5a9e3c1fe2757ce3a123ccbdd5c78d3428384aec5a6c4f318010b88d03da4173"
 
 /* valid ranges (outside them: SWING_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define SWING_STEP_H_MAX 0.01                  /* [s] */
