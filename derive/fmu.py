@@ -320,9 +320,12 @@ def variables(api: StepApi, params: list[Param]) -> dict:
                             "of the last step; with several stoppers: on any)", "output", "discrete", None,
                             field_="sticking"))
         one = "info.sticking[j]" if info["sticking"] else "info.sticking"
-        set_ = f"if ({one}) m->s.sticking = fmi2True;"
+        set_ = f"if ({one}) m->s.sticking = 1;"
         updates.append(f"for (j = 0; j < sizeof info.sticking / sizeof info.sticking[0]; j++) {set_}"
                        if info["sticking"] else set_)
+    # value references unique over all types (FMI 3.0 requires it; FMI 2.0 allows it)
+    for i, v in enumerate(integer + booleans):
+        v["vr"] = len(real) + i
     ordered = real + integer + booleans
     outputs = [i + 1 for i, v in enumerate(ordered) if v["causality"] == "output"]
     initial_unknowns = [i + 1 for i, v in enumerate(ordered) if v["causality"] == "output" and v["initial"] is None]
