@@ -19,6 +19,7 @@ References, and why the tolerances:
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -232,3 +233,30 @@ def test_make_snippet_builds_and_matches_python(out, tmp_path, name):
     _run(["make", "-s", "check"], tmp_path)
     printed = _parse(_run([str(tmp_path / "check")], tmp_path))
     _check(folder, printed, manifest["c_types"])
+
+
+# --- the C API page's worked example -----------------------------------------------------------------------
+
+def _block(text: str, language: str) -> str:
+    """The page's first ``.. code-block:: <language>``, unindented."""
+    found = re.search(rf"\.\. code-block:: {language}\n\n((?:   .*\n|\n)+)", text)
+    assert found, f"docs/c_api.rst has no {language} block"
+    return "\n".join(line[3:] for line in found[1].splitlines()).strip() + "\n"
+
+
+def test_c_api_page_example_builds_and_prints_what_the_page_says(tmp_path):
+    """docs/c_api.rst's program and CMakeLists.txt, beside ``selfimpact generate embedded --out generated``,
+    built and run: its output is the page's text block, character for character (the program prints to 4 and
+    6 digits, the impact count and the capped step: the float step's outcome on this machine's libm)."""
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed (apt-get install -y cmake)")
+    _compiler()
+    page = (ROOT / "docs" / "c_api.rst").read_text()
+    assert cli.main(["generate", "embedded", "--out", str(tmp_path / "generated")]) == 0
+    app = tmp_path / "app"
+    app.mkdir()
+    (app / "main.c").write_text(_block(page, "c"))
+    (app / "CMakeLists.txt").write_text(_block(page, "cmake"))
+    _run(["cmake", "-S", str(app), "-B", str(app / "build")], app)
+    _run(["cmake", "--build", str(app / "build")], app)
+    assert _run([str(app / "build" / "leg")], app) == _block(page, "text")
