@@ -7,6 +7,8 @@
  * Usage: fuzz_step SEED CALLS [FIRST [LAST]]      random calls FIRST..LAST-1 of the seeded sequence (default all)
  *        fuzz_step null                          the NULL-argument cases, each in a child process
  *        fuzz_step nan SEED CALLS                calls whose x, u, h or a params field is NaN or infinite
+ *        fuzz_step plausible SEED CALLS          a controller's calls (draw_plausible): the summary counts the ones
+ *                                                refused with ERR_RESULT / ERR_ENERGY (given_up_*)
  * The verdict, per call: a return >= 0 (OK, or an OR of the warning bits) must come with a finite state, an energy
  * T + V that rose by no more than ENERGY_REL (T + |V|) + ENERGY_ABS (+ the held torques' work with inputs), and
  * finite, in-range inputs; a return < 0 must leave x_next = x (bit for bit) and info with no events; every return
@@ -166,7 +168,7 @@ static real special(double range)
 typedef struct {
     real x[NX], u[NU > 0 ? NU : 1], h;
     params_t p;
-    int info_null, alias;
+    int info_null, alias, params_default;
 } call_t;
 
 static double rel_offset(void)
@@ -181,11 +183,33 @@ static double rel_offset(void)
     }
 }
 
+/* a call a controller makes: the chain near its start, turned by up to THETA_MAX, on or open from its stoppers
+ * (at most 1e-6 rad in), rates up to 50 rad/s, h = 1 ms, default params */
+static void draw_plausible(call_t *c)
+{
+    int i;
+    const double shift = sign() * between(0.0, THETA_MAX - 4.0);
+    FN(_step_params_default)(&c->p);
+    c->params_default = 1;
+    for (i = 0; i < NQ; ++i) {
+        const double off = chance(0.4) ? 0.0 : chance(0.2) ? decade(-9.0, -6.0) : -decade(-9.0, 0.0);
+        c->x[i] = (real)(i == 0 ? x0_scene[0] + shift + between(-3.2, 3.2)
+                                : (double)c->x[i - 1] + (x0_scene[i] - x0_scene[i - 1]) + off);
+    }
+    for (i = 0; i < NQ; ++i)
+        c->x[NQ + i] = (real)((i > 0 && chance(0.3)) ? (double)c->x[NQ + i - 1] : between(-50.0, 50.0));
+    for (i = 0; i < NU; ++i) c->u[i] = (real)0.0;
+    c->h = (real)1e-3;
+    c->info_null = chance(0.2);
+    c->alias = chance(0.2);
+}
+
 static void draw(call_t *c, int nan_only)
 {
     int i;
     const int form = (int)(uniform() * 10.0);
     FN(_step_params_default)(&c->p);
+    c->params_default = 1;
     /* the state */
     if (form < 6) {   /* physical: near the scene's start, on and around the stoppers, rates up to extremes */
         double shift = chance(0.6) ? 0.0 : sign() * decade(0.0, log10(1.25 * THETA_MAX));
@@ -223,6 +247,7 @@ static void draw(call_t *c, int nan_only)
         real *slot = (real *)&c->p;
         const int all = chance(0.1);
         const size_t one = (size_t)(uniform() * (double)NP) % NP;
+        c->params_default = 0;
         size_t k;
         for (k = 0; k < NP; ++k) {
             if (!all && k != one) continue;
@@ -347,7 +372,7 @@ static void violation(int kind, long k, const call_t *c, int rc, const real *xn,
     printf(" )\n");
 }
 
-static long calls, accepted, refused, shown, rc_count[16];
+static long calls, accepted, refused, shown, rc_count[16], given_up[2];   /* ERR_RESULT, ERR_ENERGY on valid input */
 static const char *show_rc;   /* rc_count[rc + 8]: -8 .. 7 */
 
 static void run_call(long k, call_t *c)
@@ -407,6 +432,13 @@ static void run_call(long k, call_t *c)
         }
     } else {
         ++refused;
+        if ((rc == -7 || rc == -8) && c->params_default && !inputs_bad(c)) {
+            /* not a violation (the contract allows both), but a call a controller cannot advance */
+            if (given_up[rc + 8]++ < 3) {
+                printf("NOTE rc %d on in-range inputs and default params:\n", rc);
+                print_call(stdout, k, c);
+            }
+        }
         if (memcmp(xs, c->x, sizeof(real) * NX) != 0) violation(V_XNEXT, k, c, rc, xs, NULL);
         if (info && (info->impacts != 0 || info->separations != 0)) {
             char detail[96];
@@ -436,9 +468,12 @@ static int summary(const char *what)
     }
     for (i = 0; i < V_KINDS; ++i)
         if (v_count[i]) printf("  %ld calls: %s\n", v_count[i], v_name[i]);
+    printf("  in-range inputs with default params refused: %ld with ERR_RESULT (-7), %ld with ERR_ENERGY (-8)\n",
+           given_up[1], given_up[0]);
     printf("SUMMARY %s: calls=%ld accepted=%ld refused=%ld violations=%ld nonfinite=%ld energy=%ld accepted_bad=%ld "
-           "xnext=%ld info=%ld rc=%ld\n", what, calls, accepted, refused, total, v_count[V_NONFINITE],
-           v_count[V_ENERGY], v_count[V_ACCEPTED], v_count[V_XNEXT], v_count[V_INFO], v_count[V_RC]);
+           "xnext=%ld info=%ld rc=%ld given_up_result=%ld given_up_energy=%ld\n", what, calls, accepted, refused, total,
+           v_count[V_NONFINITE], v_count[V_ENERGY], v_count[V_ACCEPTED], v_count[V_XNEXT], v_count[V_INFO], v_count[V_RC],
+           given_up[1], given_up[0]);
     return total ? 1 : 0;
 }
 
@@ -500,7 +535,7 @@ int main(int argc, char **argv)
 {
     long n, k, first = 0, last;
     uint64_t seed;
-    int nan_only = 0, a = 1;
+    int nan_only = 0, plausible = 0, a = 1;
     call_t c;
 #ifdef SANITIZE
     __sanitizer_set_death_callback(on_death);
@@ -509,6 +544,7 @@ int main(int argc, char **argv)
     show_rc = getenv("FUZZ_SHOW_RC");
     if (argc >= 2 && strcmp(argv[1], "null") == 0) return run_null();
     if (argc >= 2 && strcmp(argv[1], "nan") == 0) { nan_only = 1; a = 2; }
+    if (argc >= 2 && strcmp(argv[1], "plausible") == 0) { plausible = 1; a = 2; }
     if (argc < a + 2) {
         fprintf(stderr, "usage: %s [nan] SEED CALLS [FIRST [LAST]] | %s null\n", argv[0], argv[0]);
         return 2;
@@ -520,10 +556,11 @@ int main(int argc, char **argv)
     if (argc > a + 3) last = strtol(argv[a + 3], NULL, 10);
     rng_state = seed;
     for (k = 0; k < n && k < last; ++k) {
-        draw(&c, nan_only);   /* the sequence is the seed's whatever is run: call k is the same in every run */
+        if (plausible) draw_plausible(&c); else draw(&c, nan_only);   /* the sequence is the seed's whatever is run: call k is the same in every run */
         if (k >= first) run_call(k, &c);
     }
-    printf("build %s (%s, nx %d, nu %d, %d params fields, max_events %d), seed %llu%s\n", STEP_H, IS_FLOAT ? "float" : "double",
-           NX, NU, (int)NP, MAX_EVENTS, (unsigned long long)seed, nan_only ? ", non-finite inputs only" : "");
-    return summary(nan_only ? "nan" : "random");
+    printf("build %s (%s, nx %d, nu %d, %d params fields, max_events %d), seed %llu%s%s\n", STEP_H, IS_FLOAT ? "float" : "double",
+           NX, NU, (int)NP, MAX_EVENTS, (unsigned long long)seed, nan_only ? ", non-finite inputs only" : "",
+           plausible ? ", a controller's calls only" : "");
+    return summary(nan_only ? "nan" : plausible ? "plausible" : "random");
 }

@@ -133,6 +133,21 @@ def _builds() -> list:
     return params
 
 
+_EXES: dict[str, Path] = {}
+
+
+@pytest.fixture(scope="module")
+def sanitized(tmp_path_factory, sanitizers):
+    """The sanitized fuzz_step of a build, compiled once per module."""
+    def get(info: dict) -> Path:
+        key = info["prefix"]
+        if key not in _EXES:
+            _EXES[key] = compile_fuzz(info, tmp_path_factory.mktemp(key), SANITIZE)
+        return _EXES[key]
+    yield get
+    _EXES.clear()
+
+
 def _check(info: dict, exe: Path, calls: int) -> None:
     nums, out = run_fuzz(exe, str(SEED), str(calls))
     assert nums["calls"] == calls, out[-2000:]
@@ -143,14 +158,14 @@ def _check(info: dict, exe: Path, calls: int) -> None:
 
 
 @pytest.mark.parametrize("info", _builds())
-def test_fuzz_quick(tmp_path, sanitizers, info):
-    exe = compile_fuzz(info, tmp_path, SANITIZE)
+def test_fuzz_quick(sanitized, info):
+    exe = sanitized(info)
     _check(info, exe, QUICK_CALLS)
 
 
 @pytest.mark.parametrize("info", _builds())
-def test_null_arguments(tmp_path, sanitizers, info):
-    exe = compile_fuzz(info, tmp_path, SANITIZE)
+def test_null_arguments(sanitized, info):
+    exe = sanitized(info)
     nums, out = run_fuzz(exe, "null")
     assert nums["calls"] == (15 if info["nu"] else 7), out
     assert nums["violations"] == 0, f"{info['prefix']}_step with NULL arguments:\n{out[-6000:]}"
@@ -158,8 +173,8 @@ def test_null_arguments(tmp_path, sanitizers, info):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("info", _builds())
-def test_fuzz_full(tmp_path, sanitizers, info):
-    exe = compile_fuzz(info, tmp_path, SANITIZE)
+def test_fuzz_full(sanitized, info):
+    exe = sanitized(info)
     _check(info, exe, SLOW_CALLS)
 
 
@@ -179,3 +194,22 @@ def test_fast_math(tmp_path, info, where):
     nums, out = run_fuzz(exe, "nan", str(SEED), str(QUICK_CALLS))
     assert nums["calls"] == QUICK_CALLS
     assert nums["violations"] == 0, f"{info['prefix']}_step built with -ffast-math lets NaN through:\n{out[-8000:]}"
+
+
+#: float steps refuse up to this share of a controller's calls with ERR_ENERGY (measured: 476 of 100,000 on
+#: paper_f32 and embedded_f32, all at |theta| > 60 rad, where a float angle's rounding moves V by more than the
+#: 64-ulp bound of a small T + |V|); the double steps refuse none
+PLAUSIBLE_REFUSED_FLOAT = 0.01
+
+
+@pytest.mark.parametrize("info", _builds())
+def test_plausible_calls_advance(sanitized, info):
+    """A controller's calls (near the start, turned by up to THETA_MAX, rates up to 50 rad/s, h = 1 ms, default
+    params): none breaks the contract, and (nearly) none is refused with ERR_RESULT or ERR_ENERGY."""
+    exe = sanitized(info)
+    calls = 20 * QUICK_CALLS
+    nums, out = run_fuzz(exe, "plausible", str(SEED), str(calls))
+    assert nums["calls"] == calls and nums["violations"] == 0, out[-6000:]
+    given_up = nums.get("given_up_result", 0) + nums.get("given_up_energy", 0)
+    allowed = PLAUSIBLE_REFUSED_FLOAT * calls if info["scalar"] == "float" else 0
+    assert given_up <= allowed, f"{given_up} of {calls} plausible calls refused:\n{out[-4000:]}"
