@@ -22,6 +22,7 @@ import hashlib
 import json
 import math
 import os
+import platform
 import re
 import shutil
 import subprocess
@@ -36,11 +37,14 @@ import jinja2
 
 #: s: the longest call of the step inside one fmi2DoStep (the FMU's parameter ``h_max``, its default)
 INTERNAL_STEP = 1e-4
-#: the FMI headers shipped beside the templates (Modelica Association, 2-clause BSD licence)
-FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: the FMI headers shipped beside the templates (Modelica Association, 2-clause BSD licence), by FMI version
+HEADERS = {"2": ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+           "3": ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
+#: the FMI versions an FMU can be made for (Co-Simulation)
+VERSIONS = ("2", "3")
 TEMPLATES = Path(__file__).resolve().parent.parent / "templates" / "fmu"
-#: the platform folder of the binary (FMI 2.0: binaries/linux64 for 64-bit Linux)
-PLATFORM = "linux64"
+#: the platform folder of the binary: FMI 2.0's name of 64-bit Linux, FMI 3.0's <arch>-linux
+PLATFORM = {"2": "linux64", "3": f"{platform.machine() or 'x86_64'}-linux"}
 #: a fixed time for every zip entry (the zip format's earliest), so the archive's bytes depend on its contents only
 ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 #: the fixed and the scene-dependent descriptions of the params fields the step always has
@@ -243,9 +247,10 @@ def _info_fields(api: StepApi) -> dict[str, bool]:
     return {f.group(1): bool(f.group(2)) for f in re.finditer(r"\bint\s+(\w+)\s*(\[[^\]]*\])?\s*;", body)}
 
 
-def guid(api: StepApi) -> str:
-    """The FMU's guid: a name-based UUID of the scene's input hash and the FMU's own templates and step."""
-    h = hashlib.sha256(api.input_sha256.encode())
+def guid(api: StepApi, version: str = "2") -> str:
+    """The FMU's guid (FMI 3.0: its instantiation token): a UUID made of the scene's input hash, the FMI version
+    and the FMU's own templates and internal step."""
+    h = hashlib.sha256(api.input_sha256.encode() + b"\0" + version.encode())
     for f in sorted(TEMPLATES.glob("*.jinja")):
         h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
     h.update(f"{INTERNAL_STEP!r}".encode())
@@ -327,6 +332,8 @@ def variables(api: StepApi, params: list[Param]) -> dict:
     for i, v in enumerate(integer + booleans):
         v["vr"] = len(real) + i
     ordered = real + integer + booleans
+    for v in ordered:
+        v["type3"] = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}[v["type"]]
     outputs = [i + 1 for i, v in enumerate(ordered) if v["causality"] == "output"]
     initial_unknowns = [i + 1 for i, v in enumerate(ordered) if v["causality"] == "output" and v["initial"] is None]
     for v in ordered:
@@ -335,19 +342,21 @@ def variables(api: StepApi, params: list[Param]) -> dict:
     units = sorted({v["unit"] for v in ordered if v["unit"]})
     unit_defs = [{"name": u, "base": _base_units(u.replace(".", " "))} for u in units]
     return {"reals": real, "integers": integer, "booleans": booleans, "variables": ordered, "outputs": outputs,
-            "initial_unknowns": initial_unknowns, "units": unit_defs, "counters": counters,
-            "info_updates": updates, "has_sticking": bool(booleans)}
+            "initial_unknowns": initial_unknowns, "time_vr": len(ordered),
+            "outputs3": [ordered[i - 1]["vr"] for i in outputs],
+            "initial_unknowns3": [ordered[i - 1]["vr"] for i in initial_unknowns], "units": unit_defs,
+            "counters": counters, "info_updates": updates, "has_sticking": bool(booleans)}
 
 
-def render(api: StepApi, params: list[Param]) -> dict[str, str]:
-    """Archive path -> text of the FMU's modelDescription.xml and sources."""
+def render(api: StepApi, params: list[Param], version: str = "2") -> dict[str, str]:
+    """Archive path -> text of the FMU's modelDescription.xml and sources (FMI ``version`` "2" or "3")."""
     env = _env()
     model = api.ident
-    fmi_c = f"{model}_fmi2.c"
+    fmi_c = f"{model}_fmi{version}.c"
     v = variables(api, params)
     header = api.files[api.header]
     common = {
-        "model": model, "scene": api.scene, "guid": guid(api), "version": api.version,
+        "model": model, "scene": api.scene, "guid": guid(api, version), "version": api.version,
         "input_sha256": api.input_sha256, "nx": api.nx, "nu": len(api.inputs), "S": api.scalar,
         "step": {"prefix": api.prefix, "macro": api.macro, "header": api.header},
         "h_max": {"name": "h_max", "default": _num(INTERNAL_STEP)},
@@ -363,10 +372,13 @@ def render(api: StepApi, params: list[Param]) -> dict[str, str]:
         "stop_time": _num(api.t_end), "step_size": _num(1e-3),
         **v,
     }
-    files = {"modelDescription.xml": env.get_template("modelDescription.xml.jinja").render(**common),
-             f"sources/{fmi_c}": env.get_template("fmi2.c.jinja").render(**common),
+    md = "modelDescription.xml.jinja" if version == "2" else "modelDescription3.xml.jinja"
+    files = {"modelDescription.xml": env.get_template(md).render(**common),
+             f"sources/{fmi_c}": env.get_template(f"fmi{version}.c.jinja").render(**common),
              f"sources/{api.header}": header, f"sources/{api.source}": api.files[api.source]}
-    for h in FMI2_HEADERS:
+    if version == "3":
+        files["sources/buildDescription.xml"] = env.get_template("buildDescription.xml.jinja").render(**common)
+    for h in HEADERS[version]:
         files[f"sources/{h}"] = (TEMPLATES / h).read_text()
     return files
 
@@ -384,12 +396,12 @@ def _compile(files: dict[str, str], model: str, cc: str, work: Path) -> bytes:
     return so.read_bytes()
 
 
-def archive(files: dict[str, str], binary: bytes, model: str) -> bytes:
+def archive(files: dict[str, str], binary: bytes, model: str, version: str = "2") -> bytes:
     """The FMU's zip: sorted entries, a fixed time and mode, so equal contents give equal bytes."""
     import io
 
     entries = {name: text.encode() for name, text in files.items()}
-    entries[f"binaries/{PLATFORM}/{model}.so"] = binary
+    entries[f"binaries/{PLATFORM[version]}/{model}.so"] = binary
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
         for name in sorted(entries):
@@ -400,10 +412,13 @@ def archive(files: dict[str, str], binary: bytes, model: str) -> bytes:
     return buf.getvalue()
 
 
-def build(sc, out: Path, cc: str | None = None) -> Path:
-    """Write the FMU of a loaded scene to ``out`` (replaced whole: written beside it, then renamed)."""
+def build(sc, out: Path, cc: str | None = None, version: str = "2") -> Path:
+    """Write the FMI ``version`` ("2" or "3") Co-Simulation FMU of a loaded scene to ``out`` (replaced whole:
+    written beside it, then renamed)."""
+    if version not in VERSIONS:
+        raise FmuError(f"--fmi-version {version!r}: allowed {' or '.join(VERSIONS)}")
     if sys.platform != "linux":
-        raise FmuError(f"the FMU's binary is built for {PLATFORM} only (this is {sys.platform})")
+        raise FmuError(f"the FMU's binary is built for Linux only (this is {sys.platform})")
     out = Path(out)
     if out.suffix != ".fmu":
         raise FmuError(f"--fmu {str(out)!r}: allowed a file name ending in .fmu")
@@ -418,9 +433,9 @@ def build(sc, out: Path, cc: str | None = None) -> Path:
         (probe / api.header).write_text(api.files[api.header])
         (probe / api.source).write_text(api.files[api.source])
         params = _params(api, _defaults(api, cc, probe))
-        files = render(api, params)
+        files = render(api, params, version)
         binary = _compile(files, api.ident, cc, work)
-        data = archive(files, binary, api.ident)
+        data = archive(files, binary, api.ident, version)
     out.parent.mkdir(parents=True, exist_ok=True)
     part = out.with_name(out.name + ".part")
     part.write_bytes(data)
@@ -440,9 +455,11 @@ def command(args, scenes) -> int:
         raise UsageError(f"--fmu with {given}: --fmu writes the FMU only; allowed: --fmu alone")
     from . import printers
 
+    version = str(getattr(args, "fmi_version", None) or "2")
     try:
-        path = build(scenes[0], args.fmu)
+        path = build(scenes[0], args.fmu, version=version)
     except (FmuError, printers.UnsupportedFunction) as exc:
         raise UsageError(str(exc)) from None
-    print(f"{scenes[0].name}: wrote {path} (FMI 2.0 Co-Simulation, {PLATFORM}, h_max = {INTERNAL_STEP:g} s)")
+    print(f"{scenes[0].name}: wrote {path} (FMI {version}.0 Co-Simulation, {PLATFORM[version]}, "
+          f"h_max = {INTERNAL_STEP:g} s)")
     return 0
