@@ -447,6 +447,8 @@ def command(args, scenes) -> int:
     """``selfimpact generate SCENE --fmu OUT.fmu``: one scene, nothing else written."""
     from selfimpact.usage import UsageError
 
+    if args.fmu is None:
+        raise UsageError(f"--fmi-version {args.fmi_version}: the version of an FMU; allowed only with --fmu OUT.fmu")
     if len(scenes) != 1:
         raise UsageError(f"--fmu {str(args.fmu)!r}: takes exactly one scene ({len(scenes)} given); allowed: "
                          "selfimpact generate SCENE --fmu OUT.fmu")

@@ -30,9 +30,9 @@ ENERGY_TOL = 1e-6
 T_SHORT = 2.0    # s: 13 impacts at chi = 0.8, 14 at chi = 0.9, the knee never stuck
 
 
-def _build(tmp_path_factory, name: str) -> Path:
+def _build(tmp_path_factory, name: str, version: str = "2") -> Path:
     try:
-        return fmu.build(scene.load(name), tmp_path_factory.mktemp(f"fmu-{name}") / f"{name}.fmu")
+        return fmu.build(scene.load(name), tmp_path_factory.mktemp(f"fmu-{name}") / f"{name}.fmu", version=version)
     except fmu.FmuError as exc:
         if "has no generated C step" in str(exc):
             pytest.skip(f"{name}: no C step yet ({exc})")
@@ -49,11 +49,16 @@ def swing_fmu(tmp_path_factory) -> Path:
     return _build(tmp_path_factory, "swing")
 
 
-def _reference(tmp_path: Path, name: str, t_end: float, *settings: str) -> dict:
+@pytest.fixture(scope="module")
+def paper_fmu3(tmp_path_factory) -> Path:
+    return _build(tmp_path_factory, "paper", "3")
+
+
+def _reference(tmp_path: Path, name: str, t_end: float, *settings: str, solver: tuple[str, ...] = ()) -> dict:
     """``selfimpact simulate NAME --mode rigid`` through the CLI, saved and read back: the last state and energy,
-    the impact count."""
+    the impact count. ``solver``: more options (``--solver cstep``)."""
     out = tmp_path / f"{name}.npz"
-    argv = ["simulate", name, "--mode", "rigid", "--t-end", repr(t_end), "--out", str(out)]
+    argv = ["simulate", name, "--mode", "rigid", "--t-end", repr(t_end), "--out", str(out), *solver]
     for s in settings:
         argv += ["--set", s]
     assert cli.main(argv) == 0
@@ -107,20 +112,43 @@ def test_inputs_are_the_scenes_joint_torques(swing_fmu):
     assert inputs == [(f"u_{j}", "N.m", "0.0") for j in scene.load("swing").inputs] == [("u_hip", "N.m", "0.0")]
 
 
-@pytest.mark.parametrize("name", ["paper", "leg3"])
-def test_matches_the_rigid_cli(tmp_path_factory, tmp_path, name):
-    path = _build(tmp_path_factory, name)
-    ref = _reference(tmp_path, name, T_SHORT)
-    r = _run(path, T_SHORT)
-    assert r["time"][-1] == pytest.approx(T_SHORT, abs=1e-12)
-    assert r["impacts"][-1] == ref["impacts"]
-    if name == "paper":
-        assert ref["impacts"] == 13
+def _state(r: np.ndarray, n: int) -> np.ndarray:
+    return np.array([r[f"theta{i + 1}"][-1] for i in range(n)] + [r[f"omega{i + 1}"][-1] for i in range(n)])
+
+
+@pytest.fixture(scope="module")
+def leg3_fmu(tmp_path_factory) -> Path:
+    return _build(tmp_path_factory, "leg3")
+
+
+#: (scene, horizon [s], impacts): leg3 up to 1 s, before its knee chatters onto the stopper at ~1.4 s (there the
+#: count of the last impacts below resolution differs between the event-driven reference and the fixed-step C
+#: step: 53 and 55 at 2 s, the energy still within 4e-8 J; the C step through the CLI counts 55 as the FMU)
+EVENT_DRIVEN = [("paper", T_SHORT, 13), ("leg3", 1.0, 8)]
+
+
+@pytest.mark.parametrize(("name", "t_end", "impacts"), EVENT_DRIVEN, ids=[c[0] for c in EVENT_DRIVEN])
+def test_matches_the_rigid_cli(request, tmp_path, name, t_end, impacts):
+    path = request.getfixturevalue(f"{name}_fmu")
+    ref = _reference(tmp_path, name, t_end)
+    r = _run(path, t_end)
+    assert r["time"][-1] == pytest.approx(t_end, abs=1e-12)
+    assert r["impacts"][-1] == ref["impacts"] == impacts
     assert abs(r["energy"][-1] - ref["energy"]) < ENERGY_TOL
-    n = len(ref["x"]) // 2
-    state = np.array([r[f"theta{i + 1}"][-1] for i in range(n)] + [r[f"omega{i + 1}"][-1] for i in range(n)])
-    # rad, rad/s: the states after 13 impacts (their measured difference 1e-8)
-    np.testing.assert_allclose(state, ref["x"], atol=1e-6)
+    # rad, rad/s: the states after the impacts (their measured difference: 1e-8 and below)
+    np.testing.assert_allclose(_state(r, len(ref["x"]) // 2), ref["x"], atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["paper", "leg3"])
+def test_is_the_cli_c_step(request, tmp_path, name):
+    """The FMU runs the same C step as ``simulate --mode rigid --solver cstep --step 1e-4``: the same impacts,
+    the chatter included, and the same end state up to the rounding of H / n (measured: 4e-14 rad/s, 7e-15 J)."""
+    path = request.getfixturevalue(f"{name}_fmu")
+    ref = _reference(tmp_path, name, T_SHORT, solver=("--solver", "cstep", "--step", repr(fmu.INTERNAL_STEP)))
+    r = _run(path, T_SHORT)
+    assert r["impacts"][-1] == ref["impacts"]
+    assert abs(r["energy"][-1] - ref["energy"]) < 1e-9
+    np.testing.assert_allclose(_state(r, len(ref["x"]) // 2), ref["x"], atol=1e-8)
 
 
 def test_chi_set_through_fmpy_changes_the_run_as_the_cli(paper_fmu, tmp_path):
@@ -233,6 +261,41 @@ def test_cli_writes_the_fmu_and_refuses_by_name(tmp_path, capsys):
     assert "takes exactly one scene (2 given)" in capsys.readouterr().err
     assert cli.main(["generate", "free", "--fmu", str(out)]) == 2
     assert "has no generated C step" in capsys.readouterr().err
+
+
+def test_fmi3_validates_and_runs_as_fmi2(paper_fmu, paper_fmu3):
+    assert validate_fmu(str(paper_fmu3)) == []
+    md = read_model_description(str(paper_fmu3))
+    api = fmu.step_api(scene.load("paper"))
+    assert md.fmiVersion == "3.0" and md.guid == fmu.guid(api, "3") != fmu.guid(api, "2")
+    members = _members(paper_fmu3)
+    assert {"binaries/x86_64-linux/paper.so", "sources/paper_fmi3.c", "sources/buildDescription.xml",
+            "sources/fmi3Functions.h"} <= set(members)
+    time = [v for v in md.modelVariables if v.causality == "independent"]
+    assert [(v.name, v.type) for v in time] == [("time", "Float64")]
+    assert {v.name: v.type for v in md.modelVariables}["impacts"] == "Int32"
+    two, three = _run(paper_fmu, T_SHORT, chi=0.9), _run(paper_fmu3, T_SHORT, chi=0.9)
+    # the same model part and the same calls of the step: the same numbers (to rounding, 1e-12)
+    assert three["impacts"][-1] == two["impacts"][-1] == 14
+    for name in ("theta1", "theta2", "omega1", "omega2", "energy"):
+        assert three[name][-1] == pytest.approx(two[name][-1], abs=1e-12)
+
+
+def test_fmi3_invalid_chi_is_an_error(paper_fmu3):
+    messages = []
+    with pytest.raises(Exception, match="fmi3ExitInitializationMode failed"):
+        simulate_fmu(str(paper_fmu3), stop_time=0.1, start_values={"chi": 2.0},
+                     logger=lambda env, status, category, message: messages.append((status, message)))
+    assert (3, b"chi = 2: outside its range 0.0 <= chi <= 1.0") in messages
+
+
+def test_cli_fmi_version(tmp_path, capsys):
+    out = tmp_path / "p3.fmu"
+    assert cli.main(["generate", "paper", "--fmu", str(out), "--fmi-version", "3"]) == 0
+    assert "FMI 3.0 Co-Simulation" in capsys.readouterr().out
+    assert read_model_description(str(out)).fmiVersion == "3.0"
+    assert cli.main(["generate", "paper", "--fmi-version", "3"]) == 2
+    assert "allowed only with --fmu OUT.fmu" in capsys.readouterr().err
 
 
 @pytest.mark.slow
