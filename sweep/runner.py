@@ -298,6 +298,7 @@ def _continue(spec: Spec, points: list[Point], identities: list[dict], job: _Job
     done = {p.index: by_key[ident["key"]] for p, ident in zip(points, identities) if ident["key"] in by_key}
     waiting = [(p, ident) for p, ident in zip(points, identities) if p.index not in done]
     nx = len(points[0].x0) if points else 0
+    progress, counts = Progress(len(waiting), job.stream), (0, 0)
     while waiting:
         ready = [(p, ident) for p, ident in waiting if p.previous is None or p.previous in done]
         if not ready:   # cannot happen for a plan from Spec.plan: every predecessor comes earlier
@@ -313,7 +314,7 @@ def _continue(spec: Spec, points: list[Point], identities: list[dict], job: _Job
                 job.stream.write(f"continuation: run {p.index} starts from the spec's start (run {p.previous} did "
                                  "not reach its horizon)\n")
             todo.append((p, ident))
-        job.execute(todo)
+        counts = job.execute(todo, progress, counts, last=len(todo) == len(waiting))
         for p, ident in ready:
             done[p.index] = job.rows[ident["key"]]
         waiting = [(p, ident) for p, ident in waiting if p.index not in done]
@@ -332,18 +333,21 @@ class _Job:
         return self.client.submit(task.run_point, _task(self.spec, p, self.digest, start_inside),
                                   key=f"sweep-{key}-a{attempt}", pure=False)
 
-    def execute(self, todo: list[tuple[Point, dict]]) -> None:
+    def execute(self, todo: list[tuple[Point, dict]], progress: Progress | None = None, offset=(0, 0),
+                last: bool = True) -> tuple[int, int]:
+        """Run ``todo``; returns (done, failed) counted into ``progress`` after ``offset`` (a continuation
+        shows one count over its waves; ``last``: this call ends it)."""
         from distributed import as_completed
 
         outcome, writer = self.outcome, self.writer
-        progress = Progress(len(todo), self.stream)
+        progress = progress or Progress(len(todo), self.stream)
         by_future, attempts = {}, {}
-        done = failed = 0
+        done, failed = offset
         for p, ident in todo:
             by_future[self._submit(p, ident["key"], 1, ident["start_inside"])] = (p, ident)
             attempts[ident["key"]] = 1
         if not todo:
-            return
+            return done, failed
         pending_rows, pending_arrays, last_flush = [], [], time.perf_counter()
         queue = as_completed(list(by_future))
         broken = False   # a part could not be written: stop, and do not try again on the way out
@@ -387,7 +391,7 @@ class _Job:
                         raise dataset.WriteError(f"{exc} ({lost} finished runs were not written, {left} not "
                                                  "run)") from None
                     broken = False
-                progress.update(done, failed, final=not by_future)
+                progress.update(done, failed, final=last and not by_future)
                 if self.on_row is not None:
                     self.on_row(row)
         finally:
@@ -395,3 +399,4 @@ class _Job:
                 writer.append(pending_rows, pending_arrays)   # whatever arrived is kept, even on Ctrl-C
             for f in by_future:
                 f.cancel()
+        return done, failed
