@@ -67,11 +67,11 @@ def test_files_are_listed_and_name_only_what_the_scene_has():
     for target in manifest["build_files"]["targets"]:
         assert f"add_library({target} STATIC {target}.c {target}.h)" in files["CMakeLists.txt"]
         assert f"{target.upper()}_C := $(EMBEDDED_DIR)/{target}.c" in files["embedded.mk"]
-    # arm4: one double build and no step (several stoppers): one target, no float or step names anywhere
-    arm4 = emit.render(scene.load("arm4"))
-    assert json.loads(arm4["manifest.json"])["build_files"]["targets"] == ["arm4"]
-    for name in ("CMakeLists.txt", "arm4.mk"):
-        assert "arm4.c" in arm4[name] and "_f32" not in arm4[name] and "_step" not in arm4[name], name
+    # free: one double build and no step (no stopper): one target, no float or step names anywhere
+    free = emit.render(scene.load("free"))
+    assert json.loads(free["manifest.json"])["build_files"]["targets"] == ["free"]
+    for name in ("CMakeLists.txt", "free.mk"):
+        assert "free.c" in free[name] and "_f32" not in free[name] and "_step" not in free[name], name
     # stress: CasADi only, so no build file and no build_files entry
     stress = emit.render(scene.load("stress"))
     assert "CMakeLists.txt" not in stress and "stress.mk" not in stress
