@@ -1,18 +1,20 @@
-"""FMU export of a scene: an FMI 2.0 Co-Simulation FMU around the scene's generated rigid-impact C step.
+"""FMU export of a scene: an FMI 2.0 or 3.0 Co-Simulation FMU around the scene's generated rigid-impact C step.
 
-``selfimpact generate SCENE --fmu OUT.fmu``. The step (``<prefix>_step.c/.h``, derive/step.py) is rendered for the
-scene in memory by the generator (``emit.render``, the code path of ``generate --out DIR``); its manifest's
-``step`` entry names the build, the params struct's fields, the inputs and the info fields, and this module
-builds the FMU from those alone, so it follows the step as it changes:
+``selfimpact generate SCENE --fmu OUT.fmu [--fmi-version 3]``; docs/fmu.rst is the user's page. The step
+(``<prefix>_step.c/.h``, derive/step.py) is rendered for the scene in memory by the generator (``emit.render``,
+the code path of ``generate --out DIR``); its manifest's ``step`` entry names the build, the params struct's
+fields, the inputs and the info fields, and this module builds the FMU from those alone, so it follows the
+step as it changes:
 
 - the params' defaults are read by compiling and running a probe that calls ``<prefix>_step_params_default``;
   their units, descriptions and documented ranges from the comments of the struct in the step's header;
-- ``templates/fmu/fmi2.c.jinja`` (the fmi2 functions) and ``modelDescription.xml.jinja`` are rendered;
-- the sources are compiled with the machine's C compiler into ``binaries/linux64/<model>.so``; the zip holds
+- ``templates/fmu/fmi2.c.jinja`` or ``fmi3.c.jinja`` (the FMI functions, around the model part ``core.c.jinja``
+  they share) and ``modelDescription.xml.jinja`` or ``modelDescription3.xml.jinja`` are rendered;
+- the sources are compiled with the machine's C compiler into ``binaries/<platform>/<model>.so``; the zip holds
   the sources under ``sources/`` and is written byte for byte the same for the same inputs (sorted entries, fixed
   times), its guid derived from the scene's input hash and the FMU's own templates.
 
-fmi2DoStep(t, H) calls the step n = ceil(H / h_max) times with h = H / n (``h_max``: the parameter ``h_max``,
+doStep(t, H) calls the step n = ceil(H / h_max) times with h = H / n (``h_max``: the parameter ``h_max``,
 default ``INTERNAL_STEP``), so the run does not depend on the master's communication step beyond that.
 """
 
@@ -290,8 +292,8 @@ def variables(api: StepApi, params: list[Param]) -> dict:
                         else "", _num(p.default), f"p.{p.name}", "fixed",
                         None if p.low is None else _num(p.low), None if p.high is None else _num(p.high)))
         vr += 1
-    real.append(var("Real", "h_max", vr, "longest call of the C step inside one fmi2DoStep: a communication step "
-                    "H is done in ceil(H / h_max) equal calls", "parameter", "fixed", "exact", "s",
+    real.append(var("Real", "h_max", vr, "longest call of the C step inside one doStep: a communication step H "
+                    "is done in ceil(H / h_max) equal calls", "parameter", "fixed", "exact", "s",
                     _num(INTERNAL_STEP), "h_max", "fixed"))
     vr += 1
     for i, joint in enumerate(api.inputs):

@@ -252,9 +252,13 @@ def test_deterministic(paper_fmu, tmp_path):
 
 def test_cli_writes_the_fmu_and_refuses_by_name(tmp_path, capsys):
     out = tmp_path / "p.fmu"
-    assert cli.main(["generate", "paper", "--fmu", str(out)]) == 0
-    assert "paper: wrote" in capsys.readouterr().out
+    mine = tmp_path / "mine.toml"     # a scene file of the user's: the paper's scene under another name
+    mine.write_text((Path(scene.__file__).resolve().parent.parent / "scenes" / "paper.toml").read_text()
+                    .replace('name = "paper"', 'name = "mine"', 1))
+    assert cli.main(["generate", str(mine), "--fmu", str(out)]) == 0
+    assert "mine: wrote" in capsys.readouterr().out
     assert validate_fmu(str(out)) == []
+    assert read_model_description(str(out)).coSimulation.modelIdentifier == "mine"
     assert cli.main(["generate", "paper", "--fmu", str(tmp_path / "p.zip")]) == 2
     assert "allowed a file name ending in .fmu" in capsys.readouterr().err
     assert cli.main(["generate", "paper", "swing", "--fmu", str(out)]) == 2
