@@ -200,6 +200,14 @@ def test_a_held_torque_drives_the_swing(swing_fmu):
     assert energies[1] > energies[0] + 1.0
 
 
+def test_energy_is_of_the_state_set_before_initialization(paper_fmu, tmp_path):
+    """A start set through FMPy is the run's start: the energy at t = 0 is T + V there (theta1 = theta2 = -0.5 rad
+    at rest: V = -m g (d1 cos th1 + l1 cos th1 + d2 cos th2) = -0.1 * 9.81 * 0.2 cos(0.5) = -0.17218 J)."""
+    r = _run(paper_fmu, 0.01, theta1=-0.5, theta2=-0.5)
+    expected = -0.1 * 9.81 * (0.05 + 0.1 + 0.05) * np.cos(0.5)
+    assert r["theta1"][0] == -0.5 and r["energy"][0] == pytest.approx(expected, rel=1e-12)
+
+
 def test_the_master_step_does_not_change_the_run(paper_fmu):
     """H = 1e-3 s and 1e-2 s both run the step at h = 1e-4 s: the same calls, up to the rounding of H / n."""
     fine = _run(paper_fmu, T_SHORT, 1e-3)
