@@ -256,6 +256,9 @@ def test_deterministic(paper_fmu, tmp_path):
             assert again[name] == first[name], name
     md = first["modelDescription.xml"].decode()
     assert fmu.guid(fmu.step_api(scene.load("paper"))) in md
+    # one compiler, built twice (in two temporary folders, no debug paths): the binary and the zip too
+    assert again["binaries/linux64/paper.so"] == first["binaries/linux64/paper.so"]
+    assert (tmp_path / "again.fmu").read_bytes() == paper_fmu.read_bytes()
 
 
 def test_cli_writes_the_fmu_and_refuses_by_name(tmp_path, capsys):
