@@ -550,10 +550,11 @@ def _parse_chain(data: dict, where: str) -> Scene:
     if Output.KNEE_ANGLE in common["outputs"]:
         top.fail("outputs", "knee_angle", "a chain has joint_angles (every joint's angle, the hip's first) in place "
                  "of the two-link format's knee_angle")
-    if common["step_given"] and common["step"].enabled and Target.C in common["targets"] and len(stoppers) > 1:
-        top.fail("step", data["step"], f"the generated rigid-impact step handles a scene with one stopper; this one "
-                 f"has {len(stoppers)} ({', '.join(sp_.name for sp_ in stoppers)}); allowed: [step] enabled = false, "
-                 "or no [step] table (the C model is emitted either way)")
+    if common["step_given"] and common["step"].enabled and Target.C in common["targets"] and len(stoppers) > 6:
+        # derive/step.py's MAX_STOPPERS: the step's LCPs enumerate the 2^m index sets
+        top.fail("step", data["step"], f"the generated rigid-impact step handles a scene with at most 6 stoppers; "
+                 f"this one has {len(stoppers)} ({', '.join(sp_.name for sp_ in stoppers)}); allowed: [step] enabled "
+                 "= false, or no [step] table (the C model is emitted either way)")
     scene = Scene(name, description, None, None, free, inputs, chain=chain, stoppers=stoppers, **common)
     _check_start(where, scene)
     _check_chain_contacts(where, scene)

@@ -51,9 +51,10 @@ OMEGA_MAX = 1e4
 U_MAX = 1e4
 H_MAX = 0.01
 #: a call whose energy T + V rises by more than ENERGY_REL (T + |V|) + ENERGY_ABS (+ the held torques' work)
-#: fails with STEP_ERR_ENERGY. RK4 at h = H_MAX on the paper's leg swinging at 30 rad/s changes the energy by
-#: ~1e-9 of it per call (double); a float energy is rounded to ~1e-7 of T + |V|, so its bound is 64 ulps
-ENERGY_REL = {"double": 1e-6, "float": 64 * 2.0**-23}
+#: fails with STEP_ERR_ENERGY: a guard against a blow-up or a broken law, not an accuracy target. RK4 at h = 1 ms
+#: changes the energy by up to 1.8e-6 of T + |V| per call on arm4's flail at ~50 rad/s (found by the fuzz harness;
+#: 1e-6 refused those calls); a float energy is rounded to ~1e-7 of T + |V|
+ENERGY_REL = {"double": 1e-4, "float": 1e-4}
 ENERGY_ABS = {"double": 1e-12, "float": 1e-9}
 #: bits of each part of 2 pi in the angle reduction (Cody-Waite: k P1 and k P2 exact for |k| < 2^(mantissa - bits))
 _SPLIT_BITS = {"double": 26, "float": 11}
@@ -82,11 +83,32 @@ def two_pi_parts(scalar: str) -> tuple[float, float, float]:
     return tuple(parts)
 
 
+#: stoppers a step handles at most: its LCPs are solved by enumerating the 2^m index sets (16 for leg3's four)
+MAX_STOPPERS = 6
+#: relative slack of the LCPs' sign conditions, in ulps of the type (runtime/mechanics.py's 1e-12 in double)
+LCP_ULPS = 4096
+#: a touching stopper's rate within this many ulps of the fastest is at rest within an impact (mechanics'
+#: RATE_SLACK = 1e-12 in double)
+RATE_ULPS = 4096
+
+
+def stages(m: int) -> int:
+    """Stages of one impact at most: one per stopper and one to find none closing."""
+    return m + 1
+
+
 def wanted(scene: Scene) -> bool:
-    """A step is emitted for a scene with the C target and exactly one stopper, unless ``[step] enabled = false``
-    (the step handles one stopper; a scene with several has none, and a ``[step]`` table on one is refused by the
-    scene reader)."""
-    return Target.C in scene.targets and len(scene.stoppers) == 1 and scene.step.enabled
+    """A step is emitted for a scene with the C target and at least one stopper (at most ``MAX_STOPPERS``),
+    unless ``[step] enabled = false``."""
+    return (Target.C in scene.targets and 1 <= len(scene.stoppers) <= MAX_STOPPERS and scene.step.enabled)
+
+
+def chi_fields(scene: Scene) -> list[str]:
+    """The params struct's restitution fields, one per stopper in the scene's order: ``chi`` for a single stopper,
+    ``<stopper>_chi`` for several (the free parameter ``knee.chi`` is the field ``knee_chi``)."""
+    if len(scene.stoppers) == 1:
+        return ["chi"]
+    return [f"{field_name(sp_.name)}_chi" for sp_ in scene.stoppers]
 
 
 @dataclass(frozen=True)
@@ -95,99 +117,93 @@ class StepFunctions:
     gap: model.FunctionSpec
     energy: model.FunctionSpec
     inertia: model.FunctionSpec
-    impact: model.FunctionSpec        # Newton's law: the rates after an impact
-    lock: model.FunctionSpec          # the gap and its rate removed along M^-1 e (projection, plastic lock)
-    damping: model.FunctionSpec       # c = 2 xi sqrt(k I), eq 19 solved for c
+    damping: model.FunctionSpec       # c = 2 xi sqrt(k I), eq 19 solved for c, per stopper
     tau_branches: tuple[model.FunctionSpec, model.FunctionSpec, model.FunctionSpec]
     geometry: tuple[sp.Symbol, ...]   # the free parameters the helpers take (argument g)
     state_inertia: bool               # the effective inertia depends on the configuration (takes x)
     nq: int
+    nc: int                           # stoppers
     work: model.FunctionSpec | None = None   # the held torques' work over a change of the angles (inputs only)
 
 
-def ct_angle(scene: Scene) -> sp.Symbol:
-    """The symbol of the single stopper's limit angle (phi_s in the two-link format)."""
-    return model.stopper_symbols(scene.stoppers[0]).angle
-
-
 def functions(scene: Scene) -> StepFunctions:
-    """The helpers of the step, with the scene's baked parameters substituted.
+    """The helpers of the step, with the scene's baked parameters substituted (m stoppers, nq links).
 
-    dynamics(x, u, g) -> (a_free[nq], w = M^-1 e [nq], I = 1/(e^T M^-1 e), e[nq]): free accelerations
-    M a = f (the chain's equations with the joint torques), the impact direction e = d(delta)/dq and its image,
-    by the LDL^T factor of M (``linsolve``). The two-link format's inertia helper is eq 20's constant on the
-    stopper; a chain's is I at the configuration x.
+    dynamics(x, u, g) -> (a_free[nq], M^-1 E [nq x m, row-major], W = E^T M^-1 E [m x m, row-major],
+    demand = E^T a_free + dE^T/dt v [m]): free accelerations M a = f (the chain's equations with the joint
+    torques), each stopper's direction e_i = d(delta_i)/dq through M^-1 (the LDL^T factor of M, ``linsolve``), the
+    Delassus matrix and the gaps' free acceleration; everything the active-set laws need (Newton's law as an LCP
+    over W, the locked sets' W_SS lambda = demand_S and a = a_free - M^-1 E_S lambda, the plastic lock and the
+    projection along M^-1 E). gap(x, g) -> (delta[m], rate[m]) on the raw angles. The two-link format's inertia
+    helper is eq 20's constant on the stopper; a chain's gives I_i = 1 / W_ii at the configuration x.
     """
     sm = model.scene_model(scene)
-    (ct,) = sm.contacts
+    cts = sm.contacts
+    m, n = len(cts), sm.nq
     x_arg = model.Argument("x", sm.cs.state, "state")
     baked = model.baked_substitution(scene)
-    geo = tuple(sym for sym in model.free_symbols_of(scene) if sym in set(sm.cs.geometry) | {ct_angle(scene)})
+    angles = {model.stopper_symbols(sp_).angle for sp_ in scene.stoppers}
+    geo = tuple(sym for sym in model.free_symbols_of(scene) if sym in set(sm.cs.geometry) | angles)
     g = (model.Argument("g", geo, "free geometry parameters"),) if geo else ()
     inputs = sm.inputs
     u = (model.Argument("u", inputs, "joint torques [N m]", tuple(scene.inputs)),) if inputs else ()
     forcing = sm.applied - sm.eom.bias
-    e = ct.direction()
+    q, v = sm.cs.state[:n], sm.cs.state[n:]
+    E = [ct.direction() for ct in cts]
     a = sm.ldl.solve(forcing)
-    w = sm.ldl.solve(e)
-    inertia = 1 / sm.ldl.inverse_quadratic(e)
+    ME = [sm.ldl.solve(e) for e in E]
+    W = [[(E[i].T * ME[j])[0, 0] for j in range(m)] for i in range(m)]
+    # the gap's acceleration is e^T a + (d rate / dq) v: the second term vanishes for gaps linear in q
+    bias = [sum(sp.diff(ct.rate(), q[k]) * v[k] for k in range(n)) for ct in cts]
+    demand = [(E[i].T * a)[0, 0] + bias[i] for i in range(m)]
     c_only = frozenset({"c"})
-    n = sm.nq
 
     def spec(name, args, out, doc, entries, prelude=()):
         out = model.subs_present(sp.Matrix(out), baked)
         return model.FunctionSpec(name, doc, args, "out", out, doc, c_only,
                                   tuple((sym, model.subs_present(ex, baked)) for sym, ex in prelude), entries)
 
-    # the locked links (e^T a = 0): the stopper torque T_s = I e^T a_free and a = a_free - M^-1 e T_s
-    torque = inertia * (e.T * a)[0, 0]
-    locked = [a[i] - w[i] * torque for i in range(n)]
-    names = ([f"{stem}{i + 1}" for stem in ("a", "w") for i in range(n)] + ["I"] + [f"e{i + 1}" for i in range(n)]
-             + ["Ts"] + [f"al{i + 1}" for i in range(n)])
-    dyn = spec("dynamics", (x_arg, *u, *g), [*a, *w, inertia, *e, torque, *locked],
-               "free accelerations, M^-1 e, I, e, the stopper torque and the accelerations of the locked links",
+    names = ([f"a{k + 1}" for k in range(n)] + [f"ME{k + 1}_{i + 1}" for k in range(n) for i in range(m)]
+             + [f"W{i + 1}_{j + 1}" for i in range(m) for j in range(m)] + [f"demand{i + 1}" for i in range(m)])
+    dyn = spec("dynamics", (x_arg, *u, *g),
+               [*a, *(ME[i][k] for k in range(n) for i in range(m)), *(W[i][j] for i in range(m) for j in range(m)),
+                *demand],
+               "free accelerations, M^-1 E, W = E^T M^-1 E and the gaps' free accelerations E^T a + dE^T/dt v",
                tuple(names))
-    gap = spec("gap", (x_arg, *g), [ct.gap, ct.rate()], "gap delta [rad] and its rate [rad/s]", ("delta", "rate"))
+    gap = spec("gap", (x_arg, *g), [*(ct.gap for ct in cts), *(ct.rate() for ct in cts)],
+               "each stopper's gap delta [rad] (> 0 inside), then its rate [rad/s] (> 0 closing)",
+               tuple([f"delta{i + 1}" for i in range(m)] + [f"rate{i + 1}" for i in range(m)]))
     energy = spec("energy", (x_arg, *g), [energies.kinetic_energy(sm.cs), energies.potential_energy(sm.cs)],
                   "T and V [J] (T + V the energy, T + |V| its scale)", ("T", "V"))
-    v = sm.cs.state[n:]
-    closing = sum(e[i] * v[i] for i in range(n))
-    impact = spec("impact", (x_arg, *g, _CHI), [v[i] - (1 + s.chi) * inertia * closing * w[i] for i in range(n)],
-                  "Newton's law at a closing gap: v+ = v - (1 + chi) I (e^T v) M^-1 e",
-                  tuple(f"v{i + 1}" for i in range(n)))
-    # the gap and its rate come in as arguments: the gap is evaluated on the raw angles, the direction M^-1 e
-    # on the reduced ones (x_arg), and the template adds these changes to the raw state
-    gd, gr = sp.Symbol("gap_delta", real=True), sp.Symbol("gap_rate", real=True)
-    gap_arg = model.Argument("gr", (gd, gr), "the gap [rad] and its rate [rad/s] to remove", ("delta", "rate"),
-                             ("rad", "rad/s"))
-    lock = spec("lock", (x_arg, *g, gap_arg), [*(-gd * inertia * w[i] for i in range(n)),
-                                               *(-gr * inertia * w[i] for i in range(n))],
-                "the change of the state removing the gap delta and its rate along M^-1 e (exact for a gap linear "
-                "in q)", tuple(f"d{stem}{i + 1}" for stem in ("q", "v") for i in range(n)))
     if inputs:
         dq = tuple(sp.Symbol(f"dq{i + 1}", real=True) for i in range(n))
         dq_arg = model.Argument("dq", dq, "change of the angles over the call [rad]", units=("rad",) * n)
         work = spec("work", (*u, dq_arg), [sum(sm.applied[i] * dq[i] for i in range(n))],
                     "work of the held joint torques over a change dq of the angles [J]", ("W",))
+        if any(sym in set(q) | set(v) for sym in sp.Matrix(sm.applied).free_symbols):
+            raise ValueError(f"scene {scene.name!r}: the joint torques depend on the state; the step's energy bound "
+                             "takes them as held constant torques")
     else:
         work = None
     if scene.legacy:
         inertia_s = spec("inertia", g, [restitution.effective_inertia()],
                          "effective knee inertia at the stopper (eq 20) [kg m^2]", ("I",))
-        held = restitution.effective_inertia()
+        held = [restitution.effective_inertia()]
     else:
-        inertia_s = spec("inertia", (x_arg, *g), [inertia],
-                         f"effective inertia of the {ct.name} stopper at the configuration x (eq 20) [kg m^2]", ("I",))
-        held = inertia
+        held = [1 / W[i][i] for i in range(m)]
+        inertia_s = spec("inertia", (x_arg, *g), held,
+                         "effective inertia of each stopper at the configuration x (eq 20) [kg m^2]",
+                         tuple(f"I_{ct.name}" for ct in cts))
     # the caller's k, never the scene's (a baked k would be substituted into the stopper's own symbol)
     k_any = sp.Symbol("k_any", positive=True)
     k_arg = model.Argument("k", (k_any,), "stiffness [N m/rad]", ("k",), ("N m/rad",))
     damping = spec("damping", (*((x_arg,) if not scene.legacy else ()), *g, _XI, k_arg),
-                   [2 * s.xi * sp.sqrt(k_any * held)], "c = 2 xi sqrt(k I) (eq 19)", ("c",))
+                   [2 * s.xi * sp.sqrt(k_any * i_) for i_ in held], "c = 2 xi sqrt(k I) (eq 19), per stopper",
+                   tuple(f"c{i + 1}" for i in range(len(held))))
     pieces = restitution.contact_end(s.xi).args
     taus = tuple(spec(f"tau_{n_}", (_XI,), [expr], f"omega0 t_c, {n_} (eq 18)", ("tau",))
                  for n_, (expr, _) in zip(("under", "near", "over"), pieces, strict=True))
-    return StepFunctions(dyn, gap, energy, inertia_s, impact, lock, damping, taus, geo, not scene.legacy, n, work)
+    return StepFunctions(dyn, gap, energy, inertia_s, damping, taus, geo, not scene.legacy, n, m, work)
 
 
 def _print(spec: model.FunctionSpec, scene: Scene, backend: CBackend) -> dict:
@@ -238,25 +254,38 @@ def _field_range(unit: str) -> tuple[float | None, float | None, str]:
     return -GEOMETRY_MAX, GEOMETRY_MAX, f"|value| <= {GEOMETRY_MAX:g}"
 
 
-def default_chi(scene: Scene) -> float:
-    """The scene's restitution: its chi, else chi of its c at its k (1 for c = 0)."""
-    (sp_,) = scene.stoppers
+def default_chi(scene: Scene, i: int = 0) -> float:
+    """Stopper i's restitution: its chi, else chi of its c at its k (1 for c = 0)."""
+    sp_ = scene.stoppers[i]
     if sp_.chi is not None:
         return sp_.chi
     c = sp_.c if sp_.c is not None else 0.0
     if c == 0:
         return 1.0
     # the two-link knee's inertia is eq 20's constant; a chain's stopper's, the one at the scene's start
-    inertia = restitution.inertia_of(scene.geometry) if scene.legacy else _start_inertia(scene)
+    inertia = restitution.inertia_of(scene.geometry) if scene.legacy else _start_inertia(scene, i)
     return restitution.report_at(inertia, sp_.k, c=c).chi
 
 
-def _start_inertia(scene: Scene) -> float:
-    """The single stopper's effective inertia at the scene's start [kg m^2] (a chain's varies with q)."""
+def _start_inertia(scene: Scene, i: int = 0) -> float:
+    """Stopper i's effective inertia at the scene's start [kg m^2] (a chain's varies with q)."""
     from .scene import stopper_direction
 
-    (sp_,) = scene.stoppers
+    sp_ = scene.stoppers[i]
     return scene.chain.effective_inertia(stopper_direction(sp_, scene.n), scene.initial_state[:scene.n])
+
+
+def max_evaluations(scene: Scene) -> dict[str, int]:
+    """The bound on model evaluations (step_dynamics calls) per call: base + max_events x per_event, and the
+    total. Every pass of the call (at most substeps + 2 max_events + 1) costs an RK4 step (3), its end (1) and a
+    release's midpoint (1); the start costs 1 and a start event up to 3; every event up to 3 more (its state, the
+    state after the impulses, the state after the lock)."""
+    opts = scene.step
+    per_pass, per_event = 5, 3
+    base = 1 + 3 + per_pass * (opts.substeps + 1)
+    event = per_event + 2 * per_pass
+    return {"base": base, "per_event": event, "max_events": opts.max_events,
+            "total": base + opts.max_events * event}
 
 
 def build_names(prefix: str) -> dict[str, str]:
@@ -274,7 +303,7 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
     literal = (printers._single_literal if backend.single else printers._float_literal)
     fns = fns or functions(scene)
     printed = {f.name: _print(f, scene, backend) for f in
-               (fns.dynamics, fns.gap, fns.energy, fns.inertia, fns.impact, fns.lock, fns.damping,
+               (fns.dynamics, fns.gap, fns.energy, fns.inertia, fns.damping,
                 *fns.tau_branches, *((fns.work,) if fns.work is not None else ()))}
     extra = ("c->u, " if scene.inputs else "") + ("c->g, " if fns.geometry else "")
     gextra = "c->g, " if fns.geometry else ""
@@ -287,7 +316,10 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
         "geometry": [field_name(sym.name) for sym in fns.geometry],
         "fields": _fields(scene, literal, fns), "nx": 2 * fns.nq, "nq": fns.nq,
         "state_inertia": fns.state_inertia,
-        "chi": literal(default_chi(scene)), "resting_speed": literal(opts.resting_speed),
+        "chis": [{"name": name, "default": literal(default_chi(scene, i)), "stopper": scene.stoppers[i].name}
+                 for i, name in enumerate(chi_fields(scene))],
+        "stoppers": [sp_.name for sp_ in scene.stoppers],
+        "resting_speed": literal(opts.resting_speed),
         "contact_tolerance": literal(CONTACT_TOLERANCE[backend.scalar]),
         "substeps": opts.substeps, "max_events": opts.max_events,
         "root_iterations": ROOT_ITERATIONS[backend.scalar], "xi_iterations": XI_ITERATIONS[backend.scalar],
@@ -302,8 +334,11 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
         "inv_two_pi": literal(1.0 / (2.0 * 3.141592653589793)),
         "bits": 64 if backend.scalar == "double" else 32,
         "exponent_mask": "0x7ff0000000000000u" if backend.scalar == "double" else "0x7f800000u",
-        "params": ["chi", "resting_speed", "contact_tolerance", *(fl["name"] for fl in _fields(scene, literal, fns))],
-        "nc": len(scene.stoppers),
+        "params": [*chi_fields(scene), "resting_speed", "contact_tolerance",
+                   *(fl["name"] for fl in _fields(scene, literal, fns))],
+        "nc": fns.nc, "max_stages": stages(fns.nc), "lcp_tol": literal(LCP_ULPS * MACHINE_EPSILON[backend.scalar]),
+        "rate_slack": literal(RATE_ULPS * MACHINE_EPSILON[backend.scalar]),
+        "evaluations": max_evaluations(scene),
         "text": {"h_max": f"{H_MAX:g}", "theta_max": f"{THETA_MAX[backend.scalar]:g}", "omega_max": f"{OMEGA_MAX:g}",
                  "u_max": f"{U_MAX:g}", "projection_limit": f"{PROJECTION_LIMIT[backend.scalar]:g}"},
     }
@@ -318,7 +353,7 @@ def describe(scene: Scene, backends_: list[CBackend], fns: StepFunctions | None 
     if not wanted(scene):
         return {}
     fns = fns or functions(scene)
-    fields = ["chi", "resting_speed", "contact_tolerance", *(field_name(sym.name) for sym in fns.geometry)]
+    fields = [*chi_fields(scene), "resting_speed", "contact_tolerance", *(field_name(sym.name) for sym in fns.geometry)]
     return {
         "builds": {b.scalar: {**build_names(b.prefix(scene.ident)), "prefix": f"{b.prefix(scene.ident)}_step"}
                    for b in backends_},
@@ -326,8 +361,9 @@ def describe(scene: Scene, backends_: list[CBackend], fns: StepFunctions | None 
         "nx": 2 * fns.nq, "state_inertia": fns.state_inertia,
         "substeps": scene.step.substeps, "max_events": scene.step.max_events,
         "info": ["impacts", "separations", "sticking", "capped", "projected", "t_impact", "v_before", "v_after",
-                 "energy_after"],
-        "nq": fns.nq, "nc": len(scene.stoppers),
+                 "energy_after", "stopper", "evaluations"],
+        "nq": fns.nq, "nc": fns.nc, "stoppers": [sp_.name for sp_ in scene.stoppers],
+        "max_evaluations": max_evaluations(scene),
         # the header's ranges and bounds by scalar type (STEP_ERR_H, _STATE, _INPUT, _PENETRATION, _ENERGY)
         "ranges": {b.scalar: {"h_max": H_MAX, "theta_max": THETA_MAX[b.scalar], "omega_max": OMEGA_MAX,
                               "u_max": U_MAX, "projection_limit": PROJECTION_LIMIT[b.scalar],

@@ -2,7 +2,8 @@
 rigid mode with a fixed step h, built and loaded by ``cbuild`` (private cache, hash-checked).
 
 The structs are laid out from the manifest's ``step`` entry (parameter fields in order, the event cap), never
-assumed. State order x = (theta1, theta2 [rad], omega1, omega2 [rad/s]); times in s; energies in J.
+assumed. State order x = (theta_1..theta_n [rad], omega_1..omega_n [rad/s]); times in s; energies in J. Stoppers are
+indexed in the manifest's order (``CStep.stoppers``).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ class StepImpact:
     v_before: float     # closing gap rate [rad/s]
     v_after: float      # gap rate after [rad/s]
     energy_after: float  # T + V [J]
+    stopper: int = 0    # the stopper's index in ``CStep.stoppers``
 
 
 #: the event kinds of the host build's log (``<PREFIX>_STEP_EVENT_*``)
@@ -94,6 +96,11 @@ class CStep:
         self.inputs = tuple(spec["inputs"])
         #: the state's size (2 x the links) and whether the effective inertia depends on the configuration
         self.nx = int(spec["nx"])
+        #: the stoppers in the step's order (impacts and events name them by index), and the restitution fields
+        self.stoppers = tuple(spec.get("stoppers", ()))
+        self.nc = int(spec.get("nc", 1))
+        #: events one call may log at most (an impact logs one per stopper that took an impulse)
+        self.log_per_call = self.max_events * self.nc + 1
         #: the header's valid ranges and bounds of this build (h_max [s], theta_max [rad], omega_max [rad/s], u_max
         #: [N m], projection_limit [rad], energy_rel, energy_abs [J]); empty for a manifest from before them
         self.ranges = dict(spec.get("ranges", {}).get(c_type, {}))
@@ -105,7 +112,8 @@ class CStep:
         self.Info = type("Info", (ctypes.Structure,), {"_fields_": [
             ("impacts", ctypes.c_int), ("separations", ctypes.c_int), ("sticking", ctypes.c_int),
             ("capped", ctypes.c_int), ("projected", ctypes.c_int), ("t_impact", scalar * n),
-            ("v_before", scalar * n), ("v_after", scalar * n), ("energy_after", scalar * n)]})
+            ("v_before", scalar * n), ("v_after", scalar * n), ("energy_after", scalar * n),
+            ("stopper", ctypes.c_int * n), ("evaluations", ctypes.c_int)]})
         c_file = folder / build["source"]
         header = folder / build["header"]
         prefix = build["prefix"]
@@ -144,13 +152,15 @@ class CStep:
         self._u = (scalar * max(1, len(self.inputs)))()
         inertia = getattr(self.lib, f"{prefix}_effective_inertia")
         inertia.restype = scalar
-        inertia.argtypes = [ctypes.POINTER(self.Params)] + ([arr] if self.state_inertia else [])
+        inertia.argtypes = ([ctypes.POINTER(self.Params)] + ([arr] if self.state_inertia else [])
+                            + ([ctypes.c_int] if self.nc > 1 else []))
         self._inertia = inertia
         self._run = None
         if trace:
             self.Event = type("Event", (ctypes.Structure,), {"_fields_": [
                 ("kind", ctypes.c_int), ("t", scalar), ("x_before", scalar * self.nx), ("x_after", scalar * self.nx),
-                ("v_before", scalar), ("v_after", scalar), ("energy_before", scalar), ("energy_after", scalar)]})
+                ("v_before", scalar), ("v_after", scalar), ("energy_before", scalar), ("energy_after", scalar),
+                ("stopper", ctypes.c_int)]})
             self._event_dtype = _dtype_of(self.Event)
             self._run = getattr(self.lib, f"{prefix}_run")
             self._run.restype = ctypes.c_long
@@ -219,7 +229,7 @@ class CStep:
             if rec.impacts:
                 for i in range(min(rec.impacts, self.max_events)):
                     impacts.append(StepImpact(k * h + rec.t_impact[i], rec.v_before[i], rec.v_after[i],
-                                              rec.energy_after[i]))
+                                              rec.energy_after[i], int(rec.stopper[i])))
         return np.arange(steps + 1) * h, xs, impacts
 
     def trace(self, x0, t_end: float, h: float, every: int, t0: float = 0.0, progress=None,
@@ -236,7 +246,7 @@ class CStep:
         tail = tail if tail > 1e-9 * h else 0.0
         nx = self.nx
         xs = np.empty((steps // every, nx), dtype=self._dtype)
-        cap = max(int(capacity), self.max_events + 1)
+        cap = max(int(capacity), self.log_per_call)
         ev = (self.Event * cap)()
         x = (self._scalar * nx)(*[float(v) for v in x0])
         st = RunStats()
@@ -257,7 +267,7 @@ class CStep:
                                      ctypes.byref(st)))
                 if done < 0:
                     raise SettingError(f"CStep.trace: bad arguments (h = {length!r}, every = {every_!r})")
-                if done == stop or st.status < 0 or st.events + self.max_events + 1 <= cap:
+                if done == stop or st.status < 0 or st.events + self.log_per_call <= cap:
                     return done
                 bigger = (self.Event * (2 * cap))()     # the log is full: grow it and go on from step done
                 ctypes.memmove(bigger, ev, ctypes.sizeof(ev))
@@ -316,12 +326,17 @@ class CStep:
         if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
             raise SettingError(f"CStep.trace: every = {every!r}: allowed an integer >= 1")
 
-    def effective_inertia(self, x=None) -> float:
-        """I = 1/(e^T M^-1 e) at the stopper [kg m^2] with the current parameters (a chain's stopper: at the
-        configuration of the state x)."""
+    def effective_inertia(self, x=None, stopper: int = 0) -> float:
+        """I = 1/(e^T M^-1 e) of a stopper (index in ``stoppers``) [kg m^2] with the current parameters (a chain's
+        stopper: at the configuration of the state x)."""
+        args = [ctypes.byref(self.params)]
         if self.state_inertia:
-            return float(self._inertia(ctypes.byref(self.params), (self._scalar * self.nx)(*[float(v) for v in x])))
-        return float(self._inertia(ctypes.byref(self.params)))
+            args.append((self._scalar * self.nx)(*[float(v) for v in x]))
+        if self.nc > 1:
+            if not 0 <= int(stopper) < self.nc:
+                raise SettingError(f"step of {self.scene!r}: stopper {stopper!r}; allowed 0 .. {self.nc - 1}")
+            args.append(int(stopper))
+        return float(self._inertia(*args))
 
 
 def _dtype_of(struct: type[ctypes.Structure]) -> np.dtype:
@@ -351,9 +366,8 @@ def check_engine(model, mode: str, options) -> None:
     Raises
     ------
     SettingError
-        The rigid mode of a scene without a stopper; solver ``cstep`` outside the rigid mode, for a scene with
-        several stoppers or without a generated C step, or with more steps per output interval than
-        ``max_num_steps``.
+        The rigid mode of a scene without a stopper; solver ``cstep`` outside the rigid mode, for a scene without
+        a generated C step, or with more steps per output interval than ``max_num_steps``.
     """
     if mode == "rigid" and not model.stopper:
         raise SettingError(f"scene {model.scene!r} has no stopper: the rigid-impact mode needs one")
@@ -361,11 +375,6 @@ def check_engine(model, mode: str, options) -> None:
         return
     if mode != "rigid":
         raise SettingError(CSTEP_RIGID_ONLY)
-    if len(model.contact_specs) > 1:
-        names = ", ".join(spec["name"] for spec in model.contact_specs)
-        raise SettingError(f"solver option solver = 'cstep': scene {model.scene!r} has {len(model.contact_specs)} "
-                           f"stoppers ({names}); the generated C step handles a scene with one stopper; allowed: "
-                           "solver cvodes or idas, whose rigid mode runs any number of them")
     if not has_step(model.where.parent):
         raise SettingError(f"scene {model.scene!r}: solver option solver = 'cstep' needs the scene's generated C "
                            "step (a stopper, and \"c\" among its targets); use solver cvodes for its rigid mode")

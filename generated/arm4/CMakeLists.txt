@@ -4,20 +4,28 @@
 # with this folder on its users' include path. From your project:
 #
 #   add_subdirectory(path/to/arm4 selfimpact_arm4)
-#   target_link_libraries(my_program PRIVATE selfimpact::arm4)
+#   target_link_libraries(my_program PRIVATE selfimpact::arm4_step)
 #
-# or on its own: cmake -S path/to/arm4 -B build && cmake --build build
+# or on its own: cmake -S path/to/arm4 -B build && cmake --build build, and then
+# cmake --install build --prefix DIR puts the libraries in DIR/lib and the headers in
+# DIR/include/selfimpact/arm4 (option SELFIMPACT_ARM4_INSTALL, on when this folder is the top level).
 #
 # target (also selfimpact::<target>)   files
 #   arm4                               arm4.c, arm4.h (double model)
+#   arm4_step                          arm4_step.c, arm4_step.h (double step)
 cmake_minimum_required(VERSION 3.13)
 project(selfimpact_arm4 LANGUAGES C)
 
 add_library(arm4 STATIC arm4.c arm4.h)
 add_library(selfimpact::arm4 ALIAS arm4)
+add_library(arm4_step STATIC arm4_step.c arm4_step.h)
+add_library(selfimpact::arm4_step ALIAS arm4_step)
 
-foreach(selfimpact_target arm4)
-  target_include_directories(${selfimpact_target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+include(GNUInstallDirs)
+set(SELFIMPACT_ARM4_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/selfimpact/arm4)
+foreach(selfimpact_target arm4 arm4_step)
+  target_include_directories(${selfimpact_target} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${SELFIMPACT_ARM4_INCLUDEDIR}>)
   # ISO C: no GNU extensions, so that a * b + c is not contracted to a fused multiply-add
   set_target_properties(${selfimpact_target} PROPERTIES
     C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
@@ -25,3 +33,16 @@ foreach(selfimpact_target arm4)
     target_link_libraries(${selfimpact_target} PUBLIC m)
   endif()
 endforeach()
+
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(selfimpact_top_level ON)
+else()
+  set(selfimpact_top_level OFF)
+endif()
+option(SELFIMPACT_ARM4_INSTALL "install the scene's libraries and headers" ${selfimpact_top_level})
+if(SELFIMPACT_ARM4_INSTALL)
+  install(TARGETS arm4 arm4_step
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(FILES arm4.h arm4_step.h
+    DESTINATION ${SELFIMPACT_ARM4_INCLUDEDIR})
+endif()

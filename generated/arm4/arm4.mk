@@ -3,7 +3,7 @@
 # Scene arm4: the generated C as Make variables (no rule, no target). In your Makefile:
 #
 #   include path/to/arm4/arm4.mk
-#   my_program: my_program.c $(ARM4_C)
+#   my_program: my_program.c $(ARM4_STEP_C)
 #   	$(CC) $(ARM4_CFLAGS) $(ARM4_CPPFLAGS) $^ $(ARM4_LDLIBS) -o $@
 #
 # ARM4_DIR is this folder, found from the path it was included by (set it before the include to
@@ -21,5 +21,9 @@ ARM4_LDLIBS := -lm
 ARM4_C := $(ARM4_DIR)/arm4.c
 ARM4_H := $(ARM4_DIR)/arm4.h
 
-ARM4_SOURCES := $(ARM4_C)
-ARM4_HEADERS := $(ARM4_H)
+# double step: arm4_step_*
+ARM4_STEP_C := $(ARM4_DIR)/arm4_step.c
+ARM4_STEP_H := $(ARM4_DIR)/arm4_step.h
+
+ARM4_SOURCES := $(ARM4_C) $(ARM4_STEP_C)
+ARM4_HEADERS := $(ARM4_H) $(ARM4_STEP_H)

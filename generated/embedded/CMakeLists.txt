@@ -6,7 +6,9 @@
 #   add_subdirectory(path/to/embedded selfimpact_embedded)
 #   target_link_libraries(my_program PRIVATE selfimpact::embedded_f32_step)
 #
-# or on its own: cmake -S path/to/embedded -B build && cmake --build build
+# or on its own: cmake -S path/to/embedded -B build && cmake --build build, and then
+# cmake --install build --prefix DIR puts the libraries in DIR/lib and the headers in
+# DIR/include/selfimpact/embedded (option SELFIMPACT_EMBEDDED_INSTALL, on when this folder is the top level).
 #
 # target (also selfimpact::<target>)   files
 #   embedded                           embedded.c, embedded.h (double model)
@@ -25,8 +27,11 @@ add_library(selfimpact::embedded_step ALIAS embedded_step)
 add_library(embedded_f32_step STATIC embedded_f32_step.c embedded_f32_step.h)
 add_library(selfimpact::embedded_f32_step ALIAS embedded_f32_step)
 
+include(GNUInstallDirs)
+set(SELFIMPACT_EMBEDDED_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/selfimpact/embedded)
 foreach(selfimpact_target embedded embedded_f32 embedded_step embedded_f32_step)
-  target_include_directories(${selfimpact_target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${selfimpact_target} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${SELFIMPACT_EMBEDDED_INCLUDEDIR}>)
   # ISO C: no GNU extensions, so that a * b + c is not contracted to a fused multiply-add
   set_target_properties(${selfimpact_target} PROPERTIES
     C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
@@ -34,3 +39,16 @@ foreach(selfimpact_target embedded embedded_f32 embedded_step embedded_f32_step)
     target_link_libraries(${selfimpact_target} PUBLIC m)
   endif()
 endforeach()
+
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(selfimpact_top_level ON)
+else()
+  set(selfimpact_top_level OFF)
+endif()
+option(SELFIMPACT_EMBEDDED_INSTALL "install the scene's libraries and headers" ${selfimpact_top_level})
+if(SELFIMPACT_EMBEDDED_INSTALL)
+  install(TARGETS embedded embedded_f32 embedded_step embedded_f32_step
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(FILES embedded.h embedded_f32.h embedded_step.h embedded_f32_step.h
+    DESTINATION ${SELFIMPACT_EMBEDDED_INCLUDEDIR})
+endif()

@@ -13,7 +13,7 @@ typedef uint64_t bits_t;
 #define NQ 2
 #define NX EMBEDDED_STEP_NX
 
-static void step_dynamics(const double x[4], const double u[2], double out[10])
+static void step_dynamics(const double x[4], const double u[2], double out[6])
 {
     const real w0 = sin(x[0]);
     const real w1 = x[0] - x[1];
@@ -24,21 +24,14 @@ static void step_dynamics(const double x[4], const double u[2], double out[10])
     const real w6 = 0.375*w4;
     const real w7 = w5*(u[1] - 0.04905000000000001*sin(x[1]) - w6*(u[0] - u[1] - 0.14715000000000003*w0 - 0.0005000000000000001*w3) + 0.0005000000000000001*w2*(x[2]*x[2]));
     const real w8 = 0.375*w3 + 749.9999999999999*u[1] + 110.3625*w0 - 749.9999999999999*u[0] + w6*w7;
-    const real w9 = 1.0 + w6;
-    const real w10 = w5*w9;
-    const real w11 = -749.9999999999999 - w10*w6;
-    const real w12 = 1.0/(749.9999999999999 + w5*(w9*w9));
-    const real w13 = w12*(w7 + w8);
+    const real w9 = w5*(1.0 + w6);
+    const real w10 = 749.9999999999999 + w6*w9;
     out[0] = -w8;
     out[1] = w7;
-    out[2] = w11;
-    out[3] = w10;
-    out[4] = w12;
-    out[5] = -1.0;
-    out[6] = 1.0;
-    out[7] = w13;
-    out[8] = -w8 - w11*w13;
-    out[9] = w7 - w10*w13;
+    out[2] = -w10;
+    out[3] = w9;
+    out[4] = w10 + w9;
+    out[5] = w7 + w8;
 }
 
 static void step_gap(const double x[4], double out[2])
@@ -56,34 +49,6 @@ static void step_energy(const double x[4], double out[2])
 static void step_inertia(double out[1])
 {
     out[0] = 7.291666666666669e-05;
-}
-
-static void step_impact(const double x[4], const double chi[1], double out[2])
-{
-    const real w0 = cos(x[0] - x[1]);
-    const real w1 = 0.375*w0;
-    const real w2 = 1.0/(0.0003333333333333334 - 0.00018750000000000003*(w0*w0));
-    const real w3 = 1.0 + w1;
-    const real w4 = w2*w3;
-    const real w5 = (1.0 + chi[0])*(x[3] - x[2])/(749.9999999999999 + w2*(w3*w3));
-    out[0] = x[2] - w5*(-749.9999999999999 - w1*w4);
-    out[1] = x[3] - w4*w5;
-}
-
-static void step_lock(const double x[4], const double gr[2], double out[4])
-{
-    const real w0 = cos(x[0] - x[1]);
-    const real w1 = 0.375*w0;
-    const real w2 = 1.0 + w1;
-    const real w3 = 1.0/(0.0003333333333333334 - 0.00018750000000000003*(w0*w0));
-    const real w4 = 1.0/(749.9999999999999 + w3*(w2*w2));
-    const real w5 = w2*w3;
-    const real w6 = w4*(-749.9999999999999 - w1*w5);
-    const real w7 = w4*w5;
-    out[0] = -w6*gr[0];
-    out[1] = -w7*gr[0];
-    out[2] = -w6*gr[1];
-    out[3] = -w7*gr[1];
 }
 
 static void step_damping(const double xi[1], const double k[1], double out[1])
@@ -143,37 +108,45 @@ static void reduced(const real x[NX], real xr[NX])
     for (i = NQ; i < NX; ++i) xr[i] = x[i];
 }
 
+#define NC EMBEDDED_STEP_NC
+#define MAX_STAGES 2
+#define LCP_TOL 9.094947017729282e-13
+#define RATE_SLACK 9.094947017729282e-13
+#define ALL_SETS (1u << NC)
+
 /* the call's constants: inputs, free geometry, impact law */
 typedef struct {
     real u[2];
     real g[1];
-    real chi, rest, tol;
+    real chi[NC], rest, tol;
+    int *evals;         /* model evaluations of the call (the bound EMBEDDED_STEP_MAX_EVALUATIONS) */
 #ifdef EMBEDDED_STEP_TRACE
     struct trace *tr;   /* host builds: where embedded_step_run logs the events (NULL: not logged) */
 #endif
 } ctx_t;
 
-/* one model evaluation: free accelerations a, w = M^-1 e, I = 1/(e^T w), e, the stopper torque of the locked
- * links ts and their accelerations al (emitted by step_dynamics) */
+/* one model evaluation (emitted step_dynamics): free accelerations a, M^-1 E (me[k][i]: joint k, stopper i),
+ * the Delassus matrix W = E^T M^-1 E and the gaps' free accelerations demand = E^T a + dE^T/dt v */
 typedef struct {
-    real a[NQ], w[NQ], inertia, e[NQ], ts, al[NQ];
+    real a[NQ], me[NQ][NC], W[NC][NC], demand[NC];
 } dyn_t;
 
 static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
 {
-    real out[4 * NQ + 2], xr[NX];
-    int i;
+    real out[NQ + NQ * NC + NC * NC + NC], xr[NX];
+    int i, j;
     reduced(x, xr);
     step_dynamics(xr, c->u, out);
     (void)c;   /* unused when the scene has no inputs and no free geometry */
+    ++*c->evals;
     for (i = 0; i < NQ; ++i) {
         d->a[i] = out[i];
-        d->w[i] = out[NQ + i];
-        d->e[i] = out[2 * NQ + 1 + i];
-        d->al[i] = out[3 * NQ + 2 + i];
+        for (j = 0; j < NC; ++j) d->me[i][j] = out[NQ + NC * i + j];
     }
-    d->inertia = out[2 * NQ];
-    d->ts = out[3 * NQ + 1];
+    for (i = 0; i < NC; ++i) {
+        for (j = 0; j < NC; ++j) d->W[i][j] = out[NQ + NQ * NC + NC * i + j];
+        d->demand[i] = out[NQ + NQ * NC + NC * NC + i];
+    }
 }
 
 static int finite_state(const real x[NX])
@@ -183,13 +156,17 @@ static int finite_state(const real x[NX])
     return 1;
 }
 
-static void gap_of(const ctx_t *c, const real x[NX], real *delta, real *rate)
+/* every stopper's gap delta [rad] (> 0 inside) and rate [rad/s] (> 0 closing), on the raw angles (emitted) */
+static void gaps_of(const ctx_t *c, const real x[NX], real delta[NC], real rate[NC])
 {
-    real out[2];
+    real out[2 * NC];
+    int i;
     step_gap(x, out);
     (void)c;
-    *delta = out[0];
-    *rate = out[1];
+    for (i = 0; i < NC; ++i) {
+        delta[i] = out[i];
+        rate[i] = out[NC + i];
+    }
 }
 
 /* T + V [J] (emitted step_energy gives T and V); *scale = T + |V| when scale is not NULL */
@@ -203,45 +180,132 @@ static real energy_of(const ctx_t *c, const real x[NX], real *scale)
     return out[0] + out[1];
 }
 
-/* stopper torque of the locked links T_s [N m] (emitted); > 0: the free motion presses them together */
-static real stick_torque(const dyn_t *d)
+/* z_set = A_set,set^-1 b_set for the stoppers in set (Gaussian elimination with partial pivoting on the
+ * |set| x |set| block; W is symmetric positive definite for stoppers on distinct joints); 0 off the set.
+ * Returns 0 when a pivot vanishes. */
+static int solve_set(const real A[NC][NC], unsigned set, const real b[NC], real z[NC])
 {
-    return d->ts;
+    real M[NC][NC + 1];
+    int idx[NC], n = 0, i, j, k;
+    for (i = 0; i < NC; ++i) {
+        z[i] = 0.0;
+        if (set & (1u << i)) idx[n++] = i;
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < n; ++j) M[i][j] = A[idx[i]][idx[j]];
+        M[i][n] = b[idx[i]];
+    }
+    for (k = 0; k < n; ++k) {
+        int p = k;
+        for (i = k + 1; i < n; ++i) if (fabs(M[i][k]) > fabs(M[p][k])) p = i;
+        if (!(fabs(M[p][k]) > 0.0)) return 0;
+        if (p != k) for (j = k; j <= n; ++j) { const real t = M[k][j]; M[k][j] = M[p][j]; M[p][j] = t; }
+        for (i = k + 1; i < n; ++i) {
+            const real f = M[i][k] / M[k][k];
+            for (j = k; j <= n; ++j) M[i][j] -= f * M[k][j];
+        }
+    }
+    for (k = n - 1; k >= 0; --k) {
+        real s = M[k][n];
+        for (j = k + 1; j < n; ++j) s -= M[k][j] * z[idx[j]];
+        z[idx[k]] = s / M[k][k];
+    }
+    return 1;
 }
 
-/* e^T v: the gap rate of the state x */
-static real closing(const dyn_t *d, const real x[NX])
+static int popcount_(unsigned v)
 {
-    real v = 0.0;
-    int i;
-    for (i = 0; i < NQ; ++i) v += d->e[i] * x[NQ + i];
-    return v;
+    int n = 0;
+    for (; v; v &= v - 1u) ++n;
+    return n;
 }
 
-/* xdot: free flight, or the links locked (the emitted accelerations with e^T a = 0) */
-static void rhs(const dyn_t *d, const real x[NX], int locked, real f[NX])
+/* the LCP w = W z + q, z >= 0, w >= 0, z^T w = 0 over the stoppers in part (z = 0 off it), by enumerating the
+ * index sets of the non-zero z in order of size (runtime/mechanics.py's lcp_enumerate: for W positive definite
+ * the first set meeting the signs is the unique solution); at most 2^NC solves. When none meets them (rounding
+ * in a degenerate problem) the set with the least violation is taken. */
+static void lcp(const real W[NC][NC], unsigned part, const real q[NC], real z[NC])
 {
-    int i;
-    for (i = 0; i < NQ; ++i) {
-        f[i] = x[NQ + i];
-        f[NQ + i] = locked ? d->al[i] : d->a[i];
+    real best[NC], best_bad = -1.0, qs = 0.0, ws = 0.0;
+    int size, i, j;
+    unsigned set;
+    for (i = 0; i < NC; ++i) {
+        z[i] = best[i] = 0.0;
+        if (part & (1u << i)) {
+            if (fabs(q[i]) > qs) qs = fabs(q[i]);
+            for (j = 0; j < NC; ++j) if ((part & (1u << j)) && fabs(W[i][j]) > ws) ws = fabs(W[i][j]);
+        }
+    }
+    for (size = 0; size <= popcount_(part); ++size) {
+        for (set = 0; set < ALL_SETS; ++set) {
+            real zz[NC], rhs[NC], zmax = 0.0, bad = 0.0;
+            if ((set & ~part) || popcount_(set) != size) continue;
+            for (i = 0; i < NC; ++i) rhs[i] = -q[i];
+            if (!solve_set(W, set, rhs, zz)) continue;
+            for (i = 0; i < NC; ++i) if (fabs(zz[i]) > zmax) zmax = fabs(zz[i]);
+            for (i = 0; i < NC; ++i) {
+                if (!(part & (1u << i))) continue;
+                if (set & (1u << i)) {
+                    if (-zz[i] > bad) bad = -zz[i];
+                } else {
+                    real w = q[i];
+                    for (j = 0; j < NC; ++j) w += W[i][j] * zz[j];
+                    if (-w > bad) bad = -w;
+                }
+            }
+            if (bad <= LCP_TOL * (qs + ws * zmax + zmax)) {
+                for (i = 0; i < NC; ++i) z[i] = zz[i] > 0.0 ? zz[i] : 0.0;
+                return;
+            }
+            if (best_bad < 0.0 || bad < best_bad) {
+                best_bad = bad;
+                for (i = 0; i < NC; ++i) best[i] = zz[i] > 0.0 ? zz[i] : 0.0;
+            }
+        }
+    }
+    for (i = 0; i < NC; ++i) z[i] = best[i];
+}
+
+/* the accelerations with the stoppers of S locked: W_SS lambda = demand_S, a = a_free - M^-1 E_S lambda
+ * (lambda_i >= 0: the torque stopper i carries) */
+static void locked_accel(const dyn_t *d, unsigned S, real a[NQ], real lambda[NC])
+{
+    int i, k;
+    if (!S || !solve_set(d->W, S, d->demand, lambda)) {
+        for (i = 0; i < NC; ++i) lambda[i] = 0.0;
+    }
+    for (k = 0; k < NQ; ++k) {
+        a[k] = d->a[k];
+        for (i = 0; i < NC; ++i) if (S & (1u << i)) a[k] -= d->me[k][i] * lambda[i];
     }
 }
 
-static void rk4(const ctx_t *c, const real x0[NX], const real f0[NX], real tau, int locked, real x1[NX])
+/* xdot with the locked set S (0: free flight) */
+static void rhs(const dyn_t *d, const real x[NX], unsigned S, real f[NX])
+{
+    real a[NQ], lambda[NC];
+    int i;
+    locked_accel(d, S, a, lambda);
+    for (i = 0; i < NQ; ++i) {
+        f[i] = x[NQ + i];
+        f[NQ + i] = a[i];
+    }
+}
+
+static void rk4(const ctx_t *c, const real x0[NX], const real f0[NX], real tau, unsigned S, real x1[NX])
 {
     real y[NX], k2[NX], k3[NX], k4[NX];
     dyn_t d;
     int i;
     for (i = 0; i < NX; ++i) y[i] = x0[i] + 0.5 * tau * f0[i];
     eval(c, y, &d);
-    rhs(&d, y, locked, k2);
+    rhs(&d, y, S, k2);
     for (i = 0; i < NX; ++i) y[i] = x0[i] + 0.5 * tau * k2[i];
     eval(c, y, &d);
-    rhs(&d, y, locked, k3);
+    rhs(&d, y, S, k3);
     for (i = 0; i < NX; ++i) y[i] = x0[i] + tau * k3[i];
     eval(c, y, &d);
-    rhs(&d, y, locked, k4);
+    rhs(&d, y, S, k4);
     for (i = 0; i < NX; ++i) x1[i] = x0[i] + tau * 0.16666666666666666 * (f0[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
 }
 
@@ -333,66 +397,74 @@ static real first_crossing(const real k[4], real tol, int closing_end)
     return bracketed_root(k, 0.0, hi, 1.0);
 }
 
-/* the state with the gap and (with rates) its rate removed along w = M^-1 e (emitted step_lock: exact for a gap
- * linear in q; the rate by a plastic impulse) */
-static void lock_state(const ctx_t *c, real x[NX], int rates)
+/* the gaps (and with rates their rates) of the stoppers in S removed along M^-1 E_S (d at x): W_SS dq = delta_S,
+ * q -= M^-1 E_S dq (exact for gaps linear in q) and W_SS P = rate_S, v -= M^-1 E_S P (a plastic, bilateral lock) */
+static void lock_set(const ctx_t *c, real x[NX], const dyn_t *d, unsigned S, int rates)
 {
-    real out[NX], xr[NX], gr[2];
-    int i;
-    gap_of(c, x, &gr[0], &gr[1]);
-    reduced(x, xr);
-    step_lock(xr, gr, out);
-    for (i = 0; i < (rates ? NX : NQ); ++i) x[i] += out[i];
+    real delta[NC], rate[NC], z[NC];
+    int i, k;
+    if (!S) return;
+    gaps_of(c, x, delta, rate);
+    if (solve_set(d->W, S, delta, z))
+        for (k = 0; k < NQ; ++k) for (i = 0; i < NC; ++i) if (S & (1u << i)) x[k] -= d->me[k][i] * z[i];
+    if (rates && solve_set(d->W, S, rate, z))
+        for (k = 0; k < NQ; ++k) for (i = 0; i < NC; ++i) if (S & (1u << i)) x[NQ + k] -= d->me[k][i] * z[i];
 }
 
-static void lock(const ctx_t *c, real x[NX])
+/* which of the candidates (touching, at rest) the free motion presses into their stoppers: lambda > 0 in the
+ * acceleration LCP w = W lambda - demand over them (no gap accelerating inwards, no pull) */
+static unsigned pressed(const dyn_t *d, unsigned candidates)
 {
-    lock_state(c, x, 1);
+    real q[NC], lambda[NC];
+    unsigned S = 0;
+    int i;
+    if (!candidates) return 0;
+    for (i = 0; i < NC; ++i) q[i] = -d->demand[i];
+    lcp(d->W, candidates, q, lambda);
+    for (i = 0; i < NC; ++i) if ((candidates & (1u << i)) && lambda[i] > 0.0) S |= 1u << i;
+    return S;
 }
 
-enum { MODE_FREE = 0, MODE_STICK = 1, MODE_GRAZE = 2 };
-
-/* Newton's law at xe when the gap closes (e^T v > 0; the emitted step_impact). Sets the mode after it: stuck
- * when the impact leaves less than resting_speed and the links are pressed (made plastic then). A crossing
- * whose rate is not closing (a graze the interpolant put a rounding's width inside) is no impact: the gap is
- * removed along M^-1 e and the links stick when at rest and pressed (MODE_STICK with *v_before <= 0) or fly on
- * (MODE_GRAZE). */
-static int impact(const ctx_t *c, real xe[NX], dyn_t *d, real chi, real *v_before, real *v_after)
+/* Newton's law over the touching stoppers A at xe (d at xe: W and M^-1 E depend on the angles only), in stages
+ * (runtime/mechanics.py's Mechanics.impact): each solves the LCP w = W P + q, q_i = -v_i - chi_i max(v_i, 0),
+ * over the touching stoppers that close or rest (v_i >= 0; an opening one takes no part), v -= M^-1 E P; the next
+ * stage takes those the impulses turned round to closing; the last allowed stage (and every stage at the event
+ * cap) is plastic, so none closes after it. Returns the stoppers that took an impulse, with their closing rate
+ * where they first took one in vb. */
+static unsigned impact(const ctx_t *c, real xe[NX], const dyn_t *d, unsigned A, int plastic, real vb[NC])
 {
-    const real vr = closing(d, xe);
-    real x1[NX], out[NQ], xr[NX];
-    const real k[1] = { chi };
-    int i;
-    *v_before = vr;
-    if (!(vr > 0.0)) {
-        if (fabs(vr) <= c->rest && stick_torque(d) > 0.0) {
-            lock_state(c, xe, 1);
-            eval(c, xe, d);
-            *v_after = closing(d, xe);
-            return MODE_STICK;
+    real delta[NC], rate[NC], q[NC], z[NC];
+    unsigned took = 0;
+    int stage, i, k;
+    for (stage = 0; stage < MAX_STAGES; ++stage) {
+        real vmax = 1.0, slack;
+        unsigned part = 0;
+        int closing = 0;
+        const int last = plastic || stage == MAX_STAGES - 1;
+        gaps_of(c, xe, delta, rate);
+        for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabs(rate[i]) > vmax) vmax = fabs(rate[i]);
+        slack = RATE_SLACK * vmax;
+        for (i = 0; i < NC; ++i) {
+            if (!(A & (1u << i)) || rate[i] < -slack) continue;
+            part |= 1u << i;
+            if (rate[i] > slack) closing = 1;
+            q[i] = -rate[i] - (last ? 0.0 : c->chi[i]) * (rate[i] > 0.0 ? rate[i] : 0.0);
         }
-        lock_state(c, xe, 0);
-        eval(c, xe, d);
-        *v_after = closing(d, xe);
-        return MODE_GRAZE;
+        if (!closing) break;
+        for (i = 0; i < NC; ++i) if (!(part & (1u << i))) q[i] = 0.0;
+        lcp(d->W, part, q, z);
+        for (i = 0; i < NC; ++i) {
+            if (z[i] > 0.0 && !(took & (1u << i))) {
+                took |= 1u << i;
+                vb[i] = rate[i];
+            }
+        }
+        for (k = 0; k < NQ; ++k) for (i = 0; i < NC; ++i) xe[NQ + k] -= d->me[k][i] * z[i];
     }
-    for (i = 0; i < NX; ++i) x1[i] = xe[i];
-    reduced(xe, xr);
-    step_impact(xr, k, out);
-    for (i = 0; i < NQ; ++i) x1[NQ + i] = out[i];
-    *v_after = closing(d, x1);
-    eval(c, x1, d);
-    if (fabs(*v_after) < c->rest && stick_torque(d) > 0.0) {
-        lock(c, xe);
-        eval(c, xe, d);
-        *v_after = closing(d, xe);
-        return MODE_STICK;
-    }
-    for (i = 0; i < NX; ++i) xe[i] = x1[i];
-    return MODE_FREE;
+    return took;
 }
 
-static void record(const ctx_t *c, embedded_step_info *info, real t, const real x[NX], real vb, real va)
+static void record(const ctx_t *c, embedded_step_info *info, real t, const real x[NX], real vb, real va, int who)
 {
     const int n = info->impacts;
     if (n < NMAX) {
@@ -400,6 +472,7 @@ static void record(const ctx_t *c, embedded_step_info *info, real t, const real 
         info->v_before[n] = vb;
         info->v_after[n] = va;
         info->energy_after[n] = energy_of(c, x, 0);
+        info->stopper[n] = who;
     }
     info->impacts = n + 1;
 }
@@ -410,17 +483,19 @@ struct trace {
     embedded_step_event *ev;
     long n, cap;
     real t0;        /* start of the current call [s] */
-    int sticking;   /* the links were stuck at the end of the previous call */
+    int sticking;   /* the locked set at the end of the previous call */
 };
 
 /* log an event at t (from the start of the call) with the state before and after it; a lock at the start of
- * a call whose previous call already ended stuck is no event */
-static void note(const ctx_t *c, int kind, real t, const real before[NX], const real after[NX], real vb, real va)
+ * a call of the set the previous call already ended with is no event */
+static void note(const ctx_t *c, int kind, real t, const real before[NX], const real after[NX], real vb, real va,
+                 int who, unsigned S)
 {
     struct trace *tr = c->tr;
     embedded_step_event *e;
     int i;
-    if (!tr || (kind == EMBEDDED_STEP_EVENT_STICK && tr->sticking) || tr->n >= tr->cap) return;
+    if (!tr || (kind == EMBEDDED_STEP_EVENT_STICK && t == 0.0 && (unsigned)tr->sticking == S)
+        || tr->n >= tr->cap) return;
     e = &tr->ev[tr->n++];
     e->kind = kind;
     e->t = tr->t0 + t;
@@ -432,13 +507,50 @@ static void note(const ctx_t *c, int kind, real t, const real before[NX], const 
     e->v_after = va;
     e->energy_before = energy_of(c, before, 0);
     e->energy_after = energy_of(c, after, 0);
+    e->stopper = who;
 }
-#define NOTE(c, kind, t, before, after, vb, va) note(c, kind, t, before, after, vb, va)
+#define NOTE(c, kind, t, before, after, vb, va, who, S) note(c, kind, t, before, after, vb, va, who, S)
 #define KEEP(dst, src) do { int j_; for (j_ = 0; j_ < NX; ++j_) (dst)[j_] = (src)[j_]; } while (0)
 #else
-#define NOTE(c, kind, t, before, after, vb, va) ((void)0)
+#define NOTE(c, kind, t, before, after, vb, va, who, S) ((void)0)
 #define KEEP(dst, src) ((void)0)
 #endif
+
+/* an impact at xe (time t of the call) over the touching set A, d evaluated at xe: Newton's law in stages
+ * (plastic at the cap), then the touching stoppers at rest that the motion presses lock (their rates removed).
+ * Records an impact per stopper that took an impulse; returns the locked set after it, d at the final xe. */
+static unsigned hit(const ctx_t *c, embedded_step_info *info, real xe[NX], dyn_t *d, unsigned A, int plastic,
+                    real t)
+{
+    real vb[NC], delta[NC], rate[NC];
+    unsigned took, S, rest = 0;
+    int i;
+#ifdef EMBEDDED_STEP_TRACE
+    real before[NX];
+    KEEP(before, xe);
+#endif
+    took = impact(c, xe, d, A, plastic, vb);
+    eval(c, xe, d);
+    gaps_of(c, xe, delta, rate);
+    for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabs(rate[i]) <= c->rest) rest |= 1u << i;
+    S = pressed(d, rest);
+    if (S) {
+        lock_set(c, xe, d, S, 1);
+        eval(c, xe, d);
+        gaps_of(c, xe, delta, rate);
+    }
+    for (i = 0; i < NC; ++i) {
+        if (!(took & (1u << i))) continue;
+        record(c, info, t, xe, vb[i], rate[i], i);
+        NOTE(c, (S & (1u << i)) ? EMBEDDED_STEP_EVENT_IMPACT_STICK : EMBEDDED_STEP_EVENT_IMPACT, t, before, xe,
+             vb[i], rate[i], i, S);
+    }
+    if (!took && S) {
+        for (i = 0; i < NC && !(S & (1u << i)); ++i) {}
+        NOTE(c, EMBEDDED_STEP_EVENT_STICK, t, before, xe, 0.0, rate[i], i, S);
+    }
+    return S;
+}
 
 void embedded_step_params_default(embedded_step_params *p)
 {
@@ -446,21 +558,25 @@ void embedded_step_params_default(embedded_step_params *p)
     *p = d;
 }
 
-static void context(const embedded_step_params *p, const real u[2], ctx_t *c)
+static void context(const embedded_step_params *p, const real u[2], ctx_t *c, int *evals)
 {
     c->u[0] = u[0];
     c->u[1] = u[1];
     c->g[0] = 0.0;
-    c->chi = p->chi;
+    c->chi[0] = p->chi;
     c->rest = p->resting_speed;
     c->tol = p->contact_tolerance;
+    c->evals = evals;
 }
 
 static void no_events(embedded_step_info *info)
 {
     int i;
-    info->impacts = info->separations = info->sticking = info->capped = info->projected = 0;
-    for (i = 0; i < NMAX; ++i) info->t_impact[i] = info->v_before[i] = info->v_after[i] = info->energy_after[i] = 0.0;
+    info->impacts = info->separations = info->sticking = info->capped = info->projected = info->evaluations = 0;
+    for (i = 0; i < NMAX; ++i) {
+        info->t_impact[i] = info->v_before[i] = info->v_after[i] = info->energy_after[i] = 0.0;
+        info->stopper[i] = -1;
+    }
 }
 
 /* an error: x_next = x (both non-NULL) and info reports no events */
@@ -513,119 +629,167 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], em
 #ifdef EMBEDDED_STEP_TRACE
     real x0[NX];
 #endif
-    real xin[NX], xa[NX], fa[NX], xb[NX], fb[NX], xe[NX], t = 0.0, delta, rate, e_in, scale_in, e_out, scale_out;
+    real xin[NX], xa[NX], fa[NX], xb[NX], fb[NX], xe[NX], t = 0.0, delta[NC], rate[NC];
+    real e_in, scale_in, e_out, scale_out;
     dyn_t da, db;
-    int i, rc, mode = MODE_FREE, events = 0, detect = 1, release = 1, pass;
+    unsigned S = 0, touching = 0, inside = 0;
+    int i, rc, events = 0, detect = 1, release = 1, pass;
     const real sub = h / (real)EMBEDDED_STEP_SUBSTEPS;
     no_events(info);
+    *c->evals = 0;
     for (i = 0; i < NX; ++i) xin[i] = xa[i] = x[i];   /* x_next may alias x */
-    gap_of(c, xa, &delta, &rate);
-    if (!(delta <= EMBEDDED_STEP_PROJECTION_LIMIT)) return refuse(EMBEDDED_STEP_ERR_PENETRATION, xin, x_next, info_out);
+    gaps_of(c, xa, delta, rate);
+    for (i = 0; i < NC; ++i) {
+        if (!(delta[i] <= EMBEDDED_STEP_PROJECTION_LIMIT)) return refuse(EMBEDDED_STEP_ERR_PENETRATION, xin, x_next, info_out);
+        if (delta[i] > c->tol) inside |= 1u << i;
+        if (delta[i] >= -c->tol) touching |= 1u << i;
+    }
     e_in = energy_of(c, xa, &scale_in);
     eval(c, xa, &da);
-    if (delta > c->tol) {   /* inside the stopper: back onto it along w */
-        lock_state(c, xa, 0);
+    if (inside) {   /* inside a stopper: back onto it along M^-1 E */
+        lock_set(c, xa, &da, inside, 0);
         info->projected = 1;
         eval(c, xa, &da);
+        gaps_of(c, xa, delta, rate);
     }
-    if (delta >= -c->tol) {
-        if (rate > c->rest) {   /* on the stopper and closing: the impact is now */
-            real vb, va;
-            KEEP(x0, xa);
-            mode = impact(c, xa, &da, c->chi, &vb, &va);
-            record(c, info, 0.0, xa, vb, va);
-            NOTE(c, mode == MODE_STICK ? EMBEDDED_STEP_EVENT_IMPACT_STICK : EMBEDDED_STEP_EVENT_IMPACT, 0.0, x0, xa, vb, va);
+    if (touching) {
+        int closing = 0;
+        unsigned rest = 0;
+        for (i = 0; i < NC; ++i) {
+            if (!(touching & (1u << i))) continue;
+            if (rate[i] > c->rest) closing = 1;
+            else if (fabs(rate[i]) <= c->rest) rest |= 1u << i;
+        }
+        if (closing) {   /* on a stopper and closing: the impact is now */
+            S = hit(c, info, xa, &da, touching, NMAX <= 1, 0.0);
             ++events;
-        } else if (fabs(rate) <= c->rest && stick_torque(&da) > 0.0) {
+        } else if ((S = pressed(&da, rest)) != 0) {
             KEEP(x0, xa);
-            lock(c, xa);
+            lock_set(c, xa, &da, S, 1);
             eval(c, xa, &da);
-            mode = MODE_STICK;
-            NOTE(c, EMBEDDED_STEP_EVENT_STICK, 0.0, x0, xa, rate, 0.0);
+            for (i = 0; i < NC && !(S & (1u << i)); ++i) {}
+            NOTE(c, EMBEDDED_STEP_EVENT_STICK, 0.0, x0, xa, rate[i], 0.0, i, S);
+        }
+        if (events >= NMAX) {
+            info->capped = 1;
+            detect = release = 0;
         }
     }
     /* a pass ends a substep or handles one event; after an event the remaining time takes at most
-     * substeps passes, so substeps + 2 max_events + 1 passes always reach h */
+     * substeps + 1 passes, so substeps + 2 max_events + 1 passes always reach h */
     for (pass = 0; pass < EMBEDDED_STEP_SUBSTEPS + 2 * NMAX + 1 && t < h; ++pass) {
-        const int locked = mode == MODE_STICK;
         const int last = h - t <= sub * (1.0 + 0.000001);
         const real tau = last ? h - t : sub;
-        rhs(&da, xa, locked, fa);
-        rk4(c, xa, fa, tau, locked, xb);
+        real best = 2.0;
+        int kind = 0, who = -1;
+        rhs(&da, xa, S, fa);
+        rk4(c, xa, fa, tau, S, xb);
         eval(c, xb, &db);
-        if (locked) {
-            lock(c, xb);
-        }
-        rhs(&db, xb, locked, fb);
-        if (!locked && detect) {
-            real d0, r0, d1, r1, k[4], s;
-            gap_of(c, xa, &d0, &r0);
-            gap_of(c, xb, &d1, &r1);
-            hermite_cubic(d0 < 0.0 ? d0 : 0.0, r0 * tau, d1, r1 * tau, k);
-            s = first_crossing(k, c->tol, d1 > 0.0 && r1 > c->rest);
-            if (s >= 0.0) {
-                const int at_cap = events + 1 >= NMAX;
-                real vb, va;
-                hermite(xa, fa, xb, fb, tau, s, xe);
-                eval(c, xe, &da);
-                KEEP(x0, xe);
-                mode = impact(c, xe, &da, at_cap ? 0.0 : c->chi, &vb, &va);
-                t += s * tau;
-                if (vb > 0.0) {
-                    record(c, info, t, xe, vb, va);
-                    NOTE(c, mode == MODE_STICK ? EMBEDDED_STEP_EVENT_IMPACT_STICK : EMBEDDED_STEP_EVENT_IMPACT, t, x0, xe, vb, va);
-                } else if (mode == MODE_STICK) {
-                    NOTE(c, EMBEDDED_STEP_EVENT_STICK, t, x0, xe, vb, va);
+        if (S) lock_set(c, xb, &db, S, 1);   /* the locked gaps and rates kept at zero */
+        rhs(&db, xb, S, fb);
+        if (detect) {   /* the first free stopper whose gap crosses zero on the step's Hermite */
+            real d0[NC], r0[NC], d1[NC], r1[NC];
+            gaps_of(c, xa, d0, r0);
+            gaps_of(c, xb, d1, r1);
+            for (i = 0; i < NC; ++i) {
+                real k[4], s;
+                if (S & (1u << i)) continue;
+                hermite_cubic(d0[i] < 0.0 ? d0[i] : 0.0, r0[i] * tau, d1[i], r1[i] * tau, k);
+                s = first_crossing(k, c->tol, d1[i] > 0.0 && r1[i] > c->rest);
+                if (s >= 0.0 && s < best) {
+                    best = s;
+                    kind = 1;
+                    who = i;
                 }
-                if (mode == MODE_GRAZE) mode = MODE_FREE;
-                for (i = 0; i < NX; ++i) xa[i] = xe[i];
-                if (++events >= NMAX) {
-                    info->capped = 1;
-                    if (mode == MODE_STICK) release = 0; else detect = 0;
-                }
-                continue;
             }
-        } else if (locked && release) {
-            const real t0 = stick_torque(&da), t1 = stick_torque(&db);
-            if (t1 < 0.0) {
-                real xm[NX], k[4], s, tm;
+        }
+        if (S && release) {   /* the first locked stopper whose torque lambda falls through zero */
+            real a_[NQ], la[NC], lb[NC];
+            unsigned falling = 0;
+            locked_accel(&da, S, a_, la);
+            locked_accel(&db, S, a_, lb);
+            for (i = 0; i < NC; ++i) if ((S & (1u << i)) && lb[i] < 0.0) falling |= 1u << i;
+            if (falling) {
+                real xm[NX], lm[NC];
                 dyn_t dm;
                 hermite(xa, fa, xb, fb, tau, 0.5, xm);
                 eval(c, xm, &dm);
-                tm = stick_torque(&dm);
-                /* the quadratic through T_s at s = 0, 1/2, 1 */
-                k[3] = 0.0;
-                k[2] = 2.0 * (t1 - 2.0 * tm + t0);
-                k[1] = t1 - t0 - k[2];
-                k[0] = t0;
-                s = t0 > 0.0 ? bracketed_root(k, 0.0, 1.0, -1.0) : 0.0;
-                hermite(xa, fa, xb, fb, tau, s, xe);
-                lock(c, xe);
-                eval(c, xe, &da);
-                for (i = 0; i < NX; ++i) xa[i] = xe[i];
-                t += s * tau;
-                mode = MODE_FREE;
-                info->separations += 1;
-                NOTE(c, EMBEDDED_STEP_EVENT_SEPARATION, t, xe, xe, 0.0, 0.0);
-                if (++events >= NMAX) {
-                    info->capped = 1;
-                    detect = 0;
+                locked_accel(&dm, S, a_, lm);
+                for (i = 0; i < NC; ++i) {
+                    real k[4], s;
+                    if (!(falling & (1u << i))) continue;
+                    /* the quadratic through lambda_i at s = 0, 1/2, 1 */
+                    k[3] = 0.0;
+                    k[2] = 2.0 * (lb[i] - 2.0 * lm[i] + la[i]);
+                    k[1] = lb[i] - la[i] - k[2];
+                    k[0] = la[i];
+                    s = la[i] > 0.0 ? bracketed_root(k, 0.0, 1.0, -1.0) : 0.0;
+                    if (s < best) {
+                        best = s;
+                        kind = 2;
+                        who = i;
+                    }
                 }
-                continue;
             }
+        }
+        if (kind == 1) {   /* an impact of stopper who, with every stopper touching there */
+            unsigned A = (1u << who) | S;
+            hermite(xa, fa, xb, fb, tau, best, xe);
+            eval(c, xe, &da);
+            if (S) lock_set(c, xe, &da, S, 1);
+            gaps_of(c, xe, delta, rate);
+            for (i = 0; i < NC; ++i) if (delta[i] >= -c->tol) A |= 1u << i;
+            t += best * tau;
+            S = hit(c, info, xe, &da, A, events + 1 >= NMAX, t);
+            for (i = 0; i < NX; ++i) xa[i] = xe[i];
+            if (++events >= NMAX) {
+                info->capped = 1;
+                detect = release = 0;
+            }
+            continue;
+        }
+        if (kind == 2) {   /* stopper who releases: which of the locked ones stay is the acceleration LCP's answer */
+            unsigned kept;
+            hermite(xa, fa, xb, fb, tau, best, xe);
+            eval(c, xe, &da);
+            lock_set(c, xe, &da, S, 1);
+            eval(c, xe, &da);
+            kept = pressed(&da, S) & ~(1u << who);
+            if (kept != S) lock_set(c, xe, &da, kept, 1);
+            t += best * tau;
+            S = kept;
+            info->separations += 1;
+            NOTE(c, EMBEDDED_STEP_EVENT_SEPARATION, t, xe, xe, 0.0, 0.0, who, S);
+            for (i = 0; i < NX; ++i) xa[i] = xe[i];
+            if (++events >= NMAX) {
+                info->capped = 1;
+                detect = release = 0;
+            }
+            continue;
         }
         for (i = 0; i < NX; ++i) xa[i] = xb[i];
         da = db;
         t = last ? h : t + tau;
     }
-    if (mode == MODE_FREE) {   /* only when events were off (cap) or a graze stayed below tol: back onto the stopper */
-        gap_of(c, xa, &delta, &rate);
-        if (delta > c->tol) {
-            lock_state(c, xa, rate > 0.0);
+    /* only when events were off (cap) or a graze stayed below tol: the free stoppers back onto their stops
+     * (and a closing one's rate removed) */
+    gaps_of(c, xa, delta, rate);
+    inside = 0;
+    {
+        unsigned closing = 0;
+        for (i = 0; i < NC; ++i) {
+            if ((S & (1u << i)) || !(delta[i] > c->tol)) continue;
+            inside |= 1u << i;
+            if (rate[i] > 0.0) closing |= 1u << i;
+        }
+        if (inside) {
+            lock_set(c, xa, &da, inside, 0);
+            lock_set(c, xa, &da, closing, 1);
             info->projected = 1;
         }
     }
-    info->sticking = mode == MODE_STICK;
+    info->sticking = (int)S;
+    info->evaluations = *c->evals;
     if (!finite_state(xa)) return refuse(EMBEDDED_STEP_ERR_RESULT, xin, x_next, info_out);
     e_out = energy_of(c, xa, &scale_out);
     {
@@ -660,9 +824,10 @@ int embedded_step(const embedded_step_params *p, const real x[NX], const real u[
     real x_next[NX], embedded_step_info *info)
 {
     ctx_t c;
+    int evals = 0;
     const int rc = check_call(p, x, u, h, x_next);
     if (rc != EMBEDDED_STEP_OK) return refuse(rc, x, x_next, info);
-    context(p, u, &c);
+    context(p, u, &c, &evals);
 #ifdef EMBEDDED_STEP_TRACE
     c.tr = 0;
 #endif
@@ -677,7 +842,7 @@ long embedded_step_run(const embedded_step_params *p, real x[NX], const real u[2
     struct trace tr;
     embedded_step_info info;
     long k;
-    int rc;
+    int rc, evals = 0;
     if (!p || !x || !xs || !ev || !st || !(every > 0) || k0 < 0 || k1 < k0
         || st->events < 0 || st->events > max_events) return -1;
     st->status = 0;
@@ -687,7 +852,7 @@ long embedded_step_run(const embedded_step_params *p, real x[NX], const real u[2
         st->status = rc;   /* the state: step k0 is refused */
         return k0;
     }
-    context(p, u, &c);
+    context(p, u, &c, &evals);
     c.tr = &tr;
     tr.ev = ev;
     tr.n = st->events;
@@ -695,7 +860,7 @@ long embedded_step_run(const embedded_step_params *p, real x[NX], const real u[2
     tr.sticking = st->sticking;
     for (k = k0; k < k1; ++k) {
         const long logged = tr.n;
-        if (tr.n + NMAX + 1 > tr.cap) break;   /* room for one more call's events: the caller grows ev and resumes */
+        if (tr.n + NMAX * NC + 1 > tr.cap) break;   /* room for one more call's events: the caller grows ev and resumes */
         tr.t0 = (real)k * h;
         if (!check_state(x)) rc = EMBEDDED_STEP_ERR_STATE;
         else rc = advance(&c, x, h, x, &info);
@@ -770,8 +935,9 @@ unsigned long embedded_step_info_size(void)
 real embedded_step_energy(const embedded_step_params *p, const real x[NX])
 {
     ctx_t c;
+    int evals = 0;
     const real u0[2] = { 0.0 };
-    context(p, u0, &c);
+    context(p, u0, &c, &evals);
     return energy_of(&c, x, 0);
 }
 
@@ -779,8 +945,9 @@ real embedded_step_effective_inertia(const embedded_step_params *p)
 {
     ctx_t c;
     real out[1];
+    int evals = 0;
     const real u0[2] = { 0.0 };
-    context(p, u0, &c);
+    context(p, u0, &c, &evals);
     step_inertia(out);
     (void)c;
     return out[0];
@@ -816,8 +983,9 @@ real embedded_step_damping(const embedded_step_params *p, real k, real chi)
 {
     ctx_t c;
     real a[1], b[1], out[1];
+    int evals = 0;
     const real u0[2] = { 0.0 };
-    context(p, u0, &c);
+    context(p, u0, &c, &evals);
     (void)c;
     a[0] = embedded_step_damping_ratio(chi);
     b[0] = k;

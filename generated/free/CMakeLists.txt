@@ -6,7 +6,9 @@
 #   add_subdirectory(path/to/free selfimpact_free)
 #   target_link_libraries(my_program PRIVATE selfimpact::free)
 #
-# or on its own: cmake -S path/to/free -B build && cmake --build build
+# or on its own: cmake -S path/to/free -B build && cmake --build build, and then
+# cmake --install build --prefix DIR puts the libraries in DIR/lib and the headers in
+# DIR/include/selfimpact/free (option SELFIMPACT_FREE_INSTALL, on when this folder is the top level).
 #
 # target (also selfimpact::<target>)   files
 #   free                               free.c, free.h (double model)
@@ -16,8 +18,11 @@ project(selfimpact_free LANGUAGES C)
 add_library(free STATIC free.c free.h)
 add_library(selfimpact::free ALIAS free)
 
+include(GNUInstallDirs)
+set(SELFIMPACT_FREE_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/selfimpact/free)
 foreach(selfimpact_target free)
-  target_include_directories(${selfimpact_target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${selfimpact_target} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${SELFIMPACT_FREE_INCLUDEDIR}>)
   # ISO C: no GNU extensions, so that a * b + c is not contracted to a fused multiply-add
   set_target_properties(${selfimpact_target} PROPERTIES
     C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
@@ -25,3 +30,16 @@ foreach(selfimpact_target free)
     target_link_libraries(${selfimpact_target} PUBLIC m)
   endif()
 endforeach()
+
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(selfimpact_top_level ON)
+else()
+  set(selfimpact_top_level OFF)
+endif()
+option(SELFIMPACT_FREE_INSTALL "install the scene's libraries and headers" ${selfimpact_top_level})
+if(SELFIMPACT_FREE_INSTALL)
+  install(TARGETS free
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(FILES free.h
+    DESTINATION ${SELFIMPACT_FREE_INCLUDEDIR})
+endif()

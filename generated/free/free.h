@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 543d25b7b1961254c52ec2e0f46b764bf4c397c87f1789ed3f3020ec14f7dfc9; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 aab1cae18bcdae7460c7ce389397b61c8255e9ce42e68f25d4f05f8200603264; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

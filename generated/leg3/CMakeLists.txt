@@ -4,20 +4,28 @@
 # with this folder on its users' include path. From your project:
 #
 #   add_subdirectory(path/to/leg3 selfimpact_leg3)
-#   target_link_libraries(my_program PRIVATE selfimpact::leg3)
+#   target_link_libraries(my_program PRIVATE selfimpact::leg3_step)
 #
-# or on its own: cmake -S path/to/leg3 -B build && cmake --build build
+# or on its own: cmake -S path/to/leg3 -B build && cmake --build build, and then
+# cmake --install build --prefix DIR puts the libraries in DIR/lib and the headers in
+# DIR/include/selfimpact/leg3 (option SELFIMPACT_LEG3_INSTALL, on when this folder is the top level).
 #
 # target (also selfimpact::<target>)   files
 #   leg3                               leg3.c, leg3.h (double model)
+#   leg3_step                          leg3_step.c, leg3_step.h (double step)
 cmake_minimum_required(VERSION 3.13)
 project(selfimpact_leg3 LANGUAGES C)
 
 add_library(leg3 STATIC leg3.c leg3.h)
 add_library(selfimpact::leg3 ALIAS leg3)
+add_library(leg3_step STATIC leg3_step.c leg3_step.h)
+add_library(selfimpact::leg3_step ALIAS leg3_step)
 
-foreach(selfimpact_target leg3)
-  target_include_directories(${selfimpact_target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+include(GNUInstallDirs)
+set(SELFIMPACT_LEG3_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/selfimpact/leg3)
+foreach(selfimpact_target leg3 leg3_step)
+  target_include_directories(${selfimpact_target} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${SELFIMPACT_LEG3_INCLUDEDIR}>)
   # ISO C: no GNU extensions, so that a * b + c is not contracted to a fused multiply-add
   set_target_properties(${selfimpact_target} PROPERTIES
     C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
@@ -25,3 +33,16 @@ foreach(selfimpact_target leg3)
     target_link_libraries(${selfimpact_target} PUBLIC m)
   endif()
 endforeach()
+
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(selfimpact_top_level ON)
+else()
+  set(selfimpact_top_level OFF)
+endif()
+option(SELFIMPACT_LEG3_INSTALL "install the scene's libraries and headers" ${selfimpact_top_level})
+if(SELFIMPACT_LEG3_INSTALL)
+  install(TARGETS leg3 leg3_step
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(FILES leg3.h leg3_step.h
+    DESTINATION ${SELFIMPACT_LEG3_INCLUDEDIR})
+endif()

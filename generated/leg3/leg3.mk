@@ -3,7 +3,7 @@
 # Scene leg3: the generated C as Make variables (no rule, no target). In your Makefile:
 #
 #   include path/to/leg3/leg3.mk
-#   my_program: my_program.c $(LEG3_C)
+#   my_program: my_program.c $(LEG3_STEP_C)
 #   	$(CC) $(LEG3_CFLAGS) $(LEG3_CPPFLAGS) $^ $(LEG3_LDLIBS) -o $@
 #
 # LEG3_DIR is this folder, found from the path it was included by (set it before the include to
@@ -21,5 +21,9 @@ LEG3_LDLIBS := -lm
 LEG3_C := $(LEG3_DIR)/leg3.c
 LEG3_H := $(LEG3_DIR)/leg3.h
 
-LEG3_SOURCES := $(LEG3_C)
-LEG3_HEADERS := $(LEG3_H)
+# double step: leg3_step_*
+LEG3_STEP_C := $(LEG3_DIR)/leg3_step.c
+LEG3_STEP_H := $(LEG3_DIR)/leg3_step.h
+
+LEG3_SOURCES := $(LEG3_C) $(LEG3_STEP_C)
+LEG3_HEADERS := $(LEG3_H) $(LEG3_STEP_H)

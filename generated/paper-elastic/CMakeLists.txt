@@ -6,7 +6,9 @@
 #   add_subdirectory(path/to/paper-elastic selfimpact_paper_elastic)
 #   target_link_libraries(my_program PRIVATE selfimpact::paper_elastic_step)
 #
-# or on its own: cmake -S path/to/paper-elastic -B build && cmake --build build
+# or on its own: cmake -S path/to/paper-elastic -B build && cmake --build build, and then
+# cmake --install build --prefix DIR puts the libraries in DIR/lib and the headers in
+# DIR/include/selfimpact/paper_elastic (option SELFIMPACT_PAPER_ELASTIC_INSTALL, on when this folder is the top level).
 #
 # target (also selfimpact::<target>)   files
 #   paper_elastic                      paper_elastic.c, paper_elastic.h (double model)
@@ -19,8 +21,11 @@ add_library(selfimpact::paper_elastic ALIAS paper_elastic)
 add_library(paper_elastic_step STATIC paper_elastic_step.c paper_elastic_step.h)
 add_library(selfimpact::paper_elastic_step ALIAS paper_elastic_step)
 
+include(GNUInstallDirs)
+set(SELFIMPACT_PAPER_ELASTIC_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/selfimpact/paper_elastic)
 foreach(selfimpact_target paper_elastic paper_elastic_step)
-  target_include_directories(${selfimpact_target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${selfimpact_target} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${SELFIMPACT_PAPER_ELASTIC_INCLUDEDIR}>)
   # ISO C: no GNU extensions, so that a * b + c is not contracted to a fused multiply-add
   set_target_properties(${selfimpact_target} PROPERTIES
     C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
@@ -28,3 +33,16 @@ foreach(selfimpact_target paper_elastic paper_elastic_step)
     target_link_libraries(${selfimpact_target} PUBLIC m)
   endif()
 endforeach()
+
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(selfimpact_top_level ON)
+else()
+  set(selfimpact_top_level OFF)
+endif()
+option(SELFIMPACT_PAPER_ELASTIC_INSTALL "install the scene's libraries and headers" ${selfimpact_top_level})
+if(SELFIMPACT_PAPER_ELASTIC_INSTALL)
+  install(TARGETS paper_elastic paper_elastic_step
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(FILES paper_elastic.h paper_elastic_step.h
+    DESTINATION ${SELFIMPACT_PAPER_ELASTIC_INCLUDEDIR})
+endif()

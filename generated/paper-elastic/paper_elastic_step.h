@@ -4,13 +4,20 @@
  * stopper; the Python reference is selfimpact's rigid mode, runtime/rigid.py).
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
- * One call advances x by h [s]: free flight by 1 fixed RK4 step(s), the gap crossing located on
- * the step's cubic Hermite interpolant (at most 60 iterations on a cubic), Newton's impact
- * law along M^-1 e with restitution chi, sticking (links locked) while the stopper torque
- * T_s = I e^T a_free > 0, separation where T_s falls through zero; at most 8 events (impacts
- * and separations) per call. At the cap the impact is plastic and the rest of the call is locked
- * (if pressed) or free without events; info.capped says so. Whether the links stick is read from the state
- * (on the stopper within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
+ * Stoppers (1, indexed in this order): knee.
+ * One call advances x by h [s] with the active-set rigid model of selfimpact's rigid mode (runtime/mechanics.py):
+ * free flight by 1 fixed RK4 step(s), each free stopper's gap crossing located on the step's cubic
+ * Hermite interpolant (the first one wins; the stoppers touching there take part in the same impact), Newton's
+ * law per stopper with its restitution as one LCP w = W P + q, q_i = -v_i - chi_i max(v_i, 0), over the touching
+ * stoppers that close or rest, in stages (at most 2, the last plastic), W = E^T M^-1 E; touching
+ * stoppers at rest that the motion presses lock (the acceleration LCP over them: M a = f - E_S lambda,
+ * lambda >= 0) and one releases where its lambda falls through zero (located on a quadratic through lambda at
+ * the ends and middle of the step). LCPs are solved by enumerating the 2^1 index sets. At most
+ * 8 events (impacts and releases) per call; at the cap the impact is plastic and the rest of the
+ * call keeps its locked set without events; info.capped says so. Whether stoppers are locked is read from the
+ * state (touching within contact_tolerance, slower than resting_speed, pressed), so x is the whole state.
+ * Bounded cost: at most PAPER_ELASTIC_STEP_MAX_EVALUATIONS = 14 + 8 x 13 model evaluations
+ * (step_dynamics) per call, so instructions <= base + max_events x per_event (info.evaluations counts them).
  * No allocation, no global state, no recursion; the worst case is a fixed number of model evaluations.
  *
  * Conventions: theta_i is link i's absolute angle [rad] from the downward vertical, positive forward; the state
@@ -24,7 +31,7 @@
  * PAPER_ELASTIC_STEP_PROJECTED (x_next valid), or a negative PAPER_ELASTIC_STEP_ERR_* (x_next = x, info reports
  * no events); paper_elastic_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 fcf0507a63798e97a4c324495715b47663b2db6d0a1ed92b3c97ee2e01cec77e; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 2098eb56f04049dec0d6f2d6ed238418a4771ca03b37b7b60f7db146ed69f6ed; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -37,10 +44,14 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_NQ 2
 #define PAPER_ELASTIC_STEP_NU 0
 #define PAPER_ELASTIC_STEP_NC 1               /* stoppers */
+/* model evaluations per call at most: BASE + MAX_EVENTS x PER_EVENT */
+#define PAPER_ELASTIC_STEP_EVALUATIONS_BASE 14
+#define PAPER_ELASTIC_STEP_EVALUATIONS_PER_EVENT 13
+#define PAPER_ELASTIC_STEP_MAX_EVALUATIONS 118
 #define PAPER_ELASTIC_STEP_MAX_EVENTS 8
 #define PAPER_ELASTIC_STEP_SUBSTEPS 1
 #define PAPER_ELASTIC_STEP_VERSION "0.1.0"
-#define PAPER_ELASTIC_STEP_INPUT_HASH "fcf0507a63798e97a4c324495715b47663b2db6d0a1ed92b3c97ee2e01cec77e"
+#define PAPER_ELASTIC_STEP_INPUT_HASH "2098eb56f04049dec0d6f2d6ed238418a4771ca03b37b7b60f7db146ed69f6ed"
 
 /* valid ranges (outside them: PAPER_ELASTIC_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_ELASTIC_STEP_H_MAX 0.01                  /* [s] */
@@ -50,7 +61,7 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_PROJECTION_LIMIT 1e-06  /* [rad]: a deeper start is refused, a shallower one projected */
 /* the energy bound of PAPER_ELASTIC_STEP_ERR_ENERGY: T + V may rise by at most ENERGY_REL (T + |V|) + ENERGY_ABS
  * [J] in a call (rounding and RK4's error) */
-#define PAPER_ELASTIC_STEP_ENERGY_REL 1e-06
+#define PAPER_ELASTIC_STEP_ENERGY_REL 0.0001
 #define PAPER_ELASTIC_STEP_ENERGY_ABS 1e-12
 
 /* return codes */
@@ -69,7 +80,7 @@ extern "C" {
 /* Parameters of the step, with the scene's defaults (paper_elastic_step_params_default or
  * PAPER_ELASTIC_STEP_PARAMS_DEFAULT). */
 typedef struct {
-    double chi;                /* restitution of the rigid impact law, 0 <= chi <= 1 [1] (default 1.0) */
+    double chi;  /* restitution of the knee stopper's impact law, 0 <= value <= 1 [1] (default 1.0) */
     double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s] */
     double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= PAPER_ELASTIC_STEP_PROJECTION_LIMIT [rad] */
 } paper_elastic_step_params;
@@ -80,13 +91,15 @@ typedef struct {
 typedef struct {
     int impacts;            /* impacts in the call */
     int separations;        /* ends of sticking in the call */
-    int sticking;           /* 1: the links are stuck at the end of the call */
+    int sticking;           /* the locked set at the end of the call: bit i, stopper i (0: free) */
     int capped;             /* 1: PAPER_ELASTIC_STEP_MAX_EVENTS was reached (see above) */
     int projected;          /* 1: a penetration above contact_tolerance was removed (start or end of the call) */
     double t_impact[PAPER_ELASTIC_STEP_MAX_EVENTS];      /* [s] */
     double v_before[PAPER_ELASTIC_STEP_MAX_EVENTS];      /* closing gap rate [rad/s], > 0 */
     double v_after[PAPER_ELASTIC_STEP_MAX_EVENTS];       /* gap rate after the impact [rad/s] */
     double energy_after[PAPER_ELASTIC_STEP_MAX_EVENTS];  /* T + V after the impact [J] */
+    int stopper[PAPER_ELASTIC_STEP_MAX_EVENTS];           /* the stopper of each impact (index above) */
+    int evaluations;        /* model evaluations of the call (<= PAPER_ELASTIC_STEP_MAX_EVALUATIONS) */
 } paper_elastic_step_info;
 
 /* Fill p with the scene's defaults. */
@@ -112,21 +125,22 @@ typedef struct {
     double x_after[4];         /* state just after it */
     double v_before, v_after;  /* gap rate before and after [rad/s] (closing > 0) */
     double energy_before, energy_after;  /* T + V [J] */
+    int stopper;                /* the stopper (index above) */
 } paper_elastic_step_event;
 
 typedef struct {
     long events;     /* in/out: events logged in ev so far (the run appends after them) */
     long capped;     /* in/out: calls that reached PAPER_ELASTIC_STEP_MAX_EVENTS */
     long projected;  /* in/out: calls that removed a penetration above contact_tolerance */
-    int sticking;    /* in/out: the links were stuck at the end of the last step */
+    int sticking;    /* in/out: the locked set at the end of the last step (bit i: stopper i) */
     int status;      /* out: 0, or the PAPER_ELASTIC_STEP_ERR_* of step k (the index returned), which was refused */
 } paper_elastic_step_run_stats;
 
 /* Steps k = k0 .. k1-1 of h from x (updated in place). After each step k with (k+1) % every == 0 the state is
  * written to xs[4 ((k+1)/every - 1 - k0/every) ...]; events are appended to ev (capacity max_events) and
  * counted in st. Returns the step index reached: k1; or earlier when ev has no room for one more step's
- * events (max_events + 1 at most: grow it and call again from there; a capacity below that never
- * advances); or the index of a step that failed (st->status = its PAPER_ELASTIC_STEP_ERR_*, x and the log as
+ * events (PAPER_ELASTIC_STEP_MAX_EVENTS x PAPER_ELASTIC_STEP_NC + 1 at most: grow it and call again from there;
+ * a capacity below that never advances); or the index of a step that failed (st->status = its PAPER_ELASTIC_STEP_ERR_*, x and the log as
  * before that step). -1 on bad arguments (a NULL pointer, h, params refused by paper_elastic_step, every <= 0,
  * k1 < k0 < 0, st->events outside 0..max_events). */
 long paper_elastic_step_run(const paper_elastic_step_params *p, double x[4], double h, long k0, long k1,

@@ -6,7 +6,9 @@
 #   add_subdirectory(path/to/paper selfimpact_paper)
 #   target_link_libraries(my_program PRIVATE selfimpact::paper_f32_step)
 #
-# or on its own: cmake -S path/to/paper -B build && cmake --build build
+# or on its own: cmake -S path/to/paper -B build && cmake --build build, and then
+# cmake --install build --prefix DIR puts the libraries in DIR/lib and the headers in
+# DIR/include/selfimpact/paper (option SELFIMPACT_PAPER_INSTALL, on when this folder is the top level).
 #
 # target (also selfimpact::<target>)   files
 #   paper                              paper.c, paper.h (double model)
@@ -25,8 +27,11 @@ add_library(selfimpact::paper_step ALIAS paper_step)
 add_library(paper_f32_step STATIC paper_f32_step.c paper_f32_step.h)
 add_library(selfimpact::paper_f32_step ALIAS paper_f32_step)
 
+include(GNUInstallDirs)
+set(SELFIMPACT_PAPER_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/selfimpact/paper)
 foreach(selfimpact_target paper paper_f32 paper_step paper_f32_step)
-  target_include_directories(${selfimpact_target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${selfimpact_target} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${SELFIMPACT_PAPER_INCLUDEDIR}>)
   # ISO C: no GNU extensions, so that a * b + c is not contracted to a fused multiply-add
   set_target_properties(${selfimpact_target} PROPERTIES
     C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
@@ -34,3 +39,16 @@ foreach(selfimpact_target paper paper_f32 paper_step paper_f32_step)
     target_link_libraries(${selfimpact_target} PUBLIC m)
   endif()
 endforeach()
+
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(selfimpact_top_level ON)
+else()
+  set(selfimpact_top_level OFF)
+endif()
+option(SELFIMPACT_PAPER_INSTALL "install the scene's libraries and headers" ${selfimpact_top_level})
+if(SELFIMPACT_PAPER_INSTALL)
+  install(TARGETS paper paper_f32 paper_step paper_f32_step
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(FILES paper.h paper_f32.h paper_step.h paper_f32_step.h
+    DESTINATION ${SELFIMPACT_PAPER_INCLUDEDIR})
+endif()

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 eba84161c67e838706c586201d25c8eb1ff28826d0b71d9c3d53a0ecd079ceea; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 d73814e96d8584b2cb3b90557fa0b3dcee80ec8a20674917da31c55c72e2eb78; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H

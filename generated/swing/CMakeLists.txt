@@ -6,7 +6,9 @@
 #   add_subdirectory(path/to/swing selfimpact_swing)
 #   target_link_libraries(my_program PRIVATE selfimpact::swing_step)
 #
-# or on its own: cmake -S path/to/swing -B build && cmake --build build
+# or on its own: cmake -S path/to/swing -B build && cmake --build build, and then
+# cmake --install build --prefix DIR puts the libraries in DIR/lib and the headers in
+# DIR/include/selfimpact/swing (option SELFIMPACT_SWING_INSTALL, on when this folder is the top level).
 #
 # target (also selfimpact::<target>)   files
 #   swing                              swing.c, swing.h (double model)
@@ -19,8 +21,11 @@ add_library(selfimpact::swing ALIAS swing)
 add_library(swing_step STATIC swing_step.c swing_step.h)
 add_library(selfimpact::swing_step ALIAS swing_step)
 
+include(GNUInstallDirs)
+set(SELFIMPACT_SWING_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/selfimpact/swing)
 foreach(selfimpact_target swing swing_step)
-  target_include_directories(${selfimpact_target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${selfimpact_target} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${SELFIMPACT_SWING_INCLUDEDIR}>)
   # ISO C: no GNU extensions, so that a * b + c is not contracted to a fused multiply-add
   set_target_properties(${selfimpact_target} PROPERTIES
     C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
@@ -28,3 +33,16 @@ foreach(selfimpact_target swing swing_step)
     target_link_libraries(${selfimpact_target} PUBLIC m)
   endif()
 endforeach()
+
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(selfimpact_top_level ON)
+else()
+  set(selfimpact_top_level OFF)
+endif()
+option(SELFIMPACT_SWING_INSTALL "install the scene's libraries and headers" ${selfimpact_top_level})
+if(SELFIMPACT_SWING_INSTALL)
+  install(TARGETS swing swing_step
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(FILES swing.h swing_step.h
+    DESTINATION ${SELFIMPACT_SWING_INCLUDEDIR})
+endif()

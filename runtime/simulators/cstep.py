@@ -37,17 +37,20 @@ class CStepSimulator:
         options = options.check()
         check_engine(model, "rigid", options)
         self.model, self.params, self.options = model, params, options
-        self.contact = plant.contacts[0]
-        chi = float(plant.restitutions(chi)[0])
+        self.contacts = list(plant.contacts)
+        chis = [float(v) for v in plant.restitutions(chi)]
         self.every = int(round(options.dt_out / options.step))    # whole (SolverOptions.check)
         self.start_penetration = START_PENETRATION
         # a CStep of its own, its parameters set once: runs of one simulator (simulate reuses it) never write them
         self.cs = CStep(model.where.parent, trace=True)
-        values = {"chi": float(chi), "resting_speed": RESTING_SPEED}
         fields = [f for f, _ in self.cs.Params._fields_]
-        # the step's fields are the free parameters by name, a stopper's ``knee.k`` as ``knee_k``
+        # the struct opens with one restitution per stopper (``chi``, or ``<stopper>_chi`` for several)
+        chi_fields = fields[:self.cs.nc]
+        values = dict(zip(chi_fields, chis, strict=True))
+        values["resting_speed"] = RESTING_SPEED
+        # the step's other fields are the free parameters by name, a stopper's ``knee.k`` as ``knee_k``
         values.update({k.replace(".", "_"): v for k, v in params.values.items()
-                       if k.replace(".", "_") in fields and k != "chi"})
+                       if k.replace(".", "_") in fields and k.replace(".", "_") not in chi_fields and k != "chi"})
         self.cs.set(**values)
         self.verify = verify
 
@@ -55,11 +58,12 @@ class CStepSimulator:
         """Integrate from t0 to t_end, as ``RigidSimulator.run``; raises IntegrationError carrying the partial
         result when a step meets or makes a non-finite state or a signal interrupts the run."""
         x0 = np.asarray(x0, dtype=float)
-        delta = self.contact.gap(x0)[0]
-        if delta > self.start_penetration:
-            state = ", ".join(f"{v:.10g}" for v in x0)
-            raise SettingError(f"initial state ({state}): penetration of the {self.contact.name} stopper "
-                               f"{delta:.3g} rad; the rigid mode needs a gap <= 0")
+        for contact in self.contacts:
+            delta = contact.gap(x0)[0]
+            if delta > self.start_penetration:
+                state = ", ".join(f"{v:.10g}" for v in x0)
+                raise SettingError(f"initial state ({state}): penetration of the {contact.name} stopper "
+                                   f"{delta:.3g} rad; the rigid mode needs a gap <= 0")
         cs = self.cs
         start = time.perf_counter()
         h = self.options.step
@@ -118,11 +122,12 @@ class CStepSimulator:
             dH = H[len(hit):] - H[:len(hit)]
         else:
             dH = np.full(len(hit), np.nan)
-        name = self.contact.name
         nq = model.nq
         out = []
         for e, d in zip(hit, dH):
-            inertia = cs.effective_inertia(e["x_before"])
+            who = int(e["stopper"])
+            name = self.contacts[who].name
+            inertia = cs.effective_inertia(e["x_before"], who)
             out.append(Impact(t=float(e["t"]), duration=0.0, angles=tuple(float(a) for a in e["x_before"][:nq]),
                               v_before=float(e["v_before"]), v_after=float(e["v_after"]),
                               chi=-float(e["v_after"]) / float(e["v_before"]) if e["v_before"] else float("nan"),
@@ -147,4 +152,4 @@ class CStepSimulator:
         return phases
 
     def describe(self) -> dict:
-        return {"simulator": "cstep", "solver": "cstep", "step": self.options.step, "contacts": 1}
+        return {"simulator": "cstep", "solver": "cstep", "step": self.options.step, "contacts": len(self.contacts)}
