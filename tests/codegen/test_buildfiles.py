@@ -209,6 +209,9 @@ def test_cmake_add_subdirectory_builds_and_matches_python(out, tmp_path, name):
     assert all(f"{t}.c" in log or f"lib{t}.a" in log for t in targets), log   # every library was built
     printed = _parse(_run([str(tmp_path / "build" / "check")], tmp_path))
     _check(folder, printed, c_types)
+    # a sub-project installs nothing of its own (its install option is off below the top level)
+    _run(["cmake", "--install", str(tmp_path / "build"), "--prefix", str(tmp_path / "prefix")], tmp_path)
+    assert not (tmp_path / "prefix").exists() or not list((tmp_path / "prefix").rglob("*.h"))
 
 
 @pytest.mark.parametrize("name", ["embedded", "paper"])
@@ -233,6 +236,30 @@ def test_make_snippet_builds_and_matches_python(out, tmp_path, name):
     _run(["make", "-s", "check"], tmp_path)
     printed = _parse(_run([str(tmp_path / "check")], tmp_path))
     _check(folder, printed, manifest["c_types"])
+
+
+def test_cmake_standalone_build_installs_libraries_and_headers(out, tmp_path):
+    """The scene's folder as the top-level project: built, installed under a prefix (lib/, and the headers in
+    include/selfimpact/<ident>/), and a program compiled against the installed files only matches Python."""
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed (apt-get install -y cmake)")
+    _compiler()
+    folder = out / "embedded"
+    manifest = json.loads((folder / "manifest.json").read_text())
+    build, prefix = tmp_path / "build", tmp_path / "prefix"
+    _run(["cmake", "-S", str(folder), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release",
+          "-DCMAKE_INSTALL_LIBDIR=lib"], tmp_path)
+    _run(["cmake", "--build", str(build)], tmp_path)
+    _run(["cmake", "--install", str(build), "--prefix", str(prefix)], tmp_path)
+    targets = manifest["build_files"]["targets"]
+    include = prefix / "include" / "selfimpact" / "embedded"
+    assert sorted(p.name for p in (prefix / "lib").iterdir()) == sorted(f"lib{t}.a" for t in targets)
+    assert sorted(p.name for p in include.iterdir()) == sorted(f"{t}.h" for t in targets)
+    source, _ = _main_c(folder, manifest["c_types"])
+    (tmp_path / "main.c").write_text(source)
+    _run(["cc", "-std=c99", "-O2", f"-I{include}", "main.c", *(str(prefix / "lib" / f"lib{t}.a") for t in targets),
+          "-lm", "-o", "check"], tmp_path)
+    _check(folder, _parse(_run([str(tmp_path / "check")], tmp_path)), manifest["c_types"])
 
 
 # --- the C API page's worked example -----------------------------------------------------------------------
