@@ -3,11 +3,11 @@
  *   -DSTEP_H='"paper_step.h"' -DPREFIX=paper -DPREFIX_MACRO=PAPER -DSCALAR=double [-DSTEP_INPUTS=2]
  *   -DX_OPEN='{...}' -DOPEN_GAP=g   a state off the stopper (gap g < 0) to start the checks from
  *   -DGAP_PLUS='{...}'   a direction in x that moves the gap by +1 rad (the gap is linear in the angles)
- *   -DPERIOD_TOL=tol     [rad, rad/s] the angle reduction's check below
+ *   -DPERIOD_TOL=tol     [rad, rad/s] the angle reduction's check below; -DPERIODIC=0 leaves it out
  * Every return code is provoked and checked (x_next = x bit for bit and no events on an error), the NaN checks
  * are checked (they must hold under -ffast-math), and the angle reduction: the same call from theta + 2 pi k
  * (k up to THETA_MAX / 2 pi) lands 2 pi k from the k = 0 result within PERIOD_TOL [rad, rad/s], with the same
- * events, over STEPS calls of 1 ms from the open start (it must meet an impact). Prints one line per check, "name ok" or "name FAIL ..."; exit 0 when all pass. */
+ * events, over STEPS = 400 calls of 1 ms from the open start (it must meet an impact). Prints one line per check, "name ok" or "name FAIL ..."; exit 0 when all pass. */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -21,7 +21,10 @@
 #define PM(name) GLUE(PREFIX_MACRO, name)
 #define NX PM(_STEP_NX)
 #define NQ PM(_STEP_NQ)
-#define STEPS 300
+#define STEPS 400
+#ifndef PERIODIC
+#define PERIODIC 1
+#endif
 
 typedef SCALAR real;
 typedef FN(_step_params) params_t;
@@ -130,7 +133,8 @@ int main(void)
     {
         const int n = FN(_step_param_count)();
         report("param_count", (unsigned long)n * sizeof(real) == FN(_step_params_size)(), "params struct not n reals");
-        report("param_names", FN(_step_param_name)(0) && strcmp(FN(_step_param_name)(0), "chi") == 0
+        const char *first = FN(_step_param_name)(0);
+        report("param_names", first && strlen(first) >= 3 && strcmp(first + strlen(first) - 3, "chi") == 0
                               && FN(_step_param_name)(n) == 0 && FN(_step_param_name)(-1) == 0, "");
         report("info_size", FN(_step_info_size)() == sizeof(info_t), "");
         for (i = 0; i < n; ++i) {
@@ -141,10 +145,13 @@ int main(void)
             expect_error(name, &q, x_open, h, PM(_STEP_ERR_PARAMS));
         }
     }
-    q = p; q.chi = (real)1.5;
-    expect_error("chi_above_1", &q, x_open, h, PM(_STEP_ERR_PARAMS));
-    q = p; q.chi = (real)-0.1;
-    expect_error("chi_negative", &q, x_open, h, PM(_STEP_ERR_PARAMS));
+    /* the struct opens with the restitutions (chi, or <stopper>_chi each): every one out of [0, 1] */
+    for (i = 0; i < PM(_STEP_NC); ++i) {
+        q = p; ((real *)&q)[i] = (real)1.5;
+        expect_error("chi_above_1", &q, x_open, h, PM(_STEP_ERR_PARAMS));
+        q = p; ((real *)&q)[i] = (real)-0.1;
+        expect_error("chi_negative", &q, x_open, h, PM(_STEP_ERR_PARAMS));
+    }
     q = p; q.resting_speed = 0;
     expect_error("resting_speed_zero", &q, x_open, h, PM(_STEP_ERR_PARAMS));
     q = p; q.contact_tolerance = (real)(2 * (double)PM(_STEP_PROJECTION_LIMIT));
@@ -180,7 +187,10 @@ int main(void)
         }
         report("strerror", distinct && strcmp(FN(_step_strerror)(-99), "unknown return code") == 0, "");
     }
-    /* the angles reduced: the same 50 calls from theta + 2 pi k land 2 pi k away, with the same events */
+    /* the angles reduced: the same calls from theta + 2 pi k land 2 pi k away, with the same events (only where
+     * turning every link by 2 pi k leaves every gap as it was: a stopper on the first joint, against the ground,
+     * has a gap in theta_1 itself; -DPERIODIC=0 then) */
+#if PERIODIC
     for (i = 0; i < NX; ++i) base[i] = x_open[i];
     memset(&binfo, 0, sizeof binfo);
     {
@@ -215,6 +225,12 @@ int main(void)
             report("periodic", impacts > 0, detail);
         }
     }
+#else
+    (void)base;
+    (void)binfo;
+    (void)k;
+    printf("periodic skipped\n");
+#endif
     printf("%d failure(s)\n", failures);
     return failures != 0;
 }
