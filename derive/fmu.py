@@ -95,6 +95,7 @@ class StepApi:
     params: list[str]
     info: list[str]
     links: list[str]
+    stoppers: list[str]          # the step's stopper order (index i: bit i of info.sticking, info.stopper[k] = i)
     initial_state: list[float]
     t_end: float
     files: dict[str, str] = field(repr=False)
@@ -123,7 +124,8 @@ def step_api(sc) -> StepApi:
                    input_sha256=manifest["input_sha256"], version=emit.tool_version(), prefix=build["prefix"],
                    header=build["header"], source=build["source"], scalar=scalar, nx=int(step["nx"]),
                    inputs=list(step.get("inputs", [])), params=params, info=list(step.get("info", [])),
-                   links=list(manifest.get("links", [])), initial_state=[float(v) for v in manifest["initial_state"]],
+                   links=list(manifest.get("links", [])), stoppers=list(step.get("stoppers", [])),
+                   initial_state=[float(v) for v in manifest["initial_state"]],
                    t_end=float(sc.t_end), files=files)
 
 
@@ -321,6 +323,19 @@ def variables(api: StepApi, params: list[Param]) -> dict:
             inc = (f"for (j = 0; j < sizeof info.{info_field} / sizeof info.{info_field}[0]; j++) "
                    + (inc if adds else f"if ({one}) {{ m->s.{name} += 1; break; }}"))
         updates.append(inc)
+    header = api.files[api.header]
+    stoppers = api.stoppers if len(api.stoppers) > 1 else []
+    per_impact = bool(stoppers) and info.get("stopper") is True     # info.stopper[k]: the stopper of impact k
+    for i, name in enumerate(stoppers if per_impact else []):
+        integer.append(var("Integer", f"impacts_{name}", 0, f"impacts at the {name} stopper since the start",
+                       "output", "discrete", None, field_=f"impacts_by[{i}]"))
+    if per_impact:
+        updates.append("for (j = 0; j < (size_t)info.impacts && j < sizeof info.stopper / sizeof info.stopper[0]; "
+                       f"j++) if (info.stopper[j] >= 0 && info.stopper[j] < {len(stoppers)}) "
+                       "m->s.impacts_by[info.stopper[j]] += 1;")
+    # info.sticking as the locked set, bit i for stopper i (a header that says so)
+    bits = bool(stoppers) and info.get("sticking") is False and re.search(
+        r"\bint\s+sticking\s*;\s*/\*[^*]*\bbit\b", header) is not None
     booleans = []
     if "sticking" in info:
         booleans.append(var("Boolean", "sticking", 0, "the links are stuck on a stopper (contact state at the end "
@@ -330,6 +345,10 @@ def variables(api: StepApi, params: list[Param]) -> dict:
         set_ = f"if ({one}) m->s.sticking = 1;"
         updates.append(f"for (j = 0; j < sizeof info.sticking / sizeof info.sticking[0]; j++) {set_}"
                        if info["sticking"] else set_)
+    for i, name in enumerate(stoppers if bits else []):
+        booleans.append(var("Boolean", f"sticking_{name}", 0, f"the {name} stopper is locked (at the end of the "
+                            "last step)", "output", "discrete", None, field_=f"sticking_by[{i}]"))
+        updates.append(f"m->s.sticking_by[{i}] = (info.sticking >> {i}) & 1;")
     # value references unique over all types (FMI 3.0 requires it; FMI 2.0 allows it)
     for i, v in enumerate(integer + booleans):
         v["vr"] = len(real) + i
@@ -347,7 +366,8 @@ def variables(api: StepApi, params: list[Param]) -> dict:
             "initial_unknowns": initial_unknowns, "time_vr": len(ordered),
             "outputs3": [ordered[i - 1]["vr"] for i in outputs],
             "initial_unknowns3": [ordered[i - 1]["vr"] for i in initial_unknowns], "units": unit_defs,
-            "counters": counters, "info_updates": updates, "has_sticking": bool(booleans)}
+            "counters": counters, "info_updates": updates, "has_sticking": "sticking" in info,
+            "nc_by": len(stoppers)}
 
 
 def render(api: StepApi, params: list[Param], version: str = "2") -> dict[str, str]:

@@ -63,7 +63,8 @@ def _reference(tmp_path: Path, name: str, t_end: float, *settings: str, solver: 
         argv += ["--set", s]
     assert cli.main(argv) == 0
     with np.load(out) as d:
-        return {"energy": float(d["series_energy"][-1]), "x": d["x"][-1].copy(), "impacts": len(d["impact_t"])}
+        return {"energy": float(d["series_energy"][-1]), "x": d["x"][-1].copy(), "impacts": len(d["impact_t"]),
+                "contacts": [str(c) for c in d["impact_contact"]]}
 
 
 def _run(path: Path, t_end: float, interval: float = 1e-3, **start) -> np.ndarray:
@@ -149,6 +150,14 @@ def test_is_the_cli_c_step(request, tmp_path, name):
     assert r["impacts"][-1] == ref["impacts"]
     assert abs(r["energy"][-1] - ref["energy"]) < 1e-9
     np.testing.assert_allclose(_state(r, len(ref["x"]) // 2), ref["x"], atol=1e-8)
+    if name == "leg3":    # several stoppers: the impacts and the locked set per stopper, in the step's order
+        stoppers = [s.name for s in scene.load("leg3").stoppers]
+        counts = {s: int(r[f"impacts_{s}"][-1]) for s in stoppers}
+        assert counts == {s: ref["contacts"].count(s) for s in stoppers}
+        assert counts == {"hip_flexion": 0, "knee": 4, "ankle_dorsi": 0, "ankle_plantar": 51}   # measured
+        # the foot ends locked on its plantarflexion stopper, as the run's 51 impacts there end
+        assert [bool(r[f"sticking_{s}"][-1]) for s in stoppers] == [False, False, False, True]
+        assert bool(r["sticking"][-1])
 
 
 def test_chi_set_through_fmpy_changes_the_run_as_the_cli(paper_fmu, tmp_path):
