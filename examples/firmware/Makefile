@@ -2,8 +2,9 @@
 # check, qemu-arm instruction count.
 #   make host   build and run on this machine
 #   make m4     cross-compile for a Cortex-M4F (arm-none-eabi-gcc): the bootable firmware_m4.elf (vector table
-#               and start-up code in startup.c, memory map mps2_an386.ld); report size and stack, check no
-#               double soft-float routine is called (no __aeabi_d* symbol in the step's object)
+#               and start-up code in startup.c, memory map mps2_an386.ld); report size and stack (the frames in
+#               step_m4.su, the call graph with them in step_m4.ci), check no double soft-float routine is
+#               called (no __aeabi_d* symbol in the step's object)
 #   make qemu   boot firmware_m4.elf on the MPS2 AN386 board (Cortex-M4F) under qemu-system-arm: the 1 kHz
 #               loop on SysTick, its report through semihosting, qemu's exit status the firmware's
 #   make count  instructions of the worst and a free-flight 1 ms step under qemu-arm (if installed)
@@ -32,7 +33,8 @@ host: | $(BUILD)
 	$(BUILD)/firmware_host; status=$$?; echo "host: exit status $$status"; exit $$status
 
 m4: | $(BUILD)
-	$(ARMCC) $(M4) $(CFLAGS) -ffunction-sections -fdata-sections -fstack-usage -c $(STEP) -o $(BUILD)/step_m4.o
+	$(ARMCC) $(M4) $(CFLAGS) -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su -c $(STEP) \
+	    -o $(BUILD)/step_m4.o
 	$(ARMCC) $(M4) $(CFLAGS) -ffunction-sections -fdata-sections -fstack-usage $(DEFS) -c firmware.c -o $(BUILD)/firmware_m4.o
 	$(ARMCC) $(M4) $(CFLAGS) -ffunction-sections -fdata-sections -c startup.c -o $(BUILD)/startup_m4.o
 	$(ARMCC) $(M4) -nostartfiles -T mps2_an386.ld -Wl,--gc-sections --specs=nano.specs --specs=nosys.specs \

@@ -87,14 +87,36 @@ def test_cortex_m4f_build_size_stack_and_no_double_soft_float(tmp_path):
     assert "no __aeabi_d* symbols" in out and "SysTick_Handler in the vector table" in out
     step_text = int(re.search(r"^\s*(\d+)\s+\d+\s+\d+\s+\d+\s+\w+\s+\S*step_m4\.o$", out, re.M).group(1))
     assert step_text <= 16 * 1024, out
-    # stack: the sum of every frame of the step's object bounds the deepest chain (no recursion)
-    frames = [int(m) for m in re.findall(r"embedded_f32_step\.c:\d+:\d+:\S+\t(\d+)\t", out)]
-    assert frames and sum(frames) <= 1024, out
+    # stack: the deepest chain of frames from the step's entry through its call graph (GCC's -fcallgraph-info;
+    # no recursion, every frame static) within 1 KiB, libm's frames aside (measured 792 B; the sum of every
+    # frame in the object, a cruder bound, is 1068 B)
+    frames = [int(m) for m in re.findall(r"embedded_f32_step\.c:\d+:\d+:\S+\t(\d+)\tstatic", out)]
+    assert frames, out
+    assert _deepest((tmp_path / "step_m4.ci").read_text(), "embedded_f32_step") <= 1024, out
     # the firmware boots from its vector table at 0: the initial stack pointer at the top of RAM, then the
     # reset vector (a Thumb address: odd)
     elf = (tmp_path / "firmware_m4.elf").read_bytes()
     sp, reset = _vectors(elf)
     assert sp == 0x20400000 and reset & 1 == 1, (hex(sp), hex(reset))
+
+
+def _deepest(graph: str, entry: str) -> int:
+    """The largest sum of stack frames [bytes] along a call chain from function ``entry``, in GCC's call graph
+    (``-fcallgraph-info=su``, VCG text: nodes labelled with their frame, edges caller -> callee). A function of
+    another object (libm's) counts 0; a cycle (recursion) fails."""
+    frame, callees = {}, {}
+    for title, label in re.findall(r'node: \{ title: "([^"]+)" label: "([^"]+)"', graph):
+        size = re.search(r"\\n(\d+) bytes", label)
+        frame[title] = int(size[1]) if size else 0
+    for caller, callee in re.findall(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', graph):
+        callees.setdefault(caller, set()).add(callee)
+
+    def deepest(node: str, path: tuple[str, ...]) -> int:
+        assert node not in path, f"recursion: {' -> '.join(path + (node,))}"
+        return frame.get(node, 0) + max((deepest(c, path + (node,)) for c in callees.get(node, ())), default=0)
+
+    (root,) = [t for t in frame if t.rpartition(":")[2] == entry]
+    return deepest(root, ())
 
 
 def _vectors(elf: bytes) -> tuple[int, int]:
@@ -152,6 +174,9 @@ def test_qemu_instruction_count(tmp_path):
     counts = {(m[0], m[1]): (int(m[2]), int(m[3])) for m in
               re.findall(r"calls=(\d) free_flight=(\d) events=(\d+) instructions=(\d+)", out)}
     base = counts[("0", "0")][1]
-    assert counts[("1", "1")][1] - base < 4000     # a free-flight 1 ms step (measured 2.3k)
+    # measured with the step for any set of stoppers (active-set LCPs, the input, range and energy checks): a
+    # free-flight 1 ms step 3.5k instructions, the 8-event chatter step 26.5k (~2.95k per event); the step of a
+    # single stopper before it took 2.3k and 20.5k (bench/CSTEP_RESULTS.md)
+    assert counts[("1", "1")][1] - base < 4000
     events, worst = counts[("1", "0")]
-    assert events >= 1 and worst - base < 2600 * (events + 1)   # measured 20.5k at 8 events
+    assert events >= 1 and worst - base < 3300 * (events + 1)
