@@ -31,7 +31,7 @@
  * ARM4_STEP_PROJECTED (x_next valid), or a negative ARM4_STEP_ERR_* (x_next = x, info reports
  * no events); arm4_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 dad8a59cf851b42452626e70425c11171b142a642abbb75b65d11e94e97d37ae; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 d2467c0ab089967f0fcdc5e58e1d77814da786a72bc71fa0405c8613eee4dd39; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_STEP_H
 #define SELFIMPACT_ARM4_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define ARM4_STEP_MAX_EVENTS 8
 #define ARM4_STEP_SUBSTEPS 1
 #define ARM4_STEP_VERSION "0.1.0"
-#define ARM4_STEP_INPUT_HASH "dad8a59cf851b42452626e70425c11171b142a642abbb75b65d11e94e97d37ae"
+#define ARM4_STEP_INPUT_HASH "d2467c0ab089967f0fcdc5e58e1d77814da786a72bc71fa0405c8613eee4dd39"
 
 /* valid ranges (outside them: ARM4_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define ARM4_STEP_H_MAX 0.01                  /* [s] */

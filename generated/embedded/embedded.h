@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 e929d16eb33c35b499ffd7ff35af423d79176b44d13a505605dab5af9421e748; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 28c21e1fc5fbee255bc70edf9585724aff32d85ddd89a6d2bea1b4880545d172; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H

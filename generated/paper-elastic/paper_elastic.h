@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 2098eb56f04049dec0d6f2d6ed238418a4771ca03b37b7b60f7db146ed69f6ed; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 7d5599241a701cdbd6401e1f49f29594edb11813708ea269c717198a28adab79; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 d73814e96d8584b2cb3b90557fa0b3dcee80ec8a20674917da31c55c72e2eb78; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 2bcd88c6c82833f99dcf6d32668d0cf25fe83e8939565f578da59372ee2ec91c; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H

@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 a35f6360d810580e1d2aba9d86067e6b4a7a1b2df7cd8aeea85876a51a0d58c2; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 a5c0032f26f4a2c34d5957a30d1f636d1be2b8f54d72011b75e335132220d4d2; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
