@@ -187,6 +187,26 @@ def test_a_start_inside_the_stopper_is_refused_by_the_step(paper_fmu):
     assert any("refused by the step (code -" in m for m in messages), messages
 
 
+def test_a_step_warning_is_logged_and_the_run_goes_on(paper_fmu):
+    """chi = 0.5: the knee chatters at t = 0.405 s and a call of the step reaches its event cap (8 events): that
+    call's warning is logged (fmi2Warning) and counted, the run completes."""
+    messages = []
+    r = simulate_fmu(str(paper_fmu), stop_time=0.5, output_interval=1e-3, start_values={"chi": 0.5},
+                     logger=lambda env, name, status, category, message: messages.append((status, message.decode())))
+    warnings = [m for s, m in messages if s == 1]     # 1: fmi2Warning
+    assert len(warnings) == r["capped_steps"][-1] == 1
+    assert "the step from t = 0.405" in warnings[0] and "returned 1" in warnings[0]
+    assert not [m for s, m in messages if s >= 3] and r["time"][-1] == pytest.approx(0.5)
+
+
+def test_an_internal_step_beyond_the_steps_limit_is_refused(paper_fmu):
+    messages = []
+    with pytest.raises(Exception, match="fmi2ExitInitializationMode failed"):
+        simulate_fmu(str(paper_fmu), stop_time=0.1, start_values={"h_max": 1.0},
+                     logger=lambda env, name, status, category, message: messages.append(message.decode()))
+    assert messages == ["h_max = 1: allowed 0 < h_max <= PAPER_STEP_H_MAX [s]"]
+
+
 def test_a_step_error_inside_do_step_is_fmi2error_with_its_message(swing_fmu):
     # the hip torque jumps to 1e5 N m at t = 0.05 s: beyond the step's input range
     inp = np.array([(0.0, 0.0), (0.05, 0.0), (0.05, 1e5), (1.0, 1e5)], dtype=[("time", float), ("u_hip", float)])
@@ -320,6 +340,28 @@ def test_cli_fmi_version(tmp_path, capsys):
     assert read_model_description(str(out)).fmiVersion == "3.0"
     assert cli.main(["generate", "paper", "--fmi-version", "3"]) == 2
     assert "allowed only with --fmu OUT.fmu" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", scene.shipped())
+def test_every_shipped_scene_with_a_step_exports(tmp_path, name):
+    """~3 s a scene: valid for FMPy in both versions, and half a second runs (impacts at every scene's start)."""
+    for version in fmu.VERSIONS:
+        try:
+            path = fmu.build(scene.load(name), tmp_path / f"{name}{version}.fmu", version=version)
+        except fmu.FmuError as exc:
+            assert "has no generated C step" in str(exc)
+            assert "step" not in json.loads(fmu_manifest(name))
+            return
+        assert validate_fmu(str(path)) == []
+        r = simulate_fmu(str(path), stop_time=0.5, output_interval=1e-3, logger=lambda *a: None)
+        assert r["impacts"][-1] >= 2 and np.isfinite(r["energy"]).all()
+
+
+def fmu_manifest(name: str) -> str:
+    from selfimpact.derive import emit
+
+    return emit.render(scene.load(name))["manifest.json"]
 
 
 @pytest.mark.slow
