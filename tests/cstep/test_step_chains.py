@@ -14,6 +14,10 @@ error falling as h^4 to the reference's). Tolerances: about ten times those.
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -64,3 +68,79 @@ def test_end_energy_and_state_match(runs):
     _, _, _, tol_e, tol_x, _ = CASES[scene]
     assert abs(ref.series["energy"][-1] - run.series["energy"][-1]) <= tol_e
     assert float(np.max(np.abs(ref.trajectory.x[-1] - run.trajectory.x[-1]))) <= tol_x
+
+
+#: leg3 2 s from its start in the double and the float step, the same calls: fast impacts (stopper, time) and the
+#: end energy; argv[1] = h
+FLOAT_DRIVER = r"""
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include "leg3f_step.h"
+#include "leg3f_f32_step.h"
+int main(int argc, char **argv)
+{
+    const double h = argc > 1 ? atof(argv[1]) : 1e-3;
+    leg3f_step_params pd;
+    leg3f_f32_step_params pf;
+    leg3f_step_info id;
+    leg3f_f32_step_info inf;
+    double xd[6] = {-0.6, -0.6, 0.9708, 0, 0, 0}, ud[1] = {0}, td[512], tf[512], worst = 0;
+    float xf[6] = {-0.6f, -0.6f, 0.9708f, 0, 0, 0}, uf[1] = {0};
+    long k, n = lround(2.0 / h);
+    int nd = 0, nf = 0, errors = 0, same, i, sd[512], sf[512];
+    leg3f_step_params_default(&pd);
+    leg3f_f32_step_params_default(&pf);
+    for (k = 0; k < n; ++k) {
+        if (leg3f_step(&pd, xd, ud, h, xd, &id) < 0) errors++;
+        if (leg3f_f32_step(&pf, xf, uf, (float)h, xf, &inf) < 0) errors++;
+        for (i = 0; i < id.impacts && i < 8; ++i)
+            if (id.v_before[i] > 1e-2 && nd < 512) { td[nd] = k * h + id.t_impact[i]; sd[nd++] = id.stopper[i]; }
+        for (i = 0; i < inf.impacts && i < 8; ++i)
+            if (inf.v_before[i] > 1e-2f && nf < 512) {
+                tf[nf] = k * h + (double)inf.t_impact[i];
+                sf[nf++] = inf.stopper[i];
+            }
+    }
+    same = nd == nf;
+    for (i = 0; i < nd && i < nf; ++i) {
+        if (sd[i] != sf[i]) same = 0;
+        if (fabs(td[i] - tf[i]) > worst) worst = fabs(td[i] - tf[i]);
+    }
+    printf("%d %d %d %d %.17g %.17g %.17g\n", errors, nd, nf, same, worst, leg3f_step_energy(&pd, xd),
+           (double)leg3f_f32_step_energy(&pf, xf));
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("h", [1e-3, 1e-4])
+def test_the_float_step_of_a_chain_follows_the_double_one(tmp_path, h):
+    # leg3 with a float build (its scene file with c_types = ["double", "float"], generated into tmp_path):
+    # measured at h = 1 ms 30 fast impacts in both, the same stoppers, |dt| <= 1.1e-5 s, end energies 1.2e-5 J
+    # apart (of 39 J); at 0.1 ms 6.9e-5 s and 1.5e-5 J (20000 float roundings of the angles). Tolerances 2e-4 s and
+    # 1e-4 J.
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler (cc)")
+    root = Path(__file__).resolve().parents[2]
+    text = (root / "scenes" / "leg3.toml").read_text()
+    text = text.replace('name = "leg3"', 'name = "leg3f"', 1).replace(
+        'targets = ["casadi", "c"]', 'targets = ["casadi", "c"]\nc_types = ["double", "float"]', 1)
+    scene = tmp_path / "leg3f.toml"
+    scene.write_text(text)
+    done = subprocess.run(["selfimpact", "generate", str(scene), "--out", str(tmp_path / "gen")],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    gen = tmp_path / "gen" / "leg3f"
+    (tmp_path / "drive.c").write_text(FLOAT_DRIVER)
+    exe = tmp_path / "drive"
+    cmd = ["cc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{gen}", str(tmp_path / "drive.c"),
+           str(gen / "leg3f_step.c"), str(gen / "leg3f_f32_step.c"), "-lm", "-o", str(exe)]
+    built = subprocess.run(cmd, capture_output=True, text=True)
+    assert built.returncode == 0, built.stderr
+    out = subprocess.run([str(exe), repr(h)], capture_output=True, text=True).stdout.split()
+    errors, nd, nf, same = (int(v) for v in out[:4])
+    worst, e_double, e_float = (float(v) for v in out[4:])
+    assert errors == 0 and nd == nf == 30 and same == 1
+    assert worst <= 2e-4
+    assert abs(e_double - e_float) <= 1e-4
