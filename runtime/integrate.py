@@ -30,6 +30,7 @@ import os
 import re
 import sys
 import tempfile
+import threading
 from dataclasses import dataclass
 from typing import Literal
 
@@ -172,8 +173,21 @@ class _Stderr:
     # rigid mode's many short calls); a nested capture gets its own
     _shared = None
     _busy = False
+    # one capture at a time in the process: file descriptor 2 and sys.stderr are the process's, and a thread
+    # switching in between another's capture and its call took the words (and so where the solver stopped, which
+    # the sticking mode's recovery reads) meant for the other. CasADi holds the GIL through a call, so this
+    # serializes nothing that ran in parallel; reentrant for a nested capture
+    _lock = threading.RLock()
 
     def __enter__(self):
+        type(self)._lock.acquire()
+        try:
+            return self._enter()
+        except BaseException:
+            type(self)._lock.release()
+            raise
+
+    def _enter(self):
         sys.stderr.flush()
         cls = type(self)
         if cls._busy or cls._shared is None or cls._shared.closed:
@@ -191,6 +205,12 @@ class _Stderr:
         return self
 
     def __exit__(self, *exc):
+        try:
+            return self._exit()
+        finally:
+            type(self)._lock.release()
+
+    def _exit(self):
         sys.stderr = self._py
         os.dup2(self._saved, 2)
         os.close(self._saved)

@@ -25,7 +25,7 @@ from .. import events
 from ..errors import SettingError
 from ..integrate import Integrator, SolverFailure, SolverOptions, next_chunk, uniform
 from ..plant import Plant
-from ..result import STAT_KEYS, IntegrationError, ModeSwitch, Phase, Recorder, SimResult
+from ..result import STAT_KEYS, Failure, IntegrationError, ModeSwitch, Phase, Recorder, SimResult, Stretch
 from .base import register, select
 
 LOCK_SPEED = 1e-3   # rad/s; measured: the loss I v^2/2 at the switch is then < 4e-11 J
@@ -109,7 +109,7 @@ class StickingSimulator:
             except SolverFailure as exc:
                 if S:
                     rec.fail(t, x, t + span, exc.at(t))
-                self._recover(rec, grid, t_end)
+                self._recover(rec, grid, t_end, exc)
                 rec.tick(progress)
                 continue
             if not S:
@@ -141,9 +141,32 @@ class StickingSimulator:
         rec.switch_mode("compliant")
         return ()
 
-    def _recover(self, rec: Recorder, grid: np.ndarray, t_end: float) -> None:
+    def _recover(self, rec: Recorder, grid: np.ndarray, t_end: float, exc: SolverFailure | None = None) -> None:
         """A compliant chunk failed: replay it; hand a chatter cascade to the rigid mode, retry anything else
-        with the caller's full step budget, and fail (IntegrationError) when that does not get through."""
+        with the caller's full step budget, and fail (IntegrationError) when that does not get through.
+
+        Where the solver said how far it got (``exc.offset``), the output times before that are integrated again
+        in one call (the same steps as the failed call's) and, when the state there is a chatter cascade, handed
+        over at once: replaying a cascade interval by interval burnt the step budget a second time (measured at
+        chi = 0.6 over 20 s: 26 cascades, 5.3 s of the run's 8.6 s CPU in this replay)."""
+        t_call = rec.t
+        ahead = tuple(g for g in grid - rec.t if g > 1e-15)
+        if exc is not None and exc.offset is not None:
+            # SUNDIALS prints the scaled time to 6 digits: an output time within 1e-6 of the span before it may
+            # not have been reached
+            done = [g for g in ahead if g < exc.offset - 1e-6 * ahead[-1]]
+            if done:
+                try:
+                    xf, qf, st = self.compliant.sample(rec.x, done[-1], len(done))
+                except SolverFailure:
+                    xf = None
+                if xf is not None:
+                    rec.take(Stretch(rec.t + np.array(done), xf, qf, st))
+                    ahead = ahead[len(done):]
+            if self._cascading(rec.x) is not None:
+                self._cascade(rec, t_end, exc.at(t_call) + self.compliant.hint(
+                    Failure(rec.t, rec.x, rec.t + ahead[0], exc.text)))
+                return
         # the cascade budget first, then the caller's full one; either may end on a cascade (the full budget
         # got as far as one at chi 0.5, rtol 1e-12, after the cascade budget failed at a fast impact)
         for integ in (self.compliant, self.full) if self.full is not None else (self.compliant,):
