@@ -6,7 +6,8 @@
  *   whose energy after it is within TOL_E [J] of the reference's, and the step must have no other impact
  *   closing faster than 2 VMIN; the energy at the end of every step must never rise above the start by
  *   more than TOL_E; every call must return a non-negative code (no error) and every impact the step reports
- *   must close (v_before > 0: no zero-impulse impacts). Prints one line per case with the worst errors; exit 0
+ *   must close (v_before > 0: no zero-impulse impacts) and stay within the header's bound on model evaluations
+ *   per call. Prints one line per case with the worst errors; exit 0
  *   when all pass.
  * The comparison stops at the reference's first impact with a closing speed <= 0: the Python rigid mode
  * records such non-physical impacts at the end of some chatter cascades and after some separations (the
@@ -22,6 +23,7 @@
 #define GLUE(a, b) GLUE_(a, b)
 #define FN(name) GLUE(PREFIX, name)
 #define STEP_MAX GLUE(PREFIX_MACRO, _STEP_MAX_EVENTS)
+#define STEP_MAX_EVALS GLUE(PREFIX_MACRO, _STEP_MAX_EVALUATIONS)
 
 typedef SCALAR real;
 
@@ -60,7 +62,7 @@ static int read_case(FILE *f, ref_case *c)
 typedef struct {
     int n;
     double t[4 * MAX_IMPACTS], vb[4 * MAX_IMPACTS], e[4 * MAX_IMPACTS];
-    int capped, sticking_steps, projected, max_events, errors, first_error, not_closing;
+    int capped, sticking_steps, projected, max_events, errors, first_error, not_closing, max_evals;
     double energy_rise;
 } run_out;
 
@@ -103,6 +105,7 @@ static void run(const ref_case *c, double h, run_out *o)
             }
         }
         if (info.impacts + info.separations > o->max_events) o->max_events = info.impacts + info.separations;
+        if (info.evaluations > o->max_evals) o->max_evals = info.evaluations;
         o->capped += info.capped;
         o->projected += info.projected;
         o->sticking_steps += info.sticking;
@@ -159,13 +162,13 @@ int main(int argc, char **argv)
             if (best > tol_t) ++extra;
         }
         ok = matched == wanted && extra == 0 && worst_t <= tol_t && worst_e <= tol_e && o->energy_rise <= tol_e
-             && o->errors == 0 && o->not_closing == 0;
+             && o->errors == 0 && o->not_closing == 0 && o->max_evals <= STEP_MAX_EVALS;
         printf("%-6s chi=%-6g h=%g impacts ref %d (>%g rad/s: %d) step %d matched %d extra %d "
                "max|dt| %.3e s max|dE| %.3e J rise %.3e J up to %.4f s capped %d stick-steps %d projected %d max-events %d "
-               "errors %d (first %d) not-closing %d %s\n",
+               "errors %d (first %d) not-closing %d evaluations <= %d (bound %d) %s\n",
                c->name, c->chi, h, c->n, vmin, wanted, o->n, matched, extra, worst_t, worst_e, o->energy_rise, horizon,
                o->capped, o->sticking_steps, o->projected, o->max_events, o->errors, o->first_error, o->not_closing,
-               ok ? "ok" : "FAIL");
+               o->max_evals, STEP_MAX_EVALS, ok ? "ok" : "FAIL");
         if (!ok) status = 1;
         ++cases;
     }
