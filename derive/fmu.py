@@ -37,7 +37,8 @@ from pathlib import Path
 
 import jinja2
 
-#: s: the longest call of the step inside one fmi2DoStep (the FMU's parameter ``h_max``, its default)
+#: s: the longest call of the step inside one doStep (the FMU's parameter ``h_max``, its default): the default
+#: step of ``simulate --mode rigid --solver cstep``
 INTERNAL_STEP = 1e-4
 #: the FMI headers shipped beside the templates (Modelica Association, 2-clause BSD licence), by FMI version
 HEADERS = {"2": ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
@@ -49,7 +50,7 @@ TEMPLATES = Path(__file__).resolve().parent.parent / "templates" / "fmu"
 PLATFORM = {"2": "linux64", "3": f"{platform.machine() or 'x86_64'}-linux"}
 #: a fixed time for every zip entry (the zip format's earliest), so the archive's bytes depend on its contents only
 ZIP_TIME = (1980, 1, 1, 0, 0, 0)
-#: the fixed and the scene-dependent descriptions of the params fields the step always has
+#: descriptions of the params fields every step has, for a header that gives none
 KNOWN_FIELDS = {
     "resting_speed": "an impact leaving less opening speed, pressed, sticks",
     "contact_tolerance": "a gap within this of zero is on the stopper",
@@ -146,7 +147,8 @@ def _field_comment(header: str, scalar: str, name: str) -> str:
 
 
 def _range(comment: str, name: str) -> tuple[float | None, str, float | None, str]:
-    """The documented range of a field from its comment: ``a <= name <= b``, ``name >= a``, ``name > a``."""
+    """The documented range of a field from its comment (``value`` may stand for its name): ``a <= name <= b``,
+    ``name >= a``, ``a < name`` (before a bound that is not a number: the step checks that one)."""
     n = rf"(?:{re.escape(name)}|value)"
     m = re.search(rf"{_NUMBER}\s*(<=|<)\s*{n}\s*(<=|<)\s*{_NUMBER}", comment)
     if m:
@@ -154,6 +156,9 @@ def _range(comment: str, name: str) -> tuple[float | None, str, float | None, st
     m = re.search(rf"\b{n}\s*(>=|>)\s*{_NUMBER}", comment)
     if m:
         return float(m.group(2)), m.group(1), None, "<="
+    m = re.search(rf"{_NUMBER}\s*(<=|<)\s*{n}\b", comment)     # a lower bound before a symbolic upper one
+    if m:
+        return float(m.group(1)), ">=" if m.group(2) == "<=" else ">", None, "<="
     return None, ">=", None, "<="
 
 
