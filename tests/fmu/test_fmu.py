@@ -174,7 +174,10 @@ def test_an_invalid_chi_is_an_error_not_a_run(paper_fmu):
     with pytest.raises(Exception, match="fmi2ExitInitializationMode failed"):
         simulate_fmu(str(paper_fmu), stop_time=0.1, start_values={"chi": 2.0},
                      logger=lambda env, name, status, category, message: messages.append((status, message)))
-    assert (3, b"chi = 2: outside its range 0.0 <= chi <= 1.0") in messages    # 3: fmi2Error
+    # 3: fmi2Error; the range from the step header's comment (or, were it not stated there, the step's own check)
+    errors = [m.decode() for s, m in messages if s == 3]
+    assert errors == ["chi = 2: outside its range 0.0 <= chi <= 1.0"] or (
+        len(errors) == 1 and "refused by the step (code -5" in errors[0]), errors
 
 
 def test_a_start_inside_the_stopper_is_refused_by_the_step(paper_fmu):
@@ -330,7 +333,9 @@ def test_fmi3_invalid_chi_is_an_error(paper_fmu3):
     with pytest.raises(Exception, match="fmi3ExitInitializationMode failed"):
         simulate_fmu(str(paper_fmu3), stop_time=0.1, start_values={"chi": 2.0},
                      logger=lambda env, status, category, message: messages.append((status, message)))
-    assert (3, b"chi = 2: outside its range 0.0 <= chi <= 1.0") in messages
+    errors = [m.decode() for s, m in messages if s == 3]
+    assert errors == ["chi = 2: outside its range 0.0 <= chi <= 1.0"] or (
+        len(errors) == 1 and "refused by the step (code -5" in errors[0]), errors
 
 
 def test_cli_fmi_version(tmp_path, capsys):
