@@ -1,19 +1,22 @@
-"""The generated bounded-time rigid-impact step: ``<prefix>_step.c/.h`` for every C build of a scene with a
-stopper (scene key ``[step]``, derive/stepspec.py).
+"""The generated bounded-time rigid-impact step: ``<prefix>_step.c/.h`` for every C build of a scene with
+stoppers (1 to ``MAX_STOPPERS``; scene key ``[step]``, derive/stepspec.py).
 
-The step advances the k -> infinity model of the runtime's rigid mode (runtime/simulators/rigid.py) by a time h with a
-fixed worst-case cost: free flight by fixed-step RK4 (``substeps`` per call), the gap crossing located on the
-step's cubic Hermite interpolant (a root of a cubic, bounded iterations), Newton's impact law along M^-1 e,
-sticking with the stopper torque T_s = I e^T a_free and separation where T_s falls through zero (located on a
-quadratic through T_s at the ends and the middle of the step), at most ``max_events`` events per call. The laws
-(the locked dynamics and T_s, Newton's law, the plastic lock and projection, c of a damping ratio) are emitted
-here from the derivation; the template only places them.
+The step advances the active-set rigid model of the runtime's rigid mode (runtime/mechanics.py,
+runtime/simulators/rigid.py) by a time h with a fixed worst-case cost: free flight (or flight with a locked set) by
+fixed-step RK4 (``substeps`` per call), each free stopper's gap crossing located on the step's cubic Hermite
+interpolant (a root of a cubic, bounded iterations; the first wins and every stopper touching there joins the
+impact), Newton's law per stopper as one LCP over the touching set, in stages; touching stoppers at rest that the
+motion presses lock (the acceleration LCP), a locked stopper releases where its torque lambda falls through zero
+(located on a quadratic through lambda at the ends and the middle of the step), at most ``max_events`` events per
+call. The LCPs are solved by enumerating the 2^m index sets and the locked sets by small dense solves, in C.
 docs: bench/CSTEP_RESULTS.md gives the design's measurements against the Moreau-Jean alternative.
 
-This module supplies the SymPy side only: the helper functions the step calls, built from the same
-derivation as the model (mass matrix, forcing, the contact's gap and direction, T + V, the effective inertia
-of eq 20, the restitution branches of eq 17), printed through ``printers``; the C algorithm is the template
-``templates/step.c.jinja``, which places these pieces and the scene's constants.
+This module supplies the SymPy side only: the helper functions the step calls, built from the same derivation as
+the model (mass matrix, forcing, each stopper's gap, rate and direction e_i through M^-1, W = E^T M^-1 E, the gaps'
+free accelerations E^T a + dE^T/dt v, T and V, the effective inertias of eq 20, the restitution branches of eq 17,
+the held torques' work), printed through ``printers``; the C algorithm is the template ``templates/step.c.jinja``,
+which places these pieces and the scene's constants and writes no law of its own. Its trigonometry takes the
+angles reduced to (-pi, pi] (``two_pi_parts``), the gaps the raw ones.
 """
 
 from __future__ import annotations

@@ -19,12 +19,14 @@ from .rigid import RESTING_SPEED
 @register("rigid", ("cstep",))
 class CStepSimulator:
     """The rigid mode run by the generated C step (``SolverOptions(solver="cstep", step=h)``): fixed RK4 steps
-    of h with the gap crossing located on each step's cubic Hermite, Newton's impact law, sticking and
-    separation, as ``simulators.rigid.RigidSimulator`` does with CVODES (the same model, the same laws; the
-    C step's header says how it locates events). The whole horizon runs in C (``CStep.trace``); this class
-    turns the samples and the event log into the engine's ``SimResult``: samples every dt_out plus both sides
-    of each event, one ``Impact`` per impact (duration 0, impulse I (v_before - v_after)), and the phases
-    ``free`` and ``stick``. Its error falls as h^4 (measured in ``bench/RIGID_RESULTS.md``)."""
+    of h with every stopper's gap crossing located on each step's cubic Hermite, Newton's impact law per stopper
+    (simultaneous impacts as one LCP), locked sets and their release, as ``simulators.rigid.RigidSimulator`` does
+    with CVODES (the same active-set model, the same laws; the C step's header says how it locates events), for
+    any number of stoppers. The whole horizon runs in C (``CStep.trace``); this class turns the samples and the
+    event log into the engine's ``SimResult``: samples every dt_out plus both sides of each event, one ``Impact``
+    per stopper that took an impulse (duration 0, its stopper's name, impulse I_i (v_before - v_after), exact for a
+    lone impact), and the phases ``free`` and ``stick``. Its error falls as h^4 (measured in
+    ``bench/RIGID_RESULTS.md``)."""
 
     mode = "rigid"
 
