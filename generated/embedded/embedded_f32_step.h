@@ -32,7 +32,7 @@
  * EMBEDDED_F32_STEP_PROJECTED (x_next valid), or a negative EMBEDDED_F32_STEP_ERR_* (x_next = x, info reports
  * no events); embedded_f32_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: float. Scene input sha256 28c21e1fc5fbee255bc70edf9585724aff32d85ddd89a6d2bea1b4880545d172; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 dd61b9bb6953586884667e89b2cebde41a54fb250ba27ce896f194184b4c6036; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define EMBEDDED_F32_STEP_MAX_EVENTS 8
 #define EMBEDDED_F32_STEP_SUBSTEPS 1
 #define EMBEDDED_F32_STEP_VERSION "0.1.0"
-#define EMBEDDED_F32_STEP_INPUT_HASH "28c21e1fc5fbee255bc70edf9585724aff32d85ddd89a6d2bea1b4880545d172"
+#define EMBEDDED_F32_STEP_INPUT_HASH "dd61b9bb6953586884667e89b2cebde41a54fb250ba27ce896f194184b4c6036"
 
 /* valid ranges (outside them: EMBEDDED_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_F32_STEP_H_MAX 0.01f                  /* [s] */

@@ -32,7 +32,7 @@
  * LEG3_STEP_PROJECTED (x_next valid), or a negative LEG3_STEP_ERR_* (x_next = x, info reports
  * no events); leg3_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 ad55ecce76dcb8a647d4261feca771fb6b5b7defeaafdd6a510c6c9a24375419; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 746d2c43f31927f05e2b7afc968f41385d702520d7e19696d0b60ea59fb0353e; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_STEP_H
 #define SELFIMPACT_LEG3_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define LEG3_STEP_MAX_EVENTS 8
 #define LEG3_STEP_SUBSTEPS 1
 #define LEG3_STEP_VERSION "0.1.0"
-#define LEG3_STEP_INPUT_HASH "ad55ecce76dcb8a647d4261feca771fb6b5b7defeaafdd6a510c6c9a24375419"
+#define LEG3_STEP_INPUT_HASH "746d2c43f31927f05e2b7afc968f41385d702520d7e19696d0b60ea59fb0353e"
 
 /* valid ranges (outside them: LEG3_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define LEG3_STEP_H_MAX 0.01                  /* [s] */

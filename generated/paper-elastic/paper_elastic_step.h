@@ -31,7 +31,7 @@
  * PAPER_ELASTIC_STEP_PROJECTED (x_next valid), or a negative PAPER_ELASTIC_STEP_ERR_* (x_next = x, info reports
  * no events); paper_elastic_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 7d5599241a701cdbd6401e1f49f29594edb11813708ea269c717198a28adab79; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 76b917b9a1ced6f7ab4bee41a6213fdcd8d518ecfac0936861a4d5fd3d247011; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_MAX_EVENTS 8
 #define PAPER_ELASTIC_STEP_SUBSTEPS 1
 #define PAPER_ELASTIC_STEP_VERSION "0.1.0"
-#define PAPER_ELASTIC_STEP_INPUT_HASH "7d5599241a701cdbd6401e1f49f29594edb11813708ea269c717198a28adab79"
+#define PAPER_ELASTIC_STEP_INPUT_HASH "76b917b9a1ced6f7ab4bee41a6213fdcd8d518ecfac0936861a4d5fd3d247011"
 
 /* valid ranges (outside them: PAPER_ELASTIC_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_ELASTIC_STEP_H_MAX 0.01                  /* [s] */

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 2bcd88c6c82833f99dcf6d32668d0cf25fe83e8939565f578da59372ee2ec91c; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 7ee44e2ed2f0853fe3a8cf57a8e2cbb45b7a819a32bf3a2056ccb421bd5b1398; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H

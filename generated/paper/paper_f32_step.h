@@ -31,7 +31,7 @@
  * PAPER_F32_STEP_PROJECTED (x_next valid), or a negative PAPER_F32_STEP_ERR_* (x_next = x, info reports
  * no events); paper_f32_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: float. Scene input sha256 2bcd88c6c82833f99dcf6d32668d0cf25fe83e8939565f578da59372ee2ec91c; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 7ee44e2ed2f0853fe3a8cf57a8e2cbb45b7a819a32bf3a2056ccb421bd5b1398; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_STEP_H
 #define SELFIMPACT_PAPER_F32_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_F32_STEP_MAX_EVENTS 8
 #define PAPER_F32_STEP_SUBSTEPS 1
 #define PAPER_F32_STEP_VERSION "0.1.0"
-#define PAPER_F32_STEP_INPUT_HASH "2bcd88c6c82833f99dcf6d32668d0cf25fe83e8939565f578da59372ee2ec91c"
+#define PAPER_F32_STEP_INPUT_HASH "7ee44e2ed2f0853fe3a8cf57a8e2cbb45b7a819a32bf3a2056ccb421bd5b1398"
 
 /* valid ranges (outside them: PAPER_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_F32_STEP_H_MAX 0.01f                  /* [s] */

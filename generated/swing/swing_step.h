@@ -32,7 +32,7 @@
  * SWING_STEP_PROJECTED (x_next valid), or a negative SWING_STEP_ERR_* (x_next = x, info reports
  * no events); swing_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 a5c0032f26f4a2c34d5957a30d1f636d1be2b8f54d72011b75e335132220d4d2; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 fcd278324a84d83237f75b89a6f9e5c5c104557fec818b4ece22d41e58a1cb7b; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define SWING_STEP_MAX_EVENTS 8
 #define SWING_STEP_SUBSTEPS 1
 #define SWING_STEP_VERSION "0.1.0"
-#define SWING_STEP_INPUT_HASH "a5c0032f26f4a2c34d5957a30d1f636d1be2b8f54d72011b75e335132220d4d2"
+#define SWING_STEP_INPUT_HASH "fcd278324a84d83237f75b89a6f9e5c5c104557fec818b4ece22d41e58a1cb7b"
 
 /* valid ranges (outside them: SWING_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define SWING_STEP_H_MAX 0.01                  /* [s] */
