@@ -195,6 +195,71 @@ def scene_folder(scene: str | Path, root: Path = GENERATED) -> Path:
     return root / text
 
 
+#: the folder of the generated modules' Functions, serialized after their first build; None:
+#: $XDG_CACHE_HOME/selfimpact/functions, else ~/.cache/selfimpact/functions
+FUNCTION_CACHE: Path | None = None
+
+
+def _function_cache() -> Path | None:
+    """The private folder of serialized Functions (mode 0700, a real directory owned by the user), or None when
+    there is none to be had (then every load builds)."""
+    folder = FUNCTION_CACHE or _default_scene_cache().parent / "functions"
+    try:
+        folder.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+        folder.mkdir(mode=0o700, exist_ok=True)
+        info = os.lstat(folder)
+    except OSError:
+        return None
+    if stat.S_ISLNK(info.st_mode) or not stat.S_ISDIR(info.st_mode) or info.st_uid != os.getuid():
+        return None
+    if stat.S_IMODE(info.st_mode) != 0o700:
+        os.chmod(folder, 0o700)
+    return folder
+
+
+def _built(module: ModuleType, where: Path) -> dict[str, ca.Function]:
+    """``module.build()``, from the private cache when this module's source was built before with this CasADi.
+
+    Building the Functions from their expressions took 0.15-0.2 s of every load of the paper scene (the most of
+    ``selfimpact simulate paper --t-end 0.1``); CasADi's own serialization of the same Functions loads in ~7 ms
+    and is exact (the same SX algorithm, evaluated bit for bit alike). Keyed by sha256 over the module's bytes
+    and the CasADi version; an unreadable entry is rebuilt and replaced."""
+    try:
+        source = Path(where).read_bytes()
+    except OSError:
+        return module.build()
+    key = hashlib.sha256(source + b"\0casadi " + ca.__version__.encode()).hexdigest()[:32]
+    folder = _function_cache()
+    entry = folder / f"{key}.casadi" if folder is not None else None
+    if entry is not None and entry.is_file():
+        try:
+            d = ca.StringDeserializer(entry.read_text())
+            names = d.unpack()
+            funcs = {n: d.unpack() for n in names}
+            if all(isinstance(f, ca.Function) for f in funcs.values()) and names:
+                return funcs
+        except (OSError, RuntimeError, ValueError, TypeError):
+            pass
+    funcs = module.build()
+    if entry is not None:
+        try:
+            s = ca.StringSerializer()
+            s.pack(list(funcs))
+            for f in funcs.values():
+                s.pack(f)
+            fd, tmp = tempfile.mkstemp(dir=folder, prefix=".functions-")
+            try:
+                with os.fdopen(fd, "w") as out:
+                    out.write(s.encode())
+                os.replace(tmp, entry)     # whole or not at all, whoever writes it first
+            finally:
+                if os.path.exists(tmp):
+                    os.unlink(tmp)
+        except (OSError, RuntimeError):
+            pass
+    return funcs
+
+
 #: entries a Model keeps in ``memo`` before it starts afresh
 MEMO_ENTRIES = 32
 
@@ -280,7 +345,7 @@ class Model:
         self.state_names: tuple[str, ...] = tuple(module.STATE)
         #: the links, proximal to distal (a module of an older generator: the two links)
         self.links: tuple[str, ...] = tuple(getattr(module, "LINKS", ("upper", "lower")))
-        self.functions: dict[str, ca.Function] = {n: _with_p(f) for n, f in module.build().items()}
+        self.functions: dict[str, ca.Function] = {n: _with_p(f) for n, f in _built(module, where).items()}
         #: the emitted description of every function: arguments (name, size, entries, units) and outputs
         self.signatures: dict[str, dict] = dict(module.SIGNATURES)
         #: the emitted contacts: name, law, blocks and the names of their functions
