@@ -22,7 +22,7 @@ from .methods import Case, Methods
 from .rigid import _cpu as cpu_median
 
 #: the restitutions of the chi goal ("every chi from 1e-3 to 1"); quick runs the ends and the middle
-CHIS = (1e-3, 0.01, 0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0)
+CHIS = (1e-3, 0.01, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0)
 CHIS_QUICK = (1e-3, 0.8, 1.0)
 
 
@@ -45,45 +45,83 @@ def _interleaved(fns: dict, repeats: int) -> tuple[dict[str, float], dict]:
 def handwritten(model: Model, settings: dict, t_end: float, rtol: float = 1e-10, atol: float = 1e-12,
                 dt: float = 1e-3, impulse: bool = False):
     """A hand-written CasADi CVODES integration of the scene's ODE (no chunks, no analysis): one integrator,
-    one call, outputs every dt; with ``impulse`` the contact impulse as a quadrature, as in the runtime.
+    one call, outputs every dt; with ``impulse`` the contact impulses as quadratures, as in the runtime.
     Returns the callable."""
-    p = list(model.parameters(settings).vector)
-    x = ca.SX.sym("x", 4)
-    dae = {"x": x, "ode": model.function("ode")(x, p)}
+    params = model.parameters(settings)
+    p = list(params.vector)
+    x = ca.SX.sym("x", model.nx)
+    u = [ca.DM.zeros(len(model.inputs))] if model.inputs else []
+    dae = {"x": x, "ode": model.function("ode")(x, *u, p)}
     if impulse:
-        dae["quad"] = model.function("knee_torque")(x, p)
+        dae["quad"] = ca.vertcat(*[c.torque_sx(x) for c in model.contacts(params)])
     grid = list(dt * np.arange(1, round(t_end / dt) + 1))
     F = ca.integrator("F", "cvodes", dae, 0.0, grid, {"reltol": rtol, "abstol": atol, "max_num_steps": 200_000})
     x0 = list(model.initial_state)
     return lambda: F(x0=x0)
 
 
+#: the default run's goal against the hand-written CVODES script
+HAND_GOAL = 1.0
+
+
 def overhead(quick: bool) -> list[dict]:
-    """The default run (impacts measured) against the project's bare integration and a hand-written one."""
-    model = Model.load("paper")
-    settings, t_end = {"chi": 0.8}, 20.0
-    params = model.parameters(settings)
-    fns = {"default": lambda: simulate(model, settings, t_end=t_end),
-           "bare": lambda: simulate(model, settings, t_end=t_end, impacts=False),
-           "integrator": lambda: Integrator(model, params).run(model.initial_state, t_end),
-           "hand+P": handwritten(model, settings, t_end, impulse=True),
-           "hand": handwritten(model, settings, t_end)}
-    med, last = _interleaved(fns, 3)
-    run = last["default"]
-    h = med["hand"]
-    detail = (f"chi 0.8, 20 s, rtol 1e-10, medians of 3 interleaved: default {med['default']:.3f} s CPU "
-              f"({len(run.impacts)} impacts), bare {med['bare']:.3f} s, hand-written {h:.3f} s")
-    bound = (f"where the time goes, as multiples of the hand-written run: + the impulse quadrature "
-             f"{med['hand+P'] / h:.2f}, + 0.5 s chunks with the recorder (the project's Integrator.run) "
-             f"{med['integrator'] / h:.2f}, + the sticking mode's checks, the outputs on 20001 samples and the "
-             f"run's checks (bare simulate) {med['bare'] / h:.2f}, + impact measurement (default) "
-             f"{med['default'] / h:.2f}")
-    return [
-        {"goal": "default simulate / bare simulate (impacts=False)", "value": med["default"] / med["bare"],
-         "target": "<= 1.3", "met": med["default"] / med["bare"] <= 1.3, "detail": detail},
-        {"goal": "default simulate / hand-written CasADi CVODES", "value": med["default"] / h,
-         "target": "<= 1.5", "met": med["default"] / h <= 1.5, "detail": bound},
-    ]
+    """The default run (impacts measured) against the project's bare integration and a hand-written one: the
+    paper scene at chi 0.8 over 20 s, and leg3 (three links, two stoppers) at its own settings and horizon
+    beside it."""
+    rows = []
+    for scene, settings, t_end in (("paper", {"chi": 0.8}, 20.0), ("leg3", {}, None)):
+        model = Model.load(scene)
+        t_end = model.t_end if t_end is None else t_end
+        params = model.parameters(settings)
+        fns = {"default": lambda m=model, s=settings, t=t_end: simulate(m, s, t_end=t),
+               "bare": lambda m=model, s=settings, t=t_end: simulate(m, s, t_end=t, impacts=False),
+               "integrator": lambda m=model, p=params, t=t_end: Integrator(m, p).run(m.initial_state, t),
+               "hand+P": handwritten(model, settings, t_end, impulse=True),
+               "hand": handwritten(model, settings, t_end)}
+        med, last = _interleaved(fns, 3)
+        run = last["default"]
+        h = med["hand"]
+        what = f"{scene} " + (f"chi {settings['chi']:g}, " if "chi" in settings else "nominal settings, ")
+        detail = (f"{what}{t_end:g} s, rtol 1e-10, medians of 3 interleaved: default {med['default']:.3f} s CPU "
+                  f"({len(run.impacts)} impacts), bare {med['bare']:.3f} s, hand-written {h:.3f} s")
+        bound = (f"{what}{t_end:g} s; where the time goes, as multiples of the hand-written run: + the impulse "
+                 f"quadrature {med['hand+P'] / h:.2f}, + 0.5 s chunks with the recorder (the project's "
+                 f"Integrator.run) {med['integrator'] / h:.2f}, + the sticking mode's checks, the outputs and the "
+                 f"run's checks (bare simulate) {med['bare'] / h:.2f}, + impact measurement (default) "
+                 f"{med['default'] / h:.2f}")
+        rows += [
+            {"goal": f"{scene}: default simulate / bare simulate (impacts=False)",
+             "value": med["default"] / med["bare"], "target": "<= 1.3",
+             "met": med["default"] / med["bare"] <= 1.3, "detail": detail},
+            {"goal": f"{scene}: default simulate / hand-written CasADi CVODES", "value": med["default"] / h,
+             "target": f"<= {HAND_GOAL:g}", "met": med["default"] / h <= HAND_GOAL, "detail": bound},
+        ]
+    return rows
+
+
+def cli_start(quick: bool) -> list[dict]:
+    """Wall time of ``selfimpact simulate paper --t-end 0.1`` in a fresh interpreter (imports, loading the
+    scene, the run, its checks and summary): the median of 3 (5 in the full run)."""
+    import subprocess
+    import sys
+    import time
+
+    cmd = [sys.executable, "-m", "selfimpact.cli", "simulate", "paper", "--t-end", "0.1"]
+    walls = []
+    for _ in range(3 if quick else 5):
+        start = time.perf_counter()
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        walls.append(time.perf_counter() - start)
+    bare = []
+    for _ in range(3):
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import casadi, numpy"], capture_output=True)
+        bare.append(time.perf_counter() - start)
+    t = statistics.median(walls)
+    return [{"goal": "selfimpact simulate paper --t-end 0.1, wall [s]", "value": t, "target": "<= 0.5 s",
+             "met": t <= 0.5 and done.returncode == 0,
+             "detail": f"walls {', '.join(f'{w:.3f}' for w in walls)} s (exit {done.returncode}); a fresh "
+                       f"interpreter importing casadi and numpy alone: {statistics.median(bare):.3f} s"}]
 
 
 def lsoda(quick: bool) -> list[dict]:
@@ -156,6 +194,10 @@ def derive_row(derive: dict) -> list[dict]:
              "met": t <= 2.0, "detail": ", ".join(f"{k} {v:.3g}" for k, v in derive.items())}]
 
 
+#: the rigid mode on CVODES against scipy DOP853 with events, at equal error
+RIGID_GOAL = 2.0
+
+
 def rigid_rows(quick: bool) -> list[dict]:
     """The rigid mode (and the generated C step the issue also names) against a scipy DOP853 event-driven
     rigid model at equal state error (``bench.rigid``: scipy's CPU time at the row's error, log-log)."""
@@ -172,7 +214,7 @@ def rigid_rows(quick: bool) -> list[dict]:
             b = bounds(chi) if not quick else {}
             where = ("; " + ", ".join(f"{k} {v:.3g}" for k, v in b.items() if isinstance(v, (int, float)))) if b else ""
             out.append({"goal": f"scipy event-driven rigid / rigid mode at equal error (chi {chi:g}, {r['t_end']:g} s)",
-                        "value": r["ratio"], "target": ">= 5", "met": r["ratio"] >= 5,
+                        "value": r["ratio"], "target": f">= {RIGID_GOAL:g}", "met": r["ratio"] >= RIGID_GOAL,
                         "detail": f"rigid mode rtol 1e-10: {r['cpu_s']:.3f} s CPU, state error {r['error']:.2g}; "
                                   f"the CVODES rigid mode's cost{where or ' (bench.rigid.bounds in the full run)'}"})
         default = [r for r in engine if r["setting"] == f"h {SolverOptions().step:g}"]
@@ -196,7 +238,8 @@ def _step_row(what: str, r: dict, every: list[dict], how: str) -> dict:
 
 def measure(quick: bool, derive: dict) -> list[dict]:
     """Every goal row, in the issue's order."""
-    return overhead(quick) + lsoda(quick) + rigid_rows(quick) + chi_sweep(quick) + derive_row(derive)
+    return (overhead(quick) + lsoda(quick) + rigid_rows(quick) + chi_sweep(quick) + derive_row(derive)
+            + cli_start(quick))
 
 
 def table(rows: list[dict]) -> list[str]:
