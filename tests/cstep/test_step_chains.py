@@ -144,3 +144,40 @@ def test_the_float_step_of_a_chain_follows_the_double_one(tmp_path, h):
     assert errors == 0 and nd == nf == 30 and same == 1
     assert worst <= 2e-4
     assert abs(e_double - e_float) <= 1e-4
+
+
+@pytest.mark.parametrize("rates", [(2.0, 1.5), (2.0, 0.0), (0.0, 2.0), (2.0, -0.05), (3.0, 0.2)])
+def test_simultaneous_impacts_are_the_mechanics_lcp(rates):
+    # arm4 on both its stoppers (elbow and wrist), each closing at the given rate (or at rest, or opening): one
+    # call of h = 1e-10 s is the impact (its flight moves the rates by ~4e-9 rad/s) and must leave the rates of
+    # runtime/mechanics.py's staged LCP (Mechanics.impact) to 1e-7 rad/s, naming the stoppers that took an impulse
+    from selfimpact.runtime.plant import Plant
+
+    model = Model.load("arm4")
+    plant = Plant(model, model.parameters())
+    contacts = plant.contacts
+    x = np.array(model.initial_state, dtype=float)
+    nq = len(x) // 2
+
+    def turning(contact):   # the joint's links turned together: the gap's direction, moving it by +1
+        g0 = contact.gap(x)[0]
+        for j in range(nq):
+            d = np.array([1.0 if j <= k < nq else 0.0 for k in range(2 * nq)])
+            moved = contact.gap(x + d)[0] - g0
+            if abs(abs(moved) - 1.0) < 1e-9:
+                return d / moved
+        raise AssertionError(contact.name)
+
+    dirs = [turning(c) for c in contacts]
+    for c, d in zip(contacts, dirs):
+        x = x - c.gap(x)[0] * d
+    x[nq:] = rates[0] * dirs[0][:nq] + rates[1] * dirs[1][:nq]
+    assert [c.gap(x)[1] for c in contacts] == pytest.approx(list(rates), abs=1e-12)
+    jump = plant.mechanics.impact(x, [0, 1], plant.restitutions())
+    cs = CStep(model.where.parent)
+    xn, rc = cs.step(x, 1e-10)
+    assert rc == 0
+    assert float(np.max(np.abs(xn[nq:] - jump.x[nq:]))) <= 1e-7
+    took = [i for i in range(2) if jump.impulse[i] > 0]
+    assert list(cs.info.stopper[:cs.info.impacts]) == took
+    assert list(cs.info.v_before[:cs.info.impacts]) == pytest.approx([rates[i] for i in took], rel=1e-12)
