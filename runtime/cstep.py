@@ -53,7 +53,8 @@ class Trace:
 
     ``t`` (n,) [s] and ``x`` (n, NX) start with t0 and x0 and end with the last state reached (t0 + t_end unless
     the run stopped early); ``events`` is a structured array with the fields of ``<prefix>_step_event`` (kind,
-    t [s], x_before, x_after, v_before, v_after [rad/s], energy_before, energy_after [J]); ``steps`` were taken;
+    t [s], x_before, x_after, v_before, v_after [rad/s], energy_before, energy_after [J], stopper (index),
+    impulse [N m s]); ``steps`` were taken;
     ``capped`` and ``projected`` count the steps that hit the event cap or removed a penetration. ``failed``:
     the step from ``t[-1]`` returned an error (``status``, its ``<PREFIX>_STEP_ERR_*`` code; ``x[-1]`` is the
     last good state); ``interrupted``:
@@ -160,7 +161,7 @@ class CStep:
             self.Event = type("Event", (ctypes.Structure,), {"_fields_": [
                 ("kind", ctypes.c_int), ("t", scalar), ("x_before", scalar * self.nx), ("x_after", scalar * self.nx),
                 ("v_before", scalar), ("v_after", scalar), ("energy_before", scalar), ("energy_after", scalar),
-                ("stopper", ctypes.c_int)]})
+                ("stopper", ctypes.c_int), ("impulse", scalar)]})
             self._event_dtype = _dtype_of(self.Event)
             self._run = getattr(self.lib, f"{prefix}_run")
             self._run.restype = ctypes.c_long

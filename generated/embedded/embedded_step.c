@@ -398,8 +398,9 @@ static real first_crossing(const real k[4], real tol, int closing_end)
 }
 
 /* the gaps (and with rates their rates) of the stoppers in S removed along M^-1 E_S (d at x): W_SS dq = delta_S,
- * q -= M^-1 E_S dq (exact for gaps linear in q) and W_SS P = rate_S, v -= M^-1 E_S P (a plastic, bilateral lock) */
-static void lock_set(const ctx_t *c, real x[NX], const dyn_t *d, unsigned S, int rates)
+ * q -= M^-1 E_S dq (exact for gaps linear in q) and W_SS P = rate_S, v -= M^-1 E_S P (a plastic, bilateral lock;
+ * lock_impulse adds that P to P_out) */
+static void lock_impulse(const ctx_t *c, real x[NX], const dyn_t *d, unsigned S, int rates, real P[NC])
 {
     real delta[NC], rate[NC], z[NC];
     int i, k;
@@ -407,8 +408,15 @@ static void lock_set(const ctx_t *c, real x[NX], const dyn_t *d, unsigned S, int
     gaps_of(c, x, delta, rate);
     if (solve_set(d->W, S, delta, z))
         for (k = 0; k < NQ; ++k) for (i = 0; i < NC; ++i) if (S & (1u << i)) x[k] -= d->me[k][i] * z[i];
-    if (rates && solve_set(d->W, S, rate, z))
+    if (rates && solve_set(d->W, S, rate, z)) {
         for (k = 0; k < NQ; ++k) for (i = 0; i < NC; ++i) if (S & (1u << i)) x[NQ + k] -= d->me[k][i] * z[i];
+        if (P) for (i = 0; i < NC; ++i) P[i] += z[i];
+    }
+}
+
+static void lock_set(const ctx_t *c, real x[NX], const dyn_t *d, unsigned S, int rates)
+{
+    lock_impulse(c, x, d, S, rates, 0);
 }
 
 /* which of the candidates (touching, at rest) the free motion presses into their stoppers: lambda > 0 in the
@@ -430,12 +438,14 @@ static unsigned pressed(const dyn_t *d, unsigned candidates)
  * over the touching stoppers that close or rest (v_i >= 0; an opening one takes no part), v -= M^-1 E P; the next
  * stage takes those the impulses turned round to closing; the last allowed stage (and every stage at the event
  * cap) is plastic, so none closes after it. Returns the stoppers that took an impulse, with their closing rate
- * where they first took one in vb. */
-static unsigned impact(const ctx_t *c, real xe[NX], const dyn_t *d, unsigned A, int plastic, real vb[NC])
+ * where they first took one in vb and their impulses [N m s] in P. */
+static unsigned impact(const ctx_t *c, real xe[NX], const dyn_t *d, unsigned A, int plastic, real vb[NC],
+                       real P[NC])
 {
     real delta[NC], rate[NC], q[NC], z[NC];
     unsigned took = 0;
     int stage, i, k;
+    for (i = 0; i < NC; ++i) P[i] = 0.0;
     for (stage = 0; stage < MAX_STAGES; ++stage) {
         real vmax = 1.0, slack;
         unsigned part = 0;
@@ -460,6 +470,7 @@ static unsigned impact(const ctx_t *c, real xe[NX], const dyn_t *d, unsigned A, 
             }
         }
         for (k = 0; k < NQ; ++k) for (i = 0; i < NC; ++i) xe[NQ + k] -= d->me[k][i] * z[i];
+        for (i = 0; i < NC; ++i) P[i] += z[i];
     }
     return took;
 }
@@ -489,7 +500,7 @@ struct trace {
 /* log an event at t (from the start of the call) with the state before and after it; a lock at the start of
  * a call of the set the previous call already ended with is no event */
 static void note(const ctx_t *c, int kind, real t, const real before[NX], const real after[NX], real vb, real va,
-                 int who, unsigned S)
+                 int who, unsigned S, real impulse)
 {
     struct trace *tr = c->tr;
     embedded_step_event *e;
@@ -508,11 +519,14 @@ static void note(const ctx_t *c, int kind, real t, const real before[NX], const 
     e->energy_before = energy_of(c, before, 0);
     e->energy_after = energy_of(c, after, 0);
     e->stopper = who;
+    e->impulse = impulse;
 }
-#define NOTE(c, kind, t, before, after, vb, va, who, S) note(c, kind, t, before, after, vb, va, who, S)
+#define NOTE(c, kind, t, before, after, vb, va, who, S) note(c, kind, t, before, after, vb, va, who, S, 0.0)
+#define NOTE_IMPULSE(c, kind, t, before, after, vb, va, who, S, P) note(c, kind, t, before, after, vb, va, who, S, P)
 #define KEEP(dst, src) do { int j_; for (j_ = 0; j_ < NX; ++j_) (dst)[j_] = (src)[j_]; } while (0)
 #else
 #define NOTE(c, kind, t, before, after, vb, va, who, S) ((void)0)
+#define NOTE_IMPULSE(c, kind, t, before, after, vb, va, who, S, P) ((void)0)
 #define KEEP(dst, src) ((void)0)
 #endif
 
@@ -522,28 +536,28 @@ static void note(const ctx_t *c, int kind, real t, const real before[NX], const 
 static unsigned hit(const ctx_t *c, embedded_step_info *info, real xe[NX], dyn_t *d, unsigned A, int plastic,
                     real t)
 {
-    real vb[NC], delta[NC], rate[NC];
+    real vb[NC], P[NC], delta[NC], rate[NC];
     unsigned took, S, rest = 0;
     int i;
 #ifdef EMBEDDED_STEP_TRACE
     real before[NX];
     KEEP(before, xe);
 #endif
-    took = impact(c, xe, d, A, plastic, vb);
+    took = impact(c, xe, d, A, plastic, vb, P);
     eval(c, xe, d);
     gaps_of(c, xe, delta, rate);
     for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabs(rate[i]) <= c->rest) rest |= 1u << i;
     S = pressed(d, rest);
-    if (S) {
-        lock_set(c, xe, d, S, 1);
+    if (S) {   /* the lock's impulse joins the impact's: a plastic impact of the rate left below resting_speed */
+        lock_impulse(c, xe, d, S, 1, P);
         eval(c, xe, d);
         gaps_of(c, xe, delta, rate);
     }
     for (i = 0; i < NC; ++i) {
         if (!(took & (1u << i))) continue;
         record(c, info, t, xe, vb[i], rate[i], i);
-        NOTE(c, (S & (1u << i)) ? EMBEDDED_STEP_EVENT_IMPACT_STICK : EMBEDDED_STEP_EVENT_IMPACT, t, before, xe,
-             vb[i], rate[i], i, S);
+        NOTE_IMPULSE(c, (S & (1u << i)) ? EMBEDDED_STEP_EVENT_IMPACT_STICK : EMBEDDED_STEP_EVENT_IMPACT, t, before,
+                     xe, vb[i], rate[i], i, S, P[i]);
     }
     if (!took && S) {
         for (i = 0; i < NC && !(S & (1u << i)); ++i) {}

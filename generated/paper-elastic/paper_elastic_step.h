@@ -31,7 +31,7 @@
  * PAPER_ELASTIC_STEP_PROJECTED (x_next valid), or a negative PAPER_ELASTIC_STEP_ERR_* (x_next = x, info reports
  * no events); paper_elastic_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 76b917b9a1ced6f7ab4bee41a6213fdcd8d518ecfac0936861a4d5fd3d247011; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 3d6959eaf4170fe5552e3381c170f6a87887e5cf50fcedd74e59cffdce9066f9; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_MAX_EVENTS 8
 #define PAPER_ELASTIC_STEP_SUBSTEPS 1
 #define PAPER_ELASTIC_STEP_VERSION "0.1.0"
-#define PAPER_ELASTIC_STEP_INPUT_HASH "76b917b9a1ced6f7ab4bee41a6213fdcd8d518ecfac0936861a4d5fd3d247011"
+#define PAPER_ELASTIC_STEP_INPUT_HASH "3d6959eaf4170fe5552e3381c170f6a87887e5cf50fcedd74e59cffdce9066f9"
 
 /* valid ranges (outside them: PAPER_ELASTIC_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_ELASTIC_STEP_H_MAX 0.01                  /* [s] */
@@ -126,6 +126,7 @@ typedef struct {
     double v_before, v_after;  /* gap rate before and after [rad/s] (closing > 0) */
     double energy_before, energy_after;  /* T + V [J] */
     int stopper;                /* the stopper (index above) */
+    double impulse;            /* an impact's impulse on this stopper [N m s] (its Newton stages' sum; else 0) */
 } paper_elastic_step_event;
 
 typedef struct {

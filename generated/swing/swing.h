@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 fcd278324a84d83237f75b89a6f9e5c5c104557fec818b4ece22d41e58a1cb7b; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 48aa2afab7843bc13f55145aef616a024ba91543dbce192588de09b31f25b6ec; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

@@ -32,7 +32,7 @@
  * SWING_STEP_PROJECTED (x_next valid), or a negative SWING_STEP_ERR_* (x_next = x, info reports
  * no events); swing_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 fcd278324a84d83237f75b89a6f9e5c5c104557fec818b4ece22d41e58a1cb7b; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 48aa2afab7843bc13f55145aef616a024ba91543dbce192588de09b31f25b6ec; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define SWING_STEP_MAX_EVENTS 8
 #define SWING_STEP_SUBSTEPS 1
 #define SWING_STEP_VERSION "0.1.0"
-#define SWING_STEP_INPUT_HASH "fcd278324a84d83237f75b89a6f9e5c5c104557fec818b4ece22d41e58a1cb7b"
+#define SWING_STEP_INPUT_HASH "48aa2afab7843bc13f55145aef616a024ba91543dbce192588de09b31f25b6ec"
 
 /* valid ranges (outside them: SWING_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define SWING_STEP_H_MAX 0.01                  /* [s] */
@@ -127,6 +127,7 @@ typedef struct {
     double v_before, v_after;  /* gap rate before and after [rad/s] (closing > 0) */
     double energy_before, energy_after;  /* T + V [J] */
     int stopper;                /* the stopper (index above) */
+    double impulse;            /* an impact's impulse on this stopper [N m s] (its Newton stages' sum; else 0) */
 } swing_step_event;
 
 typedef struct {

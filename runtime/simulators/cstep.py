@@ -24,9 +24,8 @@ class CStepSimulator:
     with CVODES (the same active-set model, the same laws; the C step's header says how it locates events), for
     any number of stoppers. The whole horizon runs in C (``CStep.trace``); this class turns the samples and the
     event log into the engine's ``SimResult``: samples every dt_out plus both sides of each event, one ``Impact``
-    per stopper that took an impulse (duration 0, its stopper's name, impulse I_i (v_before - v_after), exact for a
-    lone impact), and the phases ``free`` and ``stick``. Its error falls as h^4 (measured in
-    ``bench/RIGID_RESULTS.md``)."""
+    per stopper that took an impulse (duration 0, its stopper's name and impulse P_i from the LCP), and the phases
+    ``free`` and ``stick``. Its error falls as h^4 (measured in ``bench/RIGID_RESULTS.md``)."""
 
     mode = "rigid"
 
@@ -134,7 +133,7 @@ class CStepSimulator:
                               v_before=float(e["v_before"]), v_after=float(e["v_after"]),
                               chi=-float(e["v_after"]) / float(e["v_before"]) if e["v_before"] else float("nan"),
                               energy_lost=float(e["energy_before"] - e["energy_after"]),
-                              impulse=inertia * float(e["v_before"] - e["v_after"]), max_penetration=0.0,
+                              impulse=float(e["impulse"]), max_penetration=0.0,
                               momentum_change=float(d), contact=name, inertia=inertia))
         return out
 
