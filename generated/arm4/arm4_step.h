@@ -31,7 +31,7 @@
  * ARM4_STEP_PROJECTED (x_next valid), or a negative ARM4_STEP_ERR_* (x_next = x, info reports
  * no events); arm4_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 ba8d6d877158c8025f7de682e1f968546c47c6bc5383bead23870f877409c1f8; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 6373911cb8b5ddc8060733f41c2cc4b532e1d0da68a7c4798b9e12261412927c; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_STEP_H
 #define SELFIMPACT_ARM4_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define ARM4_STEP_MAX_EVENTS 8
 #define ARM4_STEP_SUBSTEPS 1
 #define ARM4_STEP_VERSION "0.1.0"
-#define ARM4_STEP_INPUT_HASH "ba8d6d877158c8025f7de682e1f968546c47c6bc5383bead23870f877409c1f8"
+#define ARM4_STEP_INPUT_HASH "6373911cb8b5ddc8060733f41c2cc4b532e1d0da68a7c4798b9e12261412927c"
 
 /* valid ranges (outside them: ARM4_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define ARM4_STEP_H_MAX 0.01                  /* [s] */

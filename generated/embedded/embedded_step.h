@@ -32,7 +32,7 @@
  * EMBEDDED_STEP_PROJECTED (x_next valid), or a negative EMBEDDED_STEP_ERR_* (x_next = x, info reports
  * no events); embedded_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 28ba20608212b0fc702a1f5c56cc605350bce1208d82c711fe1e56e28482f013; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 59849e19d3ca3b39e768a63885b7a1b351deebee80adb334faa075998796111e; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_STEP_H
 #define SELFIMPACT_EMBEDDED_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define EMBEDDED_STEP_MAX_EVENTS 8
 #define EMBEDDED_STEP_SUBSTEPS 1
 #define EMBEDDED_STEP_VERSION "0.1.0"
-#define EMBEDDED_STEP_INPUT_HASH "28ba20608212b0fc702a1f5c56cc605350bce1208d82c711fe1e56e28482f013"
+#define EMBEDDED_STEP_INPUT_HASH "59849e19d3ca3b39e768a63885b7a1b351deebee80adb334faa075998796111e"
 
 /* valid ranges (outside them: EMBEDDED_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_STEP_H_MAX 0.01                  /* [s] */

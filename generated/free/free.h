@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 28ef6e7ed7c6da006eed0bff0ae7ccb1a5641df8c1944d22e9e355fa234cd6c2; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 32cd7698418be546fe754b268e75ae65fc2eaf7037421f4af7ec16f66f349668; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

@@ -6,7 +6,7 @@
  * Inputs u[1]: thigh [N m].
  * Free parameters p[12]: hip_flexion.k, hip_flexion.r, hip_flexion.xi, knee.k, knee.r, knee.xi, ankle_dorsi.k, ankle_dorsi.r, ankle_dorsi.xi, ankle_plantar.k, ankle_plantar.r, ankle_plantar.xi.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 3991f0db2f047efe23327a47b360fd1a1930a217c1ac795e6049dd5d6c717159; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 e65f681dfa10f874975aa3c61fb950dfdc3cc68b737321b9db1d479ac4c2f8c7; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_H
 #define SELFIMPACT_LEG3_H

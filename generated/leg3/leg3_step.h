@@ -32,7 +32,7 @@
  * LEG3_STEP_PROJECTED (x_next valid), or a negative LEG3_STEP_ERR_* (x_next = x, info reports
  * no events); leg3_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 3991f0db2f047efe23327a47b360fd1a1930a217c1ac795e6049dd5d6c717159; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 e65f681dfa10f874975aa3c61fb950dfdc3cc68b737321b9db1d479ac4c2f8c7; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_STEP_H
 #define SELFIMPACT_LEG3_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define LEG3_STEP_MAX_EVENTS 8
 #define LEG3_STEP_SUBSTEPS 1
 #define LEG3_STEP_VERSION "0.1.0"
-#define LEG3_STEP_INPUT_HASH "3991f0db2f047efe23327a47b360fd1a1930a217c1ac795e6049dd5d6c717159"
+#define LEG3_STEP_INPUT_HASH "e65f681dfa10f874975aa3c61fb950dfdc3cc68b737321b9db1d479ac4c2f8c7"
 
 /* valid ranges (outside them: LEG3_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define LEG3_STEP_H_MAX 0.01                  /* [s] */

@@ -31,7 +31,7 @@
  * PAPER_ELASTIC_STEP_PROJECTED (x_next valid), or a negative PAPER_ELASTIC_STEP_ERR_* (x_next = x, info reports
  * no events); paper_elastic_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 3d6959eaf4170fe5552e3381c170f6a87887e5cf50fcedd74e59cffdce9066f9; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 371c871a8df43a176a5c0f5a6f675e123a5cc47f51970fd97088cf89ce0440dc; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_MAX_EVENTS 8
 #define PAPER_ELASTIC_STEP_SUBSTEPS 1
 #define PAPER_ELASTIC_STEP_VERSION "0.1.0"
-#define PAPER_ELASTIC_STEP_INPUT_HASH "3d6959eaf4170fe5552e3381c170f6a87887e5cf50fcedd74e59cffdce9066f9"
+#define PAPER_ELASTIC_STEP_INPUT_HASH "371c871a8df43a176a5c0f5a6f675e123a5cc47f51970fd97088cf89ce0440dc"
 
 /* valid ranges (outside them: PAPER_ELASTIC_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_ELASTIC_STEP_H_MAX 0.01                  /* [s] */

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 8d3e8a12a930e7623d77e60cf580815d7eb7f9b10b05633ab10ffc019596b80e; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 e6ba11657d272d5c38faac34410caa0edd9ff5062a5d4d9fcc01cb82851c71d9; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H

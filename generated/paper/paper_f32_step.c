@@ -681,13 +681,14 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
     for (pass = 0; pass < PAPER_F32_STEP_SUBSTEPS + 2 * NMAX + 1 && t < h; ++pass) {
         const int last = h - t <= sub * (1.0f + 0.000001f);
         const real tau = last ? h - t : sub;
-        real best = 2.0f;
+        real best = 2.0f, cross[NC];
         int kind = 0, who = -1;
         rhs(&da, xa, S, fa);
         rk4(c, xa, fa, tau, S, xb);
         eval(c, xb, &db);
         if (S) lock_set(c, xb, &db, S, 1);   /* the locked gaps and rates kept at zero */
         rhs(&db, xb, S, fb);
+        for (i = 0; i < NC; ++i) cross[i] = -1.0f;
         if (detect) {   /* the first free stopper whose gap crosses zero on the step's Hermite */
             real d0[NC], r0[NC], d1[NC], r1[NC];
             gaps_of(c, xa, d0, r0);
@@ -696,7 +697,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
                 real k[4], s;
                 if (S & (1u << i)) continue;
                 hermite_cubic(d0[i] < 0.0f ? d0[i] : 0.0f, r0[i] * tau, d1[i], r1[i] * tau, k);
-                s = first_crossing(k, c->tol, d1[i] > 0.0f && r1[i] > c->rest);
+                s = cross[i] = first_crossing(k, c->tol, d1[i] > 0.0f && r1[i] > c->rest);
                 if (s >= 0.0f && s < best) {
                     best = s;
                     kind = 1;
@@ -735,6 +736,9 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
         }
         if (kind == 1) {   /* an impact of stopper who, with every stopper touching there */
             unsigned A = (1u << who) | S;
+            /* crossings within the root finder's resolution of the first are simultaneous: one LCP */
+            for (i = 0; i < NC; ++i)
+                if (!(S & (1u << i)) && cross[i] >= 0.0f && cross[i] - best <= 16.0f * 1.1920929e-07f) A |= 1u << i;
             hermite(xa, fa, xb, fb, tau, best, xe);
             eval(c, xe, &da);
             if (S) lock_set(c, xe, &da, S, 1);

@@ -31,7 +31,7 @@
  * PAPER_F32_STEP_PROJECTED (x_next valid), or a negative PAPER_F32_STEP_ERR_* (x_next = x, info reports
  * no events); paper_f32_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: float. Scene input sha256 8d3e8a12a930e7623d77e60cf580815d7eb7f9b10b05633ab10ffc019596b80e; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 e6ba11657d272d5c38faac34410caa0edd9ff5062a5d4d9fcc01cb82851c71d9; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_STEP_H
 #define SELFIMPACT_PAPER_F32_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_F32_STEP_MAX_EVENTS 8
 #define PAPER_F32_STEP_SUBSTEPS 1
 #define PAPER_F32_STEP_VERSION "0.1.0"
-#define PAPER_F32_STEP_INPUT_HASH "8d3e8a12a930e7623d77e60cf580815d7eb7f9b10b05633ab10ffc019596b80e"
+#define PAPER_F32_STEP_INPUT_HASH "e6ba11657d272d5c38faac34410caa0edd9ff5062a5d4d9fcc01cb82851c71d9"
 
 /* valid ranges (outside them: PAPER_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_F32_STEP_H_MAX 0.01f                  /* [s] */

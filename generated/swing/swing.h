@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 48aa2afab7843bc13f55145aef616a024ba91543dbce192588de09b31f25b6ec; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 433707b5d87db9b81c13e7935d1fb0dddd19f9c3754970e9142874a061b6f510; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

@@ -32,7 +32,7 @@
  * SWING_STEP_PROJECTED (x_next valid), or a negative SWING_STEP_ERR_* (x_next = x, info reports
  * no events); swing_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 48aa2afab7843bc13f55145aef616a024ba91543dbce192588de09b31f25b6ec; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 433707b5d87db9b81c13e7935d1fb0dddd19f9c3754970e9142874a061b6f510; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define SWING_STEP_MAX_EVENTS 8
 #define SWING_STEP_SUBSTEPS 1
 #define SWING_STEP_VERSION "0.1.0"
-#define SWING_STEP_INPUT_HASH "48aa2afab7843bc13f55145aef616a024ba91543dbce192588de09b31f25b6ec"
+#define SWING_STEP_INPUT_HASH "433707b5d87db9b81c13e7935d1fb0dddd19f9c3754970e9142874a061b6f510"
 
 /* valid ranges (outside them: SWING_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define SWING_STEP_H_MAX 0.01                  /* [s] */
