@@ -3,10 +3,10 @@ every return code provoked (NULL arguments, h, the state, the inputs, every para
 ranges, a penetration beyond the projection limit, an energy gain), x_next = x bit for bit and no events on every
 error, strerror naming each code, the params and info struct sizes; and the angle reduction: 400 calls of 1 ms
 from theta + 2 pi k land 2 pi k from those at k = 0 with the same impacts, for k = 1, 2, 4, ... up to the
-header's THETA_MAX. PERIOD_TOL: double 1e-9 (the raw angles near 2 pi k carry ulp(2 pi k) ~ 1e-13 rad of
-rounding per call, chaotic growth over 0.4 s keeps it far below); float 2e-2 (a float angle of ~200 rad is resolved
-to 1.5e-5 rad, and each call's RK4 increment of ~3e-3 rad is rounded to it: 400 such roundings walk to ~1e-3 rad,
-and the rates follow through the impacts)."""
+header's THETA_MAX. PERIOD_TOL: double 1e-9 (measured: 1.1e-11 at k = 128, the raw angles near 2 pi k carrying
+ulp(2 pi k) ~ 1e-13 rad of rounding per call); float 5e-3 (measured: 1.5e-5 at k = 1, 1.7e-4 at k = 4, below 1e-3 up
+to k = 32: a float angle of ~200 rad is resolved to 1.5e-5 rad and each call's RK4 increment of ~3e-3 rad is
+rounded to it, 400 times, and the rates follow through the impacts)."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ BUILDS = (("paper", "paper", "double"), ("paper_f32", "paper", "float"), ("embed
 #: scene's state (leg3's ankle strikes at 0.21 s, arm4's elbow at 0.31 s)
 STARTS = {"paper": ([0.3, -0.6, 3.0, 0.0], -0.9, [0.0, 1.0, 0.0, 0.0])}
 STARTS["embedded"] = STARTS["paper"]
-PERIOD_TOL = {"double": 1e-9, "float": 2e-2}
+PERIOD_TOL = {"double": 1e-9, "float": 5e-3}
 
 
 #: scenes with a stopper on the first joint (a gap in theta_1 itself, not 2 pi-periodic): no periodicity check
