@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 59849e19d3ca3b39e768a63885b7a1b351deebee80adb334faa075998796111e; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 dffb183690c0db7d6f94ba510165dbbbf62280f76ff3dc7ce3cbd83e2d1888dd; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_H
 #define SELFIMPACT_EMBEDDED_F32_H

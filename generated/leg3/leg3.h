@@ -6,7 +6,7 @@
  * Inputs u[1]: thigh [N m].
  * Free parameters p[12]: hip_flexion.k, hip_flexion.r, hip_flexion.xi, knee.k, knee.r, knee.xi, ankle_dorsi.k, ankle_dorsi.r, ankle_dorsi.xi, ankle_plantar.k, ankle_plantar.r, ankle_plantar.xi.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 e65f681dfa10f874975aa3c61fb950dfdc3cc68b737321b9db1d479ac4c2f8c7; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 4333a013920037ba2259a775ea961192e5eadb8f27ec722cc8aa59cf7e7ac8f4; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_H
 #define SELFIMPACT_LEG3_H

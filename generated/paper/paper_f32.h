@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 e6ba11657d272d5c38faac34410caa0edd9ff5062a5d4d9fcc01cb82851c71d9; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 bcda6687aa2cd1e0974d35799ce5dbeeaf2da50a335f1691b0c95f001be15666; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H

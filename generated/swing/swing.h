@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 433707b5d87db9b81c13e7935d1fb0dddd19f9c3754970e9142874a061b6f510; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 e45f9b4f83d76b39a951d0dda19130f345771b934a42152154d30b5088bf3437; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
