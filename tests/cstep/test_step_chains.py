@@ -181,3 +181,16 @@ def test_simultaneous_impacts_are_the_mechanics_lcp(rates):
     took = [i for i in range(2) if jump.impulse[i] > 0]
     assert list(cs.info.stopper[:cs.info.impacts]) == took
     assert list(cs.info.v_before[:cs.info.impacts]) == pytest.approx([rates[i] for i in took], rel=1e-12)
+
+
+def test_a_step_table_on_a_chain_with_several_stoppers_is_read():
+    # the scene reader refused [step] on a scene with more than one stopper; a chain's options now reach its step
+    from selfimpact.derive import scene, step
+
+    root = Path(__file__).resolve().parents[2]
+    text = (root / "scenes" / "leg3.toml").read_text() + "\n[step]\nsubsteps = 2\nmax_events = 4\n"
+    sc = scene.parse(text, "leg3+step")
+    assert (sc.step.substeps, sc.step.max_events) == (2, 4) and step.wanted(sc)
+    bound = step.max_evaluations(sc)
+    # 4 + 5 (substeps + 1) and 3 + 2 x 5 per event
+    assert bound == {"base": 19, "per_event": 13, "max_events": 4, "total": 19 + 4 * 13}
