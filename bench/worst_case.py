@@ -15,13 +15,14 @@ under qemu-arm, and each call's instructions are counted twice:
   blocks, other log lines);
 
 and the painted stack (4 kB below the caller's sp painted before each call; the deepest byte changed). From the
-calls, the bound ``instructions <= base + events x per_event`` is fitted (the line above every call that is lowest
-at max_events) and checked on every call. The worst call is timed
+calls, the bound ``instructions <= base + events x per_event`` is fitted (base: the most expensive call without
+events; per_event: the largest (instructions - base) / events) and checked on every call. The worst call is timed
 on this machine (median of repeats, beside a refused call's time as the baseline, in the same process).
 ``-fstack-usage``/``-fcallgraph-info`` give the static stack of the step's call tree (the C library's sinf/cosf
 have no entry: not counted there), ``arm-none-eabi-size`` the code.
 
-``run(quick)`` returns rows ``{measure, value, goal, met}``; ``python -m bench.worst_case [--quick]`` prints them.
+``run(quick)`` returns rows ``{measure, value, goal, met}``; ``python -m bench.worst_case [--quick] [--dump PATH]``
+prints them (and writes every measured call to PATH.<prefix>.json).
 Results: bench/CSTEP_RESULTS.md, "Worst case on the Cortex-M4F"."""
 
 from __future__ import annotations
@@ -68,6 +69,7 @@ class Build:
     max_events: int
     theta_max: float
     x0: list[float]
+    max_evaluations: int | None   # <P>_STEP_MAX_EVALUATIONS, when the header states it (info.evaluations then)
 
 
 def tools() -> dict[str, str | None]:
@@ -95,12 +97,15 @@ def find_builds(scenes=SCENES) -> list[Build]:
         out.append(Build(scene, prefix, prefix.upper(), b["header"], GEN / scene / b["source"], int(m["step"]["nx"]),
                          len(m["step"].get("inputs") or []), len(m["step"].get("params") or []),
                          int(m["step"]["max_events"]), macro("THETA_MAX") or 256.0,
-                         [float(v) for v in m["initial_state"]]))
+                         [float(v) for v in m["initial_state"]],
+                         int(macro("MAX_EVALUATIONS")) if macro("MAX_EVALUATIONS") and re.search(
+                             r"\bint evaluations;", header) else None))
     return out
 
 
 def _defs(b: Build) -> list[str]:
-    return [f"-I{GEN / b.scene}", f"-DSTEP_H=\"{b.header}\"", f"-DPREFIX={b.prefix}", f"-DPREFIX_MACRO={b.macro}"]
+    return [f"-I{GEN / b.scene}", f"-DSTEP_H=\"{b.header}\"", f"-DPREFIX={b.prefix}", f"-DPREFIX_MACRO={b.macro}",
+            *(["-DHAVE_EVALUATIONS"] if b.max_evaluations else [])]
 
 
 def _run(cmd: list[str], **kw) -> subprocess.CompletedProcess:
@@ -150,7 +155,7 @@ def search(b: Build, exe: Path, quick: bool) -> tuple[list[dict], dict]:
                 runs.append({"chi": chi, "start": si, "magnitude": mag})
                 lines.append(" ".join(repr(v) for v in [chi, *x]))
     done = _run([str(exe), "search", repr(H), str(calls), str(keep)], input="\n".join(lines) + "\n", text=True)
-    states, ran = [], 0
+    states, ran, refused = [], 0, 0
     for line in done.stdout.splitlines():
         w = line.split()
         if w[0] == "call":
@@ -159,7 +164,9 @@ def search(b: Build, exe: Path, quick: bool) -> tuple[list[dict], dict]:
                            "x": [float.fromhex(v) for v in w[5:]]})
         elif w[0] == "run":
             ran += int(w[2])
-    return states, {"runs": len(runs), "host_calls": ran, "chis": len(chis), "starts": len(starts),
+            refused += int(w[2]) < calls
+    return states, {"runs": len(runs), "host_calls": ran, "host_planned": calls * len(runs), "runs_refused": refused,
+                    "chis": len(chis), "starts": len(starts),
                     "magnitudes": [round(m, 3) for m in mags]}
 
 
@@ -263,36 +270,39 @@ def qemu_measure(b: Build, exe: Path, states: list[dict], tmp: Path) -> list[dic
         reader.join()
         if done.returncode != 0:
             raise RuntimeError(f"qemu-arm {method} failed ({done.returncode}): {done.stderr[-2000:]!r}")
-        results[method] = (got["counts"], struct.unpack(f"<{4 * len(states)}i", done.stdout))
+        results[method] = (got["counts"], struct.unpack(f"<{5 * len(states)}i", done.stdout))
     out = []
     (c1, r1), (c2, _) = results["singlestep"], results["blocks"]
     if len(c1) != len(states) or len(c2) != len(states):
         raise RuntimeError(f"counted {len(c1)} / {len(c2)} calls of {len(states)}")
     for i, s in enumerate(states):
-        rc, imp, sep, stack = r1[4 * i: 4 * i + 4]
-        out.append({**s, "rc": rc, "events": imp + sep, "impacts": imp, "stack": stack, "instructions": c1[i],
-                    "instructions_blocks": c2[i]})
+        rc, imp, sep, stack, evals = r1[5 * i: 5 * i + 5]
+        out.append({**s, "rc": rc, "events": imp + sep, "impacts": imp, "stack": stack, "evaluations": evals,
+                    "instructions": c1[i], "instructions_blocks": c2[i]})
     return out
 
 
-def fit(calls: list[dict], max_events: int) -> tuple[int, int]:
-    """The bound instructions <= base + events x per_event holding on every call that is lowest at max_events:
-    over the slopes between the most expensive calls of each event count, base(per) = max(instructions - events
-    per), and the (base, per) minimising base + max_events per."""
+def fit(calls: list[dict]) -> tuple[int, int]:
+    """The bound instructions <= base + events x per_event over every call: base the most expensive call without
+    events, per_event the largest (instructions - base) / events of the others (rounded up)."""
+    base = max((c["instructions"] for c in calls if c["events"] == 0), default=0)
+    per = max((math.ceil((c["instructions"] - base) / c["events"]) for c in calls if c["events"] > 0), default=0)
+    return base, per
+
+
+def fit_evaluations(calls: list[dict]) -> int | None:
+    """The bound instructions <= per_evaluation x evaluations (info.evaluations, the step's own count of model
+    evaluations, which it bounds by MAX_EVALUATIONS): the largest instructions / evaluations (rounded up)."""
+    ratios = [math.ceil(c["instructions"] / c["evaluations"]) for c in calls if c["evaluations"] > 0]
+    return max(ratios) if ratios else None
+
+
+def by_events(calls: list[dict]) -> dict[int, int]:
+    """The most expensive call for each number of events."""
     top: dict[int, int] = {}
     for c in calls:
         top[c["events"]] = max(top.get(c["events"], 0), c["instructions"])
-    pts = sorted(top.items())
-    slopes = {0.0} | {(m2 - m1) / (e2 - e1) for i, (e1, m1) in enumerate(pts) for e2, m2 in pts[i + 1:]}
-    best = None
-    for per in slopes:
-        if per < 0:
-            continue
-        per = math.ceil(per)
-        base = max(m - e * per for e, m in pts)
-        if best is None or base + max_events * per < best[0] + max_events * best[1]:
-            best = (base, per)
-    return best
+    return dict(sorted(top.items()))
 
 
 # ---------------------------------------------------------------- host time, stack and code
@@ -330,13 +340,15 @@ def measure(b: Build, quick: bool, tmp: Path) -> dict:
     states, info = search(b, host, quick)
     calls = qemu_measure(b, m4_exe(b, tmp), states, tmp)
     worst = max(calls, key=lambda c: c["instructions"])
-    base, per = fit(calls, b.max_events)
+    base, per = fit(calls)
+    by_eval = fit_evaluations(calls) if b.max_evaluations else None
     documented = BOUNDS.get(b.scene)
     top = sorted(calls, key=lambda c: -c["instructions"])[:3 if quick else 8]
     times = host_time(b, host, top, 21 if quick else 101)
     slowest = max(range(len(top)), key=lambda i: times[i][0])
     free = [c for c in calls if c["events"] == 0 and c["rc"] >= 0]
     return {"build": b, "info": info, "calls": calls, "worst": worst, "fit": (base, per), "documented": documented,
+            "fit_evaluations": by_eval,
             "agree": max(abs(c["instructions"] - c["instructions_blocks"]) for c in calls),
             "bound_ok": all(c["instructions"] <= base + c["events"] * per for c in calls),
             "documented_ok": documented is None or all(
@@ -359,16 +371,28 @@ def rows_of(r: dict) -> list[dict]:
 
     out = [
         row("calls measured on the M4F (qemu)", f"{len(r['calls'])} ({r['info']['chis']} chi x {r['info']['starts']} "
-            f"starts x {len(mags)} magnitudes up to {mags[-1]:.0f} rad, {r['info']['host_calls']} host calls)"),
+            f"starts x {len(mags)} magnitudes up to {mags[-1]:.0f} rad; {r['info']['host_calls']} host calls of "
+            f"{r['info']['host_planned']} planned, runs ending at a refusal: {r['info']['runs_refused']})"),
+        row("return codes of the measured calls", ", ".join(f"{k}: {v}" for k, v in sorted(
+            {rc: sum(c["rc"] == rc for c in r["calls"]) for rc in {c["rc"] for c in r["calls"]}}.items()))),
         row("worst 1 ms call [instructions]", f"{w['instructions']} ({w['events']} events, rc {w['rc']}, chi "
             f"{w['chi']}, |theta| ~ {w['magnitude']:.0f})", f"<= {GOALS['instructions']}",
             w["instructions"] <= GOALS["instructions"]),
         row("instructions, second count (blocks) max |difference|", r["agree"], "0", r["agree"] == 0),
         row("worst event-free call [instructions]", r["free_max"]),
+        row("most expensive call by events [instructions]", ", ".join(f"{e}: {m}" for e, m in
+                                                                      by_events(r["calls"]).items())),
         row("fitted bound base + events x per_event", f"{base} + events x {per} (at max_events {b.max_events}: "
             f"{cap_bound}); holds on every call: {r['bound_ok']}", f"<= {GOALS['instructions']} at the cap",
             cap_bound <= GOALS["instructions"]),
     ]
+    if r["fit_evaluations"]:
+        per_eval = r["fit_evaluations"]
+        most = max(c["evaluations"] for c in r["calls"])
+        at_cap = per_eval * b.max_evaluations
+        out.append(row("fitted bound evaluations x per_evaluation (info.evaluations)", f"evaluations x {per_eval} "
+                       f"(most evaluations seen {most}; at MAX_EVALUATIONS {b.max_evaluations}: {at_cap})",
+                       f"<= {GOALS['instructions']} at MAX_EVALUATIONS", at_cap <= GOALS["instructions"]))
     if r["documented"]:
         db, dp = r["documented"]
         out.append(row("documented bound (bench.worst_case.BOUNDS)", f"{db} + events x {dp}: holds "
@@ -386,7 +410,7 @@ def rows_of(r: dict) -> list[dict]:
     return out
 
 
-def run(quick: bool = False, scenes=SCENES) -> list[dict]:
+def run(quick: bool = False, scenes=SCENES, dump: Path | None = None) -> list[dict]:
     t = tools()
     missing = [k for k, v in t.items() if v is None]
     if missing:
@@ -395,14 +419,21 @@ def run(quick: bool = False, scenes=SCENES) -> list[dict]:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for b in find_builds(scenes):
-            rows += rows_of(measure(b, quick, Path(tmp)))
+            r = measure(b, quick, Path(tmp))
+            rows += rows_of(r)
+            if dump is not None:   # every measured call, for the record
+                keys = ("chi", "start", "magnitude", "k", "x", "rc", "events", "impacts", "stack", "evaluations",
+                        "instructions", "instructions_blocks")
+                Path(dump).with_suffix(f".{b.prefix}.json").write_text(json.dumps(
+                    [{k: c[k] for k in keys} for c in r["calls"]]))
     return rows
 
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     quick = "--quick" in argv
-    rows = run(quick)
+    dump = Path(argv[argv.index("--dump") + 1]) if "--dump" in argv else None
+    rows = run(quick, dump=dump)
     width = max(len(r["measure"]) for r in rows)
     for r in rows:
         met = "" if r["met"] is None else ("met" if r["met"] else "NOT MET")

@@ -3,8 +3,9 @@
  *      worst_case_host.c <step>.c -lm
  * worst_case_host search H CALLS KEEP < runs     one run per input line "chi x_1 .. x_NX" (u = 0): CALLS calls of H
  *     from x; prints "call RUN K RC EVENTS x.. " (hex floats) for the KEEP calls with the most events (first
- *     ones on ties) and every (CALLS / KEEP)-th call, and "run RUN CALLS_DONE
- *     MAX_EVENTS" per run
+ *     ones on ties) and every (CALLS / KEEP)-th call, "refused RUN K RC x.." for a call that ended the run, and
+ *     "run RUN CALLS_DONE
+ *     MAX_EVENTS LAST_RC" per run
  * worst_case_host time REPEATS < states          one state per line "chi h x_1 .. x_NX": the median over REPEATS
  *     blocks of the time of one call [ns], and of a baseline measured in the same process (a call of the same
  *     state refused at once: h = -1), printed as "time NS BASELINE_NS" per state */
@@ -67,7 +68,7 @@ static int search(double h, long calls, int keep)
         FN(_step_info) info;
         real x[NX], xn[NX];
         long k, every = calls / keep > 0 ? calls / keep : 1;
-        int i, n = 0, most = 0;
+        int i, n = 0, most = 0, last = 0;
         FN(_step_params_default)(&p);
         *(real *)&p = (real)v[0];   /* chi: the params struct's first field (the manifest's order) */
         for (i = 0; i < NX; ++i) x[i] = (real)v[1 + i];
@@ -88,7 +89,12 @@ static int search(double h, long calls, int keep)
                 top[j].events = ev;
                 memcpy(top[j].x, x, sizeof x);
             }
-            if (rc < 0) break;
+            last = rc;
+            if (rc < 0) {
+                printf("refused %ld %ld %d", run, k, rc);
+                print_state(x);
+                break;
+            }
             memcpy(x, xn, sizeof x);
         }
         for (i = 0; i < n; ++i) {
@@ -96,7 +102,7 @@ static int search(double h, long calls, int keep)
             printf("call %ld %ld %d %d", run, top[i].k, top[i].rc, top[i].events);
             print_state(top[i].x);
         }
-        printf("run %ld %ld %d\n", run, k, most);
+        printf("run %ld %ld %d %d\n", run, k, most, last);
         ++run;
     }
     free(top);

@@ -5,8 +5,8 @@
  * It reads from standard input an int32 count n and n records (float x[NX], u[NU], h, chi) and,
  * for each, paints STACK_PAINT bytes below its stack pointer, calls the step once between the markers
  * wc_begin() and wc_end() (empty functions the instruction counter finds in qemu's -d exec log), and writes to
- * standard output int32 rc, impacts, separations and the deepest stack byte the call touched [bytes below the
- * caller's sp]. Instructions are counted outside, from the log: every instruction after wc_begin's return up to
+ * standard output int32 rc, impacts, separations, the deepest stack byte the call touched [bytes below the
+ * caller's sp] and info.evaluations (with -DHAVE_EVALUATIONS, when the header's info has it; else -1). Instructions are counted outside, from the log: every instruction after wc_begin's return up to
  * the call of wc_end (the argument set-up, the step, and the store of its return code). */
 #include STEP_H
 
@@ -73,7 +73,7 @@ typedef struct {
 
 void _start(void);
 
-__attribute__((noinline)) static void one(const record_t *r, int out[4])
+__attribute__((noinline)) static void one(const record_t *r, int out[5])
 {
     FN(_step_info) info;
     FN(_step_params) p;
@@ -97,11 +97,16 @@ __attribute__((noinline)) static void one(const record_t *r, int out[4])
     out[1] = rc >= 0 ? info.impacts : 0;
     out[2] = rc >= 0 ? info.separations : 0;
     out[3] = (int)((const volatile char *)sp - (const volatile char *)q);   /* STACK_PAINT: the paint was too short */
+#ifdef HAVE_EVALUATIONS
+    out[4] = rc >= 0 ? info.evaluations : -1;   /* the step's own count of model evaluations */
+#else
+    out[4] = -1;
+#endif
 }
 
 void _start(void)
 {
-    int n, k, out[4];
+    int n, k, out[5];
     record_t r;
     if (read_all(&n, sizeof n) != 0) sys_exit(2);
     for (k = 0; k < n; ++k) {
