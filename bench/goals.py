@@ -101,26 +101,37 @@ def overhead(quick: bool) -> list[dict]:
 
 def cli_start(quick: bool) -> list[dict]:
     """Wall time of ``selfimpact simulate paper --t-end 0.1`` in a fresh interpreter (imports, loading the
-    scene, the run, its checks and summary): the median of 3 (5 in the full run)."""
+    scene, the run, its checks and summary): the median of 3 (5 in the full run), as a user's Python runs it
+    (bytecode cached; here in a private PYTHONPYCACHEPREFIX, warmed by one run first), and beside it with
+    PYTHONDONTWRITEBYTECODE (every module compiled on each start: ~0.3 s more) and a bare ``import casadi, numpy``."""
+    import os
     import subprocess
     import sys
+    import tempfile
     import time
 
     cmd = [sys.executable, "-m", "selfimpact.cli", "simulate", "paper", "--t-end", "0.1"]
-    walls = []
-    for _ in range(3 if quick else 5):
-        start = time.perf_counter()
-        done = subprocess.run(cmd, capture_output=True, text=True)
-        walls.append(time.perf_counter() - start)
-    bare = []
-    for _ in range(3):
-        start = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "import casadi, numpy"], capture_output=True)
-        bare.append(time.perf_counter() - start)
-    t = statistics.median(walls)
+
+    def walls(env, args, n):
+        out, code = [], 0
+        for _ in range(n):
+            start = time.perf_counter()
+            code = subprocess.run(args, capture_output=True, text=True, env=env).returncode or code
+            out.append(time.perf_counter() - start)
+        return out, code
+
+    with tempfile.TemporaryDirectory(prefix="selfimpact-pyc-") as prefix:
+        cached = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        cached["PYTHONPYCACHEPREFIX"] = prefix
+        walls(cached, cmd, 1)                                   # writes the bytecode
+        user, code = walls(cached, cmd, 3 if quick else 5)
+        compiled, _ = walls({**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}, cmd, 3)
+        bare, _ = walls(cached, [sys.executable, "-c", "import casadi, numpy"], 3)
+    t = statistics.median(user)
     return [{"goal": "selfimpact simulate paper --t-end 0.1, wall [s]", "value": t, "target": "<= 0.5 s",
-             "met": t <= 0.5 and done.returncode == 0,
-             "detail": f"walls {', '.join(f'{w:.3f}' for w in walls)} s (exit {done.returncode}); a fresh "
+             "met": t <= 0.5 and code == 0,
+             "detail": f"bytecode cached: {', '.join(f'{w:.3f}' for w in user)} s (exit {code}); every module "
+                       f"compiled at start (PYTHONDONTWRITEBYTECODE): {statistics.median(compiled):.3f} s; a fresh "
                        f"interpreter importing casadi and numpy alone: {statistics.median(bare):.3f} s"}]
 
 
