@@ -146,24 +146,26 @@ class StickingSimulator:
         with the caller's full step budget, and fail (IntegrationError) when that does not get through.
 
         Where the solver said how far it got (``exc.offset``), the output times before that are integrated again
-        in one call (the same steps as the failed call's) and, when the state there is a chatter cascade, handed
-        over at once: replaying a cascade interval by interval burnt the step budget a second time (measured at
-        chi = 0.6 over 20 s: 26 cascades, 5.3 s of the run's 8.6 s CPU in this replay)."""
+        in one call (the failed call's own steps) and, when the state there is a chatter cascade, handed over at
+        once, without trying the failing interval again from a restart: replaying the chunk interval by interval
+        (a restart at every sample) and then that interval burnt the step budget a second time (measured at
+        chi = 0.6 over 20 s: 26 cascades, 5.3 s of the run's 8.6 s CPU in this replay). Anything else, and a call
+        that does not get as far as the solver said, is replayed as before."""
         t_call = rec.t
         ahead = tuple(g for g in grid - rec.t if g > 1e-15)
         if exc is not None and exc.offset is not None:
             # SUNDIALS prints the scaled time to 6 digits: an output time within 1e-6 of the span before it may
             # not have been reached
             done = [g for g in ahead if g < exc.offset - 1e-6 * ahead[-1]]
+            reached = True     # the call's first interval started afresh from rec.x, as a replay's would
             if done:
                 try:
                     xf, qf, st = self.compliant.sample(rec.x, done[-1], len(done))
-                except SolverFailure:
-                    xf = None
-                if xf is not None:
                     rec.take(Stretch(rec.t + np.array(done), xf, qf, st))
                     ahead = ahead[len(done):]
-            if self._cascading(rec.x) is not None:
+                except SolverFailure:
+                    reached = False    # not where the solver said it got: replay as below
+            if reached and ahead and self._cascading(rec.x) is not None:
                 self._cascade(rec, t_end, exc.at(t_call) + self.compliant.hint(
                     Failure(rec.t, rec.x, rec.t + ahead[0], exc.text)))
                 return
