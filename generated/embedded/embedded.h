@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 dffb183690c0db7d6f94ba510165dbbbf62280f76ff3dc7ce3cbd83e2d1888dd; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 677cebdd3b4488a97ab04573252e67afdcfcf6f3de1a37be75dd3fdd85b27344; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 e02e23a7f1ff3fc902b33ab31fe911bffdb0b8acda7dd2b0d10154aeaf1e3f3f; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 625c46401982ceb35678ffe13f10cd23f238d68222bce3de15952a7033c241e1; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 0e312bb35c85417e673e072c938f16cbd4216dc1f7f5678d9efcba91938842f0; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 41736ea056088dde683c2a2ef8e73f7b92ba7c34cca1b6871e23e06aa3411519; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

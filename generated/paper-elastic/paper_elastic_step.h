@@ -31,7 +31,7 @@
  * PAPER_ELASTIC_STEP_PROJECTED (x_next valid), or a negative PAPER_ELASTIC_STEP_ERR_* (x_next = x, info reports
  * no events); paper_elastic_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 0e312bb35c85417e673e072c938f16cbd4216dc1f7f5678d9efcba91938842f0; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 41736ea056088dde683c2a2ef8e73f7b92ba7c34cca1b6871e23e06aa3411519; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_MAX_EVENTS 8
 #define PAPER_ELASTIC_STEP_SUBSTEPS 1
 #define PAPER_ELASTIC_STEP_VERSION "0.1.0"
-#define PAPER_ELASTIC_STEP_INPUT_HASH "0e312bb35c85417e673e072c938f16cbd4216dc1f7f5678d9efcba91938842f0"
+#define PAPER_ELASTIC_STEP_INPUT_HASH "41736ea056088dde683c2a2ef8e73f7b92ba7c34cca1b6871e23e06aa3411519"
 
 /* valid ranges (outside them: PAPER_ELASTIC_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_ELASTIC_STEP_H_MAX 0.01                  /* [s] */

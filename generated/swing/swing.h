@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 e45f9b4f83d76b39a951d0dda19130f345771b934a42152154d30b5088bf3437; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 f776e0099ca51384bc85c0b8635a3cf1b1b7d12e72d3820561249c85f0652961; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
