@@ -278,6 +278,17 @@ def _start_inertia(scene: Scene, i: int = 0) -> float:
     return scene.chain.effective_inertia(stopper_direction(sp_, scene.n), scene.initial_state[:scene.n])
 
 
+def param_defaults(scene: Scene, fns: StepFunctions, scalar: str) -> dict[str, float]:
+    """The params struct's fields in order with their defaults in one build (``<P>_STEP_PARAMS_DEFAULT``; the
+    contact tolerance depends on the scalar type)."""
+    values = model.parameter_values(scene)
+    out = {name: float(default_chi(scene, i)) for i, name in enumerate(chi_fields(scene))}
+    out["resting_speed"] = float(scene.step.resting_speed)
+    out["contact_tolerance"] = float(CONTACT_TOLERANCE[scalar])
+    out.update({field_name(sym.name): float(values.get(sym, 0.0)) for sym in fns.geometry})
+    return out
+
+
 def max_evaluations(scene: Scene) -> dict[str, int]:
     """The bound on model evaluations (step_dynamics calls) per call: base + max_events x per_event, and the
     total. Every pass of the call (at most substeps + 2 max_events + 1) costs an RK4 step (3), its end (1) and a
@@ -358,7 +369,8 @@ def describe(scene: Scene, backends_: list[CBackend], fns: StepFunctions | None 
     fns = fns or functions(scene)
     fields = [*chi_fields(scene), "resting_speed", "contact_tolerance", *(field_name(sym.name) for sym in fns.geometry)]
     return {
-        "builds": {b.scalar: {**build_names(b.prefix(scene.ident)), "prefix": f"{b.prefix(scene.ident)}_step"}
+        "builds": {b.scalar: {**build_names(b.prefix(scene.ident)), "prefix": f"{b.prefix(scene.ident)}_step",
+                              "defaults": param_defaults(scene, fns, b.scalar)}
                    for b in backends_},
         "params": fields, "geometry": [field_name(sym.name) for sym in fns.geometry], "inputs": list(scene.inputs),
         "nx": 2 * fns.nq, "state_inertia": fns.state_inertia,

@@ -31,7 +31,7 @@
  * ARM4_STEP_PROJECTED (x_next valid), or a negative ARM4_STEP_ERR_* (x_next = x, info reports
  * no events); arm4_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 47bae4e5a606c68584d95657149b634081d8c89c89bc7a8cca1ef4e54f5fd0a7; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 1d6edca80c6131cd61c107fcfb91a5658975ac4764caebc94e49c118b542923b; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_STEP_H
 #define SELFIMPACT_ARM4_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define ARM4_STEP_MAX_EVENTS 8
 #define ARM4_STEP_SUBSTEPS 1
 #define ARM4_STEP_VERSION "0.1.0"
-#define ARM4_STEP_INPUT_HASH "47bae4e5a606c68584d95657149b634081d8c89c89bc7a8cca1ef4e54f5fd0a7"
+#define ARM4_STEP_INPUT_HASH "1d6edca80c6131cd61c107fcfb91a5658975ac4764caebc94e49c118b542923b"
 
 /* valid ranges (outside them: ARM4_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define ARM4_STEP_H_MAX 0.01                  /* [s] */

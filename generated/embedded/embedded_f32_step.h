@@ -32,7 +32,7 @@
  * EMBEDDED_F32_STEP_PROJECTED (x_next valid), or a negative EMBEDDED_F32_STEP_ERR_* (x_next = x, info reports
  * no events); embedded_f32_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: float. Scene input sha256 677cebdd3b4488a97ab04573252e67afdcfcf6f3de1a37be75dd3fdd85b27344; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 29852b6b2c62f2ffcc3d88a66821f2a6afd296f29dbe290527fa80a6fb230acd; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define EMBEDDED_F32_STEP_MAX_EVENTS 8
 #define EMBEDDED_F32_STEP_SUBSTEPS 1
 #define EMBEDDED_F32_STEP_VERSION "0.1.0"
-#define EMBEDDED_F32_STEP_INPUT_HASH "677cebdd3b4488a97ab04573252e67afdcfcf6f3de1a37be75dd3fdd85b27344"
+#define EMBEDDED_F32_STEP_INPUT_HASH "29852b6b2c62f2ffcc3d88a66821f2a6afd296f29dbe290527fa80a6fb230acd"
 
 /* valid ranges (outside them: EMBEDDED_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_F32_STEP_H_MAX 0.01f                  /* [s] */

@@ -6,7 +6,7 @@
  * Inputs u[1]: thigh [N m].
  * Free parameters p[12]: hip_flexion.k, hip_flexion.r, hip_flexion.xi, knee.k, knee.r, knee.xi, ankle_dorsi.k, ankle_dorsi.r, ankle_dorsi.xi, ankle_plantar.k, ankle_plantar.r, ankle_plantar.xi.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 9f2a6555d3ea732e23ac1bfc259763dd634e426f5525c3cc99d92ceaa0f23e74; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 707fb44c10cc9adfd6d65feabc7f115118092e4e9f9cd5fd048fd3eb6c1febf5; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_H
 #define SELFIMPACT_LEG3_H

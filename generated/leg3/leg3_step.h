@@ -32,7 +32,7 @@
  * LEG3_STEP_PROJECTED (x_next valid), or a negative LEG3_STEP_ERR_* (x_next = x, info reports
  * no events); leg3_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 9f2a6555d3ea732e23ac1bfc259763dd634e426f5525c3cc99d92ceaa0f23e74; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 707fb44c10cc9adfd6d65feabc7f115118092e4e9f9cd5fd048fd3eb6c1febf5; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_STEP_H
 #define SELFIMPACT_LEG3_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define LEG3_STEP_MAX_EVENTS 8
 #define LEG3_STEP_SUBSTEPS 1
 #define LEG3_STEP_VERSION "0.1.0"
-#define LEG3_STEP_INPUT_HASH "9f2a6555d3ea732e23ac1bfc259763dd634e426f5525c3cc99d92ceaa0f23e74"
+#define LEG3_STEP_INPUT_HASH "707fb44c10cc9adfd6d65feabc7f115118092e4e9f9cd5fd048fd3eb6c1febf5"
 
 /* valid ranges (outside them: LEG3_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define LEG3_STEP_H_MAX 0.01                  /* [s] */

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 41736ea056088dde683c2a2ef8e73f7b92ba7c34cca1b6871e23e06aa3411519; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 c63b89ef7801a9c7b59c7f974fe608b14eb040e8ed94363ea36f2dfdb6bd566c; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

@@ -31,7 +31,7 @@
  * PAPER_ELASTIC_STEP_PROJECTED (x_next valid), or a negative PAPER_ELASTIC_STEP_ERR_* (x_next = x, info reports
  * no events); paper_elastic_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 41736ea056088dde683c2a2ef8e73f7b92ba7c34cca1b6871e23e06aa3411519; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 c63b89ef7801a9c7b59c7f974fe608b14eb040e8ed94363ea36f2dfdb6bd566c; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_MAX_EVENTS 8
 #define PAPER_ELASTIC_STEP_SUBSTEPS 1
 #define PAPER_ELASTIC_STEP_VERSION "0.1.0"
-#define PAPER_ELASTIC_STEP_INPUT_HASH "41736ea056088dde683c2a2ef8e73f7b92ba7c34cca1b6871e23e06aa3411519"
+#define PAPER_ELASTIC_STEP_INPUT_HASH "c63b89ef7801a9c7b59c7f974fe608b14eb040e8ed94363ea36f2dfdb6bd566c"
 
 /* valid ranges (outside them: PAPER_ELASTIC_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_ELASTIC_STEP_H_MAX 0.01                  /* [s] */

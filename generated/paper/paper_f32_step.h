@@ -31,7 +31,7 @@
  * PAPER_F32_STEP_PROJECTED (x_next valid), or a negative PAPER_F32_STEP_ERR_* (x_next = x, info reports
  * no events); paper_f32_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: float. Scene input sha256 4dbb15e71bc2b98993d9b21b193bdb50f181ec603f0278aa4e8c4f5223876db1; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 92c18326c8cd4281b0c299ed27e569a4c63be35da663ca784a5e8c896a030a6f; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_STEP_H
 #define SELFIMPACT_PAPER_F32_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_F32_STEP_MAX_EVENTS 8
 #define PAPER_F32_STEP_SUBSTEPS 1
 #define PAPER_F32_STEP_VERSION "0.1.0"
-#define PAPER_F32_STEP_INPUT_HASH "4dbb15e71bc2b98993d9b21b193bdb50f181ec603f0278aa4e8c4f5223876db1"
+#define PAPER_F32_STEP_INPUT_HASH "92c18326c8cd4281b0c299ed27e569a4c63be35da663ca784a5e8c896a030a6f"
 
 /* valid ranges (outside them: PAPER_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_F32_STEP_H_MAX 0.01f                  /* [s] */

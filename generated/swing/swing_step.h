@@ -32,7 +32,7 @@
  * SWING_STEP_PROJECTED (x_next valid), or a negative SWING_STEP_ERR_* (x_next = x, info reports
  * no events); swing_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 f776e0099ca51384bc85c0b8635a3cf1b1b7d12e72d3820561249c85f0652961; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 9840bf81bd396b6f0fb1d913ab65d273d175fee956d0afa35fc78cbf9c1ef28e; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define SWING_STEP_MAX_EVENTS 8
 #define SWING_STEP_SUBSTEPS 1
 #define SWING_STEP_VERSION "0.1.0"
-#define SWING_STEP_INPUT_HASH "f776e0099ca51384bc85c0b8635a3cf1b1b7d12e72d3820561249c85f0652961"
+#define SWING_STEP_INPUT_HASH "9840bf81bd396b6f0fb1d913ab65d273d175fee956d0afa35fc78cbf9c1ef28e"
 
 /* valid ranges (outside them: SWING_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define SWING_STEP_H_MAX 0.01                  /* [s] */

@@ -91,3 +91,21 @@ def test_step_contract(tmp_path, prefix, folder, scalar, fast):
     assert {"null_p", "h_nan", "x_nan", "theta_range", "penetration_refused", "penetration_projected",
             "energy_gain_refused", "strerror", "periodic"} <= names
     assert ("periodic skipped" in lines) == (folder in GROUNDED), done.stdout
+
+
+@pytest.mark.parametrize("prefix, folder, scalar", BUILDS)
+def test_manifest_lists_the_params_struct(prefix, folder, scalar):
+    # the manifest's step entry gives the params struct's fields in order and each build's defaults: they must be
+    # <P>_STEP_PARAMS_DEFAULT (read through the library's params_default; float fields to float resolution)
+    from selfimpact.runtime.cstep import CStep
+
+    spec = json.loads((GEN / folder / "manifest.json").read_text())["step"]
+    cs = CStep(GEN / folder, c_type=scalar)
+    names = [n for n, _ in cs.Params._fields_]
+    assert names == spec["params"]
+    defaults = spec["builds"][scalar]["defaults"]
+    assert sorted(defaults) == sorted(names)
+    rel = 1e-15 if scalar == "double" else 6e-8
+    for name in names:
+        assert getattr(cs.params, name) == pytest.approx(defaults[name], rel=rel), name
+    assert names[:spec["nc"]] == (["chi"] if spec["nc"] == 1 else [f"{s}_chi" for s in spec["stoppers"]])
