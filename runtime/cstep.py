@@ -73,9 +73,10 @@ class Trace:
 
 class CStep:
     """``CStep(scene, c_type="double")``: ``params`` holds the struct with the scene's defaults (set fields by
-    name: ``cs.set(chi=0.3)``); ``step(x, h, u)`` advances one call; ``run(x0, t_end, h)`` a whole horizon, a
-    call per step; ``CStep(scene, trace=True).trace(x0, t_end, h, every)`` a whole horizon in one C call with
-    every event logged (event times in the build's scalar type: ~1e-7 relative in a float build)."""
+    name: ``cs.set(chi=0.3)``; a scene with several stoppers has one restitution each, ``cs.set(knee_chi=0.3)``);
+    ``step(x, h, u)`` advances one call; ``run(x0, t_end, h)`` a whole horizon, a call per step;
+    ``CStep(scene, trace=True).trace(x0, t_end, h, every)`` a whole horizon in one C call with every event logged
+    (event times in the build's scalar type: ~1e-7 relative in a float build)."""
 
     def __init__(self, scene: str | Path, c_type: str = "double", root: Path = GENERATED,
                  extra: tuple[str, ...] = (), trace: bool = False):
