@@ -194,3 +194,24 @@ def test_a_step_table_on_a_chain_with_several_stoppers_is_read():
     bound = step.max_evaluations(sc)
     # 4 + 5 (substeps + 1) and 3 + 2 x 5 per event
     assert bound == {"base": 19, "per_event": 13, "max_events": 4, "total": 19 + 4 * 13}
+
+
+STICKY = {"leg3": {f"{s}.chi": 0.05 for s in ("hip_flexion", "knee", "ankle_dorsi", "ankle_plantar")},
+          "arm4": {"elbow.chi": 0.05, "wrist.chi": 0.05}}
+
+
+@pytest.mark.parametrize("scene", sorted(STICKY))
+def test_locking_and_release_match_the_python_rigid_mode(scene):
+    # every stopper at chi = 0.05: impacts end in locked stretches that release again. Measured (h = 1 ms): the same
+    # impacts (leg3 15, arm4 17; of them 9 and 10 faster than 1e-2 rad/s, within 2.5e-8 s and 1.9e-7 s), the same
+    # phases longer than 1 ms (leg3 three locked stretches from 0.2313 s, arm4 three from 0.5226 s) starting within
+    # 1e-6 s, end energy within 3.8e-8 J and 1.4e-6 J. Tolerances: counts exact, phase starts 1e-5 s, end energy 1e-5 J.
+    model = Model.load(scene)
+    ref = simulate(model, STICKY[scene], t_end=2.0, mode="rigid")
+    run = simulate(model, STICKY[scene], t_end=2.0, mode="rigid", options=SolverOptions(solver="cstep", step=1e-3))
+    assert len(run.impacts) == len(ref.impacts)
+    long_ref = [p for p in ref.phases if p.t1 - p.t0 > 1e-3]
+    long_c = [p for p in run.phases if p.t1 - p.t0 > 1e-3]
+    assert [p.mode for p in long_c] == [p.mode for p in long_ref] and [p.mode for p in long_c].count("stick") == 3
+    assert max(abs(a.t0 - b.t0) for a, b in zip(long_ref, long_c)) <= 1e-5
+    assert abs(ref.series["energy"][-1] - run.series["energy"][-1]) <= 1e-5
