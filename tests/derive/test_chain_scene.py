@@ -118,7 +118,6 @@ def test_parts_give_mass_centre_and_inertia_by_the_parallel_axis_theorem():
     ({"top": 'inputs = ["hip"]'}, ["inputs", "thigh, shank, foot"]),
     ({"top": 'outputs = ["knee_angle"]'}, ["knee_angle", "joint_angles"]),
     ({"top": "[contact]\nk = 1.0"}, ["contact", "[[stoppers]]"]),
-    ({"top": 'targets = ["c"]\n[step]\nsubsteps = 2'}, ["step", "one stopper", "2 (knee, ankle)"]),
 ])
 def test_bad_chains_are_refused_naming_the_key(kwargs, words):
     if "top" in kwargs and "targets" in kwargs["top"]:

@@ -65,16 +65,21 @@ def test_compliant_runs_converge_in_k(leg3):
         assert err[soft] > 2 * err[stiff] and de[soft] > 2 * de[stiff]
 
 
-def test_several_stoppers_run_every_mode_but_the_c_step(leg3):
-    """The compliant run (with and without the sticking mode) and the rigid mode run leg3's four stoppers, and
-    say which simulator ran; the generated C step (one stopper) is refused by name, never replaced."""
+def test_several_stoppers_run_every_mode_and_the_c_step(leg3):
+    """The compliant run (with and without the sticking mode), the rigid mode and the generated C step run leg3's
+    four stoppers, and say which simulator ran."""
     for kwargs, ran in (({}, "sticking"), ({"sticking": False}, "compliant"), ({"mode": "rigid"}, "rigid")):
         run = simulate(leg3, t_end=0.2, **kwargs)
         assert run.status == "ok" and run.verdict.status == "pass"
         assert run.simulator == {"simulator": ran, "solver": "cvodes", "contacts": 4}
         assert run.metadata()["simulator"]["simulator"] == ran
-    with pytest.raises(SettingError, match="the generated C step handles a scene with one stopper"):
-        simulate(leg3, t_end=0.2, mode="rigid", options=SolverOptions(solver="cstep", step=1e-3))
+    run = simulate(leg3, t_end=0.2, mode="rigid", options=SolverOptions(solver="cstep", step=1e-3))
+    ref = simulate(leg3, t_end=0.2, mode="rigid")
+    assert run.status == "ok" and run.verdict.status == "pass"
+    assert run.simulator == {"simulator": "cstep", "solver": "cstep", "step": 1e-3, "contacts": 4}
+    # free flight over 0.2 s (no impact yet): RK4 at 1 ms against CVODES at rtol 1e-10, measured 5.3e-9 J
+    assert len(run.impacts) == len(ref.impacts) == 0
+    assert abs(run.energy[-1] - ref.energy[-1]) < 1e-7
 
 
 def test_a_chain_stopper_is_set_by_its_dotted_names_and_chi_becomes_xi(leg3):

@@ -194,15 +194,17 @@ def test_a_horizon_off_the_grid_ends_exactly_there(paper, t_end):
     assert len(run.impacts) == len(ref.impacts)
 
 
-def test_a_blow_up_keeps_the_last_good_state(paper):
-    # 1e5 rad/s: RK4 at h = 1e-4 s overflows in the first steps; the run stops at the last finite state
+def test_a_state_beyond_the_step_s_range_stops_the_run_at_the_last_good_state(paper):
+    # 1e5 rad/s: beyond the step's stated range |omega| <= 1e4 rad/s (RK4 at h = 1e-4 s overflowed there): the
+    # step refuses it with its return code, and the run stops at the last good state, here the start
     from selfimpact.runtime.simulate import SimulationError
 
     with pytest.raises(SimulationError) as err:
         simulate(paper, {"chi": 0.8}, t_end=0.01, x0=[-1.0, -1.5, 1e5, 0.0], mode="rigid", options=_cstep())
     tr = err.value.run.trajectory
     assert np.all(np.isfinite(tr.x)) and np.all(np.isfinite(err.value.run.series["energy"]))
-    assert np.all(np.isfinite(tr.failure.x)) and "non-finite state in the step from t = " in tr.failure.reason
+    assert tr.failure.x.tolist() == [-1.0, -1.5, 1e5, 0.0] and "return code -3" in tr.failure.reason
+    assert "|omega| <= 10000 rad/s" in tr.failure.reason
     assert tr.failure.t_next - tr.failure.t == pytest.approx(1e-4)
 
 

@@ -53,8 +53,6 @@ def test_the_paper_knee_on_and_off_its_stopper(capsys):
     (["simulate", "leg3", "--x0", "0,0,0,0", "--no-progress"], ["--x0", "allowed 6", "thigh, shank, foot"]),
     (["simulate", "leg3", "--set", "knee.chi=1.5", "--no-progress"], ["knee.chi", "0 < chi <= 1"]),
     (["simulate", "leg3", "--set", "chi=0.5", "--no-progress"], ["'chi'", "knee.chi"]),
-    (["simulate", "leg3", "--mode", "rigid", "--solver", "cstep", "--no-progress"],
-     ["cstep", "4 stoppers", "C step handles a scene with one stopper", "cvodes or idas"]),
 ])
 def test_chain_refusals_exit_2_naming_the_key(argv, words, capsys):
     code, _, err = _run(argv, capsys)
