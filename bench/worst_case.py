@@ -75,6 +75,7 @@ class Build:
     theta_max: float
     x0: list[float]
     max_evaluations: int | None   # <P>_STEP_MAX_EVALUATIONS, when the header states it (info.evaluations then)
+    chi_slots: list[int]          # the params fields that are a stopper's restitution (chi, <stopper>_chi)
 
 
 def tools() -> dict[str, str | None]:
@@ -104,13 +105,17 @@ def find_builds(scenes=SCENES) -> list[Build]:
                          int(m["step"]["max_events"]), macro("THETA_MAX") or 256.0,
                          [float(v) for v in m["initial_state"]],
                          int(macro("MAX_EVALUATIONS")) if macro("MAX_EVALUATIONS") and re.search(
-                             r"\bint evaluations;", header) else None))
+                             r"\bint evaluations;", header) else None,
+                         [i for i, n in enumerate(m["step"].get("params") or ["chi"])
+                          if n == "chi" or n.endswith("_chi")]
+                         or [0]))
     return out
 
 
 def _defs(b: Build) -> list[str]:
     return [f"-I{GEN / b.scene}", f"-DSTEP_H=\"{b.header}\"", f"-DPREFIX={b.prefix}", f"-DPREFIX_MACRO={b.macro}",
-            *(["-DHAVE_EVALUATIONS"] if b.max_evaluations else [])]
+            *(["-DHAVE_EVALUATIONS"] if b.max_evaluations else []),
+            "-DCHI_SLOTS={" + ",".join(map(str, b.chi_slots)) + "}"]
 
 
 def _run(cmd: list[str], **kw) -> subprocess.CompletedProcess:

@@ -18,6 +18,10 @@
 
 #include STEP_H
 
+#ifndef CHI_SLOTS
+#define CHI_SLOTS {0}   /* the params fields set to the record's chi: every stopper's restitution (worst_case.py) */
+#endif
+
 #define GLUE_(a, b) a##b
 #define GLUE(a, b) GLUE_(a, b)
 #define FN(name) GLUE(PREFIX, name)
@@ -35,6 +39,13 @@ static int call(const FN(_step_params) *p, const real x[NX], real h, real xn[NX]
 #else
     return FN(_step)(p, x, h, xn, info);
 #endif
+}
+
+static void set_chi(FN(_step_params) *p, double chi)
+{
+    static const int slots[] = CHI_SLOTS;
+    unsigned i;
+    for (i = 0; i < sizeof slots / sizeof slots[0]; ++i) ((real *)p)[slots[i]] = (real)chi;
 }
 
 static int read_line(int n, double *v)
@@ -70,7 +81,7 @@ static int search(double h, long calls, int keep)
         long k, every = calls / keep > 0 ? calls / keep : 1;
         int i, n = 0, most = 0, last = 0;
         FN(_step_params_default)(&p);
-        *(real *)&p = (real)v[0];   /* chi: the params struct's first field (the manifest's order) */
+        set_chi(&p, v[0]);
         for (i = 0; i < NX; ++i) x[i] = (real)v[1 + i];
         for (k = 0; k < calls; ++k) {
             const int rc = call(&p, x, (real)h, xn, &info);
@@ -153,7 +164,7 @@ static int time_states(int repeats)
         real x[NX];
         int i;
         FN(_step_params_default)(&p);
-        *(real *)&p = (real)v[0];
+        set_chi(&p, v[0]);
         for (i = 0; i < NX; ++i) x[i] = (real)v[2 + i];
         timed(&p, x, (real)v[1], 3, 50);   /* warm the caches and the branch predictors */
         {

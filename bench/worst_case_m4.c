@@ -10,6 +10,10 @@
  * the call of wc_end (the argument set-up, the step, and the store of its return code). */
 #include STEP_H
 
+#ifndef CHI_SLOTS
+#define CHI_SLOTS {0}   /* the params fields set to the record's chi: every stopper's restitution (worst_case.py) */
+#endif
+
 #define GLUE_(a, b) a##b
 #define GLUE(a, b) GLUE_(a, b)
 #define FN(name) GLUE(PREFIX, name)
@@ -68,7 +72,7 @@ typedef struct {
     float u[NU];
 #endif
     float h;
-    float chi;   /* the params struct's first field; the others keep their defaults */
+    float chi;   /* every restitution field (CHI_SLOTS); the others keep their defaults */
 } record_t;
 
 void _start(void);
@@ -81,7 +85,11 @@ __attribute__((noinline)) static void one(const record_t *r, int out[5])
     volatile unsigned *sp, *lo, *q;
     int rc;
     FN(_step_params_default)(&p);
-    *(float *)&p = r->chi;
+    {
+        static const int slots[] = CHI_SLOTS;
+        unsigned i;
+        for (i = 0; i < sizeof slots / sizeof slots[0]; ++i) ((float *)&p)[slots[i]] = r->chi;
+    }
     __asm__ volatile("mov %0, sp" : "=r"(sp));
     lo = sp - STACK_PAINT / 4;
     for (q = lo; q < sp - 4; ++q) *q = PAINT;   /* registers only: nothing of this frame lies below sp */
