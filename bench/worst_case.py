@@ -21,8 +21,9 @@ on this machine (median of repeats, beside a refused call's time as the baseline
 ``-fstack-usage``/``-fcallgraph-info`` give the static stack of the step's call tree (the C library's sinf/cosf
 have no entry: not counted there), ``arm-none-eabi-size`` the code.
 
-``run(quick)`` returns rows ``{measure, value, goal, met}``; ``python -m bench.worst_case [--quick] [--dump PATH]``
-prints them (and writes every measured call to PATH.<prefix>.json).
+``run(quick)`` returns rows ``{measure, value, goal, met}``; ``python -m bench.worst_case [--quick] [--dump PATH]
+[--scenes a,b] [--gen DIR]`` prints them (and writes every measured call to PATH.<prefix>.json; DIR instead of
+generated/).
 Results: bench/CSTEP_RESULTS.md, "Worst case on the Cortex-M4F"."""
 
 from __future__ import annotations
@@ -443,7 +444,11 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     quick = "--quick" in argv
     dump = Path(argv[argv.index("--dump") + 1]) if "--dump" in argv else None
-    rows = run(quick, dump=dump)
+    scenes = tuple(argv[argv.index("--scenes") + 1].split(",")) if "--scenes" in argv else SCENES
+    if "--gen" in argv:   # another generated/ folder (e.g. a scene generated with --out)
+        global GEN
+        GEN = Path(argv[argv.index("--gen") + 1])
+    rows = run(quick, scenes, dump=dump)
     width = max(len(r["measure"]) for r in rows)
     for r in rows:
         met = "" if r["met"] is None else ("met" if r["met"] else "NOT MET")
