@@ -5,10 +5,11 @@ and the qemu-arm instruction count (slow).
 Host against board: both run the same 2000 ticks (20,000 plant steps and 2000 controller steps of the float
 step), in IEEE single precision on both, so the basic arithmetic rounds alike; the C libraries do not: of 40,000
 sinf/cosf values on [-4, 4], 3,892 differ by one ulp between glibc (host) and newlib (board), none by more.
-Those one-ulp differences, from the first tick on, accumulate: after 2 s the states differed by 1.4e-6 rad and
-2.6e-5 rad/s (45 and 111 ulps), so the states are compared to 1e-5 rad and 2e-4 rad/s (rates are up to ~5
-rad/s: 2e-4 is 4e-5 of them, ~170 ulps); the worst prediction error (measured: the same bits) to 1e-7 rad (of
-2.1e-4 rad), and the counts (ticks, impacts, warnings) exactly.
+Those one-ulp differences, from the first tick on, accumulate: after 2 s the states differed by 1.1e-6 rad and
+2.5e-5 rad/s (37 and 106 ulps; 1.4e-6 and 2.6e-5 with the step of one stopper before it), so the states are
+compared to 1e-5 rad and 2e-4 rad/s (rates are up to ~5 rad/s: 2e-4 is 4e-5 of them, ~170 ulps); the worst
+prediction error (measured: the same bits) to 1e-7 rad (of 2.1e-4 rad), and the counts (ticks, impacts,
+warnings) exactly.
 """
 
 from __future__ import annotations
