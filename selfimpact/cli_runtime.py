@@ -142,6 +142,9 @@ def add_bench(sub) -> None:
     b.add_argument("--quick", action="store_true", help="a reduced grid (about a minute)")
     b.add_argument("--chain-rigid", action="store_true", help="only the rigid mode on leg3 against scipy DOP853 "
                    "with events, and the paper scene's 20 s runs (bench/chain_rigid.py): CHAIN_RIGID.md into --out")
+    b.add_argument("--worst-case", action="store_true", help="only the generated float C step's worst case on a "
+                   "Cortex-M4F (instructions under qemu-arm over chi x starts x angle magnitudes, host time, stack, "
+                   "code; bench/worst_case.py): WORST_CASE.md into --out (--quick: about 20 s per scene)")
     _progress_options(b)
     b.set_defaults(func=cmd_bench)
 
@@ -153,6 +156,22 @@ def cmd_bench(args: argparse.Namespace) -> int:
     except ImportError:
         raise UsageError("bench compares against scipy: pip install -e '.[bench]'") from None
     _check_folder(args.out)
+    if args.worst_case:
+        from selfimpact.bench import worst_case
+
+        rows = worst_case.run(quick=args.quick)
+        width = max(len(r["measure"]) for r in rows)
+        lines = [f"{r['measure']:<{width}}  {r['value']}" + ("" if r["goal"] is None else f"  goal {r['goal']}")
+                 + ("" if r["met"] is None else ("  met" if r["met"] else "  NOT MET")) for r in rows]
+        text = "\n".join(lines)
+        print(text)
+        args.out.mkdir(parents=True, exist_ok=True)
+        from selfimpact.analysis.output import write_text
+
+        title = f"# Worst case of the generated float C step (selfimpact bench --worst-case{' --quick' * args.quick})"
+        path = write_text(args.out / "WORST_CASE.md", f"{title}\n\n```\n{text}\n```\n")
+        print(f"wrote {path}")
+        return 0
     if args.chain_rigid:
         from selfimpact.bench import chain_rigid
 

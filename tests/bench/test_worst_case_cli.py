@@ -1,0 +1,24 @@
+"""`selfimpact bench --worst-case`: the float C step's worst case on the Cortex-M4F, printed and written to
+WORST_CASE.md (slow: about 20 s per scene under qemu-arm)."""
+
+import shutil
+
+import pytest
+
+from selfimpact.cli import main
+
+
+@pytest.mark.slow
+def test_bench_worst_case_prints_and_writes_every_measure_with_its_goal(tmp_path, capsys):
+    for tool in ("arm-none-eabi-gcc", "qemu-arm", "cc"):
+        if shutil.which(tool) is None:
+            pytest.skip(f"{tool} is not installed")
+    pytest.importorskip("scipy")
+    assert main(["bench", "--worst-case", "--quick", "--out", str(tmp_path / "report")]) == 0
+    out = capsys.readouterr().out
+    text = (tmp_path / "report" / "WORST_CASE.md").read_text()
+    for measure in ("paper_f32: worst 1 ms call [instructions]", "paper_f32: stack, painted",
+                    "paper_f32: code of the step object", "second count (blocks) max |difference|             0"):
+        assert measure in out and measure in text
+    # the two instruction counts agree on every call, and the documented bound holds on every measured call
+    assert "documented bound (bench.worst_case.BOUNDS)" in text and "holds True  goal holds  met" in text
