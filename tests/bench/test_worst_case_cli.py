@@ -1,6 +1,7 @@
 """`selfimpact bench --worst-case`: the float C step's worst case on the Cortex-M4F, printed and written to
 WORST_CASE.md (slow: about 20 s per scene under qemu-arm)."""
 
+import re
 import shutil
 
 import pytest
@@ -18,7 +19,8 @@ def test_bench_worst_case_prints_and_writes_every_measure_with_its_goal(tmp_path
     out = capsys.readouterr().out
     text = (tmp_path / "report" / "WORST_CASE.md").read_text()
     for measure in ("paper_f32: worst 1 ms call [instructions]", "paper_f32: stack, painted",
-                    "paper_f32: code of the step object", "second count (blocks) max |difference|             0"):
+                    "paper_f32: code of the step object"):
         assert measure in out and measure in text
+    assert re.search(r"paper_f32: instructions, second count \(blocks\) max \|difference\|\s+0\s", text)
     # the two instruction counts agree on every call, and the documented bound holds on every measured call
-    assert "documented bound (bench.worst_case.BOUNDS)" in text and "holds True  goal holds  met" in text
+    assert re.search(r"paper_f32: documented bound \(bench.worst_case.BOUNDS\)\s+.*holds True  goal holds  met", text)
