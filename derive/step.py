@@ -59,6 +59,10 @@ H_MAX = 0.01
 #: 1e-6 refused those calls); a float energy is rounded to ~1e-7 of T + |V|
 ENERGY_REL = {"double": 1e-4, "float": 1e-4}
 ENERGY_ABS = {"double": 1e-12, "float": 1e-9}
+#: the stored angles' rounding in that bound: an angle is off by up to eps |theta| (half an ulp, and the call's
+#: own rounding on top), and |dE/dtheta_i| <= 2 (T + |V| + |V(0)|), so ROUNDING = 2 x 4 eps of the scalar type
+#: (a float angle of 246 rad is rounded to 1.5e-5 rad: the plain bound refused such calls with ERR_ENERGY)
+ROUNDING = {"double": 8 * 2.0**-52, "float": 8 * 2.0**-23}
 #: bits of each part of 2 pi in the angle reduction (Cody-Waite: k P1 and k P2 exact for |k| < 2^(mantissa - bits))
 _SPLIT_BITS = {"double": 26, "float": 11}
 
@@ -343,7 +347,7 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
         "projection_limit": literal(PROJECTION_LIMIT[backend.scalar]),
         "theta_max": literal(THETA_MAX[backend.scalar]), "omega_max": literal(OMEGA_MAX), "u_max": literal(U_MAX),
         "h_max": literal(H_MAX), "energy_rel": literal(ENERGY_REL[backend.scalar]),
-        "energy_abs": literal(ENERGY_ABS[backend.scalar]),
+        "energy_abs": literal(ENERGY_ABS[backend.scalar]), "rounding": literal(ROUNDING[backend.scalar]),
         "two_pi": [literal(v) for v in two_pi_parts(backend.scalar)],
         "inv_two_pi": literal(1.0 / (2.0 * 3.141592653589793)),
         "bits": 64 if backend.scalar == "double" else 32,
@@ -383,7 +387,8 @@ def describe(scene: Scene, backends_: list[CBackend], fns: StepFunctions | None 
         "ranges": {b.scalar: {"h_max": H_MAX, "theta_max": THETA_MAX[b.scalar], "omega_max": OMEGA_MAX,
                               "u_max": U_MAX, "projection_limit": PROJECTION_LIMIT[b.scalar],
                               "contact_tolerance": CONTACT_TOLERANCE[b.scalar],
-                              "energy_rel": ENERGY_REL[b.scalar], "energy_abs": ENERGY_ABS[b.scalar]}
+                              "energy_rel": ENERGY_REL[b.scalar], "energy_abs": ENERGY_ABS[b.scalar],
+                              "rounding": ROUNDING[b.scalar]}
                    for b in backends_},
         "return_codes": {"OK": 0, "CAPPED": 1, "PROJECTED": 2, "ERR_NULL": -1, "ERR_H": -2, "ERR_STATE": -3,
                          "ERR_INPUT": -4, "ERR_PARAMS": -5, "ERR_PENETRATION": -6, "ERR_RESULT": -7,

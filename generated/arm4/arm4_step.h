@@ -31,7 +31,7 @@
  * ARM4_STEP_PROJECTED (x_next valid), or a negative ARM4_STEP_ERR_* (x_next = x, info reports
  * no events); arm4_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 1d6edca80c6131cd61c107fcfb91a5658975ac4764caebc94e49c118b542923b; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 5b1c874fe0c790606f4fee542f53c105767a49a3a62f9620071594f39409e55e; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_STEP_H
 #define SELFIMPACT_ARM4_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define ARM4_STEP_MAX_EVENTS 8
 #define ARM4_STEP_SUBSTEPS 1
 #define ARM4_STEP_VERSION "0.1.0"
-#define ARM4_STEP_INPUT_HASH "1d6edca80c6131cd61c107fcfb91a5658975ac4764caebc94e49c118b542923b"
+#define ARM4_STEP_INPUT_HASH "5b1c874fe0c790606f4fee542f53c105767a49a3a62f9620071594f39409e55e"
 
 /* valid ranges (outside them: ARM4_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define ARM4_STEP_H_MAX 0.01                  /* [s] */
@@ -60,9 +60,12 @@ extern "C" {
 #define ARM4_STEP_U_MAX 10000.0                  /* |u_i| [N m] */
 #define ARM4_STEP_PROJECTION_LIMIT 1e-06  /* [rad]: a deeper start is refused, a shallower one projected */
 /* the energy bound of ARM4_STEP_ERR_ENERGY: T + V may rise by at most ENERGY_REL (T + |V|) + ENERGY_ABS
- * [J] in a call (rounding and RK4's error) */
+ * + ROUNDING (T + |V| + |V(0)|) sum_i |theta_i| [J] in a call
+ * (RK4's error, and the rounding of the stored angles: T + |V| at the start of the call, V(0) the energy of the
+ * chain hanging at rest, |theta_i| the larger of the angle before and after the call) */
 #define ARM4_STEP_ENERGY_REL 0.0001
 #define ARM4_STEP_ENERGY_ABS 1e-12
+#define ARM4_STEP_ROUNDING 1.7763568394002505e-15
 
 /* return codes */
 #define ARM4_STEP_OK 0
@@ -74,7 +77,7 @@ extern "C" {
 #define ARM4_STEP_ERR_INPUT (-4)         /* u not finite or outside |u| <= ARM4_STEP_U_MAX */
 #define ARM4_STEP_ERR_PARAMS (-5)        /* a params field NaN or outside its range */
 #define ARM4_STEP_ERR_PENETRATION (-6)   /* x inside the stopper deeper than ARM4_STEP_PROJECTION_LIMIT */
-#define ARM4_STEP_ERR_RESULT (-7)        /* the step produced a non-finite state */
+#define ARM4_STEP_ERR_RESULT (-7)        /* the step produced a non-finite state, or one outside the ranges above */
 #define ARM4_STEP_ERR_ENERGY (-8)        /* the energy rose beyond the bound above */
 
 /* Parameters of the step, with the scene's defaults (arm4_step_params_default or

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 29852b6b2c62f2ffcc3d88a66821f2a6afd296f29dbe290527fa80a6fb230acd; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 2c9470ec13a04c2df64f0479cc1a54bbcaa15cea520e84774c96328d92d1a854; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_H
 #define SELFIMPACT_EMBEDDED_F32_H

@@ -32,7 +32,7 @@
  * EMBEDDED_F32_STEP_PROJECTED (x_next valid), or a negative EMBEDDED_F32_STEP_ERR_* (x_next = x, info reports
  * no events); embedded_f32_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: float. Scene input sha256 29852b6b2c62f2ffcc3d88a66821f2a6afd296f29dbe290527fa80a6fb230acd; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 2c9470ec13a04c2df64f0479cc1a54bbcaa15cea520e84774c96328d92d1a854; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define EMBEDDED_F32_STEP_MAX_EVENTS 8
 #define EMBEDDED_F32_STEP_SUBSTEPS 1
 #define EMBEDDED_F32_STEP_VERSION "0.1.0"
-#define EMBEDDED_F32_STEP_INPUT_HASH "29852b6b2c62f2ffcc3d88a66821f2a6afd296f29dbe290527fa80a6fb230acd"
+#define EMBEDDED_F32_STEP_INPUT_HASH "2c9470ec13a04c2df64f0479cc1a54bbcaa15cea520e84774c96328d92d1a854"
 
 /* valid ranges (outside them: EMBEDDED_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_F32_STEP_H_MAX 0.01f                  /* [s] */
@@ -61,9 +61,12 @@ extern "C" {
 #define EMBEDDED_F32_STEP_U_MAX 10000.0f                  /* |u_i| [N m] */
 #define EMBEDDED_F32_STEP_PROJECTION_LIMIT 1e-04f  /* [rad]: a deeper start is refused, a shallower one projected */
 /* the energy bound of EMBEDDED_F32_STEP_ERR_ENERGY: T + V may rise by at most ENERGY_REL (T + |V|) + ENERGY_ABS
- * [J] in a call beyond the held torques' work (rounding and RK4's error) */
+ * + ROUNDING (T + |V| + |V(0)|) sum_i |theta_i| [J] in a call beyond the held torques' work
+ * (RK4's error, and the rounding of the stored angles: T + |V| at the start of the call, V(0) the energy of the
+ * chain hanging at rest, |theta_i| the larger of the angle before and after the call) */
 #define EMBEDDED_F32_STEP_ENERGY_REL 1e-04f
 #define EMBEDDED_F32_STEP_ENERGY_ABS 1e-09f
+#define EMBEDDED_F32_STEP_ROUNDING 9.536743e-07f
 
 /* return codes */
 #define EMBEDDED_F32_STEP_OK 0
@@ -75,7 +78,7 @@ extern "C" {
 #define EMBEDDED_F32_STEP_ERR_INPUT (-4)         /* u not finite or outside |u| <= EMBEDDED_F32_STEP_U_MAX */
 #define EMBEDDED_F32_STEP_ERR_PARAMS (-5)        /* a params field NaN or outside its range */
 #define EMBEDDED_F32_STEP_ERR_PENETRATION (-6)   /* x inside the stopper deeper than EMBEDDED_F32_STEP_PROJECTION_LIMIT */
-#define EMBEDDED_F32_STEP_ERR_RESULT (-7)        /* the step produced a non-finite state */
+#define EMBEDDED_F32_STEP_ERR_RESULT (-7)        /* the step produced a non-finite state, or one outside the ranges above */
 #define EMBEDDED_F32_STEP_ERR_ENERGY (-8)        /* the energy rose beyond the bound above */
 
 /* Parameters of the step, with the scene's defaults (embedded_f32_step_params_default or

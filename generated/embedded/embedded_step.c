@@ -808,7 +808,9 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], em
     }
     info->sticking = (int)S;
     info->evaluations = *c->evals;
-    if (!finite_state(xa)) return refuse(EMBEDDED_STEP_ERR_RESULT, xin, x_next, info_out);
+    /* a result outside the stated ranges is no result either (a blow-up that stayed finite, e.g. under
+     * -ffast-math): the next call would refuse it */
+    if (!finite_state(xa) || !check_state(xa)) return refuse(EMBEDDED_STEP_ERR_RESULT, xin, x_next, info_out);
     e_out = energy_of(c, xa, &scale_out);
     {
         /* the bound: rounding and RK4's error relative to the energy's scale, plus the held torques' work */
@@ -818,7 +820,22 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], em
         for (i = 0; i < NQ; ++i) dq[i] = xa[i] - xin[i];
         step_work(c->u, dq, w);
         bound += w[0];
-        if (!finite_(e_out) || e_out - e_in > bound) return refuse(EMBEDDED_STEP_ERR_ENERGY, xin, x_next, info_out);
+        if (!finite_(e_out)) return refuse(EMBEDDED_STEP_ERR_ENERGY, xin, x_next, info_out);
+        if (e_out - e_in > bound) {
+            /* the angles' own rounding: a stored angle is off by up to eps |theta_i|, which moves T + V by up to
+             * |dE/dtheta_i| eps |theta_i|, and |dE/dtheta_i| <= 2 (T + |V| + |V(0)|) (V's terms are g m r cos, the
+             * mass matrix's cos of angle differences), taken at the start of the call, so that a blow-up does not
+             * widen its own bound; V(0): the chain hanging at rest. Only evaluated here,
+             * where the cheap bound failed: a float angle of 246 rad is rounded to 1.5e-5 rad */
+            real z[NX], scale_z, turned = 0.0;
+            for (i = 0; i < NX; ++i) z[i] = 0.0;
+            for (i = 0; i < NQ; ++i) {
+                const real a = fabs(xin[i]), b = fabs(xa[i]);
+                turned += a > b ? a : b;
+            }
+            bound += EMBEDDED_STEP_ROUNDING * (scale_in + fabs(energy_of(c, z, &scale_z))) * turned;
+            if (e_out - e_in > bound) return refuse(EMBEDDED_STEP_ERR_ENERGY, xin, x_next, info_out);
+        }
     }
     for (i = 0; i < NX; ++i) x_next[i] = xa[i];
     rc = EMBEDDED_STEP_OK;
@@ -922,7 +939,7 @@ const char *embedded_step_strerror(int rc)
     case EMBEDDED_STEP_ERR_INPUT: return "u not finite or outside |u| <= 10000 N m";
     case EMBEDDED_STEP_ERR_PARAMS: return "a params field is NaN or outside its documented range";
     case EMBEDDED_STEP_ERR_PENETRATION: return "x lies inside a stopper deeper than 1e-06 rad";
-    case EMBEDDED_STEP_ERR_RESULT: return "the step produced a non-finite state";
+    case EMBEDDED_STEP_ERR_RESULT: return "the step produced a non-finite state or one outside the stated ranges";
     case EMBEDDED_STEP_ERR_ENERGY: return "the energy rose beyond the stated bound";
     default: return "unknown return code";
     }

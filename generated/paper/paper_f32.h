@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 92c18326c8cd4281b0c299ed27e569a4c63be35da663ca784a5e8c896a030a6f; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 b3e6aca90e19daf4193ba9d0029a53440422817100d36e22043532e8ef7eaaff; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H

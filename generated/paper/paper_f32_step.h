@@ -31,7 +31,7 @@
  * PAPER_F32_STEP_PROJECTED (x_next valid), or a negative PAPER_F32_STEP_ERR_* (x_next = x, info reports
  * no events); paper_f32_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: float. Scene input sha256 92c18326c8cd4281b0c299ed27e569a4c63be35da663ca784a5e8c896a030a6f; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 b3e6aca90e19daf4193ba9d0029a53440422817100d36e22043532e8ef7eaaff; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_STEP_H
 #define SELFIMPACT_PAPER_F32_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_F32_STEP_MAX_EVENTS 8
 #define PAPER_F32_STEP_SUBSTEPS 1
 #define PAPER_F32_STEP_VERSION "0.1.0"
-#define PAPER_F32_STEP_INPUT_HASH "92c18326c8cd4281b0c299ed27e569a4c63be35da663ca784a5e8c896a030a6f"
+#define PAPER_F32_STEP_INPUT_HASH "b3e6aca90e19daf4193ba9d0029a53440422817100d36e22043532e8ef7eaaff"
 
 /* valid ranges (outside them: PAPER_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_F32_STEP_H_MAX 0.01f                  /* [s] */
@@ -60,9 +60,12 @@ extern "C" {
 #define PAPER_F32_STEP_U_MAX 10000.0f                  /* |u_i| [N m] */
 #define PAPER_F32_STEP_PROJECTION_LIMIT 1e-04f  /* [rad]: a deeper start is refused, a shallower one projected */
 /* the energy bound of PAPER_F32_STEP_ERR_ENERGY: T + V may rise by at most ENERGY_REL (T + |V|) + ENERGY_ABS
- * [J] in a call (rounding and RK4's error) */
+ * + ROUNDING (T + |V| + |V(0)|) sum_i |theta_i| [J] in a call
+ * (RK4's error, and the rounding of the stored angles: T + |V| at the start of the call, V(0) the energy of the
+ * chain hanging at rest, |theta_i| the larger of the angle before and after the call) */
 #define PAPER_F32_STEP_ENERGY_REL 1e-04f
 #define PAPER_F32_STEP_ENERGY_ABS 1e-09f
+#define PAPER_F32_STEP_ROUNDING 9.536743e-07f
 
 /* return codes */
 #define PAPER_F32_STEP_OK 0
@@ -74,7 +77,7 @@ extern "C" {
 #define PAPER_F32_STEP_ERR_INPUT (-4)         /* u not finite or outside |u| <= PAPER_F32_STEP_U_MAX */
 #define PAPER_F32_STEP_ERR_PARAMS (-5)        /* a params field NaN or outside its range */
 #define PAPER_F32_STEP_ERR_PENETRATION (-6)   /* x inside the stopper deeper than PAPER_F32_STEP_PROJECTION_LIMIT */
-#define PAPER_F32_STEP_ERR_RESULT (-7)        /* the step produced a non-finite state */
+#define PAPER_F32_STEP_ERR_RESULT (-7)        /* the step produced a non-finite state, or one outside the ranges above */
 #define PAPER_F32_STEP_ERR_ENERGY (-8)        /* the energy rose beyond the bound above */
 
 /* Parameters of the step, with the scene's defaults (paper_f32_step_params_default or

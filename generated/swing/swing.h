@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 9840bf81bd396b6f0fb1d913ab65d273d175fee956d0afa35fc78cbf9c1ef28e; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 45715c3adcb62412dfe13c843d35494f5078f4b2c30ac7affeb599b8df6c000d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

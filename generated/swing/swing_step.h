@@ -32,7 +32,7 @@
  * SWING_STEP_PROJECTED (x_next valid), or a negative SWING_STEP_ERR_* (x_next = x, info reports
  * no events); swing_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 9840bf81bd396b6f0fb1d913ab65d273d175fee956d0afa35fc78cbf9c1ef28e; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 45715c3adcb62412dfe13c843d35494f5078f4b2c30ac7affeb599b8df6c000d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define SWING_STEP_MAX_EVENTS 8
 #define SWING_STEP_SUBSTEPS 1
 #define SWING_STEP_VERSION "0.1.0"
-#define SWING_STEP_INPUT_HASH "9840bf81bd396b6f0fb1d913ab65d273d175fee956d0afa35fc78cbf9c1ef28e"
+#define SWING_STEP_INPUT_HASH "45715c3adcb62412dfe13c843d35494f5078f4b2c30ac7affeb599b8df6c000d"
 
 /* valid ranges (outside them: SWING_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define SWING_STEP_H_MAX 0.01                  /* [s] */
@@ -61,9 +61,12 @@ extern "C" {
 #define SWING_STEP_U_MAX 10000.0                  /* |u_i| [N m] */
 #define SWING_STEP_PROJECTION_LIMIT 1e-06  /* [rad]: a deeper start is refused, a shallower one projected */
 /* the energy bound of SWING_STEP_ERR_ENERGY: T + V may rise by at most ENERGY_REL (T + |V|) + ENERGY_ABS
- * [J] in a call beyond the held torques' work (rounding and RK4's error) */
+ * + ROUNDING (T + |V| + |V(0)|) sum_i |theta_i| [J] in a call beyond the held torques' work
+ * (RK4's error, and the rounding of the stored angles: T + |V| at the start of the call, V(0) the energy of the
+ * chain hanging at rest, |theta_i| the larger of the angle before and after the call) */
 #define SWING_STEP_ENERGY_REL 0.0001
 #define SWING_STEP_ENERGY_ABS 1e-12
+#define SWING_STEP_ROUNDING 1.7763568394002505e-15
 
 /* return codes */
 #define SWING_STEP_OK 0
@@ -75,7 +78,7 @@ extern "C" {
 #define SWING_STEP_ERR_INPUT (-4)         /* u not finite or outside |u| <= SWING_STEP_U_MAX */
 #define SWING_STEP_ERR_PARAMS (-5)        /* a params field NaN or outside its range */
 #define SWING_STEP_ERR_PENETRATION (-6)   /* x inside the stopper deeper than SWING_STEP_PROJECTION_LIMIT */
-#define SWING_STEP_ERR_RESULT (-7)        /* the step produced a non-finite state */
+#define SWING_STEP_ERR_RESULT (-7)        /* the step produced a non-finite state, or one outside the ranges above */
 #define SWING_STEP_ERR_ENERGY (-8)        /* the energy rose beyond the bound above */
 
 /* Parameters of the step, with the scene's defaults (swing_step_params_default or

@@ -75,6 +75,12 @@ typedef FN(_step_info) info_t;
 #else
 #define ENERGY_ABS (IS_FLOAT ? 1e-9 : 1e-12)
 #endif
+/* the header's allowance for the stored angles' rounding: ROUNDING (T + |V| + |V(0)|) sum_i |theta_i| */
+#ifdef HAVE_ROUNDING
+#define ROUNDING ((double)PM(_STEP_ROUNDING))
+#else
+#define ROUNDING 0.0
+#endif
 /* the judge's own rounding: the energies are evaluated at x and x_next by the step's energy function, whose
  * result carries a few ulps of T + |V| that the step's own check (on its internal values) need not share */
 #define JUDGE_SLACK (4.0 * (IS_FLOAT ? FLT_EPSILON : DBL_EPSILON))
@@ -422,6 +428,16 @@ static void run_call(long k, call_t *c)
             for (i = 0; i < NQ; ++i) dq += fabs((double)xs[i] - (double)c->x[i]);
             work = usum * dq;   /* |sum_i Q_i dq_i| <= sum_j |u_j| sum_i |dq_i| for joint torques (|B_ij| <= 1) */
             bound = (ENERGY_REL + JUDGE_SLACK) * scale + ENERGY_ABS + work * (1.0 + 1e-6);
+            if (ROUNDING > 0.0) {
+                real z[NX];
+                double turned = 0.0;
+                for (i = 0; i < NX; ++i) z[i] = (real)0.0;
+                for (i = 0; i < NQ; ++i) {
+                    const double a = fabs((double)c->x[i]), b = fabs((double)xs[i]);
+                    turned += a > b ? a : b;
+                }
+                bound += ROUNDING * (scale + fabs(energy(&c->p, z))) * turned;
+            }
             if (finite_bits((real)e0) && finite_bits((real)e1) && e1 - e0 > bound) {
                 char detail[160];
                 snprintf(detail, sizeof detail, "E %.9g -> %.9g J: gain %.3g J > bound %.3g J", e0, e1, e1 - e0, bound);

@@ -196,10 +196,10 @@ def test_fast_math(tmp_path, info, where):
     assert nums["violations"] == 0, f"{info['prefix']}_step built with -ffast-math lets NaN through:\n{out[-8000:]}"
 
 
-#: float steps refuse up to this share of a controller's calls with ERR_ENERGY (measured: 476 of 100,000 on
-#: paper_f32 and embedded_f32, all at |theta| > 60 rad, where a float angle's rounding moves V by more than the
-#: 64-ulp bound of a small T + |V|); the double steps refuse none
-PLAUSIBLE_REFUSED_FLOAT = 0.01
+#: float steps refuse up to this share of a controller's calls with ERR_ENERGY: none, since the energy bound
+#: allows for the stored angles' rounding (STEP_ROUNDING). Before, 476 of 100,000 on paper_f32 and embedded_f32,
+#: all at |theta| > 60 rad, where a float angle's rounding moved V by more than the bound of a small T + |V|
+PLAUSIBLE_REFUSED_FLOAT = 0.0
 
 
 @pytest.mark.parametrize("info", _builds())
