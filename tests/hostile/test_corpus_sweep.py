@@ -406,8 +406,13 @@ def _dataset(folder: Path, spec_path: Path, n: int | None = None, **meta) -> lis
 
 
 def _flip(path: Path) -> None:
+    """One bit-flipped byte in the page data of the part's largest column chunk (its end: past the page header,
+    which no checksum covers), as a failing disk would flip it."""
+    meta = pq.ParquetFile(path).metadata.row_group(0)
+    chunk = max((meta.column(i) for i in range(meta.num_columns)), key=lambda c: c.total_compressed_size)
     b = bytearray(path.read_bytes())
-    b[len(b) // 3] ^= 0xFF
+    start = chunk.dictionary_page_offset if chunk.has_dictionary_page else chunk.data_page_offset
+    b[start + chunk.total_compressed_size - 2] ^= 0xFF
     path.write_bytes(bytes(b))
 
 
