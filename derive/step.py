@@ -380,7 +380,7 @@ def describe(scene: Scene, backends_: list[CBackend], fns: StepFunctions | None 
         "nx": 2 * fns.nq, "state_inertia": fns.state_inertia,
         "substeps": scene.step.substeps, "max_events": scene.step.max_events,
         "info": ["impacts", "separations", "sticking", "capped", "projected", "t_impact", "v_before", "v_after",
-                 "energy_after", "stopper", "evaluations"],
+                 "energy_after", "stopper", "evaluations", "grazes"],
         "nq": fns.nq, "nc": fns.nc, "stoppers": [sp_.name for sp_ in scene.stoppers],
         "max_evaluations": max_evaluations(scene),
         # the header's ranges and bounds by scalar type (STEP_ERR_H, _STATE, _INPUT, _PENETRATION, _ENERGY)

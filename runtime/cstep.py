@@ -115,7 +115,7 @@ class CStep:
             ("impacts", ctypes.c_int), ("separations", ctypes.c_int), ("sticking", ctypes.c_int),
             ("capped", ctypes.c_int), ("projected", ctypes.c_int), ("t_impact", scalar * n),
             ("v_before", scalar * n), ("v_after", scalar * n), ("energy_after", scalar * n),
-            ("stopper", ctypes.c_int * n), ("evaluations", ctypes.c_int)]})
+            ("stopper", ctypes.c_int * n), ("evaluations", ctypes.c_int), ("grazes", ctypes.c_int)]})
         c_file = folder / build["source"]
         header = folder / build["header"]
         prefix = build["prefix"]

@@ -31,7 +31,7 @@
  * ARM4_STEP_PROJECTED (x_next valid), or a negative ARM4_STEP_ERR_* (x_next = x, info reports
  * no events); arm4_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 5b1c874fe0c790606f4fee542f53c105767a49a3a62f9620071594f39409e55e; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 6c746598b35f3dfd099ef09bab7490419105ed4c44586bc277862a89ec7c0bca; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_STEP_H
 #define SELFIMPACT_ARM4_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define ARM4_STEP_MAX_EVENTS 8
 #define ARM4_STEP_SUBSTEPS 1
 #define ARM4_STEP_VERSION "0.1.0"
-#define ARM4_STEP_INPUT_HASH "5b1c874fe0c790606f4fee542f53c105767a49a3a62f9620071594f39409e55e"
+#define ARM4_STEP_INPUT_HASH "6c746598b35f3dfd099ef09bab7490419105ed4c44586bc277862a89ec7c0bca"
 
 /* valid ranges (outside them: ARM4_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define ARM4_STEP_H_MAX 0.01                  /* [s] */
@@ -104,6 +104,8 @@ typedef struct {
     double energy_after[ARM4_STEP_MAX_EVENTS];  /* T + V after the impact [J] */
     int stopper[ARM4_STEP_MAX_EVENTS];           /* the stopper of each impact (index above) */
     int evaluations;        /* model evaluations of the call (<= ARM4_STEP_MAX_EVALUATIONS) */
+    int grazes;             /* events that took no impulse (a crossing at no closing rate, a lock at rest): they
+                             * count towards MAX_EVENTS as impacts and separations do, and are not recorded above */
 } arm4_step_info;
 
 /* Fill p with the scene's defaults. */

@@ -32,7 +32,7 @@
  * EMBEDDED_F32_STEP_PROJECTED (x_next valid), or a negative EMBEDDED_F32_STEP_ERR_* (x_next = x, info reports
  * no events); embedded_f32_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: float. Scene input sha256 2c9470ec13a04c2df64f0479cc1a54bbcaa15cea520e84774c96328d92d1a854; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 584e060b52ef7276c300aeffe3e6ab6a34cded4db6f86f0f27c54927a9827925; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define EMBEDDED_F32_STEP_MAX_EVENTS 8
 #define EMBEDDED_F32_STEP_SUBSTEPS 1
 #define EMBEDDED_F32_STEP_VERSION "0.1.0"
-#define EMBEDDED_F32_STEP_INPUT_HASH "2c9470ec13a04c2df64f0479cc1a54bbcaa15cea520e84774c96328d92d1a854"
+#define EMBEDDED_F32_STEP_INPUT_HASH "584e060b52ef7276c300aeffe3e6ab6a34cded4db6f86f0f27c54927a9827925"
 
 /* valid ranges (outside them: EMBEDDED_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_F32_STEP_H_MAX 0.01f                  /* [s] */
@@ -104,6 +104,8 @@ typedef struct {
     float energy_after[EMBEDDED_F32_STEP_MAX_EVENTS];  /* T + V after the impact [J] */
     int stopper[EMBEDDED_F32_STEP_MAX_EVENTS];           /* the stopper of each impact (index above) */
     int evaluations;        /* model evaluations of the call (<= EMBEDDED_F32_STEP_MAX_EVALUATIONS) */
+    int grazes;             /* events that took no impulse (a crossing at no closing rate, a lock at rest): they
+                             * count towards MAX_EVENTS as impacts and separations do, and are not recorded above */
 } embedded_f32_step_info;
 
 /* Fill p with the scene's defaults. */

@@ -717,6 +717,7 @@ static void no_events(leg3_step_info *info)
 {
     int i;
     info->impacts = info->separations = info->sticking = info->capped = info->projected = info->evaluations = 0;
+    info->grazes = 0;
     for (i = 0; i < NMAX; ++i) {
         info->t_impact[i] = info->v_before[i] = info->v_after[i] = info->energy_after[i] = 0.0;
         info->stopper[i] = -1;
@@ -808,7 +809,9 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], le
             else if (fabs(rate[i]) <= c->rest) rest |= 1u << i;
         }
         if (closing) {   /* on a stopper and closing: the impact is now */
+            const int recorded = info->impacts;
             S = hit(c, info, xa, &da, touching, NMAX <= 1, 0.0);
+            if (info->impacts == recorded) info->grazes += 1;
             ++events;
         } else if ((S = pressed(&da, rest)) != 0) {
             KEEP(x0, xa);
@@ -891,7 +894,11 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], le
             gaps_of(c, xe, delta, rate);
             for (i = 0; i < NC; ++i) if (delta[i] >= -c->tol) A |= 1u << i;
             t += best * tau;
-            S = hit(c, info, xe, &da, A, events + 1 >= NMAX, t);
+            {
+                const int recorded = info->impacts;
+                S = hit(c, info, xe, &da, A, events + 1 >= NMAX, t);
+                if (info->impacts == recorded) info->grazes += 1;
+            }
             for (i = 0; i < NX; ++i) xa[i] = xe[i];
             if (++events >= NMAX) {
                 info->capped = 1;

@@ -32,7 +32,7 @@
  * LEG3_STEP_PROJECTED (x_next valid), or a negative LEG3_STEP_ERR_* (x_next = x, info reports
  * no events); leg3_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 08c147c6d7c7dcd703796838517d7718fc511a2329f261be6168c6947fd49589; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 d703a7a8e6dfb0f65eab3b0a6ab71c6f25f22db675d34cde27200ba01129338a; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_STEP_H
 #define SELFIMPACT_LEG3_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define LEG3_STEP_MAX_EVENTS 8
 #define LEG3_STEP_SUBSTEPS 1
 #define LEG3_STEP_VERSION "0.1.0"
-#define LEG3_STEP_INPUT_HASH "08c147c6d7c7dcd703796838517d7718fc511a2329f261be6168c6947fd49589"
+#define LEG3_STEP_INPUT_HASH "d703a7a8e6dfb0f65eab3b0a6ab71c6f25f22db675d34cde27200ba01129338a"
 
 /* valid ranges (outside them: LEG3_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define LEG3_STEP_H_MAX 0.01                  /* [s] */
@@ -107,6 +107,8 @@ typedef struct {
     double energy_after[LEG3_STEP_MAX_EVENTS];  /* T + V after the impact [J] */
     int stopper[LEG3_STEP_MAX_EVENTS];           /* the stopper of each impact (index above) */
     int evaluations;        /* model evaluations of the call (<= LEG3_STEP_MAX_EVALUATIONS) */
+    int grazes;             /* events that took no impulse (a crossing at no closing rate, a lock at rest): they
+                             * count towards MAX_EVENTS as impacts and separations do, and are not recorded above */
 } leg3_step_info;
 
 /* Fill p with the scene's defaults. */

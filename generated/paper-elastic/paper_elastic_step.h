@@ -31,7 +31,7 @@
  * PAPER_ELASTIC_STEP_PROJECTED (x_next valid), or a negative PAPER_ELASTIC_STEP_ERR_* (x_next = x, info reports
  * no events); paper_elastic_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 94563732496c426bf079bea21b9ef923a54ca099a42b2caeb827945d225daa97; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 a01e2691484cb34a008a39816dfc507293818dd0fe2347dda599842d1f2829ae; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_MAX_EVENTS 8
 #define PAPER_ELASTIC_STEP_SUBSTEPS 1
 #define PAPER_ELASTIC_STEP_VERSION "0.1.0"
-#define PAPER_ELASTIC_STEP_INPUT_HASH "94563732496c426bf079bea21b9ef923a54ca099a42b2caeb827945d225daa97"
+#define PAPER_ELASTIC_STEP_INPUT_HASH "a01e2691484cb34a008a39816dfc507293818dd0fe2347dda599842d1f2829ae"
 
 /* valid ranges (outside them: PAPER_ELASTIC_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_ELASTIC_STEP_H_MAX 0.01                  /* [s] */
@@ -103,6 +103,8 @@ typedef struct {
     double energy_after[PAPER_ELASTIC_STEP_MAX_EVENTS];  /* T + V after the impact [J] */
     int stopper[PAPER_ELASTIC_STEP_MAX_EVENTS];           /* the stopper of each impact (index above) */
     int evaluations;        /* model evaluations of the call (<= PAPER_ELASTIC_STEP_MAX_EVALUATIONS) */
+    int grazes;             /* events that took no impulse (a crossing at no closing rate, a lock at rest): they
+                             * count towards MAX_EVENTS as impacts and separations do, and are not recorded above */
 } paper_elastic_step_info;
 
 /* Fill p with the scene's defaults. */

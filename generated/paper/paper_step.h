@@ -31,7 +31,7 @@
  * PAPER_STEP_PROJECTED (x_next valid), or a negative PAPER_STEP_ERR_* (x_next = x, info reports
  * no events); paper_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 b3e6aca90e19daf4193ba9d0029a53440422817100d36e22043532e8ef7eaaff; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 86bcca1babda4ae76b8f156b8ccbf11b6e8a214aa0d182f379b38067ccde1e12; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_STEP_H
 #define SELFIMPACT_PAPER_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_STEP_MAX_EVENTS 8
 #define PAPER_STEP_SUBSTEPS 1
 #define PAPER_STEP_VERSION "0.1.0"
-#define PAPER_STEP_INPUT_HASH "b3e6aca90e19daf4193ba9d0029a53440422817100d36e22043532e8ef7eaaff"
+#define PAPER_STEP_INPUT_HASH "86bcca1babda4ae76b8f156b8ccbf11b6e8a214aa0d182f379b38067ccde1e12"
 
 /* valid ranges (outside them: PAPER_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_STEP_H_MAX 0.01                  /* [s] */
@@ -103,6 +103,8 @@ typedef struct {
     double energy_after[PAPER_STEP_MAX_EVENTS];  /* T + V after the impact [J] */
     int stopper[PAPER_STEP_MAX_EVENTS];           /* the stopper of each impact (index above) */
     int evaluations;        /* model evaluations of the call (<= PAPER_STEP_MAX_EVALUATIONS) */
+    int grazes;             /* events that took no impulse (a crossing at no closing rate, a lock at rest): they
+                             * count towards MAX_EVENTS as impacts and separations do, and are not recorded above */
 } paper_step_info;
 
 /* Fill p with the scene's defaults. */

@@ -32,7 +32,7 @@
  * SWING_STEP_PROJECTED (x_next valid), or a negative SWING_STEP_ERR_* (x_next = x, info reports
  * no events); swing_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 45715c3adcb62412dfe13c843d35494f5078f4b2c30ac7affeb599b8df6c000d; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 a23801b9e10ae6d2ef2548c9d31e88cb7fa7038cb097ff1ab6596b8a8144c91a; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define SWING_STEP_MAX_EVENTS 8
 #define SWING_STEP_SUBSTEPS 1
 #define SWING_STEP_VERSION "0.1.0"
-#define SWING_STEP_INPUT_HASH "45715c3adcb62412dfe13c843d35494f5078f4b2c30ac7affeb599b8df6c000d"
+#define SWING_STEP_INPUT_HASH "a23801b9e10ae6d2ef2548c9d31e88cb7fa7038cb097ff1ab6596b8a8144c91a"
 
 /* valid ranges (outside them: SWING_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define SWING_STEP_H_MAX 0.01                  /* [s] */
@@ -104,6 +104,8 @@ typedef struct {
     double energy_after[SWING_STEP_MAX_EVENTS];  /* T + V after the impact [J] */
     int stopper[SWING_STEP_MAX_EVENTS];           /* the stopper of each impact (index above) */
     int evaluations;        /* model evaluations of the call (<= SWING_STEP_MAX_EVALUATIONS) */
+    int grazes;             /* events that took no impulse (a crossing at no closing rate, a lock at rest): they
+                             * count towards MAX_EVENTS as impacts and separations do, and are not recorded above */
 } swing_step_info;
 
 /* Fill p with the scene's defaults. */
