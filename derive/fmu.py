@@ -20,6 +20,7 @@ default ``INTERNAL_STEP``), so the run does not depend on the master's communica
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -453,6 +454,42 @@ def build(sc, out: Path, cc: str | None = None, version: str = "2") -> Path:
         raise FmuError(f"--fmu {str(out)!r}: is a folder; allowed a file name ending in .fmu")
     cc = cc or _compiler()
     api = step_api(sc)
+    part = _reserve(out)   # the destination is checked before anything is compiled
+    try:
+        data = _package(api, cc, version)
+        with open(part, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(part, 0o644)
+        os.replace(part, out)
+    except OSError as exc:
+        raise FmuError(f"--fmu {str(out)!r}: could not be written ({exc.strerror or exc}); it is as it was "
+                       "before; allowed a file in a folder you can write to") from None
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(part)
+    return out
+
+
+def _reserve(out: Path) -> Path:
+    """A new, uniquely named temporary beside ``out`` (never a file of the user's), or FmuError naming --fmu."""
+    for folder in (out.parent, *out.parent.parents):
+        if folder.exists() and not folder.is_dir():
+            raise FmuError(f"--fmu {str(out)!r}: {str(folder)!r} is a file, not a folder; allowed a file in a "
+                           "folder you can write to")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fd, part = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}-", suffix=".part")
+        os.close(fd)
+    except OSError as exc:
+        raise FmuError(f"--fmu {str(out)!r}: its folder {str(out.parent)!r} cannot be written "
+                       f"({exc.strerror or exc}); allowed a file in a folder you can write to") from None
+    return Path(part)
+
+
+def _package(api, cc: str, version: str) -> bytes:
+    """The FMU's bytes: its defaults probed, its files rendered, its binary compiled, all zipped."""
     with tempfile.TemporaryDirectory(prefix="selfimpact-fmu-") as tmp:
         work = Path(tmp)
         probe = work / "probe"
@@ -462,12 +499,7 @@ def build(sc, out: Path, cc: str | None = None, version: str = "2") -> Path:
         params = _params(api, _defaults(api, cc, probe))
         files = render(api, params, version)
         binary = _compile(files, api.ident, cc, work)
-        data = archive(files, binary, api.ident, version)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    part = out.with_name(out.name + ".part")
-    part.write_bytes(data)
-    os.replace(part, out)
-    return out
+        return archive(files, binary, api.ident, version)
 
 
 def command(args, scenes) -> int:

@@ -148,7 +148,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
                              f"({exc.strerror or exc}); allowed: a folder you can read and write") from None
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)
-    if args.fmu is not None or args.fmi_version != "2":     # the scene's FMU only (derive/fmu.py)
+    if args.fmu is not None or args.fmi_version is not None:     # the scene's FMU only (derive/fmu.py)
         from selfimpact.derive import fmu
 
         return fmu.command(args, scenes)
@@ -422,7 +422,7 @@ def build_parser() -> argparse.ArgumentParser:
     mode.add_argument("--report", action="store_true", help="print per-scene operation counts")
     gen.add_argument("--fmu", type=Path, metavar="OUT.fmu", help="write the scene's Co-Simulation FMU (its "
                      "rigid-impact C step, compiled for Linux) to OUT.fmu, nothing else")
-    gen.add_argument("--fmi-version", choices=("2", "3"), default="2", help="FMI version of --fmu (default: 2)")
+    gen.add_argument("--fmi-version", choices=("2", "3"), help="FMI version of --fmu (default: 2)")
     gen.set_defaults(func=_cmd_generate)
 
     r = sub.add_parser("restitution", help="I_eff, xi, c, chi and impact duration for a geometry",

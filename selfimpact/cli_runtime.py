@@ -7,6 +7,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 from selfimpact.choices import LINEAR_SOLVERS, MODES, SOLVERS
@@ -159,13 +160,18 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.worst_case:
         from selfimpact.bench import worst_case
 
+        try:   # the report's folder before the search (minutes), not after it
+            args.out.mkdir(parents=True, exist_ok=True)
+            tempfile.TemporaryFile(dir=args.out).close()
+        except OSError as exc:
+            raise UsageError(f"--out {str(args.out)!r}: cannot be written ({exc.strerror or exc}); allowed a folder "
+                             "you can write to") from None
         rows = worst_case.run(quick=args.quick)
         width = max(len(r["measure"]) for r in rows)
         lines = [f"{r['measure']:<{width}}  {r['value']}" + ("" if r["goal"] is None else f"  goal {r['goal']}")
                  + ("" if r["met"] is None else ("  met" if r["met"] else "  NOT MET")) for r in rows]
         text = "\n".join(lines)
         print(text)
-        args.out.mkdir(parents=True, exist_ok=True)
         from selfimpact.analysis.output import write_text
 
         title = f"# Worst case of the generated float C step (selfimpact bench --worst-case{' --quick' * args.quick})"

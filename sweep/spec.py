@@ -169,7 +169,10 @@ class Spec:
         n = self.quick.points
         dims = len(self.grid) + (1 if self.sample else 0)
         per_axis = max(1, math.floor(n ** (1 / dims) + 1e-9))
-        grid = tuple(Axis(a.name, tuple(_evenly(list(a.values), per_axis))) for a in self.grid)
+        # a continued axis keeps its two ends at least: one value is no continuation
+        keep = {a.name: max(per_axis, 2) if self.continuation and a.name == self.continuation.axis else per_axis
+                for a in self.grid}
+        grid = tuple(Axis(a.name, tuple(_evenly(list(a.values), keep[a.name]))) for a in self.grid)
         sample = replace(self.sample, n=min(self.sample.n, per_axis if self.grid else n)) if self.sample else None
         return replace(self, grid=grid, sample=sample, t_end=min(self.t_end, self.quick.t_end))
 
@@ -570,6 +573,10 @@ def _continuation(value, grid: tuple[Axis, ...], sample: Sampling | None) -> Con
     values = next(a.values for a in grid if a.name == axis)
     if len(values) < 2:
         raise SpecError(f"continuation.axis = {axis!r}: the grid gives it {len(values)} value; allowed at least 2")
+    repeated = sorted({v for v in values if values.count(v) > 1})
+    if repeated:
+        raise SpecError(f"continuation.axis = {axis!r}: the grid gives {axis} = {repeated[0]!r} more than once; "
+                        "allowed distinct values (a continuation visits each value once per direction)")
     direction = table.get("direction", "both")
     if direction not in DIRECTIONS:
         raise SpecError(f"continuation.direction = {_show(direction)}: allowed {' | '.join(DIRECTIONS)}")

@@ -24,3 +24,10 @@ def test_bench_worst_case_prints_and_writes_every_measure_with_its_goal(tmp_path
     assert re.search(r"paper_f32: instructions, second count \(blocks\) max \|difference\|\s+0\s", text)
     # the two instruction counts agree on every call, and the documented bound holds on every measured call
     assert re.search(r"paper_f32: documented bound \(bench.worst_case.BOUNDS\)\s+.*holds True  goal holds  met", text)
+
+
+def test_an_unwritable_report_folder_is_refused_before_the_search(capsys):
+    pytest.importorskip("scipy")
+    assert main(["bench", "--worst-case", "--quick", "--out", "/proc/selfimpact-bench"]) == 2
+    err = capsys.readouterr().err
+    assert "--out '/proc/selfimpact-bench': cannot be written" in err and err.count("\n") == 1

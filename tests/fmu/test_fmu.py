@@ -345,6 +345,24 @@ def test_cli_fmi_version(tmp_path, capsys):
     assert read_model_description(str(out)).fmiVersion == "3.0"
     assert cli.main(["generate", "paper", "--fmi-version", "3"]) == 2
     assert "allowed only with --fmu OUT.fmu" in capsys.readouterr().err
+    # the default version given without --fmu is refused too: it used to fall through to a whole generate
+    assert cli.main(["generate", "paper", "--fmi-version", "2", "--out", str(tmp_path / "g")]) == 2
+    assert "allowed only with --fmu OUT.fmu" in capsys.readouterr().err and not (tmp_path / "g").exists()
+
+
+def test_the_destination_is_checked_before_compiling_and_a_users_file_is_never_the_temporary(tmp_path, capsys):
+    notes = tmp_path / "n.fmu.part"
+    notes.write_text("my notes")
+    assert cli.main(["generate", "paper", "--fmu", str(tmp_path / "n.fmu")]) == 0
+    assert notes.read_text() == "my notes" and validate_fmu(str(tmp_path / "n.fmu")) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["n.fmu", "n.fmu.part"]    # no temporary left behind
+    capsys.readouterr()
+    (tmp_path / "afile").write_text("x")
+    for target, words in ((tmp_path / "afile" / "x.fmu", "'afile' is a file, not a folder"),
+                          (Path("/proc/x.fmu"), "its folder '/proc' cannot be written")):
+        assert cli.main(["generate", "paper", "--fmu", str(target)]) == 2
+        err = capsys.readouterr().err
+        assert words.replace("'afile'", repr(str(tmp_path / "afile"))) in err and err.count("\n") == 1, err
 
 
 @pytest.mark.slow

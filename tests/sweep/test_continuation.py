@@ -35,6 +35,14 @@ def test_both_goes_up_then_back_down_from_the_top_each_run_after_its_predecessor
     assert [p.x0 for p in points] == [X0] * 5     # the plan's start; a continued run's is set when it runs
 
 
+def test_quick_keeps_the_continued_axis_two_values_at_least():
+    spec = _spec({"axis": "chi", "direction": "up"}, grid={"chi": [0.5, 0.6, 0.7, 0.8, 0.9], "r": [1e9, 1e10]},
+                 quick={"points": 2})
+    points = spec.plan(X0, quick=True)
+    assert [(dict(p.settings)["r"], dict(p.settings)["chi"], p.previous) for p in points] == [
+        (1e9, 0.5, None), (1e9, 0.9, 0)]
+
+
 def test_every_line_of_the_other_axes_is_a_continuation_of_its_own():
     points = _spec({"axis": "chi", "direction": "up"}, grid={"k": [1e7, 1e8], "chi": [0.5, 0.6]}).plan(X0)
     assert [(p.index, dict(p.settings)["k"], dict(p.settings)["chi"], p.previous) for p in points] == [
@@ -51,6 +59,7 @@ def test_every_line_of_the_other_axes_is_a_continuation_of_its_own():
     ({"axis": "chi"}, {"chi": [0.5]}, {}, ["the grid gives it 1 value; allowed at least 2"]),
     ({"axis": "chi"}, None, {"sample": {"n": 3, "ranges": {"k": [1e7, 1e8]}}}, ["[continuation] with [sample]"]),
     ("chi", None, {}, ["continuation"]),
+    ({"axis": "chi"}, {"chi": [0.7, 0.7, 0.8]}, {}, ["chi = 0.7 more than once", "allowed distinct values"]),
 ])
 def test_a_bad_continuation_names_the_key_the_value_and_what_is_allowed(continuation, grid, extra, words):
     with pytest.raises(sp.SpecError) as err:
