@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 a01e2691484cb34a008a39816dfc507293818dd0fe2347dda599842d1f2829ae; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 3ea8a2d5baeddaac2df821541fff7a634975e075f2cb39441c04ae5b519a94ca; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

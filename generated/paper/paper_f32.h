@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 86bcca1babda4ae76b8f156b8ccbf11b6e8a214aa0d182f379b38067ccde1e12; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 d96514d8d474b37ac66c28fc9dfd3cd6d8d94595cc901a62531861b038de814d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H

@@ -31,7 +31,7 @@
  * PAPER_STEP_PROJECTED (x_next valid), or a negative PAPER_STEP_ERR_* (x_next = x, info reports
  * no events); paper_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 86bcca1babda4ae76b8f156b8ccbf11b6e8a214aa0d182f379b38067ccde1e12; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 d96514d8d474b37ac66c28fc9dfd3cd6d8d94595cc901a62531861b038de814d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_STEP_H
 #define SELFIMPACT_PAPER_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_STEP_MAX_EVENTS 8
 #define PAPER_STEP_SUBSTEPS 1
 #define PAPER_STEP_VERSION "0.1.0"
-#define PAPER_STEP_INPUT_HASH "86bcca1babda4ae76b8f156b8ccbf11b6e8a214aa0d182f379b38067ccde1e12"
+#define PAPER_STEP_INPUT_HASH "d96514d8d474b37ac66c28fc9dfd3cd6d8d94595cc901a62531861b038de814d"
 
 /* valid ranges (outside them: PAPER_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_STEP_H_MAX 0.01                  /* [s] */

@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 a23801b9e10ae6d2ef2548c9d31e88cb7fa7038cb097ff1ab6596b8a8144c91a; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 58c05a38b3a7a92d8ad32b00d64e14758f37ca1403127af695091bead622cb5a; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
