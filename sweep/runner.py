@@ -278,7 +278,7 @@ def _refine(spec: Spec, points: list[Point], job: _Job, options: refine.Refine, 
     job.outcome.located = refine.changes(refine.rows(out), options)
 
 
-def _continued_start(spec: Spec, row: dict | None, nx: int) -> tuple[float, ...] | None:
+def _continued_start(row: dict | None, nx: int) -> tuple[float, ...] | None:
     """The start a continued run takes from its predecessor's row: the predecessor's end state when it ran to its
     horizon without an error, else None (the line starts again from the spec's start)."""
     if row is None or row.get("error") is not None:
@@ -305,7 +305,7 @@ def _continue(spec: Spec, points: list[Point], identities: list[dict], job: _Job
             raise SpecError("continuation: runs wait on predecessors that are not in the plan")
         todo = []
         for p, ident in ready:
-            start = _continued_start(spec, done.get(p.previous), nx) if p.previous is not None else None
+            start = _continued_start(done.get(p.previous), nx) if p.previous is not None else None
             if start is not None:
                 p = replace(p, x0=start)
                 ident = {**ident, **dict(zip(dataset.starts0(nx // 2), start)), "continued_from": p.previous,
@@ -329,9 +329,9 @@ class _Job:
         self.stream, self.flush_seconds, self.on_row, self.digest = stream, flush_seconds, on_row, digest
         self.rows: dict[str, dict] = {}
 
-    def _submit(self, p: Point, key: str, attempt: int, start_inside: bool = False):
-        return self.client.submit(task.run_point, _task(self.spec, p, self.digest, start_inside),
-                                  key=f"sweep-{key}-a{attempt}", pure=False)
+    def _submit(self, p: Point, ident: dict, attempt: int):
+        return self.client.submit(task.run_point, _task(self.spec, p, self.digest, ident["start_inside"]),
+                                  key=f"sweep-{ident['key']}-a{attempt}", pure=False)
 
     def execute(self, todo: list[tuple[Point, dict]], progress: Progress | None = None, offset=(0, 0),
                 last: bool = True) -> tuple[int, int]:
@@ -344,7 +344,7 @@ class _Job:
         by_future, attempts = {}, {}
         done, failed = offset
         for p, ident in todo:
-            by_future[self._submit(p, ident["key"], 1, ident["start_inside"])] = (p, ident)
+            by_future[self._submit(p, ident, 1)] = (p, ident)
             attempts[ident["key"]] = 1
         if not todo:
             return done, failed
@@ -360,7 +360,7 @@ class _Job:
                     n = attempts[ident["key"]]
                     if n < MAX_ATTEMPTS and not isinstance(exc, (OSError, TimeoutError)):
                         attempts[ident["key"]] = n + 1
-                        new = self._submit(p, ident["key"], n + 1, ident["start_inside"])
+                        new = self._submit(p, ident, n + 1)
                         by_future[new] = (p, ident)
                         queue.add(new)
                         outcome.resubmitted += 1

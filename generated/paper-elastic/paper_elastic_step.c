@@ -527,7 +527,8 @@ static void note(const ctx_t *c, int kind, real t, const real before[NX], const 
 
 /* an impact at xe (time t of the call) over the touching set A, d evaluated at xe: Newton's law in stages
  * (plastic at the cap), then the touching stoppers at rest that the motion presses lock (their rates removed).
- * Records an impact per stopper that took an impulse; returns the locked set after it, d at the final xe. */
+ * Records an impact per stopper that took an impulse (a graze when none did); returns the locked set after it, d
+ * at the final xe. */
 static unsigned hit(const ctx_t *c, paper_elastic_step_info *info, real xe[NX], dyn_t *d, unsigned A, int plastic,
                     real t)
 {
@@ -554,6 +555,7 @@ static unsigned hit(const ctx_t *c, paper_elastic_step_info *info, real xe[NX], 
         NOTE_IMPULSE(c, (S & (1u << i)) ? PAPER_ELASTIC_STEP_EVENT_IMPACT_STICK : PAPER_ELASTIC_STEP_EVENT_IMPACT, t, before,
                      xe, vb[i], rate[i], i, S, P[i]);
     }
+    if (!took) info->grazes += 1;   /* an event without an impulse: it counts towards MAX_EVENTS all the same */
     if (!took && S) {
         for (i = 0; i < NC && !(S & (1u << i)); ++i) {}
         NOTE(c, PAPER_ELASTIC_STEP_EVENT_STICK, t, before, xe, 0.0, rate[i], i, S);
@@ -663,9 +665,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
             else if (fabs(rate[i]) <= c->rest) rest |= 1u << i;
         }
         if (closing) {   /* on a stopper and closing: the impact is now */
-            const int recorded = info->impacts;
             S = hit(c, info, xa, &da, touching, NMAX <= 1, 0.0);
-            if (info->impacts == recorded) info->grazes += 1;
             ++events;
         } else if ((S = pressed(&da, rest)) != 0) {
             KEEP(x0, xa);
@@ -748,11 +748,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
             gaps_of(c, xe, delta, rate);
             for (i = 0; i < NC; ++i) if (delta[i] >= -c->tol) A |= 1u << i;
             t += best * tau;
-            {
-                const int recorded = info->impacts;
-                S = hit(c, info, xe, &da, A, events + 1 >= NMAX, t);
-                if (info->impacts == recorded) info->grazes += 1;
-            }
+            S = hit(c, info, xe, &da, A, events + 1 >= NMAX, t);
             for (i = 0; i < NX; ++i) xa[i] = xe[i];
             if (++events >= NMAX) {
                 info->capped = 1;

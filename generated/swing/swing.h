@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 58c05a38b3a7a92d8ad32b00d64e14758f37ca1403127af695091bead622cb5a; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 20740242dbca6f5af9ebb0e702499a77d56cc60b2238436edab670b7324367de; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H
