@@ -29,7 +29,7 @@ import numpy as np
 
 from .contact import Contact
 from .integrate import Integrator, SolverFailure
-from .mechanics import lock_impulse, locked_acceleration
+from .mechanics import lock_impulse, locked_acceleration, rk4
 from .result import Impact
 
 STEPS_PER_DURATION = 50      # RK4 steps per nominal duration: h omega0 ~ pi / 50, ~5e-7 relative (vs 200 steps)
@@ -57,14 +57,6 @@ VOUCH_SAMPLES = 32           # outputs of the integrator pass that vouches for a
 VOUCH_ANGLE, VOUCH_RATE = 100.0, 1e-4
 END_NEWTON = 3               # Newton iterations on the end's RK4 step (from an O(h^4) Hermite guess)
 BLOWN = 1e6                  # a free flight beyond this [rad, rad/s] met another, stiff, contact (refined)
-
-
-def _rk4(f: ca.Function, X: ca.SX, h: ca.SX) -> ca.SX:
-    k1 = f(X)
-    k2 = f(X + h / 2 * k1)
-    k3 = f(X + h / 2 * k2)
-    k4 = f(X + h * k3)
-    return X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 class Bracket:
@@ -405,7 +397,7 @@ def _build(integ: Integrator, contact: Contact, energy, momentum) -> dict:
     free = ca.Function("free", [x], [ca.vertcat(x[nq:], ca.solve(mass, forcing))])
     gap, law = contact.gap_sx(x), contact.force_sx(x, ode)
     # free flight: one step (with the gap and torque where it lands), and steps to accumulate (with the gap)
-    fstep = _rk4(free, x, h)
+    fstep = rk4(free, x, h)
     fs = {"_free_step": ca.Function("free_step", [x, h], [fstep, ca.vertcat(contact.gap_sx(fstep),
                                                                              contact.torque_sx(fstep))]),
           "_free_steps": ca.Function("free_steps", [x, h], [fstep, contact.gap_sx(fstep)]),
@@ -413,7 +405,7 @@ def _build(integ: Integrator, contact: Contact, energy, momentum) -> dict:
     # the contact: RK4 on (x, P), P = int T dt, with the gap, the law and its rate after each step
     X = ca.SX.sym("X", nx + 1)
     full = ca.Function("full", [X], [ca.vertcat(m.function("ode")(X[:nx], *uargs, p), contact.torque_sx(X[:nx]))])
-    step = _rk4(full, X, h)
+    step = rk4(full, X, h)
     probe = ca.Function("probe", [x], [ca.vertcat(gap[0], law[0], law[1])])
     fs["_contact_steps"] = ca.Function("contact_steps", [X, h], [step, probe(step[:nx])])
     # the end: Newton on the law's zero along one exact step of length s from a sample before it; with the gap
@@ -421,9 +413,9 @@ def _build(integ: Integrator, contact: Contact, energy, momentum) -> dict:
     s, Xk = ca.SX.sym("s"), ca.SX.sym("Xk", nx + 1)
     si = s
     for _ in range(END_NEWTON):
-        pl = probe(_rk4(full, Xk, si)[:nx])
+        pl = probe(rk4(full, Xk, si)[:nx])
         si = si - pl[1] / pl[2]
-    end = ca.Function("end", [Xk, s], [si, _rk4(full, Xk, si)])
+    end = ca.Function("end", [Xk, s], [si, rk4(full, Xk, si)])
     xa, xb = ca.SX.sym("xa", nx), ca.SX.sym("xb", nx)
     extra = []
     for f in (energy, momentum):
@@ -446,7 +438,7 @@ def _build_lock(x, X, h, mass, forcing, contact: Contact) -> dict:
     lock_rhs = ca.Function("lock_rhs", [x], [ca.vertcat(x[nq:], a_lock, stick_torque)])
     locked = ca.Function("locked", [X], [lock_rhs(X[:nx])])
     plastic = lock_impulse([e], [minv_e], [gap[1]])
-    return {"_locked_steps": ca.Function("locked_steps", [X, h], [_rk4(locked, X, h)]),
+    return {"_locked_steps": ca.Function("locked_steps", [X, h], [rk4(locked, X, h)]),
             "_lock": ca.Function("lock", [x], [ca.vertcat(x[:nq], x[nq:] - plastic * minv_e), plastic])}
 
 

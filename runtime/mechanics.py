@@ -114,6 +114,15 @@ def solve_lcp(W: np.ndarray, q: np.ndarray) -> np.ndarray:
     return lcp_enumerate(W, q) if len(q) <= ENUMERATION_MAX else lcp_lemke(W, q)
 
 
+def rk4(f: ca.Function, X, h):
+    """One classical Runge-Kutta step of x' = f(x) from X over h (CasADi expressions)."""
+    k1 = f(X)
+    k2 = f(X + h / 2 * k1)
+    k3 = f(X + h / 2 * k2)
+    k4 = f(X + h * k3)
+    return X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
 def locked_acceleration(a_free, E, minv_E, bias) -> tuple:
     """Accelerations and contact torques with the contacts of columns E (their M^-1 e in ``minv_E``, their gaps'
     curvature terms dE^T/dt v in ``bias``) locked: M a = f - E lambda, E^T a + bias = 0, so
@@ -306,6 +315,18 @@ class Mechanics:
     def momentum(self, x: np.ndarray) -> float:
         """Angular momentum about the hip [kg m^2/s] (NaN where the scene does not emit it)."""
         return float(self._momentum(x)) if self._momentum is not None else float("nan")
+
+    def ahead(self, x: np.ndarray, h: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Free flight from x by n RK4 steps of h [s], every contact open: the gaps [rad] and their rates [rad/s]
+        after each step, (n, m) each. A look-ahead for where the next impact falls (cached per (h, n))."""
+        def build():
+            X = self._x
+            xn = rk4(self.free_rhs, X, h)
+            gaps = ca.Function("gaps", [X], [ca.vertcat(self._gap, self._rate)])
+            return ca.Function("ahead_step", [X], [xn, gaps(xn)]).mapaccum("ahead", n)
+        out = np.array(cached(self._sets, ("ahead", h, n), build)(x)[1])
+        m = len(self.contacts)
+        return out[:m].T, out[m:].T
 
     # -- a locked set as Functions -----------------------------------------------------------------------
 

@@ -70,8 +70,10 @@ class RigidSimulator:
         return cached(self._integrators, S, lambda: Integrator(self.plant.model, self.plant.params, self.options,
                                                                rhs=self.mech.locked(S).rhs))
 
-    def run(self, x0, t_end: float, t0: float = 0.0, progress=None, until_separation: bool = False) -> SimResult:
-        """Integrate to t_end (or, with ``until_separation``, until every contact locked is released). Phases are
+    def run(self, x0, t_end: float, t0: float = 0.0, progress=None, until_separation: bool = False,
+            clear: float | None = None) -> SimResult:
+        """Integrate to t_end (or, with ``until_separation``, until every contact locked is released; with
+        ``clear`` too, in free flight, until the first sample where every gap is below -clear [rad]). Phases are
         'free' and 'stick' (``Phase.locked`` names the locked contacts); raises IntegrationError carrying the
         partial result."""
         x, S = self._start(np.asarray(x0, dtype=float))
@@ -96,6 +98,11 @@ class RigidSimulator:
             except SolverFailure as exc:
                 rec.fail(t, x, t + span, exc.at(t))
             hit = events.first_event(locked, x, xf, span / n)
+            if until_separation and clear is not None and not S:
+                away = self._clear(xf[:hit[0]] if hit is not None else xf, clear)
+                if away is not None:
+                    rec.take_samples(grid[:away + 1], xf[:away + 1], st)
+                    break
             if hit is None:
                 rec.take_samples(grid, xf, st)
                 rec.tick(progress)
@@ -129,6 +136,14 @@ class RigidSimulator:
                 break
             rec.tick(progress)
         return rec.result()
+
+    def _clear(self, xs: np.ndarray, clear: float) -> int | None:
+        """The first of the samples xs where every gap is below -clear, or None."""
+        if not len(xs):
+            return None
+        gaps = np.column_stack([c.gaps(xs)[:, 0] for c in self.plant.contacts])
+        away = np.nonzero(np.all(gaps < -clear, axis=1))[0]
+        return int(away[0]) if len(away) else None
 
     # -- events ------------------------------------------------------------------------------------------
 

@@ -13,20 +13,34 @@ model resumes from that state (the locked contacts on their stoppers, at rest re
 Bookkeeping at the switch into sticking: the remaining relative speeds are removed by a plastic impulse along
 M^-1 E (angular momentum unchanged; kinetic energy below I delta'^2 / 2 per contact lost, delta' below
 ``LOCK_SPEED``), the penetrations are set to zero (their elastic energy k delta^2 / 2 lost). Both are reported per
-switch; nothing is gained anywhere. A chatter cascade the compliant integrator cannot afford is handed to the
-rigid mode (the registry's, with the caller's solver) until every contact it locked is released.
+switch; nothing is gained anywhere.
+
+Chatter cascades are handed to the rigid mode (the registry's, with the caller's solver) until every contact it
+locked is released, or, having locked none, every contact is CASCADE_GAP clear. Each compliant call is planned by a look-ahead of the free flight (RK4,
+every contact open) that finds the next impact: the call ends an output interval after it, or sooner, so that a
+cascade after it cannot reach its slow end inside the call; an impact that will close slower than its contact's
+handover speed, min(BAND_SPEED, 10 omega0 / r), is the rigid mode's, from the last sample before it. Below that
+speed the switch smears the impact (NUMERICS trap 3) and CVODES crawls through the ones after it (measured on the
+paper's knee at chi = 0.6 over 20 s: 26 cascades, 6.4 s CPU when each was found by the integrator's failure, 2.0 s
+handed over before their slow impacts, the energy at 20 s unchanged to 1e-9 J). A cascade the look-ahead misses
+is still handed over when the compliant integrator cannot afford it (``CASCADE_BUDGET``; ``_recover``).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .. import events
+from ..bracket import cubic_root
+from ..checks import BAND_SPEED, SHARP_WARN
 from ..errors import SettingError
 from ..integrate import Integrator, SolverFailure, SolverOptions, next_chunk, uniform
 from ..plant import Plant
 from ..result import STAT_KEYS, Failure, IntegrationError, ModeSwitch, Phase, Recorder, SimResult, Stretch
 from .base import register, select
+from .rigid import TOUCH
 
 LOCK_SPEED = 1e-3   # rad/s; measured: the loss I v^2/2 at the switch is then < 4e-11 J
 CASCADE_BUDGET = 5_000    # compliant steps per output interval before a chatter cascade is handed over
@@ -34,6 +48,18 @@ CASCADE_BUDGET = 5_000    # compliant steps per output interval before a chatter
 # chi = 0.2..0.6 over 20 s: |delta| <= 1.1e-5 rad, |delta'| <= 0.058 rad/s at the last good sample
 CASCADE_GAP = 1e-3        # rad
 CASCADE_SPEED = 0.5       # rad/s
+#: a cascade is handed over before its next impact would close slower than HANDOVER_SHARPNESS omega0 / r (the
+#: switch's own speed, NUMERICS trap 3; ``checks.SHARP_WARN``), and never above ``checks.BAND_SPEED``
+HANDOVER_SHARPNESS = SHARP_WARN
+#: s: the step of the free-flight look-ahead that finds the next impact (RK4; omega h ~ 0.02 on the paper's swing)
+AHEAD_STEP = 2e-3
+#: the look-ahead's largest gap acceleration times this bounds a cascade's
+AHEAD_MARGIN = 2.0
+#: a contact's impacts are instants when they last less than this part of an output interval (k = 1e12 on the
+#: paper's knee: 2.4e-8 s, 2.4e-5 of 1 ms)
+INSTANT = 1e-3
+#: rad: a contact lying on its stopper has left it once its look-ahead gap is below -LEFT
+LEFT = 1e-9
 
 
 @register("sticking", ("cvodes", "idas"))
@@ -101,7 +127,14 @@ class StickingSimulator:
         S: tuple[int, ...] = ()
         while rec.t < t_end - 1e-12 * max(1.0, abs(t_end)):
             t, x = rec.t, rec.x
-            grid = next_chunk(t, t0, t_end, o.dt_out, o.chunk)
+            chunk = o.chunk
+            if not S:
+                slow, chunk = self._plan(x)
+                if slow is not None:
+                    self._cascade(rec, t_end, slow[1], slow[0])
+                    rec.tick(progress)
+                    continue
+            grid = next_chunk(t, t0, t_end, o.dt_out, chunk)
             span, n = uniform(t, grid)
             integ = self.compliant if not S else self.rigid.integrator(S)
             try:
@@ -182,21 +215,87 @@ class StickingSimulator:
         rec.fail(failure.t, failure.x, failure.t_next, failure.reason + " -- not a chatter cascade (no stopper is "
                  "slow at its limit), so not handed to the rigid mode" + self.compliant.hint(failure))
 
+    def _plan(self, x: np.ndarray) -> tuple[tuple[int, str] | None, float]:
+        """The next compliant call from x: (handover, seconds). A look-ahead of the free flight (RK4 at
+        AHEAD_STEP, every contact open) finds the next impact; the call ends an output interval after it, so that
+        each impact of a chatter cascade starts a call of its own. An impact that will close slower than its
+        contact's handover speed is the rigid mode's: the call ends on the last sample before it, and from that
+        sample (contact, reason) hands the cascade over (the compliant model would resolve it with a smeared
+        switch, and CVODES crawl through the slower ones after it). Inside a contact: one output interval."""
+        o = self.options
+        gap, rate = self.mech.at(x)[:2]
+        if np.any(gap > 0):
+            return None, o.dt_out
+        n = max(1, math.ceil(o.chunk / AHEAD_STEP))
+        G, R = self.mech.ahead(x, AHEAD_STEP, n)
+        G, R = np.vstack([gap, G]), np.vstack([rate, R])
+        # a contact lying on its stopper (at the start, just released) brings no impact until it has left it: the
+        # sticking switch takes it at the samples while it stays
+        for j in np.nonzero((np.abs(gap) <= TOUCH) & (np.abs(rate) < self.lock_speed))[0]:
+            left = np.nonzero(G[:, j] < -LEFT)[0]
+            G[:left[0] if len(left) else len(G), j] = -np.inf
+        rows = np.nonzero(np.any(G[1:] > 0, axis=1))[0]
+        if not len(rows):
+            return None, o.chunk
+        i = int(rows[0])        # the crossing lies in step i (from row i to row i + 1)
+        best = None
+        for j in np.nonzero(G[i + 1] > 0)[0]:
+            ta, tb = i * AHEAD_STEP, (i + 1) * AHEAD_STEP
+            s = cubic_root(ta, tb, G[i, j], G[i + 1, j], R[i, j], R[i + 1, j])
+            v = float(np.interp(s, (ta, tb), (R[i, j], R[i + 1, j])))    # the closing speed there
+            if best is None or s < best[0]:
+                best = (s, v, int(j))
+        s, v, j = best
+        limit = self._handover_speed(j, x) if self._instant(j, x) else 0.0
+        if v >= limit:
+            # a chatter cascade after it (impacts chi times slower each, the gap pressed in at most at d) closes
+            # below the handover speed no sooner than T = 2 chi (v - limit) / (d (1 - chi)) after it; d: twice the
+            # largest gap acceleration along the look-ahead. The call ends before that, at least an interval after
+            # the impact, so that no call runs into the slow end of a cascade
+            d = AHEAD_MARGIN * float(np.max(np.abs(np.diff(R[:, j])))) / AHEAD_STEP
+            chi = self.contacts[j].restitution(x)
+            reach = 2 * chi * (v - limit) / (d * (1 - chi)) if d > 0 and 0 <= chi < 1 else 0.0
+            lo = math.floor(s / o.dt_out) + 1       # output intervals: the call must take the impact in
+            hi = max(lo, math.floor(min(o.chunk, s + (reach if math.isfinite(reach) else 0.0)) / o.dt_out))
+            return None, _calls(lo, hi) * o.dt_out
+        if s >= o.dt_out:
+            return None, math.floor(s / o.dt_out) * o.dt_out
+        c = self.contacts[j]
+        return (j, f"a chatter cascade: the {c.name} stopper, {-gap[j]:.3g} rad open, will close at {v:.3g} rad/s "
+                f"in {s:.3g} s, below its handover speed {limit:.3g} rad/s (min({BAND_SPEED:g}, "
+                f"{HANDOVER_SHARPNESS:g} omega0 / r))"), o.dt_out
+
+    def _instant(self, j: int, x: np.ndarray) -> bool:
+        """Contact j's impacts are instants on the run's time scale (eq 18's duration below INSTANT of an output
+        interval): only then is the rigid mode the compliant model's limit, and a cascade handed over before it
+        fails (a soft contact's cascade is the compliant model's own)."""
+        duration = self.contacts[j].duration(x)
+        return bool(math.isfinite(duration) and duration < INSTANT * self.options.dt_out)
+
+    def _handover_speed(self, j: int, x: np.ndarray) -> float:
+        """Contact j's handover speed [rad/s]: min(BAND_SPEED, HANDOVER_SHARPNESS omega0 / r), where the switch
+        resolves an impact (r v / omega0 >= SHARP_WARN, NUMERICS trap 3)."""
+        c = self.contacts[j]
+        speed = HANDOVER_SHARPNESS * c.omega0(x) / c.r if c.r > 0 else np.inf
+        return float(min(BAND_SPEED, speed)) if np.isfinite(speed) else BAND_SPEED
+
     def _cascading(self, x: np.ndarray) -> int | None:
         """The contact slow at its stopper (a chatter cascade), or None."""
         gap, rate = self.mech.at(x)[:2]
         near = np.nonzero((np.abs(gap) < CASCADE_GAP) & (np.abs(rate) < CASCADE_SPEED))[0]
         return int(near[np.argmin(np.abs(gap[near]))]) if len(near) else None
 
-    def _cascade(self, rec: Recorder, t_end: float, reason: str) -> None:
-        """Hand a chatter cascade to the rigid mode until the contacts it locks are released."""
+    def _cascade(self, rec: Recorder, t_end: float, reason: str, j: int | None = None) -> None:
+        """Hand a chatter cascade (of contact j, else the one ``_cascading`` names) to the rigid mode until the
+        contacts it locks are released, or, having locked none, every contact is CASCADE_GAP clear of its
+        stopper."""
         t, x = rec.t, rec.x
-        j = self._cascading(x)
+        j = self._cascading(x) if j is None else j
         gap, rate = self.mech.at(x)[:2]
         e0 = self.mech.energy(x)
         start = self._finish_contacts(x, gap, rate)
         try:
-            sub = self.rigid.run(start, t_end, t0=t, until_separation=True)
+            sub = self.rigid.run(start, t_end, t0=t, until_separation=True, clear=CASCADE_GAP)
         except SettingError as exc:     # a start the rigid mode refuses: the cascade cannot be handed over
             rec.fail(t, x, t_end, f"the chatter cascade from t = {t:.9g} s could not be handed to the rigid mode: "
                      f"{exc}")
@@ -254,3 +353,14 @@ class StickingSimulator:
                                            contact=self.contacts[j].name))
         rec.switch_mode("stick", locked, locked=tuple(self.contacts[j].name for j in S))
         rec.stats["stick_phases"] += 1
+
+
+#: call lengths [output intervals] the planned calls prefer: about 19 % apart, so few distinct integrators are
+#: built (one per length, ~0.7 ms each)
+LENGTHS = tuple(sorted({round(2 ** (k / 4)) for k in range(48)}))
+
+
+def _calls(lo: int, hi: int) -> int:
+    """The longest preferred call length in [lo, hi] output intervals, else lo."""
+    fits = [n for n in LENGTHS if lo <= n <= hi]
+    return fits[-1] if fits else lo

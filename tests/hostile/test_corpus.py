@@ -212,7 +212,7 @@ def test_two_concurrent_runs_on_one_output_leave_one_runs_pair(tmp_path):
 def test_a_signal_stops_the_run_and_saves_it_marked_interrupted(sig, code, tmp_path):
     out = tmp_path / "r.npz"
     p = subprocess.Popen([sys.executable, "-m", "selfimpact.cli", "simulate", "paper", "--set", "chi=0.4",
-                          "--t-end", "60", "--no-progress", "--out", str(out)],
+                          "--t-end", "600", "--no-progress", "--out", str(out)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(5.0)          # past start-up (imports, model load) and into the integration
     p.send_signal(sig)
@@ -223,7 +223,7 @@ def test_a_signal_stops_the_run_and_saves_it_marked_interrupted(sig, code, tmp_p
     assert "Traceback" not in err and "interrupted" in err
     assert stopped < 10       # generous on a loaded machine; measured well under a second alone
     meta = json.loads((tmp_path / "r.json").read_text())
-    assert meta["status"] == "interrupted" and meta["t_reached"] < 60
+    assert meta["status"] == "interrupted" and meta["t_reached"] < 600
     assert sorted(q.name for q in tmp_path.iterdir()) == ["r.json", "r.npz"]   # no temp files
 
 

@@ -91,16 +91,23 @@ def test_the_contact_steps_are_converged(bare_03, monkeypatch):
             assert a.chi == pytest.approx(b.chi, abs=1e-4)
 
 
-def test_a_cascade_into_sticking_is_measured_from_the_samples(bare_03):
-    # chi = 0.3: the first two cycles' cascades end pressed against the stopper (force at the window's last
-    # sample, where the run enters sticking). Their chains (impacts, then a contact that settles) are
-    # vouched for by one plain pass of the integrator and bracketed; nothing is refined (pinned, measured)
-    found, finder = _measure(bare_03)
+@pytest.fixture(scope="module")
+def bare_001(paper):
+    run = simulate(paper, {"chi": 0.01}, t_end=1.2, impacts=False)
+    run.model = paper
+    return run
+
+
+def test_a_cascade_into_sticking_is_measured_from_the_samples(bare_001):
+    # chi = 0.01: the first two cycles' cascades end pressed against the stopper within one output interval (force
+    # at the window's last sample, where the run enters sticking; a slower cascade is handed to the rigid mode
+    # before it gets there). Their chains (impacts, then a contact that settles) are vouched for by one plain pass
+    # of the integrator and bracketed; nothing is refined (pinned, measured)
+    assert len(bare_001.stick_switches) == 2 and not bare_001.handovers
+    found, finder = _measure(bare_001)
     b = finder._brackets[0]
-    # one window is flagged inside the second sticking phase (the impulse grows there): it starts in contact,
-    # is refined, and holds no impact (pinned, measured)
-    assert b.rejected == {"force at the first sample": 1}
-    assert finder.counts == {"bracketed": 24, "refined": 0}
+    assert b.rejected == {}
+    assert finder.counts == {"bracketed": 4, "refined": 0}
     assert len(b.landing) == 2
     times = [im.t for im in found]
     assert times == sorted(times)

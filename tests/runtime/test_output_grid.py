@@ -24,7 +24,7 @@ def test_a_coarse_output_grid_measures_what_the_default_one_does(paper, mode):
     coarse = simulate(paper, {"chi": 0.4}, t_end=3.0, mode=mode, options=SolverOptions(dt_out=0.25))
     assert coarse.dt_measure == fine.dt_measure == 1e-3
     # the same measuring grid: the same impacts, to the bit
-    assert len(fine.impacts) > 50
+    assert len(fine.impacts) > 40       # measured: 44 (the rigid mode's cascades end at the lock speed)
     assert [im.as_dict() for im in coarse.impacts] == [im.as_dict() for im in fine.impacts]
     assert coarse.verdict.as_dict() == fine.verdict.as_dict()
     # every output time of the coarse run, exactly t0 + i dt_out, holds the fine run's state there

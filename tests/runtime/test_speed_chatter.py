@@ -1,6 +1,7 @@
-"""A chatter cascade the compliant integrator cannot afford is handed to the rigid mode from where the failed call
-got to (SUNDIALS' own words), without replaying the chunk interval by interval; without those words the replay
-still finds it."""
+"""A chatter cascade is handed to the rigid mode before its impacts close below the handover speed, found by the
+free-flight look-ahead with no failed call. Where the look-ahead misses one (here: switched off), the cascade the
+compliant integrator cannot afford is handed over from where the failed call got to (SUNDIALS' own words), without
+replaying the chunk interval by interval; without those words the replay still finds it."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ import numpy as np
 import pytest
 
 from selfimpact.runtime import integrate, simulate
-from selfimpact.runtime.integrate import Integrator
+from selfimpact.runtime.integrate import Integrator, SolverFailure
+from selfimpact.runtime.simulators import sticking
 
 T_END = 1.0
 
@@ -30,7 +32,38 @@ def rigid(paper):
     return simulate(paper, {"chi": 0.6}, t_end=T_END, mode="rigid")
 
 
+def _no_lookahead(monkeypatch):
+    monkeypatch.setattr(sticking.StickingSimulator, "_plan", lambda self, x: (None, self.options.chunk))
+
+
+def test_a_cascade_is_handed_over_before_its_slow_impacts(paper, rigid, monkeypatch):
+    calls = _counting(monkeypatch)
+    failed = []
+    sample = Integrator.sample
+
+    def counted(self, *args, **kwargs):
+        try:
+            return sample(self, *args, **kwargs)
+        except SolverFailure as exc:
+            failed.append(exc)
+            raise
+
+    monkeypatch.setattr(Integrator, "sample", counted)
+    run = simulate(paper, {"chi": 0.6}, t_end=T_END)
+    assert run.ok and len(run.handovers) == 1 and not failed and calls["replay"] == 0
+    (s,) = run.handovers
+    assert s.reason.startswith("a chatter cascade: the knee stopper") and "below its handover speed 0.117" in s.reason
+    # the compliant model measured every impact down to the handover speed 10 omega0 / r = 0.117 rad/s and none
+    # slower (measured: 2.1, 1.24, 0.73, 0.43, 0.26, 0.153 rad/s); the rigid mode took the rest
+    compliant = [im for im in run.impacts if im.duration > 0]
+    assert min(im.v_before for im in compliant) >= 0.117
+    assert all(im.t >= s.t for im in run.impacts if im.duration == 0)
+    # measured |E - E_rigid| at 1 s: 2.4e-9 J
+    assert abs(run.series["energy"][-1] - rigid.series["energy"][-1]) < 2e-6
+
+
 def test_a_cascade_is_handed_over_without_a_replay(paper, rigid, monkeypatch):
+    _no_lookahead(monkeypatch)
     calls = _counting(monkeypatch)
     run = simulate(paper, {"chi": 0.6}, t_end=T_END)
     assert run.ok and len(run.handovers) >= 1
@@ -42,6 +75,7 @@ def test_a_cascade_is_handed_over_without_a_replay(paper, rigid, monkeypatch):
 
 
 def test_without_the_solvers_words_the_replay_finds_the_cascade(paper, rigid, monkeypatch):
+    _no_lookahead(monkeypatch)
     calls = _counting(monkeypatch)
     reason = integrate._reason
     monkeypatch.setattr(integrate, "_reason", lambda exc, printed, span: (reason(exc, "", span)[0], None))
