@@ -49,6 +49,12 @@ CSTEP_RIGID_ONLY = ("solver option solver = 'cstep': allowed only in the rigid m
                     "mode integrates with cvodes | idas")
 
 
+#: the contact impulses' scale as CVODES states [1/(N m s)]: ~1e-4 N m s an impact becomes ~1e-12, below atol
+#: (measured at chi 0.8, 20 s: every interval's impulse within 1e-7 relative of the quadrature's, the states 1.8e-7
+#: apart; at 1e-100 the Newton solve's roundoff on the mixed-scale system made them garbage)
+IMPULSE_SCALE = 1e-8
+
+
 @dataclass(frozen=True)
 class SolverOptions:
     """Integrator settings by name (frozen); ``check()`` says which is out of range.
@@ -295,6 +301,7 @@ class Integrator:
             raise SettingError(f"inputs u = {self.u!r}: allowed {len(model.inputs)} values "
                                f"({', '.join(model.inputs) or 'the scene has no inputs'}) [N m]")
         self.contacts = model.contacts(params) if rhs is None else []
+        self._riding = 0        # impulses carried as scaled states after the NX state components (cvodes)
         self._dae, self._explicit = self._build_dae()
         self._cache: dict[tuple, ca.Function] = {}
         self._maps: dict[tuple, ca.Function] = {}
@@ -323,12 +330,21 @@ class Integrator:
             res = m.function("dae_res")(x, xdot, *uargs, p)
             dae = {"x": x, "z": a, "p": span, "ode": span * xdot, "alg": res[nq:]}
         if self.contacts:
-            dae["quad"] = span * ca.vertcat(*[c.torque_sx(x) for c in self.contacts])
+            torques = span * ca.vertcat(*[c.torque_sx(x) for c in self.contacts])
+            if self.options.solver == "cvodes":
+                # the impulses ride along as states scaled by IMPULSE_SCALE: a quadrature is a callback and an
+                # error test of its own every step (a third of a run's time), states share the step's Newton
+                # solve; at ~1e-12 they stay below atol and do not steer the step
+                P = ca.SX.sym("P", len(self.contacts))
+                dae = {"x": ca.vertcat(x, P), "p": span, "ode": ca.vertcat(dae["ode"], IMPULSE_SCALE * torques)}
+                self._riding = len(self.contacts)
+            else:
+                dae["quad"] = torques
         return dae, ca.Function("explicit", [x], [explicit])
 
     @property
     def has_impulse(self) -> bool:
-        return "quad" in self._dae
+        return "quad" in self._dae or self._riding > 0
 
     def xdot(self, x: np.ndarray) -> np.ndarray:
         """f(x) at the samples x, shape (n, NX) -> (n, NX)."""
@@ -351,7 +367,7 @@ class Integrator:
         Raises SolverFailure with the solver's reason.
         """
         F = self._function(n, x0, span)
-        args = {"x0": x0, "p": span}
+        args = {"x0": np.concatenate([x0, np.zeros(self._riding)]) if self._riding else x0, "p": span}
         if "z" in self._dae:
             args["z0"] = self.xdot(x0)[0, self.model.nq:]
         with _Stderr() as err:
@@ -365,7 +381,10 @@ class Integrator:
             raise SolverFailure(text, offset)
         stats = F.stats()
         xf = np.array(out["xf"]).T
-        qf = np.array(out["qf"]).T if self.has_impulse else None
+        if self._riding:
+            xf, qf = xf[:, :self.model.nx], xf[:, self.model.nx:] / IMPULSE_SCALE
+        else:
+            qf = np.array(out["qf"]).T if self.has_impulse else None
         return xf, qf, {k: int(stats.get(k, 0)) for k in STAT_KEYS}
 
     def run(self, x0, t_end: float, t0: float = 0.0, progress=None) -> SimResult:

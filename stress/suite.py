@@ -192,6 +192,14 @@ def _float32(case: Case, model: Model) -> Outcome:
         x_before = integ.sample(run.trajectory.x[k], lead, 1)[0][-1]
         xs, _, _ = integ.sample(x_before, 3 * im.duration, 600)
         states += list(xs)                  # through the contact, 200 samples per impact duration
+        # and across the switch itself, whose width 1/r no sample of the contact needs to land in: the onset's
+        # state moved along e / |e|^2 to gaps of -5/r .. 5/r (exact for the knee's gap, linear in q)
+        onset = knee.project(np.asarray(x_before, dtype=float))
+        e = knee.direction(onset)
+        for g in np.linspace(-5.0, 5.0, 41) / case.settings["r"]:
+            y = onset.copy()
+            y[:len(e)] += e * g / float(e @ e)
+            states.append(y)
     worst, worst_near, worst_contact, worst_cut = 0.0, 0.0, 0.0, 0.0
     # the adhesion cut U(T) switches over |T| ~ 1/r N m: a sample that lands inside that instant (the force
     # is ~0 there, so it moves nothing) sees float32 flip the switch; reported, not judged (which sample
