@@ -52,6 +52,8 @@ CASCADE_SPEED = 0.5       # rad/s
 #: a cascade is handed over before its next impact would close slower than HANDOVER_SHARPNESS omega0 / r (the
 #: switch's own speed, NUMERICS trap 3; ``checks.SHARP_WARN``), and never above ``checks.BAND_SPEED``
 HANDOVER_SHARPNESS = SHARP_WARN
+#: a cascade predicted to need more impacts than this from its handover to the lock speed is handed over
+HANDOVER_BOUNCES = 2
 #: s: the step of the free-flight look-ahead that finds the next impact (RK4; omega h ~ 0.02 on the paper's swing)
 AHEAD_STEP = 2e-3
 #: the look-ahead's largest gap acceleration times this bounds a cascade's
@@ -248,14 +250,16 @@ class StickingSimulator:
                 best = (s, v, int(j))
         s, v, j = best
         limit = self._handover_speed(j, x) if self._instant(j, x) else 0.0
-        if v >= limit:
+        chi = self.contacts[j].restitution(x)
+        # a cascade with at most HANDOVER_BOUNCES impacts left before the lock speed ends in the compliant model's
+        # own sticking switch within an interval or two (chi <= ~0.1): cheaper than a handover, and no crawl
+        if v >= limit or _bounces(v, chi, self.lock_speed) <= HANDOVER_BOUNCES:
             # a chatter cascade after it (impacts chi times slower each, the gap pressed in at most at d) closes
             # below the handover speed no sooner than T = 2 chi (v - limit) / (d (1 - chi)) after it; d: twice the
             # largest gap acceleration along the look-ahead. The call ends before that, at least an interval after
             # the impact, so that no call runs into the slow end of a cascade
             d = AHEAD_MARGIN * float(np.max(np.abs(np.diff(R[:, j])))) / AHEAD_STEP
-            chi = self.contacts[j].restitution(x)
-            reach = 2 * chi * (v - limit) / (d * (1 - chi)) if d > 0 and 0 <= chi < 1 else 0.0
+            reach = 2 * chi * max(v - limit, 0.0) / (d * (1 - chi)) if d > 0 and 0 <= chi < 1 else 0.0
             lo = math.floor(s / o.dt_out) + 1       # output intervals: the call must take the impact in
             hi = max(lo, math.floor(min(o.chunk, s + (reach if math.isfinite(reach) else 0.0)) / o.dt_out))
             return None, _calls(lo, hi) * o.dt_out
@@ -359,6 +363,16 @@ class StickingSimulator:
 #: call lengths [output intervals] the planned calls prefer: about 19 % apart, so few distinct integrators are
 #: built (one per length, ~0.7 ms each)
 LENGTHS = tuple(sorted({round(2 ** (k / 4)) for k in range(48)}))
+
+
+def _bounces(v: float, chi: float, lock_speed: float) -> float:
+    """Impacts of a cascade from closing speed v [rad/s], chi times slower each, until one leaves slower than the
+    lock speed: log(v / lock_speed) / log(1 / chi) (0 when plastic; inf when it never ends or chi is unknown)."""
+    if not math.isfinite(chi) or chi >= 1:
+        return math.inf
+    if chi <= 0 or v <= lock_speed:
+        return 0.0
+    return math.log(v / lock_speed) / math.log(1.0 / chi)
 
 
 def _calls(lo: int, hi: int) -> int:

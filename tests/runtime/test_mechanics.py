@@ -212,10 +212,10 @@ def test_the_sticking_mode_locks_a_chain_stopper_where_the_rigid_mode_does(leg3)
     for x, y in zip(a, b):
         assert abs(x.t1 - y.t1) < 1e-3
     assert abs(compliant.series["energy"][-1] - rigid.series["energy"][-1]) < 2e-5
-    # two cascades end in the compliant model's own sticking switch; the slower two are handed to the rigid mode
-    # before their impacts close below the handover speed (pinned, measured)
+    # three cascades end in the compliant model's own sticking switch; the one at 2.555 s, with more bounces left
+    # below the handover speed, is handed to the rigid mode before them (pinned, measured)
     assert [(s.kind, s.contact) for s in compliant.switches] == [("stick", "ankle_plantar")] * 2 + [
-        ("handover", "ankle_plantar")] * 2
+        ("handover", "ankle_plantar"), ("stick", "ankle_plantar")]
 
 
 @pytest.mark.parametrize("rate", [9e-6, -9e-6])
