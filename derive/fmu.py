@@ -385,6 +385,7 @@ def render(api: StepApi, params: list[Param], version: str = "2") -> dict[str, s
     header = api.files[api.header]
     common = {
         "model": model, "scene": api.scene, "guid": guid(api, version), "version": api.version,
+        "mark": "0x" + re.sub(r"[^0-9a-f]", "", guid(api, version))[:8],
         "input_sha256": api.input_sha256, "nx": api.nx, "nu": len(api.inputs), "S": api.scalar,
         "step": {"prefix": api.prefix, "macro": api.macro, "header": api.header},
         "h_max": {"name": "h_max", "default": _num(INTERNAL_STEP)},

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 e5a30a814003de8186de2db5e55164e43493200ed67eb6277658cdd155af7901; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 e2f49b2191fd961fb7ccb29778a0725c53719d2b8e9d1d7802b47730e001eae8; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

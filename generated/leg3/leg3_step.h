@@ -32,7 +32,7 @@
  * LEG3_STEP_PROJECTED (x_next valid), or a negative LEG3_STEP_ERR_* (x_next = x, info reports
  * no events); leg3_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 ce2b48c9896fefcf9bab5fe06daac6271b899bf9f0b6e1dc27d37afcdf5afbd5; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 31c3f46e4770795858236dff482ddae9958b584944522cbadb45f4d4ef00de9b; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_STEP_H
 #define SELFIMPACT_LEG3_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define LEG3_STEP_MAX_EVENTS 8
 #define LEG3_STEP_SUBSTEPS 1
 #define LEG3_STEP_VERSION "0.1.0"
-#define LEG3_STEP_INPUT_HASH "ce2b48c9896fefcf9bab5fe06daac6271b899bf9f0b6e1dc27d37afcdf5afbd5"
+#define LEG3_STEP_INPUT_HASH "31c3f46e4770795858236dff482ddae9958b584944522cbadb45f4d4ef00de9b"
 
 /* valid ranges (outside them: LEG3_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define LEG3_STEP_H_MAX 0.01                  /* [s] */

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 99675a4cfafba14557ef245664b50e7e477385bbcba46f70d67327645ba2174f; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 9b0be1c0fab71813d7099ee1e5de6c9329ca3a5ea78cbc6665191afcccf7d420; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 20740242dbca6f5af9ebb0e702499a77d56cc60b2238436edab670b7324367de; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 37a527f66b81d91b1d6a6ed71cc1f946c7f68a7227fad049ef4e822f2f5b36ad; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

@@ -207,7 +207,7 @@ def test_an_internal_step_beyond_the_steps_limit_is_refused(paper_fmu):
     with pytest.raises(Exception, match="fmi2ExitInitializationMode failed"):
         simulate_fmu(str(paper_fmu), stop_time=0.1, start_values={"h_max": 1.0},
                      logger=lambda env, name, status, category, message: messages.append(message.decode()))
-    assert messages == ["h_max = 1: allowed 0 < h_max <= PAPER_STEP_H_MAX [s]"]
+    assert messages == ["h_max = 1: allowed 0 < h_max <= 0.01 [s]"]     # the header's limit as a number
 
 
 def test_a_step_error_inside_do_step_is_fmi2error_with_its_message(swing_fmu):
