@@ -41,7 +41,7 @@ from ..integrate import Integrator, SolverFailure, SolverOptions, next_chunk, un
 from ..plant import Plant
 from ..result import STAT_KEYS, Failure, IntegrationError, ModeSwitch, Phase, Recorder, SimResult, Stretch
 from .base import register, select
-from .rigid import TOUCH
+from .rigid import RESTING_SPEED, TOUCH
 
 LOCK_SPEED = 1e-3   # rad/s; measured: the loss I v^2/2 at the switch is then < 4e-11 J
 CASCADE_BUDGET = 5_000    # compliant steps per output interval before a chatter cascade is handed over
@@ -82,7 +82,12 @@ class StickingSimulator:
         budget = min(self.options.max_num_steps, CASCADE_BUDGET)
         self.compliant = Integrator(model, params, SolverOptions(**{**self.options.__dict__, "max_num_steps": budget}),
                                     u=plant.u)
-        self.rigid = select("rigid", self.options.solver)(plant, self.options)
+        # the cascades it is handed end as the compliant model's own sticking does: a bounce closing slower than
+        # lock_speed is made plastic (leaving less than chi lock_speed), not followed down its accumulation; the
+        # rigid mode's own RESTING_SPEED is the floor
+        chi = plant.restitutions()
+        resting = max(RESTING_SPEED, float(np.min(chi)) * lock_speed) if len(chi) else RESTING_SPEED
+        self.rigid = select("rigid", self.options.solver)(plant, self.options, resting_speed=resting)
         # the caller's own step budget, for failures that are not chatter cascades (a BDF order cap or a
         # very tight tolerance can need more than CASCADE_BUDGET steps for one ordinary impact)
         self.full = Integrator(model, params, self.options, u=plant.u) if budget < self.options.max_num_steps else None
