@@ -21,6 +21,7 @@ angles reduced to (-pi, pi] (``two_pi_parts``), the gaps the raw ones.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 import sympy as sp
@@ -220,8 +221,21 @@ def _print(spec: model.FunctionSpec, scene: Scene, backend: CBackend) -> dict:
     sig = f"static void step_{spec.name}({', '.join(args + [f'{sc} out[{len(pf.outputs)}]'])})"
     used = spec.used()
     unused = [a.name for a in spec.args if not (set(a.symbols) & used)]
-    return {"signature": sig, "temporaries": pf.temporaries, "outputs": pf.outputs, "unused": unused,
+    temporaries, outputs = pf.temporaries, pf.outputs
+    if backend.single:   # the template's own sin_ / cos_ (trig_ in templates/step.c.jinja)
+        temporaries = tuple((name, _own_trig(text)) for name, text in temporaries)
+        outputs = tuple(_own_trig(text) for text in outputs)
+    return {"signature": sig, "temporaries": temporaries, "outputs": outputs, "unused": unused,
             "operations": pf.operations}
+
+
+#: the float step's trigonometry: every helper takes the reduced angles (or their sums and differences), where
+#: the template's sin_ / cos_ are within about 1 ulp at a small part of the C library's cost on a Cortex-M4F
+_TRIG = re.compile(r"\b(sin|cos)f\(")
+
+
+def _own_trig(text: str) -> str:
+    return _TRIG.sub(lambda m: f"{m[1]}_(", text)
 
 
 def field_name(name: str) -> str:
@@ -350,6 +364,10 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
         "energy_abs": literal(ENERGY_ABS[backend.scalar]), "rounding": literal(ROUNDING[backend.scalar]),
         "two_pi": [literal(v) for v in two_pi_parts(backend.scalar)],
         "inv_two_pi": literal(1.0 / (2.0 * 3.141592653589793)),
+        "own_trig": [name for name in ("sin", "cos") if backend.single and any(
+            f"{name}_(" in text for fn in printed.values() for text in (*fn["outputs"], *(e for _, e in fn["temporaries"])))],
+        "two_over_pi": literal(2.0 / 3.141592653589793),
+        "pi_half": ["1.5703125f", "4.837512969970703125e-4f", "7.54978995489188216e-8f"],
         "bits": 64 if backend.scalar == "double" else 32,
         "exponent_mask": "0x7ff0000000000000u" if backend.scalar == "double" else "0x7f800000u",
         "params": [*chi_fields(scene), "resting_speed", "contact_tolerance",

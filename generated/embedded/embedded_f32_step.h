@@ -32,7 +32,7 @@
  * EMBEDDED_F32_STEP_PROJECTED (x_next valid), or a negative EMBEDDED_F32_STEP_ERR_* (x_next = x, info reports
  * no events); embedded_f32_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: float. Scene input sha256 78f62776a543196c0a7b193327902f0523d3a8edc6a189e6a2e7b17913a34825; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 dcc18090324ae029aa9836959abbcc15d77cf56b1e43bbabd8c576855ddeb90f; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define EMBEDDED_F32_STEP_MAX_EVENTS 8
 #define EMBEDDED_F32_STEP_SUBSTEPS 1
 #define EMBEDDED_F32_STEP_VERSION "0.1.0"
-#define EMBEDDED_F32_STEP_INPUT_HASH "78f62776a543196c0a7b193327902f0523d3a8edc6a189e6a2e7b17913a34825"
+#define EMBEDDED_F32_STEP_INPUT_HASH "dcc18090324ae029aa9836959abbcc15d77cf56b1e43bbabd8c576855ddeb90f"
 
 /* valid ranges (outside them: EMBEDDED_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_F32_STEP_H_MAX 0.01f                  /* [s] */

@@ -96,7 +96,13 @@ static int finite_(real v)
  * model is 2 pi-periodic in each angle, the gaps (linear in the angles) are evaluated on the raw ones */
 static real reduce_angle(real a)
 {
-    const real k = floor(a * 0.15915494309189535 + 0.5);
+    /* k = floor(t) by a conversion (a library floor costs a call per angle): exact for |t| < 2^22; beyond (only
+     * an intermediate state of a blow-up, which the call refuses; or NaN) the angle is left as it is */
+    const real t = a * 0.15915494309189535 + 0.5;
+    real k;
+    if (!(fabs(t) < 4194304.0)) return a;
+    k = (real)(long)t;
+    if (k > t) k -= 1.0;
     return ((a - k * 6.283185243606567) - k * 6.357301884918343e-08) - k * 2.4492935982947064e-16;
 }
 
@@ -340,16 +346,20 @@ static void hermite_cubic(real p0, real m0, real p1, real m1, real k[4])
 }
 
 /* a root of the cubic k in [lo, hi] where sign * k goes from <= 0 (at lo) to > 0 (at hi): Newton steps,
- * bisection whenever Newton leaves the bracket; at most ROOT_ITERATIONS */
+ * bisection whenever Newton leaves the bracket; at most ROOT_ITERATIONS. It stops where |k(s)| is within the
+ * rounding of the cubic's evaluation (4 eps sum |k_i| on [0, 1]): there the sign the bracket is narrowed by is
+ * noise (a graze's double root would otherwise be bisected for every iteration, Newton converging only linearly
+ * there) */
 static real bracketed_root(const real k[4], real lo, real hi, real sign)
 {
+    const real noise = 4.0 * 2.220446049250313e-16 * (fabs(k[0]) + fabs(k[1]) + fabs(k[2]) + fabs(k[3]));
     real s = 0.5 * (lo + hi);
     int it;
     for (it = 0; it < ROOT_ITERATIONS; ++it) {
         const real p = sign * cubic(k, s), dp = sign * cubic_slope(k, s);
         real next;
         if (p > 0.0) hi = s; else lo = s;
-        if (p == 0.0 || hi - lo <= 4.0 * 2.220446049250313e-16 * hi) break;
+        if (fabs(p) <= noise || hi - lo <= 4.0 * 2.220446049250313e-16 * hi) break;
         next = dp != 0.0 ? s - p / dp : lo;
         if (next > lo && next < hi) {
             const real moved = next - s;

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 db0166ba9777a2a2c62f5393da43f81a6a8e5430c5d97885e0a2b2a637f34c52; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 4a5bc122a15d3eff09b13ac87381cc881dcbfe18f9f2d5f6877d4bc199077587; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H

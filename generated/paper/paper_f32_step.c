@@ -13,16 +13,46 @@ typedef char bits_t_is_as_wide_as_real[sizeof(bits_t) == sizeof(real) ? 1 : -1];
 #define NQ 2
 #define NX PAPER_F32_STEP_NX
 
+/* sin and cos of the model functions' arguments (the reduced angles and their sums and differences, within a
+ * few pi): the quadrant by a conversion, the rest r in [-pi/4, pi/4] by pi/2 in three parts (exact products for
+ * the quadrants here), then the minimax polynomials of sin and cos on [-pi/4, pi/4] (Cephes' sinf and cosf; the
+ * cosine's 1 - z/2 with its rounding error recovered). Within about 1 ulp of the value (the C library's sinf /
+ * cosf: about 1/2 ulp), at a small part of their cost, which is what a model evaluation costs on a Cortex-M4F:
+ * those reduce every argument beyond pi/4 by a general (Payne-Hanek-capable) routine. Beyond |x| = 100 rad (only
+ * an intermediate state of a blow-up, which the call refuses; or NaN) the C library's. */
+static real trig_(real x, int cosine)
+{
+    const real t = x * 0.63661975f;
+    long j;
+    real r, z, y;
+    if (!(fabsf(t) < 64.0f)) return cosine ? cosf(x) : sinf(x);
+    j = (long)(t + (t < 0.0f ? -0.5f : 0.5f));
+    r = ((x - (real)j * 1.5703125f) - (real)j * 4.837512969970703125e-4f) - (real)j * 7.54978995489188216e-8f;
+    z = r * r;
+    j += cosine;
+    if (j & 1) {
+        const real hz = 0.5f * z, w = 1.0f - hz;
+        y = w + (((1.0f - w) - hz)
+                 + z * z * ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f));
+    } else {
+        y = r + r * z * ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f);
+    }
+    return (j & 2) ? -y : y;
+}
+
+static real sin_(real x) { return trig_(x, 0); }
+static real cos_(real x) { return trig_(x, 1); }
+
 static void step_dynamics(const float x[4], float out[6])
 {
-    const real w0 = sinf(x[0]);
+    const real w0 = sin_(x[0]);
     const real w1 = x[0] - x[1];
-    const real w2 = sinf(w1);
+    const real w2 = sin_(w1);
     const real w3 = w2*(x[3]*x[3]);
-    const real w4 = cosf(w1);
+    const real w4 = cos_(w1);
     const real w5 = 1.0f/(0.00033333333f - 0.0001875f*(w4*w4));
     const real w6 = 0.375f*w4;
-    const real w7 = w5*(-0.04905f*sinf(x[1]) - w6*(-0.14715f*w0 - 0.0005f*w3) + 0.0005f*w2*(x[2]*x[2]));
+    const real w7 = w5*(-0.04905f*sin_(x[1]) - w6*(-0.14715f*w0 - 0.0005f*w3) + 0.0005f*w2*(x[2]*x[2]));
     const real w8 = 0.375f*w3 + 110.3625f*w0 + w6*w7;
     const real w9 = w5*(1.0f + w6);
     const real w10 = 750.0f + w6*w9;
@@ -42,8 +72,8 @@ static void step_gap(const float x[4], float out[2])
 
 static void step_energy(const float x[4], float out[2])
 {
-    out[0] = 0.00066666666f*(x[2]*x[2]) + 0.00016666666f*(x[3]*x[3]) + 0.0005f*x[2]*x[3]*cosf(x[0] - x[1]);
-    out[1] = -0.14715f*cosf(x[0]) - 0.04905f*cosf(x[1]);
+    out[0] = 0.00066666666f*(x[2]*x[2]) + 0.00016666666f*(x[3]*x[3]) + 0.0005f*x[2]*x[3]*cos_(x[0] - x[1]);
+    out[1] = -0.14715f*cos_(x[0]) - 0.04905f*cos_(x[1]);
 }
 
 static void step_inertia(float out[1])
@@ -91,7 +121,13 @@ static int finite_(real v)
  * model is 2 pi-periodic in each angle, the gaps (linear in the angles) are evaluated on the raw ones */
 static real reduce_angle(real a)
 {
-    const real k = floorf(a * 0.15915494f + 0.5f);
+    /* k = floor(t) by a conversion (a library floor costs a call per angle): exact for |t| < 2^22; beyond (only
+     * an intermediate state of a blow-up, which the call refuses; or NaN) the angle is left as it is */
+    const real t = a * 0.15915494f + 0.5f;
+    real k;
+    if (!(fabsf(t) < 4194304.0f)) return a;
+    k = (real)(long)t;
+    if (k > t) k -= 1.0f;
     return ((a - k * 6.28125f) - k * 0.0019350052f) - k * 3.019916e-07f;
 }
 
@@ -335,16 +371,20 @@ static void hermite_cubic(real p0, real m0, real p1, real m1, real k[4])
 }
 
 /* a root of the cubic k in [lo, hi] where sign * k goes from <= 0 (at lo) to > 0 (at hi): Newton steps,
- * bisection whenever Newton leaves the bracket; at most ROOT_ITERATIONS */
+ * bisection whenever Newton leaves the bracket; at most ROOT_ITERATIONS. It stops where |k(s)| is within the
+ * rounding of the cubic's evaluation (4 eps sum |k_i| on [0, 1]): there the sign the bracket is narrowed by is
+ * noise (a graze's double root would otherwise be bisected for every iteration, Newton converging only linearly
+ * there) */
 static real bracketed_root(const real k[4], real lo, real hi, real sign)
 {
+    const real noise = 4.0f * 1.1920929e-07f * (fabsf(k[0]) + fabsf(k[1]) + fabsf(k[2]) + fabsf(k[3]));
     real s = 0.5f * (lo + hi);
     int it;
     for (it = 0; it < ROOT_ITERATIONS; ++it) {
         const real p = sign * cubic(k, s), dp = sign * cubic_slope(k, s);
         real next;
         if (p > 0.0f) hi = s; else lo = s;
-        if (p == 0.0f || hi - lo <= 4.0f * 1.1920929e-07f * hi) break;
+        if (fabsf(p) <= noise || hi - lo <= 4.0f * 1.1920929e-07f * hi) break;
         next = dp != 0.0f ? s - p / dp : lo;
         if (next > lo && next < hi) {
             const real moved = next - s;

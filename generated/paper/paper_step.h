@@ -31,7 +31,7 @@
  * PAPER_STEP_PROJECTED (x_next valid), or a negative PAPER_STEP_ERR_* (x_next = x, info reports
  * no events); paper_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 db0166ba9777a2a2c62f5393da43f81a6a8e5430c5d97885e0a2b2a637f34c52; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 4a5bc122a15d3eff09b13ac87381cc881dcbfe18f9f2d5f6877d4bc199077587; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_STEP_H
 #define SELFIMPACT_PAPER_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_STEP_MAX_EVENTS 8
 #define PAPER_STEP_SUBSTEPS 1
 #define PAPER_STEP_VERSION "0.1.0"
-#define PAPER_STEP_INPUT_HASH "db0166ba9777a2a2c62f5393da43f81a6a8e5430c5d97885e0a2b2a637f34c52"
+#define PAPER_STEP_INPUT_HASH "4a5bc122a15d3eff09b13ac87381cc881dcbfe18f9f2d5f6877d4bc199077587"
 
 /* valid ranges (outside them: PAPER_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_STEP_H_MAX 0.01                  /* [s] */
