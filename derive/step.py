@@ -214,6 +214,40 @@ def functions(scene: Scene) -> StepFunctions:
     return StepFunctions(dyn, gap, energy, inertia_s, damping, taus, geo, not scene.legacy, n, m, work)
 
 
+def with_angle_trig(spec: model.FunctionSpec, nq: int) -> model.FunctionSpec:
+    """spec with the sines and cosines of the angles as an argument ``sc`` (sin q_1..q_n, then cos q_1..q_n) after
+    x: every sin / cos of an integer combination of the angles (a link's angle difference, a sum along the chain)
+    expanded by the angle-addition identities into products of them. The float step computes each angle's pair
+    once per model evaluation (one shared quadrant reduction, no trigonometry per difference) and keeps them
+    across an impulse, which changes the velocities only. Trigonometry of anything else is left as it is."""
+    x_arg = spec.args[0]
+    q = x_arg.symbols[:nq]
+    sines = tuple(sp.Symbol(f"sin_{v.name}", real=True) for v in q)
+    cosines = tuple(sp.Symbol(f"cos_{v.name}", real=True) for v in q)
+    table = {**{sp.sin(v): sv for v, sv in zip(q, sines, strict=True)},
+             **{sp.cos(v): cv for v, cv in zip(q, cosines, strict=True)}}
+    qs = set(q)
+
+    def on_angles(node) -> bool:
+        if not isinstance(node, (sp.sin, sp.cos)):
+            return False
+        arg = sp.expand(node.args[0])
+        poly = sp.Poly(arg, *q) if arg.free_symbols <= qs else None
+        return (poly is not None and poly.total_degree() == 1 and all(c.is_integer for c in poly.coeffs())
+                and not poly.coeff_monomial(1))
+
+    def expanded(e):
+        e = e.replace(on_angles, lambda node: sp.expand_trig(type(node)(sp.expand(node.args[0]))))
+        return e.xreplace(table)
+
+    sc = model.Argument("sc", sines + cosines, "sin and cos of the (reduced) angles",
+                        tuple(f"sin_{v.name}" for v in q) + tuple(f"cos_{v.name}" for v in q), ("1",) * (2 * nq))
+    return model.FunctionSpec(spec.name, spec.doc, (x_arg, sc, *spec.args[1:]), spec.out_name,
+                              sp.Matrix([expanded(e) for e in spec.out]), spec.out_doc, spec.targets,
+                              tuple((sym, expanded(ex)) for sym, ex in spec.prelude), spec.out_entries,
+                              spec.out_units, spec.shared_from)
+
+
 def _print(spec: model.FunctionSpec, scene: Scene, backend: CBackend) -> dict:
     pf = printers.print_function(spec, "c", scene.name, backend)
     sc = backend.scalar
@@ -334,8 +368,10 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
     names = build_names(prefix)
     literal = (printers._single_literal if backend.single else printers._float_literal)
     fns = fns or functions(scene)
+    # float builds: the hot helpers take each angle's sin and cos (computed once per evaluation by the template)
+    hot = (lambda f: with_angle_trig(f, fns.nq)) if backend.single else (lambda f: f)
     printed = {f.name: _print(f, scene, backend) for f in
-               (fns.dynamics, fns.gap, fns.energy, fns.inertia, fns.damping,
+               (hot(fns.dynamics), fns.gap, hot(fns.energy), fns.inertia, fns.damping,
                 *fns.tau_branches, *((fns.work,) if fns.work is not None else ()))}
     extra = ("c->u, " if scene.inputs else "") + ("c->g, " if fns.geometry else "")
     gextra = "c->g, " if fns.geometry else ""
@@ -364,6 +400,7 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
         "energy_abs": literal(ENERGY_ABS[backend.scalar]), "rounding": literal(ROUNDING[backend.scalar]),
         "two_pi": [literal(v) for v in two_pi_parts(backend.scalar)],
         "inv_two_pi": literal(1.0 / (2.0 * 3.141592653589793)),
+        "angle_trig": backend.single,
         "own_trig": [name for name in ("sin", "cos") if backend.single and any(
             f"{name}_(" in text for fn in printed.values() for text in (*fn["outputs"], *(e for _, e in fn["temporaries"])))],
         "two_over_pi": literal(2.0 / 3.141592653589793),

@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 dcc18090324ae029aa9836959abbcc15d77cf56b1e43bbabd8c576855ddeb90f; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 fde1fa7b8cdda9afb1dda9b077c7caa003f8bc724ab0ec7704849a65dc91262d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H

@@ -13,48 +13,59 @@ typedef char bits_t_is_as_wide_as_real[sizeof(bits_t) == sizeof(real) ? 1 : -1];
 #define NQ 2
 #define NX EMBEDDED_F32_STEP_NX
 
-/* sin and cos of the model functions' arguments (the reduced angles and their sums and differences, within a
- * few pi): the quadrant by a conversion, the rest r in [-pi/4, pi/4] by pi/2 in three parts (exact products for
- * the quadrants here), then the minimax polynomials of sin and cos on [-pi/4, pi/4] (Cephes' sinf and cosf; the
- * cosine's 1 - z/2 with its rounding error recovered). Within about 1 ulp of the value (the C library's sinf /
- * cosf: about 1/2 ulp), at a small part of their cost, which is what a model evaluation costs on a Cortex-M4F:
- * those reduce every argument beyond pi/4 by a general (Payne-Hanek-capable) routine. Beyond |x| = 100 rad (only
- * an intermediate state of a blow-up, which the call refuses; or NaN) the C library's. */
-static real trig_(real x, int cosine)
+/* sin and cos of an angle reduced to about (-pi, pi] (and of the model functions' other arguments, within a few
+ * pi): the quadrant by a conversion, the rest r in [-pi/4, pi/4] by pi/2 in three parts (exact products for the
+ * quadrants here), then the minimax polynomials of sin and cos on [-pi/4, pi/4] (Cephes' sinf and cosf; the
+ * cosine's 1 - z/2 with its rounding error recovered), one reduction for both. Within about 1 ulp of the value
+ * (the C library's sinf / cosf: about 1/2 ulp), at a small part of their cost, which is what a model evaluation
+ * costs on a Cortex-M4F: those reduce every argument beyond pi/4 by a general (Payne-Hanek-capable) routine.
+ * Beyond about 100 rad (only an intermediate state of a blow-up, which the call refuses; or NaN) the C
+ * library's. */
+static void sincos_(real x, real *sn, real *cs)
 {
     const real t = x * 0.63661975f;
     long j;
-    real r, z, y;
-    if (!(fabsf(t) < 64.0f)) return cosine ? cosf(x) : sinf(x);
+    real r, z, ps, pc, hz, w;
+    if (!(fabsf(t) < 64.0f)) {
+        *sn = sinf(x);
+        *cs = cosf(x);
+        return;
+    }
     j = (long)(t + (t < 0.0f ? -0.5f : 0.5f));
     r = ((x - (real)j * 1.5703125f) - (real)j * 4.837512969970703125e-4f) - (real)j * 7.54978995489188216e-8f;
     z = r * r;
-    j += cosine;
-    if (j & 1) {
-        const real hz = 0.5f * z, w = 1.0f - hz;
-        y = w + (((1.0f - w) - hz)
-                 + z * z * ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f));
-    } else {
-        y = r + r * z * ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f);
+    hz = 0.5f * z;
+    w = 1.0f - hz;
+    pc = w + (((1.0f - w) - hz)
+              + z * z * ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f));
+    ps = r + r * z * ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f);
+    switch (j & 3) {
+    case 0: *sn = ps; *cs = pc; break;
+    case 1: *sn = pc; *cs = -ps; break;
+    case 2: *sn = -ps; *cs = -pc; break;
+    default: *sn = -pc; *cs = ps; break;
     }
-    return (j & 2) ? -y : y;
 }
 
-static real sin_(real x) { return trig_(x, 0); }
-static real cos_(real x) { return trig_(x, 1); }
-
-static void step_dynamics(const float x[4], const float u[2], float out[6])
+/* the model functions' argument sc: sin of each (reduced) angle, then cos of each */
+static void angle_trig(const real xr[NX], real sc[2 * NQ])
 {
-    const real w0 = sin_(x[0]);
-    const real w1 = x[0] - x[1];
-    const real w2 = sin_(w1);
-    const real w3 = w2*(x[3]*x[3]);
-    const real w4 = cos_(w1);
+    int i;
+    for (i = 0; i < NQ; ++i) sincos_(xr[i], &sc[i], &sc[NQ + i]);
+}
+
+static void step_dynamics(const float x[4], const float sc[4], const float u[2], float out[6])
+{
+    const real w0 = sc[3]*sc[0] - sc[2]*sc[1];
+    const real w1 = w0*(x[3]*x[3]);
+    const real w2 = sc[2]*sc[3];
+    const real w3 = sc[0]*sc[1];
+    const real w4 = w2 + w3;
     const real w5 = 1.0f/(0.00033333333f - 0.0001875f*(w4*w4));
     const real w6 = 0.375f*w4;
-    const real w7 = w5*(u[1] - 0.04905f*sin_(x[1]) - w6*(u[0] - u[1] - 0.14715f*w0 - 0.0005f*w3) + 0.0005f*w2*(x[2]*x[2]));
-    const real w8 = 0.375f*w3 + 750.0f*u[1] + 110.3625f*w0 - 750.0f*u[0] + w6*w7;
-    const real w9 = w5*(1.0f + w6);
+    const real w7 = w5*(u[1] - 0.04905f*sc[1] - w6*(u[0] - u[1] - 0.14715f*sc[0] - 0.0005f*w1) + 0.0005f*w0*(x[2]*x[2]));
+    const real w8 = 0.375f*w1 + 750.0f*u[1] + 110.3625f*sc[0] - 750.0f*u[0] + w6*w7;
+    const real w9 = w5*(1.0f + 0.375f*w2 + 0.375f*w3);
     const real w10 = 750.0f + w6*w9;
     out[0] = -w8;
     out[1] = w7;
@@ -70,10 +81,10 @@ static void step_gap(const float x[4], float out[2])
     out[1] = x[3] - x[2];
 }
 
-static void step_energy(const float x[4], float out[2])
+static void step_energy(const float x[4], const float sc[4], float out[2])
 {
-    out[0] = 0.00066666666f*(x[2]*x[2]) + 0.00016666666f*(x[3]*x[3]) + 0.0005f*x[2]*x[3]*cos_(x[0] - x[1]);
-    out[1] = -0.14715f*cos_(x[0]) - 0.04905f*cos_(x[1]);
+    out[0] = 0.00066666666f*(x[2]*x[2]) + 0.00016666666f*(x[3]*x[3]) + 0.0005f*x[2]*x[3]*(sc[2]*sc[3] + sc[0]*sc[1]);
+    out[1] = -0.14715f*sc[2] - 0.04905f*sc[3];
 }
 
 static void step_inertia(float out[1])
@@ -165,14 +176,24 @@ typedef struct {
  * the Delassus matrix W = E^T M^-1 E and the gaps' free accelerations demand = E^T a + dE^T/dt v */
 typedef struct {
     real a[NQ], me[NQ][NC], W[NC][NC], demand[NC];
+    real qr[NQ], sc[2 * NQ];   /* the reduced angles it was evaluated at and their sines and cosines */
 } dyn_t;
 
-static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
+/* d at x (the model evaluation; its count in c->evals): the angles reduced and their trigonometry (or, with
+ * same_angles, the angles and trigonometry d was evaluated at: x has d's angles, only its velocities changed) */
+static void evaluate(const ctx_t *c, const real x[NX], dyn_t *d, int same_angles)
 {
     real out[NQ + NQ * NC + NC * NC + NC], xr[NX];
     int i, j;
-    reduced(x, xr);
-    step_dynamics(xr, c->u, out);
+    if (same_angles) {
+        for (i = 0; i < NQ; ++i) xr[i] = d->qr[i];
+        for (i = NQ; i < NX; ++i) xr[i] = x[i];
+    } else {
+        reduced(x, xr);
+        for (i = 0; i < NQ; ++i) d->qr[i] = xr[i];
+        angle_trig(xr, d->sc);
+    }
+    step_dynamics(xr, d->sc, c->u, out);
     (void)c;   /* unused when the scene has no inputs and no free geometry */
     ++*c->evals;
     for (i = 0; i < NQ; ++i) {
@@ -183,6 +204,18 @@ static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
         for (j = 0; j < NC; ++j) d->W[i][j] = out[NQ + NQ * NC + NC * i + j];
         d->demand[i] = out[NQ + NQ * NC + NC * NC + i];
     }
+}
+
+static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
+{
+    evaluate(c, x, d, 0);
+}
+
+/* d at x after an impulse on the state d was evaluated at (the angles unchanged: M, W, M^-1 E and the
+ * angles' trigonometry are; the velocity terms are not) */
+static void eval_after_impulse(const ctx_t *c, const real x[NX], dyn_t *d)
+{
+    evaluate(c, x, d, 1);
 }
 
 static int finite_state(const real x[NX])
@@ -209,8 +242,10 @@ static void gaps_of(const ctx_t *c, const real x[NX], real delta[NC], real rate[
 static real energy_of(const ctx_t *c, const real x[NX], real *scale)
 {
     real out[2], xr[NX];
+    real sc[2 * NQ];
     reduced(x, xr);
-    step_energy(xr, out);
+    angle_trig(xr, sc);
+    step_energy(xr, sc, out);
     (void)c;
     if (scale) *scale = out[0] + fabsf(out[1]);
     return out[0] + out[1];
@@ -585,7 +620,7 @@ static unsigned hit(const ctx_t *c, embedded_f32_step_info *info, real xe[NX], d
     KEEP(before, xe);
 #endif
     took = impact(c, xe, d, A, plastic, vb, P);
-    eval(c, xe, d);
+    eval_after_impulse(c, xe, d);
     gaps_of(c, xe, delta, rate);
     for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabsf(rate[i]) <= c->rest) rest |= 1u << i;
     S = pressed(d, rest);

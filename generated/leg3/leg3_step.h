@@ -32,7 +32,7 @@
  * LEG3_STEP_PROJECTED (x_next valid), or a negative LEG3_STEP_ERR_* (x_next = x, info reports
  * no events); leg3_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 f15b491f68d07672fdaf85f8c8b9955b0f9cee7d9acecac548639d9a34c67739; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 2c845c41872d263d2dad64f20def899a368c7744348163af37127696f35a6e45; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_STEP_H
 #define SELFIMPACT_LEG3_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define LEG3_STEP_MAX_EVENTS 8
 #define LEG3_STEP_SUBSTEPS 1
 #define LEG3_STEP_VERSION "0.1.0"
-#define LEG3_STEP_INPUT_HASH "f15b491f68d07672fdaf85f8c8b9955b0f9cee7d9acecac548639d9a34c67739"
+#define LEG3_STEP_INPUT_HASH "2c845c41872d263d2dad64f20def899a368c7744348163af37127696f35a6e45"
 
 /* valid ranges (outside them: LEG3_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define LEG3_STEP_H_MAX 0.01                  /* [s] */

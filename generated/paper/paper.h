@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 4a5bc122a15d3eff09b13ac87381cc881dcbfe18f9f2d5f6877d4bc199077587; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 e6780f4fa1604bff550daf3442edef06bd23f5e134fcac9a7163760ce301063c; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_H
 #define SELFIMPACT_PAPER_H

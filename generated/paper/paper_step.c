@@ -132,10 +132,11 @@ typedef struct {
     real a[NQ], me[NQ][NC], W[NC][NC], demand[NC];
 } dyn_t;
 
-static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
+static void evaluate(const ctx_t *c, const real x[NX], dyn_t *d, int same_angles)
 {
     real out[NQ + NQ * NC + NC * NC + NC], xr[NX];
     int i, j;
+    (void)same_angles;
     reduced(x, xr);
     step_dynamics(xr, out);
     (void)c;   /* unused when the scene has no inputs and no free geometry */
@@ -148,6 +149,18 @@ static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
         for (j = 0; j < NC; ++j) d->W[i][j] = out[NQ + NQ * NC + NC * i + j];
         d->demand[i] = out[NQ + NQ * NC + NC * NC + i];
     }
+}
+
+static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
+{
+    evaluate(c, x, d, 0);
+}
+
+/* d at x after an impulse on the state d was evaluated at (the angles unchanged: M, W, M^-1 E and the
+ * angles' trigonometry are; the velocity terms are not) */
+static void eval_after_impulse(const ctx_t *c, const real x[NX], dyn_t *d)
+{
+    evaluate(c, x, d, 1);
 }
 
 static int finite_state(const real x[NX])
@@ -550,7 +563,7 @@ static unsigned hit(const ctx_t *c, paper_step_info *info, real xe[NX], dyn_t *d
     KEEP(before, xe);
 #endif
     took = impact(c, xe, d, A, plastic, vb, P);
-    eval(c, xe, d);
+    eval_after_impulse(c, xe, d);
     gaps_of(c, xe, delta, rate);
     for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabs(rate[i]) <= c->rest) rest |= 1u << i;
     S = pressed(d, rest);

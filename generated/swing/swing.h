@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 26c1fa018c6a549b0775858c48a72048ddb9346065c452d34980b13fc306d570; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 f7d8fddddc93780ab5fdbb4cb16faed0e878511a3854feba51d0e85c98ffcb48; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

@@ -32,7 +32,7 @@
  * SWING_STEP_PROJECTED (x_next valid), or a negative SWING_STEP_ERR_* (x_next = x, info reports
  * no events); swing_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 26c1fa018c6a549b0775858c48a72048ddb9346065c452d34980b13fc306d570; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 f7d8fddddc93780ab5fdbb4cb16faed0e878511a3854feba51d0e85c98ffcb48; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define SWING_STEP_MAX_EVENTS 8
 #define SWING_STEP_SUBSTEPS 1
 #define SWING_STEP_VERSION "0.1.0"
-#define SWING_STEP_INPUT_HASH "26c1fa018c6a549b0775858c48a72048ddb9346065c452d34980b13fc306d570"
+#define SWING_STEP_INPUT_HASH "f7d8fddddc93780ab5fdbb4cb16faed0e878511a3854feba51d0e85c98ffcb48"
 
 /* valid ranges (outside them: SWING_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define SWING_STEP_H_MAX 0.01                  /* [s] */
