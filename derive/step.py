@@ -370,9 +370,15 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
     fns = fns or functions(scene)
     # float builds: the hot helpers take each angle's sin and cos (computed once per evaluation by the template)
     hot = (lambda f: with_angle_trig(f, fns.nq)) if backend.single else (lambda f: f)
+    dyn_spec, energy_spec = hot(fns.dynamics), hot(fns.energy)
     printed = {f.name: _print(f, scene, backend) for f in
-               (hot(fns.dynamics), fns.gap, hot(fns.energy), fns.inertia, fns.damping,
+               (dyn_spec, fns.gap, energy_spec, fns.inertia, fns.damping,
                 *fns.tau_branches, *((fns.work,) if fns.work is not None else ()))}
+
+    def reads_angles(f: model.FunctionSpec) -> bool:
+        return bool(set(f.args[0].symbols[:fns.nq]) & f.used())
+
+    dyn_angles, energy_angles = reads_angles(dyn_spec), reads_angles(energy_spec)
     extra = ("c->u, " if scene.inputs else "") + ("c->g, " if fns.geometry else "")
     gextra = "c->g, " if fns.geometry else ""
     opts = scene.step
@@ -400,7 +406,8 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
         "energy_abs": literal(ENERGY_ABS[backend.scalar]), "rounding": literal(ROUNDING[backend.scalar]),
         "two_pi": [literal(v) for v in two_pi_parts(backend.scalar)],
         "inv_two_pi": literal(1.0 / (2.0 * 3.141592653589793)),
-        "angle_trig": backend.single,
+        "angle_trig": backend.single, "dyn_angles": dyn_angles, "energy_angles": energy_angles,
+        "need_reduced": not backend.single or dyn_angles or energy_angles or fns.state_inertia,
         "own_trig": [name for name in ("sin", "cos") if backend.single and any(
             f"{name}_(" in text for fn in printed.values() for text in (*fn["outputs"], *(e for _, e in fn["temporaries"])))],
         "two_over_pi": literal(2.0 / 3.141592653589793),

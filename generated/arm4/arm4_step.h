@@ -31,7 +31,7 @@
  * ARM4_STEP_PROJECTED (x_next valid), or a negative ARM4_STEP_ERR_* (x_next = x, info reports
  * no events); arm4_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 9011572c24ef948f485c6782e32969b9746375361167513769e8666764310d31; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 5d6f8a63e023c02968aec66a2f9ff79927408f5affd817f29c02c7e238c398b9; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_STEP_H
 #define SELFIMPACT_ARM4_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define ARM4_STEP_MAX_EVENTS 8
 #define ARM4_STEP_SUBSTEPS 1
 #define ARM4_STEP_VERSION "0.1.0"
-#define ARM4_STEP_INPUT_HASH "9011572c24ef948f485c6782e32969b9746375361167513769e8666764310d31"
+#define ARM4_STEP_INPUT_HASH "5d6f8a63e023c02968aec66a2f9ff79927408f5affd817f29c02c7e238c398b9"
 
 /* valid ranges (outside them: ARM4_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define ARM4_STEP_H_MAX 0.01                  /* [s] */

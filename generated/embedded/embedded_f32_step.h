@@ -34,7 +34,7 @@
  * -ffast-math.
  * Trigonometry: each angle's sine and cosine are computed once per model evaluation (the step's own polynomials,
  * within about 1 ulp), its differences and sums by the addition identities.
- * Scalar type: float. Scene input sha256 fde1fa7b8cdda9afb1dda9b077c7caa003f8bc724ab0ec7704849a65dc91262d; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 b4858664d8de2baa2624e84eddb536a589a6b134e4fccd71f8cb23268e446e5d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H
@@ -54,7 +54,7 @@ extern "C" {
 #define EMBEDDED_F32_STEP_MAX_EVENTS 8
 #define EMBEDDED_F32_STEP_SUBSTEPS 1
 #define EMBEDDED_F32_STEP_VERSION "0.1.0"
-#define EMBEDDED_F32_STEP_INPUT_HASH "fde1fa7b8cdda9afb1dda9b077c7caa003f8bc724ab0ec7704849a65dc91262d"
+#define EMBEDDED_F32_STEP_INPUT_HASH "b4858664d8de2baa2624e84eddb536a589a6b134e4fccd71f8cb23268e446e5d"
 
 /* valid ranges (outside them: EMBEDDED_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_F32_STEP_H_MAX 0.01f                  /* [s] */

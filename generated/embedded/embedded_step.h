@@ -32,7 +32,7 @@
  * EMBEDDED_STEP_PROJECTED (x_next valid), or a negative EMBEDDED_STEP_ERR_* (x_next = x, info reports
  * no events); embedded_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 fde1fa7b8cdda9afb1dda9b077c7caa003f8bc724ab0ec7704849a65dc91262d; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 b4858664d8de2baa2624e84eddb536a589a6b134e4fccd71f8cb23268e446e5d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_STEP_H
 #define SELFIMPACT_EMBEDDED_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define EMBEDDED_STEP_MAX_EVENTS 8
 #define EMBEDDED_STEP_SUBSTEPS 1
 #define EMBEDDED_STEP_VERSION "0.1.0"
-#define EMBEDDED_STEP_INPUT_HASH "fde1fa7b8cdda9afb1dda9b077c7caa003f8bc724ab0ec7704849a65dc91262d"
+#define EMBEDDED_STEP_INPUT_HASH "b4858664d8de2baa2624e84eddb536a589a6b134e4fccd71f8cb23268e446e5d"
 
 /* valid ranges (outside them: EMBEDDED_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_STEP_H_MAX 0.01                  /* [s] */

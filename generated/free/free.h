@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 703d7861c011bffb645633f395ab1155afb7d0560704c2e3642e809dbeeb5972; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 5ebc02cf90ec51e0bf86bb064b17884562927e385dc628f4debb7a305f0721bd; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

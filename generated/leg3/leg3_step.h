@@ -32,7 +32,7 @@
  * LEG3_STEP_PROJECTED (x_next valid), or a negative LEG3_STEP_ERR_* (x_next = x, info reports
  * no events); leg3_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 2c845c41872d263d2dad64f20def899a368c7744348163af37127696f35a6e45; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 7c00aa2b87618a583121f39865afc68a92521a799f087532f20550f07abc6d18; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_STEP_H
 #define SELFIMPACT_LEG3_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define LEG3_STEP_MAX_EVENTS 8
 #define LEG3_STEP_SUBSTEPS 1
 #define LEG3_STEP_VERSION "0.1.0"
-#define LEG3_STEP_INPUT_HASH "2c845c41872d263d2dad64f20def899a368c7744348163af37127696f35a6e45"
+#define LEG3_STEP_INPUT_HASH "7c00aa2b87618a583121f39865afc68a92521a799f087532f20550f07abc6d18"
 
 /* valid ranges (outside them: LEG3_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define LEG3_STEP_H_MAX 0.01                  /* [s] */

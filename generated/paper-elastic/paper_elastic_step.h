@@ -31,7 +31,7 @@
  * PAPER_ELASTIC_STEP_PROJECTED (x_next valid), or a negative PAPER_ELASTIC_STEP_ERR_* (x_next = x, info reports
  * no events); paper_elastic_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 4deee5c45c0fcf7d2874c0a9cc2a82da786ff76da1ffcfb1b9f7d5ea641ab402; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 1de1c91f4fbf88b8c8b07b986a646b3693189d4b9a62c38cfc21293d8e0abb76; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_MAX_EVENTS 8
 #define PAPER_ELASTIC_STEP_SUBSTEPS 1
 #define PAPER_ELASTIC_STEP_VERSION "0.1.0"
-#define PAPER_ELASTIC_STEP_INPUT_HASH "4deee5c45c0fcf7d2874c0a9cc2a82da786ff76da1ffcfb1b9f7d5ea641ab402"
+#define PAPER_ELASTIC_STEP_INPUT_HASH "1de1c91f4fbf88b8c8b07b986a646b3693189d4b9a62c38cfc21293d8e0abb76"
 
 /* valid ranges (outside them: PAPER_ELASTIC_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_ELASTIC_STEP_H_MAX 0.01                  /* [s] */

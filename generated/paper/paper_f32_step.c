@@ -13,20 +13,20 @@ typedef char bits_t_is_as_wide_as_real[sizeof(bits_t) == sizeof(real) ? 1 : -1];
 #define NQ 2
 #define NX PAPER_F32_STEP_NX
 
-/* sin and cos of an angle reduced to about (-pi, pi] (and of the model functions' other arguments, within a few
- * pi): the quadrant by a conversion, the rest r in [-pi/4, pi/4] by pi/2 in three parts (exact products for the
- * quadrants here), then the minimax polynomials of sin and cos on [-pi/4, pi/4] (Cephes' sinf and cosf; the
- * cosine's 1 - z/2 with its rounding error recovered), one reduction for both. Within about 1 ulp of the value
- * (the C library's sinf / cosf: about 1/2 ulp), at a small part of their cost, which is what a model evaluation
- * costs on a Cortex-M4F: those reduce every argument beyond pi/4 by a general (Payne-Hanek-capable) routine.
- * Beyond about 100 rad (only an intermediate state of a blow-up, which the call refuses; or NaN) the C
- * library's. */
+/* sin and cos of an angle (raw, within the state range, or reduced): the quadrant j by a conversion, the rest r
+ * in [-pi/4, pi/4] by pi/2 in three parts (j times the first two exact for |j| < 512, which covers
+ * PAPER_F32_STEP_THETA_MAX: the same reduction as the angles' to (-pi, pi], by quadrants), then the minimax
+ * polynomials of sin and cos on [-pi/4, pi/4] (Cephes' sinf and cosf; the cosine's 1 - z/2 with its rounding
+ * error recovered), one reduction for both. Within about 1 ulp of the value (the C library's sinf / cosf: about
+ * 1/2 ulp), at a small part of their cost, which is what a model evaluation costs on a Cortex-M4F: those reduce
+ * every argument beyond pi/4 by a general (Payne-Hanek-capable) routine. Beyond about 800 rad (only an
+ * intermediate state of a blow-up, which the call refuses; or NaN) the C library's. */
 static void sincos_(real x, real *sn, real *cs)
 {
     const real t = x * 0.63661975f;
     long j;
     real r, z, ps, pc, hz, w;
-    if (!(fabsf(t) < 64.0f)) {
+    if (!(fabsf(t) < 512.0f)) {
         *sn = sinf(x);
         *cs = cosf(x);
         return;
@@ -47,7 +47,7 @@ static void sincos_(real x, real *sn, real *cs)
     }
 }
 
-/* the model functions' argument sc: sin of each (reduced) angle, then cos of each */
+/* the model functions' argument sc: sin of each angle of x, then cos of each */
 static void angle_trig(const real xr[NX], real sc[2 * NQ])
 {
     int i;
@@ -127,28 +127,6 @@ static int finite_(real v)
     return (u.b & (bits_t)0x7f800000u) != (bits_t)0x7f800000u;
 }
 
-/* an angle reduced to about (-pi, pi] (Cody-Waite: theta - k 2 pi with 2 pi in three parts, k P1 and k P2 exact
- * for |theta| <= PAPER_F32_STEP_THETA_MAX), so the trigonometry's cost and accuracy do not depend on |theta|; the
- * model is 2 pi-periodic in each angle, the gaps (linear in the angles) are evaluated on the raw ones */
-static real reduce_angle(real a)
-{
-    /* k = floor(t) by a conversion (a library floor costs a call per angle): exact for |t| < 2^22; beyond (only
-     * an intermediate state of a blow-up, which the call refuses; or NaN) the angle is left as it is */
-    const real t = a * 0.15915494f + 0.5f;
-    real k;
-    if (!(fabsf(t) < 4194304.0f)) return a;
-    k = (real)(long)t;
-    if (k > t) k -= 1.0f;
-    return ((a - k * 6.28125f) - k * 0.0019350052f) - k * 3.019916e-07f;
-}
-
-/* x with its angles reduced (the argument of every trigonometric model function) */
-static void reduced(const real x[NX], real xr[NX])
-{
-    int i;
-    for (i = 0; i < NQ; ++i) xr[i] = reduce_angle(x[i]);
-    for (i = NQ; i < NX; ++i) xr[i] = x[i];
-}
 
 #define NC PAPER_F32_STEP_NC
 #define MAX_STAGES 2
@@ -171,24 +149,18 @@ typedef struct {
  * the Delassus matrix W = E^T M^-1 E and the gaps' free accelerations demand = E^T a + dE^T/dt v */
 typedef struct {
     real a[NQ], me[NQ][NC], W[NC][NC], demand[NC];
-    real qr[NQ], sc[2 * NQ];   /* the reduced angles it was evaluated at and their sines and cosines */
+    real sc[2 * NQ];   /* the sines and cosines of the angles it was evaluated at */
 } dyn_t;
 
-/* d at x (the model evaluation; its count in c->evals): the angles reduced and their trigonometry (or, with
- * same_angles, the angles and trigonometry d was evaluated at: x has d's angles, only its velocities changed) */
+/* d at x (the model evaluation; its count in c->evals) with the trigonometry of x's angles (or, with
+ * same_angles, the trigonometry d was evaluated with: x has d's angles, only its velocities changed) */
 static void evaluate(const ctx_t *c, const real x[NX], dyn_t *d, int same_angles)
 {
-    real out[NQ + NQ * NC + NC * NC + NC], xr[NX];
+    real out[NQ + NQ * NC + NC * NC + NC];
     int i, j;
-    if (same_angles) {
-        for (i = 0; i < NQ; ++i) xr[i] = d->qr[i];
-        for (i = NQ; i < NX; ++i) xr[i] = x[i];
-    } else {
-        reduced(x, xr);
-        for (i = 0; i < NQ; ++i) d->qr[i] = xr[i];
-        angle_trig(xr, d->sc);
-    }
-    step_dynamics(xr, d->sc, out);
+    /* the dynamics read the angles through sc only: sincos_ reduces the raw ones itself */
+    if (!same_angles) angle_trig(x, d->sc);
+    step_dynamics(x, d->sc, out);
     (void)c;   /* unused when the scene has no inputs and no free geometry */
     ++*c->evals;
     for (i = 0; i < NQ; ++i) {
@@ -236,11 +208,9 @@ static void gaps_of(const ctx_t *c, const real x[NX], real delta[NC], real rate[
 /* T + V [J] (emitted step_energy gives T and V); *scale = T + |V| when scale is not NULL */
 static real energy_of(const ctx_t *c, const real x[NX], real *scale)
 {
-    real out[2], xr[NX];
-    real sc[2 * NQ];
-    reduced(x, xr);
-    angle_trig(xr, sc);
-    step_energy(xr, sc, out);
+    real out[2], sc[2 * NQ];
+    angle_trig(x, sc);   /* T and V read the angles through sc only */
+    step_energy(x, sc, out);
     (void)c;
     if (scale) *scale = out[0] + fabsf(out[1]);
     return out[0] + out[1];

@@ -33,7 +33,7 @@
  * -ffast-math.
  * Trigonometry: each angle's sine and cosine are computed once per model evaluation (the step's own polynomials,
  * within about 1 ulp), its differences and sums by the addition identities.
- * Scalar type: float. Scene input sha256 e6780f4fa1604bff550daf3442edef06bd23f5e134fcac9a7163760ce301063c; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 2e30611a2aeca9e820a214fee414159847e879112cb782f13311c34f7043a7d7; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_STEP_H
 #define SELFIMPACT_PAPER_F32_STEP_H
@@ -53,7 +53,7 @@ extern "C" {
 #define PAPER_F32_STEP_MAX_EVENTS 8
 #define PAPER_F32_STEP_SUBSTEPS 1
 #define PAPER_F32_STEP_VERSION "0.1.0"
-#define PAPER_F32_STEP_INPUT_HASH "e6780f4fa1604bff550daf3442edef06bd23f5e134fcac9a7163760ce301063c"
+#define PAPER_F32_STEP_INPUT_HASH "2e30611a2aeca9e820a214fee414159847e879112cb782f13311c34f7043a7d7"
 
 /* valid ranges (outside them: PAPER_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_F32_STEP_H_MAX 0.01f                  /* [s] */

@@ -31,7 +31,7 @@
  * PAPER_STEP_PROJECTED (x_next valid), or a negative PAPER_STEP_ERR_* (x_next = x, info reports
  * no events); paper_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 e6780f4fa1604bff550daf3442edef06bd23f5e134fcac9a7163760ce301063c; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 2e30611a2aeca9e820a214fee414159847e879112cb782f13311c34f7043a7d7; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_STEP_H
 #define SELFIMPACT_PAPER_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_STEP_MAX_EVENTS 8
 #define PAPER_STEP_SUBSTEPS 1
 #define PAPER_STEP_VERSION "0.1.0"
-#define PAPER_STEP_INPUT_HASH "e6780f4fa1604bff550daf3442edef06bd23f5e134fcac9a7163760ce301063c"
+#define PAPER_STEP_INPUT_HASH "2e30611a2aeca9e820a214fee414159847e879112cb782f13311c34f7043a7d7"
 
 /* valid ranges (outside them: PAPER_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_STEP_H_MAX 0.01                  /* [s] */

@@ -32,7 +32,7 @@
  * SWING_STEP_PROJECTED (x_next valid), or a negative SWING_STEP_ERR_* (x_next = x, info reports
  * no events); swing_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 f7d8fddddc93780ab5fdbb4cb16faed0e878511a3854feba51d0e85c98ffcb48; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 e20900b86a83b317d14867dde53fa22470dfcba40cfb8b2e64d8516c12fb33ab; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define SWING_STEP_MAX_EVENTS 8
 #define SWING_STEP_SUBSTEPS 1
 #define SWING_STEP_VERSION "0.1.0"
-#define SWING_STEP_INPUT_HASH "f7d8fddddc93780ab5fdbb4cb16faed0e878511a3854feba51d0e85c98ffcb48"
+#define SWING_STEP_INPUT_HASH "e20900b86a83b317d14867dde53fa22470dfcba40cfb8b2e64d8516c12fb33ab"
 
 /* valid ranges (outside them: SWING_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define SWING_STEP_H_MAX 0.01                  /* [s] */
