@@ -34,7 +34,7 @@
  * -ffast-math.
  * Trigonometry: each angle's sine and cosine are computed once per model evaluation (the step's own polynomials,
  * within about 1 ulp), its differences and sums by the addition identities.
- * Scalar type: float. Scene input sha256 b4858664d8de2baa2624e84eddb536a589a6b134e4fccd71f8cb23268e446e5d; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 140533c34f5fc781b144d1c7a3333205f6e07970c9f7c90c2041b04153916017; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H
@@ -54,7 +54,7 @@ extern "C" {
 #define EMBEDDED_F32_STEP_MAX_EVENTS 8
 #define EMBEDDED_F32_STEP_SUBSTEPS 1
 #define EMBEDDED_F32_STEP_VERSION "0.1.0"
-#define EMBEDDED_F32_STEP_INPUT_HASH "b4858664d8de2baa2624e84eddb536a589a6b134e4fccd71f8cb23268e446e5d"
+#define EMBEDDED_F32_STEP_INPUT_HASH "140533c34f5fc781b144d1c7a3333205f6e07970c9f7c90c2041b04153916017"
 
 /* valid ranges (outside them: EMBEDDED_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_F32_STEP_H_MAX 0.01f                  /* [s] */
@@ -87,7 +87,9 @@ extern "C" {
  * EMBEDDED_F32_STEP_PARAMS_DEFAULT). */
 typedef struct {
     float chi;  /* restitution of the knee stopper's impact law, 0 <= value <= 1 [1] (default 0.8f) */
-    float resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s] */
+    float resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
+                                 * (so does one leaving less than the impact's rate slack, where that is
+                                 * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
     float contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= EMBEDDED_F32_STEP_PROJECTION_LIMIT [rad] */
 } embedded_f32_step_params;
 

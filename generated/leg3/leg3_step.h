@@ -32,7 +32,7 @@
  * LEG3_STEP_PROJECTED (x_next valid), or a negative LEG3_STEP_ERR_* (x_next = x, info reports
  * no events); leg3_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 7c00aa2b87618a583121f39865afc68a92521a799f087532f20550f07abc6d18; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 3b142e61834088b93830fe25ce4c05f7691a8cbc2ba4279d50eacbf0db2b482d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_STEP_H
 #define SELFIMPACT_LEG3_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define LEG3_STEP_MAX_EVENTS 8
 #define LEG3_STEP_SUBSTEPS 1
 #define LEG3_STEP_VERSION "0.1.0"
-#define LEG3_STEP_INPUT_HASH "7c00aa2b87618a583121f39865afc68a92521a799f087532f20550f07abc6d18"
+#define LEG3_STEP_INPUT_HASH "3b142e61834088b93830fe25ce4c05f7691a8cbc2ba4279d50eacbf0db2b482d"
 
 /* valid ranges (outside them: LEG3_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define LEG3_STEP_H_MAX 0.01                  /* [s] */
@@ -88,7 +88,9 @@ typedef struct {
     double knee_chi;  /* restitution of the knee stopper's impact law, 0 <= value <= 1 [1] (default 0.8) */
     double ankle_dorsi_chi;  /* restitution of the ankle_dorsi stopper's impact law, 0 <= value <= 1 [1] (default 0.6) */
     double ankle_plantar_chi;  /* restitution of the ankle_plantar stopper's impact law, 0 <= value <= 1 [1] (default 0.6) */
-    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s] */
+    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
+                                 * (so does one leaving less than the impact's rate slack, where that is
+                                 * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
     double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= LEG3_STEP_PROJECTION_LIMIT [rad] */
 } leg3_step_params;
 

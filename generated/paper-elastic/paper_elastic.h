@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 1de1c91f4fbf88b8c8b07b986a646b3693189d4b9a62c38cfc21293d8e0abb76; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 bf24f0d8d356edb3acb9df804e3528e375b9defca5e371a3aed771fa0849f420; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

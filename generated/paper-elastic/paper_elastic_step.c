@@ -563,9 +563,17 @@ static unsigned hit(const ctx_t *c, paper_elastic_step_info *info, real xe[NX], 
     KEEP(before, xe);
 #endif
     took = impact(c, xe, d, A, plastic, vb, P);
-    eval_after_impulse(c, xe, d);
+    if (took) eval_after_impulse(c, xe, d);   /* none took an impulse (a graze): xe and d are as they were */
     gaps_of(c, xe, delta, rate);
-    for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabs(rate[i]) <= c->rest) rest |= 1u << i;
+    {
+        /* at rest: slower than resting_speed, or than the impact's own slack (a rate the LCP took for at rest:
+         * in float 4096 ulps of the fastest, above resting_speed, and such a stopper, left closing without an
+         * impulse, would meet its gap again at once, an event per pass until the cap) */
+        real vmax = 1.0, still;
+        for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabs(rate[i]) > vmax) vmax = fabs(rate[i]);
+        still = RATE_SLACK * vmax > c->rest ? RATE_SLACK * vmax : c->rest;
+        for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabs(rate[i]) <= still) rest |= 1u << i;
+    }
     S = pressed(d, rest);
     if (S) {   /* the lock's impulse joins the impact's: a plastic impact of the rate left below resting_speed */
         lock_impulse(c, xe, d, S, 1, P);

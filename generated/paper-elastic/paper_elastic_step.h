@@ -31,7 +31,7 @@
  * PAPER_ELASTIC_STEP_PROJECTED (x_next valid), or a negative PAPER_ELASTIC_STEP_ERR_* (x_next = x, info reports
  * no events); paper_elastic_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 1de1c91f4fbf88b8c8b07b986a646b3693189d4b9a62c38cfc21293d8e0abb76; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 bf24f0d8d356edb3acb9df804e3528e375b9defca5e371a3aed771fa0849f420; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_MAX_EVENTS 8
 #define PAPER_ELASTIC_STEP_SUBSTEPS 1
 #define PAPER_ELASTIC_STEP_VERSION "0.1.0"
-#define PAPER_ELASTIC_STEP_INPUT_HASH "1de1c91f4fbf88b8c8b07b986a646b3693189d4b9a62c38cfc21293d8e0abb76"
+#define PAPER_ELASTIC_STEP_INPUT_HASH "bf24f0d8d356edb3acb9df804e3528e375b9defca5e371a3aed771fa0849f420"
 
 /* valid ranges (outside them: PAPER_ELASTIC_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_ELASTIC_STEP_H_MAX 0.01                  /* [s] */
@@ -84,7 +84,9 @@ extern "C" {
  * PAPER_ELASTIC_STEP_PARAMS_DEFAULT). */
 typedef struct {
     double chi;  /* restitution of the knee stopper's impact law, 0 <= value <= 1 [1] (default 1.0) */
-    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s] */
+    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
+                                 * (so does one leaving less than the impact's rate slack, where that is
+                                 * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
     double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= PAPER_ELASTIC_STEP_PROJECTION_LIMIT [rad] */
 } paper_elastic_step_params;
 

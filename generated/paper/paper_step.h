@@ -31,7 +31,7 @@
  * PAPER_STEP_PROJECTED (x_next valid), or a negative PAPER_STEP_ERR_* (x_next = x, info reports
  * no events); paper_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 2e30611a2aeca9e820a214fee414159847e879112cb782f13311c34f7043a7d7; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 0746062036d361b469583a4c1d3a3a295bc4855b8c64e94c41d4790d5d3e0546; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_STEP_H
 #define SELFIMPACT_PAPER_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_STEP_MAX_EVENTS 8
 #define PAPER_STEP_SUBSTEPS 1
 #define PAPER_STEP_VERSION "0.1.0"
-#define PAPER_STEP_INPUT_HASH "2e30611a2aeca9e820a214fee414159847e879112cb782f13311c34f7043a7d7"
+#define PAPER_STEP_INPUT_HASH "0746062036d361b469583a4c1d3a3a295bc4855b8c64e94c41d4790d5d3e0546"
 
 /* valid ranges (outside them: PAPER_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_STEP_H_MAX 0.01                  /* [s] */
@@ -84,7 +84,9 @@ extern "C" {
  * PAPER_STEP_PARAMS_DEFAULT). */
 typedef struct {
     double chi;  /* restitution of the knee stopper's impact law, 0 <= value <= 1 [1] (default 0.8) */
-    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s] */
+    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
+                                 * (so does one leaving less than the impact's rate slack, where that is
+                                 * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
     double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= PAPER_STEP_PROJECTION_LIMIT [rad] */
 } paper_step_params;
 

@@ -1,11 +1,12 @@
 """A capped call accounts for every event it spent: impacts + separations + grazes = MAX_EVENTS on one stopper.
 
-The state (found by the worst-case search, chi = 0.3, the links wound 39 turns) hits the knee twice and then meets
+The state (found by the worst-case search, chi = 0, the links wound 19 turns) hits the knee once and then meets
 the gap again and again at no closing rate: those crossings take no impulse, so they are no impacts, but each
 costs model evaluations and counts towards the event cap. ``info.grazes`` counts them; before it, 331 of 340
-capped calls of the search reported fewer events than the cap. (The search's earlier state, chi = 0 and 19 turns,
-met the gap seven times after its impact while the root finder bisected its double roots to the last bit; it
-stops at the cubic's rounding now and that call ends after three grazes, uncapped.)"""
+capped calls of the search reported fewer events than the cap. (The search's earlier states stopped capping as
+the step changed: one of chi = 0 when the root finder stopped bisecting a graze's double root below the cubic's
+rounding, one of chi = 0.3 when a touching stopper left closing within the impact's rate slack was taken as at
+rest and locked.)"""
 
 import shutil
 import subprocess
@@ -24,14 +25,14 @@ int main(void) {
     PREFIX_(info) info;
     int rc;
     PREFIX_(params_default)(&p);
-    p.chi = (SCALAR)0.3;
+    p.chi = 0;
     rc = PREFIX(&p, x, (SCALAR)1e-3, y, &info);
     printf("%d %d %d %d %d %d\n", rc, info.impacts, info.separations, info.grazes, info.capped, MAX_EVENTS);
     return 0;
 }
 """
 
-STATE = "0x1.ebb60cp+7, 0x1.ebb60cp+7, 0x1.038d28p+2, 0x1.078ff2p+2"
+STATE = "0x1.dc5eb4p+6, 0x1.dc5802p+6, 0x1.71703ap+1, 0x1.f0231ap+3"
 
 
 @pytest.mark.parametrize("prefix, scalar", [("paper_f32", "float"), ("paper", "double")])
@@ -52,7 +53,7 @@ def test_a_capped_call_counts_every_event_it_spent(tmp_path, prefix, scalar):
     rc, impacts, separations, grazes, capped, max_events = map(int, subprocess.run(
         [str(exe)], capture_output=True, text=True, check=True).stdout.split())
     assert rc >= 0 and impacts >= 1
-    if capped:   # the float build caps here (2 impacts, 6 grazes, measured); every event it spent is counted
+    if capped:   # the float build caps here (1 impact, 7 grazes, measured); every event it spent is counted
         assert rc & 1 and impacts + separations + grazes == max_events
     else:
         assert impacts + separations + grazes < max_events
