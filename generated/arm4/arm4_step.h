@@ -31,7 +31,7 @@
  * ARM4_STEP_PROJECTED (x_next valid), or a negative ARM4_STEP_ERR_* (x_next = x, info reports
  * no events); arm4_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 d6de9a5d9cf95f101858342db5b23f2a8a488cf733881e7ad2a98da7cd9d1f51; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 774d7bb83dfe4a87a6994d0982750af159c600780f2df860e79b62d381f98ba1; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_STEP_H
 #define SELFIMPACT_ARM4_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define ARM4_STEP_MAX_EVENTS 8
 #define ARM4_STEP_SUBSTEPS 1
 #define ARM4_STEP_VERSION "0.1.0"
-#define ARM4_STEP_INPUT_HASH "d6de9a5d9cf95f101858342db5b23f2a8a488cf733881e7ad2a98da7cd9d1f51"
+#define ARM4_STEP_INPUT_HASH "774d7bb83dfe4a87a6994d0982750af159c600780f2df860e79b62d381f98ba1"
 
 /* valid ranges (outside them: ARM4_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define ARM4_STEP_H_MAX 0.01                  /* [s] */
@@ -88,7 +88,9 @@ typedef struct {
     double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
                                  * (so does one leaving less than the impact's rate slack, where that is
                                  * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
-    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= ARM4_STEP_PROJECTION_LIMIT [rad] */
+    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= ARM4_STEP_PROJECTION_LIMIT [rad]
+                                 * (an impact is located where a gap rises above it, or above the gap's
+                                 * resolution 2 eps max |theta_i| where that is more) */
 } arm4_step_params;
 
 #define ARM4_STEP_PARAMS_DEFAULT { 0.7, 0.5, 1e-05, 1e-12 }

@@ -34,7 +34,7 @@
  * -ffast-math.
  * Trigonometry: each angle's sine and cosine are computed once per model evaluation (the step's own polynomials,
  * within about 1 ulp), its differences and sums by the addition identities.
- * Scalar type: float. Scene input sha256 140533c34f5fc781b144d1c7a3333205f6e07970c9f7c90c2041b04153916017; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 fe4fc29b698aeba3bcc51e750e8c488053c7d79d275fc6bf1b1f2e5995904b68; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H
@@ -54,7 +54,7 @@ extern "C" {
 #define EMBEDDED_F32_STEP_MAX_EVENTS 8
 #define EMBEDDED_F32_STEP_SUBSTEPS 1
 #define EMBEDDED_F32_STEP_VERSION "0.1.0"
-#define EMBEDDED_F32_STEP_INPUT_HASH "140533c34f5fc781b144d1c7a3333205f6e07970c9f7c90c2041b04153916017"
+#define EMBEDDED_F32_STEP_INPUT_HASH "fe4fc29b698aeba3bcc51e750e8c488053c7d79d275fc6bf1b1f2e5995904b68"
 
 /* valid ranges (outside them: EMBEDDED_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_F32_STEP_H_MAX 0.01f                  /* [s] */
@@ -90,7 +90,9 @@ typedef struct {
     float resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
                                  * (so does one leaving less than the impact's rate slack, where that is
                                  * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
-    float contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= EMBEDDED_F32_STEP_PROJECTION_LIMIT [rad] */
+    float contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= EMBEDDED_F32_STEP_PROJECTION_LIMIT [rad]
+                                 * (an impact is located where a gap rises above it, or above the gap's
+                                 * resolution 2 eps max |theta_i| where that is more) */
 } embedded_f32_step_params;
 
 #define EMBEDDED_F32_STEP_PARAMS_DEFAULT { 0.8f, 1e-05f, 1e-06f }

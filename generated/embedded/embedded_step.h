@@ -32,7 +32,7 @@
  * EMBEDDED_STEP_PROJECTED (x_next valid), or a negative EMBEDDED_STEP_ERR_* (x_next = x, info reports
  * no events); embedded_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 140533c34f5fc781b144d1c7a3333205f6e07970c9f7c90c2041b04153916017; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 fe4fc29b698aeba3bcc51e750e8c488053c7d79d275fc6bf1b1f2e5995904b68; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_STEP_H
 #define SELFIMPACT_EMBEDDED_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define EMBEDDED_STEP_MAX_EVENTS 8
 #define EMBEDDED_STEP_SUBSTEPS 1
 #define EMBEDDED_STEP_VERSION "0.1.0"
-#define EMBEDDED_STEP_INPUT_HASH "140533c34f5fc781b144d1c7a3333205f6e07970c9f7c90c2041b04153916017"
+#define EMBEDDED_STEP_INPUT_HASH "fe4fc29b698aeba3bcc51e750e8c488053c7d79d275fc6bf1b1f2e5995904b68"
 
 /* valid ranges (outside them: EMBEDDED_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_STEP_H_MAX 0.01                  /* [s] */
@@ -88,7 +88,9 @@ typedef struct {
     double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
                                  * (so does one leaving less than the impact's rate slack, where that is
                                  * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
-    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= EMBEDDED_STEP_PROJECTION_LIMIT [rad] */
+    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= EMBEDDED_STEP_PROJECTION_LIMIT [rad]
+                                 * (an impact is located where a gap rises above it, or above the gap's
+                                 * resolution 2 eps max |theta_i| where that is more) */
 } embedded_step_params;
 
 #define EMBEDDED_STEP_PARAMS_DEFAULT { 0.8, 1e-05, 1e-12 }

@@ -32,7 +32,7 @@
  * LEG3_STEP_PROJECTED (x_next valid), or a negative LEG3_STEP_ERR_* (x_next = x, info reports
  * no events); leg3_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 3b142e61834088b93830fe25ce4c05f7691a8cbc2ba4279d50eacbf0db2b482d; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 abbf8e918afe0accdc570df851d1e47b50c83c606c5e7c141e9c57f6a149071e; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_STEP_H
 #define SELFIMPACT_LEG3_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define LEG3_STEP_MAX_EVENTS 8
 #define LEG3_STEP_SUBSTEPS 1
 #define LEG3_STEP_VERSION "0.1.0"
-#define LEG3_STEP_INPUT_HASH "3b142e61834088b93830fe25ce4c05f7691a8cbc2ba4279d50eacbf0db2b482d"
+#define LEG3_STEP_INPUT_HASH "abbf8e918afe0accdc570df851d1e47b50c83c606c5e7c141e9c57f6a149071e"
 
 /* valid ranges (outside them: LEG3_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define LEG3_STEP_H_MAX 0.01                  /* [s] */
@@ -91,7 +91,9 @@ typedef struct {
     double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
                                  * (so does one leaving less than the impact's rate slack, where that is
                                  * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
-    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= LEG3_STEP_PROJECTION_LIMIT [rad] */
+    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= LEG3_STEP_PROJECTION_LIMIT [rad]
+                                 * (an impact is located where a gap rises above it, or above the gap's
+                                 * resolution 2 eps max |theta_i| where that is more) */
 } leg3_step_params;
 
 #define LEG3_STEP_PARAMS_DEFAULT { 0.5, 0.8, 0.6, 0.6, 1e-05, 1e-12 }

@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 bf24f0d8d356edb3acb9df804e3528e375b9defca5e371a3aed771fa0849f420; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 adf4167a6b472438e481e5777d8c31a6f27aea26ef8be384adfad23c9c683148; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

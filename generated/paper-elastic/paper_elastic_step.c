@@ -670,9 +670,15 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
     unsigned S = 0, touching = 0, inside = 0;
     int i, rc, events = 0, detect = 1, release = 1, pass;
     const real sub = h / (real)PAPER_ELASTIC_STEP_SUBSTEPS;
+    real crossing_tol = c->tol;
     no_events(info);
     *c->evals = 0;
     for (i = 0; i < NX; ++i) xin[i] = xa[i] = x[i];   /* x_next may alias x */
+    /* a crossing is a gap rising above the contact tolerance or above its own resolution, where that is more: the
+     * gaps are differences of the raw angles, resolved to about 2 eps max |theta| (a float angle of 119 rad to
+     * 7.6e-6 rad, above the float tolerance of 1e-6: a gap one ulp inside, opening, met "again" in every pass) */
+    for (i = 0; i < NQ; ++i)
+        if (2.0 * 2.220446049250313e-16 * fabs(x[i]) > crossing_tol) crossing_tol = 2.0 * 2.220446049250313e-16 * fabs(x[i]);
     gaps_of(c, xa, delta, rate);
     for (i = 0; i < NC; ++i) {
         if (!(delta[i] <= PAPER_ELASTIC_STEP_PROJECTION_LIMIT)) return refuse(PAPER_ELASTIC_STEP_ERR_PENETRATION, xin, x_next, info_out);
@@ -731,7 +737,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], pa
                 real k[4], s;
                 if (S & (1u << i)) continue;
                 hermite_cubic(d0[i] < 0.0 ? d0[i] : 0.0, r0[i] * tau, d1[i], r1[i] * tau, k);
-                s = cross[i] = first_crossing(k, c->tol, d1[i] > 0.0 && r1[i] > c->rest);
+                s = cross[i] = first_crossing(k, crossing_tol, d1[i] > 0.0 && r1[i] > c->rest);
                 if (s >= 0.0 && s < best) {
                     best = s;
                     kind = 1;

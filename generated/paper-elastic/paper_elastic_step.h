@@ -31,7 +31,7 @@
  * PAPER_ELASTIC_STEP_PROJECTED (x_next valid), or a negative PAPER_ELASTIC_STEP_ERR_* (x_next = x, info reports
  * no events); paper_elastic_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 bf24f0d8d356edb3acb9df804e3528e375b9defca5e371a3aed771fa0849f420; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 adf4167a6b472438e481e5777d8c31a6f27aea26ef8be384adfad23c9c683148; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_MAX_EVENTS 8
 #define PAPER_ELASTIC_STEP_SUBSTEPS 1
 #define PAPER_ELASTIC_STEP_VERSION "0.1.0"
-#define PAPER_ELASTIC_STEP_INPUT_HASH "bf24f0d8d356edb3acb9df804e3528e375b9defca5e371a3aed771fa0849f420"
+#define PAPER_ELASTIC_STEP_INPUT_HASH "adf4167a6b472438e481e5777d8c31a6f27aea26ef8be384adfad23c9c683148"
 
 /* valid ranges (outside them: PAPER_ELASTIC_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_ELASTIC_STEP_H_MAX 0.01                  /* [s] */
@@ -87,7 +87,9 @@ typedef struct {
     double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
                                  * (so does one leaving less than the impact's rate slack, where that is
                                  * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
-    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= PAPER_ELASTIC_STEP_PROJECTION_LIMIT [rad] */
+    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= PAPER_ELASTIC_STEP_PROJECTION_LIMIT [rad]
+                                 * (an impact is located where a gap rises above it, or above the gap's
+                                 * resolution 2 eps max |theta_i| where that is more) */
 } paper_elastic_step_params;
 
 #define PAPER_ELASTIC_STEP_PARAMS_DEFAULT { 1.0, 1e-05, 1e-12 }

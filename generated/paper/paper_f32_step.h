@@ -33,7 +33,7 @@
  * -ffast-math.
  * Trigonometry: each angle's sine and cosine are computed once per model evaluation (the step's own polynomials,
  * within about 1 ulp), its differences and sums by the addition identities.
- * Scalar type: float. Scene input sha256 0746062036d361b469583a4c1d3a3a295bc4855b8c64e94c41d4790d5d3e0546; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 02eefb9a09128ef795cb4dc9eaea45749e359e0c6e660209669f2626725b3895; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_STEP_H
 #define SELFIMPACT_PAPER_F32_STEP_H
@@ -53,7 +53,7 @@ extern "C" {
 #define PAPER_F32_STEP_MAX_EVENTS 8
 #define PAPER_F32_STEP_SUBSTEPS 1
 #define PAPER_F32_STEP_VERSION "0.1.0"
-#define PAPER_F32_STEP_INPUT_HASH "0746062036d361b469583a4c1d3a3a295bc4855b8c64e94c41d4790d5d3e0546"
+#define PAPER_F32_STEP_INPUT_HASH "02eefb9a09128ef795cb4dc9eaea45749e359e0c6e660209669f2626725b3895"
 
 /* valid ranges (outside them: PAPER_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_F32_STEP_H_MAX 0.01f                  /* [s] */
@@ -89,7 +89,9 @@ typedef struct {
     float resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
                                  * (so does one leaving less than the impact's rate slack, where that is
                                  * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
-    float contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= PAPER_F32_STEP_PROJECTION_LIMIT [rad] */
+    float contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= PAPER_F32_STEP_PROJECTION_LIMIT [rad]
+                                 * (an impact is located where a gap rises above it, or above the gap's
+                                 * resolution 2 eps max |theta_i| where that is more) */
 } paper_f32_step_params;
 
 #define PAPER_F32_STEP_PARAMS_DEFAULT { 0.8f, 1e-05f, 1e-06f }

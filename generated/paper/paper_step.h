@@ -31,7 +31,7 @@
  * PAPER_STEP_PROJECTED (x_next valid), or a negative PAPER_STEP_ERR_* (x_next = x, info reports
  * no events); paper_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 0746062036d361b469583a4c1d3a3a295bc4855b8c64e94c41d4790d5d3e0546; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 02eefb9a09128ef795cb4dc9eaea45749e359e0c6e660209669f2626725b3895; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_STEP_H
 #define SELFIMPACT_PAPER_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_STEP_MAX_EVENTS 8
 #define PAPER_STEP_SUBSTEPS 1
 #define PAPER_STEP_VERSION "0.1.0"
-#define PAPER_STEP_INPUT_HASH "0746062036d361b469583a4c1d3a3a295bc4855b8c64e94c41d4790d5d3e0546"
+#define PAPER_STEP_INPUT_HASH "02eefb9a09128ef795cb4dc9eaea45749e359e0c6e660209669f2626725b3895"
 
 /* valid ranges (outside them: PAPER_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_STEP_H_MAX 0.01                  /* [s] */
@@ -87,7 +87,9 @@ typedef struct {
     double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
                                  * (so does one leaving less than the impact's rate slack, where that is
                                  * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
-    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= PAPER_STEP_PROJECTION_LIMIT [rad] */
+    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= PAPER_STEP_PROJECTION_LIMIT [rad]
+                                 * (an impact is located where a gap rises above it, or above the gap's
+                                 * resolution 2 eps max |theta_i| where that is more) */
 } paper_step_params;
 
 #define PAPER_STEP_PARAMS_DEFAULT { 0.8, 1e-05, 1e-12 }

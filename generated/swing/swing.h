@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 003a1b51c9cf229b69f4eeeedc315d17cdbbd66b68c247350342c3f1c4f271f1; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 2ef756223382f013fa0ae2f54fb6928dbc68c1139710ea3bb82966d01ebbaaac; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

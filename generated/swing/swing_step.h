@@ -32,7 +32,7 @@
  * SWING_STEP_PROJECTED (x_next valid), or a negative SWING_STEP_ERR_* (x_next = x, info reports
  * no events); swing_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 003a1b51c9cf229b69f4eeeedc315d17cdbbd66b68c247350342c3f1c4f271f1; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 2ef756223382f013fa0ae2f54fb6928dbc68c1139710ea3bb82966d01ebbaaac; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define SWING_STEP_MAX_EVENTS 8
 #define SWING_STEP_SUBSTEPS 1
 #define SWING_STEP_VERSION "0.1.0"
-#define SWING_STEP_INPUT_HASH "003a1b51c9cf229b69f4eeeedc315d17cdbbd66b68c247350342c3f1c4f271f1"
+#define SWING_STEP_INPUT_HASH "2ef756223382f013fa0ae2f54fb6928dbc68c1139710ea3bb82966d01ebbaaac"
 
 /* valid ranges (outside them: SWING_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define SWING_STEP_H_MAX 0.01                  /* [s] */
@@ -88,7 +88,9 @@ typedef struct {
     double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
                                  * (so does one leaving less than the impact's rate slack, where that is
                                  * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
-    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= SWING_STEP_PROJECTION_LIMIT [rad] */
+    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= SWING_STEP_PROJECTION_LIMIT [rad]
+                                 * (an impact is located where a gap rises above it, or above the gap's
+                                 * resolution 2 eps max |theta_i| where that is more) */
 } swing_step_params;
 
 #define SWING_STEP_PARAMS_DEFAULT { 0.8, 1e-05, 1e-12 }

@@ -1,12 +1,13 @@
 """A capped call accounts for every event it spent: impacts + separations + grazes = MAX_EVENTS on one stopper.
 
-The state (found by the worst-case search, chi = 0, the links wound 19 turns) hits the knee once and then meets
-the gap again and again at no closing rate: those crossings take no impulse, so they are no impacts, but each
-costs model evaluations and counts towards the event cap. ``info.grazes`` counts them; before it, 331 of 340
-capped calls of the search reported fewer events than the cap. (The search's earlier states stopped capping as
-the step changed: one of chi = 0 when the root finder stopped bisecting a graze's double root below the cubic's
-rounding, one of chi = 0.3 when a touching stopper left closing within the impact's rate slack was taken as at
-rest and locked.)"""
+The state (found by the worst-case search, chi = 0.3, the links wound 19 turns) hits the knee twice and then meets
+the gap again and again at no closing rate: a chatter whose bounces (~2e-7 rad) are below the gap's float
+resolution there (7.6e-6 rad), closing at each pass's end; those crossings take no impulse, so they are no
+impacts, but each costs model evaluations and counts towards the event cap. ``info.grazes`` counts them; before
+it, 331 of 340 capped calls of the search reported fewer events than the cap. (The search's earlier states
+stopped capping as the step changed: chi = 0 at 19 turns when a crossing had to rise above the gap's resolution
+as well as contact_tolerance, chi = 0.3 at 39 turns when a touching stopper left closing within the impact's
+rate slack was taken as at rest and locked.)"""
 
 import shutil
 import subprocess
@@ -25,14 +26,14 @@ int main(void) {
     PREFIX_(info) info;
     int rc;
     PREFIX_(params_default)(&p);
-    p.chi = 0;
+    p.chi = (SCALAR)0.3;
     rc = PREFIX(&p, x, (SCALAR)1e-3, y, &info);
     printf("%d %d %d %d %d %d\n", rc, info.impacts, info.separations, info.grazes, info.capped, MAX_EVENTS);
     return 0;
 }
 """
 
-STATE = "0x1.dc5eb4p+6, 0x1.dc5802p+6, 0x1.71703ap+1, 0x1.f0231ap+3"
+STATE = "0x1.e2a162p+6, 0x1.e2a158p+6, 0x1.729774p+2, 0x1.764108p+2"
 
 
 @pytest.mark.parametrize("prefix, scalar", [("paper_f32", "float"), ("paper", "double")])
@@ -53,7 +54,7 @@ def test_a_capped_call_counts_every_event_it_spent(tmp_path, prefix, scalar):
     rc, impacts, separations, grazes, capped, max_events = map(int, subprocess.run(
         [str(exe)], capture_output=True, text=True, check=True).stdout.split())
     assert rc >= 0 and impacts >= 1
-    if capped:   # the float build caps here (1 impact, 7 grazes, measured); every event it spent is counted
+    if capped:   # the float build caps here (2 impacts, 6 grazes, measured); every event it spent is counted
         assert rc & 1 and impacts + separations + grazes == max_events
     else:
         assert impacts + separations + grazes < max_events
