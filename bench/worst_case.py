@@ -52,13 +52,14 @@ SCENES = ("paper", "embedded", "leg3", "arm4")
 #: targets for the paper scene's float step
 GOALS = {"instructions": 8000, "host_us": 2.0, "stack": 1024, "code": 16 * 1024}
 #: the documented bound per scene, instructions <= base + events x per_event, events = impacts + separations in info
-#: (measured by the full search on the step of 2026-12-20: paper 4314 + 24543, embedded 4407 + 24967, rounded up;
-#: per_event is large because a call can spend most of its evaluations on one impact: 28,857 instructions with one)
-BOUNDS = {"paper": (4400, 25000), "embedded": (4500, 25500)}
+#: (measured by the full search on the step of 2026-12-20 07:55 UTC: paper 3135 + 12857, embedded 3227 + 13135,
+#: rounded up; per_event is large because a call can spend most of its evaluations on one impact and grazes that
+#: take no impulse: 15,992 instructions with one)
+BOUNDS = {"paper": (3200, 13500), "embedded": (3300, 14000)}
 #: the documented instructions per model evaluation (info.evaluations), the call's fixed work included (measured:
-#: paper 781, embedded 797, at 5 evaluations: a call without events; rounded up). With the header's MAX_EVALUATIONS
-#: (118) it bounds every call: 118 x 800 = 94,400 instructions on paper_f32
-PER_EVALUATION = {"paper": 800, "embedded": 820}
+#: paper 536, embedded 550; rounded up). With the header's MAX_EVALUATIONS (118) it bounds every call:
+#: 118 x 560 = 66,080 instructions on paper_f32
+PER_EVALUATION = {"paper": 560, "embedded": 580}
 SEED = 20261220
 
 
