@@ -16,7 +16,9 @@ the model (mass matrix, forcing, each stopper's gap, rate and direction e_i thro
 free accelerations E^T a + dE^T/dt v, T and V, the effective inertias of eq 20, the restitution branches of eq 17,
 the held torques' work), printed through ``printers``; the C algorithm is the template ``templates/step.c.jinja``,
 which places these pieces and the scene's constants and writes no law of its own. Its trigonometry takes the
-angles reduced to (-pi, pi] (``two_pi_parts``), the gaps the raw ones.
+angles reduced to (-pi, pi] (``two_pi_parts``), the gaps the raw ones; the float builds' dynamics and energy take
+the sine and cosine of each angle instead (``with_angle_trig``), which the template computes once per evaluation
+with its own polynomials.
 """
 
 from __future__ import annotations
@@ -256,15 +258,16 @@ def _print(spec: model.FunctionSpec, scene: Scene, backend: CBackend) -> dict:
     used = spec.used()
     unused = [a.name for a in spec.args if not (set(a.symbols) & used)]
     temporaries, outputs = pf.temporaries, pf.outputs
-    if backend.single:   # the template's own sin_ / cos_ (trig_ in templates/step.c.jinja)
+    if backend.single:   # the template's own sin_ / cos_ (on sincos_, templates/step.c.jinja)
         temporaries = tuple((name, _own_trig(text)) for name, text in temporaries)
         outputs = tuple(_own_trig(text) for text in outputs)
     return {"signature": sig, "temporaries": temporaries, "outputs": outputs, "unused": unused,
             "operations": pf.operations}
 
 
-#: the float step's trigonometry: every helper takes the reduced angles (or their sums and differences), where
-#: the template's sin_ / cos_ are within about 1 ulp at a small part of the C library's cost on a Cortex-M4F
+#: the float step's remaining trigonometry (what with_angle_trig leaves: arguments other than integer combinations
+#: of the angles) goes to the template's sin_ / cos_ too, within about 1 ulp at a small part of the C library's
+#: cost on a Cortex-M4F
 _TRIG = re.compile(r"\b(sin|cos)f\(")
 
 

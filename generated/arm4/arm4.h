@@ -5,7 +5,7 @@
  * State x[8]: theta1 .. theta4 [rad], omega1 .. omega4 [rad/s].
  * Free parameters p[4]: elbow.xi, elbow.k, wrist.xi, wrist.k.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 774d7bb83dfe4a87a6994d0982750af159c600780f2df860e79b62d381f98ba1; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 e24639152b651630daa9212d79f461a3a71556381d473da44374754c3bdad4a0; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_H
 #define SELFIMPACT_ARM4_H

@@ -31,7 +31,7 @@
  * ARM4_STEP_PROJECTED (x_next valid), or a negative ARM4_STEP_ERR_* (x_next = x, info reports
  * no events); arm4_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 774d7bb83dfe4a87a6994d0982750af159c600780f2df860e79b62d381f98ba1; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 e24639152b651630daa9212d79f461a3a71556381d473da44374754c3bdad4a0; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_STEP_H
 #define SELFIMPACT_ARM4_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define ARM4_STEP_MAX_EVENTS 8
 #define ARM4_STEP_SUBSTEPS 1
 #define ARM4_STEP_VERSION "0.1.0"
-#define ARM4_STEP_INPUT_HASH "774d7bb83dfe4a87a6994d0982750af159c600780f2df860e79b62d381f98ba1"
+#define ARM4_STEP_INPUT_HASH "e24639152b651630daa9212d79f461a3a71556381d473da44374754c3bdad4a0"
 
 /* valid ranges (outside them: ARM4_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define ARM4_STEP_H_MAX 0.01                  /* [s] */

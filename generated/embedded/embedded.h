@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 fe4fc29b698aeba3bcc51e750e8c488053c7d79d275fc6bf1b1f2e5995904b68; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 5a64d8f13c00206d612b004667c7db699aef9573381b085ba948bafbf5ccfa67; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H

@@ -32,7 +32,7 @@
  * EMBEDDED_STEP_PROJECTED (x_next valid), or a negative EMBEDDED_STEP_ERR_* (x_next = x, info reports
  * no events); embedded_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 fe4fc29b698aeba3bcc51e750e8c488053c7d79d275fc6bf1b1f2e5995904b68; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 5a64d8f13c00206d612b004667c7db699aef9573381b085ba948bafbf5ccfa67; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_STEP_H
 #define SELFIMPACT_EMBEDDED_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define EMBEDDED_STEP_MAX_EVENTS 8
 #define EMBEDDED_STEP_SUBSTEPS 1
 #define EMBEDDED_STEP_VERSION "0.1.0"
-#define EMBEDDED_STEP_INPUT_HASH "fe4fc29b698aeba3bcc51e750e8c488053c7d79d275fc6bf1b1f2e5995904b68"
+#define EMBEDDED_STEP_INPUT_HASH "5a64d8f13c00206d612b004667c7db699aef9573381b085ba948bafbf5ccfa67"
 
 /* valid ranges (outside them: EMBEDDED_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_STEP_H_MAX 0.01                  /* [s] */

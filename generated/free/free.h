@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[9]: m1, m2, l1, l2, d1, d2, J1, J2, g.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 0466988ef1665335abe7770a7e9e02b9fb8ff46a5c1a6bc3bd39218378efb223; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 c03e98405cbb413faf337eb8437eb7e14b7712099b6a050342af6db5dad74152; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_FREE_H
 #define SELFIMPACT_FREE_H

@@ -6,7 +6,7 @@
  * Inputs u[1]: thigh [N m].
  * Free parameters p[12]: hip_flexion.k, hip_flexion.r, hip_flexion.xi, knee.k, knee.r, knee.xi, ankle_dorsi.k, ankle_dorsi.r, ankle_dorsi.xi, ankle_plantar.k, ankle_plantar.r, ankle_plantar.xi.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 abbf8e918afe0accdc570df851d1e47b50c83c606c5e7c141e9c57f6a149071e; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 551653730f0bffb8586dc2a4b96325dabbacc4b3185c3309a0f90b92141cdb30; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_H
 #define SELFIMPACT_LEG3_H

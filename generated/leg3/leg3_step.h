@@ -32,7 +32,7 @@
  * LEG3_STEP_PROJECTED (x_next valid), or a negative LEG3_STEP_ERR_* (x_next = x, info reports
  * no events); leg3_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 abbf8e918afe0accdc570df851d1e47b50c83c606c5e7c141e9c57f6a149071e; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 551653730f0bffb8586dc2a4b96325dabbacc4b3185c3309a0f90b92141cdb30; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_LEG3_STEP_H
 #define SELFIMPACT_LEG3_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define LEG3_STEP_MAX_EVENTS 8
 #define LEG3_STEP_SUBSTEPS 1
 #define LEG3_STEP_VERSION "0.1.0"
-#define LEG3_STEP_INPUT_HASH "abbf8e918afe0accdc570df851d1e47b50c83c606c5e7c141e9c57f6a149071e"
+#define LEG3_STEP_INPUT_HASH "551653730f0bffb8586dc2a4b96325dabbacc4b3185c3309a0f90b92141cdb30"
 
 /* valid ranges (outside them: LEG3_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define LEG3_STEP_H_MAX 0.01                  /* [s] */

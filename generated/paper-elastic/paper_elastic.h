@@ -4,7 +4,7 @@
  *
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 adf4167a6b472438e481e5777d8c31a6f27aea26ef8be384adfad23c9c683148; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 7a401c51d8a5dba2424d09a9a5e7505de9e429324ea742e11f637c05c94f2dbb; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_H
 #define SELFIMPACT_PAPER_ELASTIC_H

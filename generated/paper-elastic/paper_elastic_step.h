@@ -31,7 +31,7 @@
  * PAPER_ELASTIC_STEP_PROJECTED (x_next valid), or a negative PAPER_ELASTIC_STEP_ERR_* (x_next = x, info reports
  * no events); paper_elastic_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 adf4167a6b472438e481e5777d8c31a6f27aea26ef8be384adfad23c9c683148; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 7a401c51d8a5dba2424d09a9a5e7505de9e429324ea742e11f637c05c94f2dbb; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_MAX_EVENTS 8
 #define PAPER_ELASTIC_STEP_SUBSTEPS 1
 #define PAPER_ELASTIC_STEP_VERSION "0.1.0"
-#define PAPER_ELASTIC_STEP_INPUT_HASH "adf4167a6b472438e481e5777d8c31a6f27aea26ef8be384adfad23c9c683148"
+#define PAPER_ELASTIC_STEP_INPUT_HASH "7a401c51d8a5dba2424d09a9a5e7505de9e429324ea742e11f637c05c94f2dbb"
 
 /* valid ranges (outside them: PAPER_ELASTIC_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_ELASTIC_STEP_H_MAX 0.01                  /* [s] */

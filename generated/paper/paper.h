@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 02eefb9a09128ef795cb4dc9eaea45749e359e0c6e660209669f2626725b3895; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 6c7887fb231526390dfac8c95efbc46c67cf8b662e5f35a4729172a6c1629bda; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_H
 #define SELFIMPACT_PAPER_H

@@ -33,7 +33,7 @@
  * -ffast-math.
  * Trigonometry: each angle's sine and cosine are computed once per model evaluation (the step's own polynomials,
  * within about 1 ulp), its differences and sums by the addition identities.
- * Scalar type: float. Scene input sha256 02eefb9a09128ef795cb4dc9eaea45749e359e0c6e660209669f2626725b3895; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 6c7887fb231526390dfac8c95efbc46c67cf8b662e5f35a4729172a6c1629bda; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_STEP_H
 #define SELFIMPACT_PAPER_F32_STEP_H
@@ -53,7 +53,7 @@ extern "C" {
 #define PAPER_F32_STEP_MAX_EVENTS 8
 #define PAPER_F32_STEP_SUBSTEPS 1
 #define PAPER_F32_STEP_VERSION "0.1.0"
-#define PAPER_F32_STEP_INPUT_HASH "02eefb9a09128ef795cb4dc9eaea45749e359e0c6e660209669f2626725b3895"
+#define PAPER_F32_STEP_INPUT_HASH "6c7887fb231526390dfac8c95efbc46c67cf8b662e5f35a4729172a6c1629bda"
 
 /* valid ranges (outside them: PAPER_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_F32_STEP_H_MAX 0.01f                  /* [s] */

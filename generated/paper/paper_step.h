@@ -31,7 +31,7 @@
  * PAPER_STEP_PROJECTED (x_next valid), or a negative PAPER_STEP_ERR_* (x_next = x, info reports
  * no events); paper_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 02eefb9a09128ef795cb4dc9eaea45749e359e0c6e660209669f2626725b3895; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 6c7887fb231526390dfac8c95efbc46c67cf8b662e5f35a4729172a6c1629bda; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_STEP_H
 #define SELFIMPACT_PAPER_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_STEP_MAX_EVENTS 8
 #define PAPER_STEP_SUBSTEPS 1
 #define PAPER_STEP_VERSION "0.1.0"
-#define PAPER_STEP_INPUT_HASH "02eefb9a09128ef795cb4dc9eaea45749e359e0c6e660209669f2626725b3895"
+#define PAPER_STEP_INPUT_HASH "6c7887fb231526390dfac8c95efbc46c67cf8b662e5f35a4729172a6c1629bda"
 
 /* valid ranges (outside them: PAPER_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_STEP_H_MAX 0.01                  /* [s] */

@@ -6,7 +6,7 @@
  * Inputs u[1]: hip [N m].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 2ef756223382f013fa0ae2f54fb6928dbc68c1139710ea3bb82966d01ebbaaac; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 702218e1429db7be4c632d6c034a3f8290b2d5f731e3748c21c1f3f711c25c2d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_H
 #define SELFIMPACT_SWING_H

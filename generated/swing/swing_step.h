@@ -32,7 +32,7 @@
  * SWING_STEP_PROJECTED (x_next valid), or a negative SWING_STEP_ERR_* (x_next = x, info reports
  * no events); swing_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 2ef756223382f013fa0ae2f54fb6928dbc68c1139710ea3bb82966d01ebbaaac; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 702218e1429db7be4c632d6c034a3f8290b2d5f731e3748c21c1f3f711c25c2d; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define SWING_STEP_MAX_EVENTS 8
 #define SWING_STEP_SUBSTEPS 1
 #define SWING_STEP_VERSION "0.1.0"
-#define SWING_STEP_INPUT_HASH "2ef756223382f013fa0ae2f54fb6928dbc68c1139710ea3bb82966d01ebbaaac"
+#define SWING_STEP_INPUT_HASH "702218e1429db7be4c632d6c034a3f8290b2d5f731e3748c21c1f3f711c25c2d"
 
 /* valid ranges (outside them: SWING_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define SWING_STEP_H_MAX 0.01                  /* [s] */
