@@ -16,11 +16,14 @@ the model (mass matrix, forcing, each stopper's gap, rate and direction e_i thro
 free accelerations E^T a + dE^T/dt v, T and V, the effective inertias of eq 20, the restitution branches of eq 17,
 the held torques' work), printed through ``printers``; the C algorithm is the template ``templates/step.c.jinja``,
 which places these pieces and the scene's constants and writes no law of its own. Its trigonometry takes the
-angles reduced to (-pi, pi] (``two_pi_parts``), the gaps the raw ones.
+angles reduced to (-pi, pi] (``two_pi_parts``), the gaps the raw ones; the float builds' dynamics and energy take
+the sine and cosine of each angle instead (``with_angle_trig``), which the template computes once per evaluation
+with its own polynomials.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 import sympy as sp
@@ -213,6 +216,40 @@ def functions(scene: Scene) -> StepFunctions:
     return StepFunctions(dyn, gap, energy, inertia_s, damping, taus, geo, not scene.legacy, n, m, work)
 
 
+def with_angle_trig(spec: model.FunctionSpec, nq: int) -> model.FunctionSpec:
+    """spec with the sines and cosines of the angles as an argument ``sc`` (sin q_1..q_n, then cos q_1..q_n) after
+    x: every sin / cos of an integer combination of the angles (a link's angle difference, a sum along the chain)
+    expanded by the angle-addition identities into products of them. The float step computes each angle's pair
+    once per model evaluation (one shared quadrant reduction, no trigonometry per difference) and keeps them
+    across an impulse, which changes the velocities only. Trigonometry of anything else is left as it is."""
+    x_arg = spec.args[0]
+    q = x_arg.symbols[:nq]
+    sines = tuple(sp.Symbol(f"sin_{v.name}", real=True) for v in q)
+    cosines = tuple(sp.Symbol(f"cos_{v.name}", real=True) for v in q)
+    table = {**{sp.sin(v): sv for v, sv in zip(q, sines, strict=True)},
+             **{sp.cos(v): cv for v, cv in zip(q, cosines, strict=True)}}
+    qs = set(q)
+
+    def on_angles(node) -> bool:
+        if not isinstance(node, (sp.sin, sp.cos)):
+            return False
+        arg = sp.expand(node.args[0])
+        poly = sp.Poly(arg, *q) if arg.free_symbols <= qs else None
+        return (poly is not None and poly.total_degree() == 1 and all(c.is_integer for c in poly.coeffs())
+                and not poly.coeff_monomial(1))
+
+    def expanded(e):
+        e = e.replace(on_angles, lambda node: sp.expand_trig(type(node)(sp.expand(node.args[0]))))
+        return e.xreplace(table)
+
+    sc = model.Argument("sc", sines + cosines, "sin and cos of the (reduced) angles",
+                        tuple(f"sin_{v.name}" for v in q) + tuple(f"cos_{v.name}" for v in q), ("1",) * (2 * nq))
+    return model.FunctionSpec(spec.name, spec.doc, (x_arg, sc, *spec.args[1:]), spec.out_name,
+                              sp.Matrix([expanded(e) for e in spec.out]), spec.out_doc, spec.targets,
+                              tuple((sym, expanded(ex)) for sym, ex in spec.prelude), spec.out_entries,
+                              spec.out_units, spec.shared_from)
+
+
 def _print(spec: model.FunctionSpec, scene: Scene, backend: CBackend) -> dict:
     pf = printers.print_function(spec, "c", scene.name, backend)
     sc = backend.scalar
@@ -220,8 +257,22 @@ def _print(spec: model.FunctionSpec, scene: Scene, backend: CBackend) -> dict:
     sig = f"static void step_{spec.name}({', '.join(args + [f'{sc} out[{len(pf.outputs)}]'])})"
     used = spec.used()
     unused = [a.name for a in spec.args if not (set(a.symbols) & used)]
-    return {"signature": sig, "temporaries": pf.temporaries, "outputs": pf.outputs, "unused": unused,
+    temporaries, outputs = pf.temporaries, pf.outputs
+    if backend.single:   # the template's own sin_ / cos_ (on sincos_, templates/step.c.jinja)
+        temporaries = tuple((name, _own_trig(text)) for name, text in temporaries)
+        outputs = tuple(_own_trig(text) for text in outputs)
+    return {"signature": sig, "temporaries": temporaries, "outputs": outputs, "unused": unused,
             "operations": pf.operations}
+
+
+#: the float step's remaining trigonometry (what with_angle_trig leaves: arguments other than integer combinations
+#: of the angles) goes to the template's sin_ / cos_ too, within about 1 ulp at a small part of the C library's
+#: cost on a Cortex-M4F
+_TRIG = re.compile(r"\b(sin|cos)f\(")
+
+
+def _own_trig(text: str) -> str:
+    return _TRIG.sub(lambda m: f"{m[1]}_(", text)
 
 
 def field_name(name: str) -> str:
@@ -320,9 +371,17 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
     names = build_names(prefix)
     literal = (printers._single_literal if backend.single else printers._float_literal)
     fns = fns or functions(scene)
+    # float builds: the hot helpers take each angle's sin and cos (computed once per evaluation by the template)
+    hot = (lambda f: with_angle_trig(f, fns.nq)) if backend.single else (lambda f: f)
+    dyn_spec, energy_spec = hot(fns.dynamics), hot(fns.energy)
     printed = {f.name: _print(f, scene, backend) for f in
-               (fns.dynamics, fns.gap, fns.energy, fns.inertia, fns.damping,
+               (dyn_spec, fns.gap, energy_spec, fns.inertia, fns.damping,
                 *fns.tau_branches, *((fns.work,) if fns.work is not None else ()))}
+
+    def reads_angles(f: model.FunctionSpec) -> bool:
+        return bool(set(f.args[0].symbols[:fns.nq]) & f.used())
+
+    dyn_angles, energy_angles = reads_angles(dyn_spec), reads_angles(energy_spec)
     extra = ("c->u, " if scene.inputs else "") + ("c->g, " if fns.geometry else "")
     gextra = "c->g, " if fns.geometry else ""
     opts = scene.step
@@ -350,12 +409,18 @@ def render(scene: Scene, backend: CBackend, env, preamble, variables: dict,
         "energy_abs": literal(ENERGY_ABS[backend.scalar]), "rounding": literal(ROUNDING[backend.scalar]),
         "two_pi": [literal(v) for v in two_pi_parts(backend.scalar)],
         "inv_two_pi": literal(1.0 / (2.0 * 3.141592653589793)),
+        "angle_trig": backend.single, "dyn_angles": dyn_angles, "energy_angles": energy_angles,
+        "need_reduced": not backend.single or dyn_angles or energy_angles or fns.state_inertia,
+        "own_trig": [name for name in ("sin", "cos") if backend.single and any(
+            f"{name}_(" in text for fn in printed.values() for text in (*fn["outputs"], *(e for _, e in fn["temporaries"])))],
+        "two_over_pi": literal(2.0 / 3.141592653589793),
+        "pi_half": ["1.5703125f", "4.837512969970703125e-4f", "7.54978995489188216e-8f"],
         "bits": 64 if backend.scalar == "double" else 32,
         "exponent_mask": "0x7ff0000000000000u" if backend.scalar == "double" else "0x7f800000u",
         "params": [*chi_fields(scene), "resting_speed", "contact_tolerance",
                    *(fl["name"] for fl in _fields(scene, literal, fns))],
         "nc": fns.nc, "max_stages": stages(fns.nc), "lcp_tol": literal(LCP_ULPS * MACHINE_EPSILON[backend.scalar]),
-        "rate_slack": literal(RATE_ULPS * MACHINE_EPSILON[backend.scalar]),
+        "rate_slack": literal(RATE_ULPS * MACHINE_EPSILON[backend.scalar]), "rate_ulps": RATE_ULPS,
         "evaluations": max_evaluations(scene),
         "text": {"h_max": f"{H_MAX:g}", "theta_max": f"{THETA_MAX[backend.scalar]:g}", "omega_max": f"{OMEGA_MAX:g}",
                  "u_max": f"{U_MAX:g}", "projection_limit": f"{PROJECTION_LIMIT[backend.scalar]:g}"},

@@ -31,7 +31,7 @@
  * ARM4_STEP_PROJECTED (x_next valid), or a negative ARM4_STEP_ERR_* (x_next = x, info reports
  * no events); arm4_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 51d80a313138c49c640f0758426b6aacc74dbea30329fa9601d240f6e4e5d6aa; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 65d40b671db357e8dac31119783cf47e77511b9e0bfe05ab1ead18ae7dfafe36; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_ARM4_STEP_H
 #define SELFIMPACT_ARM4_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define ARM4_STEP_MAX_EVENTS 8
 #define ARM4_STEP_SUBSTEPS 1
 #define ARM4_STEP_VERSION "0.1.0"
-#define ARM4_STEP_INPUT_HASH "51d80a313138c49c640f0758426b6aacc74dbea30329fa9601d240f6e4e5d6aa"
+#define ARM4_STEP_INPUT_HASH "65d40b671db357e8dac31119783cf47e77511b9e0bfe05ab1ead18ae7dfafe36"
 
 /* valid ranges (outside them: ARM4_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define ARM4_STEP_H_MAX 0.01                  /* [s] */
@@ -85,8 +85,12 @@ extern "C" {
 typedef struct {
     double elbow_chi;  /* restitution of the elbow stopper's impact law, 0 <= value <= 1 [1] (default 0.7) */
     double wrist_chi;  /* restitution of the wrist stopper's impact law, 0 <= value <= 1 [1] (default 0.5) */
-    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s] */
-    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= ARM4_STEP_PROJECTION_LIMIT [rad] */
+    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
+                                 * (so does one leaving less than the impact's rate slack, where that is
+                                 * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
+    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= ARM4_STEP_PROJECTION_LIMIT [rad]
+                                 * (an impact is located where a gap rises above it, or above the gap's
+                                 * resolution 2 eps max |theta_i| where that is more) */
 } arm4_step_params;
 
 #define ARM4_STEP_PARAMS_DEFAULT { 0.7, 0.5, 1e-05, 1e-12 }

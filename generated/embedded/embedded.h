@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Inputs u[2]: hip, knee [N m].
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: double. Scene input sha256 859c9c8ef22f53523d4c758c98edb45b989cbce3e6b9e825b01016292349c197; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 ec09ef4a7f41f21089c1b5781af8f92a2b9e2d2b649140712f6f41f07f5a5ff6; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_H
 #define SELFIMPACT_EMBEDDED_H

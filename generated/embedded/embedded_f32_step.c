@@ -13,18 +13,59 @@ typedef char bits_t_is_as_wide_as_real[sizeof(bits_t) == sizeof(real) ? 1 : -1];
 #define NQ 2
 #define NX EMBEDDED_F32_STEP_NX
 
-static void step_dynamics(const float x[4], const float u[2], float out[6])
+/* sin and cos of an angle (raw, within the state range, or reduced): the quadrant j by a conversion, the rest r
+ * in [-pi/4, pi/4] by pi/2 in three parts (j times the first two exact for |j| < 512, which covers
+ * EMBEDDED_F32_STEP_THETA_MAX: the same reduction as the angles' to (-pi, pi], by quadrants), then the minimax
+ * polynomials of sin and cos on [-pi/4, pi/4] (Cephes' sinf and cosf; the cosine's 1 - z/2 with its rounding
+ * error recovered), one reduction for both. Within about 1 ulp of the value (the C library's sinf / cosf: about
+ * 1/2 ulp), at a small part of their cost, which is what a model evaluation costs on a Cortex-M4F: those reduce
+ * every argument beyond pi/4 by a general (Payne-Hanek-capable) routine. Beyond about 800 rad (only an
+ * intermediate state of a blow-up, which the call refuses; or NaN) the C library's. */
+static void sincos_(real x, real *sn, real *cs)
 {
-    const real w0 = sinf(x[0]);
-    const real w1 = x[0] - x[1];
-    const real w2 = sinf(w1);
-    const real w3 = w2*(x[3]*x[3]);
-    const real w4 = cosf(w1);
+    const real t = x * 0.63661975f;
+    long j;
+    real r, z, ps, pc, hz, w;
+    if (!(fabsf(t) < 512.0f)) {
+        *sn = sinf(x);
+        *cs = cosf(x);
+        return;
+    }
+    j = (long)(t + (t < 0.0f ? -0.5f : 0.5f));
+    r = ((x - (real)j * 1.5703125f) - (real)j * 4.837512969970703125e-4f) - (real)j * 7.54978995489188216e-8f;
+    z = r * r;
+    hz = 0.5f * z;
+    w = 1.0f - hz;
+    pc = w + (((1.0f - w) - hz)
+              + z * z * ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f));
+    ps = r + r * z * ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f);
+    switch (j & 3) {
+    case 0: *sn = ps; *cs = pc; break;
+    case 1: *sn = pc; *cs = -ps; break;
+    case 2: *sn = -ps; *cs = -pc; break;
+    default: *sn = -pc; *cs = ps; break;
+    }
+}
+
+/* the model functions' argument sc: sin of each angle of x, then cos of each */
+static void angle_trig(const real xr[NX], real sc[2 * NQ])
+{
+    int i;
+    for (i = 0; i < NQ; ++i) sincos_(xr[i], &sc[i], &sc[NQ + i]);
+}
+
+static void step_dynamics(const float x[4], const float sc[4], const float u[2], float out[6])
+{
+    const real w0 = sc[3]*sc[0] - sc[2]*sc[1];
+    const real w1 = w0*(x[3]*x[3]);
+    const real w2 = sc[2]*sc[3];
+    const real w3 = sc[0]*sc[1];
+    const real w4 = w2 + w3;
     const real w5 = 1.0f/(0.00033333333f - 0.0001875f*(w4*w4));
     const real w6 = 0.375f*w4;
-    const real w7 = w5*(u[1] - 0.04905f*sinf(x[1]) - w6*(u[0] - u[1] - 0.14715f*w0 - 0.0005f*w3) + 0.0005f*w2*(x[2]*x[2]));
-    const real w8 = 0.375f*w3 + 750.0f*u[1] + 110.3625f*w0 - 750.0f*u[0] + w6*w7;
-    const real w9 = w5*(1.0f + w6);
+    const real w7 = w5*(u[1] - 0.04905f*sc[1] - w6*(u[0] - u[1] - 0.14715f*sc[0] - 0.0005f*w1) + 0.0005f*w0*(x[2]*x[2]));
+    const real w8 = 0.375f*w1 + 750.0f*u[1] + 110.3625f*sc[0] - 750.0f*u[0] + w6*w7;
+    const real w9 = w5*(1.0f + 0.375f*w2 + 0.375f*w3);
     const real w10 = 750.0f + w6*w9;
     out[0] = -w8;
     out[1] = w7;
@@ -40,10 +81,10 @@ static void step_gap(const float x[4], float out[2])
     out[1] = x[3] - x[2];
 }
 
-static void step_energy(const float x[4], float out[2])
+static void step_energy(const float x[4], const float sc[4], float out[2])
 {
-    out[0] = 0.00066666666f*(x[2]*x[2]) + 0.00016666666f*(x[3]*x[3]) + 0.0005f*x[2]*x[3]*cosf(x[0] - x[1]);
-    out[1] = -0.14715f*cosf(x[0]) - 0.04905f*cosf(x[1]);
+    out[0] = 0.00066666666f*(x[2]*x[2]) + 0.00016666666f*(x[3]*x[3]) + 0.0005f*x[2]*x[3]*(sc[2]*sc[3] + sc[0]*sc[1]);
+    out[1] = -0.14715f*sc[2] - 0.04905f*sc[3];
 }
 
 static void step_inertia(float out[1])
@@ -91,22 +132,6 @@ static int finite_(real v)
     return (u.b & (bits_t)0x7f800000u) != (bits_t)0x7f800000u;
 }
 
-/* an angle reduced to about (-pi, pi] (Cody-Waite: theta - k 2 pi with 2 pi in three parts, k P1 and k P2 exact
- * for |theta| <= EMBEDDED_F32_STEP_THETA_MAX), so the trigonometry's cost and accuracy do not depend on |theta|; the
- * model is 2 pi-periodic in each angle, the gaps (linear in the angles) are evaluated on the raw ones */
-static real reduce_angle(real a)
-{
-    const real k = floorf(a * 0.15915494f + 0.5f);
-    return ((a - k * 6.28125f) - k * 0.0019350052f) - k * 3.019916e-07f;
-}
-
-/* x with its angles reduced (the argument of every trigonometric model function) */
-static void reduced(const real x[NX], real xr[NX])
-{
-    int i;
-    for (i = 0; i < NQ; ++i) xr[i] = reduce_angle(x[i]);
-    for (i = NQ; i < NX; ++i) xr[i] = x[i];
-}
 
 #define NC EMBEDDED_F32_STEP_NC
 #define MAX_STAGES 2
@@ -129,14 +154,18 @@ typedef struct {
  * the Delassus matrix W = E^T M^-1 E and the gaps' free accelerations demand = E^T a + dE^T/dt v */
 typedef struct {
     real a[NQ], me[NQ][NC], W[NC][NC], demand[NC];
+    real sc[2 * NQ];   /* the sines and cosines of the angles it was evaluated at */
 } dyn_t;
 
-static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
+/* d at x (the model evaluation; its count in c->evals) with the trigonometry of x's angles (or, with
+ * same_angles, the trigonometry d was evaluated with: x has d's angles, only its velocities changed) */
+static void evaluate(const ctx_t *c, const real x[NX], dyn_t *d, int same_angles)
 {
-    real out[NQ + NQ * NC + NC * NC + NC], xr[NX];
+    real out[NQ + NQ * NC + NC * NC + NC];
     int i, j;
-    reduced(x, xr);
-    step_dynamics(xr, c->u, out);
+    /* the dynamics read the angles through sc only: sincos_ reduces the raw ones itself */
+    if (!same_angles) angle_trig(x, d->sc);
+    step_dynamics(x, d->sc, c->u, out);
     (void)c;   /* unused when the scene has no inputs and no free geometry */
     ++*c->evals;
     for (i = 0; i < NQ; ++i) {
@@ -147,6 +176,18 @@ static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
         for (j = 0; j < NC; ++j) d->W[i][j] = out[NQ + NQ * NC + NC * i + j];
         d->demand[i] = out[NQ + NQ * NC + NC * NC + i];
     }
+}
+
+static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
+{
+    evaluate(c, x, d, 0);
+}
+
+/* d at x after an impulse on the state d was evaluated at (the angles unchanged: M, W, M^-1 E and the
+ * angles' trigonometry are; the velocity terms are not) */
+static void eval_after_impulse(const ctx_t *c, const real x[NX], dyn_t *d)
+{
+    evaluate(c, x, d, 1);
 }
 
 static int finite_state(const real x[NX])
@@ -172,9 +213,9 @@ static void gaps_of(const ctx_t *c, const real x[NX], real delta[NC], real rate[
 /* T + V [J] (emitted step_energy gives T and V); *scale = T + |V| when scale is not NULL */
 static real energy_of(const ctx_t *c, const real x[NX], real *scale)
 {
-    real out[2], xr[NX];
-    reduced(x, xr);
-    step_energy(xr, out);
+    real out[2], sc[2 * NQ];
+    angle_trig(x, sc);   /* T and V read the angles through sc only */
+    step_energy(x, sc, out);
     (void)c;
     if (scale) *scale = out[0] + fabsf(out[1]);
     return out[0] + out[1];
@@ -340,16 +381,20 @@ static void hermite_cubic(real p0, real m0, real p1, real m1, real k[4])
 }
 
 /* a root of the cubic k in [lo, hi] where sign * k goes from <= 0 (at lo) to > 0 (at hi): Newton steps,
- * bisection whenever Newton leaves the bracket; at most ROOT_ITERATIONS */
+ * bisection whenever Newton leaves the bracket; at most ROOT_ITERATIONS. It stops where |k(s)| is within the
+ * rounding of the cubic's evaluation (4 eps sum |k_i| on [0, 1]): there the sign the bracket is narrowed by is
+ * noise (a graze's double root would otherwise be bisected for every iteration, Newton converging only linearly
+ * there) */
 static real bracketed_root(const real k[4], real lo, real hi, real sign)
 {
+    const real noise = 4.0f * 1.1920929e-07f * (fabsf(k[0]) + fabsf(k[1]) + fabsf(k[2]) + fabsf(k[3]));
     real s = 0.5f * (lo + hi);
     int it;
     for (it = 0; it < ROOT_ITERATIONS; ++it) {
         const real p = sign * cubic(k, s), dp = sign * cubic_slope(k, s);
         real next;
         if (p > 0.0f) hi = s; else lo = s;
-        if (p == 0.0f || hi - lo <= 4.0f * 1.1920929e-07f * hi) break;
+        if (fabsf(p) <= noise || hi - lo <= 4.0f * 1.1920929e-07f * hi) break;
         next = dp != 0.0f ? s - p / dp : lo;
         if (next > lo && next < hi) {
             const real moved = next - s;
@@ -545,9 +590,17 @@ static unsigned hit(const ctx_t *c, embedded_f32_step_info *info, real xe[NX], d
     KEEP(before, xe);
 #endif
     took = impact(c, xe, d, A, plastic, vb, P);
-    eval(c, xe, d);
+    if (took) eval_after_impulse(c, xe, d);   /* none took an impulse (a graze): xe and d are as they were */
     gaps_of(c, xe, delta, rate);
-    for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabsf(rate[i]) <= c->rest) rest |= 1u << i;
+    {
+        /* at rest: slower than resting_speed, or than the impact's own slack (a rate the LCP took for at rest:
+         * in float 4096 ulps of the fastest, above resting_speed, and such a stopper, left closing without an
+         * impulse, would meet its gap again at once, an event per pass until the cap) */
+        real vmax = 1.0f, still;
+        for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabsf(rate[i]) > vmax) vmax = fabsf(rate[i]);
+        still = RATE_SLACK * vmax > c->rest ? RATE_SLACK * vmax : c->rest;
+        for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabsf(rate[i]) <= still) rest |= 1u << i;
+    }
     S = pressed(d, rest);
     if (S) {   /* the lock's impulse joins the impact's: a plastic impact of the rate left below resting_speed */
         lock_impulse(c, xe, d, S, 1, P);
@@ -652,9 +705,15 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], em
     unsigned S = 0, touching = 0, inside = 0;
     int i, rc, events = 0, detect = 1, release = 1, pass;
     const real sub = h / (real)EMBEDDED_F32_STEP_SUBSTEPS;
+    real crossing_tol = c->tol;
     no_events(info);
     *c->evals = 0;
     for (i = 0; i < NX; ++i) xin[i] = xa[i] = x[i];   /* x_next may alias x */
+    /* a crossing is a gap rising above the contact tolerance or above its own resolution, where that is more: the
+     * gaps are differences of the raw angles, resolved to about 2 eps max |theta| (a float angle of 119 rad to
+     * 7.6e-6 rad, above the float tolerance of 1e-6: a gap one ulp inside, opening, met "again" in every pass) */
+    for (i = 0; i < NQ; ++i)
+        if (2.0f * 1.1920929e-07f * fabsf(x[i]) > crossing_tol) crossing_tol = 2.0f * 1.1920929e-07f * fabsf(x[i]);
     gaps_of(c, xa, delta, rate);
     for (i = 0; i < NC; ++i) {
         if (!(delta[i] <= EMBEDDED_F32_STEP_PROJECTION_LIMIT)) return refuse(EMBEDDED_F32_STEP_ERR_PENETRATION, xin, x_next, info_out);
@@ -713,7 +772,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], em
                 real k[4], s;
                 if (S & (1u << i)) continue;
                 hermite_cubic(d0[i] < 0.0f ? d0[i] : 0.0f, r0[i] * tau, d1[i], r1[i] * tau, k);
-                s = cross[i] = first_crossing(k, c->tol, d1[i] > 0.0f && r1[i] > c->rest);
+                s = cross[i] = first_crossing(k, crossing_tol, d1[i] > 0.0f && r1[i] > c->rest);
                 if (s >= 0.0f && s < best) {
                     best = s;
                     kind = 1;

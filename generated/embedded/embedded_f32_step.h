@@ -32,7 +32,9 @@
  * EMBEDDED_F32_STEP_PROJECTED (x_next valid), or a negative EMBEDDED_F32_STEP_ERR_* (x_next = x, info reports
  * no events); embedded_f32_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: float. Scene input sha256 859c9c8ef22f53523d4c758c98edb45b989cbce3e6b9e825b01016292349c197; selfimpact 0.1.0.
+ * Trigonometry: each angle's sine and cosine are computed once per model evaluation (the step's own polynomials,
+ * within about 1 ulp), its differences and sums by the addition identities.
+ * Scalar type: float. Scene input sha256 ec09ef4a7f41f21089c1b5781af8f92a2b9e2d2b649140712f6f41f07f5a5ff6; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_EMBEDDED_F32_STEP_H
 #define SELFIMPACT_EMBEDDED_F32_STEP_H
@@ -52,7 +54,7 @@ extern "C" {
 #define EMBEDDED_F32_STEP_MAX_EVENTS 8
 #define EMBEDDED_F32_STEP_SUBSTEPS 1
 #define EMBEDDED_F32_STEP_VERSION "0.1.0"
-#define EMBEDDED_F32_STEP_INPUT_HASH "859c9c8ef22f53523d4c758c98edb45b989cbce3e6b9e825b01016292349c197"
+#define EMBEDDED_F32_STEP_INPUT_HASH "ec09ef4a7f41f21089c1b5781af8f92a2b9e2d2b649140712f6f41f07f5a5ff6"
 
 /* valid ranges (outside them: EMBEDDED_F32_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define EMBEDDED_F32_STEP_H_MAX 0.01f                  /* [s] */
@@ -85,8 +87,12 @@ extern "C" {
  * EMBEDDED_F32_STEP_PARAMS_DEFAULT). */
 typedef struct {
     float chi;  /* restitution of the knee stopper's impact law, 0 <= value <= 1 [1] (default 0.8f) */
-    float resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s] */
-    float contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= EMBEDDED_F32_STEP_PROJECTION_LIMIT [rad] */
+    float resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
+                                 * (so does one leaving less than the impact's rate slack, where that is
+                                 * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
+    float contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= EMBEDDED_F32_STEP_PROJECTION_LIMIT [rad]
+                                 * (an impact is located where a gap rises above it, or above the gap's
+                                 * resolution 2 eps max |theta_i| where that is more) */
 } embedded_f32_step_params;
 
 #define EMBEDDED_F32_STEP_PARAMS_DEFAULT { 0.8f, 1e-05f, 1e-06f }

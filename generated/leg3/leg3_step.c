@@ -224,7 +224,13 @@ static int finite_(real v)
  * model is 2 pi-periodic in each angle, the gaps (linear in the angles) are evaluated on the raw ones */
 static real reduce_angle(real a)
 {
-    const real k = floor(a * 0.15915494309189535 + 0.5);
+    /* k = floor(t) by a conversion (a library floor costs a call per angle): exact for |t| < 2^22; beyond (only
+     * an intermediate state of a blow-up, which the call refuses; or NaN) the angle is left as it is */
+    const real t = a * 0.15915494309189535 + 0.5;
+    real k;
+    if (!(fabs(t) < 4194304.0)) return a;
+    k = (real)(long)t;
+    if (k > t) k -= 1.0;
     return ((a - k * 6.283185243606567) - k * 6.357301884918343e-08) - k * 2.4492935982947064e-16;
 }
 
@@ -259,10 +265,11 @@ typedef struct {
     real a[NQ], me[NQ][NC], W[NC][NC], demand[NC];
 } dyn_t;
 
-static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
+static void evaluate(const ctx_t *c, const real x[NX], dyn_t *d, int same_angles)
 {
     real out[NQ + NQ * NC + NC * NC + NC], xr[NX];
     int i, j;
+    (void)same_angles;
     reduced(x, xr);
     step_dynamics(xr, c->u, out);
     (void)c;   /* unused when the scene has no inputs and no free geometry */
@@ -275,6 +282,18 @@ static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
         for (j = 0; j < NC; ++j) d->W[i][j] = out[NQ + NQ * NC + NC * i + j];
         d->demand[i] = out[NQ + NQ * NC + NC * NC + i];
     }
+}
+
+static void eval(const ctx_t *c, const real x[NX], dyn_t *d)
+{
+    evaluate(c, x, d, 0);
+}
+
+/* d at x after an impulse on the state d was evaluated at (the angles unchanged: M, W, M^-1 E and the
+ * angles' trigonometry are; the velocity terms are not) */
+static void eval_after_impulse(const ctx_t *c, const real x[NX], dyn_t *d)
+{
+    evaluate(c, x, d, 1);
 }
 
 static int finite_state(const real x[NX])
@@ -468,16 +487,20 @@ static void hermite_cubic(real p0, real m0, real p1, real m1, real k[4])
 }
 
 /* a root of the cubic k in [lo, hi] where sign * k goes from <= 0 (at lo) to > 0 (at hi): Newton steps,
- * bisection whenever Newton leaves the bracket; at most ROOT_ITERATIONS */
+ * bisection whenever Newton leaves the bracket; at most ROOT_ITERATIONS. It stops where |k(s)| is within the
+ * rounding of the cubic's evaluation (4 eps sum |k_i| on [0, 1]): there the sign the bracket is narrowed by is
+ * noise (a graze's double root would otherwise be bisected for every iteration, Newton converging only linearly
+ * there) */
 static real bracketed_root(const real k[4], real lo, real hi, real sign)
 {
+    const real noise = 4.0 * 2.220446049250313e-16 * (fabs(k[0]) + fabs(k[1]) + fabs(k[2]) + fabs(k[3]));
     real s = 0.5 * (lo + hi);
     int it;
     for (it = 0; it < ROOT_ITERATIONS; ++it) {
         const real p = sign * cubic(k, s), dp = sign * cubic_slope(k, s);
         real next;
         if (p > 0.0) hi = s; else lo = s;
-        if (p == 0.0 || hi - lo <= 4.0 * 2.220446049250313e-16 * hi) break;
+        if (fabs(p) <= noise || hi - lo <= 4.0 * 2.220446049250313e-16 * hi) break;
         next = dp != 0.0 ? s - p / dp : lo;
         if (next > lo && next < hi) {
             const real moved = next - s;
@@ -673,9 +696,17 @@ static unsigned hit(const ctx_t *c, leg3_step_info *info, real xe[NX], dyn_t *d,
     KEEP(before, xe);
 #endif
     took = impact(c, xe, d, A, plastic, vb, P);
-    eval(c, xe, d);
+    if (took) eval_after_impulse(c, xe, d);   /* none took an impulse (a graze): xe and d are as they were */
     gaps_of(c, xe, delta, rate);
-    for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabs(rate[i]) <= c->rest) rest |= 1u << i;
+    {
+        /* at rest: slower than resting_speed, or than the impact's own slack (a rate the LCP took for at rest:
+         * in float 4096 ulps of the fastest, above resting_speed, and such a stopper, left closing without an
+         * impulse, would meet its gap again at once, an event per pass until the cap) */
+        real vmax = 1.0, still;
+        for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabs(rate[i]) > vmax) vmax = fabs(rate[i]);
+        still = RATE_SLACK * vmax > c->rest ? RATE_SLACK * vmax : c->rest;
+        for (i = 0; i < NC; ++i) if ((A & (1u << i)) && fabs(rate[i]) <= still) rest |= 1u << i;
+    }
     S = pressed(d, rest);
     if (S) {   /* the lock's impulse joins the impact's: a plastic impact of the rate left below resting_speed */
         lock_impulse(c, xe, d, S, 1, P);
@@ -785,9 +816,15 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], le
     unsigned S = 0, touching = 0, inside = 0;
     int i, rc, events = 0, detect = 1, release = 1, pass;
     const real sub = h / (real)LEG3_STEP_SUBSTEPS;
+    real crossing_tol = c->tol;
     no_events(info);
     *c->evals = 0;
     for (i = 0; i < NX; ++i) xin[i] = xa[i] = x[i];   /* x_next may alias x */
+    /* a crossing is a gap rising above the contact tolerance or above its own resolution, where that is more: the
+     * gaps are differences of the raw angles, resolved to about 2 eps max |theta| (a float angle of 119 rad to
+     * 7.6e-6 rad, above the float tolerance of 1e-6: a gap one ulp inside, opening, met "again" in every pass) */
+    for (i = 0; i < NQ; ++i)
+        if (2.0 * 2.220446049250313e-16 * fabs(x[i]) > crossing_tol) crossing_tol = 2.0 * 2.220446049250313e-16 * fabs(x[i]);
     gaps_of(c, xa, delta, rate);
     for (i = 0; i < NC; ++i) {
         if (!(delta[i] <= LEG3_STEP_PROJECTION_LIMIT)) return refuse(LEG3_STEP_ERR_PENETRATION, xin, x_next, info_out);
@@ -846,7 +883,7 @@ static int advance(const ctx_t *c, const real x[NX], real h, real x_next[NX], le
                 real k[4], s;
                 if (S & (1u << i)) continue;
                 hermite_cubic(d0[i] < 0.0 ? d0[i] : 0.0, r0[i] * tau, d1[i], r1[i] * tau, k);
-                s = cross[i] = first_crossing(k, c->tol, d1[i] > 0.0 && r1[i] > c->rest);
+                s = cross[i] = first_crossing(k, crossing_tol, d1[i] > 0.0 && r1[i] > c->rest);
                 if (s >= 0.0 && s < best) {
                     best = s;
                     kind = 1;

@@ -31,7 +31,7 @@
  * PAPER_ELASTIC_STEP_PROJECTED (x_next valid), or a negative PAPER_ELASTIC_STEP_ERR_* (x_next = x, info reports
  * no events); paper_elastic_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 9b0be1c0fab71813d7099ee1e5de6c9329ca3a5ea78cbc6665191afcccf7d420; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 19553abf1371239efe051e4ec39f3df5cf20741a0b3afafe5c88352c28c88adb; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_ELASTIC_STEP_H
 #define SELFIMPACT_PAPER_ELASTIC_STEP_H
@@ -51,7 +51,7 @@ extern "C" {
 #define PAPER_ELASTIC_STEP_MAX_EVENTS 8
 #define PAPER_ELASTIC_STEP_SUBSTEPS 1
 #define PAPER_ELASTIC_STEP_VERSION "0.1.0"
-#define PAPER_ELASTIC_STEP_INPUT_HASH "9b0be1c0fab71813d7099ee1e5de6c9329ca3a5ea78cbc6665191afcccf7d420"
+#define PAPER_ELASTIC_STEP_INPUT_HASH "19553abf1371239efe051e4ec39f3df5cf20741a0b3afafe5c88352c28c88adb"
 
 /* valid ranges (outside them: PAPER_ELASTIC_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define PAPER_ELASTIC_STEP_H_MAX 0.01                  /* [s] */
@@ -84,8 +84,12 @@ extern "C" {
  * PAPER_ELASTIC_STEP_PARAMS_DEFAULT). */
 typedef struct {
     double chi;  /* restitution of the knee stopper's impact law, 0 <= value <= 1 [1] (default 1.0) */
-    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s] */
-    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= PAPER_ELASTIC_STEP_PROJECTION_LIMIT [rad] */
+    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
+                                 * (so does one leaving less than the impact's rate slack, where that is
+                                 * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
+    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= PAPER_ELASTIC_STEP_PROJECTION_LIMIT [rad]
+                                 * (an impact is located where a gap rises above it, or above the gap's
+                                 * resolution 2 eps max |theta_i| where that is more) */
 } paper_elastic_step_params;
 
 #define PAPER_ELASTIC_STEP_PARAMS_DEFAULT { 1.0, 1e-05, 1e-12 }

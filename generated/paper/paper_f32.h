@@ -5,7 +5,7 @@
  * State x[4]: theta1, theta2 [rad], omega1, omega2 [rad/s].
  * Free parameters p[3]: c, k, r.
  * Inputs are const; outputs are caller-provided arrays. No allocation, no global state.
- * Scalar type: float. Scene input sha256 9a34154a779eb2ae1a9fc7cf1f151554df229bb4a4be8d3a033ffea35de9fa54; selfimpact 0.1.0.
+ * Scalar type: float. Scene input sha256 9bf7dfde70ce6f884df9cb824c34ddf43d73d3d39439be4a7b22dedd885d226b; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_PAPER_F32_H
 #define SELFIMPACT_PAPER_F32_H

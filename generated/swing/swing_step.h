@@ -32,7 +32,7 @@
  * SWING_STEP_PROJECTED (x_next valid), or a negative SWING_STEP_ERR_* (x_next = x, info reports
  * no events); swing_step_strerror names each. The NaN/inf checks test the bits, so they hold under
  * -ffast-math.
- * Scalar type: double. Scene input sha256 37a527f66b81d91b1d6a6ed71cc1f946c7f68a7227fad049ef4e822f2f5b36ad; selfimpact 0.1.0.
+ * Scalar type: double. Scene input sha256 12d9c7cf05f7044577a9c1da38dbe47fa74a394ccab35dcdcc36a0c35e8ab28a; selfimpact 0.1.0.
  */
 #ifndef SELFIMPACT_SWING_STEP_H
 #define SELFIMPACT_SWING_STEP_H
@@ -52,7 +52,7 @@ extern "C" {
 #define SWING_STEP_MAX_EVENTS 8
 #define SWING_STEP_SUBSTEPS 1
 #define SWING_STEP_VERSION "0.1.0"
-#define SWING_STEP_INPUT_HASH "37a527f66b81d91b1d6a6ed71cc1f946c7f68a7227fad049ef4e822f2f5b36ad"
+#define SWING_STEP_INPUT_HASH "12d9c7cf05f7044577a9c1da38dbe47fa74a394ccab35dcdcc36a0c35e8ab28a"
 
 /* valid ranges (outside them: SWING_STEP_ERR_H, _ERR_STATE, _ERR_INPUT, _ERR_PENETRATION) */
 #define SWING_STEP_H_MAX 0.01                  /* [s] */
@@ -85,8 +85,12 @@ extern "C" {
  * SWING_STEP_PARAMS_DEFAULT). */
 typedef struct {
     double chi;  /* restitution of the knee stopper's impact law, 0 <= value <= 1 [1] (default 0.8) */
-    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s] */
-    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= SWING_STEP_PROJECTION_LIMIT [rad] */
+    double resting_speed;      /* an impact leaving less opening speed, pressed, sticks; 0 < value < 1 [rad/s]
+                                 * (so does one leaving less than the impact's rate slack, where that is
+                                 * more: 4096 eps x max(1 rad/s, the fastest touching rate)) */
+    double contact_tolerance;  /* |gap| below this is on the stopper; 0 < value <= SWING_STEP_PROJECTION_LIMIT [rad]
+                                 * (an impact is located where a gap rises above it, or above the gap's
+                                 * resolution 2 eps max |theta_i| where that is more) */
 } swing_step_params;
 
 #define SWING_STEP_PARAMS_DEFAULT { 0.8, 1e-05, 1e-12 }
