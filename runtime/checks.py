@@ -222,7 +222,8 @@ def switch_artefact(model, run) -> float:
     (k / 2) int U'(delta) delta^2 d(delta) = (k / 2) (pi^2 / 12) / r^2 ~ 0.41 k / r^2 (summed over the contacts)."""
     if not model.stopper:
         return 0.0
-    return sum(0.5 * math.pi**2 / 12 * c.k / c.r**2 for c in model.contacts(run.params)
+    # k / r / r: r**2 overflows at r = 1e300
+    return sum(0.5 * math.pi**2 / 12 * c.k / c.r / c.r for c in model.contacts(run.params)
                if math.isfinite(c.k) and math.isfinite(c.r))
 
 

@@ -49,12 +49,6 @@ CSTEP_RIGID_ONLY = ("solver option solver = 'cstep': allowed only in the rigid m
                     "mode integrates with cvodes | idas")
 
 
-#: the contact impulses' scale as CVODES states [1/(N m s)]: ~1e-4 N m s an impact becomes ~1e-12, below atol
-#: (measured at chi 0.8, 20 s: every interval's impulse within 1e-7 relative of the quadrature's, the states 1.8e-7
-#: apart; at 1e-100 the Newton solve's roundoff on the mixed-scale system made them garbage)
-IMPULSE_SCALE = 1e-8
-
-
 @dataclass(frozen=True)
 class SolverOptions:
     """Integrator settings by name (frozen); ``check()`` says which is out of range.
@@ -332,11 +326,13 @@ class Integrator:
         if self.contacts:
             torques = span * ca.vertcat(*[c.torque_sx(x) for c in self.contacts])
             if self.options.solver == "cvodes":
-                # the impulses ride along as states scaled by IMPULSE_SCALE: a quadrature is a callback and an
-                # error test of its own every step (a third of a run's time), states share the step's Newton
-                # solve; at ~1e-12 they stay below atol and do not steer the step
+                # the impulses ride along as states: a quadrature is a callback and an error test of its own every
+                # step (a third of a run's time), states share the step's Newton solve. Unscaled, in the error test
+                # like the angles (measured: 70,226 steps over 20 s at chi 0.8 against the quadrature's 69,017);
+                # scaled below atol they no longer steered the step, and with Adams or lsqr a cascade was kicked
+                # (an energy rise of 1.3e-4 J) or a blow-up integrated on instead of stopping
                 P = ca.SX.sym("P", len(self.contacts))
-                dae = {"x": ca.vertcat(x, P), "p": span, "ode": ca.vertcat(dae["ode"], IMPULSE_SCALE * torques)}
+                dae = {"x": ca.vertcat(x, P), "p": span, "ode": ca.vertcat(dae["ode"], torques)}
                 self._riding = len(self.contacts)
             else:
                 dae["quad"] = torques
@@ -382,7 +378,7 @@ class Integrator:
         stats = F.stats()
         xf = np.array(out["xf"]).T
         if self._riding:
-            xf, qf = xf[:, :self.model.nx], xf[:, self.model.nx:] / IMPULSE_SCALE
+            xf, qf = xf[:, :self.model.nx], xf[:, self.model.nx:]
         else:
             qf = np.array(out["qf"]).T if self.has_impulse else None
         return xf, qf, {k: int(stats.get(k, 0)) for k in STAT_KEYS}
