@@ -164,11 +164,11 @@ def test_a_row_records_the_attractor_and_a_worker_checks_the_scene_s_content(pap
 
 def test_a_point_with_the_lyapunov_option_runs_a_twin_and_records_its_estimate():
     rec = {"trajectory": False, "dt": 0.01, "min_impact_speed": 0.0}
+    # rtol 1e-12: the twin starts 1e-8 rad away, and at the default rtol 1e-10 the integrator's own error over 20 s
+    # (~1e-6) takes part in the separation (measured: 1.17 1/s there, 0.77 at rtol 1e-12, 0.69 with IDAS)
     point = {"scene": "paper", "mode": "compliant", "settings": {"chi": 1.0, "k": 1e12, "r": 1e10},
-             "x0": [-1.0, -1.0, 0.0, 0.0], "t_end": 20.0, "solver": {}, "record": rec,
+             "x0": [-1.0, -1.0, 0.0, 0.0], "t_end": 20.0, "solver": {"rtol": 1e-12, "atol": 1e-14}, "record": rec,
              "analysis": {"transient": 0.5, "lyapunov": True}}
     out = task.run_point(point)
-    # one twin, 13 section points: the estimate moves with the integrator's own error (measured 1.17 1/s at the
-    # default rtol 1e-10, 0.77 at rtol 1e-12, 0.69 with IDAS); chaotic with a rate of order 1/s is what is pinned
-    assert out["attractor"] == "chaotic" and 0.5 < out["lyapunov"] < 1.5
+    assert out["attractor"] == "chaotic" and 0.5 < out["lyapunov"] < 1.0     # 0.77 1/s
     assert "Lyapunov" in out["attractor_note"] and out["attractor_points"] == 13
