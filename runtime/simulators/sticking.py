@@ -22,7 +22,7 @@ interval after it, or sooner, so that a cascade after it cannot reach its slow e
 will close slower than its contact's handover speed, min(BAND_SPEED, 10 omega0 / r), is the rigid mode's, from
 the last sample before it. Below that speed the switch smears the impact (NUMERICS trap 3) and CVODES crawls
 through the ones after it (measured on the paper's knee at chi = 0.6 over 20 s: 26 cascades, 6.4 s CPU when each
-was found by the integrator's failure, 2.0-2.5 s handed over before their slow impacts, the energy at 20 s within
+was found by the integrator's failure, 1.5-2.5 s handed over before their slow impacts, the energy at 20 s within
 1.3e-8 J of the rigid reference, where it was 1.1e-6 J). A cascade the look-ahead misses is still handed over when
 the compliant integrator cannot afford it (``CASCADE_BUDGET``; ``_recover``).
 """
